@@ -1,0 +1,568 @@
+"""Spec files: load and validate the TOML spec of CONTRACT.md.
+
+A spec is the single upstream object every later stage receives.  Loading
+checks every field once (type, finiteness, sign, shape, symmetry, definiteness)
+and raises :class:`~cpgdesign.design.errors.SpecError` with a one-line message
+that names the file and the field.  Which tables a command needs is checked by
+that command with :meth:`Spec.require`.
+
+Examples
+--------
+>>> spec = load_spec("design/examples/physical_load.toml")   # doctest: +SKIP
+>>> spec.plant.m, spec.rio.delta                              # doctest: +SKIP
+(1.18, 25.0)
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import SpecError
+
+__all__ = [
+    "Plant",
+    "Target",
+    "Human",
+    "RIOParams",
+    "AHOParams",
+    "InputSignal",
+    "Simulation",
+    "ScheduleEntry",
+    "Spec",
+    "load_spec",
+    "parse_spec",
+    "NAME_PATTERN",
+]
+
+#: A spec name becomes a C identifier prefix: nothing else is accepted.
+NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,31}")
+
+# C99 keywords (and a few reserved words of common toolchains): ``name`` is
+# used bare in generated comments and as a prefix, never alone as an
+# identifier, but a keyword name would still be a trap for users' own code.
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while asm".split()
+)
+
+_SYM_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Mechanical plant ``M z'' + D z' + K z = v + u`` (eq. 1, thesis 2.21).
+
+    Attributes
+    ----------
+    M, D, K : ndarray, shape (n, n)
+        Mass, damping and stiffness matrices (1 x 1 for the 1-DOF form).
+    mode_shape : ndarray of shape (n,) or None
+        Mode an AHO entrains to (thesis 3.26), if given.
+    """
+
+    M: np.ndarray
+    D: np.ndarray
+    K: np.ndarray
+    mode_shape: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of degrees of freedom."""
+        return self.M.shape[0]
+
+    def _scalar(self, mat: np.ndarray, what: str) -> float:
+        if self.n != 1:
+            raise SpecError(f"[plant]: {what} is defined for a 1-DOF plant only (this plant has {self.n} DOF)")
+        return float(mat[0, 0])
+
+    @property
+    def m(self) -> float:
+        """Mass of a 1-DOF plant."""
+        return self._scalar(self.M, "m")
+
+    @property
+    def d(self) -> float:
+        """Damping of a 1-DOF plant."""
+        return self._scalar(self.D, "d")
+
+    @property
+    def k(self) -> float:
+        """Stiffness of a 1-DOF plant."""
+        return self._scalar(self.K, "k")
+
+
+@dataclass(frozen=True)
+class Target:
+    """Human-intended oscillation ``z_d = amplitude sin(omega t + phase)`` (eq. 2, thesis 2.22)."""
+
+    amplitude: np.ndarray
+    omega: float
+    phase: np.ndarray
+
+    @property
+    def a(self) -> float:
+        """Amplitude of a 1-DOF target."""
+        if self.amplitude.size != 1:
+            raise SpecError("[target]: a scalar amplitude is defined for a 1-DOF target only")
+        return float(self.amplitude[0])
+
+
+@dataclass(frozen=True)
+class Human:
+    """Human motor control ``v = v_d + alpha (z' - z_d') + beta (z - z_d)`` (eq. 6)."""
+
+    alpha: float
+    beta: float
+
+
+@dataclass(frozen=True)
+class RIOParams:
+    """Reciprocal-inhibition oscillator parameters (eqs. 7-8).
+
+    ``mu`` and ``h`` are ``None`` when the spec leaves them to the design procedure.
+    """
+
+    delta: float
+    varpi: float
+    mu: float | None = None
+    h: float | None = None
+
+
+@dataclass(frozen=True)
+class AHOParams:
+    """Adaptive Andronov-Hopf oscillator parameters (thesis 3.17, 3.21, 3.28)."""
+
+    mode: str
+    amplitude: float
+    mu: float
+    gamma: float
+    eta: float
+    kappa: float
+    zeta: float | None = None
+
+
+@dataclass(frozen=True)
+class InputSignal:
+    """External input of the oscillator mode: ``z = amplitude sin(omega t + phase)``."""
+
+    amplitude: float
+    omega: float
+    phase: float = 0.0
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Initial state and horizon of a simulation; arrays are ``None`` when absent."""
+
+    t_end: float
+    z0: np.ndarray | None = None
+    zdot0: np.ndarray | None = None
+    x0: np.ndarray | None = None
+    y0: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class ScheduleEntry:
+    """From time ``t`` on, the plant has matrices ``M, D, K``."""
+
+    t: float
+    M: np.ndarray
+    D: np.ndarray
+    K: np.ndarray
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated spec file.
+
+    Tables that the file does not contain are ``None``; a command asks for the
+    ones it needs with :meth:`require`.
+    """
+
+    name: str
+    path: Path | None
+    plant: Plant | None = None
+    target: Target | None = None
+    human: Human | None = None
+    rio: RIOParams | None = None
+    aho: AHOParams | None = None
+    input: InputSignal | None = None
+    simulation: Simulation | None = None
+    plant_schedule: tuple[ScheduleEntry, ...] = field(default_factory=tuple)
+
+    @property
+    def source(self) -> str:
+        """File name used in messages."""
+        return str(self.path) if self.path is not None else "<spec>"
+
+    def require(self, *tables: str, hint: str = "") -> None:
+        """Raise :class:`SpecError` naming the first missing table.
+
+        Parameters
+        ----------
+        *tables : str
+            Table names, e.g. ``"plant", "target", "human", "rio"``.
+        hint : str, optional
+            Appended to the message (e.g. which command needs the table).
+        """
+        for t in tables:
+            if getattr(self, t) is None:
+                extra = f" ({hint})" if hint else ""
+                raise SpecError(f"{self.source}: missing table [{t}]{extra}")
+
+    def require_single_dof(self, what: str) -> None:
+        """Raise :class:`SpecError` unless the plant is 1-DOF."""
+        self.require("plant")
+        if self.plant.n != 1:
+            raise SpecError(
+                f"{self.source}: [plant]: {what} needs a 1-DOF plant (m, d, k); this plant has {self.plant.n} DOF"
+            )
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+class _Ctx:
+    """Where we are in the file, for messages."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, msg: str) -> SpecError:
+        return SpecError(f"{self.source}: {where}: {msg}")
+
+
+def _fmt(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _number(ctx: _Ctx, where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ctx.fail(where, f"must be a number (got {type(value).__name__} {_fmt(value)})")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ctx.fail(where, f"must be finite (got {_fmt(value)})")
+    return x
+
+
+def _check_sign(ctx: _Ctx, where: str, x: float, rule: str | None) -> float:
+    ok = {
+        None: True,
+        ">0": x > 0,
+        ">=0": x >= 0,
+        "!=0": x != 0,
+        ">1": x > 1,
+    }[rule]
+    if not ok:
+        text = {">0": "must be > 0", ">=0": "must be >= 0", "!=0": "must be nonzero", ">1": "must be > 1"}[rule]
+        raise ctx.fail(where, f"{text} (got {x:g})")
+    return x
+
+
+def _vector(ctx: _Ctx, where: str, value: Any, n: int | None = None) -> np.ndarray:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        items = [value]
+    elif isinstance(value, list):
+        items = value
+    else:
+        raise ctx.fail(where, f"must be a number or an array of numbers (got {type(value).__name__})")
+    if len(items) == 0:
+        raise ctx.fail(where, "must not be empty")
+    out = np.array([_number(ctx, f"{where}[{i}]", v) for i, v in enumerate(items)], dtype=float)
+    if n is not None and out.size != n:
+        raise ctx.fail(where, f"must have {n} entries (got {out.size})")
+    return out
+
+
+def _matrix(ctx: _Ctx, where: str, value: Any) -> np.ndarray:
+    if not isinstance(value, list) or not value or not all(isinstance(r, list) for r in value):
+        raise ctx.fail(where, "must be a nested array (list of rows)")
+    n = len(value)
+    rows = []
+    for i, row in enumerate(value):
+        if len(row) != n:
+            raise ctx.fail(where, f"must be square: row {i} has {len(row)} entries, expected {n}")
+        rows.append([_number(ctx, f"{where}[{i}][{j}]", v) for j, v in enumerate(row)])
+    return np.array(rows, dtype=float)
+
+
+def _symmetric(ctx: _Ctx, where: str, mat: np.ndarray) -> None:
+    scale = max(1.0, float(np.max(np.abs(mat))))
+    if np.max(np.abs(mat - mat.T)) > _SYM_RTOL * scale:
+        raise ctx.fail(where, "must be symmetric")
+
+
+def _definite(ctx: _Ctx, where: str, mat: np.ndarray, strict: bool) -> None:
+    eig = np.linalg.eigvalsh(0.5 * (mat + mat.T))
+    tol = 1e-12 * max(1.0, float(np.max(np.abs(eig))))
+    if strict and eig.min() <= tol:
+        raise ctx.fail(where, f"must be positive definite (smallest eigenvalue {eig.min():.3g})")
+    if not strict and eig.min() < -tol:
+        raise ctx.fail(where, f"must be positive semidefinite (smallest eigenvalue {eig.min():.3g})")
+
+
+def _table(ctx: _Ctx, data: Mapping[str, Any], key: str) -> Mapping[str, Any] | None:
+    if key not in data:
+        return None
+    val = data[key]
+    if not isinstance(val, dict):
+        raise ctx.fail(f"[{key}]", f"must be a table (got {type(val).__name__})")
+    return val
+
+
+def _keys(ctx: _Ctx, where: str, table: Mapping[str, Any], allowed: set[str]) -> None:
+    for k in table:
+        if k not in allowed:
+            raise ctx.fail(f"{where}.{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def _get(ctx: _Ctx, where: str, table: Mapping[str, Any], key: str, rule: str | None = None,
+         default: Any = ...) -> float | None:
+    if key not in table:
+        if default is ...:
+            raise ctx.fail(f"{where}.{key}", "missing")
+        return default
+    return _check_sign(ctx, f"{where}.{key}", _number(ctx, f"{where}.{key}", table[key]), rule)
+
+
+# --------------------------------------------------------------------------- tables
+
+
+def _parse_mdk(ctx: _Ctx, where: str, table: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    scalar = {"m", "d", "k"} & set(table)
+    matrix = {"M", "D", "K"} & set(table)
+    if scalar and matrix:
+        raise ctx.fail(where, "give either m, d, k (1 DOF) or M, D, K (n DOF), not both")
+    if matrix or not scalar:
+        for key in ("M", "D", "K"):
+            if key not in table:
+                if not matrix:
+                    raise ctx.fail(f"{where}.m", "missing (give m, d, k or M, D, K)")
+                raise ctx.fail(f"{where}.{key}", "missing (an n-DOF plant needs M, D and K)")
+        M = _matrix(ctx, f"{where}.M", table["M"])
+        D = _matrix(ctx, f"{where}.D", table["D"])
+        K = _matrix(ctx, f"{where}.K", table["K"])
+        n = M.shape[0]
+        for key, mat in (("D", D), ("K", K)):
+            if mat.shape != (n, n):
+                raise ctx.fail(f"{where}.{key}", f"must be {n} x {n} like M (got {mat.shape[0]} x {mat.shape[1]})")
+        for key, mat in (("M", M), ("D", D), ("K", K)):
+            _symmetric(ctx, f"{where}.{key}", mat)
+        _definite(ctx, f"{where}.M", M, strict=True)
+        _definite(ctx, f"{where}.D", D, strict=False)
+        _definite(ctx, f"{where}.K", K, strict=False)
+        return M, D, K
+    m = _get(ctx, where, table, "m", ">0")
+    d = _get(ctx, where, table, "d", ">=0")
+    k = _get(ctx, where, table, "k", ">=0")
+    return np.array([[m]]), np.array([[d]]), np.array([[k]])
+
+
+def _parse_plant(ctx: _Ctx, table: Mapping[str, Any]) -> Plant:
+    _keys(ctx, "[plant]", table, {"m", "d", "k", "M", "D", "K", "mode_shape"})
+    M, D, K = _parse_mdk(ctx, "[plant]", table)
+    shape = None
+    if "mode_shape" in table:
+        shape = _vector(ctx, "[plant].mode_shape", table["mode_shape"], M.shape[0])
+        if not np.any(shape != 0):
+            raise ctx.fail("[plant].mode_shape", "must not be the zero vector")
+    return Plant(M=M, D=D, K=K, mode_shape=shape)
+
+
+def _parse_target(ctx: _Ctx, table: Mapping[str, Any], n: int | None) -> Target:
+    _keys(ctx, "[target]", table, {"amplitude", "omega", "phase"})
+    if "amplitude" not in table:
+        raise ctx.fail("[target].amplitude", "missing")
+    amp = _vector(ctx, "[target].amplitude", table["amplitude"])
+    if n is not None and amp.size not in (1, n):
+        raise ctx.fail("[target].amplitude", f"must have 1 or {n} entries for this {n}-DOF plant (got {amp.size})")
+    if n is not None and amp.size == 1 and n > 1:
+        amp = np.full(n, amp[0])
+    if np.all(amp == 0):
+        raise ctx.fail("[target].amplitude", "must not be zero")
+    if np.any(amp < 0):
+        raise ctx.fail("[target].amplitude", "must be >= 0 (put the sign into phase)")
+    omega = _get(ctx, "[target]", table, "omega", ">0")
+    phase = _vector(ctx, "[target].phase", table.get("phase", 0.0))
+    if phase.size == 1 and amp.size > 1:
+        phase = np.full(amp.size, phase[0])
+    if phase.size != amp.size:
+        raise ctx.fail("[target].phase", f"must have {amp.size} entries like amplitude (got {phase.size})")
+    return Target(amplitude=amp, omega=omega, phase=phase)
+
+
+def _parse_human(ctx: _Ctx, table: Mapping[str, Any]) -> Human:
+    _keys(ctx, "[human]", table, {"alpha", "beta"})
+    return Human(alpha=_get(ctx, "[human]", table, "alpha"), beta=_get(ctx, "[human]", table, "beta"))
+
+
+def _parse_rio(ctx: _Ctx, table: Mapping[str, Any], omega_d: float | None) -> RIOParams:
+    _keys(ctx, "[rio]", table, {"delta", "varpi", "mu", "h"})
+    delta = _get(ctx, "[rio]", table, "delta", ">0")
+    varpi = _get(ctx, "[rio]", table, "varpi", ">0")
+    if omega_d is not None and math.isclose(varpi, omega_d, rel_tol=1e-9, abs_tol=0.0):
+        raise ctx.fail(
+            "[rio].varpi",
+            f"must differ from [target].omega = {omega_d:g} (g in (11a) is singular at varpi = omega_d)",
+        )
+    mu = _get(ctx, "[rio]", table, "mu", ">1", default=None)
+    h = _get(ctx, "[rio]", table, "h", "!=0", default=None)
+    return RIOParams(delta=delta, varpi=varpi, mu=mu, h=h)
+
+
+_AHO_MODES = ("oscillator", "entrainment")
+
+
+def _parse_aho(ctx: _Ctx, table: Mapping[str, Any]) -> AHOParams:
+    _keys(ctx, "[aho]", table, {"mode", "amplitude", "mu", "gamma", "eta", "kappa", "zeta"})
+    mode = table.get("mode", "entrainment")
+    if not isinstance(mode, str) or mode not in _AHO_MODES:
+        raise ctx.fail("[aho].mode", f"must be one of {', '.join(repr(m) for m in _AHO_MODES)} (got {_fmt(mode)})")
+    return AHOParams(
+        mode=mode,
+        amplitude=_get(ctx, "[aho]", table, "amplitude", ">0", default=1.0),
+        mu=_get(ctx, "[aho]", table, "mu", ">=0"),
+        gamma=_get(ctx, "[aho]", table, "gamma", ">0"),
+        eta=_get(ctx, "[aho]", table, "eta", ">0"),
+        kappa=_get(ctx, "[aho]", table, "kappa", ">0"),
+        zeta=_get(ctx, "[aho]", table, "zeta", ">0", default=None),
+    )
+
+
+def _parse_input(ctx: _Ctx, table: Mapping[str, Any]) -> InputSignal:
+    _keys(ctx, "[input]", table, {"amplitude", "omega", "phase"})
+    return InputSignal(
+        amplitude=_get(ctx, "[input]", table, "amplitude", ">0"),
+        omega=_get(ctx, "[input]", table, "omega", ">0"),
+        phase=_get(ctx, "[input]", table, "phase", default=0.0),
+    )
+
+
+def _parse_simulation(ctx: _Ctx, table: Mapping[str, Any]) -> Simulation:
+    _keys(ctx, "[simulation]", table, {"t_end", "z0", "zdot0", "x0", "y0"})
+    t_end = _get(ctx, "[simulation]", table, "t_end", ">0")
+    arrays = {}
+    for key in ("z0", "zdot0", "x0", "y0"):
+        arrays[key] = _vector(ctx, f"[simulation].{key}", table[key]) if key in table else None
+    if arrays["x0"] is not None and arrays["x0"].size != 2:
+        raise ctx.fail("[simulation].x0", f"must have 2 entries (x1, x2) (got {arrays['x0'].size})")
+    return Simulation(t_end=t_end, **arrays)
+
+
+def _parse_schedule(ctx: _Ctx, value: Any, n: int | None) -> tuple[ScheduleEntry, ...]:
+    if not isinstance(value, list) or not all(isinstance(e, dict) for e in value):
+        raise ctx.fail("[[plant_schedule]]", "must be an array of tables ([[plant_schedule]] entries)")
+    out = []
+    last = -math.inf
+    for i, entry in enumerate(value):
+        where = f"[[plant_schedule]][{i}]"
+        _keys(ctx, where, entry, {"t", "m", "d", "k", "M", "D", "K"})
+        t = _get(ctx, where, entry, "t", ">=0")
+        if t <= last:
+            raise ctx.fail(f"{where}.t", f"must increase from entry to entry (got {t:g} after {last:g})")
+        last = t
+        M, D, K = _parse_mdk(ctx, where, entry)
+        if n is not None and M.shape[0] != n:
+            raise ctx.fail(where, f"must have {n} DOF like [plant] (got {M.shape[0]})")
+        out.append(ScheduleEntry(t=t, M=M, D=D, K=K))
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------- entry points
+
+_TOP_KEYS = {"name", "plant", "target", "human", "rio", "aho", "input", "simulation", "plant_schedule"}
+
+
+def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | None = None) -> Spec:
+    """Validate a parsed TOML document and build a :class:`Spec`.
+
+    Parameters
+    ----------
+    data : mapping
+        The document as returned by :func:`tomllib.loads`.
+    source : str
+        Name used in error messages (the file name).
+    path : Path, optional
+        File the document came from.
+
+    Raises
+    ------
+    SpecError
+        One line naming the file and the field.
+    """
+    ctx = _Ctx(source)
+    for key in data:
+        if key not in _TOP_KEYS:
+            raise ctx.fail(key, f"unknown top-level key (allowed: {', '.join(sorted(_TOP_KEYS))})")
+    if "name" not in data:
+        raise ctx.fail("name", "missing (a C identifier, e.g. name = \"my_arm\")")
+    name = data["name"]
+    if not isinstance(name, str) or NAME_PATTERN.fullmatch(name) is None:
+        raise ctx.fail("name", f"must match [a-z][a-z0-9_]{{0,31}} (it becomes a C prefix; got {_fmt(name)})")
+    if name in _C_KEYWORDS:
+        raise ctx.fail("name", f"must not be a C keyword (got {name!r})")
+
+    plant_t = _table(ctx, data, "plant")
+    plant = _parse_plant(ctx, plant_t) if plant_t is not None else None
+    n = plant.n if plant is not None else None
+    target_t = _table(ctx, data, "target")
+    target = _parse_target(ctx, target_t, n) if target_t is not None else None
+    human_t = _table(ctx, data, "human")
+    human = _parse_human(ctx, human_t) if human_t is not None else None
+    rio_t = _table(ctx, data, "rio")
+    rio = _parse_rio(ctx, rio_t, target.omega if target is not None else None) if rio_t is not None else None
+    aho_t = _table(ctx, data, "aho")
+    aho = _parse_aho(ctx, aho_t) if aho_t is not None else None
+    input_t = _table(ctx, data, "input")
+    inp = _parse_input(ctx, input_t) if input_t is not None else None
+    sim_t = _table(ctx, data, "simulation")
+    sim = _parse_simulation(ctx, sim_t) if sim_t is not None else None
+    schedule = _parse_schedule(ctx, data["plant_schedule"], n) if "plant_schedule" in data else ()
+    if schedule and plant is None:
+        raise ctx.fail("[[plant_schedule]]", "needs a [plant] table to start from")
+    return Spec(name=name, path=path, plant=plant, target=target, human=human, rio=rio, aho=aho,
+                input=inp, simulation=sim, plant_schedule=schedule)
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a TOML spec file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The spec file.
+
+    Returns
+    -------
+    Spec
+
+    Raises
+    ------
+    SpecError
+        If the file does not exist, is not TOML, or any field is invalid.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise SpecError(f"{p}: no such file")
+    if not p.is_file():
+        raise SpecError(f"{p}: not a file")
+    try:
+        raw = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError(f"{p}: not a TOML file (not UTF-8 text)") from None
+    except OSError as exc:
+        raise SpecError(f"{p}: cannot read ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(raw)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{p}: not a TOML file ({str(exc).splitlines()[0]})") from None
+    return parse_spec(data, source=str(p), path=p)

@@ -1,0 +1,1 @@
+"""Co-simulation of generated controllers against the design (see ROADMAP: not implemented yet)."""
