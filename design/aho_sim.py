@@ -1,0 +1,407 @@
+"""Simulation of the AHO models: adaptive oscillator (3.17), natural entrainment (3.21)/(3.28).
+
+Integration uses CasADi's CVODES integrator (BDF, tolerances ``1e-10`` by default) on an
+output grid; a plant schedule (the plant's ``M, D, K`` switch at given times, thesis
+Fig 3.3) is integrated segment by segment, each segment restarting from the state where
+the previous one ended.  :func:`summarize` turns a :class:`SimResult` into the figures of
+``summary.json`` and :func:`run_simulate` is the ``cpgdesign aho simulate`` command.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import pathlib
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .aho import (
+    ControllerModel,
+    EntrainmentTarget,
+    HebbianModel,
+    OscillatorModel,
+    adaptive_oscillator,
+    entrainment_controller,
+    entrainment_loop,
+    entrainment_target,
+    modal_transform,
+)
+from .errors import NumericalError, SpecError
+
+__all__ = [
+    "Signal",
+    "Segment",
+    "SimResult",
+    "SimSummary",
+    "integrate",
+    "simulate_oscillator",
+    "simulate_hebbian",
+    "simulate_entrainment",
+    "settling_time",
+    "last_cycles",
+    "summarize",
+    "controller_from_spec",
+    "run_simulate",
+]
+
+#: Relative band of "converged" used throughout (issue 4: "within 5%").
+BAND = 0.05
+#: Default integrator tolerances (absolute and relative).
+TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Signal:
+    """External sinusoid ``z = amplitude sin(omega t + phase)`` ((3.13) with a phase)."""
+
+    amplitude: float
+    omega: float
+    phase: float = 0.0
+
+    def __call__(self, t):
+        """Value at ``t`` (numbers, arrays or CasADi symbols)."""
+        return self.amplitude * (ca.sin if isinstance(t, (ca.SX, ca.MX)) else np.sin)(self.omega * t + self.phase)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A piece of a simulation with constant plant (or signal), and its true estimates."""
+
+    t_start: float
+    t_end: float
+    truth: np.ndarray | None  # (y1, y2, y3...) the estimates should reach, None if no orbit
+
+
+@dataclass
+class SimResult:
+    """Trajectory of a simulation.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+    states : ndarray (N, nX)
+    state_names : tuple of str
+    mode : str
+        ``"oscillator"``, ``"entrainment"`` or ``"hebbian"``.
+    n : int
+        Plant degrees of freedom (0 for oscillator and Hebbian runs).
+    segments : list of Segment
+    estimate_names : tuple of str
+        Names of the estimate states (``y1, y2, y3_i`` or ``omega_est``).
+    amplitude : float
+        Amplitude the oscillation should have (input amplitude or ``alpha``).
+    z_modal : ndarray (N,) or None
+        First modal coordinate ``e1' M q`` of entrainment runs (equal to ``z`` for ``n = 1``).
+    """
+
+    t: np.ndarray
+    states: np.ndarray
+    state_names: tuple
+    mode: str
+    n: int
+    segments: list
+    estimate_names: tuple
+    amplitude: float
+    z_modal: np.ndarray | None = None
+    signal: Signal | None = None
+    extra: dict = field(default_factory=dict)
+
+    def column(self, name: str) -> np.ndarray:
+        """One state's time course by name."""
+        return self.states[:, self.state_names.index(name)]
+
+    @property
+    def estimates(self) -> dict:
+        """``{name: time course}`` of the estimate states."""
+        return {k: self.column(k) for k in self.estimate_names}
+
+
+# ----------------------------------------------------------------------------- integration
+def integrate(ode: ca.Function, x0, grid, p=(), t_dependent: bool = False, tol: float = TOL) -> np.ndarray:
+    """Integrate ``x' = ode(x, *p)`` (or ``ode(x, t)``) with CVODES on ``grid``.
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        Vector field; its first input is the state.
+    x0 : array_like
+        State at ``grid[0]``.
+    grid : array_like
+        Output times, increasing.
+    p : sequence of array_like
+        Further (constant) inputs of ``ode``.
+    t_dependent : bool
+        ``ode(x, t)`` depends on time (its second input is ``t``; ``p`` must be empty).
+    tol : float
+        Absolute and relative tolerance.
+
+    Returns
+    -------
+    ndarray (len(grid), nx)
+    """
+    grid = np.asarray(grid, dtype=float)
+    nx = ode.size1_in(0)
+    x = ca.SX.sym("x", nx)
+    dae = {"x": x}
+    if t_dependent:
+        t = ca.SX.sym("t")
+        dae.update(t=t, ode=ode(x, t))
+    else:
+        dae["ode"] = ode(x, *p)
+    opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000}
+    integ = ca.integrator("aho_sim", "cvodes", dae, grid[0], grid[1:], opts)
+    try:
+        xf = integ(x0=ca.DM(np.asarray(x0, dtype=float)))["xf"].full().T
+    except RuntimeError as exc:  # pragma: no cover - depends on CVODES failure modes
+        raise NumericalError(
+            f"CVODES failed on t in [{grid[0]:g}, {grid[-1]:g}] ({str(exc).splitlines()[-1]}); "
+            "try smaller gains, a shorter t_end or other initial states"
+        ) from None
+    out = np.vstack([np.asarray(x0, dtype=float)[None, :], xf])
+    if not np.all(np.isfinite(out)):
+        raise NumericalError("simulation diverged (non-finite state); try smaller gains or other initial states")
+    return out
+
+
+def _grid(t_start: float, t_end: float, dt: float) -> np.ndarray:
+    n = max(int(np.ceil((t_end - t_start) / dt - 1e-9)), 1)
+    return np.linspace(t_start, t_end, n + 1)
+
+
+def _default_dt(*omegas) -> float:
+    w = max([abs(float(o)) for o in omegas if o is not None] + [1.0])
+    return min(0.01, 2 * np.pi / w / 64)
+
+
+# ----------------------------------------------------------------------------- simulations
+def _simulate_driven(f: ca.Function, signal: Signal, x0, t_end, dt, tol):
+    """Integrate ``x' = f(x, signal(t))``; the third state is the frequency estimate."""
+    x0 = np.asarray(x0, dtype=float)
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", f.size1_in(0))
+    ode = ca.Function(f"{f.name()}_t", [x, t], [f(x, signal(t))], ["x", "t"], ["xdot"])
+    grid = _grid(0.0, t_end, dt or _default_dt(signal.omega, x0[2]))
+    return grid, integrate(ode, x0, grid, t_dependent=True, tol=tol)
+
+
+def simulate_oscillator(model: OscillatorModel, signal: Signal, x0, t_end: float, dt: float | None = None,
+                        tol: float = TOL) -> SimResult:
+    """Adaptive oscillator (3.17) driven by ``z = signal(t)`` on ``[0, t_end]``.
+
+    Parameters
+    ----------
+    model : OscillatorModel
+    signal : Signal
+    x0 : array_like (4,)
+        ``(x1, x2, y1, y2)`` at ``t = 0``.
+    t_end : float
+    dt : float, optional
+        Output step; default 1/64 of the fastest period involved (at most 0.01).
+    """
+    grid, states = _simulate_driven(model.f, signal, x0, t_end, dt, tol)
+    truth = np.array([signal.omega, signal.amplitude])
+    return SimResult(t=grid, states=states, state_names=model.state_names, mode="oscillator", n=0,
+                     segments=[Segment(0.0, float(t_end), truth)], estimate_names=("y1", "y2"),
+                     amplitude=signal.amplitude, signal=signal)
+
+
+def simulate_hebbian(model: HebbianModel, signal: Signal, x0, t_end: float, dt: float | None = None,
+                     tol: float = TOL) -> SimResult:
+    """Hebbian-learning Hopf oscillator (3.34) driven by ``z = signal(t)``."""
+    grid, states = _simulate_driven(model.f, signal, x0, t_end, dt, tol)
+    return SimResult(t=grid, states=states, state_names=model.state_names, mode="hebbian", n=0,
+                     segments=[Segment(0.0, float(t_end), np.array([signal.omega]))],
+                     estimate_names=("omega_est",), amplitude=1.0, signal=signal)
+
+
+def simulate_entrainment(controller: ControllerModel, schedule, X0, t_end: float, dt: float | None = None,
+                         tol: float = TOL) -> SimResult:
+    """Plant under the AHO entrainment controller, with a piecewise-constant plant.
+
+    Parameters
+    ----------
+    controller : ControllerModel
+    schedule : sequence of (t, M, D, K)
+        From time ``t`` on the plant has these matrices; the first entry must have
+        ``t = 0``.
+    X0 : array_like (3n+3,)
+        ``(q, q', x1, x2, y1, y2, y3)`` at ``t = 0``.
+    t_end : float
+    dt : float, optional
+        Output step (default: 1/64 of the fastest natural period, at most 0.01).  The
+        switching times are added to the grid.
+    """
+    loop = entrainment_loop(controller)
+    X0 = np.asarray(X0, dtype=float)
+    entries = [(float(t), *(np.atleast_2d(np.asarray(a, dtype=float)) for a in mdk)) for t, *mdk in schedule]
+    if not entries or entries[0][0] != 0.0:
+        raise ValueError("simulate_entrainment: the schedule must start at t = 0")
+    entries = [e for e in entries if e[0] < t_end]
+    targets = [entrainment_target(controller, M, D, K) for _, M, D, K in entries]
+    if dt is None:
+        freqs = [np.sqrt(np.linalg.eigvals(np.linalg.solve(M, K)).real.max()) for _, M, _, K in entries]
+        dt = _default_dt(X0[2 * controller.n + 2], *freqs)
+    ts, xs, segments = [], [], []
+    x = X0
+    for i, (t0, M, D, K) in enumerate(entries):
+        t1 = entries[i + 1][0] if i + 1 < len(entries) else float(t_end)
+        grid = _grid(t0, t1, dt)
+        seg = integrate(loop.f, x, grid, p=(M, D, K), tol=tol)
+        ts.append(grid if i == 0 else grid[1:])
+        xs.append(seg if i == 0 else seg[1:])
+        x = seg[-1]
+        tgt = targets[i]
+        segments.append(Segment(t0, t1, None if tgt is None else tgt.estimates))
+    t = np.concatenate(ts)
+    states = np.vstack(xs)
+    n = controller.n
+    z_modal = states[:, :n] @ controller.t_in[0]
+    return SimResult(t=t, states=states, state_names=loop.state_names, mode="entrainment", n=n,
+                     segments=segments, estimate_names=controller.state_names[2:],
+                     amplitude=controller.gains["amplitude"], z_modal=z_modal,
+                     extra={"targets": targets})
+
+
+# ----------------------------------------------------------------------------- summary
+def settling_time(t, values, truth, band: float = BAND, scale: float | None = None) -> float | None:
+    """First time from which ``|values - truth| <= band * scale`` holds to the end.
+
+    ``scale`` defaults to ``|truth|`` (or 1 when ``truth`` is 0).  Returns None when the
+    last sample is outside the band.
+    """
+    scale = abs(truth) if scale is None else scale
+    scale = scale if scale > 0 else 1.0
+    inside = np.abs(np.asarray(values) - truth) <= band * scale
+    if not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    return float(t[0] if outside.size == 0 else t[min(outside[-1] + 1, len(t) - 1)])
+
+
+@dataclass(frozen=True)
+class Cycles:
+    """Amplitude and frequency of a signal over its last cycles."""
+
+    amplitude: float
+    frequency: float
+    cycles: int
+
+
+def last_cycles(t, x, cycles: int = 5) -> Cycles | None:
+    """Frequency (from upward zero crossings) and amplitude (least-squares sinusoid fit).
+
+    Returns None when the signal has fewer than two upward zero crossings.
+    """
+    t, x = np.asarray(t), np.asarray(x)
+    xm = x - 0.5 * (x.max() + x.min()) if x.size else x
+    up = np.flatnonzero((xm[:-1] < 0) & (xm[1:] >= 0))
+    if up.size < 2:
+        return None
+    # linear interpolation of the crossing instants
+    tc = t[up] - xm[up] * (t[up + 1] - t[up]) / (xm[up + 1] - xm[up])
+    k = min(cycles, tc.size - 1)
+    tc = tc[-(k + 1):]
+    freq = 2 * np.pi * k / (tc[-1] - tc[0])
+    sel = (t >= tc[0]) & (t <= tc[-1])
+    A = np.column_stack([np.sin(freq * t[sel]), np.cos(freq * t[sel]), np.ones(sel.sum())])
+    coef = np.linalg.lstsq(A, x[sel], rcond=None)[0]
+    return Cycles(amplitude=float(np.hypot(coef[0], coef[1])), frequency=float(freq), cycles=int(k))
+
+
+@dataclass
+class SimSummary:
+    """Figures of ``summary.json``.
+
+    Attributes
+    ----------
+    final_estimates : dict
+    true_values : dict or None
+        What the estimates should reach in the last segment.
+    settling_time : dict
+        Per estimate, the time from which it stays within 5% of its true value (None if it
+        does not by the end).  A true value of 0 (a ``delta`` entry) is measured against 5%
+        of the largest true value of the same estimate group.
+    amplitude, frequency : dict
+        Of ``x1`` and (entrainment) the modal coordinate ``z_modal`` over the last cycles.
+    segments : list of dict
+    converged : bool
+        All estimates settled and the oscillation amplitude within 5% at the end.
+    """
+
+    mode: str
+    final_estimates: dict
+    true_values: dict | None
+    settling_time: dict
+    amplitude: dict
+    frequency: dict
+    segments: list
+    converged: bool
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "mode": self.mode,
+            "converged": self.converged,
+            "final_estimates": self.final_estimates,
+            "true_values": self.true_values,
+            "settling_time": self.settling_time,
+            "amplitude": self.amplitude,
+            "frequency": self.frequency,
+            "segments": self.segments,
+        }
+
+
+def _settle_all(res: SimResult, seg: Segment) -> dict:
+    sel = (res.t >= seg.t_start) & (res.t <= seg.t_end)
+    out = {}
+    if seg.truth is None:
+        return {k: None for k in res.estimate_names}
+    group_scale = max(np.abs(seg.truth[1:]).max(), 0.0) if seg.truth.size > 1 else 0.0
+    for i, name in enumerate(res.estimate_names):
+        scale = abs(seg.truth[i]) if seg.truth[i] != 0 else group_scale
+        out[name] = settling_time(res.t[sel], res.column(name)[sel], seg.truth[i], scale=scale)
+    return out
+
+
+def summarize(res: SimResult, cycles: int = 5) -> SimSummary:
+    """Final estimates, 5% settling times, amplitude and frequency of the last cycles."""
+    segs = []
+    for seg in res.segments:
+        sel = (res.t >= seg.t_start) & (res.t <= seg.t_end)
+        segs.append({
+            "t_start": seg.t_start,
+            "t_end": seg.t_end,
+            "true_values": None if seg.truth is None else dict(zip(res.estimate_names, seg.truth.tolist())),
+            "estimates_at_end": {k: float(res.column(k)[sel][-1]) for k in res.estimate_names},
+            "settling_time": _settle_all(res, seg),
+        })
+    last = res.segments[-1]
+    sel = res.t >= last.t_start
+    amp, freq = {}, {}
+    signals = {"x1": res.states[:, 0]} if res.mode != "entrainment" else {"x1": res.column("x1")}
+    if res.z_modal is not None:
+        signals["z_modal"] = res.z_modal
+    for key, sig in signals.items():
+        cyc = last_cycles(res.t[sel], sig[sel], cycles)
+        amp[key] = None if cyc is None else cyc.amplitude
+        freq[key] = None if cyc is None else cyc.frequency
+    settle = segs[-1]["settling_time"]
+    key = "z_modal" if res.z_modal is not None else "x1"
+    converged = (
+        last.truth is not None
+        and all(v is not None for v in settle.values())
+        and amp.get(key) is not None
+        and abs(amp[key] - res.amplitude) <= BAND * res.amplitude
+    )
+    return SimSummary(
+        mode=res.mode,
+        final_estimates={k: float(v[-1]) for k, v in res.estimates.items()},
+        true_values=segs[-1]["true_values"],
+        settling_time=settle,
+        amplitude=amp,
+        frequency=freq,
+        segments=segs,
+        converged=bool(converged),
+    )
