@@ -1,0 +1,349 @@
+"""Floquet multipliers of linear periodic systems and of linearizations along orbits.
+
+The monodromy matrix ``Phi(T)`` of ``eta' = A(t) eta`` is integrated together
+with the orbit it linearizes about (``Phi' = A Phi``, ``Phi(0) = I``), with the
+same fixed-step RK4 as :mod:`cpgdesign.design.orbit`.  ``A`` is always a CasADi
+Jacobian of a model Function, never typed by hand: for the closed loop (14) it is
+the Jacobian of :func:`cpgdesign.design.models.closed_loop_function` with
+respect to its state, evaluated on ``(z_d, p_d)``.
+
+Diagnostics reported with every result:
+
+- the Liouville identity ``det Phi(T) = exp(int_0^T trace A dt)`` (relative
+  defect; both sides from the same integration, so the defect measures the
+  integration error);
+- for autonomous orbits, the distance of the trivial multiplier from 1;
+- the averaged matrix ``Abar = (1/T) int_0^T A dt``, its eigenvalues and a flag
+  when averaging (``Abar`` Hurwitz, or a verdict supplied by the caller, e.g.
+  Routh on the averaged polynomial) and the Floquet multipliers disagree.
+
+Notes
+-----
+Hand-written numerics: the RK4 step (see :mod:`cpgdesign.design.orbit`).  The
+RK4 map applied to the variational equations is exactly the derivative of the
+RK4 map of the orbit, so the monodromy here agrees with the one Newton used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .models import L_VECTOR, PLANT_PARAMS, HUMAN_PARAMS, closed_loop_function
+from .orbit import (PeriodicOrbit, RIOOrbit, RIO_ORBIT_PARAMS, rk4_step_function, rk4_trajectory, rio_gain,
+                    rio_system)
+
+__all__ = [
+    "FloquetResult",
+    "floquet_from_monodromy",
+    "variational_function",
+    "linear_floquet",
+    "floquet_multipliers",
+    "closed_loop_floquet",
+    "closed_loop_jacobian_function",
+    "closed_loop_variational_function",
+    "CLOSED_LOOP_FLOQUET_PARAMS",
+]
+
+#: Parameter vector of :func:`closed_loop_variational_function`.
+CLOSED_LOOP_FLOQUET_PARAMS = (*RIO_ORBIT_PARAMS, *PLANT_PARAMS, *HUMAN_PARAMS, "g")
+
+
+@dataclass
+class FloquetResult:
+    """Floquet multipliers of a linear ``T``-periodic system, with diagnostics.
+
+    Attributes
+    ----------
+    multipliers : ndarray of complex
+        Eigenvalues of the monodromy, largest modulus first.
+    floquet_max : float
+        Largest modulus of the multipliers (``tau`` of the thesis); for an
+        autonomous orbit the trivial multiplier is left out (see ``trivial``).
+    stable : bool
+        ``floquet_max < 1``.
+    monodromy : ndarray
+        ``Phi(T)``.
+    period : float
+    liouville_defect : float
+        ``|det Phi(T) / exp(int trace A) - 1|``.
+    liouville_floor : float
+        Rounding floor of that defect, ``n eps ||Phi||^n / exp(int trace A)``:
+        when the system contracts volume strongly, ``det Phi`` is far below
+        what double precision resolves from entries of size ``||Phi||`` and
+        the identity cannot be checked (floor >= 1).  See :attr:`liouville_ok`.
+    trivial : complex or None
+        For an autonomous orbit, the multiplier closest to 1 (should be 1).
+    trivial_defect : float or None
+        ``|trivial - 1|``.
+    averaged_matrix : ndarray
+        ``(1/T) int_0^T A dt``.
+    averaged_eigenvalues : ndarray of complex
+    averaged_hurwitz : bool
+        The averaging verdict: the one supplied by the caller, else whether
+        ``averaged_matrix`` is Hurwitz.
+    disagreement : bool
+        ``averaged_hurwitz != stable``: averaging and Floquet tell different stories.
+    steps : int
+        RK4 steps per period.
+    """
+
+    multipliers: np.ndarray
+    floquet_max: float
+    stable: bool
+    monodromy: np.ndarray
+    period: float
+    liouville_defect: float
+    liouville_floor: float
+    trivial: complex | None
+    trivial_defect: float | None
+    averaged_matrix: np.ndarray
+    averaged_eigenvalues: np.ndarray
+    averaged_hurwitz: bool
+    disagreement: bool
+    steps: int
+
+    def liouville_ok(self, tol: float = 1e-6) -> bool | None:
+        """Liouville identity holds to ``tol`` (None: below the rounding floor, not checkable)."""
+        if self.liouville_floor >= tol:
+            return None
+        return self.liouville_defect <= tol + 10 * self.liouville_floor
+
+
+def floquet_from_monodromy(monodromy, period: float, trace_integral: float, averaged_matrix, *,
+                           autonomous: bool = False, averaged_hurwitz: bool | None = None,
+                           steps: int = 0) -> FloquetResult:
+    """Assemble a :class:`FloquetResult` from an integrated monodromy.
+
+    Parameters
+    ----------
+    monodromy : array_like, shape (n, n)
+        ``Phi(T)``.
+    period : float
+    trace_integral : float
+        ``int_0^T trace A dt`` from the same integration.
+    averaged_matrix : array_like, shape (n, n)
+        ``(1/T) int_0^T A dt``.
+    autonomous : bool
+        Leave out the trivial multiplier (the one closest to 1) from ``floquet_max``.
+    averaged_hurwitz : bool, optional
+        The averaging verdict to compare with (default: ``averaged_matrix`` Hurwitz).
+    steps : int
+        Recorded in the result.
+    """
+    M = np.asarray(monodromy, dtype=float)
+    mult = np.linalg.eigvals(M)
+    mult = mult[np.argsort(-np.abs(mult), kind="stable")]
+    trivial = trivial_defect = None
+    rest = mult
+    if autonomous:
+        i = int(np.argmin(np.abs(mult - 1)))
+        trivial = complex(mult[i])
+        trivial_defect = float(abs(trivial - 1))
+        rest = np.delete(mult, i)
+    fmax = float(np.max(np.abs(rest))) if rest.size else 0.0
+    n = M.shape[0]
+    sign, logdet = np.linalg.slogdet(M)
+    liouville = float(abs(sign * np.exp(logdet - trace_integral) - 1)) if sign != 0 else 1.0
+    smax = float(np.linalg.norm(M, 2)) if n else 1.0
+    log_floor = np.log(max(n, 1) * np.finfo(float).eps) + n * np.log(max(smax, 1e-300)) - trace_integral
+    floor = float(np.exp(min(log_floor, 700.0)))
+    Abar = np.asarray(averaged_matrix, dtype=float)
+    aeig = np.linalg.eigvals(Abar)
+    if averaged_hurwitz is None:
+        averaged_hurwitz = bool(np.all(aeig.real < 0))
+    stable = fmax < 1
+    return FloquetResult(multipliers=mult, floquet_max=fmax, stable=bool(stable), monodromy=M,
+                         period=float(period), liouville_defect=liouville, liouville_floor=floor, trivial=trivial,
+                         trivial_defect=trivial_defect, averaged_matrix=Abar, averaged_eigenvalues=aeig,
+                         averaged_hurwitz=bool(averaged_hurwitz),
+                         disagreement=bool(averaged_hurwitz) != bool(stable), steps=int(steps))
+
+
+def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: str = "variational") -> ca.Function:
+    """One-period RK4 integration of an orbit and its variational equation.
+
+    Integrates ``x' = xdot(t, x, p)``, ``Phi' = A(t, x, p) Phi`` (``Phi(0) = I``),
+    and the quadratures ``int trace A`` and ``int A`` over ``[0, T]``.
+
+    Parameters
+    ----------
+    xdot : casadi.Function
+        ``(t, x, p) -> xdot`` (``x`` may have size 0 for a linear periodic system).
+    A : casadi.Function
+        ``(t, x, p) -> A``, square of size ``ne``.
+    steps : int
+        RK4 steps per period.
+
+    Returns
+    -------
+    casadi.Function
+        ``name(x0, T, p) -> (xT, Phi, trace_int, Abar)``, expanded to SX.
+    """
+    nx, npar = xdot.size1_in(1), xdot.numel_in(2)
+    ne = A.size1_out(0)
+    t = ca.SX.sym("t")
+    p = ca.SX.sym("p", npar)
+    x = ca.SX.sym("x", nx)
+    Phi = ca.SX.sym("Phi", ne, ne)
+    At = A(t, x, p)
+    aug = ca.vertcat(x, ca.vec(Phi), ca.SX.sym("tr"), ca.vec(ca.SX.sym("iA", ne, ne)))
+    rhs = ca.vertcat(xdot(t, x, p), ca.vec(ca.mtimes(At, Phi)), ca.trace(At), ca.vec(At))
+    f_aug = ca.Function(f"{name}_rhs", [t, aug, p], [rhs])
+    step = rk4_step_function(f_aug, f"{name}_rk4")
+    x0 = ca.MX.sym("x0", nx)
+    T = ca.MX.sym("T")
+    pm = ca.MX.sym("p", npar)
+    a0 = ca.vertcat(x0, ca.vec(ca.DM.eye(ne)), 0, ca.DM.zeros(ne * ne))
+    aT = rk4_trajectory(step, a0, 0, T, pm, steps)[:, -1]
+    xT = aT[:nx]
+    PhiT = ca.reshape(aT[nx:nx + ne * ne], ne, ne)
+    tr = aT[nx + ne * ne]
+    Abar = ca.reshape(aT[nx + ne * ne + 1:], ne, ne) / T
+    return ca.Function(name, [x0, T, pm], [xT, PhiT, tr, Abar], ["x0", "T", "p"],
+                       ["xT", "Phi", "trace_int", "Abar"]).expand()
+
+
+def linear_floquet(A: ca.Function, period: float, params=(), *, steps: int = 256,
+                   averaged_hurwitz: bool | None = None) -> FloquetResult:
+    """Floquet multipliers of the linear ``T``-periodic system ``eta' = A(t, p) eta``.
+
+    Parameters
+    ----------
+    A : casadi.Function
+        ``(t, p) -> A`` (``p`` may have size 0), ``T``-periodic in ``t``.
+    period : float
+    params : array_like
+    steps : int
+        RK4 steps per period.
+    averaged_hurwitz : bool, optional
+        Averaging verdict to compare with (default: ``Abar`` Hurwitz).
+
+    Returns
+    -------
+    FloquetResult
+    """
+    npar = A.numel_in(1)
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", 0)
+    p = ca.SX.sym("p", npar)
+    xdot = ca.Function("none", [t, x, p], [ca.SX(0, 1)])
+    Ax = ca.Function("A", [t, x, p], [A(t, p)])
+    F = variational_function(xdot, Ax, steps, "linear_variational")
+    _, Phi, tr, Abar = F(ca.DM(0, 1), period, np.asarray(params, float).ravel())
+    return floquet_from_monodromy(np.asarray(Phi), period, float(tr), np.asarray(Abar),
+                                  averaged_hurwitz=averaged_hurwitz, steps=steps)
+
+
+def floquet_multipliers(orbit: PeriodicOrbit, *, averaged_hurwitz: bool | None = None) -> FloquetResult:
+    """Floquet multipliers of the linearization of ``orbit.system`` along ``orbit``.
+
+    ``A(t) = df/dx (t, x(t), p)`` by CasADi AD, integrated with the orbit from
+    ``orbit.x0`` with ``orbit.steps`` RK4 steps.  For an autonomous orbit the
+    trivial multiplier is reported separately (``trivial``, ``trivial_defect``).
+
+    Parameters
+    ----------
+    orbit : PeriodicOrbit
+        From :func:`~cpgdesign.design.orbit.periodic_orbit`,
+        :func:`~cpgdesign.design.orbit.limit_cycle` or
+        :func:`~cpgdesign.design.orbit.rio_orbit` (then these are the forced
+        multipliers of ``x_d``).
+    averaged_hurwitz : bool, optional
+        Averaging verdict to compare with.
+
+    Returns
+    -------
+    FloquetResult
+    """
+    system = orbit.system
+    key = ("variational", orbit.steps)
+    if key not in system._cache:
+        system._cache[key] = variational_function(system.f, system.jacobian(), orbit.steps,
+                                                  f"{system.f.name()}_variational")
+    _, Phi, tr, Abar = system._cache[key](orbit.x0, orbit.period, orbit.params)
+    return floquet_from_monodromy(np.asarray(Phi), orbit.period, float(tr), np.asarray(Abar),
+                                  autonomous=orbit.autonomous, averaged_hurwitz=averaged_hurwitz,
+                                  steps=orbit.steps)
+
+
+@lru_cache(maxsize=None)
+def closed_loop_jacobian_function() -> ca.Function:
+    """``A(t, xs, q)`` of (15): Jacobian of the closed loop (13) on ``(z_d, p_d)``.
+
+    ``A = d closed_loop / dx`` (CasADi AD of
+    :func:`~cpgdesign.design.models.closed_loop_function`) at
+    ``x = (z_d, z_d', p l, pdot l)`` with ``z_d = a sin(omega t)`` and
+    ``xs = (p, pdot)`` the state of the forced RIO (10); ``q`` is ordered as
+    :data:`CLOSED_LOOP_FLOQUET_PARAMS`.  The input ``gamma`` does not enter the
+    Jacobian (it is set to 0).
+    """
+    t = ca.SX.sym("t")
+    xs = ca.SX.sym("xs", 2)
+    q = ca.SX.sym("q", len(CLOSED_LOOP_FLOQUET_PARAMS))
+    h, mu, varpi, a, omega, m, d, k, alpha, beta, g = (q[i] for i in range(len(CLOSED_LOOP_FLOQUET_PARAMS)))
+    x = ca.SX.sym("x", 6)
+    cl = closed_loop_function()
+    J = ca.jacobian(cl(x, 0, m, d, k, alpha, beta, g, h, mu, varpi), x)
+    l_vec = ca.DM(L_VECTOR)
+    x_on = ca.vertcat(a * ca.sin(omega * t), a * omega * ca.cos(omega * t), xs[0] * l_vec, xs[1] * l_vec)
+    A = ca.substitute(J, x, x_on)
+    return ca.Function("closed_loop_A", [t, xs, q], [A], ["t", "xs", "q"], ["A"])
+
+
+@lru_cache(maxsize=None)
+def closed_loop_variational_function(steps: int) -> ca.Function:
+    """One-period integration of ``x_d`` and the closed-loop monodromy of (14).
+
+    Returns
+    -------
+    casadi.Function
+        ``(xs0, T, q) -> (xsT, Phi, trace_int, Abar)`` with ``q`` ordered as
+        :data:`CLOSED_LOOP_FLOQUET_PARAMS` (see :func:`variational_function`).
+    """
+    t = ca.SX.sym("t")
+    xs = ca.SX.sym("xs", 2)
+    q = ca.SX.sym("q", len(CLOSED_LOOP_FLOQUET_PARAMS))
+    xdot = ca.Function("rio_forced_q", [t, xs, q], [rio_system().f(t, xs, q[:len(RIO_ORBIT_PARAMS)])])
+    return variational_function(xdot, closed_loop_jacobian_function(), steps, "closed_loop_variational")
+
+
+def closed_loop_floquet(orbit: RIOOrbit, m: float, d: float, k: float, alpha: float, beta: float,
+                        g: float | None = None, *, delta: float | None = None,
+                        averaged_hurwitz: bool | None = None) -> FloquetResult:
+    """Floquet multipliers of the closed-loop linearization (14)-(15) along ``(z_d, p_d)``.
+
+    Parameters
+    ----------
+    orbit : RIOOrbit
+        ``x_d`` from :func:`~cpgdesign.design.orbit.rio_orbit` (carries
+        ``h, mu, varpi`` and ``z_d = a sin(omega t)``).
+    m, d, k : float
+        Plant (1).
+    alpha, beta : float
+        Human feedback gains (6).
+    g : float, optional
+        RIO gain; give either ``g`` or ``delta``.
+    delta : float, optional
+        Damping compensation: ``g`` from (11a) with the orbit's computed ``kappa``.
+    averaged_hurwitz : bool, optional
+        Averaging verdict to compare with, e.g. the Routh conditions on the
+        averaged polynomial (default: the averaged matrix ``Abar`` is Hurwitz;
+        ``Abar`` is (15) with ``psi'(x_d)`` replaced by ``kappa``).
+
+    Returns
+    -------
+    FloquetResult
+        ``floquet_max`` is ``tau`` of the thesis's design procedure.
+    """
+    if (g is None) == (delta is None):
+        raise ValueError("closed_loop_floquet: give exactly one of g and delta")
+    if g is None:
+        g = orbit.gain(delta)
+    q = np.array([orbit.h, orbit.mu, orbit.varpi, orbit.a, orbit.omega, m, d, k, alpha, beta, g], float)
+    _, Phi, tr, Abar = closed_loop_variational_function(orbit.steps)(orbit.x0, orbit.period, q)
+    return floquet_from_monodromy(np.asarray(Phi), orbit.period, float(tr), np.asarray(Abar),
+                                  averaged_hurwitz=averaged_hurwitz, steps=orbit.steps)
