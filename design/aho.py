@@ -112,7 +112,8 @@ class OscillatorModel:
         return 4
 
 
-def adaptive_oscillator(mu: float, gamma: float, eta: float, kappa: float) -> OscillatorModel:
+def adaptive_oscillator(mu: float, gamma: float, eta: float, kappa: float,
+                        allow_zero_gains: bool = False) -> OscillatorModel:
     """Adaptive Andronov-Hopf oscillator (3.17).
 
     ``x1' = sigma x1 + y1 x2 + gamma (z - x1)``, ``x2' = -y1 x1 + sigma x2``,
@@ -125,6 +126,8 @@ def adaptive_oscillator(mu: float, gamma: float, eta: float, kappa: float) -> Os
         Amplitude convergence rate (nonnegative; Theorem 4 allows 0).
     gamma, eta, kappa : float
         Synchronization, frequency-adaptation and amplitude-adaptation gains (positive).
+    allow_zero_gains : bool
+        Accept ``eta = kappa = 0`` (the ``eps = 0`` limit of the Lemma 1 analysis).
 
     Returns
     -------
@@ -133,8 +136,8 @@ def adaptive_oscillator(mu: float, gamma: float, eta: float, kappa: float) -> Os
     gains = {
         "mu": _positive("mu", mu, allow_zero=True),
         "gamma": _positive("gamma", gamma),
-        "eta": _positive("eta", eta),
-        "kappa": _positive("kappa", kappa),
+        "eta": _positive("eta", eta, allow_zero_gains),
+        "kappa": _positive("kappa", kappa, allow_zero_gains),
     }
     x = ca.SX.sym("x", 4)
     z = ca.SX.sym("z")
@@ -298,11 +301,18 @@ class ControllerModel:
     t_in: np.ndarray
     t_out: np.ndarray
     state_names: tuple
+    transform: ModalTransform | None = None
 
     @property
     def nx(self) -> int:
         """Number of controller states, ``n + 3``."""
         return self.n + 3
+
+    def with_gains(self, allow_zero_gains: bool = False, **gains) -> "ControllerModel":
+        """The same controller (same ``n``, modal transform) with some gains replaced."""
+        g = {**self.gains, **gains}
+        return entrainment_controller(self.n, g["amplitude"], g["mu"], g["gamma"], g["eta"], g["kappa"],
+                                      g["zeta"], transform=self.transform, allow_zero_gains=allow_zero_gains)
 
 
 def entrainment_controller(
@@ -392,6 +402,7 @@ def entrainment_controller(
         t_in=np.asarray(t_in, dtype=float),
         t_out=np.asarray(t_out, dtype=float),
         state_names=controller_state_names(n),
+        transform=transform if n > 1 else None,
     )
 
 
