@@ -10,8 +10,9 @@ respect to its state, evaluated on ``(z_d, p_d)``.
 Diagnostics reported with every result:
 
 - the Liouville identity ``det Phi(T) = exp(int_0^T trace A dt)`` (relative
-  defect; both sides from the same integration, so the defect measures the
-  integration error);
+  defect of the RK4 monodromy against the quadrature of ``trace A`` on the orbit
+  grid, with its rounding floor: a strongly volume-contracting system has a
+  ``det Phi`` below what double precision resolves, and then says so);
 - for autonomous orbits, the distance of the trivial multiplier from 1;
 - the averaged matrix ``Abar = (1/T) int_0^T A dt``, its eigenvalues and a flag
   when averaging (``Abar`` Hurwitz, or a verdict supplied by the caller, e.g.
@@ -45,6 +46,9 @@ __all__ = [
     "closed_loop_floquet",
     "closed_loop_jacobian_function",
     "closed_loop_variational_function",
+    "closed_loop_average_function",
+    "closed_loop_rhs_function",
+    "grid_average_function",
     "CLOSED_LOOP_FLOQUET_PARAMS",
 ]
 
@@ -163,11 +167,12 @@ def floquet_from_monodromy(monodromy, period: float, trace_integral: float, aver
                          disagreement=bool(averaged_hurwitz) != bool(stable), steps=int(steps))
 
 
-def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: str = "variational") -> ca.Function:
+def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: str = "variational",
+                         expand: bool = True) -> ca.Function:
     """One-period RK4 integration of an orbit and its variational equation.
 
-    Integrates ``x' = xdot(t, x, p)``, ``Phi' = A(t, x, p) Phi`` (``Phi(0) = I``),
-    and the quadratures ``int trace A`` and ``int A`` over ``[0, T]``.
+    Integrates ``x' = xdot(t, x, p)`` and ``Phi' = A(t, x, p) Phi`` with
+    ``Phi(0) = I`` over ``[0, T]``.
 
     Parameters
     ----------
@@ -177,11 +182,16 @@ def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: st
         ``(t, x, p) -> A``, square of size ``ne``.
     steps : int
         RK4 steps per period.
+    name : str
+    expand : bool
+        Expand to one SX Function (fastest in CasADi's virtual machine); else
+        keep an MX loop (``mapaccum``) over the SX step (small generated C).
 
     Returns
     -------
     casadi.Function
-        ``name(x0, T, p) -> (xT, Phi, trace_int, Abar)``, expanded to SX.
+        ``name(x0, T, p) -> (xT, Phi, X)`` with ``X`` (nx x steps) the states at
+        ``t_i = i T / steps``, ``i = 0 .. steps - 1``.
     """
     nx, npar = xdot.size1_in(1), xdot.numel_in(2)
     ne = A.size1_out(0)
@@ -189,22 +199,50 @@ def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: st
     p = ca.SX.sym("p", npar)
     x = ca.SX.sym("x", nx)
     Phi = ca.SX.sym("Phi", ne, ne)
-    At = A(t, x, p)
-    aug = ca.vertcat(x, ca.vec(Phi), ca.SX.sym("tr"), ca.vec(ca.SX.sym("iA", ne, ne)))
-    rhs = ca.vertcat(xdot(t, x, p), ca.vec(ca.mtimes(At, Phi)), ca.trace(At), ca.vec(At))
-    f_aug = ca.Function(f"{name}_rhs", [t, aug, p], [rhs])
-    step = rk4_step_function(f_aug, f"{name}_rk4")
+    aug = ca.vertcat(x, ca.vec(Phi))
+    rhs = ca.vertcat(xdot(t, x, p), ca.vec(ca.mtimes(A(t, x, p), Phi)))
+    step = rk4_step_function(ca.Function(f"{name}_rhs", [t, aug, p], [rhs]), f"{name}_rk4")
     x0 = ca.MX.sym("x0", nx)
     T = ca.MX.sym("T")
     pm = ca.MX.sym("p", npar)
-    a0 = ca.vertcat(x0, ca.vec(ca.DM.eye(ne)), 0, ca.DM.zeros(ne * ne))
-    aT = rk4_trajectory(step, a0, 0, T, pm, steps)[:, -1]
-    xT = aT[:nx]
-    PhiT = ca.reshape(aT[nx:nx + ne * ne], ne, ne)
-    tr = aT[nx + ne * ne]
-    Abar = ca.reshape(aT[nx + ne * ne + 1:], ne, ne) / T
-    return ca.Function(name, [x0, T, pm], [xT, PhiT, tr, Abar], ["x0", "T", "p"],
-                       ["xT", "Phi", "trace_int", "Abar"]).expand()
+    traj = rk4_trajectory(step, ca.vertcat(x0, ca.vec(ca.DM.eye(ne))), 0, T, pm, steps)
+    aT = traj[:, -1]
+    X = ca.horzcat(x0, traj[:nx, :-1])
+    F = ca.Function(name, [x0, T, pm], [aT[:nx], ca.reshape(aT[nx:], ne, ne), X], ["x0", "T", "p"],
+                    ["xT", "Phi", "X"])
+    return F.expand() if expand else F
+
+
+def grid_average_function(A: ca.Function, steps: int, name: str = "grid_average") -> ca.Function:
+    """Averaged matrix ``Abar = (1/T) int_0^T A dt`` and ``int_0^T trace A dt`` on an orbit grid.
+
+    Trapezoidal rule on the uniform periodic grid (spectrally accurate for
+    smooth periodic ``A``), with ``A`` evaluated at the grid states.
+
+    Returns
+    -------
+    casadi.Function
+        ``name(X, T, p) -> (Abar, trace_int)`` with ``X`` as returned by
+        :func:`variational_function`.
+    """
+    nx, npar, ne = A.size1_in(1), A.numel_in(2), A.size1_out(0)
+    X = ca.MX.sym("X", nx, steps)
+    T = ca.MX.sym("T")
+    p = ca.MX.sym("p", npar)
+    tgrid = T / steps * ca.DM(np.arange(steps)).T
+    blocks = A.map(steps)(tgrid, X, p)
+    Abar = ca.mtimes(blocks, ca.repmat(ca.DM.eye(ne), steps, 1)) / steps
+    return ca.Function(name, [X, T, p], [Abar, T * ca.trace(Abar)], ["X", "T", "p"], ["Abar", "trace_int"])
+
+
+def _floquet_run(cache: dict, key, xdot, A, x0, period, params, steps, **kwargs) -> FloquetResult:
+    if key not in cache:
+        cache[key] = (variational_function(xdot, A, steps, f"{xdot.name()}_variational"),
+                      grid_average_function(A, steps, f"{xdot.name()}_average"))
+    var, avg = cache[key]
+    _, Phi, X = var(x0, period, params)
+    Abar, tr = avg(X, period, params)
+    return floquet_from_monodromy(np.asarray(Phi), period, float(tr), np.asarray(Abar), steps=steps, **kwargs)
 
 
 def linear_floquet(A: ca.Function, period: float, params=(), *, steps: int = 256,
@@ -230,12 +268,10 @@ def linear_floquet(A: ca.Function, period: float, params=(), *, steps: int = 256
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", 0)
     p = ca.SX.sym("p", npar)
-    xdot = ca.Function("none", [t, x, p], [ca.SX(0, 1)])
+    xdot = ca.Function("linear", [t, x, p], [ca.SX(0, 1)])
     Ax = ca.Function("A", [t, x, p], [A(t, p)])
-    F = variational_function(xdot, Ax, steps, "linear_variational")
-    _, Phi, tr, Abar = F(ca.DM(0, 1), period, np.asarray(params, float).ravel())
-    return floquet_from_monodromy(np.asarray(Phi), period, float(tr), np.asarray(Abar),
-                                  averaged_hurwitz=averaged_hurwitz, steps=steps)
+    return _floquet_run({}, None, xdot, Ax, ca.DM(0, 1), period, np.asarray(params, float).ravel(), steps,
+                        averaged_hurwitz=averaged_hurwitz)
 
 
 def floquet_multipliers(orbit: PeriodicOrbit, *, averaged_hurwitz: bool | None = None) -> FloquetResult:
@@ -260,14 +296,9 @@ def floquet_multipliers(orbit: PeriodicOrbit, *, averaged_hurwitz: bool | None =
     FloquetResult
     """
     system = orbit.system
-    key = ("variational", orbit.steps)
-    if key not in system._cache:
-        system._cache[key] = variational_function(system.f, system.jacobian(), orbit.steps,
-                                                  f"{system.f.name()}_variational")
-    _, Phi, tr, Abar = system._cache[key](orbit.x0, orbit.period, orbit.params)
-    return floquet_from_monodromy(np.asarray(Phi), orbit.period, float(tr), np.asarray(Abar),
-                                  autonomous=orbit.autonomous, averaged_hurwitz=averaged_hurwitz,
-                                  steps=orbit.steps)
+    return _floquet_run(system._cache, ("floquet", orbit.steps), system.f, system.jacobian(), orbit.x0,
+                        orbit.period, orbit.params, orbit.steps, autonomous=orbit.autonomous,
+                        averaged_hurwitz=averaged_hurwitz)
 
 
 @lru_cache(maxsize=None)
@@ -295,20 +326,42 @@ def closed_loop_jacobian_function() -> ca.Function:
 
 
 @lru_cache(maxsize=None)
-def closed_loop_variational_function(steps: int) -> ca.Function:
+def closed_loop_rhs_function() -> ca.Function:
+    """The forced RIO (10) with the closed-loop parameter vector: ``(t, xs, q) -> xsdot``."""
+    t = ca.SX.sym("t")
+    xs = ca.SX.sym("xs", 2)
+    q = ca.SX.sym("q", len(CLOSED_LOOP_FLOQUET_PARAMS))
+    return ca.Function("closed_loop_orbit", [t, xs, q], [rio_system().f(t, xs, q[:len(RIO_ORBIT_PARAMS)])])
+
+
+@lru_cache(maxsize=None)
+def closed_loop_variational_function(steps: int, expand: bool = True) -> ca.Function:
     """One-period integration of ``x_d`` and the closed-loop monodromy of (14).
+
+    Parameters
+    ----------
+    steps : int
+        RK4 steps per period.
+    expand : bool
+        See :func:`variational_function`.
 
     Returns
     -------
     casadi.Function
-        ``(xs0, T, q) -> (xsT, Phi, trace_int, Abar)`` with ``q`` ordered as
+        ``(xs0, T, q) -> (xsT, Phi, X)`` with ``q`` ordered as
         :data:`CLOSED_LOOP_FLOQUET_PARAMS` (see :func:`variational_function`).
     """
-    t = ca.SX.sym("t")
-    xs = ca.SX.sym("xs", 2)
-    q = ca.SX.sym("q", len(CLOSED_LOOP_FLOQUET_PARAMS))
-    xdot = ca.Function("rio_forced_q", [t, xs, q], [rio_system().f(t, xs, q[:len(RIO_ORBIT_PARAMS)])])
-    return variational_function(xdot, closed_loop_jacobian_function(), steps, "closed_loop_variational")
+    return variational_function(closed_loop_rhs_function(), closed_loop_jacobian_function(), steps,
+                                "closed_loop_variational", expand)
+
+
+@lru_cache(maxsize=None)
+def closed_loop_average_function(steps: int) -> ca.Function:
+    """``(X, T, q) -> (Abar, trace_int)`` of (15) on the grid of ``x_d`` (see :func:`grid_average_function`).
+
+    Since (15) is affine in ``psi'(x_d)``, ``Abar`` is (15) with ``psi'`` replaced by ``kappa``.
+    """
+    return grid_average_function(closed_loop_jacobian_function(), steps, "closed_loop_average")
 
 
 def closed_loop_floquet(orbit: RIOOrbit, m: float, d: float, k: float, alpha: float, beta: float,
@@ -344,6 +397,7 @@ def closed_loop_floquet(orbit: RIOOrbit, m: float, d: float, k: float, alpha: fl
     if g is None:
         g = orbit.gain(delta)
     q = np.array([orbit.h, orbit.mu, orbit.varpi, orbit.a, orbit.omega, m, d, k, alpha, beta, g], float)
-    _, Phi, tr, Abar = closed_loop_variational_function(orbit.steps)(orbit.x0, orbit.period, q)
+    _, Phi, X = closed_loop_variational_function(orbit.steps)(orbit.x0, orbit.period, q)
+    Abar, tr = closed_loop_average_function(orbit.steps)(X, orbit.period, q)
     return floquet_from_monodromy(np.asarray(Phi), orbit.period, float(tr), np.asarray(Abar),
                                   averaged_hurwitz=averaged_hurwitz, steps=orbit.steps)

@@ -1,0 +1,374 @@
+"""Fast batched design points of the RIO: ``h`` sweeps of the design procedure.
+
+A *design point* is: the periodic solution ``x_d`` of (10) (Newton shooting),
+``kappa``, ``zeta = 1 - mu kappa``, ``g`` from (11a) with that ``kappa``, the
+forced multipliers of ``x_d`` and the closed-loop multipliers of (14)-(15).
+:func:`design_point_function` composes the pieces of
+:mod:`cpgdesign.design.orbit` and :mod:`cpgdesign.design.floquet` into ONE
+CasADi Function of ``(guess, q)``; :func:`rio_sweep` maps it over a batch of
+points in a single call (optionally compiled to C: ``compile=True``), takes the
+eigenvalues of all monodromies with one batched :func:`numpy.linalg.eigvals`,
+and retries the points whose Newton did not converge with the continuation of
+:func:`~cpgdesign.design.orbit.rio_orbit`, warm-started from a converged
+neighbour.  Large grids can be split over processes (``processes``).
+
+Examples
+--------
+>>> import numpy as np
+>>> s = rio_sweep(np.linspace(0.02, 0.5, 25), mu=1.01, varpi=3.0, a=1.0, omega=2.0,
+...               m=1.0, d=10.0, k=1.0, alpha=0.0, beta=0.0, delta=10.0)   # doctest: +SKIP
+>>> s.floquet_max.max() < 1                                                 # doctest: +SKIP
+True
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .errors import NumericalError
+from .floquet import (closed_loop_average_function, closed_loop_floquet, closed_loop_variational_function,
+                      variational_function)
+from .orbit import DEFAULT_STEPS, psi_prime_function, rio_gain, rio_linear_guess, rio_orbit, rio_system
+
+__all__ = [
+    "SWEEP_PARAMS",
+    "SWEEP_COLUMNS",
+    "RIOSweep",
+    "design_point_function",
+    "batch_function",
+    "rio_sweep",
+    "sweep_from_spec",
+]
+
+#: Inputs ``q`` of a design point, in this order.
+SWEEP_PARAMS = ("h", "mu", "varpi", "a", "omega", "m", "d", "k", "alpha", "beta", "delta")
+
+#: Columns of ``sweep.csv`` (CONTRACT.md), all attributes of :class:`RIOSweep`.
+SWEEP_COLUMNS = ("h", "kappa", "zeta", "g", "floquet_max", "forced_floquet_max")
+
+
+#: Newton iterations unrolled in :func:`design_point_function`.
+NEWTON_ITERATIONS = 6
+
+
+@lru_cache(maxsize=None)
+def _rio_period_map(steps: int, expand: bool) -> ca.Function:
+    """``(xs0, T, rp) -> (xsT, Phi, X)`` of (10): one period with its 2 x 2 variational equation."""
+    system = rio_system()
+    return variational_function(system.f, system.jacobian(), steps, "rio_forced_variational", expand)
+
+
+@lru_cache(maxsize=None)
+def design_point_function(steps: int = DEFAULT_STEPS, iterations: int = NEWTON_ITERATIONS,
+                          expand: bool = True) -> ca.Function:
+    """One design point as a single CasADi Function (code-generable).
+
+    Parameters
+    ----------
+    steps : int
+        RK4 steps per period.
+    iterations : int
+        Newton iterations on the periodicity residual of (10), unrolled.
+    expand : bool
+        Expand the integrators to SX (fast in the CasADi virtual machine); use
+        ``False`` before generating C (keeps the RK4 loops as loops).
+
+    Returns
+    -------
+    casadi.Function
+        ``rio_design_point(guess, q) -> (xs0, residual, kappa, g, Phi_forced,
+        Phi, trace_int, Abar)`` with ``guess = (p(0), pdot(0))`` the Newton start,
+        ``q`` ordered as :data:`SWEEP_PARAMS`, ``residual`` the periodicity
+        defect after the last iteration (check it: nothing raises here),
+        ``Phi_forced`` the 2 x 2 monodromy of ``x_d`` in (10) and ``Phi`` the
+        6 x 6 closed-loop monodromy of (14) with its ``int trace A`` and ``Abar``.
+
+    Notes
+    -----
+    Hand-written numerics: a fixed number of plain Newton steps
+    ``x <- x - J^{-1} r`` (CasADi's ``rootfinder`` cannot be code-generated);
+    points whose residual stays large are retried by :func:`rio_sweep` with
+    :func:`~cpgdesign.design.orbit.rio_orbit` (rootfinder and continuation).
+    """
+    pm = _rio_period_map(steps, expand)
+    guess = ca.MX.sym("guess", 2)
+    q = ca.MX.sym("q", len(SWEEP_PARAMS))
+    h, mu, varpi, a, omega, m, d, k, alpha, beta, delta = ca.vertsplit(q)
+    rp = q[:5]
+    T = 2 * ca.pi / omega
+    xs0 = guess
+    for _ in range(iterations):
+        xT, Phi_f, _ = pm(xs0, T, rp)
+        xs0 = xs0 - ca.solve(Phi_f - ca.DM.eye(2), xT - xs0)
+    xT, Phi_f, X = pm(xs0, T, rp)
+    residual = ca.norm_inf(xT - xs0)
+    kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps  # trapezoid, periodic grid
+    g = rio_gain(delta, h, varpi, omega, kappa)
+    qcl = ca.vertcat(q[:10], g)
+    _, Phi, _ = closed_loop_variational_function(steps, expand)(xs0, T, qcl)
+    Abar, tr = closed_loop_average_function(steps)(X, T, qcl)
+    return ca.Function("rio_design_point", [guess, q], [xs0, residual, kappa, g, Phi_f, Phi, tr, Abar],
+                       ["guess", "q"], ["xs0", "residual", "kappa", "g", "Phi_forced", "Phi", "trace_int", "Abar"])
+
+
+_COMPILED: dict = {}
+
+
+def batch_function(n: int, steps: int = DEFAULT_STEPS, compile: bool = False) -> ca.Function:
+    """:func:`design_point_function` mapped over ``n`` points (one call for the batch).
+
+    Parameters
+    ----------
+    n : int
+        Batch size; inputs are ``guess`` (2 x n) and ``q`` (11 x n).
+    steps : int
+        RK4 steps per period.
+    compile : bool
+        Generate C for the batch, compile it with ``gcc -O3`` and load it back
+        with :func:`casadi.external` (cached per process).  Needs a C compiler;
+        falls back to the CasADi virtual machine with a warning when none is found.
+    """
+    key = (n, steps, compile)
+    if key in _COMPILED:
+        return _COMPILED[key]
+    F = design_point_function(steps, expand=not compile).map(n)
+    if compile:
+        F = _compile(F, f"rio_batch_{n}_{steps}")
+    _COMPILED[key] = F
+    return F
+
+
+def _compile(F: ca.Function, name: str) -> ca.Function:
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        print("cpgdesign: no C compiler found; running the sweep in the CasADi virtual machine", file=sys.stderr)
+        return F
+    tmp = tempfile.mkdtemp(prefix="cpgdesign_")
+    src = os.path.join(tmp, f"{name}.c")
+    lib = os.path.join(tmp, f"{name}.so")
+    ins = F.mx_in()
+    F = ca.Function(name, ins, F.call(ins), F.name_in(), F.name_out())
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    cg.add(F)
+    cg.generate(tmp + os.sep)
+    subprocess.run([cc, "-O3", "-fPIC", "-shared", src, "-o", lib, "-lm"], check=True, capture_output=True)
+    return ca.external(name, lib)
+
+
+@dataclass
+class RIOSweep:
+    """An ``h`` sweep of RIO design points (arrays of length ``len(h)``).
+
+    Attributes
+    ----------
+    h, kappa, zeta, g, floquet_max, forced_floquet_max : ndarray
+        The columns of ``sweep.csv``: ``g`` from (11a) with the computed
+        ``kappa``; ``floquet_max`` the closed-loop ``tau(h)`` of (14);
+        ``forced_floquet_max`` the largest multiplier of ``x_d`` in (10).
+        NaN where no orbit was found (see ``failures``).
+    x0 : ndarray, shape (n, 2)
+        ``(p(0), pdot(0))`` of each orbit.
+    multipliers, forced_multipliers : ndarray, shapes (n, 6), (n, 2)
+        All multipliers, largest modulus first.
+    averaged_hurwitz : ndarray of bool
+        ``Abar`` (15 with ``psi'`` replaced by ``kappa``) Hurwitz.
+    disagreement : ndarray of bool
+        Averaging and Floquet disagree.
+    residual : ndarray
+        Periodicity defect of each orbit.
+    params : dict
+        The fixed parameters of the sweep.
+    failures : dict
+        ``{index: message}`` of points where no orbit was found.
+    steps : int
+    """
+
+    h: np.ndarray
+    kappa: np.ndarray
+    zeta: np.ndarray
+    g: np.ndarray
+    floquet_max: np.ndarray
+    forced_floquet_max: np.ndarray
+    x0: np.ndarray
+    multipliers: np.ndarray
+    forced_multipliers: np.ndarray
+    averaged_hurwitz: np.ndarray
+    disagreement: np.ndarray
+    residual: np.ndarray
+    params: dict
+    failures: dict = field(default_factory=dict)
+    steps: int = DEFAULT_STEPS
+
+    def columns(self) -> dict:
+        """The ``sweep.csv`` columns (:data:`SWEEP_COLUMNS`) as a dict of arrays."""
+        return {c: getattr(self, c) for c in SWEEP_COLUMNS}
+
+
+def _sorted_eigs(M):
+    ev = np.linalg.eigvals(M)
+    idx = np.argsort(-np.abs(ev), axis=-1, kind="stable")
+    return np.take_along_axis(ev, idx, axis=-1)
+
+
+def _run_batch(h, fixed, guesses, steps, compile):
+    n = h.size
+    q = np.empty((len(SWEEP_PARAMS), n))
+    q[0] = h
+    for i, name in enumerate(SWEEP_PARAMS[1:], start=1):
+        q[i] = fixed[name]
+    out = batch_function(n, steps, compile)(guesses.T, q)
+    xs0, res, kappa, g, Pf, P, tr, Ab = (np.asarray(o) for o in out)
+    Pf = Pf.reshape(2, n, 2).transpose(1, 0, 2)
+    P = P.reshape(6, n, 6).transpose(1, 0, 2)
+    Ab = Ab.reshape(6, n, 6).transpose(1, 0, 2)
+    return xs0.T, res.ravel(), kappa.ravel(), g.ravel(), Pf, P, Ab
+
+
+def rio_sweep(h, *, mu: float, varpi: float, a: float, omega: float, m: float, d: float, k: float,
+              alpha: float, beta: float, delta: float, steps: int = DEFAULT_STEPS, compile: bool = False,
+              processes: int = 1, progress: bool | None = None, chunk: int = 64) -> RIOSweep:
+    """Design points of the RIO for each ``h`` (the thesis's Fig 2.4, middle and bottom).
+
+    Parameters
+    ----------
+    h : array_like
+        Values of ``h`` (nonzero).
+    mu, varpi : float
+        RIO parameters.
+    a, omega : float
+        Target ``z_d = a sin(omega t)``.
+    m, d, k, alpha, beta : float
+        Plant (1) and human (6).
+    delta : float
+        Damping compensation; ``g`` follows from (11a) at each ``h``.
+    steps : int
+        RK4 steps per period.
+    compile : bool
+        Compile the batch to C first (see :func:`batch_function`); pays off for
+        large or repeated sweeps.
+    processes : int
+        Split the points over this many worker processes (``0``: all cores).
+    progress : bool, optional
+        Show a progress bar (default: only when stderr is a terminal).
+    chunk : int
+        Points per batched call.
+
+    Returns
+    -------
+    RIOSweep
+    """
+    h = np.atleast_1d(np.asarray(h, dtype=float))
+    if np.any(h == 0):
+        raise ValueError("rio_sweep: h must be nonzero")
+    fixed = dict(mu=mu, varpi=varpi, a=a, omega=omega, m=m, d=d, k=k, alpha=alpha, beta=beta, delta=delta)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    chunks = [np.arange(i, min(i + chunk, h.size)) for i in range(0, h.size, chunk)]
+    if processes == 0:
+        processes = os.cpu_count() or 1
+    if processes > 1 and len(chunks) > 1:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+        with ctx.Pool(min(processes, len(chunks))) as pool:
+            jobs = [(h[c], fixed, steps, compile) for c in chunks]
+            parts = _progress(pool.imap(_sweep_chunk_star, jobs), len(chunks), progress)
+            parts = list(parts)
+    else:
+        parts = [_sweep_chunk(h[c], fixed, steps, compile) for c in _progress(chunks, len(chunks), progress)]
+    return _merge(parts, h, fixed, steps)
+
+
+def _progress(it, total, show):
+    if not show:
+        return it
+    from tqdm import tqdm
+
+    return tqdm(it, total=total, desc="rio sweep", unit="batch", file=sys.stderr)
+
+
+def _sweep_chunk_star(args):
+    return _sweep_chunk(*args)
+
+
+def _sweep_chunk(h, fixed, steps, compile):
+    guesses = np.array([rio_linear_guess(hi, fixed["mu"], fixed["varpi"], fixed["a"], fixed["omega"]) for hi in h])
+    xs0, res, kappa, g, Pf, P, Ab = _run_batch(h, fixed, guesses, steps, compile)
+    scale = np.maximum(1.0, np.max(np.abs(xs0), axis=1))
+    ok = np.isfinite(res) & (res < 1e-8 * scale)
+    failures = {}
+    # Retry the failed points with continuation, warm-started from the nearest converged neighbour.
+    for i in np.flatnonzero(~ok):
+        good = np.flatnonzero(ok)
+        x0 = xs0[good[np.argmin(np.abs(h[good] - h[i]))]] if good.size else None
+        try:
+            orb = rio_orbit(h[i], fixed["mu"], fixed["varpi"], fixed["a"], fixed["omega"], steps=steps, x0=x0)
+        except NumericalError:
+            try:
+                orb = rio_orbit(h[i], fixed["mu"], fixed["varpi"], fixed["a"], fixed["omega"], steps=steps)
+            except NumericalError as exc:
+                failures[i] = str(exc)
+                continue
+        fl = closed_loop_floquet(orb, fixed["m"], fixed["d"], fixed["k"], fixed["alpha"], fixed["beta"],
+                                 delta=fixed["delta"])
+        xs0[i], res[i], kappa[i] = orb.x0, orb.residual, orb.kappa
+        g[i] = orb.gain(fixed["delta"])
+        Pf[i], P[i], Ab[i] = orb.monodromy, fl.monodromy, fl.averaged_matrix
+        ok[i] = True
+    return dict(xs0=xs0, res=res, kappa=kappa, g=g, Pf=Pf, P=P, Ab=Ab, ok=ok, failures=failures)
+
+
+def _merge(parts, h, fixed, steps):
+    cat = {key: np.concatenate([p[key] for p in parts]) for key in ("xs0", "res", "kappa", "g", "Pf", "P", "Ab", "ok")}
+    failures, offset = {}, 0
+    for p in parts:
+        failures.update({offset + i: msg for i, msg in p["failures"].items()})
+        offset += p["ok"].size
+    ok = cat["ok"]
+    mult = _sorted_eigs(cat["P"])
+    fmult = _sorted_eigs(cat["Pf"])
+    fmax = np.abs(mult[:, 0])
+    ffmax = np.abs(fmult[:, 0])
+    hurwitz = np.all(np.linalg.eigvals(cat["Ab"]).real < 0, axis=1)
+    kappa, g = cat["kappa"].copy(), cat["g"].copy()
+    for arr in (kappa, g, fmax, ffmax):
+        arr[~ok] = np.nan
+    return RIOSweep(h=h, kappa=kappa, zeta=1 - fixed["mu"] * kappa, g=g, floquet_max=fmax, forced_floquet_max=ffmax,
+                    x0=cat["xs0"], multipliers=mult, forced_multipliers=fmult, averaged_hurwitz=hurwitz,
+                    disagreement=ok & (hurwitz != (fmax < 1)), residual=cat["res"], params=dict(fixed),
+                    failures=failures, steps=steps)
+
+
+def sweep_from_spec(spec, h, **kwargs) -> RIOSweep:
+    """:func:`rio_sweep` with the plant, target, human and RIO of a spec.
+
+    Parameters
+    ----------
+    spec : cpgdesign.design.spec.Spec
+        Needs ``[plant]`` (1-DOF), ``[target]``, ``[human]`` and ``[rio]`` with ``mu``.
+    h : array_like
+    **kwargs
+        Passed to :func:`rio_sweep` (``steps``, ``compile``, ``processes``, ``progress``).
+
+    Notes
+    -----
+    A target phase only shifts time: the multipliers do not depend on it.
+    """
+    from .errors import SpecError
+
+    spec.require("plant", "target", "human", "rio", hint="rio sweep")
+    spec.require_single_dof("rio sweep")
+    if spec.rio.mu is None:
+        raise SpecError(f"{spec.source}: [rio]: mu is needed for a sweep in h")
+    return rio_sweep(h, mu=spec.rio.mu, varpi=spec.rio.varpi, a=spec.target.a, omega=spec.target.omega,
+                     m=spec.plant.m, d=spec.plant.d, k=spec.plant.k, alpha=spec.human.alpha,
+                     beta=spec.human.beta, delta=spec.rio.delta, **kwargs)
