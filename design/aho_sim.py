@@ -19,7 +19,6 @@ import numpy as np
 
 from .aho import (
     ControllerModel,
-    EntrainmentTarget,
     HebbianModel,
     OscillatorModel,
     adaptive_oscillator,
@@ -43,6 +42,11 @@ __all__ = [
     "last_cycles",
     "summarize",
     "controller_from_spec",
+    "oscillator_from_spec",
+    "initial_state",
+    "simulate_spec",
+    "trajectory_columns",
+    "write_trajectory",
     "run_simulate",
 ]
 
@@ -261,7 +265,7 @@ def simulate_entrainment(controller: ControllerModel, schedule, X0, t_end: float
     return SimResult(t=t, states=states, state_names=loop.state_names, mode="entrainment", n=n,
                      segments=segments, estimate_names=controller.state_names[2:],
                      amplitude=controller.gains["amplitude"], z_modal=z_modal,
-                     extra={"targets": targets})
+                     extra={"targets": targets, "t_in": controller.t_in})
 
 
 # ----------------------------------------------------------------------------- summary
@@ -405,3 +409,139 @@ def summarize(res: SimResult, cycles: int = 5) -> SimSummary:
         segments=segs,
         converged=bool(converged),
     )
+
+
+# ----------------------------------------------------------------------------- spec
+def _spec_plant_entrainment(spec):
+    """Plant matrices of the spec, checked for the AHO (positive definite, thesis 3.19/3.24)."""
+    spec.require("plant", hint="aho entrainment needs the plant")
+    M, D, K = spec.plant.M, spec.plant.D, spec.plant.K
+    if spec.plant.n == 1:
+        for key, val in (("d", D[0, 0]), ("k", K[0, 0])):
+            if val <= 0:
+                raise SpecError(f"{spec.source}: [plant].{key}: must be > 0 for AHO natural entrainment "
+                                f"(Theorem 5 needs positive m, d, k; got {val:g})")
+    return M, D, K
+
+
+def controller_from_spec(spec) -> ControllerModel:
+    """The entrainment controller of a spec (``[aho]`` with ``mode = "entrainment"``).
+
+    For ``n > 1`` the modal transform is computed from ``[plant]`` and its ``mode_shape``
+    (default: the lowest mode).
+    """
+    spec.require("aho")
+    a = spec.aho
+    M, D, K = _spec_plant_entrainment(spec)
+    n = spec.plant.n
+    try:
+        transform = modal_transform(M, D, K, spec.plant.mode_shape) if n > 1 else None
+        return entrainment_controller(n, a.amplitude, a.mu, a.gamma, a.eta, a.kappa, a.zeta, transform=transform)
+    except SpecError as exc:
+        raise SpecError(f"{spec.source}: {exc}") from None
+
+
+def oscillator_from_spec(spec) -> tuple[OscillatorModel, Signal]:
+    """The adaptive oscillator (3.17) of a spec and its input signal ``[input]``."""
+    spec.require("aho", "input", hint="aho oscillator mode needs [input]")
+    a = spec.aho
+    try:
+        model = adaptive_oscillator(a.mu, a.gamma, a.eta, a.kappa)
+    except SpecError as exc:
+        raise SpecError(f"{spec.source}: {exc}") from None
+    return model, Signal(spec.input.amplitude, spec.input.omega, spec.input.phase)
+
+
+def _vec(spec, key: str, value, size, default) -> np.ndarray:
+    if value is None:
+        return np.asarray(default, dtype=float)
+    value = np.asarray(value, dtype=float).ravel()
+    sizes = size if isinstance(size, tuple) else (size,)
+    if value.size not in sizes:
+        raise SpecError(f"{spec.source}: [simulation].{key}: must have {' or '.join(map(str, sizes))} entries "
+                        f"(got {value.size})")
+    return value
+
+
+def initial_state(spec, n: int | None) -> np.ndarray:
+    """Initial state from ``[simulation]`` with defaults.
+
+    Defaults: ``z0 = zdot0 = 0``, ``x0 = (0, alpha)`` (``(0, 1)`` for the oscillator),
+    ``y0 = (1, 0, 0...)`` for entrainment (frequency guess 1 rad/s, no damping
+    compensation yet) and ``(1, 1)`` for the oscillator.  ``y0`` of an ``n``-DOF
+    entrainment may omit ``y3`` (then 0).
+    """
+    sim = spec.simulation
+    get = (lambda k: getattr(sim, k)) if sim is not None else (lambda k: None)
+    if n is None:  # oscillator
+        for key in ("z0", "zdot0"):
+            if get(key) is not None:
+                raise SpecError(f"{spec.source}: [simulation].{key}: not used in oscillator mode (no plant)")
+        x0 = _vec(spec, "x0", get("x0"), 2, [0.0, 1.0])
+        y0 = _vec(spec, "y0", get("y0"), 2, [1.0, 1.0])
+        return np.concatenate([x0, y0])
+    alpha = spec.aho.amplitude
+    z0 = _vec(spec, "z0", get("z0"), n, np.zeros(n))
+    zd0 = _vec(spec, "zdot0", get("zdot0"), n, np.zeros(n))
+    x0 = _vec(spec, "x0", get("x0"), 2, [0.0, alpha])
+    y0 = _vec(spec, "y0", get("y0"), (2, n + 1) if n > 1 else 2, np.r_[1.0, np.zeros(n)])
+    y0 = np.concatenate([y0, np.zeros(n + 1 - y0.size)])
+    return np.concatenate([z0, zd0, x0, y0])
+
+
+def simulate_spec(spec) -> SimResult:
+    """Run the simulation a spec asks for (``[aho].mode``, ``[simulation]``, ``[[plant_schedule]]``)."""
+    spec.require("aho")
+    sim = spec.simulation
+    if spec.aho.mode == "oscillator":
+        model, signal = oscillator_from_spec(spec)
+        t_end = sim.t_end if sim is not None else 50 * 2 * np.pi / signal.omega
+        return simulate_oscillator(model, signal, initial_state(spec, None), t_end)
+    controller = controller_from_spec(spec)
+    M, D, K = _spec_plant_entrainment(spec)
+    schedule = [(0.0, M, D, K)] + [(e.t, e.M, e.D, e.K) for e in spec.plant_schedule if e.t > 0]
+    if spec.plant_schedule and spec.plant_schedule[0].t == 0:
+        e = spec.plant_schedule[0]
+        schedule[0] = (0.0, e.M, e.D, e.K)
+    tgt = entrainment_target(controller, M, D, K)
+    t_end = sim.t_end if sim is not None else 50 * 2 * np.pi / (tgt.omega if tgt else 1.0)
+    return simulate_entrainment(controller, schedule, initial_state(spec, controller.n), t_end)
+
+
+def trajectory_columns(res: SimResult) -> list:
+    """Column names of ``trajectory.csv`` (CONTRACT.md): ``t, z1..zn, x1, x2, y1, y2, y3_i``."""
+    names = ["t"] + [f"z{i + 1}" for i in range(res.n)]
+    return names + ["x1", "x2", "y1", "y2"] + [f"y3_{i + 1}" for i in range(max(res.n - 1, 0))]
+
+
+def write_trajectory(res: SimResult, path: pathlib.Path) -> pathlib.Path:
+    """Write ``trajectory.csv`` with the contract's columns (velocities are not written)."""
+    cols = trajectory_columns(res)
+    data = np.column_stack([res.t] + [res.column(c) for c in cols[1:]])
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        w.writerows([[f"{v:.12g}" for v in row] for row in data])
+    return path
+
+
+def run_simulate(spec, out_dir: pathlib.Path) -> int:
+    """``cpgdesign aho simulate SPEC``: trajectory.csv, summary.json and plots in ``out_dir``.
+
+    Returns
+    -------
+    int
+        0 when every estimate settled within 5% of its true value and the oscillation has
+        the requested amplitude (within 5%) at the end, 3 otherwise.
+    """
+    from .aho_plots import plot_simulation  # matplotlib only when plotting
+
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    res = simulate_spec(spec)
+    summ = summarize(res)
+    write_trajectory(res, out_dir / "trajectory.csv")
+    doc = {"name": spec.name, "controller": "aho", **summ.to_dict()}
+    (out_dir / "summary.json").write_text(json.dumps(doc, indent=2) + "\n")
+    plot_simulation(res, out_dir / "simulation.png", title=spec.name)
+    return 0 if summ.converged else 3
