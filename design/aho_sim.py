@@ -1,6 +1,6 @@
 """Simulation of the AHO models: adaptive oscillator (3.17), natural entrainment (3.21)/(3.28).
 
-Integration uses CasADi's CVODES integrator (BDF, tolerances ``1e-10`` by default) on an
+Integration uses CasADi's CVODES integrator (BDF, tolerances ``1e-12`` by default) on an
 output grid; a plant schedule (the plant's ``M, D, K`` switch at given times, thesis
 Fig 3.3) is integrated segment by segment, each segment restarting from the state where
 the previous one ended.  :func:`summarize` turns a :class:`SimResult` into the figures of
@@ -53,7 +53,7 @@ __all__ = [
 #: Relative band of "converged" used throughout (issue 4: "within 5%").
 BAND = 0.05
 #: Default integrator tolerances (absolute and relative).
-TOL = 1e-10
+TOL = 1e-12
 
 
 @dataclass(frozen=True)
