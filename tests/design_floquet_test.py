@@ -106,9 +106,34 @@ def test_sweep_chunks_and_compiled_route_agree():
     whole = rio_sweep(h, **kw)
     parts = rio_sweep(h, chunk=4, **kw)
     compiled = rio_sweep(h, compile=True, **kw)
+    forked = rio_sweep(h, chunk=3, processes=2, **kw)
     for c in SWEEP_COLUMNS:
         assert_allclose(getattr(parts, c), getattr(whole, c), rtol=1e-12)
+        assert_allclose(getattr(forked, c), getattr(whole, c), rtol=1e-12)
         assert_allclose(getattr(compiled, c), getattr(whole, c), rtol=1e-9)
+
+
+def test_sweep_retries_points_whose_batched_newton_failed(monkeypatch):
+    import cpgdesign.design.rio_sweep as rs
+
+    h = np.linspace(0.05, 0.6, 4)
+    kw = dict(**THESIS, **THESIS_LOOP, delta=10.0, progress=False)
+    good = rio_sweep(h, **kw)
+    real = rs._run_batch
+
+    def spoiled(*args):
+        out = list(real(*args))
+        out[1] = out[1].copy()
+        out[1][2] = np.nan  # pretend the unrolled Newton diverged at the third point
+        out[0] = out[0].copy()
+        out[0][2] = 1e3
+        return tuple(out)
+
+    monkeypatch.setattr(rs, "_run_batch", spoiled)
+    retried = rio_sweep(h, **kw)
+    assert not retried.failures
+    for c in SWEEP_COLUMNS:
+        assert_allclose(getattr(retried, c), getattr(good, c), rtol=1e-9)
 
 
 def test_violating_condition_17_is_unstable():
