@@ -53,6 +53,7 @@ __all__ = [
     "rio_system",
     "rio_linear_guess",
     "rio_gain",
+    "psi_function",
     "psi_prime_function",
     "RIO_ORBIT_PARAMS",
     "DEFAULT_STEPS",
@@ -391,6 +392,13 @@ def _make_orbit(system, w, p, period, steps, segments, autonomous, xref=None):
 
 
 @lru_cache(maxsize=None)
+def psi_function() -> ca.Function:
+    """:func:`cpgdesign.design.models.psi` as a CasADi Function."""
+    x = ca.SX.sym("x")
+    return ca.Function("psi", [x], [psi(x)], ["x"], ["psi"])
+
+
+@lru_cache(maxsize=None)
 def psi_prime_function() -> ca.Function:
     """``psi'(x)`` derived from :func:`cpgdesign.design.models.psi` by CasADi AD."""
     x = ca.SX.sym("x")
@@ -487,6 +495,28 @@ class RIOOrbit(PeriodicOrbit):
     def gain(self, delta: float) -> float:
         """``g`` of (11a) for damping compensation ``delta`` with this orbit's ``kappa``."""
         return rio_gain(delta, self.h, self.varpi, self.omega, self.kappa)
+
+    def u_d(self, g: float) -> np.ndarray:
+        """Steady control output ``u_d = g l' Psi(x_d l) = 2 g psi(x_d)`` on the grid."""
+        return 2 * g * np.asarray(psi_function().map(self.x_d.size)(self.x_d)).ravel()
+
+    def damping_compensation(self, delta: float) -> tuple[float, float]:
+        """How far the steady output ``u_d`` is from ``delta z_d'`` (Theorem 1's approximation).
+
+        With ``g`` from (11a), compares the first harmonic of ``u_d`` with that of
+        ``delta z_d' = delta a omega cos(omega t)``.
+
+        Returns
+        -------
+        amplitude_ratio : float
+            ``|U_1| / (delta a omega)`` (1 for exact compensation).
+        phase : float
+            Phase of ``U_1`` relative to ``delta z_d'`` in radians (0 for exact).
+        """
+        u = self.u_d(self.gain(delta))[:-1]
+        U1 = 2 * np.fft.rfft(u)[1] / u.size  # u ~ Re(U1 e^{j omega t})
+        ref = delta * self.a * self.omega  # delta z_d' = Re(ref e^{j omega t})
+        return float(abs(U1) / abs(ref)), float(np.angle(U1 / ref))
 
 
 def _rio_newton(p, guess, steps):

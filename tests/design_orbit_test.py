@@ -119,6 +119,19 @@ def test_physical_load_gain_from_11a_vs_printed_562():
     assert 0.07 < (g - 562) / 562 < 0.10
 
 
+def test_damping_compensation_follows_eq12_for_small_h():
+    # Theorem 1: u ~ K(s) z with K of (12); with g from (11a),
+    # K(j w) / (j w delta) = (varpi^2 - w^2) / (varpi^2 - w^2 + 2 j varpi zeta w).
+    # For small h the average slope is exact to O(h^2), so the first harmonic of u_d follows.
+    orbit = rio_orbit(0.01, **THESIS)
+    v2 = THESIS["varpi"] ** 2 - THESIS["omega"] ** 2
+    K = v2 / (v2 + 2j * THESIS["varpi"] * orbit.zeta * THESIS["omega"])
+    ratio, phase = orbit.damping_compensation(10.0)
+    assert ratio == pytest.approx(abs(K), abs=1e-3)
+    assert phase == pytest.approx(np.angle(K), abs=1e-3)
+    assert_allclose(orbit.u_d(2.0), 4.0 * np.tanh(orbit.x_d))
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="h must be nonzero"):
         rio_orbit(0.0, **THESIS)
