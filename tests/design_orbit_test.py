@@ -119,6 +119,21 @@ def test_physical_load_gain_from_11a_vs_printed_562():
     assert 0.07 < (g - 562) / 562 < 0.10
 
 
+def test_virtual_load_gain_from_11a_vs_printed_225():
+    """Paper Sec. III-C2 prints g = 225 (delta = 10, h = 0.1, mu = 1.001, varpi = 10, z_d of (22)).
+
+    (11a) with the computed kappa gives about 249, 10-11 % more.  Observation, not used
+    anywhere: both printed gains equal delta (varpi - 1) / (4 h) (562.5 and 225), i.e.
+    (11a) with omega_d^2 replaced by varpi.
+    """
+    orbit = rio_orbit(0.1, mu=1.001, varpi=10.0, a=np.pi / 3, omega=2 * np.pi / 9)
+    g = orbit.gain(10.0)
+    shortcut = 10.0 * 1.001 * (10.0**2 - (2 * np.pi / 9) ** 2) / (4 * 0.1 * 10.0)
+    assert g == pytest.approx(shortcut, rel=1e-3)
+    assert 0.09 < (g - 225) / 225 < 0.12
+    assert 10.0 * (10.0 - 1) / (4 * 0.1) == pytest.approx(225) and 25.0 * 9 / 0.4 == pytest.approx(562, abs=0.5)
+
+
 def test_damping_compensation_follows_eq12_for_small_h():
     # Theorem 1: u ~ K(s) z with K of (12); with g from (11a),
     # K(j w) / (j w delta) = (varpi^2 - w^2) / (varpi^2 - w^2 + 2 j varpi zeta w).
