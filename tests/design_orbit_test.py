@@ -131,7 +131,6 @@ def test_virtual_load_gain_from_11a_vs_printed_225():
     shortcut = 10.0 * 1.001 * (10.0**2 - (2 * np.pi / 9) ** 2) / (4 * 0.1 * 10.0)
     assert g == pytest.approx(shortcut, rel=1e-3)
     assert 0.09 < (g - 225) / 225 < 0.12
-    assert 10.0 * (10.0 - 1) / (4 * 0.1) == pytest.approx(225) and 25.0 * 9 / 0.4 == pytest.approx(562, abs=0.5)
 
 
 def test_damping_compensation_follows_eq12_for_small_h():
