@@ -65,7 +65,7 @@ __all__ = [
     "run_design",
 ]
 
-TOL = 1e-11
+TOL = 1e-12
 
 
 # ----------------------------------------------------------------------------- splits
@@ -312,7 +312,7 @@ def lemma1(split: PeriodicSplit, samples: int = 65, tol: float = TOL) -> Lemma1R
     quad = ca.vertcat(ca.vec(ca.mtimes(split.C1, Phi)), ca.vec(split.C2 + ca.mtimes(split.C1, Lp)))
     grid = np.linspace(0.0, T, samples)
     integ = ca.integrator("lemma1", "cvodes", {"x": x, "t": t, "ode": ode, "quad": quad}, 0.0, grid[1:],
-                          {"abstol": tol, "reltol": tol})
+                          {"abstol": tol, "reltol": tol, "quad_err_con": True})
     x0 = np.concatenate([np.eye(nx).ravel(order="F"), np.zeros(nx * ny)])
     out = integ(x0=x0)
     xf, qf = np.asarray(out["xf"]), np.asarray(out["qf"])
@@ -349,7 +349,7 @@ def _variational(t, X, Xdot, A, X0, T, tol) -> tuple:
     ode = ca.vertcat(Xdot, ca.vec(ca.mtimes(A, Phi)))
     quad = ca.vertcat(ca.trace(A), ca.vec(A))
     integ = ca.integrator("aho_variational", "cvodes", {"x": state, "t": t, "ode": ode, "quad": quad}, 0.0, T,
-                          {"abstol": tol, "reltol": tol, "max_num_steps": 200000})
+                          {"abstol": tol, "reltol": tol, "max_num_steps": 200000, "quad_err_con": True})
     out = integ(x0=np.concatenate([np.asarray(X0, float).ravel(), np.eye(ne).ravel(order="F")]))
     xf, qf = np.asarray(out["xf"]).ravel(), np.asarray(out["qf"]).ravel()
     nX = X.numel()
