@@ -34,8 +34,7 @@ import casadi as ca
 import numpy as np
 
 from .models import L_VECTOR, PLANT_PARAMS, HUMAN_PARAMS, closed_loop_function
-from .orbit import (PeriodicOrbit, RIOOrbit, RIO_ORBIT_PARAMS, rk4_step_function, rk4_trajectory, rio_gain,
-                    rio_system)
+from .orbit import PeriodicOrbit, RIOOrbit, RIO_ORBIT_PARAMS, rk4_step_function, rk4_trajectory, rio_system
 
 __all__ = [
     "FloquetResult",

@@ -149,9 +149,10 @@ def test_physical_load_design_is_stable():
     assert fl.stable and fl.averaged_hurwitz
 
 
-def test_sweep_from_spec_uses_the_spec(tmp_path):
-    from cpgdesign.design.spec import load_spec
+def test_sweep_from_spec_uses_the_spec():
     from pathlib import Path
+
+    from cpgdesign.design.spec import load_spec
 
     spec = load_spec(Path(__file__).parents[1] / "design" / "examples" / "thesis_sec26.toml")
     s = sweep_from_spec(spec, [0.1], progress=False)
