@@ -1,0 +1,139 @@
+"""Matplotlib figures of the RIO design layer (stability region, zeta scan).
+
+All functions draw on the non-interactive Agg backend and write a PNG; they
+return the path written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .region import Region  # noqa: E402
+from .zeta import ZetaScan  # noqa: E402
+
+__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan"]
+
+
+def _asymptotes(ax, region: Region) -> None:
+    kw = dict(color="0.25", lw=0.9, ls="--")
+    ax.axvline(region.omega_d, **kw)
+    ax.text(region.omega_d, ax.get_ylim()[1], r" $\omega_d$", va="top", ha="left", fontsize=9)
+    ax.axhline(1.0, **kw)
+    ax.text(ax.get_xlim()[0], 1.0, " $r=1$", va="bottom", fontsize=9)
+    if region.omega_n is not None:
+        ax.axvline(region.omega_n, **dict(kw, ls=":"))
+        ax.text(region.omega_n, ax.get_ylim()[1], r" $\omega_n$", va="top", ha="left", fontsize=9)
+        rr = (region.omega_d / region.omega_n) ** 2
+        ax.axhline(rr, **dict(kw, ls=":"))
+        ax.text(ax.get_xlim()[0], rr, r" $(\omega_d/\omega_n)^2$", va="bottom", fontsize=9)
+
+
+def _case(region: Region) -> str:
+    if region.omega_n is None:
+        return r"$k_\beta \leq 0$: (16) fails"
+    if abs(region.omega_n - region.omega_d) < 1e-12:
+        return r"$\omega_n = \omega_d$"
+    return r"case $\omega_n < \omega_d$" if region.omega_n < region.omega_d else r"case $\omega_d < \omega_n$"
+
+
+def _mark_point(ax, region: Region, stable: bool) -> None:
+    w, r = region.point
+    ax.plot([w], [r], marker="*", ms=14, mec="k", mfc="gold" if stable else "red", ls="none", zorder=5,
+            label=f"spec: varpi={w:g}, r={r:.3g} ({'inside' if stable else 'outside'})")
+
+
+def plot_region(region: Region, path: Path, title: str = "") -> Path:
+    """Fig. 3 style: shaded (17) region, asymptotes, and the spec's operating point.
+
+    Parameters
+    ----------
+    region : Region
+    path : Path
+        PNG to write.
+    title : str
+        Prefix of the title (e.g. the spec name).
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 5.0), dpi=120)
+    W, R = np.meshgrid(region.varpi, region.r)
+    ax.contourf(W, R, region.stable.astype(float), levels=[0.5, 1.5], colors=["#9ecae1"])
+    ax.contour(W, R, region.stable.astype(float), levels=[0.5], colors=["#3182bd"], linewidths=1.2)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(region.varpi[0], region.varpi[-1])
+    ax.set_ylim(region.r[0], region.r[-1])
+    _asymptotes(ax, region)
+    _mark_point(ax, region, region.point_stable)
+    ax.set_xlabel(r"RIO intrinsic frequency $\varpi$ [rad/s]")
+    ax.set_ylabel(r"$r = (d - \alpha)/\delta$")
+    ax.set_title(f"{title}: stability region (17), {_case(region)}".strip(": "), fontsize=10)
+    ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    ax.grid(True, which="major", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
+    """Boundaries of the Hurwitz region of (27) for each zeta slice over the zeta = 0 region."""
+    fig, ax = plt.subplots(figsize=(6.4, 5.0), dpi=120)
+    W, R = np.meshgrid(region.varpi, region.r)
+    ax.contourf(W, R, region.stable.astype(float), levels=[0.5, 1.5], colors=["#deebf7"])
+    cmap = plt.get_cmap("coolwarm")
+    zmax = max(float(np.max(np.abs(region.zetas))), 1e-12)
+    handles = []
+    for k, z in enumerate(region.zetas):
+        st = region.stable_zeta[k].astype(float)
+        if st.min() == st.max():
+            continue
+        color = "k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)
+        cs = ax.contour(W, R, st, levels=[0.5], colors=[color], linewidths=1.6 if z == 0 else 1.0)
+        handles.append((cs, z))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(region.varpi[0], region.varpi[-1])
+    ax.set_ylim(region.r[0], region.r[-1])
+    _asymptotes(ax, region)
+    _mark_point(ax, region, region.point_stable)
+    from matplotlib.lines import Line2D
+
+    proxies = [Line2D([], [], color="k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)) for _, z in handles]
+    ax.legend(proxies + ax.get_legend_handles_labels()[0],
+              [rf"$\zeta = {z:g}$" for _, z in handles] + ax.get_legend_handles_labels()[1],
+              loc="lower right", fontsize=7, ncol=2, framealpha=0.9)
+    ax.set_xlabel(r"RIO intrinsic frequency $\varpi$ [rad/s]")
+    ax.set_ylabel(r"$r = (d - \alpha)/\delta$")
+    ax.set_title(f"{title}: Hurwitz boundary of (27) by $\\zeta = 1 - \\mu\\kappa$".strip(": "), fontsize=10)
+    ax.grid(True, which="major", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_zeta_scan(scan: ZetaScan, path: Path, title: str = "", zeta_design: float | None = None) -> Path:
+    """Thesis Fig. 2.4 (top): ``max Re`` of the roots of (27) against zeta, Hurwitz interval shaded."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
+    ax.plot(scan.zeta, scan.max_re, color="#08519c", lw=1.4)
+    ax.axhline(0.0, color="0.3", lw=0.8)
+    if scan.interval is not None:
+        lo, hi = scan.interval
+        ax.axvspan(lo, hi, color="#c7e9c0", alpha=0.6, label=f"Hurwitz: ({lo:.4g}, {hi:.4g})")
+        ax.axvline(lo, color="#238b45", lw=0.8, ls="--")
+    if zeta_design is not None:
+        ax.axvline(zeta_design, color="#d94801", lw=1.2, label=f"design zeta = {zeta_design:.3g}")
+    ax.set_xlabel(r"$\zeta = 1 - \mu\kappa(x_d)$")
+    ax.set_ylabel(r"max Re $\lambda(\bar A)$")
+    ax.set_title(f"{title}: averaged polynomial (27) against zeta".strip(": "), fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

@@ -1,0 +1,143 @@
+"""Stability region on the (varpi, r) plane (paper Fig. 3, thesis Fig. 2.3) and its zeta slices.
+
+``r := (d - alpha) / delta`` (17), so a point ``(varpi, r)`` is the RIO design
+``(varpi, delta = (d - alpha) / r)`` for the spec's plant and human.  The
+verdict at each point is the Routh criterion on the CasADi-derived averaged
+polynomial (27): at ``zeta = 0`` this is condition (17) together with (16)
+(Theorem 2; the tests check the equivalence against the closed form), and at
+other zeta it shows how the region shrinks as ``mu kappa`` moves away from 1.
+
+The grid is log-spaced on both axes and spans both asymptotes of each axis
+(``varpi = omega_n, omega_d``; ``r = 1, (omega_d / omega_n)^2``) by a decade on
+either side.  Every grid is evaluated in one batched call.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SpecError
+from .spec import Spec
+from .zeta import averaged_values, hurwitz_at
+
+__all__ = ["Region", "stability_region", "DEFAULT_ZETAS", "operating_point"]
+
+#: zeta slices drawn by default (zeta = 1 - mu kappa; mu > 1 puts designs at zeta < 0).
+DEFAULT_ZETAS = (-0.2, -0.1, -0.05, -0.02, 0.0, 0.02, 0.05, 0.1, 0.2)
+
+
+@dataclass(frozen=True)
+class Region:
+    """A (varpi, r) stability grid.
+
+    Attributes
+    ----------
+    varpi, r : ndarray, shape (n_varpi,), (n_r,)
+        Log-spaced axes.
+    stable : ndarray of bool, shape (n_r, n_varpi)
+        Routh verdict of (27) at zeta = 0 (row index is r).
+    zetas : ndarray, shape (n_z,)
+        zeta slices.
+    stable_zeta : ndarray of bool, shape (n_z, n_r, n_varpi)
+    omega_n : float or None
+        ``sqrt(k_beta)``; None when ``k_beta <= 0`` (16 fails).
+    omega_d : float
+    point : tuple of float
+        The spec's own ``(varpi, r)``.
+    point_stable : bool
+        Routh verdict at the spec's own point, zeta = 0.
+    human_ok : bool
+        Condition (16).
+    """
+
+    varpi: np.ndarray
+    r: np.ndarray
+    stable: np.ndarray
+    zetas: np.ndarray
+    stable_zeta: np.ndarray
+    omega_n: float | None
+    omega_d: float
+    point: tuple
+    point_stable: bool
+    human_ok: bool
+
+    def rows(self):
+        """Yield ``(varpi, r, stable)`` for every grid point (varpi fastest)."""
+        for i, r in enumerate(self.r):
+            for j, w in enumerate(self.varpi):
+                yield float(w), float(r), int(self.stable[i, j])
+
+    def rows_zeta(self):
+        """Yield ``(varpi, r, zeta, stable)`` for every point of the zeta slices."""
+        for k, z in enumerate(self.zetas):
+            for i, r in enumerate(self.r):
+                for j, w in enumerate(self.varpi):
+                    yield float(w), float(r), float(z), int(self.stable_zeta[k, i, j])
+
+
+def operating_point(spec: Spec) -> tuple:
+    """The spec's ``(varpi, r)`` with ``r = (d - alpha) / delta``."""
+    spec.require("plant", "target", "human", "rio")
+    return spec.rio.varpi, (spec.plant.d - spec.human.alpha) / spec.rio.delta
+
+
+def _axis(marks: list, n: int, decades: float = 1.0) -> np.ndarray:
+    lo = math.log10(min(marks)) - decades
+    hi = math.log10(max(marks)) + decades
+    return np.logspace(lo, hi, n)
+
+
+def stability_region(spec: Spec, n_varpi: int = 61, n_r: int = 61, zetas=DEFAULT_ZETAS) -> Region:
+    """Grid the (varpi, r) plane for the spec's plant, human and target.
+
+    Parameters
+    ----------
+    spec : Spec
+        Needs [plant] (1 DOF), [target], [human], [rio].
+    n_varpi, n_r : int
+        Grid size (the contract asks for at least 2500 points in all).
+    zetas : sequence of float
+        zeta slices of the averaged polynomial.
+
+    Returns
+    -------
+    Region
+    """
+    if n_varpi * n_r < 2500:
+        raise SpecError(f"region grid: {n_varpi} x {n_r} is below the 2500 points of the contract")
+    vals = averaged_values(spec)
+    m, d, k = vals["m"], vals["d"], vals["k"]
+    alpha, beta = vals["alpha"], vals["beta"]
+    omega_d = vals["omega_d"]
+    d_alpha = d - alpha
+    k_beta = (k - beta) / m
+    human_ok = d_alpha > 0 and k_beta > 0
+    omega_n = math.sqrt(k_beta) if k_beta > 0 else None
+    w_marks = [omega_d] + ([omega_n] if omega_n else [])
+    r_marks = [1.0] + ([(omega_d / omega_n) ** 2] if omega_n else [])
+    varpi = _axis(w_marks, n_varpi)
+    r = _axis(r_marks, n_r)
+    W, R = np.meshgrid(varpi, r)
+    # delta = (d - alpha) / r; when d <= alpha no positive delta gives this r: use |d - alpha|
+    # so the grid is still evaluated (every point fails (16) anyway).
+    scale = d_alpha if d_alpha != 0 else 1.0
+    delta = np.abs(scale) / R.ravel()
+    zetas = np.asarray(zetas, dtype=float)
+    if not np.any(zetas == 0.0):
+        zetas = np.union1d(zetas, [0.0])
+    nz = zetas.size
+    base = {key: val for key, val in vals.items() if key not in ("delta", "varpi")}
+    flat = hurwitz_at(
+        dict(base, delta=np.tile(delta, nz), varpi=np.tile(W.ravel(), nz)),
+        np.repeat(zetas, W.size),
+    )
+    stable_zeta = flat.reshape(nz, n_r, n_varpi)
+    stable = stable_zeta[int(np.flatnonzero(zetas == 0.0)[0])]
+    point = operating_point(spec)
+    point_stable = bool(hurwitz_at(vals, 0.0))
+    return Region(varpi=varpi, r=r, stable=stable, zetas=zetas, stable_zeta=stable_zeta,
+                  omega_n=omega_n, omega_d=omega_d, point=point, point_stable=point_stable,
+                  human_ok=human_ok)
