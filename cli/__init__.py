@@ -1,0 +1,1 @@
+"""Command line of cpgdesign (console script ``cpgdesign``); see CONTRACT.md."""

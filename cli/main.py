@@ -1,0 +1,207 @@
+"""``cpgdesign``: the command line of CONTRACT.md.
+
+Exit status: 0 done and verified; 3 done but not verified; 2 bad input (one
+line naming the field or file); 1 internal error.  Every command that writes
+files stages them (:func:`cpgdesign.design.output.staged_output`), so a failing
+command leaves ``--out`` as it was.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import traceback
+from pathlib import Path
+
+from cpgdesign.design.errors import NumericalError, SpecError
+
+__all__ = ["main", "build_parser", "parse_h_range"]
+
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_VERIFIED = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line and exit 2."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise SpecError(f"{self.prog}: {message}")
+
+
+def parse_h_range(text: str) -> tuple[float, float, int]:
+    """Parse ``--h START:STOP:N`` (N >= 2 points, both ends included, no point at h = 0)."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise SpecError(f"--h: expected START:STOP:N (got {text!r})")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+        n = int(parts[2])
+    except ValueError:
+        raise SpecError(f"--h: expected numbers START:STOP and an integer N (got {text!r})") from None
+    import math
+
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise SpecError(f"--h: START and STOP must be finite (got {text!r})")
+    if n < 2:
+        raise SpecError(f"--h: N must be >= 2 (got {n})")
+    if start == stop:
+        raise SpecError(f"--h: START and STOP must differ (got {text!r})")
+    import numpy as np
+
+    if np.any(np.linspace(start, stop, n) == 0.0):
+        raise SpecError(f"--h: the grid {text} contains h = 0, where g of (11a) is singular")
+    return start, stop, n
+
+
+def _load(path):
+    from cpgdesign.design.spec import load_spec
+
+    return load_spec(path)
+
+
+def _out(args, spec) -> Path:
+    return Path(args.out) if args.out else Path("out") / spec.name
+
+
+def _staged(args, spec, fn) -> int:
+    from cpgdesign.design.output import staged_output
+
+    out = _out(args, spec)
+    with staged_output(out) as stage:
+        status = fn(stage)
+    print(f"wrote {out}/", file=sys.stderr)
+    return status
+
+
+def cmd_region(args) -> int:
+    from cpgdesign.design.commands import run_region
+
+    spec = _load(args.spec)
+    if args.n < 50:
+        raise SpecError(f"--n: must be >= 50 (the contract asks for >= 2500 grid points; got {args.n})")
+    return _staged(args, spec, lambda d: run_region(spec, d, n=args.n))
+
+
+def cmd_rio_conditions(args) -> int:
+    from cpgdesign.design.commands import run_conditions
+
+    return run_conditions(_load(args.spec), latex=args.latex)
+
+
+def cmd_rio_design(args) -> int:
+    spec = _load(args.spec)
+    from cpgdesign.design.rio_design import run_design
+
+    return _staged(args, spec, lambda d: run_design(spec, d))
+
+
+def cmd_rio_sweep(args) -> int:
+    h = parse_h_range(args.h)
+    spec = _load(args.spec)
+    from cpgdesign.design.rio_design import run_sweep
+
+    return _staged(args, spec, lambda d: run_sweep(spec, h, d))
+
+
+def cmd_aho_simulate(args) -> int:
+    from cpgdesign.design.aho_sim import run_simulate
+
+    spec = _load(args.spec)
+    return _staged(args, spec, lambda d: run_simulate(spec, d))
+
+
+def cmd_aho_design(args) -> int:
+    from cpgdesign.design.aho_lemma import run_design
+
+    spec = _load(args.spec)
+    return _staged(args, spec, lambda d: run_design(spec, d))
+
+
+def cmd_example(args) -> int:
+    from cpgdesign.design.example import run_example
+
+    spec_path = Path(args.spec) if args.spec else None
+    spec = _load(spec_path) if spec_path else None
+    from cpgdesign.design.example import default_spec_path
+
+    spec = spec or _load(default_spec_path())
+    return _staged(args, spec, lambda d: run_example(spec, d))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    p = _Parser(prog="cpgdesign", description="Design, certify and generate CPG (RIO) and AHO controllers.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def out_opt(sp):
+        sp.add_argument("--out", metavar="DIR", help="output directory (default: out/<spec name>)")
+
+    sp = sub.add_parser("region", help="stability region of (17) and of (27) by zeta on the (varpi, r) plane")
+    sp.add_argument("spec", metavar="SPEC")
+    sp.add_argument("--n", type=int, default=61, help="grid points per axis (default 61)")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_region)
+
+    rio = sub.add_parser("rio", help="reciprocal-inhibition oscillator (RIO) design")
+    rsub = rio.add_subparsers(dest="rio_command", required=True, parser_class=_Parser)
+    sp = rsub.add_parser("conditions", help="print the averaged polynomial (27) and its Routh conditions")
+    sp.add_argument("spec", metavar="SPEC")
+    sp.add_argument("--latex", action="store_true", help="print the symbolic expressions as LaTeX")
+    sp.set_defaults(func=cmd_rio_conditions)
+    sp = rsub.add_parser("design", help="Theorem 2 design procedure: design.json and plots")
+    sp.add_argument("spec", metavar="SPEC")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_rio_design)
+    sp = rsub.add_parser("sweep", help="h sweep: kappa, zeta, g and Floquet multipliers")
+    sp.add_argument("spec", metavar="SPEC")
+    sp.add_argument("--h", required=True, metavar="START:STOP:N", help="h grid, both ends included")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_rio_sweep)
+
+    aho = sub.add_parser("aho", help="adaptive Andronov-Hopf oscillator (AHO)")
+    asub = aho.add_subparsers(dest="aho_command", required=True, parser_class=_Parser)
+    sp = asub.add_parser("simulate", help="simulate the oscillator or the entrainment loop")
+    sp.add_argument("spec", metavar="SPEC")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_aho_simulate)
+    sp = asub.add_parser("design", help="Lemma 1 certificate and orbital Floquet multipliers")
+    sp.add_argument("spec", metavar="SPEC")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_aho_design)
+
+    sp = sub.add_parser("example", help="the main job on the bundled example (physical load): every stage + report")
+    sp.add_argument("spec", metavar="SPEC", nargs="?", help="spec to run instead of the bundled example")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_example)
+    return p
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args))
+    except SpecError as exc:
+        print(f"cpgdesign: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except NumericalError as exc:
+        print(f"cpgdesign: numerical failure: {exc}", file=sys.stderr)
+        return EXIT_INTERNAL
+    except KeyboardInterrupt:
+        print("cpgdesign: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # pragma: no cover - last resort
+        if os.environ.get("CPGDESIGN_DEBUG"):
+            traceback.print_exc()
+        print(f"cpgdesign: internal error: {type(exc).__name__}: {exc} (set CPGDESIGN_DEBUG=1 for a traceback)",
+              file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def entry() -> None:
+    """Console-script entry point."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    entry()
