@@ -118,13 +118,9 @@ def cmd_aho_design(args) -> int:
 
 
 def cmd_example(args) -> int:
-    from cpgdesign.design.example import run_example
+    from cpgdesign.cli.example import default_spec_path, run_example
 
-    spec_path = Path(args.spec) if args.spec else None
-    spec = _load(spec_path) if spec_path else None
-    from cpgdesign.design.example import default_spec_path
-
-    spec = spec or _load(default_spec_path())
+    spec = _load(args.spec if args.spec else default_spec_path())
     return _staged(args, spec, lambda d: run_example(spec, d))
 
 

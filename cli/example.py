@@ -1,0 +1,100 @@
+"""The main job: every stage of the pipeline on one spec, with a report.
+
+``cpgdesign example [SPEC] [--out DIR]`` runs, on the bundled physical-load
+spec by default (CONTRACT.md's spec: paper Sec. III-C3, model (23)):
+
+1. ``region``: stability region of (17) and its zeta slices -> ``region/``;
+2. ``rio conditions``: the averaged polynomial (27) and Routh conditions, as
+   text and LaTeX -> ``conditions.txt``, ``conditions.tex``;
+3. ``rio design``: the Theorem 2 design procedure -> ``design/``;
+4. code generation and verification, when those layers exist (ROADMAP).
+
+``report.md`` at the top of DIR summarises every stage and links the plots.
+The exit status is 0 when every stage verified, 3 otherwise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+from importlib import resources
+from pathlib import Path
+
+__all__ = ["default_spec_path", "run_example"]
+
+
+def default_spec_path() -> Path:
+    """The bundled default example: ``physical_load.toml``."""
+    return Path(str(resources.files("cpgdesign.design").joinpath("examples/physical_load.toml")))
+
+
+def _stage_region(spec, out: Path, lines: list) -> int:
+    from cpgdesign.design.commands import run_region
+
+    (out / "region").mkdir()
+    log = io.StringIO()
+    status = run_region(spec, out / "region", log=log)
+    lines += ["## 1. Stability region (17) on the (varpi, r) plane", ""]
+    lines += [f"    {ln}" for ln in log.getvalue().strip().splitlines()]
+    lines += ["", "![region](region/region.png)", "", "![region by zeta](region/region_zeta.png)", ""]
+    return status
+
+
+def _stage_conditions(spec, out: Path, lines: list) -> int:
+    from cpgdesign.design.commands import run_conditions
+
+    text, tex = io.StringIO(), io.StringIO()
+    status = run_conditions(spec, log=text)
+    run_conditions(spec, latex=True, log=tex)
+    (out / "conditions.txt").write_text(text.getvalue())
+    (out / "conditions.tex").write_text(tex.getvalue())
+    evaluated = text.getvalue().split("## Evaluated for", 1)[-1].splitlines()[1:]
+    lines += ["## 2. Averaged polynomial (27) and Routh conditions", "",
+              "Full derivation in [conditions.txt](conditions.txt) (LaTeX: [conditions.tex](conditions.tex)).", ""]
+    lines += [f"    {ln.strip()}" for ln in evaluated if ln.strip()]
+    lines.append("")
+    return status
+
+
+def _stage_design(spec, out: Path, lines: list) -> int:
+    from cpgdesign.design.rio_design import run_design
+
+    (out / "design").mkdir()
+    with contextlib.redirect_stdout(io.StringIO()):
+        status = run_design(spec, out / "design")
+    doc = json.loads((out / "design" / "design.json").read_text())
+    p = doc["params"]
+    lines += ["## 3. RIO design (Theorem 2 procedure)", "",
+              "Full report: [design/report.md](design/report.md); design: [design/design.json](design/design.json).", "",
+              "| g | h | mu | varpi | delta | kappa | zeta | floquet_max | verified |",
+              "|---|---|---|---|---|---|---|---|---|",
+              f"| {p['g']:.6g} | {p['h']:g} | {p['mu']:g} | {p['varpi']:g} | {p['delta']:g} | {doc['kappa']:.6g} "
+              f"| {doc['zeta']:.3g} | {doc['floquet_max']:.4g} | {doc['verified']} |", "",
+              "Conditions: " + ", ".join(f"{k} {'ok' if v else 'FAILS'}" for k, v in doc["conditions"].items()), "",
+              "![zeta scan](design/zeta_scan.png)", "", "![floquet](design/floquet.png)", "",
+              "![orbit](design/orbit.png)", ""]
+    return status
+
+
+def run_example(spec, out_dir: Path) -> int:
+    """Run every available stage on ``spec`` into ``out_dir`` and write ``report.md``.
+
+    Returns
+    -------
+    int
+        0 when every stage verified, 3 otherwise.
+    """
+    out = Path(out_dir)
+    lines = [f"# cpgdesign report: {spec.name}", "", f"Spec: `{spec.source}`", ""]
+    statuses = {}
+    for name, stage in (("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design)):
+        statuses[name] = stage(spec, out, lines)
+    lines += ["## 4. Code generation and verification", "",
+              "Not available in this version (see ROADMAP.md: codegen, verification).", ""]
+    verdict = all(s == 0 for s in statuses.values())
+    lines.insert(4, "**Verdict:** " + ("all stages verified." if verdict else "NOT verified: " + ", ".join(
+        n for n, s in statuses.items() if s != 0) + ".") + "\n")
+    (out / "report.md").write_text("\n".join(lines))
+    print(f"{spec.name}: " + ", ".join(f"{n} {'ok' if s == 0 else 'NOT verified'}" for n, s in statuses.items()))
+    return 0 if verdict else 3
