@@ -1,0 +1,57 @@
+"""The package works from a built wheel, not only from the editable install (GUIDE.md)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    dist = tmp_path_factory.mktemp("dist")
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                           "-w", str(dist), str(ROOT)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    (whl,) = dist.glob("cpgdesign-*.whl")
+    return whl
+
+
+def test_wheel_contents(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for required in ("cpgdesign/design/__init__.py", "cpgdesign/design/spec.py", "cpgdesign/cli/main.py",
+                     "cpgdesign/codegen/__init__.py", "cpgdesign/templates/__init__.py",
+                     "cpgdesign/verification/__init__.py", "cpgdesign/design/examples/physical_load.toml"):
+        assert required in names, required
+    assert not any(n.startswith("cpgdesign/__init__") for n in names), "cpgdesign is a namespace package"
+    assert not any(n.startswith(("tests/", "design/")) for n in names)
+    entry = [n for n in names if n.endswith("entry_points.txt")]
+    text = zipfile.ZipFile(wheel).read(entry[0]).decode()
+    assert "cpgdesign = cpgdesign.cli.main:entry" in text
+
+
+def test_wheel_installed_runs_region(wheel, tmp_path):
+    env_dir = tmp_path / "venv"
+    venv.EnvBuilder(system_site_packages=True, with_pip=False).create(env_dir)
+    py = env_dir / "bin" / "python"
+    # pip of the outer interpreter installs into the new environment's site-packages
+    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    proc = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", site, str(wheel)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    code = ("import cpgdesign.design, sys; from cpgdesign.cli.example import default_spec_path; "
+            "assert 'site-packages' in cpgdesign.design.__file__ or 'venv' in cpgdesign.design.__file__, "
+            "cpgdesign.design.__file__; "
+            "from cpgdesign.cli.main import main; sys.exit(main(['region', str(default_spec_path()), '--out', 'r']))")
+    run = subprocess.run([str(py), "-I", "-c", code], cwd=work, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert (work / "r" / "region.csv").exists() and (work / "r" / "region.png").exists()
