@@ -186,7 +186,7 @@ class RIOSweep:
     residual : ndarray
         Periodicity defect of each orbit.
     params : dict
-        The fixed parameters of the sweep.
+        The parameters of the sweep as given (scalars, or arrays with one value per point).
     failures : dict
         ``{index: message}`` of points where no orbit was found.
     steps : int
@@ -242,14 +242,18 @@ def rio_sweep(h, *, mu: float, varpi: float, a: float, omega: float, m: float, d
     ----------
     h : array_like
         Values of ``h`` (nonzero).
-    mu, varpi : float
+    mu, varpi : float or array_like
         RIO parameters.
-    a, omega : float
+    a, omega : float or array_like
         Target ``z_d = a sin(omega t)``.
-    m, d, k, alpha, beta : float
+    m, d, k, alpha, beta : float or array_like
         Plant (1) and human (6).
-    delta : float
+    delta : float or array_like
         Damping compensation; ``g`` follows from (11a) at each ``h``.
+
+        Every parameter may also be an array broadcast against ``h``: then
+        point ``i`` is the design ``(h[i], mu[i], ...)`` (used by the
+        ``(varpi, r, h)`` grid of :mod:`cpgdesign.design.rio_grid`).
     steps : int
         RK4 steps per period.
     compile : bool
@@ -270,9 +274,11 @@ def rio_sweep(h, *, mu: float, varpi: float, a: float, omega: float, m: float, d
     if np.any(h == 0):
         raise ValueError("rio_sweep: h must be nonzero")
     fixed = dict(mu=mu, varpi=varpi, a=a, omega=omega, m=m, d=d, k=k, alpha=alpha, beta=beta, delta=delta)
+    per_point = {key: np.broadcast_to(np.asarray(val, dtype=float), h.shape) for key, val in fixed.items()}
     if progress is None:
         progress = sys.stderr.isatty()
     chunks = [np.arange(i, min(i + chunk, h.size)) for i in range(0, h.size, chunk)]
+    jobs = [(h[c], {key: val[c] for key, val in per_point.items()}, steps, compile) for c in chunks]
     if processes == 0:
         processes = os.cpu_count() or 1
     if processes > 1 and len(chunks) > 1:
@@ -280,12 +286,11 @@ def rio_sweep(h, *, mu: float, varpi: float, a: float, omega: float, m: float, d
 
         ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
         with ctx.Pool(min(processes, len(chunks))) as pool:
-            jobs = [(h[c], fixed, steps, compile) for c in chunks]
             parts = _progress(pool.imap(_sweep_chunk_star, jobs), len(chunks), progress)
             parts = list(parts)
     else:
-        parts = [_sweep_chunk(h[c], fixed, steps, compile) for c in _progress(chunks, len(chunks), progress)]
-    return _merge(parts, h, fixed, steps)
+        parts = [_sweep_chunk_star(job) for job in _progress(jobs, len(chunks), progress)]
+    return _merge(parts, h, fixed, per_point, steps)
 
 
 def _progress(it, total, show):
@@ -301,33 +306,37 @@ def _sweep_chunk_star(args):
 
 
 def _sweep_chunk(h, fixed, steps, compile):
-    guesses = np.array([rio_linear_guess(hi, fixed["mu"], fixed["varpi"], fixed["a"], fixed["omega"]) for hi in h])
-    xs0, res, kappa, g, Pf, P, Ab = _run_batch(h, fixed, guesses, steps, compile)
+    # ``fixed`` holds one value per point (arrays of the chunk's length; scalars are broadcast).
+    P = {key: np.broadcast_to(np.asarray(val, dtype=float), h.shape) for key, val in fixed.items()}
+    orbit_args = [(P["mu"][i], P["varpi"][i], P["a"][i], P["omega"][i]) for i in range(h.size)]
+    guesses = np.array([rio_linear_guess(h[i], *orbit_args[i]) for i in range(h.size)])
+    xs0, res, kappa, g, Pf, P_cl, Ab = _run_batch(h, P, guesses, steps, compile)
     scale = np.maximum(1.0, np.max(np.abs(xs0), axis=1))
     ok = np.isfinite(res) & (res < 1e-8 * scale)
     failures = {}
-    # Retry the failed points with continuation, warm-started from the nearest converged neighbour.
+    # Retry the failed points with continuation, warm-started from the nearest converged neighbour
+    # that differs from it in h only (another (mu, varpi, a, omega) may have a different orbit).
     for i in np.flatnonzero(~ok):
-        good = np.flatnonzero(ok)
-        x0 = xs0[good[np.argmin(np.abs(h[good] - h[i]))]] if good.size else None
+        good = [j for j in np.flatnonzero(ok) if orbit_args[j] == orbit_args[i]]
+        x0 = xs0[min(good, key=lambda j: abs(h[j] - h[i]))] if good else None
         try:
-            orb = rio_orbit(h[i], fixed["mu"], fixed["varpi"], fixed["a"], fixed["omega"], steps=steps, x0=x0)
+            orb = rio_orbit(h[i], *orbit_args[i], steps=steps, x0=x0)
         except NumericalError:
             try:
-                orb = rio_orbit(h[i], fixed["mu"], fixed["varpi"], fixed["a"], fixed["omega"], steps=steps)
+                orb = rio_orbit(h[i], *orbit_args[i], steps=steps)
             except NumericalError as exc:
                 failures[i] = str(exc)
                 continue
-        fl = closed_loop_floquet(orb, fixed["m"], fixed["d"], fixed["k"], fixed["alpha"], fixed["beta"],
-                                 delta=fixed["delta"])
+        fl = closed_loop_floquet(orb, P["m"][i], P["d"][i], P["k"][i], P["alpha"][i], P["beta"][i],
+                                 delta=P["delta"][i])
         xs0[i], res[i], kappa[i] = orb.x0, orb.residual, orb.kappa
-        g[i] = orb.gain(fixed["delta"])
-        Pf[i], P[i], Ab[i] = orb.monodromy, fl.monodromy, fl.averaged_matrix
+        g[i] = orb.gain(P["delta"][i])
+        Pf[i], P_cl[i], Ab[i] = orb.monodromy, fl.monodromy, fl.averaged_matrix
         ok[i] = True
-    return dict(xs0=xs0, res=res, kappa=kappa, g=g, Pf=Pf, P=P, Ab=Ab, ok=ok, failures=failures)
+    return dict(xs0=xs0, res=res, kappa=kappa, g=g, Pf=Pf, P=P_cl, Ab=Ab, ok=ok, failures=failures)
 
 
-def _merge(parts, h, fixed, steps):
+def _merge(parts, h, fixed, per_point, steps):
     cat = {key: np.concatenate([p[key] for p in parts]) for key in ("xs0", "res", "kappa", "g", "Pf", "P", "Ab", "ok")}
     failures, offset = {}, 0
     for p in parts:
@@ -342,7 +351,7 @@ def _merge(parts, h, fixed, steps):
     kappa, g = cat["kappa"].copy(), cat["g"].copy()
     for arr in (kappa, g, fmax, ffmax):
         arr[~ok] = np.nan
-    return RIOSweep(h=h, kappa=kappa, zeta=1 - fixed["mu"] * kappa, g=g, floquet_max=fmax, forced_floquet_max=ffmax,
+    return RIOSweep(h=h, kappa=kappa, zeta=1 - per_point["mu"] * kappa, g=g, floquet_max=fmax, forced_floquet_max=ffmax,
                     x0=cat["xs0"], multipliers=mult, forced_multipliers=fmult, averaged_hurwitz=hurwitz,
                     disagreement=ok & (hurwitz != (fmax < 1)), residual=cat["res"], params=dict(fixed),
                     failures=failures, steps=steps)

@@ -1,0 +1,640 @@
+"""The Theorem 2 design procedure for a 1-DOF RIO (paper, after Theorem 2; thesis sec. 2.6).
+
+Steps, for the spec's ``delta`` and ``varpi``:
+
+1. conditions (16) and (17) of Theorem 2, and the Routh conditions of the
+   averaged polynomial (27) at ``zeta = 0`` (:func:`~cpgdesign.design.conditions.evaluate_conditions`);
+2. the zeta scan of (27) gives the Hurwitz interval and ``epsilon``
+   (:func:`~cpgdesign.design.zeta.zeta_scan`);
+3. ``mu``: the spec's, else picked by :func:`pick_mu`;
+4. an ``h`` sweep gives ``tau(h)``, ``zeta(h)`` and ``g(h)`` from (11a) with the
+   computed ``kappa`` (:func:`~cpgdesign.design.rio_sweep.sweep_from_spec`), and
+   the Theorem 1 error of each point; ``h``: the spec's, else picked by :func:`pick_h`;
+5. the orbit ``x_d`` of (10) at the chosen ``(mu, h)``, ``g`` from (11a) with its
+   ``kappa`` (not the ``kappa = 1/mu`` shortcut), the closed-loop Floquet
+   multipliers of (14) and the forced multipliers of ``x_d`` in (10) alone.
+
+The design is *verified* when (16), (17), Routh at the design's actual ``zeta``
+and the Floquet condition all hold.  The Floquet condition is
+``floquet_max < 1 - tol`` with ``tol`` the accuracy of the computation
+(:func:`floquet_tolerance`): a multiplier on the unit circle, or closer to it
+than the computation can resolve, is *not* certified stable.  The forced
+multipliers of ``x_d`` are reported, not required: ``x_d`` of (10) alone is
+unstable for the paper's physical-load design while the closed loop is stable.
+
+Rules for the parameters the spec leaves open
+---------------------------------------------
+``mu`` (:func:`pick_mu`)
+    ``mu - 1 = min(epsilon / 6, 0.01)``, rounded down to one significant digit.
+    Since ``kappa <= 1`` (``psi = tanh``), ``zeta = 1 - mu kappa >= 1 - mu``: the
+    rule keeps at least 5/6 of the interval as margin below any reachable zeta.
+    The cap 0.01 is the thesis's own choice (``epsilon = 0.06 -> mu = 1.01``);
+    Theorem 1 needs ``mu - 1`` small (its phase error at small ``h`` is about
+    ``2 varpi (mu - 1) omega / |varpi^2 - omega^2|``).
+``h`` (:func:`pick_h`)
+    Candidates: a log grid on which the linear (Lemma 2) amplitude of ``x_d``,
+    ``h a |b_mu(j omega)|``, runs from 1e-3 (deep in the linear range of
+    ``tanh``) to 3 (deep saturation).  Admissible: closed-loop ``tau(h) < 1 - tol``
+    and ``zeta(h)`` inside the Hurwitz interval of (27).  Chosen: the admissible
+    ``h`` with the smallest Theorem 1 error ``|U_1 / (delta a omega) - 1|`` (first
+    harmonic of ``u_d`` against ``delta z_d'``), rounded to two significant digits.
+    This is what the thesis aims at when it picks ``h`` where ``zeta`` is nearly 0
+    "to ensure proper damping compensation through (2.11b)", measured directly:
+    ``zeta = 0`` removes the phase error of (12) but not the amplitude error of
+    the saturating ``psi``.  Note that the averaged forced RIO has damping ratio
+    ``zeta`` (``s^2 + 2 varpi zeta s + varpi^2``), so ``zeta(h) = 0`` is also where
+    ``x_d`` of (10) alone changes stability (the thesis's threshold ``h ~ 0.05``):
+    the chosen ``h`` tends to lie near it, which matters for (10) alone, not for the
+    closed loop.  Fallbacks: no admissible point -> the stable point (``tau < 1 - tol``)
+    with the smallest Theorem 1 error -> the point with the smallest ``tau``
+    (then the design is not verified).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from .conditions import evaluate_conditions
+from .errors import NumericalError, SpecError
+from .floquet import FloquetResult, closed_loop_floquet
+from .orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
+from .rio_sweep import RIOSweep, SWEEP_COLUMNS, sweep_from_spec
+from .spec import Spec
+from .zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
+
+__all__ = [
+    "DesignOptions",
+    "HChoice",
+    "RIODesign",
+    "CONDITIONS",
+    "pick_mu",
+    "h_candidates",
+    "theorem1_error",
+    "pick_h",
+    "floquet_tolerance",
+    "design_rio",
+    "write_sweep_csv",
+    "format_report",
+    "run_design",
+    "run_sweep",
+]
+
+#: The verification conditions of design.json, in the order they are reported.
+CONDITIONS = ("eq16", "eq17", "routh", "floquet")
+
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """Settings of the design procedure (the defaults are the documented rules).
+
+    Attributes
+    ----------
+    mu_fraction, mu_cap : float
+        ``mu - 1 = min(mu_fraction * epsilon, mu_cap)`` (then rounded down to one digit).
+    amplitude_range : tuple of float
+        Range of the linear ``x_d`` amplitude ``h a |b_mu(j omega)|`` the ``h`` candidates span.
+    n_h : int
+        Number of ``h`` candidates (log-spaced).
+    h_digits : int
+        Significant digits of a picked ``h``.
+    steps : int
+        RK4 steps per period of the orbit and the monodromy.
+    floquet_floor : float
+        Smallest tolerance of the Floquet condition (rounding level of the eigenvalues).
+    """
+
+    mu_fraction: float = 1.0 / 6.0
+    mu_cap: float = 0.01
+    amplitude_range: tuple = (1e-3, 3.0)
+    n_h: int = 41
+    h_digits: int = 2
+    steps: int = DEFAULT_STEPS
+    floquet_floor: float = 1e-9
+
+    def __post_init__(self):
+        if not (0 < self.mu_fraction < 1 and self.mu_cap > 0):
+            raise ValueError("DesignOptions: need 0 < mu_fraction < 1 and mu_cap > 0")
+        lo, hi = self.amplitude_range
+        if not (0 < lo < hi) or self.n_h < 2 or self.steps < 8 or self.h_digits < 1:
+            raise ValueError("DesignOptions: need 0 < amplitude_range[0] < amplitude_range[1], n_h >= 2, "
+                             "steps >= 8, h_digits >= 1")
+
+
+def _round_sig(x: float, digits: int) -> float:
+    if x == 0 or not math.isfinite(x):
+        return x
+    return float(f"{x:.{digits - 1}e}")
+
+
+def pick_mu(epsilon: float, options: DesignOptions = DesignOptions()) -> tuple[float, str]:
+    """``mu`` inside ``(1, 1 + epsilon)`` by the module's rule.
+
+    Parameters
+    ----------
+    epsilon : float
+        Half-width of the Hurwitz interval of (27) on the ``zeta < 0`` side (0: none).
+    options : DesignOptions
+
+    Returns
+    -------
+    mu : float
+    why : str
+        The rule as applied (for design.json and report.md).
+    """
+    if not epsilon > 0:
+        mu = 1.0 + options.mu_cap
+        return mu, (f"(27) is not Hurwitz at zeta = 0, so no mu in (1, 1 + epsilon) exists; mu = 1 + {options.mu_cap:g} "
+                    "(the cap of the rule) only to compute what can be computed")
+    raw = min(options.mu_fraction * epsilon, options.mu_cap)
+    exp = math.floor(math.log10(raw))
+    step = 10.0**exp
+    excess = math.floor(raw / step * (1 + 1e-12)) * step
+    mu = float(f"{1.0 + excess:.12g}")
+    return mu, (f"mu - 1 = min(epsilon/6, {options.mu_cap:g}) = {raw:.4g} rounded down to one digit = {excess:g}, "
+                f"so mu = {mu:g} (epsilon = {epsilon:.4g}; zeta >= 1 - mu keeps >= 5/6 of the interval as margin)")
+
+
+def _linear_gain(mu: float, varpi: float, omega: float) -> float:
+    s = 1j * omega
+    b = 2 * varpi * s / (s + varpi) ** 2
+    return float(abs(b / (1 - mu * b)))
+
+
+def h_candidates(mu: float, varpi: float, a: float, omega: float,
+                 options: DesignOptions = DesignOptions(), sign: float = 1.0) -> np.ndarray:
+    """Log grid of ``h`` on which Lemma 2's linear amplitude ``h a |b_mu(j omega)|`` spans ``amplitude_range``."""
+    scale = a * _linear_gain(mu, varpi, omega)
+    lo, hi = options.amplitude_range
+    return math.copysign(1.0, sign) * np.geomspace(lo / scale, hi / scale, options.n_h)
+
+
+def theorem1_error(orbit: RIOOrbit, delta: float) -> tuple[float, float, float]:
+    """Theorem 1's approximation ``u_d ~ delta z_d'`` on an orbit, with ``g`` from (11a).
+
+    Returns
+    -------
+    amplitude_ratio, phase, error : float
+        ``|U_1| / (delta a omega)``, the phase of ``U_1`` against ``delta z_d'`` (rad),
+        and ``|U_1 / (delta a omega) - 1|`` (both in one number).
+    """
+    ratio, phase = orbit.damping_compensation(delta)
+    return ratio, phase, float(abs(ratio * np.exp(1j * phase) - 1))
+
+
+@dataclass
+class HChoice:
+    """The ``h`` sweep of the design procedure and the choice made on it.
+
+    Attributes
+    ----------
+    sweep : RIOSweep
+        ``tau(h)``, ``zeta(h)``, ``g(h)``, forced multipliers at the candidates.
+    theorem1 : ndarray
+        Theorem 1 error at each candidate (NaN where no orbit was found).
+    admissible : ndarray of bool
+        ``tau < 1 - tol`` and ``zeta`` inside the Hurwitz interval.
+    h : float
+        The chosen (or the spec's) ``h``.
+    source : str
+        ``"spec"`` or ``"picked"``.
+    why : str
+    """
+
+    sweep: RIOSweep
+    theorem1: np.ndarray
+    admissible: np.ndarray
+    h: float
+    source: str
+    why: str
+
+
+def floquet_tolerance(orbit: RIOOrbit, fl: FloquetResult, m, d, k, alpha, beta, delta,
+                      floor: float = 1e-9) -> float:
+    """Accuracy of ``fl.floquet_max``: the change when the RK4 steps are doubled, or ``floor``.
+
+    RK4 is fourth order, so the error of the ``orbit.steps`` result is about
+    ``16/15`` of the change; ``floor`` covers the rounding of the eigenvalues.
+    """
+    fine = rio_orbit(orbit.h, orbit.mu, orbit.varpi, orbit.a, orbit.omega, steps=2 * orbit.steps, x0=orbit.x0)
+    fl2 = closed_loop_floquet(fine, m, d, k, alpha, beta, delta=delta)
+    return max(16.0 / 15.0 * abs(fl2.floquet_max - fl.floquet_max), floor)
+
+
+def _inside(interval, zeta) -> np.ndarray:
+    zeta = np.asarray(zeta, dtype=float)
+    if interval is None:
+        return np.zeros(zeta.shape, dtype=bool)
+    return (interval[0] < zeta) & (zeta < interval[1])
+
+
+def pick_h(sweep: RIOSweep, theorem1: np.ndarray, interval, tol: float, digits: int = 2) -> tuple[float, np.ndarray, str]:
+    """Choose ``h`` on a sweep by the module's rule.
+
+    Parameters
+    ----------
+    sweep : RIOSweep
+    theorem1 : ndarray
+        Theorem 1 error at each point.
+    interval : tuple or None
+        Hurwitz interval of (27).
+    tol : float
+        Tolerance of the Floquet condition.
+    digits : int
+        Significant digits of the result.
+
+    Returns
+    -------
+    h : float
+    admissible : ndarray of bool
+    why : str
+    """
+    found = np.isfinite(sweep.floquet_max) & np.isfinite(theorem1)
+    if not found.any():
+        raise NumericalError("rio design: no periodic solution x_d of (10) was found at any h of the sweep; "
+                             "give [rio].h in the spec or try another mu")
+    stable = found & (sweep.floquet_max < 1 - tol)
+    admissible = stable & _inside(interval, sweep.zeta)
+    err = np.where(found, theorem1, np.inf)
+    if admissible.any():
+        i = int(np.argmin(np.where(admissible, err, np.inf)))
+        rule = ("smallest Theorem 1 error |U1/(delta a omega) - 1| among the h with tau(h) < 1 - tol and zeta(h) "
+                "inside the Hurwitz interval of (27)")
+    elif stable.any():
+        i = int(np.argmin(np.where(stable, err, np.inf)))
+        rule = ("no h had zeta(h) inside the Hurwitz interval and tau(h) < 1 - tol; smallest Theorem 1 error "
+                "among the h with tau(h) < 1 - tol")
+    else:
+        i = int(np.argmin(np.where(found, sweep.floquet_max, np.inf)))
+        rule = "no h of the sweep had tau(h) < 1 - tol; the h with the smallest tau(h) (the design cannot verify)"
+    h = _round_sig(float(sweep.h[i]), digits)
+    n = sweep.h.size
+    why = (f"{rule}: sweep point h = {sweep.h[i]:.4g} (error {theorem1[i]:.3g}, tau {sweep.floquet_max[i]:.4g}, "
+           f"zeta {sweep.zeta[i]:.3g}) of {n} log-spaced candidates {sweep.h[0]:.3g}..{sweep.h[-1]:.3g}, "
+           f"rounded to {digits} significant digits: h = {h:g}")
+    return h, admissible, why
+
+
+def _h_sweep(spec: Spec, mu: float, options: DesignOptions, h_given: float | None) -> RIOSweep:
+    sign = 1.0 if h_given is None else h_given
+    h = h_candidates(mu, spec.rio.varpi, spec.target.a, spec.target.omega, options, sign)
+    if h[0] < 0:
+        h = h[::-1]
+    spec_mu = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, mu=mu))
+    return sweep_from_spec(spec_mu, h, steps=options.steps, progress=False)
+
+
+def _theorem1_on_sweep(sweep: RIOSweep, spec: Spec, mu: float, steps: int) -> np.ndarray:
+    out = np.full(sweep.h.size, np.nan)
+    for i, h in enumerate(sweep.h):
+        if not np.isfinite(sweep.floquet_max[i]):
+            continue
+        try:
+            orb = rio_orbit(float(h), mu, spec.rio.varpi, spec.target.a, spec.target.omega, steps=steps,
+                            x0=sweep.x0[i])
+        except NumericalError:
+            continue
+        out[i] = theorem1_error(orb, spec.rio.delta)[2]
+    return out
+
+
+@dataclass
+class RIODesign:
+    """Result of :func:`design_rio`: everything design.json, the plots and report.md show.
+
+    Attributes
+    ----------
+    spec : Spec
+    conditions : dict of str to bool
+        ``eq16, eq17, routh, floquet`` (see the module notes).
+    verified : bool
+    failed : list of str
+        The conditions that do not hold, in :data:`CONDITIONS` order.
+    g, h, mu : float
+        The gain of (11a) with the computed ``kappa``, and the chosen ``h, mu``.
+    choices : dict
+        ``{"mu": {...}, "h": {...}}``: value, source ("spec" or "picked") and why.
+    scan : ZetaScan
+    evaluation : cpgdesign.design.conditions.Evaluation
+        (16), (17) and (27) at ``zeta = 0``.
+    orbit : RIOOrbit
+    floquet : FloquetResult
+    floquet_tol : float
+        Tolerance of the Floquet condition.
+    h_choice : HChoice
+    damping : tuple of float
+        Theorem 1: ``(amplitude_ratio, phase, error)`` of :func:`theorem1_error`.
+    """
+
+    spec: Spec
+    conditions: dict
+    verified: bool
+    failed: list
+    g: float
+    h: float
+    mu: float
+    choices: dict
+    scan: ZetaScan
+    evaluation: object
+    orbit: RIOOrbit
+    floquet: FloquetResult
+    floquet_tol: float
+    h_choice: HChoice
+    damping: tuple
+    options: DesignOptions = field(default_factory=DesignOptions)
+
+    @property
+    def epsilon(self) -> float:
+        """Half-width of the Hurwitz interval on the ``zeta < 0`` side."""
+        return self.scan.epsilon
+
+    def to_dict(self) -> dict:
+        """The design.json document (CONTRACT.md keys first, then additions)."""
+        s, ev, fl, orb = self.spec, self.evaluation, self.floquet, self.orbit
+        ratio, phase, err = self.damping
+        interval = None if self.scan.interval is None else [float(v) for v in self.scan.interval]
+        doc = {
+            "name": s.name,
+            "controller": "rio",
+            "params": {"g": self.g, "h": self.h, "mu": self.mu, "varpi": s.rio.varpi, "delta": s.rio.delta},
+            "kappa": orb.kappa,
+            "zeta": orb.zeta,
+            "zeta_interval": interval,
+            "floquet_max": fl.floquet_max,
+            "forced_floquet_max": orb.forced_floquet_max,
+            "conditions": dict(self.conditions),
+            "verified": self.verified,
+            # --- additions (never renamed contract keys) ---
+            "failed": list(self.failed),
+            "epsilon": self.epsilon,
+            "floquet_tolerance": self.floquet_tol,
+            "multipliers": [[float(z.real), float(z.imag)] for z in fl.multipliers],
+            "forced_multipliers": [[float(z.real), float(z.imag)] for z in orb.forced_multipliers],
+            "averaging_floquet_disagreement": fl.disagreement,
+            "liouville": {"defect": fl.liouville_defect, "floor": fl.liouville_floor,
+                          "checkable": fl.liouville_ok() is not None},
+            "damping_compensation": {"amplitude_ratio": ratio, "phase": phase, "error": err,
+                                     "what": "first harmonic of u_d against delta z_d' (Theorem 1); "
+                                             "phase in rad, error = |ratio exp(j phase) - 1|"},
+            "condition_values": {"d_alpha": ev.d_alpha, "k_beta": ev.k_beta, "omega_n": ev.omega_n,
+                                 "r": ev.r, "ratio_17": ev.ratio, "routh_zeta0": ev.routh_ok,
+                                 "routh_first_column_zeta0": [float(v) for v in np.ravel(ev.routh0)]},
+            "choices": self.choices,
+            "plant": {"m": s.plant.m, "d": s.plant.d, "k": s.plant.k},
+            "target": {"amplitude": s.target.a, "omega": s.target.omega, "phase": float(s.target.phase[0])},
+            "human": {"alpha": s.human.alpha, "beta": s.human.beta},
+            "orbit": {"x0": [float(v) for v in orb.x0], "period": orb.period, "steps": orb.steps,
+                      "residual": orb.residual},
+            "tool": {"name": "cpgdesign", "version": _version()},
+        }
+        return _json_safe(doc)
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("cpgdesign")
+    except Exception:  # pragma: no cover - not installed
+        return "unknown"
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
+    """Run the Theorem 2 design procedure on a 1-DOF spec (see the module notes).
+
+    Parameters
+    ----------
+    spec : Spec
+        Needs ``[plant]`` (1 DOF), ``[target]``, ``[human]`` and ``[rio]``; ``mu``
+        and ``h`` are picked when absent.
+    options : DesignOptions, optional
+
+    Returns
+    -------
+    RIODesign
+        Also when conditions fail (then ``verified`` is False).
+
+    Raises
+    ------
+    SpecError
+        A table is missing or the plant is not 1-DOF.
+    NumericalError
+        The orbit ``x_d`` of (10) cannot be computed.
+    """
+    options = options or DesignOptions()
+    spec.require("plant", "target", "human", "rio", hint="rio design")
+    spec.require_single_dof("rio design")
+    ev = evaluate_conditions(spec)
+    values = averaged_values(spec)
+    scan = zeta_scan(values)
+    if spec.rio.mu is not None:
+        mu = spec.rio.mu
+        inside = scan.interval is not None and 1 < mu < 1 + scan.epsilon
+        mu_choice = {"value": mu, "source": "spec",
+                     "why": f"given in the spec ({'inside' if inside else 'OUTSIDE'} (1, 1 + epsilon) = "
+                            f"(1, {1 + scan.epsilon:.4g}))"}
+    else:
+        mu, why = pick_mu(scan.epsilon, options)
+        mu_choice = {"value": mu, "source": "picked", "why": why}
+    sweep = _h_sweep(spec, mu, options, spec.rio.h)
+    t1 = _theorem1_on_sweep(sweep, spec, mu, options.steps)
+    # The sweep's Floquet tolerance: the accuracy floor (the chosen point gets its own estimate below).
+    h_tol = options.floquet_floor
+    if spec.rio.h is not None:
+        h = spec.rio.h
+        stable = np.isfinite(sweep.floquet_max) & (sweep.floquet_max < 1 - h_tol)
+        admissible = stable & _inside(scan.interval, sweep.zeta)
+        h_choice = HChoice(sweep, t1, admissible, h, "spec", "given in the spec")
+    else:
+        h, admissible, why = pick_h(sweep, t1, scan.interval, h_tol, options.h_digits)
+        h_choice = HChoice(sweep, t1, admissible, h, "picked", why)
+    a, omega, varpi, delta = spec.target.a, spec.target.omega, spec.rio.varpi, spec.rio.delta
+    try:
+        orbit = rio_orbit(h, mu, varpi, a, omega, steps=options.steps)
+    except NumericalError as exc:
+        raise NumericalError(f"rio design: {exc}") from None
+    routh = bool(hurwitz_at(values, orbit.zeta))
+    loop = (spec.plant.m, spec.plant.d, spec.plant.k, spec.human.alpha, spec.human.beta)
+    fl = closed_loop_floquet(orbit, *loop, delta=delta, averaged_hurwitz=routh)
+    tol = floquet_tolerance(orbit, fl, *loop, delta, floor=options.floquet_floor)
+    conditions = {"eq16": bool(ev.eq16), "eq17": bool(ev.eq17), "routh": routh,
+                  "floquet": bool(fl.floquet_max < 1 - tol)}
+    failed = [c for c in CONDITIONS if not conditions[c]]
+    choices = {"mu": mu_choice, "h": {"value": h, "source": h_choice.source, "why": h_choice.why},
+               "floquet_condition": f"floquet_max < 1 - tol, tol = {tol:.3g} (change of floquet_max when the RK4 "
+                                    f"steps are doubled, x 16/15, at least {options.floquet_floor:g})",
+               "routh_condition": "(27) Hurwitz at the design's zeta = 1 - mu kappa (Routh on the derived polynomial)"}
+    return RIODesign(spec=spec, conditions=conditions, verified=not failed, failed=failed, g=orbit.gain(delta),
+                     h=h, mu=mu, choices=choices, scan=scan, evaluation=ev, orbit=orbit, floquet=fl,
+                     floquet_tol=tol, h_choice=h_choice, damping=theorem1_error(orbit, delta), options=options)
+
+
+# --------------------------------------------------------------------------- files
+
+
+def write_sweep_csv(sweep: RIOSweep, path: Path) -> Path:
+    """``sweep.csv``: the columns of CONTRACT.md (:data:`~cpgdesign.design.rio_sweep.SWEEP_COLUMNS`), ``nan`` where no orbit."""
+    cols = sweep.columns()
+    with open(path, "w") as fh:
+        fh.write(",".join(SWEEP_COLUMNS) + "\n")
+        for i in range(sweep.h.size):
+            fh.write(",".join(repr(float(cols[c][i])) for c in SWEEP_COLUMNS) + "\n")
+    return Path(path)
+
+
+def _fmt_bool(flag: bool) -> str:
+    return "holds" if flag else "**FAILS**"
+
+
+def format_report(des: RIODesign) -> str:
+    """report.md: the conditions with their values, what failed, the choices and why, Theorem 1."""
+    s, ev, fl, orb = des.spec, des.evaluation, des.floquet, des.orbit
+    v = ev.values
+    ratio, phase, err = des.damping
+    lines = [f"# RIO design `{s.name}`", ""]
+    lines.append(f"**{'VERIFIED' if des.verified else 'NOT VERIFIED'}**"
+                 + ("" if des.verified else f": failed {', '.join(des.failed)}"))
+    lines += ["", "## Problem", "",
+              f"- plant (1): m = {v['m']:g}, d = {v['d']:g}, k = {v['k']:g}",
+              f"- target (2): z_d = {s.target.a:g} sin({s.target.omega:g} t)",
+              f"- human (6): alpha = {v['alpha']:g}, beta = {v['beta']:g}",
+              f"- RIO (7): delta = {v['delta']:g}, varpi = {v['varpi']:g}, mu = {des.mu:g}, h = {des.h:g}, "
+              f"g = {des.g:.6g} (11a with the computed kappa)", "",
+              "## Conditions", "", "| condition | value | verdict |", "|---|---|---|"]
+    wn = "undefined" if ev.omega_n is None else f"{ev.omega_n:.6g}"
+    ratio17 = "undefined" if ev.ratio is None else f"{ev.ratio:.6g}"
+    lines.append(f"| eq16: d_alpha > 0, k_beta > 0 | d_alpha = {ev.d_alpha:.6g}, k_beta = {ev.k_beta:.6g} "
+                 f"| {_fmt_bool(des.conditions['eq16'])} |")
+    lines.append(f"| eq17: 0 < (omega_d^2 - varpi^2)/(omega_n^2 - varpi^2) < r | ratio = {ratio17}, r = {ev.r:.6g}, "
+                 f"omega_n = {wn} | {_fmt_bool(des.conditions['eq17'])} |")
+    lines.append(f"| routh: (27) Hurwitz at the design's zeta | zeta = {orb.zeta:.6g}, interval = "
+                 f"{_interval_text(des.scan)} | {_fmt_bool(des.conditions['routh'])} |")
+    lines.append(f"| floquet: floquet_max < 1 - tol | floquet_max = {fl.floquet_max:.10g}, tol = {des.floquet_tol:.3g} "
+                 f"| {_fmt_bool(des.conditions['floquet'])} |")
+    lines += ["", f"Routh at zeta = 0: {'Hurwitz' if ev.routh_ok else 'NOT Hurwitz'} "
+              f"(Theorem 2: equivalent to (16) and (17)).",
+              f"Averaging (Routh at the design's zeta) and Floquet "
+              f"{'DISAGREE' if fl.disagreement else 'agree'}.", "",
+              "## Choices", "",
+              f"- mu = {des.mu:g} ({des.choices['mu']['source']}): {des.choices['mu']['why']}",
+              f"- h = {des.h:g} ({des.choices['h']['source']}): {des.choices['h']['why']}",
+              f"- Floquet condition: {des.choices['floquet_condition']}", "",
+              "## Orbit and multipliers", "",
+              f"- kappa = {orb.kappa:.8g}, zeta = 1 - mu kappa = {orb.zeta:.6g}, epsilon = {des.epsilon:.6g}",
+              f"- closed-loop multipliers (14): " + ", ".join(f"{abs(z):.6g}" for z in fl.multipliers)
+              + " (moduli)",
+              f"- forced multipliers of x_d in (10) alone: " + ", ".join(f"{abs(z):.6g}" for z in orb.forced_multipliers)
+              + (" (x_d alone is unstable; reported, not a verification condition)"
+                 if orb.forced_floquet_max >= 1 else " (x_d alone is stable)"), "",
+              "## Theorem 1: u_d against delta z_d'", "",
+              f"First harmonic of the steady output u_d = 2 g psi(x_d) against delta z_d': amplitude ratio "
+              f"{ratio:.6g}, phase {phase:+.4g} rad ({math.degrees(phase):+.3g} deg), relative error {err:.3g}.", ""]
+    return "\n".join(lines)
+
+
+def _interval_text(scan: ZetaScan) -> str:
+    if scan.interval is None:
+        return "none"
+    return f"({scan.interval[0]:.4g}, {scan.interval[1]:.4g})"
+
+
+def _summary(des: RIODesign, log: TextIO) -> None:
+    s = des.spec
+    print(f"{s.name}: mu = {des.mu:g} ({des.choices['mu']['source']}), h = {des.h:g} "
+          f"({des.choices['h']['source']}), g = {des.g:.6g}, kappa = {des.orbit.kappa:.6g}, "
+          f"zeta = {des.orbit.zeta:.4g}, epsilon = {des.epsilon:.4g}", file=log)
+    print(f"{s.name}: floquet_max = {des.floquet.floquet_max:.6g} (tol {des.floquet_tol:.2g}), "
+          f"forced_floquet_max = {des.orbit.forced_floquet_max:.6g}", file=log)
+    for c in CONDITIONS:
+        print(f"{s.name}: {c}: {'ok' if des.conditions[c] else 'FAILED'}", file=log)
+    if des.verified:
+        print(f"{s.name}: verified", file=log)
+    else:
+        print(f"{s.name}: NOT verified: failed {', '.join(des.failed)}", file=log)
+
+
+def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOptions | None = None) -> int:
+    """``cpgdesign rio design SPEC``: design.json, report.md, zeta_scan.png, floquet.png, orbit.png.
+
+    Returns
+    -------
+    int
+        0 verified, 3 not verified (the failing conditions are printed to ``log``, stdout by default).
+    """
+    from .plots import plot_zeta_scan
+    from .rio_plots import plot_h_sweep, plot_orbit
+
+    log = log or sys.stdout
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    des = design_rio(spec, options)
+    (out / "design.json").write_text(json.dumps(des.to_dict(), indent=2) + "\n")
+    (out / "report.md").write_text(format_report(des))
+    plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
+    hc = des.h_choice
+    plot_h_sweep(hc.sweep, out / "floquet.png", spec.name, interval=des.scan.interval, theorem1=hc.theorem1,
+                 chosen=(des.h, des.floquet.floquet_max, des.orbit.zeta, des.damping[2]))
+    plot_orbit(des.orbit, des.g, spec.rio.delta, out / "orbit.png", spec.name)
+    _summary(des, log)
+    return 0 if des.verified else 3
+
+
+def run_sweep(spec: Spec, h_range: tuple, out_dir, log: TextIO | None = None,
+              options: DesignOptions | None = None) -> int:
+    """``cpgdesign rio sweep SPEC --h START:STOP:N``: sweep.csv and sweep.png.
+
+    ``mu`` is the spec's, else picked as in :func:`design_rio` (:func:`pick_mu`).
+
+    Returns
+    -------
+    int
+        0 when some point of the sweep has ``floquet_max < 1``, 3 when none has.
+    """
+    from .rio_plots import plot_h_sweep
+
+    options = options or DesignOptions()
+    log = log or sys.stdout
+    start, stop, n = h_range
+    h = np.linspace(float(start), float(stop), int(n))
+    if np.any(h == 0):
+        raise SpecError("--h: the grid contains h = 0, where g of (11a) is singular")
+    spec.require("plant", "target", "human", "rio", hint="rio sweep")
+    spec.require_single_dof("rio sweep")
+    scan = zeta_scan(averaged_values(spec))
+    if spec.rio.mu is None:
+        mu, why = pick_mu(scan.epsilon, options)
+        print(f"{spec.name}: [rio].mu not given; {why}", file=log)
+        spec = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, mu=mu))
+    sweep = sweep_from_spec(spec, h, steps=options.steps, processes=0)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_sweep_csv(sweep, out / "sweep.csv")
+    plot_h_sweep(sweep, out / "sweep.png", spec.name, interval=scan.interval)
+    stable = np.isfinite(sweep.floquet_max) & (sweep.floquet_max < 1)
+    print(f"{spec.name}: {int(stable.sum())} of {h.size} points with floquet_max < 1"
+          + (f"; no orbit at {len(sweep.failures)} points" if sweep.failures else ""), file=log)
+    if stable.any():
+        i = int(np.nanargmin(sweep.floquet_max))
+        print(f"{spec.name}: smallest floquet_max = {sweep.floquet_max[i]:.6g} at h = {sweep.h[i]:g}", file=log)
+    return 0 if stable.any() else 3

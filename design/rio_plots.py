@@ -1,0 +1,115 @@
+"""Figures of the RIO design procedure: the h sweep (thesis Fig. 2.4 middle/bottom) and the orbit.
+
+Agg backend; every function writes a PNG and returns its path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .orbit import RIOOrbit  # noqa: E402
+from .rio_sweep import RIOSweep  # noqa: E402
+
+__all__ = ["plot_h_sweep", "plot_orbit"]
+
+
+def _h_axis(ax, h: np.ndarray) -> None:
+    h = h[np.isfinite(h)]
+    if h.size and (np.all(h > 0) or np.all(h < 0)) and np.max(np.abs(h)) / np.min(np.abs(h)) > 20:
+        ax.set_xscale("log" if np.all(h > 0) else "symlog")
+
+
+def plot_h_sweep(sweep: RIOSweep, path: Path, title: str = "", *, interval=None, theorem1=None,
+                 chosen: tuple | None = None) -> Path:
+    """``tau(h)`` and the forced multiplier of ``x_d`` (top), ``zeta(h)`` (middle), Theorem 1 error (bottom).
+
+    Parameters
+    ----------
+    sweep : RIOSweep
+    path : Path
+    title : str
+    interval : tuple, optional
+        Hurwitz interval of (27), shaded on the zeta panel.
+    theorem1 : ndarray, optional
+        Theorem 1 error at each point (adds the bottom panel).
+    chosen : tuple, optional
+        ``(h, tau, zeta, theorem1_error)`` of the design, marked on every panel.
+    """
+    n = 3 if theorem1 is not None else 2
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.4 * n + 0.6), dpi=120, sharex=True)
+    h = sweep.h
+    ax = axes[0]
+    ax.plot(h, sweep.floquet_max, "o-", ms=3, color="#08519c", label=r"closed loop (14): $\tau(h)$")
+    ax.plot(h, sweep.forced_floquet_max, "s--", ms=2.5, color="#fd8d3c", lw=1,
+            label=r"$x_d$ in (10) alone (not required)")
+    ax.axhline(1.0, color="0.2", lw=0.9)
+    ax.set_ylabel("max |multiplier|")
+    ax.legend(fontsize=7, loc="best")
+    ax = axes[1]
+    ax.plot(h, sweep.zeta, "o-", ms=3, color="#238b45")
+    ax.axhline(0.0, color="0.2", lw=0.9)
+    if interval is not None:
+        z = sweep.zeta[np.isfinite(sweep.zeta)]
+        lo = max(interval[0], float(np.min(z, initial=0.0)) - 0.05)
+        hi = min(interval[1], float(np.max(z, initial=0.0)) + 0.05)
+        ax.axhspan(lo, hi, color="#c7e9c0", alpha=0.5, label=f"(27) Hurwitz: ({interval[0]:.3g}, {interval[1]:.3g})")
+        ax.legend(fontsize=7, loc="best")
+    ax.set_ylabel(r"$\zeta = 1 - \mu\kappa(x_d)$")
+    if theorem1 is not None:
+        ax = axes[2]
+        ax.plot(h, theorem1, "o-", ms=3, color="#6a51a3")
+        ax.set_yscale("log")
+        ax.set_ylabel("Theorem 1 error\n" + r"$|U_1/(\delta a \omega) - 1|$", fontsize=8)
+    if chosen is not None:
+        hc, tau, zeta, err = chosen
+        for ax, y in zip(axes, (tau, zeta, err)):
+            ax.axvline(hc, color="#d94801", lw=1.0, ls=":")
+            ax.plot([hc], [y], marker="*", ms=11, color="#d94801", mec="k", ls="none", zorder=5)
+        axes[0].text(hc, axes[0].get_ylim()[1], f" design h = {hc:g}", va="top", fontsize=8, color="#d94801")
+    for ax in axes:
+        ax.grid(True, alpha=0.3, which="both")
+    _h_axis(axes[-1], h)
+    axes[-1].set_xlabel("$h$")
+    axes[0].set_title(f"{title}: Floquet multipliers and zeta against h".strip(": "), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_orbit(orbit: RIOOrbit, g: float, delta: float, path: Path, title: str = "", periods: int = 2) -> Path:
+    """``z_d`` and ``x_d`` (top), ``u_d = 2 g psi(x_d)`` against ``delta z_d'`` (bottom), over ``periods`` periods."""
+    t1 = orbit.t[:-1]
+    reps = np.arange(periods)
+    t = (t1[None, :] + orbit.period * reps[:, None]).ravel()
+    tile = lambda v: np.tile(np.asarray(v)[:-1], periods)  # noqa: E731
+    z_d, x_d = tile(orbit.z_d), tile(orbit.x_d)
+    u_d = tile(orbit.u_d(g))
+    dz = delta * orbit.a * orbit.omega * np.cos(orbit.omega * t)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 5.0), dpi=120, sharex=True)
+    ax1.plot(t, z_d, color="0.2", lw=1.2, label="$z_d$")
+    ax1.set_ylabel("$z_d$")
+    axr = ax1.twinx()
+    axr.plot(t, x_d, color="#08519c", lw=1.2, label="$x_d$ (RIO)")
+    axr.set_ylabel("$x_d$", color="#08519c")
+    lines = ax1.get_lines() + axr.get_lines()
+    ax1.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper right")
+    ax2.plot(t, dz, color="0.2", lw=1.2, label=r"$\delta \dot z_d$")
+    ax2.plot(t, u_d, color="#d94801", lw=1.2, ls="--", label=r"$u_d = 2 g \psi(x_d)$")
+    ax2.set_ylabel("force")
+    ax2.set_xlabel("t [s]")
+    ax2.legend(fontsize=8, loc="upper right")
+    for ax in (ax1, ax2):
+        ax.grid(True, alpha=0.3)
+    ax1.set_title(f"{title}: periodic orbit, h = {orbit.h:g}, mu = {orbit.mu:g}, g = {g:.4g}".strip(": "),
+                  fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
