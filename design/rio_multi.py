@@ -190,7 +190,7 @@ def modal_decomposition(M, D, K, *, rtol: float = RAYLEIGH_RTOL, where: str = "[
     kk = float(np.sum(K * K))
     rho = float(np.sum(D * K)) / kk
     dn = float(np.linalg.norm(D))
-    resid = float(np.linalg.norm(D - rho * K)) / dn if dn > 0 else float("inf")
+    resid = float(np.linalg.norm(D - rho * K)) / dn if dn > 0 else 0.0
     if not resid <= rtol:
         raise SpecError(f"{where}.D: D is not Rayleigh (D = rho K): residual |D - rho K|/|D| = {resid:.3g} "
                         f"with least-squares rho = {rho:.6g} (tolerance {rtol:g})")
@@ -677,7 +677,8 @@ class Simulation:
     period_error : ndarray
         Largest ``|z - z_d|`` over each period.
     contraction : float
-        Per-period ratio of ``period_error`` over the last periods (compare with floquet_max).
+        Per-period decay factor of ``period_error`` (least-squares fit of its log over the last
+        3/4 of the periods); compare with the largest Floquet multiplier's modulus.
     """
 
     t: np.ndarray
@@ -746,9 +747,12 @@ def simulate_multi(design: "RIOMultiDesign", periods: int = 40, perturbation=Non
     Zd = design.target_amplitude * np.sin(w * tgrid[:, None] + design.target_phase)
     err = np.max(np.abs(X[:, :n] - Zd), axis=1)
     per = err[1:].reshape(periods, samples_per_period).max(axis=1)
-    k = max(2, periods // 4)
-    tail = per[-k:]
-    contraction = float((tail[-1] / tail[0]) ** (1 / (k - 1))) if tail[0] > 0 else 0.0
+    # Least-squares slope of log(period error) over the last 3/4 of the periods (averages out the beating
+    # of complex multipliers of similar modulus).
+    tail = per[periods // 4:]
+    ok = tail > 0
+    contraction = (float(np.exp(np.polyfit(np.flatnonzero(ok), np.log(tail[ok]), 1)[0])) if ok.sum() >= 2
+                   else 0.0)
     return Simulation(t=tgrid, x=X, z_d=Zd, error=err, period_error=per, contraction=contraction)
 
 
@@ -938,6 +942,7 @@ class RIOMultiDesign:
             "zeta": fl(m.zeta for m in self.modes),
             "zeta_interval": [None if m.zeta_interval is None else fl(m.zeta_interval) for m in self.modes],
             "floquet_max": fl(m.floquet.floquet_max for m in self.modes),
+            "averaging_floquet_disagree": [bool(m.floquet.disagreement) for m in self.modes],
             "forced_floquet_max": fl(m.orbit.forced_floquet_max for m in self.modes),
             "closed_loop_floquet_max": None if self.full is None else float(self.full.floquet_max),
             "multiplier_defect": float(self.multiplier_defect),
