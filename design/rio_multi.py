@@ -56,6 +56,8 @@ from .floquet import (FloquetResult, closed_loop_floquet, floquet_from_monodromy
                       variational_function)
 from .models import L_VECTOR, plant_function, rio_function, rio_scalar_function
 from .orbit import DEFAULT_STEPS, RIOOrbit, ode_system, periodic_orbit, psi_function, rio_orbit
+from .rio_design import DesignOptions, RIODesign, design_rio, floquet_tolerance, pick_mu
+from .spec import parse_spec
 from .zeta import hurwitz_at, zeta_scan
 
 __all__ = [
@@ -300,11 +302,11 @@ class ModeDesign:
     a, phase : float
         Modal target amplitude and phase.
     excited : bool
-        The target excites this mode (else ``x_d ~ 0``, see the module notes).
+        The target excites this mode (else ``x_d = 0``, see the module notes).
     delta, varpi, mu, h, g : float
         RIO parameters; ``g`` from Theorem 3 with the computed ``kappa``.
     mu_picked, h_picked : bool
-        Chosen by the procedure (not given).
+        Chosen by the 1-DOF rules of :mod:`cpgdesign.design.rio_design` (not given).
     ratio, r : float
         ``(omega_d^2 - varpi^2)/(omega_i^2 - varpi^2)`` and ``rho omega_i^2 / delta`` of (2.27).
     epsilon : float
@@ -314,11 +316,13 @@ class ModeDesign:
         ``x_d`` of (2.28) for ``a sin(omega_d t)`` (phase 0: multipliers do not depend on it).
     floquet : FloquetResult
         Closed-loop multipliers of the mode.
+    floquet_tol : float
+        Tolerance of the Floquet condition ``floquet_max < 1 - tol``.
     conditions : dict of bool
-        ``eq16``, ``eq17`` (2.27), ``routh`` (averaged polynomial Hurwitz at zeta = 0
-        and at the design's zeta), ``floquet``.
-    h_sweep : RIOSweep or None
-        The sweep the h was picked from (when picked).
+        ``eq16``, ``eq17`` (= 2.27), ``routh`` (averaged polynomial Hurwitz at the
+        design's zeta), ``floquet``, as in the 1-DOF design.
+    rio_design : RIODesign or None
+        The 1-DOF design of the mode (excited modes), with its h sweep.
     """
 
     index: int
@@ -341,8 +345,9 @@ class ModeDesign:
     zeta_interval: tuple | None
     orbit: RIOOrbit
     floquet: FloquetResult
+    floquet_tol: float
     conditions: dict
-    h_sweep: object = None
+    rio_design: RIODesign | None = None
 
     @property
     def kappa(self) -> float:
@@ -359,36 +364,22 @@ class ModeDesign:
         """All conditions hold."""
         return all(self.conditions.values())
 
-    def failed(self) -> list:
-        """Names of the conditions that do not hold."""
-        return [k for k, v in self.conditions.items() if not v]
 
-
-def _pick_mu(epsilon: float) -> float:
-    # Thesis sec. 2.6: epsilon = 0.06 -> mu = 1.01, i.e. mu - 1 = epsilon / 6, well inside (1, 1 + epsilon).
-    return 1.0 + (epsilon / 6 if epsilon > 0 else 0.01)
-
-
-def _pick_h(mu, varpi, a, omega, d, k, delta, steps):
-    """h with tau(h) < 1 and the smallest |zeta(h)| on a grid of h a (only h a enters (2.28))."""
-    from .rio_sweep import rio_sweep
-
-    h = np.geomspace(0.01, 1.0, 41) / a
-    sweep = rio_sweep(h, mu=mu, varpi=varpi, a=a, omega=omega, m=1.0, d=d, k=k, alpha=0.0, beta=0.0,
-                      delta=delta, steps=steps, progress=False)
-    ok = np.isfinite(sweep.zeta) & (sweep.floquet_max < 1)
-    if not ok.any():
-        ok = np.isfinite(sweep.zeta)
-    if not ok.any():
-        raise NumericalError("multi-DOF rio: no x_d found on the h grid for a mode; give [rio].h")
-    i = np.flatnonzero(ok)[np.argmin(np.abs(sweep.zeta[ok]))]
-    return float(h[i]), sweep
+def _given(x) -> bool:
+    return x is not None and bool(np.isfinite(x))
 
 
 def design_mode(index: int, omega_n: float, rho: float, a: float, phase: float, omega_d: float, *, delta: float,
                 varpi: float, mu: float | None = None, h: float | None = None, excited: bool = True,
-                steps: int = DEFAULT_STEPS) -> ModeDesign:
+                options: DesignOptions | None = None) -> ModeDesign:
     """Design the RIO of one mode (2.25) as in Theorem 2 with an open-loop human.
+
+    An excited mode is the 1-DOF problem ``m = 1, d = rho omega_n^2,
+    k = omega_n^2, alpha = beta = 0`` with target ``a sin(omega_d t)`` and goes
+    through :func:`~cpgdesign.design.rio_design.design_rio` (its rules pick
+    ``mu`` and ``h`` when not given).  An unexcited mode (``a ~ 0``) has
+    ``x_d = 0``: ``mu`` by :func:`~cpgdesign.design.rio_design.pick_mu`, ``h``
+    given or 0.1 (only ``g h`` enters its loop), the same four conditions.
 
     Parameters
     ----------
@@ -397,51 +388,56 @@ def design_mode(index: int, omega_n: float, rho: float, a: float, phase: float, 
     omega_n, rho : float
         The mode is ``z'' + rho omega_n^2 z' + omega_n^2 z = v + u``.
     a, phase : float
-        Modal target ``a sin(omega_d t + phase)`` (``a >= 0``; 0 or tiny: not excited).
+        Modal target ``a sin(omega_d t + phase)`` (``a >= 0``).
     omega_d : float
     delta, varpi : float
         Damping compensation and RIO frequency of this mode.
     mu, h : float, optional
-        Given, or picked: ``mu = 1 + epsilon / 6`` from the zeta scan, ``h`` from
-        an h sweep (tau < 1, smallest |zeta|); ``h = 0.1 / ...`` irrelevant for an
-        unexcited mode, which gets ``h = 0.1``.
+        Given (None or NaN: picked).
     excited : bool
         False for a mode with ~0 modal amplitude.
-    steps : int
-        RK4 steps per period.
+    options : DesignOptions, optional
+        Settings of the 1-DOF procedure.
 
     Returns
     -------
     ModeDesign
     """
+    options = options or DesignOptions()
+    mu_picked, h_picked = not _given(mu), not _given(h)
     d, k = rho * omega_n**2, omega_n**2
-    values = dict(delta=delta, varpi=varpi, omega_d=omega_d, m=1.0, d=d, k=k, alpha=0.0, beta=0.0)
     den = omega_n**2 - varpi**2
     ratio = (omega_d**2 - varpi**2) / den if den != 0 else float("nan")
     r = d / delta
-    eq16 = condition_16(d, k)
-    eq17 = condition_17(omega_d, k, varpi, r)
-    scan = zeta_scan(values, n=2001)
-    mu_picked = mu is None or not np.isfinite(mu)
-    if mu_picked:
-        mu = _pick_mu(scan.epsilon)
-    a_eff = a if excited else 0.0
-    sweep = None
-    h_picked = h is None or not np.isfinite(h)
-    if h_picked:
-        h, sweep = _pick_h(mu, varpi, a_eff, omega_d, d, k, delta, steps) if excited else (0.1, None)
-    try:
-        orbit = rio_orbit(h, mu, varpi, a_eff, omega_d, steps=steps)
-    except NumericalError as exc:
-        raise NumericalError(f"mode {index}: {exc}") from None
-    routh = bool(scan.hurwitz_at_zero) and bool(hurwitz_at(values, orbit.zeta))
-    fl = closed_loop_floquet(orbit, 1.0, d, k, 0.0, 0.0, delta=delta, averaged_hurwitz=routh)
-    conditions = dict(eq16=bool(eq16), eq17=bool(eq17), routh=routh, floquet=bool(fl.stable))
+    rd = None
+    if excited:
+        rio = dict(delta=float(delta), varpi=float(varpi))
+        rio.update({key: float(val) for key, val in (("mu", mu), ("h", h)) if _given(val)})
+        spec1 = parse_spec(dict(name=f"mode{index}", plant=dict(m=1.0, d=float(d), k=float(k)),
+                                target=dict(amplitude=float(a), omega=float(omega_d)),
+                                human=dict(alpha=0.0, beta=0.0), rio=rio), source=f"mode {index}")
+        try:
+            rd = design_rio(spec1, options)
+        except NumericalError as exc:
+            raise NumericalError(f"mode {index}: {exc}") from None
+        orbit, fl, tol, conditions, scan = rd.orbit, rd.floquet, rd.floquet_tol, dict(rd.conditions), rd.scan
+        mu, h = rd.mu, rd.h
+    else:
+        values = dict(delta=delta, varpi=varpi, omega_d=omega_d, m=1.0, d=d, k=k, alpha=0.0, beta=0.0)
+        scan = zeta_scan(values)
+        mu = mu if _given(mu) else pick_mu(scan.epsilon, options)[0]
+        h = h if _given(h) else 0.1
+        orbit = rio_orbit(h, mu, varpi, 0.0, omega_d, steps=options.steps)
+        routh = bool(hurwitz_at(values, orbit.zeta))
+        fl = closed_loop_floquet(orbit, 1.0, d, k, 0.0, 0.0, delta=delta, averaged_hurwitz=routh)
+        tol = floquet_tolerance(orbit, fl, 1.0, d, k, 0.0, 0.0, delta, floor=options.floquet_floor)
+        conditions = dict(eq16=bool(condition_16(d, k)), eq17=bool(condition_17(omega_d, k, varpi, r)),
+                          routh=routh, floquet=bool(fl.floquet_max < 1 - tol))
     return ModeDesign(index=index, omega_n=float(omega_n), d=d, k=k, a=float(a), phase=float(phase),
                       excited=bool(excited), delta=float(delta), varpi=float(varpi), mu=float(mu), h=float(h),
                       g=float(orbit.gain(delta)), mu_picked=mu_picked, h_picked=h_picked, ratio=float(ratio),
                       r=float(r), epsilon=float(scan.epsilon), zeta_interval=scan.interval, orbit=orbit,
-                      floquet=fl, conditions=conditions, h_sweep=sweep)
+                      floquet=fl, floquet_tol=float(tol), conditions=conditions, rio_design=rd)
 
 
 # --------------------------------------------------------------------------- CasADi Functions
@@ -943,6 +939,7 @@ class RIOMultiDesign:
             "zeta_interval": [None if m.zeta_interval is None else fl(m.zeta_interval) for m in self.modes],
             "floquet_max": fl(m.floquet.floquet_max for m in self.modes),
             "averaging_floquet_disagree": [bool(m.floquet.disagreement) for m in self.modes],
+            "floquet_tolerance": fl(m.floquet_tol for m in self.modes),
             "forced_floquet_max": fl(m.orbit.forced_floquet_max for m in self.modes),
             "closed_loop_floquet_max": None if self.full is None else float(self.full.floquet_max),
             "multiplier_defect": float(self.multiplier_defect),
@@ -962,7 +959,7 @@ class RIOMultiDesign:
         }
 
 
-def design_multi(spec, per_mode: Mapping | None = None, *, steps: int = DEFAULT_STEPS,
+def design_multi(spec, per_mode: Mapping | None = None, *, options: DesignOptions | None = None,
                  certify: bool = True) -> RIOMultiDesign:
     """Design the multi-DOF RIO of Theorem 3 for a spec with an n-DOF plant.
 
@@ -973,8 +970,8 @@ def design_multi(spec, per_mode: Mapping | None = None, *, steps: int = DEFAULT_
         table, if present, is ignored: Theorem 3 assumes the open-loop human.
     per_mode : mapping, optional
         Per-mode ``delta, varpi, mu, h`` overriding ``[rio]`` (see :func:`mode_parameters`).
-    steps : int
-        RK4 steps per period.
+    options : DesignOptions, optional
+        Settings of the per-mode 1-DOF procedure (``steps``: RK4 steps per period).
     certify : bool
         Also compute the full closed-loop multipliers and the power check.
 
@@ -982,17 +979,18 @@ def design_multi(spec, per_mode: Mapping | None = None, *, steps: int = DEFAULT_
     -------
     RIOMultiDesign
     """
+    options = options or DesignOptions()
     par = mode_parameters(spec, per_mode)
     P = spec.plant
     mp = modal_decomposition(P.M, P.D, P.K)
     tgt = modal_targets(mp, spec.target.amplitude, spec.target.phase, spec.target.omega)
     modes = [design_mode(i + 1, mp.omega[i], mp.rho, tgt.amplitude[i], tgt.phase[i], tgt.omega,
                          delta=par["delta"][i], varpi=par["varpi"][i], mu=par["mu"][i], h=par["h"][i],
-                         excited=bool(tgt.excited[i]), steps=steps) for i in range(mp.n)]
+                         excited=bool(tgt.excited[i]), options=options) for i in range(mp.n)]
     des = RIOMultiDesign(name=spec.name, modal=mp, target=tgt,
                          target_amplitude=np.broadcast_to(spec.target.amplitude, (mp.n,)).astype(float),
                          target_phase=np.broadcast_to(spec.target.phase, (mp.n,)).astype(float), modes=modes,
-                         steps=steps)
+                         steps=options.steps)
     if certify:
         des.orbit = multi_orbit(des)
         des.full = full_floquet(des, des.orbit)
@@ -1012,17 +1010,11 @@ def _plot(des: RIOMultiDesign, path: Path) -> Path:
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     for m in des.modes:
-        sw = m.h_sweep
-        if sw is None and m.excited:
-            from .rio_sweep import rio_sweep
-
-            sw = rio_sweep(np.geomspace(0.01, 1.0, 41) / m.a, mu=m.mu, varpi=m.varpi, a=m.a, omega=des.target.omega,
-                           m=1.0, d=m.d, k=m.k, alpha=0.0, beta=0.0, delta=m.delta, steps=des.steps, progress=False)
-        if sw is not None:
-            (line,) = ax1.semilogx(sw.h, sw.floquet_max, label=f"mode {m.index} ($\\omega_{m.index}$={m.omega_n:.3g})")
+        col = "k"
+        if m.rio_design is not None:
+            sw = m.rio_design.h_choice.sweep
+            (line,) = ax1.semilogx(sw.h, sw.floquet_max, label=f"mode {m.index} ($\\omega_n$={m.omega_n:.3g})")
             col = line.get_color()
-        else:
-            col = "k"
         ax1.plot([m.h], [m.floquet.floquet_max], marker="o", color=col, ls="none",
                  label=f"mode {m.index}: h={m.h:.3g}, $\\tau$={m.floquet.floquet_max:.3f}"
                  + ("" if m.excited else " (not excited)"))
@@ -1047,8 +1039,19 @@ def _plot(des: RIOMultiDesign, path: Path) -> Path:
     return path
 
 
+def _finite_or_none(obj):
+    """JSON has no NaN: non-finite floats become null."""
+    if isinstance(obj, dict):
+        return {k: _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_none(v) for v in obj]
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
+
+
 def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO | None = None,
-                     steps: int = DEFAULT_STEPS) -> int:
+                     options: DesignOptions | None = None) -> int:
     """``cpgdesign rio design SPEC`` for an n-DOF plant: ``design.json`` and ``rio_multi.png``.
 
     Returns
@@ -1058,9 +1061,10 @@ def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO
     """
     log = log or sys.stdout
     out = Path(out_dir)
-    des = design_multi(spec, per_mode, steps=steps)
+    out.mkdir(parents=True, exist_ok=True)
+    des = design_multi(spec, per_mode, options=options)
     with open(out / "design.json", "w") as fh:
-        json.dump(des.to_dict(), fh, indent=2)
+        json.dump(_finite_or_none(des.to_dict()), fh, indent=2, allow_nan=False)
         fh.write("\n")
     _plot(des, out / "rio_multi.png")
     for m in des.modes:
