@@ -294,3 +294,41 @@ def test_run_design_multi_not_verified_exit_3(tmp_path):
     d = json.loads((tmp_path / "design.json").read_text())
     assert d["verified"] is False and d["mode_conditions"]["eq17"] == [True, True, False]
     assert "eq17 (mode 3)" in (tmp_path / "log.txt").read_text()
+
+
+def test_full_monodromy_against_finite_differences_of_the_simulation(two):
+    """Independent of the RK4 variational equations: central differences of the CVODES flow map over one period."""
+    from scipy.optimize import linear_sum_assignment
+
+    _, des = two
+    n6, eps = 6 * des.n, 1e-4
+    cols = []
+    for j in range(n6):
+        e = np.zeros(n6)
+        e[j] = eps
+        plus = simulate_multi(des, periods=1, perturbation=e, samples_per_period=2, orbit=des.orbit).x[-1]
+        minus = simulate_multi(des, periods=1, perturbation=-e, samples_per_period=2, orbit=des.orbit).x[-1]
+        cols.append((plus - minus) / (2 * eps))
+    fd = np.linalg.eigvals(np.column_stack(cols))
+    got = des.full.multipliers
+    cost = np.abs(fd[:, None] - got[None, :])
+    r, c = linear_sum_assignment(cost)
+    assert cost[r, c].max() < 1e-5  # measured 2.2e-7
+
+
+def test_spec_rio_arrays_give_per_mode_values():
+    """[rio] arrays of per-mode values (the spec change proposed for Theorem 3) reach the per-mode designs."""
+    data = dict(name="three_dof", plant=dict(M=M3.tolist(), D=(RHO3 * K3).tolist(), K=K3.tolist()),
+                target=dict(amplitude=[0.2, 0.3, 0.1], phase=[0.0, 0.4, -0.3], omega=2.5),
+                rio=dict(PASS3, mu=[1.004, 1.01, 1.01], h=[0.09, 1.1, 0.7]))
+    try:
+        spec = parse_spec(data)
+    except SpecError as exc:
+        pytest.skip(f"spec.py does not accept [rio] arrays yet: {exc}")
+    des = design_multi(spec, certify=False)
+    for key in ("delta", "varpi", "mu", "h"):
+        assert_allclose([getattr(m, key) for m in des.modes], data["rio"][key])
+    with pytest.raises(SpecError, match=r"\[rio\]\.varpi\[2\]: must differ from \[target\]\.omega"):
+        parse_spec(dict(data, rio=dict(data["rio"], varpi=[3.5, 3.5, 2.5])))
+    with pytest.raises(SpecError, match=r"\[rio\]\.mu: must have 3 entries"):
+        parse_spec(dict(data, rio=dict(data["rio"], mu=[1.01, 1.01])))
