@@ -1,6 +1,30 @@
-"""C code generation from a verified design (see ROADMAP: not implemented yet).
+"""C code generation from a verified design (ROADMAP: Code generation).
 
-This package will turn a :class:`cpgdesign.design.DesignResult` into C99 sources
-from the Jinja2 templates in :mod:`cpgdesign.templates`.  It imports from
-:mod:`cpgdesign.design` only.
+A design (``design.json`` of ``rio design`` / ``aho design``) plus
+:class:`CodegenSettings` -> one ``.h`` and one ``.c`` per controller with the API of
+CONTRACT.md, a ``Makefile`` and ``manifest.json``, from the Jinja2 templates of
+:mod:`cpgdesign.templates`.  The math is the design's CasADi controller discretised
+by :func:`discrete_controller` (RK4, input held), emitted as straight-line C by
+:mod:`cpgdesign.codegen.emit`.  This package imports from :mod:`cpgdesign.design` only.
+
+Modules: :mod:`.settings` (options and the sample-time rule), :mod:`.controllers`
+(design.json -> continuous-time controller, initial state, default output limit),
+:mod:`.discrete` (the discrete-time reference), :mod:`.emit` (SX -> C),
+:mod:`.generate` (files), :mod:`.commands` (the CLI entry), :mod:`.regenerate`
+(the checked-in ``generated/`` tree).
 """
+
+from .controllers import ContinuousController, continuous_controller
+from .discrete import STATUS_BITS, DiscreteController, discrete_controller
+from .generate import generate
+from .settings import CodegenSettings
+
+__all__ = [
+    "CodegenSettings",
+    "ContinuousController",
+    "continuous_controller",
+    "DiscreteController",
+    "discrete_controller",
+    "STATUS_BITS",
+    "generate",
+]

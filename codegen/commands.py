@@ -1,0 +1,66 @@
+"""``cpgdesign codegen DESIGN.json [--real double|float] [--dt SECONDS] [--force] [--out DIR]``.
+
+:func:`run_codegen` is what the command line calls.  Files are written through
+:func:`cpgdesign.design.output.staged_output`, so a failing run leaves ``--out`` as it was.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from cpgdesign.design.output import staged_output
+
+from .generate import generate, load_design
+from .settings import CodegenSettings
+
+__all__ = ["run_codegen", "default_out_dir"]
+
+
+def default_out_dir(design_path) -> Path:
+    """``out/<name>`` for the design's name (the other commands' default)."""
+    from .controllers import check_name
+
+    doc, label, _ = load_design(design_path)
+    return Path("out") / check_name(doc.get("name"), label)
+
+
+def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.001, force: bool = False,
+                u_max: float | None = None, substeps: int | None = None) -> int:
+    """Generate C from a ``design.json``: the ``cpgdesign codegen`` command.
+
+    Parameters
+    ----------
+    design_path : str or Path
+        The ``design.json`` of ``rio design`` or ``aho design``.
+    out_dir : str or Path, optional
+        Output directory (default ``out/<name>``).
+    real : {"double", "float"}
+    dt : float
+        Sample time in seconds.
+    force : bool
+        Generate even if the design's ``verified`` is false.
+    u_max : float, optional
+        Output limit (default: the design's, see :mod:`cpgdesign.codegen.controllers`).
+    substeps : int, optional
+        RK4 steps per sample (default: picked by the rule of :mod:`cpgdesign.codegen.settings`).
+
+    Returns
+    -------
+    int
+        0 generated from a verified design; 3 generated with ``force`` from a design
+        that is not verified.
+
+    Raises
+    ------
+    SpecError
+        Bad input (file missing or not JSON, missing or bad key, unknown controller, bad
+        name, unverified design without ``force``, bad option): exit 2 at the command line.
+    """
+    settings = CodegenSettings(real=real, dt=dt, u_max=u_max, substeps=substeps)
+    doc, _, _ = load_design(design_path)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(design_path)
+    with staged_output(out) as stage:
+        written = generate(design_path, stage, settings, force=force)
+    print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
+    return 0 if doc.get("verified") is True else 3

@@ -1,0 +1,337 @@
+"""From a ``design.json`` document to the continuous-time controller it describes.
+
+``design.json`` can be edited by hand, so nothing in it is trusted: every key codegen
+reads is checked here (type, finiteness, sign, shape) and a bad one is a
+:class:`~cpgdesign.design.errors.SpecError` naming the file and the key.  The controller
+itself is never retyped: its vector field and output map are the design layer's named
+CasADi Functions evaluated at the design's numeric parameters,
+
+* ``controller = "rio"``, 1 DOF: :func:`cpgdesign.design.models.rio_function`
+  (RIO (7)-(8)), state ``(p1, p2, p1dot, p2dot)``;
+* ``controller = "rio"`` with ``n`` and per-mode parameter arrays (the n-DOF RIO of
+  :mod:`cpgdesign.design.rio_multi`): :func:`cpgdesign.design.rio_multi.rio_multi_function`
+  with ``E`` and ``M`` of the design (2.26);
+* ``controller = "aho"``, ``mode = "entrainment"``:
+  :func:`cpgdesign.design.aho.entrainment_controller`, (3.21) for one DOF and (3.28) with
+  the modal transform ``t_in``, ``t_out`` of the design for ``n`` DOF.
+
+The AHO oscillator mode (3.17) outputs a position estimate, not a force, and is refused.
+
+Initial states (what ``<name>_init`` sets)
+------------------------------------------
+Both controllers start so that their first output is zero force, because the robot
+is held by a person when the controller starts:
+
+* RIO: ``xc = 0``, the RIO at rest.  The output ``u = g l' Psi(pdot)`` is 0, the
+  human's motion ``z`` enters through ``h l z`` and excites the anti-phase mode the
+  design entrains.
+* AHO: ``x1 = 0, x2 = alpha`` (the oscillator on its amplitude circle at phase 0),
+  ``y1 = omega`` (the design's natural frequency, ``modal.omega``), ``y2 = y3 = 0`` (no
+  damping estimate yet).  The output ``u = t_out (y2, y3) y1 x2`` is 0 and grows as
+  ``y2`` adapts.  (The all-zero state is not usable: with ``x2 = y1 = 0`` the oscillator
+  never starts.)
+
+Default output limit
+--------------------
+* RIO: the largest force the RIO can produce, ``|u_j| <= 2 sum_i |(M E)_ji| |g_i|``
+  (``2 |g|`` for one DOF; ``|l' Psi| <= 2`` since ``|tanh| <= 1``): the saturation then
+  only flags a fault; give ``u_max`` for an actuator limit.
+* AHO: twice the largest force on the design's entrainment orbit,
+  ``2 alpha omega max_j |t_out (d, delta)|_j`` (the AHO's force has no structural bound).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from cpgdesign.design.errors import SpecError
+from cpgdesign.design.spec import NAME_PATTERN
+
+__all__ = ["ContinuousController", "continuous_controller", "check_name", "U_MAX_FACTOR"]
+
+#: Default AHO output limit as a multiple of the largest force on the design orbit.
+U_MAX_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class ContinuousController:
+    """A design's continuous-time controller ``x' = f(x, z)``, ``u = h(x, z)``.
+
+    Attributes
+    ----------
+    name : str
+        The design's name (checked C prefix).
+    controller : str
+        ``"rio"`` or ``"aho"``.
+    f, h : casadi.Function
+        ``<controller>_f(x, z) -> xdot`` and ``<controller>_h(x, z) -> u`` (SX, numeric
+        parameters of the design).
+    x0 : ndarray (nx,)
+        Initial state (module notes).
+    state_names : tuple of str
+    probes : tuple of (ndarray, ndarray)
+        ``(x, z)`` pairs the controller operates at, where
+        :func:`cpgdesign.codegen.discrete.fastest_rate` evaluates the Jacobian.
+    u_max : float
+        Default output limit (module notes).
+    description : dict
+        Parameters and notes written into the generated files' comments.
+    """
+
+    name: str
+    controller: str
+    f: ca.Function
+    h: ca.Function
+    x0: np.ndarray
+    state_names: tuple
+    probes: tuple
+    u_max: float
+    description: dict = field(default_factory=dict)
+
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return self.f.size1_in(0)
+
+    @property
+    def nz(self) -> int:
+        """Number of measured positions (= number of forces)."""
+        return self.f.size1_in(1)
+
+
+# ----------------------------------------------------------------------------- checks
+class _Doc:
+    """Checked access to a design.json document, with the file named in every error."""
+
+    def __init__(self, doc, label: str):
+        self.label = label
+        if not isinstance(doc, dict):
+            raise SpecError(f"{label}: must be a JSON object (got {type(doc).__name__})")
+        self.doc = doc
+
+    def fail(self, key: str, msg: str) -> SpecError:
+        return SpecError(f"{self.label}: {key}: {msg}")
+
+    def get(self, key: str, where: dict | None = None, prefix: str = ""):
+        src = self.doc if where is None else where
+        if key not in src:
+            raise self.fail(prefix + key, "missing")
+        return src[key]
+
+    def table(self, key: str) -> dict:
+        v = self.get(key)
+        if not isinstance(v, dict):
+            raise self.fail(key, f"must be an object (got {_short(v)})")
+        return v
+
+    def number(self, key: str, where: dict | None = None, prefix: str = "", positive: bool = False) -> float:
+        v = self.get(key, where, prefix)
+        return self.check_number(prefix + key, v, positive)
+
+    def check_number(self, key: str, v, positive: bool = False) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.fail(key, f"must be a number (got {_short(v)})")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self.fail(key, f"must be finite (got {v!r})")
+        if positive and v <= 0:
+            raise self.fail(key, f"must be > 0 (got {v!r})")
+        return v
+
+    def array(self, key: str, shape: tuple, where: dict | None = None, prefix: str = "") -> np.ndarray:
+        v = self.get(key, where, prefix)
+        try:
+            if isinstance(v, bool) or any(isinstance(e, bool) for e in np.ravel(np.asarray(v, dtype=object))):
+                raise TypeError
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise self.fail(prefix + key, f"must be a numeric array of shape {shape} (got {_short(v)})") from None
+        if a.shape != shape:
+            raise self.fail(prefix + key, f"must have shape {shape} (got {a.shape})")
+        if not np.all(np.isfinite(a)):
+            raise self.fail(prefix + key, "entries must be finite")
+        return a
+
+
+def _short(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def check_name(name, label: str = "design.json") -> str:
+    """Check a design name against :data:`cpgdesign.design.spec.NAME_PATTERN`.
+
+    The name becomes the prefix of every C identifier, so it is checked again here
+    (``design.json`` can be edited by hand).
+
+    Raises
+    ------
+    SpecError
+    """
+    if not isinstance(name, str) or NAME_PATTERN.fullmatch(name) is None:
+        raise SpecError(f"{label}: name: must match [a-z][a-z0-9_]{{0,31}} (it becomes a C prefix; got {_short(name)})")
+    return name
+
+
+# ----------------------------------------------------------------------------- RIO
+def _rio(d: _Doc, name: str) -> ContinuousController:
+    from cpgdesign.design.models import rio_function
+
+    par = d.table("params")
+    g, h, mu = (d.number(k, par, "params.") for k in ("g", "h", "mu"))
+    varpi = d.number("varpi", par, "params.", positive=True)
+    rio = rio_function()
+    xc = ca.SX.sym("xc", 4)
+    z = ca.SX.sym("z")
+    xcdot, u = rio(xc, z, g, h, mu, varpi)
+    f = ca.Function("rio_f", [xc, z], [xcdot], ["x", "z"], ["xdot"])
+    hf = ca.Function("rio_h", [xc, z], [u], ["x", "z"], ["u"])
+    probes = _rio_probes(1)
+    return ContinuousController(
+        name=name, controller="rio", f=f, h=hf, x0=np.zeros(4), state_names=("p1", "p2", "p1dot", "p2dot"),
+        probes=probes, u_max=2.0 * abs(g),
+        description={
+            "model": "RIO (7)-(8): pddot = 2 varpi (L Psi(pdot) + h l z - pdot) - varpi^2 p, u = g l' Psi(pdot)",
+            "params": {"g": g, "h": h, "mu": mu, "varpi": varpi},
+            "init": "x = 0: the RIO at rest, first output u = 0",
+            "u_max": "2 |g|, the largest force the RIO can produce (|l' Psi| <= 2)",
+        },
+    )
+
+
+def _rio_probes(n: int) -> tuple:
+    """States where the RIO Jacobian is probed: ``psi'`` from 1 (``pdot = 0``) to ~0."""
+    probes = []
+    for s in (0.0, 0.5, 1.0, 2.0, 5.0):
+        for sign in (1.0, -1.0):
+            pd = np.tile([s, sign * s], n)
+            x = np.zeros(4 * n)
+            for i in range(n):
+                x[4 * i + 2 : 4 * i + 4] = pd[2 * i : 2 * i + 2]
+            probes.append((x, np.zeros(n)))
+    return tuple(probes)
+
+
+def _rio_multi(d: _Doc, name: str, n: int) -> ContinuousController:
+    from cpgdesign.design.rio_multi import rio_multi_function
+
+    par = d.table("params")
+    g, h, mu = (d.array(k, (n,), par, "params.") for k in ("g", "h", "mu"))
+    varpi = d.array("varpi", (n,), par, "params.")
+    if np.any(varpi <= 0):
+        raise d.fail("params.varpi", "entries must be > 0")
+    E = d.array("E", (n, n))
+    M = d.array("M", (n, n))
+    xc = ca.SX.sym("xc", 4 * n)
+    z = ca.SX.sym("z", n)
+    xcdot, u = rio_multi_function(n)(xc, z, g, h, mu, varpi, E, M)
+    f = ca.Function("rio_f", [xc, z], [xcdot], ["x", "z"], ["xdot"])
+    hf = ca.Function("rio_h", [xc, z], [u], ["x", "z"], ["u"])
+    bound = float(np.max(2.0 * np.abs(M @ E) @ np.abs(g)))
+    names = tuple(f"{s}_{i + 1}" for i in range(n) for s in ("p1", "p2", "p1dot", "p2dot"))
+    return ContinuousController(
+        name=name, controller="rio", f=f, h=hf, x0=np.zeros(4 * n), state_names=names,
+        probes=_rio_probes(n), u_max=bound,
+        description={
+            "model": f"{n}-DOF RIO (2.26): z_m = E' M z, one RIO (7)-(8) per mode, u = M E u_m",
+            "params": {"g": g.tolist(), "h": h.tolist(), "mu": mu.tolist(), "varpi": varpi.tolist()},
+            "init": "x = 0: every RIO at rest, first output u = 0",
+            "u_max": "2 max_j sum_i |(M E)_ji| |g_i|, the largest force the RIOs can produce",
+        },
+    )
+
+
+# ----------------------------------------------------------------------------- AHO
+def _aho(d: _Doc, name: str) -> ContinuousController:
+    from cpgdesign.design.aho import ModalTransform, controller_state_names, entrainment_controller
+
+    mode = d.get("mode")
+    if mode != "entrainment":
+        raise d.fail("mode", f"codegen supports the entrainment controller only (got {_short(mode)}; "
+                             "the oscillator (3.17) has no force output)")
+    n = d.get("n")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
+        raise d.fail("n", f"must be an integer in 1..64 (got {_short(n)})")
+    par = d.table("params")
+    g = {k: d.number(k, par, "params.", positive=True) for k in ("amplitude", "mu", "gamma", "eta", "kappa")}
+    g["zeta"] = d.number("zeta", par, "params.", positive=True) if n > 1 else None
+    modal = d.table("modal")
+    t_in = d.array("t_in", (n, n), modal, "modal.")
+    t_out = d.array("t_out", (n, n), modal, "modal.")
+    if abs(np.linalg.det(t_in)) < 1e-12 * max(1.0, np.abs(t_in).max()) ** n:
+        raise d.fail("modal.t_in", "must be invertible")
+    omega = d.number("omega", modal, "modal.", positive=True)
+    dm = d.number("d", modal, "modal.")
+    delta = d.array("delta", (n - 1,), modal, "modal.")
+    # Only t_in and t_out enter the controller (entrainment_controller reads nothing else
+    # of the transform); the other fields are what design.json records of the mode.
+    transform = None
+    if n > 1:
+        transform = ModalTransform(E=np.linalg.solve(t_in, np.eye(n)), e1=None, omega1=omega, nabla=None,
+                                   Lam=None, d=dm, delta=delta, t_in=t_in, t_out=t_out)
+    c = entrainment_controller(n, g["amplitude"], g["mu"], g["gamma"], g["eta"], g["kappa"], g["zeta"],
+                               transform=transform)
+    alpha = g["amplitude"]
+    x0 = np.zeros(n + 3)
+    x0[1], x0[2] = alpha, omega
+    est = np.concatenate([[dm], delta])
+    peak = float(np.max(np.abs(t_out @ est))) * alpha * omega
+    if not peak > 0:
+        raise d.fail("modal.d", "the design orbit has no force (d and delta all zero): no default u_max")
+    t_in_inv = np.linalg.inv(t_in)
+    probes = [(x0, np.zeros(n))]
+    for th in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
+        x = np.concatenate([[alpha * np.sin(th), alpha * np.cos(th), omega], est])
+        zm = np.zeros(n)
+        zm[0] = alpha * np.sin(th)
+        probes.append((x, t_in_inv @ zm))
+    return ContinuousController(
+        name=name, controller="aho", f=c.f, h=c.h, x0=x0, state_names=tuple(controller_state_names(n)),
+        probes=tuple(probes), u_max=U_MAX_FACTOR * peak,
+        description={
+            "model": ("AHO natural entrainment (3.21)" if n == 1 else
+                      f"AHO natural entrainment (3.28), {n} DOF, z_modal = t_in z, u = t_out u_modal"),
+            "params": {k: v for k, v in g.items() if v is not None},
+            "init": "x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0",
+            "u_max": f"{U_MAX_FACTOR:g} x the largest force on the design orbit, alpha omega max |t_out (d, delta)|",
+        },
+    )
+
+
+# ----------------------------------------------------------------------------- entry
+def continuous_controller(doc, label: str = "design.json") -> ContinuousController:
+    """The continuous-time controller of a ``design.json`` document.
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed ``design.json``.
+    label : str
+        File name used in error messages.
+
+    Returns
+    -------
+    ContinuousController
+
+    Raises
+    ------
+    SpecError
+        A missing or bad key, an unknown controller, a bad name.
+    """
+    d = _Doc(doc, label)
+    name = check_name(d.get("name"), label)
+    kind = d.get("controller")
+    if kind == "rio":
+        n = doc.get("n", 1)
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
+            raise d.fail("n", f"must be an integer in 1..64 (got {_short(n)})")
+        if n == 1 and not isinstance(d.table("params").get("g"), list):
+            return _rio(d, name)
+        return _rio_multi(d, name, n)
+    if kind == "aho":
+        return _aho(d, name)
+    raise d.fail("controller", f"must be \"rio\" or \"aho\" (got {_short(kind)})")

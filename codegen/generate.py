@@ -1,0 +1,226 @@
+"""``generate``: a design plus codegen settings -> C sources, a Makefile and ``manifest.json``.
+
+Written per controller ``<name>``:
+
+* ``<name>.h``, ``<name>.c`` -- the C API of CONTRACT.md (templates
+  ``controller.h.j2``, ``controller.c.j2``); the math is the CasADi step Function of
+  :func:`cpgdesign.codegen.discrete.discrete_controller`, emitted by
+  :func:`cpgdesign.codegen.emit.emit_function`;
+* ``Makefile`` -- ``make`` builds ``lib<name>.so`` (for ctypes) and ``<name>.o`` on
+  the host, ``make m4`` builds ``<name>_m4.o`` for a Cortex-M4F (``Makefile.j2``);
+* ``manifest.json`` -- what was generated from what: name, controller, real, dt,
+  substeps, nx, nz, u_max, the files with their sha256, the design's sha256, tool
+  versions.
+
+Output is reproducible byte for byte (no timestamps, no absolute paths): only the
+``tools`` entry of the manifest depends on the installed CasADi, Jinja2 and Python.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import jinja2
+
+from cpgdesign.design.errors import SpecError
+
+from .controllers import continuous_controller
+from .discrete import STATUS_BITS, DiscreteController, discrete_controller
+from .emit import c_literal, emit_function
+from .settings import CodegenSettings
+
+__all__ = ["generate", "load_design", "template_environment", "HOST_FLAGS", "M4_FLAGS", "WARNING_FLAGS",
+           "tool_versions", "cpgdesign_version"]
+
+#: Warning flags the generated C compiles cleanly with (tests add ``-Werror``).
+WARNING_FLAGS = ("-Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Wstrict-prototypes "
+                 "-Wmissing-prototypes")
+
+#: Host compile flags of the generated Makefile.
+HOST_FLAGS = f"-std=c99 -O2 {WARNING_FLAGS}"
+
+#: Cortex-M4F compile flags of the generated Makefile (single-precision FPU, hard float ABI).
+M4_FLAGS = f"-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -std=c99 -O2 {WARNING_FLAGS}"
+
+
+@lru_cache(maxsize=1)
+def template_environment() -> jinja2.Environment:
+    """The one Jinja2 environment of codegen (``StrictUndefined``, templates as package data)."""
+    root = resources.files("cpgdesign.templates")
+
+    def load(name: str):
+        path = root / name
+        if not path.is_file():
+            return None
+        return path.read_text(encoding="utf-8")
+
+    return jinja2.Environment(loader=jinja2.FunctionLoader(load), undefined=jinja2.StrictUndefined,
+                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
+
+
+def cpgdesign_version() -> str:
+    """Installed cpgdesign version (``"unknown"`` outside an install)."""
+    try:
+        from importlib.metadata import version
+
+        return version("cpgdesign")
+    except Exception:  # pragma: no cover - not installed
+        return "unknown"
+
+
+def tool_versions() -> dict:
+    """Versions of the tools generation depends on (recorded in ``manifest.json``)."""
+    import casadi
+
+    return {"cpgdesign": cpgdesign_version(), "casadi": casadi.__version__, "jinja2": jinja2.__version__,
+            "python": platform.python_version()}
+
+
+def load_design(design) -> tuple[dict, str, str]:
+    """Read a design: a dict, or the path of a ``design.json``.
+
+    Returns
+    -------
+    doc : dict
+    label : str
+        File name for messages (``"design"`` for a dict).
+    sha256 : str
+        Of the file's bytes, or of the dict's canonical JSON (sorted keys, no spaces).
+
+    Raises
+    ------
+    SpecError
+        Missing, unreadable or not JSON (naming the file).
+    """
+    if isinstance(design, dict):
+        canon = json.dumps(design, sort_keys=True, separators=(",", ":")).encode()
+        return design, "design", hashlib.sha256(canon).hexdigest()
+    path = Path(design)
+    label = str(design)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise SpecError(f"{label}: no such file") from None
+    except IsADirectoryError:
+        raise SpecError(f"{label}: is a directory, not a design.json") from None
+    except OSError as exc:
+        raise SpecError(f"{label}: cannot read ({exc.strerror})") from None
+    try:
+        doc = json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise SpecError(f"{label}: not UTF-8 text (expected a design.json)") from None
+    except json.JSONDecodeError as exc:
+        raise SpecError(f"{label}: not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+    if not isinstance(doc, dict):
+        raise SpecError(f"{label}: must be a JSON object (got {type(doc).__name__})")
+    return doc, label, hashlib.sha256(data).hexdigest()
+
+
+def _check_verified(doc: dict, label: str, force: bool) -> bool:
+    if "verified" not in doc:
+        raise SpecError(f"{label}: verified: missing (is this a design.json from 'rio design' or 'aho design'?)")
+    verified = doc["verified"]
+    if not isinstance(verified, bool):
+        raise SpecError(f"{label}: verified: must be true or false (got {verified!r})")
+    if not verified and not force:
+        raise SpecError(f"{label}: verified is false (use --force to generate anyway)")
+    return verified
+
+
+def _param_lines(desc: dict, real: str) -> list[str]:
+    lines = []
+    for key, value in desc.get("params", {}).items():
+        vals = value if isinstance(value, list) else [value]
+        text = ", ".join(repr(float(v)) for v in vals)
+        lines.append(f"{key} = {text}" if not isinstance(value, list) else f"{key} = [{text}]")
+    return lines
+
+
+def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
+    env = template_environment()
+    real = dc.real
+    body = emit_function(dc.step_function, real, ("x", "z"), ("x_next", "u"))
+    NAME = dc.name.upper()
+    common = dict(
+        ctx,
+        name=dc.name, NAME=NAME, real=real, controller=dc.controller, description=dc.continuous.description,
+        dt=c_literal(dc.dt, real, "--dt"), dt_text=repr(dc.dt), nx=dc.nx, nz=dc.nz, substeps=dc.substeps,
+        u_max=c_literal(dc.u_max, real, "u_max"), zero=c_literal(0.0, real),
+        status_bits=list(STATUS_BITS.items()), state_names=list(dc.state_names),
+        param_lines=_param_lines(dc.continuous.description, real),
+    )
+    x0 = [(c_literal(v, real, "initial state"), s) for v, s in zip(dc.x0, dc.state_names)]
+    return {
+        f"{dc.name}.h": env.get_template("controller.h.j2").render(common),
+        f"{dc.name}.c": env.get_template("controller.c.j2").render(
+            common, x0=x0, body=list(body.lines), n_work=body.n_work, n_instructions=body.n_instructions,
+            n_operations=body.n_operations, function_name=dc.step_function.name()),
+        "Makefile": env.get_template("Makefile.j2").render(common, host_flags=HOST_FLAGS, m4_flags=M4_FLAGS),
+    }
+
+
+def generate(design, out_dir, settings: CodegenSettings | None = None, force: bool = False) -> list[Path]:
+    """Generate the C controller of a design into ``out_dir``.
+
+    Parameters
+    ----------
+    design : dict or path
+        A parsed ``design.json`` or its path (``controller`` "rio" or "aho").
+    out_dir : path
+        Directory to write into (created if missing; files of the same name replaced).
+    settings : CodegenSettings, optional
+        Default ``CodegenSettings()`` (double, 1 ms).
+    force : bool
+        Generate from a design whose ``verified`` is false.
+
+    Returns
+    -------
+    list of Path
+        The files written: ``<name>.h``, ``<name>.c``, ``Makefile``, ``manifest.json``.
+
+    Raises
+    ------
+    SpecError
+        Bad or unverified design, bad settings (one line naming the file, key or option).
+    """
+    settings = CodegenSettings() if settings is None else settings
+    doc, label, design_sha = load_design(design)
+    verified = _check_verified(doc, label, force)
+    cont = continuous_controller(doc, label)
+    dc = discrete_controller(cont, settings, label)
+    version = cpgdesign_version()
+    design_file = "design" if isinstance(design, dict) else Path(design).name
+    files = _render(dc, {"version": version, "design_file": design_file, "design_sha256": design_sha})
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for fname, text in files.items():
+        p = out / fname
+        p.write_text(text, encoding="utf-8", newline="\n")
+        written.append(p)
+    manifest = {
+        "name": dc.name,
+        "controller": dc.controller,
+        "real": dc.real,
+        "dt": dc.dt,
+        "substeps": dc.substeps,
+        "nx": dc.nx,
+        "nz": dc.nz,
+        "u_max": dc.u_max,
+        "fastest_rate": dc.rho,
+        "state_names": list(dc.state_names),
+        "x0": [float(v) for v in dc.x0],
+        "status_bits": dict(STATUS_BITS),
+        "design": {"file": design_file, "sha256": design_sha, "verified": verified},
+        "files": {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in written},
+        "build": {"host": HOST_FLAGS, "cortex_m4": M4_FLAGS, "shared_library": f"lib{dc.name}.so"},
+        "tools": tool_versions(),
+    }
+    mp = out / "manifest.json"
+    mp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8", newline="\n")
+    return written + [mp]

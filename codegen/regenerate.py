@@ -1,0 +1,156 @@
+"""Regenerate the checked-in ``generated/`` tree: ``python -m cpgdesign.codegen.regenerate``.
+
+Layout, per bundled example spec ``design/examples/<example>.toml`` of :data:`EXAMPLES`::
+
+    generated/<example>/design.json        # the design layer's output for the spec
+    generated/<example>/double/{<name>.h, <name>.c, Makefile, manifest.json}
+    generated/<example>/float/{...}
+
+The C is generated from the checked-in ``design.json`` (so it is reproducible byte for
+byte on any machine); ``--designs`` first re-runs the design layer on the specs (what
+``rio design`` / ``aho design`` write) to refresh those ``design.json`` files.
+
+Usage::
+
+    python -m cpgdesign.codegen.regenerate            # check: exit 1 and list the files that differ
+    python -m cpgdesign.codegen.regenerate --update   # rewrite generated/ from the design.json files
+    python -m cpgdesign.codegen.regenerate --designs --update   # also re-run the designs
+
+The golden test (``tests/codegen_golden_test.py``) runs the check and, with
+``CPGDESIGN_UPDATE_GOLDEN=1``, the update.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from .generate import generate
+from .settings import REALS, CodegenSettings
+
+__all__ = ["EXAMPLES", "GENERATED", "SPECS", "regenerate", "compare_trees", "run_design", "main"]
+
+#: Bundled example specs with checked-in generated C: name -> controller ("rio"/"aho").
+EXAMPLES = {
+    "physical_load": "rio",
+    "thesis_sec26": "rio",
+    "thesis_fig33": "aho",
+    "thesis_fig34": "aho",
+}
+
+_ROOT = Path(__file__).resolve().parent.parent
+#: The checked-in tree (source checkout / editable install only).
+GENERATED = _ROOT / "generated"
+#: The bundled example specs.
+SPECS = _ROOT / "design" / "examples"
+
+#: manifest.json entries that record the environment, not the output (compared by keys only).
+ENVIRONMENT_KEYS = ("tools",)
+
+
+def run_design(example: str) -> dict:
+    """The design layer's ``design.json`` for a bundled example (as ``rio/aho design`` write it)."""
+    from cpgdesign.design.spec import load_spec
+
+    spec = load_spec(SPECS / f"{example}.toml")
+    if EXAMPLES[example] == "rio":
+        from cpgdesign.design.rio_design import design_rio
+
+        return design_rio(spec).to_dict()
+    from cpgdesign.design.aho_lemma import design_aho
+
+    return design_aho(spec).to_dict()
+
+
+def regenerate(root: Path, designs: bool = False, source: Path | None = None) -> list[Path]:
+    """Write the whole tree into ``root``.
+
+    Parameters
+    ----------
+    root : Path
+        Target (``generated/`` itself, or a scratch directory).
+    designs : bool
+        Re-run the design layer; otherwise copy ``design.json`` from ``source``.
+    source : Path, optional
+        Tree whose ``design.json`` files are used (default :data:`GENERATED`).
+
+    Returns
+    -------
+    list of Path
+        Files written.
+    """
+    source = GENERATED if source is None else Path(source)
+    written = []
+    for example in EXAMPLES:
+        d = Path(root) / example
+        d.mkdir(parents=True, exist_ok=True)
+        dj = d / "design.json"
+        if designs:
+            dj.write_text(json.dumps(run_design(example), indent=2) + "\n", encoding="utf-8", newline="\n")
+        elif (source / example / "design.json").resolve() != dj.resolve():
+            shutil.copyfile(source / example / "design.json", dj)
+        written.append(dj)
+        for real in REALS:
+            written += generate(dj, d / real, CodegenSettings(real=real))
+    return written
+
+
+def _manifest_view(path: Path) -> dict:
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    for key in ENVIRONMENT_KEYS:
+        if key in doc:
+            doc[key] = sorted(doc[key])
+    return doc
+
+
+def compare_trees(expected: Path, actual: Path) -> list[str]:
+    """Differences between two generated trees (empty when equal).
+
+    Every file is compared byte for byte, except the environment entries of
+    ``manifest.json`` (:data:`ENVIRONMENT_KEYS`: tool versions), compared by keys.
+    """
+    expected, actual = Path(expected), Path(actual)
+    files_e = {p.relative_to(expected) for p in expected.rglob("*") if p.is_file() and p.name != "README.md"}
+    files_a = {p.relative_to(actual) for p in actual.rglob("*") if p.is_file()}
+    diffs = [f"missing from the checked-in tree: {p}" for p in sorted(files_a - files_e)]
+    diffs += [f"not generated any more: {p}" for p in sorted(files_e - files_a)]
+    for rel in sorted(files_e & files_a):
+        a, b = expected / rel, actual / rel
+        if rel.name == "manifest.json":
+            if _manifest_view(a) != _manifest_view(b):
+                diffs.append(f"differs: {rel}")
+        elif a.read_bytes() != b.read_bytes():
+            diffs.append(f"differs: {rel}")
+    return diffs
+
+
+def main(argv=None) -> int:
+    """Command line (see the module notes)."""
+    p = argparse.ArgumentParser(prog="python -m cpgdesign.codegen.regenerate", description=__doc__.split("\n")[0])
+    p.add_argument("--update", action="store_true", help="rewrite generated/ (default: only check)")
+    p.add_argument("--designs", action="store_true", help="re-run the design layer on the example specs first")
+    args = p.parse_args(argv)
+    if not GENERATED.is_dir():
+        print(f"regenerate: {GENERATED} not found (needs a source checkout)", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as tmp:
+        written = regenerate(Path(tmp), designs=args.designs)
+        diffs = compare_trees(GENERATED, Path(tmp))
+        if args.update:
+            for example in EXAMPLES:
+                shutil.rmtree(GENERATED / example, ignore_errors=True)
+                shutil.copytree(Path(tmp) / example, GENERATED / example)
+            print(f"regenerate: wrote {len(written)} files under {GENERATED.name}/ ({len(diffs)} changed)")
+            return 0
+    for line in diffs:
+        print(line)
+    print(f"regenerate: {len(diffs)} difference(s)" + (" (run with --update)" if diffs else ""))
+    return 1 if diffs else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

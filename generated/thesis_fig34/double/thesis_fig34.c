@@ -1,0 +1,257 @@
+/* generated from controller.c.j2 by cpgdesign 0.1.0, do not edit */
+/* thesis_fig34: AHO natural entrainment (3.28), 3 DOF, z_modal = t_in z, u = t_out u_modal; real = double, dt = 0.001 s. */
+#include "thesis_fig34.h"
+
+#include <math.h>
+
+/* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
+static const thesis_fig34_real thesis_fig34_x0[THESIS_FIG34_NX] = {
+    0.0,  /* x1 */
+    1.0,  /* x2 */
+    3.0,  /* y1 */
+    0.0,  /* y2 */
+    0.0,  /* y3_1 */
+    0.0  /* y3_2 */
+};
+
+/* (x_next, u) = step(x, z): the CasADi SX Function thesis_fig34_step, 172 instructions
+   (150 operations), one statement each, in CasADi's order. */
+static void thesis_fig34_eval(const thesis_fig34_real *x, const thesis_fig34_real *z,
+    thesis_fig34_real *x_next, thesis_fig34_real *u)
+{
+    thesis_fig34_real w[23];
+    w[0] = x[0];
+    w[1] = 0.00016666666666666666;
+    w[2] = 1.0;
+    w[3] = w[0] * w[0];
+    w[3] = w[2] - w[3];
+    w[4] = x[1];
+    w[5] = w[4] * w[4];
+    w[3] = w[3] - w[5];
+    w[3] = w[3] + w[3];
+    w[5] = w[3] * w[0];
+    w[6] = x[2];
+    w[7] = w[6] * w[4];
+    w[5] = w[5] + w[7];
+    w[7] = z[0];
+    w[8] = w[7] - w[0];
+    w[5] = w[5] + w[8];
+    w[9] = 0.0005;
+    w[10] = w[9] * w[5];
+    w[10] = w[0] + w[10];
+    w[11] = w[10] * w[10];
+    w[11] = w[2] - w[11];
+    w[3] = w[3] * w[4];
+    w[12] = w[6] * w[0];
+    w[3] = w[3] - w[12];
+    w[12] = w[9] * w[3];
+    w[12] = w[4] + w[12];
+    w[13] = w[12] * w[12];
+    w[11] = w[11] - w[13];
+    w[11] = w[11] + w[11];
+    w[13] = w[11] * w[10];
+    w[8] = w[4] * w[8];
+    w[14] = w[9] * w[8];
+    w[14] = w[6] + w[14];
+    w[15] = w[14] * w[12];
+    w[13] = w[13] + w[15];
+    w[15] = w[7] - w[10];
+    w[13] = w[13] + w[15];
+    w[16] = w[13] + w[13];
+    w[5] = w[5] + w[16];
+    w[13] = w[9] * w[13];
+    w[13] = w[0] + w[13];
+    w[16] = w[13] * w[13];
+    w[16] = w[2] - w[16];
+    w[11] = w[11] * w[12];
+    w[14] = w[14] * w[10];
+    w[11] = w[11] - w[14];
+    w[14] = w[9] * w[11];
+    w[14] = w[4] + w[14];
+    w[17] = w[14] * w[14];
+    w[16] = w[16] - w[17];
+    w[16] = w[16] + w[16];
+    w[17] = w[16] * w[13];
+    w[15] = w[12] * w[15];
+    w[9] = w[9] * w[15];
+    w[9] = w[6] + w[9];
+    w[18] = w[9] * w[14];
+    w[17] = w[17] + w[18];
+    w[18] = w[7] - w[13];
+    w[17] = w[17] + w[18];
+    w[19] = w[17] + w[17];
+    w[5] = w[5] + w[19];
+    w[19] = 0.001;
+    w[17] = w[19] * w[17];
+    w[17] = w[0] + w[17];
+    w[20] = w[17] * w[17];
+    w[20] = w[2] - w[20];
+    w[16] = w[16] * w[14];
+    w[9] = w[9] * w[13];
+    w[16] = w[16] - w[9];
+    w[9] = w[19] * w[16];
+    w[9] = w[4] + w[9];
+    w[21] = w[9] * w[9];
+    w[20] = w[20] - w[21];
+    w[20] = w[20] + w[20];
+    w[21] = w[20] * w[17];
+    w[18] = w[14] * w[18];
+    w[19] = w[19] * w[18];
+    w[19] = w[6] + w[19];
+    w[22] = w[19] * w[9];
+    w[21] = w[21] + w[22];
+    w[22] = w[7] - w[17];
+    w[21] = w[21] + w[22];
+    w[5] = w[5] + w[21];
+    w[5] = w[1] * w[5];
+    w[5] = w[0] + w[5];
+    x_next[0] = w[5];
+    w[11] = w[11] + w[11];
+    w[3] = w[3] + w[11];
+    w[16] = w[16] + w[16];
+    w[3] = w[3] + w[16];
+    w[20] = w[20] * w[9];
+    w[19] = w[19] * w[17];
+    w[20] = w[20] - w[19];
+    w[3] = w[3] + w[20];
+    w[3] = w[1] * w[3];
+    w[3] = w[4] + w[3];
+    x_next[1] = w[3];
+    w[15] = w[15] + w[15];
+    w[8] = w[8] + w[15];
+    w[18] = w[18] + w[18];
+    w[8] = w[8] + w[18];
+    w[22] = w[9] * w[22];
+    w[8] = w[8] + w[22];
+    w[8] = w[1] * w[8];
+    w[8] = w[6] + w[8];
+    x_next[2] = w[8];
+    w[8] = x[3];
+    w[22] = w[7] * w[7];
+    w[22] = w[2] - w[22];
+    w[18] = w[4] * w[4];
+    w[22] = w[22] - w[18];
+    w[18] = w[7] * w[7];
+    w[18] = w[2] - w[18];
+    w[12] = w[12] * w[12];
+    w[18] = w[18] - w[12];
+    w[18] = w[18] + w[18];
+    w[22] = w[22] + w[18];
+    w[18] = w[7] * w[7];
+    w[18] = w[2] - w[18];
+    w[14] = w[14] * w[14];
+    w[18] = w[18] - w[14];
+    w[18] = w[18] + w[18];
+    w[22] = w[22] + w[18];
+    w[7] = w[7] * w[7];
+    w[2] = w[2] - w[7];
+    w[9] = w[9] * w[9];
+    w[2] = w[2] - w[9];
+    w[22] = w[22] + w[2];
+    w[22] = w[1] * w[22];
+    w[22] = w[8] + w[22];
+    x_next[3] = w[22];
+    w[22] = x[4];
+    w[2] = z[1];
+    w[9] = w[2] * w[10];
+    w[9] = -w[9];
+    w[9] = w[9] + w[9];
+    w[7] = w[2] * w[0];
+    w[9] = w[9] - w[7];
+    w[7] = w[2] * w[13];
+    w[7] = -w[7];
+    w[7] = w[7] + w[7];
+    w[9] = w[9] + w[7];
+    w[2] = w[2] * w[17];
+    w[9] = w[9] - w[2];
+    w[9] = w[1] * w[9];
+    w[9] = w[22] + w[9];
+    x_next[4] = w[9];
+    w[9] = x[5];
+    w[2] = z[2];
+    w[10] = w[2] * w[10];
+    w[10] = -w[10];
+    w[10] = w[10] + w[10];
+    w[0] = w[2] * w[0];
+    w[10] = w[10] - w[0];
+    w[13] = w[2] * w[13];
+    w[13] = -w[13];
+    w[13] = w[13] + w[13];
+    w[10] = w[10] + w[13];
+    w[2] = w[2] * w[17];
+    w[10] = w[10] - w[2];
+    w[1] = w[1] * w[10];
+    w[1] = w[9] + w[1];
+    x_next[5] = w[1];
+    w[8] = w[8] * w[6];
+    w[8] = w[8] * w[4];
+    u[0] = w[8];
+    w[22] = w[22] * w[6];
+    w[22] = w[22] * w[4];
+    u[1] = w[22];
+    w[9] = w[9] * w[6];
+    w[9] = w[9] * w[4];
+    u[2] = w[9];
+}
+
+void thesis_fig34_init(thesis_fig34_state *s)
+{
+    int i;
+    if (s == 0) {
+        return;
+    }
+    for (i = 0; i < THESIS_FIG34_NX; ++i) {
+        s->x[i] = thesis_fig34_x0[i];
+    }
+}
+
+int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_fig34_real *u)
+{
+    thesis_fig34_real x_next[THESIS_FIG34_NX];
+    thesis_fig34_real u_raw[THESIS_FIG34_NZ];
+    int status = 0;
+    int i;
+    if (s == 0 || z == 0 || u == 0) {
+        return THESIS_FIG34_STATUS_BAD_ARGUMENT;
+    }
+    for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+        if (!isfinite(z[i])) {
+            status |= THESIS_FIG34_STATUS_NONFINITE_INPUT;
+        }
+    }
+    if (status == 0) {
+        thesis_fig34_eval(s->x, z, x_next, u_raw);
+        for (i = 0; i < THESIS_FIG34_NX; ++i) {
+            if (!isfinite(x_next[i])) {
+                status |= THESIS_FIG34_STATUS_NONFINITE_STATE;
+            }
+        }
+        for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+            if (!isfinite(u_raw[i])) {
+                status |= THESIS_FIG34_STATUS_NONFINITE_OUTPUT;
+            }
+        }
+    }
+    if (status != 0) {
+        /* fault: no force, state kept */
+        for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+            u[i] = 0.0;
+        }
+        return status;
+    }
+    for (i = 0; i < THESIS_FIG34_NX; ++i) {
+        s->x[i] = x_next[i];
+    }
+    for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+        if (u_raw[i] > THESIS_FIG34_U_MAX) {
+            u[i] = THESIS_FIG34_U_MAX;
+            status |= THESIS_FIG34_STATUS_SATURATED;
+        } else if (u_raw[i] < -THESIS_FIG34_U_MAX) {
+            u[i] = -THESIS_FIG34_U_MAX;
+            status |= THESIS_FIG34_STATUS_SATURATED;
+        } else {
+            u[i] = u_raw[i];
+        }
+    }
+    return status;
+}

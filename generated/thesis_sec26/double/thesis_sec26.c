@@ -1,0 +1,223 @@
+/* generated from controller.c.j2 by cpgdesign 0.1.0, do not edit */
+/* thesis_sec26: RIO (7)-(8): pddot = 2 varpi (L Psi(pdot) + h l z - pdot) - varpi^2 p, u = g l' Psi(pdot); real = double, dt = 0.001 s. */
+#include "thesis_sec26.h"
+
+#include <math.h>
+
+/* Initial state: x = 0: the RIO at rest, first output u = 0. */
+static const thesis_sec26_real thesis_sec26_x0[THESIS_SEC26_NX] = {
+    0.0,  /* p1 */
+    0.0,  /* p2 */
+    0.0,  /* p1dot */
+    0.0  /* p2dot */
+};
+
+/* (x_next, u) = step(x, z): the CasADi SX Function thesis_sec26_step, 140 instructions
+   (122 operations), one statement each, in CasADi's order. */
+static void thesis_sec26_eval(const thesis_sec26_real *x, const thesis_sec26_real *z,
+    thesis_sec26_real *x_next, thesis_sec26_real *u)
+{
+    thesis_sec26_real w[24];
+    w[0] = x[0];
+    w[1] = 0.00016666666666666666;
+    w[2] = x[2];
+    w[3] = 0.0005;
+    w[4] = 6.0;
+    w[5] = 0.1;
+    w[6] = z[0];
+    w[7] = w[5] * w[6];
+    w[8] = 1.01;
+    w[9] = x[3];
+    w[10] = tanh(w[9]);
+    w[10] = w[8] * w[10];
+    w[7] = w[7] - w[10];
+    w[7] = w[7] - w[2];
+    w[7] = w[4] * w[7];
+    w[10] = 9.0;
+    w[11] = w[10] * w[0];
+    w[7] = w[7] - w[11];
+    w[11] = w[3] * w[7];
+    w[11] = w[2] + w[11];
+    w[12] = w[11] + w[11];
+    w[12] = w[2] + w[12];
+    w[13] = w[5] * w[6];
+    w[14] = tanh(w[2]);
+    w[14] = w[8] * w[14];
+    w[15] = w[5] * w[6];
+    w[14] = w[14] + w[15];
+    w[14] = w[14] + w[9];
+    w[14] = w[4] * w[14];
+    w[15] = x[1];
+    w[16] = w[10] * w[15];
+    w[14] = w[14] + w[16];
+    w[16] = w[3] * w[14];
+    w[16] = w[9] - w[16];
+    w[17] = tanh(w[16]);
+    w[17] = w[8] * w[17];
+    w[13] = w[13] - w[17];
+    w[13] = w[13] - w[11];
+    w[13] = w[4] * w[13];
+    w[17] = w[3] * w[2];
+    w[17] = w[0] + w[17];
+    w[17] = w[10] * w[17];
+    w[13] = w[13] - w[17];
+    w[17] = w[3] * w[13];
+    w[17] = w[2] + w[17];
+    w[18] = w[17] + w[17];
+    w[12] = w[12] + w[18];
+    w[18] = 0.001;
+    w[19] = w[5] * w[6];
+    w[20] = tanh(w[11]);
+    w[20] = w[8] * w[20];
+    w[21] = w[5] * w[6];
+    w[20] = w[20] + w[21];
+    w[20] = w[20] + w[16];
+    w[20] = w[4] * w[20];
+    w[21] = w[3] * w[9];
+    w[21] = w[15] + w[21];
+    w[21] = w[10] * w[21];
+    w[20] = w[20] + w[21];
+    w[21] = w[3] * w[20];
+    w[21] = w[9] - w[21];
+    w[22] = tanh(w[21]);
+    w[22] = w[8] * w[22];
+    w[19] = w[19] - w[22];
+    w[19] = w[19] - w[17];
+    w[19] = w[4] * w[19];
+    w[11] = w[3] * w[11];
+    w[11] = w[0] + w[11];
+    w[11] = w[10] * w[11];
+    w[19] = w[19] - w[11];
+    w[11] = w[18] * w[19];
+    w[11] = w[2] + w[11];
+    w[12] = w[12] + w[11];
+    w[12] = w[1] * w[12];
+    w[12] = w[0] + w[12];
+    x_next[0] = w[12];
+    w[12] = w[16] + w[16];
+    w[12] = w[9] + w[12];
+    w[22] = w[21] + w[21];
+    w[12] = w[12] + w[22];
+    w[22] = tanh(w[17]);
+    w[22] = w[8] * w[22];
+    w[23] = w[5] * w[6];
+    w[22] = w[22] + w[23];
+    w[22] = w[22] + w[21];
+    w[22] = w[4] * w[22];
+    w[3] = w[3] * w[16];
+    w[3] = w[15] + w[3];
+    w[3] = w[10] * w[3];
+    w[22] = w[22] + w[3];
+    w[3] = w[18] * w[22];
+    w[3] = w[9] - w[3];
+    w[12] = w[12] + w[3];
+    w[12] = w[1] * w[12];
+    w[12] = w[15] + w[12];
+    x_next[1] = w[12];
+    w[13] = w[13] + w[13];
+    w[7] = w[7] + w[13];
+    w[19] = w[19] + w[19];
+    w[7] = w[7] + w[19];
+    w[19] = w[5] * w[6];
+    w[13] = tanh(w[3]);
+    w[13] = w[8] * w[13];
+    w[19] = w[19] - w[13];
+    w[19] = w[19] - w[11];
+    w[19] = w[4] * w[19];
+    w[17] = w[18] * w[17];
+    w[0] = w[0] + w[17];
+    w[0] = w[10] * w[0];
+    w[19] = w[19] - w[0];
+    w[7] = w[7] + w[19];
+    w[7] = w[1] * w[7];
+    w[7] = w[2] + w[7];
+    x_next[2] = w[7];
+    w[20] = -w[20];
+    w[20] = w[20] + w[20];
+    w[20] = w[20] - w[14];
+    w[22] = -w[22];
+    w[22] = w[22] + w[22];
+    w[20] = w[20] + w[22];
+    w[11] = tanh(w[11]);
+    w[8] = w[8] * w[11];
+    w[5] = w[5] * w[6];
+    w[8] = w[8] + w[5];
+    w[8] = w[8] + w[3];
+    w[4] = w[4] * w[8];
+    w[18] = w[18] * w[21];
+    w[15] = w[15] + w[18];
+    w[10] = w[10] * w[15];
+    w[4] = w[4] + w[10];
+    w[20] = w[20] - w[4];
+    w[1] = w[1] * w[20];
+    w[1] = w[9] + w[1];
+    x_next[3] = w[1];
+    w[1] = 42.86704917303638;
+    w[2] = tanh(w[2]);
+    w[9] = tanh(w[9]);
+    w[2] = w[2] - w[9];
+    w[1] = w[1] * w[2];
+    u[0] = w[1];
+}
+
+void thesis_sec26_init(thesis_sec26_state *s)
+{
+    int i;
+    if (s == 0) {
+        return;
+    }
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {
+        s->x[i] = thesis_sec26_x0[i];
+    }
+}
+
+int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_sec26_real *u)
+{
+    thesis_sec26_real x_next[THESIS_SEC26_NX];
+    thesis_sec26_real u_raw[THESIS_SEC26_NZ];
+    int status = 0;
+    int i;
+    if (s == 0 || z == 0 || u == 0) {
+        return THESIS_SEC26_STATUS_BAD_ARGUMENT;
+    }
+    for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+        if (!isfinite(z[i])) {
+            status |= THESIS_SEC26_STATUS_NONFINITE_INPUT;
+        }
+    }
+    if (status == 0) {
+        thesis_sec26_eval(s->x, z, x_next, u_raw);
+        for (i = 0; i < THESIS_SEC26_NX; ++i) {
+            if (!isfinite(x_next[i])) {
+                status |= THESIS_SEC26_STATUS_NONFINITE_STATE;
+            }
+        }
+        for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+            if (!isfinite(u_raw[i])) {
+                status |= THESIS_SEC26_STATUS_NONFINITE_OUTPUT;
+            }
+        }
+    }
+    if (status != 0) {
+        /* fault: no force, state kept */
+        for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+            u[i] = 0.0;
+        }
+        return status;
+    }
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {
+        s->x[i] = x_next[i];
+    }
+    for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+        if (u_raw[i] > THESIS_SEC26_U_MAX) {
+            u[i] = THESIS_SEC26_U_MAX;
+            status |= THESIS_SEC26_STATUS_SATURATED;
+        } else if (u_raw[i] < -THESIS_SEC26_U_MAX) {
+            u[i] = -THESIS_SEC26_U_MAX;
+            status |= THESIS_SEC26_STATUS_SATURATED;
+        } else {
+            u[i] = u_raw[i];
+        }
+    }
+    return status;
+}
