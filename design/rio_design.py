@@ -221,9 +221,14 @@ def floquet_tolerance(orbit: RIOOrbit, fl: FloquetResult, m, d, k, alpha, beta, 
     """Accuracy of ``fl.floquet_max``: the change when the RK4 steps are doubled, or ``floor``.
 
     RK4 is fourth order, so the error of the ``orbit.steps`` result is about
-    ``16/15`` of the change; ``floor`` covers the rounding of the eigenvalues.
+    ``16/15`` of the change; ``floor`` covers the rounding of the eigenvalues.  Infinite when the
+    finer orbit cannot be computed (then the Floquet condition cannot hold).
     """
-    fine = rio_orbit(orbit.h, orbit.mu, orbit.varpi, orbit.a, orbit.omega, steps=2 * orbit.steps, x0=orbit.x0)
+    try:
+        fine = rio_orbit(orbit.h, orbit.mu, orbit.varpi, orbit.a, orbit.omega, steps=2 * orbit.steps,
+                         x0=orbit.x0)
+    except NumericalError:
+        return math.inf  # accuracy unknown: nothing is certified
     fl2 = closed_loop_floquet(fine, m, d, k, alpha, beta, delta=delta)
     return max(16.0 / 15.0 * abs(fl2.floquet_max - fl.floquet_max), floor)
 
@@ -450,10 +455,12 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
     scan = zeta_scan(values)
     if spec.rio.mu is not None:
         mu = spec.rio.mu
-        inside = scan.interval is not None and 1 < mu < 1 + scan.epsilon
-        mu_choice = {"value": mu, "source": "spec",
-                     "why": f"given in the spec ({'inside' if inside else 'OUTSIDE'} (1, 1 + epsilon) = "
-                            f"(1, {1 + scan.epsilon:.4g}))"}
+        if scan.interval is None:
+            where = "no (1, 1 + epsilon) exists: (27) is not Hurwitz at zeta = 0"
+        else:
+            inside = 1 < mu < 1 + scan.epsilon
+            where = f"{'inside' if inside else 'OUTSIDE'} (1, 1 + epsilon) = (1, {1 + scan.epsilon:.4g})"
+        mu_choice = {"value": mu, "source": "spec", "why": f"given in the spec ({where})"}
     else:
         mu, why = pick_mu(scan.epsilon, options)
         mu_choice = {"value": mu, "source": "picked", "why": why}

@@ -252,3 +252,17 @@ def test_multi_dof_spec_is_a_spec_error(write_spec, run_cli, tmp_path):
     """)
     res = run_cli("rio", "design", spec, "--out", tmp_path / "two")
     assert res.status == 2 and "1-DOF" in res.err and len(res.err.strip().splitlines()) == 1
+
+
+def test_orbit_failure_is_a_numerical_error_exit_1(monkeypatch, run_cli, tmp_path):
+    import cpgdesign.design.rio_design as rd
+    from cpgdesign.design.errors import NumericalError
+
+    def no_orbit(*args, **kwargs):
+        raise NumericalError("rio_orbit: no periodic solution of (10) found; try a smaller |h|")
+
+    monkeypatch.setattr(rd, "rio_orbit", no_orbit)
+    res = run_cli("rio", "design", THESIS, "--out", tmp_path / "fail")
+    assert res.status == 1
+    assert "numerical failure: rio design: rio_orbit" in res.err and "try" in res.err
+    assert not (tmp_path / "fail").exists()  # staged output: nothing written half-way
