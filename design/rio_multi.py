@@ -13,7 +13,8 @@ modal target ``z_m = E^{-1} z_d`` (2.28) and the controller (2.26) is
 
 This module computes the modal decomposition (:func:`modal_decomposition`),
 the modal targets (:func:`modal_targets`), the per-mode designs
-(:func:`design_mode`), the multiplexed controller and the full n-DOF closed
+(:func:`design_mode`: the 1-DOF procedure of
+:func:`~cpgdesign.design.rio_design.design_rio` on each mode), the multiplexed controller and the full n-DOF closed
 loop as named CasADi Functions (:func:`rio_multi_function`,
 :func:`closed_loop_multi_function`), the periodic solution of the full closed
 loop and the Floquet multipliers of its linearization (CasADi Jacobian of the
@@ -58,7 +59,7 @@ from .models import L_VECTOR, plant_function, rio_function, rio_scalar_function
 from .orbit import DEFAULT_STEPS, RIOOrbit, ode_system, periodic_orbit, psi_function, rio_orbit
 from .rio_design import DesignOptions, RIODesign, design_rio, floquet_tolerance, pick_mu
 from .spec import parse_spec
-from .zeta import hurwitz_at, zeta_scan
+from .zeta import ZetaScan, hurwitz_at, zeta_scan
 
 __all__ = [
     "MODE_PARAMS",
@@ -271,12 +272,13 @@ def mode_parameters(spec, per_mode: Mapping | None = None) -> dict:
         if arr.size != n:
             raise SpecError(f"{spec.source}: [rio].{key}: must be a number or have {n} entries (got {arr.size})")
         out[key] = arr
+    # (rule, text); mu and h may be NaN ("pick it"), delta and varpi may not.
     rules = {"delta": (lambda x: x > 0, "must be > 0"), "varpi": (lambda x: x > 0, "must be > 0"),
-             "mu": (lambda x: np.isnan(x) or x > 1, "must be > 1"), "h": (lambda x: np.isnan(x) or x != 0,
-                                                                         "must be nonzero")}
+             "mu": (lambda x: np.isnan(x) or x > 1, "must be > 1"),
+             "h": (lambda x: np.isnan(x) or x != 0, "must be nonzero")}
     for key, (ok, text) in rules.items():
         for i, x in enumerate(out[key]):
-            if not (ok(x) and (np.isfinite(x) or key in ("mu", "h") and np.isnan(x))):
+            if np.isinf(x) or not ok(x):
                 raise SpecError(f"{spec.source}: [rio].{key}[{i}]: {text} and finite (got {x:g})")
     for i, w in enumerate(out["varpi"]):
         if np.isclose(w, spec.target.omega, rtol=1e-9, atol=0.0):
@@ -321,6 +323,8 @@ class ModeDesign:
     conditions : dict of bool
         ``eq16``, ``eq17`` (= 2.27), ``routh`` (averaged polynomial Hurwitz at the
         design's zeta), ``floquet``, as in the 1-DOF design.
+    scan : ZetaScan
+        Zeta scan of the mode's averaged polynomial (27).
     rio_design : RIODesign or None
         The 1-DOF design of the mode (excited modes), with its h sweep.
     """
@@ -347,6 +351,7 @@ class ModeDesign:
     floquet: FloquetResult
     floquet_tol: float
     conditions: dict
+    scan: ZetaScan
     rio_design: RIODesign | None = None
 
     @property
@@ -437,7 +442,7 @@ def design_mode(index: int, omega_n: float, rho: float, a: float, phase: float, 
                       excited=bool(excited), delta=float(delta), varpi=float(varpi), mu=float(mu), h=float(h),
                       g=float(orbit.gain(delta)), mu_picked=mu_picked, h_picked=h_picked, ratio=float(ratio),
                       r=float(r), epsilon=float(scan.epsilon), zeta_interval=scan.interval, orbit=orbit,
-                      floquet=fl, floquet_tol=float(tol), conditions=conditions, rio_design=rd)
+                      floquet=fl, floquet_tol=float(tol), conditions=conditions, scan=scan, rio_design=rd)
 
 
 # --------------------------------------------------------------------------- CasADi Functions
@@ -968,7 +973,9 @@ def design_multi(spec, per_mode: Mapping | None = None, *, options: DesignOption
     ----------
     spec : Spec
         ``[plant]`` M, D, K (Rayleigh), ``[target]`` and ``[rio]``.  A ``[human]``
-        table, if present, is ignored: Theorem 3 assumes the open-loop human.
+        table, if present, must have ``alpha = beta = 0``: Theorem 3 assumes the
+        open-loop human (a physical feedback ``alpha I`` is not diagonal in modal
+        coordinates unless ``M`` is a multiple of ``I``).
     per_mode : mapping, optional
         Per-mode ``delta, varpi, mu, h`` overriding ``[rio]`` (see :func:`mode_parameters`).
     options : DesignOptions, optional
@@ -981,6 +988,10 @@ def design_multi(spec, per_mode: Mapping | None = None, *, options: DesignOption
     RIOMultiDesign
     """
     options = options or DesignOptions()
+    if spec.human is not None and (spec.human.alpha != 0 or spec.human.beta != 0):
+        key = "alpha" if spec.human.alpha != 0 else "beta"
+        raise SpecError(f"{spec.source}: [human].{key}: the multi-DOF RIO (Theorem 3) assumes the open-loop human "
+                        f"alpha = beta = 0 (got alpha = {spec.human.alpha:g}, beta = {spec.human.beta:g})")
     par = mode_parameters(spec, per_mode)
     P = spec.plant
     mp = modal_decomposition(P.M, P.D, P.K)
@@ -1003,37 +1014,74 @@ def design_multi(spec, per_mode: Mapping | None = None, *, options: DesignOption
 # --------------------------------------------------------------------------- command
 
 
-def _plot(des: RIOMultiDesign, path: Path) -> Path:
+def _plots(des: RIOMultiDesign, out: Path) -> list:
+    """``floquet.png`` (tau(h) per mode), ``zeta_scan.png``, ``orbit.png`` (per mode), ``power.png``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    paths = []
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for m in des.modes:
         col = "k"
         if m.rio_design is not None:
             sw = m.rio_design.h_choice.sweep
-            (line,) = ax1.semilogx(sw.h, sw.floquet_max, label=f"mode {m.index} ($\\omega_n$={m.omega_n:.3g})")
+            (line,) = ax.semilogx(sw.h, sw.floquet_max, label=f"mode {m.index} ($\\omega_n$={m.omega_n:.3g})")
             col = line.get_color()
-        ax1.plot([m.h], [m.floquet.floquet_max], marker="o", color=col, ls="none",
-                 label=f"mode {m.index}: h={m.h:.3g}, $\\tau$={m.floquet.floquet_max:.3f}"
-                 + ("" if m.excited else " (not excited)"))
-    ax1.axhline(1.0, color="0.3", ls="--", lw=0.9)
-    ax1.set_xlabel("h")
-    ax1.set_ylabel(r"$\tau(h)$ = max |closed-loop multiplier|")
-    ax1.set_title(f"{des.name}: per-mode Floquet")
-    ax1.legend(fontsize=7)
+        ax.plot([m.h], [m.floquet.floquet_max], marker="o", color=col, ls="none",
+                label=f"mode {m.index}: h={m.h:.3g}, $\\tau$={m.floquet.floquet_max:.3f}"
+                + ("" if m.excited else " (not excited)"))
+    ax.axhline(1.0, color="0.3", ls="--", lw=0.9)
+    ax.set_xlabel("h")
+    ax.set_ylabel(r"$\tau(h)$ = max |closed-loop multiplier|")
+    full = "" if des.full is None else f"; full {des.n}-DOF loop: {des.full.floquet_max:.3f}"
+    ax.set_title(f"{des.name}: per-mode Floquet{full}", fontsize=10)
+    ax.legend(fontsize=7)
+    paths.append(_save(fig, out / "floquet.png"))
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for m in des.modes:
+        near = np.abs(m.scan.zeta) <= 0.25  # the design's neighbourhood of zeta = 0
+        (line,) = ax.plot(m.scan.zeta[near], m.scan.max_re[near], label=f"mode {m.index}")
+        ax.axvline(m.zeta, color=line.get_color(), ls=":", lw=0.9)
+    ax.axhline(0.0, color="0.3", ls="--", lw=0.9)
+    ax.set_xlabel(r"$\zeta$ (dotted: each mode's design $\zeta = 1 - \mu\kappa$)")
+    ax.set_ylabel("max Re of the roots of (27)")
+    ax.set_title(f"{des.name}: averaged polynomial per mode", fontsize=10)
+    ax.legend(fontsize=7)
+    paths.append(_save(fig, out / "zeta_scan.png"))
+
+    fig, axes = plt.subplots(des.n, 1, figsize=(6.5, 2.2 * des.n), sharex=True, squeeze=False)
+    for ax, m in zip(axes[:, 0], des.modes):
+        o = m.orbit
+        ax.plot(o.t, o.u_d(m.g), label=r"$u_d = 2 g \psi(x_d)$")
+        ax.plot(o.t, m.delta * o.a * o.omega * np.cos(o.omega * o.t), "--", label=r"$\delta \dot z_d$")
+        ax.set_ylabel(f"mode {m.index}")
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("t (phase 0 of each modal target)")
+    axes[0, 0].set_title(f"{des.name}: modal RIO output on x_d against damping compensation", fontsize=10)
+    paths.append(_save(fig, out / "orbit.png"))
+
     if des.power is not None:
         pw = des.power
-        ax2.plot(pw.t, pw.p_open, label=r"$\dot z_d^T v_o$ (no assistance)")
-        ax2.plot(pw.t, pw.p_linear, label=r"$\dot z_d^T v_\Delta$ (linear limit)")
-        ax2.plot(pw.t, pw.p_open - pw.p_rio, label=r"$\dot z_d^T (v_o - u_d)$ (RIO)")
-        ax2.plot(pw.t, pw.identity, ":", label=r"$\dot z_d^T \Delta \dot z_d$")
-        ax2.set_xlabel("t")
-        ax2.set_ylabel("human power")
-        ax2.set_title(f"mean: {pw.mean_open:.3g} -> {np.mean(pw.p_open - pw.p_rio):.3g} with RIO")
-        ax2.legend(fontsize=7)
+        fig, ax = plt.subplots(figsize=(6.5, 4.2))
+        ax.plot(pw.t, pw.p_open, label=r"$\dot z_d^T v_o$ (no assistance)")
+        ax.plot(pw.t, pw.p_linear, label=r"$\dot z_d^T v_\Delta$ (linear limit)")
+        ax.plot(pw.t, pw.p_open - pw.p_rio, label=r"$\dot z_d^T (v_o - u_d)$ (RIO)")
+        ax.plot(pw.t, pw.identity, ":", label=r"$\dot z_d^T \Delta \dot z_d$")
+        ax.set_xlabel("t")
+        ax.set_ylabel("human power")
+        ax.set_title(f"{des.name}: mean human power {pw.mean_open:.3g} -> {np.mean(pw.p_open - pw.p_rio):.3g} "
+                     "with the RIO", fontsize=10)
+        ax.legend(fontsize=7)
+        paths.append(_save(fig, out / "power.png"))
+    return paths
+
+
+def _save(fig, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -1053,7 +1101,7 @@ def _finite_or_none(obj):
 
 def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO | None = None,
                      options: DesignOptions | None = None) -> int:
-    """``cpgdesign rio design SPEC`` for an n-DOF plant: ``design.json`` and ``rio_multi.png``.
+    """``cpgdesign rio design SPEC`` for an n-DOF plant: design.json, floquet.png, zeta_scan.png, orbit.png, power.png.
 
     Returns
     -------
@@ -1067,7 +1115,7 @@ def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO
     with open(out / "design.json", "w") as fh:
         json.dump(_finite_or_none(des.to_dict()), fh, indent=2, allow_nan=False)
         fh.write("\n")
-    _plot(des, out / "rio_multi.png")
+    _plots(des, out)
     for m in des.modes:
         print(f"{spec.name}: mode {m.index}: omega_n = {m.omega_n:.4g}, a = {m.a:.4g}, (2.27) ratio = {m.ratio:.4g} "
               f"< r = {m.r:.4g}: {m.conditions['eq17']}; mu = {m.mu:g}, h = {m.h:.4g}, kappa = {m.kappa:.6f}, "

@@ -104,6 +104,14 @@ def test_zero_damping_is_not_rayleigh_with_positive_rho():
         modal_decomposition(M3, np.zeros((3, 3)), K3)
 
 
+def test_closed_loop_human_is_refused():
+    data = dict(name="three_dof", plant=dict(M=M3.tolist(), D=(RHO3 * K3).tolist(), K=K3.tolist()),
+                target=dict(amplitude=[0.2, 0.3, 0.1], omega=2.5), human=dict(alpha=0.0, beta=-1.0),
+                rio=dict(delta=1.0, varpi=3.5))
+    with pytest.raises(SpecError, match=r"\[human\]\.beta: the multi-DOF RIO \(Theorem 3\) assumes the open-loop"):
+        design_multi(parse_spec(data), certify=False)
+
+
 def test_per_mode_parameters_are_checked():
     spec = _spec3()
     with pytest.raises(SpecError, match=r"\[rio\]\.varpi: must be a number or have 3 entries"):
@@ -280,7 +288,8 @@ def test_run_design_multi_writes_design_json(two, tmp_path):
     E, M = np.array(d["E"]), np.array(d["M"])
     assert_allclose(E.T @ M @ E, np.eye(2), atol=1e-12)
     assert_allclose(M, spec.plant.M)
-    assert (tmp_path / "rio_multi.png").stat().st_size > 0
+    for png in ("floquet.png", "zeta_scan.png", "orbit.png", "power.png"):
+        assert (tmp_path / png).stat().st_size > 0
     assert "verified" in log.read_text()
 
 
