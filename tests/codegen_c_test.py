@@ -1,0 +1,334 @@
+"""Generated C: strict compile, Cortex-M4F float build, symbols, and the C against the CasADi step.
+
+Every bundled example (``generated/<example>/design.json``) is generated in double and
+float, compiled on the host with the strict flags plus ``-Werror`` and loaded with
+ctypes; its ``step`` is compared with the toolkit's discrete-time controller
+(:func:`cpgdesign.codegen.discrete_controller`) on the same inputs.
+
+Tolerances
+----------
+* double, free running over ``N`` samples: ``1e-12`` of each signal's peak.  The C
+  performs CasADi's SX operations in CasADi's order, so only ``libm`` versus CasADi's
+  elementary functions could differ (by an ulp).
+* float, one step from the reference state (the state rounded to float): the step is
+  ``n`` floating-point operations of unit roundoff ``2^-24``, so its error is at most
+  about ``n 2^-24`` of the signal's scale (first-order worst case).
+* float, free running: the controllers have a neutral direction (the RIO's and the AHO's
+  phase; the AHO's trivial Floquet multiplier is 1), along which each sample's rounding
+  is not damped, so the deviation can grow by about one float epsilon ``2^-23`` per
+  sample: ``N 2^-23``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cpgdesign.codegen import STATUS_BITS, CodegenSettings, discrete_controller, generate
+from cpgdesign.codegen.generate import HOST_FLAGS, M4_FLAGS
+from cpgdesign.codegen.regenerate import EXAMPLES, GENERATED
+
+REALS = ("double", "float")
+CASES = [(e, r) for e in EXAMPLES for r in REALS]
+N_SAMPLES = 3000
+ARM_GCC = shutil.which("arm-none-eabi-gcc")
+ARM_OBJDUMP = shutil.which("arm-none-eabi-objdump")
+needs_arm = pytest.mark.skipif(ARM_GCC is None or ARM_OBJDUMP is None,
+                               reason="arm-none-eabi-gcc/objdump not installed (CI installs gcc-arm-none-eabi)")
+
+
+def _design(example: str) -> dict:
+    return json.loads((GENERATED / example / "design.json").read_text())
+
+
+class CController:
+    """ctypes wrapper of a generated controller's shared library."""
+
+    def __init__(self, lib_path: Path, name: str, real: str, nx: int, nz: int):
+        self.lib = ctypes.CDLL(str(lib_path))
+        self.R = ctypes.c_double if real == "double" else ctypes.c_float
+        self.nx, self.nz = nx, nz
+        self.state = (self.R * nx)()
+        self._init = self.lib[f"{name}_init"]
+        self._init.restype = None
+        self._step = self.lib[f"{name}_step"]
+        self._step.restype = ctypes.c_int
+        self._z = (self.R * nz)()
+        self._u = (self.R * nz)()
+
+    def init(self):
+        self._init(ctypes.byref(self.state))
+
+    def x(self) -> np.ndarray:
+        return np.array(list(self.state), dtype=float)
+
+    def set_x(self, x):
+        for i, v in enumerate(x):
+            self.state[i] = float(v)
+
+    def step(self, z) -> tuple[np.ndarray, int]:
+        for i, v in enumerate(np.ravel(z)):
+            self._z[i] = float(v)
+        status = self._step(ctypes.byref(self.state), self._z, self._u)
+        return np.array(list(self._u), dtype=float), int(status)
+
+    def as_real(self, v) -> np.ndarray:
+        """Values rounded to the C type."""
+        return np.array(list((self.R * len(v))(*[float(e) for e in v])), dtype=float)
+
+
+def _compile(src_dir: Path, name: str, extra: str = "") -> subprocess.CompletedProcess:
+    cmd = f"gcc {HOST_FLAGS} -Werror {extra} -fPIC -shared -o lib{name}.so {name}.c -lm"
+    return subprocess.run(cmd, shell=True, cwd=src_dir, capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """Generate and compile (host, strict flags) each example once per module."""
+    cache = {}
+
+    def _get(example: str, real: str, **settings):
+        key = (example, real, tuple(sorted(settings.items())))
+        if key not in cache:
+            out = tmp_path_factory.mktemp(f"{example}_{real}")
+            doc = _design(example)
+            s = CodegenSettings(real=real, **settings)
+            generate(GENERATED / example / "design.json", out, s)
+            proc = _compile(out, doc["name"])
+            dc = discrete_controller(doc, s)
+            cache[key] = (out, proc, dc, doc)
+        return cache[key]
+
+    return _get
+
+
+def _inputs(doc: dict, dt: float, n: int) -> np.ndarray:
+    """The design's target motion plus 5 % deterministic noise (RIO: z_d; AHO: the entrained mode)."""
+    t = np.arange(n) * dt
+    if doc["controller"] == "rio":
+        z = (doc["target"]["amplitude"] * np.sin(doc["target"]["omega"] * t))[:, None]
+    else:
+        m = doc["modal"]
+        z = doc["params"]["amplitude"] * np.outer(np.sin(m["omega"] * t), m["mode_shape"])
+    rng = np.random.default_rng(20240601)
+    return z + 0.05 * np.abs(z).max() * rng.standard_normal(z.shape)
+
+
+def _load(built, example, real, **settings) -> tuple[CController, object, dict]:
+    out, proc, dc, doc = built(example, real, **settings)
+    assert proc.returncode == 0, proc.stderr
+    return CController(out / f"lib{dc.name}.so", dc.name, real, dc.nx, dc.nz), dc, doc
+
+
+# ----------------------------------------------------------------------------- compile
+@pytest.mark.parametrize("example,real", CASES)
+def test_strict_compile_warning_free(built, example, real):
+    _, proc, _, _ = built(example, real)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+def _objdump_m4(out: Path, name: str) -> str:
+    obj = out / f"{name}_m4.o"
+    proc = subprocess.run(f"{ARM_GCC} {M4_FLAGS} -Werror -c -o {obj} {name}.c", shell=True, cwd=out,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    return subprocess.run([ARM_OBJDUMP, "-d", str(obj)], capture_output=True, text=True, check=True).stdout
+
+
+def _double_ops(disassembly: str) -> list[str]:
+    return [ln for ln in disassembly.splitlines() if "__aeabi_d" in ln or ".f64" in ln]
+
+
+@needs_arm
+@pytest.mark.parametrize("example", list(EXAMPLES))
+def test_cortex_m4_float_build_has_no_double_arithmetic(built, example):
+    out, _, dc, _ = built(example, "float")
+    assert _double_ops(_objdump_m4(out, dc.name)) == []
+
+
+@needs_arm
+def test_cortex_m4_double_build_is_caught_by_the_check(built):
+    """Control for the check above: the double build does use soft double on the M4."""
+    out, _, dc, _ = built("physical_load", "double")
+    assert any("__aeabi_d" in ln for ln in _double_ops(_objdump_m4(out, dc.name)))
+
+
+def _nm(obj: Path, tool: str = "nm") -> list[tuple[str, str]]:
+    text = subprocess.run([tool, str(obj)], capture_output=True, text=True, check=True).stdout
+    syms = []
+    for ln in text.splitlines():
+        parts = ln.split()
+        if len(parts) >= 2:
+            syms.append((parts[-2], parts[-1]))
+    return syms
+
+
+FORBIDDEN = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "sprintf", "snprintf", "puts", "putchar",
+             "fopen", "fwrite", "fputs", "exit", "abort"}
+
+
+@pytest.mark.parametrize("example,real", [("physical_load", "double"), ("thesis_fig34", "float")])
+def test_no_mutable_globals_heap_or_stdio(built, example, real):
+    out, _, dc, _ = built(example, real)
+    obj = out / f"{dc.name}.o"
+    subprocess.run(f"gcc {HOST_FLAGS} -Werror -c -o {obj} {dc.name}.c", shell=True, cwd=out, check=True)
+    syms = _nm(obj)
+    assert not [s for t, s in syms if t in "DdBbCGgSs"], syms  # .data / .bss / common
+    undefined = {s for t, s in syms if t == "U"}
+    assert not undefined & FORBIDDEN
+    assert {s for t, s in syms if t == "T"} == {f"{dc.name}_init", f"{dc.name}_step"}
+    math_fn = "tanh" if dc.controller == "rio" else None
+    if math_fn:
+        assert undefined == {math_fn + ("f" if real == "float" else "")}
+    else:
+        assert undefined == set()
+
+
+def test_makefile_builds_host_library_and_m4_object(built):
+    out, _, dc, _ = built("thesis_fig33", "float")
+    proc = subprocess.run(["make", "-s", "all"], cwd=out, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert (out / f"lib{dc.name}.so").is_file() and (out / f"{dc.name}.o").is_file()
+    if ARM_GCC:
+        proc = subprocess.run(["make", "-s", "m4"], cwd=out, capture_output=True, text=True)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+        assert (out / f"{dc.name}_m4.o").is_file()
+
+
+# ----------------------------------------------------------------------------- numbers
+@pytest.mark.parametrize("example,real", CASES)
+def test_step_matches_casadi_discrete_controller(built, example, real):
+    c, dc, doc = _load(built, example, real)
+    z = _inputs(doc, dc.dt, N_SAMPLES)
+    xs, us, st = dc.simulate(z)
+    assert not st.any()
+    c.init()
+    xc, uc = [c.x()], []
+    for zk in z:
+        u, status = c.step(zk)
+        assert status == 0
+        xc.append(c.x())
+        uc.append(u)
+    xc, uc = np.array(xc), np.array(uc)
+    sx, su = np.abs(xs).max(0), np.abs(us).max(0)
+    sx[sx == 0] = 1.0
+    err_x = (np.abs(xc - xs).max(0) / sx).max()
+    err_u = (np.abs(uc - us).max(0) / su).max()
+    tol = 1e-12 if real == "double" else N_SAMPLES * 2.0**-23
+    assert err_x <= tol and err_u <= tol, (err_x, err_u)
+
+
+@pytest.mark.parametrize("example", list(EXAMPLES))
+def test_float_step_from_reference_state(built, example):
+    c, dc, doc = _load(built, example, "float")
+    z = _inputs(doc, dc.dt, N_SAMPLES)
+    xs, us, _ = dc.simulate(z)
+    sx, su = np.abs(xs).max(0), np.abs(us).max(0)
+    sx[sx == 0] = 1.0
+    tol = dc.step_function.n_instructions() * 2.0**-24
+    worst = 0.0
+    for k in range(0, N_SAMPLES, 7):
+        xk, zk = c.as_real(xs[k]), c.as_real(z[k])
+        x_ref, u_ref, _ = dc.step(xk, zk)
+        c.set_x(xk)
+        u, status = c.step(zk)
+        assert status == 0
+        worst = max(worst, (np.abs(c.x() - x_ref) / sx).max(), (np.abs(u - u_ref) / su).max())
+    assert worst <= tol, (worst, tol)
+
+
+# ----------------------------------------------------------------------------- init, status
+@pytest.mark.parametrize("example,real", [("physical_load", "double"), ("thesis_fig33", "float"),
+                                          ("thesis_fig34", "double")])
+def test_init_is_the_documented_state(built, example, real):
+    c, dc, doc = _load(built, example, real)
+    c.set_x(np.full(dc.nx, 7.0))
+    c.init()
+    if doc["controller"] == "rio":  # the RIO at rest
+        expected = np.zeros(4)
+    else:  # x1 = 0, x2 = alpha, y1 = omega, y2 = y3 = 0
+        expected = np.zeros(doc["n"] + 3)
+        expected[1], expected[2] = doc["params"]["amplitude"], doc["modal"]["omega"]
+    np.testing.assert_array_equal(c.x(), c.as_real(expected))
+    np.testing.assert_array_equal(dc.x0, expected)
+    u, status = c.step(np.zeros(dc.nz))
+    assert status == 0 and np.all(u == 0.0)  # first output: no force
+
+
+@pytest.mark.parametrize("example,real", [("physical_load", "float"), ("thesis_fig34", "double")])
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_nonfinite_input_gives_zero_force_and_keeps_state(built, example, real, bad):
+    c, dc, doc = _load(built, example, real)
+    z = _inputs(doc, dc.dt, 200)
+    c.init()
+    for zk in z:
+        c.step(zk)
+    before = c.x()
+    zbad = z[-1].copy()
+    zbad[-1] = bad
+    u, status = c.step(zbad)
+    assert status == STATUS_BITS["NONFINITE_INPUT"]
+    assert np.all(u == 0.0)
+    np.testing.assert_array_equal(c.x(), before)
+    x_py, u_py, st_py = dc.step(before, zbad)
+    assert st_py == status and np.all(u_py == 0.0) and np.array_equal(x_py, before)
+    u, status = c.step(z[-1])  # recovers on the next good sample
+    assert status == 0
+
+
+@pytest.mark.parametrize("example,real", [("thesis_sec26", "double"), ("thesis_fig33", "float")])
+def test_overflowing_state_gives_zero_force_and_keeps_state(built, example, real):
+    c, dc, _ = _load(built, example, real)
+    big = 1e308 if real == "double" else 3e38
+    x = np.array(dc.x0, dtype=float)
+    x[0] = big  # RIO: varpi^2 p1 overflows; AHO: x1^2 overflows
+    c.set_x(x)
+    before = c.x()
+    u, status = c.step(np.zeros(dc.nz))
+    assert status & (STATUS_BITS["NONFINITE_STATE"] | STATUS_BITS["NONFINITE_OUTPUT"])
+    assert not status & STATUS_BITS["SATURATED"]
+    assert np.all(u == 0.0)
+    np.testing.assert_array_equal(c.x(), before)
+    if real == "double":
+        assert dc.step(before, np.zeros(dc.nz))[2] == status
+
+
+@pytest.mark.parametrize("example,real", [("physical_load", "double"), ("thesis_fig34", "float")])
+def test_saturation_clips_and_flags(built, example, real):
+    _, _, dc_ref, doc = built(example, real)
+    z = _inputs(doc, dc_ref.dt, 1500)
+    _, us, _ = dc_ref.simulate(z)
+    u_max = 0.5 * float(np.abs(us).max())  # half the force the controller asks for: must clip
+    c, dc, _ = _load(built, example, real, u_max=u_max)
+    xs, us_sat, st = dc.simulate(z)
+    c.init()
+    n_sat = 0
+    for k, zk in enumerate(z):
+        u, status = c.step(zk)
+        assert status in (0, STATUS_BITS["SATURATED"])
+        assert np.all(np.abs(u) <= c.as_real([u_max])[0])
+        if status:
+            n_sat += 1
+        # the flag is raised exactly when the unclipped force exceeds u_max (away from ties)
+        _, u_raw = (np.asarray(v).ravel() for v in dc.step_function(xs[k], zk))
+        margin = np.abs(np.abs(u_raw) - u_max).min() / u_max
+        if margin > 1e-3:
+            assert bool(status) == bool(np.any(np.abs(u_raw) > u_max)) == bool(st[k])
+    assert n_sat > 0
+    np.testing.assert_allclose(c.x(), xs[-1], rtol=0, atol=(1e-12 if real == "double" else 1e-3) * np.abs(xs).max())
+
+
+def test_null_pointers_are_refused(built):
+    c, dc, _ = _load(built, "physical_load", "double")
+    step = c._step
+    assert step(None, c._z, c._u) == STATUS_BITS["BAD_ARGUMENT"]
+    assert step(ctypes.byref(c.state), None, c._u) == STATUS_BITS["BAD_ARGUMENT"]
+    assert step(ctypes.byref(c.state), c._z, None) == STATUS_BITS["BAD_ARGUMENT"]
+    c._init(None)  # must not crash
