@@ -40,6 +40,7 @@ EXAMPLES = {
     "thesis_sec26": "rio",
     "thesis_fig33": "aho",
     "thesis_fig34": "aho",
+    "two_dof_rayleigh": "rio",
 }
 
 _ROOT = Path(__file__).resolve().parent.parent
@@ -57,6 +58,10 @@ def run_design(example: str) -> dict:
     from cpgdesign.design.spec import load_spec
 
     spec = load_spec(SPECS / f"{example}.toml")
+    if EXAMPLES[example] == "rio" and spec.plant.n > 1:
+        from cpgdesign.design.rio_multi import design_multi
+
+        return design_multi(spec).to_dict()
     if EXAMPLES[example] == "rio":
         from cpgdesign.design.rio_design import design_rio
 

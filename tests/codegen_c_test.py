@@ -112,7 +112,11 @@ def built(tmp_path_factory):
 def _inputs(doc: dict, dt: float, n: int) -> np.ndarray:
     """The design's target motion plus 5 % deterministic noise (RIO: z_d; AHO: the entrained mode)."""
     t = np.arange(n) * dt
-    if doc["controller"] == "rio":
+    if doc["controller"] == "rio" and "n" in doc:  # n DOF: z = E z_m, z_m of the modal targets (2.28)
+        mt = doc["modal_target"]
+        zm = np.array(mt["amplitude"]) * np.sin(doc["omega_d"] * t[:, None] + np.array(mt["phase"]))
+        z = zm @ np.array(doc["E"]).T
+    elif doc["controller"] == "rio":
         z = (doc["target"]["amplitude"] * np.sin(doc["target"]["omega"] * t))[:, None]
     else:
         m = doc["modal"]

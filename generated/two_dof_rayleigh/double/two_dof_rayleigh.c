@@ -1,0 +1,396 @@
+/* generated from controller.c.j2 by cpgdesign 0.1.0, do not edit */
+/* two_dof_rayleigh: 2-DOF RIO (2.26): z_m = E' M z, one RIO (7)-(8) per mode, u = M E u_m; real = double, dt = 0.001 s. */
+#include "two_dof_rayleigh.h"
+
+#include <math.h>
+
+/* Initial state: x = 0: every RIO at rest, first output u = 0. */
+static const two_dof_rayleigh_real two_dof_rayleigh_x0[TWO_DOF_RAYLEIGH_NX] = {
+    0.0,  /* p1_1 */
+    0.0,  /* p2_1 */
+    0.0,  /* p1dot_1 */
+    0.0,  /* p2dot_1 */
+    0.0,  /* p1_2 */
+    0.0,  /* p2_2 */
+    0.0,  /* p1dot_2 */
+    0.0  /* p2dot_2 */
+};
+
+/* (x_next, u) = step(x, z): the CasADi SX Function two_dof_rayleigh_step, 309 instructions
+   (272 operations), one statement each, in CasADi's order. */
+static void two_dof_rayleigh_eval(const two_dof_rayleigh_real *x, const two_dof_rayleigh_real *z,
+    two_dof_rayleigh_real *x_next, two_dof_rayleigh_real *u)
+{
+    two_dof_rayleigh_real w[29];
+    w[0] = x[0];
+    w[1] = 0.00016666666666666666;
+    w[2] = x[2];
+    w[3] = 0.0005;
+    w[4] = 7.0;
+    w[5] = 0.12;
+    w[6] = 1.2661053230894845;
+    w[7] = z[0];
+    w[8] = w[6] * w[7];
+    w[9] = 0.7332727446675081;
+    w[10] = z[1];
+    w[11] = w[9] * w[10];
+    w[8] = w[8] + w[11];
+    w[11] = w[5] * w[8];
+    w[12] = 1.01;
+    w[13] = x[3];
+    w[14] = tanh(w[13]);
+    w[14] = w[12] * w[14];
+    w[11] = w[11] - w[14];
+    w[11] = w[11] - w[2];
+    w[11] = w[4] * w[11];
+    w[14] = 12.25;
+    w[15] = w[14] * w[0];
+    w[11] = w[11] - w[15];
+    w[15] = w[3] * w[11];
+    w[15] = w[2] + w[15];
+    w[16] = w[15] + w[15];
+    w[16] = w[2] + w[16];
+    w[17] = w[6] * w[7];
+    w[18] = w[9] * w[10];
+    w[17] = w[17] + w[18];
+    w[18] = w[5] * w[17];
+    w[19] = tanh(w[2]);
+    w[19] = w[12] * w[19];
+    w[8] = w[5] * w[8];
+    w[19] = w[19] + w[8];
+    w[19] = w[19] + w[13];
+    w[19] = w[4] * w[19];
+    w[8] = x[1];
+    w[20] = w[14] * w[8];
+    w[19] = w[19] + w[20];
+    w[20] = w[3] * w[19];
+    w[20] = w[13] - w[20];
+    w[21] = tanh(w[20]);
+    w[21] = w[12] * w[21];
+    w[18] = w[18] - w[21];
+    w[18] = w[18] - w[15];
+    w[18] = w[4] * w[18];
+    w[21] = w[3] * w[2];
+    w[21] = w[0] + w[21];
+    w[21] = w[14] * w[21];
+    w[18] = w[18] - w[21];
+    w[21] = w[3] * w[18];
+    w[21] = w[2] + w[21];
+    w[22] = w[21] + w[21];
+    w[16] = w[16] + w[22];
+    w[22] = 0.001;
+    w[23] = w[6] * w[7];
+    w[24] = w[9] * w[10];
+    w[23] = w[23] + w[24];
+    w[24] = w[5] * w[23];
+    w[25] = tanh(w[15]);
+    w[25] = w[12] * w[25];
+    w[17] = w[5] * w[17];
+    w[25] = w[25] + w[17];
+    w[25] = w[25] + w[20];
+    w[25] = w[4] * w[25];
+    w[17] = w[3] * w[13];
+    w[17] = w[8] + w[17];
+    w[17] = w[14] * w[17];
+    w[25] = w[25] + w[17];
+    w[17] = w[3] * w[25];
+    w[17] = w[13] - w[17];
+    w[26] = tanh(w[17]);
+    w[26] = w[12] * w[26];
+    w[24] = w[24] - w[26];
+    w[24] = w[24] - w[21];
+    w[24] = w[4] * w[24];
+    w[15] = w[3] * w[15];
+    w[15] = w[0] + w[15];
+    w[15] = w[14] * w[15];
+    w[24] = w[24] - w[15];
+    w[15] = w[22] * w[24];
+    w[15] = w[2] + w[15];
+    w[16] = w[16] + w[15];
+    w[16] = w[1] * w[16];
+    w[16] = w[0] + w[16];
+    x_next[0] = w[16];
+    w[16] = w[20] + w[20];
+    w[16] = w[13] + w[16];
+    w[26] = w[17] + w[17];
+    w[16] = w[16] + w[26];
+    w[26] = tanh(w[21]);
+    w[26] = w[12] * w[26];
+    w[23] = w[5] * w[23];
+    w[26] = w[26] + w[23];
+    w[26] = w[26] + w[17];
+    w[26] = w[4] * w[26];
+    w[20] = w[3] * w[20];
+    w[20] = w[8] + w[20];
+    w[20] = w[14] * w[20];
+    w[26] = w[26] + w[20];
+    w[20] = w[22] * w[26];
+    w[20] = w[13] - w[20];
+    w[16] = w[16] + w[20];
+    w[16] = w[1] * w[16];
+    w[16] = w[8] + w[16];
+    x_next[1] = w[16];
+    w[18] = w[18] + w[18];
+    w[11] = w[11] + w[18];
+    w[24] = w[24] + w[24];
+    w[11] = w[11] + w[24];
+    w[6] = w[6] * w[7];
+    w[9] = w[9] * w[10];
+    w[6] = w[6] + w[9];
+    w[9] = w[5] * w[6];
+    w[24] = tanh(w[20]);
+    w[24] = w[12] * w[24];
+    w[9] = w[9] - w[24];
+    w[9] = w[9] - w[15];
+    w[9] = w[4] * w[9];
+    w[21] = w[22] * w[21];
+    w[0] = w[0] + w[21];
+    w[0] = w[14] * w[0];
+    w[9] = w[9] - w[0];
+    w[11] = w[11] + w[9];
+    w[11] = w[1] * w[11];
+    w[11] = w[2] + w[11];
+    x_next[2] = w[11];
+    w[25] = -w[25];
+    w[25] = w[25] + w[25];
+    w[25] = w[25] - w[19];
+    w[26] = -w[26];
+    w[26] = w[26] + w[26];
+    w[25] = w[25] + w[26];
+    w[15] = tanh(w[15]);
+    w[12] = w[12] * w[15];
+    w[5] = w[5] * w[6];
+    w[12] = w[12] + w[5];
+    w[12] = w[12] + w[20];
+    w[12] = w[4] * w[12];
+    w[17] = w[22] * w[17];
+    w[8] = w[8] + w[17];
+    w[8] = w[14] * w[8];
+    w[12] = w[12] + w[8];
+    w[25] = w[25] - w[12];
+    w[25] = w[1] * w[25];
+    w[25] = w[13] + w[25];
+    x_next[3] = w[25];
+    w[25] = x[4];
+    w[12] = x[6];
+    w[8] = 0.36;
+    w[17] = -0.6300613548254428;
+    w[20] = w[17] * w[7];
+    w[5] = 0.6799346159211044;
+    w[6] = w[5] * w[10];
+    w[20] = w[20] + w[6];
+    w[6] = w[8] * w[20];
+    w[15] = 1.003;
+    w[26] = x[7];
+    w[19] = tanh(w[26]);
+    w[19] = w[15] * w[19];
+    w[6] = w[6] - w[19];
+    w[6] = w[6] - w[12];
+    w[6] = w[4] * w[6];
+    w[19] = w[14] * w[25];
+    w[6] = w[6] - w[19];
+    w[19] = w[3] * w[6];
+    w[19] = w[12] + w[19];
+    w[11] = w[19] + w[19];
+    w[11] = w[12] + w[11];
+    w[9] = w[17] * w[7];
+    w[0] = w[5] * w[10];
+    w[9] = w[9] + w[0];
+    w[0] = w[8] * w[9];
+    w[21] = tanh(w[12]);
+    w[21] = w[15] * w[21];
+    w[20] = w[8] * w[20];
+    w[21] = w[21] + w[20];
+    w[21] = w[21] + w[26];
+    w[21] = w[4] * w[21];
+    w[20] = x[5];
+    w[24] = w[14] * w[20];
+    w[21] = w[21] + w[24];
+    w[24] = w[3] * w[21];
+    w[24] = w[26] - w[24];
+    w[18] = tanh(w[24]);
+    w[18] = w[15] * w[18];
+    w[0] = w[0] - w[18];
+    w[0] = w[0] - w[19];
+    w[0] = w[4] * w[0];
+    w[18] = w[3] * w[12];
+    w[18] = w[25] + w[18];
+    w[18] = w[14] * w[18];
+    w[0] = w[0] - w[18];
+    w[18] = w[3] * w[0];
+    w[18] = w[12] + w[18];
+    w[16] = w[18] + w[18];
+    w[11] = w[11] + w[16];
+    w[16] = w[17] * w[7];
+    w[23] = w[5] * w[10];
+    w[16] = w[16] + w[23];
+    w[23] = w[8] * w[16];
+    w[27] = tanh(w[19]);
+    w[27] = w[15] * w[27];
+    w[9] = w[8] * w[9];
+    w[27] = w[27] + w[9];
+    w[27] = w[27] + w[24];
+    w[27] = w[4] * w[27];
+    w[9] = w[3] * w[26];
+    w[9] = w[20] + w[9];
+    w[9] = w[14] * w[9];
+    w[27] = w[27] + w[9];
+    w[9] = w[3] * w[27];
+    w[9] = w[26] - w[9];
+    w[28] = tanh(w[9]);
+    w[28] = w[15] * w[28];
+    w[23] = w[23] - w[28];
+    w[23] = w[23] - w[18];
+    w[23] = w[4] * w[23];
+    w[19] = w[3] * w[19];
+    w[19] = w[25] + w[19];
+    w[19] = w[14] * w[19];
+    w[23] = w[23] - w[19];
+    w[19] = w[22] * w[23];
+    w[19] = w[12] + w[19];
+    w[11] = w[11] + w[19];
+    w[11] = w[1] * w[11];
+    w[11] = w[25] + w[11];
+    x_next[4] = w[11];
+    w[11] = w[24] + w[24];
+    w[11] = w[26] + w[11];
+    w[28] = w[9] + w[9];
+    w[11] = w[11] + w[28];
+    w[28] = tanh(w[18]);
+    w[28] = w[15] * w[28];
+    w[16] = w[8] * w[16];
+    w[28] = w[28] + w[16];
+    w[28] = w[28] + w[9];
+    w[28] = w[4] * w[28];
+    w[3] = w[3] * w[24];
+    w[3] = w[20] + w[3];
+    w[3] = w[14] * w[3];
+    w[28] = w[28] + w[3];
+    w[3] = w[22] * w[28];
+    w[3] = w[26] - w[3];
+    w[11] = w[11] + w[3];
+    w[11] = w[1] * w[11];
+    w[11] = w[20] + w[11];
+    x_next[5] = w[11];
+    w[0] = w[0] + w[0];
+    w[6] = w[6] + w[0];
+    w[23] = w[23] + w[23];
+    w[6] = w[6] + w[23];
+    w[17] = w[17] * w[7];
+    w[5] = w[5] * w[10];
+    w[17] = w[17] + w[5];
+    w[5] = w[8] * w[17];
+    w[10] = tanh(w[3]);
+    w[10] = w[15] * w[10];
+    w[5] = w[5] - w[10];
+    w[5] = w[5] - w[19];
+    w[5] = w[4] * w[5];
+    w[18] = w[22] * w[18];
+    w[25] = w[25] + w[18];
+    w[25] = w[14] * w[25];
+    w[5] = w[5] - w[25];
+    w[6] = w[6] + w[5];
+    w[6] = w[1] * w[6];
+    w[6] = w[12] + w[6];
+    x_next[6] = w[6];
+    w[27] = -w[27];
+    w[27] = w[27] + w[27];
+    w[27] = w[27] - w[21];
+    w[28] = -w[28];
+    w[28] = w[28] + w[28];
+    w[27] = w[27] + w[28];
+    w[19] = tanh(w[19]);
+    w[15] = w[15] * w[19];
+    w[8] = w[8] * w[17];
+    w[15] = w[15] + w[8];
+    w[15] = w[15] + w[3];
+    w[4] = w[4] * w[15];
+    w[22] = w[22] * w[9];
+    w[20] = w[20] + w[22];
+    w[14] = w[14] * w[20];
+    w[4] = w[4] + w[14];
+    w[27] = w[27] - w[4];
+    w[1] = w[1] * w[27];
+    w[1] = w[26] + w[1];
+    x_next[7] = w[1];
+    w[1] = 4.5948057905358;
+    w[2] = tanh(w[2]);
+    w[13] = tanh(w[13]);
+    w[2] = w[2] - w[13];
+    w[1] = w[1] * w[2];
+    w[13] = -0.7538380427400037;
+    w[12] = tanh(w[12]);
+    w[26] = tanh(w[26]);
+    w[12] = w[12] - w[26];
+    w[13] = w[13] * w[12];
+    w[1] = w[1] + w[13];
+    u[0] = w[1];
+    w[1] = 2.661110250305944;
+    w[1] = w[1] * w[2];
+    w[2] = 0.8135089958011238;
+    w[2] = w[2] * w[12];
+    w[1] = w[1] + w[2];
+    u[1] = w[1];
+}
+
+void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
+{
+    int i;
+    if (s == 0) {
+        return;
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
+        s->x[i] = two_dof_rayleigh_x0[i];
+    }
+}
+
+int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real *z, two_dof_rayleigh_real *u)
+{
+    two_dof_rayleigh_real x_next[TWO_DOF_RAYLEIGH_NX];
+    two_dof_rayleigh_real u_raw[TWO_DOF_RAYLEIGH_NZ];
+    int status = 0;
+    int i;
+    if (s == 0 || z == 0 || u == 0) {
+        return TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT;
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+        if (!isfinite(z[i])) {
+            status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_INPUT;
+        }
+    }
+    if (status == 0) {
+        two_dof_rayleigh_eval(s->x, z, x_next, u_raw);
+        for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
+            if (!isfinite(x_next[i])) {
+                status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE;
+            }
+        }
+        for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+            if (!isfinite(u_raw[i])) {
+                status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_OUTPUT;
+            }
+        }
+    }
+    if (status != 0) {
+        /* fault: no force, state kept */
+        for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+            u[i] = 0.0;
+        }
+        return status;
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
+        s->x[i] = x_next[i];
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+        if (u_raw[i] > TWO_DOF_RAYLEIGH_U_MAX) {
+            u[i] = TWO_DOF_RAYLEIGH_U_MAX;
+            status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
+        } else if (u_raw[i] < -TWO_DOF_RAYLEIGH_U_MAX) {
+            u[i] = -TWO_DOF_RAYLEIGH_U_MAX;
+            status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
+        } else {
+            u[i] = u_raw[i];
+        }
+    }
+    return status;
+}
