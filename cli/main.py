@@ -90,6 +90,10 @@ def cmd_rio_conditions(args) -> int:
 
 def cmd_rio_design(args) -> int:
     spec = _load(args.spec)
+    if spec.plant is not None and spec.plant.n > 1:
+        from cpgdesign.design.rio_multi import run_design_multi
+
+        return _staged(args, spec, lambda d: run_design_multi(spec, d))
     from cpgdesign.design.rio_design import run_design
 
     return _staged(args, spec, lambda d: run_design(spec, d))
@@ -101,6 +105,29 @@ def cmd_rio_sweep(args) -> int:
     from cpgdesign.design.rio_design import run_sweep
 
     return _staged(args, spec, lambda d: run_sweep(spec, h, d))
+
+
+def parse_h_list(text: str) -> list[float]:
+    """Parse ``--h H1,H2,...`` (nonzero finite numbers)."""
+    import math
+
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise SpecError(f"--h: expected comma-separated numbers (got {text!r})") from None
+    if not values or any(not math.isfinite(v) or v == 0 for v in values):
+        raise SpecError(f"--h: expected nonzero finite numbers (got {text!r})")
+    return values
+
+
+def cmd_rio_grid(args) -> int:
+    h = parse_h_list(args.h) if args.h is not None else None
+    if args.n < 5:
+        raise SpecError(f"--n: must be >= 5 (got {args.n})")
+    spec = _load(args.spec)
+    from cpgdesign.design.rio_grid import run_grid
+
+    return _staged(args, spec, lambda d: run_grid(spec, d, h=h, n=args.n))
 
 
 def cmd_aho_simulate(args) -> int:
@@ -153,6 +180,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--h", required=True, metavar="START:STOP:N", help="h grid, both ends included")
     out_opt(sp)
     sp.set_defaults(func=cmd_rio_sweep)
+
+    sp = rsub.add_parser("grid", help="closed-loop Floquet stability over (varpi, r, h) next to the (17) region")
+    sp.add_argument("spec", metavar="SPEC")
+    sp.add_argument("--h", metavar="H1,H2,...", help="h values (default: the spec's h, or 0.1, times 0.25, 1, 4)")
+    sp.add_argument("--n", type=int, default=25, help="grid points per axis (default 25)")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_rio_grid)
 
     aho = sub.add_parser("aho", help="adaptive Andronov-Hopf oscillator (AHO)")
     asub = aho.add_subparsers(dest="aho_command", required=True, parser_class=_Parser)

@@ -17,10 +17,11 @@ import numpy as np  # noqa: E402
 from .region import Region  # noqa: E402
 from .zeta import ZetaScan  # noqa: E402
 
-__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan"]
+__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes"]
 
 
-def _asymptotes(ax, region: Region) -> None:
+def draw_asymptotes(ax, region: Region) -> None:
+    """Draw the asymptotes of Fig. 3 (varpi = omega_n, omega_d; r = 1, (omega_d/omega_n)^2) on log axes."""
     kw = dict(color="0.25", lw=0.9, ls="--")
     ax.axvline(region.omega_d, **kw)
     ax.text(region.omega_d, ax.get_ylim()[1], r" $\omega_d$", va="top", ha="left", fontsize=9)
@@ -67,7 +68,7 @@ def plot_region(region: Region, path: Path, title: str = "") -> Path:
     ax.set_yscale("log")
     ax.set_xlim(region.varpi[0], region.varpi[-1])
     ax.set_ylim(region.r[0], region.r[-1])
-    _asymptotes(ax, region)
+    draw_asymptotes(ax, region)
     _mark_point(ax, region, region.point_stable)
     ax.set_xlabel(r"RIO intrinsic frequency $\varpi$ [rad/s]")
     ax.set_ylabel(r"$r = (d - \alpha)/\delta$")
@@ -99,7 +100,7 @@ def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
     ax.set_yscale("log")
     ax.set_xlim(region.varpi[0], region.varpi[-1])
     ax.set_ylim(region.r[0], region.r[-1])
-    _asymptotes(ax, region)
+    draw_asymptotes(ax, region)
     _mark_point(ax, region, region.point_stable)
     from matplotlib.lines import Line2D
 

@@ -193,7 +193,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
-    from .plots import _asymptotes
+    from .plots import draw_asymptotes
 
     n = grid.h.size + 1
     ncol = min(n, 4)
@@ -213,7 +213,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
         ax.set_yscale("log")
         ax.set_xlim(reg.varpi[0], reg.varpi[-1])
         ax.set_ylim(reg.r[0], reg.r[-1])
-        _asymptotes(ax, reg)
+        draw_asymptotes(ax, reg)
         w, r = reg.point
         ax.plot([w], [r], marker="*", ms=11, mec="k", mfc="gold", ls="none", zorder=5)
         ax.set_xlabel(r"$\varpi$", fontsize=9)

@@ -128,12 +128,14 @@ class RIOParams:
     """Reciprocal-inhibition oscillator parameters (eqs. 7-8).
 
     ``mu`` and ``h`` are ``None`` when the spec leaves them to the design procedure.
+    For an n-DOF plant each may be an array of n per-mode values (thesis 2.26,
+    Theorem 3); a scalar applies to every mode.  For a 1-DOF plant they are floats.
     """
 
-    delta: float
-    varpi: float
-    mu: float | None = None
-    h: float | None = None
+    delta: float | np.ndarray
+    varpi: float | np.ndarray
+    mu: float | np.ndarray | None = None
+    h: float | np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -405,18 +407,42 @@ def _parse_human(ctx: _Ctx, table: Mapping[str, Any]) -> Human:
     return Human(alpha=_get(ctx, "[human]", table, "alpha"), beta=_get(ctx, "[human]", table, "beta"))
 
 
-def _parse_rio(ctx: _Ctx, table: Mapping[str, Any], omega_d: float | None) -> RIOParams:
+def _rio_value(ctx: _Ctx, table: Mapping[str, Any], key: str, rule: str, n: int | None,
+               omega_d: float | None, optional: bool) -> float | np.ndarray | None:
+    """A [rio] value: a number, or (n-DOF plant) an array of n per-mode numbers; each entry checked."""
+    where = f"[rio].{key}"
+    if key not in table:
+        if optional:
+            return None
+        raise ctx.fail(where, "missing")
+    raw = table[key]
+    if isinstance(raw, list):
+        if n is None:
+            raise ctx.fail(where, "an array of per-mode values needs a [plant] table (M, D, K)")
+        arr = _vector(ctx, where, raw, n)
+        vals = [_check_sign(ctx, f"{where}[{i}]", float(x), rule) for i, x in enumerate(arr)]
+        names = [f"{where}[{i}]" for i in range(n)]
+    else:
+        vals = [_check_sign(ctx, where, _number(ctx, where, raw), rule)]
+        names = [where]
+    if key == "varpi" and omega_d is not None:
+        for name, v in zip(names, vals):
+            if math.isclose(v, omega_d, rel_tol=1e-9, abs_tol=0.0):
+                raise ctx.fail(name, f"must differ from [target].omega = {omega_d:g} "
+                                     "(g in (11a) is singular at varpi = omega_d)")
+    if not isinstance(raw, list) or n == 1:
+        return vals[0]
+    return np.array(vals)
+
+
+def _parse_rio(ctx: _Ctx, table: Mapping[str, Any], omega_d: float | None, n: int | None = None) -> RIOParams:
     _keys(ctx, "[rio]", table, {"delta", "varpi", "mu", "h"})
-    delta = _get(ctx, "[rio]", table, "delta", ">0")
-    varpi = _get(ctx, "[rio]", table, "varpi", ">0")
-    if omega_d is not None and math.isclose(varpi, omega_d, rel_tol=1e-9, abs_tol=0.0):
-        raise ctx.fail(
-            "[rio].varpi",
-            f"must differ from [target].omega = {omega_d:g} (g in (11a) is singular at varpi = omega_d)",
-        )
-    mu = _get(ctx, "[rio]", table, "mu", ">1", default=None)
-    h = _get(ctx, "[rio]", table, "h", "!=0", default=None)
-    return RIOParams(delta=delta, varpi=varpi, mu=mu, h=h)
+    return RIOParams(
+        delta=_rio_value(ctx, table, "delta", ">0", n, omega_d, optional=False),
+        varpi=_rio_value(ctx, table, "varpi", ">0", n, omega_d, optional=False),
+        mu=_rio_value(ctx, table, "mu", ">1", n, omega_d, optional=True),
+        h=_rio_value(ctx, table, "h", "!=0", n, omega_d, optional=True),
+    )
 
 
 _AHO_MODES = ("oscillator", "entrainment")
@@ -519,7 +545,7 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
     human_t = _table(ctx, data, "human")
     human = _parse_human(ctx, human_t) if human_t is not None else None
     rio_t = _table(ctx, data, "rio")
-    rio = _parse_rio(ctx, rio_t, target.omega if target is not None else None) if rio_t is not None else None
+    rio = _parse_rio(ctx, rio_t, target.omega if target is not None else None, n) if rio_t is not None else None
     aho_t = _table(ctx, data, "aho")
     aho = _parse_aho(ctx, aho_t) if aho_t is not None else None
     input_t = _table(ctx, data, "input")

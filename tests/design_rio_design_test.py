@@ -233,7 +233,8 @@ def test_sweep_exit_3_when_no_point_is_stable(write_spec, run_cli, tmp_path):
     assert len((tmp_path / "sw" / "sweep.csv").read_text().splitlines()) == 4
 
 
-def test_multi_dof_spec_is_a_spec_error(write_spec, run_cli, tmp_path):
+def test_multi_dof_non_rayleigh_is_a_spec_error(write_spec, run_cli, tmp_path):
+    """n-DOF plants go to the modal design (Theorem 3), which needs D = rho K: D = I, K = diag(1, 2) is not."""
     spec = write_spec("""
         name = "two"
         [plant]
@@ -251,7 +252,8 @@ def test_multi_dof_spec_is_a_spec_error(write_spec, run_cli, tmp_path):
         varpi = 3.0
     """)
     res = run_cli("rio", "design", spec, "--out", tmp_path / "two")
-    assert res.status == 2 and "1-DOF" in res.err and len(res.err.strip().splitlines()) == 1
+    assert res.status == 2 and "[plant].D" in res.err and "Rayleigh" in res.err
+    assert len(res.err.strip().splitlines()) == 1 and not (tmp_path / "two").exists()
 
 
 def test_orbit_failure_is_a_numerical_error_exit_1(monkeypatch, run_cli, tmp_path):
