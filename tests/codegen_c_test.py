@@ -155,6 +155,10 @@ def _double_ops(disassembly: str) -> list[str]:
 def test_cortex_m4_float_build_has_no_double_arithmetic(built, example):
     out, _, dc, _ = built(example, "float")
     assert _double_ops(_objdump_m4(out, dc.name)) == []
+    arm_nm = shutil.which("arm-none-eabi-nm")
+    if arm_nm:  # and no .data/.bss on the target either
+        syms = _nm(out / f"{dc.name}_m4.o", arm_nm)
+        assert not [s for t, s in syms if t in "DdBbCGgSs"], syms
 
 
 @needs_arm
