@@ -150,7 +150,11 @@ def floquet_from_monodromy(monodromy, period: float, trace_integral: float, aver
     fmax = float(np.max(np.abs(rest))) if rest.size else 0.0
     n = M.shape[0]
     sign, logdet = np.linalg.slogdet(M)
-    liouville = float(abs(sign * np.exp(logdet - trace_integral) - 1)) if sign != 0 else 1.0
+    log_ratio = min(logdet - trace_integral, 700.0)  # log(det Phi / exp(int trace A)), clipped before exp
+    if sign > 0:
+        liouville = float(abs(np.expm1(log_ratio)))
+    else:
+        liouville = float(np.exp(log_ratio) + 1.0) if sign < 0 else 1.0
     smax = float(np.linalg.norm(M, 2)) if n else 1.0
     log_floor = np.log(max(n, 1) * np.finfo(float).eps) + n * np.log(max(smax, 1e-300)) - trace_integral
     floor = float(np.exp(min(log_floor, 700.0)))

@@ -383,8 +383,8 @@ class RIODesign:
             "multipliers": [[float(z.real), float(z.imag)] for z in fl.multipliers],
             "forced_multipliers": [[float(z.real), float(z.imag)] for z in orb.forced_multipliers],
             "averaging_floquet_disagreement": fl.disagreement,
-            "liouville": {"defect": fl.liouville_defect, "floor": fl.liouville_floor,
-                          "checkable": fl.liouville_ok() is not None},
+            "liouville": {"defect": fl.liouville_defect if fl.liouville_ok() is not None else None,
+                          "floor": fl.liouville_floor, "checkable": fl.liouville_ok() is not None},
             "damping_compensation": {"amplitude_ratio": ratio, "phase": phase, "error": err,
                                      "what": "first harmonic of u_d against delta z_d' (Theorem 1); "
                                              "phase in rad, error = |ratio exp(j phase) - 1|"},
