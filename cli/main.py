@@ -161,7 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("region", help="stability region of (17) and of (27) by zeta on the (varpi, r) plane")
     sp.add_argument("spec", metavar="SPEC")
-    sp.add_argument("--n", type=int, default=61, help="grid points per axis (default 61)")
+    sp.add_argument("--n", type=int, default=101, help="grid points per axis (default 101)")
     out_opt(sp)
     sp.set_defaults(func=cmd_region)
 

@@ -39,7 +39,7 @@ def _write_region_zeta_csv(region, path: Path) -> Path:
     return path
 
 
-def run_region(spec, out_dir: Path, n: int = 61, log: TextIO | None = None) -> int:
+def run_region(spec, out_dir: Path, n: int = 101, log: TextIO | None = None) -> int:
     """``cpgdesign region SPEC``: region.csv, region.png, region_zeta.csv, region_zeta.png.
 
     Parameters

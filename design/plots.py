@@ -17,7 +17,16 @@ import numpy as np  # noqa: E402
 from .region import Region  # noqa: E402
 from .zeta import ZetaScan  # noqa: E402
 
-__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes"]
+__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes", "region_axes"]
+
+
+def region_axes(ax, region: Region) -> None:
+    """Log axes over the region's grid with the asymptotes of Fig. 3 drawn."""
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(region.varpi[0], region.varpi[-1])
+    ax.set_ylim(region.r[0], region.r[-1])
+    draw_asymptotes(ax, region)
 
 
 def draw_asymptotes(ax, region: Region) -> None:
@@ -64,16 +73,12 @@ def plot_region(region: Region, path: Path, title: str = "") -> Path:
     W, R = np.meshgrid(region.varpi, region.r)
     ax.contourf(W, R, region.stable.astype(float), levels=[0.5, 1.5], colors=["#9ecae1"])
     ax.contour(W, R, region.stable.astype(float), levels=[0.5], colors=["#3182bd"], linewidths=1.2)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlim(region.varpi[0], region.varpi[-1])
-    ax.set_ylim(region.r[0], region.r[-1])
-    draw_asymptotes(ax, region)
+    region_axes(ax, region)
     _mark_point(ax, region, region.point_stable)
     ax.set_xlabel(r"RIO intrinsic frequency $\varpi$ [rad/s]")
     ax.set_ylabel(r"$r = (d - \alpha)/\delta$")
     ax.set_title(f"{title}: stability region (17), {_case(region)}".strip(": "), fontsize=10)
-    ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, frameon=False)
     ax.grid(True, which="major", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
@@ -96,11 +101,7 @@ def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
         color = "k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)
         cs = ax.contour(W, R, st, levels=[0.5], colors=[color], linewidths=1.6 if z == 0 else 1.0)
         handles.append((cs, z))
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlim(region.varpi[0], region.varpi[-1])
-    ax.set_ylim(region.r[0], region.r[-1])
-    draw_asymptotes(ax, region)
+    region_axes(ax, region)
     _mark_point(ax, region, region.point_stable)
     from matplotlib.lines import Line2D
 

@@ -193,7 +193,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
-    from .plots import draw_asymptotes
+    from .plots import region_axes
 
     n = grid.h.size + 1
     ncol = min(n, 4)
@@ -209,11 +209,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
 
     def frame(ax):
         ax.contour(Wf, Rf, reg.stable.astype(float), levels=[0.5], colors=["#08519c"], linewidths=1.3)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlim(reg.varpi[0], reg.varpi[-1])
-        ax.set_ylim(reg.r[0], reg.r[-1])
-        draw_asymptotes(ax, reg)
+        region_axes(ax, reg)
         w, r = reg.point
         ax.plot([w], [r], marker="*", ms=11, mec="k", mfc="gold", ls="none", zorder=5)
         ax.set_xlabel(r"$\varpi$", fontsize=9)
