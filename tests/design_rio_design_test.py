@@ -141,6 +141,28 @@ def test_resonant_boundary_r1_reports_what_floquet_finds(write_spec, run_cli, tm
     assert doc["conditions"]["floquet"] == (tau < 1 - doc["floquet_tolerance"])
 
 
+def test_physical_load_delta_equals_d_open_loop_human_is_marginal(write_spec, run_cli, tmp_path):
+    """The paper's physical load (k = 0) with delta = d (r = 1) and an open-loop human (alpha = beta = 0).
+
+    k_beta = 0 violates (16): the linearization (14) then has an exact periodic solution, the
+    constant shift z_e = 1, p_e = (2 h / varpi) l (b(s) blocks the constant, eq. 8), so one
+    multiplier is exactly 1.  Floquet must report tau = 1 to the computation's accuracy and the
+    design must not be certified.
+    """
+    text = PHYSICAL.read_text().replace("delta = 25.0", "delta = 25.8").replace("beta = -1.0", "beta = 0.0")
+    res = run_cli("rio", "design", write_spec(text), "--out", tmp_path / "r1")
+    doc = json.loads((tmp_path / "r1" / "design.json").read_text())
+    assert doc["condition_values"]["r"] == pytest.approx(1.0)
+    assert res.status == 3 and doc["verified"] is False
+    assert doc["conditions"]["eq16"] is False and doc["conditions"]["floquet"] is False
+    assert doc["floquet_max"] == pytest.approx(1.0, abs=1e-8)
+    # the same plant with the human's added stiffness (beta = -1, k_beta > 0) and r = 1 is certified
+    res2 = run_cli("rio", "design", write_spec(PHYSICAL.read_text().replace("delta = 25.0", "delta = 25.8"),
+                                               name="b.toml"), "--out", tmp_path / "r1b")
+    doc2 = json.loads((tmp_path / "r1b" / "design.json").read_text())
+    assert res2.status == 0 and doc2["floquet_max"] == pytest.approx(_tau_scipy(doc2), abs=1e-6)
+
+
 def test_marginal_multiplier_is_not_rounded_to_stable(monkeypatch):
     import cpgdesign.design.rio_design as rd
     from cpgdesign.design.floquet import floquet_from_monodromy
