@@ -144,6 +144,14 @@ def cmd_aho_design(args) -> int:
     return _staged(args, spec, lambda d: run_design(spec, d))
 
 
+def cmd_codegen(args) -> int:
+    from cpgdesign.codegen.commands import run_codegen
+
+    # run_codegen validates the design and the settings first and stages its own output.
+    return run_codegen(args.design, args.out, real=args.real, dt=args.dt, force=args.force,
+                       u_max=args.u_max, substeps=args.substeps)
+
+
 def cmd_example(args) -> int:
     from cpgdesign.cli.example import default_spec_path, run_example
 
@@ -198,6 +206,17 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("spec", metavar="SPEC")
     out_opt(sp)
     sp.set_defaults(func=cmd_aho_design)
+
+    sp = sub.add_parser("codegen", help="C99 controller (one .h, one .c) from a verified design.json")
+    sp.add_argument("design", metavar="DESIGN.json")
+    sp.add_argument("--real", choices=("double", "float"), default="double", help="C real type (default double)")
+    sp.add_argument("--dt", type=float, default=0.001, metavar="SECONDS", help="sample time (default 0.001)")
+    sp.add_argument("--u-max", type=float, default=None, metavar="FORCE",
+                    help="output saturation (default: the controller's own bound, see manifest.json)")
+    sp.add_argument("--substeps", type=int, default=None, help="RK4 steps per sample (default: picked from dt)")
+    sp.add_argument("--force", action="store_true", help="generate even if the design's verified is false")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_codegen)
 
     sp = sub.add_parser("example", help="the main job on the bundled example (physical load): every stage + report")
     sp.add_argument("spec", metavar="SPEC", nargs="?", help="spec to run instead of the bundled example")
