@@ -7,7 +7,8 @@ spec by default (CONTRACT.md's spec: paper Sec. III-C3, model (23)):
 2. ``rio conditions``: the averaged polynomial (27) and Routh conditions, as
    text and LaTeX -> ``conditions.txt``, ``conditions.tex``;
 3. ``rio design``: the Theorem 2 design procedure -> ``design/``;
-4. code generation and verification, when those layers exist (ROADMAP).
+4. ``codegen``: the verified design as C99 (double and float) -> ``c/``;
+5. verification of the generated C, when that layer exists (ROADMAP).
 
 ``report.md`` at the top of DIR summarises every stage and links the plots.
 The exit status is 0 when every stage verified, 3 otherwise.
@@ -77,6 +78,23 @@ def _stage_design(spec, out: Path, lines: list) -> int:
     return status
 
 
+def _stage_codegen(spec, out: Path, lines: list) -> int:
+    from cpgdesign.codegen.generate import generate
+    from cpgdesign.codegen.settings import CodegenSettings
+
+    lines += ["## 4. Generated C (CONTRACT.md C API)", "",
+              "| build | files | sample time | RK4 substeps | u_max |", "|---|---|---|---|---|"]
+    for real in ("double", "float"):
+        target = out / "c" / real
+        target.mkdir(parents=True)
+        written = generate(out / "design" / "design.json", target, CodegenSettings(real=real))
+        man = json.loads((target / "manifest.json").read_text())
+        files = ", ".join(f"[{p.name}](c/{real}/{p.name})" for p in written)
+        lines.append(f"| {real} | {files} | {man['dt']:g} s | {man['substeps']} | {man['u_max']:.6g} |")
+    lines.append("")
+    return 0
+
+
 def run_example(spec, out_dir: Path) -> int:
     """Run every available stage on ``spec`` into ``out_dir`` and write ``report.md``.
 
@@ -88,10 +106,14 @@ def run_example(spec, out_dir: Path) -> int:
     out = Path(out_dir)
     lines = [f"# cpgdesign report: {spec.name}", "", f"Spec: `{spec.source}`", ""]
     statuses = {}
-    for name, stage in (("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design)):
+    stages = (("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design),
+              ("codegen", _stage_codegen))
+    for name, stage in stages:
+        if name == "codegen" and statuses["design"] != 0:
+            lines += ["## 4. Generated C", "", "Skipped: the design is not verified.", ""]
+            statuses[name] = 3
+            continue
         statuses[name] = stage(spec, out, lines)
-    lines += ["## 4. Code generation and verification", "",
-              "Not available in this version (see ROADMAP.md: codegen, verification).", ""]
     verdict = all(s == 0 for s in statuses.values())
     lines.insert(4, "**Verdict:** " + ("all stages verified." if verdict else "NOT verified: " + ", ".join(
         n for n, s in statuses.items() if s != 0) + ".") + "\n")

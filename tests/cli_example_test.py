@@ -1,0 +1,41 @@
+"""`cpgdesign example`: the main job of README.md on the bundled physical-load spec."""
+
+from __future__ import annotations
+
+import json
+
+from cpgdesign.cli.example import default_spec_path
+
+
+def test_example_runs_every_stage(run_cli, tmp_path):
+    out = tmp_path / "ex"
+    res = run_cli("example", "--out", out)
+    assert res.status == 0, res.err
+    report = (out / "report.md").read_text()
+    assert "all stages verified" in report
+    for f in ("region/region.csv", "region/region.png", "conditions.txt", "conditions.tex", "design/design.json",
+              "design/report.md", "design/zeta_scan.png", "design/floquet.png", "design/orbit.png",
+              "c/double/physical_load.h", "c/double/physical_load.c", "c/float/physical_load.c",
+              "c/float/manifest.json"):
+        assert (out / f).stat().st_size > 0, f
+    doc = json.loads((out / "design" / "design.json").read_text())
+    assert doc["name"] == "physical_load" and doc["verified"] is True
+    # the report quotes the design's own numbers, not a copy of something else
+    assert f"{doc['params']['g']:.6g}" in report
+    man = json.loads((out / "c" / "float" / "manifest.json").read_text())
+    assert man["real"] == "float" and man["name"] == "physical_load"
+
+
+def test_example_default_spec_is_the_physical_load():
+    text = default_spec_path().read_text()
+    assert 'name = "physical_load"' in text and "m = 1.18" in text and "d = 25.8" in text
+
+
+def test_example_unverified_design_skips_codegen(run_cli, write_spec, tmp_path):
+    text = default_spec_path().read_text().replace("beta = -1.0", "beta = 0.0").replace("delta = 25.0", "delta = 25.8")
+    out = tmp_path / "ex"
+    res = run_cli("example", write_spec(text), "--out", out)
+    assert res.status == 3
+    report = (out / "report.md").read_text()
+    assert "NOT verified" in report and "Skipped: the design is not verified." in report
+    assert not (out / "c").exists()
