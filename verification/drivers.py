@@ -1,0 +1,212 @@
+"""Drive a built controller: on the host through ctypes, under sanitizers, or on a Cortex-M4F in QEMU.
+
+All drivers share ``run(z) -> (u, status)``: feed an input sequence ``z`` (``(N, nz)``)
+from the controller's initial state (``<name>_init``) and return the outputs ``u``
+(``(N, nz)``, as double) and the step statuses (``(N,)`` int).  Inputs are rounded to
+``<name>_real`` the way C converts a double (round to nearest).  Only
+:class:`HostController` can also step one sample at a time (:meth:`HostController.step`),
+which the closed loop of :mod:`cpgdesign.verification.cosim` needs.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .build import (QEMU_MACHINE, TIMEOUT, BuildError, Manifest, build_host_library, build_m4_elf,
+                    build_sanitizer_harness, run_tool, toolchain)
+
+__all__ = ["HostController", "SanitizedHarness", "SanitizerReport", "QemuController"]
+
+
+def _real_ctype(real: str):
+    return ctypes.c_double if real == "double" else ctypes.c_float
+
+
+def _as_real(z: np.ndarray, real: str) -> np.ndarray:
+    return np.asarray(z, dtype=np.float64 if real == "double" else np.float32).astype(np.float64)
+
+
+class HostController:
+    """A generated controller loaded from its host shared library with ctypes.
+
+    Parameters
+    ----------
+    manifest : Manifest
+    build_dir : path
+        Cache of :func:`cpgdesign.verification.build.build_host_library`.
+    """
+
+    def __init__(self, manifest: Manifest, build_dir):
+        self.manifest = manifest
+        built = build_host_library(manifest, build_dir)
+        self.library = built.path
+        self.warnings = built.warnings
+        self._lib = ctypes.CDLL(str(built.path))
+        R = _real_ctype(manifest.real)
+        self._state = (R * manifest.nx)()  # the struct is one array of nx reals
+        self._z = (R * manifest.nz)()
+        self._u = (R * manifest.nz)()
+        self._init = self._lib[f"{manifest.name}_init"]
+        self._init.restype = None
+        self._init.argtypes = [ctypes.c_void_p]
+        self._step = self._lib[f"{manifest.name}_step"]
+        self._step.restype = ctypes.c_int
+        self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        self.init()
+
+    @property
+    def nz(self) -> int:
+        """Number of measured positions (and forces)."""
+        return self.manifest.nz
+
+    def init(self) -> None:
+        """``<name>_init``: the design's initial state."""
+        self._init(ctypes.byref(self._state))
+
+    def state(self) -> np.ndarray:
+        """The controller state as double."""
+        return np.array(self._state[:], dtype=float)
+
+    def step(self, z) -> tuple[np.ndarray, int]:
+        """One ``<name>_step``: returns ``(u, status)``."""
+        zz = np.ravel(z)
+        for i in range(self.manifest.nz):
+            self._z[i] = float(zz[i])
+        st = self._step(ctypes.byref(self._state), self._z, self._u)
+        return np.array(self._u[:], dtype=float), int(st)
+
+    def run(self, z) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a whole sequence from the initial state (see the module notes)."""
+        z = np.asarray(z, dtype=float).reshape(-1, self.manifest.nz)
+        self.init()
+        u = np.empty_like(z)
+        st = np.empty(len(z), dtype=int)
+        for k, zk in enumerate(z):
+            u[k], st[k] = self.step(zk)
+        return u, st
+
+
+@dataclass(frozen=True)
+class SanitizerReport:
+    """Outcome of a sanitizer harness run.
+
+    Attributes
+    ----------
+    clean : bool
+        Exit 0 and no sanitizer report on stderr.
+    returncode : int
+    stderr : str
+    null_status, nan_status : int
+        Statuses of ``step(NULL, z, u)`` and of a step with a NaN input.
+    warnings : str
+        Compiler warnings of the instrumented build.
+    """
+
+    clean: bool
+    returncode: int
+    stderr: str
+    null_status: int
+    nan_status: int
+    warnings: str
+
+
+class SanitizedHarness:
+    """The controller in a standalone harness built with ASan and UBSan (batch only).
+
+    Parameters
+    ----------
+    manifest : Manifest
+    build_dir : path
+    """
+
+    def __init__(self, manifest: Manifest, build_dir):
+        self.manifest = manifest
+        self.build_dir = Path(build_dir)
+        built = build_sanitizer_harness(manifest, build_dir)
+        self.exe, self.warnings = built.path, built.warnings
+        self.report: SanitizerReport | None = None
+
+    def run(self, z) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a sequence; the run's :class:`SanitizerReport` is left in :attr:`report`."""
+        import subprocess
+
+        m = self.manifest
+        z = np.asarray(z, dtype=float).reshape(-1, m.nz)
+        work = self.exe.parent / "run"
+        work.mkdir(exist_ok=True)
+        (work / "z.bin").write_bytes(np.ascontiguousarray(z, dtype="<f8").tobytes())
+        out = work / "u.bin"
+        out.unlink(missing_ok=True)
+        env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=99",
+               "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=98", "PATH": "/usr/bin:/bin"}
+        try:
+            proc = subprocess.run([str(self.exe), "z.bin", "u.bin"], cwd=work, capture_output=True, text=True,
+                                  timeout=TIMEOUT, env=env)
+        except subprocess.TimeoutExpired:
+            raise BuildError(f"sanitizer harness timed out after {TIMEOUT:g} s") from None
+        data = out.read_bytes() if out.is_file() else b""
+        rec = np.dtype([("u", "<f8", (m.nz,)), ("st", "<i4")])
+        n = len(z)
+        body, tail = data[: n * rec.itemsize], data[n * rec.itemsize:]
+        if len(body) != n * rec.itemsize or len(tail) != 8:
+            raise BuildError(f"sanitizer harness wrote {len(data)} bytes, expected {n * rec.itemsize + 8} "
+                             f"(exit {proc.returncode}): {proc.stderr.strip()[-500:]}")
+        arr = np.frombuffer(body, dtype=rec)
+        null_st, nan_st = struct.unpack("<ii", tail)
+        dirty = any(s in proc.stderr for s in ("ERROR: AddressSanitizer", "runtime error:", "LeakSanitizer"))
+        self.report = SanitizerReport(clean=proc.returncode == 0 and not dirty, returncode=proc.returncode,
+                                      stderr=proc.stderr, null_status=null_st, nan_status=nan_st,
+                                      warnings=self.warnings)
+        return np.array(arr["u"], dtype=float).reshape(n, m.nz), np.array(arr["st"], dtype=int)
+
+
+class QemuController:
+    """The controller on an emulated Cortex-M4F (QEMU ``mps2-an386``), batch only.
+
+    Each :meth:`run` compiles the sequence into the harness (:func:`build_m4_elf`, cached
+    per sequence) and runs it under ``qemu-system-arm`` with semihosting.
+
+    Parameters
+    ----------
+    manifest : Manifest
+    build_dir : path
+    timeout : float
+        Seconds the emulator may run.
+    """
+
+    def __init__(self, manifest: Manifest, build_dir, timeout: float = TIMEOUT):
+        self.manifest = manifest
+        self.build_dir = Path(build_dir)
+        self.timeout = timeout
+        self.qemu = toolchain("qemu-cortex-m4")["qemu-system-arm"]
+        self.warnings = ""
+        self.exit_status: int | None = None
+
+    def command(self, elf: Path) -> list[str]:
+        """The emulator command line."""
+        return [self.qemu, "-M", QEMU_MACHINE, "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
+                "-serial", "none", "-semihosting-config", "enable=on,target=native", "-kernel", str(elf)]
+
+    def run(self, z) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a sequence on the emulated target (see the module notes)."""
+        m = self.manifest
+        z = np.asarray(z, dtype=float).reshape(-1, m.nz)
+        built = build_m4_elf(m, self.build_dir, z)
+        self.warnings = built.warnings
+        work = built.path.parent
+        out = work / "u.bin"
+        out.unlink(missing_ok=True)
+        run_tool(self.command(built.path), work, timeout=self.timeout, what="QEMU Cortex-M4F run")
+        self.exit_status = 0
+        size = 8 if m.real == "double" else 4
+        rec = np.dtype([("u", "<f8" if size == 8 else "<f4", (m.nz,)), ("st", "<i4")])
+        data = out.read_bytes() if out.is_file() else b""
+        if len(data) != len(z) * rec.itemsize:
+            raise BuildError(f"QEMU harness wrote {len(data)} bytes, expected {len(z) * rec.itemsize}")
+        arr = np.frombuffer(data, dtype=rec)
+        return np.array(arr["u"], dtype=float).reshape(len(z), m.nz), np.array(arr["st"], dtype=int)
