@@ -144,6 +144,21 @@ def cmd_aho_design(args) -> int:
     return _staged(args, spec, lambda d: run_design(spec, d))
 
 
+def cmd_aho_compare(args) -> int:
+    from cpgdesign.design.aho_compare import compare, format_table, write_comparison
+    from cpgdesign.design.output import staged_output
+
+    out = Path(args.out) if args.out else Path("out") / "hebbian_comparison"
+    print("running the AHO (3.17) and the Hebbian oscillator (3.34) on z = cos(30 t), thesis sec. 3.6.1 "
+          "(about a minute) ...", file=sys.stderr)
+    comp = compare()
+    with staged_output(out) as stage:
+        write_comparison(comp, stage)
+    print(format_table(comp))
+    print(f"wrote {out}/", file=sys.stderr)
+    return 0
+
+
 def cmd_codegen(args) -> int:
     from cpgdesign.codegen.commands import run_codegen
 
@@ -206,6 +221,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("spec", metavar="SPEC")
     out_opt(sp)
     sp.set_defaults(func=cmd_aho_design)
+
+    sp = asub.add_parser("compare", help="AHO vs Hebbian frequency learning (thesis sec. 3.6.1, Fig. 3.2)")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_aho_compare)
 
     sp = sub.add_parser("codegen", help="C99 controller (one .h, one .c) from a verified design.json")
     sp.add_argument("design", metavar="DESIGN.json")
