@@ -1,0 +1,465 @@
+"""Closed loops: the generated controller (or a recorded force sequence) with the plant and human models.
+
+A :class:`Scenario` is the continuous-time world the controller sits in:
+
+* the plant (1) / (2.21) ``M z'' + D z' + K z = v + u``
+  (:func:`cpgdesign.design.models.plant_function`), piecewise constant in time
+  (:class:`Phase`: from ``t`` on, ``M, D, K`` and the human gains);
+* the human (6) in the form (2.4) ``v = alpha z' + beta z + gamma(t)`` with the
+  feedforward ``gamma = v_o - u_d - alpha z_d' - beta z_d`` (so that ``z = z_d`` solves
+  the loop, paper Sec. II-A) given as a CasADi Function of time
+  (``Scenario.feedforward(t) -> (z_d, z_d', gamma)``); no human means ``v = 0``;
+* the initial plant state.
+
+:func:`simulate_sampled` closes the loop with a sampled controller: at ``t_k = k dt`` the
+controller reads ``z(t_k)`` and returns ``u_k``, which is held over ``[t_k, t_k+1)`` (zero
+order hold); between samples the plant and human are integrated by classical RK4 with
+:data:`PLANT_SUBSTEPS` steps per sample, the feedforward evaluated at the RK4 stages.
+With ``dt = 1 ms`` and the plants here (``|lambda| dt <= 0.03``) the solver's error,
+``O((|lambda| dt / PLANT_SUBSTEPS)^4)`` per unit time, is below ``1e-9``: far below the
+controller's own discretisation effect, so ``discretization_error`` measures the controller.
+:func:`simulate_forced` drives the same plant with a recorded force sequence (what a batch
+target such as QEMU returned).  :func:`simulate_continuous` integrates a continuous-time
+closed loop (the design's controller in continuous time) with CVODES
+(:func:`cpgdesign.design.aho_sim.integrate`) at tight tolerances, phase by phase.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from cpgdesign.design.aho_sim import integrate
+from cpgdesign.design.models import plant_function
+
+__all__ = [
+    "Phase",
+    "Window",
+    "Scenario",
+    "LoopResult",
+    "PLANT_SUBSTEPS",
+    "plant_step_function",
+    "AffinePlant",
+    "affine_plant",
+    "simulate_sampled",
+    "simulate_forced",
+    "simulate_continuous",
+    "controller_loop_function",
+    "sample_grid",
+    "rio_reference_loop",
+]
+
+#: RK4 steps of the plant per controller sample.
+PLANT_SUBSTEPS = 4
+
+#: Tolerance (absolute and relative) of the continuous-time reference.
+REFERENCE_TOL = 1e-11
+
+
+@dataclass(frozen=True)
+class Phase:
+    """From time ``t`` on, the plant has ``M, D, K`` and the human the feedback gains ``alpha, beta``."""
+
+    t: float
+    M: np.ndarray
+    D: np.ndarray
+    K: np.ndarray
+    alpha: float = 0.0
+    beta: float = 0.0
+
+    def vector(self) -> np.ndarray:
+        """Parameters as one vector ``(M, D, K column-major, alpha, beta)`` (the step Function's ``p``)."""
+        return np.concatenate([np.ravel(self.M, "F"), np.ravel(self.D, "F"), np.ravel(self.K, "F"),
+                               [self.alpha, self.beta]])
+
+
+@dataclass(frozen=True)
+class Window:
+    """A stretch of the run a metric is taken over.
+
+    Attributes
+    ----------
+    name : str
+    t0, t1 : float
+    target : str
+        ``"z_d"`` (the human's intended motion), ``"rest"`` (``z_d = 0``: free response),
+        or ``"natural"`` (AHO: the natural oscillation ``amplitude sin(omega t + phi)`` of
+        the first modal coordinate, ``phi`` fitted).
+    omega, amplitude : float
+        Of the natural oscillation (``"natural"`` only).
+    """
+
+    name: str
+    t0: float
+    t1: float
+    target: str = "z_d"
+    omega: float = float("nan")
+    amplitude: float = float("nan")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The world a controller is verified in (see the module notes).
+
+    Attributes
+    ----------
+    name, description : str
+    n : int
+        Degrees of freedom.
+    t_end : float
+    phases : tuple of Phase
+        The first at ``t = 0``.
+    xp0 : ndarray (2n,)
+        Initial plant state ``(z, z')``.
+    feedforward : casadi.Function or None
+        ``ff(t) -> (z_d, z_d', gamma)``, each ``(n,)``; None: no human (``v = 0``).
+    v_without : casadi.Function or None
+        ``v_o(t)``: the human force without the controller on ``z = z_d``, eq. (3).
+    feedforward_without : casadi.Function or None
+        Like ``feedforward`` for the loop without the controller (``u_d = 0`` in ``gamma``).
+    windows : tuple of Window
+        The first is the headline window of ``tracking_error`` / ``effort_ratio``.
+    z_modal : ndarray (n,)
+        Row giving the coordinate that ``"natural"`` windows compare (``e1' M`` for the AHO).
+    checks : dict
+        Scenario-specific pass limits (see :mod:`cpgdesign.verification.commands`).
+    source : str
+        Where the scenario's numbers come from.
+    """
+
+    name: str
+    description: str
+    n: int
+    t_end: float
+    phases: tuple
+    xp0: np.ndarray
+    feedforward: ca.Function | None
+    v_without: ca.Function | None
+    windows: tuple
+    z_modal: np.ndarray | None = None
+    feedforward_without: ca.Function | None = None
+    checks: dict = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def has_human(self) -> bool:
+        """True when a human applies a force."""
+        return self.feedforward is not None
+
+    def phase_at(self, t: float) -> Phase:
+        """The phase in force at time ``t``."""
+        cur = self.phases[0]
+        for ph in self.phases:
+            if ph.t <= t:
+                cur = ph
+        return cur
+
+    def reference(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``z_d``, ``z_d'`` and ``gamma`` at the times ``t`` (zeros without a human), each ``(N, n)``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.feedforward is None:
+            zero = np.zeros((t.size, self.n))
+            return zero, zero.copy(), zero.copy()
+        out = self.feedforward.map(t.size)(t[None, :])
+        return tuple(np.asarray(o, dtype=float).T.reshape(t.size, self.n) for o in out)
+
+    def human_force(self, t, z, zdot) -> np.ndarray:
+        """``v = alpha z' + beta z + gamma(t)`` at the times ``t`` (zeros without a human)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.feedforward is None:
+            return np.zeros((t.size, self.n))
+        _, _, gamma = self.reference(t)
+        ab = np.array([[self.phase_at(tk).alpha, self.phase_at(tk).beta] for tk in t])
+        return ab[:, :1] * zdot + ab[:, 1:] * z + gamma
+
+
+@dataclass
+class LoopResult:
+    """Samples of a closed-loop run at ``t_k = k dt``.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+    z, zdot : ndarray (N, n)
+        Plant state at ``t_k``.
+    u : ndarray (N, n)
+        Controller force held over ``[t_k, t_k+1)``.
+    v : ndarray (N, n)
+        Human force at ``t_k``.
+    status : ndarray (N,) of int
+        Controller status of each step (zeros for continuous runs).
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    zdot: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    status: np.ndarray
+
+
+def sample_grid(t_end: float, dt: float) -> np.ndarray:
+    """``t_k = k dt`` for ``k = 0 .. floor(t_end / dt)`` (the samples of a run)."""
+    n = int(np.floor(t_end / dt + 1e-9)) + 1
+    return np.arange(n) * dt
+
+
+def _human_expr(sc: Scenario, t, z, zdot, alpha, beta):
+    if sc.feedforward is None:
+        return ca.SX.zeros(sc.n)
+    _, _, gamma = sc.feedforward(t)
+    return alpha * zdot + beta * z + gamma
+
+
+def _plant_rhs(sc: Scenario):
+    """``(xp, u, t, p) -> xpdot`` of the plant and the human, ``p`` = :meth:`Phase.vector`."""
+    n = sc.n
+    xp = ca.SX.sym("xp", 2 * n)
+    u = ca.SX.sym("u", n)
+    t = ca.SX.sym("t")
+    p = ca.SX.sym("p", 3 * n * n + 2)
+    M, D, K = (ca.reshape(p[i * n * n:(i + 1) * n * n], n, n) for i in range(3))
+    alpha, beta = p[3 * n * n], p[3 * n * n + 1]
+    v = _human_expr(sc, t, xp[:n], xp[n:], alpha, beta)
+    plant = plant_function(n)
+    xpdot = plant(xp, v + u, M, D, K)
+    return ca.Function("plant_human", [xp, u, t, p], [xpdot], ["xp", "u", "t", "p"], ["xpdot"])
+
+
+def plant_step_function(sc: Scenario, dt: float, substeps: int = PLANT_SUBSTEPS) -> ca.Function:
+    """``step(xp, u, t0, p) -> xp(t0 + dt)``: RK4 of plant and human with ``u`` held.
+
+    Parameters
+    ----------
+    sc : Scenario
+    dt : float
+        Sample time.
+    substeps : int
+        RK4 steps per sample.
+    """
+    rhs = _plant_rhs(sc)
+    n = sc.n
+    xp = ca.SX.sym("xp", 2 * n)
+    u = ca.SX.sym("u", n)
+    t0 = ca.SX.sym("t0")
+    p = ca.SX.sym("p", 3 * n * n + 2)
+    h = dt / substeps
+    x = xp
+    for i in range(substeps):
+        t = t0 + i * h
+        k1 = rhs(x, u, t, p)
+        k2 = rhs(x + h / 2 * k1, u, t + h / 2, p)
+        k3 = rhs(x + h / 2 * k2, u, t + h / 2, p)
+        k4 = rhs(x + h * k3, u, t + h, p)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("plant_step", [xp, u, t0, p], [x], ["xp", "u", "t0", "p"], ["xp_next"])
+
+
+def _phase_vectors(sc: Scenario, t: np.ndarray, dt: float) -> np.ndarray:
+    """Phase parameters in force over each sample interval (taken at its midpoint)."""
+    return np.array([sc.phase_at(tk + dt / 2).vector() for tk in t])
+
+
+@dataclass(frozen=True)
+class AffinePlant:
+    """One sample of plant and human as the affine map ``xp+ = A_k xp + B_k u + r_k``.
+
+    The plant (1) and the human (6) are linear, so the RK4 step of
+    :func:`plant_step_function` is exactly affine in ``(xp, u)``: ``A_k``, ``B_k`` are its
+    Jacobians (constant within a phase), ``r_k`` its value from ``xp = 0, u = 0`` (the
+    feedforward's contribution).  Built and checked by :func:`affine_plant`.
+    """
+
+    A: np.ndarray  # (N, 2n, 2n)
+    B: np.ndarray  # (N, 2n, n)
+    r: np.ndarray  # (N, 2n)
+
+    def step(self, k: int, xp: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``xp`` at sample ``k + 1``."""
+        return self.A[k] @ xp + self.B[k] @ u + self.r[k]
+
+
+def affine_plant(sc: Scenario, t: np.ndarray, dt: float, substeps: int = PLANT_SUBSTEPS) -> AffinePlant:
+    """The plant steps over the samples ``t`` as an :class:`AffinePlant` (checked against the RK4 step).
+
+    Raises
+    ------
+    RuntimeError
+        The step is not affine (a nonlinear plant or human model): the affine form would be wrong.
+    """
+    n = sc.n
+    step = plant_step_function(sc, dt, substeps)
+    xp, u, t0, p = (ca.SX.sym(s, step.size1_in(i)) for i, s in enumerate(("xp", "u", "t0", "p")))
+    out = step(xp, u, t0, p)
+    jac = ca.Function("plant_step_jac", [t0, p], [ca.jacobian(out, xp), ca.jacobian(out, u)])
+    pv = _phase_vectors(sc, t, dt)
+    N = t.size
+    r = np.asarray(step.map(N)(np.zeros((2 * n, N)), np.zeros((n, N)), t[None, :], pv.T), dtype=float).T
+    A = np.empty((N, 2 * n, 2 * n))
+    B = np.empty((N, 2 * n, n))
+    cache = {}
+    for k in range(N):
+        key = pv[k].tobytes()
+        if key not in cache:
+            Ak, Bk = (np.asarray(v, dtype=float) for v in jac(t[k], pv[k]))
+            cache[key] = (Ak, Bk)
+            # affine check at this phase: a random state and force, relative to the RK4 step itself
+            rng = np.random.default_rng(k)
+            x_probe, u_probe = rng.standard_normal(2 * n), rng.standard_normal(n)
+            exact = np.asarray(step(x_probe, u_probe, t[k], pv[k]), dtype=float).ravel()
+            approx = Ak @ x_probe + Bk @ u_probe + r[k]
+            if np.abs(exact - approx).max() > 1e-12 * max(1.0, np.abs(exact).max()):
+                raise RuntimeError("plant step is not affine in (xp, u): the plant or human model is nonlinear")
+        A[k], B[k] = cache[key]
+    return AffinePlant(A=A, B=B, r=r)
+
+
+def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
+    """Close the loop with a sampled controller ``step(z) -> (u, status)`` (see the module notes).
+
+    Parameters
+    ----------
+    sc : Scenario
+    step : callable
+        One controller sample, e.g. :meth:`cpgdesign.verification.drivers.HostController.step`
+        (the controller must be at its initial state).
+    dt : float
+        Sample time.
+
+    Returns
+    -------
+    LoopResult
+    """
+    n = sc.n
+    t = sample_grid(sc.t_end, dt)
+    N = t.size
+    plant = affine_plant(sc, t, dt)
+    xp = np.asarray(sc.xp0, dtype=float).copy()
+    X = np.full((N, 2 * n), np.nan)
+    U = np.full((N, n), np.nan)
+    st = np.zeros(N, dtype=int)
+    for k in range(N):
+        X[k] = xp
+        U[k], st[k] = step(xp[:n])
+        if k + 1 < N:
+            xp = plant.step(k, xp, U[k])
+            if not np.all(np.isfinite(xp)):
+                break
+    z, zdot = X[:, :n], X[:, n:]
+    return LoopResult(t=t, z=z, zdot=zdot, u=U, v=sc.human_force(t, z, zdot), status=st)
+
+
+def simulate_forced(sc: Scenario, u, dt: float) -> LoopResult:
+    """The plant and human driven by a recorded force sequence ``u`` (``(N, n)``, held per sample).
+
+    The same affine steps as :func:`simulate_sampled`, in the same order, so the forces of
+    a sampled run reproduce its plant states bit for bit.
+    """
+    n = sc.n
+    u = np.asarray(u, dtype=float).reshape(-1, n)
+    N = len(u)
+    t = np.arange(N) * dt
+    plant = affine_plant(sc, t, dt)
+    X = np.empty((N, 2 * n))
+    X[0] = sc.xp0
+    for k in range(N - 1):
+        X[k + 1] = plant.step(k, X[k], u[k])
+    z, zdot = X[:, :n], X[:, n:]
+    return LoopResult(t=t, z=z, zdot=zdot, u=u, v=sc.human_force(t, z, zdot), status=np.zeros(N, dtype=int))
+
+
+def controller_loop_function(sc: Scenario, f: ca.Function, h: ca.Function) -> ca.Function:
+    """Continuous closed loop ``(X, t, p) -> Xdot`` with ``X = (z, z', x_c)``.
+
+    ``f(x_c, z) -> x_c'`` and ``h(x_c, z) -> u`` are the controller in continuous time
+    (e.g. :attr:`cpgdesign.codegen.ContinuousController.f`); the plant and human are
+    those of :func:`plant_step_function`.
+    """
+    rhs = _plant_rhs(sc)
+    n = sc.n
+    nxc = f.size1_in(0)
+    X = ca.SX.sym("X", 2 * n + nxc)
+    t = ca.SX.sym("t")
+    p = ca.SX.sym("p", 3 * n * n + 2)
+    xp, xc = X[:2 * n], X[2 * n:]
+    u = h(xc, xp[:n])
+    Xdot = ca.vertcat(rhs(xp, u, t, p), f(xc, xp[:n]))
+    return ca.Function("closed_loop_c", [X, t, p], [Xdot], ["X", "t", "p"], ["Xdot"])
+
+
+def simulate_continuous(sc: Scenario, loop: ca.Function, X0, t: np.ndarray, output=None,
+                        tol: float = REFERENCE_TOL) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate a continuous closed loop ``loop(X, t, p)`` with CVODES, phase by phase.
+
+    Parameters
+    ----------
+    sc : Scenario
+    loop : casadi.Function
+        ``(X, t, p) -> Xdot`` with ``p`` = :meth:`Phase.vector` (e.g.
+        :func:`controller_loop_function`).
+    X0 : array_like
+        State at ``t[0] = 0``.
+    t : ndarray (N,)
+        Output times.
+    output : casadi.Function, optional
+        ``output(X, t, p) -> u`` evaluated on the solution (the controller force).
+    tol : float
+
+    Returns
+    -------
+    X : ndarray (N, nX)
+    u : ndarray (N, n) or None
+    """
+    X0 = np.asarray(X0, dtype=float)
+    out = np.empty((t.size, X0.size))
+    x, tc = X0, float(t[0])
+    for i, ph in enumerate(sc.phases):
+        last = i + 1 == len(sc.phases) or sc.phases[i + 1].t > t[-1]
+        t_hi = float(t[-1]) if last else float(sc.phases[i + 1].t)
+        idx = np.nonzero((t >= tc) & ((t <= t_hi) if last else (t < t_hi)))[0]
+        grid = np.unique(np.concatenate([[tc], t[idx], [t_hi]]))
+        xs_t = ca.SX.sym("xs", X0.size)
+        ts = ca.SX.sym("ts")
+        ode = ca.Function("phase_ode", [xs_t, ts], [loop(xs_t, ts, ph.vector())])
+        xs = integrate(ode, x, grid, t_dependent=True, tol=tol) if grid.size > 1 else x[None, :]
+        out[idx] = xs[np.searchsorted(grid, t[idx])]
+        x, tc = xs[-1], t_hi
+        if last:
+            break
+    u = None
+    if output is not None:
+        pv = np.array([sc.phase_at(tk).vector() for tk in t])
+        u = np.asarray(output.map(t.size)(out.T, t[None, :], pv.T), dtype=float).T.reshape(t.size, -1)
+    return out, u
+
+
+def rio_reference_loop(sc: Scenario, params: dict) -> tuple[ca.Function, ca.Function]:
+    """The 1-DOF RIO closed loop (13) of the design layer (:func:`cpgdesign.design.models.closed_loop_function`).
+
+    Parameters
+    ----------
+    sc : Scenario
+        One DOF; its feedforward gives ``gamma(t)`` (0 without a human).
+    params : dict
+        RIO ``g, h, mu, varpi``.
+
+    Returns
+    -------
+    loop : casadi.Function
+        ``(X, t, p) -> Xdot``, ``X = (z, z', p1, p2, p1', p2')``, ``p`` = :meth:`Phase.vector`.
+    output : casadi.Function
+        ``(X, t, p) -> u`` (:func:`cpgdesign.design.models.rio_function`).
+    """
+    from cpgdesign.design.models import closed_loop_function, rio_function
+
+    X = ca.SX.sym("X", 6)
+    t = ca.SX.sym("t")
+    p = ca.SX.sym("p", 5)
+    gamma = sc.feedforward(t)[2] if sc.feedforward is not None else 0.0
+    rp = [params[k] for k in ("g", "h", "mu", "varpi")]
+    Xdot = closed_loop_function()(X, gamma, p[0], p[1], p[2], p[3], p[4], *rp)
+    u = rio_function()(X[2:], X[0], *rp)[1]
+    return (ca.Function("rio_reference", [X, t, p], [Xdot], ["X", "t", "p"], ["Xdot"]),
+            ca.Function("rio_reference_u", [X, t, p], [u], ["X", "t", "p"], ["u"]))

@@ -1,0 +1,427 @@
+"""The verification scenarios: the seeds' simulations and experiments as :class:`~.cosim.Scenario` objects.
+
+RIO controllers (one DOF)
+-------------------------
+``nominal``
+    The design's own plant, human (6) and target ``z_d = a sin(omega t + phase)``; the
+    plant starts perturbed (``z(0) = z_d(0) + 0.2 a``), the controller at its initial
+    state.  The run settles for ``ceil(log(1e-3) / log(floquet_max))`` periods (3..30:
+    the design's largest closed-loop multiplier shrinks a perturbation to 1e-3) and is
+    measured over the last 10.
+``thesis_table_2_1``
+    Thesis sec. 2.6, Table 2.1: ``m = 1, k = 1``; nominal ``d = 10, alpha = beta = 0,
+    z_d = sin 2t`` for ``t < 30``; from ``t = 30`` on ``d = 15, alpha = 3, beta = 0.5``;
+    ``z_d`` and the human feedforward ``gamma`` of (2.4) interpolated linearly with
+    ``sigma = (t - 30) / 15`` to ``z_dp = 2 sin 1.2t``, reached at ``t = 45``; end at 80 s.
+    The plant starts at rest (the thesis gives no initial state).  Windows: the last 6
+    whole periods of ``z_dp`` (headline) and the last 5 periods of ``z_dn`` before 30 s.
+``paper_fig2``
+    Paper Fig. 2: free response, ``v = 0``, of the plant ``(m, d, k) = (1, 10, 2)`` with
+    the RIO; ``z(0) = 1, z'(0) = 0`` (the figure's initial state is not in the text).
+    Meant for the Fig. 2 controllers ``(h, mu, varpi) = (0.5, 1.01, 5)``,
+    ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` with ``delta`` 9 or 11, built by
+    :func:`paper_fig2_design`.  Measured over the last 10 periods of ``omega_d = 1``.
+``physical_load``
+    Paper Sec. III-C3: the plant of model (23), ``G_m = 1/(1.12 s + 22.5)``,
+    ``D_m = -(0.056 s + 3.33)``, ``E_m = 3.13`` cancelled by its inverse: ``m = 1.176,
+    d = 25.83, k = 0`` (the design used the rounded ``1.18, 25.8``);
+    ``z_d = (pi/8) sin(pi t / 2)``; the design's human gains, whose feedforward is the
+    force for this plant.  Started and measured like ``nominal``.
+
+The human feedforward needs ``u_d``, the controller's steady output on ``z = z_d``: from
+the design layer's periodic orbit (:func:`cpgdesign.design.orbit.rio_orbit`,
+:meth:`~cpgdesign.design.orbit.RIOOrbit.u_d`) as a Fourier series in time.
+
+AHO controllers
+---------------
+``nominal``
+    Entrainment from rest (``z = z' = 0``, the design layer's default initial state;
+    controller at ``<name>_init``) of the design's plant: for one DOF the modal plant
+    ``z'' + d z' + omega^2 z = u`` of design.json's ``modal``; for ``n`` DOF the plant of
+    ``fig34`` when its modal data is the design's.  50 natural periods (the design
+    layer's default run), measured over the last 10.
+``fig33``
+    Thesis Fig. 3.3: ``(m, d, k) = (1, 2, 4)`` switching to ``(1, 5, 16)`` at 30 s,
+    ``z(0) = z'(0) = 1``, 60 s; windows: the last 10 periods (``omega = 4``) and the 5
+    before the switch (``omega = 2``).
+``fig34``
+    Thesis Fig. 3.4: ``M = I``, ``D``, ``K`` as printed in sec. 3.6.3, ``z(0) = z'(0) =
+    (1, 1, 1)``, 300 s, the last 10 periods of ``omega_1 = 3``.
+
+No human in any AHO scenario: ``effort_ratio`` is reported as null and
+``tracking_error`` compares the first modal coordinate with the natural oscillation of
+amplitude ``alpha`` at the plant's ``omega_n`` (phase fitted).
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+
+from cpgdesign.design.aho import entrainment_target, modal_transform
+from cpgdesign.design.errors import SpecError
+from cpgdesign.design.orbit import rio_orbit
+
+from .cosim import Phase, Scenario, Window
+
+__all__ = [
+    "SCENARIOS",
+    "scenario_names",
+    "build_scenario",
+    "paper_fig2_design",
+    "rio_feedforward",
+    "fourier_series",
+    "PHYSICAL_LOAD_PLANT",
+    "FIG34_PLANT",
+]
+
+#: Scenario names and one-line descriptions, per controller kind.
+SCENARIOS = {
+    "rio": {
+        "nominal": "design's plant, human and target; perturbed start",
+        "thesis_table_2_1": "thesis sec. 2.6 Table 2.1: nominal 0-30 s, transition 30-45 s, perturbed 45-80 s",
+        "paper_fig2": "paper Fig. 2: free response (v = 0) of (m, d, k) = (1, 10, 2) with the RIO",
+        "physical_load": "paper Sec. III-C3: plant of model (23), z_d = (pi/8) sin(pi t/2)",
+    },
+    "aho": {
+        "nominal": "entrainment of the design's plant from rest",
+        "fig33": "thesis Fig. 3.3: (1, 2, 4) -> (1, 5, 16) at 30 s",
+        "fig34": "thesis Fig. 3.4: 3-DOF modal system of sec. 3.6.3",
+    },
+}
+
+#: Paper (23): G_m = 1/(1.12 s + 22.5), D_m = -(0.056 s + 3.33): m, d, k of (1).
+PHYSICAL_LOAD_PLANT = (1.12 + 0.056, 22.5 + 3.33, 0.0)
+
+#: Thesis sec. 3.6.3 (Fig. 3.4): M, D, K and the targeted mode.
+FIG34_PLANT = {
+    "M": np.eye(3),
+    "D": np.array([[2.0, 1.0, 1.0], [1.0, 9.0, 5.0], [1.0, 5.0, 3.0]]),
+    "K": np.array([[9.0, 0.0, 0.0], [0.0, 4.0, 6.0], [0.0, 6.0, 16.0]]),
+    "mode_shape": np.array([1.0, 0.0, 0.0]),
+}
+
+#: Settling target of the nominal RIO run (perturbation left after settling).
+SETTLE_TO = 1e-3
+
+#: Periods each headline metric is taken over (CONTRACT.md: "the last 10 periods").
+MEASURE_PERIODS = 10
+
+
+def scenario_names(controller: str) -> list[str]:
+    """Scenario names available for a controller kind ("rio" or "aho")."""
+    return list(SCENARIOS.get(controller, {}))
+
+
+# ----------------------------------------------------------------------------- signals
+def fourier_series(samples, omega: float, rel_tol: float = 1e-13, max_harmonic: int = 96):
+    """A periodic signal sampled on one period as a truncated Fourier series.
+
+    Parameters
+    ----------
+    samples : array_like (S,)
+        Values on the uniform grid ``k T / S``, ``k = 0..S-1`` (the end point excluded).
+    omega : float
+        Fundamental ``2 pi / T``.
+    rel_tol : float
+        Harmonics below ``rel_tol`` of the largest are dropped.
+    max_harmonic : int
+
+    Returns
+    -------
+    callable
+        ``f(t)`` for numbers, arrays or CasADi symbols.
+    """
+    s = np.asarray(samples, dtype=float)
+    c = np.fft.rfft(s) / s.size
+    c[1:] *= 2
+    if s.size % 2 == 0:
+        c[-1] /= 2
+    keep = np.nonzero(np.abs(c) > rel_tol * np.abs(c).max())[0]
+    keep = keep[keep <= max_harmonic]
+
+    def f(t):
+        trig = (ca.cos, ca.sin) if isinstance(t, (ca.SX, ca.MX)) else (np.cos, np.sin)
+        out = 0.0
+        for j in keep:
+            out = out + c[j].real * trig[0](j * omega * t) - c[j].imag * trig[1](j * omega * t)
+        return out
+
+    return f
+
+
+def rio_feedforward(params: dict, m: float, d: float, k: float, alpha: float, beta: float, a: float,
+                    omega: float, phase: float = 0.0, steps: int = 1024):
+    """Human feedforward (2.4)/(2.6) for an RIO: ``gamma = v_o - u_d - alpha z_d' - beta z_d``.
+
+    Parameters
+    ----------
+    params : dict
+        The design's RIO parameters ``g, h, mu, varpi``.
+    m, d, k : float
+        Plant the human drives (``v_o = m z_d'' + d z_d' + k z_d``, eq. 3).
+    alpha, beta : float
+        Human feedback gains of (6).
+    a, omega, phase : float
+        ``z_d = a sin(omega t + phase)``.
+    steps : int
+        RK4 steps per period of the orbit.
+
+    Returns
+    -------
+    callable
+        ``t -> (z_d, z_d', gamma, v_o, u_d)`` (CasADi symbols or numbers).
+    """
+    orb = rio_orbit(params["h"], params["mu"], params["varpi"], a, omega, steps=steps)
+    u_d = fourier_series(orb.u_d(params["g"])[:-1], omega)
+
+    def ff(t):
+        sin, cos = (ca.sin, ca.cos) if isinstance(t, (ca.SX, ca.MX)) else (np.sin, np.cos)
+        th = omega * t + phase
+        zd, zdd, zddd = a * sin(th), a * omega * cos(th), -a * omega**2 * sin(th)
+        v_o = m * zddd + d * zdd + k * zd
+        ud = u_d(t + phase / omega)
+        return zd, zdd, v_o - ud - alpha * zdd - beta * zd, v_o, ud
+
+    return ff
+
+
+def _ff_functions(ff):
+    """``feedforward``, ``v_without`` and ``feedforward_without`` Functions of a :func:`rio_feedforward`."""
+    t = ca.SX.sym("t")
+    zd, zdd, gamma, v_o, ud = ff(t)
+    names = ["z_d", "zd_dot", "gamma"]
+    return (ca.Function("feedforward", [t], [zd, zdd, gamma], ["t"], names),
+            ca.Function("v_without", [t], [v_o], ["t"], ["v_o"]),
+            ca.Function("feedforward_without", [t], [zd, zdd, gamma + ud], ["t"], names))
+
+
+def _scalar_phase(t, m, d, k, alpha=0.0, beta=0.0) -> Phase:
+    return Phase(t=float(t), M=np.array([[m]]), D=np.array([[d]]), K=np.array([[k]]), alpha=float(alpha),
+                 beta=float(beta))
+
+
+# ----------------------------------------------------------------------------- RIO
+def _rio_params(doc: dict) -> dict:
+    if doc.get("n", 1) != 1 or isinstance(doc.get("params", {}).get("g"), list):
+        raise SpecError("--scenario: the scenarios of an n-DOF RIO are not implemented (1-DOF RIO and AHO only)")
+    return {k: float(doc["params"][k]) for k in ("g", "h", "mu", "varpi")}
+
+
+def _design_section(doc: dict, key: str, fields: tuple) -> dict:
+    sec = doc.get(key)
+    if not isinstance(sec, dict) or any(f not in sec for f in fields):
+        raise SpecError(f"design.json: {key}: missing or incomplete (needs {', '.join(fields)}) for this scenario")
+    return {f: float(sec[f]) for f in fields}
+
+
+def _settle_periods(doc: dict) -> int:
+    fm = doc.get("floquet_max")
+    if not isinstance(fm, (int, float)) or not 0 < fm < 1:
+        return 10
+    return int(min(30, max(3, math.ceil(math.log(SETTLE_TO) / math.log(fm)))))
+
+
+def _rio_tracking(name, description, doc, plant, human, target, source) -> Scenario:
+    par = _rio_params(doc)
+    m, d, k = plant
+    a, omega, phase = target
+    ff, v_o, ff0 = _ff_functions(rio_feedforward(par, m, d, k, human[0], human[1], a, omega, phase))
+    T = 2 * math.pi / omega
+    t_end = (_settle_periods(doc) + MEASURE_PERIODS) * T
+    xp0 = np.array([a * math.sin(phase) + 0.2 * a, a * omega * math.cos(phase)])
+    return Scenario(name=name, description=description, n=1, t_end=t_end,
+                    phases=(_scalar_phase(0.0, m, d, k, *human),), xp0=xp0, feedforward=ff, v_without=v_o,
+                    feedforward_without=ff0,
+                    windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end),), source=source,
+                    checks={"tracking_max": 1e-3, "effort_max": 1.0})
+
+
+def _rio_nominal(doc: dict) -> Scenario:
+    plant = _design_section(doc, "plant", ("m", "d", "k"))
+    human = _design_section(doc, "human", ("alpha", "beta"))
+    tgt = doc.get("target", {})
+    target = _design_section(doc, "target", ("amplitude", "omega"))
+    return _rio_tracking("nominal", SCENARIOS["rio"]["nominal"], doc, (plant["m"], plant["d"], plant["k"]),
+                         (human["alpha"], human["beta"]),
+                         (target["amplitude"], target["omega"], float(tgt.get("phase", 0.0))),
+                         "design.json: plant, human, target")
+
+
+def _rio_physical_load(doc: dict) -> Scenario:
+    human = _design_section(doc, "human", ("alpha", "beta"))
+    return _rio_tracking("physical_load", SCENARIOS["rio"]["physical_load"], doc, PHYSICAL_LOAD_PLANT,
+                         (human["alpha"], human["beta"]), (math.pi / 8, math.pi / 2, 0.0),
+                         "paper Sec. III-C3, model (23) and z_d = (pi/8) sin(pi t/2); human gains of design.json")
+
+
+def _rio_table_2_1(doc: dict) -> Scenario:
+    par = _rio_params(doc)
+    m, k = 1.0, 1.0
+    nominal = rio_feedforward(par, m, 10.0, k, 0.0, 0.0, 1.0, 2.0)
+    perturbed = rio_feedforward(par, m, 15.0, k, 3.0, 0.5, 2.0, 1.2)
+    t = ca.SX.sym("t")
+    sigma = ca.fmin(1.0, ca.fmax(0.0, (t - 30.0) / 15.0))
+    zn, zdn, gn, von, udn = nominal(t)
+    zp, zdp, gp, vop, udp = perturbed(t)
+    blend = lambda x, y: (1 - sigma) * x + sigma * y  # noqa: E731 - Table 2.1's interpolation
+    ff = ca.Function("feedforward", [t], [blend(zn, zp), blend(zdn, zdp), blend(gn, gp)],
+                     ["t"], ["z_d", "zd_dot", "gamma"])
+    v_o = ca.Function("v_without", [t], [blend(von, vop)], ["t"], ["v_o"])
+    ff0 = ca.Function("feedforward_without", [t], [blend(zn, zp), blend(zdn, zdp), blend(gn + udn, gp + udp)],
+                      ["t"], ["z_d", "zd_dot", "gamma"])
+    Tn, Tp = math.pi, 2 * math.pi / 1.2
+    t_end = 80.0
+    windows = (Window("perturbed", t_end - 6 * Tp, t_end), Window("nominal", 30.0 - 5 * Tn, 30.0))
+    phases = (_scalar_phase(0.0, m, 10.0, k, 0.0, 0.0), _scalar_phase(30.0, m, 15.0, k, 3.0, 0.5))
+    return Scenario(name="thesis_table_2_1", description=SCENARIOS["rio"]["thesis_table_2_1"], n=1, t_end=t_end,
+                    phases=phases, xp0=np.zeros(2), feedforward=ff, v_without=v_o, feedforward_without=ff0, windows=windows,
+                    source="thesis sec. 2.6, Table 2.1", checks={"tracking_max": 1e-3, "effort_max": 1.0})
+
+
+def _rio_fig2(doc: dict) -> Scenario:
+    _rio_params(doc)
+    T = 2 * math.pi  # omega_d = 1
+    t_end = 20 * T
+    return Scenario(name="paper_fig2", description=SCENARIOS["rio"]["paper_fig2"], n=1, t_end=t_end,
+                    phases=(_scalar_phase(0.0, 1.0, 10.0, 2.0),), xp0=np.array([1.0, 0.0]), feedforward=None,
+                    v_without=None, windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, "rest"),),
+                    source="paper Sec. II-B, Fig. 2", checks={"rest_max": 1e-4})
+
+
+def paper_fig2_design(delta: float, name: str | None = None) -> dict:
+    """design.json document of a paper Fig. 2 RIO: ``(h, mu, varpi) = (0.5, 1.01, 5)``, ``omega_d = 1``.
+
+    ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` as printed under Fig. 2 (this is
+    (11a) with ``kappa = 1 / mu``, i.e. ``zeta = 0``).  The document holds what codegen
+    reads plus the Fig. 2 plant and ``verified: false`` (the Theorem 2 procedure was not
+    run: generate with ``force``).
+
+    Parameters
+    ----------
+    delta : float
+        Damping compensation (the figure's cases: 9 and 11).
+    name : str, optional
+        Default ``paper_fig2_d<delta>``.
+    """
+    h, mu, varpi, omega_d = 0.5, 1.01, 5.0, 1.0
+    g = delta * mu * (varpi**2 - omega_d**2) / (4 * h * varpi)
+    return {
+        "name": name or f"paper_fig2_d{int(delta) if float(delta).is_integer() else str(delta).replace('.', '_')}",
+        "controller": "rio",
+        "params": {"g": g, "h": h, "mu": mu, "varpi": varpi, "delta": float(delta)},
+        "plant": {"m": 1.0, "d": 10.0, "k": 2.0},
+        "target": {"amplitude": 1.0, "omega": omega_d, "phase": 0.0},
+        "human": {"alpha": 0.0, "beta": 0.0},
+        "verified": False,
+        "source": "paper Sec. II-B, Fig. 2",
+    }
+
+
+# ----------------------------------------------------------------------------- AHO
+def _aho_target(doc: dict, M, D, K):
+    """Natural oscillation the AHO of ``doc`` entrains ``(M, D, K)`` to (design layer), or None."""
+    modal = doc["modal"]
+    ctl = SimpleNamespace(t_in=np.asarray(modal["t_in"], dtype=float), t_out=np.asarray(modal["t_out"], dtype=float))
+    return entrainment_target(ctl, M, D, K)
+
+
+def _aho_windows(doc, schedule, t_end, periods):
+    """Windows: the last ``periods[i]`` natural periods of each plant phase (headline: the last phase)."""
+    alpha = float(doc["params"]["amplitude"])
+    out = []
+    for i in reversed(range(len(schedule))):
+        t0, M, D, K = schedule[i]
+        t1 = t_end if i + 1 == len(schedule) else schedule[i + 1][0]
+        tgt = _aho_target(doc, M, D, K)
+        if tgt is None:
+            continue
+        T = 2 * math.pi / tgt.omega
+        name = "last 10 periods" if i + 1 == len(schedule) else f"before t = {t1:g}"
+        out.append(Window(name, max(t0, t1 - periods[i] * T), t1, "natural", tgt.omega, alpha))
+    return tuple(out)
+
+
+def _aho_scenario(name, doc, schedule, xp0, t_end, periods, source) -> Scenario:
+    n = int(doc["n"])
+    if schedule[0][1].shape != (n, n):
+        raise SpecError(f"--scenario {name}: needs a {schedule[0][1].shape[0]}-DOF AHO (this design has n = {n})")
+    phases = tuple(Phase(t=float(t), M=M, D=D, K=K) for t, M, D, K in schedule)
+    windows = _aho_windows(doc, schedule, t_end, periods)
+    return Scenario(name=name, description=SCENARIOS["aho"].get(name, ""), n=n, t_end=t_end, phases=phases,
+                    xp0=np.asarray(xp0, dtype=float), feedforward=None, v_without=None, windows=windows,
+                    z_modal=np.asarray(doc["modal"]["t_in"], dtype=float)[0], source=source,
+                    checks={"tracking_max": 1e-2})
+
+
+def _fig34_matches(doc: dict) -> bool:
+    tr = modal_transform(FIG34_PLANT["M"], FIG34_PLANT["D"], FIG34_PLANT["K"], FIG34_PLANT["mode_shape"])
+    modal = doc["modal"]
+    try:
+        return (np.allclose(tr.t_in, modal["t_in"]) and np.allclose(tr.t_out, modal["t_out"])
+                and math.isclose(tr.omega1, modal["omega"]) and math.isclose(tr.d, modal["d"])
+                and np.allclose(tr.delta, modal["delta"]))
+    except (TypeError, ValueError):
+        return False
+
+
+def _aho_nominal(doc: dict) -> Scenario:
+    n = int(doc["n"])
+    modal = doc["modal"]
+    if n == 1:
+        w, d = float(modal["omega"]), float(modal["d"])
+        M, D, K = np.eye(1), np.array([[d]]), np.array([[w * w]])
+        source = "design.json modal: z'' + d z' + omega^2 z = u"
+    elif _fig34_matches(doc):
+        M, D, K = FIG34_PLANT["M"], FIG34_PLANT["D"], FIG34_PLANT["K"]
+        source = "thesis sec. 3.6.3 plant (its modal data is the design's)"
+    else:
+        raise SpecError("--scenario nominal: the AHO design.json has no plant for n > 1 (only its mode); "
+                        "use --scenario fig34 for the thesis plant")
+    omega = float(modal["omega"])
+    t_end = 50 * 2 * math.pi / omega
+    return _aho_scenario("nominal", doc, [(0.0, M, D, K)], np.zeros(2 * n), t_end, [MEASURE_PERIODS], source)
+
+
+def _aho_fig33(doc: dict) -> Scenario:
+    one = lambda v: np.array([[float(v)]])  # noqa: E731
+    schedule = [(0.0, one(1), one(2), one(4)), (30.0, one(1), one(5), one(16))]
+    return _aho_scenario("fig33", doc, schedule, np.ones(2), 60.0, [5, MEASURE_PERIODS],
+                         "thesis sec. 3.6.2, Fig. 3.3")
+
+
+def _aho_fig34(doc: dict) -> Scenario:
+    schedule = [(0.0, FIG34_PLANT["M"], FIG34_PLANT["D"], FIG34_PLANT["K"])]
+    return _aho_scenario("fig34", doc, schedule, np.ones(6), 300.0, [MEASURE_PERIODS],
+                         "thesis sec. 3.6.3, Fig. 3.4")
+
+
+_BUILDERS = {
+    ("rio", "nominal"): _rio_nominal,
+    ("rio", "thesis_table_2_1"): _rio_table_2_1,
+    ("rio", "paper_fig2"): _rio_fig2,
+    ("rio", "physical_load"): _rio_physical_load,
+    ("aho", "nominal"): _aho_nominal,
+    ("aho", "fig33"): _aho_fig33,
+    ("aho", "fig34"): _aho_fig34,
+}
+
+
+def build_scenario(name: str | None, doc: dict) -> Scenario:
+    """The scenario ``name`` (default ``"nominal"``) for the design ``doc``.
+
+    Raises
+    ------
+    SpecError
+        Unknown scenario for this controller, or the design lacks what it needs.
+    """
+    name = "nominal" if name is None else name
+    kind = doc.get("controller")
+    builder = _BUILDERS.get((kind, name))
+    if builder is None:
+        known = ", ".join(scenario_names(kind)) or "none"
+        raise SpecError(f"--scenario: unknown scenario {name!r} for a {kind} controller (known: {known})")
+    return builder(doc)
