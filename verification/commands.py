@@ -40,8 +40,18 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
 * host target: the sanitizer harness runs clean, its outputs equal the ctypes outputs
   (same code, same inputs) and the guards answer ``BAD_ARGUMENT`` to a null pointer and
   ``NONFINITE_INPUT`` to a NaN;
-* QEMU target: the forces of the emulated target reproduce the closed loop they were fed
-  (``loop_consistency <= MAX_REL_ERROR[real]``, see :func:`run_verify`).
+* QEMU target: the emulator runs a whole input sequence at once (the harness has it
+  compiled in), so the closed loop is first run with the host build of the same ``real``,
+  its ``z`` samples are fed to the emulated Cortex-M4F, and the plant is driven by the
+  target's forces (:func:`~.cosim.simulate_forced`); every metric is taken on that run.
+  ``loop_consistency``, the relative distance of that run's ``z`` from the ``z`` fed, must
+  be ``<= MAX_REL_ERROR[real]``: then the target's forces reproduce the closed loop they
+  were computed in, to the comparison's own tolerance (0 when the target is bit-identical
+  to the host; the newlib and glibc ``tanhf`` may differ by an ulp).
+* AHO (an autonomous oscillation, whose phase is neutral: sampling shifts it once and
+  the shift is kept forever): ``discretization_error`` is taken per natural period after
+  the best time shift of the continuous run (:func:`aligned_error`); the shift is
+  reported as ``discretization_phase_drift`` (rad).
 """
 
 from __future__ import annotations
@@ -70,8 +80,6 @@ TARGETS = ("host", "qemu-cortex-m4")
 MAX_REL_ERROR = {"double": 1e-9, "float": 1e-4}
 DISCRETIZATION_MAX = 0.05
 EXIT_PASS, EXIT_FAIL = 0, 3
-#: QEMU closed loop: most waveform-relaxation passes (see :func:`run_verify`).
-QEMU_PASSES = 4
 
 
 @dataclass
@@ -156,6 +164,50 @@ def window_metrics(res: LoopResult, sc: Scenario, window: Window) -> dict:
 def _rel(a, b) -> float:
     scale = float(np.max(np.abs(b))) if np.size(b) else 0.0
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / max(scale, np.finfo(float).tiny))
+
+
+def aligned_error(res: LoopResult, zc: np.ndarray, sc: Scenario) -> tuple[float, float]:
+    """Phase-aligned relative error of an autonomous oscillation, and the final phase shift.
+
+    Per block of one natural period (of the plant phase in force), the continuous run is
+    shifted by the whole number of samples that best matches the block (cross-correlation
+    by FFT, within half a period); the error is ``max |z_C - z_cont(shifted)|_inf`` over
+    the block, relative to ``max |z_cont|_inf`` of the run.
+
+    Returns
+    -------
+    error : float
+    phase : float
+        Shift of the last block times its natural frequency (rad).
+    """
+    t, z = res.t, res.z
+    dt = t[1] - t[0]
+    scale = float(np.abs(zc).max())
+    worst, phase = 0.0, 0.0
+    k, shift = 0, 0
+    while k < t.size:
+        w = sc.natural_omega(t[k])
+        L = max(8, int(round(2 * np.pi / w / dt)))
+        reach = L // 4  # search a quarter period around the previous block's shift
+        if t.size - (k + L) < L // 2:  # a short tail joins the last block
+            L = t.size - k
+        lo, hi = max(0, k + shift - reach), min(t.size, k + shift + L + reach)
+        blk = z[k:k + L] @ sc.z_modal
+        ref = zc[lo:hi] @ sc.z_modal
+        m = len(ref) - len(blk) + 1
+        if m < 1:
+            break
+        n_fft = 1 << int(np.ceil(np.log2(len(ref) + len(blk))))
+        corr = np.fft.irfft(np.fft.rfft(ref, n_fft) * np.conj(np.fft.rfft(blk, n_fft)), n_fft)[:m]
+        c2 = np.concatenate([[0.0], np.cumsum(ref**2)])
+        sse = (c2[len(blk):len(blk) + m] - c2[:m]) - 2 * corr  # + sum blk^2, the same for every shift
+        best = int(np.argmin(sse))
+        seg = zc[lo + best: lo + best + len(blk)]
+        worst = max(worst, float(np.abs(z[k:k + len(seg)] - seg).max()) / scale)
+        shift = lo + best - k
+        phase = shift * dt * w
+        k += L
+    return worst, phase
 
 
 def _python_outputs(dc, z: np.ndarray, status: np.ndarray) -> np.ndarray:
@@ -254,20 +306,13 @@ def verify(gendir, target: str = "host", scenario: str | None = None, build_dir=
         warnings = host.warnings
         if target == "qemu-cortex-m4":
             q = QemuController(m, build_dir)
-            z_fed, u_host = res.z, res.u
-            passes = []
-            for _ in range(QEMU_PASSES):
-                u_q, st_q = q.run(z_fed)
-                res_q = simulate_forced(sc, u_q, m.dt)
-                res_q.status = st_q
-                cons = _rel(res_q.z, z_fed)
-                passes.append(cons)
-                z_fed = res_q.z
-                if cons <= MAX_REL_ERROR[m.real] * 1e-3:
-                    break
-            report["qemu"] = {"machine": "mps2-an386", "loop_consistency": cons, "passes": passes,
-                              "host_vs_qemu_max_rel_error": _rel(u_q, u_host),
-                              "bit_identical_to_host": bool(np.array_equal(u_q, u_host))}
+            u_q, st_q = q.run(res.z)
+            res_q = simulate_forced(sc, u_q, m.dt)
+            res_q.status = st_q
+            cons = _rel(res_q.z, res.z)
+            report["qemu"] = {"machine": "mps2-an386", "loop_consistency": cons,
+                              "host_vs_qemu_max_rel_error": _rel(u_q, res.u),
+                              "bit_identical_to_host": bool(np.array_equal(u_q, res.u))}
             warnings += q.warnings
             if cons > MAX_REL_ERROR[m.real]:
                 failed.append(f"qemu loop_consistency {cons:.3g} > {MAX_REL_ERROR[m.real]:g}")
@@ -297,7 +342,10 @@ def verify(gendir, target: str = "host", scenario: str | None = None, build_dir=
     tic = time.perf_counter()
     Xc, uc = _continuous(sc, doc, dc, res.t)
     zc = Xc[:, :sc.n]
-    report["discretization_error"] = _rel(res.z, zc) if finite else None
+    if sc.autonomous and finite:
+        report["discretization_error"], report["discretization_phase_drift"] = aligned_error(res, zc, sc)
+    else:
+        report["discretization_error"] = _rel(res.z, zc) if finite else None
     report["discretization_force_error"] = _rel(res.u, uc) if finite else None
     timings["continuous_reference"] = time.perf_counter() - tic
     if report["discretization_error"] is None or report["discretization_error"] > DISCRETIZATION_MAX:

@@ -144,6 +144,19 @@ class Scenario:
     source: str = ""
 
     @property
+    def autonomous(self) -> bool:
+        """True for an AHO scenario: the loop oscillates on its own (phase neutral)."""
+        return any(w.target == "natural" for w in self.windows)
+
+    def natural_omega(self, t: float) -> float:
+        """Natural frequency of the window covering ``t`` (else of the nearest later window)."""
+        nat = [w for w in self.windows if w.target == "natural"]
+        for w in sorted(nat, key=lambda w: w.t0):
+            if t <= w.t1:
+                return w.omega
+        return nat[-1].omega
+
+    @property
     def has_human(self) -> bool:
         """True when a human applies a force."""
         return self.feedforward is not None
