@@ -16,7 +16,7 @@ What is compared
   ``max_k |z_C(t_k) - z_cont(t_k)|_inf / max_k |z_cont(t_k)|_inf`` over the run.
 * ``tracking_error``: ``sum |z - z_d|^2 / sum |z_d|^2`` over the headline window (the last
   10 periods; paper Sec. III-C2's average error).  ``z_d = 0`` (free response): ``sum |z|^2
-  / (N z(0)^2)``.  AHO: the first modal coordinate against the natural oscillation of
+  / (N z(0)^2)`` (and the window must be settled, see the free-response scenario).  AHO: the first modal coordinate against the natural oscillation of
   amplitude ``alpha`` at the plant's ``omega_n``, phase fitted by least squares.
 * ``effort_ratio``: ``mean v^2`` with the controller over ``mean v_o^2`` without it,
   ``v_o`` of (3) (paper Sec. III-C2's average effort); null when there is no human.
@@ -35,8 +35,8 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
 * the scenario's own limits (:attr:`~.cosim.Scenario.checks`): ``tracking_error <=
   1e-3`` in every window (the loop stabilizes ``z_d``: rms error below 3 % of rms
   ``z_d``) and ``effort_ratio < 1`` in every window with a human (the controller
-  reduces the effort, the purpose of the device); free response: the rest measure
-  below ``1e-4``; AHO: ``tracking_error <= 1e-2``;
+  reduces the effort, the purpose of the device); free response: settled and bounded
+  (:mod:`~.scenarios` ``paper_fig2``); AHO: ``tracking_error <= 1e-2``;
 * host target: the sanitizer harness runs clean, its outputs equal the ctypes outputs
   (same code, same inputs) and the guards answer ``BAD_ARGUMENT`` to a null pointer and
   ``NONFINITE_INPUT`` to a NaN;
@@ -133,7 +133,7 @@ def tracking_error(t, z, window: Window, sc: Scenario, z0: float = 1.0) -> float
     if window.target == "z_d":
         zd, _, _ = sc.reference(t[sel])
         return float(np.sum((z[sel] - zd) ** 2) / np.sum(zd**2))
-    if window.target == "rest":
+    if window.target == "settled":
         return float(np.sum(z[sel] ** 2) / (sel.sum() * z0**2))
     q = z[sel] @ sc.z_modal
     ts = t[sel]
@@ -151,6 +151,12 @@ def window_metrics(res: LoopResult, sc: Scenario, window: Window) -> dict:
     out = {"window": [window.t0, window.t1], "target": window.target,
            "tracking_error": tracking_error(t, res.z, window, sc, z0=float(np.abs(sc.xp0[:sc.n]).max() or 1.0)),
            "u_rms": float(np.sqrt(np.mean(res.u[sel] ** 2)))}
+    if window.target == "settled":  # peak |z| of the two halves of the window, relative to z(0)
+        z0 = float(np.abs(sc.xp0[:sc.n]).max() or 1.0)
+        zs = np.abs(res.z[sel]).max(axis=1)
+        half = zs.size // 2
+        out["settle_change"] = float(abs(zs[:half].max() - zs[half:].max()) / z0)
+        out["peak"] = float(zs.max() / z0)
     if sc.has_human:
         v_o = np.asarray(sc.v_without.map(int(sel.sum()))(t[sel][None, :]), dtype=float).T
         out["effort_ratio"] = float(np.mean(res.v[sel] ** 2) / np.mean(v_o**2))
@@ -185,15 +191,24 @@ def aligned_error(res: LoopResult, zc: np.ndarray, sc: Scenario) -> tuple[float,
     scale = float(np.abs(zc).max())
     worst, phase = 0.0, 0.0
     k, shift = 0, 0
+    w_est = None
     while k < t.size:
         w = sc.natural_omega(t[k])
+        if not np.isfinite(w):  # a free oscillation of unknown frequency: the reference's FFT peak
+            if w_est is None:
+                q = zc[:, 0] - zc[:, 0].mean()
+                spec = np.abs(np.fft.rfft(q[q.size // 2:]))
+                f = np.fft.rfftfreq(q.size - q.size // 2, dt)
+                w_est = 2 * np.pi * f[1 + int(np.argmax(spec[1:]))]
+            w = w_est
         L = max(8, int(round(2 * np.pi / w / dt)))
         reach = L // 4  # search a quarter period around the previous block's shift
         if t.size - (k + L) < L // 2:  # a short tail joins the last block
             L = t.size - k
         lo, hi = max(0, k + shift - reach), min(t.size, k + shift + L + reach)
-        blk = z[k:k + L] @ sc.z_modal
-        ref = zc[lo:hi] @ sc.z_modal
+        zm = np.ones(sc.n) if sc.z_modal is None else sc.z_modal
+        blk = z[k:k + L] @ zm
+        ref = zc[lo:hi] @ zm
         m = len(ref) - len(blk) + 1
         if m < 1:
             break
@@ -355,10 +370,14 @@ def verify(gendir, target: str = "host", scenario: str | None = None, build_dir=
     for w in sc.windows:
         windows[w.name] = window_metrics(res, sc, w) if finite else {"tracking_error": None, "effort_ratio": None}
         wm = windows[w.name]
-        lim_key = "rest_max" if w.target == "rest" else "tracking_max"
-        lim = sc.checks.get(lim_key)
+        lim = sc.checks.get("tracking_max")
         if lim is not None and (wm["tracking_error"] is None or not wm["tracking_error"] <= lim):
             failed.append(f"tracking_error[{w.name}] {wm['tracking_error']} > {lim:g}")
+        if w.target == "settled":
+            if not wm.get("settle_change", np.inf) <= sc.checks["settle_max"]:
+                failed.append(f"settled[{w.name}]: peak changes by {wm.get('settle_change')} z(0)")
+            if not wm.get("peak", np.inf) <= sc.checks["bound"]:
+                failed.append(f"bounded[{w.name}]: peak {wm.get('peak')} z(0) > {sc.checks['bound']:g}")
         if sc.has_human and "effort_max" in sc.checks:
             if wm["effort_ratio"] is None or not wm["effort_ratio"] < sc.checks["effort_max"]:
                 failed.append(f"effort_ratio[{w.name}] {wm['effort_ratio']} >= {sc.checks['effort_max']:g}")

@@ -84,8 +84,8 @@ class Window:
     name : str
     t0, t1 : float
     target : str
-        ``"z_d"`` (the human's intended motion), ``"rest"`` (``z_d = 0``: free response),
-        or ``"natural"`` (AHO: the natural oscillation ``amplitude sin(omega t + phi)`` of
+        ``"z_d"`` (the human's intended motion), ``"settled"`` (free response: ``z_d = 0``,
+        and the loop must settle to rest or to a steady oscillation), or ``"natural"`` (AHO: the natural oscillation ``amplitude sin(omega t + phi)`` of
         the first modal coordinate, ``phi`` fitted).
     omega, amplitude : float
         Of the natural oscillation (``"natural"`` only).
@@ -146,11 +146,11 @@ class Scenario:
     @property
     def autonomous(self) -> bool:
         """True for an AHO scenario: the loop oscillates on its own (phase neutral)."""
-        return any(w.target == "natural" for w in self.windows)
+        return any(w.target in ("natural", "settled") for w in self.windows)
 
     def natural_omega(self, t: float) -> float:
-        """Natural frequency of the window covering ``t`` (else of the nearest later window)."""
-        nat = [w for w in self.windows if w.target == "natural"]
+        """Frequency of the window covering ``t`` (else of the nearest later window; NaN if unknown)."""
+        nat = [w for w in self.windows if w.target in ("natural", "settled")]
         for w in sorted(nat, key=lambda w: w.t0):
             if t <= w.t1:
                 return w.omega

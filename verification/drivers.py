@@ -153,15 +153,18 @@ class SanitizedHarness:
         rec = np.dtype([("u", "<f8", (m.nz,)), ("st", "<i4")])
         n = len(z)
         body, tail = data[: n * rec.itemsize], data[n * rec.itemsize:]
-        if len(body) != n * rec.itemsize or len(tail) != 8:
-            raise BuildError(f"sanitizer harness wrote {len(data)} bytes, expected {n * rec.itemsize + 8} "
-                             f"(exit {proc.returncode}): {proc.stderr.strip()[-500:]}")
-        arr = np.frombuffer(body, dtype=rec)
-        null_st, nan_st = struct.unpack("<ii", tail)
         dirty = any(s in proc.stderr for s in ("ERROR: AddressSanitizer", "runtime error:", "LeakSanitizer"))
-        self.report = SanitizerReport(clean=proc.returncode == 0 and not dirty, returncode=proc.returncode,
-                                      stderr=proc.stderr, null_status=null_st, nan_status=nan_st,
-                                      warnings=self.warnings)
+        complete = len(body) == n * rec.itemsize and len(tail) == 8
+        null_st, nan_st = struct.unpack("<ii", tail) if complete else (-1, -1)
+        self.report = SanitizerReport(clean=proc.returncode == 0 and not dirty and complete,
+                                      returncode=proc.returncode, stderr=proc.stderr, null_status=null_st,
+                                      nan_status=nan_st, warnings=self.warnings)
+        # an aborted run (a sanitizer stops at the first error) leaves NaN where nothing was written
+        arr = np.zeros(n, dtype=rec)
+        arr["u"] = np.nan
+        arr["st"] = -1
+        got = len(body) // rec.itemsize
+        arr[:got] = np.frombuffer(body[: got * rec.itemsize], dtype=rec)
         return np.array(arr["u"], dtype=float).reshape(n, m.nz), np.array(arr["st"], dtype=int)
 
 

@@ -20,7 +20,12 @@ RIO controllers (one DOF)
     the RIO; ``z(0) = 1, z'(0) = 0`` (the figure's initial state is not in the text).
     Meant for the Fig. 2 controllers ``(h, mu, varpi) = (0.5, 1.01, 5)``,
     ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` with ``delta`` 9 or 11, built by
-    :func:`paper_fig2_design`.  Measured over the last 10 periods of ``omega_d = 1``.
+    :func:`paper_fig2_design`.  Measured over the last 10 periods of ``omega_d = 1``:
+    "convergent" (paper) is checked as settled, the peak ``|z|`` of the window's two
+    halves equal to ``1e-3 z(0)``, and bounded, ``|z| <= 10 z(0)``.  With ``delta < d``
+    the loop comes to rest; with ``delta > d`` the origin is unstable (net damping
+    ``d - delta < 0`` for small motion) and the RIO's bounded ``tanh`` stops the growth on
+    a steady oscillation, where the linear law ``u = delta z'`` diverges.
 ``physical_load``
     Paper Sec. III-C3: the plant of model (23), ``G_m = 1/(1.12 s + 22.5)``,
     ``D_m = -(0.056 s + 3.33)``, ``E_m = 3.13`` cancelled by its inverse: ``m = 1.176,
@@ -39,7 +44,7 @@ AHO controllers
     controller at ``<name>_init``) of the design's plant: for one DOF the modal plant
     ``z'' + d z' + omega^2 z = u`` of design.json's ``modal``; for ``n`` DOF the plant of
     ``fig34`` when its modal data is the design's.  50 natural periods (the design
-    layer's default run), measured over the last 10.
+    layer's default run; 300 s for ``n`` DOF, as Fig. 3.4), measured over the last 10.
 ``fig33``
     Thesis Fig. 3.3: ``(m, d, k) = (1, 2, 4)`` switching to ``(1, 5, 16)`` at 30 s,
     ``z(0) = z'(0) = 1``, 60 s; windows: the last 10 periods (``omega = 4``) and the 5
@@ -288,8 +293,8 @@ def _rio_fig2(doc: dict) -> Scenario:
     t_end = 20 * T
     return Scenario(name="paper_fig2", description=SCENARIOS["rio"]["paper_fig2"], n=1, t_end=t_end,
                     phases=(_scalar_phase(0.0, 1.0, 10.0, 2.0),), xp0=np.array([1.0, 0.0]), feedforward=None,
-                    v_without=None, windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, "rest"),),
-                    source="paper Sec. II-B, Fig. 2", checks={"rest_max": 1e-4})
+                    v_without=None, windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, "settled"),),
+                    source="paper Sec. II-B, Fig. 2", checks={"settle_max": 1e-3, "bound": 10.0})
 
 
 def paper_fig2_design(delta: float, name: str | None = None) -> dict:
@@ -382,7 +387,7 @@ def _aho_nominal(doc: dict) -> Scenario:
         raise SpecError("--scenario nominal: the AHO design.json has no plant for n > 1 (only its mode); "
                         "use --scenario fig34 for the thesis plant")
     omega = float(modal["omega"])
-    t_end = 50 * 2 * math.pi / omega
+    t_end = 50 * 2 * math.pi / omega if n == 1 else 300.0  # n DOF: the thesis's 300 s of Fig. 3.4
     return _aho_scenario("nominal", doc, [(0.0, M, D, K)], np.zeros(2 * n), t_end, [MEASURE_PERIODS], source)
 
 
