@@ -235,7 +235,7 @@ def _sources(m: Manifest) -> list[bytes]:
     return [m.source.read_bytes(), m.header.read_bytes()]
 
 
-def _prepare(d: Path, m: Manifest, extra: dict[str, str]) -> None:
+def _prepare(d: Path, m: Manifest, extra: dict[str, str]) -> Path:
     """Fill a fresh build directory: the controller's sources and the harness files."""
     tmp = d.with_name(d.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)

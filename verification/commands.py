@@ -16,7 +16,8 @@ What is compared
   ``max_k |z_C(t_k) - z_cont(t_k)|_inf / max_k |z_cont(t_k)|_inf`` over the run.
 * ``tracking_error``: ``sum |z - z_d|^2 / sum |z_d|^2`` over the headline window (the last
   10 periods; paper Sec. III-C2's average error).  ``z_d = 0`` (free response): ``sum |z|^2
-  / (N z(0)^2)`` (and the window must be settled, see the free-response scenario).  AHO: the first modal coordinate against the natural oscillation of
+  / (N z(0)^2)`` (and the window must be settled, see the free-response scenario).
+  AHO: the first modal coordinate against the natural oscillation of
   amplitude ``alpha`` at the plant's ``omega_n``, phase fitted by least squares.
 * ``effort_ratio``: ``mean v^2`` with the controller over ``mean v_o^2`` without it,
   ``v_o`` of (3) (paper Sec. III-C2's average effort); null when there is no human.
@@ -277,7 +278,7 @@ def verify(gendir, target: str = "host", scenario: str | None = None, build_dir=
     scenario : str, optional
         Default ``"nominal"``.
     build_dir : path, optional
-        Build cache (default ``GENDIR/../.verify-build``... no: a temporary directory).
+        Build cache (default: a new temporary directory).
     design : path, optional
         The design.json (default: found next to GENDIR, :func:`find_design`).
     with_without : bool

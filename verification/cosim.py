@@ -85,7 +85,8 @@ class Window:
     t0, t1 : float
     target : str
         ``"z_d"`` (the human's intended motion), ``"settled"`` (free response: ``z_d = 0``,
-        and the loop must settle to rest or to a steady oscillation), or ``"natural"`` (AHO: the natural oscillation ``amplitude sin(omega t + phi)`` of
+        and the loop must settle to rest or to a steady oscillation), or ``"natural"``
+        (AHO: the natural oscillation ``amplitude sin(omega t + phi)`` of
         the first modal coordinate, ``phi`` fitted).
     omega, amplitude : float
         Of the natural oscillation (``"natural"`` only).

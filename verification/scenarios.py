@@ -283,7 +283,8 @@ def _rio_table_2_1(doc: dict) -> Scenario:
     windows = (Window("perturbed", t_end - 6 * Tp, t_end), Window("nominal", 30.0 - 5 * Tn, 30.0))
     phases = (_scalar_phase(0.0, m, 10.0, k, 0.0, 0.0), _scalar_phase(30.0, m, 15.0, k, 3.0, 0.5))
     return Scenario(name="thesis_table_2_1", description=SCENARIOS["rio"]["thesis_table_2_1"], n=1, t_end=t_end,
-                    phases=phases, xp0=np.zeros(2), feedforward=ff, v_without=v_o, feedforward_without=ff0, windows=windows,
+                    phases=phases, xp0=np.zeros(2), feedforward=ff, v_without=v_o, feedforward_without=ff0,
+                    windows=windows,
                     source="thesis sec. 2.6, Table 2.1", checks={"tracking_max": 1e-3, "effort_max": 1.0})
 
 
