@@ -465,8 +465,9 @@ def constrained_lstsq(A: np.ndarray, b: np.ndarray, names: Sequence[str], fix: M
     The columns are scaled to unit norm first (``x = S y``), the QP is
     ``min 1/2 y^T (A S)^T (A S) y - b^T A S y`` with the fixes as equalities and the
     bounds as inequalities.  After the solve the fixed coordinates are set to their
-    values (the equality is on one coordinate, so this moves x by at most
-    proxsuite's residual, which is reported).  Standard errors come from the LS
+    values and bounded ones clipped to their bounds (each constraint is on one
+    coordinate, so this moves x by at most proxsuite's residual, which is
+    reported).  Standard errors come from the LS
     covariance of the free coordinates (hand-written with numpy SVD); they ignore
     active bounds (reported as ``nan`` there).
 
@@ -546,6 +547,9 @@ def constrained_lstsq(A: np.ndarray, b: np.ndarray, names: Sequence[str], fix: M
     eq_res = float(qp.results.info.pri_res)
     for j, k in zip(fidx, fix):
         x[j] = fix[k]
+    for k in bnames:                   # bounds hold exactly too (proxsuite meets them to eps_abs)
+        j = names.index(k)
+        x[j] = min(max(x[j], lower.get(k, -np.inf)), upper.get(k, np.inf))
     r = b - A @ x
     rss = float(r @ r)
     tss = float(np.sum((b - b.mean()) ** 2))

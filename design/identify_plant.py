@@ -12,12 +12,17 @@ approximation of the frequency response down to the simple model (23)):
    rather than a proxsuite QP: the problem has no constraints, and a QP works on
    the normal equations ``Phi^T Phi`` whose condition number is the square of
    ``Phi``'s (ARX regressors at fast sampling are nearly collinear).
-3. Discrete -> continuous: the exact inverse of zero-order-hold sampling via the
-   matrix logarithm, written by hand with numpy (:func:`d2c_zoh`, eigen-decomposition
-   of A_d; ``B_c = V diag(1 / psi(lambda tau)) V^-1 B_d / tau`` with
-   ``psi(x) = (e^x - 1) / x``).  When A_d has an eigenvalue on the negative real
-   axis (no real logarithm) or is not diagonalizable, the Tustin transform is
-   used instead and the report says so.
+   Before the fit both signals are block-averaged (:func:`decimate`) down to a
+   Nyquist frequency of ``oversampling`` times the excited band: ARX at a sampling
+   rate far above the plant's band is very sensitive to output noise.
+3. Discrete -> continuous (``hold`` option): for a smoothly varying input
+   (default) the inverse Tustin map (:func:`d2c_tustin`), the trapezoidal rule
+   matching an input that varies between samples; for an input held by a DAC
+   (``hold = "zoh"``, no decimation) the exact inverse of zero-order-hold sampling
+   via the matrix logarithm (:func:`d2c_zoh`; Tustin when A_d has an eigenvalue
+   on the negative real axis).  Both written by hand with numpy.  On a smooth
+   chirp the ZOH inverse puts a half-sample delay into the model (measured: m
+   2.6 % low at 13 ms steps, 0.1 % with Tustin).
 4. Second-order mechanical model ``(m s^2 + d s + k)^-1`` (position) or
    ``s (m s^2 + d s + k)^-1`` (velocity) by a frequency-response fit of the full
    continuous model over the band the input excites (1 % to 99 % of the input's
@@ -64,6 +69,7 @@ __all__ = [
     "decimate",
     "fit_arx",
     "d2c_zoh",
+    "d2c_tustin",
     "excited_band",
     "fit_mdk",
     "balanced_truncation",
@@ -92,14 +98,26 @@ class PlantOptions:
     n_freq : int
         Frequencies (log spaced) of the (m, d, k) fit.
     oversampling : float
-        The record is decimated (:func:`decimate`) until its Nyquist frequency is
-        about this many times the top of the excited band.
+        With ``hold = "smooth"`` the record is decimated (:func:`decimate`) until its
+        Nyquist frequency is about this many times the top of the excited band.
+    hold : str
+        ``"smooth"`` (default): the input varies continuously between samples (a
+        recorded force); decimation, ARX, Tustin d2c.  ``"zoh"``: the input is held
+        between samples (a DAC command at the recorded rate); no decimation, ARX,
+        exact ZOH inverse by the matrix logarithm (:func:`d2c_zoh`).
     """
 
     r2_min: float = 0.9
     fr_max: float = 0.2
     n_freq: int = 200
-    oversampling: float = 5.0
+    oversampling: float = 10.0
+    hold: str = "smooth"
+
+    def __post_init__(self):
+        if self.hold not in ("smooth", "zoh"):
+            raise SpecError(f"plant options: hold must be 'smooth' or 'zoh' (got {self.hold!r})")
+        if not self.oversampling > 1:
+            raise SpecError(f"plant options: oversampling must be > 1 (got {self.oversampling})")
 
 
 @dataclass(frozen=True)
@@ -195,6 +213,19 @@ class ARXModel:
         """N."""
         return self.a.size
 
+    def ss(self):
+        """Discrete state space of thesis Appendix A: ``A = [-a  Sigma]``, ``B = b_{1..N} - a b_0``, ``C = [1 0..0]``, ``D = b_0``."""
+        import control
+
+        N = self.order
+        A = np.zeros((N, N))
+        A[:, 0] = -self.a
+        A[: N - 1, 1:] = np.eye(N - 1)
+        B = (self.b[1:] - self.a * self.b[0]).reshape(N, 1)
+        C = np.zeros((1, N))
+        C[0, 0] = 1.0
+        return control.ss(A, B, C, [[self.b[0]]], self.tau)
+
     def tf(self):
         """Discrete transfer function ``(b_0 z^N + ... + b_N) / (z^N + a_1 z^{N-1} + ... + a_N)``."""
         import control
@@ -278,13 +309,28 @@ def d2c_zoh(sysd) -> tuple[object, str]:
         if np.max(np.abs(Ac.imag)) <= 1e-8 * max(np.max(np.abs(Ac)), 1.0):
             return control.ss(Ac.real, Bc.real, Cd, Dd), "zoh"
         why = "the matrix logarithm of A_d is not real"
-    # Inverse bilinear map z = (a + s) / (a - s), a = 2 / tau:
-    # A_c = a M (A_d - I), B_c = M B_d, C_c = 2 a C_d M, D_c = D_d - C_d M B_d with M = (A_d + I)^-1.
+    return d2c_tustin(sysd), f"tustin: {why}"
+
+
+def d2c_tustin(sysd):
+    """Continuous-time state space by the inverse bilinear (Tustin) map ``z = (a + s) / (a - s)``, ``a = 2 / tau``.
+
+    Hand-written with numpy: ``A_c = a M (A_d - I)``, ``B_c = M B_d``, ``C_c = 2 a C_d M``,
+    ``D_c = D_d - C_d M B_d`` with ``M = (A_d + I)^-1``.  The trapezoidal rule behind
+    it treats the input as varying linearly between samples, which suits smoothly
+    varying recorded inputs (and block-averaged ones, see :func:`decimate`).
+    """
+    import control
+
+    ssd = control.ss(sysd)
+    Ad, Bd, Cd, Dd, tau = ssd.A, ssd.B, ssd.C, ssd.D, ssd.dt
     I = np.eye(Ad.shape[0])
+    if np.min(np.abs(np.linalg.eigvals(Ad) + 1)) < 1e-12:
+        raise NumericalError("plant identification: the ARX model has a pole at z = -1 (no Tustin equivalent); "
+                             "try a lower --order")
     M = np.linalg.inv(Ad + I)
     a = 2.0 / tau
-    Ac, Bc, Cc, Dc = a * M @ (Ad - I), M @ Bd, 2 * a * Cd @ M, Dd - Cd @ M @ Bd
-    return control.ss(Ac, Bc, Cc, Dc), f"tustin: {why}"
+    return control.ss(a * M @ (Ad - I), M @ Bd, 2 * a * Cd @ M, Dd - Cd @ M @ Bd)
 
 
 def excited_band(u: np.ndarray, tau: float, lo_q: float = 0.01, hi_q: float = 0.99) -> tuple[float, float]:
@@ -466,10 +512,14 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
     """
     options = options or PlantOptions()
     band = excited_band(rec.u, rec.tau)
-    q = decimation_factor(rec.tau, band[1], options.oversampling, rec.t.size, order)
-    u, y = decimate(rec.u, q), decimate(rec.y, q)
-    arx = fit_arx(u, y, order, rec.tau * q)
-    full, how = d2c_zoh(arx.tf())
+    if options.hold == "zoh":
+        q = 1
+        arx = fit_arx(rec.u, rec.y, order, rec.tau)
+        full, how = d2c_zoh(arx.ss())
+    else:
+        q = decimation_factor(rec.tau, band[1], options.oversampling, rec.t.size, order)
+        arx = fit_arx(decimate(rec.u, q), decimate(rec.y, q), order, rec.tau * q)
+        full, how = d2c_tustin(arx.ss()), "tustin"
     mdk, fr_err = fit_mdk(full, band, rec.output, options.n_freq)
     ysim = _simulate_mdk(rec, mdk)
     tss = float(np.sum((rec.y - rec.y.mean()) ** 2))
