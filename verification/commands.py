@@ -29,7 +29,8 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
 * ``max_rel_error <= MAX_REL_ERROR[real]``: double ``1e-9`` (the C performs the CasADi
   operations in CasADi's order, only ``libm`` may differ by an ulp, damped by the loop);
   float ``1e-4`` (a step's rounding, about ``n_ops 2^-24 ~ 1e-5`` of the signal, is
-  not amplified by an entrained, stable loop; measured: below 2e-5 on the bundled designs);
+  not amplified by an entrained, stable loop; measured: below 2e-5 on the bundled designs;
+  for an AHO, whose phase is neutral, ``samples 2^-23``, :func:`max_rel_threshold`);
 * ``discretization_error <= DISCRETIZATION_MAX`` (``0.05``): sampling, hold and the
   one-sample delay move the closed loop by less than 5 % (about 1 % at 1 ms on the
   bundled designs, halving with ``dt``);
@@ -75,6 +76,7 @@ from .drivers import HostController, QemuController, SanitizedHarness
 from .scenarios import build_scenario
 
 __all__ = ["run_verify", "verify", "find_design", "VerifyResult", "MAX_REL_ERROR", "DISCRETIZATION_MAX",
+           "max_rel_threshold", "aligned_error",
            "TARGETS", "window_metrics", "tracking_error", "EXIT_PASS", "EXIT_FAIL"]
 
 TARGETS = ("host", "qemu-cortex-m4")
@@ -166,6 +168,18 @@ def window_metrics(res: LoopResult, sc: Scenario, window: Window) -> dict:
     else:
         out["effort_ratio"] = None
     return out
+
+
+def max_rel_threshold(real: str, sc: Scenario, samples: int) -> float:
+    """The ``max_rel_error`` limit: :data:`MAX_REL_ERROR`, for a float AHO at least ``samples 2^-23``.
+
+    An autonomous oscillation's phase is neutral: each sample's float rounding along it is
+    not damped, so the float run drifts from the double one by up to about one float
+    epsilon per sample (the bound of the codegen tests, ``tests/codegen_c_test.py``).
+    """
+    if real == "float" and sc.autonomous:
+        return max(MAX_REL_ERROR[real], samples * 2.0**-23)
+    return MAX_REL_ERROR[real]
 
 
 def _rel(a, b) -> float:
@@ -352,8 +366,9 @@ def verify(gendir, target: str = "host", scenario: str | None = None, build_dir=
     u_py = _python_outputs(dc, np.nan_to_num(res.z), res.status)
     report["max_rel_error"] = _rel(res.u, u_py) if finite else None
     timings["python_replay"] = time.perf_counter() - tic
-    if report["max_rel_error"] is None or report["max_rel_error"] > MAX_REL_ERROR[m.real]:
-        failed.append(f"max_rel_error {report['max_rel_error']} > {MAX_REL_ERROR[m.real]:g}")
+    rel_max = max_rel_threshold(m.real, sc, res.t.size)
+    if report["max_rel_error"] is None or report["max_rel_error"] > rel_max:
+        failed.append(f"max_rel_error {report['max_rel_error']} > {rel_max:g}")
 
     tic = time.perf_counter()
     Xc, uc = _continuous(sc, doc, dc, res.t)
@@ -408,7 +423,7 @@ def verify(gendir, target: str = "host", scenario: str | None = None, build_dir=
         timings["sanitizer"] = time.perf_counter() - tic
 
     without = _without_controller(sc, res.t) if with_without and finite else None
-    report["thresholds"] = {"max_rel_error": MAX_REL_ERROR[m.real], "discretization_error": DISCRETIZATION_MAX,
+    report["thresholds"] = {"max_rel_error": rel_max, "discretization_error": DISCRETIZATION_MAX,
                             **sc.checks}
     report["timings_s"] = timings
     report["failed"] = failed
