@@ -395,3 +395,25 @@ def test_arx_state_space_matches_transfer_function():
                    condition=1.0)
     zs = np.exp(1j * np.linspace(0.1, 3.0, 7))
     assert_allclose(arx.ss()(zs), arx.tf()(zs), rtol=1e-12)
+
+
+def test_balanced_truncation_error_bounds():
+    """Order-2 truncation of a stable 4th-order system: sigma_3 <= ||G - G_r||_inf <= 2 (sigma_3 + sigma_4).
+
+    Hankel singular values computed here with scipy's Lyapunov solver (independent of control.lyap's path).
+    """
+    import control
+    from scipy.linalg import solve_continuous_lyapunov
+
+    from cpgdesign.design.identify_plant import balanced_truncation
+
+    G = control.ss(control.tf([1.0, 30.0, 200.0], [1.0, 12.0, 47.0, 60.0, 30.0]))
+    Gr = balanced_truncation(G, 2)
+    Wc = solve_continuous_lyapunov(G.A, -G.B @ G.B.T)
+    Wo = solve_continuous_lyapunov(G.A.T, -G.C.T @ G.C)
+    hsv = np.sort(np.sqrt(np.linalg.eigvals(Wc @ Wo).real))[::-1]
+    w = np.logspace(-3, 3, 2000)
+    err = np.max(np.abs(G(1j * w) - Gr(1j * w)))
+    assert Gr.nstates == 2
+    assert hsv[2] * (1 - 1e-6) <= err <= 2 * hsv[2:].sum()
+    assert balanced_truncation(control.ss(control.tf([1.0], [1.0, 0.0, 1.0])), 1) is None   # not stable
