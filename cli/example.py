@@ -8,7 +8,8 @@ spec by default (CONTRACT.md's spec: paper Sec. III-C3, model (23)):
    text and LaTeX -> ``conditions.txt``, ``conditions.tex``;
 3. ``rio design``: the Theorem 2 design procedure -> ``design/``;
 4. ``codegen``: the verified design as C99 (double and float) -> ``c/``;
-5. verification of the generated C, when that layer exists (ROADMAP).
+5. ``verify``: the generated C in closed loop with the design's plant and human, on the
+   host (double and float) and on an emulated Cortex-M4F (float, QEMU) -> ``verify/``.
 
 ``report.md`` at the top of DIR summarises every stage and links the plots.
 The exit status is 0 when every stage verified, 3 otherwise.
@@ -95,6 +96,35 @@ def _stage_codegen(spec, out: Path, lines: list) -> int:
     return 0
 
 
+def _stage_verify(spec, out: Path, lines: list) -> int:
+    import shutil
+
+    from cpgdesign.verification.commands import run_verify
+
+    runs = [("double", "host"), ("float", "host")]
+    if shutil.which("qemu-system-arm") and shutil.which("arm-none-eabi-gcc"):
+        runs.append(("float", "qemu-cortex-m4"))
+    else:
+        lines += ["QEMU / arm-none-eabi-gcc not installed (tools/setup.sh installs them): Cortex-M4F run skipped.", ""]
+    lines += ["## 5. Verification of the generated C (closed loop with the design's plant and human)", "",
+              "| build | target | pass | max_rel_error | discretization_error | tracking_error | effort_ratio |",
+              "|---|---|---|---|---|---|---|"]
+    status = 0
+    for real, target in runs:
+        where = out / "verify" / f"{real}_{target}"
+        where.mkdir(parents=True)
+        with contextlib.redirect_stderr(io.StringIO()):
+            st = run_verify(out / "c" / real, where, target=target, design=out / "design" / "design.json")
+        status = max(status, st)
+        r = json.loads((where / "verify.json").read_text())
+        cell = lambda v: "null" if v is None else f"{v:.3g}"  # noqa: E731
+        lines.append(f"| {real} | {target} | {'yes' if r['pass'] else '**NO**'} | {cell(r['max_rel_error'])} | "
+                     f"{cell(r['discretization_error'])} | {cell(r['tracking_error'])} | {cell(r['effort_ratio'])} |")
+    lines += ["", "Plots: " + ", ".join(f"[{r}_{t}](verify/{r}_{t}/verify.png)" for r, t in runs), "",
+              "![verification](verify/float_" + runs[-1][1] + "/verify.png)", ""]
+    return status
+
+
 def run_example(spec, out_dir: Path) -> int:
     """Run every available stage on ``spec`` into ``out_dir`` and write ``report.md``.
 
@@ -107,10 +137,10 @@ def run_example(spec, out_dir: Path) -> int:
     lines = [f"# cpgdesign report: {spec.name}", "", f"Spec: `{spec.source}`", ""]
     statuses = {}
     stages = (("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design),
-              ("codegen", _stage_codegen))
+              ("codegen", _stage_codegen), ("verify", _stage_verify))
     for name, stage in stages:
-        if name == "codegen" and statuses["design"] != 0:
-            lines += ["## 4. Generated C", "", "Skipped: the design is not verified.", ""]
+        if name in ("codegen", "verify") and statuses["design"] != 0:
+            lines += [f"## {name}", "", "Skipped: the design is not verified.", ""]
             statuses[name] = 3
             continue
         statuses[name] = stage(spec, out, lines)

@@ -167,6 +167,46 @@ def cmd_codegen(args) -> int:
                        u_max=args.u_max, substeps=args.substeps)
 
 
+def cmd_verify(args) -> int:
+    gendir = Path(args.gendir)
+    if not (gendir / "manifest.json").is_file():
+        raise SpecError(f"{gendir}: no manifest.json (not a directory written by cpgdesign codegen)")
+    from cpgdesign.design.output import staged_output
+    from cpgdesign.verification.commands import run_verify
+
+    out = Path(args.out) if args.out else gendir / "verify"
+    with staged_output(out) as stage:
+        status = run_verify(gendir, stage, target=args.target, scenario=args.scenario, design=args.design)
+    print(f"wrote {out}/", file=sys.stderr)
+    return status
+
+
+def _staged_csv(args, fn) -> int:
+    from cpgdesign.design.output import staged_output
+
+    out = Path(args.out) if args.out else Path("out") / Path(args.csv).stem
+    with staged_output(out) as stage:
+        status = fn(stage)
+    print(f"wrote {out}/", file=sys.stderr)
+    return status
+
+
+def cmd_identify_human(args) -> int:
+    from cpgdesign.design.identify import HUMAN_PARAMS, PLANT_KEYS, parse_assignments, run_identify_human
+
+    fix = parse_assignments(args.fix, HUMAN_PARAMS, "--fix") if args.fix is not None else {}
+    plant = parse_assignments(args.plant, PLANT_KEYS, "--plant") if args.plant is not None else None
+    return _staged_csv(args, lambda d: run_identify_human(args.csv, d, fix=fix, plant=plant))
+
+
+def cmd_identify_plant(args) -> int:
+    if args.order < 1:
+        raise SpecError(f"--order: must be >= 1 (got {args.order})")
+    from cpgdesign.design.identify_plant import run_identify_plant
+
+    return _staged_csv(args, lambda d: run_identify_plant(args.csv, d, order=args.order))
+
+
 def cmd_example(args) -> int:
     from cpgdesign.cli.example import default_spec_path, run_example
 
@@ -236,6 +276,30 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--force", action="store_true", help="generate even if the design's verified is false")
     out_opt(sp)
     sp.set_defaults(func=cmd_codegen)
+
+    sp = sub.add_parser("verify", help="co-simulate generated C in closed loop with the design's plant and human")
+    sp.add_argument("gendir", metavar="GENDIR", help="a directory written by cpgdesign codegen")
+    sp.add_argument("--target", choices=("host", "qemu-cortex-m4"), default="host",
+                    help="host (ctypes + sanitizers) or an emulated Cortex-M4F (QEMU mps2-an386)")
+    sp.add_argument("--scenario", metavar="NAME", default=None, help="scenario (default nominal)")
+    sp.add_argument("--design", metavar="DESIGN.json", default=None, help="the design, if not GENDIR/../design.json")
+    sp.add_argument("--out", metavar="DIR", help="output directory (default GENDIR/verify)")
+    sp.set_defaults(func=cmd_verify)
+
+    ident = sub.add_parser("identify", help="identify the human motor control or the plant from recorded CSV data")
+    isub = ident.add_subparsers(dest="identify_command", required=True, parser_class=_Parser)
+    sp = isub.add_parser("human", help="human models (18)-(21): CSV columns t, z, z_d, v [, zdot, zdot_d, zddot_d]")
+    sp.add_argument("csv", metavar="CSV")
+    sp.add_argument("--fix", metavar="NAME=VALUE[,...]",
+                    help="hold parameters, e.g. k_hat=0 (names: m_hat, d_hat, k_hat, alpha, beta)")
+    sp.add_argument("--plant", metavar="m=..,d=..,k=..", help="plant (1) for r_m, r_ff, r_fb and condition (16)")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_identify_human)
+    sp = isub.add_parser("plant", help="ARX plant model -> m, d, k: CSV columns t, u_total, zdot or z")
+    sp.add_argument("csv", metavar="CSV")
+    sp.add_argument("--order", type=int, default=4, help="ARX order N (default 4)")
+    out_opt(sp)
+    sp.set_defaults(func=cmd_identify_plant)
 
     sp = sub.add_parser("example", help="the main job on the bundled example (physical load): every stage + report")
     sp.add_argument("spec", metavar="SPEC", nargs="?", help="spec to run instead of the bundled example")

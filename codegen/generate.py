@@ -28,6 +28,7 @@ from pathlib import Path
 import jinja2
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.output import cpgdesign_version
 
 from .controllers import continuous_controller
 from .discrete import STATUS_BITS, DiscreteController, discrete_controller
@@ -63,14 +64,6 @@ def template_environment() -> jinja2.Environment:
                               trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
 
 
-def cpgdesign_version() -> str:
-    """Installed cpgdesign version (``"unknown"`` outside an install)."""
-    try:
-        from importlib.metadata import version
-
-        return version("cpgdesign")
-    except Exception:  # pragma: no cover - not installed
-        return "unknown"
 
 
 def tool_versions() -> dict:

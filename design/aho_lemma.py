@@ -46,7 +46,7 @@ from .aho import (
     entrainment_loop,
     entrainment_target,
 )
-from .errors import NumericalError, SpecError
+from .errors import NumericalError
 from .floquet import FloquetResult, floquet_from_monodromy
 
 __all__ = [

@@ -765,7 +765,7 @@ class HumanIdentification:
 
     def to_dict(self) -> dict:
         """``identified.json``."""
-        from .rio_design import _json_safe, _version
+        from .output import cpgdesign_version, json_safe
 
         d = self.data
         doc = {"kind": "human", "source": d.source, "n_samples": d.n,
@@ -786,8 +786,8 @@ class HumanIdentification:
         doc["failed"] = list(self.failed)
         doc["thresholds"] = {"r2_min": self.options.r2_min, "r_min": self.options.r_min,
                              "cond_max": self.options.cond_max}
-        doc["tool"] = {"name": "cpgdesign", "version": _version()}
-        return _json_safe(doc)
+        doc["tool"] = {"name": "cpgdesign", "version": cpgdesign_version()}
+        return json_safe(doc)
 
 
 def _eq16(mixed: dict, plant: dict | None) -> tuple[dict, float | None]:
@@ -874,7 +874,7 @@ def human_toml(ident: HumanIdentification) -> str:
     if d.sine is not None and d.sine.rel_residual < SINE_RTOL:
         amp, ph = float(d.sine.amplitude), float(d.sine.phase)
         lines += ["", "# The recorded z_d as a [target] (eq. 2) if you need one:",
-                  f"# [target]", f"# amplitude = {amp!r}", f"# omega = {float(d.sine.omega)!r}"]
+                  "# [target]", f"# amplitude = {amp!r}", f"# omega = {float(d.sine.omega)!r}"]
         if abs(ph) > 1e-6:
             lines.append(f"# phase = {ph!r}")
     return "\n".join(lines) + "\n"

@@ -468,7 +468,7 @@ class PlantIdentification:
 
     def to_dict(self) -> dict:
         """``identified.json``."""
-        from .rio_design import _json_safe, _version
+        from .output import cpgdesign_version, json_safe
 
         rec, arx = self.record, self.arx
         tfs = {"arx": {"num": arx.b.tolist(), "den": np.r_[1.0, arx.a].tolist(), "dt": rec.tau,
@@ -485,8 +485,8 @@ class PlantIdentification:
                        "band": list(self.band), "fr_error": self.fr_error, "sim_r2": self.sim_r2},
                "accepted": self.accepted, "failed": list(self.failed),
                "thresholds": {"r2_min": self.options.r2_min, "fr_max": self.options.fr_max},
-               "tool": {"name": "cpgdesign", "version": _version()}}
-        return _json_safe(doc)
+               "tool": {"name": "cpgdesign", "version": cpgdesign_version()}}
+        return json_safe(doc)
 
 
 def _simulate_mdk(rec: PlantRecord, mdk: dict) -> np.ndarray:

@@ -66,6 +66,7 @@ from .conditions import evaluate_conditions
 from .errors import NumericalError, SpecError
 from .floquet import FloquetResult, closed_loop_floquet
 from .orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
+from .output import cpgdesign_version, json_safe
 from .rio_sweep import RIOSweep, SWEEP_COLUMNS, sweep_from_spec
 from .spec import Spec
 from .zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
@@ -397,32 +398,13 @@ class RIODesign:
             "human": {"alpha": s.human.alpha, "beta": s.human.beta},
             "orbit": {"x0": [float(v) for v in orb.x0], "period": orb.period, "steps": orb.steps,
                       "residual": orb.residual},
-            "tool": {"name": "cpgdesign", "version": _version()},
+            "tool": {"name": "cpgdesign", "version": cpgdesign_version()},
         }
-        return _json_safe(doc)
+        return json_safe(doc)
 
 
-def _version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("cpgdesign")
-    except Exception:  # pragma: no cover - not installed
-        return "unknown"
 
 
-def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
 
 
 def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
@@ -549,9 +531,9 @@ def format_report(des: RIODesign) -> str:
               f"- Floquet condition: {des.choices['floquet_condition']}", "",
               "## Orbit and multipliers", "",
               f"- kappa = {orb.kappa:.8g}, zeta = 1 - mu kappa = {orb.zeta:.6g}, epsilon = {des.epsilon:.6g}",
-              f"- closed-loop multipliers (14): " + ", ".join(f"{abs(z):.6g}" for z in fl.multipliers)
+              "- closed-loop multipliers (14): " + ", ".join(f"{abs(z):.6g}" for z in fl.multipliers)
               + " (moduli)",
-              f"- forced multipliers of x_d in (10) alone: " + ", ".join(f"{abs(z):.6g}" for z in orb.forced_multipliers)
+              "- forced multipliers of x_d in (10) alone: " + ", ".join(f"{abs(z):.6g}" for z in orb.forced_multipliers)
               + (" (x_d alone is unstable; reported, not a verification condition)"
                  if orb.forced_floquet_max >= 1 else " (x_d alone is stable)"), "",
               "## Theorem 1: u_d against delta z_d'", "",

@@ -56,6 +56,7 @@ from .errors import NumericalError, SpecError
 from .floquet import (FloquetResult, closed_loop_floquet, floquet_from_monodromy, grid_average_function,
                       variational_function)
 from .models import L_VECTOR, plant_function, rio_function, rio_scalar_function
+from .output import json_safe
 from .orbit import DEFAULT_STEPS, RIOOrbit, ode_system, periodic_orbit, psi_function, rio_orbit
 from .rio_design import DesignOptions, RIODesign, design_rio, floquet_tolerance, pick_mu
 from .spec import parse_spec
@@ -1088,15 +1089,6 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def _finite_or_none(obj):
-    """JSON has no NaN: non-finite floats become null."""
-    if isinstance(obj, dict):
-        return {k: _finite_or_none(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite_or_none(v) for v in obj]
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
 
 
 def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO | None = None,
@@ -1113,7 +1105,7 @@ def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO
     out.mkdir(parents=True, exist_ok=True)
     des = design_multi(spec, per_mode, options=options)
     with open(out / "design.json", "w") as fh:
-        json.dump(_finite_or_none(des.to_dict()), fh, indent=2, allow_nan=False)
+        json.dump(json_safe(des.to_dict()), fh, indent=2, allow_nan=False)
         fh.write("\n")
     _plots(des, out)
     for m in des.modes:

@@ -20,7 +20,6 @@ it that follows yields inf/nan, which every consumer treats as failing
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 __all__ = ["routh_array", "routh_first_column", "routh_hurwitz"]

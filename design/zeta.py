@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .averaging import AVERAGED_ARGS, averaged_model, max_real_root
+from .averaging import averaged_model, max_real_root
 from .routh import routh_hurwitz
 from .spec import Spec
 

@@ -16,7 +16,8 @@ def test_example_runs_every_stage(run_cli, tmp_path):
     for f in ("region/region.csv", "region/region.png", "conditions.txt", "conditions.tex", "design/design.json",
               "design/report.md", "design/zeta_scan.png", "design/floquet.png", "design/orbit.png",
               "c/double/physical_load.h", "c/double/physical_load.c", "c/float/physical_load.c",
-              "c/float/manifest.json"):
+              "c/float/manifest.json", "verify/double_host/verify.json", "verify/float_host/verify.json",
+              "verify/double_host/verify.png"):
         assert (out / f).stat().st_size > 0, f
     doc = json.loads((out / "design" / "design.json").read_text())
     assert doc["name"] == "physical_load" and doc["verified"] is True
@@ -24,6 +25,10 @@ def test_example_runs_every_stage(run_cli, tmp_path):
     assert f"{doc['params']['g']:.6g}" in report
     man = json.loads((out / "c" / "float" / "manifest.json").read_text())
     assert man["real"] == "float" and man["name"] == "physical_load"
+    ver = json.loads((out / "verify" / "float_host" / "verify.json").read_text())
+    assert ver["pass"] is True and ver["target"] == "host" and ver["scenario"] == "nominal"
+    assert ver["effort_ratio"] < 1  # the assistive controller takes effort off the human
+    assert "| float | host | yes |" in report
 
 
 def test_example_default_spec_is_the_physical_load():
@@ -38,4 +43,4 @@ def test_example_unverified_design_skips_codegen(run_cli, write_spec, tmp_path):
     assert res.status == 3
     report = (out / "report.md").read_text()
     assert "NOT verified" in report and "Skipped: the design is not verified." in report
-    assert not (out / "c").exists()
+    assert not (out / "c").exists() and not (out / "verify").exists()

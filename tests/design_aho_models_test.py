@@ -5,7 +5,6 @@ Sources: (3.17), (3.21), (3.26), (3.28), (3.34) of the thesis; solutions (3.18),
 generalized symmetric eigensolver as the independent mode-shape computation.
 """
 
-import casadi as ca
 import numpy as np
 import pytest
 import scipy.linalg

@@ -55,7 +55,6 @@ def test_averaged_polynomial_equals_27_symbolically():
 def test_averaged_polynomial_independent_of_h_and_kappa():
     """After eliminating g with (11a) and mu kappa with 1 - zeta, h and kappa drop out."""
     A_slope = slope_linearization_function()
-    lam = ca.SX.sym("lam")
     for _ in range(20):
         zeta, delta, varpi, omega_d, m, d, k, alpha, beta = RNG.uniform(0.2, 3.0, 9)
         zeta -= 1.0

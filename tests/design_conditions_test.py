@@ -14,7 +14,7 @@ def test_conditions_factors_are_27():
     """SymPy finds the quadratic and quartic factors of (27) in the CasADi-derived polynomial."""
     sym = symbolic_conditions()
     S = sym.symbols
-    lam, zeta, varpi = S["lambda"], S["zeta"], S["varpi"]
+    zeta, varpi = S["zeta"], S["varpi"]
     d_alpha, k_beta, chi = S["d_alpha"], S["k_beta"], S["chi"]
     assert [f.degree() for f in sym.factors] == [2, 4]
     quad, quart = (f.all_coeffs() for f in sym.factors)

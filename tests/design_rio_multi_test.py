@@ -23,7 +23,7 @@ from numpy.testing import assert_allclose
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.models import closed_loop_function, rio_function
 from cpgdesign.design.rio_multi import (closed_loop_multi_function, design_multi, modal_decomposition,
-                                        modal_targets, run_design_multi, rio_multi_function, simulate_multi)
+                                        run_design_multi, rio_multi_function, simulate_multi)
 from cpgdesign.design.spec import load_spec, parse_spec
 
 EXAMPLE = "design/examples/two_dof_rayleigh.toml"

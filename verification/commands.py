@@ -68,6 +68,7 @@ from pathlib import Path
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.output import json_safe
 
 from .build import BuildError, Manifest, read_manifest, toolchain
 from .cosim import (LoopResult, Scenario, Window, controller_loop_function, rio_reference_loop,
@@ -464,7 +465,11 @@ def _plot(vr: VerifyResult, path: Path) -> Path:
     else:
         ax[2].text(0.5, 0.5, "no human (v = 0)", transform=ax[2].transAxes, ha="center")
     ax[2].set_ylabel("v")
-    ax[3].semilogy(t, np.abs(res.u[:, 0] - vr.u_python[:, 0]) + 1e-300, lw=0.8)
+    err = np.abs(res.u[:, 0] - vr.u_python[:, 0])
+    scale = max(float(np.max(np.abs(vr.u_python[:, 0]))), 1e-300)
+    floor = 1e-17 * scale  # below double rounding of u: an exact match is drawn at the floor
+    ax[3].semilogy(t, np.maximum(err, floor), lw=0.8)
+    ax[3].set_ylim(bottom=floor / 2)
     ax[3].set_ylabel("|u_C - u_py|")
     ax[3].set_xlabel("t (s)")
     for w in sc.windows:
@@ -476,16 +481,6 @@ def _plot(vr: VerifyResult, path: Path) -> Path:
     return path
 
 
-def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, (np.floating, np.integer)):
-        return _json_safe(obj.item())
-    return obj
 
 
 def run_verify(gendir, out_dir, target: str = "host", scenario: str | None = None, design=None) -> int:
@@ -519,7 +514,7 @@ def run_verify(gendir, out_dir, target: str = "host", scenario: str | None = Non
     vr = verify(gendir, target=target, scenario=scenario, build_dir=out / "build", design=design)
     if vr.loop is not None:
         _plot(vr, out / "verify.png")
-    (out / "verify.json").write_text(json.dumps(_json_safe(vr.report), indent=2) + "\n", encoding="utf-8")
+    (out / "verify.json").write_text(json.dumps(json_safe(vr.report), indent=2) + "\n", encoding="utf-8")
     r = vr.report
     fmt = lambda v: "null" if v is None else f"{v:.3g}"  # noqa: E731
     print(f"verify {r['name']} [{r['target']}, {r['scenario']}]: {'pass' if r['pass'] else 'FAIL'}; "
