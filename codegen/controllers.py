@@ -36,8 +36,20 @@ Default output limit
 * RIO: the largest force the RIO can produce, ``|u_j| <= 2 sum_i |(M E)_ji| |g_i|``
   (``2 |g|`` for one DOF; ``|l' Psi| <= 2`` since ``|tanh| <= 1``): the saturation then
   only flags a fault; give ``u_max`` for an actuator limit.
-* AHO: twice the largest force on the design's entrainment orbit,
-  ``2 alpha omega max_j |t_out (d, delta)|_j`` (the AHO's force has no structural bound).
+* AHO: twice the largest force on the entrainment orbits the controller meets (the
+  AHO's force has no structural bound).  On the natural oscillation of the targeted mode
+  of a plant ``(M, D, K)``, ``z_modal = alpha sin(omega t)``, the controller's estimates
+  are ``(y1, y2, y3) = (omega, d, delta)`` and its force peaks at
+  ``alpha omega max_j |t_out (d, delta)|_j`` (for one DOF ``m z'' + d z' + k z = u``:
+  ``u = d z'``, peak ``alpha omega_n d``).  The default is ``2 x`` the largest of these
+  peaks over the design orbit (``modal``), the echoed ``plant`` and every
+  ``plant_schedule`` entry, each entry's ``(omega, d, delta)`` computed from its
+  ``(M, D, K)`` through the design's ``t_in``, ``t_out`` by
+  :func:`cpgdesign.design.aho.entrainment_target` (the computation the design layer
+  does for the plant).  A schedule entry whose ``(M, K)`` no longer has the targeted mode
+  (no exact natural oscillation) does not enter and is named in the header comment.
+  A design.json without ``plant``/``plant_schedule`` (older files) gives the design-orbit
+  value alone, as before.
 """
 
 from __future__ import annotations
@@ -282,6 +294,21 @@ def _aho(d: _Doc, name: str) -> ContinuousController:
     peak = float(np.max(np.abs(t_out @ est))) * alpha * omega
     if not peak > 0:
         raise d.fail("modal.d", "the design orbit has no force (d and delta all zero): no default u_max")
+    u_max_text = f"{U_MAX_FACTOR:g} x the largest force on the design orbit, alpha omega max |t_out (d, delta)|"
+    plants = _aho_plants(d, n)
+    if plants:
+        peaks, skipped = [peak], []
+        for key, M, D, K in plants:
+            p = _aho_orbit_force(d, key, t_in, t_out, alpha, M, D, K)
+            if p is None:
+                skipped.append(key)
+            else:
+                peaks.append(p)
+        peak = max(peaks)
+        u_max_text = (f"{U_MAX_FACTOR:g} x the largest orbit force alpha omega max |t_out (d, delta)| over the "
+                      "design orbit, the plant and each plant_schedule entry (omega, d, delta from its M, D, K)")
+        if skipped:
+            u_max_text += "; without that mode (not counted): " + ", ".join(skipped)
     t_in_inv = np.linalg.inv(t_in)
     probes = [(x0, np.zeros(n))]
     for th in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
@@ -297,9 +324,47 @@ def _aho(d: _Doc, name: str) -> ContinuousController:
                       f"AHO natural entrainment (3.28), {n} DOF, z_modal = t_in z, u = t_out u_modal"),
             "params": {k: v for k, v in g.items() if v is not None},
             "init": "x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0",
-            "u_max": f"{U_MAX_FACTOR:g} x the largest force on the design orbit, alpha omega max |t_out (d, delta)|",
+            "u_max": u_max_text,
         },
     )
+
+
+def _aho_plants(d: _Doc, n: int) -> list:
+    """``(key, M, D, K)`` of the echoed ``plant`` and each ``plant_schedule`` entry (checked).
+
+    Empty when design.json has neither key (files written before they were echoed).
+    """
+    out = []
+    doc = d.doc
+    if "plant" in doc:
+        p = d.table("plant")
+        out.append(("plant", *(d.array(k, (n, n), p, "plant.") for k in ("M", "D", "K"))))
+    if "plant_schedule" in doc:
+        sched = doc["plant_schedule"]
+        if not isinstance(sched, list):
+            raise d.fail("plant_schedule", f"must be a list of objects (got {_short(sched)})")
+        for i, e in enumerate(sched):
+            key = f"plant_schedule[{i}]"
+            if not isinstance(e, dict):
+                raise d.fail(key, f"must be an object (got {_short(e)})")
+            d.number("t", e, key + ".")
+            out.append((key, *(d.array(k, (n, n), e, key + ".") for k in ("M", "D", "K"))))
+    return out
+
+
+def _aho_orbit_force(d: _Doc, key: str, t_in, t_out, alpha: float, M, D, K) -> float | None:
+    """Peak force ``alpha omega max |t_out (d, delta)|`` on the targeted mode's natural
+    oscillation of ``(M, D, K)``, or None when that mode is not a mode of this plant."""
+    from types import SimpleNamespace
+
+    from cpgdesign.design.aho import entrainment_target
+
+    if abs(np.linalg.det(M)) < 1e-12 * max(1.0, np.abs(M).max()) ** M.shape[0]:
+        raise d.fail(key + ".M", "must be invertible")
+    tgt = entrainment_target(SimpleNamespace(t_in=t_in, t_out=t_out), M, D, K)
+    if tgt is None:
+        return None
+    return float(np.max(np.abs(t_out @ tgt.estimates[1:]))) * alpha * tgt.omega
 
 
 # ----------------------------------------------------------------------------- entry

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import json
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -62,6 +62,7 @@ __all__ = [
     "oscillator_floquet",
     "gain_sweep",
     "design_aho",
+    "spec_plant_echo",
     "run_design",
 ]
 
@@ -497,6 +498,14 @@ class AHODesign:
         Entrainment mode: the controller (for code generation).
     target : EntrainmentTarget or None
     conditions : dict of bool
+    plant : dict or None
+        The spec's ``[plant]`` as given, ``{"M": [[..]], "D": [[..]], "K": [[..]]}`` (n x n
+        nested lists, 1 x 1 for one DOF) plus ``"mode_shape"`` when the spec gives one;
+        None when the spec has no ``[plant]`` (oscillator mode).  Unlike the 1-DOF RIO's
+        ``plant: {m, d, k}`` the AHO uses the matrix names, since it is n-DOF capable.
+    plant_schedule : list of dict
+        The spec's ``[[plant_schedule]]``, ``[{"t": .., "M": .., "D": .., "K": ..}, ...]``
+        (same matrix form; empty without a schedule).
     """
 
     name: str
@@ -510,6 +519,8 @@ class AHODesign:
     controller: ControllerModel | None
     target: object | None
     conditions: dict
+    plant: dict | None = None
+    plant_schedule: list = field(default_factory=list)
 
     @property
     def verified(self) -> bool:
@@ -565,6 +576,9 @@ class AHODesign:
                 "mode_shape": tg.q_shape.tolist(),
             }
             doc["state_names"] = list(c.state_names)
+        if self.plant is not None:
+            doc["plant"] = self.plant
+        doc["plant_schedule"] = self.plant_schedule
         return doc
 
 
@@ -604,9 +618,35 @@ def design_aho(spec, sweep: bool = True) -> AHODesign:
     }
     if split.autonomous:
         conditions["trivial_multiplier"] = bool(fl.trivial_defect < TRIVIAL_TOL)
+    plant, schedule = spec_plant_echo(spec)
     return AHODesign(name=spec.name, mode=spec.aho.mode, params=params, split=split, lemma=lm, floquet=fl,
                      periodicity_residual=resid, sweep=sw, controller=controller, target=target,
-                     conditions=conditions)
+                     conditions=conditions, plant=plant, plant_schedule=schedule)
+
+
+def _mat(a) -> list:
+    return np.atleast_2d(np.asarray(a, dtype=float)).tolist()
+
+
+def spec_plant_echo(spec) -> tuple[dict | None, list]:
+    """The spec's ``[plant]`` and ``[[plant_schedule]]`` as ``design.json`` records them.
+
+    Returns
+    -------
+    dict or None
+        ``{"M", "D", "K"}`` (n x n nested lists) and ``"mode_shape"`` if the spec gives it;
+        None without a ``[plant]``.
+    list of dict
+        ``{"t", "M", "D", "K"}`` per schedule entry, in the spec's order.
+    """
+    plant = None
+    if spec.plant is not None:
+        p = spec.plant
+        plant = {"M": _mat(p.M), "D": _mat(p.D), "K": _mat(p.K)}
+        if p.mode_shape is not None:
+            plant["mode_shape"] = [float(v) for v in np.ravel(p.mode_shape)]
+    schedule = [{"t": float(e.t), "M": _mat(e.M), "D": _mat(e.D), "K": _mat(e.K)} for e in spec.plant_schedule]
+    return plant, schedule
 
 
 def run_design(spec, out_dir: pathlib.Path) -> int:

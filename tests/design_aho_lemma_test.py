@@ -214,3 +214,51 @@ def test_run_design_oscillator_mode(tmp_path):
     assert L.run_design(spec, tmp_path) == 0
     doc = json.loads((tmp_path / "design.json").read_text())
     assert doc["trivial_multiplier_defect"] is None and "trivial_multiplier" not in doc["conditions"]
+
+
+def test_design_json_echoes_plant_and_schedule():
+    """design.json records [plant] and [[plant_schedule]] as the spec gives them (thesis sec. 3.6.2 values)."""
+    spec = parse_spec({**FIG33_DESIGN, "plant_schedule": [{"t": 30.0, "m": 1.0, "d": 5.0, "k": 16.0}]})
+    doc = L.design_aho(spec, sweep=False).to_dict()
+    assert doc["plant"] == {"M": [[1.0]], "D": [[2.0]], "K": [[4.0]]}
+    assert doc["plant_schedule"] == [{"t": 30.0, "M": [[1.0]], "D": [[5.0]], "K": [[16.0]]}]
+    # no schedule: an empty list
+    assert L.design_aho(parse_spec(FIG33_DESIGN), sweep=False).to_dict()["plant_schedule"] == []
+
+
+def test_design_json_echoes_n_dof_plant_and_mode_shape():
+    from cpgdesign.codegen.regenerate import SPECS
+    from cpgdesign.design import load_spec
+
+    spec = load_spec(SPECS / "thesis_fig34.toml")
+    doc = L.design_aho(spec, sweep=False).to_dict()
+    # thesis sec. 3.6.3 as printed (design/examples/thesis_fig34.toml)
+    assert doc["plant"] == {"M": np.eye(3).tolist(), "D": [[2.0, 1.0, 1.0], [1.0, 9.0, 5.0], [1.0, 5.0, 3.0]],
+                            "K": [[9.0, 0.0, 0.0], [0.0, 4.0, 6.0], [0.0, 6.0, 16.0]], "mode_shape": [1.0, 0.0, 0.0]}
+    assert doc["plant_schedule"] == []
+    json.dumps(doc)  # plain JSON types
+
+
+def test_checked_in_aho_designs_echo_their_specs():
+    from cpgdesign.codegen.regenerate import GENERATED, SPECS
+    from cpgdesign.design import load_spec
+
+    for example in ("thesis_fig33", "thesis_fig34"):
+        spec = load_spec(SPECS / f"{example}.toml")
+        doc = json.loads((GENERATED / example / "design.json").read_text())
+        assert_allclose(doc["plant"]["D"], spec.plant.D, rtol=0, atol=0)
+        assert_allclose(doc["plant"]["K"], spec.plant.K, rtol=0, atol=0)
+        assert len(doc["plant_schedule"]) == len(spec.plant_schedule)
+        for got, want in zip(doc["plant_schedule"], spec.plant_schedule):
+            assert got["t"] == want.t
+            for key in ("M", "D", "K"):
+                assert_allclose(got[key], getattr(want, key), rtol=0, atol=0)
+    assert json.loads((GENERATED / "thesis_fig33" / "design.json").read_text())["plant_schedule"] == [
+        {"t": 30.0, "M": [[1.0]], "D": [[5.0]], "K": [[16.0]]}]  # thesis sec. 3.6.2
+
+
+def test_oscillator_design_json_has_no_plant():
+    spec = parse_spec({"name": "fig31", "aho": {"mode": "oscillator", "mu": 1.0, "gamma": 10.0, "eta": 50.0,
+                                                "kappa": 2.0}, "input": {"amplitude": 1.0, "omega": 30.0}})
+    doc = L.design_aho(spec, sweep=False).to_dict()
+    assert "plant" not in doc and doc["plant_schedule"] == []

@@ -119,15 +119,31 @@ def test_fig2_linear_compensator_diverges_for_delta_11_only(fig2):
 
 
 # ----------------------------------------------------------------------------- thesis Fig. 3.3
-def test_fig33_default_u_max_saturates_after_the_switch(tmp_path):
-    """The generated AHO's default limit (2 x the design orbit's force) is below the force of Fig. 3.3's new plant."""
+def test_fig33_default_u_max_covers_the_switch(tmp_path):
+    """The default limit (2 x the largest orbit force over the plant and plant_schedule) leaves room after the switch."""
     doc = json.loads((GENERATED / "thesis_fig33" / "design.json").read_text())
     manifest = json.loads((GENERATED / "thesis_fig33" / "float" / "manifest.json").read_text())
     alpha = doc["params"]["amplitude"]
     needed = alpha * 4.0 * 5.0  # u = y1 y2 x2 on the orbit of (1, 5, 16): alpha * omega * d
-    assert manifest["u_max"] < needed
+    assert manifest["u_max"] == 2 * needed
     r = verify(GENERATED / "thesis_fig33" / "float", scenario="fig33", build_dir=tmp_path / "b",
                with_without=False).report
+    assert r["pass"] is True, r["failed"]
+    assert r["status_counts"]["SATURATED"] == 0
+    for w in ("last 10 periods", "before t = 30"):
+        assert r["windows"][w]["tracking_error"] <= 1e-2
+
+
+def test_fig33_design_orbit_limit_saturates_after_the_switch(tmp_path):
+    """A design.json without plant_schedule (older files) keeps 2 x the design orbit's force, below alpha omega d."""
+    doc = json.loads((GENERATED / "thesis_fig33" / "design.json").read_text())
+    del doc["plant"], doc["plant_schedule"]
+    (tmp_path / "design.json").write_text(json.dumps(doc))
+    generate(tmp_path / "design.json", tmp_path / "float", CodegenSettings(real="float"))
+    manifest = json.loads((tmp_path / "float" / "manifest.json").read_text())
+    needed = doc["params"]["amplitude"] * 4.0 * 5.0
+    assert manifest["u_max"] < needed
+    r = verify(tmp_path / "float", scenario="fig33", build_dir=tmp_path / "b", with_without=False).report
     assert r["pass"] is False
     assert r["status_counts"]["SATURATED"] > 0
     assert r["windows"]["before t = 30"]["tracking_error"] <= 1e-2  # fine before the switch

@@ -41,7 +41,9 @@ AHO controllers
 ---------------
 ``nominal``
     Entrainment from rest (``z = z' = 0``, the design layer's default initial state;
-    controller at ``<name>_init``) of the design's plant: for one DOF the modal plant
+    controller at ``<name>_init``) of the design's plant: design.json's ``plant``
+    (``M, D, K`` as the spec gave them; its ``plant_schedule`` is not applied here).
+    Design files without ``plant``: for one DOF the modal plant
     ``z'' + d z' + omega^2 z = u`` of design.json's ``modal``; for ``n`` DOF the plant of
     ``fig34`` when its modal data is the design's.  50 natural periods (the design
     layer's default run; 300 s for ``n`` DOF, as Fig. 3.4), measured over the last 10.
@@ -377,7 +379,15 @@ def _fig34_matches(doc: dict) -> bool:
 def _aho_nominal(doc: dict) -> Scenario:
     n = int(doc["n"])
     modal = doc["modal"]
-    if n == 1:
+    if isinstance(doc.get("plant"), dict):
+        try:
+            M, D, K = (np.asarray(doc["plant"][k], dtype=float) for k in ("M", "D", "K"))
+        except (KeyError, TypeError, ValueError):
+            raise SpecError("--scenario nominal: design.json plant: needs numeric M, D, K") from None
+        if any(a.shape != (n, n) or not np.all(np.isfinite(a)) for a in (M, D, K)):
+            raise SpecError(f"--scenario nominal: design.json plant: M, D, K must be finite {n}x{n} arrays")
+        source = "design.json plant"
+    elif n == 1:
         w, d = float(modal["omega"]), float(modal["d"])
         M, D, K = np.eye(1), np.array([[d]]), np.array([[w * w]])
         source = "design.json modal: z'' + d z' + omega^2 z = u"

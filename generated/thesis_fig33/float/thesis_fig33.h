@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 75d7e383a5be674cd659ca36f23adedf2021c043c32e67f208c8f0a7daf30fee), controller "aho".
+ * Design: design.json (sha256 3554b0d1f117f1216cdef4b4fb13a831ef46135aa37f730b94404944b6a016c8), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
  * gamma = 1.0
@@ -12,7 +12,7 @@
  * kappa = 1.0
  *
  * THESIS_FIG33_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0.
- * THESIS_FIG33_U_MAX: 2 x the largest force on the design orbit, alpha omega max |t_out (d, delta)|.
+ * THESIS_FIG33_U_MAX: 2 x the largest orbit force alpha omega max |t_out (d, delta)| over the design orbit, the plant and each plant_schedule entry (omega, d, delta from its M, D, K).
  *
  * thesis_fig33_step returns 0 or a sum of THESIS_FIG33_STATUS_* bits:
  *   NONFINITE_INPUT, NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
@@ -34,7 +34,7 @@ typedef float thesis_fig33_real;
 #define THESIS_FIG33_NZ 1  /* measured positions in, forces out */
 #define THESIS_FIG33_NX 4  /* controller states */
 #define THESIS_FIG33_SUBSTEPS 1  /* RK4 steps per sample */
-#define THESIS_FIG33_U_MAX 8.0f  /* output saturation |u[i]| <= U_MAX */
+#define THESIS_FIG33_U_MAX 40.0f  /* output saturation |u[i]| <= U_MAX */
 
 #define THESIS_FIG33_STATUS_NONFINITE_INPUT 1
 #define THESIS_FIG33_STATUS_NONFINITE_STATE 2

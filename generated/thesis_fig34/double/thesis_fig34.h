@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 f304ee851682f31ef827dad0c76b0bd31bb58e6ee50306bd9db4a373dd312b59), controller "aho".
+ * Design: design.json (sha256 b675913163848f1640baae974516eabedadb6ad3a400bfc3148e9456235b3cfb), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
  * gamma = 1.0
@@ -13,7 +13,7 @@
  * zeta = 1.0
  *
  * THESIS_FIG34_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0.
- * THESIS_FIG34_U_MAX: 2 x the largest force on the design orbit, alpha omega max |t_out (d, delta)|.
+ * THESIS_FIG34_U_MAX: 2 x the largest orbit force alpha omega max |t_out (d, delta)| over the design orbit, the plant and each plant_schedule entry (omega, d, delta from its M, D, K).
  *
  * thesis_fig34_step returns 0 or a sum of THESIS_FIG34_STATUS_* bits:
  *   NONFINITE_INPUT, NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
