@@ -4,7 +4,8 @@ The bundled examples ``generated/<example>/{double,float}`` are verified in thei
 ``nominal`` scenario (design plant, human and target; perturbed start).  Where a number is
 asserted, its source is named: the paper's eq. (3)-(4) and the design's own Theorem 1
 check (``damping_compensation`` of design.json) for the effort, the order of a zero-order
-hold for the discretization error, IEEE unit roundoff for the float build.
+hold for the discretization error, IEEE unit roundoff for the float build (one step of
+``n`` rounded operations: at most ``n 2^-24``, the bound of ``tests/codegen_c_test.py``).
 """
 
 from __future__ import annotations
@@ -17,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpgdesign.codegen import CodegenSettings, generate
+from cpgdesign.codegen import CodegenSettings, discrete_controller, generate
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.design.errors import SpecError
-from cpgdesign.verification.commands import MAX_REL_ERROR, run_verify, verify
+from cpgdesign.verification.commands import run_verify, verify
 
 CONTRACT_KEYS = {"pass", "target", "scenario", "max_rel_error", "discretization_error", "tracking_error",
                  "effort_ratio"}
@@ -69,13 +70,21 @@ def test_max_rel_error_double_is_rounding_level(verified, example):
     assert verified(example, "double").report["max_rel_error"] <= 1e-12
 
 
-@pytest.mark.parametrize("example", ["thesis_sec26", "physical_load"])
+def _step_instructions(example: str, real: str) -> int:
+    doc = json.loads((GENERATED / example / "design.json").read_text())
+    return discrete_controller(doc, CodegenSettings(real=real)).step_function.n_instructions()
+
+
+@pytest.mark.parametrize("example", ["thesis_sec26", "physical_load", "two_dof_rayleigh"])
 def test_max_rel_error_float_is_single_precision_and_bounded(verified, example):
-    err = verified(example, "float").report["max_rel_error"]
+    r = verified(example, "float").report
+    err = r["max_rel_error"]
     # Above the float unit roundoff 2^-24 (the build really computes in float, not double) ...
     assert err > 2.0**-24
-    # ... and within the documented float threshold.
-    assert err <= MAX_REL_ERROR["float"]
+    # ... and within one step's rounding: each of the step's operations rounds by <= 2^-24
+    assert err <= _step_instructions(example, "float") * 2.0**-24
+    assert err == max(r["one_step"]["state"], r["one_step"]["output"])
+    assert r["one_step"]["status_mismatch"] == 0
 
 
 @pytest.mark.parametrize("example", ["thesis_sec26", "physical_load"])
@@ -139,14 +148,18 @@ def test_sign_flipped_gain_fails_verification(tmp_path, capsys):
     r = json.loads((tmp_path / "out" / "verify.json").read_text())
     assert r["pass"] is False
     assert any(f.startswith("max_rel_error") for f in r["failed"])
-    assert r["max_rel_error"] > 1.0  # u_C = -u_py: |u_C - u_py| = 2 |u_py| on the fed z
+    # one step from the C's own state: u_C = -u_py, |u_C - u_py| = 2 |u_py| (relative 2 at the peak)
+    assert r["max_rel_error"] > 1.0 and r["one_step"]["output"] == pytest.approx(2.0, rel=1e-9)
     assert (tmp_path / "out" / "verify.png").is_file()
     assert "FAIL" in capsys.readouterr().err
 
 
 def test_sanitizer_harness_runs_clean(verified):
-    s = verified("thesis_sec26", "float").report["sanitizer"]
+    r = verified("thesis_sec26", "float").report
+    s = r["sanitizer"]
+    # same outputs, statuses and per-sample states as the ctypes run (same code, same inputs)
     assert s["clean"] and s["returncode"] == 0 and s["same_outputs"]
+    assert s["one_step_rel_error"] == r["max_rel_error"]
     assert s["null_status"] == 16 and s["nan_status"] == 1  # BAD_ARGUMENT, NONFINITE_INPUT
 
 
@@ -172,6 +185,8 @@ def test_qemu_cortex_m4_float_matches_host(verified):
     q = r["qemu"]
     # newlib's tanhf vs glibc's may differ by an ulp; everything else is the same IEEE float code
     assert q["bit_identical_to_host"] or q["host_vs_qemu_max_rel_error"] <= 1e-5
+    # the target's own states, dumped per sample, give a one-step error of float rounding
+    assert r["max_rel_error"] <= _step_instructions("thesis_sec26", "float") * 2.0**-24
     assert q["loop_consistency"] <= 1e-5
     host = verified("thesis_sec26", "float").report
     assert r["tracking_error"] == pytest.approx(host["tracking_error"], rel=1e-3)
@@ -205,6 +220,7 @@ def test_verify_json_has_the_contract_keys_and_exit_zero(tmp_path):
     assert CONTRACT_KEYS <= set(r)
     assert r["scenario"] == "physical_load" and r["target"] == "host"
     assert all(isinstance(r[k], float) for k in ("max_rel_error", "discretization_error", "tracking_error",
-                                                  "effort_ratio"))
+                                                  "effort_ratio", "replay_rel_error", "power_ratio",
+                                                  "switch_on_peak_force", "switch_on_peak_ratio"))
     assert (tmp_path / "verify.png").stat().st_size > 10_000
     assert not math.isnan(r["windows"]["last 10 periods"]["v_rms"])

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cpgdesign.codegen import CodegenSettings, generate
+from cpgdesign.codegen import CodegenSettings, discrete_controller, generate
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.verification.commands import verify
 from cpgdesign.verification.scenarios import build_scenario, paper_fig2_design
@@ -159,3 +161,126 @@ def test_fig33_entrains_both_plants_with_room_to_act(tmp_path):
         assert r["windows"][w]["tracking_error"] <= 1e-2
     # sampling shifts the autonomous oscillation's phase; the aligned error stays small
     assert r["discretization_error"] <= 0.05
+
+
+# ----------------------------------------------------------------------------- Fig. 2, float on the target
+HAVE_QEMU = shutil.which("qemu-system-arm") is not None and shutil.which("arm-none-eabi-gcc") is not None
+
+
+def test_fig2_delta9_rio_alone_is_unstable_at_rest():
+    """Why an open-loop replay cannot measure the C here: the RIO with mu > 1 is unstable alone at z = 0."""
+    dc = discrete_controller(paper_fig2_design(9.0), CodegenSettings(real="float"))
+    x, z = ca.SX.sym("x", dc.nx), ca.SX.sym("z", dc.nz)
+    A = np.asarray(ca.Function("A", [x, z], [ca.jacobian(dc.continuous.f(x, z), x)])(np.zeros(dc.nx), 0.0))
+    assert np.linalg.eigvals(A).real.max() > 0
+
+
+@pytest.mark.skipif(not HAVE_QEMU, reason="qemu-system-arm or arm-none-eabi-gcc not installed (tools/setup.sh)")
+def test_fig2_delta9_float_on_qemu_passes_with_the_one_step_error(tmp_path):
+    (tmp_path / "design.json").write_text(json.dumps(paper_fig2_design(9.0)))
+    generate(tmp_path / "design.json", tmp_path / "float", CodegenSettings(real="float"), force=True)
+    r = verify(tmp_path / "float", target="qemu-cortex-m4", scenario="paper_fig2", build_dir=tmp_path / "b",
+               with_without=False).report
+    assert r["pass"] is True, r["failed"]
+    n = discrete_controller(paper_fig2_design(9.0), CodegenSettings(real="float")).step_function.n_instructions()
+    assert 2.0**-24 < r["max_rel_error"] <= n * 2.0**-24  # one float step from the target's own state
+    # the open-loop replay amplifies that rounding (the RIO alone is unstable at rest, test above)
+    assert r["replay_rel_error"] > 100 * r["max_rel_error"]
+
+
+# ----------------------------------------------------------------------------- n-DOF RIO (Theorem 3)
+@pytest.fixture(scope="module")
+def two_dof(tmp_path_factory):
+    build = tmp_path_factory.mktemp("build")
+    out = {}
+    for real, target in (("double", "host"), ("float", "host"), ("float", "qemu-cortex-m4")):
+        if target == "qemu-cortex-m4" and not HAVE_QEMU:
+            continue
+        out[real, target] = verify(GENERATED / "two_dof_rayleigh" / real, target=target, build_dir=build,
+                                   with_without=False)
+    return out
+
+
+def test_two_dof_scenario_plant_and_target_are_the_spec():
+    """M, D, K and z_d rebuilt from design.json equal design/examples/two_dof_rayleigh.toml."""
+    import tomllib
+
+    from cpgdesign.codegen.regenerate import SPECS
+
+    spec = tomllib.loads((SPECS / "two_dof_rayleigh.toml").read_text())
+    doc = json.loads((GENERATED / "two_dof_rayleigh" / "design.json").read_text())
+    sc = build_scenario(None, doc)
+    ph = sc.phases[0]
+    for key in "MDK":
+        np.testing.assert_allclose(getattr(ph, key), spec["plant"][key], rtol=0, atol=1e-12)
+    a, b, w = (np.asarray(spec["target"][k], dtype=float) for k in ("amplitude", "phase", "omega"))
+    t = np.array([0.0, 0.3, 1.7])
+    zd, _, _ = sc.reference(t)
+    np.testing.assert_allclose(zd, a * np.sin(w * t[:, None] + b), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("key", [("double", "host"), ("float", "host"), ("float", "qemu-cortex-m4")])
+def test_two_dof_nominal_passes(two_dof, key):
+    if key not in two_dof:
+        pytest.skip("qemu-system-arm or arm-none-eabi-gcc not installed")
+    r = two_dof[key].report
+    assert r["pass"] is True, r["failed"]
+    assert r["tracking_error"] <= 1e-3 and r["effort_ratio"] < 1.0
+
+
+def test_two_dof_power_ratio_is_the_design_layers(two_dof):
+    """Theorem 3: mean human power along z_d with the RIO over without, from design.json's power check.
+
+    design.json ``power`` is computed by the design layer on the periodic solution (not on
+    the C loop): ``mean_human_with_rio / mean_open``.
+    """
+    p = json.loads((GENERATED / "two_dof_rayleigh" / "design.json").read_text())["power"]
+    r = two_dof["double", "host"].report
+    assert 0 < r["power_ratio"] < 1
+    assert r["power_ratio"] == pytest.approx(p["mean_human_with_rio"] / p["mean_open"], rel=1e-3)
+
+
+def test_two_dof_qemu_float_matches_host(two_dof):
+    if ("float", "qemu-cortex-m4") not in two_dof:
+        pytest.skip("qemu-system-arm or arm-none-eabi-gcc not installed")
+    rq, rh = two_dof["float", "qemu-cortex-m4"].report, two_dof["float", "host"].report
+    assert rq["qemu"]["loop_consistency"] <= 1e-4
+    assert rq["tracking_error"] == pytest.approx(rh["tracking_error"], rel=1e-3)
+    assert rq["discretization_error"] == pytest.approx(rh["discretization_error"], rel=1e-3)
+
+
+# ----------------------------------------------------------------------------- physical load, switch-on (Fig. 11)
+@pytest.fixture(scope="module")
+def physical_load(tmp_path_factory):
+    return verify(GENERATED / "physical_load" / "double", scenario="physical_load",
+                  build_dir=tmp_path_factory.mktemp("build"), with_without=False)
+
+
+def test_physical_load_switches_on_at_40s(physical_load):
+    res, sc = physical_load.loop, physical_load.scenario
+    assert sc.switch_on == 40.0  # paper Fig. 11
+    assert np.all(res.u[res.t < 40.0] == 0.0)  # the amplifier is off: no force applied
+    assert np.any(res.u_c[res.t < 40.0] != 0.0)  # the controller was stepped all the same
+    assert res.u[res.t >= 40.0][0] == 0.0  # initialised at switch-on: the RIO at rest outputs g l'Psi(0) = 0
+
+
+def test_physical_load_effort_before_and_after_the_switch(physical_load):
+    r = physical_load.report
+    assert r["pass"] is True, r["failed"]
+    before, after = r["windows"]["before switch-on"], r["windows"]["last 10 periods"]
+    # before: the human alone on z = z_d applies v_o of eq. (3) exactly
+    assert before["effort_ratio"] == pytest.approx(1.0, abs=1e-9)
+    assert before["tracking_error"] <= 1e-12
+    assert r["effort_ratio"] == after["effort_ratio"] < 1.0
+
+
+def test_physical_load_switch_on_transient_is_reported(physical_load):
+    """Init at switch-on: no force step; kept running, the forced RIO alone (unstable) has drifted."""
+    r = physical_load.report
+    doc = json.loads((GENERATED / "physical_load" / "design.json").read_text())
+    s, run = r["switch_on"], r["switch_on_running"]
+    assert s["force_step"] == 0.0
+    assert r["switch_on_peak_ratio"] == s["switch_on_peak_ratio"] <= 1.25
+    # design.json: x_d is unstable as a solution of (10) alone, so the running controller's state drifts
+    assert doc["forced_floquet_max"] > 1.0
+    assert run["force_step_ratio"] > 1.0 and run["peak_tracking_deviation"] > s["peak_tracking_deviation"]

@@ -10,7 +10,9 @@ and the compiler's version, so an edited ``.c`` or another compiler rebuilds):
 * ``sanitize``: a standalone harness executable (:data:`HOST_HARNESS`) linked with the
   controller, both compiled with ``-fsanitize=address,undefined -fno-omit-frame-pointer
   -fno-sanitize-recover=all``.  It reads the input sequence from a file, writes the
-  outputs to a file and finally exercises the guard paths (null pointers, a NaN input).
+  outputs to a file (an optional third argument: the sample before whose step
+  ``<name>_init`` is called again) and finally exercises the guard paths (null pointers,
+  a NaN input).
   A standalone binary avoids loading the ASan runtime into Python;
 * ``m4``: an ELF for QEMU's ``mps2-an386`` board (Cortex-M4 with FPU) built with
   :data:`cpgdesign.codegen.generate.M4_FLAGS` (``-mcpu=cortex-m4 -mthumb
@@ -24,10 +26,14 @@ and the compiler's version, so an edited ``.c`` or another compiler rebuilds):
 Every subprocess has a timeout (:data:`TIMEOUT`); a failed compile raises
 :class:`BuildError` carrying the compiler's message.
 
-Output files of both harnesses, per sample: ``nz`` values of ``u`` as little-endian
-``double`` (host) or ``<name>_real`` (M4), then the ``int32`` status.  The host harness
-appends two ``int32``: the status of ``step(NULL, z, u)`` and of a step with a NaN
-input.
+Output files of both harnesses (little-endian; "real" is ``double`` for the host harness
+and ``<name>_real`` for the M4 one): first the state after ``<name>_init``, ``nx`` reals;
+then per sample ``k`` the ``nz`` reals of ``u_k``, the ``int32`` status and the ``nx``
+reals of the state after the step, ``x_{k+1}`` (the struct's documented member
+``x[<NAME>_NX]``, read by the harness, which owns the struct).  With the states the
+verification can feed the toolkit's step the C's own ``x_k`` (the one-step error of
+:mod:`cpgdesign.verification.commands`).  The host harness appends two ``int32``: the
+status of ``step(NULL, z, u)`` and of a step with a NaN input.
 """
 
 from __future__ import annotations
@@ -304,10 +310,16 @@ int main(int argc, char **argv)
     @NAME@_real u[@UNAME@_NZ];
     double zin[@UNAME@_NZ];
     double uout[@UNAME@_NZ];
+    double xout[@UNAME@_NX];
     int32_t st;
     int i;
-    if (argc != 3) {
+    long k = 0;
+    long reinit = -1;
+    if (argc != 3 && argc != 4) {
         return 2;
+    }
+    if (argc == 4) {
+        reinit = strtol(argv[3], NULL, 10);
     }
     in = fopen(argv[1], "rb");
     out = fopen(argv[2], "wb");
@@ -315,15 +327,29 @@ int main(int argc, char **argv)
         return 2;
     }
     @NAME@_init(&s);
+    for (i = 0; i < @UNAME@_NX; ++i) {
+        xout[i] = (double)s.x[i];
+    }
+    if (fwrite(xout, sizeof xout, 1, out) != 1) {
+        return 3;
+    }
     while (fread(zin, sizeof zin, 1, in) == 1) {
         for (i = 0; i < @UNAME@_NZ; ++i) {
             z[i] = (@NAME@_real)zin[i];
         }
+        if (k == reinit) {
+            @NAME@_init(&s); /* the controller switched on: its initial state */
+        }
+        ++k;
         st = (int32_t)@NAME@_step(&s, z, u);
         for (i = 0; i < @UNAME@_NZ; ++i) {
             uout[i] = (double)u[i];
         }
-        if (fwrite(uout, sizeof uout, 1, out) != 1 || fwrite(&st, sizeof st, 1, out) != 1) {
+        for (i = 0; i < @UNAME@_NX; ++i) {
+            xout[i] = (double)s.x[i];
+        }
+        if (fwrite(uout, sizeof uout, 1, out) != 1 || fwrite(&st, sizeof st, 1, out) != 1
+            || fwrite(xout, sizeof xout, 1, out) != 1) {
             return 3;
         }
     }
@@ -447,7 +473,9 @@ M4_HARNESS = r"""/* cpgdesign verification harness (Cortex-M4F under QEMU): not 
 
 #define CPGV_BLOCK 64
 
-static unsigned char cpgv_buf[CPGV_BLOCK * (@UNAME@_NZ * sizeof(@NAME@_real) + 4)];
+#define CPGV_RECORD ((@UNAME@_NZ + @UNAME@_NX) * sizeof(@NAME@_real) + 4u)
+
+static unsigned char cpgv_buf[CPGV_BLOCK * CPGV_RECORD];
 
 static int cpgv_write(int fd, const void *p, uint32_t n)
 {
@@ -475,12 +503,20 @@ int main(void)
         return 2;
     }
     @NAME@_init(&s);
+    if (cpgv_write(fd, s.x, (uint32_t)sizeof s.x) != 0) {
+        return 3;
+    }
     for (k = 0u; k < CPGV_N; ++k) {
-        int32_t st = (int32_t)@NAME@_step(&s, &cpgv_z[k * @UNAME@_NZ], u);
+        int32_t st;
+        if (k == CPGV_REINIT) {
+            @NAME@_init(&s); /* the controller switched on: its initial state */
+        }
+        st = (int32_t)@NAME@_step(&s, &cpgv_z[k * @UNAME@_NZ], u);
         unsigned char *p = &cpgv_buf[fill];
         __builtin_memcpy(p, u, sizeof u);
         __builtin_memcpy(p + sizeof u, &st, 4);
-        fill += (uint32_t)(sizeof u + 4u);
+        __builtin_memcpy(p + sizeof u + 4u, s.x, sizeof s.x);
+        fill += (uint32_t)CPGV_RECORD;
         if (fill == sizeof cpgv_buf || k + 1u == CPGV_N) {
             if (cpgv_write(fd, cpgv_buf, fill) != 0) {
                 return 3;
@@ -505,12 +541,16 @@ def _c_literal(v: float, real: str) -> str:
     return float(v).hex()
 
 
-def vectors_header(m: Manifest, z: np.ndarray) -> str:
-    """``cpgv_vectors.h``: the input sequence as exact hex-float literals of ``<name>_real``."""
+def vectors_header(m: Manifest, z: np.ndarray, reinit: int | None = None) -> str:
+    """``cpgv_vectors.h``: the input sequence as exact hex-float literals of ``<name>_real``.
+
+    ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+    """
     z = np.asarray(z, dtype=float).reshape(-1, m.nz)
     lines = [f"/* input sequence for the M4 harness: {len(z)} samples of nz = {m.nz} */",
              "#ifndef CPGV_VECTORS_H", "#define CPGV_VECTORS_H", f'#include "{m.name}.h"',
              f"#define CPGV_N {len(z)}u", '#define CPGV_OUTPUT "u.bin"',
+             f"#define CPGV_REINIT {'0xFFFFFFFFu' if reinit is None else f'{int(reinit)}u'}",
              f"static const {m.name}_real cpgv_z[{max(1, z.size)}] = {{"]
     flat = [_c_literal(v, m.real) for v in z.ravel()] or ["0"]
     for i in range(0, len(flat), 6):
@@ -519,11 +559,15 @@ def vectors_header(m: Manifest, z: np.ndarray) -> str:
     return "\n".join(lines)
 
 
-def build_m4_elf(m: Manifest, build_dir, z: np.ndarray) -> BuildResult:
-    """The Cortex-M4F ELF of the controller and an input sequence (cached on the sequence too)."""
+def build_m4_elf(m: Manifest, build_dir, z: np.ndarray, reinit: int | None = None) -> BuildResult:
+    """The Cortex-M4F ELF of the controller and an input sequence (cached on the sequence too).
+
+    ``reinit``: the sample before whose step the harness calls ``<name>_init`` again (the
+    controller switched on mid-run); None: only at the start.
+    """
     cc = toolchain("qemu-cortex-m4")["arm-none-eabi-gcc"]
     files = {"harness.c": _subst(M4_HARNESS, m), "startup.c": M4_STARTUP, "cpgv_semihost.h": M4_SEMIHOST_H,
-             "link.ld": M4_LINKER_SCRIPT, "cpgv_vectors.h": vectors_header(m, z)}
+             "link.ld": M4_LINKER_SCRIPT, "cpgv_vectors.h": vectors_header(m, z, reinit)}
     flags = M4_FLAGS.split()
     d = _cache_dir(build_dir, "m4", _sources(m) + [files[k] for k in sorted(files)] + [flags, _compiler_version(cc)])
     elf = d / "harness.elf"

@@ -4,11 +4,17 @@ A :class:`Scenario` is the continuous-time world the controller sits in:
 
 * the plant (1) / (2.21) ``M z'' + D z' + K z = v + u``
   (:func:`cpgdesign.design.models.plant_function`), piecewise constant in time
-  (:class:`Phase`: from ``t`` on, ``M, D, K`` and the human gains);
+  (:class:`Phase`: from ``t`` on, ``M, D, K``, the human gains and whether the
+  controller's force is applied, ``assist``);
 * the human (6) in the form (2.4) ``v = alpha z' + beta z + gamma(t)`` with the
   feedforward ``gamma = v_o - u_d - alpha z_d' - beta z_d`` (so that ``z = z_d`` solves
   the loop, paper Sec. II-A) given as a CasADi Function of time
-  (``Scenario.feedforward(t) -> (z_d, z_d', gamma)``); no human means ``v = 0``;
+  (``Scenario.feedforward(t) -> (z_d, z_d', gamma)``); no human means ``v = 0``.
+  In a phase with ``assist = 0`` (controller switched off) the human's feedforward is
+  ``Scenario.feedforward_without`` (``u_d = 0``: the human drives the plant alone) and the
+  controller's force is not applied; the controller is still stepped on the measured
+  ``z`` (a machine whose amplifier is disabled: the firmware runs, its state tracks
+  ``z``);
 * the initial plant state.
 
 :func:`simulate_sampled` closes the loop with a sampled controller: at ``t_k = k dt`` the
@@ -49,6 +55,8 @@ __all__ = [
     "controller_loop_function",
     "sample_grid",
     "rio_reference_loop",
+    "rio_multi_reference_loop",
+    "n_params",
 ]
 
 #: RK4 steps of the plant per controller sample.
@@ -60,7 +68,13 @@ REFERENCE_TOL = 1e-11
 
 @dataclass(frozen=True)
 class Phase:
-    """From time ``t`` on, the plant has ``M, D, K`` and the human the feedback gains ``alpha, beta``."""
+    """From time ``t`` on: the plant ``M, D, K``, the human gains ``alpha, beta``, the controller on or off.
+
+    ``assist`` is 1 when the controller's force is applied (and the human's feedforward
+    is the one with ``u_d``), 0 when the controller is switched off (see the module notes).
+    ``reset``: the controller is set to its initial state (``<name>_init``) at ``t`` (the
+    moment it is switched on).
+    """
 
     t: float
     M: np.ndarray
@@ -68,11 +82,13 @@ class Phase:
     K: np.ndarray
     alpha: float = 0.0
     beta: float = 0.0
+    assist: float = 1.0
+    reset: bool = False
 
     def vector(self) -> np.ndarray:
-        """Parameters as one vector ``(M, D, K column-major, alpha, beta)`` (the step Function's ``p``)."""
+        """Parameters as one vector ``(M, D, K column-major, alpha, beta, assist)`` (the step Function's ``p``)."""
         return np.concatenate([np.ravel(self.M, "F"), np.ravel(self.D, "F"), np.ravel(self.K, "F"),
-                               [self.alpha, self.beta]])
+                               [self.alpha, self.beta, self.assist]])
 
 
 @dataclass(frozen=True)
@@ -128,7 +144,17 @@ class Scenario:
         Scenario-specific pass limits (see :mod:`cpgdesign.verification.commands`).
     source : str
         Where the scenario's numbers come from.
+    switch_on : float or None
+        Time the controller's force is switched on (a phase with ``assist = 1`` after one
+        with ``assist = 0``); None: on throughout.
     """
+
+    def reset_sample(self, dt: float) -> int | None:
+        """The sample before whose step the controller is re-initialised (a phase's ``reset``), or None."""
+        for ph in self.phases:
+            if ph.reset and ph.t > 0:
+                return int(np.ceil(ph.t / dt - 1e-9))
+        return None
 
     name: str
     description: str
@@ -143,6 +169,7 @@ class Scenario:
     feedforward_without: ca.Function | None = None
     checks: dict = field(default_factory=dict)
     source: str = ""
+    switch_on: float | None = None
 
     @property
     def autonomous(self) -> bool:
@@ -185,7 +212,12 @@ class Scenario:
         if self.feedforward is None:
             return np.zeros((t.size, self.n))
         _, _, gamma = self.reference(t)
-        ab = np.array([[self.phase_at(tk).alpha, self.phase_at(tk).beta] for tk in t])
+        ph = [self.phase_at(tk) for tk in t]
+        ab = np.array([[p.alpha, p.beta] for p in ph])
+        on = np.array([p.assist for p in ph])[:, None]
+        if self.feedforward_without is not None and np.any(on != 1.0):
+            g0 = self.feedforward_without.map(t.size)(t[None, :])[2]
+            gamma = on * gamma + (1.0 - on) * np.asarray(g0, dtype=float).T.reshape(t.size, self.n)
         return ab[:, :1] * zdot + ab[:, 1:] * z + gamma
 
 
@@ -199,7 +231,9 @@ class LoopResult:
     z, zdot : ndarray (N, n)
         Plant state at ``t_k``.
     u : ndarray (N, n)
-        Controller force held over ``[t_k, t_k+1)``.
+        Force applied to the plant over ``[t_k, t_k+1)`` (``assist`` times ``u_c``).
+    u_c : ndarray (N, n)
+        The controller's output at ``t_k`` (None: equal to ``u``).
     v : ndarray (N, n)
         Human force at ``t_k``.
     status : ndarray (N,) of int
@@ -212,6 +246,11 @@ class LoopResult:
     u: np.ndarray
     v: np.ndarray
     status: np.ndarray
+    u_c: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.u_c is None:
+            self.u_c = self.u
 
 
 def sample_grid(t_end: float, dt: float) -> np.ndarray:
@@ -220,11 +259,18 @@ def sample_grid(t_end: float, dt: float) -> np.ndarray:
     return np.arange(n) * dt
 
 
-def _human_expr(sc: Scenario, t, z, zdot, alpha, beta):
+def _human_expr(sc: Scenario, t, z, zdot, alpha, beta, assist):
     if sc.feedforward is None:
         return ca.SX.zeros(sc.n)
     _, _, gamma = sc.feedforward(t)
+    if sc.feedforward_without is not None:
+        gamma = assist * gamma + (1 - assist) * sc.feedforward_without(t)[2]
     return alpha * zdot + beta * z + gamma
+
+
+def n_params(n: int) -> int:
+    """Length of :meth:`Phase.vector` for ``n`` DOF."""
+    return 3 * n * n + 3
 
 
 def _plant_rhs(sc: Scenario):
@@ -233,10 +279,10 @@ def _plant_rhs(sc: Scenario):
     xp = ca.SX.sym("xp", 2 * n)
     u = ca.SX.sym("u", n)
     t = ca.SX.sym("t")
-    p = ca.SX.sym("p", 3 * n * n + 2)
+    p = ca.SX.sym("p", n_params(n))
     M, D, K = (ca.reshape(p[i * n * n:(i + 1) * n * n], n, n) for i in range(3))
-    alpha, beta = p[3 * n * n], p[3 * n * n + 1]
-    v = _human_expr(sc, t, xp[:n], xp[n:], alpha, beta)
+    alpha, beta, assist = p[3 * n * n], p[3 * n * n + 1], p[3 * n * n + 2]
+    v = _human_expr(sc, t, xp[:n], xp[n:], alpha, beta, assist)
     plant = plant_function(n)
     xpdot = plant(xp, v + u, M, D, K)
     return ca.Function("plant_human", [xp, u, t, p], [xpdot], ["xp", "u", "t", "p"], ["xpdot"])
@@ -258,7 +304,7 @@ def plant_step_function(sc: Scenario, dt: float, substeps: int = PLANT_SUBSTEPS)
     xp = ca.SX.sym("xp", 2 * n)
     u = ca.SX.sym("u", n)
     t0 = ca.SX.sym("t0")
-    p = ca.SX.sym("p", 3 * n * n + 2)
+    p = ca.SX.sym("p", n_params(n))
     h = dt / substeps
     x = xp
     for i in range(substeps):
@@ -350,6 +396,7 @@ def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
     t = sample_grid(sc.t_end, dt)
     N = t.size
     plant = affine_plant(sc, t, dt)
+    gate = _assist(sc, t, dt)
     xp = np.asarray(sc.xp0, dtype=float).copy()
     X = np.full((N, 2 * n), np.nan)
     U = np.full((N, n), np.nan)
@@ -358,30 +405,37 @@ def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
         X[k] = xp
         U[k], st[k] = step(xp[:n])
         if k + 1 < N:
-            xp = plant.step(k, xp, U[k])
+            xp = plant.step(k, xp, gate[k] * U[k])
             if not np.all(np.isfinite(xp)):
                 break
     z, zdot = X[:, :n], X[:, n:]
-    return LoopResult(t=t, z=z, zdot=zdot, u=U, v=sc.human_force(t, z, zdot), status=st)
+    return LoopResult(t=t, z=z, zdot=zdot, u=gate[:, None] * U, v=sc.human_force(t, z, zdot), status=st, u_c=U)
+
+
+def _assist(sc: Scenario, t: np.ndarray, dt: float) -> np.ndarray:
+    """``assist`` of the phase in force over each sample interval (at its midpoint, as :func:`affine_plant`)."""
+    return np.array([sc.phase_at(tk + dt / 2).assist for tk in t], dtype=float)
 
 
 def simulate_forced(sc: Scenario, u, dt: float) -> LoopResult:
-    """The plant and human driven by a recorded force sequence ``u`` (``(N, n)``, held per sample).
+    """The plant and human driven by a recorded controller output ``u`` (``(N, n)``, held per sample).
 
-    The same affine steps as :func:`simulate_sampled`, in the same order, so the forces of
-    a sampled run reproduce its plant states bit for bit.
+    The same affine steps as :func:`simulate_sampled`, in the same order (and the same
+    ``assist`` gate), so the outputs of a sampled run reproduce its plant states bit for bit.
     """
     n = sc.n
     u = np.asarray(u, dtype=float).reshape(-1, n)
     N = len(u)
     t = np.arange(N) * dt
     plant = affine_plant(sc, t, dt)
+    gate = _assist(sc, t, dt)
     X = np.empty((N, 2 * n))
     X[0] = sc.xp0
     for k in range(N - 1):
-        X[k + 1] = plant.step(k, X[k], u[k])
+        X[k + 1] = plant.step(k, X[k], gate[k] * u[k])
     z, zdot = X[:, :n], X[:, n:]
-    return LoopResult(t=t, z=z, zdot=zdot, u=u, v=sc.human_force(t, z, zdot), status=np.zeros(N, dtype=int))
+    return LoopResult(t=t, z=z, zdot=zdot, u=gate[:, None] * u, v=sc.human_force(t, z, zdot),
+                      status=np.zeros(N, dtype=int), u_c=u)
 
 
 def controller_loop_function(sc: Scenario, f: ca.Function, h: ca.Function) -> ca.Function:
@@ -389,16 +443,16 @@ def controller_loop_function(sc: Scenario, f: ca.Function, h: ca.Function) -> ca
 
     ``f(x_c, z) -> x_c'`` and ``h(x_c, z) -> u`` are the controller in continuous time
     (e.g. :attr:`cpgdesign.codegen.ContinuousController.f`); the plant and human are
-    those of :func:`plant_step_function`.
+    those of :func:`plant_step_function`; the force applied is ``assist h``.
     """
     rhs = _plant_rhs(sc)
     n = sc.n
     nxc = f.size1_in(0)
     X = ca.SX.sym("X", 2 * n + nxc)
     t = ca.SX.sym("t")
-    p = ca.SX.sym("p", 3 * n * n + 2)
+    p = ca.SX.sym("p", n_params(n))
     xp, xc = X[:2 * n], X[2 * n:]
-    u = h(xc, xp[:n])
+    u = p[3 * n * n + 2] * h(xc, xp[:n])
     Xdot = ca.vertcat(rhs(xp, u, t, p), f(xc, xp[:n]))
     return ca.Function("closed_loop_c", [X, t, p], [Xdot], ["X", "t", "p"], ["Xdot"])
 
@@ -430,6 +484,8 @@ def simulate_continuous(sc: Scenario, loop: ca.Function, X0, t: np.ndarray, outp
     out = np.empty((t.size, X0.size))
     x, tc = X0, float(t[0])
     for i, ph in enumerate(sc.phases):
+        if ph.reset:  # the controller switched on from its initial state
+            x = np.concatenate([x[:2 * sc.n], X0[2 * sc.n:]])
         last = i + 1 == len(sc.phases) or sc.phases[i + 1].t > t[-1]
         t_hi = float(t[-1]) if last else float(sc.phases[i + 1].t)
         idx = np.nonzero((t >= tc) & ((t <= t_hi) if last else (t < t_hi)))[0]
@@ -464,16 +520,65 @@ def rio_reference_loop(sc: Scenario, params: dict) -> tuple[ca.Function, ca.Func
     loop : casadi.Function
         ``(X, t, p) -> Xdot``, ``X = (z, z', p1, p2, p1', p2')``, ``p`` = :meth:`Phase.vector`.
     output : casadi.Function
-        ``(X, t, p) -> u`` (:func:`cpgdesign.design.models.rio_function`).
+        ``(X, t, p) -> u`` (:func:`cpgdesign.design.models.rio_function`): the controller's
+        output (applied only where ``assist = 1``).
+
+    Notes
+    -----
+    Where ``assist = 0`` the RIO's force is taken out of (13) again, ``z'' -= u / m``, and
+    the human's feedforward is ``feedforward_without`` (see the module notes).
     """
     from cpgdesign.design.models import closed_loop_function, rio_function
 
     X = ca.SX.sym("X", 6)
     t = ca.SX.sym("t")
-    p = ca.SX.sym("p", 5)
-    gamma = sc.feedforward(t)[2] if sc.feedforward is not None else 0.0
+    p = ca.SX.sym("p", n_params(1))
+    assist = p[5]
+    gamma = 0.0
+    if sc.feedforward is not None:
+        gamma = sc.feedforward(t)[2]
+        if sc.feedforward_without is not None:
+            gamma = assist * gamma + (1 - assist) * sc.feedforward_without(t)[2]
     rp = [params[k] for k in ("g", "h", "mu", "varpi")]
     Xdot = closed_loop_function()(X, gamma, p[0], p[1], p[2], p[3], p[4], *rp)
     u = rio_function()(X[2:], X[0], *rp)[1]
+    Xdot = Xdot - ca.vertcat(0, (1 - assist) * u / p[0], 0, 0, 0, 0)
     return (ca.Function("rio_reference", [X, t, p], [Xdot], ["X", "t", "p"], ["Xdot"]),
             ca.Function("rio_reference_u", [X, t, p], [u], ["X", "t", "p"], ["u"]))
+
+
+def rio_multi_reference_loop(sc: Scenario, doc: dict) -> tuple[ca.Function, ca.Function]:
+    """The n-DOF RIO closed loop of the design layer (:func:`cpgdesign.design.rio_multi.closed_loop_multi_function`).
+
+    Parameters
+    ----------
+    sc : Scenario
+        ``n`` DOF; the human force ``v = alpha z' + beta z + gamma(t)`` is the design
+        Function's input ``v``.
+    doc : dict
+        n-DOF RIO design.json (``params`` per mode, ``E``, ``M``).
+
+    Returns
+    -------
+    loop : casadi.Function
+        ``(X, t, p) -> Xdot``, ``X = (z, z', xc_1 .. xc_n)``, ``xc_i = (p1, p2, p1', p2')``
+        of mode ``i`` (the generated C's state order), ``p`` = :meth:`Phase.vector`.
+    output : casadi.Function
+        ``(X, t, p) -> u`` (:func:`cpgdesign.design.rio_multi.rio_multi_function`).
+    """
+    from cpgdesign.design.rio_multi import closed_loop_multi_function, rio_multi_function
+
+    n = sc.n
+    X = ca.SX.sym("X", 6 * n)
+    t = ca.SX.sym("t")
+    p = ca.SX.sym("p", n_params(n))
+    M, D, K = (ca.reshape(p[i * n * n:(i + 1) * n * n], n, n) for i in range(3))
+    alpha, beta, assist = p[3 * n * n], p[3 * n * n + 1], p[3 * n * n + 2]
+    v = _human_expr(sc, t, X[:n], X[n:2 * n], alpha, beta, assist)
+    par = [ca.DM(np.asarray(doc["params"][k], dtype=float)) for k in ("g", "h", "mu", "varpi")]
+    E, Md = ca.DM(np.asarray(doc["E"], dtype=float)), ca.DM(np.asarray(doc["M"], dtype=float))
+    Xdot = closed_loop_multi_function(n)(X, v, M, D, K, *par, E)
+    u = rio_multi_function(n)(X[2 * n:], X[:n], *par, E, Md)[1]
+    Xdot = Xdot - ca.vertcat(ca.DM.zeros(n), ca.solve(M, (1 - assist) * u), ca.DM.zeros(4 * n))
+    return (ca.Function("rio_multi_reference", [X, t, p], [Xdot], ["X", "t", "p"], ["Xdot"]),
+            ca.Function("rio_multi_reference_u", [X, t, p], [u], ["X", "t", "p"], ["u"]))

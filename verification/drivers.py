@@ -2,10 +2,14 @@
 
 All drivers share ``run(z) -> (u, status)``: feed an input sequence ``z`` (``(N, nz)``)
 from the controller's initial state (``<name>_init``) and return the outputs ``u``
-(``(N, nz)``, as double) and the step statuses (``(N,)`` int).  Inputs are rounded to
-``<name>_real`` the way C converts a double (round to nearest).  Only
-:class:`HostController` can also step one sample at a time (:meth:`HostController.step`),
-which the closed loop of :mod:`cpgdesign.verification.cosim` needs.
+(``(N, nz)``, as double) and the step statuses (``(N,)`` int).  After a run,
+:attr:`states` holds the C's own state sequence ``x_0 .. x_N`` (``(N + 1, nx)``, as
+double, exact): ``x_0`` after ``<name>_init``, ``x_{k+1}`` after step ``k`` (ctypes reads
+the caller-owned struct; the harnesses write it into their output stream, see
+:mod:`cpgdesign.verification.build`).  Inputs are rounded to ``<name>_real`` the way C
+converts a double (round to nearest).  Only :class:`HostController` can also step one
+sample at a time (:meth:`HostController.step`, :meth:`HostController.state`), which the
+closed loop of :mod:`cpgdesign.verification.cosim` needs.
 """
 
 from __future__ import annotations
@@ -57,6 +61,7 @@ class HostController:
         self._step = self._lib[f"{manifest.name}_step"]
         self._step.restype = ctypes.c_int
         self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        self.states: np.ndarray | None = None
         self.init()
 
     @property
@@ -80,14 +85,23 @@ class HostController:
         st = self._step(ctypes.byref(self._state), self._z, self._u)
         return np.array(self._u[:], dtype=float), int(st)
 
-    def run(self, z) -> tuple[np.ndarray, np.ndarray]:
-        """Feed a whole sequence from the initial state (see the module notes)."""
+    def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a whole sequence from the initial state (see the module notes; fills :attr:`states`).
+
+        ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+        """
         z = np.asarray(z, dtype=float).reshape(-1, self.manifest.nz)
         self.init()
         u = np.empty_like(z)
         st = np.empty(len(z), dtype=int)
+        xs = np.empty((len(z) + 1, self.manifest.nx))
+        xs[0] = self.state()
         for k, zk in enumerate(z):
+            if k == reinit:
+                self.init()
             u[k], st[k] = self.step(zk)
+            xs[k + 1] = self.state()
+        self.states = xs
         return u, st
 
 
@@ -130,9 +144,13 @@ class SanitizedHarness:
         built = build_sanitizer_harness(manifest, build_dir)
         self.exe, self.warnings = built.path, built.warnings
         self.report: SanitizerReport | None = None
+        self.states: np.ndarray | None = None
 
-    def run(self, z) -> tuple[np.ndarray, np.ndarray]:
-        """Feed a sequence; the run's :class:`SanitizerReport` is left in :attr:`report`."""
+    def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a sequence; the run's :class:`SanitizerReport` is left in :attr:`report`.
+
+        ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+        """
         import subprocess
 
         m = self.manifest
@@ -145,13 +163,18 @@ class SanitizedHarness:
         env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=99",
                "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=98", "PATH": "/usr/bin:/bin"}
         try:
-            proc = subprocess.run([str(self.exe), "z.bin", "u.bin"], cwd=work, capture_output=True, text=True,
+            args = [str(self.exe), "z.bin", "u.bin"] + ([] if reinit is None else [str(int(reinit))])
+            proc = subprocess.run(args, cwd=work, capture_output=True, text=True,
                                   timeout=TIMEOUT, env=env)
         except subprocess.TimeoutExpired:
             raise BuildError(f"sanitizer harness timed out after {TIMEOUT:g} s") from None
         data = out.read_bytes() if out.is_file() else b""
-        rec = np.dtype([("u", "<f8", (m.nz,)), ("st", "<i4")])
+        rec = np.dtype([("u", "<f8", (m.nz,)), ("st", "<i4"), ("x", "<f8", (m.nx,))])
         n = len(z)
+        head = 8 * m.nx
+        x0 = (np.frombuffer(data[:head], dtype="<f8").astype(float) if len(data) >= head
+              else np.full(m.nx, np.nan))
+        data = data[head:]
         body, tail = data[: n * rec.itemsize], data[n * rec.itemsize:]
         dirty = any(s in proc.stderr for s in ("ERROR: AddressSanitizer", "runtime error:", "LeakSanitizer"))
         complete = len(body) == n * rec.itemsize and len(tail) == 8
@@ -164,7 +187,9 @@ class SanitizedHarness:
         arr["u"] = np.nan
         arr["st"] = -1
         got = len(body) // rec.itemsize
+        arr["x"] = np.nan
         arr[:got] = np.frombuffer(body[: got * rec.itemsize], dtype=rec)
+        self.states = np.vstack([x0[None, :], np.array(arr["x"], dtype=float).reshape(n, m.nx)])
         return np.array(arr["u"], dtype=float).reshape(n, m.nz), np.array(arr["st"], dtype=int)
 
 
@@ -189,27 +214,34 @@ class QemuController:
         self.qemu = toolchain("qemu-cortex-m4")["qemu-system-arm"]
         self.warnings = ""
         self.exit_status: int | None = None
+        self.states: np.ndarray | None = None
 
     def command(self, elf: Path) -> list[str]:
         """The emulator command line."""
         return [self.qemu, "-M", QEMU_MACHINE, "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
                 "-serial", "none", "-semihosting-config", "enable=on,target=native", "-kernel", str(elf)]
 
-    def run(self, z) -> tuple[np.ndarray, np.ndarray]:
-        """Feed a sequence on the emulated target (see the module notes)."""
+    def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a sequence on the emulated target (see the module notes).
+
+        ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+        """
         m = self.manifest
         z = np.asarray(z, dtype=float).reshape(-1, m.nz)
-        built = build_m4_elf(m, self.build_dir, z)
+        built = build_m4_elf(m, self.build_dir, z, reinit)
         self.warnings = built.warnings
         work = built.path.parent
         out = work / "u.bin"
         out.unlink(missing_ok=True)
         run_tool(self.command(built.path), work, timeout=self.timeout, what="QEMU Cortex-M4F run")
         self.exit_status = 0
-        size = 8 if m.real == "double" else 4
-        rec = np.dtype([("u", "<f8" if size == 8 else "<f4", (m.nz,)), ("st", "<i4")])
+        real = "<f8" if m.real == "double" else "<f4"
+        rec = np.dtype([("u", real, (m.nz,)), ("st", "<i4"), ("x", real, (m.nx,))])
+        head = np.dtype(real).itemsize * m.nx
         data = out.read_bytes() if out.is_file() else b""
-        if len(data) != len(z) * rec.itemsize:
-            raise BuildError(f"QEMU harness wrote {len(data)} bytes, expected {len(z) * rec.itemsize}")
-        arr = np.frombuffer(data, dtype=rec)
+        if len(data) != head + len(z) * rec.itemsize:
+            raise BuildError(f"QEMU harness wrote {len(data)} bytes, expected {head + len(z) * rec.itemsize}")
+        x0 = np.frombuffer(data[:head], dtype=real).astype(float)
+        arr = np.frombuffer(data[head:], dtype=rec)
+        self.states = np.vstack([x0[None, :], np.array(arr["x"], dtype=float).reshape(len(z), m.nx)])
         return np.array(arr["u"], dtype=float).reshape(len(z), m.nz), np.array(arr["st"], dtype=int)

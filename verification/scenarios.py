@@ -27,15 +27,57 @@ RIO controllers (one DOF)
     ``d - delta < 0`` for small motion) and the RIO's bounded ``tanh`` stops the growth on
     a steady oscillation, where the linear law ``u = delta z'`` diverges.
 ``physical_load``
-    Paper Sec. III-C3: the plant of model (23), ``G_m = 1/(1.12 s + 22.5)``,
-    ``D_m = -(0.056 s + 3.33)``, ``E_m = 3.13`` cancelled by its inverse: ``m = 1.176,
-    d = 25.83, k = 0`` (the design used the rounded ``1.18, 25.8``);
-    ``z_d = (pi/8) sin(pi t / 2)``; the design's human gains, whose feedforward is the
-    force for this plant.  Started and measured like ``nominal``.
+    Paper Sec. III-C3 and Fig. 11, the experiment: the plant of model (23),
+    ``G_m = 1/(1.12 s + 22.5)``, ``D_m = -(0.056 s + 3.33)``, ``E_m = 3.13`` cancelled by
+    its inverse: ``m = 1.176, d = 25.83, k = 0`` (the design used the rounded ``1.18,
+    25.8``); ``z_d = (pi/8) sin(pi t / 2)``; the human (6) with the design's gains
+    (``alpha = 0, beta = -1`` in the bundled design, CONTRACT.md's spec).  As in Fig. 11
+    the RIO is switched on at ``t = 40 s`` (:data:`SWITCH_ON`) while the human keeps
+    tracking:
+
+    * the machine: the controller is stepped at every sample from ``t = 0`` on the
+      measured ``z`` (the firmware runs; the amplifier is disabled: its output is not
+      applied), and at switch-on it is set to its initial state (``<name>_init``, the
+      RIO at rest, ``u = 0``) and its output is applied from that sample on
+      (``Phase.reset``, ``Phase.assist``).  Why init at switch-on: a controller left
+      running with its output ignored is the forced RIO (10) alone, whose solution
+      ``x_d`` need not be stable (design.json ``forced_floquet_max``; 1.037 for the
+      bundled physical-load design, ``mu = 1.001``): over 40 s its state drifts away from
+      ``x_d`` and switching it on then applies a force the loop is not ready for.  The
+      initial state is where the design's closed-loop analysis starts.  The other
+      policy, ``running`` (no init at switch-on; :func:`physical_load_scenario`), is
+      simulated too and its switch-on transient reported next to this one;
+    * the human: (6) ``v = v_d + alpha (z' - z_d') + beta (z - z_d)`` throughout, with
+      the feedforward ``v_d = v_o`` (eq. 3, the force that moves the plant alone along
+      ``z_d``) before the switch and ``v_d = v_o - u_d`` (Sec. II-A, the human relying on
+      the machine's steady force) from the switch on.  The change of ``v_d`` is taken
+      instantaneous, at the switch: an idealised human who knows the machine's force;
+      the handle's motion then shows only what the controller does differently from
+      ``u_d`` (the force step ``u(40 s)`` is met by the same step of ``v_d``);
+    * the plant starts on ``z_d`` (the human has been tracking for a while: before the
+      switch ``z = z_d`` solves the loop exactly, and ``effort_ratio`` is 1 there).
+
+    Windows: ``last 10 periods`` of the run (headline, after the switch and the closed
+    loop's settling) and ``before switch-on``, the 10 periods up to 40 s.  The switch-on
+    transient is reported by :func:`cpgdesign.verification.commands.switch_on_metrics`.
 
 The human feedforward needs ``u_d``, the controller's steady output on ``z = z_d``: from
 the design layer's periodic orbit (:func:`cpgdesign.design.orbit.rio_orbit`,
 :meth:`~cpgdesign.design.orbit.RIOOrbit.u_d`) as a Fourier series in time.
+
+n-DOF RIO controllers
+---------------------
+``nominal``
+    Thesis sec. 2.5, Theorem 3: the plant (2.21) ``M z'' + D z' + K z = v + u`` of the
+    design, rebuilt from design.json (``E' M E = I``, ``E' K E = diag(omega_n^2)``, so
+    ``K = M E diag(omega_n^2) E' M`` and ``D = rho K``); the target ``z_d = E z_m`` of
+    the modal targets (2.28) (``modal_target``); the open-loop human of Theorem 3,
+    ``v = v_o - u_d`` with ``v_o = M z_d'' + D z_d' + K z_d`` (2.23) and ``u_d = M E
+    u_m``, ``u_m,i`` the steady output of mode ``i``'s RIO on its modal target (the
+    1-DOF orbit of :func:`~cpgdesign.design.orbit.rio_orbit`, as
+    :func:`cpgdesign.design.rio_multi.multi_orbit` builds it).  Perturbed start
+    ``z(0) = z_d(0) + 0.2 a`` (``a`` the physical amplitudes), settled for
+    ``closed_loop_floquet_max`` as ``nominal`` and measured over the last 10 periods.
 
 AHO controllers
 ---------------
@@ -83,6 +125,10 @@ __all__ = [
     "fourier_series",
     "PHYSICAL_LOAD_PLANT",
     "FIG34_PLANT",
+    "SWITCH_ON",
+    "SWITCH_ON_MAX",
+    "multi_plant",
+    "physical_load_scenario",
 ]
 
 #: Scenario names and one-line descriptions, per controller kind.
@@ -110,6 +156,13 @@ FIG34_PLANT = {
     "K": np.array([[9.0, 0.0, 0.0], [0.0, 4.0, 6.0], [0.0, 6.0, 16.0]]),
     "mode_shape": np.array([1.0, 0.0, 0.0]),
 }
+
+#: Paper Fig. 11: the RIO is switched on at this time (s) in the physical-load experiment.
+SWITCH_ON = 40.0
+
+#: Largest switch-on force peak, relative to the steady force amplitude, the physical-load
+#: scenario accepts (ours, not the paper's: an overshoot of 25 % at most while a person holds the handle).
+SWITCH_ON_MAX = 1.25
 
 #: Settling target of the nominal RIO run (perturbation left after settling).
 SETTLE_TO = 1e-3
@@ -212,9 +265,13 @@ def _scalar_phase(t, m, d, k, alpha=0.0, beta=0.0) -> Phase:
 
 
 # ----------------------------------------------------------------------------- RIO
+def _is_multi(doc: dict) -> bool:
+    return doc.get("n", 1) != 1 or isinstance(doc.get("params", {}).get("g"), list)
+
+
 def _rio_params(doc: dict) -> dict:
-    if doc.get("n", 1) != 1 or isinstance(doc.get("params", {}).get("g"), list):
-        raise SpecError("--scenario: the scenarios of an n-DOF RIO are not implemented (1-DOF RIO and AHO only)")
+    if _is_multi(doc):
+        raise SpecError("--scenario: this scenario is for a 1-DOF RIO (an n-DOF RIO has the scenario nominal)")
     return {k: float(doc["params"][k]) for k in ("g", "h", "mu", "varpi")}
 
 
@@ -226,7 +283,7 @@ def _design_section(doc: dict, key: str, fields: tuple) -> dict:
 
 
 def _settle_periods(doc: dict) -> int:
-    fm = doc.get("floquet_max")
+    fm = doc.get("closed_loop_floquet_max") if _is_multi(doc) else doc.get("floquet_max")
     if not isinstance(fm, (int, float)) or not 0 < fm < 1:
         return 10
     return int(min(30, max(3, math.ceil(math.log(SETTLE_TO) / math.log(fm)))))
@@ -258,11 +315,109 @@ def _rio_nominal(doc: dict) -> Scenario:
                          "design.json: plant, human, target")
 
 
-def _rio_physical_load(doc: dict) -> Scenario:
+def physical_load_scenario(doc: dict, running: bool = False) -> Scenario:
+    """The ``physical_load`` scenario (see the module notes).
+
+    Parameters
+    ----------
+    doc : dict
+        1-DOF RIO design.json (``params``, ``human``).
+    running : bool
+        False (the scenario): the controller is initialised at switch-on; True: it keeps
+        the state it reached while stepped with its output ignored.
+    """
+    par = _rio_params(doc)
     human = _design_section(doc, "human", ("alpha", "beta"))
-    return _rio_tracking("physical_load", SCENARIOS["rio"]["physical_load"], doc, PHYSICAL_LOAD_PLANT,
-                         (human["alpha"], human["beta"]), (math.pi / 8, math.pi / 2, 0.0),
-                         "paper Sec. III-C3, model (23) and z_d = (pi/8) sin(pi t/2); human gains of design.json")
+    m, d, k = PHYSICAL_LOAD_PLANT
+    a, omega = math.pi / 8, math.pi / 2
+    ff, v_o, ff0 = _ff_functions(rio_feedforward(par, m, d, k, human["alpha"], human["beta"], a, omega))
+    T = 2 * math.pi / omega
+    t_end = SWITCH_ON + (_settle_periods(doc) + MEASURE_PERIODS) * T
+    off = _scalar_phase(0.0, m, d, k, human["alpha"], human["beta"])
+    phases = (Phase(t=0.0, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=0.0),
+              Phase(t=SWITCH_ON, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=1.0,
+                    reset=running is False))
+    windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),
+               Window("before switch-on", SWITCH_ON - MEASURE_PERIODS * T, SWITCH_ON - 1e-6, omega=omega))
+    return Scenario(name="physical_load", description=SCENARIOS["rio"]["physical_load"], n=1, t_end=t_end,
+                    phases=phases, xp0=np.array([0.0, a * omega]), feedforward=ff, v_without=v_o,
+                    feedforward_without=ff0, windows=windows, switch_on=SWITCH_ON,
+                    source="paper Sec. III-C3 and Fig. 11 (RIO on at 40 s), model (23), z_d = (pi/8) sin(pi t/2); "
+                           "human gains of design.json",
+                    checks={"tracking_max": 1e-3, "effort_max": 1.0, "effort_windows": ("last 10 periods",),
+                            "switch_on_max": SWITCH_ON_MAX})
+
+
+def multi_plant(doc: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``M, D, K`` of an n-DOF RIO design.json (see the module notes).
+
+    Raises
+    ------
+    SpecError
+        ``M``, ``E``, ``omega_n`` or ``rho`` missing or of the wrong shape.
+    """
+    n = int(doc.get("n", 0))
+    try:
+        M, E = (np.asarray(doc[k], dtype=float) for k in ("M", "E"))
+        w, rho = np.asarray(doc["omega_n"], dtype=float), float(doc["rho"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpecError(f"design.json: M, E, omega_n, rho: missing or bad for the n-DOF scenario ({exc})") from None
+    if M.shape != (n, n) or E.shape != (n, n) or w.shape != (n,):
+        raise SpecError(f"design.json: M, E must be {n} x {n} and omega_n of length {n}")
+    ME = M @ E
+    K = ME @ np.diag(w**2) @ ME.T
+    K = (K + K.T) / 2
+    return M, rho * K, K
+
+
+def _rio_multi_nominal(doc: dict) -> Scenario:
+    n = int(doc["n"])
+    M, D, K = multi_plant(doc)
+    E = np.asarray(doc["E"], dtype=float)
+    tgt = doc.get("modal_target") or {}
+    try:
+        amp, ph = (np.asarray(tgt[k], dtype=float) for k in ("amplitude", "phase"))
+        excited = np.asarray(tgt.get("excited", [True] * n), dtype=bool)
+        omega = float(doc["omega_d"])
+        par = {k: np.asarray(doc["params"][k], dtype=float) for k in ("g", "h", "mu", "varpi")}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpecError(f"design.json: modal_target, omega_d, params: missing or bad ({exc})") from None
+    w = np.asarray(doc["omega_n"], dtype=float)
+    rho = float(doc["rho"])
+    t = ca.SX.sym("t")
+    zm, zmd, zmdd, um = [], [], [], []
+    for i in range(n):
+        if excited[i]:
+            ff_i = rio_feedforward({k: float(v[i]) for k, v in par.items()}, 1.0, rho * w[i] ** 2, w[i] ** 2,
+                                   0.0, 0.0, float(amp[i]), omega, float(ph[i]))
+            um.append(ff_i(t)[4])
+        else:  # trivial periodic solution x_d = 0 (design/rio_multi.py notes): u_m,i = 0
+            um.append(ca.SX(0.0))
+        a_i = float(amp[i]) if excited[i] else 0.0
+        th = omega * t + float(ph[i])
+        zm.append(a_i * ca.sin(th))
+        zmd.append(a_i * omega * ca.cos(th))
+        zmdd.append(-a_i * omega**2 * ca.sin(th))
+    Ed, Md, Dd, Kd = (ca.DM(x) for x in (E, M, D, K))
+    zd, zdd, zddd = (ca.mtimes(Ed, ca.vertcat(*x)) for x in (zm, zmd, zmdd))
+    v_o = ca.mtimes(Md, zddd) + ca.mtimes(Dd, zdd) + ca.mtimes(Kd, zd)
+    u_d = ca.mtimes(ca.mtimes(Md, Ed), ca.vertcat(*um))
+    names = ["z_d", "zd_dot", "gamma"]
+    ff = ca.Function("feedforward", [t], [zd, zdd, v_o - u_d], ["t"], names)
+    ff0 = ca.Function("feedforward_without", [t], [zd, zdd, v_o], ["t"], names)
+    v_without = ca.Function("v_without", [t], [v_o], ["t"], ["v_o"])
+    T = 2 * math.pi / omega
+    t_end = (_settle_periods(doc) + MEASURE_PERIODS) * T
+    z0, zd0, _ = (np.asarray(f, dtype=float).ravel() for f in ff(0.0))
+    a_phys = np.abs(E @ (np.where(excited, amp, 0.0) * np.exp(1j * ph)))
+    xp0 = np.concatenate([z0 + 0.2 * a_phys, zd0])
+    return Scenario(name="nominal", description=SCENARIOS["rio"]["nominal"], n=n, t_end=t_end,
+                    phases=(Phase(t=0.0, M=M, D=D, K=K),), xp0=xp0, feedforward=ff, v_without=v_without,
+                    feedforward_without=ff0,
+                    windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end),),
+                    source="thesis sec. 2.5, Theorem 3: design.json M, E, omega_n, rho, modal_target; "
+                           "open-loop human v = v_o - u_d",
+                    checks={"tracking_max": 1e-3, "effort_max": 1.0})
 
 
 def _rio_table_2_1(doc: dict) -> Scenario:
@@ -419,7 +574,7 @@ _BUILDERS = {
     ("rio", "nominal"): _rio_nominal,
     ("rio", "thesis_table_2_1"): _rio_table_2_1,
     ("rio", "paper_fig2"): _rio_fig2,
-    ("rio", "physical_load"): _rio_physical_load,
+    ("rio", "physical_load"): physical_load_scenario,
     ("aho", "nominal"): _aho_nominal,
     ("aho", "fig33"): _aho_fig33,
     ("aho", "fig34"): _aho_fig34,
@@ -436,6 +591,8 @@ def build_scenario(name: str | None, doc: dict) -> Scenario:
     """
     name = "nominal" if name is None else name
     kind = doc.get("controller")
+    if kind == "rio" and name == "nominal" and _is_multi(doc):
+        return _rio_multi_nominal(doc)
     builder = _BUILDERS.get((kind, name))
     if builder is None:
         known = ", ".join(scenario_names(kind)) or "none"
