@@ -137,7 +137,7 @@ SCENARIOS = {
         "nominal": "design's plant, human and target; perturbed start",
         "thesis_table_2_1": "thesis sec. 2.6 Table 2.1: nominal 0-30 s, transition 30-45 s, perturbed 45-80 s",
         "paper_fig2": "paper Fig. 2: free response (v = 0) of (m, d, k) = (1, 10, 2) with the RIO",
-        "physical_load": "paper Sec. III-C3: plant of model (23), z_d = (pi/8) sin(pi t/2)",
+        "physical_load": "paper Sec. III-C3, Fig. 11: plant of model (23), z_d = (pi/8) sin(pi t/2), RIO on at 40 s",
     },
     "aho": {
         "nominal": "entrainment of the design's plant from rest",
