@@ -4,13 +4,16 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 f2c1e520bd61abb778217df53ed7c75e6f585e4c58dde08bc21456b9c685843e), controller "rio".
+ * Design: design.json (sha256 2c806aa6d2dc4ad630431326c2c52dad7d52a0fbb72bebd78e86dd2714dca080), controller "rio".
  * g = 609.6275094367522
  * h = 0.1
  * mu = 1.001
  * varpi = 10.0
  *
  * PHYSICAL_LOAD_init: x = 0: the RIO at rest, first output u = 0.
+ *   Call it when the force output is enabled (switch-on), not only at boot: a controller
+ *   stepped while its output is not applied drifts from the state the loop needs
+ *   (cpgdesign verify, scenario physical_load, reports both policies).
  * PHYSICAL_LOAD_U_MAX: 2 |g|, the largest force the RIO can produce (|l' Psi| <= 2).
  *
  * physical_load_step returns 0 or a sum of PHYSICAL_LOAD_STATUS_* bits:

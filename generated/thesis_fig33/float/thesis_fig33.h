@@ -12,6 +12,9 @@
  * kappa = 1.0
  *
  * THESIS_FIG33_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0.
+ *   Call it when the force output is enabled (switch-on), not only at boot: a controller
+ *   stepped while its output is not applied drifts from the state the loop needs
+ *   (cpgdesign verify, scenario physical_load, reports both policies).
  * THESIS_FIG33_U_MAX: 2 x the largest orbit force alpha omega max |t_out (d, delta)| over the design orbit, the plant and each plant_schedule entry (omega, d, delta from its M, D, K).
  *
  * thesis_fig33_step returns 0 or a sum of THESIS_FIG33_STATUS_* bits:

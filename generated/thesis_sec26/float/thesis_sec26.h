@@ -4,13 +4,16 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 7fa198f078fb49f59cf6d9e659e8c2368cf052bc022e83520122b01a8382c2ab), controller "rio".
+ * Design: design.json (sha256 51ddadcbaf51c73221cb247297904a243659d0e4240d66011d1f036ae60c4045), controller "rio".
  * g = 42.86704917303638
  * h = 0.1
  * mu = 1.01
  * varpi = 3.0
  *
  * THESIS_SEC26_init: x = 0: the RIO at rest, first output u = 0.
+ *   Call it when the force output is enabled (switch-on), not only at boot: a controller
+ *   stepped while its output is not applied drifts from the state the loop needs
+ *   (cpgdesign verify, scenario physical_load, reports both policies).
  * THESIS_SEC26_U_MAX: 2 |g|, the largest force the RIO can produce (|l' Psi| <= 2).
  *
  * thesis_sec26_step returns 0 or a sum of THESIS_SEC26_STATUS_* bits:

@@ -11,6 +11,9 @@
  * varpi = [3.5, 3.5]
  *
  * TWO_DOF_RAYLEIGH_init: x = 0: every RIO at rest, first output u = 0.
+ *   Call it when the force output is enabled (switch-on), not only at boot: a controller
+ *   stepped while its output is not applied drifts from the state the loop needs
+ *   (cpgdesign verify, scenario physical_load, reports both policies).
  * TWO_DOF_RAYLEIGH_U_MAX: 2 max_j sum_i |(M E)_ji| |g_i|, the largest force the RIOs can produce.
  *
  * two_dof_rayleigh_step returns 0 or a sum of TWO_DOF_RAYLEIGH_STATUS_* bits:
