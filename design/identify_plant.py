@@ -15,12 +15,20 @@ approximation of the frequency response down to the simple model (23)):
    Before the fit both signals are block-averaged (:func:`decimate`) down to a
    Nyquist frequency of ``oversampling`` times the excited band: ARX at a sampling
    rate far above the plant's band is very sensitive to output noise.
+   The least-squares ARX fit is an equation-error fit: output noise enters the
+   regressors ``y_{k-i}`` and biases it.  By default (``estimator = "iv4"``) it
+   is refined by the four-step instrumental-variable method IV4 (:func:`fit_arx_iv4`;
+   Ljung, *System Identification*, 2nd ed. 1999, sec. 7.6 and 15.3), whose
+   instruments are the noise-free simulated output of the previous fit: consistent
+   under output noise of any colour that is uncorrelated with the input.
 3. Discrete -> continuous (``hold`` option): for a smoothly varying input
    (default) the inverse Tustin map (:func:`d2c_tustin`), the trapezoidal rule
    matching an input that varies between samples; for an input held by a DAC
    (``hold = "zoh"``, no decimation) the exact inverse of zero-order-hold sampling
    via the matrix logarithm (:func:`d2c_zoh`; Tustin when A_d has an eigenvalue
-   on the negative real axis).  Both written by hand with numpy.  On a smooth
+   on the negative real axis).  Both written by hand with numpy: python-control
+   offers only the forward direction (``control.sample_system``, scipy's
+   ``cont2discrete``) and neither it nor scipy has a d2c.  On a smooth
    chirp the ZOH inverse puts a half-sample delay into the model (measured: m
    2.6 % low at 13 ms steps, 0.1 % with Tustin).
 4. Second-order mechanical model ``(m s^2 + d s + k)^-1`` (position) or
@@ -29,12 +37,15 @@ approximation of the frequency response down to the simple model (23)):
    periodogram energy): ``min sum |G(jw) / (jw)^q (k - m w^2 + j d w) - 1|^2``, the
    relative error of the impedance, linear in (m, d, k); solved with proxsuite
    (:func:`~cpgdesign.design.identify.constrained_lstsq`) with the physical bounds
-   ``m, d, k >= 0``.  The order-2 balanced truncation of the full model
-   (square-root method; Gramians by ``control.lyap``; hand-written, since
-   ``control.balred`` needs slycot) is reported alongside when the full model is
-   stable.
+   ``m, d, k >= 0``.  The order-2 balanced reduction of the full model by
+   ``control.balred`` (SLICOT through slycot; method ``"matchdc"``, unstable and
+   marginal poles kept exactly, see :func:`balanced_reduction`) is reported
+   alongside.
 5. Quality: the second-order model is simulated along the record
-   (``control.forced_response``) from the recorded initial state; the fit is
+   (``control.forced_response``); its initial state is the least-squares fit of
+   the free responses to the record (the recorded first sample and a derivative
+   of a noisy position are poor initial states: 2 % position noise put the
+   simulation R^2 at 0.86 with m, d, k within 2 %); the fit is
    accepted (exit 0) when its simulation R^2 >= ``r2_min`` and its frequency
    response is within ``fr_max`` (relative RMS) of the full model over the band.
 
@@ -68,11 +79,16 @@ __all__ = [
     "decimation_factor",
     "decimate",
     "fit_arx",
+    "fit_arx_iv4",
+    "IVOrderSelection",
+    "select_iv4_order",
     "d2c_zoh",
     "d2c_tustin",
     "excited_band",
     "fit_mdk",
-    "balanced_truncation",
+    "SlycotMissingError",
+    "BALRED_METHOD",
+    "balanced_reduction",
     "identify_plant",
     "plant_toml",
     "run_identify_plant",
@@ -105,6 +121,10 @@ class PlantOptions:
         recorded force); decimation, ARX, Tustin d2c.  ``"zoh"``: the input is held
         between samples (a DAC command at the recorded rate); no decimation, ARX,
         exact ZOH inverse by the matrix logarithm (:func:`d2c_zoh`).
+    estimator : str
+        ``"iv4"`` (default): least-squares ARX refined by instrumental variables
+        (:func:`fit_arx_iv4`), unbiased under output noise.  ``"arx"``: the
+        least-squares ARX fit alone (thesis Appendix A).
     """
 
     r2_min: float = 0.9
@@ -112,10 +132,13 @@ class PlantOptions:
     n_freq: int = 200
     oversampling: float = 10.0
     hold: str = "smooth"
+    estimator: str = "iv4"
 
     def __post_init__(self):
         if self.hold not in ("smooth", "zoh"):
             raise SpecError(f"plant options: hold must be 'smooth' or 'zoh' (got {self.hold!r})")
+        if self.estimator not in ("iv4", "arx"):
+            raise SpecError(f"plant options: estimator must be 'iv4' or 'arx' (got {self.estimator!r})")
         if not self.oversampling > 1:
             raise SpecError(f"plant options: oversampling must be > 1 (got {self.oversampling})")
 
@@ -198,7 +221,10 @@ class ARXModel:
     rms : float
         RMS of the equation error.
     condition : float
-        Condition number of the regressor matrix.
+        Condition number of the (column-scaled) regressor matrix; for IV4, of the
+        regressors projected on the instruments.
+    estimator : str
+        ``"arx"`` (least squares) or ``"iv4"`` (:func:`fit_arx_iv4`).
     """
 
     a: np.ndarray
@@ -207,6 +233,7 @@ class ARXModel:
     r2: float
     rms: float
     condition: float
+    estimator: str = "arx"
 
     @property
     def order(self) -> int:
@@ -256,32 +283,176 @@ def decimate(x: np.ndarray, q: int) -> np.ndarray:
     return x[:n].reshape(-1, q).mean(axis=1)
 
 
+def _regressors(u: np.ndarray, y: np.ndarray, order: int, start: int) -> tuple[np.ndarray, np.ndarray]:
+    """ARX regressor rows ``[-y_{k-1..k-N}, u_{k..k-N}]`` and targets ``y_k`` for ``k = start..n-1``."""
+    rows = np.arange(start, y.size)
+    Y = np.column_stack([y[rows - i] for i in range(1, order + 1)])
+    U = np.column_stack([u[rows - i] for i in range(0, order + 1)])
+    return np.hstack([-Y, U]), y[rows]
+
+
+def _arx_model(theta: np.ndarray, u: np.ndarray, y: np.ndarray, order: int, tau: float, condition: float,
+               estimator: str) -> ARXModel:
+    """ARXModel with the one-step (equation-error) R^2 and RMS of ``theta`` on the unfiltered data."""
+    Phi, target = _regressors(u, y, order, order)
+    r = target - Phi @ theta
+    tss = float(np.sum((target - target.mean()) ** 2))
+    return ARXModel(a=theta[:order], b=theta[order:], tau=tau, r2=1 - float(r @ r) / tss if tss > 0 else math.nan,
+                    rms=math.sqrt(float(r @ r) / r.size), condition=condition, estimator=estimator)
+
+
 def fit_arx(u: np.ndarray, y: np.ndarray, order: int, tau: float) -> ARXModel:
     """Least-squares ARX fit of order N (thesis Appendix A) with numpy ``lstsq`` (see the module notes)."""
     if order < 1:
         raise SpecError(f"--order: must be >= 1 (got {order})")
-    n = y.size
-    rows = np.arange(order, n)
-    Y = np.column_stack([y[rows - i] for i in range(1, order + 1)])
-    U = np.column_stack([u[rows - i] for i in range(0, order + 1)])
-    Phi = np.hstack([-Y, U])
-    target = y[rows]
+    Phi, target = _regressors(u, y, order, order)
     scale = np.linalg.norm(Phi, axis=0)
     if np.any(scale == 0):
         raise SpecError("plant CSV: the input or the output is identically zero")
-    theta, *_ = np.linalg.lstsq(Phi / scale, target, rcond=None)
-    sv = np.linalg.svd(Phi / scale, compute_uv=False)
-    theta = theta / scale
-    r = target - Phi @ theta
-    tss = float(np.sum((target - target.mean()) ** 2))
-    return ARXModel(a=theta[:order], b=theta[order:], tau=tau, r2=1 - float(r @ r) / tss if tss > 0 else math.nan,
-                    rms=math.sqrt(float(r @ r) / r.size), condition=float(sv[0] / sv[-1]))
+    theta, _, _, sv = np.linalg.lstsq(Phi / scale, target, rcond=None)
+    return _arx_model(theta / scale, u, y, order, tau, float(sv[0] / sv[-1]), "arx")
+
+
+def _iv_solve(Phi: np.ndarray, Z: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float]:
+    """IV estimate ``Z^T Phi theta = Z^T target`` as ``(Q^T Phi) theta = Q^T target``, ``Z = Q R`` (numpy QR, lstsq).
+
+    Multiplying by ``R^-T`` leaves the solution unchanged and avoids forming the
+    product of two ill-conditioned matrices; columns are scaled first.
+    """
+    scale = np.linalg.norm(Phi, axis=0)
+    Q, _ = np.linalg.qr(Z / np.linalg.norm(Z, axis=0))
+    theta, _, _, sv = np.linalg.lstsq(Q.T @ (Phi / scale), Q.T @ target, rcond=None)
+    return theta / scale, float(sv[0] / sv[-1])
+
+
+def _simulate_arx(theta: np.ndarray, u: np.ndarray, order: int) -> np.ndarray | None:
+    """Noise-free output ``B(q) / A(q) u`` of an ARX model from rest (scipy ``lfilter``); None if it diverges."""
+    from scipy.signal import lfilter
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        x = lfilter(theta[order:], np.r_[1.0, theta[:order]], u)
+    return x if np.all(np.isfinite(x)) and np.max(np.abs(x)) < 1e150 else None
+
+
+def fit_arx_iv4(u: np.ndarray, y: np.ndarray, order: int, tau: float,
+                arx: ARXModel | None = None) -> tuple[ARXModel, str]:
+    """Four-step instrumental-variable refinement (IV4) of the ARX model (A.1).
+
+    Ljung, *System Identification* (2nd ed., 1999), sec. 7.6 (instrumental
+    variables) and sec. 15.3 (the IV4 algorithm), with the regressor
+    ``phi_k = [-y_{k-1..k-N}, u_{k..k-N}]``:
+
+    1. least-squares ARX ``theta_1`` (:func:`fit_arx`, or ``arx`` when given);
+    2. instruments ``zeta_k = [-x_{k-1..k-N}, u_{k..k-N}]`` with ``x = B_1/A_1 u``,
+       the noise-free simulated output, and the IV estimate ``theta_2`` of
+       ``sum zeta_k (y_k - phi_k^T theta) = 0``;
+    3. an AR model ``L(q) w = e`` of order ``2N + 1`` of the residual
+       ``w = A_2(q) y - B_2(q) u`` (least squares);
+    4. instruments from ``x = B_2/A_2 u``; ``y``, ``u`` and ``x`` prefiltered by
+       ``L(q)``; the IV estimate of step 2 again.
+
+    The instruments depend on ``u`` only, so output noise uncorrelated with the
+    input does not bias the estimate (step 4's prefilter lowers its variance).
+    Hand-written with numpy (``qr``, ``lstsq``) and scipy (``lfilter``) because
+    neither python-control nor scipy has an IV estimator.
+
+    Returns
+    -------
+    (ARXModel, str)
+        The refined model (``estimator = "iv4"``) and ``"iv4"``; or the
+        least-squares model and ``"arx: <why IV4 was not used>"`` when a
+        simulated output diverges or an IV system is singular.
+    """
+    from scipy.signal import lfilter
+
+    arx = arx or fit_arx(u, y, order, tau)
+    theta = np.r_[arx.a, arx.b]
+    N, nl = order, 2 * order + 1
+    Phi, target = _regressors(u, y, N, N)
+    for step in (2, 4):
+        x = _simulate_arx(theta, u, N)
+        if x is None:
+            return arx, f"arx: IV4 step {step}: the simulated ARX model diverges (unstable poles)"
+        if step == 2:
+            Phi_f, Z, target_f = Phi, _regressors(u, x, N, N)[0], target
+        else:
+            w = lfilter(np.r_[1.0, theta[:N]], [1.0], y) - lfilter(theta[N:], [1.0], u)
+            W, wt = _regressors(np.zeros_like(w), w, nl, N + nl)
+            ell, *_ = np.linalg.lstsq(W[:, :nl], wt, rcond=None)
+            L = np.r_[1.0, ell]                   # W holds -w_{k-i}: w_k + sum l_i w_{k-i} = e_k
+            yf, uf, xf = (lfilter(L, [1.0], s) for s in (y, u, x))
+            Phi_f, target_f = _regressors(uf, yf, N, N + nl)
+            Z = _regressors(uf, xf, N, N + nl)[0]
+        if not np.all(np.linalg.norm(Z, axis=0) > 0):
+            return arx, f"arx: IV4 step {step}: an instrument is identically zero"
+        theta, cond = _iv_solve(Phi_f, Z, target_f)
+        if not (np.all(np.isfinite(theta)) and cond < 1e12):
+            return arx, f"arx: IV4 step {step}: the instrument equations are singular (condition {cond:.3g})"
+    return _arx_model(theta, u, y, N, tau, cond, "iv4"), "iv4"
+
+
+@dataclass(frozen=True)
+class IVOrderSelection:
+    """Result of :func:`select_iv4_order`.
+
+    Attributes
+    ----------
+    model : ARXModel
+        The IV4 model of the selected order, or the least-squares ARX model of
+        the requested order when no IV4 model could be computed.
+    estimator : str
+        ``"iv4"`` or ``"arx: <why>"``.
+    candidates : dict
+        Order -> ``{"sim_rms", "aic"}`` of each IV4 model, or ``{"skipped": why}``.
+    """
+
+    model: ARXModel
+    estimator: str
+    candidates: dict
+
+
+def select_iv4_order(u: np.ndarray, y: np.ndarray, max_order: int, tau: float,
+                     arx: ARXModel | None = None) -> IVOrderSelection:
+    """IV4 models of orders ``1..max_order``; the one with the smallest AIC of its simulation error.
+
+    IV needs the model order of the data: when it exceeds the order of the
+    system (an order-4 ARX of the second-order plant (1)), the instrument matrix
+    ``E zeta phi^T`` is singular (Ljung, sec. 7.6: no common factors of ``A``
+    and ``B``) and the estimate is noise (measured: unstable models).  So every
+    order up to the requested one is estimated and the order is chosen by
+    Akaike's criterion ``M log V_n + 2 (2 n + 1)`` on the simulated-output
+    error ``V_n = mean (y - B_n/A_n u)^2`` (Ljung, sec. 16.4), the criterion
+    output noise does not bias.  Least-squares ARX of ``max_order`` (``arx``)
+    when no order gives a usable IV4 model.
+    """
+    candidates, best = {}, None
+    for n in range(1, max_order + 1):
+        model, how = fit_arx_iv4(u, y, n, tau)
+        if how != "iv4":
+            candidates[n] = {"skipped": how.removeprefix("arx: ")}
+            continue
+        x = _simulate_arx(np.r_[model.a, model.b], u, n)
+        v = float(np.mean((y - x) ** 2)) if x is not None else math.inf
+        if not (math.isfinite(v) and v > 0):
+            candidates[n] = {"skipped": "the simulated output diverges"}
+            continue
+        aic = y.size * math.log(v) + 2 * (2 * n + 1)
+        candidates[n] = {"sim_rms": math.sqrt(v), "aic": aic}
+        if best is None or aic < candidates[best[0]]["aic"]:
+            best = (n, model)
+    if best is None:
+        return IVOrderSelection(arx or fit_arx(u, y, max_order, tau), "arx: no order gives a usable IV4 model",
+                                candidates)
+    return IVOrderSelection(best[1], "iv4", candidates)
 
 
 def d2c_zoh(sysd) -> tuple[object, str]:
     """Continuous-time state space whose zero-order-hold sampling is ``sysd``; Tustin when there is none.
 
-    Hand-written with numpy: ``A_d = V diag(lambda) V^-1``, ``A_c = V diag(log(lambda) / tau) V^-1``,
+    Hand-written with numpy, because no well-kept library has the inverse of ZOH
+    sampling: python-control has only ``sample_system`` (continuous -> discrete,
+    scipy's ``cont2discrete``), scipy has no d2c.
+    ``A_d = V diag(lambda) V^-1``, ``A_c = V diag(log(lambda) / tau) V^-1``,
     ``B_c = V diag(1 / psi_i) V^-1 B_d / tau`` with ``psi_i = (lambda_i - 1) / log(lambda_i)``
     (1 when ``lambda_i = 1``), ``C_c = C_d``, ``D_c = D_d``.
 
@@ -315,7 +486,9 @@ def d2c_zoh(sysd) -> tuple[object, str]:
 def d2c_tustin(sysd):
     """Continuous-time state space by the inverse bilinear (Tustin) map ``z = (a + s) / (a - s)``, ``a = 2 / tau``.
 
-    Hand-written with numpy: ``A_c = a M (A_d - I)``, ``B_c = M B_d``, ``C_c = 2 a C_d M``,
+    Hand-written with numpy, because neither python-control (``sample_system``
+    is continuous -> discrete only) nor scipy (``cont2discrete``) has a d2c.
+    ``A_c = a M (A_d - I)``, ``B_c = M B_d``, ``C_c = 2 a C_d M``,
     ``D_c = D_d - C_d M B_d`` with ``M = (A_d + I)^-1``.  The trapezoidal rule behind
     it treats the input as varying linearly between samples, which suits smoothly
     varying recorded inputs (and block-averaged ones, see :func:`decimate`).
@@ -380,33 +553,94 @@ def fit_mdk(G, band: tuple[float, float], output: str, n_freq: int = 200) -> tup
     return mdk, err
 
 
-def balanced_truncation(sysc, order: int = 2):
-    """Square-root balanced truncation of a stable continuous model (Gramians by ``control.lyap``).
+class SlycotMissingError(NumericalError, ImportError):
+    """slycot (SLICOT wrappers that ``control.balred`` calls) is not installed.
 
-    Hand-written (numpy Cholesky/SVD) because ``control.balred`` needs slycot.
+    A :class:`NumericalError` (the command line prints it on one line) and an
+    ``ImportError`` (what python-control itself raises for a missing slycot).
+    """
+
+
+def _require_slycot() -> None:
+    import importlib
+
+    try:
+        importlib.import_module("slycot")
+    except ImportError as exc:
+        raise SlycotMissingError("plant identification: the balanced reduction calls control.balred, which needs "
+                                 "slycot (SLICOT); install it with: pip install 'slycot>=0.6'") from exc
+
+
+#: ``method`` of :func:`control.balred` used for the reported order-2 model (see :func:`balanced_reduction`).
+BALRED_METHOD = "matchdc"
+
+
+def balanced_reduction(sysc, order: int = 2, method: str = BALRED_METHOD) -> tuple[object, str]:
+    """Order-``order`` balanced reduction of a continuous model with :func:`control.balred` (SLICOT, via slycot).
+
+    ``method = "matchdc"`` (default) is the balanced singular perturbation
+    approximation (SLICOT AB09ND): the eliminated states are set to their steady
+    state instead of to zero, so the stable part's DC gain is kept exactly.  That
+    suits a mechanical plant identified for a controller working at ~1 rad/s: the
+    static compliance ``1/k`` (position) or ``1/d`` (velocity, ``k = 0``) of the
+    reduced model is the full model's, while ``"truncate"`` (AB09AD/AB09MD) is
+    exact at infinite frequency, where the ARX/Tustin model is least reliable
+    (noise bias, frequency warping near Nyquist).  Both obey the same bound
+    ``sigma_{r+1} <= ||G_s - G_{s,r}||_inf <= 2 sum_{i>r} sigma_i`` on the stable part.
+
+    Unstable and marginal poles (``Re s >= 0``, e.g. the integrator ``s = 0`` of a
+    position output with ``k = 0``, paper model (23)): ``control.balred`` does the
+    stable/antistable split of Hsu and Hou (real Schur form) itself, reduces the
+    stable part and keeps the others exactly (SLICOT's ``alpha = 0`` boundary);
+    measured on ``1/(s (1.18 s + 25.8))`` with two poles at -1000 and the integrator
+    moved to ``s = +-1e-13``, ``+-1e-9``: the pole is kept and the band response is
+    unchanged.  When more than ``order`` poles are unstable SLICOT returns a
+    larger model (with a warning, not the ValueError python-control documents):
+    that case is reported as not reducible.
+
+    Parameters
+    ----------
+    sysc : StateSpace or TransferFunction
+        Continuous-time model.
+    order : int
+    method : {"matchdc", "truncate"}
 
     Returns
     -------
-    StateSpace or None
-        None when ``sysc`` is not asymptotically stable or has at most ``order`` states.
+    (StateSpace or None, str)
+        The reduced model (None when there is nothing to reduce or it cannot be
+        reduced to ``order``) and a note saying which.
+
+    Raises
+    ------
+    SlycotMissingError
+        slycot is not installed.
     """
+    import warnings
+
     import control
 
-    A, B, C, D = sysc.A, sysc.B, sysc.C, sysc.D
-    if A.shape[0] <= order or np.any(np.linalg.eigvals(A).real >= 0):
-        return None
-    try:
-        Wc = control.lyap(A, B @ B.T)
-        Wo = control.lyap(A.T, C.T @ C)
-        Lc = np.linalg.cholesky(0.5 * (Wc + Wc.T))
-        Lo = np.linalg.cholesky(0.5 * (Wo + Wo.T))
-    except (np.linalg.LinAlgError, ValueError):
-        return None
-    U, s, Vt = np.linalg.svd(Lo.T @ Lc)
-    S = np.diag(s[:order] ** -0.5)
-    T = Lc @ Vt[:order].T @ S            # x = T x_r
-    Ti = S @ U[:, :order].T @ Lo.T       # x_r = Ti x
-    return control.ss(Ti @ A @ T, Ti @ B, C @ T, D)
+    sysc = control.ss(sysc)
+    n = sysc.nstates
+    if n <= order:
+        return None, f"the full model has {n} <= {order} states: nothing to reduce"
+    n_unstable = int(np.sum(np.linalg.eigvals(sysc.A).real >= 0))
+    if n_unstable > order:
+        return None, f"{n_unstable} poles with Re s >= 0 (kept exactly by balred) exceed order {order}"
+    _require_slycot()
+    from slycot.exceptions import SlycotResultWarning
+
+    with warnings.catch_warnings():
+        # SLICOT's own count of the unstable part may differ from the one above for a pole at Re s ~ 0;
+        # then it raises the order with this warning, and the result is refused below.
+        warnings.simplefilter("ignore", SlycotResultWarning)
+        red = control.balred(sysc, order, method=method)
+    if red.nstates > order:
+        return None, f"control.balred kept {red.nstates} > {order} states (unstable part larger than the order)"
+    how = f"control.balred(method={method!r})"
+    if n_unstable:
+        how += f"; {n_unstable} pole(s) with Re s >= 0 kept exactly, the stable part reduced"
+    return red, how
 
 
 def _tf_dict(sys) -> dict:
@@ -442,6 +676,17 @@ class PlantIdentification:
     sim_r2 : float
         R^2 of the simulated second-order model against the record.
     balanced : StateSpace or None
+        Order-2 balanced reduction of ``full`` (:func:`balanced_reduction`).
+    balanced_note : str
+        How it was reduced, or why there is none.
+    estimator : str
+        ``"iv4"``, or ``"arx"`` / ``"arx: <why IV4 was not used>"``.
+    iv_orders : dict or None
+        :attr:`IVOrderSelection.candidates` (None with ``estimator = "arx"``).
+    order_requested : int
+        ``--order``: the ARX order, or with IV4 the highest order tried (``arx.order`` is the one used).
+    decimation : int
+        Block-averaging factor ``q`` applied before the fit (1 with ``hold = "zoh"``).
     accepted : bool
     failed : list of str
     """
@@ -455,6 +700,11 @@ class PlantIdentification:
     fr_error: float
     sim_r2: float
     balanced: object
+    balanced_note: str
+    estimator: str
+    iv_orders: object
+    order_requested: int
+    decimation: int
     accepted: bool
     failed: list
     options: PlantOptions
@@ -476,13 +726,19 @@ class PlantIdentification:
                "full": {**_tf_dict(self.full), "order": arx.order, "d2c": self.d2c},
                "reduced": {**_tf_dict(self.reduced()), "order": 2,
                            "method": "frequency-response fit of the mechanical impedance (m s^2 + d s + k)"},
-               "balanced_truncation": None if self.balanced is None else {**_tf_dict(self.balanced), "order": 2}}
+               # key kept from the first release; "method" says which balanced reduction (matchdc by default)
+               "balanced_truncation": None if self.balanced is None else {
+                   **_tf_dict(self.balanced), "order": self.balanced.nstates, "method": self.balanced_note}}
         doc = {"kind": "plant", "source": rec.source, "n_samples": rec.n_raw, "output": rec.output,
                "input": PLANT_INPUT, "sampling": {"tau": rec.tau, "resampled": rec.resampled, "n_grid": rec.t.size},
                "m": self.mdk["m"], "d": self.mdk["d"], "k": self.mdk["k"],
                "transfer_functions": tfs,
-               "fit": {"arx_one_step_r2": arx.r2, "arx_rms": arx.rms, "arx_condition": arx.condition,
-                       "band": list(self.band), "fr_error": self.fr_error, "sim_r2": self.sim_r2},
+               "fit": {"estimator": self.estimator, "order_requested": self.order_requested, "order": arx.order,
+                       "iv4_orders": None if self.iv_orders is None else {str(n): c for n, c in self.iv_orders.items()},
+                       "decimation": self.decimation,
+                       "arx_one_step_r2": arx.r2, "arx_rms": arx.rms, "arx_condition": arx.condition,
+                       "band": list(self.band), "fr_error": self.fr_error, "sim_r2": self.sim_r2,
+                       "balanced_truncation": self.balanced_note},
                "accepted": self.accepted, "failed": list(self.failed),
                "thresholds": {"r2_min": self.options.r2_min, "fr_max": self.options.fr_max},
                "tool": {"name": "cpgdesign", "version": cpgdesign_version()}}
@@ -490,14 +746,19 @@ class PlantIdentification:
 
 
 def _simulate_mdk(rec: PlantRecord, mdk: dict) -> np.ndarray:
+    """Output of (1) with ``mdk`` along the record, from the least-squares initial state (module notes, step 5)."""
     import control
 
     m, d, k = mdk["m"], mdk["d"], mdk["k"]
     A = np.array([[0.0, 1.0], [-k / m, -d / m]])
     C = np.array([[0.0, 1.0]]) if rec.output == "zdot" else np.array([[1.0, 0.0]])
     sys = control.ss(A, [[0.0], [1.0 / m]], C, [[0.0]])
-    res = control.forced_response(sys, rec.t - rec.t[0], rec.u, initial_state=[rec.z0, rec.zdot0])
-    return np.asarray(res.outputs).reshape(-1)
+    t = rec.t - rec.t[0]
+    forced = np.asarray(control.forced_response(sys, t, rec.u).outputs).reshape(-1)
+    free = np.column_stack([np.asarray(control.initial_response(sys, t, x0).outputs).reshape(-1)
+                            for x0 in ([1.0, 0.0], [0.0, 1.0])])
+    x0, *_ = np.linalg.lstsq(free, rec.y - forced, rcond=None)    # minimum norm: z0 is unobservable when k = 0
+    return forced + free @ x0
 
 
 def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | None = None) -> PlantIdentification:
@@ -509,30 +770,37 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
         ``order`` < 1, or a constant input.
     NumericalError
         No usable (m, d, k) (zero inertia).
+    SlycotMissingError
+        slycot (needed by ``control.balred``) is not installed.
     """
     options = options or PlantOptions()
     band = excited_band(rec.u, rec.tau)
+    q = 1 if options.hold == "zoh" else decimation_factor(rec.tau, band[1], options.oversampling, rec.t.size, order)
+    u, y = decimate(rec.u, q), decimate(rec.y, q)
+    arx = fit_arx(u, y, order, rec.tau * q)
+    estimator, iv_orders = "arx", None
+    if options.estimator == "iv4":
+        sel = select_iv4_order(u, y, order, rec.tau * q, arx)
+        arx, estimator, iv_orders = sel.model, sel.estimator, sel.candidates
     if options.hold == "zoh":
-        q = 1
-        arx = fit_arx(rec.u, rec.y, order, rec.tau)
         full, how = d2c_zoh(arx.ss())
     else:
-        q = decimation_factor(rec.tau, band[1], options.oversampling, rec.t.size, order)
-        arx = fit_arx(decimate(rec.u, q), decimate(rec.y, q), order, rec.tau * q)
         full, how = d2c_tustin(arx.ss()), "tustin"
     mdk, fr_err = fit_mdk(full, band, rec.output, options.n_freq)
     ysim = _simulate_mdk(rec, mdk)
     tss = float(np.sum((rec.y - rec.y.mean()) ** 2))
     sim_r2 = 1 - float(np.sum((rec.y - ysim) ** 2)) / tss if tss > 0 else math.nan
-    bal = balanced_truncation(full, 2)
+    bal, bal_note = balanced_reduction(full, 2)
     failed = []
     if not sim_r2 >= options.r2_min:
         failed.append(f"simulated second-order model R^2 = {sim_r2:.4g} < {options.r2_min:g}")
     if not fr_err <= options.fr_max:
-        failed.append(f"second-order model differs from the order-{order} model by {fr_err:.3g} (relative RMS) "
+        failed.append(f"second-order model differs from the order-{arx.order} model by {fr_err:.3g} (relative RMS) "
                       f"> {options.fr_max:g} over {band[0]:.3g}..{band[1]:.3g} rad/s: the plant is not (1)-like there")
     return PlantIdentification(record=rec, arx=arx, full=full, d2c=how, mdk=mdk, band=band, fr_error=fr_err,
-                               sim_r2=sim_r2, balanced=bal, accepted=not failed, failed=failed, options=options)
+                               sim_r2=sim_r2, balanced=bal, balanced_note=bal_note, estimator=estimator,
+                               iv_orders=iv_orders, order_requested=order, decimation=q, accepted=not failed,
+                               failed=failed, options=options)
 
 
 def plant_toml(ident: PlantIdentification) -> str:
@@ -540,7 +808,8 @@ def plant_toml(ident: PlantIdentification) -> str:
     mdk = ident.mdk
     return "\n".join([
         f"# Plant (1) identified from {ident.record.source} by cpgdesign identify plant:",
-        f"# ARX order {ident.arx.order}, continuous by {ident.d2c.split(':')[0]}, second-order fit over "
+        f"# ARX order {ident.arx.order} ({ident.estimator.split(':')[0]}), continuous by {ident.d2c.split(':')[0]}, "
+        f"second-order fit over "
         f"{ident.band[0]:.3g}..{ident.band[1]:.3g} rad/s; simulation R^2 = {ident.sim_r2:.4g}",
         "[plant]", f"m = {float(mdk['m'])!r}", f"d = {float(mdk['d'])!r}", f"k = {float(mdk['k'])!r}", ""])
 
@@ -565,7 +834,8 @@ def run_identify_plant(csv_path: str | Path, out_dir: str | Path, order: int = 4
     (out / "plant.toml").write_text(plant_toml(ident))
     src = Path(csv_path).name
     mdk = ident.mdk
-    print(f"{src}: ARX order {order} ({ident.d2c}), one-step R^2 = {ident.arx.r2:.6g}; "
+    print(f"{src}: ARX order {ident.arx.order} of <= {order} ({ident.estimator}; {ident.d2c}), "
+          f"one-step R^2 = {ident.arx.r2:.6g}; "
           f"m = {mdk['m']:.4g}, d = {mdk['d']:.4g}, k = {mdk['k']:.4g}; simulation R^2 = {ident.sim_r2:.4g}, "
           f"frequency-response error {ident.fr_error:.3g} over {ident.band[0]:.3g}..{ident.band[1]:.3g} rad/s",
           file=log)

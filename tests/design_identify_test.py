@@ -10,13 +10,16 @@ Ground truth comes from independent simulations in this file (scipy ``solve_ivp`
   measurement noise sigma_z = 1e-3 rad and sigma_v = 0.05 N m;
 * plant: the paper's model (23) (m = 1.18, d = 25.8, k = 0, velocity output) and
   a stiff plant (m = 2, d = 5, k = 16, position output) under an exponential
-  chirp over the band of the paper's Appendix C (2 pi / 50 to 50 rad/s).
+  chirp over the band of the paper's Appendix C (2 pi / 50 to 50 rad/s); an
+  output-error ARX system simulated with scipy ``lfilter``; balanced reductions
+  checked against Hankel singular values from scipy's Lyapunov solver.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import sys
 import tomllib
 
 import numpy as np
@@ -333,8 +336,11 @@ def test_identify_plant_paper_model_23(tmp_path):
     assert doc["m"] == pytest.approx(1.18, rel=0.02)
     assert doc["d"] == pytest.approx(25.8, rel=0.01)
     assert 0.0 <= doc["k"] < 0.01 * 25.8        # k = 0 within 1 % of d's scale; k >= 0 is a QP bound, held exactly
-    tfs = doc["transfer_functions"]
-    assert len(tfs["arx"]["den"]) == 5 and len(tfs["full"]["den"]) == 5
+    tfs, fit = doc["transfer_functions"], doc["fit"]
+    # velocity of (23) is 1 / (1.18 s + 25.8), first order: IV4 at orders 2..4 is over-parameterized
+    assert fit["estimator"] == "iv4" and fit["order_requested"] == 4 and fit["order"] == 1
+    assert len(tfs["arx"]["den"]) == 2 and len(tfs["full"]["den"]) == 2
+    assert tfs["balanced_truncation"] is None and "nothing to reduce" in fit["balanced_truncation"]
     assert tfs["reduced"]["den"] == pytest.approx([doc["m"], doc["d"], doc["k"]])
     assert doc["fit"]["sim_r2"] > 0.99
     plant = tomllib.loads((tmp_path / "out" / "plant.toml").read_text())["plant"]
@@ -344,13 +350,13 @@ def test_identify_plant_paper_model_23(tmp_path):
 def test_identify_plant_stiff_position(tmp_path):
     """m = 2, d = 5, k = 16 (omega_n = 2.83 rad/s inside the chirp band), position output, 0.05 % noise."""
     doc = _accepted_plant(tmp_path, (2.0, 5.0, 16.0), "z", 5e-4, 16)
-    # ARX is an equation-error fit: output noise biases it (most at high frequency, where the
-    # position signal is small).  Measured at this noise level: 0.5 % on m and d, 0.1 % on k;
-    # asserted with a 4x margin for other noise draws.
+    # With least-squares ARX alone (thesis App. A) measured here: 0.4 % on m, 0.5 % on d, 0.1 % on k;
+    # with the IV4 refinement (default) 0.25 %, 0.02 %, 0.06 %.  Asserted with the old 4x margin.
     assert doc["m"] == pytest.approx(2.0, rel=0.02)
     assert doc["d"] == pytest.approx(5.0, rel=0.02)
     assert doc["k"] == pytest.approx(16.0, rel=0.005)
     assert doc["output"] == "z" and doc["sampling"]["resampled"]
+    assert doc["fit"]["order"] == 2                   # the plant's order, chosen by AIC among IV4 orders 1..4
 
 
 def test_identify_plant_noise_free_exact(tmp_path):
@@ -397,23 +403,170 @@ def test_arx_state_space_matches_transfer_function():
     assert_allclose(arx.ss()(zs), arx.tf()(zs), rtol=1e-12)
 
 
-def test_balanced_truncation_error_bounds():
-    """Order-2 truncation of a stable 4th-order system: sigma_3 <= ||G - G_r||_inf <= 2 (sigma_3 + sigma_4).
-
-    Hankel singular values computed here with scipy's Lyapunov solver (independent of control.lyap's path).
-    """
-    import control
+def _hankel_singular_values(G):
+    """Hankel singular values of a stable state space, largest first, from scipy's Lyapunov solver."""
     from scipy.linalg import solve_continuous_lyapunov
 
-    from cpgdesign.design.identify_plant import balanced_truncation
-
-    G = control.ss(control.tf([1.0, 30.0, 200.0], [1.0, 12.0, 47.0, 60.0, 30.0]))
-    Gr = balanced_truncation(G, 2)
     Wc = solve_continuous_lyapunov(G.A, -G.B @ G.B.T)
     Wo = solve_continuous_lyapunov(G.A.T, -G.C.T @ G.C)
-    hsv = np.sort(np.sqrt(np.linalg.eigvals(Wc @ Wo).real))[::-1]
+    return np.sort(np.sqrt(np.linalg.eigvals(Wc @ Wo).real))[::-1]
+
+
+@pytest.mark.parametrize("method", ["matchdc", "truncate"])
+def test_balanced_reduction_error_bounds(method):
+    """Order-2 reduction of a stable 4th-order system: sigma_3 <= ||G - G_r||_inf <= 2 (sigma_3 + sigma_4).
+
+    Both balanced truncation and the singular perturbation approximation ("matchdc")
+    obey these bounds (Zhou, Doyle & Glover, Robust and Optimal Control, thm. 7.9 and
+    sec. 7.2); "matchdc" also keeps the DC gain.  Hankel singular values computed here
+    with scipy's Lyapunov solver (independent of SLICOT's).
+    """
+    import control
+    from cpgdesign.design.identify_plant import balanced_reduction
+
+    G = control.ss(control.tf([1.0, 30.0, 200.0], [1.0, 12.0, 47.0, 60.0, 30.0]))
+    Gr, note = balanced_reduction(G, 2, method)
+    hsv = _hankel_singular_values(G)
     w = np.logspace(-3, 3, 2000)
     err = np.max(np.abs(G(1j * w) - Gr(1j * w)))
-    assert Gr.nstates == 2
+    assert Gr.nstates == 2 and method in note
     assert hsv[2] * (1 - 1e-6) <= err <= 2 * hsv[2:].sum()
-    assert balanced_truncation(control.ss(control.tf([1.0], [1.0, 0.0, 1.0])), 1) is None   # not stable
+    if method == "matchdc":
+        assert complex(Gr(0.0)) == pytest.approx(200.0 / 30.0, rel=1e-10)
+
+
+@pytest.mark.parametrize("p0", [0.0, 1e-9])
+def test_balanced_reduction_keeps_integrator(p0):
+    """Model (23) in position, ``1 / ((s - p0) (1.18 s + 25.8))``, with two actuator poles at -1000.
+
+    The pole at p0 (the k = 0 integrator, or a slightly unstable estimate of it) is kept
+    exactly and only the stable part is reduced; the error is that of the stable part
+    ``G_s = G - c / (s - p0)`` (partial fractions, numpy), bounded by its Hankel
+    singular values (scipy Lyapunov): sigma_2 <= ||G_s - G_s,1||_inf <= 2 (sigma_2 + sigma_3).
+    """
+    import control
+    from cpgdesign.design.identify_plant import balanced_reduction
+
+    p = np.polymul([1.18, 25.8], np.polymul([1e-3, 1.0], [1e-3, 1.0]))        # G = 1 / ((s - p0) p(s))
+    G = control.ss(control.tf([1.0], np.polymul([1.0, -p0], p)))
+    Gr, note = balanced_reduction(G, 2)
+    assert "1 pole(s) with Re s >= 0 kept exactly" in note and Gr.nstates == 2
+    assert np.min(np.abs(Gr.poles() - p0)) < 1e-12
+    c = 1.0 / np.polyval(p, p0)                                # residue at p0
+    num_s, rem = np.polydiv(np.polysub([1.0], c * p), [1.0, -p0])
+    assert np.max(np.abs(rem)) < 1e-9
+    Gs = control.ss(control.tf(num_s, p))
+    hsv = _hankel_singular_values(Gs)
+    w = np.logspace(-2, 4, 2000)
+    err = np.max(np.abs(G(1j * w) - Gr(1j * w)))
+    assert hsv[1] * (1 - 1e-6) <= err <= 2 * hsv[1:].sum()
+
+
+def test_balanced_reduction_not_reducible():
+    import control
+
+    from cpgdesign.design.identify_plant import balanced_reduction
+
+    Gu = control.ss(control.tf([1.0], np.poly([1.0, 2.0, 3.0, -3.0])))       # 3 unstable poles > order 2
+    assert balanced_reduction(Gu, 2) == (None, "3 poles with Re s >= 0 (kept exactly by balred) exceed order 2")
+    red, note = balanced_reduction(control.tf([1.0], [1.0, 2.0, 1.0]), 2)
+    assert red is None and "nothing to reduce" in note
+
+
+def test_balanced_reduction_without_slycot(monkeypatch):
+    """A missing slycot is a one-line NumericalError (and ImportError) naming the package to install."""
+    import control
+
+    from cpgdesign.design.errors import NumericalError
+    from cpgdesign.design.identify_plant import balanced_reduction
+
+    G = control.ss(control.tf([1.0], [1.0, 12.0, 47.0, 60.0, 30.0]))  # before: tf -> ss itself uses slycot
+    monkeypatch.setitem(sys.modules, "slycot", None)             # makes ``import slycot`` raise ImportError
+    with pytest.raises(NumericalError, match=r"needs slycot .*pip install 'slycot>=0.6'") as exc:
+        balanced_reduction(G, 2)
+    assert isinstance(exc.value, ImportError) and "\n" not in str(exc.value)
+
+
+def test_iv4_unbiased_on_output_error_arx():
+    """Output-error system ``y = B/A u + e`` (scipy lfilter), noise 50 % of the output's std.
+
+    Least squares is biased (the equation error ``A e`` is coloured and correlated
+    with the lagged outputs); IV4 is consistent.  Measured over seeds 0..3: LS a_1
+    -0.59..-0.60 for -1.5; IV4 within 0.005 on a and 0.05 on b (asserted 0.02, 0.1).
+    """
+    from scipy.signal import lfilter
+
+    from cpgdesign.design.identify_plant import fit_arx, fit_arx_iv4
+
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(20000)
+    a, b = np.array([-1.5, 0.7]), np.array([0.0, 1.0, 0.5])
+    y0 = lfilter(b, np.r_[1.0, a], u)
+    y = y0 + 0.5 * np.std(y0) * rng.standard_normal(u.size)
+    ls = fit_arx(u, y, 2, 1.0)
+    iv, how = fit_arx_iv4(u, y, 2, 1.0)
+    assert how == "iv4" and iv.estimator == "iv4"
+    assert abs(ls.a[0] - a[0]) > 0.5
+    assert_allclose(iv.a, a, atol=0.02)
+    assert_allclose(iv.b, b, atol=0.1)
+
+
+@pytest.fixture(scope="module")
+def noisy_stiff_csv(tmp_path_factory):
+    """Stiff plant, position output, 2 % output noise."""
+    return _plant_csv(tmp_path_factory.mktemp("noisy") / "stiff2.csv", 2.0, 5.0, 16.0, "z", 2e-2, 16)
+
+
+def test_iv4_removes_output_noise_bias_end_to_end(noisy_stiff_csv):
+    """2 % position noise: least-squares ARX of order 4 halves m; IV4 recovers m, d, k.
+
+    Measured with the ARX estimator: m = 0.78, d = 10.3, k = 11.9 (seed 16; 0.80..0.82 for
+    seeds 1..3).  With IV4 over seeds 1, 2, 3, 16 the worst errors are 2.0 % (m),
+    0.2 % (d), 0.7 % (k); asserted 5 %, 2 %, 2 %.
+    """
+    from cpgdesign.design.identify_plant import PlantOptions, identify_plant, load_plant_data
+
+    rec = load_plant_data(noisy_stiff_csv, 4)
+    ls = identify_plant(rec, 4, PlantOptions(estimator="arx"))
+    iv = identify_plant(rec, 4)
+    assert ls.estimator == "arx" and ls.arx.order == 4 and iv.estimator == "iv4"
+    assert abs(ls.mdk["m"] / 2.0 - 1) > 0.3 and not ls.accepted
+    assert iv.accepted, iv.failed
+    assert iv.mdk["m"] == pytest.approx(2.0, rel=0.05)
+    assert iv.mdk["d"] == pytest.approx(5.0, rel=0.02)
+    assert iv.mdk["k"] == pytest.approx(16.0, rel=0.02)
+    assert set(iv.iv_orders) == {1, 2, 3, 4} and iv.iv_orders[iv.arx.order]["aic"] == min(
+        c["aic"] for c in iv.iv_orders.values() if "aic" in c)
+
+
+def test_identify_plant_zoh_without_decimation_noisy(tmp_path):
+    """The colleague's case: 0.05 % position noise, no decimation (hold = "zoh" at ~1 ms).
+
+    Measured: least-squares ARX m = 0.90, d = 11.5, k = 12.4; IV4 m = 1.9995, d = 5.002,
+    k = 15.999 (order 3: the smooth input is not held, one more pole models that).
+    """
+    from cpgdesign.design.identify_plant import PlantOptions, identify_plant, load_plant_data
+
+    rec = load_plant_data(_plant_csv(tmp_path / "p.csv", 2.0, 5.0, 16.0, "z", 5e-4, 16), 4)
+    ls = identify_plant(rec, 4, PlantOptions(hold="zoh", estimator="arx"))
+    iv = identify_plant(rec, 4, PlantOptions(hold="zoh"))
+    assert abs(ls.mdk["m"] / 2.0 - 1) > 0.3
+    assert_allclose([iv.mdk["m"], iv.mdk["d"], iv.mdk["k"]], [2.0, 5.0, 16.0], rtol=0.01)
+    assert iv.accepted and iv.decimation == 1
+
+
+def test_identify_plant_arx_estimator_position_integrator(tmp_path):
+    """Model (23) in position (integrator, k = 0) with the ARX estimator: the order-4 full model
+    gets a pole near s = 0, which control.balred keeps while reducing the stable part."""
+    from cpgdesign.design.identify_plant import PlantOptions, identify_plant, load_plant_data
+
+    rec = load_plant_data(_plant_csv(tmp_path / "p.csv", 1.18, 25.8, 0.0, "z", 2e-3, 23), 4)
+    ident = identify_plant(rec, 4, PlantOptions(estimator="arx"))
+    doc = ident.to_dict()
+    bal = doc["transfer_functions"]["balanced_truncation"]
+    assert ident.arx.order == 4 and bal["order"] == 2
+    assert "kept exactly" in bal["method"] and "matchdc" in bal["method"]
+    # the kept pole is the full model's pole nearest s = 0, to rounding
+    full_poles = ident.full.poles()
+    p_int = full_poles[np.argmin(np.abs(full_poles))]
+    assert np.min(np.abs(ident.balanced.poles() - p_int)) < 1e-9 * max(1.0, np.max(np.abs(full_poles)))
