@@ -216,7 +216,10 @@ def cmd_example(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
+    from cpgdesign.design.output import cpgdesign_version
+
     p = _Parser(prog="cpgdesign", description="Design, certify and generate CPG (RIO) and AHO controllers.")
+    p.add_argument("--version", action="version", version=f"cpgdesign {cpgdesign_version()}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def out_opt(sp):
