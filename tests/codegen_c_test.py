@@ -1,9 +1,14 @@
 """Generated C: strict compile, Cortex-M4F float build, symbols, and the C against the CasADi step.
 
 Every bundled example (``generated/<example>/design.json``) is generated in double and
-float, compiled on the host with the strict flags plus ``-Werror`` and loaded with
-ctypes; its ``step`` is compared with the toolkit's discrete-time controller
-(:func:`cpgdesign.codegen.discrete_controller`) on the same inputs.
+float, compiled on the host with the strict flags by the verification layer
+(:func:`cpgdesign.verification.build.build_host_library`; the build must succeed with an
+empty compiler stderr, i.e. warning-free, which is what ``-Werror`` enforced) and loaded
+with its ctypes driver (:class:`cpgdesign.verification.drivers.HostController`); its
+``step`` is compared with the toolkit's discrete-time controller
+(:func:`cpgdesign.codegen.discrete_controller`) on the same inputs.  The object-file
+checks (symbols, the Cortex-M4F disassembly) still call the compilers directly: their
+point is the compiler invocation and its object.
 
 Tolerances
 ----------
@@ -21,7 +26,6 @@ Tolerances
 
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 import shutil
@@ -34,6 +38,8 @@ import pytest
 from cpgdesign.codegen import STATUS_BITS, CodegenSettings, discrete_controller, generate
 from cpgdesign.codegen.generate import HOST_FLAGS, M4_FLAGS
 from cpgdesign.codegen.regenerate import EXAMPLES, GENERATED
+from cpgdesign.verification.build import BuildError, build_host_library, read_manifest
+from cpgdesign.verification.drivers import HostController
 
 REALS = ("double", "float")
 CASES = [(e, r) for e in EXAMPLES for r in REALS]
@@ -48,51 +54,16 @@ def _design(example: str) -> dict:
     return json.loads((GENERATED / example / "design.json").read_text())
 
 
-class CController:
-    """ctypes wrapper of a generated controller's shared library."""
-
-    def __init__(self, lib_path: Path, name: str, real: str, nx: int, nz: int):
-        self.lib = ctypes.CDLL(str(lib_path))
-        self.R = ctypes.c_double if real == "double" else ctypes.c_float
-        self.nx, self.nz = nx, nz
-        self.state = (self.R * nx)()
-        self._init = self.lib[f"{name}_init"]
-        self._init.restype = None
-        self._step = self.lib[f"{name}_step"]
-        self._step.restype = ctypes.c_int
-        self._z = (self.R * nz)()
-        self._u = (self.R * nz)()
-
-    def init(self):
-        self._init(ctypes.byref(self.state))
-
-    def x(self) -> np.ndarray:
-        return np.array(list(self.state), dtype=float)
-
-    def set_x(self, x):
-        for i, v in enumerate(x):
-            self.state[i] = float(v)
-
-    def step(self, z) -> tuple[np.ndarray, int]:
-        for i, v in enumerate(np.ravel(z)):
-            self._z[i] = float(v)
-        status = self._step(ctypes.byref(self.state), self._z, self._u)
-        return np.array(list(self._u), dtype=float), int(status)
-
-    def as_real(self, v) -> np.ndarray:
-        """Values rounded to the C type."""
-        return np.array(list((self.R * len(v))(*[float(e) for e in v])), dtype=float)
-
-
-def _compile(src_dir: Path, name: str, extra: str = "") -> subprocess.CompletedProcess:
-    cmd = f"gcc {HOST_FLAGS} -Werror {extra} -fPIC -shared -o lib{name}.so {name}.c -lm"
-    return subprocess.run(cmd, shell=True, cwd=src_dir, capture_output=True, text=True)
-
-
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    """Generate and compile (host, strict flags) each example once per module."""
+    """Generate and compile (host, strict flags) each example once per module.
+
+    Returns ``(out, (manifest, build_dir, build), dc, doc)``; ``build`` is the
+    :class:`~cpgdesign.verification.build.BuildResult` of the host library, or the
+    :class:`~cpgdesign.verification.build.BuildError` of a failed compile.
+    """
     cache = {}
+    build_dir = tmp_path_factory.mktemp("build")
 
     def _get(example: str, real: str, **settings):
         key = (example, real, tuple(sorted(settings.items())))
@@ -101,9 +72,13 @@ def built(tmp_path_factory):
             doc = _design(example)
             s = CodegenSettings(real=real, **settings)
             generate(GENERATED / example / "design.json", out, s)
-            proc = _compile(out, doc["name"])
+            m = read_manifest(out)
+            try:
+                build = build_host_library(m, build_dir)
+            except BuildError as exc:
+                build = exc
             dc = discrete_controller(doc, s)
-            cache[key] = (out, proc, dc, doc)
+            cache[key] = (out, (m, build_dir, build), dc, doc)
         return cache[key]
 
     return _get
@@ -125,17 +100,23 @@ def _inputs(doc: dict, dt: float, n: int) -> np.ndarray:
     return z + 0.05 * np.abs(z).max() * rng.standard_normal(z.shape)
 
 
-def _load(built, example, real, **settings) -> tuple[CController, object, dict]:
-    out, proc, dc, doc = built(example, real, **settings)
-    assert proc.returncode == 0, proc.stderr
-    return CController(out / f"lib{dc.name}.so", dc.name, real, dc.nx, dc.nz), dc, doc
+def _assert_warning_free(build) -> None:
+    """The strict host build succeeded and the compiler said nothing (``-Werror`` equivalent)."""
+    assert not isinstance(build, BuildError), str(build)
+    assert build.warnings == "", build.warnings
+
+
+def _load(built, example, real, **settings) -> tuple[HostController, object, dict]:
+    _, (m, build_dir, build), dc, doc = built(example, real, **settings)
+    _assert_warning_free(build)
+    return HostController(m, build_dir), dc, doc
 
 
 # ----------------------------------------------------------------------------- compile
 @pytest.mark.parametrize("example,real", CASES)
 def test_strict_compile_warning_free(built, example, real):
-    _, proc, _, _ = built(example, real)
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    _, (_, _, build), _, _ = built(example, real)
+    _assert_warning_free(build)
 
 
 def _objdump_m4(out: Path, name: str) -> str:
@@ -218,11 +199,11 @@ def test_step_matches_casadi_discrete_controller(built, example, real):
     xs, us, st = dc.simulate(z)
     assert not st.any()
     c.init()
-    xc, uc = [c.x()], []
+    xc, uc = [c.state()], []
     for zk in z:
         u, status = c.step(zk)
         assert status == 0
-        xc.append(c.x())
+        xc.append(c.state())
         uc.append(u)
     xc, uc = np.array(xc), np.array(uc)
     sx, su = np.abs(xs).max(0), np.abs(us).max(0)
@@ -245,10 +226,10 @@ def test_float_step_from_reference_state(built, example):
     for k in range(0, N_SAMPLES, 7):
         xk, zk = c.as_real(xs[k]), c.as_real(z[k])
         x_ref, u_ref, _ = dc.step(xk, zk)
-        c.set_x(xk)
+        c.set_state(xk)
         u, status = c.step(zk)
         assert status == 0
-        worst = max(worst, (np.abs(c.x() - x_ref) / sx).max(), (np.abs(u - u_ref) / su).max())
+        worst = max(worst, (np.abs(c.state() - x_ref) / sx).max(), (np.abs(u - u_ref) / su).max())
     assert worst <= tol, (worst, tol)
 
 
@@ -257,14 +238,14 @@ def test_float_step_from_reference_state(built, example):
                                           ("thesis_fig34", "double")])
 def test_init_is_the_documented_state(built, example, real):
     c, dc, doc = _load(built, example, real)
-    c.set_x(np.full(dc.nx, 7.0))
+    c.set_state(np.full(dc.nx, 7.0))
     c.init()
     if doc["controller"] == "rio":  # the RIO at rest
         expected = np.zeros(4)
     else:  # x1 = 0, x2 = alpha, y1 = omega, y2 = y3 = 0
         expected = np.zeros(doc["n"] + 3)
         expected[1], expected[2] = doc["params"]["amplitude"], doc["modal"]["omega"]
-    np.testing.assert_array_equal(c.x(), c.as_real(expected))
+    np.testing.assert_array_equal(c.state(), c.as_real(expected))
     np.testing.assert_array_equal(dc.x0, expected)
     u, status = c.step(np.zeros(dc.nz))
     assert status == 0 and np.all(u == 0.0)  # first output: no force
@@ -278,13 +259,13 @@ def test_nonfinite_input_gives_zero_force_and_keeps_state(built, example, real, 
     c.init()
     for zk in z:
         c.step(zk)
-    before = c.x()
+    before = c.state()
     zbad = z[-1].copy()
     zbad[-1] = bad
     u, status = c.step(zbad)
     assert status == STATUS_BITS["NONFINITE_INPUT"]
     assert np.all(u == 0.0)
-    np.testing.assert_array_equal(c.x(), before)
+    np.testing.assert_array_equal(c.state(), before)
     x_py, u_py, st_py = dc.step(before, zbad)
     assert st_py == status and np.all(u_py == 0.0) and np.array_equal(x_py, before)
     u, status = c.step(z[-1])  # recovers on the next good sample
@@ -297,13 +278,13 @@ def test_overflowing_state_gives_zero_force_and_keeps_state(built, example, real
     big = 1e308 if real == "double" else 3e38
     x = np.array(dc.x0, dtype=float)
     x[0] = big  # RIO: varpi^2 p1 overflows; AHO: x1^2 overflows
-    c.set_x(x)
-    before = c.x()
+    c.set_state(x)
+    before = c.state()
     u, status = c.step(np.zeros(dc.nz))
     assert status & (STATUS_BITS["NONFINITE_STATE"] | STATUS_BITS["NONFINITE_OUTPUT"])
     assert not status & STATUS_BITS["SATURATED"]
     assert np.all(u == 0.0)
-    np.testing.assert_array_equal(c.x(), before)
+    np.testing.assert_array_equal(c.state(), before)
     if real == "double":
         assert dc.step(before, np.zeros(dc.nz))[2] == status
 
@@ -330,13 +311,12 @@ def test_saturation_clips_and_flags(built, example, real):
         if margin > 1e-3:
             assert bool(status) == bool(np.any(np.abs(u_raw) > u_max)) == bool(st[k])
     assert n_sat > 0
-    np.testing.assert_allclose(c.x(), xs[-1], rtol=0, atol=(1e-12 if real == "double" else 1e-3) * np.abs(xs).max())
+    np.testing.assert_allclose(c.state(), xs[-1], rtol=0, atol=(1e-12 if real == "double" else 1e-3) * np.abs(xs).max())
 
 
 def test_null_pointers_are_refused(built):
     c, dc, _ = _load(built, "physical_load", "double")
-    step = c._step
-    assert step(None, c._z, c._u) == STATUS_BITS["BAD_ARGUMENT"]
-    assert step(ctypes.byref(c.state), None, c._u) == STATUS_BITS["BAD_ARGUMENT"]
-    assert step(ctypes.byref(c.state), c._z, None) == STATUS_BITS["BAD_ARGUMENT"]
-    c._init(None)  # must not crash
+    assert c.step_with_null(state=True) == STATUS_BITS["BAD_ARGUMENT"]
+    assert c.step_with_null(z=True) == STATUS_BITS["BAD_ARGUMENT"]
+    assert c.step_with_null(u=True) == STATUS_BITS["BAD_ARGUMENT"]
+    c.init_with_null()  # must not crash

@@ -9,7 +9,9 @@ the caller-owned struct; the harnesses write it into their output stream, see
 :mod:`cpgdesign.verification.build`).  Inputs are rounded to ``<name>_real`` the way C
 converts a double (round to nearest).  Only :class:`HostController` can also step one
 sample at a time (:meth:`HostController.step`, :meth:`HostController.state`), which the
-closed loop of :mod:`cpgdesign.verification.cosim` needs.
+closed loop of :mod:`cpgdesign.verification.cosim` needs, start a step from a chosen state
+(:meth:`HostController.set_state`) and call the guard paths directly
+(:meth:`HostController.step_with_null`, :meth:`HostController.init_with_null`).
 """
 
 from __future__ import annotations
@@ -76,6 +78,65 @@ class HostController:
     def state(self) -> np.ndarray:
         """The controller state as double."""
         return np.array(self._state[:], dtype=float)
+
+    def set_state(self, x) -> None:
+        """Overwrite the controller state (the struct's ``x[<NAME>_NX]``).
+
+        Parameters
+        ----------
+        x : array_like (nx,)
+            The new state; each entry is converted to ``<name>_real`` the way C converts a
+            double (round to nearest), so :meth:`state` afterwards returns
+            ``as_real(x)``.
+
+        Notes
+        -----
+        Lets a test or a one-step check start ``<name>_step`` from a chosen state, e.g.
+        a reference trajectory's ``x_k``, instead of the one ``<name>_init`` sets.
+        """
+        xx = np.ravel(np.asarray(x, dtype=float))
+        if xx.shape != (self.manifest.nx,):
+            raise ValueError(f"set_state: expected nx = {self.manifest.nx} values, got {xx.size}")
+        for i in range(self.manifest.nx):
+            self._state[i] = float(xx[i])
+
+    def as_real(self, v) -> np.ndarray:
+        """Values rounded to ``<name>_real`` (round to nearest), returned as double.
+
+        Parameters
+        ----------
+        v : array_like
+
+        Returns
+        -------
+        ndarray
+            Same shape as ``v``; exact for a double build, rounded to float for a float one
+            (what the controller sees of the value).
+        """
+        return _as_real(v, self.manifest.real)
+
+    def step_with_null(self, *, state: bool = False, z: bool = False, u: bool = False) -> int:
+        """One ``<name>_step`` with the chosen pointer arguments passed as ``NULL``.
+
+        Exercises the generated argument guard, which must refuse the call (status
+        ``BAD_ARGUMENT``) without touching memory.
+
+        Parameters
+        ----------
+        state, z, u : bool
+            Pass ``NULL`` for that argument (the others point to this driver's buffers).
+
+        Returns
+        -------
+        int
+            The status the step returned.
+        """
+        return int(self._step(None if state else ctypes.byref(self._state), None if z else self._z,
+                              None if u else self._u))
+
+    def init_with_null(self) -> None:
+        """``<name>_init(NULL)``: the generated guard must make it a no-op (not crash)."""
+        self._init(None)
 
     def step(self, z) -> tuple[np.ndarray, int]:
         """One ``<name>_step``: returns ``(u, status)``."""
