@@ -9,6 +9,7 @@ command leaves ``--out`` as it was.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import traceback
@@ -38,8 +39,6 @@ def parse_h_range(text: str) -> tuple[float, float, int]:
         n = int(parts[2])
     except ValueError:
         raise SpecError(f"--h: expected numbers START:STOP and an integer N (got {text!r})") from None
-    import math
-
     if not (math.isfinite(start) and math.isfinite(stop)):
         raise SpecError(f"--h: START and STOP must be finite (got {text!r})")
     if n < 2:
@@ -59,18 +58,19 @@ def _load(path):
     return load_spec(path)
 
 
-def _out(args, spec) -> Path:
-    return Path(args.out) if args.out else Path("out") / spec.name
-
-
-def _staged(args, spec, fn) -> int:
+def _write_staged(out: Path, fn) -> int:
+    """Run ``fn(stage_dir)`` and move its files into ``out`` when it returns (see staged_output)."""
     from cpgdesign.design.output import staged_output
 
-    out = _out(args, spec)
     with staged_output(out) as stage:
         status = fn(stage)
     print(f"wrote {out}/", file=sys.stderr)
     return status
+
+
+def _staged(args, spec, fn) -> int:
+    """:func:`_write_staged` into ``--out`` or ``out/<spec name>``."""
+    return _write_staged(Path(args.out) if args.out else Path("out") / spec.name, fn)
 
 
 def cmd_region(args) -> int:
@@ -109,8 +109,6 @@ def cmd_rio_sweep(args) -> int:
 
 def parse_h_list(text: str) -> list[float]:
     """Parse ``--h H1,H2,...`` (nonzero finite numbers)."""
-    import math
-
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
@@ -146,17 +144,17 @@ def cmd_aho_design(args) -> int:
 
 def cmd_aho_compare(args) -> int:
     from cpgdesign.design.aho_compare import compare, format_table, write_comparison
-    from cpgdesign.design.output import staged_output
 
-    out = Path(args.out) if args.out else Path("out") / "hebbian_comparison"
     print("running the AHO (3.17) and the Hebbian oscillator (3.34) on z = cos(30 t), thesis sec. 3.6.1 "
           "(about a minute) ...", file=sys.stderr)
     comp = compare()
-    with staged_output(out) as stage:
-        write_comparison(comp, stage)
     print(format_table(comp))
-    print(f"wrote {out}/", file=sys.stderr)
-    return 0
+
+    def write(stage) -> int:
+        write_comparison(comp, stage)
+        return 0
+
+    return _write_staged(Path(args.out) if args.out else Path("out") / "hebbian_comparison", write)
 
 
 def cmd_codegen(args) -> int:
@@ -171,24 +169,16 @@ def cmd_verify(args) -> int:
     gendir = Path(args.gendir)
     if not (gendir / "manifest.json").is_file():
         raise SpecError(f"{gendir}: no manifest.json (not a directory written by cpgdesign codegen)")
-    from cpgdesign.design.output import staged_output
     from cpgdesign.verification.commands import run_verify
 
-    out = Path(args.out) if args.out else gendir / "verify"
-    with staged_output(out) as stage:
-        status = run_verify(gendir, stage, target=args.target, scenario=args.scenario, design=args.design)
-    print(f"wrote {out}/", file=sys.stderr)
-    return status
+    return _write_staged(Path(args.out) if args.out else gendir / "verify",
+                         lambda d: run_verify(gendir, d, target=args.target, scenario=args.scenario,
+                                              design=args.design))
 
 
 def _staged_csv(args, fn) -> int:
-    from cpgdesign.design.output import staged_output
-
-    out = Path(args.out) if args.out else Path("out") / Path(args.csv).stem
-    with staged_output(out) as stage:
-        status = fn(stage)
-    print(f"wrote {out}/", file=sys.stderr)
-    return status
+    """:func:`_write_staged` into ``--out`` or ``out/<csv stem>``."""
+    return _write_staged(Path(args.out) if args.out else Path("out") / Path(args.csv).stem, fn)
 
 
 def cmd_identify_human(args) -> int:
