@@ -33,7 +33,6 @@ gains come from the variational equation integrated with CVODES
 
 from __future__ import annotations
 
-import json
 import pathlib
 from dataclasses import dataclass, field
 
@@ -48,6 +47,7 @@ from .aho import (
 )
 from .errors import NumericalError
 from .floquet import FloquetResult, floquet_from_monodromy
+from .output import write_json
 
 __all__ = [
     "PeriodicSplit",
@@ -663,7 +663,7 @@ def run_design(spec, out_dir: pathlib.Path) -> int:
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     des = design_aho(spec)
-    (out_dir / "design.json").write_text(json.dumps(des.to_dict(), indent=2) + "\n")
+    write_json(out_dir / "design.json", des.to_dict())
     plot_multipliers(des.floquet.multipliers, out_dir / "floquet.png", f"{spec.name}: Floquet multipliers")
     if des.sweep is not None:
         plot_gain_sweep(des.sweep, out_dir / "gain_sweep.png", f"{spec.name}: gain sweep")

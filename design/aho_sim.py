@@ -10,7 +10,6 @@ the previous one ended.  :func:`summarize` turns a :class:`SimResult` into the f
 from __future__ import annotations
 
 import csv
-import json
 import pathlib
 from dataclasses import dataclass, field
 
@@ -28,6 +27,7 @@ from .aho import (
     modal_transform,
 )
 from .errors import NumericalError, SpecError
+from .output import write_json
 
 __all__ = [
     "Signal",
@@ -542,6 +542,6 @@ def run_simulate(spec, out_dir: pathlib.Path) -> int:
     summ = summarize(res)
     write_trajectory(res, out_dir / "trajectory.csv")
     doc = {"name": spec.name, "controller": "aho", **summ.to_dict()}
-    (out_dir / "summary.json").write_text(json.dumps(doc, indent=2) + "\n")
+    write_json(out_dir / "summary.json", doc)
     plot_simulation(res, out_dir / "simulation.png", title=spec.name)
     return 0 if summ.converged else 3

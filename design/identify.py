@@ -44,7 +44,6 @@ Examples
 from __future__ import annotations
 
 import csv
-import json
 import math
 import sys
 from dataclasses import dataclass, field
@@ -54,6 +53,7 @@ from typing import Mapping, Sequence, TextIO
 import numpy as np
 
 from .errors import NumericalError, SpecError
+from .output import cpgdesign_version, json_safe, write_json
 
 __all__ = [
     "HUMAN_PARAMS",
@@ -765,7 +765,6 @@ class HumanIdentification:
 
     def to_dict(self) -> dict:
         """``identified.json``."""
-        from .output import cpgdesign_version, json_safe
 
         d = self.data
         doc = {"kind": "human", "source": d.source, "n_samples": d.n,
@@ -933,7 +932,7 @@ def run_identify_human(csv_path: str | Path, out_dir: str | Path, fix: Mapping[s
     ident = identify_human(load_human_data(csv_path, options), fix=fix, plant=plant, options=options)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "identified.json").write_text(json.dumps(ident.to_dict(), indent=2) + "\n")
+    write_json(out / "identified.json", ident.to_dict())
     (out / "human.toml").write_text(human_toml(ident))
     _report(ident, log)
     return 0 if ident.accepted else 3

@@ -56,7 +56,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from dataclasses import dataclass
@@ -66,6 +65,7 @@ from typing import TextIO
 import numpy as np
 
 from .errors import NumericalError, SpecError
+from .output import cpgdesign_version, json_safe, write_json
 from .identify import constrained_lstsq, local_poly_derivatives, read_csv
 
 __all__ = [
@@ -718,7 +718,6 @@ class PlantIdentification:
 
     def to_dict(self) -> dict:
         """``identified.json``."""
-        from .output import cpgdesign_version, json_safe
 
         rec, arx = self.record, self.arx
         tfs = {"arx": {"num": arx.b.tolist(), "den": np.r_[1.0, arx.a].tolist(), "dt": rec.tau,
@@ -830,7 +829,7 @@ def run_identify_plant(csv_path: str | Path, out_dir: str | Path, order: int = 4
     ident = identify_plant(load_plant_data(csv_path, order), order, options)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "identified.json").write_text(json.dumps(ident.to_dict(), indent=2) + "\n")
+    write_json(out / "identified.json", ident.to_dict())
     (out / "plant.toml").write_text(plant_toml(ident))
     src = Path(csv_path).name
     mdk = ident.mdk

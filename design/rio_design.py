@@ -53,7 +53,6 @@ Rules for the parameters the spec leaves open
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import sys
 from dataclasses import dataclass, field
@@ -66,7 +65,7 @@ from .conditions import evaluate_conditions
 from .errors import NumericalError, SpecError
 from .floquet import FloquetResult, closed_loop_floquet
 from .orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
-from .output import cpgdesign_version, json_safe
+from .output import cpgdesign_version, json_safe, write_json
 from .rio_sweep import RIOSweep, SWEEP_COLUMNS, sweep_from_spec
 from .spec import Spec
 from .zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
@@ -578,7 +577,7 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     des = design_rio(spec, options)
-    (out / "design.json").write_text(json.dumps(des.to_dict(), indent=2) + "\n")
+    write_json(out / "design.json", des.to_dict())
     (out / "report.md").write_text(format_report(des))
     plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
     hc = des.h_choice

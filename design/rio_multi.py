@@ -42,7 +42,6 @@ averaged polynomial is Hurwitz at ``zeta = 1 - mu``, i.e. ``mu - 1 < epsilon``).
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,7 +55,7 @@ from .errors import NumericalError, SpecError
 from .floquet import (FloquetResult, closed_loop_floquet, floquet_from_monodromy, grid_average_function,
                       variational_function)
 from .models import L_VECTOR, plant_function, rio_function, rio_scalar_function
-from .output import json_safe
+from .output import write_json
 from .orbit import DEFAULT_STEPS, RIOOrbit, ode_system, periodic_orbit, psi_function, rio_orbit
 from .rio_design import DesignOptions, RIODesign, design_rio, floquet_tolerance, pick_mu
 from .spec import parse_spec
@@ -1104,9 +1103,7 @@ def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     des = design_multi(spec, per_mode, options=options)
-    with open(out / "design.json", "w") as fh:
-        json.dump(json_safe(des.to_dict()), fh, indent=2, allow_nan=False)
-        fh.write("\n")
+    write_json(out / "design.json", des.to_dict())
     _plots(des, out)
     for m in des.modes:
         print(f"{spec.name}: mode {m.index}: omega_n = {m.omega_n:.4g}, a = {m.a:.4g}, (2.27) ratio = {m.ratio:.4g} "

@@ -104,7 +104,7 @@ from pathlib import Path
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.output import json_safe
+from cpgdesign.design.output import write_json
 
 from .build import BuildError, Manifest, read_manifest, toolchain
 from .cosim import (LoopResult, Scenario, Window, controller_loop_function, rio_multi_reference_loop,
@@ -754,7 +754,7 @@ def run_verify(gendir, out_dir, target: str = "host", scenario: str | None = Non
     vr = verify(gendir, target=target, scenario=scenario, build_dir=out / "build", design=design)
     if vr.loop is not None:
         _plot(vr, out / "verify.png")
-    (out / "verify.json").write_text(json.dumps(json_safe(vr.report), indent=2) + "\n", encoding="utf-8")
+    write_json(out / "verify.json", vr.report)
     r = vr.report
     fmt = lambda v: "null" if v is None else f"{v:.3g}"  # noqa: E731
     print(f"verify {r['name']} [{r['target']}, {r['scenario']}]: {'pass' if r['pass'] else 'FAIL'}; "
