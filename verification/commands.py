@@ -109,7 +109,7 @@ from cpgdesign.design.output import write_json
 from .build import BuildError, Manifest, read_manifest, toolchain
 from .cosim import (LoopResult, Scenario, Window, controller_loop_function, rio_multi_reference_loop,
                     rio_reference_loop, simulate_continuous, simulate_forced, simulate_sampled)
-from .drivers import HostController, QemuController, SanitizedHarness
+from .drivers import HostController, QemuController, SanitizedHarness, _as_real
 from .scenarios import build_scenario
 
 __all__ = ["run_verify", "verify", "find_design", "VerifyResult", "CONSISTENCY_MAX", "DISCRETIZATION_MAX",
@@ -236,11 +236,6 @@ def one_step_threshold(real: str, n_instructions: int) -> float:
     if real == "float":
         return n_instructions * 2.0**-24
     return max(DOUBLE_ONE_STEP_MAX, n_instructions * 2.0**-53)
-
-
-def _as_real(a, real: str) -> np.ndarray:
-    """``a`` rounded to ``<name>_real`` (what the C reads), as double."""
-    return np.asarray(a, dtype=np.float64 if real == "double" else np.float32).astype(np.float64)
 
 
 def _component_rel(c: np.ndarray, ref: np.ndarray) -> tuple[float, int]:

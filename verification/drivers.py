@@ -34,6 +34,7 @@ def _real_ctype(real: str):
 
 
 def _as_real(z: np.ndarray, real: str) -> np.ndarray:
+    """``z`` rounded to ``<name>_real`` (what the C reads), as double."""
     return np.asarray(z, dtype=np.float64 if real == "double" else np.float32).astype(np.float64)
 
 
