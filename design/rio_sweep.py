@@ -120,9 +120,7 @@ def design_point_function(steps: int = DEFAULT_STEPS, iterations: int = NEWTON_I
                        ["guess", "q"], ["xs0", "residual", "kappa", "g", "Phi_forced", "Phi", "trace_int", "Abar"])
 
 
-_COMPILED: dict = {}
-
-
+@lru_cache(maxsize=None)
 def batch_function(n: int, steps: int = DEFAULT_STEPS, compile: bool = False) -> ca.Function:
     """:func:`design_point_function` mapped over ``n`` points (one call for the batch).
 
@@ -137,13 +135,9 @@ def batch_function(n: int, steps: int = DEFAULT_STEPS, compile: bool = False) ->
         with :func:`casadi.external` (cached per process).  Needs a C compiler;
         falls back to the CasADi virtual machine with a warning when none is found.
     """
-    key = (n, steps, compile)
-    if key in _COMPILED:
-        return _COMPILED[key]
     F = design_point_function(steps, expand=not compile).map(n)
     if compile:
         F = _compile(F, f"rio_batch_{n}_{steps}")
-    _COMPILED[key] = F
     return F
 
 
