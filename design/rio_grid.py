@@ -264,10 +264,11 @@ def run_grid(spec: Spec, out_dir, h=None, n: int = 25, log: TextIO | None = None
     grid = floquet_region(spec, h, n_varpi=n, n_r=n)
     write_grid_csv(grid, out / "floquet_region.csv")
     plot_floquet_region(grid, out / "floquet_region.png", spec.name)
+    region_frac, zeta_frac = grid.agreement_fraction(), grid.agreement_fraction(True)
     for i, hv in enumerate(grid.h):
         print(f"{spec.name}: h = {hv:g}: {int(grid.floquet_stable[i].sum())} of {grid.floquet_stable[i].size} "
-              f"points Floquet stable; agreement with (17): {100 * grid.agreement_fraction()[i]:.1f}%, "
-              f"with averaging at the point's zeta: {100 * grid.agreement_fraction(True)[i]:.1f}%", file=log)
+              f"points Floquet stable; agreement with (17): {100 * region_frac[i]:.1f}%, "
+              f"with averaging at the point's zeta: {100 * zeta_frac[i]:.1f}%", file=log)
     if grid.failures:
         print(f"{spec.name}: no orbit at {grid.failures} points (grey)", file=log)
     return 0
