@@ -194,11 +194,11 @@ def window_metrics(res: LoopResult, sc: Scenario, window: Window) -> dict:
     """``tracking_error``, ``effort_ratio`` and rms forces over one window."""
     t = res.t
     sel = (t >= window.t0 - 1e-12) & (t <= window.t1 + 1e-12)
+    z0 = float(np.abs(sc.xp0[:sc.n]).max() or 1.0)
     out = {"window": [window.t0, window.t1], "target": window.target,
-           "tracking_error": tracking_error(t, res.z, window, sc, z0=float(np.abs(sc.xp0[:sc.n]).max() or 1.0)),
+           "tracking_error": tracking_error(t, res.z, window, sc, z0=z0),
            "u_rms": float(np.sqrt(np.mean(res.u[sel] ** 2)))}
     if window.target == "settled":  # peak |z| of the two halves of the window, relative to z(0)
-        z0 = float(np.abs(sc.xp0[:sc.n]).max() or 1.0)
         zs = np.abs(res.z[sel]).max(axis=1)
         half = zs.size // 2
         out["settle_change"] = float(abs(zs[:half].max() - zs[half:].max()) / z0)
