@@ -20,6 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .plots import save_figure  # noqa: E402
+
 __all__ = ["plot_simulation", "plot_hebbian", "plot_multipliers", "plot_gain_sweep"]
 
 
@@ -28,14 +30,6 @@ def _truth_steps(ax, res, index: int, label: str) -> None:
         if seg.truth is not None and index < seg.truth.size:
             ax.plot([seg.t_start, seg.t_end], [seg.truth[index]] * 2, "k--", lw=0.8,
                     label=label if seg is res.segments[0] else None)
-
-
-def _save(fig, path) -> pathlib.Path:
-    path = pathlib.Path(path)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def plot_simulation(res, path, title: str = "") -> pathlib.Path:
@@ -78,7 +72,7 @@ def plot_simulation(res, path, title: str = "") -> pathlib.Path:
         ax.legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(f"{title} ({fig_name})" if title else fig_name)
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=110)
 
 
 def _modal_rows(res) -> np.ndarray:
@@ -103,7 +97,7 @@ def plot_hebbian(comparison, path) -> pathlib.Path:
         ax.legend(fontsize=8)
     left.set_xlim(0, comparison.short_horizon)
     fig.suptitle("Fig 3.2 layout: Hebbian learning (3.34) vs adaptive AHO (3.17)")
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=110)
 
 
 def plot_multipliers(multipliers, path, title: str = "") -> pathlib.Path:
@@ -117,7 +111,7 @@ def plot_multipliers(multipliers, path, title: str = "") -> pathlib.Path:
     ax.set_xlabel("Re")
     ax.set_ylabel("Im")
     ax.set_title(title or "Floquet multipliers")
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=110)
 
 
 def plot_gain_sweep(sweep, path, title: str = "") -> pathlib.Path:
@@ -132,4 +126,4 @@ def plot_gain_sweep(sweep, path, title: str = "") -> pathlib.Path:
     ax.set_ylabel("max |nontrivial multiplier|")
     ax.set_title(title or "Gain sweep")
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=110)

@@ -17,7 +17,15 @@ import numpy as np  # noqa: E402
 from .region import Region  # noqa: E402
 from .zeta import ZetaScan  # noqa: E402
 
-__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes", "region_axes"]
+__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes", "region_axes", "save_figure"]
+
+
+def save_figure(fig, path, dpi: float | None = None) -> Path:
+    """``tight_layout``, write the PNG (at ``dpi``, default the figure's own) and close the figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
 
 
 def region_axes(ax, region: Region) -> None:
@@ -80,10 +88,7 @@ def plot_region(region: Region, path: Path, title: str = "") -> Path:
     ax.set_title(f"{title}: stability region (17), {_case(region)}".strip(": "), fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, frameon=False)
     ax.grid(True, which="major", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
@@ -113,10 +118,7 @@ def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
     ax.set_ylabel(r"$r = (d - \alpha)/\delta$")
     ax.set_title(f"{title}: Hurwitz boundary of (27) by $\\zeta = 1 - \\mu\\kappa$".strip(": "), fontsize=10)
     ax.grid(True, which="major", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_zeta_scan(scan: ZetaScan, path: Path, title: str = "", zeta_design: float | None = None) -> Path:
@@ -135,7 +137,4 @@ def plot_zeta_scan(scan: ZetaScan, path: Path, title: str = "", zeta_design: flo
     ax.set_title(f"{title}: averaged polynomial (27) against zeta".strip(": "), fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

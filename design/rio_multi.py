@@ -1021,6 +1021,8 @@ def _plots(des: RIOMultiDesign, out: Path) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .plots import save_figure
+
     paths = []
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for m in des.modes:
@@ -1038,7 +1040,7 @@ def _plots(des: RIOMultiDesign, out: Path) -> list:
     full = "" if des.full is None else f"; full {des.n}-DOF loop: {des.full.floquet_max:.3f}"
     ax.set_title(f"{des.name}: per-mode Floquet{full}", fontsize=10)
     ax.legend(fontsize=7)
-    paths.append(_save(fig, out / "floquet.png"))
+    paths.append(save_figure(fig, out / "floquet.png", dpi=110))
 
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for m in des.modes:
@@ -1050,7 +1052,7 @@ def _plots(des: RIOMultiDesign, out: Path) -> list:
     ax.set_ylabel("max Re of the roots of (27)")
     ax.set_title(f"{des.name}: averaged polynomial per mode", fontsize=10)
     ax.legend(fontsize=7)
-    paths.append(_save(fig, out / "zeta_scan.png"))
+    paths.append(save_figure(fig, out / "zeta_scan.png", dpi=110))
 
     fig, axes = plt.subplots(des.n, 1, figsize=(6.5, 2.2 * des.n), sharex=True, squeeze=False)
     for ax, m in zip(axes[:, 0], des.modes):
@@ -1061,7 +1063,7 @@ def _plots(des: RIOMultiDesign, out: Path) -> list:
         ax.legend(fontsize=7, loc="upper right")
     axes[-1, 0].set_xlabel("t (phase 0 of each modal target)")
     axes[0, 0].set_title(f"{des.name}: modal RIO output on x_d against damping compensation", fontsize=10)
-    paths.append(_save(fig, out / "orbit.png"))
+    paths.append(save_figure(fig, out / "orbit.png", dpi=110))
 
     if des.power is not None:
         pw = des.power
@@ -1075,17 +1077,8 @@ def _plots(des: RIOMultiDesign, out: Path) -> list:
         ax.set_title(f"{des.name}: mean human power {pw.mean_open:.3g} -> {np.mean(pw.p_open - pw.p_rio):.3g} "
                      "with the RIO", fontsize=10)
         ax.legend(fontsize=7)
-        paths.append(_save(fig, out / "power.png"))
+        paths.append(save_figure(fig, out / "power.png", dpi=110))
     return paths
-
-
-def _save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .orbit import RIOOrbit  # noqa: E402
+from .plots import save_figure  # noqa: E402
 from .rio_sweep import RIOSweep  # noqa: E402
 
 __all__ = ["plot_h_sweep", "plot_orbit"]
@@ -77,10 +78,7 @@ def plot_h_sweep(sweep: RIOSweep, path: Path, title: str = "", *, interval=None,
     _h_axis(axes[-1], h)
     axes[-1].set_xlabel("$h$")
     axes[0].set_title(f"{title}: Floquet multipliers and zeta against h".strip(": "), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def plot_orbit(orbit: RIOOrbit, g: float, delta: float, path: Path, title: str = "", periods: int = 2) -> Path:
@@ -109,7 +107,4 @@ def plot_orbit(orbit: RIOOrbit, g: float, delta: float, path: Path, title: str =
         ax.grid(True, alpha=0.3)
     ax1.set_title(f"{title}: periodic orbit, h = {orbit.h:g}, mu = {orbit.mu:g}, g = {g:.4g}".strip(": "),
                   fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)

@@ -670,6 +670,8 @@ def _plot(vr: VerifyResult, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from cpgdesign.design.plots import save_figure
+
     res, sc = vr.loop, vr.scenario
     t = res.t
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
@@ -710,10 +712,7 @@ def _plot(vr: VerifyResult, path: Path) -> Path:
     for w in sc.windows:
         for a in ax[:3]:
             a.axvspan(w.t0, w.t1, color="C2", alpha=0.06)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 
