@@ -39,19 +39,24 @@ def test_wheel_contents(wheel):
 
 def test_wheel_installed_runs_region(wheel, tmp_path):
     env_dir = tmp_path / "venv"
-    venv.EnvBuilder(system_site_packages=True, with_pip=False).create(env_dir)
+    # A clean environment: no system site-packages (a fresh machine's system Python has none of the
+    # dependencies).  The dependencies come from the environment running this test, as plain sys.path
+    # entries of a .pth file: the editable install there is a *.pth hook of its own, which Python runs
+    # only for site directories, so the cpgdesign imported below can only be the wheel's.
+    venv.EnvBuilder(system_site_packages=False, with_pip=False).create(env_dir)
     py = env_dir / "bin" / "python"
     # pip of the outer interpreter installs into the new environment's site-packages
     site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                           capture_output=True, text=True, check=True).stdout.strip()
+    deps = [p for p in sys.path if p.endswith("site-packages") and Path(p).is_dir()]
+    Path(site, "_cpgdesign_test_deps.pth").write_text("\n".join(deps) + "\n")
     proc = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", site, str(wheel)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     work = tmp_path / "elsewhere"
     work.mkdir()
     code = ("import cpgdesign.design, sys; from cpgdesign.cli.example import default_spec_path; "
-            "assert 'site-packages' in cpgdesign.design.__file__ or 'venv' in cpgdesign.design.__file__, "
-            "cpgdesign.design.__file__; "
+            f"assert cpgdesign.design.__file__.startswith({site!r}), cpgdesign.design.__file__; "
             "from cpgdesign.cli.main import main; sys.exit(main(['region', str(default_spec_path()), '--out', 'r']))")
     run = subprocess.run([str(py), "-I", "-c", code], cwd=work, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
