@@ -3,7 +3,7 @@
 A design point is the periodic solution x_d of (10) (Newton shooting), kappa, g from
 (11a), and the closed-loop Floquet multipliers of (14)-(15); tau = floquet_max.
 
-- fast route: :func:`cpgdesign.design.rio_sweep.rio_sweep` on a batch of h values (one
+- fast route: :func:`cpgdesign.design.rio.sweep.rio_sweep` on a batch of h values (one
   mapped CasADi Function: fixed-step RK4, Newton with monodromy by AD, closed-loop
   variational equations), interpreted by CasADi's VM and compiled to C;
 - plain SciPy route: ``solve_ivp`` shooting with the variational equations of (10)
@@ -23,9 +23,9 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from cpgdesign.design.floquet import closed_loop_jacobian_function
-from cpgdesign.design.orbit import psi_prime_function, rio_gain, rio_linear_guess, rio_system
-from cpgdesign.design.rio_sweep import batch_function, rio_sweep
+from cpgdesign.design.analysis.floquet import closed_loop_jacobian_function
+from cpgdesign.design.analysis.orbit import psi_prime_function, rio_gain, rio_linear_guess, rio_system
+from cpgdesign.design.rio.sweep import batch_function, rio_sweep
 
 CASES = {
     # thesis sec. 2.6

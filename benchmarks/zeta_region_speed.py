@@ -1,9 +1,9 @@
 """Batched evaluation of the averaged polynomial (27) vs the plain per-point route, in one run.
 
-- batched: the CasADi coefficient / Routh Functions of :mod:`cpgdesign.design.averaging`
+- batched: the CasADi coefficient / Routh Functions of :mod:`cpgdesign.design.analysis.averaging`
   mapped over all points in one call, roots from one stacked ``numpy.linalg.eigvals``
-  (what :func:`cpgdesign.design.zeta.zeta_scan` and
-  :func:`cpgdesign.design.region.stability_region` do);
+  (what :func:`cpgdesign.design.analysis.zeta.zeta_scan` and
+  :func:`cpgdesign.design.analysis.region.stability_region` do);
 - plain: a Python loop that evaluates the coefficient Function point by point and calls
   ``numpy.roots`` on each polynomial.
 
@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from cpgdesign.design.averaging import AVERAGED_ARGS, averaged_model, max_real_root
+from cpgdesign.design.analysis.averaging import AVERAGED_ARGS, averaged_model, max_real_root
 
 THESIS = dict(delta=10.0, varpi=3.0, omega_d=2.0, m=1.0, d=10.0, k=1.0, alpha=0.0, beta=0.0)
 PHYSICAL = dict(omega_d=np.pi / 2, m=1.18, d=25.8, k=0.0, alpha=0.0, beta=-1.0)

@@ -28,7 +28,7 @@ __all__ = ["default_spec_path", "run_example"]
 
 def default_spec_path() -> Path:
     """The bundled default example: ``physical_load.toml``."""
-    return Path(str(resources.files("cpgdesign.design").joinpath("examples/physical_load.toml")))
+    return Path(str(resources.files("cpgdesign.design.spec").joinpath("examples/physical_load.toml")))
 
 
 def _stage_region(spec, out: Path, lines: list) -> int:
@@ -60,7 +60,7 @@ def _stage_conditions(spec, out: Path, lines: list) -> int:
 
 
 def _stage_design(spec, out: Path, lines: list) -> int:
-    from cpgdesign.design.rio_design import run_design
+    from cpgdesign.design.rio.design import run_design
 
     (out / "design").mkdir()
     with contextlib.redirect_stdout(io.StringIO()):

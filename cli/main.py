@@ -53,7 +53,7 @@ def parse_h_range(text: str) -> tuple[float, float, int]:
 
 
 def _load(path):
-    from cpgdesign.design.spec import load_spec
+    from cpgdesign.design.spec.parse import load_spec
 
     return load_spec(path)
 
@@ -91,10 +91,10 @@ def cmd_rio_conditions(args) -> int:
 def cmd_rio_design(args) -> int:
     spec = _load(args.spec)
     if spec.plant is not None and spec.plant.n > 1:
-        from cpgdesign.design.rio_multi import run_design_multi
+        from cpgdesign.design.rio.modal import run_design_multi
 
         return _staged(args, spec, lambda d: run_design_multi(spec, d))
-    from cpgdesign.design.rio_design import run_design
+    from cpgdesign.design.rio.design import run_design
 
     return _staged(args, spec, lambda d: run_design(spec, d))
 
@@ -102,7 +102,7 @@ def cmd_rio_design(args) -> int:
 def cmd_rio_sweep(args) -> int:
     h = parse_h_range(args.h)
     spec = _load(args.spec)
-    from cpgdesign.design.rio_design import run_sweep
+    from cpgdesign.design.rio.design import run_sweep
 
     return _staged(args, spec, lambda d: run_sweep(spec, h, d))
 
@@ -123,27 +123,27 @@ def cmd_rio_grid(args) -> int:
     if args.n < 5:
         raise SpecError(f"--n: must be >= 5 (got {args.n})")
     spec = _load(args.spec)
-    from cpgdesign.design.rio_grid import run_grid
+    from cpgdesign.design.rio.grid import run_grid
 
     return _staged(args, spec, lambda d: run_grid(spec, d, h=h, n=args.n))
 
 
 def cmd_aho_simulate(args) -> int:
-    from cpgdesign.design.aho_sim import run_simulate
+    from cpgdesign.design.aho.simulate import run_simulate
 
     spec = _load(args.spec)
     return _staged(args, spec, lambda d: run_simulate(spec, d))
 
 
 def cmd_aho_design(args) -> int:
-    from cpgdesign.design.aho_lemma import run_design
+    from cpgdesign.design.aho.lemma import run_design
 
     spec = _load(args.spec)
     return _staged(args, spec, lambda d: run_design(spec, d))
 
 
 def cmd_aho_compare(args) -> int:
-    from cpgdesign.design.aho_compare import compare, format_table, write_comparison
+    from cpgdesign.design.aho.hebbian import compare, format_table, write_comparison
 
     print("running the AHO (3.17) and the Hebbian oscillator (3.34) on z = cos(30 t), thesis sec. 3.6.1 "
           "(about a minute) ...", file=sys.stderr)
@@ -182,7 +182,7 @@ def _staged_csv(args, fn) -> int:
 
 
 def cmd_identify_human(args) -> int:
-    from cpgdesign.design.identify import HUMAN_PARAMS, PLANT_KEYS, parse_assignments, run_identify_human
+    from cpgdesign.design.identify.human import HUMAN_PARAMS, PLANT_KEYS, parse_assignments, run_identify_human
 
     fix = parse_assignments(args.fix, HUMAN_PARAMS, "--fix") if args.fix is not None else {}
     plant = parse_assignments(args.plant, PLANT_KEYS, "--plant") if args.plant is not None else None
@@ -192,7 +192,7 @@ def cmd_identify_human(args) -> int:
 def cmd_identify_plant(args) -> int:
     if args.order < 1:
         raise SpecError(f"--order: must be >= 1 (got {args.order})")
-    from cpgdesign.design.identify_plant import run_identify_plant
+    from cpgdesign.design.identify.plant import run_identify_plant
 
     return _staged_csv(args, lambda d: run_identify_plant(args.csv, d, order=args.order))
 

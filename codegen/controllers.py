@@ -6,13 +6,13 @@ reads is checked here (type, finiteness, sign, shape) and a bad one is a
 itself is never retyped: its vector field and output map are the design layer's named
 CasADi Functions evaluated at the design's numeric parameters,
 
-* ``controller = "rio"``, 1 DOF: :func:`cpgdesign.design.models.rio_function`
+* ``controller = "rio"``, 1 DOF: :func:`cpgdesign.design.models.rio.rio_function`
   (RIO (7)-(8)), state ``(p1, p2, p1dot, p2dot)``;
 * ``controller = "rio"`` with ``n`` and per-mode parameter arrays (the n-DOF RIO of
-  :mod:`cpgdesign.design.rio_multi`): :func:`cpgdesign.design.rio_multi.rio_multi_function`
+  :mod:`cpgdesign.design.rio.modal`): :func:`cpgdesign.design.rio.modal.rio_multi_function`
   with ``E`` and ``M`` of the design (2.26);
 * ``controller = "aho"``, ``mode = "entrainment"``:
-  :func:`cpgdesign.design.aho.entrainment_controller`, (3.21) for one DOF and (3.28) with
+  :func:`cpgdesign.design.models.aho.entrainment_controller`, (3.21) for one DOF and (3.28) with
   the modal transform ``t_in``, ``t_out`` of the design for ``n`` DOF.
 
 The AHO oscillator mode (3.17) outputs a position estimate, not a force, and is refused.
@@ -45,7 +45,7 @@ Default output limit
   peaks over the design orbit (``modal``), the echoed ``plant`` and every
   ``plant_schedule`` entry, each entry's ``(omega, d, delta)`` computed from its
   ``(M, D, K)`` through the design's ``t_in``, ``t_out`` by
-  :func:`cpgdesign.design.aho.entrainment_target` (the computation the design layer
+  :func:`cpgdesign.design.models.aho.entrainment_target` (the computation the design layer
   does for the plant).  A schedule entry whose ``(M, K)`` no longer has the targeted mode
   (no exact natural oscillation) does not enter and is named in the header comment.
   A design.json without ``plant``/``plant_schedule`` (older files) gives the design-orbit
@@ -61,7 +61,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.spec import NAME_PATTERN
+from cpgdesign.design.spec.parse import NAME_PATTERN
 
 __all__ = ["ContinuousController", "continuous_controller", "check_name", "U_MAX_FACTOR"]
 
@@ -175,7 +175,7 @@ def _short(v) -> str:
 
 
 def check_name(name, label: str = "design.json") -> str:
-    """Check a design name against :data:`cpgdesign.design.spec.NAME_PATTERN`.
+    """Check a design name against :data:`cpgdesign.design.spec.parse.NAME_PATTERN`.
 
     The name becomes the prefix of every C identifier, so it is checked again here
     (``design.json`` can be edited by hand).
@@ -191,7 +191,7 @@ def check_name(name, label: str = "design.json") -> str:
 
 # ----------------------------------------------------------------------------- RIO
 def _rio(d: _Doc, name: str) -> ContinuousController:
-    from cpgdesign.design.models import rio_function
+    from cpgdesign.design.models.rio import rio_function
 
     par = d.table("params")
     g, h, mu = (d.number(k, par, "params.") for k in ("g", "h", "mu"))
@@ -229,7 +229,7 @@ def _rio_probes(n: int) -> tuple:
 
 
 def _rio_multi(d: _Doc, name: str, n: int) -> ContinuousController:
-    from cpgdesign.design.rio_multi import rio_multi_function
+    from cpgdesign.design.rio.modal import rio_multi_function
 
     par = d.table("params")
     g, h, mu = (d.array(k, (n,), par, "params.") for k in ("g", "h", "mu"))
@@ -259,7 +259,7 @@ def _rio_multi(d: _Doc, name: str, n: int) -> ContinuousController:
 
 # ----------------------------------------------------------------------------- AHO
 def _aho(d: _Doc, name: str) -> ContinuousController:
-    from cpgdesign.design.aho import ModalTransform, controller_state_names, entrainment_controller
+    from cpgdesign.design.models.aho import ModalTransform, controller_state_names, entrainment_controller
 
     mode = d.get("mode")
     if mode != "entrainment":
@@ -357,7 +357,7 @@ def _aho_orbit_force(d: _Doc, key: str, t_in, t_out, alpha: float, M, D, K) -> f
     oscillation of ``(M, D, K)``, or None when that mode is not a mode of this plant."""
     from types import SimpleNamespace
 
-    from cpgdesign.design.aho import entrainment_target
+    from cpgdesign.design.models.aho import entrainment_target
 
     if abs(np.linalg.det(M)) < 1e-12 * max(1.0, np.abs(M).max()) ** M.shape[0]:
         raise d.fail(key + ".M", "must be invertible")

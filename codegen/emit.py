@@ -12,7 +12,7 @@ arguments (``-Wextra``), uses ``long long`` sparsity tables and exports
 checkout/release/name/sparsity functions the contract's API has no use for.  None of
 that meets the rules of the generated C (C99, strict warnings as errors, a true float
 build), so this module is a small emitter written by hand instead, in the manner of
-:func:`cpgdesign.design.symbolic.to_sympy`: it walks the documented ``instruction_*``
+:func:`cpgdesign.design.analysis.symbolic.to_sympy`: it walks the documented ``instruction_*``
 API of the Function (``n_instructions``, ``instruction_id``, ``instruction_input``,
 ``instruction_output``, ``instruction_constant``) and writes one C statement per
 instruction on a local work array, in CasADi's own order, so the C performs the same

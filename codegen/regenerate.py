@@ -1,6 +1,6 @@
 """Regenerate the checked-in ``generated/`` tree: ``python -m cpgdesign.codegen.regenerate``.
 
-Layout, per bundled example spec ``design/examples/<example>.toml`` of :data:`EXAMPLES`::
+Layout, per bundled example spec ``design/spec/examples/<example>.toml`` of :data:`EXAMPLES`::
 
     generated/<example>/design.json        # the design layer's output for the spec
     generated/<example>/double/{<name>.h, <name>.c, Makefile, manifest.json}
@@ -47,7 +47,7 @@ _ROOT = Path(__file__).resolve().parent.parent
 #: The checked-in tree (source checkout / editable install only).
 GENERATED = _ROOT / "generated"
 #: The bundled example specs.
-SPECS = _ROOT / "design" / "examples"
+SPECS = _ROOT / "design" / "spec" / "examples"
 
 #: manifest.json entries that record the environment, not the output (compared by keys only).
 ENVIRONMENT_KEYS = ("tools",)
@@ -55,18 +55,18 @@ ENVIRONMENT_KEYS = ("tools",)
 
 def run_design(example: str) -> dict:
     """The design layer's ``design.json`` for a bundled example (as ``rio/aho design`` write it)."""
-    from cpgdesign.design.spec import load_spec
+    from cpgdesign.design.spec.parse import load_spec
 
     spec = load_spec(SPECS / f"{example}.toml")
     if EXAMPLES[example] == "rio" and spec.plant.n > 1:
-        from cpgdesign.design.rio_multi import design_multi
+        from cpgdesign.design.rio.modal import design_multi
 
         return design_multi(spec).to_dict()
     if EXAMPLES[example] == "rio":
-        from cpgdesign.design.rio_design import design_rio
+        from cpgdesign.design.rio.design import design_rio
 
         return design_rio(spec).to_dict()
-    from cpgdesign.design.aho_lemma import design_aho
+    from cpgdesign.design.aho.lemma import design_aho
 
     return design_aho(spec).to_dict()
 

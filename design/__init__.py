@@ -5,7 +5,7 @@ This package imports nothing from :mod:`cpgdesign.codegen` or
 :mod:`cpgdesign.verification`.
 """
 
-from .errors import NumericalError, SpecError
-from .spec import Spec, load_spec, parse_spec
+from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.spec.parse import Spec, load_spec, parse_spec
 
 __all__ = ["SpecError", "NumericalError", "Spec", "load_spec", "parse_spec"]

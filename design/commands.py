@@ -1,6 +1,6 @@
 """Command implementations of the design layer that write into an output directory.
 
-Each ``run_*`` function takes a validated :class:`~cpgdesign.design.spec.Spec`
+Each ``run_*`` function takes a validated :class:`~cpgdesign.design.spec.parse.Spec`
 and a directory (the CLI passes a stage directory, see
 :mod:`cpgdesign.design.output`), writes the files of CONTRACT.md and returns
 the exit status: 0 verified, 3 not verified.  A one-paragraph summary goes to
@@ -14,8 +14,8 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from .conditions import format_conditions, evaluate_conditions
-from .region import stability_region
+from cpgdesign.design.analysis.conditions import format_conditions, evaluate_conditions
+from cpgdesign.design.analysis.region import stability_region
 
 __all__ = ["run_region", "run_conditions", "write_region_csv"]
 
@@ -55,7 +55,7 @@ def run_region(spec, out_dir: Path, n: int = 101, log: TextIO | None = None) -> 
     int
         0 when the spec's own (varpi, r) lies inside the region, 3 otherwise.
     """
-    from .plots import plot_region, plot_region_zeta
+    from cpgdesign.design.figures.common import plot_region, plot_region_zeta
 
     log = log or sys.stdout
     out_dir = Path(out_dir)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SpecError
+from cpgdesign.design.errors import SpecError
 
 __all__ = ["staged_output", "json_safe", "write_json", "cpgdesign_version"]
 

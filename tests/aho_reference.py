@@ -1,6 +1,6 @@
 """Independent NumPy transcriptions of the thesis's AHO equations (not collected by pytest).
 
-Typed from the thesis text, not from :mod:`cpgdesign.design.aho`, so that a test comparing
+Typed from the thesis text, not from :mod:`cpgdesign.design.models.aho`, so that a test comparing
 the two checks the CasADi models: (3.17), (3.19) + (3.21), (3.26) + (3.28), (3.34); and
 the data of the thesis's examples (sec. 3.6).
 """

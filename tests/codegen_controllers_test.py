@@ -3,7 +3,7 @@
 Sources of the asserted numbers:
 
 * thesis sec. 3.6.2 (Fig. 3.3): ``m z'' + d z' + k z = u`` with ``(m, d, k) = (1, 2, 4)``
-  switching to ``(1, 5, 16)`` at ``t = 30``, ``alpha = 1`` (``design/examples/thesis_fig33.toml``).
+  switching to ``(1, 5, 16)`` at ``t = 30``, ``alpha = 1`` (``design/spec/examples/thesis_fig33.toml``).
   On the natural oscillation ``z = alpha sin(omega_n t)``, ``omega_n = sqrt(k/m)``, the
   plant's inertia and stiffness cancel (``m z'' + k z = 0``), so the force is ``u = d z'``
   with amplitude ``alpha omega_n d``: 1 * 2 * 2 = 4 before the switch, 1 * 4 * 5 = 20

@@ -11,7 +11,7 @@ import pytest
 
 from cpgdesign.cli.main import main
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "design" / "examples"
+EXAMPLES = Path(__file__).resolve().parent.parent / "design" / "spec" / "examples"
 
 
 @pytest.fixture

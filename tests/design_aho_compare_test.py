@@ -9,7 +9,7 @@ to what epsilon >= 0.8 needs (the full set 0.4..100 runs in ``compare()`` by def
 import numpy as np
 from numpy.testing import assert_allclose
 
-from cpgdesign.design import aho_compare as C
+from cpgdesign.design.aho import hebbian as C
 
 
 def test_compare_tradeoff_hebbian_vs_aho(tmp_path):

@@ -23,8 +23,9 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 
 import aho_reference as ref
-from cpgdesign.design import aho, parse_spec
-from cpgdesign.design import aho_lemma as L
+from cpgdesign.design import parse_spec
+from cpgdesign.design.models import aho
+from cpgdesign.design.aho import lemma as L
 
 # a design away from the thesis's numbers, to check the formulas generally
 T4 = dict(mu=0.3, gamma=3.0, eta=0.8, kappa=0.6, amplitude=1.3, omega=2.0)
@@ -170,7 +171,7 @@ def test_gain_sweep_finds_loss_of_orbital_stability_fig33():
     assert sw.stable[np.argmin(np.abs(sw.scales - 1))] or sw.lost_at > 1
     assert sw.lost_at is not None and 1 < sw.lost_at < 30
     # confirm by simulation: a perturbation of the orbit decays below lost_at and grows above it
-    from cpgdesign.design import aho_sim as S
+    from cpgdesign.design.aho import simulate as S
 
     def drift(scale):
         cs = c.with_gains(gamma=scale, eta=3 * scale, kappa=scale)
@@ -232,7 +233,7 @@ def test_design_json_echoes_n_dof_plant_and_mode_shape():
 
     spec = load_spec(SPECS / "thesis_fig34.toml")
     doc = L.design_aho(spec, sweep=False).to_dict()
-    # thesis sec. 3.6.3 as printed (design/examples/thesis_fig34.toml)
+    # thesis sec. 3.6.3 as printed (design/spec/examples/thesis_fig34.toml)
     assert doc["plant"] == {"M": np.eye(3).tolist(), "D": [[2.0, 1.0, 1.0], [1.0, 9.0, 5.0], [1.0, 5.0, 3.0]],
                             "K": [[9.0, 0.0, 0.0], [0.0, 4.0, 6.0], [0.0, 6.0, 16.0]], "mode_shape": [1.0, 0.0, 0.0]}
     assert doc["plant_schedule"] == []

@@ -11,9 +11,9 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 
 import aho_reference as ref
-from cpgdesign.design import aho
+from cpgdesign.design.models import aho
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.models import plant_function
+from cpgdesign.design.models.rio import plant_function
 
 RNG = np.random.default_rng(4)
 

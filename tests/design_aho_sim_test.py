@@ -12,8 +12,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 import aho_reference as ref
-from cpgdesign.design import aho, parse_spec
-from cpgdesign.design import aho_sim as S
+from cpgdesign.design import parse_spec
+from cpgdesign.design.models import aho
+from cpgdesign.design.aho import simulate as S
 from cpgdesign.design.errors import SpecError
 
 FIG33_X0 = np.ones(6)  # the thesis does not state Fig 3.3's initial state; all ones as in Fig 3.4

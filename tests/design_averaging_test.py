@@ -14,17 +14,17 @@ import pytest
 import sympy as sp
 from numpy.testing import assert_allclose
 
-from cpgdesign.design import models
-from cpgdesign.design.averaging import (
+from cpgdesign.design.models import rio as models
+from cpgdesign.design.analysis.averaging import (
     AVERAGED_ARGS,
     averaged_model,
     linearization_function,
     max_real_root,
     slope_linearization_function,
 )
-from cpgdesign.design.routh import routh_hurwitz
-from cpgdesign.design.symbolic import to_sympy
-from cpgdesign.design.zeta import zeta_scan
+from cpgdesign.design.analysis.routh import routh_hurwitz
+from cpgdesign.design.analysis.symbolic import to_sympy
+from cpgdesign.design.analysis.zeta import zeta_scan
 
 RNG = np.random.default_rng(20261213)
 

@@ -19,8 +19,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cpgdesign.design.errors import NumericalError
-from cpgdesign.design.floquet import floquet_multipliers, linear_floquet
-from cpgdesign.design.orbit import limit_cycle, ode_system, periodic_orbit
+from cpgdesign.design.analysis.floquet import floquet_multipliers, linear_floquet
+from cpgdesign.design.analysis.orbit import limit_cycle, ode_system, periodic_orbit
 
 VDP_PERIOD = 6.6632868593
 VDP_MULTIPLIER = 8.597e-4

@@ -6,7 +6,7 @@ import re
 
 import sympy as sp
 
-from cpgdesign.design.conditions import symbolic_conditions
+from cpgdesign.design.analysis.conditions import symbolic_conditions
 from conftest import EXAMPLES
 
 

@@ -14,10 +14,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 import scipy_reference as ref
-from cpgdesign.design.floquet import (closed_loop_floquet, closed_loop_jacobian_function, closed_loop_rhs_function,
+from cpgdesign.design.analysis.floquet import (closed_loop_floquet, closed_loop_jacobian_function, closed_loop_rhs_function,
                                       floquet_multipliers)
-from cpgdesign.design.orbit import rio_orbit
-from cpgdesign.design.rio_sweep import SWEEP_COLUMNS, rio_sweep, sweep_from_spec
+from cpgdesign.design.analysis.orbit import rio_orbit
+from cpgdesign.design.rio.sweep import SWEEP_COLUMNS, rio_sweep, sweep_from_spec
 
 THESIS = dict(mu=1.01, varpi=3.0, a=1.0, omega=2.0)
 THESIS_LOOP = dict(m=1.0, d=10.0, k=1.0, alpha=0.0, beta=0.0)
@@ -114,7 +114,7 @@ def test_sweep_chunks_and_compiled_route_agree():
 
 
 def test_sweep_retries_points_whose_batched_newton_failed(monkeypatch):
-    import cpgdesign.design.rio_sweep as rs
+    import cpgdesign.design.rio.sweep as rs
 
     h = np.linspace(0.05, 0.6, 4)
     kw = dict(**THESIS, **THESIS_LOOP, delta=10.0, progress=False)
@@ -152,9 +152,9 @@ def test_physical_load_design_is_stable():
 def test_sweep_from_spec_uses_the_spec():
     from pathlib import Path
 
-    from cpgdesign.design.spec import load_spec
+    from cpgdesign.design.spec.parse import load_spec
 
-    spec = load_spec(Path(__file__).parents[1] / "design" / "examples" / "thesis_sec26.toml")
+    spec = load_spec(Path(__file__).parents[1] / "design" / "spec" / "examples" / "thesis_sec26.toml")
     s = sweep_from_spec(spec, [0.1], progress=False)
     fl = closed_loop_floquet(rio_orbit(0.1, **THESIS), **THESIS_LOOP, delta=10.0)
     assert s.floquet_max[0] == pytest.approx(fl.floquet_max, abs=1e-10)

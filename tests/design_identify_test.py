@@ -29,10 +29,10 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import lstsq as scipy_lstsq
 
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.identify import (HUMAN_PARAMS, PLANT_KEYS, constrained_lstsq, fit_sinusoid,
+from cpgdesign.design.identify.human import (HUMAN_PARAMS, PLANT_KEYS, constrained_lstsq, fit_sinusoid,
                                        identify_human, load_human_data, local_poly_derivatives,
                                        parse_assignments, read_csv, run_identify_human)
-from cpgdesign.design.identify_plant import d2c_zoh, run_identify_plant
+from cpgdesign.design.identify.plant import d2c_zoh, run_identify_plant
 
 # Table I (paper), m = 2, d = 10: the mixed model the synthetic human follows.
 PLANT = {"m": 2.0, "d": 10.0, "k": 0.0}
@@ -274,8 +274,8 @@ def test_fix_other_parameter(human_csv):
 
 def test_identified_human_feeds_rio_design(human_run, tmp_path):
     """human.toml pasted into a spec for the same load: rio design runs with the identified alpha, beta."""
-    from cpgdesign.design.rio_design import design_rio
-    from cpgdesign.design.spec import load_spec
+    from cpgdesign.design.rio.design import design_rio
+    from cpgdesign.design.spec.parse import load_spec
 
     _, doc, human_toml = human_run
     spec_text = (f'name = "identified"\n[plant]\nm = 2.0\nd = 10.0\nk = 0.0\n'
@@ -380,7 +380,7 @@ def test_identify_plant_zoh_hold_exact(tmp_path):
     """
     import control
 
-    from cpgdesign.design.identify_plant import PlantOptions, identify_plant, load_plant_data
+    from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data
 
     tau = 0.002
     t = np.arange(0.0, 50.0, tau)
@@ -395,7 +395,7 @@ def test_identify_plant_zoh_hold_exact(tmp_path):
 
 def test_arx_state_space_matches_transfer_function():
     """Thesis Appendix A realization vs the ARX difference equation's transfer function (python-control)."""
-    from cpgdesign.design.identify_plant import ARXModel
+    from cpgdesign.design.identify.plant import ARXModel
 
     arx = ARXModel(a=np.array([-1.5, 0.7, -0.1]), b=np.array([0.2, 0.3, -0.1, 0.05]), tau=0.01, r2=1.0, rms=0.0,
                    condition=1.0)
@@ -422,7 +422,7 @@ def test_balanced_reduction_error_bounds(method):
     with scipy's Lyapunov solver (independent of SLICOT's).
     """
     import control
-    from cpgdesign.design.identify_plant import balanced_reduction
+    from cpgdesign.design.identify.plant import balanced_reduction
 
     G = control.ss(control.tf([1.0, 30.0, 200.0], [1.0, 12.0, 47.0, 60.0, 30.0]))
     Gr, note = balanced_reduction(G, 2, method)
@@ -445,7 +445,7 @@ def test_balanced_reduction_keeps_integrator(p0):
     singular values (scipy Lyapunov): sigma_2 <= ||G_s - G_s,1||_inf <= 2 (sigma_2 + sigma_3).
     """
     import control
-    from cpgdesign.design.identify_plant import balanced_reduction
+    from cpgdesign.design.identify.plant import balanced_reduction
 
     p = np.polymul([1.18, 25.8], np.polymul([1e-3, 1.0], [1e-3, 1.0]))        # G = 1 / ((s - p0) p(s))
     G = control.ss(control.tf([1.0], np.polymul([1.0, -p0], p)))
@@ -465,7 +465,7 @@ def test_balanced_reduction_keeps_integrator(p0):
 def test_balanced_reduction_not_reducible():
     import control
 
-    from cpgdesign.design.identify_plant import balanced_reduction
+    from cpgdesign.design.identify.plant import balanced_reduction
 
     Gu = control.ss(control.tf([1.0], np.poly([1.0, 2.0, 3.0, -3.0])))       # 3 unstable poles > order 2
     assert balanced_reduction(Gu, 2) == (None, "3 poles with Re s >= 0 (kept exactly by balred) exceed order 2")
@@ -478,7 +478,7 @@ def test_balanced_reduction_without_slycot(monkeypatch):
     import control
 
     from cpgdesign.design.errors import NumericalError
-    from cpgdesign.design.identify_plant import balanced_reduction
+    from cpgdesign.design.identify.plant import balanced_reduction
 
     G = control.ss(control.tf([1.0], [1.0, 12.0, 47.0, 60.0, 30.0]))  # before: tf -> ss itself uses slycot
     monkeypatch.setitem(sys.modules, "slycot", None)             # makes ``import slycot`` raise ImportError
@@ -496,7 +496,7 @@ def test_iv4_unbiased_on_output_error_arx():
     """
     from scipy.signal import lfilter
 
-    from cpgdesign.design.identify_plant import fit_arx, fit_arx_iv4
+    from cpgdesign.design.identify.plant import fit_arx, fit_arx_iv4
 
     rng = np.random.default_rng(0)
     u = rng.standard_normal(20000)
@@ -524,7 +524,7 @@ def test_iv4_removes_output_noise_bias_end_to_end(noisy_stiff_csv):
     seeds 1..3).  With IV4 over seeds 1, 2, 3, 16 the worst errors are 2.0 % (m),
     0.2 % (d), 0.7 % (k); asserted 5 %, 2 %, 2 %.
     """
-    from cpgdesign.design.identify_plant import PlantOptions, identify_plant, load_plant_data
+    from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data
 
     rec = load_plant_data(noisy_stiff_csv, 4)
     ls = identify_plant(rec, 4, PlantOptions(estimator="arx"))
@@ -545,7 +545,7 @@ def test_identify_plant_zoh_without_decimation_noisy(tmp_path):
     Measured: least-squares ARX m = 0.90, d = 11.5, k = 12.4; IV4 m = 1.9995, d = 5.002,
     k = 15.999 (order 3: the smooth input is not held, one more pole models that).
     """
-    from cpgdesign.design.identify_plant import PlantOptions, identify_plant, load_plant_data
+    from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data
 
     rec = load_plant_data(_plant_csv(tmp_path / "p.csv", 2.0, 5.0, 16.0, "z", 5e-4, 16), 4)
     ls = identify_plant(rec, 4, PlantOptions(hold="zoh", estimator="arx"))
@@ -558,7 +558,7 @@ def test_identify_plant_zoh_without_decimation_noisy(tmp_path):
 def test_identify_plant_arx_estimator_position_integrator(tmp_path):
     """Model (23) in position (integrator, k = 0) with the ARX estimator: the order-4 full model
     gets a pole near s = 0, which control.balred keeps while reducing the stable part."""
-    from cpgdesign.design.identify_plant import PlantOptions, identify_plant, load_plant_data
+    from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data
 
     rec = load_plant_data(_plant_csv(tmp_path / "p.csv", 1.18, 25.8, 0.0, "z", 2e-3, 23), 4)
     ident = identify_plant(rec, 4, PlantOptions(estimator="arx"))

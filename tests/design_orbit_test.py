@@ -15,7 +15,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 
 import scipy_reference as ref
-from cpgdesign.design.orbit import (_rio_continuation, rio_gain, rio_linear_guess, rio_orbit, rio_system)
+from cpgdesign.design.analysis.orbit import (_rio_continuation, rio_gain, rio_linear_guess, rio_orbit, rio_system)
 
 THESIS = dict(mu=1.01, varpi=3.0, a=1.0, omega=2.0)
 PHYSICAL = dict(mu=1.001, varpi=10.0, a=np.pi / 8, omega=np.pi / 2)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cpgdesign.design import load_spec
-from cpgdesign.design.region import stability_region
+from cpgdesign.design.analysis.region import stability_region
 from conftest import EXAMPLES
 
 # omega_d < omega_n: k_beta = 4 -> omega_n = 2 > omega_d = 1 (Fig. 3 right; the human sets omega_n a

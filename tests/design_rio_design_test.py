@@ -21,11 +21,11 @@ from scipy.integrate import solve_ivp
 
 import scipy_reference as ref
 from conftest import EXAMPLES
-from cpgdesign.design.floquet import closed_loop_jacobian_function, closed_loop_rhs_function
-from cpgdesign.design.orbit import rio_orbit, rio_system
-from cpgdesign.design.rio_design import CONDITIONS, design_rio, pick_mu
-from cpgdesign.design.rio_sweep import SWEEP_COLUMNS
-from cpgdesign.design.spec import load_spec
+from cpgdesign.design.analysis.floquet import closed_loop_jacobian_function, closed_loop_rhs_function
+from cpgdesign.design.analysis.orbit import rio_orbit, rio_system
+from cpgdesign.design.rio.design import CONDITIONS, design_rio, pick_mu
+from cpgdesign.design.rio.sweep import SWEEP_COLUMNS
+from cpgdesign.design.spec.parse import load_spec
 
 THESIS = EXAMPLES / "thesis_sec26.toml"
 PHYSICAL = EXAMPLES / "physical_load.toml"
@@ -164,8 +164,8 @@ def test_physical_load_delta_equals_d_open_loop_human_is_marginal(write_spec, ru
 
 
 def test_marginal_multiplier_is_not_rounded_to_stable(monkeypatch):
-    import cpgdesign.design.rio_design as rd
-    from cpgdesign.design.floquet import floquet_from_monodromy
+    import cpgdesign.design.rio.design as rd
+    from cpgdesign.design.analysis.floquet import floquet_from_monodromy
 
     tau = 1 - 1e-12  # inside the unit circle by less than the computation resolves
 
@@ -279,7 +279,7 @@ def test_multi_dof_non_rayleigh_is_a_spec_error(write_spec, run_cli, tmp_path):
 
 
 def test_orbit_failure_is_a_numerical_error_exit_1(monkeypatch, run_cli, tmp_path):
-    import cpgdesign.design.rio_design as rd
+    import cpgdesign.design.rio.design as rd
     from cpgdesign.design.errors import NumericalError
 
     def no_orbit(*args, **kwargs):

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES
-from cpgdesign.design.floquet import closed_loop_floquet
-from cpgdesign.design.orbit import rio_orbit
-from cpgdesign.design.rio_grid import floquet_region, plot_floquet_region, run_grid
-from cpgdesign.design.spec import load_spec
+from cpgdesign.design.analysis.floquet import closed_loop_floquet
+from cpgdesign.design.analysis.orbit import rio_orbit
+from cpgdesign.design.rio.grid import floquet_region, plot_floquet_region, run_grid
+from cpgdesign.design.spec.parse import load_spec
 
 THESIS = load_spec(EXAMPLES / "thesis_sec26.toml")
 

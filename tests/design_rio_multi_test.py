@@ -21,12 +21,12 @@ import scipy.linalg as sla
 from numpy.testing import assert_allclose
 
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.models import closed_loop_function, rio_function
-from cpgdesign.design.rio_multi import (closed_loop_multi_function, design_multi, modal_decomposition,
+from cpgdesign.design.models.rio import closed_loop_function, rio_function
+from cpgdesign.design.rio.modal import (closed_loop_multi_function, design_multi, modal_decomposition,
                                         run_design_multi, rio_multi_function, simulate_multi)
-from cpgdesign.design.spec import load_spec, parse_spec
+from cpgdesign.design.spec.parse import load_spec, parse_spec
 
-EXAMPLE = "design/examples/two_dof_rayleigh.toml"
+EXAMPLE = "design/spec/examples/two_dof_rayleigh.toml"
 
 M3 = np.array([[1.0, 0.2, 0.0], [0.2, 1.5, 0.3], [0.0, 0.3, 1.0]])
 K3 = np.array([[3.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 20.0]])

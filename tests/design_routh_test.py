@@ -7,8 +7,8 @@ import numpy as np
 import sympy as sp
 from numpy.testing import assert_allclose
 
-from cpgdesign.design.routh import routh_array, routh_first_column, routh_hurwitz
-from cpgdesign.design.symbolic import to_sympy
+from cpgdesign.design.analysis.routh import routh_array, routh_first_column, routh_hurwitz
+from cpgdesign.design.analysis.symbolic import to_sympy
 
 RNG = np.random.default_rng(7)
 

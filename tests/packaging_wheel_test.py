@@ -26,9 +26,9 @@ def wheel(tmp_path_factory) -> Path:
 
 def test_wheel_contents(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
-    for required in ("cpgdesign/design/__init__.py", "cpgdesign/design/spec.py", "cpgdesign/cli/main.py",
+    for required in ("cpgdesign/design/__init__.py", "cpgdesign/design/spec/parse.py", "cpgdesign/cli/main.py",
                      "cpgdesign/codegen/__init__.py", "cpgdesign/templates/__init__.py",
-                     "cpgdesign/verification/__init__.py", "cpgdesign/design/examples/physical_load.toml"):
+                     "cpgdesign/verification/__init__.py", "cpgdesign/design/spec/examples/physical_load.toml"):
         assert required in names, required
     assert not any(n.startswith("cpgdesign/__init__") for n in names), "cpgdesign is a namespace package"
     assert not any(n.startswith(("tests/", "design/")) for n in names)

@@ -202,7 +202,7 @@ def two_dof(tmp_path_factory):
 
 
 def test_two_dof_scenario_plant_and_target_are_the_spec():
-    """M, D, K and z_d rebuilt from design.json equal design/examples/two_dof_rayleigh.toml."""
+    """M, D, K and z_d rebuilt from design.json equal design/spec/examples/two_dof_rayleigh.toml."""
     import tomllib
 
     from cpgdesign.codegen.regenerate import SPECS

@@ -3,7 +3,7 @@
 A :class:`Scenario` is the continuous-time world the controller sits in:
 
 * the plant (1) / (2.21) ``M z'' + D z' + K z = v + u``
-  (:func:`cpgdesign.design.models.plant_function`), piecewise constant in time
+  (:func:`cpgdesign.design.models.rio.plant_function`), piecewise constant in time
   (:class:`Phase`: from ``t`` on, ``M, D, K``, the human gains and whether the
   controller's force is applied, ``assist``);
 * the human (6) in the form (2.4) ``v = alpha z' + beta z + gamma(t)`` with the
@@ -27,7 +27,7 @@ controller's own discretisation effect, so ``discretization_error`` measures the
 :func:`simulate_forced` drives the same plant with a recorded force sequence (what a batch
 target such as QEMU returned).  :func:`simulate_continuous` integrates a continuous-time
 closed loop (the design's controller in continuous time) with CVODES
-(:func:`cpgdesign.design.aho_sim.integrate`) at tight tolerances, phase by phase.
+(:func:`cpgdesign.design.aho.simulate.integrate`) at tight tolerances, phase by phase.
 """
 
 from __future__ import annotations
@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.aho_sim import integrate
-from cpgdesign.design.models import plant_function
+from cpgdesign.design.aho.simulate import integrate
+from cpgdesign.design.models.rio import plant_function
 
 __all__ = [
     "Phase",
@@ -506,7 +506,7 @@ def simulate_continuous(sc: Scenario, loop: ca.Function, X0, t: np.ndarray, outp
 
 
 def rio_reference_loop(sc: Scenario, params: dict) -> tuple[ca.Function, ca.Function]:
-    """The 1-DOF RIO closed loop (13) of the design layer (:func:`cpgdesign.design.models.closed_loop_function`).
+    """The 1-DOF RIO closed loop (13) of the design layer (:func:`cpgdesign.design.models.rio.closed_loop_function`).
 
     Parameters
     ----------
@@ -520,7 +520,7 @@ def rio_reference_loop(sc: Scenario, params: dict) -> tuple[ca.Function, ca.Func
     loop : casadi.Function
         ``(X, t, p) -> Xdot``, ``X = (z, z', p1, p2, p1', p2')``, ``p`` = :meth:`Phase.vector`.
     output : casadi.Function
-        ``(X, t, p) -> u`` (:func:`cpgdesign.design.models.rio_function`): the controller's
+        ``(X, t, p) -> u`` (:func:`cpgdesign.design.models.rio.rio_function`): the controller's
         output (applied only where ``assist = 1``).
 
     Notes
@@ -528,7 +528,7 @@ def rio_reference_loop(sc: Scenario, params: dict) -> tuple[ca.Function, ca.Func
     Where ``assist = 0`` the RIO's force is taken out of (13) again, ``z'' -= u / m``, and
     the human's feedforward is ``feedforward_without`` (see the module notes).
     """
-    from cpgdesign.design.models import closed_loop_function, rio_function
+    from cpgdesign.design.models.rio import closed_loop_function, rio_function
 
     X = ca.SX.sym("X", 6)
     t = ca.SX.sym("t")
@@ -548,7 +548,7 @@ def rio_reference_loop(sc: Scenario, params: dict) -> tuple[ca.Function, ca.Func
 
 
 def rio_multi_reference_loop(sc: Scenario, doc: dict) -> tuple[ca.Function, ca.Function]:
-    """The n-DOF RIO closed loop of the design layer (:func:`cpgdesign.design.rio_multi.closed_loop_multi_function`).
+    """The n-DOF RIO closed loop of the design layer (:func:`cpgdesign.design.rio.modal.closed_loop_multi_function`).
 
     Parameters
     ----------
@@ -564,9 +564,9 @@ def rio_multi_reference_loop(sc: Scenario, doc: dict) -> tuple[ca.Function, ca.F
         ``(X, t, p) -> Xdot``, ``X = (z, z', xc_1 .. xc_n)``, ``xc_i = (p1, p2, p1', p2')``
         of mode ``i`` (the generated C's state order), ``p`` = :meth:`Phase.vector`.
     output : casadi.Function
-        ``(X, t, p) -> u`` (:func:`cpgdesign.design.rio_multi.rio_multi_function`).
+        ``(X, t, p) -> u`` (:func:`cpgdesign.design.rio.modal.rio_multi_function`).
     """
-    from cpgdesign.design.rio_multi import closed_loop_multi_function, rio_multi_function
+    from cpgdesign.design.rio.modal import closed_loop_multi_function, rio_multi_function
 
     n = sc.n
     X = ca.SX.sym("X", 6 * n)

@@ -62,8 +62,8 @@ RIO controllers (one DOF)
     transient is reported by :func:`cpgdesign.verification.commands.switch_on_metrics`.
 
 The human feedforward needs ``u_d``, the controller's steady output on ``z = z_d``: from
-the design layer's periodic orbit (:func:`cpgdesign.design.orbit.rio_orbit`,
-:meth:`~cpgdesign.design.orbit.RIOOrbit.u_d`) as a Fourier series in time.
+the design layer's periodic orbit (:func:`cpgdesign.design.analysis.orbit.rio_orbit`,
+:meth:`~cpgdesign.design.analysis.orbit.RIOOrbit.u_d`) as a Fourier series in time.
 
 n-DOF RIO controllers
 ---------------------
@@ -74,8 +74,8 @@ n-DOF RIO controllers
     the modal targets (2.28) (``modal_target``); the open-loop human of Theorem 3,
     ``v = v_o - u_d`` with ``v_o = M z_d'' + D z_d' + K z_d`` (2.23) and ``u_d = M E
     u_m``, ``u_m,i`` the steady output of mode ``i``'s RIO on its modal target (the
-    1-DOF orbit of :func:`~cpgdesign.design.orbit.rio_orbit`, as
-    :func:`cpgdesign.design.rio_multi.multi_orbit` builds it).  Perturbed start
+    1-DOF orbit of :func:`~cpgdesign.design.analysis.orbit.rio_orbit`, as
+    :func:`cpgdesign.design.rio.modal.multi_orbit` builds it).  Perturbed start
     ``z(0) = z_d(0) + 0.2 a`` (``a`` the physical amplitudes), settled for
     ``closed_loop_floquet_max`` as ``nominal`` and measured over the last 10 periods.
 
@@ -110,9 +110,9 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.aho import entrainment_target, modal_transform
+from cpgdesign.design.models.aho import entrainment_target, modal_transform
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.orbit import rio_orbit
+from cpgdesign.design.analysis.orbit import rio_orbit
 
 from .cosim import Phase, Scenario, Window
 

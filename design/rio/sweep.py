@@ -4,12 +4,12 @@ A *design point* is: the periodic solution ``x_d`` of (10) (Newton shooting),
 ``kappa``, ``zeta = 1 - mu kappa``, ``g`` from (11a) with that ``kappa``, the
 forced multipliers of ``x_d`` and the closed-loop multipliers of (14)-(15).
 :func:`design_point_function` composes the pieces of
-:mod:`cpgdesign.design.orbit` and :mod:`cpgdesign.design.floquet` into ONE
+:mod:`cpgdesign.design.analysis.orbit` and :mod:`cpgdesign.design.analysis.floquet` into ONE
 CasADi Function of ``(guess, q)``; :func:`rio_sweep` maps it over a batch of
 points in a single call (optionally compiled to C: ``compile=True``), takes the
 eigenvalues of all monodromies with one batched :func:`numpy.linalg.eigvals`,
 and retries the points whose Newton did not converge with the continuation of
-:func:`~cpgdesign.design.orbit.rio_orbit`, warm-started from a converged
+:func:`~cpgdesign.design.analysis.orbit.rio_orbit`, warm-started from a converged
 neighbour.  Large grids can be split over processes (``processes``).
 
 Examples
@@ -34,10 +34,10 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .errors import NumericalError
-from .floquet import (closed_loop_average_function, closed_loop_floquet, closed_loop_variational_function,
+from cpgdesign.design.errors import NumericalError
+from cpgdesign.design.analysis.floquet import (closed_loop_average_function, closed_loop_floquet, closed_loop_variational_function,
                       variational_function)
-from .orbit import DEFAULT_STEPS, psi_prime_function, rio_gain, rio_linear_guess, rio_orbit, rio_system
+from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, psi_prime_function, rio_gain, rio_linear_guess, rio_orbit, rio_system
 
 __all__ = [
     "SWEEP_PARAMS",
@@ -97,7 +97,7 @@ def design_point_function(steps: int = DEFAULT_STEPS, iterations: int = NEWTON_I
     Hand-written numerics: a fixed number of plain Newton steps
     ``x <- x - J^{-1} r`` (CasADi's ``rootfinder`` cannot be code-generated);
     points whose residual stays large are retried by :func:`rio_sweep` with
-    :func:`~cpgdesign.design.orbit.rio_orbit` (rootfinder and continuation).
+    :func:`~cpgdesign.design.analysis.orbit.rio_orbit` (rootfinder and continuation).
     """
     pm = _rio_period_map(steps, expand)
     guess = ca.MX.sym("guess", 2)
@@ -247,7 +247,7 @@ def rio_sweep(h, *, mu: float, varpi: float, a: float, omega: float, m: float, d
 
         Every parameter may also be an array broadcast against ``h``: then
         point ``i`` is the design ``(h[i], mu[i], ...)`` (used by the
-        ``(varpi, r, h)`` grid of :mod:`cpgdesign.design.rio_grid`).
+        ``(varpi, r, h)`` grid of :mod:`cpgdesign.design.rio.grid`).
     steps : int
         RK4 steps per period.
     compile : bool
@@ -356,7 +356,7 @@ def sweep_from_spec(spec, h, **kwargs) -> RIOSweep:
 
     Parameters
     ----------
-    spec : cpgdesign.design.spec.Spec
+    spec : cpgdesign.design.spec.parse.Spec
         Needs ``[plant]`` (1-DOF), ``[target]``, ``[human]`` and ``[rio]`` with ``mu``.
     h : array_like
     **kwargs
@@ -366,7 +366,7 @@ def sweep_from_spec(spec, h, **kwargs) -> RIOSweep:
     -----
     A target phase only shifts time: the multipliers do not depend on it.
     """
-    from .errors import SpecError
+    from cpgdesign.design.errors import SpecError
 
     spec.require("plant", "target", "human", "rio", hint="rio sweep")
     spec.require_single_dof("rio sweep")

@@ -13,9 +13,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .orbit import RIOOrbit  # noqa: E402
-from .plots import save_figure  # noqa: E402
-from .rio_sweep import RIOSweep  # noqa: E402
+from cpgdesign.design.analysis.orbit import RIOOrbit  # noqa: E402
+from cpgdesign.design.figures.common import save_figure  # noqa: E402
+from cpgdesign.design.rio.sweep import RIOSweep  # noqa: E402
 
 __all__ = ["plot_h_sweep", "plot_orbit"]
 

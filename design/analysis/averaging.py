@@ -3,7 +3,7 @@
 Derivation (paper Sec. II-C, proof of Theorem 2), every step done by CasADi:
 
 1. The closed loop (13) is ``xdot = F(x, w)`` with ``w = Psi(pdot)``
-   (:func:`~cpgdesign.design.models.closed_loop_split`); ``F`` is affine in
+   (:func:`~cpgdesign.design.models.rio.closed_loop_split`); ``F`` is affine in
    ``(x, w)``.  Its linearization about ``(z_d, p_d)`` is, by the chain rule,
    ``A(t) = dF/dx + dF/dw diag(psi'(pdot_d)) dpdot/dx``, i.e. (15), with the
    slopes ``psi'(pdot_d)`` entering affinely.
@@ -18,7 +18,7 @@ Derivation (paper Sec. II-C, proof of Theorem 2), every step done by CasADi:
    ``diag(1, 1, h, h, h, h)`` removes it), so both are set to 1 exactly.  The
    tests check this independence numerically and check the result against the
    factorisation (27) with SymPy.
-5. The Routh array of ``p`` (:mod:`cpgdesign.design.routh`) gives the
+5. The Routh array of ``p`` (:mod:`cpgdesign.design.analysis.routh`) gives the
    stability conditions as CasADi expressions.
 
 The resulting :class:`AveragedModel` holds the expressions and batched
@@ -33,8 +33,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import models
-from .routh import routh_first_column
+from cpgdesign.design.models import rio as models
+from cpgdesign.design.analysis.routh import routh_first_column
 
 __all__ = [
     "AVERAGED_ARGS",

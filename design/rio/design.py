@@ -3,12 +3,12 @@
 Steps, for the spec's ``delta`` and ``varpi``:
 
 1. conditions (16) and (17) of Theorem 2, and the Routh conditions of the
-   averaged polynomial (27) at ``zeta = 0`` (:func:`~cpgdesign.design.conditions.evaluate_conditions`);
+   averaged polynomial (27) at ``zeta = 0`` (:func:`~cpgdesign.design.analysis.conditions.evaluate_conditions`);
 2. the zeta scan of (27) gives the Hurwitz interval and ``epsilon``
-   (:func:`~cpgdesign.design.zeta.zeta_scan`);
+   (:func:`~cpgdesign.design.analysis.zeta.zeta_scan`);
 3. ``mu``: the spec's, else picked by :func:`pick_mu`;
 4. an ``h`` sweep gives ``tau(h)``, ``zeta(h)`` and ``g(h)`` from (11a) with the
-   computed ``kappa`` (:func:`~cpgdesign.design.rio_sweep.sweep_from_spec`), and
+   computed ``kappa`` (:func:`~cpgdesign.design.rio.sweep.sweep_from_spec`), and
    the Theorem 1 error of each point; ``h``: the spec's, else picked by :func:`pick_h`;
 5. the orbit ``x_d`` of (10) at the chosen ``(mu, h)``, ``g`` from (11a) with its
    ``kappa`` (not the ``kappa = 1/mu`` shortcut), the closed-loop Floquet
@@ -61,14 +61,14 @@ from typing import TextIO
 
 import numpy as np
 
-from .conditions import evaluate_conditions
-from .errors import NumericalError, SpecError
-from .floquet import FloquetResult, closed_loop_floquet
-from .orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
-from .output import cpgdesign_version, json_safe, write_json
-from .rio_sweep import RIOSweep, SWEEP_COLUMNS, sweep_from_spec
-from .spec import Spec
-from .zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
+from cpgdesign.design.analysis.conditions import evaluate_conditions
+from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.analysis.floquet import FloquetResult, closed_loop_floquet
+from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
+from cpgdesign.design.output import cpgdesign_version, json_safe, write_json
+from cpgdesign.design.rio.sweep import RIOSweep, SWEEP_COLUMNS, sweep_from_spec
+from cpgdesign.design.spec.parse import Spec
+from cpgdesign.design.analysis.zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
 
 __all__ = [
     "DesignOptions",
@@ -327,7 +327,7 @@ class RIODesign:
     choices : dict
         ``{"mu": {...}, "h": {...}}``: value, source ("spec" or "picked") and why.
     scan : ZetaScan
-    evaluation : cpgdesign.design.conditions.Evaluation
+    evaluation : cpgdesign.design.analysis.conditions.Evaluation
         (16), (17) and (27) at ``zeta = 0``.
     orbit : RIOOrbit
     floquet : FloquetResult
@@ -482,7 +482,7 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
 
 
 def write_sweep_csv(sweep: RIOSweep, path: Path) -> Path:
-    """``sweep.csv``: the columns of CONTRACT.md (:data:`~cpgdesign.design.rio_sweep.SWEEP_COLUMNS`), ``nan`` where no orbit."""
+    """``sweep.csv``: the columns of CONTRACT.md (:data:`~cpgdesign.design.rio.sweep.SWEEP_COLUMNS`), ``nan`` where no orbit."""
     cols = sweep.columns()
     with open(path, "w") as fh:
         fh.write(",".join(SWEEP_COLUMNS) + "\n")
@@ -570,8 +570,8 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
     int
         0 verified, 3 not verified (the failing conditions are printed to ``log``, stdout by default).
     """
-    from .plots import plot_zeta_scan
-    from .rio_plots import plot_h_sweep, plot_orbit
+    from cpgdesign.design.figures.common import plot_zeta_scan
+    from cpgdesign.design.figures.rio import plot_h_sweep, plot_orbit
 
     log = log or sys.stdout
     out = Path(out_dir)
@@ -599,7 +599,7 @@ def run_sweep(spec: Spec, h_range: tuple, out_dir, log: TextIO | None = None,
     int
         0 when some point of the sweep has ``floquet_max < 1``, 3 when none has.
     """
-    from .rio_plots import plot_h_sweep
+    from cpgdesign.design.figures.rio import plot_h_sweep
 
     options = options or DesignOptions()
     log = log or sys.stdout

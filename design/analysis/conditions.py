@@ -1,7 +1,7 @@
 """Readable form of the averaged polynomial (27) and its Routh conditions (28), symbolic and evaluated.
 
-The expressions are the CasADi derivation of :mod:`cpgdesign.design.averaging`
-translated to SymPy (:mod:`cpgdesign.design.symbolic`), rewritten in the
+The expressions are the CasADi derivation of :mod:`cpgdesign.design.analysis.averaging`
+translated to SymPy (:mod:`cpgdesign.design.analysis.symbolic`), rewritten in the
 paper's abbreviations ``d_alpha = (d - alpha)/m``, ``k_beta = (k - beta)/m``,
 ``chi = (delta/m)(varpi^2 - omega_d^2)`` and factored by SymPy.  Nothing here is
 typed from the paper: the factorisation into the quadratic and quartic of (27)
@@ -18,11 +18,11 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .averaging import AVERAGED_ARGS, averaged_model
-from .routh import routh_first_column, routh_hurwitz
-from .spec import Spec
-from .symbolic import to_sympy
-from .zeta import averaged_values, zeta_scan
+from cpgdesign.design.analysis.averaging import AVERAGED_ARGS, averaged_model
+from cpgdesign.design.analysis.routh import routh_first_column, routh_hurwitz
+from cpgdesign.design.spec.parse import Spec
+from cpgdesign.design.analysis.symbolic import to_sympy
+from cpgdesign.design.analysis.zeta import averaged_values, zeta_scan
 
 __all__ = ["SymbolicConditions", "symbolic_conditions", "Evaluation", "evaluate_conditions",
            "format_conditions", "condition_16", "condition_17"]

@@ -10,7 +10,7 @@ closed-loop Floquet test ``tau < 1 - tol`` of (14).  It is compared with
 
 which is the picture of where the averaged theory and the exact periodic
 analysis agree.  The points are one batched
-:func:`~cpgdesign.design.rio_sweep.rio_sweep` call split over the machine's
+:func:`~cpgdesign.design.rio.sweep.rio_sweep` call split over the machine's
 cores (progress bar on a terminal).  The orbit ``x_d`` of (10) depends on
 ``(h, mu, varpi)`` only, not on ``r``.
 
@@ -26,12 +26,12 @@ from typing import TextIO
 
 import numpy as np
 
-from .errors import SpecError
-from .orbit import DEFAULT_STEPS
-from .region import Region, stability_region
-from .rio_sweep import rio_sweep
-from .spec import Spec
-from .zeta import averaged_values, hurwitz_at, zeta_scan
+from cpgdesign.design.errors import SpecError
+from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
+from cpgdesign.design.analysis.region import Region, stability_region
+from cpgdesign.design.rio.sweep import rio_sweep
+from cpgdesign.design.spec.parse import Spec
+from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at, zeta_scan
 
 __all__ = ["FloquetRegion", "floquet_region", "plot_floquet_region", "write_grid_csv", "run_grid", "DEFAULT_H_FACTORS",
            "AGREEMENT_CLASSES"]
@@ -64,7 +64,7 @@ class FloquetRegion:
     region_stable : ndarray of bool, shape (n_r, n_varpi)
         Theorem 2's region: Routh on (27) at zeta = 0 ((16) and (17)).
     region : Region
-        The (17) region on the finer grid of :func:`~cpgdesign.design.region.stability_region` (for the boundary).
+        The (17) region on the finer grid of :func:`~cpgdesign.design.analysis.region.stability_region` (for the boundary).
     tol : float
         Tolerance of the Floquet verdict.
     failures : int
@@ -109,7 +109,7 @@ class FloquetRegion:
 def _grid_mu(spec: Spec) -> float:
     if spec.rio.mu is not None:
         return spec.rio.mu
-    from .rio_design import pick_mu
+    from cpgdesign.design.rio.design import pick_mu
 
     return pick_mu(zeta_scan(averaged_values(spec)).epsilon)[0]
 
@@ -122,7 +122,7 @@ def floquet_region(spec: Spec, h=None, *, n_varpi: int = 25, n_r: int = 25, step
     ----------
     spec : Spec
         Needs [plant] (1 DOF), [target], [human], [rio]; ``mu`` is the spec's or
-        picked as in :func:`~cpgdesign.design.rio_design.pick_mu`.
+        picked as in :func:`~cpgdesign.design.rio.design.pick_mu`.
     h : sequence of float, optional
         ``h`` slices (default: the spec's ``h`` (or 0.1) times :data:`DEFAULT_H_FACTORS`).
     n_varpi, n_r : int
@@ -193,7 +193,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
-    from .plots import region_axes
+    from cpgdesign.design.figures.common import region_axes
 
     n = grid.h.size + 1
     ncol = min(n, 4)

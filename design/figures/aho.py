@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .plots import save_figure  # noqa: E402
+from cpgdesign.design.figures.common import save_figure  # noqa: E402
 
 __all__ = ["plot_simulation", "plot_hebbian", "plot_multipliers", "plot_gain_sweep"]
 

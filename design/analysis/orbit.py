@@ -15,8 +15,8 @@ Two layers:
   when the direct Newton from that guess fails.
 
 The orbit objects carry the system they belong to, so they go straight into
-:func:`cpgdesign.design.floquet.floquet_multipliers` and (for the RIO)
-:func:`cpgdesign.design.floquet.closed_loop_floquet`.
+:func:`cpgdesign.design.analysis.floquet.floquet_multipliers` and (for the RIO)
+:func:`cpgdesign.design.analysis.floquet.closed_loop_floquet`.
 
 Notes
 -----
@@ -39,8 +39,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .errors import NumericalError
-from .models import psi, rio_scalar_function
+from cpgdesign.design.errors import NumericalError
+from cpgdesign.design.models.rio import psi, rio_scalar_function
 
 __all__ = [
     "OdeSystem",
@@ -393,14 +393,14 @@ def _make_orbit(system, w, p, period, steps, segments, autonomous, xref=None):
 
 @lru_cache(maxsize=None)
 def psi_function() -> ca.Function:
-    """:func:`cpgdesign.design.models.psi` as a CasADi Function."""
+    """:func:`cpgdesign.design.models.rio.psi` as a CasADi Function."""
     x = ca.SX.sym("x")
     return ca.Function("psi", [x], [psi(x)], ["x"], ["psi"])
 
 
 @lru_cache(maxsize=None)
 def psi_prime_function() -> ca.Function:
-    """``psi'(x)`` derived from :func:`cpgdesign.design.models.psi` by CasADi AD."""
+    """``psi'(x)`` derived from :func:`cpgdesign.design.models.rio.psi` by CasADi AD."""
     x = ca.SX.sym("x")
     return ca.Function("psi_prime", [x], [ca.jacobian(psi(x), x)], ["x"], ["dpsi"])
 
@@ -412,7 +412,7 @@ def rio_system() -> OdeSystem:
     """The forced RIO (10) ``xs = (p, pdot)`` with ``z = a sin(omega t)`` as an :class:`OdeSystem`.
 
     Parameters (in this order, :data:`RIO_ORBIT_PARAMS`): ``h, mu, varpi, a, omega``.
-    Built once per process from :func:`cpgdesign.design.models.rio_scalar_function`.
+    Built once per process from :func:`cpgdesign.design.models.rio.rio_scalar_function`.
     """
     global _RIO_SYSTEM
     if _RIO_SYSTEM is None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .aho import (
+from cpgdesign.design.models.aho import (
     ControllerModel,
     HebbianModel,
     OscillatorModel,
@@ -26,8 +26,8 @@ from .aho import (
     entrainment_target,
     modal_transform,
 )
-from .errors import NumericalError, SpecError
-from .output import write_json
+from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.output import write_json
 
 __all__ = [
     "Signal",
@@ -534,7 +534,7 @@ def run_simulate(spec, out_dir: pathlib.Path) -> int:
         0 when every estimate settled within 5% of its true value and the oscillation has
         the requested amplitude (within 5%) at the end, 3 otherwise.
     """
-    from .aho_plots import plot_simulation  # matplotlib only when plotting
+    from cpgdesign.design.figures.aho import plot_simulation  # matplotlib only when plotting
 
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -8,7 +8,7 @@ that command with :meth:`Spec.require`.
 
 Examples
 --------
->>> spec = load_spec("design/examples/physical_load.toml")   # doctest: +SKIP
+>>> spec = load_spec("design/spec/examples/physical_load.toml")   # doctest: +SKIP
 >>> spec.plant.m, spec.rio.delta                              # doctest: +SKIP
 (1.18, 25.0)
 """
@@ -24,7 +24,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .errors import SpecError
+from cpgdesign.design.errors import SpecError
 
 __all__ = [
     "Plant",

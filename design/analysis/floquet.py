@@ -2,9 +2,9 @@
 
 The monodromy matrix ``Phi(T)`` of ``eta' = A(t) eta`` is integrated together
 with the orbit it linearizes about (``Phi' = A Phi``, ``Phi(0) = I``), with the
-same fixed-step RK4 as :mod:`cpgdesign.design.orbit`.  ``A`` is always a CasADi
+same fixed-step RK4 as :mod:`cpgdesign.design.analysis.orbit`.  ``A`` is always a CasADi
 Jacobian of a model Function, never typed by hand: for the closed loop (14) it is
-the Jacobian of :func:`cpgdesign.design.models.closed_loop_function` with
+the Jacobian of :func:`cpgdesign.design.models.rio.closed_loop_function` with
 respect to its state, evaluated on ``(z_d, p_d)``.
 
 Diagnostics reported with every result:
@@ -20,7 +20,7 @@ Diagnostics reported with every result:
 
 Notes
 -----
-Hand-written numerics: the RK4 step (see :mod:`cpgdesign.design.orbit`).  The
+Hand-written numerics: the RK4 step (see :mod:`cpgdesign.design.analysis.orbit`).  The
 RK4 map applied to the variational equations is exactly the derivative of the
 RK4 map of the orbit, so the monodromy here agrees with the one Newton used.
 """
@@ -33,8 +33,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .models import L_VECTOR, PLANT_PARAMS, HUMAN_PARAMS, closed_loop_function
-from .orbit import PeriodicOrbit, RIOOrbit, RIO_ORBIT_PARAMS, rk4_step_function, rk4_trajectory, rio_system
+from cpgdesign.design.models.rio import L_VECTOR, PLANT_PARAMS, HUMAN_PARAMS, closed_loop_function
+from cpgdesign.design.analysis.orbit import PeriodicOrbit, RIOOrbit, RIO_ORBIT_PARAMS, rk4_step_function, rk4_trajectory, rio_system
 
 __all__ = [
     "FloquetResult",
@@ -287,9 +287,9 @@ def floquet_multipliers(orbit: PeriodicOrbit, *, averaged_hurwitz: bool | None =
     Parameters
     ----------
     orbit : PeriodicOrbit
-        From :func:`~cpgdesign.design.orbit.periodic_orbit`,
-        :func:`~cpgdesign.design.orbit.limit_cycle` or
-        :func:`~cpgdesign.design.orbit.rio_orbit` (then these are the forced
+        From :func:`~cpgdesign.design.analysis.orbit.periodic_orbit`,
+        :func:`~cpgdesign.design.analysis.orbit.limit_cycle` or
+        :func:`~cpgdesign.design.analysis.orbit.rio_orbit` (then these are the forced
         multipliers of ``x_d``).
     averaged_hurwitz : bool, optional
         Averaging verdict to compare with.
@@ -309,7 +309,7 @@ def closed_loop_jacobian_function() -> ca.Function:
     """``A(t, xs, q)`` of (15): Jacobian of the closed loop (13) on ``(z_d, p_d)``.
 
     ``A = d closed_loop / dx`` (CasADi AD of
-    :func:`~cpgdesign.design.models.closed_loop_function`) at
+    :func:`~cpgdesign.design.models.rio.closed_loop_function`) at
     ``x = (z_d, z_d', p l, pdot l)`` with ``z_d = a sin(omega t)`` and
     ``xs = (p, pdot)`` the state of the forced RIO (10); ``q`` is ordered as
     :data:`CLOSED_LOOP_FLOQUET_PARAMS`.  The input ``gamma`` does not enter the
@@ -375,7 +375,7 @@ def closed_loop_floquet(orbit: RIOOrbit, m: float, d: float, k: float, alpha: fl
     Parameters
     ----------
     orbit : RIOOrbit
-        ``x_d`` from :func:`~cpgdesign.design.orbit.rio_orbit` (carries
+        ``x_d`` from :func:`~cpgdesign.design.analysis.orbit.rio_orbit` (carries
         ``h, mu, varpi`` and ``z_d = a sin(omega t)``).
     m, d, k : float
         Plant (1).

@@ -36,7 +36,7 @@ approximation of the frequency response down to the simple model (23)):
    continuous model over the band the input excites (1 % to 99 % of the input's
    periodogram energy): ``min sum |G(jw) / (jw)^q (k - m w^2 + j d w) - 1|^2``, the
    relative error of the impedance, linear in (m, d, k); solved with proxsuite
-   (:func:`~cpgdesign.design.identify.constrained_lstsq`) with the physical bounds
+   (:func:`~cpgdesign.design.identify.human.constrained_lstsq`) with the physical bounds
    ``m, d, k >= 0``.  The order-2 balanced reduction of the full model by
    ``control.balred`` (SLICOT through slycot; method ``"matchdc"``, unstable and
    marginal poles kept exactly, see :func:`balanced_reduction`) is reported
@@ -64,9 +64,9 @@ from typing import TextIO
 
 import numpy as np
 
-from .errors import NumericalError, SpecError
-from .output import cpgdesign_version, json_safe, write_json
-from .identify import constrained_lstsq, local_poly_derivatives, read_csv
+from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.output import cpgdesign_version, json_safe, write_json
+from cpgdesign.design.identify.human import constrained_lstsq, local_poly_derivatives, read_csv
 
 __all__ = [
     "PLANT_INPUT",
@@ -182,7 +182,7 @@ def load_plant_data(path: str | Path, order: int) -> PlantRecord:
     Raises
     ------
     SpecError
-        Bad file (see :func:`~cpgdesign.design.identify.read_csv`) or too short for the order.
+        Bad file (see :func:`~cpgdesign.design.identify.human.read_csv`) or too short for the order.
     """
     cols = read_csv(path, ("t", PLANT_INPUT), one_of=[PLANT_OUTPUTS], min_rows=max(20, 10 * (2 * order + 1)))
     t = cols["t"]

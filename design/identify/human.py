@@ -52,8 +52,8 @@ from typing import Mapping, Sequence, TextIO
 
 import numpy as np
 
-from .errors import NumericalError, SpecError
-from .output import cpgdesign_version, json_safe, write_json
+from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.output import cpgdesign_version, json_safe, write_json
 
 __all__ = [
     "HUMAN_PARAMS",

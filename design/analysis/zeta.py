@@ -18,15 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .averaging import averaged_model, max_real_root
-from .routh import routh_hurwitz
-from .spec import Spec
+from cpgdesign.design.analysis.averaging import averaged_model, max_real_root
+from cpgdesign.design.analysis.routh import routh_hurwitz
+from cpgdesign.design.spec.parse import Spec
 
 __all__ = ["ZetaScan", "zeta_scan", "averaged_values", "hurwitz_at"]
 
 
 def averaged_values(spec: Spec, *, delta: float | None = None, varpi: float | None = None) -> dict:
-    """The spec's values of :data:`~cpgdesign.design.averaging.AVERAGED_ARGS` (without zeta).
+    """The spec's values of :data:`~cpgdesign.design.analysis.averaging.AVERAGED_ARGS` (without zeta).
 
     Parameters
     ----------

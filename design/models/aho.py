@@ -10,7 +10,7 @@ objects (inputs and outputs carry names, so that code generation can emit C from
   plant coordinates ``q`` and returns the actuator force ``w``; the modal transform of
   (3.26) (``z = E' M q``, ``w = M E u``) is folded into it.
 * :func:`entrainment_loop` -- the plant (3.19) / (3.24), ``M q'' + D q' + K q = w``
-  (:func:`cpgdesign.design.models.plant_function`, with ``M, D, K`` as Function inputs
+  (:func:`cpgdesign.design.models.rio.plant_function`, with ``M, D, K`` as Function inputs
   so that a piecewise schedule can switch them), and the controller composed into one
   closed loop; the
   plant and controller Functions stay available separately so that an external
@@ -40,8 +40,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .errors import SpecError
-from .models import plant_function
+from cpgdesign.design.errors import SpecError
+from cpgdesign.design.models.rio import plant_function
 
 __all__ = [
     "OscillatorModel",
@@ -417,7 +417,7 @@ class LoopModel:
         ``aho_loop_f(X, M, D, K) -> Xdot`` with ``X = (q, q', x)`` (``x`` the controller
         state).
     plant : casadi.Function
-        :func:`cpgdesign.design.models.plant_function`, ``plant(xp, f, M, D, K) -> xpdot``.
+        :func:`cpgdesign.design.models.rio.plant_function`, ``plant(xp, f, M, D, K) -> xpdot``.
     controller : ControllerModel
     state_names : tuple of str
         ``z1..zn, zdot1..zdotn`` then the controller's state names.
@@ -440,7 +440,7 @@ class LoopModel:
 
 
 def entrainment_loop(controller: ControllerModel) -> LoopModel:
-    """Compose the plant of :mod:`cpgdesign.design.models` and an entrainment controller.
+    """Compose the plant of :mod:`cpgdesign.design.models.rio` and an entrainment controller.
 
     The plant measures ``z = q`` (its first ``n`` states) and receives the force ``w``.
     """

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SpecError
-from .spec import Spec
-from .zeta import averaged_values, hurwitz_at
+from cpgdesign.design.errors import SpecError
+from cpgdesign.design.spec.parse import Spec
+from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at
 
 __all__ = ["Region", "stability_region", "DEFAULT_ZETAS", "operating_point"]
 

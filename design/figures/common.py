@@ -14,8 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .region import Region  # noqa: E402
-from .zeta import ZetaScan  # noqa: E402
+from cpgdesign.design.analysis.region import Region  # noqa: E402
+from cpgdesign.design.analysis.zeta import ZetaScan  # noqa: E402
 
 __all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes", "region_axes", "save_figure"]
 

@@ -3,7 +3,7 @@
 Lemma 1 concerns a linear ``T``-periodic system (3.2) with fast states ``x`` and slow
 states ``y``; it asks for the periodic solution ``L_o`` of ``L' = A1 L + A2`` (3.7), the
 averaged matrix ``B = int_0^T (C2 + C1 L_o) dt`` (3.8) and stability of ``x' = A1 x``.
-Here everything is derived from the CasADi models of :mod:`cpgdesign.design.aho`:
+Here everything is derived from the CasADi models of :mod:`cpgdesign.design.models.aho`:
 
 * **Oscillator (Theorem 4).**  The linearization of (3.17) about (3.18) in the original
   coordinates, fast ``(x1, x2)``, slow ``(y1, y2)``; the small gains are
@@ -39,15 +39,15 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .aho import (
+from cpgdesign.design.models.aho import (
     ControllerModel,
     adaptive_oscillator,
     entrainment_loop,
     entrainment_target,
 )
-from .errors import NumericalError
-from .floquet import FloquetResult, floquet_from_monodromy
-from .output import write_json
+from cpgdesign.design.errors import NumericalError
+from cpgdesign.design.analysis.floquet import FloquetResult, floquet_from_monodromy
+from cpgdesign.design.output import write_json
 
 __all__ = [
     "PeriodicSplit",
@@ -212,7 +212,7 @@ def entrainment_split(controller: ControllerModel, M, D, K) -> PeriodicSplit:
     Parameters
     ----------
     controller : ControllerModel
-        From :func:`cpgdesign.design.aho.entrainment_controller`.
+        From :func:`cpgdesign.design.models.aho.entrainment_controller`.
     M, D, K : array_like
         The plant the design is for.
 
@@ -591,7 +591,7 @@ def design_aho(spec, sweep: bool = True) -> AHODesign:
     sweep : bool
         Also run :func:`gain_sweep` (entrainment mode).
     """
-    from .aho_sim import controller_from_spec, oscillator_from_spec, _spec_plant_entrainment
+    from cpgdesign.design.aho.simulate import controller_from_spec, oscillator_from_spec, _spec_plant_entrainment
 
     spec.require("aho")
     if spec.aho.mode == "oscillator":
@@ -658,7 +658,7 @@ def run_design(spec, out_dir: pathlib.Path) -> int:
         0 when verified (orbit exists, ``A1`` stable, ``B`` Hurwitz, multipliers inside the
         unit circle apart from the trivial one), 3 otherwise.
     """
-    from .aho_plots import plot_gain_sweep, plot_multipliers
+    from cpgdesign.design.figures.aho import plot_gain_sweep, plot_multipliers
 
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -107,7 +107,7 @@ def rio_core_function() -> ca.Function:
     The RIO is affine in ``(xc, w, z)``; :func:`rio_function` closes
     ``w = Psi(pdot)``.  Keeping ``w`` separate lets the averaging replace
     ``psi'(x_d)`` by ``kappa`` through the chain rule (see
-    :mod:`cpgdesign.design.averaging`).
+    :mod:`cpgdesign.design.analysis.averaging`).
 
     Returns
     -------
@@ -212,7 +212,7 @@ def closed_loop_split() -> ca.Function:
     ``xdot = F(x, w, ...)`` is affine in ``(x, w)``; with ``w = Psi(pdot)`` it is
     :func:`closed_loop_function`.  The Jacobian of (13) then factors as
     ``dF/dx + dF/dw diag(psi'(pdot)) S`` with ``S`` selecting ``pdot``, which
-    is how :mod:`cpgdesign.design.averaging` replaces ``psi'(x_d)`` by ``kappa``.
+    is how :mod:`cpgdesign.design.analysis.averaging` replaces ``psi'(x_d)`` by ``kappa``.
 
     Returns
     -------

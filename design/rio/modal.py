@@ -14,7 +14,7 @@ modal target ``z_m = E^{-1} z_d`` (2.28) and the controller (2.26) is
 This module computes the modal decomposition (:func:`modal_decomposition`),
 the modal targets (:func:`modal_targets`), the per-mode designs
 (:func:`design_mode`: the 1-DOF procedure of
-:func:`~cpgdesign.design.rio_design.design_rio` on each mode), the multiplexed controller and the full n-DOF closed
+:func:`~cpgdesign.design.rio.design.design_rio` on each mode), the multiplexed controller and the full n-DOF closed
 loop as named CasADi Functions (:func:`rio_multi_function`,
 :func:`closed_loop_multi_function`), the periodic solution of the full closed
 loop and the Floquet multipliers of its linearization (CasADi Jacobian of the
@@ -50,16 +50,16 @@ from typing import Mapping, TextIO
 import casadi as ca
 import numpy as np
 
-from .conditions import condition_16, condition_17
-from .errors import NumericalError, SpecError
-from .floquet import (FloquetResult, closed_loop_floquet, floquet_from_monodromy, grid_average_function,
+from cpgdesign.design.analysis.conditions import condition_16, condition_17
+from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.analysis.floquet import (FloquetResult, closed_loop_floquet, floquet_from_monodromy, grid_average_function,
                       variational_function)
-from .models import L_VECTOR, plant_function, rio_function, rio_scalar_function
-from .output import write_json
-from .orbit import DEFAULT_STEPS, RIOOrbit, ode_system, periodic_orbit, psi_function, rio_orbit
-from .rio_design import DesignOptions, RIODesign, design_rio, floquet_tolerance, pick_mu
-from .spec import parse_spec
-from .zeta import ZetaScan, hurwitz_at, zeta_scan
+from cpgdesign.design.models.rio import L_VECTOR, plant_function, rio_function, rio_scalar_function
+from cpgdesign.design.output import write_json
+from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, RIOOrbit, ode_system, periodic_orbit, psi_function, rio_orbit
+from cpgdesign.design.rio.design import DesignOptions, RIODesign, design_rio, floquet_tolerance, pick_mu
+from cpgdesign.design.spec.parse import parse_spec
+from cpgdesign.design.analysis.zeta import ZetaScan, hurwitz_at, zeta_scan
 
 __all__ = [
     "MODE_PARAMS",
@@ -308,7 +308,7 @@ class ModeDesign:
     delta, varpi, mu, h, g : float
         RIO parameters; ``g`` from Theorem 3 with the computed ``kappa``.
     mu_picked, h_picked : bool
-        Chosen by the 1-DOF rules of :mod:`cpgdesign.design.rio_design` (not given).
+        Chosen by the 1-DOF rules of :mod:`cpgdesign.design.rio.design` (not given).
     ratio, r : float
         ``(omega_d^2 - varpi^2)/(omega_i^2 - varpi^2)`` and ``rho omega_i^2 / delta`` of (2.27).
     epsilon : float
@@ -381,9 +381,9 @@ def design_mode(index: int, omega_n: float, rho: float, a: float, phase: float, 
 
     An excited mode is the 1-DOF problem ``m = 1, d = rho omega_n^2,
     k = omega_n^2, alpha = beta = 0`` with target ``a sin(omega_d t)`` and goes
-    through :func:`~cpgdesign.design.rio_design.design_rio` (its rules pick
+    through :func:`~cpgdesign.design.rio.design.design_rio` (its rules pick
     ``mu`` and ``h`` when not given).  An unexcited mode (``a ~ 0``) has
-    ``x_d = 0``: ``mu`` by :func:`~cpgdesign.design.rio_design.pick_mu`, ``h``
+    ``x_d = 0``: ``mu`` by :func:`~cpgdesign.design.rio.design.pick_mu`, ``h``
     given or 0.1 (only ``g h`` enters its loop), the same four conditions.
 
     Parameters
@@ -452,7 +452,7 @@ def rio_multi_function(n: int) -> ca.Function:
     """The multiplexed controller (2.26) as a named CasADi Function.
 
     ``z_m = E' M z`` (``= E^{-1} z`` for ``E' M E = I``), one
-    :func:`~cpgdesign.design.models.rio_function` per mode on ``z_m,i``, and
+    :func:`~cpgdesign.design.models.rio.rio_function` per mode on ``z_m,i``, and
     ``u = M E u_m``.
 
     Parameters
@@ -635,7 +635,7 @@ def full_floquet(design: "RIOMultiDesign", orbit: MultiOrbit | None = None) -> F
     ``A(t)`` is the CasADi Jacobian of :func:`closed_loop_multi_function` (plant
     (2.21) composed with (2.26)) on the periodic solution; the monodromy is
     integrated with the stacked forced RIOs by the RK4 of
-    :func:`~cpgdesign.design.floquet.variational_function`.
+    :func:`~cpgdesign.design.analysis.floquet.variational_function`.
     """
     orbit = orbit or multi_orbit(design)
     A, f = _full_jacobian(design)
@@ -1021,7 +1021,7 @@ def _plots(des: RIOMultiDesign, out: Path) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plots import save_figure
+    from cpgdesign.design.figures.common import save_figure
 
     paths = []
     fig, ax = plt.subplots(figsize=(6.5, 4.2))

@@ -6,7 +6,7 @@ the open left half plane) if and only if every entry of the first column of
 its Routh array is positive.  The array is built here from CasADi
 expressions, so the conditions come out as expressions in whatever symbols the
 coefficients contain (e.g. the averaged polynomial (27) of
-:mod:`cpgdesign.design.averaging`).
+:mod:`cpgdesign.design.analysis.averaging`).
 
 Note
 ----

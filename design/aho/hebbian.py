@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aho import adaptive_oscillator, hebbian_oscillator
-from .aho_sim import SimResult, Signal, settling_time, simulate_hebbian, simulate_oscillator
+from cpgdesign.design.models.aho import adaptive_oscillator, hebbian_oscillator
+from cpgdesign.design.aho.simulate import SimResult, Signal, settling_time, simulate_hebbian, simulate_oscillator
 
 __all__ = [
     "THESIS_EPSILONS",
@@ -143,7 +143,7 @@ def format_table(comp: Comparison) -> str:
 
 def write_comparison(comp: Comparison, out_dir) -> list:
     """Write ``hebbian_comparison.csv`` and ``hebbian_comparison.png`` (Fig 3.2 layout)."""
-    from .aho_plots import plot_hebbian
+    from cpgdesign.design.figures.aho import plot_hebbian
 
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
