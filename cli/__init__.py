@@ -1,1 +1,1 @@
-"""Command line of cpgdesign (console script ``cpgdesign``); see CONTRACT.md."""
+"""Command line of cpgdesign (console script ``cpgdesign``); see docs/commands.md."""

@@ -1,7 +1,7 @@
 """The main job: every stage of the pipeline on one spec, with a report.
 
 ``cpgdesign example [SPEC] [--out DIR]`` runs, on the bundled physical-load
-spec by default (CONTRACT.md's spec: paper Sec. III-C3, model (23)):
+spec by default (the default spec of docs/spec.md: paper Sec. III-C3, model (23)):
 
 1. ``region``: stability region of (17) and its zeta slices -> ``region/``;
 2. ``rio conditions``: the averaged polynomial (27) and Routh conditions, as
@@ -83,7 +83,7 @@ def _stage_codegen(spec, out: Path, lines: list) -> int:
     from cpgdesign.codegen.generate import generate
     from cpgdesign.codegen.settings import CodegenSettings
 
-    lines += ["## 4. Generated C (CONTRACT.md C API)", "",
+    lines += ["## 4. Generated C (C API of docs/c_api.md)", "",
               "| build | files | sample time | RK4 substeps | u_max |", "|---|---|---|---|---|"]
     for real in ("double", "float"):
         target = out / "c" / real

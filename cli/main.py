@@ -1,4 +1,4 @@
-"""``cpgdesign``: the command line of CONTRACT.md.
+"""``cpgdesign``: the command line of docs/commands.md.
 
 Exit status: 0 done and verified; 3 done but not verified; 2 bad input (one
 line naming the field or file); 1 internal error.  Every command that writes

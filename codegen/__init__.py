@@ -1,8 +1,8 @@
-"""C code generation from a verified design (ROADMAP: Code generation).
+"""C code generation from a verified design.
 
 A design (``design.json`` of ``rio design`` / ``aho design``) plus
 :class:`CodegenSettings` -> one ``.h`` and one ``.c`` per controller with the API of
-CONTRACT.md, a ``Makefile`` and ``manifest.json``, from the Jinja2 templates of
+docs/c_api.md, a ``Makefile`` and ``manifest.json``, from the Jinja2 templates of
 :mod:`cpgdesign.templates`.  The math is the design's CasADi controller discretised
 by :func:`discrete_controller` (RK4, input held), emitted as straight-line C by
 :mod:`cpgdesign.codegen.emit`.  This package imports from :mod:`cpgdesign.design` only.

@@ -2,7 +2,7 @@
 
 Written per controller ``<name>``:
 
-* ``<name>.h``, ``<name>.c`` -- the C API of CONTRACT.md (templates
+* ``<name>.h``, ``<name>.c`` -- the C API of docs/c_api.md (templates
   ``controller.h.j2``, ``controller.c.j2``); the math is the CasADi step Function of
   :func:`cpgdesign.codegen.discrete.discrete_controller`, emitted by
   :func:`cpgdesign.codegen.emit.emit_function`;

@@ -2,7 +2,7 @@
 
 Each ``run_*`` function takes a validated :class:`~cpgdesign.design.spec.parse.Spec`
 and a directory (the CLI passes a stage directory, see
-:mod:`cpgdesign.design.output`), writes the files of CONTRACT.md and returns
+:mod:`cpgdesign.design.output`), writes the files of docs/commands.md and returns
 the exit status: 0 verified, 3 not verified.  A one-paragraph summary goes to
 ``log`` (stdout by default).
 """

@@ -1,4 +1,4 @@
-"""Every CLI route of CONTRACT.md end to end through `cpgdesign.cli.main.main`: exit codes and files.
+"""Every CLI route of docs/commands.md end to end through `cpgdesign.cli.main.main`: exit codes and files.
 
 The numbers behind each command are tested in the layer's own test files; here the routes, the
 staging of --out and the one-line errors are.  Data for `identify` is simulated in the test (plant (1)
@@ -122,7 +122,7 @@ def test_cli_aho_routes(run_cli, tmp_path):
     res = run_cli("aho", "simulate", spec, "--out", tmp_path / "s")
     assert res.status == 0, res.err
     head = (tmp_path / "s" / "trajectory.csv").read_text().splitlines()[0].split(",")
-    assert head == ["t", "x1", "x2", "y1", "y2"]  # oscillator mode: no z columns, no y3 (CONTRACT.md)
+    assert head == ["t", "x1", "x2", "y1", "y2"]  # oscillator mode: no z columns, no y3 (docs/commands.md)
     summary = json.loads((tmp_path / "s" / "summary.json").read_text())
     assert abs(summary["final_estimates"]["y1"] - 30.0) < 1e-3  # thesis Fig 3.1: y1 -> 30
     res = run_cli("aho", "design", EXAMPLES / "thesis_fig33.toml", "--out", tmp_path / "d")

@@ -30,7 +30,7 @@ from cpgdesign.design.spec.parse import load_spec
 THESIS = EXAMPLES / "thesis_sec26.toml"
 PHYSICAL = EXAMPLES / "physical_load.toml"
 
-#: design.json keys of CONTRACT.md.
+#: design.json contract keys (docs/documents.md).
 CONTRACT_KEYS = {"name", "controller", "params", "kappa", "zeta", "zeta_interval", "floquet_max",
                  "forced_floquet_max", "conditions", "verified"}
 

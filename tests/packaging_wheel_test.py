@@ -1,4 +1,4 @@
-"""The package works from a built wheel, not only from the editable install (GUIDE.md)."""
+"""The package works from a built wheel, not only from the editable install (docs/architecture.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Verification of generated controllers against the design (ROADMAP: Verification).
+"""Verification of generated controllers against the design.
 
 ``cpgdesign verify GENDIR`` builds the generated C (:mod:`.build`: host shared library,
 an ASan/UBSan harness, a Cortex-M4F ELF for QEMU's ``mps2-an386``), drives it

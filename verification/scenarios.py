@@ -31,7 +31,7 @@ RIO controllers (one DOF)
     ``G_m = 1/(1.12 s + 22.5)``, ``D_m = -(0.056 s + 3.33)``, ``E_m = 3.13`` cancelled by
     its inverse: ``m = 1.176, d = 25.83, k = 0`` (the design used the rounded ``1.18,
     25.8``); ``z_d = (pi/8) sin(pi t / 2)``; the human (6) with the design's gains
-    (``alpha = 0, beta = -1`` in the bundled design, CONTRACT.md's spec).  As in Fig. 11
+    (``alpha = 0, beta = -1`` in the bundled design, the default spec of docs/spec.md).  As in Fig. 11
     the RIO is switched on at ``t = 40 s`` (:data:`SWITCH_ON`) while the human keeps
     tracking:
 
@@ -167,7 +167,7 @@ SWITCH_ON_MAX = 1.25
 #: Settling target of the nominal RIO run (perturbation left after settling).
 SETTLE_TO = 1e-3
 
-#: Periods each headline metric is taken over (CONTRACT.md: "the last 10 periods").
+#: Periods each headline metric is taken over (docs/documents.md: "the last 10 periods").
 MEASURE_PERIODS = 10
 
 

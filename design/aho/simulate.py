@@ -509,7 +509,7 @@ def simulate_spec(spec) -> SimResult:
 
 
 def trajectory_columns(res: SimResult) -> list:
-    """Column names of ``trajectory.csv`` (CONTRACT.md): ``t, z1..zn, x1, x2, y1, y2, y3_i``."""
+    """Column names of ``trajectory.csv`` (docs/commands.md): ``t, z1..zn, x1, x2, y1, y2, y3_i``."""
     names = ["t"] + [f"z{i + 1}" for i in range(res.n)]
     return names + ["x1", "x2", "y1", "y2"] + [f"y3_{i + 1}" for i in range(max(res.n - 1, 0))]
 

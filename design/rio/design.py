@@ -361,7 +361,7 @@ class RIODesign:
         return self.scan.epsilon
 
     def to_dict(self) -> dict:
-        """The design.json document (CONTRACT.md keys first, then additions)."""
+        """The design.json document (contract keys of docs/documents.md first, then additions)."""
         s, ev, fl, orb = self.spec, self.evaluation, self.floquet, self.orbit
         ratio, phase, err = self.damping
         interval = None if self.scan.interval is None else [float(v) for v in self.scan.interval]
@@ -482,7 +482,7 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
 
 
 def write_sweep_csv(sweep: RIOSweep, path: Path) -> Path:
-    """``sweep.csv``: the columns of CONTRACT.md (:data:`~cpgdesign.design.rio.sweep.SWEEP_COLUMNS`), ``nan`` where no orbit."""
+    """``sweep.csv``: the columns of docs/commands.md (:data:`~cpgdesign.design.rio.sweep.SWEEP_COLUMNS`), ``nan`` where no orbit."""
     cols = sweep.columns()
     with open(path, "w") as fh:
         fh.write(",".join(SWEEP_COLUMNS) + "\n")

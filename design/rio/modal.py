@@ -925,7 +925,7 @@ class RIOMultiDesign:
         return out
 
     def to_dict(self) -> dict:
-        """``design.json``: the 1-DOF keys of CONTRACT.md as per-mode arrays, plus the multiplexing.
+        """``design.json``: the 1-DOF keys of docs/documents.md as per-mode arrays, plus the multiplexing.
 
         ``params``, ``kappa``, ``zeta``, ``zeta_interval``, ``floquet_max`` and
         ``forced_floquet_max`` hold one entry per mode; ``conditions`` keeps

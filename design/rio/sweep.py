@@ -52,7 +52,7 @@ __all__ = [
 #: Inputs ``q`` of a design point, in this order.
 SWEEP_PARAMS = ("h", "mu", "varpi", "a", "omega", "m", "d", "k", "alpha", "beta", "delta")
 
-#: Columns of ``sweep.csv`` (CONTRACT.md), all attributes of :class:`RIOSweep`.
+#: Columns of ``sweep.csv`` (docs/commands.md), all attributes of :class:`RIOSweep`.
 SWEEP_COLUMNS = ("h", "kappa", "zeta", "g", "floquet_max", "forced_floquet_max")
 
 

@@ -1,4 +1,4 @@
-"""Spec files: load and validate the TOML spec of CONTRACT.md.
+"""Spec files: load and validate the TOML spec of docs/spec.md.
 
 A spec is the single upstream object every later stage receives.  Loading
 checks every field once (type, finiteness, sign, shape, symmetry, definiteness)
