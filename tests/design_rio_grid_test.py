@@ -63,3 +63,23 @@ def test_plot_and_run_grid_write_files(grid, tmp_path):
     assert run_grid(THESIS, tmp_path / "out", h=[0.1], n=4) == 0
     lines = (tmp_path / "out" / "floquet_region.csv").read_text().splitlines()
     assert lines[0].startswith("varpi,r,h,") and len(lines) == 1 + 16
+
+
+def test_grid_csv_cells_plain_numbers(run_cli, tmp_path):
+    """`cpgdesign rio grid`: every cell of floquet_region.csv is a plain number (no ``np.float64(...)``)."""
+    res = run_cli("rio", "grid", EXAMPLES / "thesis_sec26.toml", "--h", "0.1", "--n", "5", "--out", tmp_path / "g")
+    assert res.status == 0, res.err
+    lines = (tmp_path / "g" / "floquet_region.csv").read_text().splitlines()
+    assert lines[0] == "varpi,r,h,zeta,floquet_max,floquet_stable,averaged_stable,region_stable"
+    cells = [cell for line in lines[1:] for cell in line.split(",")]
+    assert len(lines) == 1 + 25 and len(cells) == 25 * 8
+    bad = [c for c in cells if not _parses_as_float(c)]
+    assert not bad, bad[:3]
+
+
+def _parses_as_float(cell):
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True

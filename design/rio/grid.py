@@ -239,14 +239,15 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
 
 def write_grid_csv(grid: FloquetRegion, path: Path) -> Path:
     """``floquet_region.csv``: ``varpi,r,h,zeta,floquet_max,floquet_stable,averaged_stable,region_stable``."""
+    # float(...) first: the repr of a numpy 2 scalar is "np.float64(0.1)", not a number.
     with open(path, "w") as fh:
         fh.write("varpi,r,h,zeta,floquet_max,floquet_stable,averaged_stable,region_stable\n")
         for i, hv in enumerate(grid.h):
             for j, rv in enumerate(grid.r):
                 for k, wv in enumerate(grid.varpi):
-                    fh.write(f"{wv!r},{rv!r},{hv!r},{grid.zeta[i, j, k]!r},{grid.floquet_max[i, j, k]!r},"
-                             f"{int(grid.floquet_stable[i, j, k])},{int(grid.averaged_stable[i, j, k])},"
-                             f"{int(grid.region_stable[j, k])}\n")
+                    reals = (wv, rv, hv, grid.zeta[i, j, k], grid.floquet_max[i, j, k])
+                    flags = (grid.floquet_stable[i, j, k], grid.averaged_stable[i, j, k], grid.region_stable[j, k])
+                    fh.write(",".join([repr(float(v)) for v in reals] + [str(int(f)) for f in flags]) + "\n")
     return Path(path)
 
 
