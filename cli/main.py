@@ -23,10 +23,43 @@ EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_VERIFIED = 0, 1, 2, 3
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors are one line and exit 2."""
+    """ArgumentParser whose usage errors are one line and exit 2.
+
+    An argument may carry ``late_help``, a callable that returns its help text; it is
+    called only when this parser's help is formatted (so ``cpgdesign --help`` does not
+    import what only ``cpgdesign verify --help`` shows).
+    """
 
     def error(self, message):  # noqa: D401 - argparse API
         raise SpecError(f"{self.prog}: {message}")
+
+    def format_help(self):
+        for action in self._actions:
+            late = getattr(action, "late_help", None)
+            if late is not None:
+                action.help = late()
+        return super().format_help()
+
+
+#: Help of the positional arguments.
+SPEC_HELP = "spec file (TOML), see docs/spec.md"
+DESIGN_HELP = "design.json written by cpgdesign rio design or aho design"
+GENDIR_HELP = "a directory written by cpgdesign codegen (holds manifest.json)"
+HUMAN_CSV_HELP = "recording (CSV) with columns t, z, z_d, v (optional zdot, zdot_d, zddot_d)"
+PLANT_CSV_HELP = "recording (CSV) with columns t, u_total and zdot or z"
+
+#: --out defaults as the help states them (see _staged, _staged_csv, cmd_aho_compare, cmd_verify and
+#: cpgdesign.codegen.commands.default_out_dir).
+OUT_SPEC, OUT_DESIGN, OUT_CSV, OUT_COMPARE, OUT_VERIFY = (
+    "out/<spec name>", "out/<design name>", "out/<csv stem>", "out/hebbian_comparison", "GENDIR/verify")
+
+
+def _scenario_help() -> str:
+    """``--scenario`` help: the names of :data:`cpgdesign.verification.scenarios.SCENARIOS` per controller."""
+    from cpgdesign.verification.scenarios import SCENARIOS
+
+    names = "; ".join(f"{kind.upper()}: {', '.join(table)}" for kind, table in SCENARIOS.items())
+    return f"scenario (default nominal); {names}"
 
 
 def parse_h_range(text: str) -> tuple[float, float, int]:
@@ -212,11 +245,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"cpgdesign {cpgdesign_version()}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    def out_opt(sp):
-        sp.add_argument("--out", metavar="DIR", help="output directory (default: out/<spec name>)")
+    def out_opt(sp, default=OUT_SPEC):
+        sp.add_argument("--out", metavar="DIR", help=f"output directory (default: {default})")
+
+    def spec_arg(sp):
+        sp.add_argument("spec", metavar="SPEC", help=SPEC_HELP)
 
     sp = sub.add_parser("region", help="stability region of (17) and of (27) by zeta on the (varpi, r) plane")
-    sp.add_argument("spec", metavar="SPEC")
+    spec_arg(sp)
     sp.add_argument("--n", type=int, default=101, help="grid points per axis (default 101)")
     out_opt(sp)
     sp.set_defaults(func=cmd_region)
@@ -224,21 +260,21 @@ def build_parser() -> argparse.ArgumentParser:
     rio = sub.add_parser("rio", help="reciprocal-inhibition oscillator (RIO) design")
     rsub = rio.add_subparsers(dest="rio_command", required=True, parser_class=_Parser)
     sp = rsub.add_parser("conditions", help="print the averaged polynomial (27) and its Routh conditions")
-    sp.add_argument("spec", metavar="SPEC")
+    spec_arg(sp)
     sp.add_argument("--latex", action="store_true", help="print the symbolic expressions as LaTeX")
     sp.set_defaults(func=cmd_rio_conditions)
     sp = rsub.add_parser("design", help="Theorem 2 design procedure: design.json and plots")
-    sp.add_argument("spec", metavar="SPEC")
+    spec_arg(sp)
     out_opt(sp)
     sp.set_defaults(func=cmd_rio_design)
     sp = rsub.add_parser("sweep", help="h sweep: kappa, zeta, g and Floquet multipliers")
-    sp.add_argument("spec", metavar="SPEC")
+    spec_arg(sp)
     sp.add_argument("--h", required=True, metavar="START:STOP:N", help="h grid, both ends included")
     out_opt(sp)
     sp.set_defaults(func=cmd_rio_sweep)
 
     sp = rsub.add_parser("grid", help="closed-loop Floquet stability over (varpi, r, h) next to the (17) region")
-    sp.add_argument("spec", metavar="SPEC")
+    spec_arg(sp)
     sp.add_argument("--h", metavar="H1,H2,...", help="h values (default: the spec's h, or 0.1, times 0.25, 1, 4)")
     sp.add_argument("--n", type=int, default=25, help="grid points per axis (default 25)")
     out_opt(sp)
@@ -247,55 +283,56 @@ def build_parser() -> argparse.ArgumentParser:
     aho = sub.add_parser("aho", help="adaptive Andronov-Hopf oscillator (AHO)")
     asub = aho.add_subparsers(dest="aho_command", required=True, parser_class=_Parser)
     sp = asub.add_parser("simulate", help="simulate the oscillator or the entrainment loop")
-    sp.add_argument("spec", metavar="SPEC")
+    spec_arg(sp)
     out_opt(sp)
     sp.set_defaults(func=cmd_aho_simulate)
     sp = asub.add_parser("design", help="Lemma 1 certificate and orbital Floquet multipliers")
-    sp.add_argument("spec", metavar="SPEC")
+    spec_arg(sp)
     out_opt(sp)
     sp.set_defaults(func=cmd_aho_design)
 
     sp = asub.add_parser("compare", help="AHO vs Hebbian frequency learning (thesis sec. 3.6.1, Fig. 3.2)")
-    out_opt(sp)
+    out_opt(sp, OUT_COMPARE)
     sp.set_defaults(func=cmd_aho_compare)
 
     sp = sub.add_parser("codegen", help="C99 controller (one .h, one .c) from a verified design.json")
-    sp.add_argument("design", metavar="DESIGN.json")
+    sp.add_argument("design", metavar="DESIGN.json", help=DESIGN_HELP)
     sp.add_argument("--real", choices=("double", "float"), default="double", help="C real type (default double)")
     sp.add_argument("--dt", type=float, default=0.001, metavar="SECONDS", help="sample time (default 0.001)")
     sp.add_argument("--u-max", type=float, default=None, metavar="FORCE",
                     help="output saturation (default: the controller's own bound, see manifest.json)")
     sp.add_argument("--substeps", type=int, default=None, help="RK4 steps per sample (default: picked from dt)")
     sp.add_argument("--force", action="store_true", help="generate even if the design's verified is false")
-    out_opt(sp)
+    out_opt(sp, OUT_DESIGN)
     sp.set_defaults(func=cmd_codegen)
 
     sp = sub.add_parser("verify", help="co-simulate generated C in closed loop with the design's plant and human")
-    sp.add_argument("gendir", metavar="GENDIR", help="a directory written by cpgdesign codegen")
+    sp.add_argument("gendir", metavar="GENDIR", help=GENDIR_HELP)
     sp.add_argument("--target", choices=("host", "qemu-cortex-m4"), default="host",
                     help="host (ctypes + sanitizers) or an emulated Cortex-M4F (QEMU mps2-an386)")
-    sp.add_argument("--scenario", metavar="NAME", default=None, help="scenario (default nominal)")
+    scenario = sp.add_argument("--scenario", metavar="NAME", default=None, help="scenario (default nominal)")
+    scenario.late_help = _scenario_help  # verification.scenarios imports casadi: only for verify --help
     sp.add_argument("--design", metavar="DESIGN.json", default=None, help="the design, if not GENDIR/../design.json")
-    sp.add_argument("--out", metavar="DIR", help="output directory (default GENDIR/verify)")
+    out_opt(sp, OUT_VERIFY)
     sp.set_defaults(func=cmd_verify)
 
     ident = sub.add_parser("identify", help="identify the human motor control or the plant from recorded CSV data")
     isub = ident.add_subparsers(dest="identify_command", required=True, parser_class=_Parser)
     sp = isub.add_parser("human", help="human models (18)-(21): CSV columns t, z, z_d, v [, zdot, zdot_d, zddot_d]")
-    sp.add_argument("csv", metavar="CSV")
+    sp.add_argument("csv", metavar="CSV", help=HUMAN_CSV_HELP)
     sp.add_argument("--fix", metavar="NAME=VALUE[,...]",
                     help="hold parameters, e.g. k_hat=0 (names: m_hat, d_hat, k_hat, alpha, beta)")
     sp.add_argument("--plant", metavar="m=..,d=..,k=..", help="plant (1) for r_m, r_ff, r_fb and condition (16)")
-    out_opt(sp)
+    out_opt(sp, OUT_CSV)
     sp.set_defaults(func=cmd_identify_human)
     sp = isub.add_parser("plant", help="ARX plant model -> m, d, k: CSV columns t, u_total, zdot or z")
-    sp.add_argument("csv", metavar="CSV")
+    sp.add_argument("csv", metavar="CSV", help=PLANT_CSV_HELP)
     sp.add_argument("--order", type=int, default=4, help="ARX order N (default 4)")
-    out_opt(sp)
+    out_opt(sp, OUT_CSV)
     sp.set_defaults(func=cmd_identify_plant)
 
     sp = sub.add_parser("example", help="the main job on the bundled example (physical load): every stage + report")
-    sp.add_argument("spec", metavar="SPEC", nargs="?", help="spec to run instead of the bundled example")
+    sp.add_argument("spec", metavar="SPEC", nargs="?", help=f"{SPEC_HELP} (default: the bundled example, physical_load.toml)")
     out_opt(sp)
     sp.set_defaults(func=cmd_example)
     return p
