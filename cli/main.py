@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import traceback
 from pathlib import Path
@@ -32,6 +33,10 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):  # noqa: D401 - argparse API
         raise SpecError(f"{self.prog}: {message}")
+
+    def parse_known_args(self, args=None, namespace=None):
+        args = sys.argv[1:] if args is None else list(args)
+        return super().parse_known_args(join_signed_values(args), namespace)
 
     def format_help(self):
         for action in self._actions:
@@ -60,6 +65,41 @@ def _scenario_help() -> str:
 
     names = "; ".join(f"{kind.upper()}: {', '.join(table)}" for kind, table in SCENARIOS.items())
     return f"scenario (default nominal); {names}"
+
+
+#: Options whose value may start with "-" (a range or list of h with a negative first entry).
+SIGNED_VALUE_OPTIONS = ("--h",)
+_SIGNED_VALUE = re.compile(r"-\.?[0-9][0-9.eE+\-:,]*")
+
+
+def join_signed_values(args: list) -> list:
+    """Join ``--h -0.1:0.1:3`` into ``--h=-0.1:0.1:3``.
+
+    argparse takes an argument that starts with "-" and is not a plain negative number
+    for an option, so ``--h -0.1:0.1:3`` would fail with "expected one argument".
+    An option of :data:`SIGNED_VALUE_OPTIONS` followed by a number, range or list is
+    joined with it; everything after ``--`` is left alone.
+
+    Parameters
+    ----------
+    args : list of str
+        Command-line arguments.
+
+    Returns
+    -------
+    list of str
+    """
+    out, i = [], 0
+    while i < len(args):
+        if args[i] == "--":
+            return out + args[i:]
+        if args[i] in SIGNED_VALUE_OPTIONS and i + 1 < len(args) and _SIGNED_VALUE.fullmatch(args[i + 1]):
+            out.append(f"{args[i]}={args[i + 1]}")
+            i += 2
+        else:
+            out.append(args[i])
+            i += 1
+    return out
 
 
 def parse_h_range(text: str) -> tuple[float, float, int]:
@@ -269,13 +309,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_rio_design)
     sp = rsub.add_parser("sweep", help="h sweep: kappa, zeta, g and Floquet multipliers")
     spec_arg(sp)
-    sp.add_argument("--h", required=True, metavar="START:STOP:N", help="h grid, both ends included")
+    sp.add_argument("--h", required=True, metavar="START:STOP:N", help="h grid, both ends included (h != 0; e.g. --h -0.2:-0.05:4)")
     out_opt(sp)
     sp.set_defaults(func=cmd_rio_sweep)
 
     sp = rsub.add_parser("grid", help="closed-loop Floquet stability over (varpi, r, h) next to the (17) region")
     spec_arg(sp)
-    sp.add_argument("--h", metavar="H1,H2,...", help="h values (default: the spec's h, or 0.1, times 0.25, 1, 4)")
+    sp.add_argument("--h", metavar="H1,H2,...", help="nonzero h values, e.g. --h -0.5,1 (default: the spec's h, or 0.1, times 0.25, 1, 4)")
     sp.add_argument("--n", type=int, default=25, help="grid points per axis (default 25)")
     out_opt(sp)
     sp.set_defaults(func=cmd_rio_grid)

@@ -1,9 +1,10 @@
-"""`cpgdesign ... --help`: the texts state what the commands do.
+"""The command-line parser: `cpgdesign ... --help` states what the commands do; `--h` takes negative values.
 
 Sources: each command's own behaviour, observed by running it through `cpgdesign.cli.main.main` with
 the staging of its output (`staged_output`) replaced by a spy that records the directory and stops the
 command before any work; the spec's, design's and CSV's own names; the scenario registry
-`cpgdesign.verification.scenarios.SCENARIOS`.
+`cpgdesign.verification.scenarios.SCENARIOS`; for `--h`, the range check of `parse_h_range` /
+`parse_h_list` (h = 0 is singular in g of (11a)).
 """
 
 from __future__ import annotations
@@ -175,3 +176,30 @@ def test_help_top_level_does_not_import_scenarios():
             "print('cpgdesign.verification.scenarios' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+@pytest.mark.parametrize("argv, said", [
+    (("rio", "sweep", THESIS, "--h", "-0.1:0.1:3"), "contains h = 0"),
+    (("rio", "grid", THESIS, "--h", "-0.5,0"), "nonzero"),
+])
+def test_h_option_negative_reaches_range_check(argv, said, run_cli, tmp_path):
+    """`--h -0.1:0.1:3` is the value of --h, not an option: the range check answers, exit 2, one line."""
+    res = run_cli(*argv, "--out", tmp_path / "o")
+    lines = res.err.strip().splitlines()
+    assert res.status == 2 and len(lines) == 1, res.err
+    assert "--h" in lines[0] and said in lines[0]
+    assert "expected one argument" not in res.err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("names, value", [(("rio", "sweep"), "-0.2:-0.05:4"), (("rio", "grid"), "-0.5,1"),
+                                          (("rio", "grid"), "-1e-1")])
+def test_h_option_negative_parses(names, value):
+    args = build_parser().parse_args([*names, str(THESIS), "--h", value])
+    assert args.h == value
+    assert build_parser().parse_args([*names, str(THESIS), f"--h={value}"]).h == value
+
+
+def test_h_option_missing_value_still_refused(run_cli):
+    res = run_cli("rio", "grid", THESIS, "--h", "--n", "5")
+    assert res.status == 2 and "--h: expected one argument" in res.err
