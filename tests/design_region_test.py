@@ -1,4 +1,5 @@
-"""`cpgdesign region`: region.csv against condition (17) point by point, both cases of Fig. 3."""
+"""`cpgdesign region`: region.csv against condition (17) point by point, both cases of Fig. 3; the
+drawn boundary against (17) with equality and against the region's own Routh verdict of (27)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ import numpy as np
 import pytest
 
 from cpgdesign.design import load_spec
-from cpgdesign.design.analysis.region import stability_region
+from cpgdesign.design.analysis.region import boundary_17, ratio_17, stability_region
+from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at
 from conftest import EXAMPLES
 
 # omega_d < omega_n: k_beta = 4 -> omega_n = 2 > omega_d = 1 (Fig. 3 right; the human sets omega_n a
@@ -114,3 +116,63 @@ def test_region_replaces_existing_files(run_cli, tmp_path):
     assert (out / "region.csv").read_text().startswith("varpi,r,stable")
     assert (out / "keep.txt").read_text() == "mine\n"
     assert not any(p.name.startswith(".") for p in tmp_path.iterdir())  # no stage left behind
+
+
+def _boundary_case(case, write_spec):
+    return load_spec(EXAMPLES / f"{case}.toml" if case != "wd_lt_wn" else write_spec(SPEC_WD_LT_WN))
+
+
+@pytest.mark.parametrize("case", ["thesis_sec26", "physical_load", "wd_lt_wn"])
+def test_boundary_17_is_equality_of_17(case, write_spec):
+    """Every point of the drawn curve has (17)'s ratio equal to r; just above it the region's Routh
+    verdict of (27) at zeta = 0 is stable, just below unstable."""
+    spec = _boundary_case(case, write_spec)
+    region = stability_region(spec, n_varpi=50, n_r=50, zetas=(0.0,))
+    branches = boundary_17(region)
+    assert len(branches) == 2
+    m, d, k = spec.plant.m, spec.plant.d, spec.plant.k
+    alpha, beta, wd = spec.human.alpha, spec.human.beta, spec.target.omega
+    wn2 = (k - beta) / m  # omega_n^2 of (16)
+    vals = averaged_values(spec)
+    base = {key: val for key, val in vals.items() if key not in ("delta", "varpi")}
+    for w, r in branches:
+        assert w.size > 500 and np.all(np.diff(w) > 0)
+        # (17) with equality, typed from the paper: r = (omega_d^2 - varpi^2)/(omega_n^2 - varpi^2)
+        np.testing.assert_allclose(r, (wd**2 - w**2) / (wn2 - w**2), rtol=1e-9)
+        np.testing.assert_allclose(ratio_17(w, region.omega_d, region.omega_n), r, rtol=1e-9)
+        assert np.all(r > 0)
+        for factor, inside in ((1 + 1e-6, True), (1 - 1e-6, False)):
+            margin = r * factor - ratio_17(w, region.omega_d, region.omega_n)
+            assert np.all((margin > 0) == inside)
+            verdict = hurwitz_at(dict(base, delta=(d - alpha) / (r * factor), varpi=w), 0.0)
+            assert np.all(verdict == inside), (factor, w[verdict != inside][:3])
+    # the branches run from edge to edge of the plot (the steep part reaches the top or bottom)
+    lo = np.array([region.varpi[0], region.r[0]])
+    hi = np.array([region.varpi[-1], region.r[-1]])
+    for w, r in branches:
+        for end in (np.array([w[0], r[0]]), np.array([w[-1], r[-1]])):
+            on_edge = np.isclose(end, lo, rtol=1e-9) | np.isclose(end, hi, rtol=1e-9)
+            assert on_edge.any(), end
+
+
+def test_boundary_17_empty_when_16_fails(write_spec):
+    text = (EXAMPLES / "thesis_sec26.toml").read_text().replace("beta = 0.0", "beta = 2.0")
+    region = stability_region(load_spec(write_spec(text)), n_varpi=50, n_r=50, zetas=(0.0,))
+    assert boundary_17(region) == []
+
+
+def test_plot_region_draws_boundary_17(monkeypatch, tmp_path):
+    """region.png's boundary line is the closed-form curve, not a contour of the 0/1 grid."""
+    import cpgdesign.design.figures.common as common
+
+    figures = []
+    monkeypatch.setattr(common, "save_figure", lambda fig, path, dpi=None: figures.append(fig) or path)
+    region = stability_region(load_spec(EXAMPLES / "thesis_sec26.toml"), n_varpi=50, n_r=50, zetas=(0.0,))
+    common.plot_region(region, tmp_path / "r.png")
+    (ax,) = figures[0].axes
+    lines = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 2]  # not the asymptotes, not the marker
+    common.plt.close(figures[0])
+    branches = boundary_17(region)
+    assert len(lines) == len(branches) == 2
+    for line, (w, r) in zip(lines, branches):
+        np.testing.assert_allclose(line.get_xydata(), np.column_stack([w, r]))

@@ -10,6 +10,11 @@ other zeta it shows how the region shrinks as ``mu kappa`` moves away from 1.
 The grid is log-spaced on both axes and spans both asymptotes of each axis
 (``varpi = omega_n, omega_d``; ``r = 1, (omega_d / omega_n)^2``) by a decade on
 either side.  Every grid is evaluated in one batched call.
+
+The boundary of the zeta = 0 region is drawn from its closed form,
+:func:`boundary_17`: the curve ``r = (omega_d^2 - varpi^2)/(omega_n^2 - varpi^2)``
+on which (17) holds with equality (the other two sides, ``varpi = omega_d`` where
+the ratio is 0 and ``varpi = omega_n`` where it is infinite, are asymptotes).
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import Spec
 from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at
 
-__all__ = ["Region", "stability_region", "DEFAULT_ZETAS", "operating_point"]
+__all__ = ["Region", "stability_region", "DEFAULT_ZETAS", "operating_point", "ratio_17", "boundary_17"]
 
 #: zeta slices drawn by default (zeta = 1 - mu kappa; mu > 1 puts designs at zeta < 0).
 DEFAULT_ZETAS = (-0.2, -0.1, -0.05, -0.02, 0.0, 0.02, 0.05, 0.1, 0.2)
@@ -141,3 +146,73 @@ def stability_region(spec: Spec, n_varpi: int = 61, n_r: int = 61, zetas=DEFAULT
     return Region(varpi=varpi, r=r, stable=stable, zetas=zetas, stable_zeta=stable_zeta,
                   omega_n=omega_n, omega_d=omega_d, point=point, point_stable=point_stable,
                   human_ok=human_ok)
+
+
+def ratio_17(varpi, omega_d: float, omega_n: float) -> np.ndarray:
+    """The ratio of (17), ``(omega_d^2 - varpi^2) / (omega_n^2 - varpi^2)``, elementwise.
+
+    (17) holds at ``(varpi, r)`` when ``0 < ratio_17(varpi) < r``.
+
+    Parameters
+    ----------
+    varpi : array_like
+        RIO intrinsic frequencies.
+    omega_d, omega_n : float
+        Target frequency and ``sqrt(k_beta)``.
+
+    Returns
+    -------
+    ndarray
+        The ratio (``inf`` or ``nan`` at ``varpi = omega_n``).
+    """
+    w2 = np.asarray(varpi, dtype=float) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (omega_d**2 - w2) / (omega_n**2 - w2)
+
+
+def boundary_17(region: Region, n: int = 2001) -> list:
+    """The curve on which (17) holds with equality, ``r = ratio_17(varpi)``, over the region's axes.
+
+    The ratio is positive for ``varpi`` below ``min(omega_n, omega_d)`` and above
+    ``max(omega_n, omega_d)``, and monotone on each of these two branches; the
+    stable set lies above both (``r > ratio``).  Each branch is sampled on the
+    union of a log grid of ``varpi`` (through :func:`ratio_17`) and a log grid of
+    ``r`` mapped back by the inverse ``varpi^2 = (omega_d^2 - r omega_n^2)/(1 - r)``,
+    so that both its flat and its steep parts are resolved and it ends on the
+    edges of the plot.  For ``omega_n = omega_d`` the ratio is 1 everywhere.
+
+    Parameters
+    ----------
+    region : Region
+        Gives the axis ranges, ``omega_n``, ``omega_d`` and (16).
+    n : int
+        Points of each of the two log grids.
+
+    Returns
+    -------
+    list of tuple of ndarray
+        ``(varpi, r)`` per branch inside the plot, ``varpi`` increasing; empty when
+        (16) fails (no stable point).
+    """
+    if not region.human_ok or region.omega_n is None:
+        return []
+    wd, wn = region.omega_d, region.omega_n
+    w_lo, w_hi = float(region.varpi[0]), float(region.varpi[-1])
+    r_lo, r_hi = float(region.r[0]), float(region.r[-1])
+    w_grid = np.geomspace(w_lo, w_hi, n)
+    if math.isclose(wn, wd, rel_tol=1e-12):
+        return [(w_grid, np.ones_like(w_grid))] if r_lo <= 1.0 <= r_hi else []
+    r_grid = np.geomspace(r_lo, r_hi, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_of_r = np.sqrt((wd**2 - r_grid * wn**2) / (1.0 - r_grid))
+    candidates = np.concatenate([w_grid, w_of_r[np.isfinite(w_of_r)]])
+    candidates = candidates[(candidates >= w_lo) & (candidates <= w_hi)]
+    tol = 1e-9
+    branches = []
+    for a, b in ((0.0, min(wn, wd)), (max(wn, wd), math.inf)):
+        w = np.unique(candidates[(candidates > a) & (candidates < b)])
+        r = ratio_17(w, wd, wn)
+        keep = (r >= r_lo * (1 - tol)) & (r <= r_hi * (1 + tol))
+        if np.count_nonzero(keep) >= 2:
+            branches.append((w[keep], r[keep]))
+    return branches

@@ -14,10 +14,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from cpgdesign.design.analysis.region import Region  # noqa: E402
+from cpgdesign.design.analysis.region import Region, boundary_17  # noqa: E402
 from cpgdesign.design.analysis.zeta import ZetaScan  # noqa: E402
 
-__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes", "region_axes", "save_figure"]
+__all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes", "draw_boundary_17", "region_axes",
+           "save_figure"]
 
 
 def save_figure(fig, path, dpi: float | None = None) -> Path:
@@ -52,6 +53,12 @@ def draw_asymptotes(ax, region: Region) -> None:
         ax.text(ax.get_xlim()[0], rr, r" $(\omega_d/\omega_n)^2$", va="bottom", fontsize=9)
 
 
+def draw_boundary_17(ax, region: Region, color="#3182bd", lw: float = 1.2, label: str | None = None) -> None:
+    """Draw the closed-form curve on which (17) holds with equality (:func:`boundary_17`), each branch a line."""
+    for i, (w, r) in enumerate(boundary_17(region)):
+        ax.plot(w, r, color=color, lw=lw, label=label if i == 0 else None)
+
+
 def _case(region: Region) -> str:
     if region.omega_n is None:
         return r"$k_\beta \leq 0$: (16) fails"
@@ -67,7 +74,10 @@ def _mark_point(ax, region: Region, stable: bool) -> None:
 
 
 def plot_region(region: Region, path: Path, title: str = "") -> Path:
-    """Fig. 3 style: shaded (17) region, asymptotes, and the spec's operating point.
+    """Fig. 3 style: shaded (17) region, its closed-form boundary, asymptotes, and the spec's operating point.
+
+    The shading is the grid's Routh verdict of (27) at zeta = 0; the line is the exact
+    curve ``r = (omega_d^2 - varpi^2)/(omega_n^2 - varpi^2)`` of (17).
 
     Parameters
     ----------
@@ -80,7 +90,7 @@ def plot_region(region: Region, path: Path, title: str = "") -> Path:
     fig, ax = plt.subplots(figsize=(6.4, 5.0), dpi=120)
     W, R = np.meshgrid(region.varpi, region.r)
     ax.contourf(W, R, region.stable.astype(float), levels=[0.5, 1.5], colors=["#9ecae1"])
-    ax.contour(W, R, region.stable.astype(float), levels=[0.5], colors=["#3182bd"], linewidths=1.2)
+    draw_boundary_17(ax, region, label="(17) with equality")
     region_axes(ax, region)
     _mark_point(ax, region, region.point_stable)
     ax.set_xlabel(r"RIO intrinsic frequency $\varpi$ [rad/s]")
@@ -98,21 +108,24 @@ def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
     ax.contourf(W, R, region.stable.astype(float), levels=[0.5, 1.5], colors=["#deebf7"])
     cmap = plt.get_cmap("coolwarm")
     zmax = max(float(np.max(np.abs(region.zetas))), 1e-12)
-    handles = []
+    drawn = []
     for k, z in enumerate(region.zetas):
         st = region.stable_zeta[k].astype(float)
         if st.min() == st.max():
             continue
         color = "k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)
-        cs = ax.contour(W, R, st, levels=[0.5], colors=[color], linewidths=1.6 if z == 0 else 1.0)
-        handles.append((cs, z))
+        if z == 0:  # (17): the closed-form curve, not the grid's staircase
+            draw_boundary_17(ax, region, color=color, lw=1.6)
+        else:
+            ax.contour(W, R, st, levels=[0.5], colors=[color], linewidths=1.0)
+        drawn.append(z)
     region_axes(ax, region)
     _mark_point(ax, region, region.point_stable)
     from matplotlib.lines import Line2D
 
-    proxies = [Line2D([], [], color="k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)) for _, z in handles]
+    proxies = [Line2D([], [], color="k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)) for z in drawn]
     ax.legend(proxies + ax.get_legend_handles_labels()[0],
-              [rf"$\zeta = {z:g}$" for _, z in handles] + ax.get_legend_handles_labels()[1],
+              [rf"$\zeta = {z:g}$" for z in drawn] + ax.get_legend_handles_labels()[1],
               loc="lower right", fontsize=7, ncol=2, framealpha=0.9)
     ax.set_xlabel(r"RIO intrinsic frequency $\varpi$ [rad/s]")
     ax.set_ylabel(r"$r = (d - \alpha)/\delta$")

@@ -183,7 +183,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
     """``floquet_region.png``: the (17) region, then one panel per ``h`` coloured by agreement.
 
     Each ``h`` panel colours a point by (17)-region verdict and Floquet verdict
-    (:data:`AGREEMENT_CLASSES`) and overlays the (17) boundary; the spec's
+    (:data:`AGREEMENT_CLASSES`) and overlays the closed-form (17) boundary; the spec's
     ``(varpi, r)`` is marked everywhere.
     """
     import matplotlib
@@ -193,7 +193,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
-    from cpgdesign.design.figures.common import region_axes
+    from cpgdesign.design.figures.common import draw_boundary_17, region_axes
 
     n = grid.h.size + 1
     ncol = min(n, 4)
@@ -208,7 +208,7 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
     agreement = grid.agreement
 
     def frame(ax):
-        ax.contour(Wf, Rf, reg.stable.astype(float), levels=[0.5], colors=["#08519c"], linewidths=1.3)
+        draw_boundary_17(ax, reg, color="#08519c", lw=1.3)
         region_axes(ax, reg)
         w, r = reg.point
         ax.plot([w], [r], marker="*", ms=11, mec="k", mfc="gold", ls="none", zorder=5)
