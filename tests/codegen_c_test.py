@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -44,10 +43,7 @@ from cpgdesign.verification.drivers import HostController
 REALS = ("double", "float")
 CASES = [(e, r) for e in EXAMPLES for r in REALS]
 N_SAMPLES = 3000
-ARM_GCC = shutil.which("arm-none-eabi-gcc")
-ARM_OBJDUMP = shutil.which("arm-none-eabi-objdump")
-needs_arm = pytest.mark.skipif(ARM_GCC is None or ARM_OBJDUMP is None,
-                               reason="arm-none-eabi-gcc/objdump not installed (CI installs gcc-arm-none-eabi)")
+needs_arm = pytest.mark.requires_tools("arm-none-eabi-gcc", "arm-none-eabi-objdump", "arm-none-eabi-nm")
 
 
 def _design(example: str) -> dict:
@@ -119,12 +115,18 @@ def test_strict_compile_warning_free(built, example, real):
     _assert_warning_free(build)
 
 
-def _objdump_m4(out: Path, name: str) -> str:
+def _compile_m4(out: Path, name: str) -> Path:
     obj = out / f"{name}_m4.o"
-    proc = subprocess.run(f"{ARM_GCC} {M4_FLAGS} -Werror -c -o {obj} {name}.c", shell=True, cwd=out,
+    proc = subprocess.run(f"arm-none-eabi-gcc {M4_FLAGS} -Werror -c -o {obj} {name}.c", shell=True, cwd=out,
                           capture_output=True, text=True)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
-    return subprocess.run([ARM_OBJDUMP, "-d", str(obj)], capture_output=True, text=True, check=True).stdout
+    return obj
+
+
+def _objdump_m4(out: Path, name: str) -> str:
+    obj = _compile_m4(out, name)
+    return subprocess.run(["arm-none-eabi-objdump", "-d", str(obj)], capture_output=True, text=True,
+                          check=True).stdout
 
 
 def _double_ops(disassembly: str) -> list[str]:
@@ -136,10 +138,9 @@ def _double_ops(disassembly: str) -> list[str]:
 def test_cortex_m4_float_build_has_no_double_arithmetic(built, example):
     out, _, dc, _ = built(example, "float")
     assert _double_ops(_objdump_m4(out, dc.name)) == []
-    arm_nm = shutil.which("arm-none-eabi-nm")
-    if arm_nm:  # and no .data/.bss on the target either
-        syms = _nm(out / f"{dc.name}_m4.o", arm_nm)
-        assert not [s for t, s in syms if t in "DdBbCGgSs"], syms
+    # and no .data/.bss on the target either (the host object: test_no_mutable_globals_heap_or_stdio)
+    syms = _nm(out / f"{dc.name}_m4.o", "arm-none-eabi-nm")
+    assert not [s for t, s in syms if t in "DdBbCGgSs"], syms
 
 
 @needs_arm
@@ -180,15 +181,16 @@ def test_no_mutable_globals_heap_or_stdio(built, example, real):
         assert undefined == set()
 
 
-def test_makefile_builds_host_library_and_m4_object(built):
+@pytest.mark.parametrize("goal,products", [
+    pytest.param("all", ("lib{name}.so", "{name}.o"), id="host"),
+    pytest.param("m4", ("{name}_m4.o",), marks=pytest.mark.requires_tools("arm-none-eabi-gcc"), id="m4"),
+])
+def test_makefile_builds_host_library_and_m4_object(built, goal, products):
     out, _, dc, _ = built("thesis_fig33", "float")
-    proc = subprocess.run(["make", "-s", "all"], cwd=out, capture_output=True, text=True)
+    proc = subprocess.run(["make", "-s", goal], cwd=out, capture_output=True, text=True)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
-    assert (out / f"lib{dc.name}.so").is_file() and (out / f"{dc.name}.o").is_file()
-    if ARM_GCC:
-        proc = subprocess.run(["make", "-s", "m4"], cwd=out, capture_output=True, text=True)
-        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
-        assert (out / f"{dc.name}_m4.o").is_file()
+    for p in products:
+        assert (out / p.format(name=dc.name)).is_file()
 
 
 # ----------------------------------------------------------------------------- numbers

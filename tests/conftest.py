@@ -1,8 +1,17 @@
-"""Shared fixtures: spec files written into a temporary directory, and the CLI runner."""
+"""Shared fixtures: spec files written into a temporary directory, the CLI runner, and the
+cross-toolchain requirement of the tests that build for / run on the Cortex-M4F.
+
+A test that needs external tools says so with ``@pytest.mark.requires_tools("arm-none-eabi-gcc", ...)``
+(also on a ``pytest.param``), or calls :func:`require_tool` itself.  A missing tool skips the test with
+a reason naming the tool and its Debian package; with ``CPGDESIGN_REQUIRE_CROSS=1`` (``.ci/run`` sets
+it) a missing tool is an error instead, so CI cannot pass with the Arm half skipped.
+"""
 
 from __future__ import annotations
 
 import io
+import os
+import shutil
 import textwrap
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
@@ -12,6 +21,40 @@ import pytest
 from cpgdesign.cli.main import main
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "design" / "spec" / "examples"
+
+#: The cross tools the target tests use, each with the Debian package(s) that install it.
+CROSS_TOOLS = {
+    "arm-none-eabi-gcc": "gcc-arm-none-eabi libnewlib-arm-none-eabi",
+    "arm-none-eabi-objdump": "gcc-arm-none-eabi",
+    "arm-none-eabi-nm": "gcc-arm-none-eabi",
+    "qemu-system-arm": "qemu-system-arm",
+}
+REQUIRE_CROSS = "CPGDESIGN_REQUIRE_CROSS"
+
+
+def require_tool(*names: str) -> None:
+    """Skip the calling test if one of the tools ``names`` is not on PATH; fail it under CPGDESIGN_REQUIRE_CROSS=1."""
+    missing = [n for n in names if shutil.which(n) is None]
+    if not missing:
+        return
+    pkgs = " ".join(dict.fromkeys(p for n in missing for p in CROSS_TOOLS.get(n, n).split()))
+    what = f"{', '.join(missing)} not found on PATH (Debian: {pkgs}; `bash tools/setup.sh` installs them)"
+    if os.environ.get(REQUIRE_CROSS, "") not in ("", "0"):
+        pytest.fail(f"{what}, and {REQUIRE_CROSS}={os.environ[REQUIRE_CROSS]} requires the cross tools",
+                    pytrace=False)
+    pytest.skip(what)
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "requires_tools(*names): the test needs these executables on PATH "
+                                       "(skipped without them; an error under CPGDESIGN_REQUIRE_CROSS=1)")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """Apply ``requires_tools`` before the test's fixtures are set up (so a missing tool builds nothing)."""
+    for mark in item.iter_markers("requires_tools"):
+        require_tool(*mark.args)
 
 
 @pytest.fixture

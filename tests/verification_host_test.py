@@ -25,7 +25,6 @@ from cpgdesign.verification.commands import run_verify, verify
 
 CONTRACT_KEYS = {"pass", "target", "scenario", "max_rel_error", "discretization_error", "tracking_error",
                  "effort_ratio"}
-HAVE_QEMU = shutil.which("qemu-system-arm") is not None and shutil.which("arm-none-eabi-gcc") is not None
 
 
 @pytest.fixture(scope="module")
@@ -178,7 +177,7 @@ def test_sanitizer_catches_an_out_of_bounds_write(tmp_path):
     assert r["pass"] is False
 
 
-@pytest.mark.skipif(not HAVE_QEMU, reason="qemu-system-arm or arm-none-eabi-gcc not installed (tools/setup.sh)")
+@pytest.mark.requires_tools("arm-none-eabi-gcc", "qemu-system-arm")
 def test_qemu_cortex_m4_float_matches_host(verified):
     r = verified("thesis_sec26", "float", target="qemu-cortex-m4").report
     assert r["pass"] is True, r["failed"]

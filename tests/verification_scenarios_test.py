@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 
 import casadi as ca
 import numpy as np
@@ -164,7 +163,7 @@ def test_fig33_entrains_both_plants_with_room_to_act(tmp_path):
 
 
 # ----------------------------------------------------------------------------- Fig. 2, float on the target
-HAVE_QEMU = shutil.which("qemu-system-arm") is not None and shutil.which("arm-none-eabi-gcc") is not None
+needs_qemu = pytest.mark.requires_tools("arm-none-eabi-gcc", "qemu-system-arm")
 
 
 def test_fig2_delta9_rio_alone_is_unstable_at_rest():
@@ -175,7 +174,7 @@ def test_fig2_delta9_rio_alone_is_unstable_at_rest():
     assert np.linalg.eigvals(A).real.max() > 0
 
 
-@pytest.mark.skipif(not HAVE_QEMU, reason="qemu-system-arm or arm-none-eabi-gcc not installed (tools/setup.sh)")
+@needs_qemu
 def test_fig2_delta9_float_on_qemu_passes_with_the_one_step_error(tmp_path):
     (tmp_path / "design.json").write_text(json.dumps(paper_fig2_design(9.0)))
     generate(tmp_path / "design.json", tmp_path / "float", CodegenSettings(real="float"), force=True)
@@ -191,14 +190,18 @@ def test_fig2_delta9_float_on_qemu_passes_with_the_one_step_error(tmp_path):
 # ----------------------------------------------------------------------------- n-DOF RIO (Theorem 3)
 @pytest.fixture(scope="module")
 def two_dof(tmp_path_factory):
+    """``two_dof[real, target]``: the verify result, computed once on first use (so the QEMU run
+    happens only in the tests marked as needing QEMU)."""
     build = tmp_path_factory.mktemp("build")
-    out = {}
-    for real, target in (("double", "host"), ("float", "host"), ("float", "qemu-cortex-m4")):
-        if target == "qemu-cortex-m4" and not HAVE_QEMU:
-            continue
-        out[real, target] = verify(GENERATED / "two_dof_rayleigh" / real, target=target, build_dir=build,
-                                   with_without=False)
-    return out
+
+    class _Runs(dict):
+        def __missing__(self, key):
+            real, target = key
+            self[key] = verify(GENERATED / "two_dof_rayleigh" / real, target=target, build_dir=build,
+                               with_without=False)
+            return self[key]
+
+    return _Runs()
 
 
 def test_two_dof_scenario_plant_and_target_are_the_spec():
@@ -219,10 +222,9 @@ def test_two_dof_scenario_plant_and_target_are_the_spec():
     np.testing.assert_allclose(zd, a * np.sin(w * t[:, None] + b), rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("key", [("double", "host"), ("float", "host"), ("float", "qemu-cortex-m4")])
+@pytest.mark.parametrize("key", [("double", "host"), ("float", "host"),
+                                 pytest.param(("float", "qemu-cortex-m4"), marks=needs_qemu)], ids="-".join)
 def test_two_dof_nominal_passes(two_dof, key):
-    if key not in two_dof:
-        pytest.skip("qemu-system-arm or arm-none-eabi-gcc not installed")
     r = two_dof[key].report
     assert r["pass"] is True, r["failed"]
     assert r["tracking_error"] <= 1e-3 and r["effort_ratio"] < 1.0
@@ -240,9 +242,8 @@ def test_two_dof_power_ratio_is_the_design_layers(two_dof):
     assert r["power_ratio"] == pytest.approx(p["mean_human_with_rio"] / p["mean_open"], rel=1e-3)
 
 
+@needs_qemu
 def test_two_dof_qemu_float_matches_host(two_dof):
-    if ("float", "qemu-cortex-m4") not in two_dof:
-        pytest.skip("qemu-system-arm or arm-none-eabi-gcc not installed")
     rq, rh = two_dof["float", "qemu-cortex-m4"].report, two_dof["float", "host"].report
     assert rq["qemu"]["loop_consistency"] <= 1e-4
     assert rq["tracking_error"] == pytest.approx(rh["tracking_error"], rel=1e-3)

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Set up a development/CI environment for cpgdesign from scratch:
-#  - Debian packages for building and running generated C (host gcc, Arm GCC + newlib, QEMU),
-#    installed when missing and when we are root (apt-get update first);
+#  - Debian packages for building and running generated C (host gcc, Arm GCC + newlib, QEMU)
+#    and cmake, cppcheck, installed when missing and when we are root (apt-get update first);
 #  - a virtual environment .venv with cpgdesign installed editable, plus the test extras.
 # Idempotent: a second run only checks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-DEBS=(gcc make gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
+DEBS=(gcc make cmake cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
 missing=()
 for p in "${DEBS[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
