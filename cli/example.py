@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 from importlib import resources
 from pathlib import Path
+
+from cpgdesign.design.documents import ManifestDocument, VerifyDocument, load_design
 
 __all__ = ["default_spec_path", "run_example"]
 
@@ -59,21 +60,25 @@ def _stage_conditions(spec, out: Path, lines: list) -> int:
     return status
 
 
+def _num(v, fmt: str) -> str:
+    return "null" if v is None else format(v, fmt)
+
+
 def _stage_design(spec, out: Path, lines: list) -> int:
     from cpgdesign.design.rio.design import run_design
 
     (out / "design").mkdir()
     with contextlib.redirect_stdout(io.StringIO()):
         status = run_design(spec, out / "design")
-    doc = json.loads((out / "design" / "design.json").read_text())
-    p = doc["params"]
+    doc = load_design(out / "design" / "design.json")
+    p = doc.params
     lines += ["## 3. RIO design (Theorem 2 procedure)", "",
               "Full report: [design/report.md](design/report.md); design: [design/design.json](design/design.json).", "",
               "| g | h | mu | varpi | delta | kappa | zeta | floquet_max | verified |",
               "|---|---|---|---|---|---|---|---|---|",
-              f"| {p['g']:.6g} | {p['h']:g} | {p['mu']:g} | {p['varpi']:g} | {p['delta']:g} | {doc['kappa']:.6g} "
-              f"| {doc['zeta']:.3g} | {doc['floquet_max']:.4g} | {doc['verified']} |", "",
-              "Conditions: " + ", ".join(f"{k} {'ok' if v else 'FAILS'}" for k, v in doc["conditions"].items()), "",
+              f"| {p.g:.6g} | {p.h:g} | {p.mu:g} | {p.varpi:g} | {p.delta:g} | {doc.kappa:.6g} "
+              f"| {doc.zeta:.3g} | {_num(doc.floquet_max, '.4g')} | {doc.verified} |", "",
+              "Conditions: " + ", ".join(f"{k} {'ok' if v else 'FAILS'}" for k, v in doc.conditions.items()), "",
               "![zeta scan](design/zeta_scan.png)", "", "![floquet](design/floquet.png)", "",
               "![orbit](design/orbit.png)", ""]
     return status
@@ -89,9 +94,9 @@ def _stage_codegen(spec, out: Path, lines: list) -> int:
         target = out / "c" / real
         target.mkdir(parents=True)
         written = generate(out / "design" / "design.json", target, CodegenSettings(real=real))
-        man = json.loads((target / "manifest.json").read_text())
+        man = ManifestDocument.read(target / ManifestDocument.FILE)
         files = ", ".join(f"[{p.name}](c/{real}/{p.name})" for p in written)
-        lines.append(f"| {real} | {files} | {man['dt']:g} s | {man['substeps']} | {man['u_max']:.6g} |")
+        lines.append(f"| {real} | {files} | {man.dt:g} s | {man.substeps} | {man.u_max:.6g} |")
     lines.append("")
     return 0
 
@@ -114,12 +119,12 @@ def _stage_verify(spec, out: Path, lines: list) -> int:
         where = out / "verify" / f"{real}_{target}"
         where.mkdir(parents=True)
         with contextlib.redirect_stderr(io.StringIO()):
-            st = run_verify(out / "c" / real, where, target=target, design=out / "design" / "design.json")
+            st = run_verify(out / "c" / real, where, target=target)
         status = max(status, st)
-        r = json.loads((where / "verify.json").read_text())
-        cell = lambda v: "null" if v is None else f"{v:.3g}"  # noqa: E731
-        lines.append(f"| {real} | {target} | {'yes' if r['pass'] else '**NO**'} | {cell(r['max_rel_error'])} | "
-                     f"{cell(r['discretization_error'])} | {cell(r['tracking_error'])} | {cell(r['effort_ratio'])} |")
+        r = VerifyDocument.read(where / VerifyDocument.FILE)
+        cell = lambda v: _num(v, ".3g")  # noqa: E731
+        lines.append(f"| {real} | {target} | {'yes' if r.passed else '**NO**'} | {cell(r.max_rel_error)} | "
+                     f"{cell(r.discretization_error)} | {cell(r.tracking_error)} | {cell(r.effort_ratio)} |")
     lines += ["", "Plots: " + ", ".join(f"[{r}_{t}](verify/{r}_{t}/verify.png)" for r, t in runs), "",
               "![verification](verify/float_" + runs[-1][1] + "/verify.png)", ""]
     return status

@@ -230,6 +230,15 @@ def cmd_aho_compare(args) -> int:
     return _write_staged(Path(args.out) if args.out else Path("out") / "hebbian_comparison", write)
 
 
+def cmd_schema(args) -> int:
+    import json
+
+    from cpgdesign.design.documents import schema
+
+    print(json.dumps(schema(args.kind), indent=2))
+    return EXIT_OK
+
+
 def cmd_codegen(args) -> int:
     from cpgdesign.codegen.commands import run_codegen
 
@@ -352,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="host (ctypes + sanitizers) or an emulated Cortex-M4F (QEMU mps2-an386)")
     scenario = sp.add_argument("--scenario", metavar="NAME", default=None, help="scenario (default nominal)")
     scenario.late_help = _scenario_help  # verification.scenarios imports casadi: only for verify --help
-    sp.add_argument("--design", metavar="DESIGN.json", default=None, help="the design, if not GENDIR/../design.json")
+    sp.add_argument("--design", metavar="DESIGN.json", default=None, help="the design, if not GENDIR/design.json (the copy codegen writes)")
     out_opt(sp, OUT_VERIFY)
     sp.set_defaults(func=cmd_verify)
 
@@ -375,6 +384,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("spec", metavar="SPEC", nargs="?", help=f"{SPEC_HELP} (default: the bundled example, physical_load.toml)")
     out_opt(sp)
     sp.set_defaults(func=cmd_example)
+
+    sp = sub.add_parser("schema", help="print the JSON Schema of a document the toolkit writes")
+    sp.add_argument("kind", choices=("design", "manifest", "verify"),
+                    help="design (design.json), manifest (manifest.json) or verify (verify.json)")
+    sp.set_defaults(func=cmd_schema)
     return p
 
 

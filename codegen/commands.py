@@ -22,7 +22,7 @@ def default_out_dir(design_path) -> Path:
     from .controllers import check_name
 
     doc, label, _ = load_design(design_path)
-    return Path("out") / check_name(doc.get("name"), label)
+    return Path("out") / check_name(doc.name, label)
 
 
 def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.001, force: bool = False,
@@ -63,4 +63,4 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
     with staged_output(out) as stage:
         written = generate(design_path, stage, settings, force=force)
     print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
-    return 0 if doc.get("verified") is True else 3
+    return 0 if doc.verified else 3

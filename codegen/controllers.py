@@ -54,7 +54,6 @@ Default output limit
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -116,57 +115,19 @@ class ContinuousController:
 
 
 # ----------------------------------------------------------------------------- checks
-class _Doc:
-    """Checked access to a design.json document, with the file named in every error."""
+def _fail(label: str, key: str, msg: str) -> SpecError:
+    return SpecError(f"{label}: {key}: {msg}")
 
-    def __init__(self, doc, label: str):
-        self.label = label
-        if not isinstance(doc, dict):
-            raise SpecError(f"{label}: must be a JSON object (got {type(doc).__name__})")
-        self.doc = doc
 
-    def fail(self, key: str, msg: str) -> SpecError:
-        return SpecError(f"{self.label}: {key}: {msg}")
-
-    def get(self, key: str, where: dict | None = None, prefix: str = ""):
-        src = self.doc if where is None else where
-        if key not in src:
-            raise self.fail(prefix + key, "missing")
-        return src[key]
-
-    def table(self, key: str) -> dict:
-        v = self.get(key)
-        if not isinstance(v, dict):
-            raise self.fail(key, f"must be an object (got {_short(v)})")
-        return v
-
-    def number(self, key: str, where: dict | None = None, prefix: str = "", positive: bool = False) -> float:
-        v = self.get(key, where, prefix)
-        return self.check_number(prefix + key, v, positive)
-
-    def check_number(self, key: str, v, positive: bool = False) -> float:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise self.fail(key, f"must be a number (got {_short(v)})")
-        v = float(v)
-        if not math.isfinite(v):
-            raise self.fail(key, f"must be finite (got {v!r})")
-        if positive and v <= 0:
-            raise self.fail(key, f"must be > 0 (got {v!r})")
-        return v
-
-    def array(self, key: str, shape: tuple, where: dict | None = None, prefix: str = "") -> np.ndarray:
-        v = self.get(key, where, prefix)
-        try:
-            if isinstance(v, bool) or any(isinstance(e, bool) for e in np.ravel(np.asarray(v, dtype=object))):
-                raise TypeError
-            a = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise self.fail(prefix + key, f"must be a numeric array of shape {shape} (got {_short(v)})") from None
-        if a.shape != shape:
-            raise self.fail(prefix + key, f"must have shape {shape} (got {a.shape})")
-        if not np.all(np.isfinite(a)):
-            raise self.fail(prefix + key, "entries must be finite")
-        return a
+def _finite(label: str, key: str, v, positive: bool = False):
+    """The document's schema checked types and shapes; codegen re-checks what it relies on."""
+    a = np.asarray(v, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise _fail(label, key, "must be finite" if a.ndim == 0 else "entries must be finite")
+    if positive and np.any(a <= 0):
+        raise _fail(label, key, f"must be > 0 (got {float(a) if a.ndim == 0 else a.tolist()!r})"
+                    if a.ndim == 0 else "entries must be > 0")
+    return float(a) if a.ndim == 0 else a
 
 
 def _short(v) -> str:
@@ -190,12 +151,12 @@ def check_name(name, label: str = "design.json") -> str:
 
 
 # ----------------------------------------------------------------------------- RIO
-def _rio(d: _Doc, name: str) -> ContinuousController:
+def _rio(doc, label: str, name: str) -> ContinuousController:
     from cpgdesign.design.models.rio import rio_function
 
-    par = d.table("params")
-    g, h, mu = (d.number(k, par, "params.") for k in ("g", "h", "mu"))
-    varpi = d.number("varpi", par, "params.", positive=True)
+    par = doc.params
+    g, h, mu = (_finite(label, f"params.{k}", getattr(par, k)) for k in ("g", "h", "mu"))
+    varpi = _finite(label, "params.varpi", par.varpi, positive=True)
     rio = rio_function()
     xc = ca.SX.sym("xc", 4)
     z = ca.SX.sym("z")
@@ -228,16 +189,15 @@ def _rio_probes(n: int) -> tuple:
     return tuple(probes)
 
 
-def _rio_multi(d: _Doc, name: str, n: int) -> ContinuousController:
+def _rio_multi(doc, label: str, name: str) -> ContinuousController:
     from cpgdesign.design.rio.modal import rio_multi_function
 
-    par = d.table("params")
-    g, h, mu = (d.array(k, (n,), par, "params.") for k in ("g", "h", "mu"))
-    varpi = d.array("varpi", (n,), par, "params.")
-    if np.any(varpi <= 0):
-        raise d.fail("params.varpi", "entries must be > 0")
-    E = d.array("E", (n, n))
-    M = d.array("M", (n, n))
+    n = doc.n
+    par = doc.params
+    g, h, mu = (_finite(label, f"params.{k}", getattr(par, k)) for k in ("g", "h", "mu"))
+    varpi = _finite(label, "params.varpi", par.varpi, positive=True)
+    E = _finite(label, "E", doc.E)
+    M = _finite(label, "M", doc.M)
     xc = ca.SX.sym("xc", 4 * n)
     z = ca.SX.sym("z", n)
     xcdot, u = rio_multi_function(n)(xc, z, g, h, mu, varpi, E, M)
@@ -246,7 +206,7 @@ def _rio_multi(d: _Doc, name: str, n: int) -> ContinuousController:
     bound = float(np.max(2.0 * np.abs(M @ E) @ np.abs(g)))
     names = tuple(f"{s}_{i + 1}" for i in range(n) for s in ("p1", "p2", "p1dot", "p2dot"))
     return ContinuousController(
-        name=name, controller="rio", f=f, h=hf, x0=np.zeros(4 * n), state_names=names,
+        name=name, controller="rio_modal", f=f, h=hf, x0=np.zeros(4 * n), state_names=names,
         probes=_rio_probes(n), u_max=bound,
         description={
             "model": f"{n}-DOF RIO (2.26): z_m = E' M z, one RIO (7)-(8) per mode, u = M E u_m",
@@ -258,27 +218,30 @@ def _rio_multi(d: _Doc, name: str, n: int) -> ContinuousController:
 
 
 # ----------------------------------------------------------------------------- AHO
-def _aho(d: _Doc, name: str) -> ContinuousController:
+def _aho(doc, label: str, name: str) -> ContinuousController:
     from cpgdesign.design.models.aho import ModalTransform, controller_state_names, entrainment_controller
 
-    mode = d.get("mode")
-    if mode != "entrainment":
-        raise d.fail("mode", f"codegen supports the entrainment controller only (got {_short(mode)}; "
-                             "the oscillator (3.17) has no force output)")
-    n = d.get("n")
-    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
-        raise d.fail("n", f"must be an integer in 1..64 (got {_short(n)})")
-    par = d.table("params")
-    g = {k: d.number(k, par, "params.", positive=True) for k in ("amplitude", "mu", "gamma", "eta", "kappa")}
-    g["zeta"] = d.number("zeta", par, "params.", positive=True) if n > 1 else None
-    modal = d.table("modal")
-    t_in = d.array("t_in", (n, n), modal, "modal.")
-    t_out = d.array("t_out", (n, n), modal, "modal.")
+    if doc.mode != "entrainment":
+        raise _fail(label, "mode", f"codegen supports the entrainment controller only (got {_short(doc.mode)}; "
+                                   "the oscillator (3.17) has no force output)")
+    n = doc.n
+    par = doc.params
+    g = {}
+    for k in ("amplitude", "mu", "gamma", "eta", "kappa"):
+        if getattr(par, k) is None:
+            raise _fail(label, f"params.{k}", "missing")
+        g[k] = _finite(label, f"params.{k}", getattr(par, k), positive=True)
+    if n > 1 and par.zeta is None:
+        raise _fail(label, "params.zeta", "missing (needed for n > 1)")
+    g["zeta"] = _finite(label, "params.zeta", par.zeta, positive=True) if n > 1 else None
+    modal = doc.modal
+    t_in = _finite(label, "modal.t_in", modal.t_in)
+    t_out = _finite(label, "modal.t_out", modal.t_out)
     if abs(np.linalg.det(t_in)) < 1e-12 * max(1.0, np.abs(t_in).max()) ** n:
-        raise d.fail("modal.t_in", "must be invertible")
-    omega = d.number("omega", modal, "modal.", positive=True)
-    dm = d.number("d", modal, "modal.")
-    delta = d.array("delta", (n - 1,), modal, "modal.")
+        raise _fail(label, "modal.t_in", "must be invertible")
+    omega = _finite(label, "modal.omega", modal.omega, positive=True)
+    dm = _finite(label, "modal.d", modal.d)
+    delta = np.atleast_1d(_finite(label, "modal.delta", modal.delta)) if n > 1 else np.zeros(0)
     # Only t_in and t_out enter the controller (entrainment_controller reads nothing else
     # of the transform); the other fields are what design.json records of the mode.
     transform = None
@@ -293,13 +256,13 @@ def _aho(d: _Doc, name: str) -> ContinuousController:
     est = np.concatenate([[dm], delta])
     peak = float(np.max(np.abs(t_out @ est))) * alpha * omega
     if not peak > 0:
-        raise d.fail("modal.d", "the design orbit has no force (d and delta all zero): no default u_max")
+        raise _fail(label, "modal.d", "the design orbit has no force (d and delta all zero): no default u_max")
     u_max_text = f"{U_MAX_FACTOR:g} x the largest force on the design orbit, alpha omega max |t_out (d, delta)|"
-    plants = _aho_plants(d, n)
+    plants = _aho_plants(doc, label)
     if plants:
         peaks, skipped = [peak], []
         for key, M, D, K in plants:
-            p = _aho_orbit_force(d, key, t_in, t_out, alpha, M, D, K)
+            p = _aho_orbit_force(label, key, t_in, t_out, alpha, M, D, K)
             if p is None:
                 skipped.append(key)
             else:
@@ -329,30 +292,20 @@ def _aho(d: _Doc, name: str) -> ContinuousController:
     )
 
 
-def _aho_plants(d: _Doc, n: int) -> list:
-    """``(key, M, D, K)`` of the echoed ``plant`` and each ``plant_schedule`` entry (checked).
-
-    Empty when design.json has neither key (files written before they were echoed).
-    """
+def _aho_plants(doc, label: str) -> list:
+    """``(key, M, D, K)`` of the echoed ``plant`` and each ``plant_schedule`` entry (finite; shapes
+    checked by the document).  Empty when design.json has neither key (older files)."""
     out = []
-    doc = d.doc
-    if "plant" in doc:
-        p = d.table("plant")
-        out.append(("plant", *(d.array(k, (n, n), p, "plant.") for k in ("M", "D", "K"))))
-    if "plant_schedule" in doc:
-        sched = doc["plant_schedule"]
-        if not isinstance(sched, list):
-            raise d.fail("plant_schedule", f"must be a list of objects (got {_short(sched)})")
-        for i, e in enumerate(sched):
-            key = f"plant_schedule[{i}]"
-            if not isinstance(e, dict):
-                raise d.fail(key, f"must be an object (got {_short(e)})")
-            d.number("t", e, key + ".")
-            out.append((key, *(d.array(k, (n, n), e, key + ".") for k in ("M", "D", "K"))))
+    if doc.plant is not None:
+        out.append(("plant", *(_finite(label, f"plant.{k}", getattr(doc.plant, k)) for k in ("M", "D", "K"))))
+    for i, e in enumerate(doc.plant_schedule or []):
+        key = f"plant_schedule[{i}]"
+        _finite(label, key + ".t", e.t)
+        out.append((key, *(_finite(label, f"{key}.{k}", getattr(e, k)) for k in ("M", "D", "K"))))
     return out
 
 
-def _aho_orbit_force(d: _Doc, key: str, t_in, t_out, alpha: float, M, D, K) -> float | None:
+def _aho_orbit_force(label: str, key: str, t_in, t_out, alpha: float, M, D, K) -> float | None:
     """Peak force ``alpha omega max |t_out (d, delta)|`` on the targeted mode's natural
     oscillation of ``(M, D, K)``, or None when that mode is not a mode of this plant."""
     from types import SimpleNamespace
@@ -360,7 +313,7 @@ def _aho_orbit_force(d: _Doc, key: str, t_in, t_out, alpha: float, M, D, K) -> f
     from cpgdesign.design.models.aho import entrainment_target
 
     if abs(np.linalg.det(M)) < 1e-12 * max(1.0, np.abs(M).max()) ** M.shape[0]:
-        raise d.fail(key + ".M", "must be invertible")
+        raise _fail(label, key + ".M", "must be invertible")
     tgt = entrainment_target(SimpleNamespace(t_in=t_in, t_out=t_out), M, D, K)
     if tgt is None:
         return None
@@ -368,15 +321,16 @@ def _aho_orbit_force(d: _Doc, key: str, t_in, t_out, alpha: float, M, D, K) -> f
 
 
 # ----------------------------------------------------------------------------- entry
-def continuous_controller(doc, label: str = "design.json") -> ContinuousController:
-    """The continuous-time controller of a ``design.json`` document.
+def continuous_controller(doc, label: str | None = None) -> ContinuousController:
+    """The continuous-time controller of a design.json document.
 
     Parameters
     ----------
-    doc : dict
-        The parsed ``design.json``.
-    label : str
-        File name used in error messages.
+    doc : DesignDocument or dict
+        The design (:func:`cpgdesign.design.documents.load_design`); a dict is parsed
+        through :func:`cpgdesign.design.documents.parse_design` first.
+    label : str, optional
+        File name used in error messages (default: the file the document was read from).
 
     Returns
     -------
@@ -387,16 +341,17 @@ def continuous_controller(doc, label: str = "design.json") -> ContinuousControll
     SpecError
         A missing or bad key, an unknown controller, a bad name.
     """
-    d = _Doc(doc, label)
-    name = check_name(d.get("name"), label)
-    kind = d.get("controller")
-    if kind == "rio":
-        n = doc.get("n", 1)
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
-            raise d.fail("n", f"must be an integer in 1..64 (got {_short(n)})")
-        if n == 1 and not isinstance(d.table("params").get("g"), list):
-            return _rio(d, name)
-        return _rio_multi(d, name, n)
-    if kind == "aho":
-        return _aho(d, name)
-    raise d.fail("controller", f"must be \"rio\" or \"aho\" (got {_short(kind)})")
+    from cpgdesign.design.documents import (AHODesignDocument, RIODesignDocument, RIOModalDesignDocument,
+                                            parse_design)
+
+    if isinstance(doc, dict):
+        doc = parse_design(doc, label or "design.json")
+    label = label or (str(doc.source_path) if doc.source_path is not None else "design.json")
+    name = check_name(doc.name, label)
+    if isinstance(doc, RIODesignDocument):
+        return _rio(doc, label, name)
+    if isinstance(doc, RIOModalDesignDocument):
+        return _rio_multi(doc, label, name)
+    if isinstance(doc, AHODesignDocument):
+        return _aho(doc, label, name)
+    raise SpecError(f"{label}: controller: unknown kind {type(doc).__name__}")

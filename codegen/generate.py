@@ -19,7 +19,6 @@ Output is reproducible byte for byte (no timestamps, no absolute paths): only th
 from __future__ import annotations
 
 import hashlib
-import json
 import platform
 from functools import lru_cache
 from importlib import resources
@@ -27,8 +26,9 @@ from pathlib import Path
 
 import jinja2
 
+from cpgdesign.design.documents.base import cpgdesign_version
+from cpgdesign.design.documents.manifest import BuildFlags, DesignReference
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.output import cpgdesign_version
 
 from .controllers import continuous_controller
 from .discrete import STATUS_BITS, DiscreteController, discrete_controller
@@ -37,6 +37,9 @@ from .settings import CodegenSettings
 
 __all__ = ["generate", "load_design", "template_environment", "HOST_FLAGS", "M4_FLAGS", "WARNING_FLAGS",
            "tool_versions", "cpgdesign_version"]
+
+#: File name of the design's copy in the output directory (``verify GENDIR`` needs nothing else).
+DESIGN_COPY = "design.json"
 
 #: Warning flags the generated C compiles cleanly with (tests add ``-Werror``).
 WARNING_FLAGS = ("-Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Wstrict-prototypes "
@@ -74,55 +77,40 @@ def tool_versions() -> dict:
             "python": platform.python_version()}
 
 
-def load_design(design) -> tuple[dict, str, str]:
-    """Read a design: a dict, or the path of a ``design.json``.
+def load_design(design) -> tuple:
+    """Read a design: a document object, a dict, or the path of a ``design.json``.
 
     Returns
     -------
-    doc : dict
+    doc : DesignDocument
     label : str
-        File name for messages (``"design"`` for a dict).
-    sha256 : str
-        Of the file's bytes, or of the dict's canonical JSON (sorted keys, no spaces).
+        File name for messages (``"design"`` for an object in memory).
+    data : bytes
+        The bytes of the design as it is copied into the output directory: the file's
+        own bytes, or the document's JSON text for an object in memory.
 
     Raises
     ------
     SpecError
-        Missing, unreadable or not JSON (naming the file).
+        Missing, unreadable, not JSON or not a valid design.json (naming the file and key).
     """
+    from cpgdesign.design.documents import DesignDocument, load_design as read_design, parse_design
+
     if isinstance(design, dict):
-        canon = json.dumps(design, sort_keys=True, separators=(",", ":")).encode()
-        return design, "design", hashlib.sha256(canon).hexdigest()
-    path = Path(design)
-    label = str(design)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise SpecError(f"{label}: no such file") from None
-    except IsADirectoryError:
-        raise SpecError(f"{label}: is a directory, not a design.json") from None
-    except OSError as exc:
-        raise SpecError(f"{label}: cannot read ({exc.strerror})") from None
-    try:
-        doc = json.loads(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise SpecError(f"{label}: not UTF-8 text (expected a design.json)") from None
-    except json.JSONDecodeError as exc:
-        raise SpecError(f"{label}: not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
-    if not isinstance(doc, dict):
-        raise SpecError(f"{label}: must be a JSON object (got {type(doc).__name__})")
-    return doc, label, hashlib.sha256(data).hexdigest()
+        doc = parse_design(design, "design")
+        return doc, "design", doc.text().encode("utf-8")
+    if isinstance(design, DesignDocument):
+        if design.source_path is not None:
+            return design, str(design.source_path), design.source_path.read_bytes()
+        return design, "design", design.text().encode("utf-8")
+    doc = read_design(design)
+    return doc, str(design), Path(design).read_bytes()
 
 
-def _check_verified(doc: dict, label: str, force: bool) -> bool:
-    if "verified" not in doc:
-        raise SpecError(f"{label}: verified: missing (is this a design.json from 'rio design' or 'aho design'?)")
-    verified = doc["verified"]
-    if not isinstance(verified, bool):
-        raise SpecError(f"{label}: verified: must be true or false (got {verified!r})")
-    if not verified and not force:
+def _check_verified(doc, label: str, force: bool) -> bool:
+    if not doc.verified and not force:
         raise SpecError(f"{label}: verified is false (use --force to generate anyway)")
-    return verified
+    return doc.verified
 
 
 def _param_lines(desc: dict, real: str) -> list[str]:
@@ -158,7 +146,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
 
 
 def generate(design, out_dir, settings: CodegenSettings | None = None, force: bool = False) -> list[Path]:
-    """Generate the C controller of a design into ``out_dir``.
+    """Generate the C controller of a design into ``out_dir``, with a copy of the design.
 
     Parameters
     ----------
@@ -174,20 +162,24 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
     Returns
     -------
     list of Path
-        The files written: ``<name>.h``, ``<name>.c``, ``Makefile``, ``manifest.json``.
+        The files written: ``<name>.h``, ``<name>.c``, ``Makefile``, ``design.json`` (the design's
+        bytes, as read), ``manifest.json``.
 
     Raises
     ------
     SpecError
         Bad or unverified design, bad settings (one line naming the file, key or option).
     """
+    from cpgdesign.design.documents import ManifestDocument
+
     settings = CodegenSettings() if settings is None else settings
-    doc, label, design_sha = load_design(design)
+    doc, label, design_bytes = load_design(design)
+    design_sha = hashlib.sha256(design_bytes).hexdigest()
     verified = _check_verified(doc, label, force)
     cont = continuous_controller(doc, label)
     dc = discrete_controller(cont, settings, label)
     version = cpgdesign_version()
-    design_file = "design" if isinstance(design, dict) else Path(design).name
+    design_file = DESIGN_COPY
     files = _render(dc, {"version": version, "design_file": design_file, "design_sha256": design_sha})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -196,24 +188,16 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
         p = out / fname
         p.write_text(text, encoding="utf-8", newline="\n")
         written.append(p)
-    manifest = {
-        "name": dc.name,
-        "controller": dc.controller,
-        "real": dc.real,
-        "dt": dc.dt,
-        "substeps": dc.substeps,
-        "nx": dc.nx,
-        "nz": dc.nz,
-        "u_max": dc.u_max,
-        "fastest_rate": dc.rho,
-        "state_names": list(dc.state_names),
-        "x0": [float(v) for v in dc.x0],
-        "status_bits": dict(STATUS_BITS),
-        "design": {"file": design_file, "sha256": design_sha, "verified": verified},
-        "files": {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in written},
-        "build": {"host": HOST_FLAGS, "cortex_m4": M4_FLAGS, "shared_library": f"lib{dc.name}.so"},
-        "tools": tool_versions(),
-    }
-    mp = out / "manifest.json"
-    mp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8", newline="\n")
-    return written + [mp]
+    copy = out / DESIGN_COPY
+    copy.write_bytes(design_bytes)
+    manifest = ManifestDocument(
+        name=dc.name, controller=dc.controller, schema_version=ManifestDocument.SCHEMA_VERSION, real=dc.real,
+        dt=dc.dt, substeps=dc.substeps, nx=dc.nx, nz=dc.nz, u_max=dc.u_max, fastest_rate=dc.rho,
+        state_names=list(dc.state_names), x0=[float(v) for v in dc.x0], status_bits=dict(STATUS_BITS),
+        design=DesignReference(file=design_file, sha256=design_sha, verified=verified),
+        files={p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in written},
+        build=BuildFlags(host=HOST_FLAGS, cortex_m4=M4_FLAGS, shared_library=f"lib{dc.name}.so"),
+        tools=tool_versions(),
+    )
+    mp = manifest.write(out / ManifestDocument.FILE)
+    return written + [copy, mp]

@@ -53,22 +53,22 @@ SPECS = _ROOT / "design" / "spec" / "examples"
 ENVIRONMENT_KEYS = ("tools",)
 
 
-def run_design(example: str) -> dict:
-    """The design layer's ``design.json`` for a bundled example (as ``rio/aho design`` write it)."""
+def run_design(example: str):
+    """The design layer's design.json document for a bundled example (as ``rio/aho design`` write it)."""
     from cpgdesign.design.spec.parse import load_spec
 
     spec = load_spec(SPECS / f"{example}.toml")
     if EXAMPLES[example] == "rio" and spec.plant.n > 1:
         from cpgdesign.design.rio.modal import design_multi
 
-        return design_multi(spec).to_dict()
+        return design_multi(spec).document()
     if EXAMPLES[example] == "rio":
         from cpgdesign.design.rio.design import design_rio
 
-        return design_rio(spec).to_dict()
+        return design_rio(spec).document()
     from cpgdesign.design.aho.lemma import design_aho
 
-    return design_aho(spec).to_dict()
+    return design_aho(spec).document()
 
 
 def regenerate(root: Path, designs: bool = False, source: Path | None = None) -> list[Path]:
@@ -95,7 +95,7 @@ def regenerate(root: Path, designs: bool = False, source: Path | None = None) ->
         d.mkdir(parents=True, exist_ok=True)
         dj = d / "design.json"
         if designs:
-            dj.write_text(json.dumps(run_design(example), indent=2) + "\n", encoding="utf-8", newline="\n")
+            run_design(example).write(dj)
         elif (source / example / "design.json").resolve() != dj.resolve():
             shutil.copyfile(source / example / "design.json", dj)
         written.append(dj)

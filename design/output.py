@@ -9,55 +9,15 @@ left as it was ("nothing written half-way").
 from __future__ import annotations
 
 import contextlib
-import json
-import math
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
+from cpgdesign.design.documents.base import cpgdesign_version, json_safe, write_json
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["staged_output", "json_safe", "write_json", "cpgdesign_version"]
-
-
-def cpgdesign_version() -> str:
-    """Installed cpgdesign version (``"unknown"`` outside an install)."""
-    try:
-        from importlib.metadata import version
-
-        return version("cpgdesign")
-    except Exception:  # pragma: no cover - not installed
-        return "unknown"
-
-
-def json_safe(obj):
-    """Plain-JSON form of nested dicts/lists with numpy scalars: non-finite floats become ``null``.
-
-    JSON has no NaN or infinity; ``json.dumps`` would write invalid ``NaN`` tokens.
-    """
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return json_safe(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
-
-
-def write_json(path, obj) -> Path:
-    """Write ``json_safe(obj)`` as indented JSON (strict: no NaN) with a final newline."""
-    path = Path(path)
-    path.write_text(json.dumps(json_safe(obj), indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    return path
 
 
 @contextlib.contextmanager

@@ -83,7 +83,7 @@ def built(tmp_path_factory):
 def _inputs(doc: dict, dt: float, n: int) -> np.ndarray:
     """The design's target motion plus 5 % deterministic noise (RIO: z_d; AHO: the entrained mode)."""
     t = np.arange(n) * dt
-    if doc["controller"] == "rio" and "n" in doc:  # n DOF: z = E z_m, z_m of the modal targets (2.28)
+    if doc["controller"] == "rio_modal":  # n DOF: z = E z_m, z_m of the modal targets (2.28)
         mt = doc["modal_target"]
         zm = np.array(mt["amplitude"]) * np.sin(doc["omega_d"] * t[:, None] + np.array(mt["phase"]))
         z = zm @ np.array(doc["E"]).T
@@ -174,7 +174,7 @@ def test_no_mutable_globals_heap_or_stdio(built, example, real):
     undefined = {s for t, s in syms if t == "U"}
     assert not undefined & FORBIDDEN
     assert {s for t, s in syms if t == "T"} == {f"{dc.name}_init", f"{dc.name}_step"}
-    math_fn = "tanh" if dc.controller == "rio" else None
+    math_fn = "tanh" if dc.controller in ("rio", "rio_modal") else None
     if math_fn:
         assert undefined == {math_fn + ("f" if real == "float" else "")}
     else:
@@ -242,7 +242,7 @@ def test_init_is_the_documented_state(built, example, real):
     c, dc, doc = _load(built, example, real)
     c.set_state(np.full(dc.nx, 7.0))
     c.init()
-    if doc["controller"] == "rio":  # the RIO at rest
+    if doc["controller"] in ("rio", "rio_modal"):  # the RIO at rest
         expected = np.zeros(4)
     else:  # x1 = 0, x2 = alpha, y1 = omega, y2 = y3 = 0
         expected = np.zeros(doc["n"] + 3)

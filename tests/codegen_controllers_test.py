@@ -92,7 +92,7 @@ def test_aho_default_u_max_n_dof_schedule():
 @pytest.mark.parametrize("edit, match", [
     (lambda d: d["plant_schedule"][0].update(D=[[1.0, 2.0]]), r"plant_schedule\[0\]\.D: must have shape \(1, 1\)"),
     (lambda d: d["plant_schedule"][0].pop("t"), r"plant_schedule\[0\]\.t: missing"),
-    (lambda d: d.update(plant_schedule={"t": 1}), r"plant_schedule: must be a list"),
+    (lambda d: d.update(plant_schedule={"t": 1}), r"plant_schedule: must be an array"),
     (lambda d: d["plant"].update(M=[[0.0]]), r"plant\.M: must be invertible"),
     (lambda d: d["plant"].update(K="x"), r"plant\.K: must be a numeric array"),
 ])

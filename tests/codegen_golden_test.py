@@ -57,7 +57,7 @@ def test_every_generated_file_says_where_it_came_from():
 @pytest.mark.parametrize("example", list(EXAMPLES))
 def test_checked_in_design_matches_the_design_layer(example):
     """The design.json files the C is generated from are what the design layer gives for the spec."""
-    fresh = run_design(example)
+    fresh = run_design(example).to_dict()
     stored = json.loads((GENERATED / example / "design.json").read_text())
     assert fresh["verified"] == stored["verified"] is True
     for key, value in stored["params"].items():

@@ -160,7 +160,7 @@ def _mutate(doc, path, value):
 @pytest.mark.parametrize("example,path,value,match", [
     ("physical_load", ["name"], "Bad-Name", r"name: must match"),
     ("physical_load", ["name"], "x" * 40, r"name: must match"),
-    ("physical_load", ["controller"], "pid", r"controller: must be \"rio\" or \"aho\""),
+    ("physical_load", ["controller"], "pid", r"controller: must be one of 'rio', 'rio_modal', 'aho'"),
     ("physical_load", ["params", "g"], KeyError, r"params\.g: missing"),
     ("physical_load", ["params", "g"], "big", r"params\.g: must be a number"),
     ("physical_load", ["params", "g"], math.nan, r"params\.g: must be finite"),
@@ -169,7 +169,7 @@ def _mutate(doc, path, value):
     ("physical_load", ["verified"], "yes", r"verified: must be true or false"),
     ("thesis_fig33", ["mode"], "oscillator", r"mode: codegen supports the entrainment controller only"),
     ("thesis_fig34", ["modal", "t_in"], [[1.0, 0.0], [0.0, 1.0]], r"modal\.t_in: must have shape \(3, 3\)"),
-    ("thesis_fig34", ["params", "zeta"], None, r"params\.zeta: must be a number"),
+    ("thesis_fig34", ["params", "zeta"], None, r"params\.zeta: missing \(needed for n > 1\)"),
     ("thesis_fig34", ["n"], True, r"n: must be an integer"),
 ])
 def test_bad_design_json_is_one_line_naming_file_and_key(tmp_path, example, path, value, match):
@@ -203,7 +203,7 @@ def test_run_codegen_writes_the_files_and_returns_0(tmp_path):
     p = GENERATED / "thesis_sec26" / "design.json"
     assert run_codegen(p, tmp_path / "gen", real="float", dt=0.002) == 0
     names = sorted(q.name for q in (tmp_path / "gen").iterdir())
-    assert names == ["Makefile", "manifest.json", "thesis_sec26.c", "thesis_sec26.h"]
+    assert names == ["Makefile", "design.json", "manifest.json", "thesis_sec26.c", "thesis_sec26.h"]
     m = json.loads((tmp_path / "gen" / "manifest.json").read_text())
     assert (m["real"], m["dt"], m["nx"], m["nz"]) == ("float", 0.002, 4, 1)
     h = (tmp_path / "gen" / "thesis_sec26.h").read_text()

@@ -279,7 +279,7 @@ def test_run_design_multi_writes_design_json(two, tmp_path):
         status = run_design_multi(spec, tmp_path, log=fh)
     assert status == 0
     d = json.loads((tmp_path / "design.json").read_text())
-    assert d["controller"] == "rio" and d["n"] == 2 and d["verified"] is True
+    assert d["controller"] == "rio_modal" and d["n"] == 2 and d["verified"] is True
     for key in ("g", "h", "mu", "varpi", "delta"):
         assert len(d["params"][key]) == 2
     for key in ("kappa", "zeta", "floquet_max", "forced_floquet_max", "zeta_interval"):

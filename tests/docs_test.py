@@ -28,10 +28,6 @@ DOCS = ROOT / "docs"
 README = ROOT / "README.md"
 THIS = Path(__file__).resolve()
 
-#: Link targets that another change is adding. A link to one of them passes while it is
-#: missing, and is checked like every other link once the file exists.
-PENDING = {"docs/documents.md": "generated from the document JSON Schemas by the documents change"}
-
 #: What no file of the repository may refer to: files that users of the repository never have.
 FORBIDDEN = ("../shared", "CONTRACT.md", "GUIDE.md", "ROADMAP")
 
@@ -73,8 +69,7 @@ def test_relative_links_resolve(md):
         if ROOT not in (dest, *dest.parents):
             bad.append(f"{target} (outside the repository)")
             continue
-        key = dest.relative_to(ROOT).as_posix()
-        if not dest.exists() and key not in PENDING:
+        if not dest.exists():
             bad.append(target)
     assert not bad, f"{md.relative_to(ROOT)}: links that do not resolve: {bad}"
 

@@ -201,6 +201,7 @@ def test_bad_inputs_are_one_line_spec_errors(tmp_path, monkeypatch):
         verify(GENERATED / "thesis_sec26" / "double", target="arduino")
     gd = tmp_path / "lonely"
     shutil.copytree(GENERATED / "thesis_sec26" / "double", gd)
+    (gd / "design.json").unlink()  # the copy codegen writes: without it (and none beside) no design
     with pytest.raises(SpecError, match="design it was generated from was not found"):
         verify(gd)
     import cpgdesign.verification.build as build

@@ -39,7 +39,6 @@ status of ``step(NULL, z, u)`` and of a step with a NaN input.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import shutil
 import subprocess
@@ -49,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from cpgdesign.codegen.generate import HOST_FLAGS, M4_FLAGS
+from cpgdesign.design.documents import ManifestDocument
 from cpgdesign.design.errors import SpecError
 
 __all__ = [
@@ -98,7 +98,7 @@ class Manifest:
     status_bits : dict
     design_sha256 : str or None
     design_file : str or None
-    raw : dict
+    document : ManifestDocument
         The whole manifest.
     """
 
@@ -115,7 +115,7 @@ class Manifest:
     status_bits: dict
     design_sha256: str | None
     design_file: str | None
-    raw: dict
+    document: ManifestDocument
 
     @property
     def source(self) -> Path:
@@ -142,42 +142,11 @@ def read_manifest(gendir) -> Manifest:
     mp = gd / "manifest.json"
     if not mp.is_file():
         raise SpecError(f"{mp}: missing (is {gd} the output of 'cpgdesign codegen'?)")
-    try:
-        raw = json.loads(mp.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SpecError(f"{mp}: not JSON ({exc})") from None
-    if not isinstance(raw, dict):
-        raise SpecError(f"{mp}: must be a JSON object")
-
-    def get(key, kind):
-        if key not in raw:
-            raise SpecError(f"{mp}: {key}: missing")
-        v = raw[key]
-        ok = isinstance(v, kind) and not isinstance(v, bool)
-        if not ok:
-            raise SpecError(f"{mp}: {key}: bad value {v!r}")
-        return v
-
-    name = get("name", str)
-    if not name.isidentifier():
-        raise SpecError(f"{mp}: name: not a C identifier ({name!r})")
-    real = get("real", str)
-    if real not in ("double", "float"):
-        raise SpecError(f"{mp}: real: must be double or float (got {real!r})")
-    dt = float(get("dt", (int, float)))
-    if not (math.isfinite(dt) and dt > 0):
-        raise SpecError(f"{mp}: dt: must be > 0 (got {dt!r})")
-    nx, nz, substeps = (get(k, int) for k in ("nx", "nz", "substeps"))
-    if nx < 1 or nz < 1:
-        raise SpecError(f"{mp}: nx, nz: must be >= 1")
-    x0 = np.asarray(raw.get("x0", [0.0] * nx), dtype=float)
-    if x0.shape != (nx,):
-        raise SpecError(f"{mp}: x0: must have nx = {nx} entries")
-    design = raw.get("design") if isinstance(raw.get("design"), dict) else {}
-    m = Manifest(gendir=gd, name=name, controller=get("controller", str), real=real, dt=dt, substeps=substeps,
-                 nx=nx, nz=nz, u_max=float(get("u_max", (int, float))), x0=x0,
-                 status_bits=dict(raw.get("status_bits", {})), design_sha256=design.get("sha256"),
-                 design_file=design.get("file"), raw=raw)
+    doc = ManifestDocument.read(mp)
+    m = Manifest(gendir=gd, name=doc.name, controller=doc.controller, real=doc.real, dt=doc.dt,
+                 substeps=doc.substeps, nx=doc.nx, nz=doc.nz, u_max=doc.u_max, x0=np.asarray(doc.x0, dtype=float),
+                 status_bits=dict(doc.status_bits), design_sha256=doc.design.sha256, design_file=doc.design.file,
+                 document=doc)
     for p in (m.source, m.header):
         if not p.is_file():
             raise SpecError(f"{p}: missing (named by {mp})")

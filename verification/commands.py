@@ -94,7 +94,6 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -104,7 +103,7 @@ from pathlib import Path
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.output import write_json
+from cpgdesign.design.documents import VerifyDocument
 
 from .build import BuildError, Manifest, read_manifest, toolchain
 from .cosim import (LoopResult, Scenario, Window, controller_loop_function, rio_multi_reference_loop,
@@ -141,16 +140,19 @@ class VerifyResult:
     one_step: np.ndarray | None = None
 
 
-def find_design(m: Manifest, design=None) -> tuple[dict, Path]:
-    """The design.json a GENDIR was generated from.
+def find_design(m: Manifest, design=None):
+    """The design a GENDIR was generated from, as its document object, and its path.
 
-    Looked for, unless given, as ``GENDIR/<file>`` and ``GENDIR/../<file>`` with ``<file>``
-    the manifest's ``design.file``; it must have the manifest's ``design.sha256``.
+    Looked for, unless given, as ``GENDIR/<file>`` (the copy ``codegen`` writes) and, for
+    directories written before the copy existed, ``GENDIR/../<file>``, with ``<file>`` the
+    manifest's ``design.file``; it must have the manifest's ``design.sha256``.
 
     Raises
     ------
     SpecError
     """
+    from cpgdesign.design.documents import load_design
+
     if design is not None:
         cands = [Path(design)]
     else:
@@ -163,10 +165,7 @@ def find_design(m: Manifest, design=None) -> tuple[dict, Path]:
             data = p.read_bytes()
             if m.design_sha256 and hashlib.sha256(data).hexdigest() != m.design_sha256 and design is None:
                 continue
-            try:
-                return json.loads(data.decode("utf-8")), p
-            except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-                raise SpecError(f"{p}: not JSON ({exc})") from None
+            return load_design(p), p
     where = " or ".join(str(p) for p in cands)
     raise SpecError(f"{m.gendir}: the design it was generated from was not found ({where} with sha256 "
                     f"{(m.design_sha256 or '?')[:12]}...)")
@@ -439,9 +438,9 @@ def _python_outputs(dc, z: np.ndarray, status: np.ndarray, reinit: int | None = 
 
 def _continuous(sc: Scenario, doc: dict, dc, t: np.ndarray):
     X0 = np.concatenate([sc.xp0, dc.x0])
-    if doc["controller"] == "rio" and sc.n == 1:
-        loop, out = rio_reference_loop(sc, {k: float(doc["params"][k]) for k in ("g", "h", "mu", "varpi")})
-    elif doc["controller"] == "rio":
+    if doc.controller == "rio":
+        loop, out = rio_reference_loop(sc, {k: float(getattr(doc.params, k)) for k in ("g", "h", "mu", "varpi")})
+    elif doc.controller == "rio_modal":
         loop, out = rio_multi_reference_loop(sc, doc)
     else:
         import casadi as ca
@@ -748,7 +747,7 @@ def run_verify(gendir, out_dir, target: str = "host", scenario: str | None = Non
     vr = verify(gendir, target=target, scenario=scenario, build_dir=out / "build", design=design)
     if vr.loop is not None:
         _plot(vr, out / "verify.png")
-    write_json(out / "verify.json", vr.report)
+    VerifyDocument.parse(vr.report, "verify.json").write(out / VerifyDocument.FILE)
     r = vr.report
     fmt = lambda v: "null" if v is None else f"{v:.3g}"  # noqa: E731
     print(f"verify {r['name']} [{r['target']}, {r['scenario']}]: {'pass' if r['pass'] else 'FAIL'}; "

@@ -555,8 +555,8 @@ def rio_multi_reference_loop(sc: Scenario, doc: dict) -> tuple[ca.Function, ca.F
     sc : Scenario
         ``n`` DOF; the human force ``v = alpha z' + beta z + gamma(t)`` is the design
         Function's input ``v``.
-    doc : dict
-        n-DOF RIO design.json (``params`` per mode, ``E``, ``M``).
+    doc : RIOModalDesignDocument
+        n-DOF RIO design (``params`` per mode, ``E``, ``M``).
 
     Returns
     -------
@@ -575,8 +575,8 @@ def rio_multi_reference_loop(sc: Scenario, doc: dict) -> tuple[ca.Function, ca.F
     M, D, K = (ca.reshape(p[i * n * n:(i + 1) * n * n], n, n) for i in range(3))
     alpha, beta, assist = p[3 * n * n], p[3 * n * n + 1], p[3 * n * n + 2]
     v = _human_expr(sc, t, X[:n], X[n:2 * n], alpha, beta, assist)
-    par = [ca.DM(np.asarray(doc["params"][k], dtype=float)) for k in ("g", "h", "mu", "varpi")]
-    E, Md = ca.DM(np.asarray(doc["E"], dtype=float)), ca.DM(np.asarray(doc["M"], dtype=float))
+    par = [ca.DM(np.asarray(getattr(doc.params, k), dtype=float)) for k in ("g", "h", "mu", "varpi")]
+    E, Md = ca.DM(np.asarray(doc.E, dtype=float)), ca.DM(np.asarray(doc.M, dtype=float))
     Xdot = closed_loop_multi_function(n)(X, v, M, D, K, *par, E)
     u = rio_multi_function(n)(X[2 * n:], X[:n], *par, E, Md)[1]
     Xdot = Xdot - ca.vertcat(ca.DM.zeros(n), ca.solve(M, (1 - assist) * u), ca.DM.zeros(4 * n))

@@ -110,6 +110,8 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.documents import (AHODesignDocument, RIODesignDocument, RIOModalDesignDocument,
+                                        parse_design)
 from cpgdesign.design.models.aho import entrainment_target, modal_transform
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.analysis.orbit import rio_orbit
@@ -138,6 +140,9 @@ SCENARIOS = {
         "thesis_table_2_1": "thesis sec. 2.6 Table 2.1: nominal 0-30 s, transition 30-45 s, perturbed 45-80 s",
         "paper_fig2": "paper Fig. 2: free response (v = 0) of (m, d, k) = (1, 10, 2) with the RIO",
         "physical_load": "paper Sec. III-C3, Fig. 11: plant of model (23), z_d = (pi/8) sin(pi t/2), RIO on at 40 s",
+    },
+    "rio_modal": {
+        "nominal": "n-DOF plant rebuilt from the design's modal data (Theorem 3), open-loop human; perturbed start",
     },
     "aho": {
         "nominal": "entrainment of the design's plant from rest",
@@ -265,26 +270,15 @@ def _scalar_phase(t, m, d, k, alpha=0.0, beta=0.0) -> Phase:
 
 
 # ----------------------------------------------------------------------------- RIO
-def _is_multi(doc: dict) -> bool:
-    return doc.get("n", 1) != 1 or isinstance(doc.get("params", {}).get("g"), list)
-
-
-def _rio_params(doc: dict) -> dict:
-    if _is_multi(doc):
+def _rio_params(doc: RIODesignDocument) -> dict:
+    if not isinstance(doc, RIODesignDocument):
         raise SpecError("--scenario: this scenario is for a 1-DOF RIO (an n-DOF RIO has the scenario nominal)")
-    return {k: float(doc["params"][k]) for k in ("g", "h", "mu", "varpi")}
+    return {k: float(getattr(doc.params, k)) for k in ("g", "h", "mu", "varpi")}
 
 
-def _design_section(doc: dict, key: str, fields: tuple) -> dict:
-    sec = doc.get(key)
-    if not isinstance(sec, dict) or any(f not in sec for f in fields):
-        raise SpecError(f"design.json: {key}: missing or incomplete (needs {', '.join(fields)}) for this scenario")
-    return {f: float(sec[f]) for f in fields}
-
-
-def _settle_periods(doc: dict) -> int:
-    fm = doc.get("closed_loop_floquet_max") if _is_multi(doc) else doc.get("floquet_max")
-    if not isinstance(fm, (int, float)) or not 0 < fm < 1:
+def _settle_periods(doc) -> int:
+    fm = doc.floquet_certificate
+    if fm is None or not 0 < fm < 1:
         return 10
     return int(min(30, max(3, math.ceil(math.log(SETTLE_TO) / math.log(fm)))))
 
@@ -304,15 +298,10 @@ def _rio_tracking(name, description, doc, plant, human, target, source) -> Scena
                     checks={"tracking_max": 1e-3, "effort_max": 1.0})
 
 
-def _rio_nominal(doc: dict) -> Scenario:
-    plant = _design_section(doc, "plant", ("m", "d", "k"))
-    human = _design_section(doc, "human", ("alpha", "beta"))
-    tgt = doc.get("target", {})
-    target = _design_section(doc, "target", ("amplitude", "omega"))
-    return _rio_tracking("nominal", SCENARIOS["rio"]["nominal"], doc, (plant["m"], plant["d"], plant["k"]),
-                         (human["alpha"], human["beta"]),
-                         (target["amplitude"], target["omega"], float(tgt.get("phase", 0.0))),
-                         "design.json: plant, human, target")
+def _rio_nominal(doc: RIODesignDocument) -> Scenario:
+    p, hu, tg = doc.plant, doc.human, doc.target
+    return _rio_tracking("nominal", SCENARIOS["rio"]["nominal"], doc, (p.m, p.d, p.k), (hu.alpha, hu.beta),
+                         (tg.amplitude, tg.omega, tg.phase), "design.json: plant, human, target")
 
 
 def physical_load_scenario(doc: dict, running: bool = False) -> Scenario:
@@ -320,14 +309,14 @@ def physical_load_scenario(doc: dict, running: bool = False) -> Scenario:
 
     Parameters
     ----------
-    doc : dict
-        1-DOF RIO design.json (``params``, ``human``).
+    doc : RIODesignDocument
+        1-DOF RIO design (``params``, ``human``).
     running : bool
         False (the scenario): the controller is initialised at switch-on; True: it keeps
         the state it reached while stepped with its output ignored.
     """
     par = _rio_params(doc)
-    human = _design_section(doc, "human", ("alpha", "beta"))
+    human = {"alpha": doc.human.alpha, "beta": doc.human.beta}
     m, d, k = PHYSICAL_LOAD_PLANT
     a, omega = math.pi / 8, math.pi / 2
     ff, v_o, ff0 = _ff_functions(rio_feedforward(par, m, d, k, human["alpha"], human["beta"], a, omega))
@@ -348,42 +337,27 @@ def physical_load_scenario(doc: dict, running: bool = False) -> Scenario:
                             "switch_on_max": SWITCH_ON_MAX})
 
 
-def multi_plant(doc: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``M, D, K`` of an n-DOF RIO design.json (see the module notes).
-
-    Raises
-    ------
-    SpecError
-        ``M``, ``E``, ``omega_n`` or ``rho`` missing or of the wrong shape.
-    """
-    n = int(doc.get("n", 0))
-    try:
-        M, E = (np.asarray(doc[k], dtype=float) for k in ("M", "E"))
-        w, rho = np.asarray(doc["omega_n"], dtype=float), float(doc["rho"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise SpecError(f"design.json: M, E, omega_n, rho: missing or bad for the n-DOF scenario ({exc})") from None
-    if M.shape != (n, n) or E.shape != (n, n) or w.shape != (n,):
-        raise SpecError(f"design.json: M, E must be {n} x {n} and omega_n of length {n}")
+def multi_plant(doc: RIOModalDesignDocument) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``M, D, K`` of an n-DOF RIO design (see the module notes; shapes checked by the document)."""
+    M, E = np.asarray(doc.M, dtype=float), np.asarray(doc.E, dtype=float)
+    w, rho = np.asarray(doc.omega_n, dtype=float), float(doc.rho)
     ME = M @ E
     K = ME @ np.diag(w**2) @ ME.T
     K = (K + K.T) / 2
     return M, rho * K, K
 
 
-def _rio_multi_nominal(doc: dict) -> Scenario:
-    n = int(doc["n"])
+def _rio_multi_nominal(doc: RIOModalDesignDocument) -> Scenario:
+    n = doc.n
     M, D, K = multi_plant(doc)
-    E = np.asarray(doc["E"], dtype=float)
-    tgt = doc.get("modal_target") or {}
-    try:
-        amp, ph = (np.asarray(tgt[k], dtype=float) for k in ("amplitude", "phase"))
-        excited = np.asarray(tgt.get("excited", [True] * n), dtype=bool)
-        omega = float(doc["omega_d"])
-        par = {k: np.asarray(doc["params"][k], dtype=float) for k in ("g", "h", "mu", "varpi")}
-    except (KeyError, TypeError, ValueError) as exc:
-        raise SpecError(f"design.json: modal_target, omega_d, params: missing or bad ({exc})") from None
-    w = np.asarray(doc["omega_n"], dtype=float)
-    rho = float(doc["rho"])
+    E = np.asarray(doc.E, dtype=float)
+    tgt = doc.modal_target
+    amp, ph = np.asarray(tgt.amplitude, dtype=float), np.asarray(tgt.phase, dtype=float)
+    excited = np.asarray(tgt.excited, dtype=bool)
+    omega = float(doc.omega_d)
+    par = {k: np.asarray(getattr(doc.params, k), dtype=float) for k in ("g", "h", "mu", "varpi")}
+    w = np.asarray(doc.omega_n, dtype=float)
+    rho = float(doc.rho)
     t = ca.SX.sym("t")
     zm, zmd, zmdd, um = [], [], [], []
     for i in range(n):
@@ -411,7 +385,7 @@ def _rio_multi_nominal(doc: dict) -> Scenario:
     z0, zd0, _ = (np.asarray(f, dtype=float).ravel() for f in ff(0.0))
     a_phys = np.abs(E @ (np.where(excited, amp, 0.0) * np.exp(1j * ph)))
     xp0 = np.concatenate([z0 + 0.2 * a_phys, zd0])
-    return Scenario(name="nominal", description=SCENARIOS["rio"]["nominal"], n=n, t_end=t_end,
+    return Scenario(name="nominal", description=SCENARIOS["rio_modal"]["nominal"], n=n, t_end=t_end,
                     phases=(Phase(t=0.0, M=M, D=D, K=K),), xp0=xp0, feedforward=ff, v_without=v_without,
                     feedforward_without=ff0,
                     windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end),),
@@ -445,7 +419,7 @@ def _rio_table_2_1(doc: dict) -> Scenario:
                     source="thesis sec. 2.6, Table 2.1", checks={"tracking_max": 1e-3, "effort_max": 1.0})
 
 
-def _rio_fig2(doc: dict) -> Scenario:
+def _rio_fig2(doc: RIODesignDocument) -> Scenario:
     _rio_params(doc)
     T = 2 * math.pi  # omega_d = 1
     t_end = 20 * T
@@ -459,9 +433,9 @@ def paper_fig2_design(delta: float, name: str | None = None) -> dict:
     """design.json document of a paper Fig. 2 RIO: ``(h, mu, varpi) = (0.5, 1.01, 5)``, ``omega_d = 1``.
 
     ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` as printed under Fig. 2 (this is
-    (11a) with ``kappa = 1 / mu``, i.e. ``zeta = 0``).  The document holds what codegen
-    reads plus the Fig. 2 plant and ``verified: false`` (the Theorem 2 procedure was not
-    run: generate with ``force``).
+    (11a) with ``kappa = 1 / mu``, i.e. ``zeta = 0``).  The document holds the gains, the
+    Fig. 2 plant and ``verified: false`` with every certificate value null (the Theorem 2
+    procedure was not run: generate with ``force``).
 
     Parameters
     ----------
@@ -472,29 +446,37 @@ def paper_fig2_design(delta: float, name: str | None = None) -> dict:
     """
     h, mu, varpi, omega_d = 0.5, 1.01, 5.0, 1.0
     g = delta * mu * (varpi**2 - omega_d**2) / (4 * h * varpi)
-    return {
+    from cpgdesign.design.documents.base import cpgdesign_version
+
+    not_run = "not designed: the gains of paper Sec. II-B, Fig. 2 as printed"
+    doc = {
         "name": name or f"paper_fig2_d{int(delta) if float(delta).is_integer() else str(delta).replace('.', '_')}",
-        "controller": "rio",
+        "controller": "rio", "schema_version": RIODesignDocument.SCHEMA_VERSION,
         "params": {"g": g, "h": h, "mu": mu, "varpi": varpi, "delta": float(delta)},
+        "kappa": 1.0 / mu, "zeta": 0.0, "zeta_interval": None, "floquet_max": None, "forced_floquet_max": None,
+        "conditions": {"eq16": False, "eq17": False, "routh": False, "floquet": False}, "verified": False,
+        "failed": [not_run], "epsilon": None, "floquet_tolerance": 0.0, "multipliers": [], "forced_multipliers": [],
+        "averaging_floquet_disagreement": False, "liouville": {"checkable": False}, "damping_compensation": {},
+        "condition_values": {}, "choices": {"source": "paper Sec. II-B, Fig. 2"},
         "plant": {"m": 1.0, "d": 10.0, "k": 2.0},
         "target": {"amplitude": 1.0, "omega": omega_d, "phase": 0.0},
         "human": {"alpha": 0.0, "beta": 0.0},
-        "verified": False,
-        "source": "paper Sec. II-B, Fig. 2",
+        "orbit": None,
+        "tool": {"name": "cpgdesign", "version": cpgdesign_version()},
     }
+    return RIODesignDocument.parse(doc, "paper_fig2_design").to_dict()
 
 
 # ----------------------------------------------------------------------------- AHO
 def _aho_target(doc: dict, M, D, K):
     """Natural oscillation the AHO of ``doc`` entrains ``(M, D, K)`` to (design layer), or None."""
-    modal = doc["modal"]
-    ctl = SimpleNamespace(t_in=np.asarray(modal["t_in"], dtype=float), t_out=np.asarray(modal["t_out"], dtype=float))
+    ctl = SimpleNamespace(t_in=np.asarray(doc.modal.t_in, dtype=float), t_out=np.asarray(doc.modal.t_out, dtype=float))
     return entrainment_target(ctl, M, D, K)
 
 
 def _aho_windows(doc, schedule, t_end, periods):
     """Windows: the last ``periods[i]`` natural periods of each plant phase (headline: the last phase)."""
-    alpha = float(doc["params"]["amplitude"])
+    alpha = float(doc.params.amplitude)
     out = []
     for i in reversed(range(len(schedule))):
         t0, M, D, K = schedule[i]
@@ -509,41 +491,36 @@ def _aho_windows(doc, schedule, t_end, periods):
 
 
 def _aho_scenario(name, doc, schedule, xp0, t_end, periods, source) -> Scenario:
-    n = int(doc["n"])
+    n = doc.n_dof
     if schedule[0][1].shape != (n, n):
         raise SpecError(f"--scenario {name}: needs a {schedule[0][1].shape[0]}-DOF AHO (this design has n = {n})")
     phases = tuple(Phase(t=float(t), M=M, D=D, K=K) for t, M, D, K in schedule)
     windows = _aho_windows(doc, schedule, t_end, periods)
     return Scenario(name=name, description=SCENARIOS["aho"].get(name, ""), n=n, t_end=t_end, phases=phases,
                     xp0=np.asarray(xp0, dtype=float), feedforward=None, v_without=None, windows=windows,
-                    z_modal=np.asarray(doc["modal"]["t_in"], dtype=float)[0], source=source,
+                    z_modal=np.asarray(doc.modal.t_in, dtype=float)[0], source=source,
                     checks={"tracking_max": 1e-2})
 
 
-def _fig34_matches(doc: dict) -> bool:
+def _fig34_matches(doc: AHODesignDocument) -> bool:
     tr = modal_transform(FIG34_PLANT["M"], FIG34_PLANT["D"], FIG34_PLANT["K"], FIG34_PLANT["mode_shape"])
-    modal = doc["modal"]
+    modal = doc.modal
     try:
-        return (np.allclose(tr.t_in, modal["t_in"]) and np.allclose(tr.t_out, modal["t_out"])
-                and math.isclose(tr.omega1, modal["omega"]) and math.isclose(tr.d, modal["d"])
-                and np.allclose(tr.delta, modal["delta"]))
+        return (np.allclose(tr.t_in, modal.t_in) and np.allclose(tr.t_out, modal.t_out)
+                and math.isclose(tr.omega1, modal.omega) and math.isclose(tr.d, modal.d)
+                and np.allclose(tr.delta, modal.delta))
     except (TypeError, ValueError):
         return False
 
 
-def _aho_nominal(doc: dict) -> Scenario:
-    n = int(doc["n"])
-    modal = doc["modal"]
-    if isinstance(doc.get("plant"), dict):
-        try:
-            M, D, K = (np.asarray(doc["plant"][k], dtype=float) for k in ("M", "D", "K"))
-        except (KeyError, TypeError, ValueError):
-            raise SpecError("--scenario nominal: design.json plant: needs numeric M, D, K") from None
-        if any(a.shape != (n, n) or not np.all(np.isfinite(a)) for a in (M, D, K)):
-            raise SpecError(f"--scenario nominal: design.json plant: M, D, K must be finite {n}x{n} arrays")
+def _aho_nominal(doc: AHODesignDocument) -> Scenario:
+    n = doc.n_dof
+    modal = doc.modal
+    if doc.plant is not None:
+        M, D, K = (np.asarray(getattr(doc.plant, k), dtype=float) for k in ("M", "D", "K"))
         source = "design.json plant"
     elif n == 1:
-        w, d = float(modal["omega"]), float(modal["d"])
+        w, d = float(modal.omega), float(modal.d)
         M, D, K = np.eye(1), np.array([[d]]), np.array([[w * w]])
         source = "design.json modal: z'' + d z' + omega^2 z = u"
     elif _fig34_matches(doc):
@@ -552,19 +529,19 @@ def _aho_nominal(doc: dict) -> Scenario:
     else:
         raise SpecError("--scenario nominal: the AHO design.json has no plant for n > 1 (only its mode); "
                         "use --scenario fig34 for the thesis plant")
-    omega = float(modal["omega"])
+    omega = float(modal.omega)
     t_end = 50 * 2 * math.pi / omega if n == 1 else 300.0  # n DOF: the thesis's 300 s of Fig. 3.4
     return _aho_scenario("nominal", doc, [(0.0, M, D, K)], np.zeros(2 * n), t_end, [MEASURE_PERIODS], source)
 
 
-def _aho_fig33(doc: dict) -> Scenario:
+def _aho_fig33(doc: AHODesignDocument) -> Scenario:
     one = lambda v: np.array([[float(v)]])  # noqa: E731
     schedule = [(0.0, one(1), one(2), one(4)), (30.0, one(1), one(5), one(16))]
     return _aho_scenario("fig33", doc, schedule, np.ones(2), 60.0, [5, MEASURE_PERIODS],
                          "thesis sec. 3.6.2, Fig. 3.3")
 
 
-def _aho_fig34(doc: dict) -> Scenario:
+def _aho_fig34(doc: AHODesignDocument) -> Scenario:
     schedule = [(0.0, FIG34_PLANT["M"], FIG34_PLANT["D"], FIG34_PLANT["K"])]
     return _aho_scenario("fig34", doc, schedule, np.ones(6), 300.0, [MEASURE_PERIODS],
                          "thesis sec. 3.6.3, Fig. 3.4")
@@ -575,24 +552,31 @@ _BUILDERS = {
     ("rio", "thesis_table_2_1"): _rio_table_2_1,
     ("rio", "paper_fig2"): _rio_fig2,
     ("rio", "physical_load"): physical_load_scenario,
+    ("rio_modal", "nominal"): _rio_multi_nominal,
     ("aho", "nominal"): _aho_nominal,
     ("aho", "fig33"): _aho_fig33,
     ("aho", "fig34"): _aho_fig34,
 }
 
 
-def build_scenario(name: str | None, doc: dict) -> Scenario:
+def build_scenario(name: str | None, doc) -> Scenario:
     """The scenario ``name`` (default ``"nominal"``) for the design ``doc``.
+
+    Parameters
+    ----------
+    name : str or None
+    doc : DesignDocument or dict
+        The design (a dict is parsed through :func:`cpgdesign.design.documents.parse_design`).
 
     Raises
     ------
     SpecError
         Unknown scenario for this controller, or the design lacks what it needs.
     """
+    if isinstance(doc, dict):
+        doc = parse_design(doc)
     name = "nominal" if name is None else name
-    kind = doc.get("controller")
-    if kind == "rio" and name == "nominal" and _is_multi(doc):
-        return _rio_multi_nominal(doc)
+    kind = doc.controller
     builder = _BUILDERS.get((kind, name))
     if builder is None:
         known = ", ".join(scenario_names(kind)) or "none"

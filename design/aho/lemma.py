@@ -47,7 +47,8 @@ from cpgdesign.design.models.aho import (
 )
 from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.analysis.floquet import FloquetResult, floquet_from_monodromy
-from cpgdesign.design.output import write_json
+from cpgdesign.design.documents.base import json_safe
+from cpgdesign.design.documents.design import AHODesignDocument
 
 __all__ = [
     "PeriodicSplit",
@@ -533,6 +534,7 @@ class AHODesign:
         doc = {
             "name": self.name,
             "controller": "aho",
+            "schema_version": AHODesignDocument.SCHEMA_VERSION,
             "mode": self.mode,
             "params": self.params,
             "averaged_matrix": lm.B.tolist(),
@@ -580,6 +582,10 @@ class AHODesign:
             doc["plant"] = self.plant
         doc["plant_schedule"] = self.plant_schedule
         return doc
+
+    def document(self) -> AHODesignDocument:
+        """The design.json document object (checked against its schema)."""
+        return AHODesignDocument.parse(json_safe(self.to_dict()), "design.json")
 
 
 def design_aho(spec, sweep: bool = True) -> AHODesign:
@@ -663,7 +669,7 @@ def run_design(spec, out_dir: pathlib.Path) -> int:
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     des = design_aho(spec)
-    write_json(out_dir / "design.json", des.to_dict())
+    des.document().write(out_dir / "design.json")
     plot_multipliers(des.floquet.multipliers, out_dir / "floquet.png", f"{spec.name}: Floquet multipliers")
     if des.sweep is not None:
         plot_gain_sweep(des.sweep, out_dir / "gain_sweep.png", f"{spec.name}: gain sweep")

@@ -65,7 +65,8 @@ from cpgdesign.design.analysis.conditions import evaluate_conditions
 from cpgdesign.design.errors import NumericalError, SpecError
 from cpgdesign.design.analysis.floquet import FloquetResult, closed_loop_floquet
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
-from cpgdesign.design.output import cpgdesign_version, json_safe, write_json
+from cpgdesign.design.documents.base import cpgdesign_version, json_safe
+from cpgdesign.design.documents.design import RIODesignDocument
 from cpgdesign.design.rio.sweep import RIOSweep, SWEEP_COLUMNS, sweep_from_spec
 from cpgdesign.design.spec.parse import Spec
 from cpgdesign.design.analysis.zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
@@ -368,6 +369,7 @@ class RIODesign:
         doc = {
             "name": s.name,
             "controller": "rio",
+            "schema_version": RIODesignDocument.SCHEMA_VERSION,
             "params": {"g": self.g, "h": self.h, "mu": self.mu, "varpi": s.rio.varpi, "delta": s.rio.delta},
             "kappa": orb.kappa,
             "zeta": orb.zeta,
@@ -400,6 +402,10 @@ class RIODesign:
             "tool": {"name": "cpgdesign", "version": cpgdesign_version()},
         }
         return json_safe(doc)
+
+    def document(self) -> RIODesignDocument:
+        """The design.json document object (checked against its schema)."""
+        return RIODesignDocument.parse(self.to_dict(), "design.json")
 
 
 
@@ -577,7 +583,7 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     des = design_rio(spec, options)
-    write_json(out / "design.json", des.to_dict())
+    des.document().write(out / "design.json")
     (out / "report.md").write_text(format_report(des))
     plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
     hc = des.h_choice

@@ -55,7 +55,8 @@ from cpgdesign.design.errors import NumericalError, SpecError
 from cpgdesign.design.analysis.floquet import (FloquetResult, closed_loop_floquet, floquet_from_monodromy, grid_average_function,
                       variational_function)
 from cpgdesign.design.models.rio import L_VECTOR, plant_function, rio_function, rio_scalar_function
-from cpgdesign.design.output import write_json
+from cpgdesign.design.documents.base import json_safe
+from cpgdesign.design.documents.design import RIOModalDesignDocument
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, RIOOrbit, ode_system, periodic_orbit, psi_function, rio_orbit
 from cpgdesign.design.rio.design import DesignOptions, RIODesign, design_rio, floquet_tolerance, pick_mu
 from cpgdesign.design.spec.parse import parse_spec
@@ -936,7 +937,8 @@ class RIOMultiDesign:
         fl = lambda xs: [float(x) for x in xs]  # noqa: E731
         return {
             "name": self.name,
-            "controller": "rio",
+            "controller": "rio_modal",
+            "schema_version": RIOModalDesignDocument.SCHEMA_VERSION,
             "n": self.n,
             "params": {k: fl(par[k]) for k in ("g", "h", "mu", "varpi", "delta")},
             "kappa": fl(m.kappa for m in self.modes),
@@ -963,6 +965,10 @@ class RIOMultiDesign:
             "picked": {"mu": [m.mu_picked for m in self.modes], "h": [m.h_picked for m in self.modes]},
             "power": None if self.power is None else self.power.summary(),
         }
+
+    def document(self) -> RIOModalDesignDocument:
+        """The design.json document object (checked against its schema)."""
+        return RIOModalDesignDocument.parse(json_safe(self.to_dict()), "design.json")
 
 
 def design_multi(spec, per_mode: Mapping | None = None, *, options: DesignOptions | None = None,
@@ -1096,7 +1102,7 @@ def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     des = design_multi(spec, per_mode, options=options)
-    write_json(out / "design.json", des.to_dict())
+    des.document().write(out / "design.json")
     _plots(des, out)
     for m in des.modes:
         print(f"{spec.name}: mode {m.index}: omega_n = {m.omega_n:.4g}, a = {m.a:.4g}, (2.27) ratio = {m.ratio:.4g} "

@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 2c806aa6d2dc4ad630431326c2c52dad7d52a0fbb72bebd78e86dd2714dca080), controller "rio".
+ * Design: design.json (sha256 94e9ae9061cad0f154d12d84457a7c3b136e5ddf2c87a1d11f752012fa5e2460), controller "rio".
  * g = 609.6275094367522
  * h = 0.1
  * mu = 1.001

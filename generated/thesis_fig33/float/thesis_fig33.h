@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 3554b0d1f117f1216cdef4b4fb13a831ef46135aa37f730b94404944b6a016c8), controller "aho".
+ * Design: design.json (sha256 5e679114ab7ec1ad3e3a5b4cd29965cb2742782ca81baf71a16f5f9d9b8234b8), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
  * gamma = 1.0

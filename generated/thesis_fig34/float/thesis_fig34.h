@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 b675913163848f1640baae974516eabedadb6ad3a400bfc3148e9456235b3cfb), controller "aho".
+ * Design: design.json (sha256 aa6a03c7f15db12ffc935a2a0de385ce300491e63d65c22f5270b8f7969f389d), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
  * gamma = 1.0

@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 51ddadcbaf51c73221cb247297904a243659d0e4240d66011d1f036ae60c4045), controller "rio".
+ * Design: design.json (sha256 008f8c8ad0a4c5448252189afd194e2b72d2e714a25a95eb9d6f1decae02e21e), controller "rio".
  * g = 42.86704917303638
  * h = 0.1
  * mu = 1.01

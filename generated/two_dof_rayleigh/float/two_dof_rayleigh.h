@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
  * start of the sample, before the state advances.
- * Design: design.json (sha256 3361d4bb89b4a75b5aebe3a4cab06c78c9b8e0db6be37e2d54c29d9c3e2cf7c8), controller "rio".
+ * Design: design.json (sha256 ddd02d71680fb1d5f0ba539667601b46c8e1bad3cc6ab5ec6a94e8596f486241), controller "rio_modal".
  * g = [3.6290865433878707, 1.196451801029525]
  * h = [0.12, 0.36]
  * mu = [1.01, 1.003]

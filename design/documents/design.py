@@ -1,0 +1,391 @@
+"""``design.json``: the design layer's hand-off to code generation and verification.
+
+Three classes, one per ``controller`` (the discriminator): :class:`RIODesignDocument`
+(``"rio"``, the 1-DOF RIO of Theorem 2), :class:`RIOModalDesignDocument`
+(``"rio_modal"``, one RIO per mode, Theorem 3) and :class:`AHODesignDocument` (``"aho"``).
+:func:`load_design` reads any of them; every reader of a design.json goes through it.
+
+Files without ``schema_version`` (written before version 1) are upgraded on reading: an
+n-DOF RIO file said ``controller = "rio"`` with an ``n`` key and per-mode arrays; it is
+read as ``"rio_modal"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from cpgdesign.design.documents.base import Document, Record, key
+from cpgdesign.design.errors import SpecError
+
+__all__ = ["DesignDocument", "RIODesignDocument", "RIOModalDesignDocument", "AHODesignDocument",
+           "RIOParams", "RIOModalParams", "AHOParams", "AHOModal", "PlantMatrices", "ScheduledPlant",
+           "load_design", "parse_design", "design_schema", "DESIGN_CLASSES", "NAME_SCHEMA"]
+
+#: ``name``: a C identifier prefix (the spec's ``name`` rule).
+NAME_SCHEMA = {"pattern": "^[a-z][a-z0-9_]{0,31}$"}
+_COMPLEX = {"items": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}}
+_PAIR = {"minItems": 2, "maxItems": 2}
+
+
+class DesignDocument(Document):
+    """Common part of the three design.json kinds."""
+
+    FILE: ClassVar[str] = "design.json"
+    CONTROLLER: ClassVar[str] = ""
+
+    @property
+    def n_dof(self) -> int:
+        """Degrees of freedom the controller measures and actuates."""
+        return int(getattr(self, "n", None) or 1)
+
+    @property
+    def floquet_certificate(self) -> float | None:
+        """The largest closed-loop Floquet multiplier modulus the design certified."""
+        return self.floquet_max
+
+    @classmethod
+    def upgrade(cls, doc: dict) -> dict:
+        if "schema_version" not in doc:
+            doc = _insert_after(doc, "controller", "schema_version", 1)
+        return doc
+
+
+def _insert_after(doc: dict, after: str, k: str, v) -> dict:
+    out = {}
+    for kk, vv in doc.items():
+        out[kk] = vv
+        if kk == after:
+            out[k] = v
+    if k not in out:
+        out[k] = v
+    return out
+
+
+# ----------------------------------------------------------------------------- RIO, 1 DOF
+@dataclass(frozen=True, kw_only=True)
+class RIOParams(Record):
+    """RIO gains (7)-(8) and (11a)."""
+
+    g: float = key("output gain (11a)")
+    h: float = key("input gain (nonzero; its sign is absorbed in the orbit's phase)")
+    mu: float = key("inhibition strength")
+    varpi: float = key("oscillator bandwidth", exclusiveMinimum=0)
+    delta: float = key("damping the RIO compensates (Theorem 1)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Plant1(Record):
+    """1-DOF plant (1): m z'' + d z' + k z = v + u."""
+
+    m: float = key("mass", exclusiveMinimum=0)
+    d: float = key("damping")
+    k: float = key("stiffness")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Target1(Record):
+    """Human-intended motion (2): z_d = amplitude sin(omega t + phase)."""
+
+    amplitude: float = key("amplitude", exclusiveMinimum=0)
+    omega: float = key("frequency (rad/s)", exclusiveMinimum=0)
+    phase: float = key("phase (rad)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Human1(Record):
+    """Human feedback gains (6)."""
+
+    alpha: float = key("velocity feedback gain")
+    beta: float = key("position feedback gain")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OrbitRecord(Record):
+    """The periodic orbit of the RIO on z_d that the Floquet multipliers are taken on."""
+
+    x0: list[float] = key("initial (p1, p2) of the orbit (p' from the orbit equations)")
+    period: float = key("period (s)", exclusiveMinimum=0)
+    steps: int = key("RK4 steps per period", minimum=1)
+    residual: float = key("shooting residual")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RIODesignDocument(DesignDocument):
+    """design.json of ``cpgdesign rio design`` for a 1-DOF plant (Theorem 2)."""
+
+    TITLE: ClassVar[str] = "design.json (controller rio)"
+    DESCRIPTION: ClassVar[str] = "1-DOF RIO designed by the Theorem 2 procedure, with its certificate."
+    CONTROLLER: ClassVar[str] = "rio"
+
+    name: str = key("design name, a C identifier prefix", **NAME_SCHEMA)
+    controller: str = key("discriminator", const="rio")
+    schema_version: int = key("design.json schema version", const=1)
+    params: RIOParams = key("the RIO's gains")
+    kappa: float = key("average slope of psi on x_d")
+    zeta: float = key("zeta = 1 - mu kappa")
+    zeta_interval: list[float] | None = key("interval around 0 on which (27) is Hurwitz (null: none found)", **_PAIR)
+    floquet_max: float | None = key("largest |multiplier| of the closed-loop linearization (14)")
+    forced_floquet_max: float | None = key("largest |multiplier| of x_d as a solution of (10) alone")
+    conditions: dict[str, bool] = key("eq16, eq17, routh, floquet", required=["eq16", "eq17", "routh", "floquet"])
+    verified: bool = key("all conditions hold")
+    failed: list[str] = key("the conditions that do not hold")
+    epsilon: float | None = key("half-width of the Hurwitz interval on the zeta < 0 side")
+    floquet_tolerance: float = key("tolerance of the Floquet condition floquet_max < 1 - tol", minimum=0)
+    multipliers: list[list[float]] = key("closed-loop Floquet multipliers as [re, im]", **_COMPLEX)
+    forced_multipliers: list[list[float]] = key("multipliers of x_d alone as [re, im]", **_COMPLEX)
+    averaging_floquet_disagreement: bool = key("averaging and Floquet disagree on stability")
+    liouville: dict = key("Liouville check of the monodromy: defect (null: below the rounding floor), floor, checkable")
+    damping_compensation: dict = key("Theorem 1: first harmonic of u_d against delta z_d'")
+    condition_values: dict = key("(16), (17) and the Routh first column at zeta = 0, evaluated")
+    choices: dict = key("how mu and h were chosen, and the conditions' tolerances")
+    plant: Plant1 = key("the plant (1)")
+    target: Target1 = key("the human-intended motion (2)")
+    human: Human1 = key("the human model (6)")
+    orbit: OrbitRecord | None = key("the periodic orbit (null: not computed)")
+    tool: dict = key("the tool that wrote the file: name, version")
+
+
+# ----------------------------------------------------------------------------- RIO, n DOF modal
+@dataclass(frozen=True, kw_only=True)
+class RIOModalParams(Record):
+    """Per-mode RIO gains (one entry per mode)."""
+
+    g: list[float] = key("output gains (11a)")
+    h: list[float] = key("input gains")
+    mu: list[float] = key("inhibition strengths")
+    varpi: list[float] = key("oscillator bandwidths", items={"type": "number", "exclusiveMinimum": 0})
+    delta: list[float] = key("damping each RIO compensates")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModalTarget(Record):
+    """z_d in modal coordinates: z_m,i = amplitude_i sin(omega_d t + phase_i)."""
+
+    amplitude: list[float] = key("modal amplitudes")
+    phase: list[float] = key("modal phases (rad)")
+    excited: list[bool] = key("modes z_d excites")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RIOModalDesignDocument(DesignDocument):
+    """design.json of ``cpgdesign rio design`` for an n-DOF plant (Theorem 3, one RIO per mode)."""
+
+    TITLE: ClassVar[str] = "design.json (controller rio_modal)"
+    DESCRIPTION: ClassVar[str] = ("n-DOF RIO by modal decomposition (thesis 2.21-2.28): the 1-DOF keys as "
+                                  "per-mode arrays, plus the modal basis E, M (z_m = E' M z, u = M E u_m).")
+    CONTROLLER: ClassVar[str] = "rio_modal"
+
+    name: str = key("design name, a C identifier prefix", **NAME_SCHEMA)
+    controller: str = key("discriminator", const="rio_modal")
+    schema_version: int = key("design.json schema version", const=1)
+    n: int = key("degrees of freedom (= modes)", minimum=1, maximum=64)
+    params: RIOModalParams = key("per-mode gains")
+    kappa: list[float] = key("per-mode average slope of psi")
+    zeta: list[float] = key("per-mode zeta = 1 - mu kappa")
+    zeta_interval: list[list[float] | None] = key("per-mode Hurwitz interval of (27)")
+    floquet_max: list[float | None] = key("per-mode largest |multiplier|")
+    averaging_floquet_disagreement: list[bool] = key("per mode: averaging and Floquet disagree")
+    floquet_tolerance: list[float] = key("per-mode Floquet tolerance")
+    forced_floquet_max: list[float | None] = key("per mode: largest |multiplier| of x_d alone")
+    closed_loop_floquet_max: float | None = key("largest |multiplier| of the full 6n-state closed loop")
+    multiplier_defect: float | None = key("full-loop multipliers vs the union of the per-mode ones")
+    conditions: dict[str, bool] = key("overall conditions (all modes, full loop, power)")
+    mode_conditions: dict[str, list[bool]] = key("per-mode conditions")
+    verified: bool = key("all conditions hold")
+    failed: list[str] = key("what did not hold")
+    E: list[list[float]] = key("modal matrix: E' M E = I")
+    M: list[list[float]] = key("mass matrix")
+    omega_n: list[float] = key("natural frequencies (rad/s)")
+    rho: float = key("Rayleigh coefficient, D = rho K", minimum=0)
+    omega_d: float = key("target frequency (rad/s)", exclusiveMinimum=0)
+    modal_target: ModalTarget = key("z_d in modal coordinates")
+    condition_227: dict = key("(2.27) per mode: ratio, r")
+    picked: dict = key("per mode: whether mu and h were picked by the procedure")
+    power: dict | None = key("power balance after Theorem 3 (null: not computed)")
+
+    def check(self, fail) -> None:
+        n = self.n
+        for k in ("g", "h", "mu", "varpi", "delta"):
+            if len(getattr(self.params, k)) != n:
+                fail(f"params.{k}", f"must have {n} entries (one per mode), got {len(getattr(self.params, k))}")
+        for k in ("E", "M"):
+            a = np.asarray(getattr(self, k), dtype=float)
+            if a.shape != (n, n):
+                fail(k, f"must have shape {(n, n)} (got {a.shape})")
+        if len(self.omega_n) != n:
+            fail("omega_n", f"must have {n} entries")
+        for k in ("amplitude", "phase", "excited"):
+            if len(getattr(self.modal_target, k)) != n:
+                fail(f"modal_target.{k}", f"must have {n} entries")
+
+    @property
+    def floquet_certificate(self) -> float | None:
+        return self.closed_loop_floquet_max
+
+    @classmethod
+    def upgrade(cls, doc: dict) -> dict:
+        if "schema_version" not in doc and doc.get("controller") == "rio":
+            doc = dict(doc, controller="rio_modal")
+        return super().upgrade(doc)
+
+
+# ----------------------------------------------------------------------------- AHO
+@dataclass(frozen=True, kw_only=True)
+class AHOParams(Record):
+    """AHO gains of (3.17) / (3.21) / (3.28)."""
+
+    amplitude: float | None = key("alpha of (3.21): oscillation amplitude (entrainment mode)", optional=True)
+    mu: float = key("Hopf gain")
+    gamma: float = key("frequency adaptation gain")
+    eta: float = key("damping adaptation gain")
+    kappa: float = key("coupling gain")
+    zeta: float | None = key("(3.28d) gain, n DOF only (null for 1 DOF; absent in oscillator mode)",
+                             optional=True, write_null=True)
+    input: dict | None = key("oscillator mode: the input z = amplitude sin(omega t + phase)", optional=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AHOModal(Record):
+    """The targeted mode and the modal transform of the entrainment controller."""
+
+    t_in: list[list[float]] = key("z_modal = t_in z")
+    t_out: list[list[float]] = key("u = t_out u_modal")
+    omega: float = key("natural frequency of the targeted mode (rad/s)", exclusiveMinimum=0)
+    d: float = key("modal damping of the targeted mode")
+    delta: list[float] = key("coupling dampings of the other modes (n - 1 entries)")
+    mode_shape: list[float] = key("shape of the targeted mode")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantMatrices(Record):
+    """An n-DOF plant M z'' + D z' + K z = u as n x n nested lists."""
+
+    M: list[list[float]] = key("mass matrix")
+    D: list[list[float]] = key("damping matrix")
+    K: list[list[float]] = key("stiffness matrix")
+    mode_shape: list[float] | None = key("mode the AHO entrains to, if the spec gives it", optional=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScheduledPlant(Record):
+    """From time t on the plant has these matrices (the spec's [[plant_schedule]])."""
+
+    t: float = key("switch time (s)")
+    M: list[list[float]] = key("mass matrix")
+    D: list[list[float]] = key("damping matrix")
+    K: list[list[float]] = key("stiffness matrix")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AHODesignDocument(DesignDocument):
+    """design.json of ``cpgdesign aho design``: Lemma 1 certificate and orbital multipliers."""
+
+    TITLE: ClassVar[str] = "design.json (controller aho)"
+    DESCRIPTION: ClassVar[str] = "Adaptive Andronov-Hopf oscillator: averaged matrix of Lemma 1, Floquet multipliers."
+    CONTROLLER: ClassVar[str] = "aho"
+
+    name: str = key("design name, a C identifier prefix", **NAME_SCHEMA)
+    controller: str = key("discriminator", const="aho")
+    schema_version: int = key("design.json schema version", const=1)
+    mode: str = key("oscillator (3.17) or entrainment (3.21 / 3.28)", enum=["oscillator", "entrainment"])
+    params: AHOParams = key("the gains (oscillator mode: and the input signal)")
+    averaged_matrix: list[list[float]] = key("B of Lemma 1")
+    averaged_eigenvalues: list[list[float]] = key("eigenvalues of B as [re, im]", **_COMPLEX)
+    floquet_multipliers: list[list[float]] = key("orbital Floquet multipliers as [re, im]", **_COMPLEX)
+    floquet_max: float | None = key("largest |multiplier| apart from the trivial one")
+    trivial_multiplier_defect: float | None = key("|trivial multiplier - 1|")
+    lemma1: dict = key("the Lemma 1 split: fast/slow states, L0, A1 multipliers, B Hurwitz")
+    periodicity_residual: float | None = key("|X(T) - X(0)| integrating the nonlinear system")
+    liouville_defect: float | None = key("Liouville check of the monodromy")
+    conditions: dict[str, bool] = key("orbit, a1_stable, b_hurwitz, floquet, trivial_multiplier")
+    verified: bool = key("all conditions hold")
+    gain_sweep: dict | None = key("gain scale at which stability is lost", optional=True)
+    n: int | None = key("degrees of freedom (entrainment mode)", optional=True, minimum=1, maximum=64)
+    modal: AHOModal | None = key("targeted mode and modal transform (entrainment mode)", optional=True)
+    state_names: list[str] | None = key("controller state names (entrainment mode)", optional=True)
+    plant: PlantMatrices | None = key("the spec's [plant] (entrainment mode)", optional=True)
+    plant_schedule: list[ScheduledPlant] | None = key("the spec's [[plant_schedule]]", optional=True)
+
+    def check(self, fail) -> None:
+        if self.mode == "entrainment":
+            for k in ("n", "modal", "state_names"):
+                if getattr(self, k) is None:
+                    fail(k, "missing (needed in entrainment mode)")
+            n = self.n
+            for k in ("t_in", "t_out"):
+                a = np.asarray(getattr(self.modal, k), dtype=float)
+                if a.shape != (n, n):
+                    fail(f"modal.{k}", f"must have shape {(n, n)} (got {a.shape})")
+            if len(self.modal.delta) != n - 1:
+                fail("modal.delta", f"must have n - 1 = {n - 1} entries (got {len(self.modal.delta)})")
+            plants = ([("plant", self.plant)] if self.plant is not None else []) + \
+                [(f"plant_schedule[{i}]", e) for i, e in enumerate(self.plant_schedule or [])]
+            for where, p in plants:
+                for k in ("M", "D", "K"):
+                    a = np.asarray(getattr(p, k), dtype=float)
+                    if a.shape != (n, n):
+                        fail(f"{where}.{k}", f"must have shape {(n, n)} (got {a.shape})")
+
+
+#: design.json class by ``controller``.
+DESIGN_CLASSES: dict[str, type[DesignDocument]] = {
+    "rio": RIODesignDocument, "rio_modal": RIOModalDesignDocument, "aho": AHODesignDocument}
+
+
+def design_schema() -> dict:
+    """The JSON Schema of design.json: one of the three kinds, chosen by ``controller``."""
+    from cpgdesign.design.documents.base import DRAFT
+
+    subs = []
+    for kind, cls in DESIGN_CLASSES.items():
+        s = cls.schema(top=False)
+        subs.append({"if": {"properties": {"controller": {"const": kind}}, "required": ["controller"]},
+                     "then": s})
+    return {"$schema": DRAFT, "title": "design.json",
+            "description": "Output of cpgdesign rio design / aho design, input of codegen and verify. "
+                           "The key controller selects the kind: " + ", ".join(DESIGN_CLASSES) + ".",
+            "type": "object", "required": ["controller"],
+            "properties": {"controller": {"enum": list(DESIGN_CLASSES)}},
+            "allOf": subs}
+
+
+def _kind(doc, label: str) -> type[DesignDocument]:
+    if not isinstance(doc, dict):
+        raise SpecError(f"{label}: must be a JSON object (got {type(doc).__name__})")
+    kind = doc.get("controller")
+    if "controller" not in doc:
+        raise SpecError(f"{label}: controller: missing (is this a design.json from 'rio design' or 'aho design'?)")
+    if kind == "rio" and "schema_version" not in doc and ("n" in doc or isinstance(
+            (doc.get("params") or {}).get("g") if isinstance(doc.get("params"), dict) else None, list)):
+        return RIOModalDesignDocument
+    if not isinstance(kind, str) or kind not in DESIGN_CLASSES:
+        raise SpecError(f"{label}: controller: must be one of {', '.join(map(repr, DESIGN_CLASSES))} (got {kind!r})")
+    return DESIGN_CLASSES[kind]
+
+
+def parse_design(doc: dict, label: str = "design.json") -> DesignDocument:
+    """A design.json object (already parsed JSON) as its document class."""
+    return _kind(doc, label).parse(doc, label)
+
+
+def load_design(path) -> DesignDocument:
+    """Read a design.json: the document object of its kind (:class:`SpecError` naming file and key if bad)."""
+    import json
+    from pathlib import Path
+
+    p = Path(path)
+    # The kind is known only after parsing; Document.read does the reading and its errors.
+    try:
+        raw = json.loads(p.read_bytes().decode("utf-8"))
+    except Exception:
+        raw = None
+    cls = _kind(raw, str(p)) if isinstance(raw, dict) else RIODesignDocument
+    return cls.read(p)
+
+
+def _fields_of(cls) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls)]
