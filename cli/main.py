@@ -2,7 +2,7 @@
 
 Exit status: 0 done and verified; 3 done but not verified; 2 bad input (one
 line naming the field or file); 1 internal error.  Every command that writes
-files stages them (:func:`cpgdesign.design.output.staged_output`), so a failing
+files stages them (:func:`cpgdesign.cli.staging.staged_output`), so a failing
 command leaves ``--out`` as it was.
 """
 
@@ -54,7 +54,7 @@ HUMAN_CSV_HELP = "recording (CSV) with columns t, z, z_d, v (optional zdot, zdot
 PLANT_CSV_HELP = "recording (CSV) with columns t, u_total and zdot or z"
 
 #: --out defaults as the help states them (see _staged, _staged_csv, cmd_aho_compare, cmd_verify and
-#: cpgdesign.codegen.commands.default_out_dir).
+#: cpgdesign.cli.commands.codegen.default_out_dir).
 OUT_SPEC, OUT_DESIGN, OUT_CSV, OUT_COMPARE, OUT_VERIFY = (
     "out/<spec name>", "out/<design name>", "out/<csv stem>", "out/hebbian_comparison", "GENDIR/verify")
 
@@ -133,7 +133,7 @@ def _load(path):
 
 def _write_staged(out: Path, fn) -> int:
     """Run ``fn(stage_dir)`` and move its files into ``out`` when it returns (see staged_output)."""
-    from cpgdesign.design.output import staged_output
+    from cpgdesign.cli.staging import staged_output
 
     with staged_output(out) as stage:
         status = fn(stage)
@@ -240,7 +240,7 @@ def cmd_schema(args) -> int:
 
 
 def cmd_codegen(args) -> int:
-    from cpgdesign.codegen.commands import run_codegen
+    from cpgdesign.cli.commands.codegen import run_codegen
 
     # run_codegen validates the design and the settings first and stages its own output.
     return run_codegen(args.design, args.out, real=args.real, dt=args.dt, force=args.force,
@@ -264,7 +264,8 @@ def _staged_csv(args, fn) -> int:
 
 
 def cmd_identify_human(args) -> int:
-    from cpgdesign.design.identify.human import HUMAN_PARAMS, PLANT_KEYS, parse_assignments, run_identify_human
+    from cpgdesign.cli.commands.identify import run_identify_human
+    from cpgdesign.design.identify.human import HUMAN_PARAMS, PLANT_KEYS, parse_assignments
 
     fix = parse_assignments(args.fix, HUMAN_PARAMS, "--fix") if args.fix is not None else {}
     plant = parse_assignments(args.plant, PLANT_KEYS, "--plant") if args.plant is not None else None
@@ -274,7 +275,7 @@ def cmd_identify_human(args) -> int:
 def cmd_identify_plant(args) -> int:
     if args.order < 1:
         raise SpecError(f"--order: must be >= 1 (got {args.order})")
-    from cpgdesign.design.identify.plant import run_identify_plant
+    from cpgdesign.cli.commands.identify import run_identify_plant
 
     return _staged_csv(args, lambda d: run_identify_plant(args.csv, d, order=args.order))
 
@@ -288,7 +289,7 @@ def cmd_example(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
-    from cpgdesign.design.output import cpgdesign_version
+    from cpgdesign.design.documents.base import cpgdesign_version
 
     p = _Parser(prog="cpgdesign", description="Design, certify and generate CPG (RIO) and AHO controllers.")
     p.add_argument("--version", action="version", version=f"cpgdesign {cpgdesign_version()}")

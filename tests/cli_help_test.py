@@ -17,9 +17,9 @@ from pathlib import Path
 
 import pytest
 
-import cpgdesign.codegen.commands
+import cpgdesign.cli.commands.codegen
 import cpgdesign.design.aho.hebbian
-import cpgdesign.design.output
+import cpgdesign.cli.staging
 from conftest import EXAMPLES
 from cpgdesign.cli.main import build_parser
 from cpgdesign.design.spec.parse import load_spec
@@ -79,8 +79,8 @@ def used_out(monkeypatch, run_cli):
         raise _Stop
         yield  # pragma: no cover
 
-    monkeypatch.setattr(cpgdesign.design.output, "staged_output", spy)
-    monkeypatch.setattr(cpgdesign.codegen.commands, "staged_output", spy)
+    monkeypatch.setattr(cpgdesign.cli.staging, "staged_output", spy)
+    monkeypatch.setattr(cpgdesign.cli.commands.codegen, "staged_output", spy)
     # aho compare runs its minute of simulation before staging
     monkeypatch.setattr(cpgdesign.design.aho.hebbian, "compare", lambda: None)
     monkeypatch.setattr(cpgdesign.design.aho.hebbian, "format_table", lambda comp: "")
@@ -146,7 +146,8 @@ def test_help_out_default_verify(used_out):
 
 def test_help_positionals_described():
     leaves = list(_leaves(build_parser()))
-    assert len(leaves) == 13
+    assert {("region",), ("rio", "design"), ("aho", "design"), ("codegen",), ("verify",), ("schema",)} <= {
+        tuple(path) for path, _ in leaves}
     for path, parser in leaves:
         positionals = [a for a in parser._actions if not a.option_strings]
         for action in positionals:

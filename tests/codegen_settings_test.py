@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cpgdesign.codegen import CodegenSettings, continuous_controller, discrete_controller, generate
-from cpgdesign.codegen.commands import run_codegen
+from cpgdesign.cli.commands.codegen import run_codegen
 from cpgdesign.codegen.discrete import fastest_rate
 from cpgdesign.codegen.emit import c_literal
 from cpgdesign.codegen.regenerate import GENERATED

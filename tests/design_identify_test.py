@@ -31,8 +31,9 @@ from scipy.linalg import lstsq as scipy_lstsq
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.identify.human import (HUMAN_PARAMS, PLANT_KEYS, constrained_lstsq, fit_sinusoid,
                                        identify_human, load_human_data, local_poly_derivatives,
-                                       parse_assignments, read_csv, run_identify_human)
-from cpgdesign.design.identify.plant import d2c_zoh, run_identify_plant
+                                       parse_assignments, read_csv)
+from cpgdesign.design.identify.plant import d2c_zoh
+from cpgdesign.cli.commands.identify import run_identify_human, run_identify_plant
 
 # Table I (paper), m = 2, d = 10: the mixed model the synthetic human follows.
 PLANT = {"m": 2.0, "d": 10.0, "k": 0.0}

@@ -27,7 +27,7 @@ from cpgdesign.design.models.aho import (
     modal_transform,
 )
 from cpgdesign.design.errors import NumericalError, SpecError
-from cpgdesign.design.output import write_json
+from cpgdesign.design.documents.base import write_json
 
 __all__ = [
     "Signal",

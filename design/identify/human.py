@@ -37,23 +37,26 @@ CVODES integrator.
 
 Examples
 --------
->>> status = run_identify_human("human.csv", "out", fix={"k_hat": 0.0},
-...                             plant={"m": 2.0, "d": 10.0, "k": 0.0})   # doctest: +SKIP
+>>> ident = identify_human(load_human_data("human.csv"), fix={"k_hat": 0.0},
+...                        plant={"m": 2.0, "d": 10.0, "k": 0.0})   # doctest: +SKIP
+>>> ident.accepted   # doctest: +SKIP
+
+The command ``cpgdesign identify human`` (:mod:`cpgdesign.cli.commands.identify`) writes
+``identified.json`` and ``human.toml`` from it.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence, TextIO
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from cpgdesign.design.errors import NumericalError, SpecError
-from cpgdesign.design.output import cpgdesign_version, json_safe, write_json
+from cpgdesign.design.documents.base import cpgdesign_version, json_safe
 
 __all__ = [
     "HUMAN_PARAMS",
@@ -76,7 +79,7 @@ __all__ = [
     "correlation",
     "identify_human",
     "human_toml",
-    "run_identify_human",
+
 ]
 
 #: Parameters of the mixed model (18), in the order of the regressor a(t) of (19).
@@ -879,60 +882,3 @@ def human_toml(ident: HumanIdentification) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _report(ident: HumanIdentification, log: TextIO) -> None:
-    src = Path(ident.data.source).name
-    for name, f in ident.fits.items():
-        vals = ", ".join(f"{k} = {v:.4g}" + (f" ({s:.2g})" if math.isfinite(s) else " (fixed)" if k in f.fixed
-                                              else " (no stderr)")
-                         for (k, v), s in zip(f.values().items(), f.stderr))
-        print(f"{src}: {name}: {vals}; R^2 = {f.r2:.4g}, rms = {f.rms:.3g}", file=log)
-    if ident.plant is not None:
-        rr = ", ".join(f"{k} = {'n/a' if v is None else f'{v:.4f}'}" for k, v in ident.r.items())
-        print(f"{src}: correlations: {rr}", file=log)
-    e = ident.eq16
-    wn = "undefined" if ident.omega_n is None else f"{ident.omega_n:.4g} rad/s"
-    print(f"{src}: eq16 ({e['plant_source']}): d - alpha = {e['d_alpha']:.4g}, k - beta = {e['k_beta']:.4g}: "
-          f"{'ok' if e['holds'] else 'FAILED'}; omega_n = {wn}", file=log)
-    if ident.accepted:
-        print(f"{src}: accepted", file=log)
-    else:
-        for why in ident.failed:
-            print(f"{src}: NOT accepted: {why}", file=log)
-
-
-def run_identify_human(csv_path: str | Path, out_dir: str | Path, fix: Mapping[str, float] | None = None,
-                       plant: Mapping[str, float] | None = None, log: TextIO | None = None,
-                       options: IdentifyOptions | None = None) -> int:
-    """``cpgdesign identify human CSV [--fix k_hat=0] [--plant m=..,d=..,k=..]``: identified.json and human.toml.
-
-    Parameters
-    ----------
-    csv_path : str or Path
-    out_dir : str or Path
-        Directory to write into (the CLI passes a stage directory).
-    fix : mapping, optional
-        From :func:`parse_assignments` with ``allowed = HUMAN_PARAMS``.
-    plant : mapping, optional
-        From :func:`parse_assignments` with ``allowed = PLANT_KEYS`` (all three required).
-    log : text stream, optional
-        Summary and reasons (stdout by default).
-
-    Returns
-    -------
-    int
-        0 accepted (R^2 of (18) >= r2_min, identifiable, (16) holds, r_m >= r_min
-        when a plant is given); 3 otherwise (the reasons are printed).
-
-    Raises
-    ------
-    SpecError
-        Bad CSV or options (exit 2 at the command line).
-    """
-    log = log or sys.stdout
-    ident = identify_human(load_human_data(csv_path, options), fix=fix, plant=plant, options=options)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "identified.json", ident.to_dict())
-    (out / "human.toml").write_text(human_toml(ident))
-    _report(ident, log)
-    return 0 if ident.accepted else 3

@@ -51,21 +51,23 @@ approximation of the frequency response down to the simple model (23)):
 
 Examples
 --------
->>> status = run_identify_plant("chirp.csv", "out", order=4)   # doctest: +SKIP
+>>> ident = identify_plant(load_plant_data("chirp.csv", 4), 4)   # doctest: +SKIP
+>>> ident.mdk   # doctest: +SKIP
+
+The command ``cpgdesign identify plant`` (:mod:`cpgdesign.cli.commands.identify`) writes
+``identified.json`` and ``plant.toml`` from it.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
 
 import numpy as np
 
 from cpgdesign.design.errors import NumericalError, SpecError
-from cpgdesign.design.output import cpgdesign_version, json_safe, write_json
+from cpgdesign.design.documents.base import cpgdesign_version, json_safe
 from cpgdesign.design.identify.human import constrained_lstsq, local_poly_derivatives, read_csv
 
 __all__ = [
@@ -91,7 +93,7 @@ __all__ = [
     "balanced_reduction",
     "identify_plant",
     "plant_toml",
-    "run_identify_plant",
+
 ]
 
 #: Force column of a plant CSV.
@@ -813,33 +815,3 @@ def plant_toml(ident: PlantIdentification) -> str:
         "[plant]", f"m = {float(mdk['m'])!r}", f"d = {float(mdk['d'])!r}", f"k = {float(mdk['k'])!r}", ""])
 
 
-def run_identify_plant(csv_path: str | Path, out_dir: str | Path, order: int = 4, log: TextIO | None = None,
-                       options: PlantOptions | None = None) -> int:
-    """``cpgdesign identify plant CSV [--order N]``: identified.json and plant.toml.
-
-    Returns
-    -------
-    int
-        0 accepted (simulation R^2 >= r2_min and frequency-response error <= fr_max), 3 otherwise
-        (reasons printed to ``log``, stdout by default).
-    """
-    log = log or sys.stdout
-    if order < 1:
-        raise SpecError(f"--order: must be >= 1 (got {order})")
-    ident = identify_plant(load_plant_data(csv_path, order), order, options)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "identified.json", ident.to_dict())
-    (out / "plant.toml").write_text(plant_toml(ident))
-    src = Path(csv_path).name
-    mdk = ident.mdk
-    print(f"{src}: ARX order {ident.arx.order} of <= {order} ({ident.estimator}; {ident.d2c}), "
-          f"one-step R^2 = {ident.arx.r2:.6g}; "
-          f"m = {mdk['m']:.4g}, d = {mdk['d']:.4g}, k = {mdk['k']:.4g}; simulation R^2 = {ident.sim_r2:.4g}, "
-          f"frequency-response error {ident.fr_error:.3g} over {ident.band[0]:.3g}..{ident.band[1]:.3g} rad/s",
-          file=log)
-    if ident.accepted:
-        print(f"{src}: accepted", file=log)
-    for why in ident.failed:
-        print(f"{src}: NOT accepted: {why}", file=log)
-    return 0 if ident.accepted else 3

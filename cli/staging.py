@@ -14,10 +14,9 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from cpgdesign.design.documents.base import cpgdesign_version, json_safe, write_json
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["staged_output", "json_safe", "write_json", "cpgdesign_version"]
+__all__ = ["staged_output"]
 
 
 @contextlib.contextmanager

@@ -1,7 +1,7 @@
 """``cpgdesign codegen DESIGN.json [--real double|float] [--dt SECONDS] [--force] [--out DIR]``.
 
 :func:`run_codegen` is what the command line calls.  Files are written through
-:func:`cpgdesign.design.output.staged_output`, so a failing run leaves ``--out`` as it was.
+:func:`cpgdesign.cli.staging.staged_output`, so a failing run leaves ``--out`` as it was.
 """
 
 from __future__ import annotations
@@ -9,24 +9,23 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from cpgdesign.design.output import staged_output
-
-from .generate import generate, load_design
-from .settings import CodegenSettings
+from cpgdesign.cli.staging import staged_output
+from cpgdesign.cli.status import ExitCode, verdict
+from cpgdesign.codegen.controllers import check_name
+from cpgdesign.codegen.generate import generate, load_design
+from cpgdesign.codegen.settings import CodegenSettings
 
 __all__ = ["run_codegen", "default_out_dir"]
 
 
 def default_out_dir(design_path) -> Path:
     """``out/<name>`` for the design's name (the other commands' default)."""
-    from .controllers import check_name
-
     doc, label, _ = load_design(design_path)
     return Path("out") / check_name(doc.name, label)
 
 
 def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.001, force: bool = False,
-                u_max: float | None = None, substeps: int | None = None) -> int:
+                u_max: float | None = None, substeps: int | None = None) -> ExitCode:
     """Generate C from a ``design.json``: the ``cpgdesign codegen`` command.
 
     Parameters
@@ -63,4 +62,4 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
     with staged_output(out) as stage:
         written = generate(design_path, stage, settings, force=force)
     print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
-    return 0 if doc.verified else 3
+    return verdict(doc.verified)

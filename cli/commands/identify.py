@@ -1,0 +1,108 @@
+"""``cpgdesign identify human|plant CSV``: write identified.json and the spec table, print the summary."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Mapping, TextIO
+
+from cpgdesign.cli.status import ExitCode, verdict
+from cpgdesign.design.documents.base import write_json
+from cpgdesign.design.errors import SpecError
+from cpgdesign.design.identify.human import (HumanIdentification, IdentifyOptions, human_toml, identify_human,
+                                             load_human_data)
+from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data, plant_toml
+
+__all__ = ["run_identify_human", "run_identify_plant"]
+
+
+def _report(ident: HumanIdentification, log: TextIO) -> None:
+    src = Path(ident.data.source).name
+    for name, f in ident.fits.items():
+        vals = ", ".join(f"{k} = {v:.4g}" + (f" ({s:.2g})" if math.isfinite(s) else " (fixed)" if k in f.fixed
+                                              else " (no stderr)")
+                         for (k, v), s in zip(f.values().items(), f.stderr))
+        print(f"{src}: {name}: {vals}; R^2 = {f.r2:.4g}, rms = {f.rms:.3g}", file=log)
+    if ident.plant is not None:
+        rr = ", ".join(f"{k} = {'n/a' if v is None else f'{v:.4f}'}" for k, v in ident.r.items())
+        print(f"{src}: correlations: {rr}", file=log)
+    e = ident.eq16
+    wn = "undefined" if ident.omega_n is None else f"{ident.omega_n:.4g} rad/s"
+    print(f"{src}: eq16 ({e['plant_source']}): d - alpha = {e['d_alpha']:.4g}, k - beta = {e['k_beta']:.4g}: "
+          f"{'ok' if e['holds'] else 'FAILED'}; omega_n = {wn}", file=log)
+    if ident.accepted:
+        print(f"{src}: accepted", file=log)
+    else:
+        for why in ident.failed:
+            print(f"{src}: NOT accepted: {why}", file=log)
+
+
+def run_identify_human(csv_path: str | Path, out_dir: str | Path, fix: Mapping[str, float] | None = None,
+                       plant: Mapping[str, float] | None = None, log: TextIO | None = None,
+                       options: IdentifyOptions | None = None) -> ExitCode:
+    """``cpgdesign identify human CSV [--fix k_hat=0] [--plant m=..,d=..,k=..]``: identified.json and human.toml.
+
+    Parameters
+    ----------
+    csv_path : str or Path
+    out_dir : str or Path
+        Directory to write into (the CLI passes a stage directory).
+    fix : mapping, optional
+        From :func:`parse_assignments` with ``allowed = HUMAN_PARAMS``.
+    plant : mapping, optional
+        From :func:`parse_assignments` with ``allowed = PLANT_KEYS`` (all three required).
+    log : text stream, optional
+        Summary and reasons (stdout by default).
+
+    Returns
+    -------
+    int
+        0 accepted (R^2 of (18) >= r2_min, identifiable, (16) holds, r_m >= r_min
+        when a plant is given); 3 otherwise (the reasons are printed).
+
+    Raises
+    ------
+    SpecError
+        Bad CSV or options (exit 2 at the command line).
+    """
+    log = log or sys.stdout
+    ident = identify_human(load_human_data(csv_path, options), fix=fix, plant=plant, options=options)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "identified.json", ident.to_dict())
+    (out / "human.toml").write_text(human_toml(ident))
+    _report(ident, log)
+    return verdict(ident.accepted)
+
+
+def run_identify_plant(csv_path: str | Path, out_dir: str | Path, order: int = 4, log: TextIO | None = None,
+                       options: PlantOptions | None = None) -> ExitCode:
+    """``cpgdesign identify plant CSV [--order N]``: identified.json and plant.toml.
+
+    Returns
+    -------
+    int
+        0 accepted (simulation R^2 >= r2_min and frequency-response error <= fr_max), 3 otherwise
+        (reasons printed to ``log``, stdout by default).
+    """
+    log = log or sys.stdout
+    if order < 1:
+        raise SpecError(f"--order: must be >= 1 (got {order})")
+    ident = identify_plant(load_plant_data(csv_path, order), order, options)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "identified.json", ident.to_dict())
+    (out / "plant.toml").write_text(plant_toml(ident))
+    src = Path(csv_path).name
+    mdk = ident.mdk
+    print(f"{src}: ARX order {ident.arx.order} of <= {order} ({ident.estimator}; {ident.d2c}), "
+          f"one-step R^2 = {ident.arx.r2:.6g}; "
+          f"m = {mdk['m']:.4g}, d = {mdk['d']:.4g}, k = {mdk['k']:.4g}; simulation R^2 = {ident.sim_r2:.4g}, "
+          f"frequency-response error {ident.fr_error:.3g} over {ident.band[0]:.3g}..{ident.band[1]:.3g} rad/s",
+          file=log)
+    if ident.accepted:
+        print(f"{src}: accepted", file=log)
+    for why in ident.failed:
+        print(f"{src}: NOT accepted: {why}", file=log)
+    return verdict(ident.accepted)
