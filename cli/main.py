@@ -196,7 +196,7 @@ def cmd_rio_grid(args) -> int:
     if args.n < 5:
         raise SpecError(f"--n: must be >= 5 (got {args.n})")
     spec = _load(args.spec)
-    from cpgdesign.design.rio.grid import run_grid
+    from cpgdesign.cli.commands.rio import run_grid
 
     return _staged(args, spec, lambda d: run_grid(spec, d, h=h, n=args.n))
 

@@ -12,7 +12,9 @@ import pytest
 from conftest import EXAMPLES
 from cpgdesign.design.analysis.floquet import closed_loop_floquet
 from cpgdesign.design.analysis.orbit import rio_orbit
-from cpgdesign.design.rio.grid import floquet_region, plot_floquet_region, run_grid
+from cpgdesign.cli.commands.rio import run_grid
+from cpgdesign.design.figures.rio import plot_floquet_region
+from cpgdesign.design.rio.grid import floquet_region
 from cpgdesign.design.spec.parse import load_spec
 
 THESIS = load_spec(EXAMPLES / "thesis_sec26.toml")

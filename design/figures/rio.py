@@ -15,9 +15,10 @@ import numpy as np  # noqa: E402
 
 from cpgdesign.design.analysis.orbit import RIOOrbit  # noqa: E402
 from cpgdesign.design.figures.common import save_figure  # noqa: E402
+from cpgdesign.design.rio.grid import FloquetRegion  # noqa: E402
 from cpgdesign.design.rio.sweep import RIOSweep  # noqa: E402
 
-__all__ = ["plot_h_sweep", "plot_orbit"]
+__all__ = ["plot_h_sweep", "plot_orbit", "plot_floquet_region"]
 
 
 def _h_axis(ax, h: np.ndarray) -> None:
@@ -108,3 +109,61 @@ def plot_orbit(orbit: RIOOrbit, g: float, delta: float, path: Path, title: str =
     ax1.set_title(f"{title}: periodic orbit, h = {orbit.h:g}, mu = {orbit.mu:g}, g = {g:.4g}".strip(": "),
                   fontsize=10)
     return save_figure(fig, path)
+
+
+def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Path:
+    """``floquet_region.png``: the (17) region, then one panel per ``h`` coloured by agreement.
+
+    Each ``h`` panel colours a point by (17)-region verdict and Floquet verdict
+    (:data:`AGREEMENT_CLASSES`) and overlays the closed-form (17) boundary; the spec's
+    ``(varpi, r)`` is marked everywhere.
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    from cpgdesign.design.figures.common import draw_boundary_17, region_axes
+    from cpgdesign.design.rio.grid import AGREEMENT_CLASSES
+
+    n = grid.h.size + 1
+    ncol = min(n, 4)
+    nrow = -(-n // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 3.4 * nrow + 0.6), dpi=110, squeeze=False)
+    axes = axes.ravel()
+    reg = grid.region
+    Wf, Rf = np.meshgrid(reg.varpi, reg.r)
+    codes = sorted(_COLORS)
+    cmap = ListedColormap([_COLORS[c] for c in codes])
+    norm = BoundaryNorm(np.arange(codes[0] - 0.5, codes[-1] + 1.0), cmap.N)
+    agreement = grid.agreement
+
+    def frame(ax):
+        draw_boundary_17(ax, reg, color="#08519c", lw=1.3)
+        region_axes(ax, reg)
+        w, r = reg.point
+        ax.plot([w], [r], marker="*", ms=11, mec="k", mfc="gold", ls="none", zorder=5)
+        ax.set_xlabel(r"$\varpi$", fontsize=9)
+        ax.set_ylabel(r"$r = (d-\alpha)/\delta$", fontsize=9)
+
+    ax = axes[0]
+    ax.contourf(Wf, Rf, reg.stable.astype(float), levels=[0.5, 1.5], colors=["#9ecae1"])
+    frame(ax)
+    ax.set_title("Theorem 2: (16)-(17) region", fontsize=9)
+    frac = grid.agreement_fraction()
+    for i, hv in enumerate(grid.h):
+        ax = axes[i + 1]
+        ax.pcolormesh(grid.varpi, grid.r, agreement[i], cmap=cmap, norm=norm, shading="nearest")
+        frame(ax)
+        ax.set_title(f"Floquet, h = {hv:g}: agree {100 * frac[i]:.0f}%", fontsize=9)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    handles = [Patch(color=_COLORS[c], label=AGREEMENT_CLASSES[c]) for c in (1, 0, 2, 3, -1)]
+    fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
+    fig.suptitle(f"{title}: closed-loop Floquet stability vs the averaged region (17), mu = {grid.mu:g}".strip(": "),
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.96))
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+_COLORS = {-1: "#bdbdbd", 0: "#f7f7f7", 1: "#9ecae1", 2: "#de2d26", 3: "#31a354"}

@@ -17,7 +17,6 @@ from cpgdesign.design.rio.design import (
 from cpgdesign.design.rio.grid import (
     FloquetRegion,
     floquet_region,
-    plot_floquet_region,
     DEFAULT_H_FACTORS,
     AGREEMENT_CLASSES,
 )
@@ -67,7 +66,6 @@ __all__ = [
     "format_report",
     "FloquetRegion",
     "floquet_region",
-    "plot_floquet_region",
     "DEFAULT_H_FACTORS",
     "AGREEMENT_CLASSES",
     "MODE_PARAMS",

@@ -19,10 +19,7 @@ Grid sizes: 25 x 25 x 3 (1875 design points) takes a few seconds on two cores.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TextIO
 
 import numpy as np
 
@@ -33,7 +30,7 @@ from cpgdesign.design.rio.sweep import rio_sweep
 from cpgdesign.design.spec.parse import Spec
 from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at, zeta_scan
 
-__all__ = ["FloquetRegion", "floquet_region", "plot_floquet_region", "write_grid_csv", "run_grid", "DEFAULT_H_FACTORS",
+__all__ = ["FloquetRegion", "floquet_region", "DEFAULT_H_FACTORS",
            "AGREEMENT_CLASSES"]
 
 #: ``h`` values of the grid when none are given: the spec's ``h`` times these (or 0.1 times them).
@@ -176,100 +173,3 @@ def floquet_region(spec: Spec, h=None, *, n_varpi: int = 25, n_r: int = 25, step
                          region=region, tol=tol, failures=len(sweep.failures))
 
 
-_COLORS = {-1: "#bdbdbd", 0: "#f7f7f7", 1: "#9ecae1", 2: "#de2d26", 3: "#31a354"}
-
-
-def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Path:
-    """``floquet_region.png``: the (17) region, then one panel per ``h`` coloured by agreement.
-
-    Each ``h`` panel colours a point by (17)-region verdict and Floquet verdict
-    (:data:`AGREEMENT_CLASSES`) and overlays the closed-form (17) boundary; the spec's
-    ``(varpi, r)`` is marked everywhere.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import BoundaryNorm, ListedColormap
-    from matplotlib.patches import Patch
-
-    from cpgdesign.design.figures.common import draw_boundary_17, region_axes
-
-    n = grid.h.size + 1
-    ncol = min(n, 4)
-    nrow = -(-n // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 3.4 * nrow + 0.6), dpi=110, squeeze=False)
-    axes = axes.ravel()
-    reg = grid.region
-    Wf, Rf = np.meshgrid(reg.varpi, reg.r)
-    codes = sorted(_COLORS)
-    cmap = ListedColormap([_COLORS[c] for c in codes])
-    norm = BoundaryNorm(np.arange(codes[0] - 0.5, codes[-1] + 1.0), cmap.N)
-    agreement = grid.agreement
-
-    def frame(ax):
-        draw_boundary_17(ax, reg, color="#08519c", lw=1.3)
-        region_axes(ax, reg)
-        w, r = reg.point
-        ax.plot([w], [r], marker="*", ms=11, mec="k", mfc="gold", ls="none", zorder=5)
-        ax.set_xlabel(r"$\varpi$", fontsize=9)
-        ax.set_ylabel(r"$r = (d-\alpha)/\delta$", fontsize=9)
-
-    ax = axes[0]
-    ax.contourf(Wf, Rf, reg.stable.astype(float), levels=[0.5, 1.5], colors=["#9ecae1"])
-    frame(ax)
-    ax.set_title("Theorem 2: (16)-(17) region", fontsize=9)
-    frac = grid.agreement_fraction()
-    for i, hv in enumerate(grid.h):
-        ax = axes[i + 1]
-        ax.pcolormesh(grid.varpi, grid.r, agreement[i], cmap=cmap, norm=norm, shading="nearest")
-        frame(ax)
-        ax.set_title(f"Floquet, h = {hv:g}: agree {100 * frac[i]:.0f}%", fontsize=9)
-    for ax in axes[n:]:
-        ax.set_visible(False)
-    handles = [Patch(color=_COLORS[c], label=AGREEMENT_CLASSES[c]) for c in (1, 0, 2, 3, -1)]
-    fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
-    fig.suptitle(f"{title}: closed-loop Floquet stability vs the averaged region (17), mu = {grid.mu:g}".strip(": "),
-                 fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.96))
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
-
-
-def write_grid_csv(grid: FloquetRegion, path: Path) -> Path:
-    """``floquet_region.csv``: ``varpi,r,h,zeta,floquet_max,floquet_stable,averaged_stable,region_stable``."""
-    # float(...) first: the repr of a numpy 2 scalar is "np.float64(0.1)", not a number.
-    with open(path, "w") as fh:
-        fh.write("varpi,r,h,zeta,floquet_max,floquet_stable,averaged_stable,region_stable\n")
-        for i, hv in enumerate(grid.h):
-            for j, rv in enumerate(grid.r):
-                for k, wv in enumerate(grid.varpi):
-                    reals = (wv, rv, hv, grid.zeta[i, j, k], grid.floquet_max[i, j, k])
-                    flags = (grid.floquet_stable[i, j, k], grid.averaged_stable[i, j, k], grid.region_stable[j, k])
-                    fh.write(",".join([repr(float(v)) for v in reals] + [str(int(f)) for f in flags]) + "\n")
-    return Path(path)
-
-
-def run_grid(spec: Spec, out_dir, h=None, n: int = 25, log: TextIO | None = None) -> int:
-    """Suggested ``cpgdesign rio grid SPEC [--h H1,H2,...] [--n N]``: floquet_region.csv and .png.
-
-    Returns
-    -------
-    int
-        0: the grid is a picture, not a certificate (a failed orbit is a grey point, not an error).
-    """
-    log = log or sys.stdout
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    grid = floquet_region(spec, h, n_varpi=n, n_r=n)
-    write_grid_csv(grid, out / "floquet_region.csv")
-    plot_floquet_region(grid, out / "floquet_region.png", spec.name)
-    region_frac, zeta_frac = grid.agreement_fraction(), grid.agreement_fraction(True)
-    for i, hv in enumerate(grid.h):
-        print(f"{spec.name}: h = {hv:g}: {int(grid.floquet_stable[i].sum())} of {grid.floquet_stable[i].size} "
-              f"points Floquet stable; agreement with (17): {100 * region_frac[i]:.1f}%, "
-              f"with averaging at the point's zeta: {100 * zeta_frac[i]:.1f}%", file=log)
-    if grid.failures:
-        print(f"{spec.name}: no orbit at {grid.failures} points (grey)", file=log)
-    return 0

@@ -27,6 +27,7 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 import tempfile
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -144,7 +145,8 @@ def batch_function(n: int, steps: int = DEFAULT_STEPS, compile: bool = False) ->
 def _compile(F: ca.Function, name: str) -> ca.Function:
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
-        print("cpgdesign: no C compiler found; running the sweep in the CasADi virtual machine", file=sys.stderr)
+        warnings.warn("no C compiler found; running the sweep in the CasADi virtual machine", RuntimeWarning,
+                      stacklevel=3)
         return F
     tmp = tempfile.mkdtemp(prefix="cpgdesign_")
     src = os.path.join(tmp, f"{name}.c")
