@@ -31,7 +31,7 @@ CASES = {
     # thesis sec. 2.6
     "thesis_sec26": dict(mu=1.01, varpi=3.0, a=1.0, omega=2.0, m=1.0, d=10.0, k=1.0, alpha=0.0, beta=0.0,
                          delta=10.0, h=(0.02, 1.0)),
-    # paper Sec. III-C3, with the contract's human (beta = -1)
+    # paper Sec. III-C3, with the bundled example's human (beta = -1)
     "physical_load": dict(mu=1.001, varpi=10.0, a=np.pi / 8, omega=np.pi / 2, m=1.18, d=25.8, k=0.0,
                           alpha=0.0, beta=-1.0, delta=25.0, h=(0.02, 1.0)),
 }

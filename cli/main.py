@@ -151,7 +151,7 @@ def cmd_region(args) -> int:
 
     spec = _load(args.spec)
     if args.n < 50:
-        raise SpecError(f"--n: must be >= 50 (the contract asks for >= 2500 grid points; got {args.n})")
+        raise SpecError(f"--n: must be >= 50 (region.csv has >= 2500 grid points, docs/commands.md; got {args.n})")
     return _staged(args, spec, lambda d: run_region(spec, d, n=args.n))
 
 

@@ -17,6 +17,8 @@ precision.
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass
 
 import casadi as ca
@@ -229,6 +231,11 @@ def discrete_controller(design, settings: CodegenSettings | None = None, label: 
     substeps = settings.resolve_substeps(rho)
     step = rk4_step_function(cont.f, cont.h, settings.dt, substeps, name=f"{cont.name}_step")
     u_max = cont.u_max if settings.u_max is None else settings.u_max
+    if settings.u_max is not None:  # the header documents the limit in force, not the default
+        cont = dataclasses.replace(cont, description={
+            **cont.description,
+            "u_max": f"{float(u_max)!r}, given with --u-max (the controller's own bound would be "
+                     f"{cont.u_max!r}: {cont.description.get('u_max', '')})"})
     return DiscreteController(
         name=cont.name, controller=cont.controller, step_function=step, x0=np.array(cont.x0, dtype=float),
         state_names=cont.state_names, dt=settings.dt, substeps=substeps, real=settings.real, u_max=float(u_max),

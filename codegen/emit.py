@@ -9,7 +9,7 @@ build does double arithmetic (software double on the Cortex-M4F, and
 ``-Wdouble-promotion`` errors); it defines helpers such as ``casadi_sq`` with external
 linkage and no prototype (``-Wmissing-prototypes``), takes unused ``iw, w, mem``
 arguments (``-Wextra``), uses ``long long`` sparsity tables and exports
-checkout/release/name/sparsity functions the contract's API has no use for.  None of
+checkout/release/name/sparsity functions the generated C API (docs/c_api.md) has no use for.  None of
 that meets the rules of the generated C (C99, strict warnings as errors, a true float
 build), so this module is a small emitter written by hand instead, in the manner of
 :func:`cpgdesign.design.analysis.symbolic.to_sympy`: it walks the documented ``instruction_*``

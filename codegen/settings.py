@@ -71,7 +71,7 @@ class CodegenSettings:
         notes.
     u_max : float or None
         Output saturation ``|u_i| <= u_max`` (``<NAME>_U_MAX``); None takes the design's
-        default (:func:`cpgdesign.codegen.discrete.default_u_max`).
+        default (``ContinuousController.u_max`` of :mod:`cpgdesign.codegen.controllers`).
 
     Raises
     ------
@@ -93,13 +93,13 @@ class CodegenSettings:
         object.__setattr__(self, "dt", dt)
         if self.substeps is not None:
             if isinstance(self.substeps, bool) or not isinstance(self.substeps, int):
-                raise SpecError(f"substeps: must be an integer (got {self.substeps!r})")
+                raise SpecError(f"--substeps: must be an integer (got {self.substeps!r})")
             if not 1 <= self.substeps <= MAX_SUBSTEPS:
-                raise SpecError(f"substeps: must be in 1..{MAX_SUBSTEPS} (got {self.substeps})")
+                raise SpecError(f"--substeps: must be in 1..{MAX_SUBSTEPS} (got {self.substeps})")
         if self.u_max is not None:
-            u_max = _number("u_max", self.u_max)
+            u_max = _number("--u-max", self.u_max)
             if u_max <= 0:
-                raise SpecError(f"u_max: must be > 0 (got {self.u_max!r})")
+                raise SpecError(f"--u-max: must be > 0 (got {self.u_max!r})")
             object.__setattr__(self, "u_max", u_max)
 
     def resolve_substeps(self, rho: float) -> int:
@@ -132,7 +132,7 @@ class CodegenSettings:
             return need
         if self.substeps < need:
             raise SpecError(
-                f"substeps: {self.substeps} RK4 steps per sample of {self.dt:g} s are too few for "
+                f"--substeps: {self.substeps} RK4 steps per sample of {self.dt:g} s are too few for "
                 f"|lambda| = {rho:.4g} 1/s (need (dt/substeps) * |lambda| <= {STEP_RHO_MAX}: substeps >= {need})"
             )
         return self.substeps

@@ -35,10 +35,10 @@ def _write(tmp_path, doc, name="design.json"):
     ({"dt": math.nan}, r"^--dt: must be finite"),
     ({"dt": "fast"}, r"^--dt: must be a number"),
     ({"real": "half"}, r"^--real: must be one of double, float"),
-    ({"substeps": 0}, r"^substeps: must be in 1\.\.16"),
-    ({"substeps": 2.5}, r"^substeps: must be an integer"),
-    ({"u_max": -1.0}, r"^u_max: must be > 0"),
-    ({"u_max": math.inf}, r"^u_max: must be finite"),
+    ({"substeps": 0}, r"^--substeps: must be in 1\.\.16"),
+    ({"substeps": 2.5}, r"^--substeps: must be an integer"),
+    ({"u_max": -1.0}, r"^--u-max: must be > 0"),
+    ({"u_max": math.inf}, r"^--u-max: must be finite"),
 ])
 def test_settings_refuse_bad_options(kwargs, match):
     with pytest.raises(SpecError, match=match):
@@ -68,7 +68,7 @@ def test_dt_rule_substeps_and_refusal():
     assert discrete_controller(doc, CodegenSettings(dt=dt)).substeps == math.ceil(dt * rho / STEP_RHO_MAX)
     with pytest.raises(SpecError, match=r"^--dt: 0\.02 s is too long .* dt <= 0\.0134 s"):
         discrete_controller(doc, CodegenSettings(dt=0.02))
-    with pytest.raises(SpecError, match=r"^substeps: 1 RK4 steps .* substeps >= 2"):
+    with pytest.raises(SpecError, match=r"^--substeps: 1 RK4 steps .* substeps >= 2"):
         discrete_controller(doc, CodegenSettings(dt=dt, substeps=1))
 
 
@@ -208,3 +208,23 @@ def test_run_codegen_writes_the_files_and_returns_0(tmp_path):
     assert (m["real"], m["dt"], m["nx"], m["nz"]) == ("float", 0.002, 4, 1)
     h = (tmp_path / "gen" / "thesis_sec26.h").read_text()
     assert "typedef float thesis_sec26_real;" in h and "#define THESIS_SEC26_DT 0.002f" in h
+
+
+def test_design_named_like_a_c_keyword_is_refused(tmp_path):
+    """The spec refuses a C keyword as name (design/spec/parse.py); a hand-edited design.json too."""
+    from cpgdesign.design.spec.parse import C_KEYWORDS
+
+    assert "int" in C_KEYWORDS
+    p = _write(tmp_path, _mutate(_doc("physical_load"), ["name"], "int"))
+    with pytest.raises(SpecError, match=r"name: must not be a C keyword \(got 'int'\)"):
+        generate(p, tmp_path / "out")
+
+
+def test_u_max_option_is_what_the_header_documents(tmp_path):
+    """With --u-max the header's U_MAX comment states the given limit, not the design's default bound."""
+    p = GENERATED / "physical_load" / "design.json"
+    written = generate(p, tmp_path / "out", CodegenSettings(u_max=50.0))
+    header = next(w for w in written if w.suffix == ".h").read_text()
+    line = next(ln for ln in header.splitlines() if "_U_MAX:" in ln)
+    assert "50.0, given with --u-max" in line
+    assert "#define PHYSICAL_LOAD_U_MAX 50.0" in header

@@ -6,7 +6,7 @@ the thesis, sec. 2.6 / Fig 2.4 (m=1, d=10, k=1, z_d = sin 2t, alpha = beta = 0,
 delta = 10, varpi = 3, mu = 1.01: tau(h) < 1 over a wide range of h, the design
 with h = 0.1 stable); condition (17) of Theorem 2 (violated for delta = 25 there:
 r = 0.4 < (omega_d^2 - varpi^2)/(omega_n^2 - varpi^2) = 0.625); the paper's
-physical-load design (Sec. III-C3), for which (17) holds with the contract's human.
+physical-load design (Sec. III-C3), for which (17) holds with the bundled example's human.
 """
 
 import numpy as np

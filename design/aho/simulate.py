@@ -515,7 +515,7 @@ def trajectory_columns(res: SimResult) -> list:
 
 
 def write_trajectory(res: SimResult, path: pathlib.Path) -> pathlib.Path:
-    """Write ``trajectory.csv`` with the contract's columns (velocities are not written)."""
+    """Write ``trajectory.csv`` with the columns of docs/commands.md (velocities are not written)."""
     cols = trajectory_columns(res)
     data = np.column_stack([res.t] + [res.column(c) for c in cols[1:]])
     with open(path, "w", newline="") as fh:

@@ -103,7 +103,7 @@ def stability_region(spec: Spec, n_varpi: int = 61, n_r: int = 61, zetas=DEFAULT
     spec : Spec
         Needs [plant] (1 DOF), [target], [human], [rio].
     n_varpi, n_r : int
-        Grid size (the contract asks for at least 2500 points in all).
+        Grid size (region.csv has at least 2500 points in all, docs/commands.md).
     zetas : sequence of float
         zeta slices of the averaged polynomial.
 
@@ -112,7 +112,7 @@ def stability_region(spec: Spec, n_varpi: int = 61, n_r: int = 61, zetas=DEFAULT
     Region
     """
     if n_varpi * n_r < 2500:
-        raise SpecError(f"region grid: {n_varpi} x {n_r} is below the 2500 points of the contract")
+        raise SpecError(f"region grid: {n_varpi} x {n_r} is below the 2500 points region.csv promises (docs/commands.md)")
     vals = averaged_values(spec)
     m, d, k = vals["m"], vals["d"], vals["k"]
     alpha, beta = vals["alpha"], vals["beta"]

@@ -762,7 +762,7 @@ class HumanIdentification:
     options: IdentifyOptions
 
     def model(self, name: str) -> dict:
-        """The contract's object for a model: keys ``m_hat, d_hat, k_hat, alpha, beta`` (None if not in the model)."""
+        """The identified.json object for a model (docs/commands.md): keys ``m_hat, d_hat, k_hat, alpha, beta`` (None if not in the model)."""
         vals = self.fits[name].values()
         return {k: vals.get(k) for k in HUMAN_PARAMS}
 

@@ -39,6 +39,7 @@ __all__ = [
     "load_spec",
     "parse_spec",
     "NAME_PATTERN",
+    "C_KEYWORDS",
 ]
 
 #: A spec name becomes a C identifier prefix: nothing else is accepted.
@@ -47,7 +48,7 @@ NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,31}")
 # C99 keywords (and a few reserved words of common toolchains): ``name`` is
 # used bare in generated comments and as a prefix, never alone as an
 # identifier, but a keyword name would still be a trap for users' own code.
-_C_KEYWORDS = frozenset(
+C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if "
     "inline int long register restrict return short signed sizeof static struct switch typedef "
     "union unsigned void volatile while asm".split()
@@ -534,7 +535,7 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
     name = data["name"]
     if not isinstance(name, str) or NAME_PATTERN.fullmatch(name) is None:
         raise ctx.fail("name", f"must match [a-z][a-z0-9_]{{0,31}} (it becomes a C prefix; got {_fmt(name)})")
-    if name in _C_KEYWORDS:
+    if name in C_KEYWORDS:
         raise ctx.fail("name", f"must not be a C keyword (got {name!r})")
 
     plant_t = _table(ctx, data, "plant")
