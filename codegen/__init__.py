@@ -10,14 +10,16 @@ by :func:`discrete_controller` (RK4, input held), emitted as straight-line C by
 Modules: :mod:`.settings` (options and the sample-time rule), :mod:`.controllers`
 (design.json -> continuous-time controller, initial state, default output limit),
 :mod:`.discrete` (the discrete-time reference), :mod:`.emit` (SX -> C),
-:mod:`.generate` (files), :mod:`.commands` (the CLI entry), :mod:`.regenerate`
-(the checked-in ``generated/`` tree).
+:mod:`.generate` (files), :mod:`.targets` (the host and Cortex-M4F targets: compilers,
+flags, harness templates, Debian packages), :mod:`.commands` (the CLI entry),
+:mod:`.regenerate` (the checked-in ``generated/`` tree).
 """
 
 from .controllers import ContinuousController, continuous_controller
 from .discrete import STATUS_BITS, DiscreteController, discrete_controller
 from .generate import generate
 from .settings import CodegenSettings
+from .targets import CORTEX_M4F, HOST, TARGETS, Target
 
 __all__ = [
     "CodegenSettings",
@@ -27,4 +29,8 @@ __all__ = [
     "discrete_controller",
     "STATUS_BITS",
     "generate",
+    "Target",
+    "HOST",
+    "CORTEX_M4F",
+    "TARGETS",
 ]

@@ -34,22 +34,14 @@ from .controllers import continuous_controller
 from .discrete import STATUS_BITS, DiscreteController, discrete_controller
 from .emit import c_literal, emit_function
 from .settings import CodegenSettings
+# the flags are the targets' (:mod:`cpgdesign.codegen.targets`), re-exported here
+from .targets import CORTEX_M4F, HOST, HOST_FLAGS, M4_FLAGS, WARNING_FLAGS
 
 __all__ = ["generate", "load_design", "template_environment", "HOST_FLAGS", "M4_FLAGS", "WARNING_FLAGS",
            "tool_versions", "cpgdesign_version"]
 
 #: File name of the design's copy in the output directory (``verify GENDIR`` needs nothing else).
 DESIGN_COPY = "design.json"
-
-#: Warning flags the generated C compiles cleanly with (tests add ``-Werror``).
-WARNING_FLAGS = ("-Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Wstrict-prototypes "
-                 "-Wmissing-prototypes")
-
-#: Host compile flags of the generated Makefile.
-HOST_FLAGS = f"-std=c99 -O2 {WARNING_FLAGS}"
-
-#: Cortex-M4F compile flags of the generated Makefile (single-precision FPU, hard float ABI).
-M4_FLAGS = f"-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -std=c99 -O2 {WARNING_FLAGS}"
 
 
 @lru_cache(maxsize=1)
@@ -141,7 +133,9 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         f"{dc.name}.c": env.get_template("controller.c.j2").render(
             common, x0=x0, body=list(body.lines), n_work=body.n_work, n_instructions=body.n_instructions,
             n_operations=body.n_operations, function_name=dc.step_function.name()),
-        "Makefile": env.get_template("Makefile.j2").render(common, host_flags=HOST_FLAGS, m4_flags=M4_FLAGS),
+        "Makefile": env.get_template("Makefile.j2").render(
+            common, host_flags=HOST.flags, shared_flags=HOST.shared_flags, libraries=HOST.libraries,
+            arm_cc=CORTEX_M4F.compiler, m4_flags=CORTEX_M4F.flags),
     }
 
 

@@ -2,26 +2,30 @@
 
 Three artifacts, each built once per content and cached under a build directory
 (``<build_dir>/<kind>-<key>/``, the key a sha256 of the sources, the harness, the flags
-and the compiler's version, so an edited ``.c`` or another compiler rebuilds):
+and the compiler's version, so an edited ``.c`` or another compiler rebuilds).  The
+compilers, flags and harness templates are the codegen targets'
+(:mod:`cpgdesign.codegen.targets`); the harnesses are rendered from their templates in
+:mod:`cpgdesign.templates` for each controller:
 
 * ``host``: ``lib<name>.so`` from ``<name>.c`` with the strict host flags of
-  :data:`cpgdesign.codegen.generate.HOST_FLAGS` (``-std=c99 -O2`` and the warning set),
+  :data:`cpgdesign.codegen.targets.HOST` (``-std=c99 -O2`` and the warning set),
   loaded by :class:`cpgdesign.verification.drivers.HostController` through ctypes;
-* ``sanitize``: a standalone harness executable (:data:`HOST_HARNESS`) linked with the
-  controller, both compiled with ``-fsanitize=address,undefined -fno-omit-frame-pointer
-  -fno-sanitize-recover=all``.  It reads the input sequence from a file, writes the
-  outputs to a file (an optional third argument: the sample before whose step
-  ``<name>_init`` is called again) and finally exercises the guard paths (null pointers,
-  a NaN input).
-  A standalone binary avoids loading the ASan runtime into Python;
-* ``m4``: an ELF for QEMU's ``mps2-an386`` board (Cortex-M4 with FPU) built with
-  :data:`cpgdesign.codegen.generate.M4_FLAGS` (``-mcpu=cortex-m4 -mthumb
+* ``sanitize``: a standalone harness executable (``harness_host_sanitize.c.j2``) linked
+  with the controller, both compiled with ``-fsanitize=address,undefined
+  -fno-omit-frame-pointer -fno-sanitize-recover=all``.  It reads the input sequence from
+  a file, writes the outputs to a file (an optional third argument: the sample before
+  whose step ``<name>_init`` is called again) and finally exercises the guard paths (null
+  pointers, a NaN input).  A standalone binary avoids loading the ASan runtime into
+  Python;
+* ``m4``: an ELF for QEMU's ``mps2-an386`` board (Cortex-M4 with FPU) built with the
+  flags of :data:`cpgdesign.codegen.targets.CORTEX_M4F` (``-mcpu=cortex-m4 -mthumb
   -mfpu=fpv4-sp-d16 -mfloat-abi=hard``), a minimal startup (vector table, ``.data``
-  copy, ``.bss`` zeroing, FPU enable) and linker script (:data:`M4_STARTUP`,
-  :data:`M4_LINKER_SCRIPT`), and a harness (:data:`M4_HARNESS`) whose input sequence is
-  compiled in (a generated header of hex-float literals, exact).  It writes the outputs
-  to a host file through ARM semihosting and exits with a status through
-  ``SYS_EXIT_EXTENDED``.
+  copy, ``.bss`` zeroing, FPU enable) and linker script (``m4_startup.c.j2``,
+  ``m4.ld.j2``), and a harness (``harness_m4_semihost.c.j2``) whose input sequence is
+  compiled in (``cpgv_vectors.h`` from ``m4_vectors.h.j2``, hex-float literals, exact).
+  It writes the outputs to a host file through ARM semihosting and exits with a status
+  through ``SYS_EXIT_EXTENDED``.  The harness and startup compile under the same strict
+  flags as the controller.
 
 Every subprocess has a timeout (:data:`TIMEOUT`); a failed compile raises
 :class:`BuildError` carrying the compiler's message.
@@ -47,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpgdesign.codegen.generate import HOST_FLAGS, M4_FLAGS
+from cpgdesign.codegen.targets import CORTEX_M4F, HOST, QEMU_MACHINE, SANITIZE_FLAGS
 from cpgdesign.design.documents import ManifestDocument
 from cpgdesign.design.errors import SpecError
 
@@ -58,6 +62,8 @@ __all__ = [
     "build_host_library",
     "build_sanitizer_harness",
     "build_m4_elf",
+    "vectors_header",
+    "BuildResult",
     "run_tool",
     "toolchain",
     "SANITIZE_FLAGS",
@@ -72,11 +78,17 @@ __all__ = [
 #: Seconds any compiler, linker or emulator run may take.
 TIMEOUT = 120.0
 
-#: Flags added to the host flags for the instrumented harness.
-SANITIZE_FLAGS = "-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all"
+# SANITIZE_FLAGS (added to the host flags for the instrumented harness) and QEMU_MACHINE (the
+# emulated board) are the targets', re-exported here.
 
-#: QEMU machine with a Cortex-M4F (``qemu-system-arm -M help``).
-QEMU_MACHINE = "mps2-an386"
+#: Template of the sanitizer harness (``harness.c`` of the ``sanitize`` build).
+HOST_HARNESS = HOST.harness[0].template
+
+#: Templates of the Cortex-M4F harness, its startup, its semihosting header and its linker script.
+M4_HARNESS, M4_STARTUP, M4_SEMIHOST_H, M4_LINKER_SCRIPT = CORTEX_M4F.templates[:4]
+
+#: The codegen target whose tools each ``toolchain`` name needs.
+_TOOLCHAINS = {"host": HOST, "sanitize": HOST, CORTEX_M4F.name: CORTEX_M4F}
 
 
 class BuildError(RuntimeError):
@@ -166,13 +178,12 @@ def toolchain(target: str) -> dict[str, str]:
     SpecError
         A tool is not installed (names it and how to install it).
     """
-    need = {"host": ["gcc"], "sanitize": ["gcc"], "qemu-cortex-m4": ["arm-none-eabi-gcc", "qemu-system-arm"]}[target]
+    spec = _TOOLCHAINS[target]
     out = {}
-    for tool in need:
+    for tool in spec.tools:
         path = shutil.which(tool)
         if path is None:
-            pkg = {"gcc": "gcc", "arm-none-eabi-gcc": "gcc-arm-none-eabi libnewlib-arm-none-eabi",
-                   "qemu-system-arm": "qemu-system-arm"}[tool]
+            pkg = spec.debian_packages(tool)
             raise SpecError(f"--target {target}: {tool} not found (install the Debian packages {pkg}; "
                             "tools/setup.sh does)")
         out[tool] = path
@@ -251,257 +262,36 @@ def build_host_library(m: Manifest, build_dir) -> BuildResult:
         ``warnings`` holds the compiler's stderr (the generated C is meant to be
         warning-free under these flags).
     """
-    cc = toolchain("host")["gcc"]
-    flags = HOST_FLAGS.split() + ["-fPIC", "-shared"]
-    d = _cache_dir(build_dir, "host", _sources(m) + [flags, _compiler_version(cc)])
-    lib = d / f"lib{m.name}.so"
+    cc = toolchain("host")[HOST.compiler]
+    lib_name = f"lib{m.name}.so"
+    cmd = HOST.shared_library_command(cc, lib_name, m.source.name)
+    d = _cache_dir(build_dir, "host", _sources(m) + [cmd[1:], _compiler_version(cc)])
+    lib = d / lib_name
     if not lib.is_file():
         tmp = _prepare(d, m, {})
-        proc = run_tool([cc, *flags, "-o", lib.name, m.source.name, "-lm"], tmp, what="host build")
+        proc = run_tool(cmd, tmp, what="host build")
         (tmp / "warnings.txt").write_text(proc.stderr)
         _finish(tmp, d)
     return BuildResult(lib, _warnings_file(d))
 
 
-HOST_HARNESS = r"""/* cpgdesign verification harness (host, sanitizers): not generated code. */
-#include <math.h>
-#include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include "@NAME@.h"
-
-int main(int argc, char **argv)
-{
-    FILE *in;
-    FILE *out;
-    @NAME@_state s;
-    @NAME@_real z[@UNAME@_NZ];
-    @NAME@_real u[@UNAME@_NZ];
-    double zin[@UNAME@_NZ];
-    double uout[@UNAME@_NZ];
-    double xout[@UNAME@_NX];
-    int32_t st;
-    int i;
-    long k = 0;
-    long reinit = -1;
-    if (argc != 3 && argc != 4) {
-        return 2;
-    }
-    if (argc == 4) {
-        reinit = strtol(argv[3], NULL, 10);
-    }
-    in = fopen(argv[1], "rb");
-    out = fopen(argv[2], "wb");
-    if (in == NULL || out == NULL) {
-        return 2;
-    }
-    @NAME@_init(&s);
-    for (i = 0; i < @UNAME@_NX; ++i) {
-        xout[i] = (double)s.x[i];
-    }
-    if (fwrite(xout, sizeof xout, 1, out) != 1) {
-        return 3;
-    }
-    while (fread(zin, sizeof zin, 1, in) == 1) {
-        for (i = 0; i < @UNAME@_NZ; ++i) {
-            z[i] = (@NAME@_real)zin[i];
-        }
-        if (k == reinit) {
-            @NAME@_init(&s); /* the controller switched on: its initial state */
-        }
-        ++k;
-        st = (int32_t)@NAME@_step(&s, z, u);
-        for (i = 0; i < @UNAME@_NZ; ++i) {
-            uout[i] = (double)u[i];
-        }
-        for (i = 0; i < @UNAME@_NX; ++i) {
-            xout[i] = (double)s.x[i];
-        }
-        if (fwrite(uout, sizeof uout, 1, out) != 1 || fwrite(&st, sizeof st, 1, out) != 1
-            || fwrite(xout, sizeof xout, 1, out) != 1) {
-            return 3;
-        }
-    }
-    /* guard paths: a null pointer, then a non-finite input */
-    st = (int32_t)@NAME@_step(NULL, z, u);
-    fwrite(&st, sizeof st, 1, out);
-    @NAME@_init(NULL);
-    z[0] = (@NAME@_real)NAN;
-    st = (int32_t)@NAME@_step(&s, z, u);
-    fwrite(&st, sizeof st, 1, out);
-    fclose(in);
-    return fclose(out) == 0 ? 0 : 3;
-}
-"""
-
-
-def _subst(text: str, m: Manifest) -> str:
-    return text.replace("@NAME@", m.name).replace("@UNAME@", m.name.upper())
-
-
 def build_sanitizer_harness(m: Manifest, build_dir) -> BuildResult:
     """The host harness with AddressSanitizer and UBSan (cached); see the module notes."""
-    cc = toolchain("sanitize")["gcc"]
-    harness = _subst(HOST_HARNESS, m)
-    flags = HOST_FLAGS.split() + SANITIZE_FLAGS.split()
-    d = _cache_dir(build_dir, "sanitize", _sources(m) + [harness, flags, _compiler_version(cc)])
+    cc = toolchain("sanitize")[HOST.compiler]
+    files = HOST.render_harness(m.name, m.real)
+    cmd = HOST.sanitizer_command(cc, "harness", [*files, m.source.name])
+    d = _cache_dir(build_dir, "sanitize", _sources(m) + [files[k] for k in sorted(files)]
+                   + [cmd[1:], _compiler_version(cc)])
     exe = d / "harness"
     if not exe.is_file():
-        tmp = _prepare(d, m, {"harness.c": harness})
-        proc = run_tool([cc, *flags, "-o", exe.name, "harness.c", m.source.name, "-lm"], tmp,
-                        what="sanitizer build")
+        tmp = _prepare(d, m, files)
+        proc = run_tool(cmd, tmp, what="sanitizer build")
         (tmp / "warnings.txt").write_text(proc.stderr)
         _finish(tmp, d)
     return BuildResult(exe, _warnings_file(d))
 
 
 # ----------------------------------------------------------------------------- Cortex-M4F
-M4_LINKER_SCRIPT = """/* cpgdesign verification: QEMU mps2-an386 (Cortex-M4F), code in SSRAM1, data in SSRAM2/3 */
-MEMORY
-{
-  FLASH (rx)  : ORIGIN = 0x00000000, LENGTH = 4M
-  RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
-}
-ENTRY(cpgv_reset)
-SECTIONS
-{
-  .text : { KEEP(*(.vectors)) *(.text*) *(.rodata*) . = ALIGN(4); } > FLASH
-  .ARM.exidx : { *(.ARM.exidx*) } > FLASH
-  _sidata = LOADADDR(.data);
-  .data : { _sdata = .; *(.data*) . = ALIGN(4); _edata = .; } > RAM AT > FLASH
-  .bss (NOLOAD) : { _sbss = .; *(.bss*) *(COMMON) . = ALIGN(4); _ebss = .; } > RAM
-  __stack_top = ORIGIN(RAM) + LENGTH(RAM);
-}
-"""
-
-M4_STARTUP = r"""/* cpgdesign verification: minimal Cortex-M4F startup and ARM semihosting (not generated code). */
-#include <stdint.h>
-#include "cpgv_semihost.h"
-
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, __stack_top;
-int main(void);
-void cpgv_reset(void);
-void cpgv_fault(void);
-
-int cpgv_semihost(int op, void *arg)
-{
-    register int r0 __asm__("r0") = op;
-    register void *r1 __asm__("r1") = arg;
-    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
-    return r0;
-}
-
-void cpgv_exit(int status)
-{
-    uint32_t block[2];
-    block[0] = 0x20026u; /* ADP_Stopped_ApplicationExit */
-    block[1] = (uint32_t)status;
-    (void)cpgv_semihost(0x20, block); /* SYS_EXIT_EXTENDED */
-    for (;;) {
-    }
-}
-
-void cpgv_fault(void)
-{
-    cpgv_exit(101);
-}
-
-void cpgv_reset(void)
-{
-    uint32_t *src = &_sidata;
-    uint32_t *dst = &_sdata;
-    while (dst < &_edata) {
-        *dst++ = *src++;
-    }
-    for (dst = &_sbss; dst < &_ebss; ++dst) {
-        *dst = 0u;
-    }
-    *(volatile uint32_t *)0xE000ED88u |= (0xFu << 20); /* CPACR: CP10, CP11 full access (FPU) */
-    __asm__ volatile("dsb\n\tisb" ::: "memory");
-    cpgv_exit(main());
-}
-
-__attribute__((section(".vectors"), used)) static void (*const cpgv_vectors[16])(void) = {
-    (void (*)(void))&__stack_top, cpgv_reset, cpgv_fault, cpgv_fault, cpgv_fault, cpgv_fault, cpgv_fault,
-    0, 0, 0, 0, cpgv_fault, cpgv_fault, 0, cpgv_fault, cpgv_fault,
-};
-"""
-
-M4_SEMIHOST_H = r"""#ifndef CPGV_SEMIHOST_H
-#define CPGV_SEMIHOST_H
-int cpgv_semihost(int op, void *arg);
-void cpgv_exit(int status);
-#endif
-"""
-
-M4_HARNESS = r"""/* cpgdesign verification harness (Cortex-M4F under QEMU): not generated code. */
-#include <stdint.h>
-#include "cpgv_semihost.h"
-#include "cpgv_vectors.h"
-#include "@NAME@.h"
-
-#define CPGV_BLOCK 64
-
-#define CPGV_RECORD ((@UNAME@_NZ + @UNAME@_NX) * sizeof(@NAME@_real) + 4u)
-
-static unsigned char cpgv_buf[CPGV_BLOCK * CPGV_RECORD];
-
-static int cpgv_write(int fd, const void *p, uint32_t n)
-{
-    uint32_t args[3];
-    args[0] = (uint32_t)fd;
-    args[1] = (uint32_t)(uintptr_t)p;
-    args[2] = n;
-    return cpgv_semihost(0x05, args); /* SYS_WRITE: bytes not written */
-}
-
-int main(void)
-{
-    static const char path[] = CPGV_OUTPUT;
-    uint32_t open_args[3];
-    @NAME@_state s;
-    @NAME@_real u[@UNAME@_NZ];
-    uint32_t k;
-    uint32_t fill = 0u;
-    int fd;
-    open_args[0] = (uint32_t)(uintptr_t)path;
-    open_args[1] = 5u; /* "wb" */
-    open_args[2] = (uint32_t)(sizeof path - 1u);
-    fd = cpgv_semihost(0x01, open_args); /* SYS_OPEN */
-    if (fd < 0) {
-        return 2;
-    }
-    @NAME@_init(&s);
-    if (cpgv_write(fd, s.x, (uint32_t)sizeof s.x) != 0) {
-        return 3;
-    }
-    for (k = 0u; k < CPGV_N; ++k) {
-        int32_t st;
-        if (k == CPGV_REINIT) {
-            @NAME@_init(&s); /* the controller switched on: its initial state */
-        }
-        st = (int32_t)@NAME@_step(&s, &cpgv_z[k * @UNAME@_NZ], u);
-        unsigned char *p = &cpgv_buf[fill];
-        __builtin_memcpy(p, u, sizeof u);
-        __builtin_memcpy(p + sizeof u, &st, 4);
-        __builtin_memcpy(p + sizeof u + 4u, s.x, sizeof s.x);
-        fill += (uint32_t)CPGV_RECORD;
-        if (fill == sizeof cpgv_buf || k + 1u == CPGV_N) {
-            if (cpgv_write(fd, cpgv_buf, fill) != 0) {
-                return 3;
-            }
-            fill = 0u;
-        }
-    }
-    {
-        uint32_t fd_arg = (uint32_t)fd;
-        (void)cpgv_semihost(0x02, &fd_arg); /* SYS_CLOSE */
-    }
-    return 0;
-}
-"""
-
-
 def _c_literal(v: float, real: str) -> str:
     if not math.isfinite(v):
         return "(0.0f/0.0f)" if real == "float" else "(0.0/0.0)"
@@ -516,16 +306,11 @@ def vectors_header(m: Manifest, z: np.ndarray, reinit: int | None = None) -> str
     ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
     """
     z = np.asarray(z, dtype=float).reshape(-1, m.nz)
-    lines = [f"/* input sequence for the M4 harness: {len(z)} samples of nz = {m.nz} */",
-             "#ifndef CPGV_VECTORS_H", "#define CPGV_VECTORS_H", f'#include "{m.name}.h"',
-             f"#define CPGV_N {len(z)}u", '#define CPGV_OUTPUT "u.bin"',
-             f"#define CPGV_REINIT {'0xFFFFFFFFu' if reinit is None else f'{int(reinit)}u'}",
-             f"static const {m.name}_real cpgv_z[{max(1, z.size)}] = {{"]
     flat = [_c_literal(v, m.real) for v in z.ravel()] or ["0"]
-    for i in range(0, len(flat), 6):
-        lines.append("    " + ", ".join(flat[i:i + 6]) + ",")
-    lines += ["};", "#endif", ""]
-    return "\n".join(lines)
+    rows = [flat[i:i + 6] for i in range(0, len(flat), 6)]
+    return CORTEX_M4F.render(CORTEX_M4F.vectors.template, name=m.name, real=m.real, n=len(z), nz=m.nz,
+                             reinit="0xFFFFFFFFu" if reinit is None else f"{int(reinit)}u", size=max(1, z.size),
+                             rows=rows)
 
 
 def build_m4_elf(m: Manifest, build_dir, z: np.ndarray, reinit: int | None = None) -> BuildResult:
@@ -534,20 +319,21 @@ def build_m4_elf(m: Manifest, build_dir, z: np.ndarray, reinit: int | None = Non
     ``reinit``: the sample before whose step the harness calls ``<name>_init`` again (the
     controller switched on mid-run); None: only at the start.
     """
-    cc = toolchain("qemu-cortex-m4")["arm-none-eabi-gcc"]
-    files = {"harness.c": _subst(M4_HARNESS, m), "startup.c": M4_STARTUP, "cpgv_semihost.h": M4_SEMIHOST_H,
-             "link.ld": M4_LINKER_SCRIPT, "cpgv_vectors.h": vectors_header(m, z, reinit)}
-    flags = M4_FLAGS.split()
-    d = _cache_dir(build_dir, "m4", _sources(m) + [files[k] for k in sorted(files)] + [flags, _compiler_version(cc)])
+    cc = toolchain(CORTEX_M4F.name)[CORTEX_M4F.compiler]
+    files = CORTEX_M4F.render_harness(m.name, m.real)
+    files[CORTEX_M4F.vectors.output] = vectors_header(m, z, reinit)
+    obj = f"{m.name}.o"
+    compile_cmd = CORTEX_M4F.object_command(cc, obj, m.source.name)
+    sources = [f for f in files if f.endswith(".c")]
+    link_cmd = CORTEX_M4F.link_command(cc, "harness.elf", [*sources, obj])
+    d = _cache_dir(build_dir, "m4", _sources(m) + [files[k] for k in sorted(files)]
+                   + [compile_cmd[1:], link_cmd[1:], _compiler_version(cc)])
     elf = d / "harness.elf"
     if not elf.is_file():
         tmp = _prepare(d, m, files)
-        proc = run_tool([cc, *flags, "-c", "-o", f"{m.name}.o", m.source.name], tmp, what="Cortex-M4F build")
+        proc = run_tool(compile_cmd, tmp, what="Cortex-M4F build")
         (tmp / "warnings.txt").write_text(proc.stderr)
-        # the harness and startup are ours: built with the same ABI flags, linked with newlib's libm
-        abi = [f for f in flags if f.startswith(("-mcpu", "-mthumb", "-mfpu", "-mfloat-abi"))]
-        run_tool([cc, *abi, "-std=c99", "-O2", "-ffreestanding", "-nostartfiles", "-T", "link.ld",
-                  "-o", elf.name, "startup.c", "harness.c", f"{m.name}.o", "-lm", "-lc", "-lgcc"],
-                 tmp, what="Cortex-M4F link")
+        # the harness and startup are ours: the same flags, freestanding, linked with newlib's libm
+        run_tool(link_cmd, tmp, what="Cortex-M4F link")
         _finish(tmp, d)
     return BuildResult(elf, _warnings_file(d))
