@@ -1,0 +1,280 @@
+"""Recorded data for identification: option parsing, CSV reading, derivatives (local polynomials) and sinusoid fits.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from cpgdesign.design.errors import SpecError
+
+#: Keys of ``--plant``.
+PLANT_KEYS = ("m", "d", "k")
+
+#: Fewest data rows accepted (the local polynomial window and the 5-parameter fit need more).
+MIN_ROWS = 20
+
+__all__ = ["PLANT_KEYS", "MIN_ROWS", "parse_assignments", "read_csv", "local_poly_derivatives", "SineFit", "fit_sinusoid"]
+
+
+def parse_assignments(text: str, allowed: Sequence[str], option: str = "--fix") -> dict[str, float]:
+    """Parse ``name=value[,name=value...]`` (e.g. ``--fix k_hat=0`` or ``--plant m=2,d=10,k=0``).
+
+    Parameters
+    ----------
+    text : str
+        The option's argument.
+    allowed : sequence of str
+        Names that may appear.
+    option : str
+        Option name used in error messages.
+
+    Returns
+    -------
+    dict
+        name -> float, in the order given.
+
+    Raises
+    ------
+    SpecError
+        One line naming the option: empty item, no ``=``, unknown or repeated name,
+        value not a finite number.
+    """
+    out: dict[str, float] = {}
+    if not text or not text.strip():
+        raise SpecError(f"{option}: expected name=value[,name=value...] (got an empty string)")
+    for item in text.split(","):
+        item = item.strip()
+        if "=" not in item:
+            raise SpecError(f"{option}: expected name=value, got {item!r}")
+        name, _, value = (s.strip() for s in item.partition("="))
+        if name not in allowed:
+            raise SpecError(f"{option}: unknown name {name!r} (allowed: {', '.join(allowed)})")
+        if name in out:
+            raise SpecError(f"{option}: {name} given twice")
+        try:
+            x = float(value)
+        except ValueError:
+            raise SpecError(f"{option}: {name}={value!r} is not a number") from None
+        if not math.isfinite(x):
+            raise SpecError(f"{option}: {name}={value} is not finite")
+        out[name] = x
+    return out
+
+
+def _check_plant(plant: Mapping[str, float] | None) -> dict[str, float] | None:
+    if plant is None:
+        return None
+    missing = [k for k in PLANT_KEYS if k not in plant]
+    if missing:
+        raise SpecError(f"--plant: missing {', '.join(missing)} (give m=..,d=..,k=..)")
+    if not plant["m"] > 0:
+        raise SpecError(f"--plant: m must be > 0 (got {plant['m']:g})")
+    for key in ("d", "k"):
+        if plant[key] < 0:
+            raise SpecError(f"--plant: {key} must be >= 0 (got {plant[key]:g})")
+    return {k: float(plant[k]) for k in PLANT_KEYS}
+
+
+def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] = (),
+             one_of: Sequence[Sequence[str]] = (), min_rows: int = MIN_ROWS) -> dict[str, np.ndarray]:
+    """Read the named numeric columns of a CSV file with a header row.
+
+    Parameters
+    ----------
+    path : str or Path
+    required : sequence of str
+        Columns that must be present (``"t"`` is checked to increase strictly).
+    optional : sequence of str
+        Columns read when present.
+    one_of : sequence of sequences of str
+        Groups of which at least one column must be present.
+    min_rows : int
+        Fewest data rows.
+
+    Returns
+    -------
+    dict
+        column name -> float array, for the required and the present optional columns.
+
+    Raises
+    ------
+    SpecError
+        One line naming the file and the column and/or row (rows are counted from 1
+        for the first data row; the header is line 1 of the file): unreadable file,
+        missing column, duplicate column, short row, non-numeric or non-finite value,
+        non-increasing time, too few rows.
+    """
+    path = Path(path)
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read ({exc.strerror})") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise SpecError(f"{path}: not a CSV text file ({exc})") from None
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise SpecError(f"{path}: empty file (expected a header row with columns {', '.join(required)})")
+    header = [h.strip() for h in rows[0]]
+    for name in header:
+        if name and header.count(name) > 1:
+            raise SpecError(f"{path}: column {name!r} appears {header.count(name)} times in the header")
+    for name in required:
+        if name not in header:
+            raise SpecError(f"{path}: missing column {name!r} (header has: {', '.join(header)})")
+    for group in one_of:
+        if not any(g in header for g in group):
+            raise SpecError(f"{path}: missing column: need one of {', '.join(map(repr, group))} "
+                            f"(header has: {', '.join(header)})")
+    wanted = list(required) + [c for c in optional if c in header and c not in required]
+    wanted += [c for g in one_of for c in g if c in header and c not in wanted]
+    idx = {c: header.index(c) for c in wanted}
+    data = rows[1:]
+    if len(data) < min_rows:
+        raise SpecError(f"{path}: {len(data)} data rows; at least {min_rows} are needed")
+    out = {c: np.empty(len(data)) for c in wanted}
+    for i, row in enumerate(data, start=1):
+        for c, j in idx.items():
+            if j >= len(row):
+                raise SpecError(f"{path}: row {i}: column {c!r} missing (row has {len(row)} fields, "
+                                f"header {len(header)})")
+            cell = row[j].strip()
+            try:
+                x = float(cell)
+            except ValueError:
+                raise SpecError(f"{path}: row {i}, column {c!r}: not a number ({cell!r})") from None
+            if not math.isfinite(x):
+                raise SpecError(f"{path}: row {i}, column {c!r}: {cell} (values must be finite)")
+            out[c][i - 1] = x
+    if "t" in out:
+        dt = np.diff(out["t"])
+        bad = np.flatnonzero(dt <= 0)
+        if bad.size:
+            i = int(bad[0]) + 2
+            raise SpecError(f"{path}: row {i}, column 't': time does not increase "
+                            f"(t = {out['t'][i - 1]!r} after {out['t'][i - 2]!r})")
+    return out
+
+
+def local_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivatives by local polynomial least squares on non-uniform samples.
+
+    At each sample ``i`` a polynomial of ``degree`` in ``(t - t_i)`` is fitted to the
+    ``2 half + 1`` nearest samples in index (the window is shifted, not shrunk, at
+    the ends) and differentiated at ``t_i``; on uniform samples this is the
+    Savitzky-Golay differentiator.  Hand-written with numpy (batched
+    pseudo-inverses of the scaled Vandermonde matrices).
+
+    Parameters
+    ----------
+    t, y : ndarray, shape (n,)
+    half : int
+        Half-width of the window in samples (>= degree / 2).
+    degree : int
+
+    Returns
+    -------
+    dy, ddy : ndarray, shape (n,)
+    """
+    n = t.size
+    w = 2 * half + 1
+    if w > n:
+        raise SpecError(f"local polynomial window of {w} samples is longer than the record ({n} samples)")
+    if w < degree + 1:
+        raise SpecError(f"local polynomial window of {w} samples is too short for degree {degree}")
+    start = np.clip(np.arange(n) - half, 0, n - w)
+    rows = start[:, None] + np.arange(w)[None, :]
+    dt = t[rows] - t[:, None]
+    scale = np.max(np.abs(dt), axis=1, keepdims=True)
+    s = dt / scale
+    V = s[:, :, None] ** np.arange(degree + 1)[None, None, :]
+    coef = np.einsum("nkw,nw->nk", np.linalg.pinv(V), y[rows])
+    sc = scale[:, 0]
+    return coef[:, 1] / sc, 2.0 * coef[:, 2] / sc**2
+
+
+@dataclass(frozen=True)
+class SineFit:
+    """Least-squares sinusoid ``offset + amplitude sin(omega t + phase)``.
+
+    Attributes
+    ----------
+    omega, amplitude, phase, offset : float
+    rel_residual : float
+        RMS residual / RMS of the data.
+    """
+
+    omega: float
+    amplitude: float
+    phase: float
+    offset: float
+    rel_residual: float
+
+    def __call__(self, t: np.ndarray, order: int = 0) -> np.ndarray:
+        """Value (``order`` 0) or derivative of order 1 or 2 at ``t``."""
+        arg = self.omega * t + self.phase
+        if order == 0:
+            return self.offset + self.amplitude * np.sin(arg)
+        if order == 1:
+            return self.amplitude * self.omega * np.cos(arg)
+        return -self.amplitude * self.omega**2 * np.sin(arg)
+
+
+def _sine_ls(t, y, omega):
+    X = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
+    c, *_ = np.linalg.lstsq(X, y, rcond=None)
+    r = y - X @ c
+    return float(r @ r), c
+
+
+def fit_sinusoid(t: np.ndarray, y: np.ndarray) -> SineFit | None:
+    """Fit ``offset + a sin(w t) + b cos(w t)`` by least squares, ``w`` by golden-section search.
+
+    The starting frequency is the periodogram peak of ``y`` linearly interpolated
+    onto a uniform grid; the search brackets it by one frequency bin either side.
+    Hand-written with numpy.
+
+    Returns
+    -------
+    SineFit or None
+        None when the record holds less than one period or ``y`` is constant.
+    """
+    T = t[-1] - t[0]
+    yc = y - y.mean()
+    if not np.any(yc):
+        return None
+    n = max(t.size, 256)
+    tu = np.linspace(t[0], t[-1], n)
+    spec = np.abs(np.fft.rfft(np.interp(tu, t, yc))) ** 2
+    kpk = int(np.argmax(spec[1:])) + 1
+    if kpk < 1:
+        return None
+    d_omega = 2 * np.pi / T
+    lo, hi = max((kpk - 1) * d_omega, 0.25 * d_omega), (kpk + 1) * d_omega
+    g = (math.sqrt(5) - 1) / 2
+    a, b = lo, hi
+    c1, c2 = b - g * (b - a), a + g * (b - a)
+    f1, f2 = _sine_ls(t, y, c1)[0], _sine_ls(t, y, c2)[0]
+    for _ in range(80):
+        if f1 < f2:
+            b, c2, f2 = c2, c1, f1
+            c1 = b - g * (b - a)
+            f1 = _sine_ls(t, y, c1)[0]
+        else:
+            a, c1, f1 = c1, c2, f2
+            c2 = a + g * (b - a)
+            f2 = _sine_ls(t, y, c2)[0]
+        if b - a < 1e-13 * b:
+            break
+    omega = 0.5 * (a + b)
+    rss, (ca, cb, cc) = _sine_ls(t, y, omega)
+    if omega * T < 2 * np.pi:
+        return None
+    rel = math.sqrt(rss / y.size) / max(math.sqrt(np.mean(y**2)), 1e-300)
+    return SineFit(omega=omega, amplitude=math.hypot(ca, cb), phase=math.atan2(cb, ca), offset=cc, rel_residual=rel)
