@@ -23,7 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import (QEMU_MACHINE, TIMEOUT, BuildError, Manifest, build_host_library, build_m4_elf,
+from cpgdesign.codegen.targets import CORTEX_M4F
+
+from .build import (TIMEOUT, BuildError, Manifest, build_host_library, build_m4_elf,
                     build_sanitizer_harness, run_tool, toolchain)
 
 __all__ = ["HostController", "SanitizedHarness", "SanitizerReport", "QemuController"]
@@ -280,8 +282,7 @@ class QemuController:
 
     def command(self, elf: Path) -> list[str]:
         """The emulator command line."""
-        return [self.qemu, "-M", QEMU_MACHINE, "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
-                "-serial", "none", "-semihosting-config", "enable=on,target=native", "-kernel", str(elf)]
+        return CORTEX_M4F.emulator_command(self.qemu, str(elf))
 
     def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Feed a sequence on the emulated target (see the module notes).
