@@ -16,11 +16,11 @@ import sys
 import traceback
 from pathlib import Path
 
+from cpgdesign.cli.status import ExitCode
 from cpgdesign.design.errors import NumericalError, SpecError
 
 __all__ = ["main", "build_parser", "parse_h_range"]
 
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_VERIFIED = 0, 1, 2, 3
 
 
 class _Parser(argparse.ArgumentParser):
@@ -236,7 +236,7 @@ def cmd_schema(args) -> int:
     from cpgdesign.design.documents import schema
 
     print(json.dumps(schema(args.kind), indent=2))
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def cmd_codegen(args) -> int:
@@ -251,7 +251,7 @@ def cmd_verify(args) -> int:
     gendir = Path(args.gendir)
     if not (gendir / "manifest.json").is_file():
         raise SpecError(f"{gendir}: no manifest.json (not a directory written by cpgdesign codegen)")
-    from cpgdesign.verification.commands import run_verify
+    from cpgdesign.cli.commands.verify import run_verify
 
     return _write_staged(Path(args.out) if args.out else gendir / "verify",
                          lambda d: run_verify(gendir, d, target=args.target, scenario=args.scenario,
@@ -287,63 +287,67 @@ def cmd_example(args) -> int:
     return _staged(args, spec, lambda d: run_example(spec, d))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (exposed for documentation and tests)."""
-    from cpgdesign.design.documents.base import cpgdesign_version
+def _out_opt(sp, default=OUT_SPEC) -> None:
+    sp.add_argument("--out", metavar="DIR", help=f"output directory (default: {default})")
 
-    p = _Parser(prog="cpgdesign", description="Design, certify and generate CPG (RIO) and AHO controllers.")
-    p.add_argument("--version", action="version", version=f"cpgdesign {cpgdesign_version()}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    def out_opt(sp, default=OUT_SPEC):
-        sp.add_argument("--out", metavar="DIR", help=f"output directory (default: {default})")
+def _spec_arg(sp) -> None:
+    sp.add_argument("spec", metavar="SPEC", help=SPEC_HELP)
 
-    def spec_arg(sp):
-        sp.add_argument("spec", metavar="SPEC", help=SPEC_HELP)
 
+def _add_design_commands(sub) -> None:
+    """``region`` and ``rio conditions|design|sweep|grid``."""
     sp = sub.add_parser("region", help="stability region of (17) and of (27) by zeta on the (varpi, r) plane")
-    spec_arg(sp)
+    _spec_arg(sp)
     sp.add_argument("--n", type=int, default=101, help="grid points per axis (default 101)")
-    out_opt(sp)
+    _out_opt(sp)
     sp.set_defaults(func=cmd_region)
 
     rio = sub.add_parser("rio", help="reciprocal-inhibition oscillator (RIO) design")
     rsub = rio.add_subparsers(dest="rio_command", required=True, parser_class=_Parser)
     sp = rsub.add_parser("conditions", help="print the averaged polynomial (27) and its Routh conditions")
-    spec_arg(sp)
+    _spec_arg(sp)
     sp.add_argument("--latex", action="store_true", help="print the symbolic expressions as LaTeX")
     sp.set_defaults(func=cmd_rio_conditions)
     sp = rsub.add_parser("design", help="Theorem 2 design procedure: design.json and plots")
-    spec_arg(sp)
-    out_opt(sp)
+    _spec_arg(sp)
+    _out_opt(sp)
     sp.set_defaults(func=cmd_rio_design)
     sp = rsub.add_parser("sweep", help="h sweep: kappa, zeta, g and Floquet multipliers")
-    spec_arg(sp)
+    _spec_arg(sp)
     sp.add_argument("--h", required=True, metavar="START:STOP:N", help="h grid, both ends included (h != 0; e.g. --h -0.2:-0.05:4)")
-    out_opt(sp)
+    _out_opt(sp)
     sp.set_defaults(func=cmd_rio_sweep)
 
     sp = rsub.add_parser("grid", help="closed-loop Floquet stability over (varpi, r, h) next to the (17) region")
-    spec_arg(sp)
+    _spec_arg(sp)
     sp.add_argument("--h", metavar="H1,H2,...", help="nonzero h values, e.g. --h -0.5,1 (default: the spec's h, or 0.1, times 0.25, 1, 4)")
     sp.add_argument("--n", type=int, default=25, help="grid points per axis (default 25)")
-    out_opt(sp)
+    _out_opt(sp)
     sp.set_defaults(func=cmd_rio_grid)
 
+
+def _add_aho_commands(sub) -> None:
+    """``aho simulate|design|compare``."""
     aho = sub.add_parser("aho", help="adaptive Andronov-Hopf oscillator (AHO)")
     asub = aho.add_subparsers(dest="aho_command", required=True, parser_class=_Parser)
     sp = asub.add_parser("simulate", help="simulate the oscillator or the entrainment loop")
-    spec_arg(sp)
-    out_opt(sp)
+    _spec_arg(sp)
+    _out_opt(sp)
     sp.set_defaults(func=cmd_aho_simulate)
     sp = asub.add_parser("design", help="Lemma 1 certificate and orbital Floquet multipliers")
-    spec_arg(sp)
-    out_opt(sp)
+    _spec_arg(sp)
+    _out_opt(sp)
     sp.set_defaults(func=cmd_aho_design)
 
     sp = asub.add_parser("compare", help="AHO vs Hebbian frequency learning (thesis sec. 3.6.1, Fig. 3.2)")
-    out_opt(sp, OUT_COMPARE)
+    _out_opt(sp, OUT_COMPARE)
     sp.set_defaults(func=cmd_aho_compare)
+
+
+def _add_codegen_verify_commands(sub) -> None:
+    """``codegen`` and ``verify``."""
+    from cpgdesign.codegen.targets import TARGETS
 
     sp = sub.add_parser("codegen", help="C99 controller (one .h, one .c) from a verified design.json")
     sp.add_argument("design", metavar="DESIGN.json", help=DESIGN_HELP)
@@ -353,19 +357,22 @@ def build_parser() -> argparse.ArgumentParser:
                     help="output saturation (default: the controller's own bound, see manifest.json)")
     sp.add_argument("--substeps", type=int, default=None, help="RK4 steps per sample (default: picked from dt)")
     sp.add_argument("--force", action="store_true", help="generate even if the design's verified is false")
-    out_opt(sp, OUT_DESIGN)
+    _out_opt(sp, OUT_DESIGN)
     sp.set_defaults(func=cmd_codegen)
 
     sp = sub.add_parser("verify", help="co-simulate generated C in closed loop with the design's plant and human")
     sp.add_argument("gendir", metavar="GENDIR", help=GENDIR_HELP)
-    sp.add_argument("--target", choices=("host", "qemu-cortex-m4"), default="host",
+    sp.add_argument("--target", choices=tuple(TARGETS), default="host",
                     help="host (ctypes + sanitizers) or an emulated Cortex-M4F (QEMU mps2-an386)")
     scenario = sp.add_argument("--scenario", metavar="NAME", default=None, help="scenario (default nominal)")
     scenario.late_help = _scenario_help  # verification.scenarios imports casadi: only for verify --help
     sp.add_argument("--design", metavar="DESIGN.json", default=None, help="the design, if not GENDIR/design.json (the copy codegen writes)")
-    out_opt(sp, OUT_VERIFY)
+    _out_opt(sp, OUT_VERIFY)
     sp.set_defaults(func=cmd_verify)
 
+
+def _add_identify_commands(sub) -> None:
+    """``identify human|plant``."""
     ident = sub.add_parser("identify", help="identify the human motor control or the plant from recorded CSV data")
     isub = ident.add_subparsers(dest="identify_command", required=True, parser_class=_Parser)
     sp = isub.add_parser("human", help="human models (18)-(21): CSV columns t, z, z_d, v [, zdot, zdot_d, zddot_d]")
@@ -373,23 +380,40 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--fix", metavar="NAME=VALUE[,...]",
                     help="hold parameters, e.g. k_hat=0 (names: m_hat, d_hat, k_hat, alpha, beta)")
     sp.add_argument("--plant", metavar="m=..,d=..,k=..", help="plant (1) for r_m, r_ff, r_fb and condition (16)")
-    out_opt(sp, OUT_CSV)
+    _out_opt(sp, OUT_CSV)
     sp.set_defaults(func=cmd_identify_human)
     sp = isub.add_parser("plant", help="ARX plant model -> m, d, k: CSV columns t, u_total, zdot or z")
     sp.add_argument("csv", metavar="CSV", help=PLANT_CSV_HELP)
     sp.add_argument("--order", type=int, default=4, help="ARX order N (default 4)")
-    out_opt(sp, OUT_CSV)
+    _out_opt(sp, OUT_CSV)
     sp.set_defaults(func=cmd_identify_plant)
+
+
+def _add_other_commands(sub) -> None:
+    """``example`` and ``schema``."""
+    from cpgdesign.design.documents import SCHEMA_KINDS
 
     sp = sub.add_parser("example", help="the main job on the bundled example (physical load): every stage + report")
     sp.add_argument("spec", metavar="SPEC", nargs="?", help=f"{SPEC_HELP} (default: the bundled example, physical_load.toml)")
-    out_opt(sp)
+    _out_opt(sp)
     sp.set_defaults(func=cmd_example)
 
     sp = sub.add_parser("schema", help="print the JSON Schema of a document the toolkit writes")
-    sp.add_argument("kind", choices=("design", "manifest", "verify"),
+    sp.add_argument("kind", choices=SCHEMA_KINDS,
                     help="design (design.json), manifest (manifest.json) or verify (verify.json)")
     sp.set_defaults(func=cmd_schema)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    from cpgdesign.design.documents.base import cpgdesign_version
+
+    p = _Parser(prog="cpgdesign", description="Design, certify and generate CPG (RIO) and AHO controllers.")
+    p.add_argument("--version", action="version", version=f"cpgdesign {cpgdesign_version()}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for add in (_add_design_commands, _add_aho_commands, _add_codegen_verify_commands, _add_identify_commands,
+                _add_other_commands):
+        add(sub)
     return p
 
 
@@ -400,19 +424,19 @@ def main(argv=None) -> int:
         return int(args.func(args))
     except SpecError as exc:
         print(f"cpgdesign: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
+        return ExitCode.BAD_INPUT
     except NumericalError as exc:
         print(f"cpgdesign: numerical failure: {exc}", file=sys.stderr)
-        return EXIT_INTERNAL
+        return ExitCode.INTERNAL
     except KeyboardInterrupt:
         print("cpgdesign: interrupted", file=sys.stderr)
-        return 130
+        return ExitCode.INTERRUPTED
     except Exception as exc:  # pragma: no cover - last resort
         if os.environ.get("CPGDESIGN_DEBUG"):
             traceback.print_exc()
         print(f"cpgdesign: internal error: {type(exc).__name__}: {exc} (set CPGDESIGN_DEBUG=1 for a traceback)",
               file=sys.stderr)
-        return EXIT_INTERNAL
+        return ExitCode.INTERNAL
 
 
 def entry() -> None:
