@@ -102,8 +102,6 @@ def constrained_lstsq(A: np.ndarray, b: np.ndarray, names: Sequence[str], fix: M
     NumericalError
         proxsuite did not solve the QP.
     """
-    import proxsuite
-
     names = tuple(names)
     fix, lower, upper = dict(fix or {}), dict(lower or {}), dict(upper or {})
     for what, d in (("fix", fix), ("lower", lower), ("upper", upper)):
@@ -114,48 +112,10 @@ def constrained_lstsq(A: np.ndarray, b: np.ndarray, names: Sequence[str], fix: M
     norms = np.linalg.norm(A, axis=0)
     S = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
     As = A * S
-    H = As.T @ As
-    g = -(As.T @ b)
     fidx = [names.index(k) for k in fix]
-    Aeq = np.zeros((len(fidx), p))
-    beq = np.zeros(len(fidx))
-    for r, (j, k) in enumerate(zip(fidx, fix)):
-        Aeq[r, j] = 1.0
-        beq[r] = fix[k] / S[j]
     bnames = [k for k in names if (k in lower or k in upper) and k not in fix]
-    C = np.zeros((len(bnames), p))
-    lo = np.full(len(bnames), -np.inf)
-    hi = np.full(len(bnames), np.inf)
-    for r, k in enumerate(bnames):
-        j = names.index(k)
-        C[r, j] = 1.0
-        if k in lower:
-            lo[r] = lower[k] / S[j]
-        if k in upper:
-            hi[r] = upper[k] / S[j]
-        if lo[r] > hi[r]:
-            raise SpecError(f"bounds: lower > upper for {k}")
-    # Zero columns with no fix would make H singular in that coordinate: proxsuite
-    # still returns a (minimum-change) solution; identifiability reports it.
-    # A (near) singular H (collinear regressors) can stall proxsuite: then retry
-    # with a Tikhonov term 1e-10 I on the unit-norm columns (a minimum-norm-like
-    # solution); identifiability below reports the collinearity either way.
-    for reg in (0.0, 1e-10):
-        qp = proxsuite.proxqp.dense.QP(p, len(fidx), len(bnames))
-        qp.settings.eps_abs = 1e-12
-        qp.settings.eps_rel = 0.0
-        qp.settings.max_iter = 10000
-        qp.init(H + reg * np.eye(p), g, Aeq if fidx else None, beq if fidx else None, C if bnames else None,
-                lo if bnames else None, hi if bnames else None)
-        qp.solve()
-        if qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            break
-    status = str(qp.results.info.status).rsplit(".", 1)[-1]
-    if qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-        raise NumericalError(f"least squares QP not solved by proxsuite ({status}); check the data for "
-                             f"constant or collinear columns, or fix more parameters")
-    x = qp.results.x * S
-    eq_res = float(qp.results.info.pri_res)
+    y, status, eq_res = _solve_qp(As.T @ As, -(As.T @ b), *_constraints(names, S, fix, lower, upper, bnames))
+    x = y * S
     for j, k in zip(fidx, fix):
         x[j] = fix[k]
     for k in bnames:                   # bounds hold exactly too (proxsuite meets them to eps_abs)
@@ -171,20 +131,79 @@ def constrained_lstsq(A: np.ndarray, b: np.ndarray, names: Sequence[str], fix: M
         if (k in lower and x[j] - lower[k] <= tol) or (k in upper and upper[k] - x[j] <= tol):
             active.add(j)
     free = [j for j in range(p) if j not in fidx and j not in active]
-    stderr = np.full(p, np.nan)
-    cond = 1.0
-    ident = True
-    if free:
-        Af = As[:, free]
-        _, sv, Vt = np.linalg.svd(Af, full_matrices=False)
-        cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-        ident = bool(cond < cond_max and np.all(norms[free] > 0))
-        dof = n - len(free)
-        if dof > 0 and ident:
-            # cov = s^2 (Af^T Af)^-1 = s^2 V diag(1/sv^2) V^T in the scaled coordinates
-            var_s = (rss / dof) * np.sum((Vt / sv[:, None]) ** 2, axis=0)
-            stderr[free] = np.sqrt(var_s) * S[free]
+    stderr, cond, ident = _standard_errors(As, S, norms, free, rss, cond_max)
     dof = n - len(free)
     return LSQFit(names=names, x=x, stderr=stderr, rms=math.sqrt(rss / n), r2=1 - rss / tss if tss > 0 else math.nan,
                   condition=cond, identifiable=ident, dof=dof, status=status, eq_residual=eq_res,
                   fixed={k: float(v) for k, v in fix.items()})
+
+
+def _constraints(names, S, fix, lower, upper, bnames) -> tuple:
+    """Equalities (the fixes) and box rows (the bounds) of the QP, in the scaled coordinates ``y = x / S``."""
+    p = len(names)
+    fidx = [names.index(k) for k in fix]
+    Aeq = np.zeros((len(fidx), p))
+    beq = np.zeros(len(fidx))
+    for r, (j, k) in enumerate(zip(fidx, fix)):
+        Aeq[r, j] = 1.0
+        beq[r] = fix[k] / S[j]
+    C = np.zeros((len(bnames), p))
+    lo = np.full(len(bnames), -np.inf)
+    hi = np.full(len(bnames), np.inf)
+    for r, k in enumerate(bnames):
+        j = names.index(k)
+        C[r, j] = 1.0
+        if k in lower:
+            lo[r] = lower[k] / S[j]
+        if k in upper:
+            hi[r] = upper[k] / S[j]
+        if lo[r] > hi[r]:
+            raise SpecError(f"bounds: lower > upper for {k}")
+    return Aeq, beq, C, lo, hi
+
+
+def _solve_qp(H, g, Aeq, beq, C, lo, hi) -> tuple[np.ndarray, str, float]:
+    """``min 1/2 y' H y + g' y`` s.t. ``Aeq y = beq``, ``lo <= C y <= hi`` with proxsuite's dense QP.
+
+    Zero columns with no fix would make H singular in that coordinate: proxsuite still
+    returns a (minimum-change) solution; identifiability reports it.  A (near) singular H
+    (collinear regressors) can stall proxsuite: then retry with a Tikhonov term 1e-10 I on
+    the unit-norm columns (a minimum-norm-like solution).
+    """
+    import proxsuite
+
+    p = H.shape[0]
+    neq, nin = Aeq.shape[0], C.shape[0]
+    for reg in (0.0, 1e-10):
+        qp = proxsuite.proxqp.dense.QP(p, neq, nin)
+        qp.settings.eps_abs = 1e-12
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = 10000
+        qp.init(H + reg * np.eye(p), g, Aeq if neq else None, beq if neq else None, C if nin else None,
+                lo if nin else None, hi if nin else None)
+        qp.solve()
+        if qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            break
+    status = str(qp.results.info.status).rsplit(".", 1)[-1]
+    if qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+        raise NumericalError(f"least squares QP not solved by proxsuite ({status}); check the data for "
+                             f"constant or collinear columns, or fix more parameters")
+    return np.array(qp.results.x), status, float(qp.results.info.pri_res)
+
+
+def _standard_errors(As, S, norms, free, rss: float, cond_max: float) -> tuple[np.ndarray, float, bool]:
+    """LS standard errors of the free coordinates (numpy SVD, hand-written), condition number, identifiability."""
+    n, p = As.shape
+    stderr = np.full(p, np.nan)
+    if not free:
+        return stderr, 1.0, True
+    Af = As[:, free]
+    _, sv, Vt = np.linalg.svd(Af, full_matrices=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    ident = bool(cond < cond_max and np.all(norms[free] > 0))
+    dof = n - len(free)
+    if dof > 0 and ident:
+        # cov = s^2 (Af^T Af)^-1 = s^2 V diag(1/sv^2) V^T in the scaled coordinates
+        var_s = (rss / dof) * np.sum((Vt / sv[:, None]) ** 2, axis=0)
+        stderr[free] = np.sqrt(var_s) * S[free]
+    return stderr, cond, ident
