@@ -155,8 +155,6 @@ def emit_function(fun: ca.Function, real: str, inputs: tuple, outputs: tuple, wo
     for i in range(fun.n_in()):
         if not fun.sparsity_in(i).is_dense():
             raise ValueError(f"emit_function: input {fun.name_in(i)} must be dense")
-    sfx = "f" if real == "float" else ""
-    one = c_literal(1.0, real)
     zero = c_literal(0.0, real)
     w = lambda k: f"{work}[{k}]"  # noqa: E731
     lines = []
@@ -178,38 +176,7 @@ def emit_function(fun: ca.Function, real: str, inputs: tuple, outputs: tuple, wo
             lines.append(f"{w(outs[0])} = {c_literal(fun.instruction_constant(k), real, f'{fun.name()} constant')};")
             continue
         n_ops += 1
-        a = w(ins[0])
-        b = w(ins[1]) if len(ins) > 1 else None
-        if op in _INFIX:
-            rhs = f"{a} {_INFIX[op]} {b}"
-        elif op in _MATH1:
-            rhs = f"{_MATH1[op]}{sfx}({a})"
-        elif op in _MATH2:
-            rhs = f"{_MATH2[op]}{sfx}({a}, {b})"
-        elif op == ca.OP_ASSIGN:
-            rhs = a
-        elif op == ca.OP_NEG:
-            rhs = f"-{a}"
-        elif op == ca.OP_SQ:
-            rhs = f"{a} * {a}"
-        elif op == ca.OP_TWICE:
-            rhs = f"{a} + {a}"
-        elif op == ca.OP_INV:
-            rhs = f"{one} / {a}"
-        elif op == ca.OP_SIGN:
-            rhs = f"({a} > {zero} ? {one} : ({a} < {zero} ? -{one} : {a}))"
-        elif op in _COMPARE:
-            rhs = f"({a} {_COMPARE[op]} {b} ? {one} : {zero})"
-        elif op == ca.OP_NOT:
-            rhs = f"({a} == {zero} ? {one} : {zero})"
-        elif op == ca.OP_AND:
-            rhs = f"({a} != {zero} && {b} != {zero} ? {one} : {zero})"
-        elif op == ca.OP_OR:
-            rhs = f"({a} != {zero} || {b} != {zero} ? {one} : {zero})"
-        elif op == ca.OP_IF_ELSE_ZERO:
-            rhs = f"({a} != {zero} ? {b} : {zero})"
-        else:
-            raise NotImplementedError(f"emit_function: CasADi operation {op} of {fun.name()} has no C translation")
+        rhs = _rhs(op, w(ins[0]), w(ins[1]) if len(ins) > 1 else None, real, fun.name())
         lines.append(f"{w(outs[0])} = {rhs};")
     for o in range(fun.n_out()):
         for nz in range(fun.nnz_out(o)):
@@ -219,3 +186,33 @@ def emit_function(fun: ca.Function, real: str, inputs: tuple, outputs: tuple, wo
             raise ValueError(f"emit_function: output {fun.name_out(o)} must be dense")
     return EmittedFunction(lines=tuple(lines), n_work=max(1, int(fun.sz_w())), n_instructions=fun.n_instructions(),
                            n_operations=n_ops)
+
+
+def _rhs(op: int, a: str, b: str | None, real: str, name: str) -> str:
+    """C expression of one CasADi operation on the work entries ``a`` (and ``b``)."""
+    sfx = "f" if real == "float" else ""
+    one = c_literal(1.0, real)
+    zero = c_literal(0.0, real)
+    if op in _INFIX:
+        return f"{a} {_INFIX[op]} {b}"
+    if op in _MATH1:
+        return f"{_MATH1[op]}{sfx}({a})"
+    if op in _MATH2:
+        return f"{_MATH2[op]}{sfx}({a}, {b})"
+    if op in _COMPARE:
+        return f"({a} {_COMPARE[op]} {b} ? {one} : {zero})"
+    simple = {
+        ca.OP_ASSIGN: a,
+        ca.OP_NEG: f"-{a}",
+        ca.OP_SQ: f"{a} * {a}",
+        ca.OP_TWICE: f"{a} + {a}",
+        ca.OP_INV: f"{one} / {a}",
+        ca.OP_SIGN: f"({a} > {zero} ? {one} : ({a} < {zero} ? -{one} : {a}))",
+        ca.OP_NOT: f"({a} == {zero} ? {one} : {zero})",
+        ca.OP_AND: f"({a} != {zero} && {b} != {zero} ? {one} : {zero})",
+        ca.OP_OR: f"({a} != {zero} || {b} != {zero} ? {one} : {zero})",
+        ca.OP_IF_ELSE_ZERO: f"({a} != {zero} ? {b} : {zero})",
+    }
+    if op not in simple:
+        raise NotImplementedError(f"emit_function: CasADi operation {op} of {name} has no C translation")
+    return simple[op]
