@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.integrate import rk4_step
+
 from .controllers import ContinuousController, continuous_controller
 from .settings import CodegenSettings
 
@@ -85,12 +87,8 @@ def rk4_step_function(f: ca.Function, h: ca.Function, dt: float, substeps: int, 
     z = ca.SX.sym("z", f.size1_in(1))
     step = dt / substeps
     xk = x
-    for _ in range(substeps):
-        k1 = f(xk, z)
-        k2 = f(xk + (step / 2) * k1, z)
-        k3 = f(xk + (step / 2) * k2, z)
-        k4 = f(xk + step * k3, z)
-        xk = xk + (step / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+    for _ in range(substeps):  # the design layer's RK4 step, z held (zero-order hold)
+        xk = rk4_step(lambda _t, xx: f(xx, z), 0.0, xk, step)
     u = h(x, z)
     return ca.Function(name, [x, z], [ca.densify(xk), ca.densify(u)], ["x", "z"], ["x_next", "u"])
 

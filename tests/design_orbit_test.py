@@ -151,3 +151,32 @@ def test_bad_arguments():
         rio_orbit(0.0, **THESIS)
     with pytest.raises(ValueError, match="omega"):
         rio_orbit(0.1, mu=1.01, varpi=3.0, a=1.0, omega=0.0)
+
+
+def test_rk4_step_is_fourth_order_on_the_exponential():
+    """The one RK4 step (design/analysis/integrate.py) on x' = x: one step of exp(dt) has error
+    dt^5/120 + O(dt^6) (Taylor series of exp beyond the fourth-order term)."""
+    import math
+
+    from cpgdesign.design.analysis.integrate import rk4_step
+
+    for dt in (0.1, 0.05):
+        x1 = rk4_step(lambda t, x: x, 0.0, 1.0, dt)
+        assert abs((math.exp(dt) - x1) / (dt**5 / 120) - 1) < 0.1
+
+
+def test_codegen_and_orbit_share_the_rk4_step():
+    """The generated controller's sample step and the orbit shooting use the same RK4 expression:
+    on x' = -2 x + z both give the same number (bit for bit) for one step."""
+    import casadi as ca
+
+    from cpgdesign.codegen.discrete import rk4_step_function as sample_step
+    from cpgdesign.design.analysis.orbit import rk4_step_function as orbit_step
+
+    x, z, t, p = ca.SX.sym("x"), ca.SX.sym("z"), ca.SX.sym("t"), ca.SX.sym("p")
+    f = ca.Function("f", [x, z], [-2 * x + z])
+    h = ca.Function("h", [x, z], [x])
+    a = float(sample_step(f, h, 0.01, 1)(0.3, 0.7)[0])
+    g = ca.Function("g", [t, x, p], [-2 * x + p])
+    b = float(orbit_step(g)(0.0, 0.3, 0.01, 0.7))
+    assert a == b

@@ -39,6 +39,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.models.rio import psi, rio_scalar_function
 
@@ -138,18 +139,14 @@ def ode_system(f: ca.Function) -> OdeSystem:
 def rk4_step_function(xdot: ca.Function, name: str = "rk4_step") -> ca.Function:
     """One classical RK4 step ``(t, x, dt, p) -> x_next`` for ``xdot(t, x, p)``.
 
-    Hand-written numerics (see the module notes); the step is an SX Function so
+    The step is :func:`cpgdesign.design.analysis.integrate.rk4_step` as an SX Function, so
     that everything built on it can be expanded and differentiated.
     """
     nx, npar = xdot.size1_in(1), xdot.numel_in(2)
     t, dt = ca.SX.sym("t"), ca.SX.sym("dt")
     x, p = ca.SX.sym("x", nx), ca.SX.sym("p", npar)
-    k1 = xdot(t, x, p)
-    k2 = xdot(t + dt / 2, x + dt / 2 * k1, p)
-    k3 = xdot(t + dt / 2, x + dt / 2 * k2, p)
-    k4 = xdot(t + dt, x + dt * k3, p)
-    return ca.Function(name, [t, x, dt, p], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
-                       ["t", "x", "dt", "p"], ["xnext"])
+    xnext = rk4_step(lambda tt, xx: xdot(tt, xx, p), t, x, dt)
+    return ca.Function(name, [t, x, dt, p], [xnext], ["t", "x", "dt", "p"], ["xnext"])
 
 
 def rk4_trajectory(step: ca.Function, x0, t0, duration, p, steps: int):
