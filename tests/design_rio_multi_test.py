@@ -7,12 +7,17 @@ Sources of the asserted numbers:
 - kappa: ``mean(1 - tanh(x_d)^2)`` on the orbit grid (psi = tanh, closed-form derivative);
 - an unexcited mode: the matrix exponential ``scipy.linalg.expm(A0 T)`` of the constant linearization;
 - convergence rate of the simulation (CVODES on the nonlinear loop) against the largest multiplier;
-- the power identity: ``v_o - v_Delta = Delta z_d'`` with ``Delta`` built from SciPy's modes.
+- the power identity: ``v_o - v_Delta = Delta z_d'`` with ``Delta`` built from SciPy's modes;
+- the shared modal basis: the RIO's ``E`` and the AHO's ``t_in``/``t_out`` as the documented functions of
+  :func:`modal_basis` (and the checked-in ``generated/thesis_fig34/design.json``).
 """
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -21,12 +26,15 @@ import scipy.linalg as sla
 from numpy.testing import assert_allclose
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.models.aho import modal_transform
+from cpgdesign.design.models.modal import ModalBasis, m_orthonormal_frame, modal_basis
 from cpgdesign.design.models.rio import closed_loop_function, rio_function
 from cpgdesign.design.rio.modal import (closed_loop_multi_function, design_multi, modal_decomposition,
                                         run_design_multi, rio_multi_function, simulate_multi)
 from cpgdesign.design.spec.parse import load_spec, parse_spec
 
 EXAMPLE = "design/spec/examples/two_dof_rayleigh.toml"
+ROOT = Path(__file__).resolve().parents[1]
 
 M3 = np.array([[1.0, 0.2, 0.0], [0.2, 1.5, 0.3], [0.0, 0.3, 1.0]])
 K3 = np.array([[3.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 20.0]])
@@ -120,6 +128,62 @@ def test_per_mode_parameters_are_checked():
         design_multi(spec, dict(varpi=[3.5, 2.5, 1.8]), certify=False)
     with pytest.raises(SpecError, match=r"\[rio\]\.mu\[2\]: must be > 1"):
         design_multi(spec, dict(PASS3, mu=[1.01, 1.01, 0.99]), certify=False)
+
+
+@pytest.mark.parametrize("example", ["thesis_fig34", "two_dof_rayleigh"])
+def test_rio_basis_and_aho_transform_come_from_one_modal_basis(example):
+    """Both n-DOF controllers build on modal_basis(M, K): the RIO's E is it, the AHO's frame is made from it."""
+    spec = load_spec(ROOT / "design" / "spec" / "examples" / f"{example}.toml")
+    M, D, K, shape = spec.plant.M, spec.plant.D, spec.plant.K, spec.plant.mode_shape
+    n = M.shape[0]
+    basis = modal_basis(M, K)
+    assert_allclose(basis.E.T @ M @ basis.E, np.eye(n), atol=1e-12)
+    assert_allclose(basis.E.T @ K @ basis.E, np.diag(basis.omega**2), atol=1e-12 * np.abs(K).max())
+    assert_allclose(basis.omega, np.sqrt(sla.eigh(K, M, eigvals_only=True)), rtol=1e-12)
+    # The AHO: its basis is the same function's result, e1 the (M-normalised) mode shape or the lowest mode,
+    # and t_in = F' M, t_out = M F with F = m_orthonormal_frame(M, e1).
+    for given in ([None] if shape is None else [None, shape]):
+        tr = modal_transform(M, D, K, given)
+        assert isinstance(tr.basis, ModalBasis)
+        for key in ("E", "omega", "M", "K"):
+            assert np.array_equal(getattr(tr.basis, key), getattr(basis, key)), key
+        e1 = basis.E[:, 0] if given is None else given / np.sqrt(given @ M @ given)
+        assert_allclose(tr.e1, e1, rtol=1e-14, atol=1e-15)
+        F = m_orthonormal_frame(M, tr.e1)
+        assert np.array_equal(tr.t_in, F.T @ M) and np.array_equal(tr.t_out, M @ F)
+        assert_allclose(tr.E.T @ M @ tr.E, np.eye(n), atol=1e-12)
+        # the entrained mode is a column of the basis (up to sign) with its natural frequency
+        assert abs(tr.e1 @ M @ basis.E[:, tr.mode]) == pytest.approx(1.0, rel=1e-12)
+        assert tr.omega1 == pytest.approx(basis.omega[tr.mode], rel=1e-12)
+    stored = ROOT / "generated" / example / "design.json"
+    if shape is not None and stored.exists():
+        modal = json.loads(stored.read_text())["modal"]
+        assert_allclose(tr.t_in, modal["t_in"], atol=1e-12)
+        assert_allclose(tr.t_out, modal["t_out"], atol=1e-12)
+        assert tr.omega1 == pytest.approx(modal["omega"], rel=1e-12)
+    # The RIO: modal_decomposition's basis is the same, plus the Rayleigh check (fig34's D is not Rayleigh).
+    if example == "thesis_fig34":
+        with pytest.raises(SpecError, match=r"\[plant\]\.D: D is not Rayleigh"):
+            modal_decomposition(M, D, K)
+        return
+    mp = modal_decomposition(M, D, K)
+    assert isinstance(mp, ModalBasis)
+    for key in ("E", "omega", "M", "K", "t_in", "t_out"):
+        assert np.array_equal(getattr(mp, key), getattr(basis, key)), key
+    stored = json.loads((ROOT / "generated" / example / "design.json").read_text())
+    assert_allclose(mp.E, stored["E"], atol=1e-12)
+    assert_allclose(mp.omega, stored["omega_n"], rtol=1e-12)
+    assert mp.rho == pytest.approx(stored["rho"], rel=1e-12)
+
+
+def test_computation_modules_import_no_plotting():
+    """The n-DOF design modules load no matplotlib; only run_design_multi imports design.figures.modal."""
+    mods = ["cpgdesign.design.models.modal", "cpgdesign.design.models.rio_modal", "cpgdesign.design.rio.modal_modes",
+            "cpgdesign.design.rio.modal_orbit", "cpgdesign.design.rio.modal_floquet",
+            "cpgdesign.design.rio.modal_power", "cpgdesign.design.rio.modal"]
+    code = f"import sys, importlib; [importlib.import_module(m) for m in {mods!r}]; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "False"
 
 
 def test_modal_targets_reconstruct_z_d(three):

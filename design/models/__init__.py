@@ -1,4 +1,5 @@
-"""CasADi models: plant (1), human (6), RIO (7)-(8) and the closed loop (13); the AHO of thesis ch. 3.
+"""CasADi models: plant (1), human (6), RIO (7)-(8) and the closed loop (13); the modal basis of an
+n-DOF plant and the multi-DOF RIO (2.26) on it; the AHO of thesis ch. 3.
 """
 
 from cpgdesign.design.models.aho import (
@@ -16,6 +17,18 @@ from cpgdesign.design.models.aho import (
     modal_transform,
     oscillator_state_names,
     controller_state_names,
+)
+from cpgdesign.design.models.modal import (
+    RAYLEIGH_RTOL,
+    ModalBasis,
+    modal_basis,
+    m_orthonormal_frame,
+    ModalPlant,
+    modal_decomposition,
+)
+from cpgdesign.design.models.rio_modal import (
+    rio_multi_function,
+    closed_loop_multi_function,
 )
 from cpgdesign.design.models.rio import (
     PLANT_PARAMS,
@@ -47,6 +60,14 @@ __all__ = [
     "modal_transform",
     "oscillator_state_names",
     "controller_state_names",
+    "RAYLEIGH_RTOL",
+    "ModalBasis",
+    "modal_basis",
+    "m_orthonormal_frame",
+    "ModalPlant",
+    "modal_decomposition",
+    "rio_multi_function",
+    "closed_loop_multi_function",
     "PLANT_PARAMS",
     "HUMAN_PARAMS",
     "RIO_PARAMS",

@@ -19,7 +19,8 @@ objects (inputs and outputs carry names, so that code generation can emit C from
   with dynamic Hebbian learning (3.34), the reference of thesis sec. 3.6.1.
 
 :func:`modal_transform` computes ``E = [e1, E2]`` with ``e1' M E2 = 0``, ``E2' M E2 = I``
-from ``(M, D, K)`` and an optional mode shape.
+from ``(M, D, K)`` and an optional mode shape, on the modal basis
+:func:`cpgdesign.design.models.modal.modal_basis` that the multi-DOF RIO uses too.
 
 Function signatures (all column vectors):
 
@@ -41,6 +42,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.models.modal import ModalBasis, m_orthonormal_frame, modal_basis
 from cpgdesign.design.models.rio import plant_function
 
 __all__ = [
@@ -162,7 +164,7 @@ class ModalTransform:
     Attributes
     ----------
     E : ndarray (n, n)
-        ``[e1, E2]`` with ``E' M E = I``.
+        ``[e1, E2]`` with ``E' M E = I`` (:func:`~cpgdesign.design.models.modal.m_orthonormal_frame`).
     e1 : ndarray (n,)
         The mode shape, normalised so that ``e1' M e1 = 1``.
     omega1 : float
@@ -175,6 +177,11 @@ class ModalTransform:
         ``nabla[1:, 0]``, the coupling the controller estimates with ``y3``.
     t_in, t_out : ndarray (n, n)
         ``z = t_in q`` and ``w = t_out u``: ``E' M`` and ``M E``.
+    basis : ModalBasis or None
+        The shared modal basis of ``(M, K)`` the transform was built on (None when the
+        transform is rebuilt from a ``design.json``, which records only ``t_in``, ``t_out``).
+    mode : int or None
+        Index into ``basis`` of the entrained mode (the nearest natural frequency).
     """
 
     E: np.ndarray
@@ -186,6 +193,8 @@ class ModalTransform:
     delta: np.ndarray
     t_in: np.ndarray
     t_out: np.ndarray
+    basis: ModalBasis | None = field(default=None, repr=False)
+    mode: int | None = None
 
 
 def _check_plant_matrices(M, D, K):
@@ -203,6 +212,26 @@ def _check_plant_matrices(M, D, K):
     return M, D, K
 
 
+def _entrained_shape(basis: ModalBasis, mode_shape) -> np.ndarray:
+    """``e1`` with ``e1' M e1 = 1``: the lowest mode of ``basis``, or ``mode_shape`` (checked to be a mode)."""
+    M, K = basis.M, basis.K
+    if mode_shape is None:
+        e1 = basis.E[:, 0]
+    else:
+        e1 = np.asarray(mode_shape, dtype=float).reshape(-1)
+        if e1.shape != (basis.n,) or not np.all(np.isfinite(e1)) or not np.any(e1):
+            raise SpecError(f"[plant].mode_shape: must be a nonzero vector of length {basis.n}")
+    e1 = e1 / np.sqrt(e1 @ M @ e1)
+    lam1 = float(e1 @ K @ e1)
+    resid = np.linalg.norm(K @ e1 - lam1 * M @ e1) / max(np.linalg.norm(K @ e1), 1e-300)
+    if resid > 1e-8:
+        raise SpecError(
+            f"[plant].mode_shape: not a mode shape of (K, M): |(lambda M - K) e1| / |K e1| = "
+            f"{resid:.2e}; natural frequencies are {basis.omega.round(6).tolist()}"
+        )
+    return e1
+
+
 def modal_transform(M, D, K, mode_shape=None) -> ModalTransform:
     """Modal transform (3.26) from ``(M, D, K)`` and the chosen mode shape.
 
@@ -211,8 +240,8 @@ def modal_transform(M, D, K, mode_shape=None) -> ModalTransform:
     M, D, K : array_like (n, n)
         Symmetric positive definite mass, damping and stiffness of (3.24).
     mode_shape : array_like (n,), optional
-        A generalised eigenvector of ``(K, M)``; any scaling.  Default: the mode of lowest
-        natural frequency.
+        A generalised eigenvector of ``(K, M)``; any scaling and sign.  Default: the mode
+        of lowest natural frequency, ``basis.E[:, 0]``.
 
     Returns
     -------
@@ -220,40 +249,27 @@ def modal_transform(M, D, K, mode_shape=None) -> ModalTransform:
 
     Notes
     -----
-    ``E2`` is the Gram-Schmidt orthonormalisation, in the ``M`` inner product, of the
-    coordinate axes after removing ``e1`` (two passes, written by hand: any
-    ``M``-orthonormal complement satisfies (3.26), this one gives ``E = I`` when ``M = I``
-    and ``e1`` is the first axis, as in thesis sec. 3.6.3).
+    The modes come from the shared :func:`~cpgdesign.design.models.modal.modal_basis`
+    (the same decomposition as the multi-DOF RIO's).  On top of it the AHO keeps two
+    conventions of its own, because (3.26) needs only the entrained mode and an
+    ``M``-orthonormal frame around it, not all modes (and ``D`` need not be Rayleigh):
+
+    * ``e1`` is ``mode_shape`` as given (sign and direction kept, scaled to
+      ``e1' M e1 = 1``), so a spec states the coordinates it means; by default it is the
+      basis's lowest mode ``E[:, 0]``, signed by the basis's convention (largest-magnitude
+      entry positive);
+    * ``E2`` is not the other mode shapes but
+      :func:`~cpgdesign.design.models.modal.m_orthonormal_frame`, the ``M``-Gram-Schmidt
+      of the coordinate axes: it gives ``E = I`` for ``M = I`` and ``e1`` the first axis,
+      the modal system of thesis sec. 3.6.3 (Fig. 3.4), where ``K`` is not diagonal.
+
+    So ``t_in = m_orthonormal_frame(M, e1)' M`` and ``t_out = M m_orthonormal_frame(M, e1)``.
     """
     M, D, K = _check_plant_matrices(M, D, K)
-    n = M.shape[0]
-    L = np.linalg.cholesky(M)
-    Linv = np.linalg.inv(L)
-    lam_all, V = np.linalg.eigh(Linv @ K @ Linv.T)
-    if mode_shape is None:
-        e1 = np.linalg.solve(L.T, V[:, 0])
-    else:
-        e1 = np.asarray(mode_shape, dtype=float).reshape(-1)
-        if e1.shape != (n,) or not np.all(np.isfinite(e1)) or not np.any(e1):
-            raise SpecError(f"[plant].mode_shape: must be a nonzero vector of length {n}")
-    e1 = e1 / np.sqrt(e1 @ M @ e1)
+    basis = modal_basis(M, K)
+    e1 = _entrained_shape(basis, mode_shape)
     lam1 = float(e1 @ K @ e1)
-    resid = np.linalg.norm(K @ e1 - lam1 * M @ e1) / max(np.linalg.norm(K @ e1), 1e-300)
-    if resid > 1e-8:
-        raise SpecError(
-            f"[plant].mode_shape: not a mode shape of (K, M): |(lambda M - K) e1| / |K e1| = "
-            f"{resid:.2e}; natural frequencies are {np.sqrt(lam_all).round(6).tolist()}"
-        )
-    cols = [e1]
-    for i in range(n):
-        v = np.eye(n)[:, i]
-        for _ in range(2):
-            for c in cols:
-                v = v - (c @ M @ v) * c
-        nv = np.sqrt(v @ M @ v)
-        if nv > 1e-8 and len(cols) < n:
-            cols.append(v / nv)
-    E = np.column_stack(cols)
+    E = m_orthonormal_frame(M, e1)
     nabla = E.T @ D @ E
     Lam = E.T @ K @ E
     return ModalTransform(
@@ -266,6 +282,8 @@ def modal_transform(M, D, K, mode_shape=None) -> ModalTransform:
         delta=nabla[1:, 0].copy(),
         t_in=E.T @ M,
         t_out=M @ E,
+        basis=basis,
+        mode=basis.nearest_mode(np.sqrt(lam1)),
     )
 
 

@@ -20,25 +20,37 @@ from cpgdesign.design.rio.grid import (
     DEFAULT_H_FACTORS,
     AGREEMENT_CLASSES,
 )
-from cpgdesign.design.rio.modal import (
-    MODE_PARAMS,
+from cpgdesign.design.models.modal import (
     ModalPlant,
     modal_decomposition,
+)
+from cpgdesign.design.models.rio_modal import (
+    rio_multi_function,
+    closed_loop_multi_function,
+)
+from cpgdesign.design.rio.modal_modes import (
+    MODE_PARAMS,
     ModalTarget,
     modal_targets,
     mode_parameters,
     ModeDesign,
     design_mode,
-    rio_multi_function,
-    closed_loop_multi_function,
+)
+from cpgdesign.design.rio.modal_orbit import (
     MultiOrbit,
     multi_orbit,
-    full_floquet,
-    match_multipliers,
     Simulation,
     simulate_multi,
+)
+from cpgdesign.design.rio.modal_floquet import (
+    full_floquet,
+    match_multipliers,
+)
+from cpgdesign.design.rio.modal_power import (
     PowerCheck,
     power_check,
+)
+from cpgdesign.design.rio.modal import (
     RIOMultiDesign,
     design_multi,
 )
