@@ -18,10 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cpgdesign.cli.commands.verify import run_verify
+from cpgdesign.cli.status import ExitCode
 from cpgdesign.codegen import CodegenSettings, discrete_controller, generate
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.design.errors import SpecError
-from cpgdesign.verification.commands import run_verify, verify
+from cpgdesign.verification.run import verify
 
 CONTRACT_KEYS = {"pass", "target", "scenario", "max_rel_error", "discretization_error", "tracking_error",
                  "effort_ratio"}
@@ -143,7 +145,7 @@ def test_sign_flipped_gain_fails_verification(tmp_path, capsys):
     assert text.count(lit) >= 1, "the RIO gain g should appear as a literal in the emitted step"
     c.write_text(text.replace(lit, "-" + lit))
     status = run_verify(gd, tmp_path / "out")
-    assert status == 3
+    assert status is ExitCode.NOT_VERIFIED
     r = json.loads((tmp_path / "out" / "verify.json").read_text())
     assert r["pass"] is False
     assert any(f.startswith("max_rel_error") for f in r["failed"])
@@ -216,7 +218,7 @@ def test_bad_inputs_are_one_line_spec_errors(tmp_path, monkeypatch):
 def test_verify_json_has_the_contract_keys_and_exit_zero(tmp_path):
     status = run_verify(GENERATED / "physical_load" / "float", tmp_path, scenario="physical_load")
     r = json.loads((tmp_path / "verify.json").read_text())
-    assert status == 0 and r["pass"] is True
+    assert status is ExitCode.OK and r["pass"] is True
     assert CONTRACT_KEYS <= set(r)
     assert r["scenario"] == "physical_load" and r["target"] == "host"
     assert all(isinstance(r[k], float) for k in ("max_rel_error", "discretization_error", "tracking_error",

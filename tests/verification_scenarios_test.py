@@ -26,7 +26,7 @@ from scipy.integrate import solve_ivp
 
 from cpgdesign.codegen import CodegenSettings, discrete_controller, generate
 from cpgdesign.codegen.regenerate import GENERATED
-from cpgdesign.verification.commands import verify
+from cpgdesign.verification.run import verify
 from cpgdesign.verification.scenarios import build_scenario, paper_fig2_design
 
 

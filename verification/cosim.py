@@ -141,7 +141,8 @@ class Scenario:
     z_modal : ndarray (n,)
         Row giving the coordinate that ``"natural"`` windows compare (``e1' M`` for the AHO).
     checks : dict
-        Scenario-specific pass limits (see :mod:`cpgdesign.verification.commands`).
+        Scenario-specific pass limits (:func:`cpgdesign.verification.metrics.window_failures`, and
+        the checks a scenario definition adds, :mod:`cpgdesign.verification.scenarios`).
     source : str
         Where the scenario's numbers come from.
     switch_on : float or None

@@ -1,0 +1,75 @@
+"""The ``cpgdesign verify GENDIR`` command: run :func:`cpgdesign.verification.run.verify`, write, print, exit status."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from cpgdesign.cli.status import ExitCode, verdict
+
+__all__ = ["run_verify", "summary_line"]
+
+
+def _number(value) -> str:
+    return "null" if value is None else f"{value:.3g}"
+
+
+def summary_line(doc) -> str:
+    """One line: the run, pass or FAIL, the four contract metrics and, on failure, what failed.
+
+    Parameters
+    ----------
+    doc : VerifyDocument
+
+    Returns
+    -------
+    str
+    """
+    line = (f"verify {doc.name} [{doc.target}, {doc.scenario}]: {'pass' if doc.passed else 'FAIL'}; "
+            f"max_rel_error {_number(doc.max_rel_error)}, discretization_error {_number(doc.discretization_error)}, "
+            f"tracking_error {_number(doc.tracking_error)}, effort_ratio {_number(doc.effort_ratio)}")
+    return line if doc.passed else f"{line}; failed: {'; '.join(doc.failed)}"
+
+
+def run_verify(gendir, out_dir, target: str = "host", scenario: str | None = None, design=None) -> ExitCode:
+    """Verify ``gendir``, write ``verify.json`` and ``verify.png`` into ``out_dir``, print the summary.
+
+    Parameters
+    ----------
+    gendir : path
+        Output of ``cpgdesign codegen``.
+    out_dir : path
+        Directory to write into (created if missing; the CLI passes its stage directory).
+        The build cache is ``out_dir/build``.
+    target : {"host", "qemu-cortex-m4"}
+    scenario : str, optional
+        Default :data:`cpgdesign.verification.settings.DEFAULT_SCENARIO`.
+    design : path, optional
+        The design.json, if not next to ``gendir``.
+
+    Returns
+    -------
+    ExitCode
+        ``OK`` when every pass condition holds, ``NOT_VERIFIED`` otherwise (``verify.json``
+        ``failed`` says which).
+
+    Raises
+    ------
+    SpecError
+        Bad input (exit 2 at the command line).
+    """
+    from cpgdesign.verification.run import verify
+    from cpgdesign.verification.settings import VerifySettings
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = VerifySettings(target=target, scenario=scenario, build_dir=out / "build")
+    vr = verify(gendir, settings, design=design)
+    if vr.loop is not None:
+        from cpgdesign.design.figures.common import save_figure
+        from cpgdesign.verification.plots import DPI, verify_figure
+
+        save_figure(verify_figure(vr), out / "verify.png", dpi=DPI)
+    vr.document.write(out / vr.document.FILE)
+    print(summary_line(vr.document), file=sys.stderr)
+    return verdict(vr.document.passed)

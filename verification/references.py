@@ -1,0 +1,65 @@
+"""The runs a verification compares the generated C with: the continuous-time design, and no controller.
+
+:func:`continuous_reference` integrates the scenario's plant and human with the design's
+controller in continuous time (CVODES at :data:`~.cosim.REFERENCE_TOL`): the closed loop
+(13) for a 1-DOF RIO, (2.21)+(2.26) for an n-DOF RIO, the plant with the AHO's vector
+field and output map otherwise.  :func:`without_controller` is the same scenario with
+``u = 0`` (the human's feedforward without ``u_d``), drawn in ``verify.png``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+
+from .cosim import (Scenario, controller_loop_function, rio_multi_reference_loop, rio_reference_loop,
+                    simulate_continuous)
+
+__all__ = ["continuous_reference", "without_controller"]
+
+
+def continuous_reference(sc: Scenario, doc, dc, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The continuous-time closed loop of the design ``doc`` in the scenario ``sc``, at the times ``t``.
+
+    Parameters
+    ----------
+    sc : Scenario
+    doc : DesignDocument
+        ``controller`` picks the loop: ``rio``, ``rio_modal``, else the controller of ``dc``.
+    dc : DiscreteController
+        Its initial state starts the controller; its ``continuous`` model is the AHO's.
+    t : ndarray (N,)
+
+    Returns
+    -------
+    X : ndarray (N, 2n + nx)
+        Plant state ``(z, z')`` and the controller state.
+    u : ndarray (N, n)
+        The controller's force.
+    """
+    X0 = np.concatenate([sc.xp0, dc.x0])
+    if doc.controller == "rio":
+        loop, out = rio_reference_loop(sc, {k: float(getattr(doc.params, k)) for k in ("g", "h", "mu", "varpi")})
+    elif doc.controller == "rio_modal":
+        loop, out = rio_multi_reference_loop(sc, doc)
+    else:
+        cont = dc.continuous
+        loop = controller_loop_function(sc, cont.f, cont.h)
+        X = ca.SX.sym("X", loop.size1_in(0))
+        tt = ca.SX.sym("t")
+        p = ca.SX.sym("p", loop.size1_in(2))
+        out = ca.Function("u", [X, tt, p], [cont.h(X[2 * sc.n:], X[:sc.n])])
+    return simulate_continuous(sc, loop, X0, t, out)
+
+
+def without_controller(sc: Scenario, t: np.ndarray) -> np.ndarray:
+    """``z`` (N, n) of the scenario with no controller (``u = 0``; the human's feedforward without ``u_d``)."""
+    zero = ca.Function("zero_f", [ca.SX.sym("x", 1), ca.SX.sym("z", sc.n)], [ca.SX.zeros(1)])
+    zero_h = ca.Function("zero_h", [ca.SX.sym("x", 1), ca.SX.sym("z", sc.n)], [ca.SX.zeros(sc.n)])
+    if sc.has_human:
+        sc = replace(sc, feedforward=sc.feedforward_without)
+    loop = controller_loop_function(sc, zero, zero_h)
+    X, _ = simulate_continuous(sc, loop, np.concatenate([sc.xp0, [0.0]]), t)
+    return X[:, :sc.n]

@@ -1,0 +1,399 @@
+"""``verify``: build the generated C, close the loop of a scenario with it, measure and check.
+
+:func:`verify` builds the C of a generated directory (:mod:`.build`), closes the loop of
+the scenario (:mod:`.scenarios`) with it on the settings' target (:mod:`.drivers`,
+:mod:`.cosim`), compares it with the toolkit's discrete-time controller and the
+continuous-time design (:mod:`.metrics`, :mod:`.references`) and returns a
+:class:`VerifyResult` whose :attr:`~VerifyResult.document` is ``verify.json``
+(:mod:`.report`).  It writes nothing but the build cache and prints nothing; the scenario
+enters only through the hooks of its :class:`~.scenario_base.ScenarioDefinition`.
+
+Pass conditions (all must hold; ``failed`` lists the ones that do not)
+---------------------------------------------------------------------
+* ``build``: the C compiles with the strict flags without a warning;
+* ``status``: every step returned 0 (no non-finite value, no saturation), and the
+  toolkit's step gives the same status from the C's state;
+* ``max_rel_error <= one_step_threshold(real, n)`` (:func:`~.settings.one_step_threshold`, ``n``
+  the step Function's instruction count, an upper bound on the rounded operations of
+  one step): float ``n 2^-24`` (each operation rounds by at most ``2^-24`` relative to
+  its result, and the results are bounded by the run's largest values, the bound of
+  ``tests/codegen_c_test.py``; about ``8e-6`` for the 140 instructions of a 1-DOF RIO,
+  measured ``1e-7 .. 2e-7``); double ``max(1e-12, n 2^-53)`` (the C performs the
+  CasADi SX operations in CasADi's order, so only ``libm`` may differ, by an ulp: ``n
+  2^-53`` is below ``4e-14`` for the bundled designs; ``1e-12`` leaves room for a
+  ``libm`` ulp seen through a few operations; measured 0 on the host);
+* ``discretization_error <= discretization_max`` (:class:`~.settings.VerifySettings`, ``0.05``): sampling, hold and the
+  one-sample delay move the closed loop by less than 5 % (about 1 % at 1 ms on the
+  bundled designs, halving with ``dt``);
+* the scenario's own limits (:attr:`~.cosim.Scenario.checks`): ``tracking_error <=
+  1e-3`` in every window (the loop stabilizes ``z_d``: rms error below 3 % of rms
+  ``z_d``) and ``effort_ratio < 1`` in every window with a human (or those named by
+  ``effort_windows``; not before a switch-on, where the human works alone); free
+  response: settled and bounded; AHO: ``tracking_error <= 1e-2``
+  (:func:`~.metrics.window_failures`); and the checks a scenario adds
+  (:meth:`~.scenario_base.ScenarioDefinition.extra_failures`, e.g. a switch-on peak);
+* host target: the sanitizer harness runs clean, its outputs and states equal the
+  ctypes ones (same code, same inputs), its one-step error is within the limit, and the
+  guards answer ``BAD_ARGUMENT`` to a null pointer and ``NONFINITE_INPUT`` to a NaN;
+* QEMU target: the emulator runs a whole input sequence at once (the harness has it
+  compiled in), so the closed loop is first run with the host build of the same ``real``,
+  its ``z`` samples are fed to the emulated Cortex-M4F, and the plant is driven by the
+  target's forces (:func:`~.cosim.simulate_forced`); every metric is taken on that run,
+  the one-step error on the target's own states and the ``z`` it was fed.
+  ``loop_consistency``, the relative distance of that run's ``z`` from the ``z`` fed, must
+  be ``<= consistency_max[real]`` (double ``1e-9``, float ``1e-4``): then the target's
+  forces reproduce the closed loop they were computed in (0 when the target is
+  bit-identical to the host; the newlib and glibc ``tanhf`` may differ by an ulp).
+* AHO (an autonomous oscillation, whose phase is neutral: sampling shifts it once and
+  the shift is kept forever): ``discretization_error`` is taken per natural period after
+  the best time shift of the continuous run (:func:`~.metrics.aligned_error`); the shift is
+  reported as ``discretization_phase_drift`` (rad).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cpgdesign.codegen.targets import CORTEX_M4F, HOST, QEMU_MACHINE
+from cpgdesign.design.documents import VerifyDocument, load_design
+from cpgdesign.design.errors import SpecError
+
+from .build import BuildError, Manifest, read_manifest, toolchain
+from .cosim import LoopResult, Scenario, simulate_forced, simulate_sampled
+from .drivers import HostController, QemuController, SanitizedHarness, _as_real
+from .metrics import aligned_error, one_step_error, rel_error, replay_outputs, window_metrics
+from .references import continuous_reference, without_controller
+from .report import Findings, build_failure_document, report_header, verify_document
+from .scenario_base import ScenarioDefinition, ScenarioRun
+from .scenarios import scenario_definition
+from .settings import VerifySettings
+
+__all__ = ["verify", "VerifyResult", "find_design"]
+
+
+@dataclass
+class VerifyResult:
+    """Everything a verification run found.
+
+    Attributes
+    ----------
+    document : VerifyDocument
+        ``verify.json``.
+    loop : LoopResult or None
+        The closed loop every metric was taken on (None: the C did not build).
+    reference : ndarray or None
+        ``z`` of the continuous-time closed loop at the samples.
+    u_python : ndarray or None
+        The toolkit's step replayed open loop on the ``z`` the C was fed.
+    u_reference : ndarray or None
+        Force of the continuous-time closed loop.
+    without : ndarray or None
+        ``z`` without the controller (``with_without``).
+    scenario : Scenario or None
+    states : ndarray or None
+        The C's states ``x_0 .. x_N``.
+    one_step : ndarray or None
+        One-step error per sample.
+    """
+
+    document: VerifyDocument
+    loop: LoopResult | None = None
+    reference: np.ndarray | None = None
+    u_python: np.ndarray | None = None
+    u_reference: np.ndarray | None = None
+    without: np.ndarray | None = None
+    scenario: Scenario | None = None
+    states: np.ndarray | None = None
+    one_step: np.ndarray | None = None
+
+    @property
+    def report(self) -> dict:
+        """``verify.json`` as the JSON object written (:meth:`VerifyDocument.to_dict`)."""
+        return self.document.to_dict()
+
+
+def find_design(m: Manifest, design=None):
+    """The design a GENDIR was generated from, as its document object, and its path.
+
+    Looked for, unless given, as ``GENDIR/<file>`` (the copy ``codegen`` writes) and, for
+    directories written before the copy existed, ``GENDIR/../<file>``, with ``<file>`` the
+    manifest's ``design.file``; it must have the manifest's ``design.sha256``.
+
+    Parameters
+    ----------
+    m : Manifest
+    design : path, optional
+        Used as given, without the sha256 check.
+
+    Returns
+    -------
+    doc : DesignDocument
+    path : Path
+
+    Raises
+    ------
+    SpecError
+    """
+    if design is not None:
+        cands = [Path(design)]
+    else:
+        fname = m.design_file or "design.json"
+        cands = [m.gendir / fname, m.gendir.parent / fname]
+    for p in cands:
+        if p.is_file():
+            data = p.read_bytes()
+            if m.design_sha256 and hashlib.sha256(data).hexdigest() != m.design_sha256 and design is None:
+                continue
+            return load_design(p), p
+    where = " or ".join(str(p) for p in cands)
+    raise SpecError(f"{m.gendir}: the design it was generated from was not found ({where} with sha256 "
+                    f"{(m.design_sha256 or '?')[:12]}...)")
+
+
+# ----------------------------------------------------------------------------- the parts of a run
+@dataclass(frozen=True)
+class _Setup:
+    """The checked inputs of a run: manifest, design, scenario, the toolkit's controller, settings."""
+
+    manifest: Manifest
+    design: object
+    design_path: Path
+    definition: ScenarioDefinition
+    scenario: Scenario
+    dc: object
+    settings: VerifySettings
+    build_dir: Path
+
+    @property
+    def reinit(self) -> int | None:
+        """The sample before whose step the controller is re-initialised, or None."""
+        return self.scenario.reset_sample(self.manifest.dt)
+
+    @property
+    def one_step_limit(self) -> float:
+        """The ``max_rel_error`` limit of this controller."""
+        return self.settings.one_step_limit(self.manifest.real, self.dc.step_function.n_instructions())
+
+
+@dataclass(frozen=True)
+class _Loop:
+    """A closed loop with the C: the run (the target's), the C's states, the ``z`` it was fed, compiler warnings."""
+
+    loop: LoopResult
+    states: np.ndarray
+    z_fed: np.ndarray
+    warnings: str
+
+    @property
+    def finite(self) -> bool:
+        """True when the plant stayed finite (else the metrics are null)."""
+        return bool(np.all(np.isfinite(self.loop.z)))
+
+
+def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
+    """Read and check the inputs (manifest, toolchain, design, scenario); no build yet."""
+    from cpgdesign.codegen import CodegenSettings, discrete_controller
+
+    m = read_manifest(gendir)
+    toolchain(settings.target)
+    doc, design_path = find_design(m, design)
+    definition = scenario_definition(doc.controller, settings.scenario)
+    sc = definition.build(doc)
+    if sc.n != m.nz:
+        raise SpecError(f"--scenario {sc.name}: {sc.n}-DOF scenario for a controller with nz = {m.nz}")
+    dc = discrete_controller(doc, CodegenSettings(real=m.real, dt=m.dt, substeps=m.substeps, u_max=m.u_max),
+                             str(design_path))
+    build_dir = settings.build_dir or Path(tempfile.mkdtemp(prefix="cpgdesign-verify-"))
+    return _Setup(m, doc, design_path, definition, sc, dc, settings, build_dir)
+
+
+def _host_loop(setup: _Setup, sc: Scenario) -> _Loop:
+    """The scenario ``sc`` closed with the host library (ctypes), the C's state recorded at every sample."""
+    m = setup.manifest
+    host = HostController(m, setup.build_dir)
+    reinit = sc.reset_sample(m.dt)
+    trace = [host.state()]
+
+    def recorded_step(z):
+        if len(trace) - 1 == reinit:
+            host.init()
+        out = host.step(z)
+        trace.append(host.state())
+        return out
+
+    res = simulate_sampled(sc, recorded_step, m.dt)
+    return _Loop(res, np.array(trace), res.z, host.warnings)
+
+
+def _on_qemu(setup: _Setup, host: _Loop, found: Findings) -> _Loop:
+    """The host loop's ``z`` fed to the emulated Cortex-M4F, the plant driven by its forces."""
+    m = setup.manifest
+    q = QemuController(m, setup.build_dir)
+    u_q, st_q = q.run(host.loop.z, reinit=setup.reinit)
+    res_q = simulate_forced(setup.scenario, u_q, m.dt)
+    res_q.status = st_q
+    cons = rel_error(res_q.z, host.loop.z)
+    found.add(qemu={"machine": QEMU_MACHINE, "loop_consistency": cons,
+                    "host_vs_qemu_max_rel_error": rel_error(u_q, host.loop.u_c),
+                    "host_vs_qemu_state_rel_error": rel_error(q.states, host.states),
+                    "bit_identical_to_host": bool(np.array_equal(u_q, host.loop.u_c)
+                                                  and np.array_equal(q.states, host.states))})
+    lim = setup.settings.consistency_max[m.real]
+    if cons > lim:
+        found.fail(f"qemu loop_consistency {cons:.3g} > {lim:g}")
+    return _Loop(res_q, q.states, host.z_fed, host.warnings + q.warnings)
+
+
+def _sanitizer(setup: _Setup, cl: _Loop, found: Findings) -> None:
+    """The ASan/UBSan harness on the same inputs: clean, the same outputs, the guards' answers."""
+    m, dc, res = setup.manifest, setup.dc, cl.loop
+    try:
+        san = SanitizedHarness(m, setup.build_dir)
+        u_s, st_s = san.run(np.nan_to_num(res.z), reinit=setup.reinit)
+    except BuildError as exc:
+        found.add(sanitizer={"clean": False, "error": str(exc)})
+        found.fail("sanitizer: " + str(exc).splitlines()[0])
+        return
+    rep = san.report
+    same = bool(np.array_equal(u_s, res.u_c) and np.array_equal(st_s, res.status)
+                and np.array_equal(san.states, cl.states))
+    san_one = one_step_error(dc, np.nan_to_num(cl.z_fed), san.states, u_s, st_s, setup.reinit)["max_rel_error"]
+    found.add(sanitizer={"clean": rep.clean, "returncode": rep.returncode, "same_outputs": same,
+                         "max_rel_error_vs_ctypes": rel_error(u_s, res.u_c), "one_step_rel_error": san_one,
+                         "null_status": rep.null_status, "nan_status": rep.nan_status, "report": rep.stderr[-2000:]})
+    ok = (rep.clean and rel_error(u_s, res.u_c) <= setup.settings.consistency_max[m.real]
+          and san_one is not None and san_one <= setup.one_step_limit
+          and rep.null_status == m.status_bits.get("BAD_ARGUMENT", 16)
+          and rep.nan_status == m.status_bits.get("NONFINITE_INPUT", 1))
+    if not ok:
+        found.fail("sanitizer: harness not clean or its outputs/guards differ")
+
+
+#: Per target: a second stage of the closed loop (the run every metric is then taken on).
+_TARGET_LOOP = {CORTEX_M4F.name: _on_qemu}
+#: Per target: checks of other builds after the metrics, and their timing key.
+_TARGET_CHECKS = {HOST.name: ("sanitizer", _sanitizer)}
+
+
+# ----------------------------------------------------------------------------- measurements
+def _status(setup: _Setup, cl: _Loop, found: Findings) -> None:
+    """Compiler warnings and the status bits the C returned."""
+    found.add(build_warnings=cl.warnings)
+    if cl.warnings.strip():
+        found.fail("build: compiler warnings with the strict flags")
+    bad = cl.loop.status != 0
+    found.add(status_counts={"nonzero_steps": int(bad.sum()), **{k: int(np.sum((cl.loop.status & v) != 0))
+                                                                 for k, v in setup.manifest.status_bits.items()}})
+    if bad.any() or not cl.finite:
+        found.fail(f"status: {int(bad.sum())} steps with a nonzero status")
+
+
+def _one_step(setup: _Setup, cl: _Loop, found: Findings) -> tuple[np.ndarray | None, np.ndarray]:
+    """``max_rel_error`` (one step from the C's state) and the open-loop replay; returns both per sample."""
+    res, dc = cl.loop, setup.dc
+    z = np.nan_to_num(cl.z_fed)
+    one = one_step_error(dc, z, cl.states, res.u_c, res.status, setup.reinit)
+    per_sample = one.pop("per_sample")
+    err, lim = one["max_rel_error"], setup.one_step_limit
+    found.add(max_rel_error=err, one_step=one)
+    if err is None or err > lim:
+        found.fail(f"max_rel_error {err} > {lim:g} (one step from the C's state)")
+    if one["status_mismatch"]:
+        found.fail(f"status: {one['status_mismatch']} steps whose status differs from the toolkit's step")
+    u_py = replay_outputs(dc, _as_real(z, setup.manifest.real), res.status, setup.reinit)
+    found.add(replay_rel_error=rel_error(res.u_c, u_py) if cl.finite else None)
+    return per_sample, u_py
+
+
+def _discretization(setup: _Setup, cl: _Loop, found: Findings) -> tuple[np.ndarray, np.ndarray]:
+    """``discretization_error`` against the continuous-time design; returns its ``z`` and ``u``."""
+    sc, res = setup.scenario, cl.loop
+    Xc, uc = continuous_reference(sc, setup.design, setup.dc, res.t)
+    zc = Xc[:, :sc.n]
+    if sc.autonomous and cl.finite:
+        err, drift = aligned_error(res, zc, sc)
+        found.add(discretization_phase_drift=drift)
+    else:
+        err = rel_error(res.z, zc) if cl.finite else None
+    found.add(discretization_error=err, discretization_force_error=rel_error(res.u, uc) if cl.finite else None)
+    lim = setup.settings.discretization_max
+    if err is None or err > lim:
+        found.fail(f"discretization_error {err} > {lim:g}")
+    return zc, uc
+
+
+def _scenario_metrics(setup: _Setup, cl: _Loop, found: Findings) -> None:
+    """The windows' metrics, the scenario's own metrics, and the scenario's checks on both."""
+    sc, res = setup.scenario, cl.loop
+    empty = {"tracking_error": None, "effort_ratio": None}
+    windows = {w.name: window_metrics(res, sc, w) if cl.finite else dict(empty) for w in sc.windows}
+    extra = {}
+    if cl.finite:
+        extra = setup.definition.extra_metrics(ScenarioRun(setup.design, sc, res,
+                                                           lambda other: _host_loop(setup, other).loop))
+    head = windows[sc.windows[0].name]
+    found.add(tracking_error=head["tracking_error"], effort_ratio=head["effort_ratio"],
+              power_ratio=head.get("power_ratio"), windows=windows, **extra)
+    found.fail(*setup.definition.failures(sc, windows, extra))
+
+
+# ----------------------------------------------------------------------------- the run
+def verify(gendir, settings: VerifySettings | None = None, *, design=None, **options) -> VerifyResult:
+    """Verify a generated controller (see the module notes); no files but the build cache.
+
+    Parameters
+    ----------
+    gendir : path
+        Output of ``cpgdesign codegen`` (``manifest.json``, ``<name>.c``, ``<name>.h``).
+    settings : VerifySettings, optional
+        Target, scenario, build cache and limits (default: :class:`VerifySettings` ()).
+    design : path, optional
+        The design.json (default: found next to GENDIR, :func:`find_design`).
+    **options
+        Fields of :class:`VerifySettings` replacing those of ``settings`` (``target``,
+        ``scenario``, ``build_dir``, ``with_without``, ...).
+
+    Returns
+    -------
+    VerifyResult
+
+    Raises
+    ------
+    SpecError
+        Bad input: a bad setting, no manifest, an unknown scenario, a missing toolchain,
+        no design.
+    """
+    settings = VerifySettings.of(settings, **options)
+    setup = _prepare(gendir, settings, design)
+    header = report_header(setup.manifest, setup.scenario, settings.target, setup.design_path)
+    found = Findings()
+    try:
+        with found.timed("closed_loop"):
+            cl = _host_loop(setup, setup.scenario)
+            on_target = _TARGET_LOOP.get(settings.target)
+            if on_target is not None:
+                cl = on_target(setup, cl, found)
+    except BuildError as exc:
+        return VerifyResult(document=build_failure_document(header, exc), scenario=setup.scenario)
+    _status(setup, cl, found)
+    with found.timed("python_step"):
+        one_step, u_py = _one_step(setup, cl, found)
+    with found.timed("continuous_reference"):
+        zc, uc = _discretization(setup, cl, found)
+    _scenario_metrics(setup, cl, found)
+    if settings.target in _TARGET_CHECKS:
+        name, check = _TARGET_CHECKS[settings.target]
+        with found.timed(name):
+            check(setup, cl, found)
+    without = without_controller(setup.scenario, cl.loop.t) if settings.with_without and cl.finite else None
+    found.add(thresholds={"max_rel_error": setup.one_step_limit,
+                          "step_instructions": setup.dc.step_function.n_instructions(),
+                          "discretization_error": settings.discretization_max, **setup.scenario.checks})
+    return VerifyResult(document=verify_document(header, found), loop=cl.loop, reference=zc, u_python=u_py,
+                        u_reference=uc, without=without, scenario=setup.scenario, states=cl.states,
+                        one_step=one_step)

@@ -1,0 +1,123 @@
+"""The interface of a verification scenario: :class:`ScenarioDefinition` and :class:`ScenarioRun`.
+
+The definitions themselves are in :mod:`.scenarios_rio` and :mod:`.scenarios_aho`, and
+listed in :data:`cpgdesign.verification.scenarios.REGISTRY`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, ClassVar
+
+from .cosim import LoopResult, Scenario
+from .metrics import window_failures
+
+__all__ = ["ScenarioDefinition", "ScenarioRun", "MEASURE_PERIODS", "TRACKING_CHECKS"]
+
+#: Periods each headline metric is taken over (docs/documents.md: "the last 10 periods").
+MEASURE_PERIODS = 10
+
+#: Pass limits of a scenario with a human tracking ``z_d``.
+TRACKING_CHECKS = {"tracking_max": 1e-3, "effort_max": 1.0}
+
+
+@dataclass(frozen=True)
+class ScenarioRun:
+    """What :meth:`ScenarioDefinition.extra_metrics` sees of a finished, finite run.
+
+    Attributes
+    ----------
+    design : DesignDocument
+    scenario : Scenario
+        The scenario as built for ``design``.
+    loop : LoopResult
+        Its closed loop with the generated C (the target's run).
+    rerun : callable
+        ``rerun(scenario) -> LoopResult``: another scenario closed with a fresh host build
+        of the same C (same ``real``).
+    """
+
+    design: object
+    scenario: Scenario
+    loop: LoopResult
+    rerun: Callable[[Scenario], LoopResult]
+
+
+class ScenarioDefinition:
+    """A verification scenario: its names, how to build it, and its own metrics and checks.
+
+    Subclasses set the class attributes and implement :meth:`build`; the generic pass
+    checks of every window (:func:`~.metrics.window_failures`, driven by :attr:`checks`)
+    apply to all of them.
+
+    Attributes
+    ----------
+    name : str
+        ``--scenario`` name (unique per controller kind).
+    kinds : tuple of str
+        Controller kinds (:data:`KINDS`) it applies to.
+    description : str
+        One line (``--help``, ``verify.json`` ``scenario_description``).
+    source : str
+        Where its numbers come from (``verify.json`` ``scenario_source``; a design may
+        make it more precise).
+    checks : dict
+        Pass limits (:attr:`~.cosim.Scenario.checks`), reported in ``thresholds``.
+    """
+
+    name: ClassVar[str] = ""
+    kinds: ClassVar[tuple] = ()
+    description: ClassVar[str] = ""
+    source: ClassVar[str] = ""
+    checks: ClassVar[dict] = {}
+
+    def build(self, doc) -> Scenario:
+        """The scenario for the design ``doc`` (a design document of one of :attr:`kinds`).
+
+        Raises
+        ------
+        SpecError
+            The design lacks what the scenario needs.
+        """
+        raise NotImplementedError
+
+    def extra_metrics(self, run: ScenarioRun) -> dict:
+        """``verify.json`` keys of this scenario's own metrics (none by default).
+
+        Parameters
+        ----------
+        run : ScenarioRun
+
+        Returns
+        -------
+        dict
+            Keys of :class:`~cpgdesign.design.documents.VerifyDocument`.
+        """
+        return {}
+
+    def extra_failures(self, extra: dict, sc: Scenario) -> list[str]:
+        """The checks on :meth:`extra_metrics` that fail (none by default)."""
+        return []
+
+    def failures(self, sc: Scenario, windows: dict, extra: dict) -> list[str]:
+        """Every failed check of the scenario: each window's limits, then :meth:`extra_failures`.
+
+        Parameters
+        ----------
+        sc : Scenario
+        windows : dict
+            :func:`~.metrics.window_metrics` by window name.
+        extra : dict
+            :meth:`extra_metrics` (empty when the run was not finite).
+
+        Returns
+        -------
+        list of str
+        """
+        out = [msg for w in sc.windows for msg in window_failures(sc, w, windows[w.name])]
+        return out + (self.extra_failures(extra, sc) if extra else [])
+
+    def _scenario(self, **fields) -> Scenario:
+        """A :class:`~.cosim.Scenario` with this definition's name, description, source and checks."""
+        fields.setdefault("source", self.source)
+        return Scenario(name=self.name, description=self.description, checks=dict(self.checks), **fields)

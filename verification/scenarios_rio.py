@@ -1,0 +1,351 @@
+"""The RIO scenarios: ``nominal``, ``thesis_table_2_1``, ``paper_fig2``, ``physical_load``; ``nominal`` for n DOF.
+
+Each class's docstring describes its scenario; the human feedforward is built by
+:mod:`.signals`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from cpgdesign.design.documents import RIODesignDocument, RIOModalDesignDocument
+from cpgdesign.design.errors import SpecError
+
+from .cosim import Phase, Scenario, Window
+from .metrics import switch_on_metrics, window_metrics
+from .scenario_base import MEASURE_PERIODS, TRACKING_CHECKS, ScenarioDefinition, ScenarioRun
+from .signals import feedforward_functions, rio_feedforward, scalar_phase
+
+__all__ = ["RIONominal", "ThesisTable21", "PaperFig2", "PhysicalLoad", "RIOModalNominal", "paper_fig2_design",
+           "multi_plant", "PHYSICAL_LOAD_PLANT", "SWITCH_ON", "SWITCH_ON_MAX", "SETTLE_TO"]
+
+#: Paper (23): G_m = 1/(1.12 s + 22.5), D_m = -(0.056 s + 3.33): m, d, k of (1).
+PHYSICAL_LOAD_PLANT = (1.12 + 0.056, 22.5 + 3.33, 0.0)
+
+#: Paper Fig. 11: the RIO is switched on at this time (s) in the physical-load experiment.
+SWITCH_ON = 40.0
+
+#: Largest switch-on force peak, relative to the steady force amplitude, the physical-load
+#: scenario accepts (ours, not the paper's: an overshoot of 25 % at most while a person holds the handle).
+SWITCH_ON_MAX = 1.25
+
+#: Settling target of the nominal RIO run (perturbation left after settling).
+SETTLE_TO = 1e-3
+
+
+def _settle_periods(doc) -> int:
+    """Periods to settle: ``ceil(log(SETTLE_TO) / log(floquet_max))`` in 3..30 (10 without a certificate)."""
+    fm = doc.floquet_certificate
+    if fm is None or not 0 < fm < 1:
+        return 10
+    return int(min(30, max(3, math.ceil(math.log(SETTLE_TO) / math.log(fm)))))
+
+
+class _RIOScenario(ScenarioDefinition):
+    """A 1-DOF RIO scenario: the human (6) tracking ``z_d`` unless a subclass says otherwise."""
+
+    kinds = ("rio",)
+    checks = TRACKING_CHECKS
+
+    @staticmethod
+    def params(doc: RIODesignDocument) -> dict:
+        """The design's ``g, h, mu, varpi``; :class:`SpecError` for a design that is not a 1-DOF RIO."""
+        if not isinstance(doc, RIODesignDocument):
+            raise SpecError("--scenario: this scenario is for a 1-DOF RIO (an n-DOF RIO has the scenario nominal)")
+        return {k: float(getattr(doc.params, k)) for k in ("g", "h", "mu", "varpi")}
+
+
+class RIONominal(_RIOScenario):
+    """``nominal`` (1-DOF RIO): the design's own plant, human (6) and target ``z_d = a sin(omega t + phase)``.
+
+    The plant starts perturbed (``z(0) = z_d(0) + 0.2 a``), the controller at its initial
+    state.  The run settles for ``ceil(log(1e-3) / log(floquet_max))`` periods (3..30: the
+    design's largest closed-loop multiplier shrinks a perturbation to 1e-3) and is
+    measured over the last 10.
+    """
+
+    name = "nominal"
+    description = "design's plant, human and target; perturbed start"
+    source = "design.json: plant, human, target"
+
+    def build(self, doc: RIODesignDocument) -> Scenario:
+        par = self.params(doc)
+        m, d, k = doc.plant.m, doc.plant.d, doc.plant.k
+        alpha, beta = doc.human.alpha, doc.human.beta
+        a, omega, phase = doc.target.amplitude, doc.target.omega, doc.target.phase
+        ff, v_o, ff0 = feedforward_functions(rio_feedforward(par, m, d, k, alpha, beta, a, omega, phase))
+        T = 2 * math.pi / omega
+        t_end = (_settle_periods(doc) + MEASURE_PERIODS) * T
+        xp0 = np.array([a * math.sin(phase) + 0.2 * a, a * omega * math.cos(phase)])
+        return self._scenario(n=1, t_end=t_end, phases=(scalar_phase(0.0, m, d, k, alpha, beta),), xp0=xp0,
+                              feedforward=ff, v_without=v_o, feedforward_without=ff0,
+                              windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end),))
+
+
+class ThesisTable21(_RIOScenario):
+    """``thesis_table_2_1``: thesis sec. 2.6, Table 2.1.
+
+    ``m = 1, k = 1``; nominal ``d = 10, alpha = beta = 0, z_d = sin 2t`` for ``t < 30``;
+    from ``t = 30`` on ``d = 15, alpha = 3, beta = 0.5``; ``z_d`` and the human feedforward
+    ``gamma`` of (2.4) interpolated linearly with ``sigma = (t - 30) / 15`` to
+    ``z_dp = 2 sin 1.2t``, reached at ``t = 45``; end at 80 s.  The plant starts at rest
+    (the thesis gives no initial state).  Windows: the last 6 whole periods of ``z_dp``
+    (headline) and the last 5 periods of ``z_dn`` before 30 s.
+    """
+
+    name = "thesis_table_2_1"
+    description = "thesis sec. 2.6 Table 2.1: nominal 0-30 s, transition 30-45 s, perturbed 45-80 s"
+    source = "thesis sec. 2.6, Table 2.1"
+
+    def build(self, doc: RIODesignDocument) -> Scenario:
+        par = self.params(doc)
+        m, k = 1.0, 1.0
+        nominal = rio_feedforward(par, m, 10.0, k, 0.0, 0.0, 1.0, 2.0)
+        perturbed = rio_feedforward(par, m, 15.0, k, 3.0, 0.5, 2.0, 1.2)
+        t = ca.SX.sym("t")
+        sigma = ca.fmin(1.0, ca.fmax(0.0, (t - 30.0) / 15.0))
+        zn, zdn, gn, von, udn = nominal(t)
+        zp, zdp, gp, vop, udp = perturbed(t)
+        blend = lambda x, y: (1 - sigma) * x + sigma * y  # noqa: E731 - Table 2.1's interpolation
+        names = ["z_d", "zd_dot", "gamma"]
+        ff = ca.Function("feedforward", [t], [blend(zn, zp), blend(zdn, zdp), blend(gn, gp)], ["t"], names)
+        v_o = ca.Function("v_without", [t], [blend(von, vop)], ["t"], ["v_o"])
+        ff0 = ca.Function("feedforward_without", [t],
+                          [blend(zn, zp), blend(zdn, zdp), blend(gn + udn, gp + udp)], ["t"], names)
+        Tn, Tp = math.pi, 2 * math.pi / 1.2
+        t_end = 80.0
+        windows = (Window("perturbed", t_end - 6 * Tp, t_end), Window("nominal", 30.0 - 5 * Tn, 30.0))
+        phases = (scalar_phase(0.0, m, 10.0, k, 0.0, 0.0), scalar_phase(30.0, m, 15.0, k, 3.0, 0.5))
+        return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.zeros(2), feedforward=ff, v_without=v_o,
+                              feedforward_without=ff0, windows=windows)
+
+
+class PaperFig2(_RIOScenario):
+    """``paper_fig2``: paper Fig. 2, the free response (``v = 0``) of ``(m, d, k) = (1, 10, 2)`` with the RIO.
+
+    ``z(0) = 1, z'(0) = 0`` (the figure's initial state is not in the text).  Meant for the
+    Fig. 2 controllers ``(h, mu, varpi) = (0.5, 1.01, 5)``,
+    ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` with ``delta`` 9 or 11, built by
+    :func:`paper_fig2_design`.  Measured over the last 10 periods of ``omega_d = 1``:
+    "convergent" (paper) is checked as settled, the peak ``|z|`` of the window's two
+    halves equal to ``1e-3 z(0)``, and bounded, ``|z| <= 10 z(0)``.  With ``delta < d``
+    the loop comes to rest; with ``delta > d`` the origin is unstable (net damping
+    ``d - delta < 0`` for small motion) and the RIO's bounded ``tanh`` stops the growth on
+    a steady oscillation, where the linear law ``u = delta z'`` diverges.
+    """
+
+    name = "paper_fig2"
+    description = "paper Fig. 2: free response (v = 0) of (m, d, k) = (1, 10, 2) with the RIO"
+    source = "paper Sec. II-B, Fig. 2"
+    checks = {"settle_max": 1e-3, "bound": 10.0}
+
+    def build(self, doc: RIODesignDocument) -> Scenario:
+        self.params(doc)
+        T = 2 * math.pi  # omega_d = 1
+        t_end = 20 * T
+        return self._scenario(n=1, t_end=t_end, phases=(scalar_phase(0.0, 1.0, 10.0, 2.0),),
+                              xp0=np.array([1.0, 0.0]), feedforward=None, v_without=None,
+                              windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, "settled"),))
+
+
+class PhysicalLoad(_RIOScenario):
+    """``physical_load``: paper Sec. III-C3 and Fig. 11, the experiment.
+
+    The plant of model (23), ``G_m = 1/(1.12 s + 22.5)``, ``D_m = -(0.056 s + 3.33)``,
+    ``E_m = 3.13`` cancelled by its inverse: ``m = 1.176, d = 25.83, k = 0`` (the design
+    used the rounded ``1.18, 25.8``); ``z_d = (pi/8) sin(pi t / 2)``; the human (6) with
+    the design's gains (``alpha = 0, beta = -1`` in the bundled design, the default spec of
+    docs/spec.md).  As in Fig. 11 the RIO is switched on at ``t = 40 s``
+    (:data:`SWITCH_ON`) while the human keeps tracking:
+
+    * the machine: the controller is stepped at every sample from ``t = 0`` on the
+      measured ``z`` (the firmware runs; the amplifier is disabled: its output is not
+      applied), and at switch-on it is set to its initial state (``<name>_init``, the
+      RIO at rest, ``u = 0``) and its output is applied from that sample on
+      (``Phase.reset``, ``Phase.assist``).  Why init at switch-on: a controller left
+      running with its output ignored is the forced RIO (10) alone, whose solution
+      ``x_d`` need not be stable (design.json ``forced_floquet_max``; 1.037 for the
+      bundled physical-load design, ``mu = 1.001``): over 40 s its state drifts away from
+      ``x_d`` and switching it on then applies a force the loop is not ready for.  The
+      initial state is where the design's closed-loop analysis starts.  The other
+      policy, ``running`` (no init at switch-on; :meth:`build` with ``running=True``), is
+      simulated too and its switch-on transient reported next to this one;
+    * the human: (6) ``v = v_d + alpha (z' - z_d') + beta (z - z_d)`` throughout, with
+      the feedforward ``v_d = v_o`` (eq. 3, the force that moves the plant alone along
+      ``z_d``) before the switch and ``v_d = v_o - u_d`` (Sec. II-A, the human relying on
+      the machine's steady force) from the switch on.  The change of ``v_d`` is taken
+      instantaneous, at the switch: an idealised human who knows the machine's force;
+      the handle's motion then shows only what the controller does differently from
+      ``u_d`` (the force step ``u(40 s)`` is met by the same step of ``v_d``);
+    * the plant starts on ``z_d`` (the human has been tracking for a while: before the
+      switch ``z = z_d`` solves the loop exactly, and ``effort_ratio`` is 1 there).
+
+    Windows: ``last 10 periods`` of the run (headline, after the switch and the closed
+    loop's settling) and ``before switch-on``, the 10 periods up to 40 s.  Extra metrics
+    (:meth:`extra_metrics`): ``switch_on`` (:func:`~.metrics.switch_on_metrics`), its
+    ``switch_on_peak_force`` and ``switch_on_peak_ratio`` as top-level keys, and
+    ``switch_on_running``, the same for the running policy with its ``tracking_error``
+    (reported only).  Extra check: ``switch_on_peak_ratio <= SWITCH_ON_MAX``.
+    """
+
+    name = "physical_load"
+    description = "paper Sec. III-C3, Fig. 11: plant of model (23), z_d = (pi/8) sin(pi t/2), RIO on at 40 s"
+    source = ("paper Sec. III-C3 and Fig. 11 (RIO on at 40 s), model (23), z_d = (pi/8) sin(pi t/2); "
+              "human gains of design.json")
+    checks = {**TRACKING_CHECKS, "effort_windows": ("last 10 periods",), "switch_on_max": SWITCH_ON_MAX}
+
+    def build(self, doc: RIODesignDocument, running: bool = False) -> Scenario:
+        """The scenario; ``running``: the controller keeps its state at switch-on (not initialised)."""
+        par = self.params(doc)
+        alpha, beta = doc.human.alpha, doc.human.beta
+        m, d, k = PHYSICAL_LOAD_PLANT
+        a, omega = math.pi / 8, math.pi / 2
+        ff, v_o, ff0 = feedforward_functions(rio_feedforward(par, m, d, k, alpha, beta, a, omega))
+        T = 2 * math.pi / omega
+        t_end = SWITCH_ON + (_settle_periods(doc) + MEASURE_PERIODS) * T
+        off = scalar_phase(0.0, m, d, k, alpha, beta)
+        phases = (Phase(t=0.0, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=0.0),
+                  Phase(t=SWITCH_ON, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=1.0,
+                        reset=running is False))
+        windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),
+                   Window("before switch-on", SWITCH_ON - MEASURE_PERIODS * T, SWITCH_ON - 1e-6, omega=omega))
+        return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.array([0.0, a * omega]), feedforward=ff,
+                              v_without=v_o, feedforward_without=ff0, windows=windows, switch_on=SWITCH_ON)
+
+    def extra_metrics(self, run: ScenarioRun) -> dict:
+        on = switch_on_metrics(run.loop, run.scenario)
+        sc_run = self.build(run.design, running=True)
+        res_run = run.rerun(sc_run)
+        running = {**switch_on_metrics(res_run, sc_run),
+                   "tracking_error": window_metrics(res_run, sc_run, sc_run.windows[0])["tracking_error"]}
+        return {"switch_on": on, "switch_on_running": running,
+                "switch_on_peak_force": on["switch_on_peak_force"], "switch_on_peak_ratio": on["switch_on_peak_ratio"]}
+
+    def extra_failures(self, extra: dict, sc: Scenario) -> list[str]:
+        lim, ratio = sc.checks.get("switch_on_max"), extra["switch_on_peak_ratio"]
+        if lim is None or ratio <= lim:
+            return []
+        return [f"switch_on_peak_ratio {ratio:.3g} > {lim:g}"]
+
+
+# ----------------------------------------------------------------------------- RIO, n DOF
+def multi_plant(doc: RIOModalDesignDocument) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``M, D, K`` of an n-DOF RIO design (see :class:`RIOModalNominal`; shapes checked by the document)."""
+    M, E = np.asarray(doc.M, dtype=float), np.asarray(doc.E, dtype=float)
+    w, rho = np.asarray(doc.omega_n, dtype=float), float(doc.rho)
+    ME = M @ E
+    K = ME @ np.diag(w**2) @ ME.T
+    K = (K + K.T) / 2
+    return M, rho * K, K
+
+
+def _modal_signals(doc: RIOModalDesignDocument, t):
+    """Modal targets ``z_m, z_m', z_m''`` and RIO outputs ``u_m`` (lists of SX in ``t``) of an n-DOF design."""
+    amp, ph = np.asarray(doc.modal_target.amplitude, dtype=float), np.asarray(doc.modal_target.phase, dtype=float)
+    excited = np.asarray(doc.modal_target.excited, dtype=bool)
+    omega = float(doc.omega_d)
+    par = {k: np.asarray(getattr(doc.params, k), dtype=float) for k in ("g", "h", "mu", "varpi")}
+    w = np.asarray(doc.omega_n, dtype=float)
+    rho = float(doc.rho)
+    zm, zmd, zmdd, um = [], [], [], []
+    for i in range(doc.n):
+        if excited[i]:
+            ff_i = rio_feedforward({k: float(v[i]) for k, v in par.items()}, 1.0, rho * w[i] ** 2, w[i] ** 2,
+                                   0.0, 0.0, float(amp[i]), omega, float(ph[i]))
+            um.append(ff_i(t)[4])
+        else:  # trivial periodic solution x_d = 0 (design/rio_multi.py notes): u_m,i = 0
+            um.append(ca.SX(0.0))
+        a_i = float(amp[i]) if excited[i] else 0.0
+        th = omega * t + float(ph[i])
+        zm.append(a_i * ca.sin(th))
+        zmd.append(a_i * omega * ca.cos(th))
+        zmdd.append(-a_i * omega**2 * ca.sin(th))
+    return zm, zmd, zmdd, um
+
+
+class RIOModalNominal(ScenarioDefinition):
+    """``nominal`` (n-DOF RIO): thesis sec. 2.5, Theorem 3.
+
+    The plant (2.21) ``M z'' + D z' + K z = v + u`` of the design, rebuilt from
+    design.json (``E' M E = I``, ``E' K E = diag(omega_n^2)``, so
+    ``K = M E diag(omega_n^2) E' M`` and ``D = rho K``); the target ``z_d = E z_m`` of the
+    modal targets (2.28) (``modal_target``); the open-loop human of Theorem 3,
+    ``v = v_o - u_d`` with ``v_o = M z_d'' + D z_d' + K z_d`` (2.23) and
+    ``u_d = M E u_m``, ``u_m,i`` the steady output of mode ``i``'s RIO on its modal target
+    (the 1-DOF orbit of :func:`~cpgdesign.design.analysis.orbit.rio_orbit`, as
+    :func:`cpgdesign.design.rio.modal.multi_orbit` builds it).  Perturbed start
+    ``z(0) = z_d(0) + 0.2 a`` (``a`` the physical amplitudes), settled for
+    ``closed_loop_floquet_max`` as the 1-DOF ``nominal`` and measured over the last 10
+    periods.  The only scenario for an n-DOF RIO.
+    """
+
+    name, kinds = "nominal", ("rio_modal",)
+    description = "n-DOF plant rebuilt from the design's modal data (Theorem 3), open-loop human; perturbed start"
+    source = ("thesis sec. 2.5, Theorem 3: design.json M, E, omega_n, rho, modal_target; "
+              "open-loop human v = v_o - u_d")
+    checks = TRACKING_CHECKS
+
+    def build(self, doc: RIOModalDesignDocument) -> Scenario:
+        M, D, K = multi_plant(doc)
+        E = np.asarray(doc.E, dtype=float)
+        t = ca.SX.sym("t")
+        zm, zmd, zmdd, um = _modal_signals(doc, t)
+        Ed, Md, Dd, Kd = (ca.DM(x) for x in (E, M, D, K))
+        zd, zdd, zddd = (ca.mtimes(Ed, ca.vertcat(*x)) for x in (zm, zmd, zmdd))
+        v_o = ca.mtimes(Md, zddd) + ca.mtimes(Dd, zdd) + ca.mtimes(Kd, zd)
+        u_d = ca.mtimes(ca.mtimes(Md, Ed), ca.vertcat(*um))
+        names = ["z_d", "zd_dot", "gamma"]
+        ff = ca.Function("feedforward", [t], [zd, zdd, v_o - u_d], ["t"], names)
+        ff0 = ca.Function("feedforward_without", [t], [zd, zdd, v_o], ["t"], names)
+        v_without = ca.Function("v_without", [t], [v_o], ["t"], ["v_o"])
+        T = 2 * math.pi / float(doc.omega_d)
+        t_end = (_settle_periods(doc) + MEASURE_PERIODS) * T
+        z0, zd0, _ = (np.asarray(f, dtype=float).ravel() for f in ff(0.0))
+        tgt = doc.modal_target
+        amp, ph = np.asarray(tgt.amplitude, dtype=float), np.asarray(tgt.phase, dtype=float)
+        a_phys = np.abs(E @ (np.where(np.asarray(tgt.excited, dtype=bool), amp, 0.0) * np.exp(1j * ph)))
+        xp0 = np.concatenate([z0 + 0.2 * a_phys, zd0])
+        return self._scenario(n=doc.n, t_end=t_end, phases=(Phase(t=0.0, M=M, D=D, K=K),), xp0=xp0, feedforward=ff,
+                              v_without=v_without, feedforward_without=ff0,
+                              windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end),))
+
+
+def paper_fig2_design(delta: float, name: str | None = None) -> dict:
+    """design.json document of a paper Fig. 2 RIO: ``(h, mu, varpi) = (0.5, 1.01, 5)``, ``omega_d = 1``.
+
+    ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` as printed under Fig. 2 (this is
+    (11a) with ``kappa = 1 / mu``, i.e. ``zeta = 0``).  The document holds the gains, the
+    Fig. 2 plant and ``verified: false`` with every certificate value null (the Theorem 2
+    procedure was not run: generate with ``force``).
+
+    Parameters
+    ----------
+    delta : float
+        Damping compensation (the figure's cases: 9 and 11).
+    name : str, optional
+        Default ``paper_fig2_d<delta>``.
+    """
+    h, mu, varpi, omega_d = 0.5, 1.01, 5.0, 1.0
+    g = delta * mu * (varpi**2 - omega_d**2) / (4 * h * varpi)
+    from cpgdesign.design.documents.base import cpgdesign_version
+
+    not_run = "not designed: the gains of paper Sec. II-B, Fig. 2 as printed"
+    doc = {
+        "name": name or f"paper_fig2_d{int(delta) if float(delta).is_integer() else str(delta).replace('.', '_')}",
+        "controller": "rio", "schema_version": RIODesignDocument.SCHEMA_VERSION,
+        "params": {"g": g, "h": h, "mu": mu, "varpi": varpi, "delta": float(delta)},
+        "kappa": 1.0 / mu, "zeta": 0.0, "zeta_interval": None, "floquet_max": None, "forced_floquet_max": None,
+        "conditions": {"eq16": False, "eq17": False, "routh": False, "floquet": False}, "verified": False,
+        "failed": [not_run], "epsilon": None, "floquet_tolerance": 0.0, "multipliers": [], "forced_multipliers": [],
+        "averaging_floquet_disagreement": False, "liouville": {"checkable": False}, "damping_compensation": {},
+        "condition_values": {}, "choices": {"source": "paper Sec. II-B, Fig. 2"},
+        "plant": {"m": 1.0, "d": 10.0, "k": 2.0},
+        "target": {"amplitude": 1.0, "omega": omega_d, "phase": 0.0},
+        "human": {"alpha": 0.0, "beta": 0.0},
+        "orbit": None,
+        "tool": {"name": "cpgdesign", "version": cpgdesign_version()},
+    }
+    return RIODesignDocument.parse(doc, "paper_fig2_design").to_dict()
