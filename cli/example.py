@@ -1,30 +1,59 @@
-"""The main job: every stage of the pipeline on one spec, with a report.
+"""The main job: every stage of the pipeline that applies to one spec, with a report.
 
-``cpgdesign example [SPEC] [--out DIR]`` runs, on the bundled physical-load
-spec by default (the default spec of docs/spec.md: paper Sec. III-C3, model (23)):
+``cpgdesign example [SPEC] [--out DIR]`` runs, on the bundled physical-load spec by
+default (the default spec of docs/spec.md: paper Sec. III-C3, model (23)), the stages
+that apply to the spec's controller (:func:`controller_kind`):
 
-1. ``region``: stability region of (17) and its zeta slices -> ``region/``;
-2. ``rio conditions``: the averaged polynomial (27) and Routh conditions, as
-   text and LaTeX -> ``conditions.txt``, ``conditions.tex``;
-3. ``rio design``: the Theorem 2 design procedure -> ``design/``;
-4. ``codegen``: the verified design as C99 (double and float) -> ``c/``;
-5. ``verify``: the generated C in closed loop with the design's plant and human, on the
-   host (double and float) and on an emulated Cortex-M4F (float, QEMU) -> ``verify/``.
+* **1-DOF RIO** (a 1-DOF plant and ``[rio]``):
 
-``report.md`` at the top of DIR summarises every stage and links the plots.
-The exit status is 0 when every stage verified, 3 otherwise.
+  1. ``region``: the stability region of (17) and its zeta slices -> ``region/``;
+  2. ``rio conditions``: the averaged polynomial (27) and its Routh conditions, as
+     text and LaTeX -> ``conditions.txt``, ``conditions.tex``;
+  3. ``rio design``: the Theorem 2 design procedure -> ``design/``;
+
+* **modal n-DOF RIO** (an n-DOF plant ``M, D, K`` and ``[rio]``): there is no
+  (varpi, r) region of the whole plant, so the first stage is
+
+  1. ``rio design``: one RIO per mode (thesis Theorem 3) and the full closed loop -> ``design/``;
+
+* **AHO** (``[aho]`` and no ``[rio]``):
+
+  1. ``aho simulate``: the adaptive oscillator or the entrainment loop -> ``simulate/``;
+  2. ``aho design``: the Lemma 1 certificate and orbital Floquet multipliers -> ``design/``;
+
+  in oscillator mode the AHO has no force output, so the stages end here;
+
+and then, for every controller with a force output:
+
+* ``codegen``: the verified design as C99, double and float -> ``c/double/``, ``c/float/``;
+* ``verify``: the generated C in closed loop, on the host (double and float) and on an
+  emulated Cortex-M4F (float, QEMU) -> ``verify/<real>_<target>/``, with the scenario of
+  :func:`pick_scenario`.
+
+``report.md`` at the top of DIR summarises every stage and links the plots (relative to
+``report.md``).  The exit status is 0 when every stage verified, 3 otherwise.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import json
+import shutil
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 from cpgdesign.design.documents import ManifestDocument, VerifyDocument, load_design
+from cpgdesign.design.errors import SpecError
 
-__all__ = ["default_spec_path", "run_example"]
+__all__ = ["default_spec_path", "controller_kind", "pick_scenario", "run_example", "TARGETS"]
+
+#: Verification targets of :func:`run_example`: the host runs the double and the float
+#: build, the emulated Cortex-M4F the float build.
+TARGETS = ("host", "qemu-cortex-m4")
+
+_BUILDS = {"host": ("double", "float"), "qemu-cortex-m4": ("float",)}
 
 
 def default_spec_path() -> Path:
@@ -32,126 +61,364 @@ def default_spec_path() -> Path:
     return Path(str(resources.files("cpgdesign.design.spec").joinpath("examples/physical_load.toml")))
 
 
-def _stage_region(spec, out: Path, lines: list) -> int:
-    from cpgdesign.design.commands import run_region
+def controller_kind(spec) -> str:
+    """The controller the example designs for ``spec``.
 
-    (out / "region").mkdir()
-    log = io.StringIO()
-    status = run_region(spec, out / "region", log=log)
-    lines += ["## 1. Stability region (17) on the (varpi, r) plane", ""]
-    lines += [f"    {ln}" for ln in log.getvalue().strip().splitlines()]
-    lines += ["", "![region](region/region.png)", "", "![region by zeta](region/region_zeta.png)", ""]
-    return status
+    Parameters
+    ----------
+    spec : Spec
+
+    Returns
+    -------
+    str
+        ``"aho"`` when the spec has ``[aho]`` and no ``[rio]``; otherwise ``"rio_modal"``
+        for an n-DOF plant (``n > 1``) and ``"rio"`` for a 1-DOF plant (or none: the
+        stages then name the missing table).
+    """
+    if spec.aho is not None and spec.rio is None:
+        return "aho"
+    if spec.plant is not None and spec.plant.n > 1:
+        return "rio_modal"
+    return "rio"
 
 
-def _stage_conditions(spec, out: Path, lines: list) -> int:
-    from cpgdesign.design.commands import run_conditions
+def pick_scenario(spec_name: str, doc) -> tuple[str, str]:
+    """The verification scenario of the example, and why.
 
-    text, tex = io.StringIO(), io.StringIO()
-    status = run_conditions(spec, log=text)
-    run_conditions(spec, latex=True, log=tex)
-    (out / "conditions.txt").write_text(text.getvalue())
-    (out / "conditions.tex").write_text(tex.getvalue())
-    evaluated = text.getvalue().split("## Evaluated for", 1)[-1].splitlines()[1:]
-    lines += ["## 2. Averaged polynomial (27) and Routh conditions", "",
-              "Full derivation in [conditions.txt](conditions.txt) (LaTeX: [conditions.tex](conditions.tex)).", ""]
-    lines += [f"    {ln.strip()}" for ln in evaluated if ln.strip()]
-    lines.append("")
-    return status
+    An AHO is verified with the scenario the spec's name ends in (``thesis_fig33`` ->
+    ``fig33``, ``thesis_fig34`` -> ``fig34``) when that is a registered AHO scenario
+    (:data:`cpgdesign.verification.scenarios.SCENARIOS`) that can be built for the design;
+    every other case, and every RIO, uses ``nominal`` (the design's own plant, and its
+    human and target for a RIO).
+
+    Parameters
+    ----------
+    spec_name : str
+    doc : DesignDocument
+        The design that the C was generated from.
+
+    Returns
+    -------
+    name : str
+    reason : str
+        One sentence for the report.
+    """
+    from cpgdesign.verification.scenarios import build_scenario, scenario_names
+
+    if doc.controller == "aho":
+        parts = spec_name.split("_")
+        for i in range(len(parts)):
+            name = "_".join(parts[i:])
+            if name == "nominal" or name not in scenario_names("aho"):
+                continue
+            try:
+                build_scenario(name, doc)
+            except SpecError as exc:
+                return "nominal", f"the spec's name ends in `{name}`, a scenario that does not fit this design ({exc})"
+            return name, f"the spec's name {spec_name} ends in it"
+        return "nominal", f"the spec's name {spec_name} names no other AHO scenario"
+    return "nominal", "a RIO is verified on its own design"
+
+
+@dataclass
+class _Run:
+    """What the stages of one example share: the spec, the output directory and the report."""
+
+    spec: object
+    out: Path
+    targets: tuple
+    lines: list = field(default_factory=list)
+    sections: int = 0
+
+    def heading(self, title: str) -> None:
+        """Start the next numbered stage section of the report."""
+        self.sections += 1
+        self.lines += [f"## {self.sections}. {title}", ""]
+
+    def quote(self, text: str) -> None:
+        """Append ``text`` as an indented (code) block."""
+        self.lines += [f"    {ln.rstrip()}" for ln in text.strip().splitlines() if ln.strip()]
+        self.lines.append("")
+
+    def image(self, alt: str, rel: str) -> None:
+        """Append the image ``rel`` (relative to ``report.md``) when the stage wrote it."""
+        if (self.out / rel).is_file():
+            self.lines += [f"![{alt}]({rel})", ""]
 
 
 def _num(v, fmt: str) -> str:
-    return "null" if v is None else format(v, fmt)
+    """``v`` formatted with ``fmt``, ``n/a`` for None."""
+    return "n/a" if v is None else format(v, fmt)
 
 
-def _stage_design(spec, out: Path, lines: list) -> int:
-    from cpgdesign.design.rio.design import run_design
+def _ok(conditions: dict) -> str:
+    """``name ok`` / ``name **FAILS**`` for each condition."""
+    return ", ".join(f"{k} {'ok' if v else '**FAILS**'}" for k, v in conditions.items())
 
-    (out / "design").mkdir()
-    with contextlib.redirect_stdout(io.StringIO()):
-        status = run_design(spec, out / "design")
-    doc = load_design(out / "design" / "design.json")
-    p = doc.params
-    lines += ["## 3. RIO design (Theorem 2 procedure)", "",
-              "Full report: [design/report.md](design/report.md); design: [design/design.json](design/design.json).", "",
-              "| g | h | mu | varpi | delta | kappa | zeta | floquet_max | verified |",
-              "|---|---|---|---|---|---|---|---|---|",
-              f"| {p.g:.6g} | {p.h:g} | {p.mu:g} | {p.varpi:g} | {p.delta:g} | {doc.kappa:.6g} "
-              f"| {doc.zeta:.3g} | {_num(doc.floquet_max, '.4g')} | {doc.verified} |", "",
-              "Conditions: " + ", ".join(f"{k} {'ok' if v else 'FAILS'}" for k, v in doc.conditions.items()), "",
-              "![zeta scan](design/zeta_scan.png)", "", "![floquet](design/floquet.png)", "",
-              "![orbit](design/orbit.png)", ""]
+
+def _row(*cells) -> str:
+    """One markdown table row."""
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _table(header, rows) -> list:
+    """A markdown table (header, rule, rows) and a blank line, as report lines."""
+    return [_row(*header), _row(*("---" for _ in header)), *(_row(*r) for r in rows), ""]
+
+
+# ----------------------------------------------------------------------------- 1-DOF RIO
+def _stage_region(run: _Run) -> int:
+    from cpgdesign.design.commands import run_region
+
+    (run.out / "region").mkdir()
+    log = io.StringIO()
+    status = run_region(run.spec, run.out / "region", log=log)
+    run.heading("Stability region (17) on the (varpi, r) plane")
+    run.quote(log.getvalue())
+    run.image("region", "region/region.png")
+    run.image("region by zeta", "region/region_zeta.png")
     return status
 
 
-def _stage_codegen(spec, out: Path, lines: list) -> int:
+def _stage_conditions(run: _Run) -> int:
+    from cpgdesign.design.commands import run_conditions
+
+    text, tex = io.StringIO(), io.StringIO()
+    status = run_conditions(run.spec, log=text)
+    run_conditions(run.spec, latex=True, log=tex)
+    (run.out / "conditions.txt").write_text(text.getvalue())
+    (run.out / "conditions.tex").write_text(tex.getvalue())
+    evaluated = text.getvalue().split("## Evaluated for", 1)[-1].splitlines()[1:]
+    run.heading("Averaged polynomial (27) and Routh conditions")
+    run.lines += ["Full derivation in [conditions.txt](conditions.txt) (LaTeX: [conditions.tex](conditions.tex)).", ""]
+    run.quote("\n".join(ln.strip() for ln in evaluated))
+    return status
+
+
+def _stage_design_rio(run: _Run) -> int:
+    from cpgdesign.design.rio.design import run_design
+
+    (run.out / "design").mkdir()
+    with contextlib.redirect_stdout(io.StringIO()):
+        status = run_design(run.spec, run.out / "design")
+    doc = load_design(run.out / "design" / "design.json")
+    p = doc.params
+    run.heading("RIO design (Theorem 2 procedure)")
+    run.lines += ["Full report: [design/report.md](design/report.md); "
+                  "design: [design/design.json](design/design.json).", ""]
+    run.lines += _table(("g", "h", "mu", "varpi", "delta", "kappa", "zeta", "floquet_max", "verified"),
+                        [(f"{p.g:.6g}", f"{p.h:g}", f"{p.mu:g}", f"{p.varpi:g}", f"{p.delta:g}", f"{doc.kappa:.6g}",
+                          f"{doc.zeta:.3g}", _num(doc.floquet_max, ".4g"), doc.verified)])
+    run.lines += ["Conditions: " + _ok(doc.conditions), ""]
+    for alt, rel in (("zeta scan", "zeta_scan.png"), ("floquet", "floquet.png"), ("orbit", "orbit.png")):
+        run.image(alt, f"design/{rel}")
+    return status
+
+
+# ----------------------------------------------------------------------------- modal RIO
+def _stage_design_modal(run: _Run) -> int:
+    from cpgdesign.design.rio.modal import run_design_multi
+
+    (run.out / "design").mkdir()
+    log = io.StringIO()
+    status = run_design_multi(run.spec, run.out / "design", log=log)
+    doc = load_design(run.out / "design" / "design.json")
+    p = doc.params
+    run.heading(f"Modal RIO design ({doc.n} DOF, one RIO per mode: thesis Theorem 3)")
+    run.lines += ["The n-DOF plant has no (varpi, r) region of its own: each mode is designed with the 1-DOF "
+                  "procedure for its modal target (2.28), then the full closed loop is checked. "
+                  "Design: [design/design.json](design/design.json).", ""]
+    rows = [(i + 1, f"{doc.omega_n[i]:.4g}", f"{p.g[i]:.6g}", f"{p.h[i]:.4g}", f"{p.mu[i]:g}", f"{p.varpi[i]:g}",
+             f"{p.delta[i]:g}", f"{doc.kappa[i]:.6g}", f"{doc.zeta[i]:.3g}", _num(doc.floquet_max[i], ".4g"),
+             _ok({k: v[i] for k, v in doc.mode_conditions.items()}))
+            for i in range(doc.n)]
+    run.lines += _table(("mode", "omega_n", "g", "h", "mu", "varpi", "delta", "kappa", "zeta", "floquet_max",
+                         "conditions"), rows)
+    run.lines += _table(("closed_loop_floquet_max", "verified"),
+                        [(_num(doc.closed_loop_floquet_max, ".4g"), doc.verified)])
+    run.lines += ["Conditions: " + _ok(doc.conditions), ""]
+    run.quote(log.getvalue())
+    for alt, rel in (("per-mode floquet", "floquet.png"), ("zeta scan", "zeta_scan.png"),
+                     ("orbits", "orbit.png"), ("human power", "power.png")):
+        run.image(alt, f"design/{rel}")
+    return status
+
+
+# ----------------------------------------------------------------------------- AHO
+def _stage_simulate_aho(run: _Run) -> int:
+    from cpgdesign.design.aho.simulate import run_simulate
+
+    where = run.out / "simulate"
+    where.mkdir()
+    status = run_simulate(run.spec, where)
+    summary = json.loads((where / "summary.json").read_text())
+    mode = summary.get("mode")
+    run.heading(f"AHO simulation ({mode} mode)")
+    run.lines += ["Files: [simulate/summary.json](simulate/summary.json), "
+                  "[simulate/trajectory.csv](simulate/trajectory.csv).", ""]
+    truth = summary.get("true_values") or {}
+    settle = summary.get("settling_time") or {}
+    run.lines += _table(("estimate", "final", "true", "5 % settling time (s)"),
+                        [(k, f"{v:.6g}", _num(truth.get(k), ".6g"), _num(settle.get(k), ".4g"))
+                         for k, v in (summary.get("final_estimates") or {}).items()])
+    amp, freq = summary.get("amplitude") or {}, summary.get("frequency") or {}
+    run.lines += _table(("signal", "amplitude", "frequency (rad/s)"),
+                        [(k, f"{v:.6g}", _num(freq.get(k), ".6g")) for k, v in amp.items()])
+    run.lines += [f"Converged: {summary.get('converged')}.", ""]
+    run.image("simulation", "simulate/simulation.png")
+    return status
+
+
+def _stage_design_aho(run: _Run) -> int:
+    from cpgdesign.design.aho.lemma import run_design
+
+    (run.out / "design").mkdir()
+    status = run_design(run.spec, run.out / "design")
+    doc = load_design(run.out / "design" / "design.json")
+    p = doc.params
+    run.heading(f"AHO design (Lemma 1 certificate, {doc.mode} mode)")
+    run.lines += ["Design: [design/design.json](design/design.json).", ""]
+    run.lines += _table(("mu", "gamma", "eta", "kappa", "amplitude", "zeta"),
+                        [(f"{p.mu:g}", f"{p.gamma:g}", f"{p.eta:g}", f"{p.kappa:g}", _num(p.amplitude, "g"),
+                          _num(p.zeta, "g"))])
+    b_max = max((re for re, _ in doc.averaged_eigenvalues), default=None)
+    run.lines += _table(("max Re eig(B)", "floquet_max", "trivial multiplier defect", "verified"),
+                        [(_num(b_max, ".4g"), _num(doc.floquet_max, ".4g"),
+                          _num(doc.trivial_multiplier_defect, ".2e"), doc.verified)])
+    run.lines += ["Conditions: " + _ok(doc.conditions), ""]
+    run.image("floquet multipliers", "design/floquet.png")
+    run.image("gain sweep", "design/gain_sweep.png")
+    return status
+
+
+# ----------------------------------------------------------------------------- C and verification
+def _stage_codegen(run: _Run) -> int:
     from cpgdesign.codegen.generate import generate
     from cpgdesign.codegen.settings import CodegenSettings
 
-    lines += ["## 4. Generated C (C API of docs/c_api.md)", "",
-              "| build | files | sample time | RK4 substeps | u_max |", "|---|---|---|---|---|"]
+    run.heading("Generated C (C API of docs/c_api.md)")
+    rows = []
     for real in ("double", "float"):
-        target = out / "c" / real
+        target = run.out / "c" / real
         target.mkdir(parents=True)
-        written = generate(out / "design" / "design.json", target, CodegenSettings(real=real))
+        written = generate(run.out / "design" / "design.json", target, CodegenSettings(real=real))
         man = ManifestDocument.read(target / ManifestDocument.FILE)
         files = ", ".join(f"[{p.name}](c/{real}/{p.name})" for p in written)
-        lines.append(f"| {real} | {files} | {man.dt:g} s | {man.substeps} | {man.u_max:.6g} |")
-    lines.append("")
+        rows.append((real, files, f"{man.dt:g} s", man.substeps, f"{man.u_max:.6g}"))
+    run.lines += _table(("build", "files", "sample time", "RK4 substeps", "u_max"), rows)
     return 0
 
 
-def _stage_verify(spec, out: Path, lines: list) -> int:
-    import shutil
+def _verify_runs(run: _Run) -> list:
+    """``(real, target)`` pairs to verify; notes in the report for the targets left out."""
+    runs = []
+    for target in TARGETS:
+        if target not in run.targets:
+            run.lines += [f"The {target} run was not requested (targets: {', '.join(run.targets)}).", ""]
+        elif target == "qemu-cortex-m4" and not (shutil.which("qemu-system-arm") and shutil.which("arm-none-eabi-gcc")):
+            run.lines += ["QEMU / arm-none-eabi-gcc not installed (tools/setup.sh installs them): "
+                          "Cortex-M4F run skipped.", ""]
+        else:
+            runs += [(real, target) for real in _BUILDS[target]]
+    return runs
 
+
+def _stage_verify(run: _Run) -> int:
     from cpgdesign.verification.commands import run_verify
 
-    runs = [("double", "host"), ("float", "host")]
-    if shutil.which("qemu-system-arm") and shutil.which("arm-none-eabi-gcc"):
-        runs.append(("float", "qemu-cortex-m4"))
-    else:
-        lines += ["QEMU / arm-none-eabi-gcc not installed (tools/setup.sh installs them): Cortex-M4F run skipped.", ""]
-    lines += ["## 5. Verification of the generated C (closed loop with the design's plant and human)", "",
-              "| build | target | pass | max_rel_error | discretization_error | tracking_error | effort_ratio |",
-              "|---|---|---|---|---|---|---|"]
-    status = 0
+    from cpgdesign.verification.scenarios import SCENARIOS
+
+    doc = load_design(run.out / "design" / "design.json")
+    scenario, why = pick_scenario(run.spec.name, doc)
+    loop = "plant and human" if doc.controller != "aho" else "plant; an AHO has no human model"
+    run.heading(f"Verification of the generated C (closed loop with the scenario's {loop})")
+    run.lines += [f"Scenario: `{scenario}` ({SCENARIOS[doc.controller][scenario]}); chosen because {why}.", ""]
+    runs = _verify_runs(run)
+    status, rows = 0, []
     for real, target in runs:
-        where = out / "verify" / f"{real}_{target}"
+        where = run.out / "verify" / f"{real}_{target}"
         where.mkdir(parents=True)
         with contextlib.redirect_stderr(io.StringIO()):
-            st = run_verify(out / "c" / real, where, target=target)
-        status = max(status, st)
+            status = max(status, run_verify(run.out / "c" / real, where, target=target, scenario=scenario))
         r = VerifyDocument.read(where / VerifyDocument.FILE)
-        cell = lambda v: _num(v, ".3g")  # noqa: E731
-        lines.append(f"| {real} | {target} | {'yes' if r.passed else '**NO**'} | {cell(r.max_rel_error)} | "
-                     f"{cell(r.discretization_error)} | {cell(r.tracking_error)} | {cell(r.effort_ratio)} |")
-    lines += ["", "Plots: " + ", ".join(f"[{r}_{t}](verify/{r}_{t}/verify.png)" for r, t in runs), "",
-              "![verification](verify/float_" + runs[-1][1] + "/verify.png)", ""]
+        rows.append((real, target, "yes" if r.passed else "**NO**", *(_num(v, ".3g") for v in (
+            r.max_rel_error, r.discretization_error, r.tracking_error, r.effort_ratio)),
+            ", ".join(r.failed) or "none", f"[verify.png](verify/{real}_{target}/verify.png)"))
+    run.lines += _table(("build", "target", "pass", "max_rel_error", "discretization_error", "tracking_error",
+                         "effort_ratio", "failed", "plot"), rows)
+    if runs:
+        real, target = runs[-1]
+        run.image("verification", f"verify/{real}_{target}/verify.png")
     return status
 
 
-def run_example(spec, out_dir: Path) -> int:
-    """Run every available stage on ``spec`` into ``out_dir`` and write ``report.md``.
+def _stages(spec, kind: str) -> list:
+    """``(name, stage)`` pairs for ``kind``; ``stage`` None: does not apply (see :func:`_not_applicable`)."""
+    if kind == "rio":
+        first = [("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design_rio)]
+    elif kind == "rio_modal":
+        first = [("design", _stage_design_modal)]
+    else:
+        first = [("simulate", _stage_simulate_aho), ("design", _stage_design_aho)]
+    if kind == "aho" and spec.aho.mode != "entrainment":
+        return first + [("codegen", None), ("verify", None)]
+    return first + [("codegen", _stage_codegen), ("verify", _stage_verify)]
+
+
+def _not_applicable(run: _Run) -> None:
+    """The report section of an AHO in oscillator mode, which has no force output."""
+    run.heading("Generated C and verification: not applicable")
+    run.lines += [f"The AHO in {run.spec.aho.mode} mode has no force output (it adapts to the input "
+                  "signal of [input]), so there is no controller to generate C for: codegen and verify do not apply "
+                  "to this spec.", ""]
+
+
+def run_example(spec, out_dir: Path, targets=TARGETS) -> int:
+    """Run every stage that applies to ``spec`` into ``out_dir`` and write ``report.md``.
+
+    Parameters
+    ----------
+    spec : Spec
+    out_dir : path
+        Directory to write into (the command line passes its stage directory).
+    targets : sequence of str, optional
+        Verification targets, a subset of :data:`TARGETS` (default both): ``host`` runs
+        the double and the float build, ``qemu-cortex-m4`` the float build in QEMU.
 
     Returns
     -------
     int
-        0 when every stage verified, 3 otherwise.
+        0 when every stage verified, 3 otherwise (``report.md`` names the stages that did not).
+
+    Raises
+    ------
+    SpecError
+        Bad input: a table a stage needs is missing, or an unknown target.
     """
-    out = Path(out_dir)
-    lines = [f"# cpgdesign report: {spec.name}", "", f"Spec: `{spec.source}`", ""]
+    targets = tuple(targets)
+    unknown = [t for t in targets if t not in TARGETS]
+    if unknown:
+        raise SpecError(f"targets: unknown {', '.join(unknown)} (known: {', '.join(TARGETS)})")
+    kind = controller_kind(spec)
+    run = _Run(spec=spec, out=Path(out_dir), targets=targets)
     statuses = {}
-    stages = (("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design),
-              ("codegen", _stage_codegen), ("verify", _stage_verify))
-    for name, stage in stages:
-        if name in ("codegen", "verify") and statuses["design"] != 0:
-            lines += [f"## {name}", "", "Skipped: the design is not verified.", ""]
+    for name, stage in _stages(spec, kind):
+        if stage is None:
+            if name == "codegen":
+                _not_applicable(run)
+        elif name in ("codegen", "verify") and statuses["design"] != 0:
+            run.heading("Generated C" if name == "codegen" else "Verification of the generated C")
+            run.lines += ["Skipped: the design is not verified.", ""]
             statuses[name] = 3
-            continue
-        statuses[name] = stage(spec, out, lines)
-    verdict = all(s == 0 for s in statuses.values())
-    lines.insert(4, "**Verdict:** " + ("all stages verified." if verdict else "NOT verified: " + ", ".join(
-        n for n, s in statuses.items() if s != 0) + ".") + "\n")
-    (out / "report.md").write_text("\n".join(lines))
+        else:
+            statuses[name] = stage(run)
+    failed = [n for n, s in statuses.items() if s != 0]
+    verdict = "all stages verified." if not failed else "NOT verified: " + ", ".join(failed) + "."
+    head = [f"# cpgdesign report: {spec.name}", "", f"Spec: `{spec.source}`; controller: {kind}.", "",
+            f"**Verdict:** {verdict}", ""]
+    head += _table(("stage", "result"), [(n, "not applicable" if n not in statuses else
+                                          "verified" if statuses[n] == 0 else "**NOT verified**")
+                                         for n, _ in _stages(spec, kind)])
+    (run.out / "report.md").write_text("\n".join(head + run.lines))
     print(f"{spec.name}: " + ", ".join(f"{n} {'ok' if s == 0 else 'NOT verified'}" for n, s in statuses.items()))
-    return 0 if verdict else 3
+    return 0 if not failed else 3
