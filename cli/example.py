@@ -168,7 +168,7 @@ def _table(header, rows) -> list:
 
 # ----------------------------------------------------------------------------- 1-DOF RIO
 def _stage_region(run: _Run) -> int:
-    from cpgdesign.design.commands import run_region
+    from cpgdesign.cli.commands.region import run_region
 
     (run.out / "region").mkdir()
     log = io.StringIO()
@@ -181,7 +181,7 @@ def _stage_region(run: _Run) -> int:
 
 
 def _stage_conditions(run: _Run) -> int:
-    from cpgdesign.design.commands import run_conditions
+    from cpgdesign.cli.commands.region import run_conditions
 
     text, tex = io.StringIO(), io.StringIO()
     status = run_conditions(run.spec, log=text)
@@ -196,7 +196,7 @@ def _stage_conditions(run: _Run) -> int:
 
 
 def _stage_design_rio(run: _Run) -> int:
-    from cpgdesign.design.rio.design import run_design
+    from cpgdesign.cli.commands.rio import run_design
 
     (run.out / "design").mkdir()
     with contextlib.redirect_stdout(io.StringIO()):
@@ -217,7 +217,7 @@ def _stage_design_rio(run: _Run) -> int:
 
 # ----------------------------------------------------------------------------- modal RIO
 def _stage_design_modal(run: _Run) -> int:
-    from cpgdesign.design.rio.modal import run_design_multi
+    from cpgdesign.cli.commands.rio import run_design_multi
 
     (run.out / "design").mkdir()
     log = io.StringIO()
@@ -246,7 +246,7 @@ def _stage_design_modal(run: _Run) -> int:
 
 # ----------------------------------------------------------------------------- AHO
 def _stage_simulate_aho(run: _Run) -> int:
-    from cpgdesign.design.aho.simulate import run_simulate
+    from cpgdesign.cli.commands.aho import run_simulate
 
     where = run.out / "simulate"
     where.mkdir()
@@ -270,7 +270,7 @@ def _stage_simulate_aho(run: _Run) -> int:
 
 
 def _stage_design_aho(run: _Run) -> int:
-    from cpgdesign.design.aho.lemma import run_design
+    from cpgdesign.cli.commands.aho import run_design
 
     (run.out / "design").mkdir()
     status = run_design(run.spec, run.out / "design")

@@ -147,7 +147,7 @@ def _staged(args, spec, fn) -> int:
 
 
 def cmd_region(args) -> int:
-    from cpgdesign.design.commands import run_region
+    from cpgdesign.cli.commands.region import run_region
 
     spec = _load(args.spec)
     if args.n < 50:
@@ -156,7 +156,7 @@ def cmd_region(args) -> int:
 
 
 def cmd_rio_conditions(args) -> int:
-    from cpgdesign.design.commands import run_conditions
+    from cpgdesign.cli.commands.region import run_conditions
 
     return run_conditions(_load(args.spec), latex=args.latex)
 
@@ -164,10 +164,10 @@ def cmd_rio_conditions(args) -> int:
 def cmd_rio_design(args) -> int:
     spec = _load(args.spec)
     if spec.plant is not None and spec.plant.n > 1:
-        from cpgdesign.design.rio.modal import run_design_multi
+        from cpgdesign.cli.commands.rio import run_design_multi
 
         return _staged(args, spec, lambda d: run_design_multi(spec, d))
-    from cpgdesign.design.rio.design import run_design
+    from cpgdesign.cli.commands.rio import run_design
 
     return _staged(args, spec, lambda d: run_design(spec, d))
 
@@ -175,7 +175,7 @@ def cmd_rio_design(args) -> int:
 def cmd_rio_sweep(args) -> int:
     h = parse_h_range(args.h)
     spec = _load(args.spec)
-    from cpgdesign.design.rio.design import run_sweep
+    from cpgdesign.cli.commands.rio import run_sweep
 
     return _staged(args, spec, lambda d: run_sweep(spec, h, d))
 
@@ -202,21 +202,22 @@ def cmd_rio_grid(args) -> int:
 
 
 def cmd_aho_simulate(args) -> int:
-    from cpgdesign.design.aho.simulate import run_simulate
+    from cpgdesign.cli.commands.aho import run_simulate
 
     spec = _load(args.spec)
     return _staged(args, spec, lambda d: run_simulate(spec, d))
 
 
 def cmd_aho_design(args) -> int:
-    from cpgdesign.design.aho.lemma import run_design
+    from cpgdesign.cli.commands.aho import run_design
 
     spec = _load(args.spec)
     return _staged(args, spec, lambda d: run_design(spec, d))
 
 
 def cmd_aho_compare(args) -> int:
-    from cpgdesign.design.aho.hebbian import compare, format_table, write_comparison
+    from cpgdesign.cli.commands.aho import write_comparison
+    from cpgdesign.design.aho.hebbian import compare, format_table
 
     print("running the AHO (3.17) and the Hebbian oscillator (3.34) on z = cos(30 t), thesis sec. 3.6.1 "
           "(about a minute) ...", file=sys.stderr)

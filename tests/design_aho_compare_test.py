@@ -10,6 +10,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from cpgdesign.design.aho import hebbian as C
+from cpgdesign.cli.commands.aho import write_comparison
 
 
 def test_compare_tradeoff_hebbian_vs_aho(tmp_path):
@@ -28,7 +29,7 @@ def test_compare_tradeoff_hebbian_vs_aho(tmp_path):
     assert_allclose(aho.steady_value, 30.0, rtol=1e-7)
     table = C.format_table(comp)
     assert "Hebbian eps = 100" in table and "never" in table
-    paths = C.write_comparison(comp, tmp_path)
+    paths = write_comparison(comp, tmp_path)
     assert all(p.exists() for p in paths)
     rows = (tmp_path / "hebbian_comparison.csv").read_text().splitlines()
     assert rows[0].startswith("oscillator,epsilon,convergence_time") and len(rows) == 5

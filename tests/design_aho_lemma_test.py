@@ -26,6 +26,7 @@ import aho_reference as ref
 from cpgdesign.design import parse_spec
 from cpgdesign.design.models import aho
 from cpgdesign.design.aho import lemma as L
+from cpgdesign.cli.commands.aho import run_design
 
 # a design away from the thesis's numbers, to check the formulas generally
 T4 = dict(mu=0.3, gamma=3.0, eta=0.8, kappa=0.6, amplitude=1.3, omega=2.0)
@@ -191,7 +192,7 @@ FIG33_DESIGN = {
 
 
 def test_run_design_writes_verified_design(tmp_path):
-    assert L.run_design(parse_spec(FIG33_DESIGN), tmp_path) == 0
+    assert run_design(parse_spec(FIG33_DESIGN), tmp_path) == 0
     doc = json.loads((tmp_path / "design.json").read_text())
     assert doc["controller"] == "aho" and doc["verified"] is True
     assert set(doc["conditions"]) == {"orbit", "a1_stable", "b_hurwitz", "floquet", "trivial_multiplier"}
@@ -203,7 +204,7 @@ def test_run_design_writes_verified_design(tmp_path):
 
 def test_run_design_large_gains_not_verified(tmp_path):
     spec = dict(FIG33_DESIGN, aho={**FIG33_DESIGN["aho"], "gamma": 10.0, "eta": 30.0, "kappa": 10.0})
-    assert L.run_design(parse_spec(spec), tmp_path) == 3
+    assert run_design(parse_spec(spec), tmp_path) == 3
     doc = json.loads((tmp_path / "design.json").read_text())
     # B stays Hurwitz for any gains: Lemma 1 only certifies small ones; the exact multipliers do not
     assert doc["conditions"]["b_hurwitz"] and not doc["conditions"]["floquet"] and doc["floquet_max"] > 1
@@ -212,7 +213,7 @@ def test_run_design_large_gains_not_verified(tmp_path):
 def test_run_design_oscillator_mode(tmp_path):
     spec = parse_spec({"name": "fig31", "aho": {"mode": "oscillator", "mu": 1.0, "gamma": 10.0, "eta": 50.0,
                                                 "kappa": 2.0}, "input": {"amplitude": 1.0, "omega": 30.0}})
-    assert L.run_design(spec, tmp_path) == 0
+    assert run_design(spec, tmp_path) == 0
     doc = json.loads((tmp_path / "design.json").read_text())
     assert doc["trivial_multiplier_defect"] is None and "trivial_multiplier" not in doc["conditions"]
 

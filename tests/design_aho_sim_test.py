@@ -15,6 +15,7 @@ import aho_reference as ref
 from cpgdesign.design import parse_spec
 from cpgdesign.design.models import aho
 from cpgdesign.design.aho import simulate as S
+from cpgdesign.cli.commands.aho import run_simulate
 from cpgdesign.design.errors import SpecError
 
 FIG33_X0 = np.ones(6)  # the thesis does not state Fig 3.3's initial state; all ones as in Fig 3.4
@@ -118,7 +119,7 @@ FIG33_SPEC = {
 
 def test_run_simulate_writes_contract_files(tmp_path):
     spec = parse_spec(FIG33_SPEC)
-    assert S.run_simulate(spec, tmp_path) == 0
+    assert run_simulate(spec, tmp_path) == 0
     header = (tmp_path / "trajectory.csv").read_text().splitlines()[0]
     assert header == "t,z1,x1,x2,y1,y2"
     summ = json.loads((tmp_path / "summary.json").read_text())
@@ -136,7 +137,7 @@ def test_run_simulate_multi_dof_columns_and_not_converged(tmp_path):
                 "zeta": 1.0},
         "simulation": {"t_end": 20.0, "z0": [1.0] * 3, "zdot0": [1.0] * 3, "x0": [1.0, 1.0], "y0": [1.0] * 4},
     })
-    assert S.run_simulate(spec, tmp_path) == 3  # y3 needs ~280 s (Fig 3.4): not converged at 20 s
+    assert run_simulate(spec, tmp_path) == 3  # y3 needs ~280 s (Fig 3.4): not converged at 20 s
     header = (tmp_path / "trajectory.csv").read_text().splitlines()[0]
     assert header == "t,z1,z2,z3,x1,x2,y1,y2,y3_1,y3_2"
 
@@ -148,14 +149,14 @@ def test_run_simulate_oscillator_mode_has_no_z(tmp_path):
         "input": {"amplitude": 1.0, "omega": 30.0, "phase": np.pi / 2},
         "simulation": {"t_end": 5.0, "x0": [0.0, 1.0], "y0": [40.0, 2.0]},
     })
-    assert S.run_simulate(spec, tmp_path) == 0
+    assert run_simulate(spec, tmp_path) == 0
     assert (tmp_path / "trajectory.csv").read_text().splitlines()[0] == "t,x1,x2,y1,y2"
 
 
 def test_run_simulate_bad_initial_state(tmp_path):
     bad = dict(FIG33_SPEC, simulation={"t_end": 5.0, "y0": [1.0, 1.0, 1.0]})
     with pytest.raises(SpecError, match=r"\[simulation\]\.y0"):
-        S.run_simulate(parse_spec(bad), tmp_path)
+        run_simulate(parse_spec(bad), tmp_path)
     bad = dict(FIG33_SPEC, plant={"m": 1.0, "d": 2.0, "k": 0.0})
     with pytest.raises(SpecError, match=r"\[plant\]\.k"):
-        S.run_simulate(parse_spec(bad), tmp_path)
+        run_simulate(parse_spec(bad), tmp_path)

@@ -30,7 +30,8 @@ from cpgdesign.design.models.aho import modal_transform
 from cpgdesign.design.models.modal import ModalBasis, m_orthonormal_frame, modal_basis
 from cpgdesign.design.models.rio import closed_loop_function, rio_function
 from cpgdesign.design.rio.modal import (closed_loop_multi_function, design_multi, modal_decomposition,
-                                        run_design_multi, rio_multi_function, simulate_multi)
+                                        rio_multi_function, simulate_multi)
+from cpgdesign.cli.commands.rio import run_design_multi
 from cpgdesign.design.spec.parse import load_spec, parse_spec
 
 EXAMPLE = "design/spec/examples/two_dof_rayleigh.toml"

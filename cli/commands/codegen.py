@@ -46,7 +46,7 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
 
     Returns
     -------
-    int
+    ExitCode
         0 generated from a verified design; 3 generated with ``force`` from a design
         that is not verified.
 

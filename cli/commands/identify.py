@@ -57,9 +57,9 @@ def run_identify_human(csv_path: str | Path, out_dir: str | Path, fix: Mapping[s
 
     Returns
     -------
-    int
-        0 accepted (R^2 of (18) >= r2_min, identifiable, (16) holds, r_m >= r_min
-        when a plant is given); 3 otherwise (the reasons are printed).
+    ExitCode
+        OK accepted (R^2 of (18) >= r2_min, identifiable, (16) holds, r_m >= r_min
+        when a plant is given); NOT_VERIFIED otherwise (the reasons are printed).
 
     Raises
     ------
@@ -82,8 +82,8 @@ def run_identify_plant(csv_path: str | Path, out_dir: str | Path, order: int = 4
 
     Returns
     -------
-    int
-        0 accepted (simulation R^2 >= r2_min and frequency-response error <= fr_max), 3 otherwise
+    ExitCode
+        OK accepted (simulation R^2 >= r2_min and frequency-response error <= fr_max), NOT_VERIFIED otherwise
         (reasons printed to ``log``, stdout by default).
     """
     log = log or sys.stdout

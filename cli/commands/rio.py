@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
-from typing import TextIO
+from typing import Mapping, TextIO
 
-from cpgdesign.cli.status import ExitCode
+import numpy as np
+
+from cpgdesign.cli.status import ExitCode, verdict
+from cpgdesign.design.analysis.zeta import averaged_values, zeta_scan
+from cpgdesign.design.errors import SpecError
+from cpgdesign.design.rio.design import (CONDITIONS, DesignOptions, RIODesign, design_rio,
+                                         format_report, pick_mu)
 from cpgdesign.design.rio.grid import FloquetRegion, floquet_region
+from cpgdesign.design.rio.modal import design_multi
+from cpgdesign.design.rio.sweep import SWEEP_COLUMNS, RIOSweep, sweep_from_spec
 from cpgdesign.design.spec.parse import Spec
 
-__all__ = ["run_grid", "write_grid_csv"]
+__all__ = ["run_design", "run_design_multi", "run_sweep", "run_grid", "write_sweep_csv", "write_grid_csv"]
 
 
 def write_grid_csv(grid: FloquetRegion, path: Path) -> Path:
@@ -51,3 +60,127 @@ def run_grid(spec: Spec, out_dir, h=None, n: int = 25, log: TextIO | None = None
     if grid.failures:
         print(f"{spec.name}: no orbit at {grid.failures} points (grey)", file=log)
     return ExitCode.OK
+
+
+def write_sweep_csv(sweep: RIOSweep, path: Path) -> Path:
+    """``sweep.csv``: the columns of docs/commands.md (:data:`~cpgdesign.design.rio.sweep.SWEEP_COLUMNS`), ``nan`` where no orbit."""
+    cols = sweep.columns()
+    with open(path, "w") as fh:
+        fh.write(",".join(SWEEP_COLUMNS) + "\n")
+        for i in range(sweep.h.size):
+            fh.write(",".join(repr(float(cols[c][i])) for c in SWEEP_COLUMNS) + "\n")
+    return Path(path)
+
+
+def _summary(des: RIODesign, log: TextIO) -> None:
+    s = des.spec
+    print(f"{s.name}: mu = {des.mu:g} ({des.choices['mu']['source']}), h = {des.h:g} "
+          f"({des.choices['h']['source']}), g = {des.g:.6g}, kappa = {des.orbit.kappa:.6g}, "
+          f"zeta = {des.orbit.zeta:.4g}, epsilon = {des.epsilon:.4g}", file=log)
+    print(f"{s.name}: floquet_max = {des.floquet.floquet_max:.6g} (tol {des.floquet_tol:.2g}), "
+          f"forced_floquet_max = {des.orbit.forced_floquet_max:.6g}", file=log)
+    for c in CONDITIONS:
+        print(f"{s.name}: {c}: {'ok' if des.conditions[c] else 'FAILED'}", file=log)
+    if des.verified:
+        print(f"{s.name}: verified", file=log)
+    else:
+        print(f"{s.name}: NOT verified: failed {', '.join(des.failed)}", file=log)
+
+
+def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOptions | None = None) -> ExitCode:
+    """``cpgdesign rio design SPEC``: design.json, report.md, zeta_scan.png, floquet.png, orbit.png.
+
+    Returns
+    -------
+    ExitCode
+        OK verified, NOT_VERIFIED not (the failing conditions are printed to ``log``, stdout by default).
+    """
+    from cpgdesign.design.figures.common import plot_zeta_scan
+    from cpgdesign.design.figures.rio import plot_h_sweep, plot_orbit
+
+    log = log or sys.stdout
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    des = design_rio(spec, options)
+    des.document().write(out / "design.json")
+    (out / "report.md").write_text(format_report(des))
+    plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
+    hc = des.h_choice
+    plot_h_sweep(hc.sweep, out / "floquet.png", spec.name, interval=des.scan.interval, theorem1=hc.theorem1,
+                 chosen=(des.h, des.floquet.floquet_max, des.orbit.zeta, des.damping[2]))
+    plot_orbit(des.orbit, des.g, spec.rio.delta, out / "orbit.png", spec.name)
+    _summary(des, log)
+    return verdict(des.verified)
+
+
+def run_sweep(spec: Spec, h_range: tuple, out_dir, log: TextIO | None = None,
+              options: DesignOptions | None = None) -> ExitCode:
+    """``cpgdesign rio sweep SPEC --h START:STOP:N``: sweep.csv and sweep.png.
+
+    ``mu`` is the spec's, else picked as in :func:`design_rio` (:func:`pick_mu`).
+
+    Returns
+    -------
+    ExitCode
+        OK when some point of the sweep has ``floquet_max < 1``, NOT_VERIFIED when none has.
+    """
+    from cpgdesign.design.figures.rio import plot_h_sweep
+
+    options = options or DesignOptions()
+    log = log or sys.stdout
+    start, stop, n = h_range
+    h = np.linspace(float(start), float(stop), int(n))
+    if np.any(h == 0):
+        raise SpecError("--h: the grid contains h = 0, where g of (11a) is singular")
+    spec.require("plant", "target", "human", "rio", hint="rio sweep")
+    spec.require_single_dof("rio sweep")
+    scan = zeta_scan(averaged_values(spec))
+    if spec.rio.mu is None:
+        mu, why = pick_mu(scan.epsilon, options)
+        print(f"{spec.name}: [rio].mu not given; {why}", file=log)
+        spec = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, mu=mu))
+    sweep = sweep_from_spec(spec, h, steps=options.steps, processes=0)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_sweep_csv(sweep, out / "sweep.csv")
+    plot_h_sweep(sweep, out / "sweep.png", spec.name, interval=scan.interval)
+    stable = np.isfinite(sweep.floquet_max) & (sweep.floquet_max < 1)
+    print(f"{spec.name}: {int(stable.sum())} of {h.size} points with floquet_max < 1"
+          + (f"; no orbit at {len(sweep.failures)} points" if sweep.failures else ""), file=log)
+    if stable.any():
+        i = int(np.nanargmin(sweep.floquet_max))
+        print(f"{spec.name}: smallest floquet_max = {sweep.floquet_max[i]:.6g} at h = {sweep.h[i]:g}", file=log)
+    return verdict(stable.any())
+
+
+def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO | None = None,
+                     options: DesignOptions | None = None) -> ExitCode:
+    """``cpgdesign rio design SPEC`` for an n-DOF plant: design.json, floquet.png, zeta_scan.png, orbit.png, power.png.
+
+    Returns
+    -------
+    ExitCode
+        OK verified, NOT_VERIFIED not (the log line names the failed conditions).
+    """
+    log = log or sys.stdout
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    des = design_multi(spec, per_mode, options=options)
+    des.document().write(out / "design.json")
+    from cpgdesign.design.figures.modal import plot_design_multi  # matplotlib only when plotting
+
+    plot_design_multi(des, out)
+    for m in des.modes:
+        print(f"{spec.name}: mode {m.index}: omega_n = {m.omega_n:.4g}, a = {m.a:.4g}, (2.27) ratio = {m.ratio:.4g} "
+              f"< r = {m.r:.4g}: {m.conditions['eq17']}; mu = {m.mu:g}, h = {m.h:.4g}, kappa = {m.kappa:.6f}, "
+              f"g = {m.g:.6g}, tau = {m.floquet.floquet_max:.4f}", file=log)
+    if des.full is not None:
+        print(f"{spec.name}: full {des.n}-DOF closed loop: max |multiplier| = {des.full.floquet_max:.4f}, "
+              f"distance to the union of the modes' = {des.multiplier_defect:.2e}", file=log)
+    if des.power is not None:
+        p = des.power
+        print(f"{spec.name}: mean human power {p.mean_open:.4g} without assistance, "
+              f"{p.mean_open - p.mean_rio:.4g} with the RIO (linear limit {p.mean_open - p.mean_linear:.4g})",
+              file=log)
+    print(f"{spec.name}: {'verified' if des.verified else 'NOT verified: ' + ', '.join(des.failed())}", file=log)
+    return verdict(des.verified)

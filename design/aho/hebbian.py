@@ -21,8 +21,6 @@ convergence but the larger the steady-state error; the AHO has no such trade-off
 
 from __future__ import annotations
 
-import csv
-import pathlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +35,6 @@ __all__ = [
     "learning_figures",
     "compare",
     "format_table",
-    "write_comparison",
 ]
 
 THESIS_EPSILONS = (0.4, 0.6, 0.8, 1.0, 100.0)
@@ -141,19 +138,3 @@ def format_table(comp: Comparison) -> str:
     return "\n".join(lines)
 
 
-def write_comparison(comp: Comparison, out_dir) -> list:
-    """Write ``hebbian_comparison.csv`` and ``hebbian_comparison.png`` (Fig 3.2 layout)."""
-    from cpgdesign.design.figures.aho import plot_hebbian
-
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "hebbian_comparison.csv"
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["oscillator", "epsilon", "convergence_time", "time_to_1pct", "steady_value", "steady_error",
-                    "ripple"])
-        for r in comp.rows:
-            w.writerow([r.kind, "" if r.epsilon is None else r.epsilon,
-                        "" if r.convergence_time is None else r.convergence_time,
-                        "" if r.time_to_1pct is None else r.time_to_1pct, r.steady_value, r.steady_error, r.ripple])
-    return [path, plot_hebbian(comp, out / "hebbian_comparison.png")]

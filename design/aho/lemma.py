@@ -33,7 +33,6 @@ gains come from the variational equation integrated with CVODES
 
 from __future__ import annotations
 
-import pathlib
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -64,7 +63,6 @@ __all__ = [
     "gain_sweep",
     "design_aho",
     "spec_plant_echo",
-    "run_design",
 ]
 
 TOL = 1e-12
@@ -655,22 +653,3 @@ def spec_plant_echo(spec) -> tuple[dict | None, list]:
     return plant, schedule
 
 
-def run_design(spec, out_dir: pathlib.Path) -> int:
-    """``cpgdesign aho design SPEC``: ``design.json``, ``floquet.png``, ``gain_sweep.png``.
-
-    Returns
-    -------
-    int
-        0 when verified (orbit exists, ``A1`` stable, ``B`` Hurwitz, multipliers inside the
-        unit circle apart from the trivial one), 3 otherwise.
-    """
-    from cpgdesign.design.figures.aho import plot_gain_sweep, plot_multipliers
-
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    des = design_aho(spec)
-    des.document().write(out_dir / "design.json")
-    plot_multipliers(des.floquet.multipliers, out_dir / "floquet.png", f"{spec.name}: Floquet multipliers")
-    if des.sweep is not None:
-        plot_gain_sweep(des.sweep, out_dir / "gain_sweep.png", f"{spec.name}: gain sweep")
-    return 0 if des.verified else 3

@@ -4,13 +4,11 @@ Integration uses CasADi's CVODES integrator (BDF, tolerances ``1e-12`` by defaul
 output grid; a plant schedule (the plant's ``M, D, K`` switch at given times, thesis
 Fig 3.3) is integrated segment by segment, each segment restarting from the state where
 the previous one ended.  :func:`summarize` turns a :class:`SimResult` into the figures of
-``summary.json`` and :func:`run_simulate` is the ``cpgdesign aho simulate`` command.
+``summary.json`` and :func:`cpgdesign.cli.commands.aho.run_simulate` is the ``cpgdesign aho simulate`` command.
 """
 
 from __future__ import annotations
 
-import csv
-import pathlib
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -27,7 +25,6 @@ from cpgdesign.design.models.aho import (
     modal_transform,
 )
 from cpgdesign.design.errors import NumericalError, SpecError
-from cpgdesign.design.documents.base import write_json
 
 __all__ = [
     "Signal",
@@ -46,8 +43,6 @@ __all__ = [
     "initial_state",
     "simulate_spec",
     "trajectory_columns",
-    "write_trajectory",
-    "run_simulate",
 ]
 
 #: Relative band of "converged" used throughout (issue 4: "within 5%").
@@ -514,34 +509,3 @@ def trajectory_columns(res: SimResult) -> list:
     return names + ["x1", "x2", "y1", "y2"] + [f"y3_{i + 1}" for i in range(max(res.n - 1, 0))]
 
 
-def write_trajectory(res: SimResult, path: pathlib.Path) -> pathlib.Path:
-    """Write ``trajectory.csv`` with the columns of docs/commands.md (velocities are not written)."""
-    cols = trajectory_columns(res)
-    data = np.column_stack([res.t] + [res.column(c) for c in cols[1:]])
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        w.writerows([[f"{v:.12g}" for v in row] for row in data])
-    return path
-
-
-def run_simulate(spec, out_dir: pathlib.Path) -> int:
-    """``cpgdesign aho simulate SPEC``: trajectory.csv, summary.json and plots in ``out_dir``.
-
-    Returns
-    -------
-    int
-        0 when every estimate settled within 5% of its true value and the oscillation has
-        the requested amplitude (within 5%) at the end, 3 otherwise.
-    """
-    from cpgdesign.design.figures.aho import plot_simulation  # matplotlib only when plotting
-
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    res = simulate_spec(spec)
-    summ = summarize(res)
-    write_trajectory(res, out_dir / "trajectory.csv")
-    doc = {"name": spec.name, "controller": "aho", **summ.to_dict()}
-    write_json(out_dir / "summary.json", doc)
-    plot_simulation(res, out_dir / "simulation.png", title=spec.name)
-    return 0 if summ.converged else 3

@@ -54,20 +54,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TextIO
 
 import numpy as np
 
 from cpgdesign.design.analysis.conditions import evaluate_conditions
-from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.analysis.floquet import FloquetResult, closed_loop_floquet
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
 from cpgdesign.design.documents.base import cpgdesign_version, json_safe
 from cpgdesign.design.documents.design import RIODesignDocument
-from cpgdesign.design.rio.sweep import RIOSweep, SWEEP_COLUMNS, sweep_from_spec
+from cpgdesign.design.rio.sweep import RIOSweep, sweep_from_spec
 from cpgdesign.design.spec.parse import Spec
 from cpgdesign.design.analysis.zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
 
@@ -82,10 +79,7 @@ __all__ = [
     "pick_h",
     "floquet_tolerance",
     "design_rio",
-    "write_sweep_csv",
     "format_report",
-    "run_design",
-    "run_sweep",
 ]
 
 #: The verification conditions of design.json, in the order they are reported.
@@ -408,10 +402,6 @@ class RIODesign:
         return RIODesignDocument.parse(self.to_dict(), "design.json")
 
 
-
-
-
-
 def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
     """Run the Theorem 2 design procedure on a 1-DOF spec (see the module notes).
 
@@ -487,16 +477,6 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
 # --------------------------------------------------------------------------- files
 
 
-def write_sweep_csv(sweep: RIOSweep, path: Path) -> Path:
-    """``sweep.csv``: the columns of docs/commands.md (:data:`~cpgdesign.design.rio.sweep.SWEEP_COLUMNS`), ``nan`` where no orbit."""
-    cols = sweep.columns()
-    with open(path, "w") as fh:
-        fh.write(",".join(SWEEP_COLUMNS) + "\n")
-        for i in range(sweep.h.size):
-            fh.write(",".join(repr(float(cols[c][i])) for c in SWEEP_COLUMNS) + "\n")
-    return Path(path)
-
-
 def _fmt_bool(flag: bool) -> str:
     return "holds" if flag else "**FAILS**"
 
@@ -553,82 +533,3 @@ def _interval_text(scan: ZetaScan) -> str:
     return f"({scan.interval[0]:.4g}, {scan.interval[1]:.4g})"
 
 
-def _summary(des: RIODesign, log: TextIO) -> None:
-    s = des.spec
-    print(f"{s.name}: mu = {des.mu:g} ({des.choices['mu']['source']}), h = {des.h:g} "
-          f"({des.choices['h']['source']}), g = {des.g:.6g}, kappa = {des.orbit.kappa:.6g}, "
-          f"zeta = {des.orbit.zeta:.4g}, epsilon = {des.epsilon:.4g}", file=log)
-    print(f"{s.name}: floquet_max = {des.floquet.floquet_max:.6g} (tol {des.floquet_tol:.2g}), "
-          f"forced_floquet_max = {des.orbit.forced_floquet_max:.6g}", file=log)
-    for c in CONDITIONS:
-        print(f"{s.name}: {c}: {'ok' if des.conditions[c] else 'FAILED'}", file=log)
-    if des.verified:
-        print(f"{s.name}: verified", file=log)
-    else:
-        print(f"{s.name}: NOT verified: failed {', '.join(des.failed)}", file=log)
-
-
-def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOptions | None = None) -> int:
-    """``cpgdesign rio design SPEC``: design.json, report.md, zeta_scan.png, floquet.png, orbit.png.
-
-    Returns
-    -------
-    int
-        0 verified, 3 not verified (the failing conditions are printed to ``log``, stdout by default).
-    """
-    from cpgdesign.design.figures.common import plot_zeta_scan
-    from cpgdesign.design.figures.rio import plot_h_sweep, plot_orbit
-
-    log = log or sys.stdout
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    des = design_rio(spec, options)
-    des.document().write(out / "design.json")
-    (out / "report.md").write_text(format_report(des))
-    plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
-    hc = des.h_choice
-    plot_h_sweep(hc.sweep, out / "floquet.png", spec.name, interval=des.scan.interval, theorem1=hc.theorem1,
-                 chosen=(des.h, des.floquet.floquet_max, des.orbit.zeta, des.damping[2]))
-    plot_orbit(des.orbit, des.g, spec.rio.delta, out / "orbit.png", spec.name)
-    _summary(des, log)
-    return 0 if des.verified else 3
-
-
-def run_sweep(spec: Spec, h_range: tuple, out_dir, log: TextIO | None = None,
-              options: DesignOptions | None = None) -> int:
-    """``cpgdesign rio sweep SPEC --h START:STOP:N``: sweep.csv and sweep.png.
-
-    ``mu`` is the spec's, else picked as in :func:`design_rio` (:func:`pick_mu`).
-
-    Returns
-    -------
-    int
-        0 when some point of the sweep has ``floquet_max < 1``, 3 when none has.
-    """
-    from cpgdesign.design.figures.rio import plot_h_sweep
-
-    options = options or DesignOptions()
-    log = log or sys.stdout
-    start, stop, n = h_range
-    h = np.linspace(float(start), float(stop), int(n))
-    if np.any(h == 0):
-        raise SpecError("--h: the grid contains h = 0, where g of (11a) is singular")
-    spec.require("plant", "target", "human", "rio", hint="rio sweep")
-    spec.require_single_dof("rio sweep")
-    scan = zeta_scan(averaged_values(spec))
-    if spec.rio.mu is None:
-        mu, why = pick_mu(scan.epsilon, options)
-        print(f"{spec.name}: [rio].mu not given; {why}", file=log)
-        spec = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, mu=mu))
-    sweep = sweep_from_spec(spec, h, steps=options.steps, processes=0)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_sweep_csv(sweep, out / "sweep.csv")
-    plot_h_sweep(sweep, out / "sweep.png", spec.name, interval=scan.interval)
-    stable = np.isfinite(sweep.floquet_max) & (sweep.floquet_max < 1)
-    print(f"{spec.name}: {int(stable.sum())} of {h.size} points with floquet_max < 1"
-          + (f"; no orbit at {len(sweep.failures)} points" if sweep.failures else ""), file=log)
-    if stable.any():
-        i = int(np.nanargmin(sweep.floquet_max))
-        print(f"{spec.name}: smallest floquet_max = {sweep.floquet_max[i]:.6g} at h = {sweep.h[i]:g}", file=log)
-    return 0 if stable.any() else 3

@@ -12,7 +12,7 @@ modal target ``z_m = E^{-1} z_d`` (2.28) and the controller (2.26) is
     z_m = E^{-1} z = E' M z,   RIO_i(z_m,i) -> u_m,i,   u = M E u_m.
 
 This module holds the design result and its ``design.json`` (:class:`RIOMultiDesign`,
-:func:`design_multi`) and the command (:func:`run_design_multi`).  The pieces live in
+:func:`design_multi`) and the command (:func:`cpgdesign.cli.commands.rio.run_design_multi`).  The pieces live in
 
 * :mod:`cpgdesign.design.models.modal`: the modal basis shared with the AHO and the
   Rayleigh check (:func:`modal_decomposition`, :class:`ModalPlant`);
@@ -34,10 +34,8 @@ All their public names are importable from here as well.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Mapping, TextIO
+from typing import Mapping
 
 import numpy as np
 
@@ -78,7 +76,6 @@ __all__ = [
     "power_check",
     "RIOMultiDesign",
     "design_multi",
-    "run_design_multi",
 ]
 
 
@@ -251,34 +248,3 @@ def design_multi(spec, per_mode: Mapping | None = None, *, options: DesignOption
 # --------------------------------------------------------------------------- command
 
 
-def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO | None = None,
-                     options: DesignOptions | None = None) -> int:
-    """``cpgdesign rio design SPEC`` for an n-DOF plant: design.json, floquet.png, zeta_scan.png, orbit.png, power.png.
-
-    Returns
-    -------
-    int
-        0 verified, 3 not (the log line names the failed conditions).
-    """
-    log = log or sys.stdout
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    des = design_multi(spec, per_mode, options=options)
-    des.document().write(out / "design.json")
-    from cpgdesign.design.figures.modal import plot_design_multi  # matplotlib only when plotting
-
-    plot_design_multi(des, out)
-    for m in des.modes:
-        print(f"{spec.name}: mode {m.index}: omega_n = {m.omega_n:.4g}, a = {m.a:.4g}, (2.27) ratio = {m.ratio:.4g} "
-              f"< r = {m.r:.4g}: {m.conditions['eq17']}; mu = {m.mu:g}, h = {m.h:.4g}, kappa = {m.kappa:.6f}, "
-              f"g = {m.g:.6g}, tau = {m.floquet.floquet_max:.4f}", file=log)
-    if des.full is not None:
-        print(f"{spec.name}: full {des.n}-DOF closed loop: max |multiplier| = {des.full.floquet_max:.4f}, "
-              f"distance to the union of the modes' = {des.multiplier_defect:.2e}", file=log)
-    if des.power is not None:
-        p = des.power
-        print(f"{spec.name}: mean human power {p.mean_open:.4g} without assistance, "
-              f"{p.mean_open - p.mean_rio:.4g} with the RIO (linear limit {p.mean_open - p.mean_linear:.4g})",
-              file=log)
-    print(f"{spec.name}: {'verified' if des.verified else 'NOT verified: ' + ', '.join(des.failed())}", file=log)
-    return 0 if des.verified else 3

@@ -1,10 +1,9 @@
-"""Command implementations of the design layer that write into an output directory.
+"""``cpgdesign region SPEC`` and ``cpgdesign rio conditions SPEC``.
 
 Each ``run_*`` function takes a validated :class:`~cpgdesign.design.spec.parse.Spec`
-and a directory (the CLI passes a stage directory, see
-:mod:`cpgdesign.design.output`), writes the files of docs/commands.md and returns
-the exit status: 0 verified, 3 not verified.  A one-paragraph summary goes to
-``log`` (stdout by default).
+and a directory (the CLI passes a stage directory, see :mod:`cpgdesign.cli.staging`),
+writes the files of docs/commands.md and returns an :class:`~cpgdesign.cli.status.ExitCode`
+(OK verified, NOT_VERIFIED not).  A one-paragraph summary goes to ``log`` (stdout by default).
 """
 
 from __future__ import annotations
@@ -14,7 +13,8 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from cpgdesign.design.analysis.conditions import format_conditions, evaluate_conditions
+from cpgdesign.cli.status import ExitCode, verdict
+from cpgdesign.design.analysis.conditions import evaluate_conditions, format_conditions
 from cpgdesign.design.analysis.region import stability_region
 
 __all__ = ["run_region", "run_conditions", "write_region_csv"]
@@ -39,7 +39,7 @@ def _write_region_zeta_csv(region, path: Path) -> Path:
     return path
 
 
-def run_region(spec, out_dir: Path, n: int = 101, log: TextIO | None = None) -> int:
+def run_region(spec, out_dir: Path, n: int = 101, log: TextIO | None = None) -> ExitCode:
     """``cpgdesign region SPEC``: region.csv, region.png, region_zeta.csv, region_zeta.png.
 
     Parameters
@@ -52,8 +52,8 @@ def run_region(spec, out_dir: Path, n: int = 101, log: TextIO | None = None) -> 
 
     Returns
     -------
-    int
-        0 when the spec's own (varpi, r) lies inside the region, 3 otherwise.
+    ExitCode
+        OK when the spec's own (varpi, r) lies inside the region, NOT_VERIFIED otherwise.
     """
     from cpgdesign.design.figures.common import plot_region, plot_region_zeta
 
@@ -70,18 +70,18 @@ def run_region(spec, out_dir: Path, n: int = 101, log: TextIO | None = None) -> 
           f"{region.stable.size} grid points satisfy (16)-(17)", file=log)
     print(f"{spec.name}: operating point varpi = {w:g}, r = {r:.4g} is "
           f"{'inside' if region.point_stable else 'OUTSIDE'} the stability region", file=log)
-    return 0 if region.point_stable else 3
+    return verdict(region.point_stable)
 
 
-def run_conditions(spec, latex: bool = False, log: TextIO | None = None) -> int:
+def run_conditions(spec, latex: bool = False, log: TextIO | None = None) -> ExitCode:
     """``cpgdesign rio conditions SPEC``: print the polynomial and Routh conditions.
 
     Returns
     -------
-    int
-        0 when (16), (17) and the Routh conditions at zeta = 0 hold, 3 otherwise.
+    ExitCode
+        OK when (16), (17) and the Routh conditions at zeta = 0 hold, NOT_VERIFIED otherwise.
     """
     log = log or sys.stdout
     log.write(format_conditions(spec, latex=latex))
     ev = evaluate_conditions(spec)
-    return 0 if (ev.eq16 and ev.eq17 and ev.routh_ok) else 3
+    return verdict(ev.eq16 and ev.eq17 and ev.routh_ok)

@@ -1,0 +1,88 @@
+"""``cpgdesign aho simulate|design|compare``: write the files, print the summary, pick the exit status."""
+
+from __future__ import annotations
+
+import csv
+import pathlib
+
+import numpy as np
+
+from cpgdesign.cli.status import ExitCode, verdict
+from cpgdesign.design.aho.hebbian import Comparison
+from cpgdesign.design.aho.lemma import design_aho
+from cpgdesign.design.aho.simulate import SimResult, simulate_spec, summarize, trajectory_columns
+from cpgdesign.design.documents.base import write_json
+
+__all__ = ["run_simulate", "run_design", "write_trajectory", "write_comparison"]
+
+
+def write_trajectory(res: SimResult, path: pathlib.Path) -> pathlib.Path:
+    """Write ``trajectory.csv`` with the columns of docs/commands.md (velocities are not written)."""
+    cols = trajectory_columns(res)
+    data = np.column_stack([res.t] + [res.column(c) for c in cols[1:]])
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        w.writerows([[f"{v:.12g}" for v in row] for row in data])
+    return path
+
+
+def run_simulate(spec, out_dir: pathlib.Path) -> ExitCode:
+    """``cpgdesign aho simulate SPEC``: trajectory.csv, summary.json and plots in ``out_dir``.
+
+    Returns
+    -------
+    ExitCode
+        OK when every estimate settled within 5% of its true value and the oscillation has
+        the requested amplitude (within 5%) at the end, NOT_VERIFIED otherwise.
+    """
+    from cpgdesign.design.figures.aho import plot_simulation  # matplotlib only when plotting
+
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    res = simulate_spec(spec)
+    summ = summarize(res)
+    write_trajectory(res, out_dir / "trajectory.csv")
+    doc = {"name": spec.name, "controller": "aho", **summ.to_dict()}
+    write_json(out_dir / "summary.json", doc)
+    plot_simulation(res, out_dir / "simulation.png", title=spec.name)
+    return verdict(summ.converged)
+
+
+def run_design(spec, out_dir: pathlib.Path) -> ExitCode:
+    """``cpgdesign aho design SPEC``: ``design.json``, ``floquet.png``, ``gain_sweep.png``.
+
+    Returns
+    -------
+    ExitCode
+        OK when verified (orbit exists, ``A1`` stable, ``B`` Hurwitz, multipliers inside the
+        unit circle apart from the trivial one), NOT_VERIFIED otherwise.
+    """
+    from cpgdesign.design.figures.aho import plot_gain_sweep, plot_multipliers
+
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    des = design_aho(spec)
+    des.document().write(out_dir / "design.json")
+    plot_multipliers(des.floquet.multipliers, out_dir / "floquet.png", f"{spec.name}: Floquet multipliers")
+    if des.sweep is not None:
+        plot_gain_sweep(des.sweep, out_dir / "gain_sweep.png", f"{spec.name}: gain sweep")
+    return verdict(des.verified)
+
+
+def write_comparison(comp: Comparison, out_dir) -> list:
+    """Write ``hebbian_comparison.csv`` and ``hebbian_comparison.png`` (Fig 3.2 layout)."""
+    from cpgdesign.design.figures.aho import plot_hebbian
+
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "hebbian_comparison.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["oscillator", "epsilon", "convergence_time", "time_to_1pct", "steady_value", "steady_error",
+                    "ripple"])
+        for r in comp.rows:
+            w.writerow([r.kind, "" if r.epsilon is None else r.epsilon,
+                        "" if r.convergence_time is None else r.convergence_time,
+                        "" if r.time_to_1pct is None else r.time_to_1pct, r.steady_value, r.steady_error, r.ripple])
+    return [path, plot_hebbian(comp, out / "hebbian_comparison.png")]
