@@ -324,7 +324,7 @@ def _verify_runs(run: _Run) -> list:
 
 
 def _stage_verify(run: _Run) -> int:
-    from cpgdesign.verification.commands import run_verify
+    from cpgdesign.cli.commands.verify import run_verify
 
     from cpgdesign.verification.scenarios import SCENARIOS
 

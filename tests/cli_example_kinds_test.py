@@ -27,10 +27,6 @@ GENERATED = Path(__file__).resolve().parents[1] / "generated"
 #: A markdown link or image: ``[text](target)`` / ``![alt](target)``.
 _LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 
-#: Known failure of ``verify`` on an n-DOF RIO with a human (the plot of ``v_o`` flattens an
-#: (n, N) array); the example then stops with an internal error.  Remove when fixed.
-_NDOF_PLOT_BUG = "x and y must have same first dimension"
-
 
 def _links(report: str) -> list[str]:
     return [t for t in _LINK.findall(report) if not re.match(r"[a-z]+:|#", t)]
@@ -41,8 +37,6 @@ def test_example_runs_every_stage_of_its_kind(run_cli, tmp_path, spec_path):
     spec = load_spec(spec_path)
     out = tmp_path / spec.name
     res = run_cli("example", spec_path, "--out", out)
-    if res.status == 1 and _NDOF_PLOT_BUG in res.err:
-        pytest.xfail(f"verify.png of an n-DOF RIO: {res.err.strip()}")
     assert res.status == 0, res.err
     report = (out / "report.md").read_text()
     assert "**Verdict:** all stages verified." in report

@@ -7,10 +7,6 @@ The run is :func:`cpgdesign.verification.run.verify` with
 :mod:`cpgdesign.verification.report` and ``verify.png`` drawn by
 :mod:`cpgdesign.verification.plots`.  The ``cpgdesign verify`` command (files, summary,
 exit status) is :func:`cpgdesign.cli.commands.verify.run_verify`.
-
-``run_verify`` is still importable from here for callers written before the command moved
-to :mod:`cpgdesign.cli.commands.verify`; it is looked up there on first use only (this
-package imports nothing from :mod:`cpgdesign.cli`).
 """
 
 from __future__ import annotations
@@ -20,15 +16,7 @@ from .run import VerifyResult, find_design, verify
 from .settings import (CONSISTENCY_MAX, DISCRETIZATION_MAX, DOUBLE_ONE_STEP_MAX, TARGETS, VerifySettings,
                        one_step_threshold)
 
-__all__ = ["run_verify", "verify", "VerifySettings", "find_design", "VerifyResult", "CONSISTENCY_MAX",
+__all__ = ["verify", "VerifySettings", "find_design", "VerifyResult", "CONSISTENCY_MAX",
            "DISCRETIZATION_MAX", "DOUBLE_ONE_STEP_MAX", "one_step_threshold", "one_step_error", "aligned_error",
            "TARGETS", "window_metrics", "tracking_error", "switch_on_metrics"]
 
-
-def __getattr__(name: str):
-    """``run_verify``: the command adapter of :mod:`cpgdesign.cli.commands.verify` (transitional)."""
-    if name == "run_verify":
-        from cpgdesign.cli.commands.verify import run_verify
-
-        return run_verify
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

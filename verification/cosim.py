@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.aho.simulate import integrate
 from cpgdesign.design.models.rio import plant_function
 
@@ -310,11 +311,7 @@ def plant_step_function(sc: Scenario, dt: float, substeps: int = PLANT_SUBSTEPS)
     x = xp
     for i in range(substeps):
         t = t0 + i * h
-        k1 = rhs(x, u, t, p)
-        k2 = rhs(x + h / 2 * k1, u, t + h / 2, p)
-        k3 = rhs(x + h / 2 * k2, u, t + h / 2, p)
-        k4 = rhs(x + h * k3, u, t + h, p)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = rk4_step(lambda tt, xx: rhs(xx, u, tt, p), t, x, h)  # the toolkit's one RK4 step
     return ca.Function("plant_step", [xp, u, t0, p], [x], ["xp", "u", "t0", "p"], ["xp_next"])
 
 

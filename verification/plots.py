@@ -46,7 +46,7 @@ def _human(ax, vr, t) -> None:
     """``v`` with the controller and ``v_o`` without it."""
     res, sc = vr.loop, vr.scenario
     if sc.has_human:
-        v_o = np.asarray(sc.v_without.map(t.size)(t[None, :]), dtype=float).ravel()
+        v_o = np.asarray(sc.v_without.map(t.size)(t[None, :]), dtype=float).reshape(-1, t.size)[0]  # DOF 1, as v
         ax.plot(t, res.v[:, 0], lw=1, label="v with controller")
         ax.plot(t, v_o, color="0.5", lw=0.8, label="v_o without (eq. 3)")
         _legend(ax)
