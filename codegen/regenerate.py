@@ -66,7 +66,7 @@ def run_design(example: str):
         from cpgdesign.design.rio.design import design_rio
 
         return design_rio(spec).document()
-    from cpgdesign.design.aho.lemma import design_aho
+    from cpgdesign.design.aho.design import design_aho
 
     return design_aho(spec).document()
 

@@ -25,6 +25,7 @@ from numpy.testing import assert_allclose
 import aho_reference as ref
 from cpgdesign.design import parse_spec
 from cpgdesign.design.models import aho
+from cpgdesign.design.aho import design as D
 from cpgdesign.design.aho import lemma as L
 from cpgdesign.cli.commands.aho import run_design
 
@@ -168,7 +169,7 @@ def test_floquet_oscillator_against_scipy_finite_differences():
 
 def test_gain_sweep_finds_loss_of_orbital_stability_fig33():
     c = aho.entrainment_controller(1, 1.0, 2.0, 1.0, 3.0, 1.0)
-    sw = L.gain_sweep(c, 1.0, 2.0, 4.0, scales=np.geomspace(0.1, 30, 12))
+    sw = D.gain_sweep(c, 1.0, 2.0, 4.0, scales=np.geomspace(0.1, 30, 12))
     assert sw.stable[np.argmin(np.abs(sw.scales - 1))] or sw.lost_at > 1
     assert sw.lost_at is not None and 1 < sw.lost_at < 30
     # confirm by simulation: a perturbation of the orbit decays below lost_at and grows above it
@@ -221,11 +222,11 @@ def test_run_design_oscillator_mode(tmp_path):
 def test_design_json_echoes_plant_and_schedule():
     """design.json records [plant] and [[plant_schedule]] as the spec gives them (thesis sec. 3.6.2 values)."""
     spec = parse_spec({**FIG33_DESIGN, "plant_schedule": [{"t": 30.0, "m": 1.0, "d": 5.0, "k": 16.0}]})
-    doc = L.design_aho(spec, sweep=False).to_dict()
+    doc = D.design_aho(spec, sweep=False).to_dict()
     assert doc["plant"] == {"M": [[1.0]], "D": [[2.0]], "K": [[4.0]]}
     assert doc["plant_schedule"] == [{"t": 30.0, "M": [[1.0]], "D": [[5.0]], "K": [[16.0]]}]
     # no schedule: an empty list
-    assert L.design_aho(parse_spec(FIG33_DESIGN), sweep=False).to_dict()["plant_schedule"] == []
+    assert D.design_aho(parse_spec(FIG33_DESIGN), sweep=False).to_dict()["plant_schedule"] == []
 
 
 def test_design_json_echoes_n_dof_plant_and_mode_shape():
@@ -233,7 +234,7 @@ def test_design_json_echoes_n_dof_plant_and_mode_shape():
     from cpgdesign.design import load_spec
 
     spec = load_spec(SPECS / "thesis_fig34.toml")
-    doc = L.design_aho(spec, sweep=False).to_dict()
+    doc = D.design_aho(spec, sweep=False).to_dict()
     # thesis sec. 3.6.3 as printed (design/spec/examples/thesis_fig34.toml)
     assert doc["plant"] == {"M": np.eye(3).tolist(), "D": [[2.0, 1.0, 1.0], [1.0, 9.0, 5.0], [1.0, 5.0, 3.0]],
                             "K": [[9.0, 0.0, 0.0], [0.0, 4.0, 6.0], [0.0, 6.0, 16.0]], "mode_shape": [1.0, 0.0, 0.0]}
@@ -262,5 +263,5 @@ def test_checked_in_aho_designs_echo_their_specs():
 def test_oscillator_design_json_has_no_plant():
     spec = parse_spec({"name": "fig31", "aho": {"mode": "oscillator", "mu": 1.0, "gamma": 10.0, "eta": 50.0,
                                                 "kappa": 2.0}, "input": {"amplitude": 1.0, "omega": 30.0}})
-    doc = L.design_aho(spec, sweep=False).to_dict()
+    doc = D.design_aho(spec, sweep=False).to_dict()
     assert "plant" not in doc and doc["plant_schedule"] == []

@@ -9,7 +9,7 @@ import numpy as np
 
 from cpgdesign.cli.status import ExitCode, verdict
 from cpgdesign.design.aho.hebbian import Comparison
-from cpgdesign.design.aho.lemma import design_aho
+from cpgdesign.design.aho.design import design_aho
 from cpgdesign.design.aho.simulate import SimResult, simulate_spec, summarize, trajectory_columns
 from cpgdesign.design.documents.base import write_json
 

@@ -12,14 +12,16 @@ from cpgdesign.design.aho.hebbian import (
 from cpgdesign.design.aho.lemma import (
     PeriodicSplit,
     Lemma1Result,
-    GainSweep,
-    AHODesign,
     oscillator_split,
     entrainment_split,
     lemma1,
     split_floquet,
     loop_floquet,
     oscillator_floquet,
+)
+from cpgdesign.design.aho.design import (
+    GainSweep,
+    AHODesign,
     gain_sweep,
     design_aho,
     spec_plant_echo,
