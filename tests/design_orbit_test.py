@@ -180,3 +180,26 @@ def test_codegen_and_orbit_share_the_rk4_step():
     g = ca.Function("g", [t, x, p], [-2 * x + p])
     b = float(orbit_step(g)(0.0, 0.3, 0.01, 0.7))
     assert a == b
+
+
+def test_time_response_is_the_one_result_type():
+    """AHO runs, the n-DOF RIO loop and the co-simulated loop share TimeResponse: window masks
+    (ends within WINDOW_TOL) and tables; checked on a hand-made response."""
+    import numpy as np
+
+    from cpgdesign.design.analysis.response import WINDOW_TOL, TimeResponse
+    from cpgdesign.design.aho.simulate import SimResult
+    from cpgdesign.design.rio.modal_orbit import Simulation
+    from cpgdesign.verification.cosim import LoopResult
+
+    for cls in (SimResult, Simulation, LoopResult):
+        assert issubclass(cls, TimeResponse)
+    t = np.arange(5) * 0.1
+    res = LoopResult(t=t, z=t[:, None], zdot=np.ones((5, 1)), u=2 * t[:, None], v=np.zeros((5, 1)),
+                     status=np.zeros(5, dtype=int))
+    assert res.window(0.1, 0.3).tolist() == [False, True, True, True, False]
+    assert res.window(0.1, 0.3, closed=False).tolist() == [False, True, True, False, False]
+    assert res.window(0.1 + WINDOW_TOL / 2, 0.3).sum() == 3
+    cols, data = res.table(["z", "u"])
+    assert cols == ["t", "z", "u"] and np.array_equal(data[:, 2], 2 * t)
+    assert res.series("u_c") is res.u_c

@@ -38,6 +38,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_step
+from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.aho.simulate import integrate
 from cpgdesign.design.models.rio import plant_function
 
@@ -224,7 +225,7 @@ class Scenario:
 
 
 @dataclass
-class LoopResult:
+class LoopResult(TimeResponse):
     """Samples of a closed-loop run at ``t_k = k dt``.
 
     Attributes
@@ -253,6 +254,10 @@ class LoopResult:
     def __post_init__(self):
         if self.u_c is None:
             self.u_c = self.u
+
+    def signal_names(self) -> tuple[str, ...]:
+        """``z, zdot, u, v, status, u_c``."""
+        return ("z", "zdot", "u", "v", "status", "u_c")
 
 
 def sample_grid(t_end: float, dt: float) -> np.ndarray:

@@ -83,7 +83,7 @@ def tracking_error(t, z, window: Window, sc: Scenario, z0: float = 1.0) -> float
 def window_metrics(res: LoopResult, sc: Scenario, window: Window) -> dict:
     """``tracking_error``, ``effort_ratio`` and rms forces over one window."""
     t = res.t
-    sel = (t >= window.t0 - 1e-12) & (t <= window.t1 + 1e-12)
+    sel = res.window(window.t0, window.t1)
     z0 = float(np.abs(sc.xp0[:sc.n]).max() or 1.0)
     out = {"window": [window.t0, window.t1], "target": window.target,
            "tracking_error": tracking_error(t, res.z, window, sc, z0=z0),
@@ -241,8 +241,8 @@ def switch_on_metrics(res: LoopResult, sc: Scenario) -> dict:
     t, u, v = res.t, np.abs(res.u).max(axis=1), np.abs(res.v).max(axis=1)
     head = sc.windows[0]
     period = 2 * math.pi / reference_omega(sc)
-    after = (t >= sc.switch_on - 1e-12) & (t < sc.switch_on + period - 1e-12)
-    steady = (t >= head.t0 - 1e-12) & (t <= head.t1 + 1e-12)
+    after = res.window(sc.switch_on, sc.switch_on + period, closed=False)
+    steady = res.window(head.t0, head.t1)
     zd, _, _ = sc.reference(t)
     dev = np.abs(res.z - zd).max(axis=1)
     k_on = int(np.argmax(after))

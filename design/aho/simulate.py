@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.models.aho import (
     ControllerModel,
     HebbianModel,
@@ -74,7 +75,7 @@ class Segment:
 
 
 @dataclass
-class SimResult:
+class SimResult(TimeResponse):
     """Trajectory of a simulation.
 
     Attributes
@@ -106,6 +107,14 @@ class SimResult:
     z_modal: np.ndarray | None = None
     signal: Signal | None = None
     extra: dict = field(default_factory=dict)
+
+    def signal_names(self) -> tuple[str, ...]:
+        """The state names (:meth:`column` by name)."""
+        return tuple(self.state_names)
+
+    def series(self, name: str) -> np.ndarray:
+        """One state's time course by name."""
+        return self.column(name)
 
     def column(self, name: str) -> np.ndarray:
         """One state's time course by name."""

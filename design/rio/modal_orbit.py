@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.analysis.orbit import PeriodicOrbit, RIOOrbit, ode_system, periodic_orbit, psi_function
 from cpgdesign.design.models.rio import L_VECTOR, rio_scalar_function
 from cpgdesign.design.models.rio_modal import closed_loop_multi_function
@@ -164,7 +165,7 @@ def multi_orbit(design: "RIOMultiDesign") -> MultiOrbit:
 
 
 @dataclass
-class Simulation:
+class Simulation(TimeResponse):
     """A simulated trajectory of the full closed loop.
 
     Attributes
@@ -187,6 +188,10 @@ class Simulation:
     error: np.ndarray
     period_error: np.ndarray
     contraction: float
+
+    def signal_names(self) -> tuple[str, ...]:
+        """``x`` (the 6n closed-loop states), ``z_d`` and ``error``."""
+        return ("x", "z_d", "error")
 
 
 def _fourier_expr(t, samples: np.ndarray, omega: float, harmonics: int):
