@@ -210,3 +210,22 @@ def test_spec_schedule_must_increase(write_spec):
     """
     with pytest.raises(SpecError, match=r"\[\[plant_schedule\]\]\[1\]\.t: must increase"):
         load_spec(write_spec(text))
+
+
+def test_plant_phase_is_the_one_segment_type():
+    """[[plant_schedule]] entries, the AHO runs' schedule and the verification phases are PlantPhases
+    (design/models/schedule.py); a phase unpacks as t, M, D, K like the tuples it replaced."""
+    import numpy as np
+
+    from cpgdesign.design.models.schedule import PlantPhase, as_phases
+    from cpgdesign.design.spec.parse import ScheduleEntry
+    from cpgdesign.verification.cosim import Phase
+
+    assert ScheduleEntry is PlantPhase and issubclass(Phase, PlantPhase)
+    spec = load_spec(EXAMPLES / "thesis_fig33.toml")
+    (e,) = spec.plant_schedule
+    t, M, D, K = e
+    assert isinstance(e, PlantPhase) and t == 30.0 and (M, D, K) == (e.M, e.D, e.K)
+    (p,) = as_phases([(1, [[1.0]], [[2.0]], [[3.0]])])
+    assert p.t == 1.0 and p.n == 1 and p.K.shape == (1, 1) and float(p.K[0, 0]) == 3.0
+    assert Phase(t=0.0, M=np.eye(2), D=np.eye(2), K=np.eye(2)).n == 2

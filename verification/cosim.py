@@ -39,6 +39,7 @@ import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.analysis.response import TimeResponse
+from cpgdesign.design.models.schedule import PlantPhase
 from cpgdesign.design.aho.simulate import integrate
 from cpgdesign.design.models.rio import plant_function
 
@@ -69,19 +70,16 @@ REFERENCE_TOL = 1e-11
 
 
 @dataclass(frozen=True)
-class Phase:
+class Phase(PlantPhase):
     """From time ``t`` on: the plant ``M, D, K``, the human gains ``alpha, beta``, the controller on or off.
 
     ``assist`` is 1 when the controller's force is applied (and the human's feedforward
     is the one with ``u_d``), 0 when the controller is switched off (see the module notes).
     ``reset``: the controller is set to its initial state (``<name>_init``) at ``t`` (the
-    moment it is switched on).
+    moment it is switched on).  The plant part ``t, M, D, K`` is the design layer's
+    :class:`~cpgdesign.design.models.schedule.PlantPhase`.
     """
 
-    t: float
-    M: np.ndarray
-    D: np.ndarray
-    K: np.ndarray
     alpha: float = 0.0
     beta: float = 0.0
     assist: float = 1.0

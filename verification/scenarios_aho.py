@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from cpgdesign.design.models.schedule import as_phases
 from cpgdesign.design.documents import AHODesignDocument
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.models.aho import entrainment_target, modal_transform
@@ -42,7 +43,7 @@ def _aho_windows(doc, schedule, t_end, periods):
     out = []
     for i in reversed(range(len(schedule))):
         t0, M, D, K = schedule[i]
-        t1 = t_end if i + 1 == len(schedule) else schedule[i + 1][0]
+        t1 = t_end if i + 1 == len(schedule) else schedule[i + 1].t
         tgt = _aho_target(doc, M, D, K)
         if tgt is None:
             continue
@@ -59,12 +60,12 @@ class _AHOScenario(ScenarioDefinition):
     checks = {"tracking_max": 1e-2}
 
     def _aho(self, doc: AHODesignDocument, schedule, xp0, t_end, periods, source: str | None = None) -> Scenario:
-        """The scenario of ``schedule`` (``(t, M, D, K)`` per phase), windows of ``periods`` per phase."""
+        """The scenario of ``schedule`` (plant phases or ``(t, M, D, K)``), windows of ``periods`` per phase."""
         n = doc.n_dof
-        if schedule[0][1].shape != (n, n):
-            raise SpecError(f"--scenario {self.name}: needs a {schedule[0][1].shape[0]}-DOF AHO "
-                            f"(this design has n = {n})")
-        phases = tuple(Phase(t=float(t), M=M, D=D, K=K) for t, M, D, K in schedule)
+        schedule = as_phases(schedule)
+        if schedule[0].n != n:
+            raise SpecError(f"--scenario {self.name}: needs a {schedule[0].n}-DOF AHO (this design has n = {n})")
+        phases = tuple(Phase(t=p.t, M=p.M, D=p.D, K=p.K) for p in schedule)
         return self._scenario(n=n, t_end=t_end, phases=phases, xp0=np.asarray(xp0, dtype=float), feedforward=None,
                               v_without=None, windows=_aho_windows(doc, schedule, t_end, periods),
                               z_modal=np.asarray(doc.modal.t_in, dtype=float)[0], source=source or self.source)

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.analysis.response import TimeResponse
+from cpgdesign.design.models.schedule import as_phases
 from cpgdesign.design.models.aho import (
     ControllerModel,
     HebbianModel,
@@ -243,10 +244,10 @@ def simulate_entrainment(controller: ControllerModel, schedule, X0, t_end: float
     """
     loop = entrainment_loop(controller)
     X0 = np.asarray(X0, dtype=float)
-    entries = [(float(t), *(np.atleast_2d(np.asarray(a, dtype=float)) for a in mdk)) for t, *mdk in schedule]
-    if not entries or entries[0][0] != 0.0:
+    entries = as_phases(schedule)
+    if not entries or entries[0].t != 0.0:
         raise ValueError("simulate_entrainment: the schedule must start at t = 0")
-    entries = [e for e in entries if e[0] < t_end]
+    entries = [e for e in entries if e.t < t_end]
     targets = [entrainment_target(controller, M, D, K) for _, M, D, K in entries]
     if dt is None:
         freqs = [np.sqrt(np.linalg.eigvals(np.linalg.solve(M, K)).real.max()) for _, M, _, K in entries]
@@ -254,7 +255,7 @@ def simulate_entrainment(controller: ControllerModel, schedule, X0, t_end: float
     ts, xs, segments = [], [], []
     x = X0
     for i, (t0, M, D, K) in enumerate(entries):
-        t1 = entries[i + 1][0] if i + 1 < len(entries) else float(t_end)
+        t1 = entries[i + 1].t if i + 1 < len(entries) else float(t_end)
         grid = _grid(t0, t1, dt)
         seg = integrate(loop.f, x, grid, p=(M, D, K), tol=tol)
         ts.append(grid if i == 0 else grid[1:])

@@ -26,6 +26,10 @@ from cpgdesign.design.models.modal import (
     ModalPlant,
     modal_decomposition,
 )
+from cpgdesign.design.models.schedule import (
+    PlantPhase,
+    as_phases,
+)
 from cpgdesign.design.models.rio_modal import (
     rio_multi_function,
     closed_loop_multi_function,
@@ -46,6 +50,8 @@ from cpgdesign.design.models.rio import (
 )
 
 __all__ = [
+    "PlantPhase",
+    "as_phases",
     "OscillatorModel",
     "ControllerModel",
     "LoopModel",

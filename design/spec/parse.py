@@ -24,6 +24,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from cpgdesign.design.models.schedule import PlantPhase
 from cpgdesign.design.errors import SpecError
 
 __all__ = [
@@ -172,14 +173,8 @@ class Simulation:
     y0: np.ndarray | None = None
 
 
-@dataclass(frozen=True)
-class ScheduleEntry:
-    """From time ``t`` on, the plant has matrices ``M, D, K``."""
-
-    t: float
-    M: np.ndarray
-    D: np.ndarray
-    K: np.ndarray
+#: A ``[[plant_schedule]]`` entry: from time ``t`` on, the plant has matrices ``M, D, K``.
+ScheduleEntry = PlantPhase
 
 
 @dataclass(frozen=True)
