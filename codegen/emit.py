@@ -55,7 +55,7 @@ _COMPARE = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
 UNSUPPORTED = "anything but the elementary operations of math.h (calls, maps, linear solves, ...)"
 
 
-def c_literal(value: float, real: str, what: str = "constant") -> str:
+def c_literal(value: float, real: str, what: str = "constant", nonfinite: bool = False) -> str:
     """An exact C floating literal of ``value`` for ``real`` (``"double"`` or ``"float"``).
 
     Parameters
@@ -64,6 +64,10 @@ def c_literal(value: float, real: str, what: str = "constant") -> str:
     real : {"double", "float"}
     what : str
         Names the number in the error message.
+    nonfinite : bool
+        Emit NaN and infinities as constant expressions (``(0.0/0.0)``, ``(1.0/0.0)``,
+        ``(-1.0/0.0)``) instead of refusing them: for test inputs of the verification
+        harnesses, never for the controller's own constants.
 
     Returns
     -------
@@ -77,6 +81,10 @@ def c_literal(value: float, real: str, what: str = "constant") -> str:
         ``value`` is not finite, or overflows ``float``.
     """
     value = float(value)
+    if not math.isfinite(value) and nonfinite:
+        num = "0.0" if math.isnan(value) else ("1.0" if value > 0 else "-1.0")
+        sfx = "f" if real == "float" else ""
+        return f"({num}{sfx}/0.0{sfx})"
     if not math.isfinite(value):
         raise SpecError(f"{what}: {value!r} is not finite and cannot be emitted")
     if real == "double":

@@ -228,3 +228,10 @@ def test_u_max_option_is_what_the_header_documents(tmp_path):
     line = next(ln for ln in header.splitlines() if "_U_MAX:" in ln)
     assert "50.0, given with --u-max" in line
     assert "#define PHYSICAL_LOAD_U_MAX 50.0" in header
+
+
+@pytest.mark.parametrize("v,real,text", [(math.nan, "float", "(0.0f/0.0f)"), (math.inf, "double", "(1.0/0.0)"),
+                                          (-math.inf, "float", "(-1.0f/0.0f)"), (0.1, "float", "0.1f")])
+def test_literal_of_a_test_input_may_be_nonfinite(v, real, text):
+    """The harnesses' test inputs use the one literal emitter too; only they may be non-finite."""
+    assert c_literal(v, real, nonfinite=True) == text

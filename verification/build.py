@@ -43,7 +43,6 @@ status of ``step(NULL, z, u)`` and of a step with a NaN input.
 from __future__ import annotations
 
 import hashlib
-import math
 import shutil
 import subprocess
 from dataclasses import dataclass
@@ -51,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cpgdesign.codegen.emit import c_literal
 from cpgdesign.codegen.targets import CORTEX_M4F, HOST, QEMU_MACHINE, SANITIZE_FLAGS
 from cpgdesign.design.documents import ManifestDocument
 from cpgdesign.design.errors import SpecError
@@ -292,21 +292,13 @@ def build_sanitizer_harness(m: Manifest, build_dir) -> BuildResult:
 
 
 # ----------------------------------------------------------------------------- Cortex-M4F
-def _c_literal(v: float, real: str) -> str:
-    if not math.isfinite(v):
-        return "(0.0f/0.0f)" if real == "float" else "(0.0/0.0)"
-    if real == "float":
-        return float(np.float32(v)).hex() + "f"
-    return float(v).hex()
-
-
 def vectors_header(m: Manifest, z: np.ndarray, reinit: int | None = None) -> str:
-    """``cpgv_vectors.h``: the input sequence as exact hex-float literals of ``<name>_real``.
+    """``cpgv_vectors.h``: the input sequence as exact literals (codegen.emit.c_literal) of ``<name>_real``.
 
     ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
     """
     z = np.asarray(z, dtype=float).reshape(-1, m.nz)
-    flat = [_c_literal(v, m.real) for v in z.ravel()] or ["0"]
+    flat = [c_literal(v, m.real, "test input", nonfinite=True) for v in z.ravel()] or ["0"]
     rows = [flat[i:i + 6] for i in range(0, len(flat), 6)]
     return CORTEX_M4F.render(CORTEX_M4F.vectors.template, name=m.name, real=m.real, n=len(z), nz=m.nz,
                              reinit="0xFFFFFFFFu" if reinit is None else f"{int(reinit)}u", size=max(1, z.size),
