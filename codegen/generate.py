@@ -37,7 +37,7 @@ from .settings import CodegenSettings
 # the flags are the targets' (:mod:`cpgdesign.codegen.targets`), re-exported here
 from .targets import CORTEX_M4F, HOST, HOST_FLAGS, M4_FLAGS, WARNING_FLAGS
 
-__all__ = ["generate", "load_design", "template_environment", "HOST_FLAGS", "M4_FLAGS", "WARNING_FLAGS",
+__all__ = ["generate", "design_source", "template_environment", "HOST_FLAGS", "M4_FLAGS", "WARNING_FLAGS",
            "tool_versions", "cpgdesign_version"]
 
 #: File name of the design's copy in the output directory (``verify GENDIR`` needs nothing else).
@@ -69,8 +69,8 @@ def tool_versions() -> dict:
             "python": platform.python_version()}
 
 
-def load_design(design) -> tuple:
-    """Read a design: a document object, a dict, or the path of a ``design.json``.
+def design_source(design) -> tuple:
+    """A design and the bytes codegen copies: from a document object, a dict, or the path of a ``design.json``.
 
     Returns
     -------
@@ -167,7 +167,7 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
     from cpgdesign.design.documents import ManifestDocument
 
     settings = CodegenSettings() if settings is None else settings
-    doc, label, design_bytes = load_design(design)
+    doc, label, design_bytes = design_source(design)
     design_sha = hashlib.sha256(design_bytes).hexdigest()
     verified = _check_verified(doc, label, force)
     cont = continuous_controller(doc, label)

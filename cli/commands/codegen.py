@@ -12,7 +12,7 @@ from pathlib import Path
 from cpgdesign.cli.staging import staged_output
 from cpgdesign.cli.status import ExitCode, verdict
 from cpgdesign.codegen.controllers import check_name
-from cpgdesign.codegen.generate import generate, load_design
+from cpgdesign.codegen.generate import design_source, generate
 from cpgdesign.codegen.settings import CodegenSettings
 
 __all__ = ["run_codegen", "default_out_dir"]
@@ -20,7 +20,7 @@ __all__ = ["run_codegen", "default_out_dir"]
 
 def default_out_dir(design_path) -> Path:
     """``out/<name>`` for the design's name (the other commands' default)."""
-    doc, label, _ = load_design(design_path)
+    doc, label, _ = design_source(design_path)
     return Path("out") / check_name(doc.name, label)
 
 
@@ -57,7 +57,7 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
         name, unverified design without ``force``, bad option): exit 2 at the command line.
     """
     settings = CodegenSettings(real=real, dt=dt, u_max=u_max, substeps=substeps)
-    doc, _, _ = load_design(design_path)
+    doc, _, _ = design_source(design_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(design_path)
     with staged_output(out) as stage:
         written = generate(design_path, stage, settings, force=force)
