@@ -9,11 +9,20 @@ The spec keys come from the parser itself. ``parse.py`` has ``_TOP_KEYS`` for th
 level. For each table it passes the allowed keys straight to its "unknown key" check
 (``_keys``), so each table's list is read from that check's answer: a table with one key
 the parser cannot know is parsed, and the message lists the allowed keys.
+
+docs/architecture.md names every module file of ``design/``, ``cli/``, ``codegen/`` and
+``verification/`` (each ``*.py`` found by a recursive glob, ``__init__.py`` excluded) by its
+path relative to the repository root, as in ``design/analysis/integrate.py``: the rule is
+that this exact path appears somewhere in the file, so a new, moved or renamed module fails
+until the architecture doc says what it is, and a path the doc names must exist. The rules
+that document states about the layers (imports, matplotlib, printing and exit codes, who
+parses the JSON documents) are checked here too, statically, on the source.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import re
 import shutil
 import subprocess
@@ -269,3 +278,106 @@ def test_c_api_example_compiles(real, tmp_path):
     proc = subprocess.run([gcc, *HOST_FLAGS.split(), "-Werror", "-I", str(inc), "-c", str(src), "-o",
                            str(tmp_path / "example.o")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+# ----------------------------------------------------------------------------- architecture
+#: The packages whose every module docs/architecture.md names.
+PACKAGES = ("design", "cli", "codegen", "verification")
+
+
+def _modules(*packages: str) -> list[Path]:
+    return sorted(p for pkg in packages for p in (ROOT / pkg).rglob("*.py")
+                  if p.name != "__init__.py" and "__pycache__" not in p.parts)
+
+
+def _rel(path: Path) -> str:
+    return path.relative_to(ROOT).as_posix()
+
+
+def test_every_module_is_in_architecture_md():
+    text = _text(DOCS / "architecture.md")
+    modules = _modules(*PACKAGES)
+    assert len(modules) > 50
+    missing = [_rel(p) for p in modules if _rel(p) not in text]
+    assert not missing, f"not in docs/architecture.md (name each by its path from the repository root): {missing}"
+
+
+def test_every_module_path_in_architecture_md_exists():
+    text = _text(DOCS / "architecture.md")
+    named = set(re.findall(r"\b((?:%s)/[\w/]*\.py)\b" % "|".join(PACKAGES), text))
+    assert named
+    assert not [n for n in sorted(named) if not (ROOT / n).is_file()], "named in docs/architecture.md, not found"
+
+
+def _tree(path: Path) -> ast.Module:
+    return ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+
+
+def _imported(path: Path) -> set[str]:
+    """Every module ``path`` imports, at the top or inside a function (relative imports resolved)."""
+    package = ".".join(("cpgdesign", *path.relative_to(ROOT).parent.parts))
+    names = set()
+    for node in ast.walk(_tree(path)):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = package.rsplit(".", node.level - 1)[0] if node.level else ""
+            mod = ".".join(m for m in (base, node.module) if m)
+            names |= {mod} | {f"{mod}.{a.name}" for a in node.names}
+    return names
+
+
+def _imports_from(path: Path, *prefixes: str) -> list[str]:
+    return sorted(n for n in _imported(path) if any(n == p or n.startswith(p + ".") for p in prefixes))
+
+
+@pytest.mark.parametrize("package, forbidden", [
+    ("design", ("cpgdesign.codegen", "cpgdesign.verification", "cpgdesign.cli", "codegen", "verification", "cli")),
+    ("codegen", ("cpgdesign.verification", "cpgdesign.cli", "verification", "cli")),
+    ("verification", ("cpgdesign.cli", "cli")),
+])
+def test_layers_import_only_earlier_stages(package, forbidden):
+    bad = {_rel(p): hits for p in _modules(package) if (hits := _imports_from(p, *forbidden))}
+    assert not bad, bad
+
+
+def test_matplotlib_only_in_figures_and_plots():
+    users = {_rel(p) for p in _modules(*PACKAGES) if _imports_from(p, "matplotlib")}
+    assert users, "no module imports matplotlib"
+    assert not [u for u in users if not (u.startswith("design/figures/") or u == "verification/plots.py")], users
+
+
+#: Tools run with ``python -m`` by maintainers (not commands): their ``main`` prints and exits.
+MAINTAINER_TOOLS = ("codegen/regenerate.py", "design/documents/reference.py")
+
+
+def test_only_cli_prints_and_picks_exit_codes():
+    bad = []
+    for path in _modules("design", "codegen", "verification"):
+        if _rel(path) in MAINTAINER_TOOLS:
+            continue
+        for node in ast.walk(_tree(path)):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "print":
+                bad.append(f"{_rel(path)}:{node.lineno}: print")
+            elif isinstance(node, ast.Attribute) and node.attr == "exit" and getattr(node.value, "id", None) == "sys":
+                bad.append(f"{_rel(path)}:{node.lineno}: sys.exit")
+        if _imports_from(path, "cpgdesign.cli.status"):
+            bad.append(f"{_rel(path)}: imports ExitCode")
+    assert not bad, bad
+
+
+#: Modules outside design/documents/ that parse JSON, and what: none of them is a hand-off document reader.
+JSON_READERS = {"cli/example.py": "the AHO summary.json", "codegen/regenerate.py": "the golden-tree comparison"}
+
+
+def test_documents_are_read_only_through_design_documents():
+    bad = []
+    for path in _modules(*PACKAGES):
+        rel = _rel(path)
+        if rel.startswith("design/documents/") or rel in JSON_READERS:
+            continue
+        for node in ast.walk(_tree(path)):
+            if (isinstance(node, ast.Attribute) and node.attr in ("load", "loads")
+                    and getattr(node.value, "id", None) == "json"):
+                bad.append(f"{rel}:{node.lineno}: json.{node.attr}")
+    assert not bad, f"read design.json / manifest.json / verify.json through cpgdesign.design.documents: {bad}"
