@@ -368,42 +368,15 @@ def entrainment_controller(
     n = int(n)
     if n < 1:
         raise SpecError("[plant]: needs at least one degree of freedom")
-    az = allow_zero_gains
-    gains = {
-        "amplitude": _positive("amplitude", amplitude),
-        "mu": _positive("mu", mu),
-        "gamma": _positive("gamma", gamma, az),
-        "eta": _positive("eta", eta, az),
-        "kappa": _positive("kappa", kappa, az),
-        "zeta": None,
-    }
+    gains = _entrainment_gains(n, amplitude, mu, gamma, eta, kappa, zeta, allow_zero_gains)
     if n > 1:
-        if zeta is None:
-            raise SpecError("[aho].zeta: required for a plant with more than one degree of freedom")
-        gains["zeta"] = _positive("zeta", zeta, az)
         if transform is None:
             raise ValueError("entrainment_controller: n > 1 needs a ModalTransform")
         t_in, t_out = transform.t_in, transform.t_out
     else:
         t_in, t_out = np.eye(1), np.eye(1)
-    alpha = gains["amplitude"]
-    x = ca.SX.sym("x", n + 3)
-    zm = ca.SX.sym("z", n)
-    x1, x2, y1, y2 = x[0], x[1], x[2], x[3]
-    y3 = x[4:]
-    sigma = gains["mu"] * (alpha**2 - x1**2 - x2**2)
-    err = zm[0] - x1
-    parts = [
-        _ahoflow(x1, x2, y1, sigma, gains["gamma"], err),
-        gains["eta"] * x2 * err,
-        gains["kappa"] * (alpha**2 - zm[0] ** 2 - x2**2),
-    ]
-    if n > 1:
-        parts.append(-gains["zeta"] * zm[1:] * x1)
-    xdot = ca.vertcat(*parts)
-    um = ca.vertcat(y2, y3) * y1 * x2
-    f_modal = ca.Function("aho_controller_f_modal", [x, zm], [xdot], ["x", "z"], ["xdot"])
-    h_modal = ca.Function("aho_controller_h_modal", [x, zm], [um], ["x", "z"], ["u"])
+    f_modal, h_modal = _modal_controller(n, gains)
+    x = f_modal.sx_in(0)
     q = ca.SX.sym("z", n)
     zq = ca.mtimes(ca.DM(t_in), q)
     f = ca.Function("aho_controller_f", [x, q], [f_modal(x, zq)], ["x", "z"], ["xdot"])
@@ -576,3 +549,43 @@ def hebbian_oscillator(epsilon: float) -> HebbianModel:
     )
     f = ca.Function("hebbian_f", [x, z], [xdot], ["x", "z"], ["xdot"])
     return HebbianModel(f=f, epsilon=eps)
+
+
+def _entrainment_gains(n: int, amplitude, mu, gamma, eta, kappa, zeta, allow_zero: bool) -> dict:
+    """The checked gains of (3.21) / (3.28) (``zeta`` only for ``n > 1``)."""
+    gains = {
+        "amplitude": _positive("amplitude", amplitude),
+        "mu": _positive("mu", mu),
+        "gamma": _positive("gamma", gamma, allow_zero),
+        "eta": _positive("eta", eta, allow_zero),
+        "kappa": _positive("kappa", kappa, allow_zero),
+        "zeta": None,
+    }
+    if n > 1:
+        if zeta is None:
+            raise SpecError("[aho].zeta: required for a plant with more than one degree of freedom")
+        gains["zeta"] = _positive("zeta", zeta, allow_zero)
+    return gains
+
+
+def _modal_controller(n: int, gains: dict) -> tuple[ca.Function, ca.Function]:
+    """(3.28) in modal coordinates: ``xdot = f_modal(x, z_modal)``, ``u_modal = h_modal(x, z_modal)``."""
+    alpha = gains["amplitude"]
+    x = ca.SX.sym("x", n + 3)
+    zm = ca.SX.sym("z", n)
+    x1, x2, y1, y2 = x[0], x[1], x[2], x[3]
+    y3 = x[4:]
+    sigma = gains["mu"] * (alpha**2 - x1**2 - x2**2)
+    err = zm[0] - x1
+    parts = [
+        _ahoflow(x1, x2, y1, sigma, gains["gamma"], err),
+        gains["eta"] * x2 * err,
+        gains["kappa"] * (alpha**2 - zm[0] ** 2 - x2**2),
+    ]
+    if n > 1:
+        parts.append(-gains["zeta"] * zm[1:] * x1)
+    xdot = ca.vertcat(*parts)
+    um = ca.vertcat(y2, y3) * y1 * x2
+    f_modal = ca.Function("aho_controller_f_modal", [x, zm], [xdot], ["x", "z"], ["xdot"])
+    h_modal = ca.Function("aho_controller_h_modal", [x, zm], [um], ["x", "z"], ["u"])
+    return f_modal, h_modal
