@@ -2,7 +2,7 @@
 
 A design (``design.json`` of ``rio design`` / ``aho design``) plus
 :class:`CodegenSettings` -> one ``.h`` and one ``.c`` per controller with the API of
-docs/c_api.md, a ``Makefile`` and ``manifest.json``, from the Jinja2 templates of
+docs/c_api.md, a ``Makefile``, a copy of ``design.json`` and ``manifest.json``, from the Jinja2 templates of
 :mod:`cpgdesign.templates`.  The math is the design's CasADi controller discretised
 by :func:`discrete_controller` (RK4, input held), emitted as straight-line C by
 :mod:`cpgdesign.codegen.emit`.  This package imports from :mod:`cpgdesign.design` only.
@@ -10,9 +10,9 @@ by :func:`discrete_controller` (RK4, input held), emitted as straight-line C by
 Modules: :mod:`.settings` (options and the sample-time rule), :mod:`.controllers`
 (design.json -> continuous-time controller, initial state, default output limit),
 :mod:`.discrete` (the discrete-time reference), :mod:`.emit` (SX -> C),
-:mod:`.generate` (files), :mod:`.targets` (the host and Cortex-M4F targets: compilers,
-flags, harness templates, Debian packages), :mod:`.commands` (the CLI entry),
-:mod:`.regenerate` (the checked-in ``generated/`` tree).
+:mod:`.generate` (file contents), :mod:`.targets` (the host and Cortex-M4F targets: compilers,
+flags, harness templates, Debian packages), :mod:`.regenerate` (the checked-in ``generated/``
+tree).  The ``cpgdesign codegen`` command is :mod:`cpgdesign.cli.commands.codegen`.
 """
 
 from .controllers import ContinuousController, continuous_controller
