@@ -1,11 +1,14 @@
-"""Design layer of cpgdesign: specs, CasADi models, averaging, Routh, orbits, Floquet.
+"""Design layer of cpgdesign: specs, CasADi models, averaging, Routh, orbits, Floquet, identification.
 
 Data flows one way: spec (TOML) -> design -> design.json -> codegen -> verification.
-This package imports nothing from :mod:`cpgdesign.codegen` or
-:mod:`cpgdesign.verification`.
+This package imports nothing from :mod:`cpgdesign.codegen`, :mod:`cpgdesign.verification`
+or :mod:`cpgdesign.cli`.  Subpackages, in the order of the flow: :mod:`.spec`,
+:mod:`.models`, :mod:`.analysis`, :mod:`.rio`, :mod:`.aho`, :mod:`.identify`; plotting in
+:mod:`.figures`; the hand-off documents in :mod:`.documents`.
 """
 
+from cpgdesign.design.documents import load_design
 from cpgdesign.design.errors import NumericalError, SpecError
 from cpgdesign.design.spec.parse import Spec, load_spec, parse_spec
 
-__all__ = ["SpecError", "NumericalError", "Spec", "load_spec", "parse_spec"]
+__all__ = ["SpecError", "NumericalError", "Spec", "load_spec", "parse_spec", "load_design"]

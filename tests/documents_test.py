@@ -275,3 +275,11 @@ def test_docs_documents_md_is_generated_from_the_schemas():
     from cpgdesign.design.documents.reference import DOCS_FILE, markdown
 
     assert (ROOT / DOCS_FILE).read_text(encoding="utf-8") == markdown()
+
+
+def test_python_api_load_design_is_the_document_reader():
+    """cpgdesign.design.load_design(PATH) (the Python API) returns the document object of its kind."""
+    import cpgdesign.design
+
+    doc = cpgdesign.design.load_design(GENERATED / "thesis_fig34" / "design.json")
+    assert isinstance(doc, AHODesignDocument) and doc.n == 3 and doc.mode == "entrainment"
