@@ -60,7 +60,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.spec.parse import C_KEYWORDS, NAME_PATTERN
+from cpgdesign.design.spec.parse import name_problem
 
 __all__ = ["ContinuousController", "continuous_controller", "check_name", "U_MAX_FACTOR"]
 
@@ -145,10 +145,9 @@ def check_name(name, label: str = "design.json") -> str:
     ------
     SpecError
     """
-    if not isinstance(name, str) or NAME_PATTERN.fullmatch(name) is None:
-        raise SpecError(f"{label}: name: must match [a-z][a-z0-9_]{{0,31}} (it becomes a C prefix; got {_short(name)})")
-    if name in C_KEYWORDS:
-        raise SpecError(f"{label}: name: must not be a C keyword (got {name!r})")
+    problem = name_problem(name)
+    if problem is not None:
+        raise SpecError(f"{label}: name: {problem}")
     return name
 
 

@@ -229,3 +229,22 @@ def test_plant_phase_is_the_one_segment_type():
     (p,) = as_phases([(1, [[1.0]], [[2.0]], [[3.0]])])
     assert p.t == 1.0 and p.n == 1 and p.K.shape == (1, 1) and float(p.K[0, 0]) == 3.0
     assert Phase(t=0.0, M=np.eye(2), D=np.eye(2), K=np.eye(2)).n == 2
+
+
+@pytest.mark.parametrize("name", ["math", "errno", "stdio", "int", "static"])
+def test_name_of_a_c_header_or_keyword_is_refused_everywhere(write_spec, tmp_path, name):
+    """A name becomes <name>.h: math would hide <math.h>, int is a keyword; the spec and a
+    hand-edited design.json are refused with the same rule."""
+    import json
+
+    from cpgdesign.codegen import generate
+
+    p = write_spec(f'name = "{name}"\n[plant]\nm = 1.0\nd = 1.0\nk = 1.0\n')
+    with pytest.raises(SpecError, match=r"name: must not be"):
+        load_spec(p)
+    doc = json.loads((EXAMPLES.parent.parent.parent / "generated" / "physical_load" / "design.json").read_text())
+    doc["name"] = name
+    d = tmp_path / "design.json"
+    d.write_text(json.dumps(doc))
+    with pytest.raises(SpecError, match=r"name: must not be"):
+        generate(d, tmp_path / "out")

@@ -41,6 +41,8 @@ __all__ = [
     "parse_spec",
     "NAME_PATTERN",
     "C_KEYWORDS",
+    "C_HEADER_NAMES",
+    "name_problem",
 ]
 
 #: A spec name becomes a C identifier prefix: nothing else is accepted.
@@ -54,6 +56,30 @@ C_KEYWORDS = frozenset(
     "inline int long register restrict return short signed sizeof static struct switch typedef "
     "union unsigned void volatile while asm".split()
 )
+
+#: Standard C headers (C99 and the POSIX ones a target toolchain ships): the generated
+#: files are ``<name>.h`` / ``<name>.c``, so a name like ``math`` would hide ``<math.h>``.
+C_HEADER_NAMES = frozenset(
+    "assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal stdalign "
+    "stdarg stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath threads time uchar "
+    "wchar wctype unistd fcntl errno pthread sched semaphore strings alloca malloc memory".split()
+)
+
+
+def name_problem(name) -> str | None:
+    """Why ``name`` cannot be a design name (it becomes a C prefix and the file names), or None.
+
+    The one rule every place a name enters C applies (the spec parser, codegen's check of
+    design.json).
+    """
+    if not isinstance(name, str) or NAME_PATTERN.fullmatch(name) is None:
+        return f"must match [a-z][a-z0-9_]{{0,31}} (it becomes a C prefix; got {_fmt(name)})"
+    if name in C_KEYWORDS:
+        return f"must not be a C keyword (got {name!r})"
+    if name in C_HEADER_NAMES:
+        return f"must not be the name of a standard C header (<{name}.h> would be hidden; got {name!r})"
+    return None
+
 
 _SYM_RTOL = 1e-9
 
@@ -528,10 +554,9 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
     if "name" not in data:
         raise ctx.fail("name", "missing (a C identifier, e.g. name = \"my_arm\")")
     name = data["name"]
-    if not isinstance(name, str) or NAME_PATTERN.fullmatch(name) is None:
-        raise ctx.fail("name", f"must match [a-z][a-z0-9_]{{0,31}} (it becomes a C prefix; got {_fmt(name)})")
-    if name in C_KEYWORDS:
-        raise ctx.fail("name", f"must not be a C keyword (got {name!r})")
+    problem = name_problem(name)
+    if problem is not None:
+        raise ctx.fail("name", problem)
 
     plant_t = _table(ctx, data, "plant")
     plant = _parse_plant(ctx, plant_t) if plant_t is not None else None
