@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-DEBS=(gcc make cmake cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
+DEBS=(gcc make cmake cppcheck clang-tidy gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
 missing=()
 for p in "${DEBS[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
