@@ -15,6 +15,7 @@ Sources of the asserted numbers:
 - SciPy DOP853 finite-difference monodromy of (3.17) (independent of CasADi).
 """
 
+import io
 import json
 
 import numpy as np
@@ -193,7 +194,12 @@ FIG33_DESIGN = {
 
 
 def test_run_design_writes_verified_design(tmp_path):
-    assert run_design(parse_spec(FIG33_DESIGN), tmp_path) == 0
+    log = io.StringIO()
+    assert run_design(parse_spec(FIG33_DESIGN), tmp_path, log=log) == 0
+    lines = log.getvalue().splitlines()
+    assert [ln.split(": ")[1] for ln in lines[:-1]] == ["orbit", "a1_stable", "b_hurwitz", "floquet",
+                                                        "trivial_multiplier"]
+    assert all(": ok: " in ln for ln in lines[:-1]) and lines[-1] == "fig33: verified"
     doc = json.loads((tmp_path / "design.json").read_text())
     assert doc["controller"] == "aho" and doc["verified"] is True
     assert set(doc["conditions"]) == {"orbit", "a1_stable", "b_hurwitz", "floquet", "trivial_multiplier"}
@@ -205,10 +211,36 @@ def test_run_design_writes_verified_design(tmp_path):
 
 def test_run_design_large_gains_not_verified(tmp_path):
     spec = dict(FIG33_DESIGN, aho={**FIG33_DESIGN["aho"], "gamma": 10.0, "eta": 30.0, "kappa": 10.0})
-    assert run_design(parse_spec(spec), tmp_path) == 3
+    log = io.StringIO()
+    assert run_design(parse_spec(spec), tmp_path, log=log) == 3
     doc = json.loads((tmp_path / "design.json").read_text())
     # B stays Hurwitz for any gains: Lemma 1 only certifies small ones; the exact multipliers do not
     assert doc["conditions"]["b_hurwitz"] and not doc["conditions"]["floquet"] and doc["floquet_max"] > 1
+    out = log.getvalue()
+    assert f"fig33: floquet: FAILED: floquet_max = {doc['floquet_max']:.6g} (must be < 1)" in out
+    assert "fig33: b_hurwitz: ok: max Re eig(B) = -" in out
+    failed = [k for k, ok in doc["conditions"].items() if not ok]
+    assert out.splitlines()[-1] == f"fig33: NOT verified: failed {', '.join(failed)}"
+
+
+def test_cli_aho_design_names_the_failed_condition(run_cli, write_spec, tmp_path):
+    spec = write_spec("""
+        name = "loud"
+        [plant]
+        m = 1.0
+        d = 2.0
+        k = 4.0
+        [aho]
+        mode = "entrainment"
+        amplitude = 1.0
+        mu = 2.0
+        gamma = 10.0
+        eta = 30.0
+        kappa = 10.0
+    """)
+    res = run_cli("aho", "design", spec, "--out", tmp_path / "d")
+    assert res.status == 3
+    assert "loud: floquet: FAILED: floquet_max = " in res.out and "loud: NOT verified: failed floquet" in res.out
 
 
 def test_run_design_oscillator_mode(tmp_path):

@@ -160,3 +160,130 @@ def test_run_simulate_bad_initial_state(tmp_path):
     bad = dict(FIG33_SPEC, plant={"m": 1.0, "d": 2.0, "k": 0.0})
     with pytest.raises(SpecError, match=r"\[plant\]\.k"):
         run_simulate(parse_spec(bad), tmp_path)
+
+
+# ----------------------------------------------------------------------------- what happened (summary outcome)
+def _fig33_controller():
+    f = ref.FIG33
+    return aho.entrainment_controller(1, f["alpha"], f["mu"], f["gamma"], f["eta"], f["kappa"])
+
+
+def _mirror_state(X):
+    """The symmetry (x2, y1) -> (-x2, -y1) of (3.21) on a state (z, z', x1, x2, y1, y2)."""
+    return np.asarray(X, float) * np.array([1, 1, 1, -1, -1, 1])
+
+
+def test_run_on_the_mirror_orbit_is_entrained():
+    c = _fig33_controller()
+    natural = aho.entrainment_target(c, 1.0, 2.0, 4.0).state(c, 0.0)[0]  # (0, 2, 0, 1, 2, 2): z = sin 2t
+    X0 = _mirror_state(natural)  # (0, 2, 0, -1, -2, 2): y1 = -omega_n, x2 = -z'/omega_n
+    res = S.simulate_entrainment(c, [(0.0, 1.0, 2.0, 4.0)], X0, 60.0)
+    summ = S.summarize(res)
+    assert summ.converged and summ.outcome == S.MIRROR == "entrained (mirror orbit y1 = -omega)"
+    assert_allclose([summ.final_estimates["y1"], summ.final_estimates["y2"]], [-2.0, 2.0], rtol=1e-6)
+    assert summ.diagnosis["x2_relation"]["mirror"] < 1e-6 < 1.0 < summ.diagnosis["x2_relation"]["natural"]
+    assert summ.diagnosis["failed"] == [] and summ.failure_lines() == []
+    assert_allclose(res.column("z1"), np.sin(2 * res.t), atol=1e-6)  # the plant moves as on the natural orbit
+
+
+def test_mirror_image_of_the_fig33_run_ends_on_the_mirror_orbit():
+    c = _fig33_controller()
+    plant = [(0.0, 1.0, 2.0, 4.0)]
+    res = S.simulate_entrainment(c, plant, FIG33_X0, 40.0)
+    mirrored = S.simulate_entrainment(c, plant, _mirror_state(FIG33_X0), 40.0)
+    assert_allclose(mirrored.states, res.states * _mirror_state(np.ones(6)), atol=1e-7)  # the symmetry
+    assert S.summarize(res).outcome == S.ENTRAINED and S.summarize(mirrored).outcome == S.MIRROR
+
+
+def test_oscillator_mirror_orbit_is_entrained():
+    g = {k: ref.FIG31[k] for k in ("mu", "gamma", "eta", "kappa")}
+    res = S.simulate_oscillator(aho.adaptive_oscillator(**g), S.Signal(1.0, 30.0, np.pi / 2), (0.0, -1.0, -40.0, 2.0),
+                                10.0)
+    summ = S.summarize(res)
+    assert summ.converged and summ.outcome == S.MIRROR
+    assert_allclose(summ.final_estimates["y1"], -30.0, rtol=1e-6)
+
+
+#: A collapsing run, found by probing the Fig 3.3 gains and initial state (all ones) on plants
+#: (1, d, k), d in {0.5, 2, 5}, k in {4, 9, 16, 25, 36, 64, 100, 400}: with d = 2, k <= 16 entrains,
+#: k >= 25 collapses.  (1, 2, 25), omega_n = 5, reaches the equilibrium z = 0, x = (0, 1), y1 = 0
+#: (there u = y1 y2 x2 = 0 and sigma = 0) by t = 30.
+COLLAPSE_PLANT = (1.0, 2.0, 25.0)
+
+
+def test_collapsing_run_is_diagnosed_collapsed():
+    res = S.simulate_entrainment(_fig33_controller(), [(0.0, *COLLAPSE_PLANT)], FIG33_X0, 60.0)
+    summ = S.summarize(res)
+    assert not summ.converged and summ.outcome == S.COLLAPSED
+    d = summ.diagnosis
+    assert abs(summ.final_estimates["y1"]) < 1e-6 and d["peak_amplitude"]["z_modal"] < 1e-6
+    failed = {f["condition"]: f for f in d["failed"]}
+    assert set(failed) == {"y1", "y2", "amplitude"}
+    assert failed["y1"]["true_value"] == pytest.approx(5.0) and failed["amplitude"]["value"] is None
+    assert "y1 -> 0" in d["reason"] and "the oscillation died out" in d["reason"]
+    assert d["window"] == pytest.approx(5 * 2 * np.pi / 5.0)
+
+
+def test_short_run_is_not_settled_with_its_drift():
+    summ = S.summarize(_fig33(3.0))  # y1 is still on its way from 1 to omega_n = 2
+    assert not summ.converged and summ.outcome == S.NOT_SETTLED
+    d = summ.diagnosis
+    assert d["window"] == pytest.approx(1.5)  # half the run: shorter than 5 periods
+    assert d["drift"]["y1"] > 0.1 and "y1 changed by +" in d["reason"]
+    lines = summ.failure_lines()
+    assert lines[0].startswith("y1: ended at 1.8") and lines[-1].startswith("NOT converged: not settled: ")
+
+
+def test_run_simulate_prints_the_failed_conditions(tmp_path):
+    import io
+
+    spec = parse_spec(dict(FIG33_SPEC, plant=dict(zip("mdk", COLLAPSE_PLANT)), plant_schedule=[],
+                           simulation={"t_end": 60.0, "z0": [1.0], "zdot0": [1.0], "x0": [1.0, 1.0],
+                                       "y0": [1.0, 1.0]}))
+    log = io.StringIO()
+    assert run_simulate(spec, tmp_path, log=log) == 3
+    lines = log.getvalue().splitlines()
+    assert [ln.split(":")[1].strip() for ln in lines] == ["y1", "y2", "amplitude", "NOT converged"]
+    assert lines[0].startswith("fig33: y1: ended at ") and "true value 5" in lines[0]
+    assert lines[-1].startswith("fig33: NOT converged: collapsed: y1 -> 0")
+    summ = json.loads((tmp_path / "summary.json").read_text())
+    assert summ["outcome"] == "collapsed" and summ["converged"] is False
+    assert [f["condition"] for f in summ["diagnosis"]["failed"]] == ["y1", "y2", "amplitude"]
+    assert all(f["message"] in log.getvalue() for f in summ["diagnosis"]["failed"])
+
+
+FIG33_GAINS_TOML = """
+    name = "{name}"
+    [plant]
+    m = 1.0
+    d = 2.0
+    k = {k}
+    [aho]
+    mode = "entrainment"
+    amplitude = 1.0
+    mu = 2.0
+    gamma = 1.0
+    eta = 3.0
+    kappa = 1.0
+    [simulation]
+    t_end = {t_end}
+    z0 = [{z0}]
+    zdot0 = [{zdot0}]
+    x0 = {x0}
+    y0 = {y0}
+"""
+
+
+def test_cli_aho_simulate_mirror_orbit_exit_0_and_collapse_exit_3(run_cli, write_spec, tmp_path):
+    mirror = write_spec(FIG33_GAINS_TOML.format(name="mirror", k=4.0, t_end=30.0, z0=0.0, zdot0=2.0,
+                                                x0=[0.0, -1.0], y0=[-2.0, 2.0]), "mirror.toml")
+    res = run_cli("aho", "simulate", mirror, "--out", tmp_path / "m")
+    assert res.status == 0 and res.out == "mirror: entrained (mirror orbit y1 = -omega)\n", res.out + res.err
+    summ = json.loads((tmp_path / "m" / "summary.json").read_text())
+    assert summ["converged"] is True and summ["outcome"] == "entrained (mirror orbit y1 = -omega)"
+    collapse = write_spec(FIG33_GAINS_TOML.format(name="collapse", k=COLLAPSE_PLANT[2], t_end=60.0, z0=1.0,
+                                                  zdot0=1.0, x0=[1.0, 1.0], y0=[1.0, 1.0]), "collapse.toml")
+    res = run_cli("aho", "simulate", collapse, "--out", tmp_path / "c")
+    assert res.status == 3
+    assert "collapse: y1: ended at" in res.out and "collapse: amplitude: " in res.out
+    assert "collapse: NOT converged: collapsed: " in res.out

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import pathlib
+import sys
+from typing import TextIO
 
 import numpy as np
 
@@ -27,17 +29,22 @@ def write_trajectory(res: SimResult, path: pathlib.Path) -> pathlib.Path:
     return path
 
 
-def run_simulate(spec, out_dir: pathlib.Path) -> ExitCode:
+def run_simulate(spec, out_dir: pathlib.Path, log: TextIO | None = None) -> ExitCode:
     """``cpgdesign aho simulate SPEC``: trajectory.csv, summary.json and plots in ``out_dir``.
+
+    Prints the outcome (``summary.json`` ``outcome``) to ``log`` (stdout by default) and,
+    when the run did not converge, first one line per failed condition with its numbers.
 
     Returns
     -------
     ExitCode
-        OK when every estimate settled within 5% of its true value and the oscillation has
-        the requested amplitude (within 5%) at the end, NOT_VERIFIED otherwise.
+        OK when the run ended entrained: every estimate settled within 5% of its true value
+        (or, on the mirror orbit, of ``-omega`` for ``y1``) and the oscillation has the
+        requested amplitude (within 5%) at the end; NOT_VERIFIED otherwise.
     """
     from cpgdesign.design.figures.aho import plot_simulation  # matplotlib only when plotting
 
+    log = log or sys.stdout
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     res = simulate_spec(spec)
@@ -46,11 +53,18 @@ def run_simulate(spec, out_dir: pathlib.Path) -> ExitCode:
     doc = {"name": spec.name, "controller": "aho", **summ.to_dict()}
     write_json(out_dir / "summary.json", doc)
     plot_simulation(res, out_dir / "simulation.png", title=spec.name)
+    if summ.converged:
+        print(f"{spec.name}: {summ.outcome}", file=log)
+    for line in summ.failure_lines():
+        print(f"{spec.name}: {line}", file=log)
     return verdict(summ.converged)
 
 
-def run_design(spec, out_dir: pathlib.Path) -> ExitCode:
+def run_design(spec, out_dir: pathlib.Path, log: TextIO | None = None) -> ExitCode:
     """``cpgdesign aho design SPEC``: ``design.json``, ``floquet.png``, ``gain_sweep.png``.
+
+    Prints each condition with its value, ok or FAILED, and the verdict naming the failed
+    conditions, to ``log`` (stdout by default).
 
     Returns
     -------
@@ -60,6 +74,7 @@ def run_design(spec, out_dir: pathlib.Path) -> ExitCode:
     """
     from cpgdesign.design.figures.aho import plot_gain_sweep, plot_multipliers
 
+    log = log or sys.stdout
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     des = design_aho(spec)
@@ -67,6 +82,10 @@ def run_design(spec, out_dir: pathlib.Path) -> ExitCode:
     plot_multipliers(des.floquet.multipliers, out_dir / "floquet.png", f"{spec.name}: Floquet multipliers")
     if des.sweep is not None:
         plot_gain_sweep(des.sweep, out_dir / "gain_sweep.png", f"{spec.name}: gain sweep")
+    for cond, value in des.condition_values().items():
+        print(f"{spec.name}: {cond}: {'ok' if des.conditions[cond] else 'FAILED'}: {value}", file=log)
+    print(f"{spec.name}: {'verified' if des.verified else 'NOT verified: failed ' + ', '.join(des.failed)}",
+          file=log)
     return verdict(des.verified)
 
 

@@ -138,6 +138,39 @@ class AHODesign:
         """All conditions hold."""
         return all(self.conditions.values())
 
+    @property
+    def failed(self) -> list[str]:
+        """Names of the conditions that do not hold, in the order of ``conditions``."""
+        return [k for k, ok in self.conditions.items() if not ok]
+
+    def condition_values(self) -> dict:
+        """Each condition's deciding value and what it must satisfy, as one line of text.
+
+        Returns
+        -------
+        dict of str
+            ``{condition: "value ... (requirement)"}`` for the keys of ``conditions``:
+            ``orbit`` (the orbit residual and the periodicity residual against their
+            tolerances), ``a1_stable`` (largest ``|A1 multiplier|`` against 1),
+            ``b_hurwitz`` (largest real part of an eigenvalue of ``B`` against 0),
+            ``floquet`` (``floquet_max`` against 1) and ``trivial_multiplier`` (its
+            distance from 1 against the tolerance).
+        """
+        sp, lm, fl = self.split, self.lemma, self.floquet
+        a1 = float(np.abs(lm.A1_multipliers).max()) if np.size(lm.A1_multipliers) else 0.0
+        b = float(np.real(lm.B_eigenvalues).max()) if np.size(lm.B_eigenvalues) else float("-inf")
+        values = {
+            "orbit": f"orbit residual {sp.orbit_residual:.3g} (must be < {ORBIT_TOL:g}), periodicity residual "
+                     f"{self.periodicity_residual:.3g} (must be < {1e3 * ORBIT_TOL:g})",
+            "a1_stable": f"max |A1 multiplier| = {a1:.6g} (must be < 1)",
+            "b_hurwitz": f"max Re eig(B) = {b:.6g} (must be < 0)",
+            "floquet": f"floquet_max = {fl.floquet_max:.6g} (must be < 1)",
+        }
+        if fl.trivial_defect is not None:
+            values["trivial_multiplier"] = (f"|trivial multiplier - 1| = {fl.trivial_defect:.3g} "
+                                            f"(must be < {TRIVIAL_TOL:g})")
+        return {k: values.get(k, "") for k in self.conditions}
+
     def to_dict(self) -> dict:
         """JSON-ready ``design.json`` content (complex numbers as ``[re, im]``)."""
         fl, lm, sp = self.floquet, self.lemma, self.split
