@@ -84,8 +84,6 @@ def _owner_alive(stage: Path) -> bool:
         pid = int(fields[0])
     except (OSError, ValueError, IndexError):
         return False
-    if pid == os.getpid():
-        return True
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
