@@ -250,10 +250,12 @@ def _stage_simulate_aho(run: _Run) -> int:
 
     where = run.out / "simulate"
     where.mkdir()
-    status = run_simulate(run.spec, where)
+    log = io.StringIO()
+    status = run_simulate(run.spec, where, log=log)
     summary = json.loads((where / "summary.json").read_text())
     mode = summary.get("mode")
     run.heading(f"AHO simulation ({mode} mode)")
+    run.lines += [f"    {ln}" for ln in log.getvalue().splitlines()] + [""]
     run.lines += ["Files: [simulate/summary.json](simulate/summary.json), "
                   "[simulate/trajectory.csv](simulate/trajectory.csv).", ""]
     truth = summary.get("true_values") or {}
@@ -273,10 +275,12 @@ def _stage_design_aho(run: _Run) -> int:
     from cpgdesign.cli.commands.aho import run_design
 
     (run.out / "design").mkdir()
-    status = run_design(run.spec, run.out / "design")
+    log = io.StringIO()
+    status = run_design(run.spec, run.out / "design", log=log)
     doc = load_design(run.out / "design" / "design.json")
     p = doc.params
     run.heading(f"AHO design (Lemma 1 certificate, {doc.mode} mode)")
+    run.lines += [f"    {ln}" for ln in log.getvalue().splitlines()] + [""]
     run.lines += ["Design: [design/design.json](design/design.json).", ""]
     run.lines += _table(("mu", "gamma", "eta", "kappa", "amplitude", "zeta"),
                         [(f"{p.mu:g}", f"{p.gamma:g}", f"{p.eta:g}", f"{p.kappa:g}", _num(p.amplitude, "g"),
