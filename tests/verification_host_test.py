@@ -45,6 +45,16 @@ def verified(tmp_path_factory):
     return _get
 
 
+def _rehash(gd: Path) -> None:
+    """Record the edited files' sha256 in the manifest (else verify refuses them before building)."""
+    import hashlib
+
+    mp = gd / "manifest.json"
+    man = json.loads(mp.read_text())
+    man["files"] = {f: hashlib.sha256((gd / f).read_bytes()).hexdigest() for f in man["files"]}
+    mp.write_text(json.dumps(man, indent=2) + "\n")
+
+
 def _copy_example(tmp_path: Path, example: str, real: str) -> Path:
     """``tmp/<example>/{design.json, <real>/}``: the layout of generated/, for editing the C."""
     dst = tmp_path / example
@@ -144,6 +154,7 @@ def test_sign_flipped_gain_fails_verification(tmp_path, capsys):
     lit = repr(g)
     assert text.count(lit) >= 1, "the RIO gain g should appear as a literal in the emitted step"
     c.write_text(text.replace(lit, "-" + lit))
+    _rehash(gd)
     status = run_verify(gd, tmp_path / "out")
     assert status is ExitCode.NOT_VERIFIED
     r = json.loads((tmp_path / "out" / "verify.json").read_text())
@@ -173,6 +184,7 @@ def test_sanitizer_catches_an_out_of_bounds_write(tmp_path):
     head, body = text.split(marker)
     brace = body.index("{") + 1
     c.write_text(head + marker + body[:brace] + "\n    if (u != 0) { u[THESIS_SEC26_NZ] = 0.0; }\n" + body[brace:])
+    _rehash(gd)
     r = verify(gd, build_dir=tmp_path / "build", with_without=False).report
     assert r["sanitizer"]["clean"] is False
     assert "AddressSanitizer" in r["sanitizer"]["report"]

@@ -27,6 +27,11 @@ compilers, flags and harness templates are the codegen targets'
   through ``SYS_EXIT_EXTENDED``.  The harness and startup compile under the same strict
   flags as the controller.
 
+Two more artifacts are the controller's object alone, ``<name>.o``, compiled with each
+target's flags (:func:`build_host_object`, :func:`build_m4_object`, cached the same way):
+:mod:`cpgdesign.verification.trust` reads their symbols with the target's ``nm``
+(:func:`symbol_tool`) for mutable globals, heap and stdio.
+
 Every subprocess has a timeout (:data:`TIMEOUT`); a failed compile raises
 :class:`BuildError` carrying the compiler's message.
 
@@ -62,6 +67,9 @@ __all__ = [
     "build_host_library",
     "build_sanitizer_harness",
     "build_m4_elf",
+    "build_host_object",
+    "build_m4_object",
+    "symbol_tool",
     "vectors_header",
     "BuildResult",
     "run_tool",
@@ -179,15 +187,29 @@ def toolchain(target: str) -> dict[str, str]:
         A tool is not installed (names it and how to install it).
     """
     spec = _TOOLCHAINS[target]
-    out = {}
-    for tool in spec.tools:
-        path = shutil.which(tool)
-        if path is None:
-            pkg = spec.debian_packages(tool)
-            raise SpecError(f"--target {target}: {tool} not found (install the Debian packages {pkg}; "
-                            "tools/setup.sh does)")
-        out[tool] = path
-    return out
+    return {tool: _which(target, tool, spec.debian_packages(tool)) for tool in spec.tools}
+
+
+def _which(target: str, tool: str, packages: str) -> str:
+    """The path of ``tool``, or a :class:`SpecError` naming it and the Debian ``packages`` installing it."""
+    path = shutil.which(tool)
+    if path is None:
+        raise SpecError(f"--target {target}: {tool} not found (install the Debian packages {packages}; "
+                        "tools/setup.sh does)")
+    return path
+
+
+def symbol_tool(target: str) -> str:
+    """Path of the ``nm`` of a target's toolchain (``nm`` for ``gcc``, ``arm-none-eabi-nm`` for the M4F).
+
+    The name is the compiler's with ``gcc`` replaced by ``nm`` (binutils of the same prefix,
+    installed with the compiler's Debian packages); ``target`` as for :func:`toolchain`,
+    and the same :class:`SpecError` when it is not installed.
+    """
+    spec = _TOOLCHAINS[target]
+    cc = spec.compiler
+    tool = (cc[:-3] if cc.endswith("gcc") else cc + "-") + "nm"
+    return _which(target, tool, "binutils" if spec is HOST else spec.debian_packages(cc))
 
 
 def run_tool(cmd: list[str], cwd: Path, timeout: float = TIMEOUT, what: str = "build") -> subprocess.CompletedProcess:
@@ -273,6 +295,38 @@ def build_host_library(m: Manifest, build_dir) -> BuildResult:
         (tmp / "warnings.txt").write_text(proc.stderr)
         _finish(tmp, d)
     return BuildResult(lib, _warnings_file(d))
+
+
+def build_host_object(m: Manifest, build_dir) -> BuildResult:
+    """``<name>.o`` compiled (not linked) with the host flags of the generated Makefile (cached).
+
+    Returns
+    -------
+    BuildResult
+        ``path`` is the object, ``warnings`` the compiler's stderr.
+    """
+    cc = toolchain("host")[HOST.compiler]
+    obj = f"{m.name}.o"
+    cmd = [cc, *HOST.flags.split(), "-c", "-o", obj, m.source.name]
+    return _build_object(m, build_dir, "host-object", cmd, cc, "host object build")
+
+
+def build_m4_object(m: Manifest, build_dir) -> BuildResult:
+    """``<name>.o`` for the Cortex-M4F, compiled with :data:`~cpgdesign.codegen.targets.CORTEX_M4F`'s flags (cached)."""
+    cc = toolchain(CORTEX_M4F.name)[CORTEX_M4F.compiler]
+    cmd = CORTEX_M4F.object_command(cc, f"{m.name}.o", m.source.name)
+    return _build_object(m, build_dir, "m4-object", cmd, cc, "Cortex-M4F object build")
+
+
+def _build_object(m: Manifest, build_dir, kind: str, cmd: list[str], cc: str, what: str) -> BuildResult:
+    d = _cache_dir(build_dir, kind, _sources(m) + [cmd[1:], _compiler_version(cc)])
+    obj = d / f"{m.name}.o"
+    if not obj.is_file():
+        tmp = _prepare(d, m, {})
+        proc = run_tool(cmd, tmp, what=what)
+        (tmp / "warnings.txt").write_text(proc.stderr)
+        _finish(tmp, d)
+    return BuildResult(obj, _warnings_file(d))
 
 
 def build_sanitizer_harness(m: Manifest, build_dir) -> BuildResult:

@@ -8,8 +8,16 @@ continuous-time design (:mod:`.metrics`, :mod:`.references`) and returns a
 (:mod:`.report`).  It writes nothing but the build cache and prints nothing; the scenario
 enters only through the hooks of its :class:`~.scenario_base.ScenarioDefinition`.
 
+Nothing of GENDIR is believed before it is checked (:mod:`.trust`): every file of the
+manifest's ``files`` and the design copy must have their recorded sha256, and the
+header's ``nx``, ``nz``, real type, defines and API must be the manifest's, before anything
+is built (bad input, :class:`~cpgdesign.design.errors.SpecError`: exit 2).
+
 Pass conditions (all must hold; ``failed`` lists the ones that do not)
 ---------------------------------------------------------------------
+* ``object``: the controller's object, compiled for the host and (QEMU runs) for the
+  Cortex-M4F, has no symbol in ``.data`` / ``.bss`` / common (no mutable global) and no
+  undefined reference to the heap, stdio or process control (:func:`~.trust.object_failures`);
 * ``build``: the C compiles with the strict flags without a warning;
 * ``status``: every step returned 0 (no non-finite value, no saturation), and the
   toolkit's step gives the same status from the C's state;
@@ -52,7 +60,6 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
 
 from __future__ import annotations
 
-import hashlib
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -63,7 +70,8 @@ from cpgdesign.codegen.targets import CORTEX_M4F, HOST, QEMU_MACHINE
 from cpgdesign.design.documents import VerifyDocument, load_design
 from cpgdesign.design.errors import SpecError
 
-from .build import BuildError, Manifest, read_manifest, toolchain
+from .build import (BuildError, Manifest, build_host_object, build_m4_object, read_manifest, symbol_tool,
+                    toolchain)
 from .cosim import LoopResult, Scenario, simulate_forced, simulate_sampled
 from .drivers import HostController, QemuController, SanitizedHarness, _as_real
 from .metrics import aligned_error, one_step_error, rel_error, replay_outputs, window_metrics
@@ -72,6 +80,7 @@ from .report import Findings, build_failure_document, report_header, verify_docu
 from .scenario_base import ScenarioDefinition, ScenarioRun
 from .scenarios import scenario_definition
 from .settings import VerifySettings
+from .trust import check_generated, find_design_copy, object_failures
 
 __all__ = ["verify", "VerifyResult", "find_design"]
 
@@ -122,7 +131,8 @@ def find_design(m: Manifest, design=None):
 
     Looked for, unless given, as ``GENDIR/<file>`` (the copy ``codegen`` writes) and, for
     directories written before the copy existed, ``GENDIR/../<file>``, with ``<file>`` the
-    manifest's ``design.file``; it must have the manifest's ``design.sha256``.
+    manifest's ``design.file``; the one found must have the manifest's ``design.sha256``
+    (:func:`~.trust.find_design_copy`).
 
     Parameters
     ----------
@@ -138,21 +148,13 @@ def find_design(m: Manifest, design=None):
     Raises
     ------
     SpecError
+        Not found, or the copy found was edited (names the file).
     """
     if design is not None:
-        cands = [Path(design)]
-    else:
-        fname = m.design_file or "design.json"
-        cands = [m.gendir / fname, m.gendir.parent / fname]
-    for p in cands:
-        if p.is_file():
-            data = p.read_bytes()
-            if m.design_sha256 and hashlib.sha256(data).hexdigest() != m.design_sha256 and design is None:
-                continue
-            return load_design(p), p
-    where = " or ".join(str(p) for p in cands)
-    raise SpecError(f"{m.gendir}: the design it was generated from was not found ({where} with sha256 "
-                    f"{(m.design_sha256 or '?')[:12]}...)")
+        p = Path(design)
+        return load_design(p), p
+    p = find_design_copy(m)
+    return load_design(p), p
 
 
 # ----------------------------------------------------------------------------- the parts of a run
@@ -200,7 +202,10 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
     from cpgdesign.codegen import CodegenSettings, discrete_controller
 
     m = read_manifest(gendir)
+    check_generated(m)  # the sha256 of every file, and the header against the manifest
     toolchain(settings.target)
+    for target in _object_targets(settings.target):
+        symbol_tool(target)
     doc, design_path = find_design(m, design)
     definition = scenario_definition(doc.controller, settings.scenario)
     sc = definition.build(doc)
@@ -272,6 +277,22 @@ def _sanitizer(setup: _Setup, cl: _Loop, found: Findings) -> None:
           and rep.nan_status == m.status_bits.get("NONFINITE_INPUT", 1))
     if not ok:
         found.fail("sanitizer: harness not clean or its outputs/guards differ")
+
+
+#: Per target: the build of the controller's object alone (read by :func:`~.trust.object_failures`).
+_OBJECT_BUILDS = {HOST.name: build_host_object, CORTEX_M4F.name: build_m4_object}
+
+
+def _object_targets(target: str) -> list[str]:
+    """The targets whose object a run checks: the host (every run loads the host library) and the run's own."""
+    return list(dict.fromkeys([HOST.name, target]))
+
+
+def _objects(setup: _Setup, found: Findings) -> None:
+    """No mutable global, heap, stdio or process call in the controller's object, per target."""
+    for target in _object_targets(setup.settings.target):
+        built = _OBJECT_BUILDS[target](setup.manifest, setup.build_dir)
+        found.fail(*object_failures(built.path, symbol_tool(target), target))
 
 
 #: Per target: a second stage of the closed loop (the run every metric is then taken on).
@@ -365,14 +386,17 @@ def verify(gendir, settings: VerifySettings | None = None, *, design=None, **opt
     Raises
     ------
     SpecError
-        Bad input: a bad setting, no manifest, an unknown scenario, a missing toolchain,
-        no design.
+        Bad input: a bad setting, no manifest, a file whose sha256 differs from the
+        manifest's, a header that disagrees with the manifest, an unknown scenario, a
+        missing toolchain, no design.
     """
     settings = VerifySettings.of(settings, **options)
     setup = _prepare(gendir, settings, design)
     header = report_header(setup.manifest, setup.scenario, settings.target, setup.design_path)
     found = Findings()
     try:
+        with found.timed("object_check"):
+            _objects(setup, found)
         with found.timed("closed_loop"):
             cl = _host_loop(setup, setup.scenario)
             on_target = _TARGET_LOOP.get(settings.target)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from cpgdesign.cli.staging import staged_output
 from cpgdesign.cli.status import ExitCode, verdict
+from cpgdesign.codegen.certify import recertify
 from cpgdesign.codegen.controllers import check_name
 from cpgdesign.codegen.generate import design_source, generate
 from cpgdesign.codegen.settings import CodegenSettings
@@ -38,7 +39,8 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
     dt : float
         Sample time in seconds.
     force : bool
-        Generate even if the design's ``verified`` is false.
+        Generate even if the design's ``verified`` is false, or its recomputed certificate
+        disagrees with the document.
     u_max : float, optional
         Output limit (default: the design's, see :mod:`cpgdesign.codegen.controllers`).
     substeps : int, optional
@@ -47,8 +49,9 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
     Returns
     -------
     ExitCode
-        0 generated from a verified design; 3 generated with ``force`` from a design
-        that is not verified.
+        0 generated from a verified design whose recomputed certificate agrees; 3 refused
+        (nothing written) because the recomputed certificate disagrees with the document,
+        or generated with ``force`` from a design that is not verified or disagrees.
 
     Raises
     ------
@@ -57,9 +60,21 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
         name, unverified design without ``force``, bad option): exit 2 at the command line.
     """
     settings = CodegenSettings(real=real, dt=dt, u_max=u_max, substeps=substeps)
-    doc, _, _ = design_source(design_path)
+    doc, label, _ = design_source(design_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(design_path)
+    certified = bool(doc.verified)
+    if doc.verified:  # the claim is checked, not believed
+        cert = recertify(doc, label)
+        problem = cert.problem()
+        if problem is not None and not force:
+            print(f"cpgdesign: codegen refused: {problem} (--force generates anyway)", file=sys.stderr)
+            return ExitCode.NOT_VERIFIED
+        if problem is not None:
+            print(f"cpgdesign: warning: {problem}; generating anyway (--force)", file=sys.stderr)
+            certified = False
+        else:
+            print(cert.summary(), file=sys.stderr)
     with staged_output(out) as stage:
         written = generate(design_path, stage, settings, force=force)
     print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
-    return verdict(doc.verified)
+    return verdict(certified)
