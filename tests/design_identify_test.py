@@ -56,20 +56,28 @@ def _write_csv(path, header, cols):
     return path
 
 
-@pytest.fixture(scope="module")
-def human_csv(tmp_path_factory):
-    rng = np.random.default_rng(2020)
-    t = np.cumsum(np.r_[0.0, rng.uniform(0.005, 0.015, 6000)])
-    t = t[t <= 50.0]
+def write_human_csv(path, t, rng, sigma_z=SIGMA_Z, sigma_v=SIGMA_V):
+    """The synthetic human recording at times ``t`` (module notes): columns t, z, z_d, v.
+
+    Plant (1) with :data:`PLANT` under the mixed law (18) with :data:`TRUE` along
+    (22) from z(0) = pi/4, z'(0) = 0 (scipy ``solve_ivp``, DOP853), then noise of
+    ``sigma_z`` on z and ``sigma_v`` on v drawn from ``rng`` (z first).
+    """
     m, d, k = PLANT["m"], PLANT["d"], PLANT["k"]
     sol = solve_ivp(lambda tt, x: [x[1], (_human_v(tt, x[0], x[1]) - d * x[1] - k * x[0]) / m], (0.0, t[-1]),
                     [math.pi / 4, 0.0], t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12)
     z, zdot = sol.y
     v = _human_v(t, z, zdot)
-    path = tmp_path_factory.mktemp("human") / "human.csv"
-    _write_csv(path, ["t", "z", "z_d", "v"],
-               [t, z + SIGMA_Z * rng.standard_normal(t.size), _zd(t), v + SIGMA_V * rng.standard_normal(t.size)])
-    return path
+    return _write_csv(path, ["t", "z", "z_d", "v"],
+                      [t, z + sigma_z * rng.standard_normal(t.size), _zd(t), v + sigma_v * rng.standard_normal(t.size)])
+
+
+@pytest.fixture(scope="module")
+def human_csv(tmp_path_factory):
+    rng = np.random.default_rng(2020)
+    t = np.cumsum(np.r_[0.0, rng.uniform(0.005, 0.015, 6000)])
+    t = t[t <= 50.0]
+    return write_human_csv(tmp_path_factory.mktemp("human") / "human.csv", t, rng)
 
 
 @pytest.fixture(scope="module")
@@ -262,7 +270,12 @@ def test_identify_human_free_k_hat_is_collinear(human_csv, tmp_path, capsys):
     assert status == 3
     assert not doc["fit"]["mixed"]["identifiable"]
     assert doc["fit"]["mixed"]["condition"] > 1e8
-    assert "--fix k_hat=0" in capsys.readouterr().out
+    # the dependent combination is named: z_d'' + omega^2 z_d = 0, on the unscaled regressors
+    (comb,) = doc["fit"]["mixed"]["collinear"]
+    assert set(comb) == {"m_hat", "k_hat"} and comb["k_hat"] / comb["m_hat"] == pytest.approx(W_D**2, rel=1e-6)
+    assert doc["fit"]["mixed"]["solver"].startswith("minimum-norm")
+    out = capsys.readouterr().out
+    assert "m_hat and k_hat are collinear" in out and "--fix k_hat=0" in out
 
 
 def test_fix_other_parameter(human_csv):

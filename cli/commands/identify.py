@@ -10,8 +10,8 @@ from typing import Mapping, TextIO
 from cpgdesign.cli.status import ExitCode, verdict
 from cpgdesign.design.documents.base import write_json
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.identify.human import (HumanIdentification, IdentifyOptions, human_toml, identify_human,
-                                             load_human_data)
+from cpgdesign.design.identify.human import (HumanIdentification, IdentifyOptions, collinearity_text, human_toml,
+                                             identify_human, load_human_data)
 from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data, plant_toml
 
 __all__ = ["run_identify_human", "run_identify_plant"]
@@ -24,6 +24,8 @@ def _report(ident: HumanIdentification, log: TextIO) -> None:
                                               else " (no stderr)")
                          for (k, v), s in zip(f.values().items(), f.stderr))
         print(f"{src}: {name}: {vals}; R^2 = {f.r2:.4g}, rms = {f.rms:.3g}", file=log)
+        if not f.identifiable and name != "mixed":          # the mixed model's reason is a NOT accepted line
+            print(f"{src}: {name}: not identifiable: {collinearity_text(f)}", file=log)
     if ident.plant is not None:
         rr = ", ".join(f"{k} = {'n/a' if v is None else f'{v:.4f}'}" for k, v in ident.r.items())
         print(f"{src}: correlations: {rr}", file=log)

@@ -26,14 +26,28 @@ CSV input (header row, comma separated, any column order, extra columns ignored)
     ``z_d`` derivatives from a least-squares sinusoid fit ``c + a sin(w t) + b cos(w t)``
     when that fit is exact to :data:`SINE_RTOL` (a computed reference such as (22)),
     otherwise, like ``zdot``, by local polynomial differentiation
-    (:func:`local_poly_derivatives`, a Savitzky-Golay filter generalised to
-    non-uniform samples, written with numpy).
+    (:func:`sliding_poly_derivatives`, a Savitzky-Golay filter generalised to
+    non-uniform samples, written with numpy: the estimator of
+    :func:`local_poly_derivatives` in O(n) memory from prefix sums of moments).
+
+Scale: nothing of size n x window or n x n is formed.  The derivatives work on
+blocks of samples; the least squares (19) is reduced in one pass over blocks of
+rows to the 6 x 6 triangular factor of ``[A v]`` (:class:`NormalEquations`), from
+which all three models are solved: their QPs (proxsuite, p x p), residuals,
+condition numbers and standard errors.  A recording of 1e6 rows is identified
+in well under a minute and 1 GB (``benchmarks/identify_scale.py``).
+
+Identifiability: when the free regressors are (nearly) collinear (condition
+number of the column-scaled matrix ``>= cond_max``; e.g. ``z_d'' = -omega^2 z_d``
+for a sinusoidal ``z_d`` with ``k_hat`` free, or ``z = z_d``), the fit is the
+minimum-norm solution, it is reported as not identifiable with the dependent
+parameters named (:func:`collinearity_text`), and the command exits 3.
 
 Hand-written numerics (numpy): the CSV reader, the local polynomial
 differentiation, the sinusoid fit (golden-section search on the frequency), the
 standard errors from the LS covariance and the correlation.  The constrained
-least squares is proxsuite's dense QP; the validation simulations are CasADi's
-CVODES integrator.
+least squares is proxsuite's dense QP on the normal equations; the validation
+simulations are CasADi's CVODES integrator.
 
 Examples
 --------
@@ -55,7 +69,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.identify.lsq import LSQFit, constrained_lstsq
+from cpgdesign.design.identify.lsq import CHUNK_ROWS, LSQFit, NormalEquations, constrained_lstsq, constrained_lstsq_normal
 from cpgdesign.design.identify.signals import (PLANT_KEYS, SineFit, _check_plant, fit_sinusoid,
                                                local_poly_derivatives, parse_assignments, read_csv)
 from cpgdesign.design.documents.base import cpgdesign_version, json_safe
@@ -74,18 +88,23 @@ __all__ = [
     "parse_assignments",
     "read_csv",
     "local_poly_derivatives",
+    "sliding_poly_derivatives",
     "fit_sinusoid",
     "constrained_lstsq",
     "load_human_data",
     "simulate_plant",
     "correlation",
     "identify_human",
+    "collinearity_text",
+    "not_identifiable_reason",
     "human_toml",
 
 ]
 
 #: Parameters of the mixed model (18), in the order of the regressor a(t) of (19).
 HUMAN_PARAMS = ("m_hat", "d_hat", "k_hat", "alpha", "beta")
+#: The regressor of each parameter of :data:`HUMAN_PARAMS`, as printed in a collinearity diagnosis.
+REGRESSORS = ("z_d''", "z_d'", "z_d", "z' - z_d'", "z - z_d")
 #: Parameters of each model: mixed (18), feedforward (20), feedback (21).
 MODEL_PARAMS = {"mixed": HUMAN_PARAMS, "feedforward": HUMAN_PARAMS[:3], "feedback": HUMAN_PARAMS[3:]}
 #: Required columns of a human CSV.
@@ -94,6 +113,8 @@ HUMAN_COLUMNS = ("t", "z", "z_d", "v")
 HUMAN_OPTIONAL_COLUMNS = ("zdot", "zdot_d", "zddot_d")
 #: A sinusoid fit of z_d is used for its derivatives when its RMS residual is below this fraction of z_d's RMS.
 SINE_RTOL = 1e-3
+#: Span samples per group of blocks in :func:`sliding_poly_derivatives` (a few 15 MB arrays at degree 3).
+DERIV_BLOCK_ELEMENTS = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -134,16 +155,99 @@ class IdentifyOptions:
             raise SpecError(f"identify options: degree must be >= 2 (got {self.degree})")
 
 
-# --------------------------------------------------------------------------- option parsing
-
-
-# --------------------------------------------------------------------------- CSV
-
-
 # --------------------------------------------------------------------------- derivatives
 
 
-# --------------------------------------------------------------------------- constrained least squares
+def sliding_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: int = 3,
+                             budget: int = DERIV_BLOCK_ELEMENTS) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivatives by local polynomial least squares, in O(n) time and memory.
+
+    The estimator of :func:`local_poly_derivatives` (at sample ``i`` a polynomial
+    of ``degree`` fitted to the ``2 half + 1`` nearest samples in index, the window
+    shifted at the ends, and differentiated at ``t_i``; on uniform samples the
+    Savitzky-Golay differentiator), computed without its ``n x (2 half + 1)``
+    arrays.  The samples are taken in blocks of ``B = half`` consecutive
+    outputs; within a block every window is a stretch of the block's span of
+    ``B + 2 half`` samples, and the polynomial is written in
+    ``x = (t - c) / h`` about the block's middle sample ``c`` (``h`` its window's
+    half-width), so that ``|x| <~ 1.5`` over the span.  Prefix sums of
+    ``x^k`` (``k <= 2 degree``) and ``x^k (y - y_c)`` over the span give every
+    window's normal equations (a (degree + 1)-square Hankel system of moments)
+    as differences of two prefix sums; they are solved batched
+    (``numpy.linalg.solve``) and the polynomial's derivatives are evaluated at
+    ``x_i``.  The same polynomial space and window as the direct fit, so the same
+    estimate up to rounding (measured ~1e-12 relative to the direct
+    pseudo-inverses).  Work ~ ``3 n (3 degree + 2)`` and memory ``budget``
+    elements per group of blocks, whatever ``half``.
+
+    Parameters
+    ----------
+    t, y : ndarray, shape (n,)
+    half : int
+        Half-width of the window in samples (>= degree / 2).
+    degree : int
+        Polynomial degree, >= 2.
+    budget : int
+        Span samples per group of blocks (memory ~ ``budget * (3 degree + 2) * 8`` bytes
+        for each of a few arrays).
+
+    Returns
+    -------
+    dy, ddy : ndarray, shape (n,)
+
+    Raises
+    ------
+    SpecError
+        The window is longer than the record or too short for the degree.
+    """
+    n = t.size
+    w = 2 * half + 1
+    if w > n:
+        raise SpecError(f"local polynomial window of {w} samples is longer than the record ({n} samples)")
+    if w < degree + 1:
+        raise SpecError(f"local polynomial window of {w} samples is too short for degree {degree}")
+    p = degree
+    start = np.clip(np.arange(n) - half, 0, n - w)
+    scale = np.maximum(t[start + w - 1] - t, t - t[start])
+    B = max(1, half)
+    L = B - 1 + w                                    # the span of a block's windows
+    nblk = -(-n // B)
+    hank = np.add.outer(np.arange(p + 1), np.arange(p + 1))
+    k1 = np.arange(1, p + 1, dtype=float)
+    dy, ddy = np.empty(n), np.empty(n)
+    per = max(1, budget // L)
+    for g0 in range(0, nblk, per):
+        first = np.arange(g0, min(g0 + per, nblk)) * B
+        nb = first.size
+        lo = start[first]
+        idx = np.minimum(lo[:, None] + np.arange(L), n - 1)
+        mid = np.minimum(first + B // 2, n - 1)
+        c, h = t[mid], scale[mid]
+        x = (t[idx] - c[:, None]) / h[:, None]
+        yc = y[idx] - y[mid][:, None]
+        # prefix sums P[k] of x^k (k <= 2p) and Q[k] of x^k y (k <= p), each with a leading 0
+        P = np.zeros((nb, 2 * p + 1, L + 1))
+        Q = np.zeros((nb, p + 1, L + 1))
+        xk = np.ones_like(x)
+        for k in range(2 * p + 1):
+            np.cumsum(xk, axis=1, out=P[:, k, 1:])
+            if k <= p:
+                np.cumsum(xk * yc, axis=1, out=Q[:, k, 1:])
+            xk *= x
+        ii = np.minimum(first[:, None] + np.arange(B), n - 1)        # outputs (the last block repeats n - 1)
+        j0 = (start[ii] - lo[:, None])[:, None, :]
+        M = np.take_along_axis(P, j0 + w, 2) - np.take_along_axis(P, j0, 2)   # (nb, 2p+1, B)
+        r = np.take_along_axis(Q, j0 + w, 2) - np.take_along_axis(Q, j0, 2)   # (nb, p+1, B)
+        G = np.moveaxis(M, 1, 2)[..., hank]                            # (nb, B, p+1, p+1)
+        coef = np.linalg.solve(G, np.moveaxis(r, 1, 2)[..., None])[..., 0]
+        a = (t[ii] - c[:, None]) / h[:, None]
+        ak = a[..., None] ** np.arange(p)                              # a^0 .. a^(p-1)
+        d1 = np.sum(k1 * coef[..., 1:] * ak, axis=-1) / h[:, None]
+        d2 = np.sum(k1[1:] * (k1[1:] - 1) * coef[..., 2:] * ak[..., :p - 1], axis=-1) / h[:, None] ** 2
+        dy[ii] = d1
+        ddy[ii] = d2
+    return dy, ddy
+
 
 
 # --------------------------------------------------------------------------- data
@@ -180,9 +284,18 @@ class HumanData:
         """Number of samples."""
         return self.t.size
 
-    def regressors(self) -> np.ndarray:
-        """Rows ``a(t) = [z_d'', z_d', z_d, z' - z_d', z - z_d]`` of (19)."""
-        return np.column_stack([self.zddot_d, self.zdot_d, self.z_d, self.zdot - self.zdot_d, self.z - self.z_d])
+    def regressors(self, rows: slice = slice(None)) -> np.ndarray:
+        """Rows ``a(t) = [z_d'', z_d', z_d, z' - z_d', z - z_d]`` of (19) (all, or the slice ``rows``)."""
+        zdot, zdot_d, z, z_d = self.zdot[rows], self.zdot_d[rows], self.z[rows], self.z_d[rows]
+        return np.column_stack([self.zddot_d[rows], zdot_d, z_d, zdot - zdot_d, z - z_d])
+
+    def normal_equations(self, chunk: int = CHUNK_ROWS) -> NormalEquations:
+        """The least squares (19) of the mixed model reduced to :class:`NormalEquations`, ``chunk`` rows at a time.
+
+        Only one block of regressor rows exists at a time (``chunk x 6`` floats).
+        """
+        return NormalEquations.from_blocks((self.regressors(slice(i, i + chunk)), self.v[i:i + chunk])
+                                           for i in range(0, self.n, chunk))
 
     def sampling(self) -> dict:
         """Sampling summary (first and last time, smallest, median and largest step)."""
@@ -223,14 +336,14 @@ def load_human_data(path: str | Path, options: IdentifyOptions | None = None) ->
             src = (f"sinusoid fit of z_d (omega = {sine.omega:.6g} rad/s, amplitude = {sine.amplitude:.6g}, "
                    f"relative residual {sine.rel_residual:.2g})")
         else:
-            d1, d2 = local_poly_derivatives(t, cols["z_d"], half, options.degree)
+            d1, d2 = sliding_poly_derivatives(t, cols["z_d"], half, options.degree)
             src = poly
         if "zdot_d" not in cols:
             cols["zdot_d"], how["zdot_d"] = d1, src
         if "zddot_d" not in cols:
             cols["zddot_d"], how["zddot_d"] = d2, src
     if "zdot" not in cols:
-        cols["zdot"], _ = local_poly_derivatives(t, cols["z"], half, options.degree)
+        cols["zdot"], _ = sliding_poly_derivatives(t, cols["z"], half, options.degree)
         how["zdot"] = poly
     return HumanData(t=t, z=cols["z"], zdot=cols["zdot"], z_d=cols["z_d"], zdot_d=cols["zdot_d"],
                      zddot_d=cols["zddot_d"], v=cols["v"], source=str(path), columns=how, sine=sine)
@@ -367,6 +480,65 @@ def _eq16(mixed: dict, plant: dict | None) -> tuple[dict, float | None]:
              "plant_source": src, "m": m, "d": d, "k": k}, wn)
 
 
+#: What a zero regressor column means, by parameter.
+ZERO_MEANING = {"m_hat": "z_d'' = 0", "d_hat": "z_d' = 0", "k_hat": "z_d = 0", "alpha": "z' = z_d'",
+                "beta": "z = z_d"}
+#: Why known pairs of parameters are collinear.
+PAIR_MEANING = {frozenset(("m_hat", "k_hat")): "a sinusoidal z_d has z_d'' = -omega^2 z_d",
+                frozenset(("k_hat", "beta")): "z and z_d move together",
+                frozenset(("d_hat", "alpha")): "z' and z_d' move together",
+                frozenset(("m_hat", "beta")): "z - z_d follows z_d''"}
+
+
+def collinearity_text(fit: LSQFit) -> str:
+    """One-line description of what makes a fit not identifiable, from :attr:`LSQFit.collinear`.
+
+    Each combination is named with the regressors of (19): a zero column
+    (``beta has a zero regressor: z = z_d``) or a relation between columns
+    (``m_hat and k_hat are collinear: z_d'' + 0.4874 z_d ~ 0 (a sinusoidal z_d has
+    z_d'' = -omega^2 z_d)``), followed by the parameters to fix, one per
+    combination (``k_hat`` when it is in the combination, as in Table I, else the
+    last one).
+
+    Parameters
+    ----------
+    fit : LSQFit
+        A fit of one of the models of :data:`MODEL_PARAMS`.
+
+    Returns
+    -------
+    str
+    """
+    parts, fixes = [], []
+    for comb in fit.collinear:
+        names = [k for k in HUMAN_PARAMS if k in comb]
+        if len(names) == 1:
+            parts.append(f"{names[0]} has a zero regressor: {ZERO_MEANING[names[0]]}")
+        else:
+            c0 = comb[names[0]]
+            label = {k: REGRESSORS[HUMAN_PARAMS.index(k)] for k in names}
+            label = {k: f"({a})" if " " in a else a for k, a in label.items()}
+            terms = [label[names[0]]]
+            for k in names[1:]:
+                c = comb[k] / c0
+                terms.append(f"{'-' if c < 0 else '+'} {abs(c):.4g} {label[k]}")
+            why = PAIR_MEANING.get(frozenset(names))
+            parts.append(f"{' and '.join(names)} are collinear: {' '.join(terms)} ~ 0" + (f" ({why})" if why else ""))
+        pick = "k_hat" if "k_hat" in names else names[-1]
+        if pick not in fixes:
+            fixes.append(pick)
+    if not parts:
+        return f"regressor condition number {fit.condition:.3g}"
+    hint = ",".join(f"{k}=0" for k in fixes)
+    return "; ".join(parts) + f"; fix {'one of them' if len(parts) == 1 else 'one parameter of each'}, e.g. --fix {hint}"
+
+
+def not_identifiable_reason(model: str, fit: LSQFit, cond_max: float) -> str:
+    """The ``failed`` line of a model that is not identifiable: the condition number and :func:`collinearity_text`."""
+    return (f"{model} model not identifiable (regressor condition number {fit.condition:.3g} >= {cond_max:g}): "
+            f"{collinearity_text(fit)}")
+
+
 def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plant: Mapping[str, float] | None = None,
                    options: IdentifyOptions | None = None, lower: Mapping[str, float] | None = None,
                    upper: Mapping[str, float] | None = None) -> HumanIdentification:
@@ -395,13 +567,13 @@ def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plan
         if k not in HUMAN_PARAMS:
             raise SpecError(f"--fix: unknown name {k!r} (allowed: {', '.join(HUMAN_PARAMS)})")
     plant = _check_plant(plant)
-    A, b = data.regressors(), data.v
+    eq = data.normal_equations()
     fits = {}
     for name, params in MODEL_PARAMS.items():
         cols = [HUMAN_PARAMS.index(p) for p in params]
         sub = lambda d: {k: v for k, v in (d or {}).items() if k in params}  # noqa: E731
-        fits[name] = constrained_lstsq(A[:, cols], b, params, fix=sub(fix), lower=sub(lower), upper=sub(upper),
-                                       cond_max=options.cond_max)
+        fits[name] = constrained_lstsq_normal(eq.columns(cols), params, fix=sub(fix), lower=sub(lower),
+                                              upper=sub(upper), cond_max=options.cond_max)
     mixed = {k: float(v) for k, v in fits["mixed"].values().items()}
     eq16, wn = _eq16(mixed, plant)
     r = {"r_m": None, "r_ff": None, "r_fb": None}
@@ -413,8 +585,7 @@ def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plan
     failed = []
     fm = fits["mixed"]
     if not fm.identifiable:
-        failed.append(f"mixed model not identifiable: regressor condition number {fm.condition:.3g} >= "
-                      f"{options.cond_max:g} (for a sinusoidal z_d, z_d'' and z_d are collinear: try --fix k_hat=0)")
+        failed.append(not_identifiable_reason("mixed", fm, options.cond_max))
     if not fm.r2 >= options.r2_min:
         failed.append(f"mixed model R^2 = {fm.r2:.4g} < {options.r2_min:g}")
     if not eq16["holds"]:
