@@ -137,7 +137,8 @@ def test_sliding_poly_derivatives_equal_direct(n, half, degree):
 def test_identify_human_1e6_rows(tmp_path):
     """1e6 rows over 50 s (derivative window 9001 samples): Table I's parameters within 5 standard errors + 0.2 %.
 
-    Measured (seed 2020): every parameter within 0.06 % of Table I.  Before the
+    Measured (seed 2020): every parameter within 0.02 % of Table I (under one
+    standard error), the residual RMS 0.0500.  Before the
     blocked routes this record asked for 67 GiB (the n x window index array of the
     derivatives).
     """

@@ -34,8 +34,9 @@ Scale: nothing of size n x window or n x n is formed.  The derivatives work on
 blocks of samples; the least squares (19) is reduced in one pass over blocks of
 rows to the 6 x 6 triangular factor of ``[A v]`` (:class:`NormalEquations`), from
 which all three models are solved: their QPs (proxsuite, p x p), residuals,
-condition numbers and standard errors.  A recording of 1e6 rows is identified
-in well under a minute and 1 GB (``benchmarks/identify_scale.py``).
+condition numbers and standard errors.  A recording of 1e6 rows (a 9001-sample
+derivative window) is identified in ~20 s with a peak RSS of ~0.55 GB, most of it
+the CSV reader and the sinusoid fit (``benchmarks/identify_scale.py``).
 
 Identifiability: when the free regressors are (nearly) collinear (condition
 number of the column-scaled matrix ``>= cond_max``; e.g. ``z_d'' = -omega^2 z_d``
