@@ -61,7 +61,10 @@ def run_identify_human(csv_path: str | Path, out_dir: str | Path, fix: Mapping[s
     -------
     ExitCode
         OK accepted (R^2 of (18) >= r2_min, identifiable, (16) holds, r_m >= r_min
-        when a plant is given); NOT_VERIFIED otherwise (the reasons are printed).
+        when a plant is given); NOT_VERIFIED otherwise (the reasons are printed,
+        one line each).  Collinear regressors (e.g. ``k_hat`` free with a
+        sinusoidal ``z_d``, or ``z = z_d``) are NOT_VERIFIED with the dependent
+        parameters named, never a numerical failure.
 
     Raises
     ------
