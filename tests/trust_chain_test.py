@@ -142,9 +142,22 @@ def _rehash(gd: Path) -> None:
 
 
 def _edit_manifest(gd: Path, **changes) -> None:
+    """Change manifest keys; a new ``nx`` / ``nz`` resizes the per-state / per-DOF lists too, so the
+    manifest is consistent in itself (its own checks pass) and only the header disagrees."""
     mp = gd / "manifest.json"
     man = json.loads(mp.read_text())
     man.update(changes)
+    sized = {"nx": [("state_names",), ("x0",), ("envelope", "x_max")],
+             "nz": [("envelope", "z_max"), ("envelope", "dz_max")]}
+    for key, paths in sized.items():
+        if key in changes:
+            for path in paths:
+                parent = man
+                for k in path[:-1]:
+                    parent = parent.get(k) or {}
+                if path[-1] in parent:
+                    lst = parent[path[-1]]
+                    parent[path[-1]] = (lst * changes[key])[:changes[key]]
     mp.write_text(json.dumps(man, indent=2) + "\n")
 
 
@@ -162,7 +175,7 @@ def test_verify_refuses_a_file_whose_sha256_differs(run_cli, tmp_path, fname):
 
 @pytest.mark.parametrize("changes,key", [
     ({"real": "float"}, "real"),  # measured: exit 139 (segmentation fault), nothing printed
-    ({"nx": 1, "state_names": ["p1"], "x0": [0.0]}, "nx"),  # measured: exit 135 (bus error)
+    ({"nx": 1}, "nx"),  # measured: exit 135 (bus error)
     ({"nz": 2}, "nz"),
     ({"substeps": 3}, "substeps"),
 ])
