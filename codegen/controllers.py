@@ -33,9 +33,16 @@ is held by a person when the controller starts:
 
 Default output limit
 --------------------
-* RIO: the largest force the RIO can produce, ``|u_j| <= 2 sum_i |(M E)_ji| |g_i|``
-  (``2 |g|`` for one DOF; ``|l' Psi| <= 2`` since ``|tanh| <= 1``): the saturation then
-  only flags a fault; give ``u_max`` for an actuator limit.
+* RIO: :data:`RIO_U_MAX_FACTOR` (4) x the largest force on the design orbit
+  (:class:`DesignOrbit`), capped at the largest force the RIO can produce,
+  ``|u_j| <= 2 sum_i |(M E)_ji| |g_i|`` (``2 |g|`` for one DOF; ``|l' Psi| <= 2`` since
+  ``|tanh| <= 1``).  At that cap the saturation could only flag a fault; below it
+  ``SATURATED`` means the force left the design's range.  Why 4 and not the AHO's 2: the
+  RIO's closed-loop transients go well above the orbit's force (measured with the
+  verification scenarios: the perturbed start of ``nominal`` on ``physical_load`` 2.95 x,
+  the free response of ``paper_fig2`` 3.6 x, the running policy of ``physical_load``
+  before switch-on 2.4 x), and a nominal scenario must not saturate.  Give ``u_max`` for
+  an actuator limit.
 * AHO: twice the largest force on the entrainment orbits the controller meets (the
   AHO's force has no structural bound).  On the natural oscillation of the targeted mode
   of a plant ``(M, D, K)``, ``z_modal = alpha sin(omega t)``, the controller's estimates
@@ -50,6 +57,26 @@ Default output limit
   (no exact natural oscillation) does not enter and is named in the header comment.
   A design.json without ``plant``/``plant_schedule`` (older files) gives the design-orbit
   value alone, as before.
+
+The design orbit (what the envelope is derived from)
+----------------------------------------------------
+:class:`DesignOrbit` summarises the motion the controller is designed for, from the
+design document alone, for the input and state envelope of
+:mod:`cpgdesign.codegen.discrete` (the margins are applied there):
+
+* RIO, 1 DOF: the periodic solution ``x_d`` of (10) on the target
+  ``z_d = a sin(omega t)`` (:func:`cpgdesign.design.analysis.orbit.rio_orbit`, the orbit
+  the design's Floquet certificate is taken on): ``|z| <= a``, ``|z'| <= a omega``, the
+  state ``(p, -p, pdot, -pdot)`` and the force ``2 g psi(pdot)`` along it;
+* RIO, n DOF: one such orbit per mode on its modal target (``modal_target``), the
+  physical amplitudes ``|E (a_m e^{j phase})|``, the force ``M E u_m`` with the modes'
+  phases; a mode the target does not excite (its orbit is ``x_d = 0``) is bounded by the
+  orbit of its RIO on the largest modal amplitude;
+* AHO: the natural oscillation of the targeted mode, ``z_modal = alpha sin(omega t)``,
+  for the design (``modal``), the echoed ``plant`` and each ``plant_schedule`` entry
+  (the plants the controller meets; entries without the mode do not count): ``z``
+  along ``alpha t_in^-1 e_1``, the oscillator ``|x1|, |x2| <= alpha``, the estimates
+  ``y1 = omega``, ``(y2, y3) = (d, delta)`` of each plant.
 """
 
 from __future__ import annotations
@@ -62,10 +89,51 @@ import numpy as np
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import name_problem
 
-__all__ = ["ContinuousController", "continuous_controller", "check_name", "U_MAX_FACTOR"]
+__all__ = ["ContinuousController", "DesignOrbit", "continuous_controller", "check_name", "U_MAX_FACTOR",
+           "RIO_U_MAX_FACTOR"]
 
 #: Default AHO output limit as a multiple of the largest force on the design orbit.
 U_MAX_FACTOR = 2.0
+
+#: Default RIO output limit as a multiple of the largest force on the design orbit (capped at
+#: the RIO's own bound; module notes).
+RIO_U_MAX_FACTOR = 4.0
+
+
+@dataclass(frozen=True)
+class DesignOrbit:
+    """The motion a controller is designed for (module notes), from which the envelope is derived.
+
+    Attributes
+    ----------
+    amplitude : ndarray (nz,)
+        Largest ``|z_i|`` on the design orbit(s).
+    speed : ndarray (nz,)
+        Largest ``|z_i'|`` on the design orbit(s).
+    omega : float
+        The design's frequency (rad/s): the target's (RIO) or the targeted mode's (AHO).
+    omega_max : float
+        The fastest frequency among the orbits (rad/s; the AHO's plant schedule can be faster).
+    x_peak : ndarray (nx,)
+        Largest ``|x_j|`` of each controller state on the orbit(s).
+    x_groups : tuple of int
+        Per state, the group of states in the same units (RIO: positions ``p``, rates
+        ``pdot``; AHO: oscillator, frequency, damping estimates): the envelope's floor
+        is taken within a group.
+    u_peak : float
+        Largest ``|u_j|`` on the orbit(s).
+    source : str
+        One line naming the orbit(s), for the header comment.
+    """
+
+    amplitude: np.ndarray
+    speed: np.ndarray
+    omega: float
+    omega_max: float
+    x_peak: np.ndarray
+    x_groups: tuple
+    u_peak: float
+    source: str
 
 
 @dataclass(frozen=True)
@@ -91,6 +159,8 @@ class ContinuousController:
         Default output limit (module notes).
     description : dict
         Parameters and notes written into the generated files' comments.
+    orbit : DesignOrbit or None
+        The design orbit the envelope is derived from (module notes).
     """
 
     name: str
@@ -102,6 +172,7 @@ class ContinuousController:
     probes: tuple
     u_max: float
     description: dict = field(default_factory=dict)
+    orbit: DesignOrbit | None = None
 
     @property
     def nx(self) -> int:
@@ -165,16 +236,57 @@ def _rio(doc, label: str, name: str) -> ContinuousController:
     f = ca.Function("rio_f", [xc, z], [xcdot], ["x", "z"], ["xdot"])
     hf = ca.Function("rio_h", [xc, z], [u], ["x", "z"], ["u"])
     probes = _rio_probes(1)
+    if doc.target is None:
+        raise _fail(label, "target", "missing (the envelope is derived from the target's orbit)")
+    a = _finite(label, "target.amplitude", doc.target.amplitude, positive=True)
+    omega = _finite(label, "target.omega", doc.target.omega, positive=True)
+    _, p_d, x_d = _rio_mode_orbit(h, mu, varpi, a, omega)
+    u_peak = 2.0 * abs(g) * float(np.max(np.abs(_psi(x_d))))
+    bound = 2.0 * abs(g)
+    u_max, u_text = _rio_u_max(u_peak, bound, "2 |g| psi(max |x_d|)", "2 |g|")
+    pk, xk = float(np.max(np.abs(p_d))), float(np.max(np.abs(x_d)))
+    orbit = DesignOrbit(amplitude=np.array([a]), speed=np.array([a * omega]), omega=omega, omega_max=omega,
+                        x_peak=np.array([pk, pk, xk, xk]), x_groups=(0, 0, 1, 1), u_peak=u_peak,
+                        source=f"x_d of (10) on the target z_d = a sin(omega t), a = {a!r}, omega = {omega!r}")
     return ContinuousController(
         name=name, controller="rio", f=f, h=hf, x0=np.zeros(4), state_names=("p1", "p2", "p1dot", "p2dot"),
-        probes=probes, u_max=2.0 * abs(g),
+        probes=probes, u_max=u_max,
         description={
             "model": "RIO (7)-(8): pddot = 2 varpi (L Psi(pdot) + h l z - pdot) - varpi^2 p, u = g l' Psi(pdot)",
             "params": {"g": g, "h": h, "mu": mu, "varpi": varpi},
             "init": "x = 0: the RIO at rest, first output u = 0",
-            "u_max": "2 |g|, the largest force the RIO can produce (|l' Psi| <= 2)",
+            "u_max": u_text,
         },
+        orbit=orbit,
     )
+
+
+def _psi(x: np.ndarray) -> np.ndarray:
+    """The RIO sigmoid of the design layer (:func:`cpgdesign.design.analysis.orbit.psi_function`) on samples."""
+    from cpgdesign.design.analysis.orbit import psi_function
+
+    x = np.asarray(x, dtype=float).ravel()
+    return np.asarray(psi_function().map(x.size)(x[None, :]), dtype=float).ravel()
+
+
+def _rio_mode_orbit(h: float, mu: float, varpi: float, a: float, omega: float):
+    """``(t, p, pdot)`` of the periodic solution ``x_d`` of (10) on ``z = a sin(omega t)`` (one period, open)."""
+    from cpgdesign.design.analysis.orbit import rio_orbit
+
+    orb = rio_orbit(float(h), float(mu), float(varpi), float(a), float(omega))
+    t, x = np.asarray(orb.t, dtype=float), np.asarray(orb.x, dtype=float)
+    if t.size > 1 and np.isclose(t[-1] - t[0], 2 * np.pi / omega):  # the closing sample repeats the first
+        t, x = t[:-1], x[:-1]
+    return t - t[0], x[:, 0], x[:, 1]
+
+
+def _rio_u_max(u_peak: float, bound: float, peak_text: str, bound_text: str) -> tuple[float, str]:
+    """The RIO's default limit (module notes) and the header's sentence about it."""
+    u_max = min(RIO_U_MAX_FACTOR * u_peak, bound)
+    text = (f"{RIO_U_MAX_FACTOR:g} x the largest force on the design orbit, {peak_text} = {u_peak!r}, "
+            f"capped at {bound_text} = {bound!r} (the largest force the RIO can produce)")
+    text += ": the cap applies" if u_max == bound else ""
+    return u_max, text
 
 
 def _rio_probes(n: int) -> tuple:
@@ -206,16 +318,47 @@ def _rio_multi(doc, label: str, name: str) -> ContinuousController:
     hf = ca.Function("rio_h", [xc, z], [u], ["x", "z"], ["u"])
     bound = float(np.max(2.0 * np.abs(M @ E) @ np.abs(g)))
     names = tuple(f"{s}_{i + 1}" for i in range(n) for s in ("p1", "p2", "p1dot", "p2dot"))
+    orbit = _rio_multi_orbit(doc, label, n, g, h, mu, varpi, E, M)
+    u_max, u_text = _rio_u_max(orbit.u_peak, bound, "max_j |(M E u_m)_j|", "2 max_j sum_i |(M E)_ji| |g_i|")
     return ContinuousController(
         name=name, controller="rio_modal", f=f, h=hf, x0=np.zeros(4 * n), state_names=names,
-        probes=_rio_probes(n), u_max=bound,
+        probes=_rio_probes(n), u_max=u_max,
         description={
             "model": f"{n}-DOF RIO (2.26): z_m = E' M z, one RIO (7)-(8) per mode, u = M E u_m",
             "params": {"g": g.tolist(), "h": h.tolist(), "mu": mu.tolist(), "varpi": varpi.tolist()},
             "init": "x = 0: every RIO at rest, first output u = 0",
-            "u_max": "2 max_j sum_i |(M E)_ji| |g_i|, the largest force the RIOs can produce",
+            "u_max": u_text,
         },
+        orbit=orbit,
     )
+
+
+def _rio_multi_orbit(doc, label: str, n: int, g, h, mu, varpi, E, M) -> DesignOrbit:
+    """The n-DOF RIO's design orbit: one orbit of (10) per mode on its modal target (module notes)."""
+    tgt = doc.modal_target
+    omega = _finite(label, "omega_d", doc.omega_d, positive=True)
+    amp = np.abs(np.atleast_1d(_finite(label, "modal_target.amplitude", tgt.amplitude)))
+    ph = np.atleast_1d(_finite(label, "modal_target.phase", tgt.phase))
+    excited = np.asarray(tgt.excited, dtype=bool) & (amp > 0)
+    if not excited.any():
+        raise _fail(label, "modal_target.excited", "no mode is excited: the design has no orbit to derive "
+                                                   "the envelope from")
+    period = 2 * np.pi / omega
+    grid = np.linspace(0.0, period, 1024, endpoint=False)
+    x_peak = np.zeros(4 * n)
+    u_m = np.zeros((grid.size, n))
+    for i in range(n):
+        a_i = float(amp[i]) if excited[i] else float(amp[excited].max())  # unexcited: bounded as if excited
+        t, p_d, x_d = _rio_mode_orbit(h[i], mu[i], varpi[i], a_i, omega)
+        pk, xk = float(np.max(np.abs(p_d))), float(np.max(np.abs(x_d)))
+        x_peak[4 * i:4 * i + 4] = (pk, pk, xk, xk)
+        if excited[i]:  # mode i's target is a_i sin(omega t + ph_i): its orbit shifted by ph_i / omega
+            u_m[:, i] = 2.0 * g[i] * _psi(np.interp(grid + ph[i] / omega, t, x_d, period=period))
+    u = u_m @ (M @ E).T
+    a_phys = np.abs(E @ np.where(excited, amp * np.exp(1j * ph), 0.0))
+    return DesignOrbit(amplitude=a_phys, speed=a_phys * omega, omega=omega, omega_max=omega, x_peak=x_peak,
+                       x_groups=tuple(j % 4 // 2 for j in range(4 * n)), u_peak=float(np.abs(u).max()),
+                       source=f"x_d of (10) per mode on its modal target (modal_target), omega_d = {omega!r}")
 
 
 # ----------------------------------------------------------------------------- AHO
@@ -260,20 +403,31 @@ def _aho(doc, label: str, name: str) -> ContinuousController:
         raise _fail(label, "modal.d", "the design orbit has no force (d and delta all zero): no default u_max")
     u_max_text = f"{U_MAX_FACTOR:g} x the largest force on the design orbit, alpha omega max |t_out (d, delta)|"
     plants = _aho_plants(doc, label)
+    orbits = [(omega, est)]  # (omega, (d, delta)) of each natural oscillation the controller meets
     if plants:
         peaks, skipped = [peak], []
         for key, M, D, K in plants:
-            p = _aho_orbit_force(label, key, t_in, t_out, alpha, M, D, K)
-            if p is None:
+            o = _aho_orbit(label, key, t_in, t_out, M, D, K)
+            if o is None:
                 skipped.append(key)
             else:
-                peaks.append(p)
+                orbits.append(o)
+                peaks.append(float(np.max(np.abs(t_out @ o[1]))) * alpha * o[0])
         peak = max(peaks)
         u_max_text = (f"{U_MAX_FACTOR:g} x the largest orbit force alpha omega max |t_out (d, delta)| over the "
                       "design orbit, the plant and each plant_schedule entry (omega, d, delta from its M, D, K)")
         if skipped:
             u_max_text += "; without that mode (not counted): " + ", ".join(skipped)
     t_in_inv = np.linalg.inv(t_in)
+    w_all = np.array([o[0] for o in orbits])
+    e_all = np.abs(np.array([o[1] for o in orbits]))
+    shape = alpha * np.abs(t_in_inv[:, 0])  # z = t_in^-1 (alpha sin(omega t), 0, ..)
+    orbit = DesignOrbit(
+        amplitude=shape, speed=shape * float(w_all.max()), omega=omega, omega_max=float(w_all.max()),
+        x_peak=np.concatenate([[alpha, alpha, w_all.max()], e_all.max(axis=0)]),
+        x_groups=(0, 0, 1) + (2,) * n, u_peak=peak,
+        source=("the natural oscillation of the targeted mode, amplitude alpha = "
+                f"{alpha!r}, of the design (modal)" + (", the plant and each plant_schedule entry" if plants else "")))
     probes = [(x0, np.zeros(n))]
     for th in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
         x = np.concatenate([[alpha * np.sin(th), alpha * np.cos(th), omega], est])
@@ -290,6 +444,7 @@ def _aho(doc, label: str, name: str) -> ContinuousController:
             "init": "x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0",
             "u_max": u_max_text,
         },
+        orbit=orbit,
     )
 
 
@@ -306,9 +461,10 @@ def _aho_plants(doc, label: str) -> list:
     return out
 
 
-def _aho_orbit_force(label: str, key: str, t_in, t_out, alpha: float, M, D, K) -> float | None:
-    """Peak force ``alpha omega max |t_out (d, delta)|`` on the targeted mode's natural
-    oscillation of ``(M, D, K)``, or None when that mode is not a mode of this plant."""
+def _aho_orbit(label: str, key: str, t_in, t_out, M, D, K) -> tuple | None:
+    """``(omega, (d, delta))`` of the targeted mode's natural oscillation of ``(M, D, K)`` (the force
+    there peaks at ``alpha omega max |t_out (d, delta)|``), or None when that mode is not a mode
+    of this plant."""
     from types import SimpleNamespace
 
     from cpgdesign.design.models.aho import entrainment_target
@@ -318,7 +474,7 @@ def _aho_orbit_force(label: str, key: str, t_in, t_out, alpha: float, M, D, K) -
     tgt = entrainment_target(SimpleNamespace(t_in=t_in, t_out=t_out), M, D, K)
     if tgt is None:
         return None
-    return float(np.max(np.abs(t_out @ tgt.estimates[1:]))) * alpha * tgt.omega
+    return float(tgt.omega), np.asarray(tgt.estimates[1:], dtype=float)
 
 
 # ----------------------------------------------------------------------------- entry

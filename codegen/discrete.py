@@ -10,41 +10,215 @@ controller ``x' = f(x, z)``, ``u = h(x, z)`` (:mod:`cpgdesign.codegen.controller
 
 The generated C is emitted from :attr:`DiscreteController.step_function` itself
 (:mod:`cpgdesign.codegen.emit`), so this Function is the reference verification compares
-the C against.  :meth:`DiscreteController.step` adds what the C adds around the math,
-with the same semantics (non-finite guards, saturation, status bits), in double
-precision.
+the C against.  :meth:`DiscreteController.step_state` adds what the C adds around the
+math, with the same semantics and the same floating-point operations (in double
+precision): the input screening, the state bounds, the latched fault with its force
+ramp, the saturation and slew limit, the non-finite guards and the status bits.
+
+The envelope
+------------
+A person holds the robot, so one bad sample of ``z`` must not become a force.  The
+generated step works inside an :class:`Envelope` derived at codegen from the design
+orbit (:class:`cpgdesign.codegen.controllers.DesignOrbit`), each bound overridable in
+:class:`~cpgdesign.codegen.settings.CodegenSettings`:
+
+* ``z_max_i = Z_MARGIN a_i`` (:data:`Z_MARGIN` = 6): the plausible range of ``z_i``,
+  ``a_i`` the orbit's amplitude of DOF ``i`` floored at :data:`FLOOR` (1/2) of the
+  largest (a DOF the orbit does not move, e.g. the AHO's non-targeted ones, still moves
+  in transients);
+* ``dz_max_i = DZ_MARGIN v_i dt`` (:data:`DZ_MARGIN` = 6): the per-sample jump, ``v_i``
+  the orbit's speed ``a_i omega`` (floored the same way).  After ``n`` rejected samples
+  the next one may differ from the held value by ``(n + 1) dz_max_i``;
+* a sample that is not finite, out of range or too far from the last accepted value is
+  rejected: the last accepted value is held for the step (``INPUT_REJECTED``).  More
+  than ``reject_limit`` rejected samples of a ``z_i`` in a row raise FAULT;
+  ``reject_limit = floor(REJECT_PHASE / (omega_max dt))`` (:data:`REJECT_PHASE` = 0.1
+  rad: a value held that long lags the orbit by less than 10 % of its amplitude);
+* ``x_max_j = X_MARGIN x_j`` (:data:`X_MARGIN` = 6): the state bounds, ``x_j`` the
+  orbit's peak of state ``j`` floored at :data:`FLOOR` of the largest in its group;
+  a new state outside them raises FAULT;
+* FAULT is latched until ``<name>_init``: the state is frozen and the force ramps
+  linearly from its last value to 0 over ``fault_ramp`` seconds
+  (:data:`FAULT_RAMP_PERIODS` = 1/4 of the design period: the time the force takes
+  from its peak to zero on the orbit), ``round(fault_ramp / dt)`` samples;
+* ``|u_i| <= u_max`` (the design's default, :mod:`cpgdesign.codegen.controllers`, or
+  ``--u-max``) and ``|u_k - u_(k-1)| <= du_max = u_max' rho dt``, ``u_max'`` the design's
+  default (the controller's own full range in ``1 / rho`` s, ``rho`` its fastest rate,
+  :func:`fastest_rate`; a property of the design, so an actuator limit given with
+  ``--u-max`` does not change it): both flag ``SATURATED``.  On the design orbits the
+  force changes by about ``u_peak omega dt`` per sample, 2 x (``thesis_fig33`` after its
+  plant switch) to 95 x (``physical_load``) below ``du_max``: the margin is for the
+  transients, which are faster than the orbit (the RIO's at ``varpi``);
+* soft start: ``<name>_init`` sets the last output to 0 and marks ``z`` as not yet
+  seen, so the first sample is checked against the range only (the controller may be
+  switched on anywhere on the motion) and the force rises from 0 by at most ``du_max``
+  per sample.
+
+Why the margins are 6 (and the RIO's ``u_max`` 4 x the orbit's force): the verification
+scenarios leave the design orbit by that much and must not be rejected, faulted or
+saturated.  Measured peaks against the orbit (every nominal scenario of the bundled
+designs and of the paper Fig. 2 designs): ``z`` 3.5 x (``nominal`` on
+``physical_load``, perturbed start) and 4.2 x (``paper_fig2``, ``delta = 11``, the free
+response from ``z(0) = 1``); the per-sample jump 2.8 x and 4.0 x in the same runs; the
+state 3.4 x and 4.65 x; the force 2.95 x and 3.6 x; the AHO's plant switch of ``fig33``
+2 x in speed (covered by the schedule entry's own orbit) and a damping estimate 1.43 x
+its value.  6 leaves at least 20 % above the largest.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_step
+from cpgdesign.design.errors import SpecError
 
 from .controllers import ContinuousController, continuous_controller
-from .settings import CodegenSettings
+from .settings import CodegenSettings, per_entry
 
 __all__ = [
     "DiscreteController",
     "discrete_controller",
     "rk4_step_function",
     "fastest_rate",
+    "derive_envelope",
+    "Envelope",
+    "ControllerState",
     "STATUS_BITS",
+    "STATE_FIELDS",
+    "Z_MARGIN",
+    "DZ_MARGIN",
+    "X_MARGIN",
+    "FLOOR",
+    "REJECT_PHASE",
+    "FAULT_RAMP_PERIODS",
+    "MARGINS_WHY",
 ]
 
 #: Status bits of ``<name>_step`` (``<NAME>_STATUS_<key>``), in bit order.
 STATUS_BITS = {
-    "NONFINITE_INPUT": 1,   # a z[i] is NaN or inf: u = 0, state kept
+    "INPUT_REJECTED": 1,    # a z[i] non-finite, out of range or jumped: its last good value held
     "NONFINITE_STATE": 2,   # the update gave a NaN or inf state: u = 0, state kept
     "NONFINITE_OUTPUT": 4,  # u from the state is NaN or inf: u = 0, state kept
-    "SATURATED": 8,         # some |u[i]| > u_max: clipped to +-u_max (state advances)
+    "SATURATED": 8,         # some |u[i]| > u_max or |u[i] - u_last[i]| > du_max: limited (state advances)
     "BAD_ARGUMENT": 16,     # C only: a null pointer (nothing read or written)
+    "FAULT": 32,            # latched until init: state out of bounds or too many rejected samples; force ramps to 0
 }
+
+#: The members of ``<name>_state``, in order: ``(name, type, length, comment)``; ``type`` is
+#: ``"real"`` or ``"int"``, ``length`` ``"NX"``, ``"NZ"`` or None (a scalar).  The C struct
+#: (``controller.h.j2``) and its ctypes mirror (:mod:`cpgdesign.verification.drivers`) are
+#: both built from this table.
+STATE_FIELDS = (
+    ("x", "real", "NX", "controller state"),
+    ("z_good", "real", "NZ", "last accepted z (held while samples are rejected)"),
+    ("u_last", "real", "NZ", "last output (slew reference; the fault ramp starts from it)"),
+    ("held", "int", "NZ", "rejected samples of z[i] in a row"),
+    ("valid", "int", "NZ", "1 once z[i] was accepted after init (0: the jump is not checked)"),
+    ("fault", "int", None, "1: FAULT latched (cleared by init)"),
+    ("ramp", "int", None, "samples left of the fault ramp"),
+)
+
+#: Input range: ``z_max_i = Z_MARGIN a_i`` (module notes).
+Z_MARGIN = 6.0
+#: Per-sample jump: ``dz_max_i = DZ_MARGIN a_i omega dt``.
+DZ_MARGIN = 6.0
+#: State bounds: ``x_max_j = X_MARGIN x_j``.
+X_MARGIN = 6.0
+#: Floor of an orbit peak, as a fraction of the largest peak of its group.
+FLOOR = 0.5
+#: A held value may lag the fastest orbit by this phase (rad) before FAULT.
+REJECT_PHASE = 0.1
+#: Fault ramp as a fraction of the design period.
+FAULT_RAMP_PERIODS = 0.25
+
+#: Why the margins are what they are (module notes), one line for the header's comment.
+MARGINS_WHY = (f"margins {Z_MARGIN:g} (z, jump, state): the verification scenarios leave the orbit by up to "
+               "4.2 x in z, 4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free "
+               "response of paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters "
+               "through the entries' own orbits")
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """The bounds the generated step works in (module notes), as compiled into the C.
+
+    Attributes
+    ----------
+    z_max, dz_max : ndarray (nz,)
+        Input range and per-sample jump limit.
+    x_max : ndarray (nx,)
+        State bounds.
+    u_max, du_max : float
+        Output saturation and slew limit per sample.
+    reject_limit : int
+        FAULT after more than this many rejected samples in a row.
+    fault_ramp_s : float
+        Fault ramp time (s); ``fault_ramp`` samples.
+    fault_ramp : int
+        Samples of the fault ramp (``>= 1``).
+    given : tuple of str
+        The bounds given as settings (the others are derived).
+    notes : dict
+        Per bound, how it was derived (the header's comment).
+    """
+
+    z_max: np.ndarray
+    dz_max: np.ndarray
+    x_max: np.ndarray
+    u_max: float
+    du_max: float
+    reject_limit: int
+    fault_ramp_s: float
+    fault_ramp: int
+    given: tuple = ()
+    notes: dict = field(default_factory=dict)
+
+
+@dataclass
+class ControllerState:
+    """All of ``<name>_state`` (:data:`STATE_FIELDS`), as the toolkit's step keeps it.
+
+    Attributes
+    ----------
+    x : ndarray (nx,)
+    z_good, u_last : ndarray (nz,)
+        ``u_last`` may be None: the last output is not known (:meth:`DiscreteController.step`
+        from a bare controller state), and the slew limit is not applied.
+    held, valid : ndarray (nz,) of int
+    fault, ramp : int
+    """
+
+    x: np.ndarray
+    z_good: np.ndarray
+    u_last: np.ndarray | None
+    held: np.ndarray
+    valid: np.ndarray
+    fault: int = 0
+    ramp: int = 0
+
+    def copy(self) -> "ControllerState":
+        """A deep copy."""
+        return ControllerState(x=self.x.copy(), z_good=self.z_good.copy(),
+                               u_last=None if self.u_last is None else self.u_last.copy(),
+                               held=self.held.copy(), valid=self.valid.copy(), fault=int(self.fault),
+                               ramp=int(self.ramp))
+
+    def equals(self, other: "ControllerState") -> bool:
+        """Every member equal (bit for bit in the reals; NaN never occurs in a state the step keeps)."""
+        same = [np.array_equal(self.x, other.x), np.array_equal(self.z_good, other.z_good),
+                np.array_equal(self.held, other.held), np.array_equal(self.valid, other.valid),
+                self.fault == other.fault, self.ramp == other.ramp]
+        if self.u_last is None or other.u_last is None:
+            same.append(self.u_last is None and other.u_last is None)
+        else:
+            same.append(np.array_equal(self.u_last, other.u_last))
+        return all(same)
 
 
 def fastest_rate(cont: ContinuousController) -> float:
@@ -93,6 +267,106 @@ def rk4_step_function(f: ca.Function, h: ca.Function, dt: float, substeps: int, 
     return ca.Function(name, [x, z], [ca.densify(xk), ca.densify(u)], ["x", "z"], ["x_next", "u"])
 
 
+def _floored(peaks, groups=None) -> np.ndarray:
+    """Orbit peaks, each floored at :data:`FLOOR` of the largest peak of its group."""
+    peaks = np.abs(np.asarray(peaks, dtype=float))
+    groups = np.zeros(peaks.size, dtype=int) if groups is None else np.asarray(groups, dtype=int)
+    out = peaks.copy()
+    for gr in set(groups.tolist()):
+        sel = groups == gr
+        out[sel] = np.maximum(peaks[sel], FLOOR * peaks[sel].max())
+    return out
+
+
+def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max: float, rho: float,
+                    label: str = "design.json") -> Envelope:
+    """The envelope of the generated step (module notes): derived from the design orbit, or as given.
+
+    Parameters
+    ----------
+    cont : ContinuousController
+        With its :attr:`~cpgdesign.codegen.controllers.ContinuousController.orbit`.
+    settings : CodegenSettings
+        ``dt`` and the envelope overrides (``None``: derived).
+    u_max : float
+        The output limit in force (``cont.u_max`` or ``--u-max``).
+    rho : float
+        The controller's fastest rate (:func:`fastest_rate`), 1/s.
+    label : str
+        File name for error messages.
+
+    Returns
+    -------
+    Envelope
+
+    Raises
+    ------
+    SpecError
+        An override of the wrong length, or a design orbit without motion (no default).
+    """
+    from .settings import ENVELOPE_OPTIONS
+
+    orb, dt, nz, nx = cont.orbit, settings.dt, cont.nz, cont.nx
+    need = [k for k in ("z_max", "dz_max", "x_max", "reject_limit", "fault_ramp") if getattr(settings, k) is None]
+    if orb is None and need:
+        raise SpecError(f"{label}: the controller has no design orbit to derive the envelope from; give "
+                        + ", ".join(ENVELOPE_OPTIONS[k] for k in need))
+    given, notes = [], {}
+
+    def pick(key, derived, n=None, what=""):
+        value = getattr(settings, key)
+        if value is None:
+            return derived()
+        given.append(key)
+        notes[key] = f"given with {ENVELOPE_OPTIONS[key]}"
+        return per_entry(ENVELOPE_OPTIONS[key], value, n, what) if n is not None else value
+
+    def z_max():
+        a = _floored(orb.amplitude)
+        notes["z_max"] = f"{Z_MARGIN:g} x the orbit's amplitude of each z[i] (floored at {FLOOR:g} x the largest)"
+        return Z_MARGIN * a
+
+    def dz_max():
+        v = _floored(orb.speed)
+        notes["dz_max"] = (f"{DZ_MARGIN:g} x the orbit's speed of each z[i] (amplitude x omega, floored at "
+                           f"{FLOOR:g} x the largest) x dt")
+        return DZ_MARGIN * v * dt
+
+    def x_max():
+        notes["x_max"] = (f"{X_MARGIN:g} x the orbit's peak of each state (floored at {FLOOR:g} x the largest "
+                          "of its kind)")
+        return X_MARGIN * _floored(orb.x_peak, orb.x_groups)
+
+    def du_max():
+        notes["du_max"] = (f"the design's default u_max ({cont.u_max!r}) x rho x dt: its full range in 1/rho, "
+                           f"rho = {rho:.6g} 1/s the fastest rate")
+        return cont.u_max * rho * dt
+
+    def reject_limit():
+        notes["reject_limit"] = (f"floor({REJECT_PHASE:g} rad / (omega_max dt)), omega_max = {orb.omega_max!r} "
+                                 "rad/s: a held value lags by < 10 % of the amplitude")
+        return max(1, int(math.floor(REJECT_PHASE / (orb.omega_max * dt) + 1e-9)))
+
+    def fault_ramp():
+        notes["fault_ramp"] = (f"{FAULT_RAMP_PERIODS:g} x the design period 2 pi / omega, omega = {orb.omega!r} "
+                               "rad/s (peak force to zero on the orbit)")
+        return FAULT_RAMP_PERIODS * 2 * math.pi / orb.omega
+
+    zm = np.asarray(pick("z_max", z_max, nz, "DOF"), dtype=float)
+    dzm = np.asarray(pick("dz_max", dz_max, nz, "DOF"), dtype=float)
+    xm = np.asarray(pick("x_max", x_max, nx, "state"), dtype=float)
+    dum = float(pick("du_max", du_max))
+    rl = int(pick("reject_limit", reject_limit))
+    fr = float(pick("fault_ramp", fault_ramp))
+    for key, v in (("z_max", zm), ("dz_max", dzm), ("x_max", xm), ("du_max", np.array([dum]))):
+        if not (np.all(np.isfinite(v)) and np.all(v > 0)):
+            raise SpecError(f"{label}: the design orbit gives no {key} (some bound is 0 or not finite); give "
+                            f"{ENVELOPE_OPTIONS[key]}")
+    n_ramp = max(1, int(round(fr / dt)))
+    return Envelope(z_max=zm, dz_max=dzm, x_max=xm, u_max=float(u_max), du_max=dum, reject_limit=rl,
+                    fault_ramp_s=fr, fault_ramp=n_ramp, given=tuple(given), notes=notes)
+
+
 @dataclass(frozen=True)
 class DiscreteController:
     """A design's controller discretised at a sample time (what the C computes).
@@ -114,6 +388,8 @@ class DiscreteController:
     rho : float
         Fastest rate of the controller (:func:`fastest_rate`), 1/s.
     continuous : ContinuousController
+    envelope : Envelope
+        The input, state and output bounds (module notes).
     """
 
     name: str
@@ -127,6 +403,7 @@ class DiscreteController:
     u_max: float
     rho: float
     continuous: ContinuousController
+    envelope: Envelope
 
     @property
     def nx(self) -> int:
@@ -138,70 +415,187 @@ class DiscreteController:
         """Number of measured positions and of forces (``<NAME>_NZ``)."""
         return self.step_function.size1_in(1)
 
+    def init_state(self, x0=None) -> ControllerState:
+        """The state ``<name>_init`` sets (``x0`` replaces the controller state, the rest as after init).
+
+        Parameters
+        ----------
+        x0 : array_like (nx,), optional
+            Default :attr:`x0`.
+
+        Returns
+        -------
+        ControllerState
+        """
+        x = self.x0 if x0 is None else x0
+        return ControllerState(x=np.array(x, dtype=float).reshape(self.nx), z_good=np.zeros(self.nz),
+                               u_last=np.zeros(self.nz), held=np.zeros(self.nz, dtype=int),
+                               valid=np.zeros(self.nz, dtype=int), fault=0, ramp=0)
+
+    def _ramp(self, s: ControllerState) -> np.ndarray:
+        """One sample of the fault ramp: ``u = u_last ramp / fault_ramp`` (``ramp`` counted down first)."""
+        n = self.envelope.fault_ramp
+        if s.ramp > 0:
+            s.ramp -= 1
+        if s.ramp == 0 or s.u_last is None:
+            return np.zeros(self.nz)
+        return s.u_last * (float(s.ramp) / float(n))
+
+    def step_state(self, state: ControllerState, z) -> tuple[ControllerState, np.ndarray, int]:
+        """One sample with the semantics and the floating-point operations of ``<name>_step`` (double).
+
+        Parameters
+        ----------
+        state : ControllerState
+            All of ``<name>_state`` at the start of the sample (not modified).
+        z : array_like (nz,)
+            Measured positions.
+
+        Returns
+        -------
+        state : ControllerState
+            The state after the sample.
+        u : ndarray (nz,)
+            Force.
+        status : int
+            Sum of :data:`STATUS_BITS`.
+        """
+        bits, env = STATUS_BITS, self.envelope
+        s = state.copy()
+        z = np.asarray(z, dtype=float).reshape(self.nz)
+        if s.fault:
+            return s, self._ramp(s), bits["FAULT"]
+        status, fault = 0, False
+        z_in = np.empty(self.nz)
+        for i in range(self.nz):  # the input screening, DOF by DOF, in the C's order
+            zi = float(z[i])
+            ok = math.isfinite(zi) and abs(zi) <= env.z_max[i]
+            if ok and s.valid[i]:
+                ok = abs(zi - s.z_good[i]) <= env.dz_max[i] * float(s.held[i] + 1)
+            if ok:
+                s.z_good[i], s.held[i], s.valid[i] = zi, 0, 1
+            else:
+                status |= bits["INPUT_REJECTED"]
+                if s.held[i] < env.reject_limit:
+                    s.held[i] += 1
+                else:
+                    fault = True
+            z_in[i] = s.z_good[i]
+        if fault:
+            return self._latch(s, status)
+        xn, u = (np.asarray(v, dtype=float).ravel() for v in self.step_function(s.x, z_in))
+        if not np.all(np.isfinite(xn)):
+            status |= bits["NONFINITE_STATE"]
+        if not np.all(np.isfinite(u)):
+            status |= bits["NONFINITE_OUTPUT"]
+        if status & (bits["NONFINITE_STATE"] | bits["NONFINITE_OUTPUT"]):
+            zero = np.zeros(self.nz)
+            if s.u_last is not None:
+                s.u_last = zero.copy()
+            return s, zero, status
+        if not np.all(np.abs(xn) <= env.x_max):
+            return self._latch(s, status)
+        s.x = xn
+        out = np.empty(self.nz)
+        for i in range(self.nz):  # saturation, then the slew limit, in the C's order
+            v = float(u[i])
+            if v > env.u_max:
+                v, status = env.u_max, status | bits["SATURATED"]
+            elif v < -env.u_max:
+                v, status = -env.u_max, status | bits["SATURATED"]
+            if s.u_last is not None:
+                hi, lo = s.u_last[i] + env.du_max, s.u_last[i] - env.du_max
+                if v > hi:
+                    v, status = hi, status | bits["SATURATED"]
+                elif v < lo:
+                    v, status = lo, status | bits["SATURATED"]
+            out[i] = v
+        if s.u_last is not None:
+            s.u_last = out.copy()
+        return s, out, status
+
+    def _latch(self, s: ControllerState, status: int) -> tuple[ControllerState, np.ndarray, int]:
+        """FAULT: latched, the state frozen, the first sample of the force ramp."""
+        s.fault, s.ramp = 1, self.envelope.fault_ramp
+        return s, self._ramp(s), status | STATUS_BITS["FAULT"]
+
     def step(self, x, z) -> tuple[np.ndarray, np.ndarray, int]:
-        """One sample with the semantics of ``<name>_step`` (double precision).
+        """One sample from a bare controller state ``x`` (the envelope's history unknown).
+
+        :meth:`step_state` from the state ``<name>_init`` sets with ``x`` in place of the
+        design's initial state and the last output unknown: the input is screened against
+        the range only (no previous sample), a rejected one is replaced by 0, and the slew
+        limit is not applied.  Exact against the C only where the envelope did not act;
+        use :meth:`step_state` with the C's whole state otherwise.
 
         Parameters
         ----------
         x : array_like (nx,)
-            State at the start of the sample.
+            Controller state at the start of the sample.
         z : array_like (nz,)
             Measured positions.
 
         Returns
         -------
         x_next : ndarray (nx,)
-            Next state (``x`` itself on a non-finite input, state or output).
+            Next state (``x`` itself on a non-finite state or output, or a FAULT).
         u : ndarray (nz,)
-            Force, saturated at ``+-u_max``; zeros on a fault.
+            Force, saturated at ``+-u_max``; zeros on a non-finite state or output.
         status : int
             Sum of :data:`STATUS_BITS`.
         """
-        x = np.asarray(x, dtype=float).reshape(self.nx)
-        z = np.asarray(z, dtype=float).reshape(self.nz)
-        zero = np.zeros(self.nz)
-        if not np.all(np.isfinite(z)):
-            return x.copy(), zero, STATUS_BITS["NONFINITE_INPUT"]
-        xn, u = (np.asarray(v, dtype=float).ravel() for v in self.step_function(x, z))
-        status = 0
-        if not np.all(np.isfinite(xn)):
-            status |= STATUS_BITS["NONFINITE_STATE"]
-        if not np.all(np.isfinite(u)):
-            status |= STATUS_BITS["NONFINITE_OUTPUT"]
-        if status:
-            return x.copy(), zero, status
-        if np.any(np.abs(u) > self.u_max):
-            status |= STATUS_BITS["SATURATED"]
-        return xn, np.clip(u, -self.u_max, self.u_max), status
+        st = self.init_state(x)
+        st.u_last = None
+        nxt, u, status = self.step_state(st, z)
+        return nxt.x, u, status
+
+    def run(self, z, state: ControllerState | None = None) -> tuple[list, np.ndarray, np.ndarray]:
+        """:meth:`step_state` over a sequence of inputs, from ``state`` (default: after init).
+
+        Parameters
+        ----------
+        z : array_like (N, nz)
+        state : ControllerState, optional
+
+        Returns
+        -------
+        states : list of ControllerState
+            ``N + 1`` states, ``states[0]`` the initial one.
+        u : ndarray (N, nz)
+        status : ndarray (N,) of int
+        """
+        z = np.asarray(z, dtype=float).reshape(-1, self.nz)
+        states = [self.init_state() if state is None else state.copy()]
+        us = np.empty((len(z), self.nz))
+        st = np.zeros(len(z), dtype=int)
+        for k, zk in enumerate(z):
+            nxt, us[k], st[k] = self.step_state(states[-1], zk)
+            states.append(nxt)
+        return states, us, st
 
     def simulate(self, z, x0=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Run :meth:`step` over a sequence of inputs.
+        """Run the controller over a sequence of inputs from ``<name>_init`` (:meth:`run`).
 
         Parameters
         ----------
         z : array_like (N, nz)
         x0 : array_like (nx,), optional
-            Default :attr:`x0`.
+            Controller state to start from (default :attr:`x0`); the rest of the state
+            as after init.
 
         Returns
         -------
         x : ndarray (N + 1, nx)
-            States, ``x[0] = x0``.
+            Controller states, ``x[0] = x0``.
         u : ndarray (N, nz)
         status : ndarray (N,) of int
         """
-        z = np.asarray(z, dtype=float).reshape(-1, self.nz)
-        xs = np.empty((len(z) + 1, self.nx))
-        us = np.empty((len(z), self.nz))
-        st = np.zeros(len(z), dtype=int)
-        xs[0] = self.x0 if x0 is None else np.asarray(x0, dtype=float)
-        for k, zk in enumerate(z):
-            xs[k + 1], us[k], st[k] = self.step(xs[k], zk)
-        return xs, us, st
+        states, us, st = self.run(z, self.init_state(x0))
+        return np.array([s.x for s in states]), us, st
 
 
 def discrete_controller(design, settings: CodegenSettings | None = None, label: str = "design.json") -> DiscreteController:
-    """Discretise a design's controller at ``settings.dt``.
+    """Discretise a design's controller at ``settings.dt``, with its envelope.
 
     Parameters
     ----------
@@ -209,7 +603,7 @@ def discrete_controller(design, settings: CodegenSettings | None = None, label: 
         A parsed ``design.json`` (checked by
         :func:`cpgdesign.codegen.controllers.continuous_controller`) or its controller.
     settings : CodegenSettings, optional
-        Default ``CodegenSettings()`` (double, 1 ms).
+        Default ``CodegenSettings()`` (double, 1 ms, the envelope derived).
     label : str
         File name used in error messages.
 
@@ -220,8 +614,8 @@ def discrete_controller(design, settings: CodegenSettings | None = None, label: 
     Raises
     ------
     SpecError
-        Bad design, or ``dt`` too long for the controller (see
-        :mod:`cpgdesign.codegen.settings`).
+        Bad design, ``dt`` too long for the controller (see
+        :mod:`cpgdesign.codegen.settings`), or a bad envelope override.
     """
     settings = CodegenSettings() if settings is None else settings
     cont = design if isinstance(design, ContinuousController) else continuous_controller(design, label)
@@ -234,8 +628,9 @@ def discrete_controller(design, settings: CodegenSettings | None = None, label: 
             **cont.description,
             "u_max": f"{float(u_max)!r}, given with --u-max (the controller's own bound would be "
                      f"{cont.u_max!r}: {cont.description.get('u_max', '')})"})
+    envelope = derive_envelope(cont, settings, float(u_max), rho, label)
     return DiscreteController(
         name=cont.name, controller=cont.controller, step_function=step, x0=np.array(cont.x0, dtype=float),
         state_names=cont.state_names, dt=settings.dt, substeps=substeps, real=settings.real, u_max=float(u_max),
-        rho=rho, continuous=cont,
+        rho=rho, continuous=cont, envelope=envelope,
     )

@@ -9,8 +9,8 @@ Written per controller ``<name>``:
 * ``Makefile`` -- ``make`` builds ``lib<name>.so`` (for ctypes) and ``<name>.o`` on
   the host, ``make m4`` builds ``<name>_m4.o`` for a Cortex-M4F (``Makefile.j2``);
 * ``manifest.json`` -- what was generated from what: name, controller, real, dt,
-  substeps, nx, nz, u_max, the files with their sha256, the design's sha256, tool
-  versions.
+  substeps, nx, nz, u_max, the envelope (:class:`cpgdesign.codegen.discrete.Envelope`),
+  the files with their sha256, the design's sha256, tool versions.
 
 Output is reproducible byte for byte (no timestamps, no absolute paths): only the
 ``tools`` entry of the manifest depends on the installed CasADi, Jinja2 and Python.
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import platform
+import textwrap
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -27,13 +28,13 @@ from pathlib import Path
 import jinja2
 
 from cpgdesign.design.documents.base import cpgdesign_version
-from cpgdesign.design.documents.manifest import BuildFlags, DesignReference
+from cpgdesign.design.documents.manifest import BuildFlags, DesignReference, EnvelopeRecord
 from cpgdesign.design.errors import SpecError
 
 from .controllers import continuous_controller
-from .discrete import STATUS_BITS, DiscreteController, discrete_controller
+from .discrete import MARGINS_WHY, STATE_FIELDS, STATUS_BITS, DiscreteController, discrete_controller
 from .emit import c_literal, emit_function
-from .settings import CodegenSettings
+from .settings import ENVELOPE_OPTIONS, CodegenSettings
 # the flags are the targets' (:mod:`cpgdesign.codegen.targets`), re-exported here
 from .targets import CORTEX_M4F, HOST, HOST_FLAGS, M4_FLAGS, WARNING_FLAGS
 
@@ -114,6 +115,55 @@ def _param_lines(desc: dict, real: str) -> list[str]:
     return lines
 
 
+def _state_fields(name: str, NAME: str, dc: DiscreteController) -> list[dict]:
+    """The members of ``<name>_state`` (:data:`~cpgdesign.codegen.discrete.STATE_FIELDS`) as C declarations."""
+    out = []
+    for key, kind, length, comment in STATE_FIELDS:
+        ctype = f"{name}_real" if kind == "real" else "int"
+        decl = f"{ctype} {key}" + (f"[{NAME}_{length}]" if length else "")
+        if key == "x":
+            comment = f"{comment}: {', '.join(dc.state_names)}"
+        out.append({"decl": decl, "comment": comment})
+    return out
+
+
+def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
+    """The envelope's macros, the header's lines about it and the .c tables' initialisers."""
+    env, real = dc.envelope, dc.real
+    macros, refs = [], {}
+    tables = (("Z_MAX", env.z_max, "range |z[{i}]|"), ("DZ_MAX", env.dz_max, "jump of z[{i}] per sample"),
+              ("X_MAX", env.x_max, "bound |x[{i}]| ({s})"))
+    for key, values, what in tables:
+        refs[key] = []
+        for i, v in enumerate(values):
+            s = dc.state_names[i] if key == "X_MAX" else ""
+            macros.append((key, i, c_literal(float(v), real, key.lower()), what.format(i=i, s=s)))
+            refs[key].append(f"{NAME}_{key}_{i}")
+    notes = env.notes
+
+    def vals(a):
+        return "{" + ", ".join(repr(float(v)) for v in a) + "}"
+
+    source = dc.continuous.orbit.source if dc.continuous.orbit is not None else "none (every bound given)"
+    lines = [f"design orbit: {source}",
+             f"z_max = {vals(env.z_max)}: {notes['z_max']}",
+             f"dz_max = {vals(env.dz_max)}: {notes['dz_max']}",
+             f"x_max = {vals(env.x_max)}: {notes['x_max']}",
+             f"du_max = {env.du_max!r}: {notes['du_max']}",
+             f"reject_limit = {env.reject_limit}: {notes['reject_limit']}",
+             f"fault_ramp = {env.fault_ramp} samples ({env.fault_ramp_s!r} s): {notes['fault_ramp']}"]
+    if len(env.given) < len(ENVELOPE_OPTIONS):
+        lines.append(MARGINS_WHY)
+    wrapped = []
+    for line in lines:  # the header's comment: lines of at most ~100 characters, continuations indented
+        wrapped += textwrap.wrap(line, width=92, subsequent_indent="  ", break_long_words=False,
+                                 break_on_hyphens=False)
+    return dict(envelope_macros=macros, z_max_refs=refs["Z_MAX"], dz_max_refs=refs["DZ_MAX"],
+                x_max_refs=refs["X_MAX"], envelope_lines=wrapped,
+                du_max=c_literal(env.du_max, real, "du_max"), reject_limit=env.reject_limit,
+                fault_ramp=env.fault_ramp, fault_ramp_s=repr(env.fault_ramp_s))
+
+
 def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
     env = template_environment()
     real = dc.real
@@ -126,6 +176,8 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         u_max=c_literal(dc.u_max, real, "u_max"), zero=c_literal(0.0, real),
         status_bits=list(STATUS_BITS.items()), state_names=list(dc.state_names),
         param_lines=_param_lines(dc.continuous.description, real),
+        state_fields=_state_fields(dc.name, NAME, dc), fabs="fabs" if real == "double" else "fabsf",
+        **_envelope_context(dc, NAME),
     )
     x0 = [(c_literal(v, real, "initial state"), s) for v, s in zip(dc.x0, dc.state_names)]
     return {
@@ -188,6 +240,11 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
         name=dc.name, controller=dc.controller, schema_version=ManifestDocument.SCHEMA_VERSION, real=dc.real,
         dt=dc.dt, substeps=dc.substeps, nx=dc.nx, nz=dc.nz, u_max=dc.u_max, fastest_rate=dc.rho,
         state_names=list(dc.state_names), x0=[float(v) for v in dc.x0], status_bits=dict(STATUS_BITS),
+        envelope=EnvelopeRecord(
+            z_max=[float(v) for v in dc.envelope.z_max], dz_max=[float(v) for v in dc.envelope.dz_max],
+            x_max=[float(v) for v in dc.envelope.x_max], u_max=dc.u_max, du_max=dc.envelope.du_max,
+            reject_limit=dc.envelope.reject_limit, fault_ramp_s=dc.envelope.fault_ramp_s,
+            fault_ramp_samples=dc.envelope.fault_ramp, given=list(dc.envelope.given)),
         design=DesignReference(file=design_file, sha256=design_sha, verified=verified),
         files={p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in written},
         build=BuildFlags(host=HOST_FLAGS, cortex_m4=M4_FLAGS, shared_library=f"lib{dc.name}.so"),

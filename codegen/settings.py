@@ -22,6 +22,20 @@ state; :func:`cpgdesign.codegen.discrete.fastest_rate`):
 
 For the bundled designs at the default ``dt = 1 ms`` ``dt * rho`` is at most 0.04, so one
 RK4 step per sample suffices.
+
+The envelope options
+--------------------
+The generated step screens its input, bounds its state and limits its output
+(:mod:`cpgdesign.codegen.discrete`, docs/c_api.md).  Every bound is derived from the
+design orbit at codegen; these settings override one each (``None``: derived):
+
+* ``z_max`` (``--z-max``): the plausible range ``|z_i| <= z_max_i``, one value or one per DOF;
+* ``dz_max`` (``--dz-max``): the per-sample jump ``|z_i - z_good_i| <= dz_max_i``, one or per DOF;
+* ``x_max`` (``--x-max``): the state bounds ``|x_j| <= x_max_j``, one value or one per state;
+* ``du_max`` (``--du-max``): the output slew ``|u_k - u_(k-1)| <= du_max`` per sample;
+* ``reject_limit`` (``--reject-limit``): FAULT after more than this many rejected samples
+  of one ``z_i`` in a row;
+* ``fault_ramp`` (``--fault-ramp``): the seconds over which the force ramps to 0 after FAULT.
 """
 
 from __future__ import annotations
@@ -31,7 +45,8 @@ from dataclasses import dataclass
 
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["CodegenSettings", "REALS", "DT_RHO_MAX", "STEP_RHO_MAX", "MAX_SUBSTEPS"]
+__all__ = ["CodegenSettings", "REALS", "DT_RHO_MAX", "STEP_RHO_MAX", "MAX_SUBSTEPS", "ENVELOPE_OPTIONS",
+           "per_entry"]
 
 #: Floating-point types a controller can be generated for.
 REALS = ("double", "float")
@@ -45,6 +60,10 @@ STEP_RHO_MAX = 0.25
 #: Largest number of RK4 steps per sample (the step is emitted as straight-line code).
 MAX_SUBSTEPS = 16
 
+#: The envelope settings and their command-line option names (module notes).
+ENVELOPE_OPTIONS = {"z_max": "--z-max", "dz_max": "--dz-max", "x_max": "--x-max", "du_max": "--du-max",
+                    "reject_limit": "--reject-limit", "fault_ramp": "--fault-ramp"}
+
 
 def _number(option: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -53,6 +72,51 @@ def _number(option: str, value) -> float:
     if not math.isfinite(value):
         raise SpecError(f"{option}: must be finite (got {value!r})")
     return value
+
+
+def _positive(option: str, value) -> float:
+    v = _number(option, value)
+    if v <= 0:
+        raise SpecError(f"{option}: must be > 0 (got {value!r})")
+    return v
+
+
+def _bounds(option: str, value):
+    """One positive number, or a non-empty sequence of them (a tuple)."""
+    if isinstance(value, (list, tuple)):
+        if not value:
+            raise SpecError(f"{option}: must not be empty")
+        return tuple(_positive(option, v) for v in value)
+    return _positive(option, value)
+
+
+def per_entry(option: str, value, n: int, what: str):
+    """A bound setting as ``n`` floats: one value for all, or exactly ``n`` (``what`` names them).
+
+    Parameters
+    ----------
+    option : str
+        The option, for the error message (e.g. ``--z-max``).
+    value : float or tuple of float
+        The checked setting.
+    n : int
+    what : str
+        What the ``n`` entries are (e.g. ``"DOF"``).
+
+    Returns
+    -------
+    list of float
+
+    Raises
+    ------
+    SpecError
+        A sequence of the wrong length.
+    """
+    if isinstance(value, tuple):
+        if len(value) != n:
+            raise SpecError(f"{option}: needs one value or {n} (one per {what}); got {len(value)}")
+        return [float(v) for v in value]
+    return [float(value)] * n
 
 
 @dataclass(frozen=True)
@@ -72,6 +136,19 @@ class CodegenSettings:
     u_max : float or None
         Output saturation ``|u_i| <= u_max`` (``<NAME>_U_MAX``); None takes the design's
         default (``ContinuousController.u_max`` of :mod:`cpgdesign.codegen.controllers`).
+    z_max, dz_max : float, sequence of float or None
+        Input range and per-sample jump limit (``--z-max``, ``--dz-max``): one value for
+        every DOF or one per DOF; None derives them from the design orbit.
+    x_max : float, sequence of float or None
+        State bounds (``--x-max``): one value for every state or one per state.
+    du_max : float or None
+        Output slew limit per sample (``--du-max``).
+    reject_limit : int or None
+        FAULT after more than this many rejected samples of a ``z_i`` in a row
+        (``--reject-limit``, ``>= 0``).
+    fault_ramp : float or None
+        Time in seconds over which the force ramps linearly to 0 after FAULT
+        (``--fault-ramp``; at least one sample).
 
     Raises
     ------
@@ -83,6 +160,12 @@ class CodegenSettings:
     dt: float = 0.001
     substeps: int | None = None
     u_max: float | None = None
+    z_max: float | tuple | None = None
+    dz_max: float | tuple | None = None
+    x_max: float | tuple | None = None
+    du_max: float | None = None
+    reject_limit: int | None = None
+    fault_ramp: float | None = None
 
     def __post_init__(self):
         if self.real not in REALS:
@@ -101,6 +184,41 @@ class CodegenSettings:
             if u_max <= 0:
                 raise SpecError(f"--u-max: must be > 0 (got {self.u_max!r})")
             object.__setattr__(self, "u_max", u_max)
+        for key in ("z_max", "dz_max", "x_max"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _bounds(ENVELOPE_OPTIONS[key], getattr(self, key)))
+        for key in ("du_max", "fault_ramp"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _positive(ENVELOPE_OPTIONS[key], getattr(self, key)))
+        if self.reject_limit is not None:
+            if isinstance(self.reject_limit, bool) or not isinstance(self.reject_limit, int):
+                raise SpecError(f"--reject-limit: must be an integer (got {self.reject_limit!r})")
+            if not 0 <= self.reject_limit <= 2**30:
+                raise SpecError(f"--reject-limit: must be in 0..{2**30} (got {self.reject_limit})")
+
+    @classmethod
+    def from_manifest(cls, manifest) -> "CodegenSettings":
+        """The settings that reproduce a generated controller exactly, from its ``manifest.json``.
+
+        Parameters
+        ----------
+        manifest : ManifestDocument
+            :class:`cpgdesign.design.documents.ManifestDocument` of a GENDIR.
+
+        Returns
+        -------
+        CodegenSettings
+            ``real``, ``dt``, ``substeps``, ``u_max`` and, when the manifest records its
+            ``envelope``, every envelope bound as given values (so the toolkit's step,
+            :func:`cpgdesign.codegen.discrete.discrete_controller`, screens and limits with
+            the C's numbers even when the GENDIR was generated with overrides).
+        """
+        env = getattr(manifest, "envelope", None)
+        extra = {}
+        if env is not None:
+            extra = {"z_max": tuple(env.z_max), "dz_max": tuple(env.dz_max), "x_max": tuple(env.x_max),
+                     "du_max": env.du_max, "reject_limit": env.reject_limit, "fault_ramp": env.fault_ramp_s}
+        return cls(real=manifest.real, dt=manifest.dt, substeps=manifest.substeps, u_max=manifest.u_max, **extra)
 
     def resolve_substeps(self, rho: float) -> int:
         """Check ``dt`` against the fastest rate ``rho`` and return the RK4 steps per sample.

@@ -81,19 +81,32 @@ def built(tmp_path_factory):
 
 
 def _inputs(doc: dict, dt: float, n: int) -> np.ndarray:
-    """The design's target motion plus 5 % deterministic noise (RIO: z_d; AHO: the entrained mode)."""
+    """The design's target motion plus 5 % deterministic band-limited noise (RIO: z_d; AHO: the entrained mode).
+
+    The noise is 8 tones of random phase between 3 and 15 times the design frequency, of rms
+    5 % of the motion's peak: a motion a hand can make, so the generated step's envelope
+    (z range 6 x the orbit's amplitude, jump 6 x its speed per sample) accepts every sample
+    and the step's math is what is compared.  (White noise of that size at 1 kHz jumps by
+    ~10 % of the amplitude per sample: the envelope rejects it, tests/codegen_envelope_test.py.)
+    """
     t = np.arange(n) * dt
     if doc["controller"] == "rio_modal":  # n DOF: z = E z_m, z_m of the modal targets (2.28)
         mt = doc["modal_target"]
-        zm = np.array(mt["amplitude"]) * np.sin(doc["omega_d"] * t[:, None] + np.array(mt["phase"]))
+        w = doc["omega_d"]
+        zm = np.array(mt["amplitude"]) * np.sin(w * t[:, None] + np.array(mt["phase"]))
         z = zm @ np.array(doc["E"]).T
     elif doc["controller"] == "rio":
-        z = (doc["target"]["amplitude"] * np.sin(doc["target"]["omega"] * t))[:, None]
+        w = doc["target"]["omega"]
+        z = (doc["target"]["amplitude"] * np.sin(w * t))[:, None]
     else:
         m = doc["modal"]
-        z = doc["params"]["amplitude"] * np.outer(np.sin(m["omega"] * t), m["mode_shape"])
+        w = m["omega"]
+        z = doc["params"]["amplitude"] * np.outer(np.sin(w * t), m["mode_shape"])
     rng = np.random.default_rng(20240601)
-    return z + 0.05 * np.abs(z).max() * rng.standard_normal(z.shape)
+    freq = w * rng.uniform(3.0, 15.0, size=(8, z.shape[1]))
+    phase = rng.uniform(0.0, 2 * np.pi, size=(8, z.shape[1]))
+    noise = np.sin(freq[None] * t[:, None, None] + phase[None]).sum(axis=1) / 2.0  # 8 unit tones: rms 2
+    return z + 0.05 * np.abs(z).max() * noise
 
 
 def _assert_warning_free(build) -> None:
@@ -220,18 +233,21 @@ def test_step_matches_casadi_discrete_controller(built, example, real):
 def test_float_step_from_reference_state(built, example):
     c, dc, doc = _load(built, example, "float")
     z = _inputs(doc, dc.dt, N_SAMPLES)
-    xs, us, _ = dc.simulate(z)
+    states, us, _ = dc.run(z)
+    xs = np.array([s.x for s in states])
     sx, su = np.abs(xs).max(0), np.abs(us).max(0)
     sx[sx == 0] = 1.0
     tol = dc.step_function.n_instructions() * 2.0**-24
     worst = 0.0
     for k in range(0, N_SAMPLES, 7):
-        xk, zk = c.as_real(xs[k]), c.as_real(z[k])
-        x_ref, u_ref, _ = dc.step(xk, zk)
-        c.set_state(xk)
+        ref = states[k].copy()  # the whole reference state (the envelope's memory too), rounded to float
+        ref.x, ref.z_good, ref.u_last = c.as_real(ref.x), c.as_real(ref.z_good), c.as_real(ref.u_last)
+        zk = c.as_real(z[k])
+        nxt, u_ref, _ = dc.step_state(ref, zk)
+        c.set_full_state(ref)
         u, status = c.step(zk)
         assert status == 0
-        worst = max(worst, (np.abs(c.state() - x_ref) / sx).max(), (np.abs(u - u_ref) / su).max())
+        worst = max(worst, (np.abs(c.state() - nxt.x) / sx).max(), (np.abs(u - u_ref) / su).max())
     assert worst <= tol, (worst, tol)
 
 
@@ -255,23 +271,30 @@ def test_init_is_the_documented_state(built, example, real):
 
 @pytest.mark.parametrize("example,real", [("physical_load", "float"), ("thesis_fig34", "double")])
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-def test_nonfinite_input_gives_zero_force_and_keeps_state(built, example, real, bad):
+def test_nonfinite_input_is_rejected_and_held(built, example, real, bad):
+    """A non-finite z[i] is rejected: the last accepted value is held, the force is the normal one."""
     c, dc, doc = _load(built, example, real)
     z = _inputs(doc, dc.dt, 200)
     c.init()
     for zk in z:
         c.step(zk)
-    before = c.state()
+    before = c.full_state()
     zbad = z[-1].copy()
     zbad[-1] = bad
     u, status = c.step(zbad)
-    assert status == STATUS_BITS["NONFINITE_INPUT"]
-    assert np.all(u == 0.0)
-    np.testing.assert_array_equal(c.state(), before)
-    x_py, u_py, st_py = dc.step(before, zbad)
-    assert st_py == status and np.all(u_py == 0.0) and np.array_equal(x_py, before)
+    assert status == STATUS_BITS["INPUT_REJECTED"]
+    after = c.full_state()
+    assert after.z_good[-1] == before.z_good[-1] and after.held[-1] == 1  # held, counted
+    # the step ran on the held value: the same as a step with the last accepted z
+    c.set_full_state(before)
+    u_held, st_held = c.step(c.as_real(before.z_good))
+    assert st_held == 0 and np.array_equal(u, u_held) and np.array_equal(c.state(), after.x)
+    c.set_full_state(after)
     u, status = c.step(z[-1])  # recovers on the next good sample
     assert status == 0
+    if real == "double":  # the toolkit's step from the C's whole state: the same (exactly)
+        nxt, u_py, st_py = dc.step_state(before, zbad)
+        assert st_py == STATUS_BITS["INPUT_REJECTED"] and nxt.equals(after)
 
 
 @pytest.mark.parametrize("example,real", [("thesis_sec26", "double"), ("thesis_fig33", "float")])
@@ -298,6 +321,7 @@ def test_saturation_clips_and_flags(built, example, real):
     _, us, _ = dc_ref.simulate(z)
     u_max = 0.5 * float(np.abs(us).max())  # half the force the controller asks for: must clip
     c, dc, _ = _load(built, example, real, u_max=u_max)
+    assert dc.envelope.du_max == dc_ref.envelope.du_max  # the slew limit is the design's, not --u-max's
     xs, us_sat, st = dc.simulate(z)
     c.init()
     n_sat = 0
@@ -307,7 +331,8 @@ def test_saturation_clips_and_flags(built, example, real):
         assert np.all(np.abs(u) <= c.as_real([u_max])[0])
         if status:
             n_sat += 1
-        # the flag is raised exactly when the unclipped force exceeds u_max (away from ties)
+        # the flag is raised exactly when the unclipped force exceeds u_max (away from ties): the
+        # slew limit (du_max, far above the orbit's force change per sample) does not act here
         _, u_raw = (np.asarray(v).ravel() for v in dc.step_function(xs[k], zk))
         margin = np.abs(np.abs(u_raw) - u_max).min() / u_max
         if margin > 1e-3:

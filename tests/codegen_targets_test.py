@@ -42,8 +42,12 @@ def _manifest(real: str) -> build.Manifest:
 
 
 def _inputs(m: build.Manifest, n: int = 40) -> np.ndarray:
-    """``n`` samples of a smooth two-tone input with one NaN (the non-finite literal of the M4 header)."""
-    t = np.arange(n)[:, None] * 0.05
+    """``n`` samples of a smooth two-tone input with one NaN (the non-finite literal of the M4 header).
+
+    Its per-sample change (at most 0.0012) is within the envelope's jump limit (``dz_max`` of
+    the manifest, 0.0045 and 0.003 for two_dof_rayleigh), so only the NaN is rejected.
+    """
+    t = np.arange(n)[:, None] * 0.005
     z = 0.1 * np.sin(t * (1.0 + np.arange(m.nz))) + 0.01 * np.cos(3.0 * t)
     z[n // 2, 0] = np.nan
     return z
@@ -168,7 +172,7 @@ def test_sanitizer_harness_gives_the_ctypes_outputs(tmp_path, real):
     np.testing.assert_array_equal(st, st_host)
     np.testing.assert_array_equal(harness.states, host.states)
     assert harness.report.null_status == m.status_bits["BAD_ARGUMENT"]
-    assert harness.report.nan_status == m.status_bits["NONFINITE_INPUT"]
+    assert harness.report.nan_status == m.status_bits["INPUT_REJECTED"]  # rejected, the last good value held
 
 
 @pytest.mark.requires_tools("arm-none-eabi-gcc", "qemu-system-arm")

@@ -172,7 +172,7 @@ def test_sanitizer_harness_runs_clean(verified):
     # same outputs, statuses and per-sample states as the ctypes run (same code, same inputs)
     assert s["clean"] and s["returncode"] == 0 and s["same_outputs"]
     assert s["one_step_rel_error"] == r["max_rel_error"]
-    assert s["null_status"] == 16 and s["nan_status"] == 1  # BAD_ARGUMENT, NONFINITE_INPUT
+    assert s["null_status"] == 16 and s["nan_status"] == 1  # BAD_ARGUMENT, INPUT_REJECTED (the NaN held)
 
 
 def test_sanitizer_catches_an_out_of_bounds_write(tmp_path):

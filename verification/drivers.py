@@ -12,6 +12,15 @@ sample at a time (:meth:`HostController.step`, :meth:`HostController.state`), wh
 closed loop of :mod:`cpgdesign.verification.cosim` needs, start a step from a chosen state
 (:meth:`HostController.set_state`) and call the guard paths directly
 (:meth:`HostController.step_with_null`, :meth:`HostController.init_with_null`).
+
+``<name>_state`` holds the controller state ``x`` and the envelope's memory (the last
+accepted ``z``, the last output, the rejection counters, the FAULT latch and its ramp):
+its ctypes mirror is built from :data:`cpgdesign.codegen.discrete.STATE_FIELDS`, the
+table the header's struct is generated from.  :attr:`states` and :meth:`state` are the
+member ``x``; :meth:`HostController.full_state` reads all of it as a
+:class:`~cpgdesign.codegen.discrete.ControllerState` (what
+:meth:`~cpgdesign.codegen.discrete.DiscreteController.step_state` takes), and
+:attr:`HostController.full_states` holds those of a :meth:`HostController.run`.
 """
 
 from __future__ import annotations
@@ -23,16 +32,39 @@ from pathlib import Path
 
 import numpy as np
 
+from cpgdesign.codegen.discrete import STATE_FIELDS, ControllerState
 from cpgdesign.codegen.targets import CORTEX_M4F
 
 from .build import (TIMEOUT, BuildError, Manifest, build_host_library, build_m4_elf,
                     build_sanitizer_harness, run_tool, toolchain)
 
-__all__ = ["HostController", "SanitizedHarness", "SanitizerReport", "QemuController"]
+__all__ = ["HostController", "SanitizedHarness", "SanitizerReport", "QemuController", "state_struct"]
 
 
 def _real_ctype(real: str):
     return ctypes.c_double if real == "double" else ctypes.c_float
+
+
+def state_struct(real: str, nx: int, nz: int) -> type:
+    """The ctypes mirror of ``<name>_state`` (:data:`~cpgdesign.codegen.discrete.STATE_FIELDS`, in order).
+
+    Parameters
+    ----------
+    real : {"double", "float"}
+    nx, nz : int
+
+    Returns
+    -------
+    type
+        A :class:`ctypes.Structure` subclass with the C struct's members and layout.
+    """
+    sizes = {"NX": nx, "NZ": nz, None: None}
+    fields = []
+    for key, kind, length, _ in STATE_FIELDS:
+        base = _real_ctype(real) if kind == "real" else ctypes.c_int
+        n = sizes[length]
+        fields.append((key, base if n is None else base * n))
+    return type("ControllerStateStruct", (ctypes.Structure,), {"_fields_": fields})
 
 
 def _as_real(z: np.ndarray, real: str) -> np.ndarray:
@@ -57,7 +89,7 @@ class HostController:
         self.warnings = built.warnings
         self._lib = ctypes.CDLL(str(built.path))
         R = _real_ctype(manifest.real)
-        self._state = (R * manifest.nx)()  # the struct is one array of nx reals
+        self._state = state_struct(manifest.real, manifest.nx, manifest.nz)()
         self._z = (R * manifest.nz)()
         self._u = (R * manifest.nz)()
         self._init = self._lib[f"{manifest.name}_init"]
@@ -67,6 +99,7 @@ class HostController:
         self._step.restype = ctypes.c_int
         self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         self.states: np.ndarray | None = None
+        self.full_states: list | None = None
         self.init()
 
     @property
@@ -79,8 +112,34 @@ class HostController:
         self._init(ctypes.byref(self._state))
 
     def state(self) -> np.ndarray:
-        """The controller state as double."""
-        return np.array(self._state[:], dtype=float)
+        """The controller state (the struct's member ``x``) as double."""
+        return np.array(self._state.x[:], dtype=float)
+
+    def full_state(self) -> ControllerState:
+        """All of ``<name>_state``: the controller state and the envelope's memory, as double and int."""
+        st = self._state
+        return ControllerState(x=np.array(st.x[:], dtype=float), z_good=np.array(st.z_good[:], dtype=float),
+                               u_last=np.array(st.u_last[:], dtype=float), held=np.array(st.held[:], dtype=int),
+                               valid=np.array(st.valid[:], dtype=int), fault=int(st.fault), ramp=int(st.ramp))
+
+    def set_full_state(self, state: ControllerState) -> None:
+        """Overwrite all of ``<name>_state`` (reals converted to ``<name>_real``, round to nearest).
+
+        Parameters
+        ----------
+        state : ControllerState
+            ``u_last`` must be known (not None).
+        """
+        m, st = self.manifest, self._state
+        self.set_state(state.x)
+        if state.u_last is None:
+            raise ValueError("set_full_state: u_last is not known")
+        for i in range(m.nz):
+            st.z_good[i] = float(state.z_good[i])
+            st.u_last[i] = float(state.u_last[i])
+            st.held[i] = int(state.held[i])
+            st.valid[i] = int(state.valid[i])
+        st.fault, st.ramp = int(state.fault), int(state.ramp)
 
     def set_state(self, x) -> None:
         """Overwrite the controller state (the struct's ``x[<NAME>_NX]``).
@@ -101,7 +160,7 @@ class HostController:
         if xx.shape != (self.manifest.nx,):
             raise ValueError(f"set_state: expected nx = {self.manifest.nx} values, got {xx.size}")
         for i in range(self.manifest.nx):
-            self._state[i] = float(xx[i])
+            self._state.x[i] = float(xx[i])
 
     def as_real(self, v) -> np.ndarray:
         """Values rounded to ``<name>_real`` (round to nearest), returned as double.
@@ -150,22 +209,25 @@ class HostController:
         return np.array(self._u[:], dtype=float), int(st)
 
     def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Feed a whole sequence from the initial state (see the module notes; fills :attr:`states`).
+        """Feed a whole sequence from the initial state (see the module notes).
 
         ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+        Fills :attr:`states` (the member ``x``, ``(N + 1, nx)``) and :attr:`full_states`
+        (the whole struct after init and after each step, ``N + 1``
+        :class:`~cpgdesign.codegen.discrete.ControllerState`).
         """
         z = np.asarray(z, dtype=float).reshape(-1, self.manifest.nz)
         self.init()
         u = np.empty_like(z)
         st = np.empty(len(z), dtype=int)
-        xs = np.empty((len(z) + 1, self.manifest.nx))
-        xs[0] = self.state()
+        full = [self.full_state()]
         for k, zk in enumerate(z):
             if k == reinit:
                 self.init()
             u[k], st[k] = self.step(zk)
-            xs[k + 1] = self.state()
-        self.states = xs
+            full.append(self.full_state())
+        self.full_states = full
+        self.states = np.array([f.x for f in full])
         return u, st
 
 

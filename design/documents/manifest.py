@@ -13,7 +13,7 @@ from typing import ClassVar
 from cpgdesign.design.documents.base import Document, Record, key
 from cpgdesign.design.documents.design import NAME_SCHEMA
 
-__all__ = ["ManifestDocument", "DesignReference", "BuildFlags"]
+__all__ = ["ManifestDocument", "DesignReference", "BuildFlags", "EnvelopeRecord"]
 
 _SHA = {"pattern": "^[0-9a-f]{64}$"}
 
@@ -37,6 +37,28 @@ class BuildFlags(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
+class EnvelopeRecord(Record):
+    """The bounds compiled into the step (docs/c_api.md): derived from the design orbit unless given."""
+
+    z_max: list[float] = key("per DOF: a sample with |z_i| > z_max_i is rejected (6 x the orbit's amplitude)",
+                             items={"type": "number", "exclusiveMinimum": 0})
+    dz_max: list[float] = key("per DOF: a sample farther than dz_max_i x (rejected in a row + 1) from the last "
+                              "accepted one is rejected (6 x the orbit's speed x dt)",
+                              items={"type": "number", "exclusiveMinimum": 0})
+    x_max: list[float] = key("per state: a new state with |x_j| > x_max_j raises FAULT (6 x the orbit's peak)",
+                             items={"type": "number", "exclusiveMinimum": 0})
+    u_max: float = key("output saturation |u_i| <= u_max (as the top-level u_max)", exclusiveMinimum=0)
+    du_max: float = key("output slew |u_i(k) - u_i(k-1)| <= du_max per sample (the design's default u_max x "
+                        "fastest_rate x dt)",
+                        exclusiveMinimum=0)
+    reject_limit: int = key("FAULT after more than this many rejected samples of a z_i in a row", minimum=0)
+    fault_ramp_s: float = key("time (s) the force ramps linearly to 0 after FAULT (1/4 of the design period)",
+                              exclusiveMinimum=0)
+    fault_ramp_samples: int = key("samples of that ramp, round(fault_ramp_s / dt), at least 1", minimum=1)
+    given: list[str] = key("the bounds given as codegen options (the others derived)")
+
+
+@dataclass(frozen=True, kw_only=True)
 class ManifestDocument(Document):
     """manifest.json of a generated controller directory."""
 
@@ -57,6 +79,8 @@ class ManifestDocument(Document):
     state_names: list[str] = key("controller state names, in state order")
     x0: list[float] = key("initial state set by <name>_init")
     status_bits: dict[str, int] = key("status bits <name>_step returns")
+    envelope: EnvelopeRecord | None = key("the input, state and output bounds of the step (older manifests: "
+                                          "none)", optional=True)
     design: DesignReference = key("the design")
     files: dict[str, str] = key("generated file -> sha256", additionalProperties={"type": "string", **_SHA})
     build: BuildFlags = key("build flags")
@@ -67,6 +91,13 @@ class ManifestDocument(Document):
             fail("state_names", f"must have nx = {self.nx} entries (got {len(self.state_names)})")
         if len(self.x0) != self.nx:
             fail("x0", f"must have nx = {self.nx} entries (got {len(self.x0)})")
+        env = self.envelope
+        if env is not None:
+            for k, n in (("z_max", self.nz), ("dz_max", self.nz), ("x_max", self.nx)):
+                if len(getattr(env, k)) != n:
+                    fail(f"envelope.{k}", f"must have {n} entries (got {len(getattr(env, k))})")
+            if env.u_max != self.u_max:
+                fail("envelope.u_max", f"must equal u_max = {self.u_max!r} (got {env.u_max!r})")
 
     @classmethod
     def upgrade(cls, doc: dict) -> dict:

@@ -13,13 +13,47 @@
  * PHYSICAL_LOAD_init: x = 0: the RIO at rest, first output u = 0.
  *   Call it when the force output is enabled (switch-on), not only at boot: a controller
  *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).
- * PHYSICAL_LOAD_U_MAX: 2 |g|, the largest force the RIO can produce (|l' Psi| <= 2).
+ *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
+ * PHYSICAL_LOAD_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 15.421671098920797, capped at 2 |g| = 1219.2550188735045 (the largest force the RIO can produce).
+ *
+ * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
+ *   design orbit: x_d of (10) on the target z_d = a sin(omega t), a = 0.39269908169872414, omega
+ *     = 1.5707963267948966
+ *   z_max = {2.356194490192345}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the
+ *     largest)
+ *   dz_max = {0.003701101650408509}: 6 x the orbit's speed of each z[i] (amplitude x omega,
+ *     floored at 0.5 x the largest) x dt
+ *   x_max = {0.04831604279153248, 0.04831604279153248, 0.07589467342310277,
+ *     0.07589467342310277}: 6 x the orbit's peak of each state (floored at 0.5 x the largest of
+ *     its kind)
+ *   du_max = 2.303507507153846: the design's default u_max (61.68668439568319) x rho x dt: its
+ *     full range in 1/rho, rho = 37.3421 1/s the fastest rate
+ *   reject_limit = 63: floor(0.1 rad / (omega_max dt)), omega_max = 1.5707963267948966 rad/s: a
+ *     held value lags by < 10 % of the amplitude
+ *   fault_ramp = 1000 samples (1.0 s): 0.25 x the design period 2 pi / omega, omega =
+ *     1.5707963267948966 rad/s (peak force to zero on the orbit)
+ *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
+ *     4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free response of
+ *     paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters through
+ *     the entries' own orbits
+ * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > PHYSICAL_LOAD_Z_MAX_<i> or differs
+ *   from the last accepted value by more than PHYSICAL_LOAD_DZ_MAX_<i> x (rejected samples in a row + 1)
+ *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
+ *   PHYSICAL_LOAD_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ * State bounds: a new state with |x[j]| > PHYSICAL_LOAD_X_MAX_<j> raises FAULT.
+ * FAULT is latched until physical_load_init: the state is frozen, nothing is evaluated, and the force
+ *   ramps linearly from its last value to 0 over PHYSICAL_LOAD_FAULT_RAMP samples (not stepped).
+ * Output: |u[i]| <= PHYSICAL_LOAD_U_MAX and |u[i] - last u[i]| <= PHYSICAL_LOAD_DU_MAX per sample (SATURATED).
+ * Soft start: physical_load_init sets the last output to 0 and marks z as not yet seen: the first
+ *   sample is checked against the range only (switch-on anywhere on the motion), and the force
+ *   rises from 0 by at most PHYSICAL_LOAD_DU_MAX per sample.
  *
  * physical_load_step returns 0 or a sum of PHYSICAL_LOAD_STATUS_* bits:
- *   NONFINITE_INPUT, NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
- *   SATURATED: some |u[i]| exceeded PHYSICAL_LOAD_U_MAX and was clipped (the state advances);
- *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written).
+ *   INPUT_REJECTED: some z[i] was rejected and its last accepted value held (the state advances);
+ *   NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
+ *   SATURATED: some u[i] was clipped to +-PHYSICAL_LOAD_U_MAX or its change to +-PHYSICAL_LOAD_DU_MAX;
+ *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
+ *   FAULT: latched (see above); u is the fault ramp.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -36,20 +70,36 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_NZ 1  /* measured positions in, forces out */
 #define PHYSICAL_LOAD_NX 4  /* controller states */
 #define PHYSICAL_LOAD_SUBSTEPS 1  /* RK4 steps per sample */
-#define PHYSICAL_LOAD_U_MAX 1219.2550188735045  /* output saturation |u[i]| <= U_MAX */
+#define PHYSICAL_LOAD_U_MAX 61.68668439568319  /* output saturation |u[i]| <= U_MAX */
+#define PHYSICAL_LOAD_DU_MAX 2.303507507153846  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define PHYSICAL_LOAD_REJECT_LIMIT 63  /* FAULT after more rejected samples of a z[i] in a row */
+#define PHYSICAL_LOAD_FAULT_RAMP 1000  /* samples of the force ramp to 0 after FAULT (1.0 s) */
+#define PHYSICAL_LOAD_Z_MAX_0 2.356194490192345  /* range |z[0]| */
+#define PHYSICAL_LOAD_DZ_MAX_0 0.003701101650408509  /* jump of z[0] per sample */
+#define PHYSICAL_LOAD_X_MAX_0 0.04831604279153248  /* bound |x[0]| (p1) */
+#define PHYSICAL_LOAD_X_MAX_1 0.04831604279153248  /* bound |x[1]| (p2) */
+#define PHYSICAL_LOAD_X_MAX_2 0.07589467342310277  /* bound |x[2]| (p1dot) */
+#define PHYSICAL_LOAD_X_MAX_3 0.07589467342310277  /* bound |x[3]| (p2dot) */
 
-#define PHYSICAL_LOAD_STATUS_NONFINITE_INPUT 1
+#define PHYSICAL_LOAD_STATUS_INPUT_REJECTED 1
 #define PHYSICAL_LOAD_STATUS_NONFINITE_STATE 2
 #define PHYSICAL_LOAD_STATUS_NONFINITE_OUTPUT 4
 #define PHYSICAL_LOAD_STATUS_SATURATED 8
 #define PHYSICAL_LOAD_STATUS_BAD_ARGUMENT 16
+#define PHYSICAL_LOAD_STATUS_FAULT 32
 
 /* All controller memory; the caller owns it. */
 typedef struct {
-    physical_load_real x[PHYSICAL_LOAD_NX];  /* p1, p2, p1dot, p2dot */
+    physical_load_real x[PHYSICAL_LOAD_NX];  /* controller state: p1, p2, p1dot, p2dot */
+    physical_load_real z_good[PHYSICAL_LOAD_NZ];  /* last accepted z (held while samples are rejected) */
+    physical_load_real u_last[PHYSICAL_LOAD_NZ];  /* last output (slew reference; the fault ramp starts from it) */
+    int held[PHYSICAL_LOAD_NZ];  /* rejected samples of z[i] in a row */
+    int valid[PHYSICAL_LOAD_NZ];  /* 1 once z[i] was accepted after init (0: the jump is not checked) */
+    int fault;  /* 1: FAULT latched (cleared by init) */
+    int ramp;  /* samples left of the fault ramp */
 } physical_load_state;
 
-/* Set the design's initial state (see above). */
+/* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void physical_load_init(physical_load_state *s);
 
 /* One sample: read z[PHYSICAL_LOAD_NZ], write u[PHYSICAL_LOAD_NZ], advance s; returns the status bits. */

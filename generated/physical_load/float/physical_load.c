@@ -12,6 +12,16 @@ static const physical_load_real physical_load_x0[PHYSICAL_LOAD_NX] = {
     0.0f  /* p2dot */
 };
 
+/* The envelope (see physical_load.h): input range, per-sample jump, state bounds. */
+static const physical_load_real physical_load_z_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_Z_MAX_0 };
+static const physical_load_real physical_load_dz_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_DZ_MAX_0 };
+static const physical_load_real physical_load_x_max[PHYSICAL_LOAD_NX] = {
+    PHYSICAL_LOAD_X_MAX_0,
+    PHYSICAL_LOAD_X_MAX_1,
+    PHYSICAL_LOAD_X_MAX_2,
+    PHYSICAL_LOAD_X_MAX_3
+};
+
 /* (x_next, u) = step(x, z): the CasADi SX Function physical_load_step, 140 instructions
    (122 operations), one statement each, in CasADi's order. */
 static void physical_load_eval(const physical_load_real *x, const physical_load_real *z,
@@ -160,6 +170,31 @@ static void physical_load_eval(const physical_load_real *x, const physical_load_
     u[0] = w[1];
 }
 
+/* One sample of the fault ramp: u = last u x ramp / FAULT_RAMP, ramp counted down first (0: no force). */
+static void physical_load_ramp(physical_load_state *s, physical_load_real *u)
+{
+    int i;
+    if (s->ramp > 0) {
+        --s->ramp;
+    }
+    for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
+        if (s->ramp > 0) {
+            u[i] = s->u_last[i] * ((physical_load_real)s->ramp / (physical_load_real)PHYSICAL_LOAD_FAULT_RAMP);
+        } else {
+            u[i] = 0.0f;
+        }
+    }
+}
+
+/* FAULT: latched until init, the state frozen; the first sample of the force ramp. */
+static int physical_load_latch(physical_load_state *s, physical_load_real *u, int status)
+{
+    s->fault = 1;
+    s->ramp = PHYSICAL_LOAD_FAULT_RAMP;
+    physical_load_ramp(s, u);
+    return status | PHYSICAL_LOAD_STATUS_FAULT;
+}
+
 void physical_load_init(physical_load_state *s)
 {
     int i;
@@ -169,55 +204,106 @@ void physical_load_init(physical_load_state *s)
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
         s->x[i] = physical_load_x0[i];
     }
+    for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
+        s->z_good[i] = 0.0f;
+        s->u_last[i] = 0.0f;  /* soft start: the force rises from 0 */
+        s->held[i] = 0;
+        s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+    }
+    s->fault = 0;
+    s->ramp = 0;
 }
 
 int physical_load_step(physical_load_state *s, const physical_load_real *z, physical_load_real *u)
 {
+    physical_load_real z_in[PHYSICAL_LOAD_NZ];
     physical_load_real x_next[PHYSICAL_LOAD_NX];
     physical_load_real u_raw[PHYSICAL_LOAD_NZ];
     int status = 0;
+    int fault = 0;
     int i;
     if (s == 0 || z == 0 || u == 0) {
         return PHYSICAL_LOAD_STATUS_BAD_ARGUMENT;
     }
+    if (s->fault != 0) {
+        physical_load_ramp(s, u);
+        return PHYSICAL_LOAD_STATUS_FAULT;
+    }
+    /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
-        if (!isfinite(z[i])) {
-            status |= PHYSICAL_LOAD_STATUS_NONFINITE_INPUT;
+        int ok = isfinite(z[i]) && fabsf(z[i]) <= physical_load_z_max[i];
+        if (ok && s->valid[i] != 0) {
+            ok = fabsf(z[i] - s->z_good[i]) <= physical_load_dz_max[i] * (physical_load_real)(s->held[i] + 1);
         }
-    }
-    if (status == 0) {
-        physical_load_eval(s->x, z, x_next, u_raw);
-        for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-            if (!isfinite(x_next[i])) {
-                status |= PHYSICAL_LOAD_STATUS_NONFINITE_STATE;
+        if (ok) {
+            s->z_good[i] = z[i];
+            s->held[i] = 0;
+            s->valid[i] = 1;
+        } else {
+            status |= PHYSICAL_LOAD_STATUS_INPUT_REJECTED;
+            if (s->held[i] < PHYSICAL_LOAD_REJECT_LIMIT) {
+                ++s->held[i];
+            } else {
+                fault = 1;
             }
         }
-        for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
-            if (!isfinite(u_raw[i])) {
-                status |= PHYSICAL_LOAD_STATUS_NONFINITE_OUTPUT;
-            }
+        z_in[i] = s->z_good[i];
+    }
+    if (fault != 0) {
+        return physical_load_latch(s, u, status);
+    }
+    physical_load_eval(s->x, z_in, x_next, u_raw);
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
+        if (!isfinite(x_next[i])) {
+            status |= PHYSICAL_LOAD_STATUS_NONFINITE_STATE;
         }
     }
-    if (status != 0) {
-        /* fault: no force, state kept */
+    for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
+        if (!isfinite(u_raw[i])) {
+            status |= PHYSICAL_LOAD_STATUS_NONFINITE_OUTPUT;
+        }
+    }
+    if ((status & (PHYSICAL_LOAD_STATUS_NONFINITE_STATE | PHYSICAL_LOAD_STATUS_NONFINITE_OUTPUT)) != 0) {
+        /* no force, state kept */
         for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
             u[i] = 0.0f;
+            s->u_last[i] = 0.0f;
         }
         return status;
+    }
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
+        if (!(fabsf(x_next[i]) <= physical_load_x_max[i])) {
+            fault = 1;
+        }
+    }
+    if (fault != 0) {
+        return physical_load_latch(s, u, status);
     }
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
         s->x[i] = x_next[i];
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
-        if (u_raw[i] > PHYSICAL_LOAD_U_MAX) {
-            u[i] = PHYSICAL_LOAD_U_MAX;
+        physical_load_real v = u_raw[i];
+        physical_load_real hi;
+        physical_load_real lo;
+        if (v > PHYSICAL_LOAD_U_MAX) {
+            v = PHYSICAL_LOAD_U_MAX;
             status |= PHYSICAL_LOAD_STATUS_SATURATED;
-        } else if (u_raw[i] < -PHYSICAL_LOAD_U_MAX) {
-            u[i] = -PHYSICAL_LOAD_U_MAX;
+        } else if (v < -PHYSICAL_LOAD_U_MAX) {
+            v = -PHYSICAL_LOAD_U_MAX;
             status |= PHYSICAL_LOAD_STATUS_SATURATED;
-        } else {
-            u[i] = u_raw[i];
         }
+        hi = s->u_last[i] + PHYSICAL_LOAD_DU_MAX;
+        lo = s->u_last[i] - PHYSICAL_LOAD_DU_MAX;
+        if (v > hi) {
+            v = hi;
+            status |= PHYSICAL_LOAD_STATUS_SATURATED;
+        } else if (v < lo) {
+            v = lo;
+            status |= PHYSICAL_LOAD_STATUS_SATURATED;
+        }
+        u[i] = v;
+        s->u_last[i] = v;
     }
     return status;
 }

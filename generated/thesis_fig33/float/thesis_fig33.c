@@ -12,6 +12,16 @@ static const thesis_fig33_real thesis_fig33_x0[THESIS_FIG33_NX] = {
     0.0f  /* y2 */
 };
 
+/* The envelope (see thesis_fig33.h): input range, per-sample jump, state bounds. */
+static const thesis_fig33_real thesis_fig33_z_max[THESIS_FIG33_NZ] = { THESIS_FIG33_Z_MAX_0 };
+static const thesis_fig33_real thesis_fig33_dz_max[THESIS_FIG33_NZ] = { THESIS_FIG33_DZ_MAX_0 };
+static const thesis_fig33_real thesis_fig33_x_max[THESIS_FIG33_NX] = {
+    THESIS_FIG33_X_MAX_0,
+    THESIS_FIG33_X_MAX_1,
+    THESIS_FIG33_X_MAX_2,
+    THESIS_FIG33_X_MAX_3
+};
+
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_fig33_step, 139 instructions
    (124 operations), one statement each, in CasADi's order. */
 static void thesis_fig33_eval(const thesis_fig33_real *x, const thesis_fig33_real *z,
@@ -159,6 +169,31 @@ static void thesis_fig33_eval(const thesis_fig33_real *x, const thesis_fig33_rea
     u[0] = w[15];
 }
 
+/* One sample of the fault ramp: u = last u x ramp / FAULT_RAMP, ramp counted down first (0: no force). */
+static void thesis_fig33_ramp(thesis_fig33_state *s, thesis_fig33_real *u)
+{
+    int i;
+    if (s->ramp > 0) {
+        --s->ramp;
+    }
+    for (i = 0; i < THESIS_FIG33_NZ; ++i) {
+        if (s->ramp > 0) {
+            u[i] = s->u_last[i] * ((thesis_fig33_real)s->ramp / (thesis_fig33_real)THESIS_FIG33_FAULT_RAMP);
+        } else {
+            u[i] = 0.0f;
+        }
+    }
+}
+
+/* FAULT: latched until init, the state frozen; the first sample of the force ramp. */
+static int thesis_fig33_latch(thesis_fig33_state *s, thesis_fig33_real *u, int status)
+{
+    s->fault = 1;
+    s->ramp = THESIS_FIG33_FAULT_RAMP;
+    thesis_fig33_ramp(s, u);
+    return status | THESIS_FIG33_STATUS_FAULT;
+}
+
 void thesis_fig33_init(thesis_fig33_state *s)
 {
     int i;
@@ -168,55 +203,106 @@ void thesis_fig33_init(thesis_fig33_state *s)
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
         s->x[i] = thesis_fig33_x0[i];
     }
+    for (i = 0; i < THESIS_FIG33_NZ; ++i) {
+        s->z_good[i] = 0.0f;
+        s->u_last[i] = 0.0f;  /* soft start: the force rises from 0 */
+        s->held[i] = 0;
+        s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+    }
+    s->fault = 0;
+    s->ramp = 0;
 }
 
 int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_fig33_real *u)
 {
+    thesis_fig33_real z_in[THESIS_FIG33_NZ];
     thesis_fig33_real x_next[THESIS_FIG33_NX];
     thesis_fig33_real u_raw[THESIS_FIG33_NZ];
     int status = 0;
+    int fault = 0;
     int i;
     if (s == 0 || z == 0 || u == 0) {
         return THESIS_FIG33_STATUS_BAD_ARGUMENT;
     }
+    if (s->fault != 0) {
+        thesis_fig33_ramp(s, u);
+        return THESIS_FIG33_STATUS_FAULT;
+    }
+    /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
-        if (!isfinite(z[i])) {
-            status |= THESIS_FIG33_STATUS_NONFINITE_INPUT;
+        int ok = isfinite(z[i]) && fabsf(z[i]) <= thesis_fig33_z_max[i];
+        if (ok && s->valid[i] != 0) {
+            ok = fabsf(z[i] - s->z_good[i]) <= thesis_fig33_dz_max[i] * (thesis_fig33_real)(s->held[i] + 1);
         }
-    }
-    if (status == 0) {
-        thesis_fig33_eval(s->x, z, x_next, u_raw);
-        for (i = 0; i < THESIS_FIG33_NX; ++i) {
-            if (!isfinite(x_next[i])) {
-                status |= THESIS_FIG33_STATUS_NONFINITE_STATE;
+        if (ok) {
+            s->z_good[i] = z[i];
+            s->held[i] = 0;
+            s->valid[i] = 1;
+        } else {
+            status |= THESIS_FIG33_STATUS_INPUT_REJECTED;
+            if (s->held[i] < THESIS_FIG33_REJECT_LIMIT) {
+                ++s->held[i];
+            } else {
+                fault = 1;
             }
         }
-        for (i = 0; i < THESIS_FIG33_NZ; ++i) {
-            if (!isfinite(u_raw[i])) {
-                status |= THESIS_FIG33_STATUS_NONFINITE_OUTPUT;
-            }
+        z_in[i] = s->z_good[i];
+    }
+    if (fault != 0) {
+        return thesis_fig33_latch(s, u, status);
+    }
+    thesis_fig33_eval(s->x, z_in, x_next, u_raw);
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {
+        if (!isfinite(x_next[i])) {
+            status |= THESIS_FIG33_STATUS_NONFINITE_STATE;
         }
     }
-    if (status != 0) {
-        /* fault: no force, state kept */
+    for (i = 0; i < THESIS_FIG33_NZ; ++i) {
+        if (!isfinite(u_raw[i])) {
+            status |= THESIS_FIG33_STATUS_NONFINITE_OUTPUT;
+        }
+    }
+    if ((status & (THESIS_FIG33_STATUS_NONFINITE_STATE | THESIS_FIG33_STATUS_NONFINITE_OUTPUT)) != 0) {
+        /* no force, state kept */
         for (i = 0; i < THESIS_FIG33_NZ; ++i) {
             u[i] = 0.0f;
+            s->u_last[i] = 0.0f;
         }
         return status;
+    }
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {
+        if (!(fabsf(x_next[i]) <= thesis_fig33_x_max[i])) {
+            fault = 1;
+        }
+    }
+    if (fault != 0) {
+        return thesis_fig33_latch(s, u, status);
     }
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
         s->x[i] = x_next[i];
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
-        if (u_raw[i] > THESIS_FIG33_U_MAX) {
-            u[i] = THESIS_FIG33_U_MAX;
+        thesis_fig33_real v = u_raw[i];
+        thesis_fig33_real hi;
+        thesis_fig33_real lo;
+        if (v > THESIS_FIG33_U_MAX) {
+            v = THESIS_FIG33_U_MAX;
             status |= THESIS_FIG33_STATUS_SATURATED;
-        } else if (u_raw[i] < -THESIS_FIG33_U_MAX) {
-            u[i] = -THESIS_FIG33_U_MAX;
+        } else if (v < -THESIS_FIG33_U_MAX) {
+            v = -THESIS_FIG33_U_MAX;
             status |= THESIS_FIG33_STATUS_SATURATED;
-        } else {
-            u[i] = u_raw[i];
         }
+        hi = s->u_last[i] + THESIS_FIG33_DU_MAX;
+        lo = s->u_last[i] - THESIS_FIG33_DU_MAX;
+        if (v > hi) {
+            v = hi;
+            status |= THESIS_FIG33_STATUS_SATURATED;
+        } else if (v < lo) {
+            v = lo;
+            status |= THESIS_FIG33_STATUS_SATURATED;
+        }
+        u[i] = v;
+        s->u_last[i] = v;
     }
     return status;
 }

@@ -14,13 +14,45 @@
  * THESIS_FIG33_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0.
  *   Call it when the force output is enabled (switch-on), not only at boot: a controller
  *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).
+ *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
  * THESIS_FIG33_U_MAX: 2 x the largest orbit force alpha omega max |t_out (d, delta)| over the design orbit, the plant and each plant_schedule entry (omega, d, delta from its M, D, K).
  *
+ * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
+ *   design orbit: the natural oscillation of the targeted mode, amplitude alpha = 1.0, of the
+ *     design (modal), the plant and each plant_schedule entry
+ *   z_max = {6.0}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
+ *   dz_max = {0.024}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at 0.5 x
+ *     the largest) x dt
+ *   x_max = {6.0, 6.0, 24.0, 30.0}: 6 x the orbit's peak of each state (floored at 0.5 x the
+ *     largest of its kind)
+ *   du_max = 0.16000000000000003: the design's default u_max (40.0) x rho x dt: its full range
+ *     in 1/rho, rho = 4 1/s the fastest rate
+ *   reject_limit = 25: floor(0.1 rad / (omega_max dt)), omega_max = 4.0 rad/s: a held value lags
+ *     by < 10 % of the amplitude
+ *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,
+ *     omega = 2.0 rad/s (peak force to zero on the orbit)
+ *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
+ *     4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free response of
+ *     paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters through
+ *     the entries' own orbits
+ * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > THESIS_FIG33_Z_MAX_<i> or differs
+ *   from the last accepted value by more than THESIS_FIG33_DZ_MAX_<i> x (rejected samples in a row + 1)
+ *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
+ *   THESIS_FIG33_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ * State bounds: a new state with |x[j]| > THESIS_FIG33_X_MAX_<j> raises FAULT.
+ * FAULT is latched until thesis_fig33_init: the state is frozen, nothing is evaluated, and the force
+ *   ramps linearly from its last value to 0 over THESIS_FIG33_FAULT_RAMP samples (not stepped).
+ * Output: |u[i]| <= THESIS_FIG33_U_MAX and |u[i] - last u[i]| <= THESIS_FIG33_DU_MAX per sample (SATURATED).
+ * Soft start: thesis_fig33_init sets the last output to 0 and marks z as not yet seen: the first
+ *   sample is checked against the range only (switch-on anywhere on the motion), and the force
+ *   rises from 0 by at most THESIS_FIG33_DU_MAX per sample.
+ *
  * thesis_fig33_step returns 0 or a sum of THESIS_FIG33_STATUS_* bits:
- *   NONFINITE_INPUT, NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
- *   SATURATED: some |u[i]| exceeded THESIS_FIG33_U_MAX and was clipped (the state advances);
- *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written).
+ *   INPUT_REJECTED: some z[i] was rejected and its last accepted value held (the state advances);
+ *   NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
+ *   SATURATED: some u[i] was clipped to +-THESIS_FIG33_U_MAX or its change to +-THESIS_FIG33_DU_MAX;
+ *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
+ *   FAULT: latched (see above); u is the fault ramp.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -38,19 +70,35 @@ typedef float thesis_fig33_real;
 #define THESIS_FIG33_NX 4  /* controller states */
 #define THESIS_FIG33_SUBSTEPS 1  /* RK4 steps per sample */
 #define THESIS_FIG33_U_MAX 40.0f  /* output saturation |u[i]| <= U_MAX */
+#define THESIS_FIG33_DU_MAX 0.16f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define THESIS_FIG33_REJECT_LIMIT 25  /* FAULT after more rejected samples of a z[i] in a row */
+#define THESIS_FIG33_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
+#define THESIS_FIG33_Z_MAX_0 6.0f  /* range |z[0]| */
+#define THESIS_FIG33_DZ_MAX_0 0.024f  /* jump of z[0] per sample */
+#define THESIS_FIG33_X_MAX_0 6.0f  /* bound |x[0]| (x1) */
+#define THESIS_FIG33_X_MAX_1 6.0f  /* bound |x[1]| (x2) */
+#define THESIS_FIG33_X_MAX_2 24.0f  /* bound |x[2]| (y1) */
+#define THESIS_FIG33_X_MAX_3 30.0f  /* bound |x[3]| (y2) */
 
-#define THESIS_FIG33_STATUS_NONFINITE_INPUT 1
+#define THESIS_FIG33_STATUS_INPUT_REJECTED 1
 #define THESIS_FIG33_STATUS_NONFINITE_STATE 2
 #define THESIS_FIG33_STATUS_NONFINITE_OUTPUT 4
 #define THESIS_FIG33_STATUS_SATURATED 8
 #define THESIS_FIG33_STATUS_BAD_ARGUMENT 16
+#define THESIS_FIG33_STATUS_FAULT 32
 
 /* All controller memory; the caller owns it. */
 typedef struct {
-    thesis_fig33_real x[THESIS_FIG33_NX];  /* x1, x2, y1, y2 */
+    thesis_fig33_real x[THESIS_FIG33_NX];  /* controller state: x1, x2, y1, y2 */
+    thesis_fig33_real z_good[THESIS_FIG33_NZ];  /* last accepted z (held while samples are rejected) */
+    thesis_fig33_real u_last[THESIS_FIG33_NZ];  /* last output (slew reference; the fault ramp starts from it) */
+    int held[THESIS_FIG33_NZ];  /* rejected samples of z[i] in a row */
+    int valid[THESIS_FIG33_NZ];  /* 1 once z[i] was accepted after init (0: the jump is not checked) */
+    int fault;  /* 1: FAULT latched (cleared by init) */
+    int ramp;  /* samples left of the fault ramp */
 } thesis_fig33_state;
 
-/* Set the design's initial state (see above). */
+/* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void thesis_fig33_init(thesis_fig33_state *s);
 
 /* One sample: read z[THESIS_FIG33_NZ], write u[THESIS_FIG33_NZ], advance s; returns the status bits. */

@@ -14,6 +14,18 @@ static const thesis_fig34_real thesis_fig34_x0[THESIS_FIG34_NX] = {
     0.0  /* y3_2 */
 };
 
+/* The envelope (see thesis_fig34.h): input range, per-sample jump, state bounds. */
+static const thesis_fig34_real thesis_fig34_z_max[THESIS_FIG34_NZ] = { THESIS_FIG34_Z_MAX_0, THESIS_FIG34_Z_MAX_1, THESIS_FIG34_Z_MAX_2 };
+static const thesis_fig34_real thesis_fig34_dz_max[THESIS_FIG34_NZ] = { THESIS_FIG34_DZ_MAX_0, THESIS_FIG34_DZ_MAX_1, THESIS_FIG34_DZ_MAX_2 };
+static const thesis_fig34_real thesis_fig34_x_max[THESIS_FIG34_NX] = {
+    THESIS_FIG34_X_MAX_0,
+    THESIS_FIG34_X_MAX_1,
+    THESIS_FIG34_X_MAX_2,
+    THESIS_FIG34_X_MAX_3,
+    THESIS_FIG34_X_MAX_4,
+    THESIS_FIG34_X_MAX_5
+};
+
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_fig34_step, 172 instructions
    (150 operations), one statement each, in CasADi's order. */
 static void thesis_fig34_eval(const thesis_fig34_real *x, const thesis_fig34_real *z,
@@ -194,6 +206,31 @@ static void thesis_fig34_eval(const thesis_fig34_real *x, const thesis_fig34_rea
     u[2] = w[9];
 }
 
+/* One sample of the fault ramp: u = last u x ramp / FAULT_RAMP, ramp counted down first (0: no force). */
+static void thesis_fig34_ramp(thesis_fig34_state *s, thesis_fig34_real *u)
+{
+    int i;
+    if (s->ramp > 0) {
+        --s->ramp;
+    }
+    for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+        if (s->ramp > 0) {
+            u[i] = s->u_last[i] * ((thesis_fig34_real)s->ramp / (thesis_fig34_real)THESIS_FIG34_FAULT_RAMP);
+        } else {
+            u[i] = 0.0;
+        }
+    }
+}
+
+/* FAULT: latched until init, the state frozen; the first sample of the force ramp. */
+static int thesis_fig34_latch(thesis_fig34_state *s, thesis_fig34_real *u, int status)
+{
+    s->fault = 1;
+    s->ramp = THESIS_FIG34_FAULT_RAMP;
+    thesis_fig34_ramp(s, u);
+    return status | THESIS_FIG34_STATUS_FAULT;
+}
+
 void thesis_fig34_init(thesis_fig34_state *s)
 {
     int i;
@@ -203,55 +240,106 @@ void thesis_fig34_init(thesis_fig34_state *s)
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
         s->x[i] = thesis_fig34_x0[i];
     }
+    for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+        s->z_good[i] = 0.0;
+        s->u_last[i] = 0.0;  /* soft start: the force rises from 0 */
+        s->held[i] = 0;
+        s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+    }
+    s->fault = 0;
+    s->ramp = 0;
 }
 
 int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_fig34_real *u)
 {
+    thesis_fig34_real z_in[THESIS_FIG34_NZ];
     thesis_fig34_real x_next[THESIS_FIG34_NX];
     thesis_fig34_real u_raw[THESIS_FIG34_NZ];
     int status = 0;
+    int fault = 0;
     int i;
     if (s == 0 || z == 0 || u == 0) {
         return THESIS_FIG34_STATUS_BAD_ARGUMENT;
     }
+    if (s->fault != 0) {
+        thesis_fig34_ramp(s, u);
+        return THESIS_FIG34_STATUS_FAULT;
+    }
+    /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
-        if (!isfinite(z[i])) {
-            status |= THESIS_FIG34_STATUS_NONFINITE_INPUT;
+        int ok = isfinite(z[i]) && fabs(z[i]) <= thesis_fig34_z_max[i];
+        if (ok && s->valid[i] != 0) {
+            ok = fabs(z[i] - s->z_good[i]) <= thesis_fig34_dz_max[i] * (thesis_fig34_real)(s->held[i] + 1);
         }
-    }
-    if (status == 0) {
-        thesis_fig34_eval(s->x, z, x_next, u_raw);
-        for (i = 0; i < THESIS_FIG34_NX; ++i) {
-            if (!isfinite(x_next[i])) {
-                status |= THESIS_FIG34_STATUS_NONFINITE_STATE;
+        if (ok) {
+            s->z_good[i] = z[i];
+            s->held[i] = 0;
+            s->valid[i] = 1;
+        } else {
+            status |= THESIS_FIG34_STATUS_INPUT_REJECTED;
+            if (s->held[i] < THESIS_FIG34_REJECT_LIMIT) {
+                ++s->held[i];
+            } else {
+                fault = 1;
             }
         }
-        for (i = 0; i < THESIS_FIG34_NZ; ++i) {
-            if (!isfinite(u_raw[i])) {
-                status |= THESIS_FIG34_STATUS_NONFINITE_OUTPUT;
-            }
+        z_in[i] = s->z_good[i];
+    }
+    if (fault != 0) {
+        return thesis_fig34_latch(s, u, status);
+    }
+    thesis_fig34_eval(s->x, z_in, x_next, u_raw);
+    for (i = 0; i < THESIS_FIG34_NX; ++i) {
+        if (!isfinite(x_next[i])) {
+            status |= THESIS_FIG34_STATUS_NONFINITE_STATE;
         }
     }
-    if (status != 0) {
-        /* fault: no force, state kept */
+    for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+        if (!isfinite(u_raw[i])) {
+            status |= THESIS_FIG34_STATUS_NONFINITE_OUTPUT;
+        }
+    }
+    if ((status & (THESIS_FIG34_STATUS_NONFINITE_STATE | THESIS_FIG34_STATUS_NONFINITE_OUTPUT)) != 0) {
+        /* no force, state kept */
         for (i = 0; i < THESIS_FIG34_NZ; ++i) {
             u[i] = 0.0;
+            s->u_last[i] = 0.0;
         }
         return status;
+    }
+    for (i = 0; i < THESIS_FIG34_NX; ++i) {
+        if (!(fabs(x_next[i]) <= thesis_fig34_x_max[i])) {
+            fault = 1;
+        }
+    }
+    if (fault != 0) {
+        return thesis_fig34_latch(s, u, status);
     }
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
         s->x[i] = x_next[i];
     }
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
-        if (u_raw[i] > THESIS_FIG34_U_MAX) {
-            u[i] = THESIS_FIG34_U_MAX;
+        thesis_fig34_real v = u_raw[i];
+        thesis_fig34_real hi;
+        thesis_fig34_real lo;
+        if (v > THESIS_FIG34_U_MAX) {
+            v = THESIS_FIG34_U_MAX;
             status |= THESIS_FIG34_STATUS_SATURATED;
-        } else if (u_raw[i] < -THESIS_FIG34_U_MAX) {
-            u[i] = -THESIS_FIG34_U_MAX;
+        } else if (v < -THESIS_FIG34_U_MAX) {
+            v = -THESIS_FIG34_U_MAX;
             status |= THESIS_FIG34_STATUS_SATURATED;
-        } else {
-            u[i] = u_raw[i];
         }
+        hi = s->u_last[i] + THESIS_FIG34_DU_MAX;
+        lo = s->u_last[i] - THESIS_FIG34_DU_MAX;
+        if (v > hi) {
+            v = hi;
+            status |= THESIS_FIG34_STATUS_SATURATED;
+        } else if (v < lo) {
+            v = lo;
+            status |= THESIS_FIG34_STATUS_SATURATED;
+        }
+        u[i] = v;
+        s->u_last[i] = v;
     }
     return status;
 }

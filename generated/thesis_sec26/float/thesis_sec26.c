@@ -12,6 +12,16 @@ static const thesis_sec26_real thesis_sec26_x0[THESIS_SEC26_NX] = {
     0.0f  /* p2dot */
 };
 
+/* The envelope (see thesis_sec26.h): input range, per-sample jump, state bounds. */
+static const thesis_sec26_real thesis_sec26_z_max[THESIS_SEC26_NZ] = { THESIS_SEC26_Z_MAX_0 };
+static const thesis_sec26_real thesis_sec26_dz_max[THESIS_SEC26_NZ] = { THESIS_SEC26_DZ_MAX_0 };
+static const thesis_sec26_real thesis_sec26_x_max[THESIS_SEC26_NX] = {
+    THESIS_SEC26_X_MAX_0,
+    THESIS_SEC26_X_MAX_1,
+    THESIS_SEC26_X_MAX_2,
+    THESIS_SEC26_X_MAX_3
+};
+
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_sec26_step, 140 instructions
    (122 operations), one statement each, in CasADi's order. */
 static void thesis_sec26_eval(const thesis_sec26_real *x, const thesis_sec26_real *z,
@@ -160,6 +170,31 @@ static void thesis_sec26_eval(const thesis_sec26_real *x, const thesis_sec26_rea
     u[0] = w[1];
 }
 
+/* One sample of the fault ramp: u = last u x ramp / FAULT_RAMP, ramp counted down first (0: no force). */
+static void thesis_sec26_ramp(thesis_sec26_state *s, thesis_sec26_real *u)
+{
+    int i;
+    if (s->ramp > 0) {
+        --s->ramp;
+    }
+    for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+        if (s->ramp > 0) {
+            u[i] = s->u_last[i] * ((thesis_sec26_real)s->ramp / (thesis_sec26_real)THESIS_SEC26_FAULT_RAMP);
+        } else {
+            u[i] = 0.0f;
+        }
+    }
+}
+
+/* FAULT: latched until init, the state frozen; the first sample of the force ramp. */
+static int thesis_sec26_latch(thesis_sec26_state *s, thesis_sec26_real *u, int status)
+{
+    s->fault = 1;
+    s->ramp = THESIS_SEC26_FAULT_RAMP;
+    thesis_sec26_ramp(s, u);
+    return status | THESIS_SEC26_STATUS_FAULT;
+}
+
 void thesis_sec26_init(thesis_sec26_state *s)
 {
     int i;
@@ -169,55 +204,106 @@ void thesis_sec26_init(thesis_sec26_state *s)
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
         s->x[i] = thesis_sec26_x0[i];
     }
+    for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+        s->z_good[i] = 0.0f;
+        s->u_last[i] = 0.0f;  /* soft start: the force rises from 0 */
+        s->held[i] = 0;
+        s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+    }
+    s->fault = 0;
+    s->ramp = 0;
 }
 
 int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_sec26_real *u)
 {
+    thesis_sec26_real z_in[THESIS_SEC26_NZ];
     thesis_sec26_real x_next[THESIS_SEC26_NX];
     thesis_sec26_real u_raw[THESIS_SEC26_NZ];
     int status = 0;
+    int fault = 0;
     int i;
     if (s == 0 || z == 0 || u == 0) {
         return THESIS_SEC26_STATUS_BAD_ARGUMENT;
     }
+    if (s->fault != 0) {
+        thesis_sec26_ramp(s, u);
+        return THESIS_SEC26_STATUS_FAULT;
+    }
+    /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
-        if (!isfinite(z[i])) {
-            status |= THESIS_SEC26_STATUS_NONFINITE_INPUT;
+        int ok = isfinite(z[i]) && fabsf(z[i]) <= thesis_sec26_z_max[i];
+        if (ok && s->valid[i] != 0) {
+            ok = fabsf(z[i] - s->z_good[i]) <= thesis_sec26_dz_max[i] * (thesis_sec26_real)(s->held[i] + 1);
         }
-    }
-    if (status == 0) {
-        thesis_sec26_eval(s->x, z, x_next, u_raw);
-        for (i = 0; i < THESIS_SEC26_NX; ++i) {
-            if (!isfinite(x_next[i])) {
-                status |= THESIS_SEC26_STATUS_NONFINITE_STATE;
+        if (ok) {
+            s->z_good[i] = z[i];
+            s->held[i] = 0;
+            s->valid[i] = 1;
+        } else {
+            status |= THESIS_SEC26_STATUS_INPUT_REJECTED;
+            if (s->held[i] < THESIS_SEC26_REJECT_LIMIT) {
+                ++s->held[i];
+            } else {
+                fault = 1;
             }
         }
-        for (i = 0; i < THESIS_SEC26_NZ; ++i) {
-            if (!isfinite(u_raw[i])) {
-                status |= THESIS_SEC26_STATUS_NONFINITE_OUTPUT;
-            }
+        z_in[i] = s->z_good[i];
+    }
+    if (fault != 0) {
+        return thesis_sec26_latch(s, u, status);
+    }
+    thesis_sec26_eval(s->x, z_in, x_next, u_raw);
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {
+        if (!isfinite(x_next[i])) {
+            status |= THESIS_SEC26_STATUS_NONFINITE_STATE;
         }
     }
-    if (status != 0) {
-        /* fault: no force, state kept */
+    for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+        if (!isfinite(u_raw[i])) {
+            status |= THESIS_SEC26_STATUS_NONFINITE_OUTPUT;
+        }
+    }
+    if ((status & (THESIS_SEC26_STATUS_NONFINITE_STATE | THESIS_SEC26_STATUS_NONFINITE_OUTPUT)) != 0) {
+        /* no force, state kept */
         for (i = 0; i < THESIS_SEC26_NZ; ++i) {
             u[i] = 0.0f;
+            s->u_last[i] = 0.0f;
         }
         return status;
+    }
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {
+        if (!(fabsf(x_next[i]) <= thesis_sec26_x_max[i])) {
+            fault = 1;
+        }
+    }
+    if (fault != 0) {
+        return thesis_sec26_latch(s, u, status);
     }
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
         s->x[i] = x_next[i];
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
-        if (u_raw[i] > THESIS_SEC26_U_MAX) {
-            u[i] = THESIS_SEC26_U_MAX;
+        thesis_sec26_real v = u_raw[i];
+        thesis_sec26_real hi;
+        thesis_sec26_real lo;
+        if (v > THESIS_SEC26_U_MAX) {
+            v = THESIS_SEC26_U_MAX;
             status |= THESIS_SEC26_STATUS_SATURATED;
-        } else if (u_raw[i] < -THESIS_SEC26_U_MAX) {
-            u[i] = -THESIS_SEC26_U_MAX;
+        } else if (v < -THESIS_SEC26_U_MAX) {
+            v = -THESIS_SEC26_U_MAX;
             status |= THESIS_SEC26_STATUS_SATURATED;
-        } else {
-            u[i] = u_raw[i];
         }
+        hi = s->u_last[i] + THESIS_SEC26_DU_MAX;
+        lo = s->u_last[i] - THESIS_SEC26_DU_MAX;
+        if (v > hi) {
+            v = hi;
+            status |= THESIS_SEC26_STATUS_SATURATED;
+        } else if (v < lo) {
+            v = lo;
+            status |= THESIS_SEC26_STATUS_SATURATED;
+        }
+        u[i] = v;
+        s->u_last[i] = v;
     }
     return status;
 }

@@ -13,13 +13,44 @@
  * THESIS_SEC26_init: x = 0: the RIO at rest, first output u = 0.
  *   Call it when the force output is enabled (switch-on), not only at boot: a controller
  *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).
- * THESIS_SEC26_U_MAX: 2 |g|, the largest force the RIO can produce (|l' Psi| <= 2).
+ *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
+ * THESIS_SEC26_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 20.191771482390664, capped at 2 |g| = 85.73409834607276 (the largest force the RIO can produce).
+ *
+ * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
+ *   design orbit: x_d of (10) on the target z_d = a sin(omega t), a = 1.0, omega = 2.0
+ *   z_max = {6.0}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
+ *   dz_max = {0.012}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at 0.5 x
+ *     the largest) x dt
+ *   x_max = {0.7201351778377774, 0.7201351778377774, 1.4401300878671168, 1.4401300878671168}: 6
+ *     x the orbit's peak of each state (floored at 0.5 x the largest of its kind)
+ *   du_max = 0.9094991552007057: the design's default u_max (80.76708592956265) x rho x dt: its
+ *     full range in 1/rho, rho = 11.2608 1/s the fastest rate
+ *   reject_limit = 50: floor(0.1 rad / (omega_max dt)), omega_max = 2.0 rad/s: a held value lags
+ *     by < 10 % of the amplitude
+ *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,
+ *     omega = 2.0 rad/s (peak force to zero on the orbit)
+ *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
+ *     4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free response of
+ *     paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters through
+ *     the entries' own orbits
+ * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > THESIS_SEC26_Z_MAX_<i> or differs
+ *   from the last accepted value by more than THESIS_SEC26_DZ_MAX_<i> x (rejected samples in a row + 1)
+ *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
+ *   THESIS_SEC26_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ * State bounds: a new state with |x[j]| > THESIS_SEC26_X_MAX_<j> raises FAULT.
+ * FAULT is latched until thesis_sec26_init: the state is frozen, nothing is evaluated, and the force
+ *   ramps linearly from its last value to 0 over THESIS_SEC26_FAULT_RAMP samples (not stepped).
+ * Output: |u[i]| <= THESIS_SEC26_U_MAX and |u[i] - last u[i]| <= THESIS_SEC26_DU_MAX per sample (SATURATED).
+ * Soft start: thesis_sec26_init sets the last output to 0 and marks z as not yet seen: the first
+ *   sample is checked against the range only (switch-on anywhere on the motion), and the force
+ *   rises from 0 by at most THESIS_SEC26_DU_MAX per sample.
  *
  * thesis_sec26_step returns 0 or a sum of THESIS_SEC26_STATUS_* bits:
- *   NONFINITE_INPUT, NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
- *   SATURATED: some |u[i]| exceeded THESIS_SEC26_U_MAX and was clipped (the state advances);
- *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written).
+ *   INPUT_REJECTED: some z[i] was rejected and its last accepted value held (the state advances);
+ *   NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
+ *   SATURATED: some u[i] was clipped to +-THESIS_SEC26_U_MAX or its change to +-THESIS_SEC26_DU_MAX;
+ *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
+ *   FAULT: latched (see above); u is the fault ramp.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -36,20 +67,36 @@ typedef float thesis_sec26_real;
 #define THESIS_SEC26_NZ 1  /* measured positions in, forces out */
 #define THESIS_SEC26_NX 4  /* controller states */
 #define THESIS_SEC26_SUBSTEPS 1  /* RK4 steps per sample */
-#define THESIS_SEC26_U_MAX 85.7341f  /* output saturation |u[i]| <= U_MAX */
+#define THESIS_SEC26_U_MAX 80.76708f  /* output saturation |u[i]| <= U_MAX */
+#define THESIS_SEC26_DU_MAX 0.90949917f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define THESIS_SEC26_REJECT_LIMIT 50  /* FAULT after more rejected samples of a z[i] in a row */
+#define THESIS_SEC26_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
+#define THESIS_SEC26_Z_MAX_0 6.0f  /* range |z[0]| */
+#define THESIS_SEC26_DZ_MAX_0 0.012f  /* jump of z[0] per sample */
+#define THESIS_SEC26_X_MAX_0 0.72013515f  /* bound |x[0]| (p1) */
+#define THESIS_SEC26_X_MAX_1 0.72013515f  /* bound |x[1]| (p2) */
+#define THESIS_SEC26_X_MAX_2 1.4401301f  /* bound |x[2]| (p1dot) */
+#define THESIS_SEC26_X_MAX_3 1.4401301f  /* bound |x[3]| (p2dot) */
 
-#define THESIS_SEC26_STATUS_NONFINITE_INPUT 1
+#define THESIS_SEC26_STATUS_INPUT_REJECTED 1
 #define THESIS_SEC26_STATUS_NONFINITE_STATE 2
 #define THESIS_SEC26_STATUS_NONFINITE_OUTPUT 4
 #define THESIS_SEC26_STATUS_SATURATED 8
 #define THESIS_SEC26_STATUS_BAD_ARGUMENT 16
+#define THESIS_SEC26_STATUS_FAULT 32
 
 /* All controller memory; the caller owns it. */
 typedef struct {
-    thesis_sec26_real x[THESIS_SEC26_NX];  /* p1, p2, p1dot, p2dot */
+    thesis_sec26_real x[THESIS_SEC26_NX];  /* controller state: p1, p2, p1dot, p2dot */
+    thesis_sec26_real z_good[THESIS_SEC26_NZ];  /* last accepted z (held while samples are rejected) */
+    thesis_sec26_real u_last[THESIS_SEC26_NZ];  /* last output (slew reference; the fault ramp starts from it) */
+    int held[THESIS_SEC26_NZ];  /* rejected samples of z[i] in a row */
+    int valid[THESIS_SEC26_NZ];  /* 1 once z[i] was accepted after init (0: the jump is not checked) */
+    int fault;  /* 1: FAULT latched (cleared by init) */
+    int ramp;  /* samples left of the fault ramp */
 } thesis_sec26_state;
 
-/* Set the design's initial state (see above). */
+/* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void thesis_sec26_init(thesis_sec26_state *s);
 
 /* One sample: read z[THESIS_SEC26_NZ], write u[THESIS_SEC26_NZ], advance s; returns the status bits. */

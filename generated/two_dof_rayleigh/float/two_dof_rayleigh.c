@@ -16,6 +16,20 @@ static const two_dof_rayleigh_real two_dof_rayleigh_x0[TWO_DOF_RAYLEIGH_NX] = {
     0.0f  /* p2dot_2 */
 };
 
+/* The envelope (see two_dof_rayleigh.h): input range, per-sample jump, state bounds. */
+static const two_dof_rayleigh_real two_dof_rayleigh_z_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_Z_MAX_0, TWO_DOF_RAYLEIGH_Z_MAX_1 };
+static const two_dof_rayleigh_real two_dof_rayleigh_dz_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_DZ_MAX_0, TWO_DOF_RAYLEIGH_DZ_MAX_1 };
+static const two_dof_rayleigh_real two_dof_rayleigh_x_max[TWO_DOF_RAYLEIGH_NX] = {
+    TWO_DOF_RAYLEIGH_X_MAX_0,
+    TWO_DOF_RAYLEIGH_X_MAX_1,
+    TWO_DOF_RAYLEIGH_X_MAX_2,
+    TWO_DOF_RAYLEIGH_X_MAX_3,
+    TWO_DOF_RAYLEIGH_X_MAX_4,
+    TWO_DOF_RAYLEIGH_X_MAX_5,
+    TWO_DOF_RAYLEIGH_X_MAX_6,
+    TWO_DOF_RAYLEIGH_X_MAX_7
+};
+
 /* (x_next, u) = step(x, z): the CasADi SX Function two_dof_rayleigh_step, 309 instructions
    (272 operations), one statement each, in CasADi's order. */
 static void two_dof_rayleigh_eval(const two_dof_rayleigh_real *x, const two_dof_rayleigh_real *z,
@@ -333,6 +347,31 @@ static void two_dof_rayleigh_eval(const two_dof_rayleigh_real *x, const two_dof_
     u[1] = w[1];
 }
 
+/* One sample of the fault ramp: u = last u x ramp / FAULT_RAMP, ramp counted down first (0: no force). */
+static void two_dof_rayleigh_ramp(two_dof_rayleigh_state *s, two_dof_rayleigh_real *u)
+{
+    int i;
+    if (s->ramp > 0) {
+        --s->ramp;
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+        if (s->ramp > 0) {
+            u[i] = s->u_last[i] * ((two_dof_rayleigh_real)s->ramp / (two_dof_rayleigh_real)TWO_DOF_RAYLEIGH_FAULT_RAMP);
+        } else {
+            u[i] = 0.0f;
+        }
+    }
+}
+
+/* FAULT: latched until init, the state frozen; the first sample of the force ramp. */
+static int two_dof_rayleigh_latch(two_dof_rayleigh_state *s, two_dof_rayleigh_real *u, int status)
+{
+    s->fault = 1;
+    s->ramp = TWO_DOF_RAYLEIGH_FAULT_RAMP;
+    two_dof_rayleigh_ramp(s, u);
+    return status | TWO_DOF_RAYLEIGH_STATUS_FAULT;
+}
+
 void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
 {
     int i;
@@ -342,55 +381,106 @@ void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
         s->x[i] = two_dof_rayleigh_x0[i];
     }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+        s->z_good[i] = 0.0f;
+        s->u_last[i] = 0.0f;  /* soft start: the force rises from 0 */
+        s->held[i] = 0;
+        s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+    }
+    s->fault = 0;
+    s->ramp = 0;
 }
 
 int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real *z, two_dof_rayleigh_real *u)
 {
+    two_dof_rayleigh_real z_in[TWO_DOF_RAYLEIGH_NZ];
     two_dof_rayleigh_real x_next[TWO_DOF_RAYLEIGH_NX];
     two_dof_rayleigh_real u_raw[TWO_DOF_RAYLEIGH_NZ];
     int status = 0;
+    int fault = 0;
     int i;
     if (s == 0 || z == 0 || u == 0) {
         return TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT;
     }
+    if (s->fault != 0) {
+        two_dof_rayleigh_ramp(s, u);
+        return TWO_DOF_RAYLEIGH_STATUS_FAULT;
+    }
+    /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
-        if (!isfinite(z[i])) {
-            status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_INPUT;
+        int ok = isfinite(z[i]) && fabsf(z[i]) <= two_dof_rayleigh_z_max[i];
+        if (ok && s->valid[i] != 0) {
+            ok = fabsf(z[i] - s->z_good[i]) <= two_dof_rayleigh_dz_max[i] * (two_dof_rayleigh_real)(s->held[i] + 1);
         }
-    }
-    if (status == 0) {
-        two_dof_rayleigh_eval(s->x, z, x_next, u_raw);
-        for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-            if (!isfinite(x_next[i])) {
-                status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE;
+        if (ok) {
+            s->z_good[i] = z[i];
+            s->held[i] = 0;
+            s->valid[i] = 1;
+        } else {
+            status |= TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED;
+            if (s->held[i] < TWO_DOF_RAYLEIGH_REJECT_LIMIT) {
+                ++s->held[i];
+            } else {
+                fault = 1;
             }
         }
-        for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
-            if (!isfinite(u_raw[i])) {
-                status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_OUTPUT;
-            }
+        z_in[i] = s->z_good[i];
+    }
+    if (fault != 0) {
+        return two_dof_rayleigh_latch(s, u, status);
+    }
+    two_dof_rayleigh_eval(s->x, z_in, x_next, u_raw);
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
+        if (!isfinite(x_next[i])) {
+            status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE;
         }
     }
-    if (status != 0) {
-        /* fault: no force, state kept */
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+        if (!isfinite(u_raw[i])) {
+            status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_OUTPUT;
+        }
+    }
+    if ((status & (TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE | TWO_DOF_RAYLEIGH_STATUS_NONFINITE_OUTPUT)) != 0) {
+        /* no force, state kept */
         for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
             u[i] = 0.0f;
+            s->u_last[i] = 0.0f;
         }
         return status;
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
+        if (!(fabsf(x_next[i]) <= two_dof_rayleigh_x_max[i])) {
+            fault = 1;
+        }
+    }
+    if (fault != 0) {
+        return two_dof_rayleigh_latch(s, u, status);
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
         s->x[i] = x_next[i];
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
-        if (u_raw[i] > TWO_DOF_RAYLEIGH_U_MAX) {
-            u[i] = TWO_DOF_RAYLEIGH_U_MAX;
+        two_dof_rayleigh_real v = u_raw[i];
+        two_dof_rayleigh_real hi;
+        two_dof_rayleigh_real lo;
+        if (v > TWO_DOF_RAYLEIGH_U_MAX) {
+            v = TWO_DOF_RAYLEIGH_U_MAX;
             status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
-        } else if (u_raw[i] < -TWO_DOF_RAYLEIGH_U_MAX) {
-            u[i] = -TWO_DOF_RAYLEIGH_U_MAX;
+        } else if (v < -TWO_DOF_RAYLEIGH_U_MAX) {
+            v = -TWO_DOF_RAYLEIGH_U_MAX;
             status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
-        } else {
-            u[i] = u_raw[i];
         }
+        hi = s->u_last[i] + TWO_DOF_RAYLEIGH_DU_MAX;
+        lo = s->u_last[i] - TWO_DOF_RAYLEIGH_DU_MAX;
+        if (v > hi) {
+            v = hi;
+            status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
+        } else if (v < lo) {
+            v = lo;
+            status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
+        }
+        u[i] = v;
+        s->u_last[i] = v;
     }
     return status;
 }

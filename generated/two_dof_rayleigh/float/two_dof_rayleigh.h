@@ -13,13 +13,46 @@
  * TWO_DOF_RAYLEIGH_init: x = 0: every RIO at rest, first output u = 0.
  *   Call it when the force output is enabled (switch-on), not only at boot: a controller
  *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).
- * TWO_DOF_RAYLEIGH_U_MAX: 2 max_j sum_i |(M E)_ji| |g_i|, the largest force the RIOs can produce.
+ *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
+ * TWO_DOF_RAYLEIGH_U_MAX: 4 x the largest force on the design orbit, max_j |(M E u_m)_j| = 1.7312978899941218, capped at 2 max_j sum_i |(M E)_ji| |g_i| = 10.697287666551608 (the largest force the RIO can produce).
+ *
+ * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
+ *   design orbit: x_d of (10) per mode on its modal target (modal_target), omega_d = 2.5
+ *   z_max = {1.7999999999999998, 1.200000000000001}: 6 x the orbit's amplitude of each z[i]
+ *     (floored at 0.5 x the largest)
+ *   dz_max = {0.0045000000000000005, 0.0030000000000000027}: 6 x the orbit's speed of each z[i]
+ *     (amplitude x omega, floored at 0.5 x the largest) x dt
+ *   x_max = {0.43125952871728923, 0.43125952871728923, 1.0781022043886113, 1.0781022043886113,
+ *     0.24046811436220333, 0.24046811436220333, 0.6011642203654194, 0.6011642203654194}: 6 x the
+ *     orbit's peak of each state (floored at 0.5 x the largest of its kind)
+ *   du_max = 0.09098011194036411: the design's default u_max (6.925191559976487) x rho x dt: its
+ *     full range in 1/rho, rho = 13.1376 1/s the fastest rate
+ *   reject_limit = 40: floor(0.1 rad / (omega_max dt)), omega_max = 2.5 rad/s: a held value lags
+ *     by < 10 % of the amplitude
+ *   fault_ramp = 628 samples (0.6283185307179586 s): 0.25 x the design period 2 pi / omega,
+ *     omega = 2.5 rad/s (peak force to zero on the orbit)
+ *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
+ *     4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free response of
+ *     paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters through
+ *     the entries' own orbits
+ * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > TWO_DOF_RAYLEIGH_Z_MAX_<i> or differs
+ *   from the last accepted value by more than TWO_DOF_RAYLEIGH_DZ_MAX_<i> x (rejected samples in a row + 1)
+ *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
+ *   TWO_DOF_RAYLEIGH_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT.
+ * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
+ *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).
+ * Output: |u[i]| <= TWO_DOF_RAYLEIGH_U_MAX and |u[i] - last u[i]| <= TWO_DOF_RAYLEIGH_DU_MAX per sample (SATURATED).
+ * Soft start: two_dof_rayleigh_init sets the last output to 0 and marks z as not yet seen: the first
+ *   sample is checked against the range only (switch-on anywhere on the motion), and the force
+ *   rises from 0 by at most TWO_DOF_RAYLEIGH_DU_MAX per sample.
  *
  * two_dof_rayleigh_step returns 0 or a sum of TWO_DOF_RAYLEIGH_STATUS_* bits:
- *   NONFINITE_INPUT, NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
- *   SATURATED: some |u[i]| exceeded TWO_DOF_RAYLEIGH_U_MAX and was clipped (the state advances);
- *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written).
+ *   INPUT_REJECTED: some z[i] was rejected and its last accepted value held (the state advances);
+ *   NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
+ *   SATURATED: some u[i] was clipped to +-TWO_DOF_RAYLEIGH_U_MAX or its change to +-TWO_DOF_RAYLEIGH_DU_MAX;
+ *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
+ *   FAULT: latched (see above); u is the fault ramp.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -36,20 +69,42 @@ typedef float two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_NZ 2  /* measured positions in, forces out */
 #define TWO_DOF_RAYLEIGH_NX 8  /* controller states */
 #define TWO_DOF_RAYLEIGH_SUBSTEPS 1  /* RK4 steps per sample */
-#define TWO_DOF_RAYLEIGH_U_MAX 10.697288f  /* output saturation |u[i]| <= U_MAX */
+#define TWO_DOF_RAYLEIGH_U_MAX 6.9251914f  /* output saturation |u[i]| <= U_MAX */
+#define TWO_DOF_RAYLEIGH_DU_MAX 0.09098011f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define TWO_DOF_RAYLEIGH_REJECT_LIMIT 40  /* FAULT after more rejected samples of a z[i] in a row */
+#define TWO_DOF_RAYLEIGH_FAULT_RAMP 628  /* samples of the force ramp to 0 after FAULT (0.6283185307179586 s) */
+#define TWO_DOF_RAYLEIGH_Z_MAX_0 1.8f  /* range |z[0]| */
+#define TWO_DOF_RAYLEIGH_Z_MAX_1 1.2f  /* range |z[1]| */
+#define TWO_DOF_RAYLEIGH_DZ_MAX_0 0.0045f  /* jump of z[0] per sample */
+#define TWO_DOF_RAYLEIGH_DZ_MAX_1 0.003f  /* jump of z[1] per sample */
+#define TWO_DOF_RAYLEIGH_X_MAX_0 0.43125954f  /* bound |x[0]| (p1_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_1 0.43125954f  /* bound |x[1]| (p2_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_2 1.0781022f  /* bound |x[2]| (p1dot_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_3 1.0781022f  /* bound |x[3]| (p2dot_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_4 0.24046811f  /* bound |x[4]| (p1_2) */
+#define TWO_DOF_RAYLEIGH_X_MAX_5 0.24046811f  /* bound |x[5]| (p2_2) */
+#define TWO_DOF_RAYLEIGH_X_MAX_6 0.6011642f  /* bound |x[6]| (p1dot_2) */
+#define TWO_DOF_RAYLEIGH_X_MAX_7 0.6011642f  /* bound |x[7]| (p2dot_2) */
 
-#define TWO_DOF_RAYLEIGH_STATUS_NONFINITE_INPUT 1
+#define TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED 1
 #define TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE 2
 #define TWO_DOF_RAYLEIGH_STATUS_NONFINITE_OUTPUT 4
 #define TWO_DOF_RAYLEIGH_STATUS_SATURATED 8
 #define TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT 16
+#define TWO_DOF_RAYLEIGH_STATUS_FAULT 32
 
 /* All controller memory; the caller owns it. */
 typedef struct {
-    two_dof_rayleigh_real x[TWO_DOF_RAYLEIGH_NX];  /* p1_1, p2_1, p1dot_1, p2dot_1, p1_2, p2_2, p1dot_2, p2dot_2 */
+    two_dof_rayleigh_real x[TWO_DOF_RAYLEIGH_NX];  /* controller state: p1_1, p2_1, p1dot_1, p2dot_1, p1_2, p2_2, p1dot_2, p2dot_2 */
+    two_dof_rayleigh_real z_good[TWO_DOF_RAYLEIGH_NZ];  /* last accepted z (held while samples are rejected) */
+    two_dof_rayleigh_real u_last[TWO_DOF_RAYLEIGH_NZ];  /* last output (slew reference; the fault ramp starts from it) */
+    int held[TWO_DOF_RAYLEIGH_NZ];  /* rejected samples of z[i] in a row */
+    int valid[TWO_DOF_RAYLEIGH_NZ];  /* 1 once z[i] was accepted after init (0: the jump is not checked) */
+    int fault;  /* 1: FAULT latched (cleared by init) */
+    int ramp;  /* samples left of the fault ramp */
 } two_dof_rayleigh_state;
 
-/* Set the design's initial state (see above). */
+/* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void two_dof_rayleigh_init(two_dof_rayleigh_state *s);
 
 /* One sample: read z[TWO_DOF_RAYLEIGH_NZ], write u[TWO_DOF_RAYLEIGH_NZ], advance s; returns the status bits. */
