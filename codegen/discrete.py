@@ -62,7 +62,7 @@ designs and of the paper Fig. 2 designs): ``z`` 3.5 x (``nominal`` on
 response from ``z(0) = 1``); the per-sample jump 2.8 x and 4.0 x in the same runs; the
 state 3.4 x and 4.65 x; the force 2.95 x and 3.6 x; the AHO's plant switch of ``fig33``
 2 x in speed (covered by the schedule entry's own orbit) and a damping estimate 1.43 x
-its value.  6 leaves at least 20 % above the largest.
+its value.  6 leaves at least 20 % above the largest; the force's 4 leaves 10 % above 3.6 x.
 """
 
 from __future__ import annotations
