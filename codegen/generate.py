@@ -41,6 +41,9 @@ from .targets import CORTEX_M4F, HOST, HOST_FLAGS, M4_FLAGS, WARNING_FLAGS
 __all__ = ["generate", "design_source", "template_environment", "HOST_FLAGS", "M4_FLAGS", "WARNING_FLAGS",
            "tool_versions", "cpgdesign_version"]
 
+#: MISRA C:2012 deviations and static-analysis record shipped beside the C (templates/misra_deviations.md.j2).
+DEVIATIONS_FILE = "misra_deviations.md"
+
 #: File name of the design's copy in the output directory (``verify GENDIR`` needs nothing else).
 DESIGN_COPY = "design.json"
 
@@ -173,7 +176,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         ctx,
         name=dc.name, NAME=NAME, real=real, controller=dc.controller, description=dc.continuous.description,
         dt=c_literal(dc.dt, real, "--dt"), dt_text=repr(dc.dt), nx=dc.nx, nz=dc.nz, substeps=dc.substeps,
-        u_max=c_literal(dc.u_max, real, "u_max"), zero=c_literal(0.0, real),
+        u_max=c_literal(dc.u_max, real, "u_max"), zero=c_literal(0.0, real), one=c_literal(1.0, real),
         status_bits=list(STATUS_BITS.items()), state_names=list(dc.state_names),
         param_lines=_param_lines(dc.continuous.description, real),
         state_fields=_state_fields(dc.name, NAME, dc), fabs="fabs" if real == "double" else "fabsf",
@@ -188,6 +191,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         "Makefile": env.get_template("Makefile.j2").render(
             common, host_flags=HOST.flags, shared_flags=HOST.shared_flags, libraries=HOST.libraries,
             arm_cc=CORTEX_M4F.compiler, m4_flags=CORTEX_M4F.flags),
+        DEVIATIONS_FILE: env.get_template("misra_deviations.md.j2").render(common),
     }
 
 

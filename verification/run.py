@@ -42,7 +42,7 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
   (:meth:`~.scenario_base.ScenarioDefinition.extra_failures`, e.g. a switch-on peak);
 * host target: the sanitizer harness runs clean, its outputs and states equal the
   ctypes ones (same code, same inputs), its one-step error is within the limit, and the
-  guards answer ``BAD_ARGUMENT`` to a null pointer and ``NONFINITE_INPUT`` to a NaN;
+  guards answer ``BAD_ARGUMENT`` to a null pointer and ``INPUT_REJECTED`` to a NaN;
 * QEMU target: the emulator runs a whole input sequence at once (the harness has it
   compiled in), so the closed loop is first run with the host build of the same ``real``,
   its ``z`` samples are fed to the emulated Cortex-M4F, and the plant is driven by the
@@ -211,8 +211,8 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
     sc = definition.build(doc)
     if sc.n != m.nz:
         raise SpecError(f"--scenario {sc.name}: {sc.n}-DOF scenario for a controller with nz = {m.nz}")
-    dc = discrete_controller(doc, CodegenSettings(real=m.real, dt=m.dt, substeps=m.substeps, u_max=m.u_max),
-                             str(design_path))
+    # the settings the C was generated with, envelope overrides included
+    dc = discrete_controller(doc, CodegenSettings.from_manifest(m.document), str(design_path))
     build_dir = settings.build_dir or Path(tempfile.mkdtemp(prefix="cpgdesign-verify-"))
     return _Setup(m, doc, design_path, definition, sc, dc, settings, build_dir)
 
@@ -274,7 +274,7 @@ def _sanitizer(setup: _Setup, cl: _Loop, found: Findings) -> None:
     ok = (rep.clean and rel_error(u_s, res.u_c) <= setup.settings.consistency_max[m.real]
           and san_one is not None and san_one <= setup.one_step_limit
           and rep.null_status == m.status_bits.get("BAD_ARGUMENT", 16)
-          and rep.nan_status == m.status_bits.get("NONFINITE_INPUT", 1))
+          and rep.nan_status == m.status_bits["INPUT_REJECTED"])
     if not ok:
         found.fail("sanitizer: harness not clean or its outputs/guards differ")
 

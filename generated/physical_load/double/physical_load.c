@@ -3,24 +3,8 @@
 #include "physical_load.h"
 
 #include <math.h>
-
-/* Initial state: x = 0: the RIO at rest, first output u = 0. */
-static const physical_load_real physical_load_x0[PHYSICAL_LOAD_NX] = {
-    0.0,  /* p1 */
-    0.0,  /* p2 */
-    0.0,  /* p1dot */
-    0.0  /* p2dot */
-};
-
-/* The envelope (see physical_load.h): input range, per-sample jump, state bounds. */
-static const physical_load_real physical_load_z_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_Z_MAX_0 };
-static const physical_load_real physical_load_dz_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_DZ_MAX_0 };
-static const physical_load_real physical_load_x_max[PHYSICAL_LOAD_NX] = {
-    PHYSICAL_LOAD_X_MAX_0,
-    PHYSICAL_LOAD_X_MAX_1,
-    PHYSICAL_LOAD_X_MAX_2,
-    PHYSICAL_LOAD_X_MAX_3
-};
+#include <stdbool.h>
+#include <stddef.h>
 
 /* (x_next, u) = step(x, z): the CasADi SX Function physical_load_step, 140 instructions
    (122 operations), one statement each, in CasADi's order. */
@@ -197,12 +181,19 @@ static int physical_load_latch(physical_load_state *s, physical_load_real *u, in
 
 void physical_load_init(physical_load_state *s)
 {
+    /* Initial state: x = 0: the RIO at rest, first output u = 0. */
+    static const physical_load_real x0[PHYSICAL_LOAD_NX] = {
+        0.0,  /* p1 */
+        0.0,  /* p2 */
+        0.0,  /* p1dot */
+        0.0  /* p2dot */
+    };
     int i;
-    if (s == 0) {
+    if (s == NULL) {
         return;
     }
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-        s->x[i] = physical_load_x0[i];
+        s->x[i] = x0[i];
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
         s->z_good[i] = 0.0;
@@ -216,13 +207,22 @@ void physical_load_init(physical_load_state *s)
 
 int physical_load_step(physical_load_state *s, const physical_load_real *z, physical_load_real *u)
 {
+    /* The envelope (see physical_load.h): input range, per-sample jump, state bounds. */
+    static const physical_load_real z_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_Z_MAX_0 };
+    static const physical_load_real dz_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_DZ_MAX_0 };
+    static const physical_load_real x_max[PHYSICAL_LOAD_NX] = {
+        PHYSICAL_LOAD_X_MAX_0,
+        PHYSICAL_LOAD_X_MAX_1,
+        PHYSICAL_LOAD_X_MAX_2,
+        PHYSICAL_LOAD_X_MAX_3
+    };
     physical_load_real z_in[PHYSICAL_LOAD_NZ];
     physical_load_real x_next[PHYSICAL_LOAD_NX];
     physical_load_real u_raw[PHYSICAL_LOAD_NZ];
     int status = 0;
-    int fault = 0;
+    bool fault = false;
     int i;
-    if (s == 0 || z == 0 || u == 0) {
+    if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return PHYSICAL_LOAD_STATUS_BAD_ARGUMENT;
     }
     if (s->fault != 0) {
@@ -231,9 +231,9 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
-        int ok = isfinite(z[i]) && fabs(z[i]) <= physical_load_z_max[i];
-        if (ok && s->valid[i] != 0) {
-            ok = fabs(z[i] - s->z_good[i]) <= physical_load_dz_max[i] * (physical_load_real)(s->held[i] + 1);
+        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        if (ok && (s->valid[i] != 0)) {
+            ok = (fabs(z[i] - s->z_good[i]) <= (dz_max[i] * ((physical_load_real)s->held[i] + 1.0)));
         }
         if (ok) {
             s->z_good[i] = z[i];
@@ -244,22 +244,22 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             if (s->held[i] < PHYSICAL_LOAD_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
-                fault = 1;
+                fault = true;
             }
         }
         z_in[i] = s->z_good[i];
     }
-    if (fault != 0) {
+    if (fault) {
         return physical_load_latch(s, u, status);
     }
     physical_load_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-        if (!isfinite(x_next[i])) {
+        if (isfinite(x_next[i]) == 0) {
             status |= PHYSICAL_LOAD_STATUS_NONFINITE_STATE;
         }
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
-        if (!isfinite(u_raw[i])) {
+        if (isfinite(u_raw[i]) == 0) {
             status |= PHYSICAL_LOAD_STATUS_NONFINITE_OUTPUT;
         }
     }
@@ -272,11 +272,11 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
         return status;
     }
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-        if (!(fabs(x_next[i]) <= physical_load_x_max[i])) {
-            fault = 1;
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            fault = true;
         }
     }
-    if (fault != 0) {
+    if (fault) {
         return physical_load_latch(s, u, status);
     }
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
@@ -292,6 +292,8 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
         } else if (v < -PHYSICAL_LOAD_U_MAX) {
             v = -PHYSICAL_LOAD_U_MAX;
             status |= PHYSICAL_LOAD_STATUS_SATURATED;
+        } else {
+            /* within the output limit */
         }
         hi = s->u_last[i] + PHYSICAL_LOAD_DU_MAX;
         lo = s->u_last[i] - PHYSICAL_LOAD_DU_MAX;
@@ -301,6 +303,8 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
         } else if (v < lo) {
             v = lo;
             status |= PHYSICAL_LOAD_STATUS_SATURATED;
+        } else {
+            /* within the slew limit */
         }
         u[i] = v;
         s->u_last[i] = v;

@@ -87,6 +87,8 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_STATUS_SATURATED 8
 #define PHYSICAL_LOAD_STATUS_BAD_ARGUMENT 16
 #define PHYSICAL_LOAD_STATUS_FAULT 32
+/* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
+#define PHYSICAL_LOAD_STATUS_NONFINITE_INPUT PHYSICAL_LOAD_STATUS_INPUT_REJECTED
 
 /* All controller memory; the caller owns it. */
 typedef struct {

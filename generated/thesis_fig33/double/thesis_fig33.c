@@ -3,24 +3,8 @@
 #include "thesis_fig33.h"
 
 #include <math.h>
-
-/* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
-static const thesis_fig33_real thesis_fig33_x0[THESIS_FIG33_NX] = {
-    0.0,  /* x1 */
-    1.0,  /* x2 */
-    2.0,  /* y1 */
-    0.0  /* y2 */
-};
-
-/* The envelope (see thesis_fig33.h): input range, per-sample jump, state bounds. */
-static const thesis_fig33_real thesis_fig33_z_max[THESIS_FIG33_NZ] = { THESIS_FIG33_Z_MAX_0 };
-static const thesis_fig33_real thesis_fig33_dz_max[THESIS_FIG33_NZ] = { THESIS_FIG33_DZ_MAX_0 };
-static const thesis_fig33_real thesis_fig33_x_max[THESIS_FIG33_NX] = {
-    THESIS_FIG33_X_MAX_0,
-    THESIS_FIG33_X_MAX_1,
-    THESIS_FIG33_X_MAX_2,
-    THESIS_FIG33_X_MAX_3
-};
+#include <stdbool.h>
+#include <stddef.h>
 
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_fig33_step, 139 instructions
    (124 operations), one statement each, in CasADi's order. */
@@ -196,12 +180,19 @@ static int thesis_fig33_latch(thesis_fig33_state *s, thesis_fig33_real *u, int s
 
 void thesis_fig33_init(thesis_fig33_state *s)
 {
+    /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
+    static const thesis_fig33_real x0[THESIS_FIG33_NX] = {
+        0.0,  /* x1 */
+        1.0,  /* x2 */
+        2.0,  /* y1 */
+        0.0  /* y2 */
+    };
     int i;
-    if (s == 0) {
+    if (s == NULL) {
         return;
     }
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
-        s->x[i] = thesis_fig33_x0[i];
+        s->x[i] = x0[i];
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
         s->z_good[i] = 0.0;
@@ -215,13 +206,22 @@ void thesis_fig33_init(thesis_fig33_state *s)
 
 int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_fig33_real *u)
 {
+    /* The envelope (see thesis_fig33.h): input range, per-sample jump, state bounds. */
+    static const thesis_fig33_real z_max[THESIS_FIG33_NZ] = { THESIS_FIG33_Z_MAX_0 };
+    static const thesis_fig33_real dz_max[THESIS_FIG33_NZ] = { THESIS_FIG33_DZ_MAX_0 };
+    static const thesis_fig33_real x_max[THESIS_FIG33_NX] = {
+        THESIS_FIG33_X_MAX_0,
+        THESIS_FIG33_X_MAX_1,
+        THESIS_FIG33_X_MAX_2,
+        THESIS_FIG33_X_MAX_3
+    };
     thesis_fig33_real z_in[THESIS_FIG33_NZ];
     thesis_fig33_real x_next[THESIS_FIG33_NX];
     thesis_fig33_real u_raw[THESIS_FIG33_NZ];
     int status = 0;
-    int fault = 0;
+    bool fault = false;
     int i;
-    if (s == 0 || z == 0 || u == 0) {
+    if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return THESIS_FIG33_STATUS_BAD_ARGUMENT;
     }
     if (s->fault != 0) {
@@ -230,9 +230,9 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
-        int ok = isfinite(z[i]) && fabs(z[i]) <= thesis_fig33_z_max[i];
-        if (ok && s->valid[i] != 0) {
-            ok = fabs(z[i] - s->z_good[i]) <= thesis_fig33_dz_max[i] * (thesis_fig33_real)(s->held[i] + 1);
+        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        if (ok && (s->valid[i] != 0)) {
+            ok = (fabs(z[i] - s->z_good[i]) <= (dz_max[i] * ((thesis_fig33_real)s->held[i] + 1.0)));
         }
         if (ok) {
             s->z_good[i] = z[i];
@@ -243,22 +243,22 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
             if (s->held[i] < THESIS_FIG33_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
-                fault = 1;
+                fault = true;
             }
         }
         z_in[i] = s->z_good[i];
     }
-    if (fault != 0) {
+    if (fault) {
         return thesis_fig33_latch(s, u, status);
     }
     thesis_fig33_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
-        if (!isfinite(x_next[i])) {
+        if (isfinite(x_next[i]) == 0) {
             status |= THESIS_FIG33_STATUS_NONFINITE_STATE;
         }
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
-        if (!isfinite(u_raw[i])) {
+        if (isfinite(u_raw[i]) == 0) {
             status |= THESIS_FIG33_STATUS_NONFINITE_OUTPUT;
         }
     }
@@ -271,11 +271,11 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
         return status;
     }
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
-        if (!(fabs(x_next[i]) <= thesis_fig33_x_max[i])) {
-            fault = 1;
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            fault = true;
         }
     }
-    if (fault != 0) {
+    if (fault) {
         return thesis_fig33_latch(s, u, status);
     }
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
@@ -291,6 +291,8 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
         } else if (v < -THESIS_FIG33_U_MAX) {
             v = -THESIS_FIG33_U_MAX;
             status |= THESIS_FIG33_STATUS_SATURATED;
+        } else {
+            /* within the output limit */
         }
         hi = s->u_last[i] + THESIS_FIG33_DU_MAX;
         lo = s->u_last[i] - THESIS_FIG33_DU_MAX;
@@ -300,6 +302,8 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
         } else if (v < lo) {
             v = lo;
             status |= THESIS_FIG33_STATUS_SATURATED;
+        } else {
+            /* within the slew limit */
         }
         u[i] = v;
         s->u_last[i] = v;

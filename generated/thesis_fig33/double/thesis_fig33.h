@@ -86,6 +86,8 @@ typedef double thesis_fig33_real;
 #define THESIS_FIG33_STATUS_SATURATED 8
 #define THESIS_FIG33_STATUS_BAD_ARGUMENT 16
 #define THESIS_FIG33_STATUS_FAULT 32
+/* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
+#define THESIS_FIG33_STATUS_NONFINITE_INPUT THESIS_FIG33_STATUS_INPUT_REJECTED
 
 /* All controller memory; the caller owns it. */
 typedef struct {

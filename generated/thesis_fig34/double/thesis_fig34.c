@@ -3,28 +3,8 @@
 #include "thesis_fig34.h"
 
 #include <math.h>
-
-/* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
-static const thesis_fig34_real thesis_fig34_x0[THESIS_FIG34_NX] = {
-    0.0,  /* x1 */
-    1.0,  /* x2 */
-    3.0,  /* y1 */
-    0.0,  /* y2 */
-    0.0,  /* y3_1 */
-    0.0  /* y3_2 */
-};
-
-/* The envelope (see thesis_fig34.h): input range, per-sample jump, state bounds. */
-static const thesis_fig34_real thesis_fig34_z_max[THESIS_FIG34_NZ] = { THESIS_FIG34_Z_MAX_0, THESIS_FIG34_Z_MAX_1, THESIS_FIG34_Z_MAX_2 };
-static const thesis_fig34_real thesis_fig34_dz_max[THESIS_FIG34_NZ] = { THESIS_FIG34_DZ_MAX_0, THESIS_FIG34_DZ_MAX_1, THESIS_FIG34_DZ_MAX_2 };
-static const thesis_fig34_real thesis_fig34_x_max[THESIS_FIG34_NX] = {
-    THESIS_FIG34_X_MAX_0,
-    THESIS_FIG34_X_MAX_1,
-    THESIS_FIG34_X_MAX_2,
-    THESIS_FIG34_X_MAX_3,
-    THESIS_FIG34_X_MAX_4,
-    THESIS_FIG34_X_MAX_5
-};
+#include <stdbool.h>
+#include <stddef.h>
 
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_fig34_step, 172 instructions
    (150 operations), one statement each, in CasADi's order. */
@@ -233,12 +213,21 @@ static int thesis_fig34_latch(thesis_fig34_state *s, thesis_fig34_real *u, int s
 
 void thesis_fig34_init(thesis_fig34_state *s)
 {
+    /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
+    static const thesis_fig34_real x0[THESIS_FIG34_NX] = {
+        0.0,  /* x1 */
+        1.0,  /* x2 */
+        3.0,  /* y1 */
+        0.0,  /* y2 */
+        0.0,  /* y3_1 */
+        0.0  /* y3_2 */
+    };
     int i;
-    if (s == 0) {
+    if (s == NULL) {
         return;
     }
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
-        s->x[i] = thesis_fig34_x0[i];
+        s->x[i] = x0[i];
     }
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
         s->z_good[i] = 0.0;
@@ -252,13 +241,24 @@ void thesis_fig34_init(thesis_fig34_state *s)
 
 int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_fig34_real *u)
 {
+    /* The envelope (see thesis_fig34.h): input range, per-sample jump, state bounds. */
+    static const thesis_fig34_real z_max[THESIS_FIG34_NZ] = { THESIS_FIG34_Z_MAX_0, THESIS_FIG34_Z_MAX_1, THESIS_FIG34_Z_MAX_2 };
+    static const thesis_fig34_real dz_max[THESIS_FIG34_NZ] = { THESIS_FIG34_DZ_MAX_0, THESIS_FIG34_DZ_MAX_1, THESIS_FIG34_DZ_MAX_2 };
+    static const thesis_fig34_real x_max[THESIS_FIG34_NX] = {
+        THESIS_FIG34_X_MAX_0,
+        THESIS_FIG34_X_MAX_1,
+        THESIS_FIG34_X_MAX_2,
+        THESIS_FIG34_X_MAX_3,
+        THESIS_FIG34_X_MAX_4,
+        THESIS_FIG34_X_MAX_5
+    };
     thesis_fig34_real z_in[THESIS_FIG34_NZ];
     thesis_fig34_real x_next[THESIS_FIG34_NX];
     thesis_fig34_real u_raw[THESIS_FIG34_NZ];
     int status = 0;
-    int fault = 0;
+    bool fault = false;
     int i;
-    if (s == 0 || z == 0 || u == 0) {
+    if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return THESIS_FIG34_STATUS_BAD_ARGUMENT;
     }
     if (s->fault != 0) {
@@ -267,9 +267,9 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
-        int ok = isfinite(z[i]) && fabs(z[i]) <= thesis_fig34_z_max[i];
-        if (ok && s->valid[i] != 0) {
-            ok = fabs(z[i] - s->z_good[i]) <= thesis_fig34_dz_max[i] * (thesis_fig34_real)(s->held[i] + 1);
+        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        if (ok && (s->valid[i] != 0)) {
+            ok = (fabs(z[i] - s->z_good[i]) <= (dz_max[i] * ((thesis_fig34_real)s->held[i] + 1.0)));
         }
         if (ok) {
             s->z_good[i] = z[i];
@@ -280,22 +280,22 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
             if (s->held[i] < THESIS_FIG34_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
-                fault = 1;
+                fault = true;
             }
         }
         z_in[i] = s->z_good[i];
     }
-    if (fault != 0) {
+    if (fault) {
         return thesis_fig34_latch(s, u, status);
     }
     thesis_fig34_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
-        if (!isfinite(x_next[i])) {
+        if (isfinite(x_next[i]) == 0) {
             status |= THESIS_FIG34_STATUS_NONFINITE_STATE;
         }
     }
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
-        if (!isfinite(u_raw[i])) {
+        if (isfinite(u_raw[i]) == 0) {
             status |= THESIS_FIG34_STATUS_NONFINITE_OUTPUT;
         }
     }
@@ -308,11 +308,11 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
         return status;
     }
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
-        if (!(fabs(x_next[i]) <= thesis_fig34_x_max[i])) {
-            fault = 1;
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            fault = true;
         }
     }
-    if (fault != 0) {
+    if (fault) {
         return thesis_fig34_latch(s, u, status);
     }
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
@@ -328,6 +328,8 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
         } else if (v < -THESIS_FIG34_U_MAX) {
             v = -THESIS_FIG34_U_MAX;
             status |= THESIS_FIG34_STATUS_SATURATED;
+        } else {
+            /* within the output limit */
         }
         hi = s->u_last[i] + THESIS_FIG34_DU_MAX;
         lo = s->u_last[i] - THESIS_FIG34_DU_MAX;
@@ -337,6 +339,8 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
         } else if (v < lo) {
             v = lo;
             status |= THESIS_FIG34_STATUS_SATURATED;
+        } else {
+            /* within the slew limit */
         }
         u[i] = v;
         s->u_last[i] = v;

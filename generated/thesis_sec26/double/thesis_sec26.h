@@ -84,6 +84,8 @@ typedef double thesis_sec26_real;
 #define THESIS_SEC26_STATUS_SATURATED 8
 #define THESIS_SEC26_STATUS_BAD_ARGUMENT 16
 #define THESIS_SEC26_STATUS_FAULT 32
+/* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
+#define THESIS_SEC26_STATUS_NONFINITE_INPUT THESIS_SEC26_STATUS_INPUT_REJECTED
 
 /* All controller memory; the caller owns it. */
 typedef struct {

@@ -3,24 +3,8 @@
 #include "thesis_sec26.h"
 
 #include <math.h>
-
-/* Initial state: x = 0: the RIO at rest, first output u = 0. */
-static const thesis_sec26_real thesis_sec26_x0[THESIS_SEC26_NX] = {
-    0.0f,  /* p1 */
-    0.0f,  /* p2 */
-    0.0f,  /* p1dot */
-    0.0f  /* p2dot */
-};
-
-/* The envelope (see thesis_sec26.h): input range, per-sample jump, state bounds. */
-static const thesis_sec26_real thesis_sec26_z_max[THESIS_SEC26_NZ] = { THESIS_SEC26_Z_MAX_0 };
-static const thesis_sec26_real thesis_sec26_dz_max[THESIS_SEC26_NZ] = { THESIS_SEC26_DZ_MAX_0 };
-static const thesis_sec26_real thesis_sec26_x_max[THESIS_SEC26_NX] = {
-    THESIS_SEC26_X_MAX_0,
-    THESIS_SEC26_X_MAX_1,
-    THESIS_SEC26_X_MAX_2,
-    THESIS_SEC26_X_MAX_3
-};
+#include <stdbool.h>
+#include <stddef.h>
 
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_sec26_step, 140 instructions
    (122 operations), one statement each, in CasADi's order. */
@@ -197,12 +181,19 @@ static int thesis_sec26_latch(thesis_sec26_state *s, thesis_sec26_real *u, int s
 
 void thesis_sec26_init(thesis_sec26_state *s)
 {
+    /* Initial state: x = 0: the RIO at rest, first output u = 0. */
+    static const thesis_sec26_real x0[THESIS_SEC26_NX] = {
+        0.0f,  /* p1 */
+        0.0f,  /* p2 */
+        0.0f,  /* p1dot */
+        0.0f  /* p2dot */
+    };
     int i;
-    if (s == 0) {
+    if (s == NULL) {
         return;
     }
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
-        s->x[i] = thesis_sec26_x0[i];
+        s->x[i] = x0[i];
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
         s->z_good[i] = 0.0f;
@@ -216,13 +207,22 @@ void thesis_sec26_init(thesis_sec26_state *s)
 
 int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_sec26_real *u)
 {
+    /* The envelope (see thesis_sec26.h): input range, per-sample jump, state bounds. */
+    static const thesis_sec26_real z_max[THESIS_SEC26_NZ] = { THESIS_SEC26_Z_MAX_0 };
+    static const thesis_sec26_real dz_max[THESIS_SEC26_NZ] = { THESIS_SEC26_DZ_MAX_0 };
+    static const thesis_sec26_real x_max[THESIS_SEC26_NX] = {
+        THESIS_SEC26_X_MAX_0,
+        THESIS_SEC26_X_MAX_1,
+        THESIS_SEC26_X_MAX_2,
+        THESIS_SEC26_X_MAX_3
+    };
     thesis_sec26_real z_in[THESIS_SEC26_NZ];
     thesis_sec26_real x_next[THESIS_SEC26_NX];
     thesis_sec26_real u_raw[THESIS_SEC26_NZ];
     int status = 0;
-    int fault = 0;
+    bool fault = false;
     int i;
-    if (s == 0 || z == 0 || u == 0) {
+    if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return THESIS_SEC26_STATUS_BAD_ARGUMENT;
     }
     if (s->fault != 0) {
@@ -231,9 +231,9 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
-        int ok = isfinite(z[i]) && fabsf(z[i]) <= thesis_sec26_z_max[i];
-        if (ok && s->valid[i] != 0) {
-            ok = fabsf(z[i] - s->z_good[i]) <= thesis_sec26_dz_max[i] * (thesis_sec26_real)(s->held[i] + 1);
+        bool ok = (isfinite(z[i]) != 0) && (fabsf(z[i]) <= z_max[i]);
+        if (ok && (s->valid[i] != 0)) {
+            ok = (fabsf(z[i] - s->z_good[i]) <= (dz_max[i] * ((thesis_sec26_real)s->held[i] + 1.0f)));
         }
         if (ok) {
             s->z_good[i] = z[i];
@@ -244,22 +244,22 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
             if (s->held[i] < THESIS_SEC26_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
-                fault = 1;
+                fault = true;
             }
         }
         z_in[i] = s->z_good[i];
     }
-    if (fault != 0) {
+    if (fault) {
         return thesis_sec26_latch(s, u, status);
     }
     thesis_sec26_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
-        if (!isfinite(x_next[i])) {
+        if (isfinite(x_next[i]) == 0) {
             status |= THESIS_SEC26_STATUS_NONFINITE_STATE;
         }
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
-        if (!isfinite(u_raw[i])) {
+        if (isfinite(u_raw[i]) == 0) {
             status |= THESIS_SEC26_STATUS_NONFINITE_OUTPUT;
         }
     }
@@ -272,11 +272,11 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
         return status;
     }
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
-        if (!(fabsf(x_next[i]) <= thesis_sec26_x_max[i])) {
-            fault = 1;
+        if (!(fabsf(x_next[i]) <= x_max[i])) {
+            fault = true;
         }
     }
-    if (fault != 0) {
+    if (fault) {
         return thesis_sec26_latch(s, u, status);
     }
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
@@ -292,6 +292,8 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
         } else if (v < -THESIS_SEC26_U_MAX) {
             v = -THESIS_SEC26_U_MAX;
             status |= THESIS_SEC26_STATUS_SATURATED;
+        } else {
+            /* within the output limit */
         }
         hi = s->u_last[i] + THESIS_SEC26_DU_MAX;
         lo = s->u_last[i] - THESIS_SEC26_DU_MAX;
@@ -301,6 +303,8 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
         } else if (v < lo) {
             v = lo;
             status |= THESIS_SEC26_STATUS_SATURATED;
+        } else {
+            /* within the slew limit */
         }
         u[i] = v;
         s->u_last[i] = v;

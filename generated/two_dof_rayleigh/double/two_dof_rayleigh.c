@@ -3,32 +3,8 @@
 #include "two_dof_rayleigh.h"
 
 #include <math.h>
-
-/* Initial state: x = 0: every RIO at rest, first output u = 0. */
-static const two_dof_rayleigh_real two_dof_rayleigh_x0[TWO_DOF_RAYLEIGH_NX] = {
-    0.0,  /* p1_1 */
-    0.0,  /* p2_1 */
-    0.0,  /* p1dot_1 */
-    0.0,  /* p2dot_1 */
-    0.0,  /* p1_2 */
-    0.0,  /* p2_2 */
-    0.0,  /* p1dot_2 */
-    0.0  /* p2dot_2 */
-};
-
-/* The envelope (see two_dof_rayleigh.h): input range, per-sample jump, state bounds. */
-static const two_dof_rayleigh_real two_dof_rayleigh_z_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_Z_MAX_0, TWO_DOF_RAYLEIGH_Z_MAX_1 };
-static const two_dof_rayleigh_real two_dof_rayleigh_dz_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_DZ_MAX_0, TWO_DOF_RAYLEIGH_DZ_MAX_1 };
-static const two_dof_rayleigh_real two_dof_rayleigh_x_max[TWO_DOF_RAYLEIGH_NX] = {
-    TWO_DOF_RAYLEIGH_X_MAX_0,
-    TWO_DOF_RAYLEIGH_X_MAX_1,
-    TWO_DOF_RAYLEIGH_X_MAX_2,
-    TWO_DOF_RAYLEIGH_X_MAX_3,
-    TWO_DOF_RAYLEIGH_X_MAX_4,
-    TWO_DOF_RAYLEIGH_X_MAX_5,
-    TWO_DOF_RAYLEIGH_X_MAX_6,
-    TWO_DOF_RAYLEIGH_X_MAX_7
-};
+#include <stdbool.h>
+#include <stddef.h>
 
 /* (x_next, u) = step(x, z): the CasADi SX Function two_dof_rayleigh_step, 309 instructions
    (272 operations), one statement each, in CasADi's order. */
@@ -374,12 +350,23 @@ static int two_dof_rayleigh_latch(two_dof_rayleigh_state *s, two_dof_rayleigh_re
 
 void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
 {
+    /* Initial state: x = 0: every RIO at rest, first output u = 0. */
+    static const two_dof_rayleigh_real x0[TWO_DOF_RAYLEIGH_NX] = {
+        0.0,  /* p1_1 */
+        0.0,  /* p2_1 */
+        0.0,  /* p1dot_1 */
+        0.0,  /* p2dot_1 */
+        0.0,  /* p1_2 */
+        0.0,  /* p2_2 */
+        0.0,  /* p1dot_2 */
+        0.0  /* p2dot_2 */
+    };
     int i;
-    if (s == 0) {
+    if (s == NULL) {
         return;
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-        s->x[i] = two_dof_rayleigh_x0[i];
+        s->x[i] = x0[i];
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
         s->z_good[i] = 0.0;
@@ -393,13 +380,26 @@ void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
 
 int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real *z, two_dof_rayleigh_real *u)
 {
+    /* The envelope (see two_dof_rayleigh.h): input range, per-sample jump, state bounds. */
+    static const two_dof_rayleigh_real z_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_Z_MAX_0, TWO_DOF_RAYLEIGH_Z_MAX_1 };
+    static const two_dof_rayleigh_real dz_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_DZ_MAX_0, TWO_DOF_RAYLEIGH_DZ_MAX_1 };
+    static const two_dof_rayleigh_real x_max[TWO_DOF_RAYLEIGH_NX] = {
+        TWO_DOF_RAYLEIGH_X_MAX_0,
+        TWO_DOF_RAYLEIGH_X_MAX_1,
+        TWO_DOF_RAYLEIGH_X_MAX_2,
+        TWO_DOF_RAYLEIGH_X_MAX_3,
+        TWO_DOF_RAYLEIGH_X_MAX_4,
+        TWO_DOF_RAYLEIGH_X_MAX_5,
+        TWO_DOF_RAYLEIGH_X_MAX_6,
+        TWO_DOF_RAYLEIGH_X_MAX_7
+    };
     two_dof_rayleigh_real z_in[TWO_DOF_RAYLEIGH_NZ];
     two_dof_rayleigh_real x_next[TWO_DOF_RAYLEIGH_NX];
     two_dof_rayleigh_real u_raw[TWO_DOF_RAYLEIGH_NZ];
     int status = 0;
-    int fault = 0;
+    bool fault = false;
     int i;
-    if (s == 0 || z == 0 || u == 0) {
+    if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT;
     }
     if (s->fault != 0) {
@@ -408,9 +408,9 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
-        int ok = isfinite(z[i]) && fabs(z[i]) <= two_dof_rayleigh_z_max[i];
-        if (ok && s->valid[i] != 0) {
-            ok = fabs(z[i] - s->z_good[i]) <= two_dof_rayleigh_dz_max[i] * (two_dof_rayleigh_real)(s->held[i] + 1);
+        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        if (ok && (s->valid[i] != 0)) {
+            ok = (fabs(z[i] - s->z_good[i]) <= (dz_max[i] * ((two_dof_rayleigh_real)s->held[i] + 1.0)));
         }
         if (ok) {
             s->z_good[i] = z[i];
@@ -421,22 +421,22 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             if (s->held[i] < TWO_DOF_RAYLEIGH_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
-                fault = 1;
+                fault = true;
             }
         }
         z_in[i] = s->z_good[i];
     }
-    if (fault != 0) {
+    if (fault) {
         return two_dof_rayleigh_latch(s, u, status);
     }
     two_dof_rayleigh_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-        if (!isfinite(x_next[i])) {
+        if (isfinite(x_next[i]) == 0) {
             status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE;
         }
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
-        if (!isfinite(u_raw[i])) {
+        if (isfinite(u_raw[i]) == 0) {
             status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_OUTPUT;
         }
     }
@@ -449,11 +449,11 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
         return status;
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-        if (!(fabs(x_next[i]) <= two_dof_rayleigh_x_max[i])) {
-            fault = 1;
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            fault = true;
         }
     }
-    if (fault != 0) {
+    if (fault) {
         return two_dof_rayleigh_latch(s, u, status);
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
@@ -469,6 +469,8 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
         } else if (v < -TWO_DOF_RAYLEIGH_U_MAX) {
             v = -TWO_DOF_RAYLEIGH_U_MAX;
             status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
+        } else {
+            /* within the output limit */
         }
         hi = s->u_last[i] + TWO_DOF_RAYLEIGH_DU_MAX;
         lo = s->u_last[i] - TWO_DOF_RAYLEIGH_DU_MAX;
@@ -478,6 +480,8 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
         } else if (v < lo) {
             v = lo;
             status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
+        } else {
+            /* within the slew limit */
         }
         u[i] = v;
         s->u_last[i] = v;

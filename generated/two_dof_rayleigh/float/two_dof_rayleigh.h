@@ -92,6 +92,8 @@ typedef float two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_STATUS_SATURATED 8
 #define TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT 16
 #define TWO_DOF_RAYLEIGH_STATUS_FAULT 32
+/* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
+#define TWO_DOF_RAYLEIGH_STATUS_NONFINITE_INPUT TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED
 
 /* All controller memory; the caller owns it. */
 typedef struct {
