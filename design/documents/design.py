@@ -16,7 +16,6 @@ import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 
 from cpgdesign.design.documents.base import Document, Record, key
 from cpgdesign.design.errors import SpecError
@@ -52,6 +51,18 @@ class DesignDocument(Document):
         if "schema_version" not in doc:
             doc = _insert_after(doc, "controller", "schema_version", 1)
         return doc
+
+
+def _matrix_shape(rows) -> tuple[int, int] | None:
+    """``(rows, columns)`` of a list of equal-length lists, None when ragged."""
+    lengths = {len(r) for r in rows}
+    if len(lengths) > 1:
+        return None
+    return (len(rows), lengths.pop() if lengths else 0)
+
+
+def _shape_text(shape) -> str:
+    return "rows of different lengths" if shape is None else str(shape)
 
 
 def _insert_after(doc: dict, after: str, k: str, v) -> dict:
@@ -213,9 +224,9 @@ class RIOModalDesignDocument(DesignDocument):
             if len(getattr(self.params, k)) != n:
                 fail(f"params.{k}", f"must have {n} entries (one per mode), got {len(getattr(self.params, k))}")
         for k in ("E", "M"):
-            a = np.asarray(getattr(self, k), dtype=float)
-            if a.shape != (n, n):
-                fail(k, f"must have shape {(n, n)} (got {a.shape})")
+            shape = _matrix_shape(getattr(self, k))
+            if shape != (n, n):
+                fail(k, f"must have shape {(n, n)} (got {_shape_text(shape)})")
         if len(self.omega_n) != n:
             fail("omega_n", f"must have {n} entries")
         for k in ("amplitude", "phase", "excited"):
@@ -317,18 +328,18 @@ class AHODesignDocument(DesignDocument):
                     fail(k, "missing (needed in entrainment mode)")
             n = self.n
             for k in ("t_in", "t_out"):
-                a = np.asarray(getattr(self.modal, k), dtype=float)
-                if a.shape != (n, n):
-                    fail(f"modal.{k}", f"must have shape {(n, n)} (got {a.shape})")
+                shape = _matrix_shape(getattr(self.modal, k))
+                if shape != (n, n):
+                    fail(f"modal.{k}", f"must have shape {(n, n)} (got {_shape_text(shape)})")
             if len(self.modal.delta) != n - 1:
                 fail("modal.delta", f"must have n - 1 = {n - 1} entries (got {len(self.modal.delta)})")
             plants = ([("plant", self.plant)] if self.plant is not None else []) + \
                 [(f"plant_schedule[{i}]", e) for i, e in enumerate(self.plant_schedule or [])]
             for where, p in plants:
                 for k in ("M", "D", "K"):
-                    a = np.asarray(getattr(p, k), dtype=float)
-                    if a.shape != (n, n):
-                        fail(f"{where}.{k}", f"must have shape {(n, n)} (got {a.shape})")
+                    shape = _matrix_shape(getattr(p, k))
+                    if shape != (n, n):
+                        fail(f"{where}.{k}", f"must have shape {(n, n)} (got {_shape_text(shape)})")
 
 
 #: design.json class by ``controller``.

@@ -182,6 +182,10 @@ class PlantRecord:
     n_raw: int
 
 
+#: A non-uniform record is resampled on its median step onto at most this many times its rows.
+RESAMPLE_MAX = 10
+
+
 def load_plant_data(path: str | Path, order: int) -> PlantRecord:
     """Read ``t, u_total, zdot | z`` and put the record on a uniform grid.
 
@@ -199,7 +203,12 @@ def load_plant_data(path: str | Path, order: int) -> PlantRecord:
     if uniform:
         tg, u, y = t, cols[PLANT_INPUT], cols[output]
     else:
-        n = int(math.floor((t[-1] - t[0]) / tau + 1e-9)) + 1
+        span = (float(t[-1]) - float(t[0])) / tau
+        if not math.isfinite(span) or span + 1 > RESAMPLE_MAX * t.size:
+            k = int(np.argmax(dt))
+            raise SpecError(f"{path}: t: sampling too irregular to resample on the median step {tau:.6g} s "
+                            f"(a gap of {float(dt[k]):.6g} s after row {k + 2}; at most {RESAMPLE_MAX} x the rows)")
+        n = int(math.floor(span + 1e-9)) + 1
         tg = t[0] + tau * np.arange(n)
         u, y = np.interp(tg, t, cols[PLANT_INPUT]), np.interp(tg, t, cols[output])
     half = min(10, (t.size - 1) // 2)
