@@ -9,18 +9,28 @@ command leaves ``--out`` as it was.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
 import sys
+import tempfile
 import traceback
 from pathlib import Path
 
 from cpgdesign.cli.status import ExitCode
 from cpgdesign.design.errors import NumericalError, SpecError
 
-__all__ = ["main", "build_parser", "parse_h_range"]
+__all__ = ["main", "build_parser", "parse_h_range", "REGION_N_MAX", "GRID_N_MAX", "GRID_H_MAX", "SWEEP_N_MAX"]
 
+#: Largest ``region --n``: N x N points in each of the ten zeta slices (301: about 15 s and 0.6 GB).
+REGION_N_MAX = 301
+#: Largest ``rio grid --n``: N x N Floquet design points per h slice (100: about 2 minutes on two cores).
+GRID_N_MAX = 100
+#: Most ``rio grid --h`` slices.
+GRID_H_MAX = 10
+#: Largest N of ``rio sweep --h START:STOP:N`` (one orbit each: 10000 take about 2 minutes on two cores).
+SWEEP_N_MAX = 10000
 
 
 class _Parser(argparse.ArgumentParser):
@@ -114,8 +124,8 @@ def parse_h_range(text: str) -> tuple[float, float, int]:
         raise SpecError(f"--h: expected numbers START:STOP and an integer N (got {text!r})") from None
     if not (math.isfinite(start) and math.isfinite(stop)):
         raise SpecError(f"--h: START and STOP must be finite (got {text!r})")
-    if n < 2:
-        raise SpecError(f"--h: N must be >= 2 (got {n})")
+    if not 2 <= n <= SWEEP_N_MAX:
+        raise SpecError(f"--h: N must be >= 2 and <= {SWEEP_N_MAX} (got {n})")
     if start == stop:
         raise SpecError(f"--h: START and STOP must differ (got {text!r})")
     import numpy as np
@@ -125,10 +135,22 @@ def parse_h_range(text: str) -> tuple[float, float, int]:
     return start, stop, n
 
 
+#: Notes of the specs loaded by the running command (printed when it does not fail on bad input).
+_NOTES: list = []
+
+
 def _load(path):
     from cpgdesign.design.spec.parse import load_spec
 
-    return load_spec(path)
+    spec = load_spec(path)
+    _NOTES.extend(spec.notes)
+    return spec
+
+
+def _check_n(n: int, low: int, high: int, what: str) -> None:
+    """Refuse ``--n`` outside ``low..high`` (one line naming the option)."""
+    if not low <= n <= high:
+        raise SpecError(f"--n: must be >= {low} and <= {high} ({what}; got {n})")
 
 
 def _write_staged(out: Path, fn) -> int:
@@ -149,9 +171,8 @@ def _staged(args, spec, fn) -> int:
 def cmd_region(args) -> int:
     from cpgdesign.cli.commands.region import run_region
 
+    _check_n(args.n, 50, REGION_N_MAX, "region.csv has >= 2500 grid points, docs/commands.md")
     spec = _load(args.spec)
-    if args.n < 50:
-        raise SpecError(f"--n: must be >= 50 (region.csv has >= 2500 grid points, docs/commands.md; got {args.n})")
     return _staged(args, spec, lambda d: run_region(spec, d, n=args.n))
 
 
@@ -188,13 +209,14 @@ def parse_h_list(text: str) -> list[float]:
         raise SpecError(f"--h: expected comma-separated numbers (got {text!r})") from None
     if not values or any(not math.isfinite(v) or v == 0 for v in values):
         raise SpecError(f"--h: expected nonzero finite numbers (got {text!r})")
+    if len(values) > GRID_H_MAX:
+        raise SpecError(f"--h: at most {GRID_H_MAX} values (got {len(values)})")
     return values
 
 
 def cmd_rio_grid(args) -> int:
     h = parse_h_list(args.h) if args.h is not None else None
-    if args.n < 5:
-        raise SpecError(f"--n: must be >= 5 (got {args.n})")
+    _check_n(args.n, 5, GRID_N_MAX, "grid points per axis")
     spec = _load(args.spec)
     from cpgdesign.cli.commands.rio import run_grid
 
@@ -300,7 +322,7 @@ def _add_design_commands(sub) -> None:
     """``region`` and ``rio conditions|design|sweep|grid``."""
     sp = sub.add_parser("region", help="stability region of (17) and of (27) by zeta on the (varpi, r) plane")
     _spec_arg(sp)
-    sp.add_argument("--n", type=int, default=101, help="grid points per axis (default 101)")
+    sp.add_argument("--n", type=int, default=101, help=f"grid points per axis, 50..{REGION_N_MAX} (default 101)")
     _out_opt(sp)
     sp.set_defaults(func=cmd_region)
 
@@ -316,14 +338,14 @@ def _add_design_commands(sub) -> None:
     sp.set_defaults(func=cmd_rio_design)
     sp = rsub.add_parser("sweep", help="h sweep: kappa, zeta, g and Floquet multipliers")
     _spec_arg(sp)
-    sp.add_argument("--h", required=True, metavar="START:STOP:N", help="h grid, both ends included (h != 0; e.g. --h -0.2:-0.05:4)")
+    sp.add_argument("--h", required=True, metavar="START:STOP:N", help=f"h grid, both ends included, 2 <= N <= {SWEEP_N_MAX} (h != 0; e.g. --h -0.2:-0.05:4)")
     _out_opt(sp)
     sp.set_defaults(func=cmd_rio_sweep)
 
     sp = rsub.add_parser("grid", help="closed-loop Floquet stability over (varpi, r, h) next to the (17) region")
     _spec_arg(sp)
-    sp.add_argument("--h", metavar="H1,H2,...", help="nonzero h values, e.g. --h -0.5,1 (default: the spec's h, or 0.1, times 0.25, 1, 4)")
-    sp.add_argument("--n", type=int, default=25, help="grid points per axis (default 25)")
+    sp.add_argument("--h", metavar="H1,H2,...", help=f"at most {GRID_H_MAX} nonzero h values, e.g. --h -0.5,1 (default: the spec's h, or 0.1, times 0.25, 1, 4)")
+    sp.add_argument("--n", type=int, default=25, help=f"grid points per axis, 5..{GRID_N_MAX} (default 25)")
     _out_opt(sp)
     sp.set_defaults(func=cmd_rio_grid)
 
@@ -418,16 +440,122 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class _LibraryOutputFilter:
+    """A text stream that passes writes on to ``stream``, except those CasADi makes.
+
+    CasADi prints its warnings (and SUNDIALS' messages) through ``PySys_WriteStdout`` and
+    ``PySys_WriteStderr``, that is into ``sys.stdout`` and ``sys.stderr``; the Python frame
+    current at such a write is CasADi's own wrapper (``casadi/casadi.py``), while every
+    ``print`` of the toolkit comes from a frame of its own.  The dropped text is kept in
+    ``dropped``.
+    """
+
+    def __init__(self, stream, dropped: list):
+        self._stream = stream
+        self._dropped = dropped
+
+    def write(self, text):
+        frame = sys._getframe(1)
+        if os.sep + "casadi" + os.sep in frame.f_code.co_filename:
+            self._dropped.append(text)
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _native_output_captured():
+    """Send what C/C++ libraries (CasADi, SUNDIALS) write to file descriptors 1 and 2 into a temporary file.
+
+    Python's own ``sys.stdout`` and ``sys.stderr`` keep writing where they did: a stream on
+    descriptor 1 or 2 is replaced for the duration by one on a duplicate of the original
+    descriptor.  What CasADi writes through the Python streams is dropped as well
+    (:class:`_LibraryOutputFilter`).  Yields the temporary file; with ``CPGDESIGN_DEBUG`` set
+    everything captured is replayed on stderr afterwards.
+    """
+    streams = {1: "stdout", 2: "stderr"}
+    try:
+        saved = {fd: os.dup(fd) for fd in streams}
+    except OSError:  # no descriptors 1 and 2 (embedded use): nothing to capture
+        yield None
+        return
+    swapped = {}
+    _flush_c_streams()
+    with tempfile.TemporaryFile() as sink:
+        for fd, name in streams.items():
+            stream = getattr(sys, name)
+            try:
+                own = stream.fileno() == fd
+            except (AttributeError, OSError, ValueError):
+                own = False
+            stream.flush()
+            if own:
+                swapped[name] = stream
+                setattr(sys, name, open(saved[fd], "w", encoding=stream.encoding, errors=stream.errors,
+                                        closefd=False, buffering=1))
+            os.dup2(sink.fileno(), fd)
+        dropped: list = []
+        filtered = {name: getattr(sys, name) for name in streams.values()}
+        for name, stream in filtered.items():
+            setattr(sys, name, _LibraryOutputFilter(stream, dropped))
+        try:
+            yield sink
+        finally:
+            for name, stream in filtered.items():
+                setattr(sys, name, stream)
+            _flush_c_streams()  # C stdio buffers what it writes to a file (SUNDIALS' messages on stdout)
+            for fd, name in streams.items():
+                getattr(sys, name).flush()
+                if name in swapped:
+                    getattr(sys, name).close()  # closefd=False: saved[fd] stays open
+                    setattr(sys, name, swapped[name])
+                os.dup2(saved[fd], fd)
+                os.close(saved[fd])
+            if os.environ.get("CPGDESIGN_DEBUG"):
+                sink.seek(0)
+                text = "".join(dropped) + sink.read().decode("utf-8", errors="replace")
+                if text:
+                    sys.stderr.write(f"cpgdesign: native output:\n{text}")
+
+
+def _flush_c_streams() -> None:
+    """``fflush(NULL)``: write out what the C libraries' stdio streams hold in their buffers."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to ask (not on a POSIX system)
+        pass
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (CasADi's are several lines of call sites)."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    return " | ".join(lines[-2:]) if lines else type(exc).__name__
+
+
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status.
+
+    Bad input (:class:`SpecError`) is exit 2 with one line on stderr; what the numerical
+    libraries print is captured (:func:`_native_output_captured`), so a failure is one line.
+    The spec's notes (:attr:`Spec.notes`) are printed when the command did not fail on bad input.
+    """
+    _NOTES.clear()
     try:
         args = build_parser().parse_args(argv)
-        return int(args.func(args))
+        with _native_output_captured():
+            status = int(args.func(args))
+        for note in _NOTES:
+            print(f"cpgdesign: note: {note}", file=sys.stderr)
+        return status
     except SpecError as exc:
-        print(f"cpgdesign: error: {exc}", file=sys.stderr)
+        print(f"cpgdesign: error: {_one_line(exc)}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     except NumericalError as exc:
-        print(f"cpgdesign: numerical failure: {exc}", file=sys.stderr)
+        print(f"cpgdesign: numerical failure: {_one_line(exc)}", file=sys.stderr)
         return ExitCode.INTERNAL
     except KeyboardInterrupt:
         print("cpgdesign: interrupted", file=sys.stderr)
@@ -435,8 +563,8 @@ def main(argv=None) -> int:
     except Exception as exc:  # pragma: no cover - last resort
         if os.environ.get("CPGDESIGN_DEBUG"):
             traceback.print_exc()
-        print(f"cpgdesign: internal error: {type(exc).__name__}: {exc} (set CPGDESIGN_DEBUG=1 for a traceback)",
-              file=sys.stderr)
+        print(f"cpgdesign: internal error: {type(exc).__name__}: {_one_line(exc)} (set CPGDESIGN_DEBUG=1 for a "
+              "traceback)", file=sys.stderr)
         return ExitCode.INTERNAL
 
 

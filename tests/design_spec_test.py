@@ -105,6 +105,17 @@ BAD_INPUTS = [
     ("M not positive definite", NDOF.format(M="[[1.0, 2.0], [2.0, 1.0]]", K="[[2.0, 0.0], [0.0, 2.0]]"), r"\[plant\]\.M: must be positive definite"),
     ("K not square", NDOF.format(M="[[1.0, 0.0], [0.0, 1.0]]", K="[[2.0, 0.0]]"), r"\[plant\]\.K: must be square"),
     ("both 1-DOF and n-DOF", GOOD.replace("k = 0.0", "k = 0.0\nK = [[1.0]]"), r"\[plant\]: give either m, d, k"),
+    # docs/spec.md, Numeric ranges
+    ("magnitude above 1e12", GOOD.replace("d = 25.8", "d = 1e308"), r"\[plant\]\.d: must be at most 1e\+12 in magnitude"),
+    ("integer of 400 digits", GOOD.replace("d = 25.8", "d = " + "9" * 400), r"\[plant\]\.d: must be finite \(got an integer of 400"),
+    ("positive below 1e-12", GOOD.replace("m = 1.18", "m = 1e-300"), r"\[plant\]\.m: must be at least 1e-12 in magnitude"),
+    ("varpi / omega", GOOD.replace("varpi = 10.0", "varpi = 1e4"), r"\[rio\]\.varpi: varpi/omega = 6\.37e\+03 must be in \[0\.001, 1000\]"),
+    ("d / (m omega)", GOOD.replace("m = 1.18", "m = 0.0118"), r"\[plant\]\.d: d/\(m omega\) = 1\.39e\+03 must be <= 1000"),
+    ("|h| a", GOOD.replace("h = 0.1", "h = 1e-9"), r"\[rio\]\.h: \|h\| a = 3\.93e-10 must be in \[1e-08, 100\]"),
+    ("mu", GOOD.replace("mu = 1.001", "mu = 1000.0"), r"\[rio\]\.mu: mu = 1e\+03 must be <= 100"),
+    ("nested too deep", GOOD.replace("d = 25.8", "d = " + "[" * 20 + "]" * 20), r"\[plant\]\.d\[0\]: arrays or tables nested more than 16"),
+    ("one-entry array on 2 DOF", NDOF.format(M="[[1.0, 0.0], [0.0, 1.0]]", K="[[2.0, 0.0], [0.0, 2.0]]")
+     + "[target]\namplitude = [0.3]\nomega = 1.0\n", r"\[target\]\.amplitude: must have 2 entries for this 2-DOF plant"),
 ]
 
 
@@ -166,7 +177,7 @@ def test_spec_usage_error_one_line(run_cli):
 def test_spec_h_range_errors(run_cli, write_spec):
     path = write_spec(GOOD)
     for bad, msg in (("0.1:1", "START:STOP:N"), ("-1:1:3", "h = 0"), ("0.1:1:1", "N must be >= 2"),
-                     ("a:b:3", "numbers")):
+                     ("a:b:3", "numbers"), ("0.1:1:10001", "<= 10000")):
         res = run_cli("rio", "sweep", path, f"--h={bad}")
         assert res.status == 2 and msg in res.err and len(res.err.strip().splitlines()) == 1, res.err
 
@@ -248,3 +259,20 @@ def test_name_of_a_c_header_or_keyword_is_refused_everywhere(write_spec, tmp_pat
     d.write_text(json.dumps(doc))
     with pytest.raises(SpecError, match=r"name: must not be"):
         generate(d, tmp_path / "out")
+
+
+def test_spec_number_for_every_dof_is_noted(write_spec):
+    """A number where an array per coordinate or mode is allowed applies to every entry, with a note."""
+    text = NDOF.format(M="[[1.0, 0.0], [0.0, 1.0]]", K="[[2.0, 0.0], [0.0, 2.0]]") + """
+[target]
+amplitude = 0.3
+omega = 1.0
+[rio]
+delta = 1.0
+varpi = 3.0
+"""
+    path = write_spec(text)
+    spec = load_spec(path)
+    assert list(spec.target.amplitude) == [0.3, 0.3] and spec.rio.delta == 1.0
+    assert [n.split(": ")[1] for n in spec.notes] == ["[target].amplitude", "[rio].delta", "[rio].varpi"]
+    assert all(n.startswith(f"{path}: ") for n in spec.notes)

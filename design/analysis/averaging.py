@@ -43,6 +43,7 @@ __all__ = [
     "linearization_function",
     "slope_linearization_function",
     "max_real_root",
+    "fastest_rate",
 ]
 
 #: Arguments of the averaged polynomial, in this order.
@@ -219,3 +220,45 @@ def max_real_root(coeffs: np.ndarray) -> np.ndarray:
     comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
     re = np.linalg.eigvals(comp).real.max(axis=1)
     return float(re[0]) if single else re
+
+
+@lru_cache(maxsize=1)
+def _slope_function_mapped():
+    return slope_linearization_function()
+
+
+def fastest_rate(m, d, k, alpha, beta, delta, varpi, mu, omega) -> np.ndarray:
+    """Largest eigenvalue modulus of the linearization (15) of (13), over the sigmoid slopes.
+
+    The rate an explicit integrator of the closed loop has to resolve.  The slopes
+    ``psi'(pdot_i)`` lie in ``(0, 1]``; the largest modulus over the corners ``{0, 1}^2`` of
+    the slope square is taken, with ``g`` of (11a) at ``kappa = 1`` and ``h = 1`` (only
+    ``g h`` enters the loop, the similarity ``diag(1, 1, h, h, h, h)`` removes ``h``).
+
+    Parameters
+    ----------
+    m, d, k, alpha, beta, delta, varpi, mu, omega : float or array_like
+        Plant (1), human (6), RIO and target frequency; arrays (all of one length N or
+        scalars) give one rate per point.
+
+    Returns
+    -------
+    float or ndarray, shape (N,)
+        The rate (1/time; divide by ``omega`` for the rate per radian of the target).
+    """
+    args = [np.atleast_1d(np.asarray(v, dtype=float)) for v in (m, d, k, alpha, beta, delta, varpi, mu, omega)]
+    N = max(a.size for a in args)
+    m, d, k, alpha, beta, delta, varpi, mu, omega = (np.broadcast_to(a, (N,)) for a in args)
+    with np.errstate(all="ignore"):
+        g = delta * (varpi**2 - omega**2) / (4 * varpi)
+    fun = _slope_function_mapped().map(N, "serial")
+    rate = np.zeros(N)
+    for slopes in ((0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)):
+        s = np.tile(np.array(slopes).reshape(2, 1), (1, N))
+        A = np.asarray(fun(s, m, d, k, alpha, beta, g, np.ones(N), mu, varpi)).reshape(6, N, 6).transpose(1, 0, 2)
+        finite = np.all(np.isfinite(A), axis=(1, 2))
+        r = np.full(N, np.inf)
+        if finite.any():
+            r[finite] = np.abs(np.linalg.eigvals(A[finite])).max(axis=1)
+        rate = np.maximum(rate, r)
+    return float(rate[0]) if N == 1 and all(a.size == 1 for a in args) else rate

@@ -9,7 +9,8 @@ other zeta it shows how the region shrinks as ``mu kappa`` moves away from 1.
 
 The grid is log-spaced on both axes and spans both asymptotes of each axis
 (``varpi = omega_n, omega_d``; ``r = 1, (omega_d / omega_n)^2``) by a decade on
-either side.  Every grid is evaluated in one batched call.
+either side; an ``omega_n`` further than :data:`AXIS_SPAN` from ``omega_d`` is drawn at
+that distance.  Every grid is evaluated in one batched call.
 
 The boundary of the zeta = 0 region is drawn from its closed form,
 :func:`boundary_17`: the curve ``r = (omega_d^2 - varpi^2)/(omega_n^2 - varpi^2)``
@@ -28,7 +29,10 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import Spec
 from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at
 
-__all__ = ["Region", "stability_region", "DEFAULT_ZETAS", "operating_point", "ratio_17", "boundary_17"]
+__all__ = ["Region", "stability_region", "DEFAULT_ZETAS", "AXIS_SPAN", "operating_point", "ratio_17", "boundary_17"]
+
+#: The varpi axis spans omega_n only within this factor of omega_d (and the r axis its square).
+AXIS_SPAN = 1e3
 
 #: zeta slices drawn by default (zeta = 1 - mu kappa; mu > 1 puts designs at zeta < 0).
 DEFAULT_ZETAS = (-0.2, -0.1, -0.05, -0.02, 0.0, 0.02, 0.05, 0.1, 0.2)
@@ -121,8 +125,11 @@ def stability_region(spec: Spec, n_varpi: int = 61, n_r: int = 61, zetas=DEFAULT
     k_beta = (k - beta) / m
     human_ok = d_alpha > 0 and k_beta > 0
     omega_n = math.sqrt(k_beta) if k_beta > 0 else None
-    w_marks = [omega_d] + ([omega_n] if omega_n else [])
-    r_marks = [1.0] + ([(omega_d / omega_n) ** 2] if omega_n else [])
+    # The axes span omega_n, but not beyond AXIS_SPAN omega_d: a barely positive k - beta (an
+    # identified beta of -1e-15) would otherwise stretch them over hundreds of decades.
+    w_n = None if omega_n is None else min(max(omega_n, omega_d / AXIS_SPAN), omega_d * AXIS_SPAN)
+    w_marks = [omega_d] + ([w_n] if w_n else [])
+    r_marks = [1.0] + ([(omega_d / w_n) ** 2] if w_n else [])
     varpi = _axis(w_marks, n_varpi)
     r = _axis(r_marks, n_r)
     W, R = np.meshgrid(varpi, r)

@@ -33,7 +33,7 @@ import numpy as np
 
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["Record", "Document", "key", "json_safe", "write_json", "cpgdesign_version", "DRAFT"]
+__all__ = ["Record", "Document", "key", "json_safe", "write_json", "cpgdesign_version", "DRAFT", "MAX_DEPTH"]
 
 #: The JSON Schema dialect of every document schema.
 DRAFT = "https://json-schema.org/draft/2020-12/schema"
@@ -317,15 +317,28 @@ class Document(Record):
         except OSError as exc:
             raise SpecError(f"{label}: cannot read ({exc.strerror})") from None
         try:
-            raw = json.loads(data.decode("utf-8"))
+            text = data.decode("utf-8")
         except UnicodeDecodeError:
             raise SpecError(f"{label}: not UTF-8 text (expected a {cls.FILE or 'JSON document'})") from None
+        deep = _json_too_deep(text, MAX_DEPTH)
+        if deep is not None:
+            raise SpecError(f"{label}: {deep}: arrays or objects nested more than {MAX_DEPTH} deep "
+                            f"(not a {cls.FILE or 'JSON document'})")
+        try:
+            raw = json.loads(text)
         except json.JSONDecodeError as exc:
             raise SpecError(f"{label}: not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+        except RecursionError:  # pragma: no cover - _json_too_deep refuses the nesting first
+            raise SpecError(f"{label}: arrays or objects nested too deep (not a {cls.FILE or 'JSON document'})") from None
+        except ValueError as exc:  # an integer beyond Python's digit limit (sys.get_int_max_str_digits)
+            raise SpecError(f"{label}: {_json_long_integer(text)}: must be finite (an integer of thousands of "
+                            f"digits; {str(exc).split(':')[0]})") from None
         bad = _nonfinite(raw)
         if bad is not None:
-            raise SpecError(f"{label}: {_path(bad) or '(top level)'}: must be finite (NaN and Infinity are not JSON; "
-                            "the toolkit writes null)")
+            where, value = bad
+            what = (f"an integer of {_digits(value)} digits" if isinstance(value, int)
+                    else "NaN and Infinity are not JSON; the toolkit writes null")
+            raise SpecError(f"{label}: {_path(where) or '(top level)'}: must be finite ({what})")
         obj = cls.parse(raw, label)
         object.__setattr__(obj, "_source_sha256", hashlib.sha256(data).hexdigest())
         object.__setattr__(obj, "_source_path", path)
@@ -358,16 +371,83 @@ class Document(Record):
         return path
 
 
+#: Deepest nesting of arrays and objects in a document the toolkit reads (its own are at most 5 deep).
+MAX_DEPTH = 32
+
+
 def _nonfinite(v, where=()):
-    """Path of the first NaN/Infinity in a parsed JSON value (Python's json accepts those tokens), or None."""
-    if isinstance(v, float) and not math.isfinite(v):
-        return list(where)
-    items = v.items() if isinstance(v, dict) else enumerate(v) if isinstance(v, list) else ()
-    for k, x in items:
-        found = _nonfinite(x, (*where, k))
-        if found is not None:
-            return found
+    """``(path, value)`` of the first NaN/Infinity (Python's json accepts those tokens) or integer too large
+    for a double in a parsed JSON value, or None.  Iterative: the nesting is bounded by :data:`MAX_DEPTH`."""
+    stack = [(v, list(where))]
+    while stack:
+        x, path = stack.pop()
+        if isinstance(x, float) and not math.isfinite(x):
+            return path, x
+        if isinstance(x, int) and not isinstance(x, bool) and abs(x) > 2**1023:
+            try:
+                float(x)
+            except OverflowError:
+                return path, x
+        items = list(x.items()) if isinstance(x, dict) else list(enumerate(x)) if isinstance(x, list) else ()
+        stack.extend((val, [*path, k]) for k, val in reversed(items))
     return None
+
+
+def _digits(value: int) -> int:
+    """Decimal digits of a (huge) integer without converting it to a string."""
+    n = max(1, int(abs(value).bit_length() * math.log10(2)) + 1)
+    return n - 1 if n > 1 and abs(value) < 10 ** (n - 1) else n
+
+
+def _json_too_deep(text: str, limit: int) -> str | None:
+    """Where JSON text nests arrays/objects more than ``limit`` deep (``key.key[...]`` and line), or None.
+
+    A scan of the text (strings skipped), so that nothing recursive ever sees the nesting.
+    """
+    depth, keys, line = 0, [], 1
+    last_string, in_string, escape, start = None, False, False, 0
+    for i, ch in enumerate(text):
+        if in_string:
+            if escape:
+                escape = False
+            elif ch == "\\":
+                escape = True
+            elif ch == '"':
+                in_string = False
+                last_string = text[start:i]
+            continue
+        if ch == '"':
+            in_string, start = True, i + 1
+        elif ch == "\n":
+            line += 1
+        elif ch == ":":
+            if keys and keys[-1][0] == "{":
+                keys[-1] = ("{", last_string)
+        elif ch in "[{":
+            depth += 1
+            keys.append((ch, None))
+            if depth > limit:
+                names = [k for kind, k in keys if kind == "{" and k is not None]
+                where = ".".join(names[:4]) + ("..." if len(names) > 4 else "")
+                return f"{where or '(top level)'} (line {line})"
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+            if keys:
+                keys.pop()
+            if keys and keys[-1][0] == "{":
+                keys[-1] = ("{", None)
+    return None
+
+
+def _json_long_integer(text: str) -> str:
+    """``line N`` of the first run of 1000 digits in JSON text (for the message of a huge integer)."""
+    import re
+
+    m = re.search(r"[0-9]{1000}", text)
+    if not m:
+        return "(top level)"
+    keys = re.findall(r'"([^"\\]{1,64})"\s*:', text[max(0, m.start() - 2000):m.start()])
+    return f"line {text.count(chr(10), 0, m.start()) + 1}" + (f", key {keys[-1]}" if keys else "")
 
 
 def _message(err, label: str) -> str:

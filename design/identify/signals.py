@@ -106,13 +106,15 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
     ------
     SpecError
         One line naming the file and the column and/or row (rows are counted from 1
-        for the first data row; the header is line 1 of the file): unreadable file,
+        for the first data row; the header is line 1 of the file; a UTF-8 byte-order
+        mark before the header is ignored): unreadable file,
         missing column, duplicate column, short row, non-numeric or non-finite value,
         non-increasing time, too few rows.
     """
     path = Path(path)
     try:
-        with open(path, newline="") as fh:
+        # utf-8-sig: a byte-order mark (spreadsheet exports) is not part of the first column's name.
+        with open(path, newline="", encoding="utf-8-sig") as fh:
             rows = list(csv.reader(fh))
     except OSError as exc:
         raise SpecError(f"{path}: cannot read ({exc.strerror})") from None
@@ -158,7 +160,7 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
         if bad.size:
             i = int(bad[0]) + 2
             raise SpecError(f"{path}: row {i}, column 't': time does not increase "
-                            f"(t = {out['t'][i - 1]!r} after {out['t'][i - 2]!r})")
+                            f"(t = {float(out['t'][i - 1])!r} after {float(out['t'][i - 2])!r})")
     return out
 
 

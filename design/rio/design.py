@@ -59,12 +59,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpgdesign.design.analysis.conditions import evaluate_conditions
-from cpgdesign.design.errors import NumericalError
+from cpgdesign.design.errors import NumericalError, SpecError
 from cpgdesign.design.analysis.floquet import FloquetResult, closed_loop_floquet
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, RIOOrbit, rio_orbit
 from cpgdesign.design.documents.base import cpgdesign_version, json_safe
 from cpgdesign.design.documents.design import RIODesignDocument
-from cpgdesign.design.rio.sweep import RIOSweep, sweep_from_spec
+from cpgdesign.design.rio.sweep import KAPPA_MIN, RIOSweep, check_rate, sweep_from_spec
 from cpgdesign.design.spec.parse import Spec
 from cpgdesign.design.analysis.zeta import ZetaScan, averaged_values, hurwitz_at, zeta_scan
 
@@ -80,7 +80,15 @@ __all__ = [
     "floquet_tolerance",
     "design_rio",
     "format_report",
+    "G_MAX_RATIO",
 ]
+
+#: Largest ``|g|`` of (11a) accepted, relative to the force scale ``delta a omega_d`` of
+#: ``delta z_d'`` (Theorem 1: ``u_d = 2 g psi(x_d) ~ delta z_d'``, so ``g / (delta a omega_d)`` is
+#: about ``1 / (2 x)`` for a RIO input amplitude ``x`` in the linear range of ``psi``).  With the
+#: spec ranges of ``|h| a`` and ``varpi / omega_d`` the ratio stays below ~3e10; beyond, ``h`` is so
+#: small that the generated C would multiply a vanishing ``h z`` by a huge ``g``.
+G_MAX_RATIO = 1e11
 
 #: The verification conditions of design.json, in the order they are reported.
 CONDITIONS = ("eq16", "eq17", "routh", "floquet")
@@ -402,6 +410,20 @@ class RIODesign:
         return RIODesignDocument.parse(self.to_dict(), "design.json")
 
 
+def _check_gain(spec: Spec, orbit: RIOOrbit, source: str, steps: int) -> None:
+    """Refuse (naming ``[rio].h``) an orbit whose ``kappa`` is unresolved or whose ``g`` is beyond :data:`G_MAX_RATIO`."""
+    h = f"h = {orbit.h:g} ({'given' if source == 'spec' else 'picked'})"
+    if not orbit.kappa >= KAPPA_MIN:
+        raise SpecError(f"{spec.source}: [rio].h: {h} saturates psi so deeply that kappa = {orbit.kappa:.3g} < "
+                        f"{KAPPA_MIN:g}, which {steps} RK4 steps per period do not resolve; use a smaller |h| "
+                        "(docs/spec.md, Numeric ranges)")
+    g = orbit.gain(spec.rio.delta)
+    scale = spec.rio.delta * spec.target.a * spec.target.omega
+    if not (math.isfinite(g) and abs(g) <= G_MAX_RATIO * scale):
+        raise SpecError(f"{spec.source}: [rio].h: {h} gives g = {g:.3g} of (11a), beyond {G_MAX_RATIO:g} delta a "
+                        f"omega_d = {G_MAX_RATIO * scale:.3g}; use a larger |h| (docs/spec.md, Numeric ranges)")
+
+
 def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
     """Run the Theorem 2 design procedure on a 1-DOF spec (see the module notes).
 
@@ -420,13 +442,16 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
     Raises
     ------
     SpecError
-        A table is missing or the plant is not 1-DOF.
+        A table is missing, the plant is not 1-DOF, the closed loop is too fast for the RK4
+        steps (:func:`~cpgdesign.design.rio.sweep.check_rate`), or ``h`` leaves ``kappa``
+        unresolved or ``g`` beyond :data:`G_MAX_RATIO` ``delta a omega_d``.
     NumericalError
         The orbit ``x_d`` of (10) cannot be computed.
     """
     options = options or DesignOptions()
     spec.require("plant", "target", "human", "rio", hint="rio design")
     spec.require_single_dof("rio design")
+    check_rate(spec, spec.rio.mu, options.steps, "rio design")
     ev = evaluate_conditions(spec)
     values = averaged_values(spec)
     scan = zeta_scan(values)
@@ -458,6 +483,7 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
         orbit = rio_orbit(h, mu, varpi, a, omega, steps=options.steps)
     except NumericalError as exc:
         raise NumericalError(f"rio design: {exc}") from None
+    _check_gain(spec, orbit, h_choice.source, options.steps)
     routh = bool(hurwitz_at(values, orbit.zeta))
     loop = (spec.plant.m, spec.plant.d, spec.plant.k, spec.human.alpha, spec.human.beta)
     fl = closed_loop_floquet(orbit, *loop, delta=delta, averaged_hurwitz=routh)

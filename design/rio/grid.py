@@ -26,7 +26,8 @@ import numpy as np
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
 from cpgdesign.design.analysis.region import Region, stability_region
-from cpgdesign.design.rio.sweep import rio_sweep
+from cpgdesign.design.analysis.averaging import fastest_rate
+from cpgdesign.design.rio.sweep import rate_limit, rio_sweep
 from cpgdesign.design.spec.parse import Spec
 from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at, zeta_scan
 
@@ -65,7 +66,10 @@ class FloquetRegion:
     tol : float
         Tolerance of the Floquet verdict.
     failures : int
-        Points where no orbit was found.
+        Points where no orbit was found, including the ``too_fast`` ones.
+    too_fast : int
+        Points not computed because their closed loop is faster than the RK4 steps resolve
+        (:func:`~cpgdesign.design.rio.sweep.rate_limit`); they are grey like the points without an orbit.
     """
 
     varpi: np.ndarray
@@ -80,6 +84,7 @@ class FloquetRegion:
     region: Region
     tol: float
     failures: int
+    too_fast: int = 0
 
     @property
     def agreement(self) -> np.ndarray:
@@ -159,17 +164,29 @@ def floquet_region(spec: Spec, h=None, *, n_varpi: int = 25, n_r: int = 25, step
     d_alpha = vals["d"] - vals["alpha"]
     scale = abs(d_alpha) if d_alpha != 0 else 1.0
     H, R, W = np.meshgrid(h, r, varpi, indexing="ij")
-    sweep = rio_sweep(H.ravel(), mu=mu, varpi=W.ravel(), a=spec.target.a, omega=omega, m=vals["m"], d=vals["d"],
-                      k=vals["k"], alpha=vals["alpha"], beta=vals["beta"], delta=scale / R.ravel(), steps=steps,
-                      processes=processes, progress=progress)
+    # Points whose closed loop is too fast for the RK4 steps are not computed (NaN, grey).
+    rate = fastest_rate(vals["m"], vals["d"], vals["k"], vals["alpha"], vals["beta"], scale / R.ravel(), W.ravel(),
+                        mu, omega)
+    fast = ~(np.asarray(rate) <= rate_limit(omega, steps))
+    run = np.flatnonzero(~fast)
     shape = H.shape
-    fmax = sweep.floquet_max.reshape(shape)
+    fmax = np.full(H.size, np.nan)
+    zeta = np.full(H.size, np.nan)
+    avg = np.zeros(H.size, dtype=bool)
+    failures = int(fast.sum())
+    if run.size:
+        sweep = rio_sweep(H.ravel()[run], mu=mu, varpi=W.ravel()[run], a=spec.target.a, omega=omega, m=vals["m"],
+                          d=vals["d"], k=vals["k"], alpha=vals["alpha"], beta=vals["beta"],
+                          delta=scale / R.ravel()[run], steps=steps, processes=processes, progress=progress)
+        fmax[run], zeta[run], avg[run] = sweep.floquet_max, sweep.zeta, sweep.averaged_hurwitz
+        failures += len(sweep.failures)
+    fmax = fmax.reshape(shape)
     base = {key: val for key, val in vals.items() if key not in ("delta", "varpi")}
     Wr, Rr = np.meshgrid(varpi, r)
     region_stable = hurwitz_at(dict(base, delta=scale / Rr.ravel(), varpi=Wr.ravel()), 0.0).reshape(Rr.shape)
     return FloquetRegion(varpi=varpi, r=r, h=h, mu=mu, floquet_max=fmax,
-                         floquet_stable=np.isfinite(fmax) & (fmax < 1 - tol), zeta=sweep.zeta.reshape(shape),
-                         averaged_stable=sweep.averaged_hurwitz.reshape(shape), region_stable=region_stable,
-                         region=region, tol=tol, failures=len(sweep.failures))
+                         floquet_stable=np.isfinite(fmax) & (fmax < 1 - tol), zeta=zeta.reshape(shape),
+                         averaged_stable=avg.reshape(shape), region_stable=region_stable,
+                         region=region, tol=tol, failures=failures, too_fast=int(fast.sum()))
 
 

@@ -35,6 +35,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.averaging import fastest_rate
 from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.analysis.floquet import (closed_loop_average_function, closed_loop_floquet, closed_loop_variational_function,
                       variational_function)
@@ -48,7 +49,24 @@ __all__ = [
     "batch_function",
     "rio_sweep",
     "sweep_from_spec",
+    "RATE_STEP_MAX",
+    "KAPPA_MIN",
+    "rate_limit",
+    "check_rate",
 ]
+
+#: The closed loop's fastest rate (:func:`~cpgdesign.design.analysis.averaging.fastest_rate`)
+#: times the RK4 step ``T / steps`` may be at most this.  RK4 is stable up to 2.78 on the negative
+#: real axis; probed on the bundled 1-DOF examples with one field scaled at a time: 2.76 designs
+#: and verifies, 3.4 to 3.9 no longer verify (the step-doubling tolerance grows), 4.3 and more
+#: overflow to NaN.
+RATE_STEP_MAX = 2.0
+
+#: Smallest mean slope ``kappa`` of ``psi`` on an orbit that is used.  Deeper saturation leaves
+#: fewer than a handful of the orbit's RK4 samples where ``psi' = 1 - tanh^2`` is not 0, so
+#: ``kappa`` (and ``g`` of (11a), which divides by it) is no longer resolved (probed: 0.055 accurate,
+#: 0.008 with a step-doubling change of 5 %, 0 with a division by zero).
+KAPPA_MIN = 0.02
 
 #: Inputs ``q`` of a design point, in this order.
 SWEEP_PARAMS = ("h", "mu", "varpi", "a", "omega", "m", "d", "k", "alpha", "beta", "delta")
@@ -209,6 +227,61 @@ class RIOSweep:
         return {c: getattr(self, c) for c in SWEEP_COLUMNS}
 
 
+def rate_limit(omega: float, steps: int = DEFAULT_STEPS) -> float:
+    """Fastest closed-loop rate that ``steps`` RK4 steps per period ``2 pi / omega`` resolve (:data:`RATE_STEP_MAX`)."""
+    return RATE_STEP_MAX * steps * omega / (2 * np.pi)
+
+
+def check_rate(spec, mu: float | None = None, steps: int = DEFAULT_STEPS, what: str = "rio design") -> float:
+    """Refuse a 1-DOF spec whose closed loop (13) is too fast for ``steps`` RK4 steps per period of ``z_d``.
+
+    Parameters
+    ----------
+    spec : cpgdesign.design.spec.parse.Spec
+        ``[plant]`` (1 DOF), ``[target]``, ``[human]``, ``[rio]``.
+    mu : float, optional
+        The inhibition strength (default the spec's; 1.01, the largest :func:`pick_mu`
+        picks, when the spec has none).
+    steps : int
+        RK4 steps per period.
+    what : str
+        The command, for the message.
+
+    Returns
+    -------
+    float
+        The fastest rate over ``omega_d`` (at most ``rate_limit(1, steps)``).
+
+    Raises
+    ------
+    SpecError
+        One line naming the field whose tenfold change towards a slower loop lowers the
+        rate the most (``[target].omega`` when none halves it), with the rate and the limit.
+    """
+    from cpgdesign.design.errors import SpecError
+
+    mu = spec.rio.mu if mu is None else mu
+    mu = 1.01 if mu is None else mu
+    p = dict(m=spec.plant.m, d=spec.plant.d, k=spec.plant.k, alpha=spec.human.alpha, beta=spec.human.beta,
+             delta=spec.rio.delta, varpi=spec.rio.varpi, mu=mu, omega=spec.target.omega)
+    limit = rate_limit(1.0, steps)
+    rate = float(fastest_rate(**p)) / p["omega"]
+    if rate <= limit:
+        return rate
+    trials = {"[plant].m": {"m": p["m"] * 10}, "[plant].d": {"d": p["d"] / 10}, "[plant].k": {"k": p["k"] / 10},
+              "[human].alpha": {"alpha": p["alpha"] / 10}, "[human].beta": {"beta": p["beta"] / 10},
+              "[rio].delta": {"delta": p["delta"] / 10}, "[rio].varpi": {"varpi": p["varpi"] / 10}}
+    if spec.rio.mu is not None and mu > 1.1:
+        trials["[rio].mu"] = {"mu": 1 + (mu - 1) / 10}
+    after = {key: float(fastest_rate(**dict(p, **change))) for key, change in trials.items()}
+    field = min(after, key=lambda key: (after[key], list(trials).index(key)))
+    if not after[field] < 0.5 * rate * p["omega"]:
+        field = "[target].omega"  # no one field makes the loop fast: the target is slow against all of them
+    raise SpecError(f"{spec.source}: {field}: the closed loop (13) is too fast for {what}: its fastest rate is "
+                    f"{rate:.3g} omega_d, and {steps} RK4 steps per period of z_d resolve at most {limit:.3g} "
+                    "omega_d (docs/spec.md, Numeric ranges)")
+
+
 def _sorted_eigs(M):
     ev = np.linalg.eigvals(M)
     idx = np.argsort(-np.abs(ev), axis=-1, kind="stable")
@@ -308,7 +381,8 @@ def _sweep_chunk(h, fixed, steps, compile):
     guesses = np.array([rio_linear_guess(h[i], *orbit_args[i]) for i in range(h.size)])
     xs0, res, kappa, g, Pf, P_cl, Ab = _run_batch(h, P, guesses, steps, compile)
     scale = np.maximum(1.0, np.max(np.abs(xs0), axis=1))
-    ok = np.isfinite(res) & (res < 1e-8 * scale)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(res) & (res < 1e-8 * scale) & np.all(np.isfinite(xs0), axis=1)
     failures = {}
     # Retry the failed points with continuation, warm-started from the nearest converged neighbour
     # that differs from it in h only (another (mu, varpi, a, omega) may have a different orbit).
@@ -323,12 +397,25 @@ def _sweep_chunk(h, fixed, steps, compile):
             except NumericalError as exc:
                 failures[i] = str(exc)
                 continue
+        if not orb.kappa >= KAPPA_MIN:
+            failures[i] = (f"kappa = {orb.kappa:.3g} < {KAPPA_MIN:g}: psi saturates too deeply on the orbit for "
+                           f"{steps} RK4 steps per period")
+            continue
         fl = closed_loop_floquet(orb, P["m"][i], P["d"][i], P["k"][i], P["alpha"][i], P["beta"][i],
                                  delta=P["delta"][i])
         xs0[i], res[i], kappa[i] = orb.x0, orb.residual, orb.kappa
         g[i] = orb.gain(P["delta"][i])
         Pf[i], P_cl[i], Ab[i] = orb.monodromy, fl.monodromy, fl.averaged_matrix
         ok[i] = True
+    for i in np.flatnonzero(ok & ~(kappa >= KAPPA_MIN)):
+        ok[i] = False
+        failures[i] = (f"kappa = {kappa[i]:.3g} < {KAPPA_MIN:g}: psi saturates too deeply on the orbit for "
+                       f"{steps} RK4 steps per period")
+    finite = np.all(np.isfinite(P_cl), axis=(1, 2)) & np.all(np.isfinite(Pf), axis=(1, 2)) & np.all(
+        np.isfinite(Ab), axis=(1, 2)) & np.isfinite(g)
+    for i in np.flatnonzero(ok & ~finite):
+        ok[i] = False
+        failures[i] = "the closed-loop monodromy is not finite (the RK4 integration diverged)"
     return dict(xs0=xs0, res=res, kappa=kappa, g=g, Pf=Pf, P=P_cl, Ab=Ab, ok=ok, failures=failures)
 
 
@@ -339,6 +426,8 @@ def _merge(parts, h, fixed, per_point, steps):
         failures.update({offset + i: msg for i, msg in p["failures"].items()})
         offset += p["ok"].size
     ok = cat["ok"]
+    for key in ("P", "Pf", "Ab"):  # the points without an orbit: no eigenvalues of NaN matrices
+        cat[key][~ok] = 0.0
     mult = _sorted_eigs(cat["P"])
     fmult = _sorted_eigs(cat["Pf"])
     fmax = np.abs(mult[:, 0])
@@ -347,6 +436,8 @@ def _merge(parts, h, fixed, per_point, steps):
     kappa, g = cat["kappa"].copy(), cat["g"].copy()
     for arr in (kappa, g, fmax, ffmax):
         arr[~ok] = np.nan
+    mult[~ok] = np.nan
+    fmult[~ok] = np.nan
     return RIOSweep(h=h, kappa=kappa, zeta=1 - per_point["mu"] * kappa, g=g, floquet_max=fmax, forced_floquet_max=ffmax,
                     x0=cat["xs0"], multipliers=mult, forced_multipliers=fmult, averaged_hurwitz=hurwitz,
                     disagreement=ok & (hurwitz != (fmax < 1)), residual=cat["res"], params=dict(fixed),
@@ -364,6 +455,12 @@ def sweep_from_spec(spec, h, **kwargs) -> RIOSweep:
     **kwargs
         Passed to :func:`rio_sweep` (``steps``, ``compile``, ``processes``, ``progress``).
 
+    Raises
+    ------
+    SpecError
+        A table is missing, the plant is not 1-DOF, ``mu`` is missing, or the closed loop is
+        too fast for the RK4 steps (:func:`check_rate`).
+
     Notes
     -----
     A target phase only shifts time: the multipliers do not depend on it.
@@ -374,6 +471,7 @@ def sweep_from_spec(spec, h, **kwargs) -> RIOSweep:
     spec.require_single_dof("rio sweep")
     if spec.rio.mu is None:
         raise SpecError(f"{spec.source}: [rio]: mu is needed for a sweep in h")
+    check_rate(spec, spec.rio.mu, kwargs.get("steps", DEFAULT_STEPS), "an h sweep")
     return rio_sweep(h, mu=spec.rio.mu, varpi=spec.rio.varpi, a=spec.target.a, omega=spec.target.omega,
                      m=spec.plant.m, d=spec.plant.d, k=spec.plant.k, alpha=spec.human.alpha,
                      beta=spec.human.beta, delta=spec.rio.delta, **kwargs)

@@ -43,6 +43,10 @@ __all__ = [
     "C_KEYWORDS",
     "C_HEADER_NAMES",
     "name_problem",
+    "MAX_MAGNITUDE",
+    "MIN_MAGNITUDE",
+    "MAX_DEPTH",
+    "RANGES",
 ]
 
 #: A spec name becomes a C identifier prefix: nothing else is accepted.
@@ -82,6 +86,40 @@ def name_problem(name) -> str | None:
 
 
 _SYM_RTOL = 1e-9
+
+#: Every spec number is finite and at most this in magnitude (a TOML integer too).  Time, mass and
+#: length units rescaled together by 1e-12 .. 1e12 give the same region, conditions and RIO design
+#: (probed), and the polynomial (27) of such numbers neither overflows nor underflows.
+MAX_MAGNITUDE = 1e12
+#: A number that must be positive (``> 0``) or nonzero (``[rio].h``) is at least this in magnitude.
+MIN_MAGNITUDE = 1e-12
+#: Deepest nesting of tables and arrays in a spec (a matrix in a table is 3 deep).
+MAX_DEPTH = 16
+
+#: The ranges of docs/spec.md "Numeric ranges", relative to the spec's own scales: name -> (low, high),
+#: ``None`` for no bound.  Each is a dimensionless group; the limits are where the probed numerics
+#: (the Routh verdicts of (27) against 80-digit arithmetic, the RK4 orbits and Floquet multipliers of
+#: the RIO design, CVODES in the AHO commands) still work, with a decade or more of margin.
+RANGES = {
+    # [rio] with [plant] and [target]: omega = [target].omega, m = the plant's mass.
+    "varpi/omega": (1e-3, 1e3),
+    "delta/(m omega)": (1e-3, 1e3),
+    "d/(m omega)": (None, 1e3),
+    "k/(m omega^2)": (None, 1e4),
+    "mu": (None, 100.0),
+    "|h| a": (1e-8, 1e2),
+    # [aho]: omega0 = [input].omega (oscillator) or the entrained natural frequency; A = the amplitude.
+    "mu A^2/omega0": (1e-8, 1e4),
+    "gamma/omega0": (None, 1e6),
+    "eta A^2/omega0^2": (None, 1e3),
+    "kappa A/omega0": (None, 1e6),
+    "kappa A^2/omega0^2": (None, 1e2),
+    "zeta A^2/omega0^2": (None, 1e3),
+    "d/(m omega0)": (None, 1e4),
+    "omega_max/omega0": (None, 1e3),
+    "t_end omega0/(2 pi)": (None, 1e4),
+    "|state|/scale": (None, 1e3),
+}
 
 
 @dataclass(frozen=True)
@@ -208,7 +246,9 @@ class Spec:
     """A validated spec file.
 
     Tables that the file does not contain are ``None``; a command asks for the
-    ones it needs with :meth:`require`.
+    ones it needs with :meth:`require`.  ``notes`` are the one-line remarks of the parser
+    (a number applied to every entry of an array key), each naming the file and the key;
+    the command line prints them when the command succeeds.
     """
 
     name: str
@@ -221,6 +261,7 @@ class Spec:
     input: InputSignal | None = None
     simulation: Simulation | None = None
     plant_schedule: tuple[ScheduleEntry, ...] = field(default_factory=tuple)
+    notes: tuple[str, ...] = ()
 
     @property
     def source(self) -> str:
@@ -255,26 +296,47 @@ class Spec:
 
 
 class _Ctx:
-    """Where we are in the file, for messages."""
+    """Where we are in the file, for messages, and the notes collected on the way."""
 
     def __init__(self, source: str):
         self.source = source
+        self.notes: list[str] = []
 
     def fail(self, where: str, msg: str) -> SpecError:
         return SpecError(f"{self.source}: {where}: {msg}")
 
+    def note(self, where: str, msg: str) -> None:
+        self.notes.append(f"{self.source}: {where}: {msg}")
+
 
 def _fmt(value: Any) -> str:
-    text = repr(value)
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**40:
+        return f"an integer of {_digits(value)} digits"
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # an integer beyond Python's digit limit, a deep array
+        return f"a {type(value).__name__}"
     return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _digits(value: int) -> int:
+    """Decimal digits of a (huge) integer without converting it to a string."""
+    n = max(1, int(abs(value).bit_length() * math.log10(2)) + 1)
+    return n - 1 if n > 1 and abs(value) < 10 ** (n - 1) else n
 
 
 def _number(ctx: _Ctx, where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ctx.fail(where, f"must be a number (got {type(value).__name__} {_fmt(value)})")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ctx.fail(where, f"must be finite (got {_fmt(value)})") from None
     if not math.isfinite(x):
         raise ctx.fail(where, f"must be finite (got {_fmt(value)})")
+    if abs(x) > MAX_MAGNITUDE:
+        raise ctx.fail(where, f"must be at most {MAX_MAGNITUDE:g} in magnitude (got {x:g}; docs/spec.md, "
+                              "Numeric ranges)")
     return x
 
 
@@ -289,6 +351,9 @@ def _check_sign(ctx: _Ctx, where: str, x: float, rule: str | None) -> float:
     if not ok:
         text = {">0": "must be > 0", ">=0": "must be >= 0", "!=0": "must be nonzero", ">1": "must be > 1"}[rule]
         raise ctx.fail(where, f"{text} (got {x:g})")
+    if rule in (">0", "!=0") and abs(x) < MIN_MAGNITUDE:
+        raise ctx.fail(where, f"must be at least {MIN_MAGNITUDE:g} in magnitude (got {x:g}; docs/spec.md, "
+                              "Numeric ranges)")
     return x
 
 
@@ -407,17 +472,27 @@ def _parse_target(ctx: _Ctx, table: Mapping[str, Any], n: int | None) -> Target:
     if "amplitude" not in table:
         raise ctx.fail("[target].amplitude", "missing")
     amp = _vector(ctx, "[target].amplitude", table["amplitude"])
-    if n is not None and amp.size not in (1, n):
-        raise ctx.fail("[target].amplitude", f"must have 1 or {n} entries for this {n}-DOF plant (got {amp.size})")
-    if n is not None and amp.size == 1 and n > 1:
-        amp = np.full(n, amp[0])
+    if n is not None and n > 1:
+        if isinstance(table["amplitude"], list) and amp.size != n:
+            raise ctx.fail("[target].amplitude", f"must have {n} entries for this {n}-DOF plant (got {amp.size}); "
+                                                 "a number, not an array, applies to every coordinate")
+        if amp.size == 1:
+            ctx.note("[target].amplitude", f"the number {amp[0]:g} applies to each of the {n} coordinates")
+            amp = np.full(n, amp[0])
+    elif n is not None and amp.size != n:
+        raise ctx.fail("[target].amplitude", f"must have 1 entry for this 1-DOF plant (got {amp.size})")
     if np.all(amp == 0):
         raise ctx.fail("[target].amplitude", "must not be zero")
     if np.any(amp < 0):
         raise ctx.fail("[target].amplitude", "must be >= 0 (put the sign into phase)")
     omega = _get(ctx, "[target]", table, "omega", ">0")
     phase = _vector(ctx, "[target].phase", table.get("phase", 0.0))
-    if phase.size == 1 and amp.size > 1:
+    if amp.size > 1 and phase.size != amp.size:
+        if isinstance(table.get("phase"), list):
+            raise ctx.fail("[target].phase", f"must have {amp.size} entries like amplitude (got {phase.size}); "
+                                             "a number, not an array, applies to every entry")
+        if "phase" in table:
+            ctx.note("[target].phase", f"the number {phase[0]:g} applies to each of the {amp.size} coordinates")
         phase = np.full(amp.size, phase[0])
     if phase.size != amp.size:
         raise ctx.fail("[target].phase", f"must have {amp.size} entries like amplitude (got {phase.size})")
@@ -447,6 +522,8 @@ def _rio_value(ctx: _Ctx, table: Mapping[str, Any], key: str, rule: str, n: int 
     else:
         vals = [_check_sign(ctx, where, _number(ctx, where, raw), rule)]
         names = [where]
+        if n is not None and n > 1:
+            ctx.note(where, f"the number {vals[0]:g} applies to each of the {n} modes")
     if key == "varpi" and omega_d is not None:
         for name, v in zip(names, vals):
             if math.isclose(v, omega_d, rel_tol=1e-9, abs_tol=0.0):
@@ -525,6 +602,145 @@ def _parse_schedule(ctx: _Ctx, value: Any, n: int | None) -> tuple[ScheduleEntry
     return tuple(out)
 
 
+# --------------------------------------------------------------------------- numeric ranges
+
+
+def _in_range(ctx: _Ctx, where: str, group: str, value: float, scales: str, low: bool = True) -> None:
+    """Refuse ``value`` of the dimensionless ``group`` outside :data:`RANGES` (``low``: check the lower bound)."""
+    lo, hi = RANGES[group]
+    lo = lo if low else None
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        bound = f"<= {hi:g}" if lo is None else f">= {lo:g}" if hi is None else f"in [{lo:g}, {hi:g}]"
+        raise ctx.fail(where, f"{group} = {value:.3g} must be {bound} ({scales}; the numerics are not checked "
+                              "beyond, docs/spec.md, Numeric ranges)")
+
+
+def _rates(M: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """Moduli of the eigenvalues of ``M^-1 A`` (the plant's rates per unit mass), largest first."""
+    ev = np.abs(np.linalg.eigvals(np.linalg.solve(M, A)))
+    return np.sort(ev)[::-1]
+
+
+def _rio_ranges(ctx: _Ctx, plant: Plant, target: Target, human: Human | None, rio: RIOParams) -> None:
+    """Ranges of [rio], [plant] and [human] relative to omega = [target].omega and the plant's mass."""
+    w = target.omega
+    if plant.n == 1:
+        m, d_rate, k_rate, d_key, k_key = plant.m, plant.d / plant.m, plant.k / plant.m, "d", "k"
+        m_delta = m
+    else:
+        m = float(np.min(np.linalg.eigvalsh(plant.M)))
+        d_rate, k_rate, d_key, k_key = _rates(plant.M, plant.D)[0], _rates(plant.M, plant.K)[0], "D", "K"
+        m_delta = 1.0  # the modal plant of each mode has unit mass (thesis 2.25)
+    scales = "omega = [target].omega, m = [plant] mass"
+    _in_range(ctx, f"[plant].{d_key}", "d/(m omega)", d_rate / w, scales)
+    _in_range(ctx, f"[plant].{k_key}", "k/(m omega^2)", k_rate / w**2, scales)
+    if human is not None:
+        _in_range(ctx, "[human].alpha", "d/(m omega)", abs(human.alpha) / (m * w), scales + ", for |alpha|")
+        _in_range(ctx, "[human].beta", "k/(m omega^2)", abs(human.beta) / (m * w**2), scales + ", for |beta|")
+    for key, group in (("delta", "delta/(m omega)"), ("varpi", "varpi/omega"), ("mu", "mu")):
+        vals = getattr(rio, key)
+        if vals is None:
+            continue
+        arr = np.atleast_1d(np.asarray(vals, dtype=float))
+        for i, v in enumerate(arr):
+            where = f"[rio].{key}" + (f"[{i}]" if arr.size > 1 or isinstance(vals, np.ndarray) else "")
+            value = v / (m_delta * w) if key == "delta" else v / w if key == "varpi" else v
+            _in_range(ctx, where, group, value, "the inhibition strength" if key == "mu" else scales)
+    if rio.h is not None and plant.n == 1:
+        _in_range(ctx, "[rio].h", "|h| a", abs(float(rio.h)) * target.a,
+                  "a = [target].amplitude; h a sets the RIO's input, and g of (11a) grows as 1/h")
+
+
+def _natural_frequency(M: np.ndarray, K: np.ndarray, shape: np.ndarray | None) -> float | None:
+    """The natural frequency an AHO entrains to (the mode shape's, else the lowest), or None if not > 0."""
+    if shape is not None:
+        lam = float(shape @ K @ shape) / float(shape @ M @ shape)
+    else:
+        lam = float(np.min(np.real(np.linalg.eigvals(np.linalg.solve(M, K)))))
+    return math.sqrt(lam) if lam > 0 else None
+
+
+def _aho_ranges(ctx: _Ctx, aho: AHOParams, plant: Plant | None, inp: InputSignal | None,
+                sim: Simulation | None, schedule: tuple) -> None:
+    """Ranges of [aho], the entrained plant(s) and [simulation] relative to omega0 and the amplitude A."""
+    oscillator = aho.mode == "oscillator"
+    if oscillator:
+        if inp is None:
+            return
+        phases = [(None, inp.omega)]
+        A, scales = inp.amplitude, "omega0 = [input].omega, A = [input].amplitude"
+    else:
+        if plant is None:
+            return
+        parts = [("[plant]", plant.M, plant.D, plant.K)] + [
+            (f"[[plant_schedule]][{i}]", e.M, e.D, e.K) for i, e in enumerate(schedule)]
+        phases = []
+        for where, M, D, K in parts:
+            w0 = _natural_frequency(M, K, plant.mode_shape)
+            if w0 is None:
+                continue  # no natural oscillation: aho simulate / aho design refuse this plant themselves
+            n = M.shape[0]
+            suffix = "" if n > 1 else " (m, d, k)"
+            scales_p = f"omega0 = the natural frequency of {where}{suffix}"
+            _in_range(ctx, f"{where}.{'D' if n > 1 else 'd'}", "d/(m omega0)", _rates(M, D)[0] / w0, scales_p)
+            if n > 1:
+                _in_range(ctx, f"{where}.K", "omega_max/omega0", math.sqrt(_rates(M, K)[0]) / w0, scales_p)
+            phases.append((where, w0))
+        if not phases:
+            return
+        A, scales = aho.amplitude, "omega0 = the entrained natural frequency, A = [aho].amplitude"
+    for _, w0 in phases:
+        _in_range(ctx, "[aho].mu", "mu A^2/omega0", aho.mu * A**2 / w0, scales, low=not oscillator)
+        _in_range(ctx, "[aho].gamma", "gamma/omega0", aho.gamma / w0, scales)
+        _in_range(ctx, "[aho].eta", "eta A^2/omega0^2", aho.eta * A**2 / w0**2, scales)
+        if oscillator:
+            _in_range(ctx, "[aho].kappa", "kappa A/omega0", aho.kappa * A / w0, scales)
+        else:
+            _in_range(ctx, "[aho].kappa", "kappa A^2/omega0^2", aho.kappa * A**2 / w0**2, scales)
+            if aho.zeta is not None and plant.n > 1:
+                _in_range(ctx, "[aho].zeta", "zeta A^2/omega0^2", aho.zeta * A**2 / w0**2, scales)
+    if sim is None:
+        return
+    w_hi = max(w0 for _, w0 in phases)
+    w_lo = min(w0 for _, w0 in phases)
+    _in_range(ctx, "[simulation].t_end", "t_end omega0/(2 pi)", sim.t_end * w_hi / (2 * math.pi), scales)
+    state = {"z0": A, "zdot0": A * w_hi, "x0": A}
+    for key, scale in state.items():
+        arr = getattr(sim, key)
+        if arr is not None:
+            _in_range(ctx, f"[simulation].{key}", "|state|/scale", float(np.max(np.abs(arr))) / scale,
+                      f"{scales}; the scale of {key} is " + {"z0": "A", "zdot0": "A omega0", "x0": "A"}[key])
+    if sim.y0 is not None:
+        y = np.abs(sim.y0)
+        _in_range(ctx, "[simulation].y0", "|state|/scale", float(y[0]) / w_lo,
+                  f"{scales}; y1 estimates a frequency, its scale is omega0")
+        if y.size > 1:
+            rest = float(np.max(y[1:])) / (A if oscillator else w_hi)
+            _in_range(ctx, "[simulation].y0", "|state|/scale", rest,
+                      f"{scales}; the scale of y2 is " + ("A" if oscillator else "omega0 (a damping estimate)"))
+
+
+def _depth_path(data: Any, limit: int) -> list | None:
+    """Path to the first value nested deeper than ``limit`` tables and arrays (iteratively), or None."""
+    stack = [(data, [])]
+    while stack:
+        value, path = stack.pop()
+        if isinstance(value, (dict, list)):
+            if len(path) >= limit:
+                return path
+            items = value.items() if isinstance(value, dict) else enumerate(value)
+            stack.extend((v, [*path, k]) for k, v in items)
+    return None
+
+
+def _key_path(data: Mapping[str, Any], path: list) -> str:
+    """``[plant].M[0][1]`` (or ``name[0]`` for a top-level key that is not a table) for a value path."""
+    if not path:
+        return "(top level)"
+    head = f"[{path[0]}]" if isinstance(data.get(path[0]), dict) else str(path[0])
+    return head + "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in path[1:])
+
+
 # --------------------------------------------------------------------------- entry points
 
 _TOP_KEYS = {"name", "plant", "target", "human", "rio", "aho", "input", "simulation", "plant_schedule"}
@@ -548,6 +764,9 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
         One line naming the file and the field.
     """
     ctx = _Ctx(source)
+    deep = _depth_path(data, MAX_DEPTH)
+    if deep is not None:
+        raise ctx.fail(_key_path(data, deep[:3]), f"arrays or tables nested more than {MAX_DEPTH} deep")
     for key in data:
         if key not in _TOP_KEYS:
             raise ctx.fail(key, f"unknown top-level key (allowed: {', '.join(sorted(_TOP_KEYS))})")
@@ -576,8 +795,12 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
     schedule = _parse_schedule(ctx, data["plant_schedule"], n) if "plant_schedule" in data else ()
     if schedule and plant is None:
         raise ctx.fail("[[plant_schedule]]", "needs a [plant] table to start from")
+    if rio is not None and plant is not None and target is not None:
+        _rio_ranges(ctx, plant, target, human, rio)
+    if aho is not None:
+        _aho_ranges(ctx, aho, plant, inp, sim, schedule)
     return Spec(name=name, path=path, plant=plant, target=target, human=human, rio=rio, aho=aho,
-                input=inp, simulation=sim, plant_schedule=schedule)
+                input=inp, simulation=sim, plant_schedule=schedule, notes=tuple(ctx.notes))
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -612,4 +835,52 @@ def load_spec(path: str | Path) -> Spec:
         data = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{p}: not a TOML file ({str(exc).splitlines()[0]})") from None
+    except RecursionError:
+        raise SpecError(f"{p}: {_toml_locate(raw, 'deep')}: arrays or tables nested more than {MAX_DEPTH} deep "
+                        "(not a spec)") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit (sys.get_int_max_str_digits)
+        raise SpecError(f"{p}: {_toml_locate(raw, 'digits')}: must be finite (an integer of thousands of "
+                        f"digits; {str(exc).split(':')[0]})") from None
     return parse_spec(data, source=str(p), path=p)
+
+
+_TOML_KEY = re.compile(r"\s*([A-Za-z0-9_.\-\"']+)\s*=")
+_TOML_HEADER = re.compile(r"\s*\[\[?\s*([A-Za-z0-9_.\-\"']+)\s*\]\]?")
+
+
+def _toml_locate(raw: str, what: str) -> str:
+    """Where a TOML text has arrays nested deeper than :data:`MAX_DEPTH` (``what = "deep"``) or a huge
+    integer (``"digits"``): ``line N, [table].key`` as far as a plain scan of the text can tell."""
+    table, key, depth = "", "", 0
+    for lineno, line in enumerate(raw.splitlines(), start=1):
+        if depth == 0:
+            head = _TOML_HEADER.match(line)
+            if head and "=" not in line.split("]")[0]:
+                table, key = head.group(1), ""
+                continue
+            k = _TOML_KEY.match(line)
+            if k:
+                key = k.group(1)
+        quote = None
+        for ch in line:
+            if quote:
+                quote = None if ch == quote else quote
+            elif ch in "\"'":
+                quote = ch
+            elif ch == "#":
+                break
+            elif ch in "[{":
+                depth += 1
+            elif ch in "]}":
+                depth = max(0, depth - 1)
+            if what == "deep" and depth > MAX_DEPTH:
+                return _toml_where(lineno, table, key)
+        if what == "digits" and re.search(r"[0-9_]{1000}", line.split("#")[0]):
+            return _toml_where(lineno, table, key)
+    return "(somewhere)"
+
+
+def _toml_where(lineno: int, table: str, key: str) -> str:
+    table, key = table.strip("\"'"), key.strip("\"'")
+    name = (f"[{table}]." if table else "") + key if key else (f"[{table}]" if table else "")
+    return f"line {lineno}" + (f", {name}" if name else "")

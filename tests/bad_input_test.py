@@ -1,0 +1,550 @@
+"""Bad input is exit 2 with one line naming the field, never a traceback or a raw exception.
+
+The measured defects, each through ``cpgdesign.cli.main.main``: spec numbers the numerics
+cannot take (docs/spec.md, Numeric ranges), huge integers and deep nesting in TOML and JSON,
+unbounded grid sizes, one-entry arrays stretched over the DOF, a byte-order mark in a CSV,
+numpy reprs in messages and CasADi's printing; and a hypothesis property test that mutates
+the bundled specs and runs the fast commands (``region``, ``rio conditions``) on them.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import math
+import os
+import re
+import tempfile
+import tomllib
+from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cpgdesign.cli.main import main
+from cpgdesign.design import SpecError, load_spec
+from conftest import EXAMPLES
+
+ROOT = EXAMPLES.parent.parent.parent
+
+
+# --------------------------------------------------------------------------- a TOML writer for the tests
+
+
+class Literal(str):
+    """A value written into the TOML text as it is (a 5000-digit integer, which Python cannot print)."""
+
+
+def _key(k) -> str:
+    return json.dumps(str(k))
+
+
+def _value(v) -> str:
+    if isinstance(v, Literal):
+        return str(v)
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(type(v))
+
+
+def to_toml(data: dict) -> str:
+    """TOML text of ``data``: top-level values, then tables, then arrays of tables."""
+    lines = [f"{_key(k)} = {_value(v)}" for k, v in data.items()
+             if not isinstance(v, dict) and not _table_array(v)]
+    for k, v in data.items():
+        if isinstance(v, dict):
+            lines.append(f"[{_key(k)}]")
+            lines += [f"{_key(kk)} = {_value(vv)}" for kk, vv in v.items()]
+        elif _table_array(v):
+            for entry in v:
+                lines.append(f"[[{_key(k)}]]")
+                lines += [f"{_key(kk)} = {_value(vv)}" for kk, vv in entry.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _table_array(v) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(e, dict) for e in v)
+
+
+def test_to_toml_round_trips_the_bundled_examples():
+    for path in sorted(EXAMPLES.glob("*.toml")):
+        data = tomllib.loads(path.read_text())
+        assert tomllib.loads(to_toml(data)) == data, path.name
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def run(*args) -> tuple[int, str, str]:
+    """``cpgdesign ARGS`` in-process: status, stdout, stderr."""
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        status = main([str(a) for a in args])
+    return status, out.getvalue(), err.getvalue()
+
+
+def example(name: str) -> dict:
+    return tomllib.loads((EXAMPLES / f"{name}.toml").read_text())
+
+
+def with_value(data: dict, key: str, value) -> dict:
+    """A copy of ``data`` with ``[table].key`` (``"table.key"``) set to ``value``."""
+    out = json.loads(json.dumps(data))
+    table, name = key.split(".")
+    out[table][name] = value
+    return out
+
+
+def assert_bad_input(status, out, err, field: str, out_dir: Path | None = None) -> str:
+    """Exit 2, exactly one line on stderr naming ``field``, no traceback, nothing written."""
+    lines = err.strip().splitlines()
+    assert status == 2, (status, err[-2000:])
+    assert len(lines) == 1, err[-3000:]
+    assert lines[0].startswith("cpgdesign: error: ") and field in lines[0], lines[0]
+    assert "Traceback" not in err and "np.float" not in err
+    if out_dir is not None:
+        assert not out_dir.exists(), "nothing may be written for bad input"
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- spec numbers the numerics cannot take
+
+#: (example, key, value, command, field named): the measured raw exceptions and CasADi floods.
+EDGES = [
+    ("physical_load", "plant.d", 1e308, ("rio", "design"), "[plant].d"),
+    ("physical_load", "rio.delta", 1e308, ("rio", "design"), "[rio].delta"),
+    ("physical_load", "target.amplitude", 1e308, ("rio", "design"), "[target].amplitude"),
+    ("physical_load", "human.alpha", 1e308, ("rio", "design"), "[human].alpha"),
+    ("physical_load", "plant.m", 1e-300, ("rio", "design"), "[plant].m"),
+    ("physical_load", "rio.varpi", 1e308, ("rio", "design"), "[rio].varpi"),
+    ("physical_load", "target.omega", 1e-300, ("rio", "design"), "[target].omega"),
+    ("physical_load", "rio.mu", 1e308, ("rio", "design"), "[rio].mu"),
+    ("physical_load", "rio.h", 1e-300, ("rio", "design"), "[rio].h"),
+    ("physical_load", "rio.h", 1e-9, ("rio", "design"), "[rio].h"),
+    ("physical_load", "plant.m", 0.0118, ("rio", "design"), "[plant].d"),  # d/(m omega) = 1390
+    ("physical_load", "target.omega", 1e300, ("region",), "[target].omega"),
+    ("physical_load", "plant.k", 1e8, ("region",), "[plant].k"),
+    ("physical_load", "human.beta", -1e300, ("rio", "conditions"), "[human].beta"),
+    ("thesis_sec26", "rio.varpi", 1e-7, ("region",), "[rio].varpi"),
+    ("thesis_fig33", "aho.amplitude", 1e4, ("aho", "design"), "[aho].mu"),  # mu A^2/omega0 = 1e8
+    ("thesis_fig33", "plant.k", 4e-12, ("aho", "design"), "[plant].d"),  # omega0 = 2e-6: d/(m omega0) = 1e6
+    ("thesis_fig33", "aho.kappa", 1e4, ("aho", "simulate"), "[aho].kappa"),
+    ("thesis_fig31", "aho.mu", 1e300, ("aho", "simulate"), "[aho].mu"),
+    ("thesis_fig31", "input.omega", 3e-11, ("aho", "design"), "[aho]"),
+    ("thesis_fig31", "simulation.t_end", 1e9, ("aho", "simulate"), "[simulation].t_end"),
+]
+
+
+@pytest.mark.parametrize("name, key, value, command, field", EDGES,
+                         ids=[f"{e[0]}-{e[1]}={e[2]:g}-{'_'.join(e[3])}" for e in EDGES])
+def test_spec_number_beyond_the_numerics_is_refused_by_name(tmp_path, name, key, value, command, field):
+    spec = tmp_path / f"{name}.toml"
+    spec.write_text(to_toml(with_value(example(name), key, value)))
+    out_dir = tmp_path / "out"
+    args = [*command, spec] + ([] if command == ("rio", "conditions") else ["--out", out_dir])
+    line = assert_bad_input(*run(*args), field, out_dir)
+    assert str(spec) in line
+
+
+@pytest.mark.parametrize("key, value, field", [
+    ("plant.d", 258.0, "[plant].d"),  # the fastest rate 139 omega_d > 81.5 omega_d
+    ("rio.varpi", 120.0, "[rio].varpi"),
+])
+def test_rio_design_too_fast_for_rk4_is_refused_by_name(tmp_path, key, value, field):
+    """Within the spec ranges, but faster than 256 RK4 steps per period resolve (docs/spec.md)."""
+    base = "physical_load" if key == "plant.d" else "thesis_sec26"
+    spec = tmp_path / "fast.toml"
+    spec.write_text(to_toml(with_value(example(base), key, value)))
+    line = assert_bad_input(*run("rio", "design", spec, "--out", tmp_path / "out"), field, tmp_path / "out")
+    assert "fastest rate" in line and "RK4" in line
+    line = assert_bad_input(*run("rio", "sweep", spec, "--h", "0.05:0.2:3", "--out", tmp_path / "s"), field,
+                            tmp_path / "s")
+
+
+def test_rio_design_kappa_unresolved_is_refused_by_name(tmp_path):
+    """h a = 100 at the target: psi saturates so deeply that kappa (and g of (11a)) is not resolved."""
+    spec = tmp_path / "sat.toml"
+    spec.write_text(to_toml(with_value(example("thesis_sec26"), "target.amplitude", 1e3)))
+    line = assert_bad_input(*run("rio", "design", spec, "--out", tmp_path / "out"), "[rio].h", tmp_path / "out")
+    assert "kappa" in line
+
+
+def test_rio_grid_skips_points_too_fast_for_rk4():
+    """A grid point beyond the RK4 rate is grey (not computed), not a crash."""
+    import numpy as np
+
+    from cpgdesign.design.rio.grid import floquet_region
+    from cpgdesign.design.spec.parse import parse_spec
+
+    spec = parse_spec(with_value(example("thesis_sec26"), "plant.k", 400.0))  # varpi axis up to 10 omega_n = 200
+    grid = floquet_region(spec, [0.1], n_varpi=5, n_r=5, processes=1, progress=False)
+    assert 0 < grid.too_fast < grid.floquet_max.size and grid.failures >= grid.too_fast
+    assert int(np.isnan(grid.floquet_max).sum()) >= grid.too_fast
+
+
+def test_every_bundled_example_and_test_spec_is_inside_the_ranges():
+    for path in sorted(EXAMPLES.glob("*.toml")):
+        load_spec(path)
+    for path in sorted((ROOT / "tests").glob("*.py")):  # every spec text of the tests that is a full spec
+        for text in re.findall(r'"""(\s*name = "[^"]*".*?)"""', path.read_text(), flags=re.S):
+            if "{" in text:
+                continue  # a template
+            try:
+                data = tomllib.loads(text)
+            except tomllib.TOMLDecodeError:
+                continue
+            try:
+                load_spec_text(data)
+            except SpecError as exc:
+                assert "Numeric ranges" not in str(exc) and "in magnitude" not in str(exc), (path.name, str(exc))
+
+
+def load_spec_text(data: dict):
+    from cpgdesign.design.spec.parse import parse_spec
+
+    return parse_spec(data)
+
+
+# --------------------------------------------------------------------------- integers and nesting
+
+
+def _physical_load_text() -> str:
+    return (EXAMPLES / "physical_load.toml").read_text()
+
+
+@pytest.mark.parametrize("replacement, what", [
+    ("9" * 400, "an integer of 400 digits"),
+    ("9" * 5000, "thousands of digits"),
+    ("[" * 5000 + "]" * 5000, "nested more than 16 deep"),
+    ("[" * 20 + "]" * 20, "nested more than 16 deep"),
+])
+def test_toml_huge_integer_or_deep_nesting_is_exit_2_naming_file_and_key(tmp_path, replacement, what):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_physical_load_text().replace("d = 25.8", f"d = {replacement}"))
+    line = assert_bad_input(*run("region", spec, "--out", tmp_path / "out"), "[plant].d", tmp_path / "out")
+    assert str(spec) in line and what in line
+
+
+def _design_text() -> str:
+    return (ROOT / "generated" / "physical_load" / "design.json").read_text()
+
+
+@pytest.mark.parametrize("replacement, what, key", [
+    ("9" * 400, "an integer of 400 digits", "params.g"),
+    ("9" * 5000, "thousands of digits", "key g"),
+    ("[" * 5000 + "]" * 5000, "nested more than 32 deep", "params.g"),
+])
+def test_json_huge_integer_or_deep_nesting_is_exit_2_naming_file_and_key(tmp_path, replacement, what, key):
+    text = re.sub(r'"g": [^,\n]*', '"g": ' + replacement, _design_text(), count=1)
+    design = tmp_path / "design.json"
+    design.write_text(text)
+    line = assert_bad_input(*run("codegen", design, "--out", tmp_path / "out"), key, tmp_path / "out")
+    assert str(design) in line and what in line
+
+
+def test_manifest_deep_nesting_is_exit_2_naming_the_file(tmp_path):
+    gendir = tmp_path / "gen"
+    gendir.mkdir()
+    (gendir / "manifest.json").write_text('{"name": ' + "[" * 5000 + "]" * 5000 + "}")
+    line = assert_bad_input(*run("verify", gendir, "--out", tmp_path / "out"), "manifest.json", tmp_path / "out")
+    assert "nested more than" in line and "name" in line
+
+
+# --------------------------------------------------------------------------- grid sizes
+
+
+@pytest.mark.parametrize("args, field", [
+    (("region", "SPEC", "--n", "100000000"), "--n"),
+    (("region", "SPEC", "--n", "302"), "--n"),
+    (("rio", "grid", "SPEC", "--n", "101"), "--n"),
+    (("rio", "grid", "SPEC", "--h", ",".join(["0.1"] * 11)), "--h"),
+    (("rio", "sweep", "SPEC", "--h", "0.01:1:10001"), "--h"),
+    (("rio", "sweep", "SPEC", "--h", "0.01:1:" + "9" * 5000), "--h"),
+])
+def test_grid_sizes_have_documented_maxima(tmp_path, args, field):
+    import time
+
+    t0 = time.monotonic()
+    argv = [EXAMPLES / "physical_load.toml" if a == "SPEC" else a for a in args]
+    assert_bad_input(*run(*argv, "--out", tmp_path / "out"), field, tmp_path / "out")
+    assert time.monotonic() - t0 < 5, "refused at once"
+
+
+def test_grid_maxima_are_in_the_help():
+    from cpgdesign.cli.main import GRID_N_MAX, REGION_N_MAX, SWEEP_N_MAX
+
+    for argv, needle in ((["region", "--help"], f"50..{REGION_N_MAX}"), (["rio", "grid", "--help"], f"5..{GRID_N_MAX}"),
+                         (["rio", "sweep", "--help"], f"N <= {SWEEP_N_MAX}")):
+        out = io.StringIO()
+        with redirect_stdout(out), pytest.raises(SystemExit):
+            main(argv)
+        assert needle in out.getvalue(), argv
+
+
+# --------------------------------------------------------------------------- arrays over the DOF
+
+
+def _two_dof(amplitude, phase=None) -> dict:
+    data = example("two_dof_rayleigh")
+    data["target"]["amplitude"] = amplitude
+    if phase is None:
+        data["target"].pop("phase")
+    else:
+        data["target"]["phase"] = phase
+    return data
+
+
+@pytest.mark.parametrize("amplitude, phase, field", [
+    ([0.3], None, "[target].amplitude"),
+    ([0.3, 0.2, 0.1], None, "[target].amplitude"),
+    ([0.3, 0.2], [0.5], "[target].phase"),
+])
+def test_one_entry_array_is_not_stretched_over_the_dof(tmp_path, amplitude, phase, field):
+    spec = tmp_path / "two.toml"
+    spec.write_text(to_toml(_two_dof(amplitude, phase)))
+    line = assert_bad_input(*run("rio", "design", spec, "--out", tmp_path / "out"), field, tmp_path / "out")
+    assert "entries" in line
+
+
+def test_number_applied_to_every_dof_is_a_note(tmp_path):
+    path = tmp_path / "two.toml"
+    path.write_text(to_toml(_two_dof(0.3, 0.5)))
+    spec = load_spec(path)
+    assert list(spec.target.amplitude) == [0.3, 0.3] and list(spec.target.phase) == [0.5, 0.5]
+    notes = "\n".join(spec.notes)
+    for key in ("[target].amplitude", "[target].phase", "[rio].delta", "[rio].varpi"):
+        assert f"{path}: {key}: the number" in notes, notes
+    assert load_spec(EXAMPLES / "physical_load.toml").notes == ()
+
+
+def test_notes_are_printed_after_success_and_not_on_bad_input(monkeypatch):
+    import dataclasses
+
+    import cpgdesign.cli.commands.region as region
+    from cpgdesign.design.spec import parse
+
+    real = parse.load_spec
+    monkeypatch.setattr(parse, "load_spec", lambda p: dataclasses.replace(real(p), notes=("x.toml: [k]: a note",)))
+    monkeypatch.setattr(region, "run_conditions", lambda spec, latex=False, log=None: 0)
+    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
+    assert status == 0 and err.strip() == "cpgdesign: note: x.toml: [k]: a note"
+
+    def bad(spec, latex=False, log=None):
+        raise SpecError("x.toml: [rio].delta: bad")
+
+    monkeypatch.setattr(region, "run_conditions", bad)
+    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
+    assert status == 2 and err.strip() == "cpgdesign: error: x.toml: [rio].delta: bad"
+
+
+# --------------------------------------------------------------------------- what the libraries print
+
+
+def test_casadi_and_c_level_output_is_captured(tmp_path, monkeypatch, capfd):
+    """CasADi prints through sys.stderr from its own wrapper, C code straight to the descriptors:
+    neither reaches the terminal, and a failure is one line."""
+    import casadi as ca
+
+    import cpgdesign.cli.commands.region as region
+
+    x = ca.SX.sym("x")
+    solver = ca.rootfinder("noisy", "newton", ca.Function("g", [x], [ca.sqrt(x) - 2]),
+                           {"error_on_fail": False})
+
+    def noisy(spec, latex=False, log=None):
+        for _ in range(3):
+            solver(-1.0)  # NaN Jacobian: CasADi warns
+        os.write(2, b"native line on fd 2\n")
+        os.write(1, b"native line on fd 1\n")
+        raise SpecError(f"{spec.source}: [rio].delta: refused")
+
+    monkeypatch.setattr(region, "run_conditions", noisy)
+    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
+    captured = capfd.readouterr()
+    assert status == 2 and err.strip().endswith("[rio].delta: refused") and len(err.strip().splitlines()) == 1
+    assert "CasADi" not in err + out and "native line" not in captured.out + captured.err
+
+
+def test_internal_error_message_is_one_line(monkeypatch):
+    import cpgdesign.cli.commands.region as region
+
+    def boom(spec, latex=False, log=None):
+        raise RuntimeError("Error in Function::call for 'x'\n.../casadi/core/x.cpp:1: first\n.../y.cpp:2: second")
+
+    monkeypatch.setattr(region, "run_conditions", boom)
+    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
+    assert status == 1 and len(err.strip().splitlines()) == 1 and "second" in err
+
+
+# --------------------------------------------------------------------------- identify CSVs
+
+
+def test_csv_byte_order_mark_is_not_part_of_the_first_column(tmp_path):
+    from cpgdesign.design.identify.signals import read_csv
+
+    path = tmp_path / "bom.csv"
+    rows = "\n".join(f"{0.01 * i},{i},{i},{i}" for i in range(30))
+    path.write_bytes("\ufefft,z,z_d,v\n".encode("utf-8") + rows.encode())
+    cols = read_csv(path, ("t", "z", "z_d", "v"))
+    assert cols["t"][1] == 0.01 and cols["v"][29] == 29.0
+
+
+def test_csv_messages_print_plain_numbers(tmp_path):
+    path = tmp_path / "back.csv"
+    rows = [f"{0.5 * i if i != 10 else 50.0},0,0,0" for i in range(30)]
+    rows[11] = "50.0,0,0,0"
+    path.write_text("t,z,z_d,v\n" + "\n".join(rows) + "\n")
+    line = assert_bad_input(*run("identify", "human", path, "--out", tmp_path / "out"), "column 't'",
+                            tmp_path / "out")
+    assert "t = 50.0 after 50.0" in line
+
+
+def test_identify_outputs_take_no_name():
+    """human.toml and plant.toml are tables to paste into a spec: no name enters them (the spec's
+    name rule, name_problem, applies where the spec is written)."""
+    import inspect
+
+    from cpgdesign.design.identify import human, plant
+
+    for fn in (human.human_toml, plant.plant_toml):
+        assert "name =" not in inspect.getsource(fn)
+
+
+# --------------------------------------------------------------------------- the property test
+
+SPECS = {p.name: tomllib.loads(p.read_text()) for p in sorted(EXAMPLES.glob("*.toml"))}
+
+_FLOATS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 1e308, -1e308, 5e-324, 1e-12, 1e12, 1e13, 1.0, -1.0]),
+    st.floats(min_value=-1e6, max_value=1e6),
+)
+_OTHER = st.one_of(
+    st.text(max_size=8), st.booleans(), st.integers(min_value=-10**30, max_value=10**30),
+    st.just(10**400), st.just(Literal("9" * 5000)), st.just([]), st.just({}), st.just([[1.0, 2.0], [3.0]]),
+    st.just({"m": 1.0}), st.just([1.0, float("nan")]), st.just(Literal("[" * 3000 + "]" * 3000)),
+)
+_KEYS = st.one_of(st.sampled_from(["extra", "M", "mu", "h", "x0", "name", "plant", "t", "amplitude"]),
+                  st.from_regex(r"[a-z_]{1,6}", fullmatch=True))
+
+
+def _paths(data, prefix=()):
+    """Every (path, value) in a spec document: tables and leaves, list entries included."""
+    out = []
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    for k, v in items:
+        out.append(((*prefix, k), v))
+        if isinstance(v, (dict, list)) and not isinstance(v, Literal):
+            out += _paths(v, (*prefix, k))
+    return out
+
+
+def _set(data, path, value):
+    node = data
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = value
+
+
+def _drop(data, path):
+    node = data
+    for k in path[:-1]:
+        node = node[k]
+    if isinstance(node, dict):
+        del node[path[-1]]
+    else:
+        node.pop(path[-1])
+
+
+@st.composite
+def mutated_specs(draw, scale_only: bool = False):
+    """A bundled spec with 1 or 2 mutations; ``scale_only``: numbers of a 1-DOF RIO example times +-10^k."""
+    # The 1-DOF RIO examples run both commands to the end; the others exercise the parser.
+    rio = ["physical_load.toml", "thesis_sec26.toml"]
+    name = draw(st.sampled_from(rio if scale_only else rio * 3 + sorted(SPECS)))
+    data = json.loads(json.dumps(SPECS[name]))
+    for _ in range(draw(st.integers(min_value=1, max_value=2))):
+        paths = _paths(data)
+        kinds = ["scale"] if scale_only else ["scale", "scale", "scale", "number", "number", "type", "drop", "add"]
+        kind = draw(st.sampled_from(kinds))
+        numbers = [p for p, v in paths if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if kind == "scale" and numbers:  # the same number times 10^k, any sign: mostly still a spec
+            path = draw(st.sampled_from(numbers))
+            node = data
+            for k in path:
+                node = node[k]
+            exponent = draw(st.one_of(st.integers(min_value=-4, max_value=4), st.integers(min_value=-16, max_value=16)))
+            factor = draw(st.sampled_from([1.0, 1.0, -1.0])) * 10.0 ** exponent
+            try:
+                value = float(node) if node != 0 else 1.0
+            except OverflowError:  # an integer of hundreds of digits put there by the first mutation
+                value = 1e308
+            _set(data, path, value * factor)
+        elif kind == "number" and numbers:
+            _set(data, draw(st.sampled_from(numbers)), draw(_FLOATS))
+        elif kind == "type" and paths:
+            _set(data, draw(st.sampled_from([p for p, _ in paths])), copy.deepcopy(draw(_OTHER)))
+        elif kind == "drop" and paths:
+            _drop(data, draw(st.sampled_from([p for p, _ in paths])))
+        elif kind == "add":
+            tables = [()] + [p for p, v in paths if isinstance(v, dict)]
+            path = draw(st.sampled_from(tables))
+            node = data
+            for k in path:
+                node = node[k]
+            node[draw(_KEYS)] = copy.deepcopy(draw(st.one_of(_FLOATS, _OTHER)))
+    return name, data
+
+
+def _check_run(args, out_dir: Path | None):
+    status, out, err = run(*args)
+    text = out + err
+    assert status in (0, 2, 3), (args, status, err[-3000:])
+    assert "Traceback" not in text and "np.float" not in text, err[-3000:]
+    if status == 2:
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("cpgdesign: error: "), err[-3000:]
+        if out_dir is not None:
+            assert not out_dir.exists(), "nothing may be written for bad input"
+
+
+def _run_both(case) -> None:
+    name, data = case
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / name
+        spec.write_text(to_toml(data), encoding="utf-8", errors="surrogatepass")
+        _check_run(["rio", "conditions", spec], None)
+        out_dir = Path(tmp) / "out"
+        _check_run(["region", spec, "--n", "50", "--out", out_dir], out_dir)
+
+
+@settings(max_examples=120, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(mutated_specs())
+def test_mutated_bundled_specs_never_give_a_traceback(case):
+    """Any number replaced by any float, values of another type, keys dropped or added (~25 s)."""
+    _run_both(case)
+
+
+@settings(max_examples=25, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated_specs(scale_only=True))
+def test_rescaled_rio_specs_run_or_are_refused_by_name(case):
+    """Numbers of the 1-DOF RIO examples times +-10^k: mostly specs that run both commands (~20 s)."""
+    _run_both(case)
