@@ -239,8 +239,11 @@ def cmd_aho_design(args) -> int:
 
 def cmd_aho_compare(args) -> int:
     from cpgdesign.cli.commands.aho import write_comparison
+    from cpgdesign.cli.staging import check_target
     from cpgdesign.design.aho.hebbian import compare, format_table
 
+    out = Path(args.out) if args.out else Path("out") / "hebbian_comparison"
+    check_target(out)  # a bad --out is refused before the minute of simulation
     print("running the AHO (3.17) and the Hebbian oscillator (3.34) on z = cos(30 t), thesis sec. 3.6.1 "
           "(about a minute) ...", file=sys.stderr)
     comp = compare()
@@ -250,7 +253,7 @@ def cmd_aho_compare(args) -> int:
         write_comparison(comp, stage)
         return 0
 
-    return _write_staged(Path(args.out) if args.out else Path("out") / "hebbian_comparison", write)
+    return _write_staged(out, write)
 
 
 def cmd_schema(args) -> int:
@@ -266,8 +269,11 @@ def cmd_codegen(args) -> int:
     from cpgdesign.cli.commands.codegen import run_codegen
 
     # run_codegen validates the design and the settings first and stages its own output.
+    from cpgdesign.codegen.settings import ENVELOPE_OPTIONS
+
+    envelope = {k: getattr(args, k) for k in ENVELOPE_OPTIONS if getattr(args, k) is not None}
     return run_codegen(args.design, args.out, real=args.real, dt=args.dt, force=args.force,
-                       u_max=args.u_max, substeps=args.substeps)
+                       u_max=args.u_max, substeps=args.substeps, envelope=envelope)
 
 
 def cmd_verify(args) -> int:
@@ -368,6 +374,31 @@ def _add_aho_commands(sub) -> None:
     sp.set_defaults(func=cmd_aho_compare)
 
 
+def _float_list(text: str):
+    """``--z-max 0.5`` or ``--z-max 0.5,0.7`` (one per DOF / state)."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or a comma-separated list (got {text!r})") from None
+    return vals[0] if len(vals) == 1 else tuple(vals)
+
+
+def _add_envelope_options(sp) -> None:
+    """The envelope overrides of ``codegen`` (docs/c_api.md; default: derived from the design orbit)."""
+    env = sp.add_argument_group("safety envelope (default: derived from the design orbit, see manifest.json envelope)")
+    env.add_argument("--z-max", dest="z_max", type=_float_list, metavar="Z[,Z...]",
+                     help="plausible range |z_i| <= Z (one value, or one per DOF)")
+    env.add_argument("--dz-max", dest="dz_max", type=_float_list, metavar="DZ[,DZ...]",
+                     help="largest accepted per-sample jump of z_i (one value, or one per DOF)")
+    env.add_argument("--x-max", dest="x_max", type=_float_list, metavar="X[,X...]",
+                     help="controller state bounds (one value, or one per state): outside latches FAULT")
+    env.add_argument("--du-max", dest="du_max", type=float, metavar="DU", help="output slew limit per sample")
+    env.add_argument("--reject-limit", dest="reject_limit", type=int, metavar="N",
+                     help="rejected samples in a row before FAULT latches")
+    env.add_argument("--fault-ramp", dest="fault_ramp", type=float, metavar="SECONDS",
+                     help="time over which the force ramps to 0 after FAULT")
+
+
 def _add_codegen_verify_commands(sub) -> None:
     """``codegen`` and ``verify``."""
     from cpgdesign.codegen.targets import TARGETS
@@ -379,7 +410,9 @@ def _add_codegen_verify_commands(sub) -> None:
     sp.add_argument("--u-max", type=float, default=None, metavar="FORCE",
                     help="output saturation (default: the controller's own bound, see manifest.json)")
     sp.add_argument("--substeps", type=int, default=None, help="RK4 steps per sample (default: picked from dt)")
-    sp.add_argument("--force", action="store_true", help="generate even if the design's verified is false")
+    sp.add_argument("--force", action="store_true",
+                    help="generate even if the design's verified is false or its recomputed certificate disagrees")
+    _add_envelope_options(sp)
     _out_opt(sp, OUT_DESIGN)
     sp.set_defaults(func=cmd_codegen)
 

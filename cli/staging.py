@@ -268,7 +268,9 @@ def _copy_in(files: list) -> None:
 
 
 # ----------------------------------------------------------------------------- the context manager
-def _check_target(out: Path) -> None:
+def check_target(out: Path) -> None:
+    """Refuse an ``--out`` that cannot take the files (a dangling symlink, a file): :class:`SpecError`."""
+    out = Path(out)
     if out.is_symlink() and not out.exists():
         raise SpecError(f"--out {out}: is a symbolic link to {os.readlink(out)}, which does not exist")
     if out.exists() and not out.is_dir():
@@ -305,7 +307,7 @@ def staged_output(out_dir: str | Path, lock_timeout: float | None = None, log=No
         On SIGTERM while the stage exists (after removing it): a ``SystemExit`` with status 143.
     """
     out = Path(out_dir)
-    _check_target(out)
+    check_target(out)
     timeout = _lock_timeout(lock_timeout)
     target = out.resolve()
     parent, name = target.parent, target.name

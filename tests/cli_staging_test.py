@@ -198,3 +198,31 @@ def test_lock_timeout_is_bad_input_naming_out(tmp_path, run_cli, monkeypatch):
         proc.kill()
         proc.wait(timeout=30)
     assert not out.exists()
+
+
+def test_aho_compare_refuses_a_bad_out_before_simulating(run_cli, tmp_path, monkeypatch):
+    """`aho compare` checks --out before its minute of simulation (compare is never called)."""
+    import cpgdesign.design.aho.hebbian as hebbian
+
+    def boom():
+        raise AssertionError("compare() ran before --out was checked")
+
+    monkeypatch.setattr(hebbian, "compare", boom)
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    r = run_cli("aho", "compare", "--out", f)
+    assert r.status == 2 and "--out" in r.err and len(r.err.strip().splitlines()) == 1
+
+
+def test_codegen_envelope_options_reach_the_manifest(run_cli, tmp_path):
+    """--z-max / --fault-ramp override the derived envelope (manifest.json envelope lists them as given)."""
+    import json
+
+    gen = Path(__file__).resolve().parent.parent / "generated" / "thesis_sec26" / "design.json"
+    out = tmp_path / "c"
+    r = run_cli("codegen", gen, "--z-max", "2", "--fault-ramp", "0.5", "--out", out)
+    assert r.status == 0, r.err
+    env = json.loads((out / "manifest.json").read_text())["envelope"]
+    assert env["z_max"] == [2.0] and env["fault_ramp_s"] == 0.5 and set(env["given"]) == {"z_max", "fault_ramp"}
+    bad = run_cli("codegen", gen, "--z-max", "abc", "--out", tmp_path / "d")
+    assert bad.status == 2 and "--z-max" in bad.err

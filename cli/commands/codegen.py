@@ -26,7 +26,7 @@ def default_out_dir(design_path) -> Path:
 
 
 def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.001, force: bool = False,
-                u_max: float | None = None, substeps: int | None = None) -> ExitCode:
+                u_max: float | None = None, substeps: int | None = None, envelope: dict | None = None) -> ExitCode:
     """Generate C from a ``design.json``: the ``cpgdesign codegen`` command.
 
     Parameters
@@ -45,6 +45,10 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
         Output limit (default: the design's, see :mod:`cpgdesign.codegen.controllers`).
     substeps : int, optional
         RK4 steps per sample (default: picked by the rule of :mod:`cpgdesign.codegen.settings`).
+    envelope : dict, optional
+        Overrides of the safety envelope, keys of :data:`cpgdesign.codegen.settings.ENVELOPE_OPTIONS`
+        (``z_max``, ``dz_max``, ``x_max``: one value or one per DOF / state; ``du_max``,
+        ``reject_limit``, ``fault_ramp``); absent keys are derived from the design.
 
     Returns
     -------
@@ -59,7 +63,7 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
         Bad input (file missing or not JSON, missing or bad key, unknown controller, bad
         name, unverified design without ``force``, bad option): exit 2 at the command line.
     """
-    settings = CodegenSettings(real=real, dt=dt, u_max=u_max, substeps=substeps)
+    settings = CodegenSettings(real=real, dt=dt, u_max=u_max, substeps=substeps, **(envelope or {}))
     doc, label, _ = design_source(design_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(design_path)
     certified = bool(doc.verified)
