@@ -563,10 +563,12 @@ def _flush_c_streams() -> None:
         pass
 
 
-def _one_line(exc: BaseException) -> str:
-    """The message of ``exc`` on one line (CasADi's are several lines of call sites)."""
+def _one_line(exc: BaseException, last: int | None = None) -> str:
+    """The message of ``exc`` on one line: its lines joined, or only the ``last`` ones (CasADi's
+    exceptions are several lines of C++ call sites, the last of which says what failed)."""
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    return " | ".join(lines[-2:]) if lines else type(exc).__name__
+    lines = lines[-last:] if last else lines
+    return " | ".join(lines) if lines else type(exc).__name__
 
 
 def main(argv=None) -> int:
@@ -596,7 +598,7 @@ def main(argv=None) -> int:
     except Exception as exc:  # pragma: no cover - last resort
         if os.environ.get("CPGDESIGN_DEBUG"):
             traceback.print_exc()
-        print(f"cpgdesign: internal error: {type(exc).__name__}: {_one_line(exc)} (set CPGDESIGN_DEBUG=1 for a "
+        print(f"cpgdesign: internal error: {type(exc).__name__}: {_one_line(exc, last=2)} (set CPGDESIGN_DEBUG=1 for a "
               "traceback)", file=sys.stderr)
         return ExitCode.INTERNAL
 

@@ -137,7 +137,7 @@ EDGES = [
     ("physical_load", "target.omega", 1e-300, ("rio", "design"), "[target].omega"),
     ("physical_load", "rio.mu", 1e308, ("rio", "design"), "[rio].mu"),
     ("physical_load", "rio.h", 1e-300, ("rio", "design"), "[rio].h"),
-    ("physical_load", "rio.h", 1e-9, ("rio", "design"), "[rio].h"),
+    ("physical_load", "rio.h", 1e-12, ("rio", "design"), "[rio].h"),  # g = 3e13 > 1e11 delta a omega_d
     ("physical_load", "plant.m", 0.0118, ("rio", "design"), "[plant].d"),  # d/(m omega) = 1390
     ("physical_load", "target.omega", 1e300, ("region",), "[target].omega"),
     ("physical_load", "plant.k", 1e8, ("region",), "[plant].k"),

@@ -111,7 +111,7 @@ BAD_INPUTS = [
     ("positive below 1e-12", GOOD.replace("m = 1.18", "m = 1e-300"), r"\[plant\]\.m: must be at least 1e-12 in magnitude"),
     ("varpi / omega", GOOD.replace("varpi = 10.0", "varpi = 1e4"), r"\[rio\]\.varpi: varpi/omega = 6\.37e\+03 must be in \[0\.001, 1000\]"),
     ("d / (m omega)", GOOD.replace("m = 1.18", "m = 0.0118"), r"\[plant\]\.d: d/\(m omega\) = 1\.39e\+03 must be <= 1000"),
-    ("|h| a", GOOD.replace("h = 0.1", "h = 1e-9"), r"\[rio\]\.h: \|h\| a = 3\.93e-10 must be in \[1e-08, 100\]"),
+    ("|h| below 1e-12", GOOD.replace("h = 0.1", "h = 1e-13"), r"\[rio\]\.h: must be at least 1e-12 in magnitude"),
     ("mu", GOOD.replace("mu = 1.001", "mu = 1000.0"), r"\[rio\]\.mu: mu = 1e\+03 must be <= 100"),
     ("nested too deep", GOOD.replace("d = 25.8", "d = " + "[" * 20 + "]" * 20), r"\[plant\]\.d\[0\]: arrays or tables nested more than 16"),
     ("one-entry array on 2 DOF", NDOF.format(M="[[1.0, 0.0], [0.0, 1.0]]", K="[[2.0, 0.0], [0.0, 2.0]]")

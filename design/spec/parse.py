@@ -107,7 +107,6 @@ RANGES = {
     "d/(m omega)": (None, 1e3),
     "k/(m omega^2)": (None, 1e4),
     "mu": (None, 100.0),
-    "|h| a": (1e-8, 1e2),
     # [aho]: omega0 = [input].omega (oscillator) or the entrained natural frequency; A = the amplitude.
     "mu A^2/omega0": (1e-8, 1e4),
     "gamma/omega0": (None, 1e6),
@@ -248,7 +247,8 @@ class Spec:
     Tables that the file does not contain are ``None``; a command asks for the
     ones it needs with :meth:`require`.  ``notes`` are the one-line remarks of the parser
     (a number applied to every entry of an array key), each naming the file and the key;
-    the command line prints them when the command succeeds.
+    the command line prints them when the command succeeds.  ``label`` names a spec that has
+    no file (``<spec>``, or the per-mode problem ``mode 2`` of an n-DOF RIO design).
     """
 
     name: str
@@ -262,11 +262,12 @@ class Spec:
     simulation: Simulation | None = None
     plant_schedule: tuple[ScheduleEntry, ...] = field(default_factory=tuple)
     notes: tuple[str, ...] = ()
+    label: str = "<spec>"
 
     @property
     def source(self) -> str:
-        """File name used in messages."""
-        return str(self.path) if self.path is not None else "<spec>"
+        """File name used in messages (``label``, the ``source`` given to :func:`parse_spec`, without a file)."""
+        return str(self.path) if self.path is not None else self.label
 
     def require(self, *tables: str, hint: str = "") -> None:
         """Raise :class:`SpecError` naming the first missing table.
@@ -646,9 +647,6 @@ def _rio_ranges(ctx: _Ctx, plant: Plant, target: Target, human: Human | None, ri
             where = f"[rio].{key}" + (f"[{i}]" if arr.size > 1 or isinstance(vals, np.ndarray) else "")
             value = v / (m_delta * w) if key == "delta" else v / w if key == "varpi" else v
             _in_range(ctx, where, group, value, "the inhibition strength" if key == "mu" else scales)
-    if rio.h is not None and plant.n == 1:
-        _in_range(ctx, "[rio].h", "|h| a", abs(float(rio.h)) * target.a,
-                  "a = [target].amplitude; h a sets the RIO's input, and g of (11a) grows as 1/h")
 
 
 def _natural_frequency(M: np.ndarray, K: np.ndarray, shape: np.ndarray | None) -> float | None:
@@ -800,7 +798,7 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
     if aho is not None:
         _aho_ranges(ctx, aho, plant, inp, sim, schedule)
     return Spec(name=name, path=path, plant=plant, target=target, human=human, rio=rio, aho=aho,
-                input=inp, simulation=sim, plant_schedule=schedule, notes=tuple(ctx.notes))
+                input=inp, simulation=sim, plant_schedule=schedule, notes=tuple(ctx.notes), label=source)
 
 
 def load_spec(path: str | Path) -> Spec:
