@@ -67,6 +67,7 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
     doc, label, _ = design_source(design_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(design_path)
     certified = bool(doc.verified)
+    said = None  # printed once the files are written: bad input later is then still one line
     if doc.verified:  # the claim is checked, not believed
         cert = recertify(doc, label)
         problem = cert.problem()
@@ -74,11 +75,13 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
             print(f"cpgdesign: codegen refused: {problem} (--force generates anyway)", file=sys.stderr)
             return ExitCode.NOT_VERIFIED
         if problem is not None:
-            print(f"cpgdesign: warning: {problem}; generating anyway (--force)", file=sys.stderr)
+            said = f"cpgdesign: warning: {problem}; generated anyway (--force)"
             certified = False
         else:
-            print(cert.summary(), file=sys.stderr)
+            said = cert.summary()
     with staged_output(out) as stage:
         written = generate(design_path, stage, settings, force=force)
+    if said is not None:
+        print(said, file=sys.stderr)
     print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
     return verdict(certified)
