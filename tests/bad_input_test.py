@@ -93,7 +93,8 @@ def test_to_toml_round_trips_the_bundled_examples():
 
 
 def run(*args) -> tuple[int, str, str]:
-    """``cpgdesign ARGS`` in-process: status, stdout, stderr."""
+    """``cpgdesign ARGS`` in-process, as the run_cli fixture does (for the hypothesis tests, which cannot
+    take a function-scoped fixture): status, stdout, stderr."""
     out, err = io.StringIO(), io.StringIO()
     with redirect_stdout(out), redirect_stderr(err):
         status = main([str(a) for a in args])
@@ -112,13 +113,13 @@ def with_value(data: dict, key: str, value) -> dict:
     return out
 
 
-def assert_bad_input(status, out, err, field: str, out_dir: Path | None = None) -> str:
-    """Exit 2, exactly one line on stderr naming ``field``, no traceback, nothing written."""
-    lines = err.strip().splitlines()
-    assert status == 2, (status, err[-2000:])
-    assert len(lines) == 1, err[-3000:]
+def assert_bad_input(res, field: str, out_dir: Path | None = None) -> str:
+    """Exit 2, exactly one line on stderr naming ``field``, no traceback, nothing written (``res``: run_cli's)."""
+    lines = res.err.strip().splitlines()
+    assert res.status == 2, (res.status, res.err[-2000:])
+    assert len(lines) == 1, res.err[-3000:]
     assert lines[0].startswith("cpgdesign: error: ") and field in lines[0], lines[0]
-    assert "Traceback" not in err and "np.float" not in err
+    assert "Traceback" not in res.err and "np.float" not in res.err
     if out_dir is not None:
         assert not out_dir.exists(), "nothing may be written for bad input"
     return lines[0]
@@ -154,12 +155,12 @@ EDGES = [
 
 @pytest.mark.parametrize("name, key, value, command, field", EDGES,
                          ids=[f"{e[0]}-{e[1]}={e[2]:g}-{'_'.join(e[3])}" for e in EDGES])
-def test_spec_number_beyond_the_numerics_is_refused_by_name(tmp_path, name, key, value, command, field):
+def test_spec_number_beyond_the_numerics_is_refused_by_name(run_cli, tmp_path, name, key, value, command, field):
     spec = tmp_path / f"{name}.toml"
     spec.write_text(to_toml(with_value(example(name), key, value)))
     out_dir = tmp_path / "out"
     args = [*command, spec] + ([] if command == ("rio", "conditions") else ["--out", out_dir])
-    line = assert_bad_input(*run(*args), field, out_dir)
+    line = assert_bad_input(run_cli(*args), field, out_dir)
     assert str(spec) in line
 
 
@@ -167,22 +168,22 @@ def test_spec_number_beyond_the_numerics_is_refused_by_name(tmp_path, name, key,
     ("plant.d", 258.0, "[plant].d"),  # the fastest rate 139 omega_d > 81.5 omega_d
     ("rio.varpi", 120.0, "[rio].varpi"),
 ])
-def test_rio_design_too_fast_for_rk4_is_refused_by_name(tmp_path, key, value, field):
+def test_rio_design_too_fast_for_rk4_is_refused_by_name(run_cli, tmp_path, key, value, field):
     """Within the spec ranges, but faster than 256 RK4 steps per period resolve (docs/spec.md)."""
     base = "physical_load" if key == "plant.d" else "thesis_sec26"
     spec = tmp_path / "fast.toml"
     spec.write_text(to_toml(with_value(example(base), key, value)))
-    line = assert_bad_input(*run("rio", "design", spec, "--out", tmp_path / "out"), field, tmp_path / "out")
+    line = assert_bad_input(run_cli("rio", "design", spec, "--out", tmp_path / "out"), field, tmp_path / "out")
     assert "fastest rate" in line and "RK4" in line
-    line = assert_bad_input(*run("rio", "sweep", spec, "--h", "0.05:0.2:3", "--out", tmp_path / "s"), field,
+    line = assert_bad_input(run_cli("rio", "sweep", spec, "--h", "0.05:0.2:3", "--out", tmp_path / "s"), field,
                             tmp_path / "s")
 
 
-def test_rio_design_kappa_unresolved_is_refused_by_name(tmp_path):
+def test_rio_design_kappa_unresolved_is_refused_by_name(run_cli, tmp_path):
     """h a = 100 at the target: psi saturates so deeply that kappa (and g of (11a)) is not resolved."""
     spec = tmp_path / "sat.toml"
     spec.write_text(to_toml(with_value(example("thesis_sec26"), "target.amplitude", 1e3)))
-    line = assert_bad_input(*run("rio", "design", spec, "--out", tmp_path / "out"), "[rio].h", tmp_path / "out")
+    line = assert_bad_input(run_cli("rio", "design", spec, "--out", tmp_path / "out"), "[rio].h", tmp_path / "out")
     assert "kappa" in line
 
 
@@ -235,10 +236,10 @@ def _physical_load_text() -> str:
     ("[" * 5000 + "]" * 5000, "nested more than 16 deep"),
     ("[" * 20 + "]" * 20, "nested more than 16 deep"),
 ])
-def test_toml_huge_integer_or_deep_nesting_is_exit_2_naming_file_and_key(tmp_path, replacement, what):
+def test_toml_huge_integer_or_deep_nesting_is_exit_2_naming_file_and_key(run_cli, tmp_path, replacement, what):
     spec = tmp_path / "spec.toml"
     spec.write_text(_physical_load_text().replace("d = 25.8", f"d = {replacement}"))
-    line = assert_bad_input(*run("region", spec, "--out", tmp_path / "out"), "[plant].d", tmp_path / "out")
+    line = assert_bad_input(run_cli("region", spec, "--out", tmp_path / "out"), "[plant].d", tmp_path / "out")
     assert str(spec) in line and what in line
 
 
@@ -251,19 +252,19 @@ def _design_text() -> str:
     ("9" * 5000, "thousands of digits", "key g"),
     ("[" * 5000 + "]" * 5000, "nested more than 32 deep", "params.g"),
 ])
-def test_json_huge_integer_or_deep_nesting_is_exit_2_naming_file_and_key(tmp_path, replacement, what, key):
+def test_json_huge_integer_or_deep_nesting_is_exit_2_naming_file_and_key(run_cli, tmp_path, replacement, what, key):
     text = re.sub(r'"g": [^,\n]*', '"g": ' + replacement, _design_text(), count=1)
     design = tmp_path / "design.json"
     design.write_text(text)
-    line = assert_bad_input(*run("codegen", design, "--out", tmp_path / "out"), key, tmp_path / "out")
+    line = assert_bad_input(run_cli("codegen", design, "--out", tmp_path / "out"), key, tmp_path / "out")
     assert str(design) in line and what in line
 
 
-def test_manifest_deep_nesting_is_exit_2_naming_the_file(tmp_path):
+def test_manifest_deep_nesting_is_exit_2_naming_the_file(run_cli, tmp_path):
     gendir = tmp_path / "gen"
     gendir.mkdir()
     (gendir / "manifest.json").write_text('{"name": ' + "[" * 5000 + "]" * 5000 + "}")
-    line = assert_bad_input(*run("verify", gendir, "--out", tmp_path / "out"), "manifest.json", tmp_path / "out")
+    line = assert_bad_input(run_cli("verify", gendir, "--out", tmp_path / "out"), "manifest.json", tmp_path / "out")
     assert "nested more than" in line and "name" in line
 
 
@@ -278,12 +279,12 @@ def test_manifest_deep_nesting_is_exit_2_naming_the_file(tmp_path):
     (("rio", "sweep", "SPEC", "--h", "0.01:1:10001"), "--h"),
     (("rio", "sweep", "SPEC", "--h", "0.01:1:" + "9" * 5000), "--h"),
 ])
-def test_grid_sizes_have_documented_maxima(tmp_path, args, field):
+def test_grid_sizes_have_documented_maxima(run_cli, tmp_path, args, field):
     import time
 
     t0 = time.monotonic()
     argv = [EXAMPLES / "physical_load.toml" if a == "SPEC" else a for a in args]
-    assert_bad_input(*run(*argv, "--out", tmp_path / "out"), field, tmp_path / "out")
+    assert_bad_input(run_cli(*argv, "--out", tmp_path / "out"), field, tmp_path / "out")
     assert time.monotonic() - t0 < 5, "refused at once"
 
 
@@ -316,10 +317,10 @@ def _two_dof(amplitude, phase=None) -> dict:
     ([0.3, 0.2, 0.1], None, "[target].amplitude"),
     ([0.3, 0.2], [0.5], "[target].phase"),
 ])
-def test_one_entry_array_is_not_stretched_over_the_dof(tmp_path, amplitude, phase, field):
+def test_one_entry_array_is_not_stretched_over_the_dof(run_cli, tmp_path, amplitude, phase, field):
     spec = tmp_path / "two.toml"
     spec.write_text(to_toml(_two_dof(amplitude, phase)))
-    line = assert_bad_input(*run("rio", "design", spec, "--out", tmp_path / "out"), field, tmp_path / "out")
+    line = assert_bad_input(run_cli("rio", "design", spec, "--out", tmp_path / "out"), field, tmp_path / "out")
     assert "entries" in line
 
 
@@ -334,7 +335,7 @@ def test_number_applied_to_every_dof_is_a_note(tmp_path):
     assert load_spec(EXAMPLES / "physical_load.toml").notes == ()
 
 
-def test_notes_are_printed_after_success_and_not_on_bad_input(monkeypatch):
+def test_notes_are_printed_after_success_and_not_on_bad_input(run_cli, monkeypatch):
     import dataclasses
 
     import cpgdesign.cli.commands.region as region
@@ -343,21 +344,20 @@ def test_notes_are_printed_after_success_and_not_on_bad_input(monkeypatch):
     real = parse.load_spec
     monkeypatch.setattr(parse, "load_spec", lambda p: dataclasses.replace(real(p), notes=("x.toml: [k]: a note",)))
     monkeypatch.setattr(region, "run_conditions", lambda spec, latex=False, log=None: 0)
-    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
-    assert status == 0 and err.strip() == "cpgdesign: note: x.toml: [k]: a note"
+    res = run_cli("rio", "conditions", EXAMPLES / "physical_load.toml")
+    assert res.status == 0 and res.err.strip() == "cpgdesign: note: x.toml: [k]: a note"
 
     def bad(spec, latex=False, log=None):
         raise SpecError("x.toml: [rio].delta: bad")
 
     monkeypatch.setattr(region, "run_conditions", bad)
-    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
-    assert status == 2 and err.strip() == "cpgdesign: error: x.toml: [rio].delta: bad"
+    assert_bad_input(run_cli("rio", "conditions", EXAMPLES / "physical_load.toml"), "x.toml: [rio].delta: bad")
 
 
 # --------------------------------------------------------------------------- what the libraries print
 
 
-def test_casadi_and_c_level_output_is_captured(tmp_path, monkeypatch, capfd):
+def test_casadi_and_c_level_output_is_captured(run_cli, monkeypatch, capfd):
     """CasADi prints through sys.stderr from its own wrapper, C code straight to the descriptors:
     neither reaches the terminal, and a failure is one line."""
     import casadi as ca
@@ -376,21 +376,21 @@ def test_casadi_and_c_level_output_is_captured(tmp_path, monkeypatch, capfd):
         raise SpecError(f"{spec.source}: [rio].delta: refused")
 
     monkeypatch.setattr(region, "run_conditions", noisy)
-    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
+    res = run_cli("rio", "conditions", EXAMPLES / "physical_load.toml")
     captured = capfd.readouterr()
-    assert status == 2 and err.strip().endswith("[rio].delta: refused") and len(err.strip().splitlines()) == 1
-    assert "CasADi" not in err + out and "native line" not in captured.out + captured.err
+    assert_bad_input(res, "[rio].delta: refused")
+    assert "CasADi" not in res.err + res.out and "native line" not in captured.out + captured.err
 
 
-def test_internal_error_message_is_one_line(monkeypatch):
+def test_internal_error_message_is_one_line(run_cli, monkeypatch):
     import cpgdesign.cli.commands.region as region
 
     def boom(spec, latex=False, log=None):
         raise RuntimeError("Error in Function::call for 'x'\n.../casadi/core/x.cpp:1: first\n.../y.cpp:2: second")
 
     monkeypatch.setattr(region, "run_conditions", boom)
-    status, out, err = run("rio", "conditions", EXAMPLES / "physical_load.toml")
-    assert status == 1 and len(err.strip().splitlines()) == 1 and "second" in err
+    res = run_cli("rio", "conditions", EXAMPLES / "physical_load.toml")
+    assert res.status == 1 and len(res.err.strip().splitlines()) == 1 and "second" in res.err
 
 
 # --------------------------------------------------------------------------- identify CSVs
@@ -406,12 +406,12 @@ def test_csv_byte_order_mark_is_not_part_of_the_first_column(tmp_path):
     assert cols["t"][1] == 0.01 and cols["v"][29] == 29.0
 
 
-def test_csv_messages_print_plain_numbers(tmp_path):
+def test_csv_messages_print_plain_numbers(run_cli, tmp_path):
     path = tmp_path / "back.csv"
     rows = [f"{0.5 * i if i != 10 else 50.0},0,0,0" for i in range(30)]
     rows[11] = "50.0,0,0,0"
     path.write_text("t,z,z_d,v\n" + "\n".join(rows) + "\n")
-    line = assert_bad_input(*run("identify", "human", path, "--out", tmp_path / "out"), "column 't'",
+    line = assert_bad_input(run_cli("identify", "human", path, "--out", tmp_path / "out"), "column 't'",
                             tmp_path / "out")
     assert "t = 50.0 after 50.0" in line
 
