@@ -283,3 +283,13 @@ def test_python_api_load_design_is_the_document_reader():
 
     doc = cpgdesign.design.load_design(GENERATED / "thesis_fig34" / "design.json")
     assert isinstance(doc, AHODesignDocument) and doc.n == 3 and doc.mode == "entrainment"
+
+
+def test_ragged_averaged_matrix_is_refused_by_name(tmp_path):
+    """A ragged B of Lemma 1 in an AHO design.json (found by the fuzz suite: it reached the re-certification)."""
+    raw = json.loads((GENERATED / "thesis_fig33" / "design.json").read_text())
+    raw["averaged_matrix"][0] = []
+    p = tmp_path / "design.json"
+    p.write_text(json.dumps(raw))
+    with pytest.raises(SpecError, match=r"averaged_matrix: must be a square matrix \(got rows of different lengths\)"):
+        load_design(p)

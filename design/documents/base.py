@@ -147,10 +147,16 @@ def _short(v) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def _key(k) -> str:
+    """A key as it appears in a message: bare when it is a plain name, else quoted (one line)."""
+    k = str(k)
+    return k if k.replace("_", "a").isalnum() and k.isascii() else json.dumps(k)
+
+
 def _path(parts) -> str:
     out = ""
     for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+        out += f"[{p}]" if isinstance(p, int) else (f".{_key(p)}" if out else _key(p))
     return out
 
 
@@ -459,11 +465,11 @@ def _message(err, label: str) -> str:
     path = _path(err.absolute_path)
     if err.validator == "required":
         missing = err.message.split("'")[1] if "'" in err.message else err.message
-        where = f"{path}.{missing}" if path else missing
+        where = f"{path}.{_key(missing)}" if path else _key(missing)
         return f"{label}: {where}: missing"
     if err.validator == "additionalProperties":
         extra = sorted(set(err.instance) - set(err.schema.get("properties", {})))
-        where = f"{path}.{extra[0]}" if path else (extra[0] if extra else "(top level)")
+        where = f"{path}.{_key(extra[0])}" if path else (_key(extra[0]) if extra else "(top level)")
         return f"{label}: {where}: unknown key"
     where = path or "(top level)"
     v = err.instance

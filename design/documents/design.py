@@ -322,6 +322,9 @@ class AHODesignDocument(DesignDocument):
     plant_schedule: list[ScheduledPlant] | None = key("the spec's [[plant_schedule]]", optional=True)
 
     def check(self, fail) -> None:
+        k = len(self.averaged_matrix)
+        if _matrix_shape(self.averaged_matrix) != (k, k):
+            fail("averaged_matrix", f"must be a square matrix (got {_shape_text(_matrix_shape(self.averaged_matrix))})")
         if self.mode == "entrainment":
             for k in ("n", "modal", "state_names"):
                 if getattr(self, k) is None:

@@ -16,6 +16,12 @@ from cpgdesign.design.errors import SpecError
 #: Keys of ``--plant``.
 PLANT_KEYS = ("m", "d", "k")
 
+#: Largest magnitude of a recorded value (the spec's numeric range, docs/spec.md).
+VALUE_MAX = 1e12
+
+#: Largest step between two samples of a recording, as a multiple of its median step.
+TIME_GAP_MAX = 1000.0
+
 #: Fewest data rows accepted (the local polynomial window and the 5-parameter fit need more).
 MIN_ROWS = 20
 
@@ -153,6 +159,9 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
                 raise SpecError(f"{path}: row {i}, column {c!r}: not a number ({cell!r})") from None
             if not math.isfinite(x):
                 raise SpecError(f"{path}: row {i}, column {c!r}: {cell} (values must be finite)")
+            if abs(x) > VALUE_MAX:
+                raise SpecError(f"{path}: row {i}, column {c!r}: {cell} (values must be within +-{VALUE_MAX:g}, "
+                                "the numeric range of docs/spec.md)")
             out[c][i - 1] = x
     if "t" in out:
         dt = np.diff(out["t"])
@@ -161,6 +170,11 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
             i = int(bad[0]) + 2
             raise SpecError(f"{path}: row {i}, column 't': time does not increase "
                             f"(t = {float(out['t'][i - 1])!r} after {float(out['t'][i - 2])!r})")
+        step = float(np.median(dt)) if dt.size else 0.0
+        if dt.size and not float(dt.max()) <= TIME_GAP_MAX * step:
+            i = int(np.argmax(dt)) + 2
+            raise SpecError(f"{path}: row {i}, column 't': a gap of {float(dt.max()):.6g} s, more than "
+                            f"{TIME_GAP_MAX:g} x the median sample step {step:.6g} s (not one recording?)")
     return out
 
 
