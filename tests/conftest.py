@@ -17,6 +17,12 @@ from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
+from hypothesis import settings as _hypothesis_settings
+
+# Property-based tests draw the same examples on every run (a passing suite stays passing; a new
+# edge case is found by raising max_examples or changing the seed on purpose, not by CI at random).
+_hypothesis_settings.register_profile("cpgdesign", derandomize=True, database=None)
+_hypothesis_settings.load_profile("cpgdesign")
 
 from cpgdesign.cli.main import main
 
