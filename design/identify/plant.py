@@ -217,7 +217,9 @@ def load_plant_data(path: str | Path, order: int) -> PlantRecord:
         z0 = float(cols["z"][0]) if "z" in cols else 0.0
     else:
         z0 = float(cols["z"][0])
-        zdot0 = float(local_poly_derivatives(t, cols["z"], half)[0][0])
+        # z'(t_0) from the first window only (the first sample's fit uses exactly these samples)
+        w = 2 * half + 1
+        zdot0 = float(local_poly_derivatives(t[:w], cols["z"][:w], half)[0][0])
     return PlantRecord(t=tg, u=u, y=y, tau=tau, output=output, z0=z0, zdot0=zdot0, resampled=not uniform,
                        source=str(path), n_raw=t.size)
 
