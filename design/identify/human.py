@@ -71,7 +71,7 @@ import numpy as np
 
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.identify.lsq import CHUNK_ROWS, LSQFit, NormalEquations, constrained_lstsq, constrained_lstsq_normal
-from cpgdesign.design.identify.signals import (PLANT_KEYS, SineFit, _check_plant, fit_sinusoid,
+from cpgdesign.design.identify.signals import (PLANT_KEYS, poly_windows, SineFit, _check_plant, fit_sinusoid,
                                                local_poly_derivatives, parse_assignments, read_csv)
 from cpgdesign.design.documents.base import cpgdesign_version, json_safe
 
@@ -201,14 +201,8 @@ def sliding_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: in
     SpecError
         The window is longer than the record or too short for the degree.
     """
-    n = t.size
-    w = 2 * half + 1
-    if w > n:
-        raise SpecError(f"local polynomial window of {w} samples is longer than the record ({n} samples)")
-    if w < degree + 1:
-        raise SpecError(f"local polynomial window of {w} samples is too short for degree {degree}")
+    n, w, start = poly_windows(t.size, half, degree)
     p = degree
-    start = np.clip(np.arange(n) - half, 0, n - w)
     scale = np.maximum(t[start + w - 1] - t, t - t[start])
     B = max(1, half)
     L = B - 1 + w                                    # the span of a block's windows

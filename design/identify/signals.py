@@ -178,6 +178,23 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
     return out
 
 
+def poly_windows(n: int, half: int, degree: int) -> tuple[int, int, np.ndarray]:
+    """``(n, w, start)`` of the local polynomial windows: ``w = 2 half + 1`` samples from ``start[i]``
+    for sample ``i`` (shifted, not shrunk, at the ends); the checks both derivative routes share.
+
+    Raises
+    ------
+    SpecError
+        The window is longer than the record or too short for the degree.
+    """
+    w = 2 * half + 1
+    if w > n:
+        raise SpecError(f"local polynomial window of {w} samples is longer than the record ({n} samples)")
+    if w < degree + 1:
+        raise SpecError(f"local polynomial window of {w} samples is too short for degree {degree}")
+    return n, w, np.clip(np.arange(n) - half, 0, n - w)
+
+
 def local_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """First and second derivatives by local polynomial least squares on non-uniform samples.
 
@@ -198,13 +215,7 @@ def local_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: int 
     -------
     dy, ddy : ndarray, shape (n,)
     """
-    n = t.size
-    w = 2 * half + 1
-    if w > n:
-        raise SpecError(f"local polynomial window of {w} samples is longer than the record ({n} samples)")
-    if w < degree + 1:
-        raise SpecError(f"local polynomial window of {w} samples is too short for degree {degree}")
-    start = np.clip(np.arange(n) - half, 0, n - w)
+    n, w, start = poly_windows(t.size, half, degree)
     rows = start[:, None] + np.arange(w)[None, :]
     dt = t[rows] - t[:, None]
     scale = np.max(np.abs(dt), axis=1, keepdims=True)
