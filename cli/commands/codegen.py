@@ -19,9 +19,9 @@ from cpgdesign.codegen.settings import CodegenSettings
 __all__ = ["run_codegen", "default_out_dir"]
 
 
-def default_out_dir(design_path) -> Path:
-    """``out/<name>`` for the design's name (the other commands' default)."""
-    doc, label, _ = design_source(design_path)
+def default_out_dir(design) -> Path:
+    """``out/<name>`` for the design's name (the other commands' default); a path or a design document."""
+    doc, label, _ = design_source(design)
     return Path("out") / check_name(doc.name, label)
 
 
@@ -65,7 +65,7 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
     """
     settings = CodegenSettings(real=real, dt=dt, u_max=u_max, substeps=substeps, **(envelope or {}))
     doc, label, _ = design_source(design_path)
-    out = Path(out_dir) if out_dir is not None else default_out_dir(design_path)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(doc)
     certified = bool(doc.verified)
     said = None  # printed once the files are written: bad input later is then still one line
     if doc.verified:  # the claim is checked, not believed
@@ -80,7 +80,7 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt: float = 0.0
         else:
             said = cert.summary()
     with staged_output(out) as stage:
-        written = generate(design_path, stage, settings, force=force)
+        written = generate(doc, stage, settings, force=force)  # the document read above, not a second read
     if said is not None:
         print(said, file=sys.stderr)
     print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
