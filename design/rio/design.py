@@ -510,7 +510,7 @@ def _check_gain(spec: Spec, orbit: RIOOrbit, source: str, steps: int) -> None:
                         f"omega_d = {G_MAX_RATIO * scale:.3g}; use a larger |h| (docs/spec.md, Numeric ranges)")
 
 
-def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
+def design_rio(spec: Spec, options: DesignOptions | None = None, *, limits: bool = True) -> RIODesign:
     """Run the Theorem 2 design procedure on a 1-DOF spec (see the module notes).
 
     Parameters
@@ -519,6 +519,9 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
         Needs ``[plant]`` (1 DOF), ``[target]``, ``[human]`` and ``[rio]``; ``mu``
         and ``h`` are picked when absent.
     options : DesignOptions, optional
+    limits : bool
+        Compute ``human_limits`` (the person's gains the loop tolerates; off inside the robust
+        design's search, which checks the whole set instead).
 
     Returns
     -------
@@ -586,7 +589,7 @@ def design_rio(spec: Spec, options: DesignOptions | None = None) -> RIODesign:
                     h=h, mu=mu, choices=choices, scan=scan, evaluation=ev, orbit=orbit, floquet=fl,
                     floquet_tol=tol, h_choice=h_choice, damping=theorem1_error(orbit, delta), options=options,
                     floquet_bound=bound)
-    if conditions["floquet"]:
+    if limits and conditions["floquet"]:
         from cpgdesign.design.rio.robust import human_limits
 
         des.human_limits = human_limits(des.document())

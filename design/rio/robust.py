@@ -47,12 +47,13 @@ from itertools import product
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.spec.parse import UNCERTAIN_NAMES
 
 __all__ = ["ROBUST_NAMES", "parse_box", "parse_subjects", "RobustResult", "robust_check", "floquet_batch",
            "routh_interval_proof", "human_limits", "INTERVAL_RTOL", "MAX_POINTS"]
 
 #: The parameters a box may hold (CONTRACT: alpha, beta, m, d, k, omega).
-ROBUST_NAMES = ("alpha", "beta", "m", "d", "k", "omega")
+ROBUST_NAMES = UNCERTAIN_NAMES
 
 #: Relative accuracy of the stability intervals.
 INTERVAL_RTOL = 1e-4

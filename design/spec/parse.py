@@ -28,6 +28,8 @@ from cpgdesign.design.models.schedule import PlantPhase
 from cpgdesign.design.errors import SpecError
 
 __all__ = [
+    "Uncertainty",
+    "UNCERTAIN_NAMES",
     "Plant",
     "Target",
     "Human",
@@ -236,6 +238,43 @@ class Simulation:
     y0: np.ndarray | None = None
 
 
+#: The parameters an ``[uncertainty]`` box or subject may hold (``cpgdesign rio robust --box`` too).
+UNCERTAIN_NAMES = ("alpha", "beta", "m", "d", "k", "omega")
+
+#: Most subjects of an ``[uncertainty]`` table; most grid points of its box (``n`` to the number of boxed names).
+MAX_SUBJECTS = 1000
+MAX_BOX_POINTS = 250_000
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """The set of people and loads a robust RIO design must hold for (``[uncertainty]``).
+
+    Attributes
+    ----------
+    box : dict of str to (float, float)
+        Ranges of any of :data:`UNCERTAIN_NAMES` (in that order); the others at the spec's values.
+    subjects : tuple of dict
+        Listed people, ``{"name": str, "point": {name: value}}`` (missing names: the spec's values).
+    delta : (float, float) or None
+        The range of ``delta`` searched (None: ``[rio].delta / 20`` to ``[rio].delta``).
+    varpi : tuple of float or None
+        Candidate ``varpi`` (None: ``[rio].varpi`` only).
+    min_human_power : float or None
+        Smallest ratio of the human's mean power with the RIO to without it allowed over the set
+        (0: no over-compensation; None: not bounded, reported).
+    n : int
+        Grid points per boxed parameter, end points included.
+    """
+
+    box: dict
+    subjects: tuple = ()
+    delta: tuple | None = None
+    varpi: tuple | None = None
+    min_human_power: float | None = None
+    n: int = 9
+
+
 #: A ``[[plant_schedule]]`` entry: from time ``t`` on, the plant has matrices ``M, D, K``.
 ScheduleEntry = PlantPhase
 
@@ -261,6 +300,7 @@ class Spec:
     input: InputSignal | None = None
     simulation: Simulation | None = None
     plant_schedule: tuple[ScheduleEntry, ...] = field(default_factory=tuple)
+    uncertainty: Uncertainty | None = None
     notes: tuple[str, ...] = ()
     label: str = "<spec>"
 
@@ -545,6 +585,103 @@ def _parse_rio(ctx: _Ctx, table: Mapping[str, Any], omega_d: float | None, n: in
     )
 
 
+_UNCERTAINTY_KEYS = set(UNCERTAIN_NAMES) | {"subjects", "delta", "varpi", "min_human_power", "n"}
+
+
+def _positive_name(name: str) -> bool:
+    return name in ("m", "omega")
+
+
+def _parse_uncertainty(ctx: _Ctx, table: Mapping[str, Any], plant: Plant | None, target: Target | None,
+                       rio: RIOParams | None) -> Uncertainty:
+    """``[uncertainty]``: a box and/or subjects, and the robust design's search (docs/spec.md)."""
+    where = "[uncertainty]"
+    _keys(ctx, where, table, _UNCERTAINTY_KEYS)
+    if rio is None or plant is None or target is None or plant.n != 1:
+        raise ctx.fail(where, "the robust design is for a 1-DOF RIO: it needs [rio], [target] and a 1-DOF [plant] "
+                              "(m, d, k)")
+    box = {}
+    for name in UNCERTAIN_NAMES:
+        if name not in table:
+            continue
+        key = f"{where}.{name}"
+        raw = table[name]
+        if not isinstance(raw, list) or len(raw) != 2:
+            raise ctx.fail(key, f"must be an interval [LO, HI] (got {_fmt(raw)})")
+        lo, hi = (_number(ctx, f"{key}[{i}]", v) for i, v in enumerate(raw))
+        if not lo < hi:
+            raise ctx.fail(key, f"LO must be below HI (got [{lo:g}, {hi:g}]; a single value is a subject)")
+        if _positive_name(name) and lo <= 0:
+            raise ctx.fail(f"{key}[0]", f"must be > 0 (got {lo:g})")
+        box[name] = (lo, hi)
+    subjects = []
+    if "subjects" in table:
+        raw = table["subjects"]
+        if not isinstance(raw, list) or not raw or not all(isinstance(r, dict) for r in raw):
+            raise ctx.fail(f"{where}.subjects", "must be a non-empty array of tables such as "
+                                               "{ name = \"S1\", alpha = 4.0, beta = -2.0 }")
+        if len(raw) > MAX_SUBJECTS:
+            raise ctx.fail(f"{where}.subjects", f"at most {MAX_SUBJECTS} subjects (got {len(raw)})")
+        names = set()
+        for i, row in enumerate(raw):
+            key = f"{where}.subjects[{i}]"
+            _keys(ctx, key, row, set(UNCERTAIN_NAMES) | {"name"})
+            name = row.get("name", f"subject {i + 1}")
+            if not isinstance(name, str) or not name.strip() or len(name) > 64:
+                raise ctx.fail(f"{key}.name", f"must be a non-empty string of at most 64 characters (got {_fmt(name)})")
+            if name in names:
+                raise ctx.fail(f"{key}.name", f"{name!r} is given twice")
+            names.add(name)
+            point = {}
+            for p in UNCERTAIN_NAMES:
+                if p in row:
+                    point[p] = _check_sign(ctx, f"{key}.{p}", _number(ctx, f"{key}.{p}", row[p]),
+                                           ">0" if _positive_name(p) else None)
+            if not point:
+                raise ctx.fail(key, f"give at least one of {', '.join(UNCERTAIN_NAMES)}")
+            subjects.append({"name": name, "point": point})
+    if not box and not subjects:
+        raise ctx.fail(where, f"give a box (any of {', '.join(UNCERTAIN_NAMES)} as [LO, HI]) or subjects")
+    delta = None
+    if "delta" in table:
+        raw = table["delta"]
+        if not isinstance(raw, list) or len(raw) != 2:
+            raise ctx.fail(f"{where}.delta", f"must be the searched range [LO, HI] (got {_fmt(raw)})")
+        lo, hi = (_check_sign(ctx, f"{where}.delta[{i}]", _number(ctx, f"{where}.delta[{i}]", v), ">0")
+                  for i, v in enumerate(raw))
+        if not lo < hi:
+            raise ctx.fail(f"{where}.delta", f"LO must be below HI (got [{lo:g}, {hi:g}])")
+        for i, v in enumerate((lo, hi)):
+            _in_range(ctx, f"{where}.delta[{i}]", "delta/(m omega)", v / (plant.m * target.omega),
+                      "omega = [target].omega, m = [plant] mass")
+        delta = (lo, hi)
+    varpi = None
+    if "varpi" in table:
+        vals = _vector(ctx, f"{where}.varpi", table["varpi"])
+        if vals.size > 16:
+            raise ctx.fail(f"{where}.varpi", f"at most 16 candidates (got {vals.size})")
+        for i, v in enumerate(vals):
+            _check_sign(ctx, f"{where}.varpi[{i}]", float(v), ">0")
+            if math.isclose(float(v), target.omega, rel_tol=1e-9, abs_tol=0.0):
+                raise ctx.fail(f"{where}.varpi[{i}]", f"must differ from [target].omega = {target.omega:g} "
+                                                       "(g in (11a) is singular at varpi = omega_d)")
+            _in_range(ctx, f"{where}.varpi[{i}]", "varpi/omega", float(v) / target.omega,
+                      "omega = [target].omega")
+        varpi = tuple(dict.fromkeys(float(v) for v in vals))
+    power = None
+    if "min_human_power" in table:
+        power = _number(ctx, f"{where}.min_human_power", table["min_human_power"])
+        if not power < 1:
+            raise ctx.fail(f"{where}.min_human_power", f"must be < 1, a ratio of the human's mean power with the "
+                                                        f"RIO to without it (got {power:g}; 0: no over-compensation)")
+    n = table.get("n", 9)
+    if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 51:
+        raise ctx.fail(f"{where}.n", f"must be an integer in 2..51 (got {_fmt(n)})")
+    if box and n ** len(box) > MAX_BOX_POINTS:
+        raise ctx.fail(f"{where}.n", f"{n}^{len(box)} grid points exceed {MAX_BOX_POINTS}; give a smaller n")
+    return Uncertainty(box=box, subjects=tuple(subjects), delta=delta, varpi=varpi, min_human_power=power, n=n)
+
+
 _AHO_MODES = ("oscillator", "entrainment")
 
 
@@ -741,7 +878,8 @@ def _key_path(data: Mapping[str, Any], path: list) -> str:
 
 # --------------------------------------------------------------------------- entry points
 
-_TOP_KEYS = {"name", "plant", "target", "human", "rio", "aho", "input", "simulation", "plant_schedule", "rig"}
+_TOP_KEYS = {"name", "plant", "target", "human", "rio", "aho", "input", "simulation", "plant_schedule", "rig",
+             "uncertainty"}
 
 #: Top-level tables the design commands accept and leave to another command (``[rig]``: ``verify --rig``,
 #: which checks it).
@@ -803,8 +941,11 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
         _rio_ranges(ctx, plant, target, human, rio)
     if aho is not None:
         _aho_ranges(ctx, aho, plant, inp, sim, schedule)
+    unc_t = _table(ctx, data, "uncertainty")
+    unc = _parse_uncertainty(ctx, unc_t, plant, target, rio) if unc_t is not None else None
     return Spec(name=name, path=path, plant=plant, target=target, human=human, rio=rio, aho=aho,
-                input=inp, simulation=sim, plant_schedule=schedule, notes=tuple(ctx.notes), label=source)
+                input=inp, simulation=sim, plant_schedule=schedule, uncertainty=unc, notes=tuple(ctx.notes),
+                label=source)
 
 
 def load_spec(path: str | Path) -> Spec:
