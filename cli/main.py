@@ -224,11 +224,13 @@ def cmd_rio_grid(args) -> int:
 
 
 def cmd_rio_robust(args) -> int:
-    from cpgdesign.design.rio.robust import parse_box
+    from cpgdesign.design.rio.robust import parse_box, parse_subjects
 
-    from cpgdesign.design.rio.robust import parse_subjects
+    from cpgdesign.cli.commands.robust import run_robust
+    from cpgdesign.design.documents import load_design
 
-    box = parse_box(args.box)
+    doc = load_design(args.design)
+    box = parse_box(args.box) if args.box is not None else None
     subjects = None
     if args.subjects is not None:
         path = Path(args.subjects)
@@ -237,10 +239,15 @@ def cmd_rio_robust(args) -> int:
         except (OSError, UnicodeDecodeError) as e:
             raise SpecError(f"{path}: cannot read ({e.__class__.__name__})") from None
         subjects = parse_subjects(text, str(path))
-    from cpgdesign.cli.commands.robust import run_robust
-    from cpgdesign.design.documents import load_design
-
-    out = Path(args.out) if args.out else Path("out") / load_design(args.design).name / "robust"
+    if box is None:
+        # The design's own [uncertainty] set (a robust rio design records it in design.json).
+        held = (getattr(doc, "robust_design", None) or {}).get("set") or {}
+        if not held.get("box"):
+            raise SpecError(f"--box: give the box (NAME=LO:HI,...); {args.design} records no [uncertainty] box")
+        box = {k: tuple(v) for k, v in held["box"].items()}
+        if subjects is None and held.get("subjects"):
+            subjects = [dict(s) for s in held["subjects"]]
+    out = Path(args.out) if args.out else Path("out") / doc.name / "robust"
     return _write_staged(out, lambda d: run_robust(args.design, box, d, n=args.n, subjects=subjects))
 
 
@@ -379,8 +386,9 @@ def _add_design_commands(sub) -> None:
 
     sp = rsub.add_parser("robust", help="closed-loop stability of a designed RIO over a box of human gains and loads")
     sp.add_argument("design", metavar="DESIGN.json", help=DESIGN_HELP)
-    sp.add_argument("--box", required=True, metavar="NAME=LO:HI[,NAME=LO:HI...]",
-                    help="the box; NAME in alpha, beta, m, d, k, omega (e.g. --box alpha=0:1,beta=-1.5:-0.5)")
+    sp.add_argument("--box", default=None, metavar="NAME=LO:HI[,NAME=LO:HI...]",
+                    help="the box; NAME in alpha, beta, m, d, k, omega (e.g. --box alpha=0:1,beta=-1.5:-0.5; "
+                         "default: the [uncertainty] box a robust rio design recorded in design.json)")
     sp.add_argument("--n", type=int, default=21, help="grid points per boxed parameter, 2..201 (default 21)")
     sp.add_argument("--subjects", metavar="FILE.csv", default=None,
                     help="people to mark and report: columns name and any of alpha, beta, m, d, k, omega")

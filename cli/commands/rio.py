@@ -79,8 +79,14 @@ def _summary(des: RIODesign, log: TextIO) -> None:
           f"zeta = {des.orbit.zeta:.4g}, epsilon = {des.epsilon:.4g}", file=log)
     print(f"{s.name}: floquet_max = {des.floquet.floquet_max:.6g} (tol {des.floquet_tol:.2g}), "
           f"forced_floquet_max = {des.orbit.forced_floquet_max:.6g}", file=log)
-    for c in CONDITIONS:
+    for c in CONDITIONS + (("robust",) if "robust" in des.conditions else ()):
         print(f"{s.name}: {c}: {'ok' if des.conditions[c] else 'FAILED'}", file=log)
+    if des.robust is not None:
+        rd = des.robust
+        ch = rd["chosen"]
+        print(f"{s.name}: robust design: " + ("certified over the whole [uncertainty] set" if rd["certified"]
+                                              else "NOT certified over the [uncertainty] set")
+              + ("" if ch is None else f"; chosen delta = {ch['delta']:.6g}, varpi = {ch['varpi']:g}"), file=log)
     if des.verified:
         print(f"{s.name}: verified", file=log)
     else:
@@ -89,6 +95,10 @@ def _summary(des: RIODesign, log: TextIO) -> None:
 
 def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOptions | None = None) -> ExitCode:
     """``cpgdesign rio design SPEC``: design.json, report.md, zeta_scan.png, floquet.png, orbit.png.
+
+    With ``[uncertainty]`` the robust design (:func:`cpgdesign.design.rio.robust_design.robust_design`)
+    chooses ``delta`` and ``varpi`` and adds robust_design.png and, for a box, robust.json,
+    robust.csv and robust.png of the chosen design's certificate.
 
     Returns
     -------
@@ -101,7 +111,16 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
     log = log or sys.stdout
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    des = design_rio(spec, options)
+    rd = None
+    if spec.uncertainty is not None:
+        from cpgdesign.design.rio.robust_design import robust_design
+
+        rd = robust_design(spec, options, progress=lambda text: print(f"cpgdesign: rio design: {text}",
+                                                                      file=sys.stderr))
+        des = rd.design
+        spec = des.spec
+    else:
+        des = design_rio(spec, options)
     des.document().write(out / "design.json")
     (out / "report.md").write_text(format_report(des))
     plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
@@ -109,6 +128,16 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
     plot_h_sweep(hc.sweep, out / "floquet.png", spec.name, interval=des.scan.interval, theorem1=hc.theorem1,
                  chosen=(des.h, des.floquet.floquet_max, des.orbit.zeta, des.damping[2]))
     plot_orbit(des.orbit, des.g, spec.rio.delta, out / "orbit.png", spec.name)
+    if rd is not None:
+        from cpgdesign.cli.commands.robust import write_robust
+        from cpgdesign.design.figures.common import save_figure
+        from cpgdesign.design.figures.robust import robust_design_figure
+
+        save_figure(robust_design_figure(rd, title=f"{spec.name}: robust design, "
+                                         + ("certified over the whole set" if rd.certified else "NOT certified")),
+                    out / "robust_design.png")
+        if rd.certificate is not None:
+            write_robust(rd.certificate, spec.name, out)
     _summary(des, log)
     return verdict(des.verified)
 

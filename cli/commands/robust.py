@@ -18,7 +18,7 @@ import numpy as np
 from cpgdesign.cli.status import ExitCode, verdict
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["run_robust", "ROBUST_CSV", "ROBUST_FIGURE"]
+__all__ = ["run_robust", "write_robust", "write_robust_csv", "ROBUST_CSV", "ROBUST_FIGURE"]
 
 #: The files ``rio robust`` writes besides robust.json.
 ROBUST_CSV = "robust.csv"
@@ -34,6 +34,30 @@ def write_robust_csv(res, path: Path) -> Path:
             ok = bool(np.isfinite(fm) and fm + res.tolerance < 1)
             w.writerow([*(repr(float(v)) for v in row), repr(float(fm)) if np.isfinite(fm) else "", int(ok)])
     return path
+
+
+def write_robust(res, name: str, out_dir) -> Path:
+    """robust.json, robust.csv and robust.png of a :class:`~cpgdesign.design.rio.robust.RobustResult` into ``out_dir``."""
+    from cpgdesign.design.documents import RobustDocument
+    from cpgdesign.design.figures.common import save_figure
+    from cpgdesign.design.figures.robust import robust_figure
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    RobustDocument(
+        name=name, certified=res.certified, method=res.method,
+        worst={"point": res.worst["point"], "floquet_max": res.worst["floquet_max"]},
+        intervals={k: [float(a), float(b)] for k, (a, b) in res.intervals.items()}, open_ends=res.open_ends,
+        box={k: [float(a), float(b)] for k, (a, b) in res.box.items()}, design_point=res.design,
+        floquet_tolerance=res.tolerance, grid_points=int(res.floquet_grid.size),
+        evaluated_points=int(res.points.shape[0]), boundary_points=int(res.boundary.shape[0]),
+        routh=res.routh, timings={k: float(v) for k, v in res.timings.items()},
+        subjects=res.subjects or None,
+    ).write(out / RobustDocument.FILE)
+    write_robust_csv(res, out / ROBUST_CSV)
+    save_figure(robust_figure(res, title=f"{name}: " + ("certified" if res.certified else "NOT certified")),
+                out / ROBUST_FIGURE)
+    return out / RobustDocument.FILE
 
 
 def run_robust(design_path, box: dict, out_dir, n: int = 21, subjects=None) -> ExitCode:
@@ -62,9 +86,7 @@ def run_robust(design_path, box: dict, out_dir, n: int = 21, subjects=None) -> E
     SpecError
         Bad design file, not a 1-DOF RIO, bad ``--n``.
     """
-    from cpgdesign.design.documents import RobustDocument, load_design
-    from cpgdesign.design.figures.common import save_figure
-    from cpgdesign.design.figures.robust import robust_figure
+    from cpgdesign.design.documents import load_design
     from cpgdesign.design.rio.robust import robust_check
 
     doc = load_design(design_path)
@@ -72,21 +94,7 @@ def run_robust(design_path, box: dict, out_dir, n: int = 21, subjects=None) -> E
         raise SpecError(f"{design_path}: controller: rio robust is for a 1-DOF RIO design (got {doc.controller!r})")
     res = robust_check(doc, box, n=n, subjects=subjects,
                        progress=lambda text: print(f"cpgdesign: rio robust: {text}", file=sys.stderr))
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    RobustDocument(
-        name=doc.name, certified=res.certified, method=res.method,
-        worst={"point": res.worst["point"], "floquet_max": res.worst["floquet_max"]},
-        intervals={k: [float(a), float(b)] for k, (a, b) in res.intervals.items()}, open_ends=res.open_ends,
-        box={k: [float(a), float(b)] for k, (a, b) in res.box.items()}, design_point=res.design,
-        floquet_tolerance=res.tolerance, grid_points=int(res.floquet_grid.size),
-        evaluated_points=int(res.points.shape[0]), boundary_points=int(res.boundary.shape[0]),
-        routh=res.routh, timings={k: float(v) for k, v in res.timings.items()},
-        subjects=res.subjects or None,
-    ).write(out / RobustDocument.FILE)
-    write_robust_csv(res, out / ROBUST_CSV)
-    save_figure(robust_figure(res, title=f"{doc.name}: " + ("certified" if res.certified else "NOT certified")),
-                out / ROBUST_FIGURE)
+    write_robust(res, doc.name, out_dir)
     worst = res.worst["floquet_max"]
     print(f"cpgdesign: rio robust: {'certified' if res.certified else 'NOT certified'} over "
           + ", ".join(f"{k} in [{a:g}, {b:g}]" for k, (a, b) in res.box.items())

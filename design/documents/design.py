@@ -182,6 +182,10 @@ class RIODesignDocument(DesignDocument):
                                     "values) on which the loop stays Floquet-stable; alpha_max: the largest rate "
                                     "feedback a person may use; older files or an unstable design: none",
                                     optional=True)
+    robust_design: dict | None = key("a spec with [uncertainty]: the robust design's set, search (every candidate "
+                                     "delta, varpi with its worst floquet_max over the set), chosen point, box "
+                                     "certificate, subjects and human power; the condition robust says whether it "
+                                     "is certified over the whole set", optional=True)
     condition_values: dict = key("(16), (17) and the Routh first column at zeta = 0, evaluated")
     choices: dict = key("how mu and h were chosen, and the conditions' tolerances")
     plant: Plant1 = key("the plant (1)")

@@ -15,7 +15,7 @@ import numpy as np
 
 from cpgdesign.design.figures.common import plt
 
-__all__ = ["robust_figure"]
+__all__ = ["robust_figure", "robust_design_figure"]
 
 
 def _slice(res, i: int, j: int) -> np.ndarray:
@@ -92,5 +92,64 @@ def robust_figure(res, title: str | None = None):
     for ax in axes.ravel()[len(pairs):]:
         ax.set_visible(False)
     fig.suptitle(head, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def robust_design_figure(rd, title: str | None = None):
+    """The robust design's trade-off: ``delta`` against the worst ``floquet_max`` over the set.
+
+    One curve per ``varpi`` candidate (the scan and its bisections, sorted by ``delta``); filled
+    markers passed the search, open ones did not; the chosen design starred; the stability limit
+    (``max_floquet`` or 1) dashed.  Right: the smallest ratio of the human's mean power with the
+    RIO to without it over the set (below 0: over-compensation), with the bound when one is set.
+
+    Parameters
+    ----------
+    rd : cpgdesign.design.rio.robust_design.RobustDesign
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    unc = rd.uncertainty
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.0, 4.2))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    varpis = list(dict.fromkeys(c.varpi for c in rd.candidates))
+    limit = 1.0 if unc.max_floquet is None else unc.max_floquet
+    top = 1.5  # larger (or not finite) values are drawn as open triangles at the top
+    for k, w in enumerate(varpis):
+        cs = sorted((c for c in rd.candidates if c.varpi == w), key=lambda c: c.delta)
+        col = colors[k % len(colors)]
+        d = np.array([c.delta for c in cs])
+        f = np.array([np.nan if c.worst_floquet_max is None else c.worst_floquet_max for c in cs])
+        p = np.array([np.nan if c.min_power_ratio is None else c.min_power_ratio for c in cs])
+        ok = np.array([c.passed for c in cs])
+        fc = np.minimum(f, top)
+        ax.plot(d, fc, "-", color=col, lw=1, label=f"varpi = {w:g}")
+        ax.plot(d[ok], fc[ok], "o", color=col, ms=5)
+        ax.plot(d[~ok & (f <= top)], fc[~ok & (f <= top)], "o", mfc="none", color=col, ms=5)
+        ax.plot(d[~(f <= top)], np.full(int(np.sum(~(f <= top))), top), "^", mfc="none", color=col, ms=6)
+        bx.plot(d, p, "-o", color=col, ms=4, lw=1, label=f"varpi = {w:g}")
+    ax.axhline(limit, color="#de2d26", ls="--", lw=0.9, label="limit" if unc.max_floquet is not None else "1")
+    if rd.chosen is not None and rd.chosen.worst_floquet_max is not None:
+        ax.plot([rd.chosen.delta], [rd.chosen.worst_floquet_max], "*", color="gold", mec="k", ms=16,
+                    label=f"chosen: delta = {rd.chosen.delta:.4g}")
+        bx.axvline(rd.chosen.delta, color="k", ls=":", lw=0.9)
+    ax.set_xlabel("delta (damping the RIO takes over)")
+    ax.set_ylabel("worst floquet_max over the set")
+    ax.legend(fontsize=7, loc="best")
+    ax.set_ylim(0, top * 1.04)
+    ax.set_title("filled: passed over the search set; triangles: above 1.5 or not finite", fontsize=9)
+    bx.axhline(0.0, color="#de2d26", lw=0.8)
+    if unc.min_human_power is not None:
+        bx.axhline(unc.min_human_power, color="#de2d26", ls="--", lw=0.9, label="min_human_power")
+    bx.set_xlabel("delta")
+    bx.set_ylabel("human power ratio, with / without RIO")
+    bx.set_title("smallest over the set (below 0: over-compensation)", fontsize=9)
+    bx.legend(fontsize=7, loc="best")
+    verdict = "certified over the whole set" if rd.certified else "NOT certified over the set"
+    fig.suptitle(title or f"robust design: {verdict}", fontsize=10)
     fig.tight_layout()
     return fig

@@ -385,6 +385,9 @@ class RIODesign:
     human_limits : dict or None
         The person's ``alpha`` and ``beta`` intervals the loop tolerates
         (:func:`cpgdesign.design.rio.robust.human_limits`; None: the design point is not stable).
+    robust : dict or None
+        design.json ``robust_design`` of a spec with ``[uncertainty]``
+        (:func:`cpgdesign.design.rio.robust_design.robust_design`).
     """
 
     spec: Spec
@@ -405,6 +408,7 @@ class RIODesign:
     options: DesignOptions = field(default_factory=DesignOptions)
     floquet_bound: ResolutionBound | None = None
     human_limits: dict | None = None
+    robust: dict | None = None
 
     @property
     def epsilon(self) -> float:
@@ -444,6 +448,7 @@ class RIODesign:
                                              "phase in rad, error = |ratio exp(j phase) - 1|"},
             "human_power": human_power(orb, self.g, s.plant.m, s.plant.d, s.plant.k),
             **({} if self.human_limits is None else {"human_limits": self.human_limits}),
+            **({} if self.robust is None else {"robust_design": self.robust}),
             "condition_values": {"d_alpha": ev.d_alpha, "k_beta": ev.k_beta, "omega_n": ev.omega_n,
                                  "r": ev.r, "ratio_17": ev.ratio, "routh_zeta0": ev.routh_ok,
                                  "routh_first_column_zeta0": [float(v) for v in np.ravel(ev.routh0)]},
@@ -662,7 +667,56 @@ def format_report(des: RIODesign) -> str:
     if hp["over_compensation"]:
         lines += ["**Over-compensation**: the mean human power with the RIO is negative, so the robot does net "
                   "work on the person's hand (delta exceeds the damping the person feels). Lower delta.", ""]
+    if des.robust is not None:
+        lines += _robust_report(des.robust)
     return "\n".join(lines)
+
+
+def _robust_report(rd: dict) -> list:
+    """report.md's section on the robust design (design.json ``robust_design``)."""
+    st = rd["set"]
+    parts = [f"{k} in [{a:g}, {b:g}]" for k, (a, b) in st["box"].items()]
+    if st["subjects"]:
+        parts.append(f"{len(st['subjects'])} listed subjects")
+    lines = ["## Robust design over the [uncertainty] set", "",
+             f"**{'CERTIFIED over the whole set' if rd['certified'] else 'NOT certified over the set'}**: "
+             + "; ".join(parts) + ".", ""]
+    ch = rd["chosen"]
+    if ch is not None:
+        lines.append(f"Chosen: delta = {ch['delta']:.6g}, varpi = {ch['varpi']:g}, mu = {ch['mu']:g}, h = {ch['h']:g} "
+                     "(the largest delta that held).")
+    else:
+        lines.append("No candidate held over the set; the design shown is the least unstable candidate.")
+    bc = rd["box_certificate"]
+    if bc is not None:
+        w = bc["worst"]
+        lines.append(f"Box certificate: {'holds' if bc['certified'] else 'FAILS'}; worst floquet_max "
+                     f"{w['floquet_max']} at " + ", ".join(f"{k} = {v:.6g}" for k, v in w["point"].items())
+                     + f" ({bc['evaluated_points']} points); averaged Routh conditions "
+                     + ("proved by interval arithmetic" if bc["routh"].get("proved") else "not proved") + ".")
+    for sub in rd["subjects"]:
+        fm = sub["floquet_max"]
+        lines.append(f"- subject {sub['name']}: floquet_max {'not finite' if fm is None else format(fm, '.6g')} "
+                     f"({'stable' if sub['stable'] else 'NOT stable'})")
+    p = rd["power"]
+    if p["min_ratio"] is not None:
+        lines.append(f"Human power with / without the RIO, smallest over the set: {p['min_ratio']:.4g}"
+                     + ("" if p["bound"] is None else f" (bound {p['bound']:g})")
+                     + ("; OVER-COMPENSATION for some member" if p["over_compensation"] else "") + ".")
+    lines += ["", f"Method: {rd['method']}", "", "| varpi | delta | stage | mu | h | worst floquet_max | "
+              "power ratio | passed | reason |", "|---|---|---|---|---|---|---|---|---|"]
+
+    def fmt(v, spec=".4g"):
+        return "" if v is None else format(v, spec)
+
+    for c in sorted(rd["candidates"], key=lambda c: (c["varpi"], c["delta"])):
+        lines.append(f"| {c['varpi']:g} | {c['delta']:.5g} | {c['stage']} | {fmt(c['mu'], 'g')} | {fmt(c['h'], 'g')} | "
+                     f"{fmt(c['worst_floquet_max'])} | {fmt(c['min_power_ratio'])} | "
+                     f"{'yes' if c['passed'] else 'no'} | {c['reason']} |")
+    lines += ["", "The trade-off (delta against the worst floquet_max over the set): `robust_design.png`."
+              + (" The box certificate of the chosen design: `robust.json`, `robust.png`." if bc is not None else ""),
+              ""]
+    return lines
 
 
 def _interval_text(scan: ZetaScan) -> str:

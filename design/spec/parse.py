@@ -263,6 +263,9 @@ class Uncertainty:
     min_human_power : float or None
         Smallest ratio of the human's mean power with the RIO to without it allowed over the set
         (0: no over-compensation; None: not bounded, reported).
+    max_floquet : float or None
+        Largest ``floquet_max`` allowed over the set, a stability margin (None: 1, less the
+        design's Floquet tolerance).
     n : int
         Grid points per boxed parameter, end points included.
     """
@@ -272,6 +275,7 @@ class Uncertainty:
     delta: tuple | None = None
     varpi: tuple | None = None
     min_human_power: float | None = None
+    max_floquet: float | None = None
     n: int = 9
 
 
@@ -585,7 +589,7 @@ def _parse_rio(ctx: _Ctx, table: Mapping[str, Any], omega_d: float | None, n: in
     )
 
 
-_UNCERTAINTY_KEYS = set(UNCERTAIN_NAMES) | {"subjects", "delta", "varpi", "min_human_power", "n"}
+_UNCERTAINTY_KEYS = set(UNCERTAIN_NAMES) | {"subjects", "delta", "varpi", "min_human_power", "max_floquet", "n"}
 
 
 def _positive_name(name: str) -> bool:
@@ -674,12 +678,19 @@ def _parse_uncertainty(ctx: _Ctx, table: Mapping[str, Any], plant: Plant | None,
         if not power < 1:
             raise ctx.fail(f"{where}.min_human_power", f"must be < 1, a ratio of the human's mean power with the "
                                                         f"RIO to without it (got {power:g}; 0: no over-compensation)")
+    max_floquet = None
+    if "max_floquet" in table:
+        max_floquet = _number(ctx, f"{where}.max_floquet", table["max_floquet"])
+        if not 0 < max_floquet <= 1:
+            raise ctx.fail(f"{where}.max_floquet", f"must be in (0, 1], the largest floquet_max allowed over the set "
+                                                    f"(got {max_floquet:g})")
     n = table.get("n", 9)
     if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 51:
         raise ctx.fail(f"{where}.n", f"must be an integer in 2..51 (got {_fmt(n)})")
     if box and n ** len(box) > MAX_BOX_POINTS:
         raise ctx.fail(f"{where}.n", f"{n}^{len(box)} grid points exceed {MAX_BOX_POINTS}; give a smaller n")
-    return Uncertainty(box=box, subjects=tuple(subjects), delta=delta, varpi=varpi, min_human_power=power, n=n)
+    return Uncertainty(box=box, subjects=tuple(subjects), delta=delta, varpi=varpi, min_human_power=power,
+                       max_floquet=max_floquet, n=n)
 
 
 _AHO_MODES = ("oscillator", "entrainment")
