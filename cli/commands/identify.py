@@ -26,6 +26,19 @@ def _report(ident: HumanIdentification, log: TextIO) -> None:
         print(f"{src}: {name}: {vals}; R^2 = {f.r2:.4g}, rms = {f.rms:.3g}", file=log)
         if not f.identifiable and name != "mixed":          # the mixed model's reason is a NOT accepted line
             print(f"{src}: {name}: not identifiable: {collinearity_text(f)}", file=log)
+    est = ident.estimator
+    print(f"{src}: mixed model estimator: {est['name']} ({est['why']})", file=log)
+    if ident.output_error:
+        vals, se = ident.model("mixed"), ident.stderr()
+        txt = ", ".join(f"{k} = {v:.4g}" + (f" ({se[k]:.2g})" if se[k] is not None else " (fixed)")
+                        for k, v in vals.items())
+        res = ident.oe.result
+        print(f"{src}: mixed (output error): {txt}; {res.status}, autocorrelation inflation {res.inflation:.3g}",
+              file=log)
+        h = ident.oe.holdout
+        if h:
+            print(f"{src}: held-out blocks ({100 * h['fraction']:.0f} % of the record): R^2 of z - z_d = "
+                  f"{h['r2_e']:.4g}, of v = {h['r2_v']:.4g}", file=log)
     if ident.plant is not None:
         rr = ", ".join(f"{k} = {'n/a' if v is None else f'{v:.4f}'}" for k, v in ident.r.items())
         print(f"{src}: correlations: {rr}", file=log)

@@ -63,7 +63,7 @@ The command ``cpgdesign identify human`` (:mod:`cpgdesign.cli.commands.identify`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -138,6 +138,16 @@ class IdentifyOptions:
         Local polynomial degree (3: exact for cubics, first and second derivatives).
     rtol : float
         CVODES relative tolerance of the validation simulations.
+    output_error : bool
+        With a plant, estimate (18) by output error (:func:`~cpgdesign.design.identify.output_error.fit_human_oe`)
+        started from the least squares (19); False keeps the least squares.
+    r2_holdout_min : float
+        Smallest R^2 of ``z - z_d`` on the held-out blocks (output-error fit) accepted.
+    oe_max_rows : int
+        Longest record given to the output-error fit (longer ones keep the least squares, with the reason).
+    white_p_min : float
+        Smallest Ljung-Box p-value (20 lags) of each output-error residual channel accepted: residuals
+        that are not white mean the model does not explain the record (and its standard errors are not honest).
     """
 
     r2_min: float = 0.9
@@ -146,6 +156,10 @@ class IdentifyOptions:
     window: float | None = None
     degree: int = 3
     rtol: float = 1e-8
+    output_error: bool = True
+    r2_holdout_min: float = 0.9
+    oe_max_rows: int = 200_000
+    white_p_min: float = 1e-3
 
     def __post_init__(self):
         if not 0 < self.r2_min <= 1 or not -1 <= self.r_min <= 1:
@@ -154,6 +168,8 @@ class IdentifyOptions:
             raise SpecError(f"identify options: window must be > 0 (got {self.window})")
         if self.degree < 2:
             raise SpecError(f"identify options: degree must be >= 2 (got {self.degree})")
+        if not -math.inf < self.r2_holdout_min <= 1:
+            raise SpecError(f"identify options: r2_holdout_min must be <= 1 (got {self.r2_holdout_min})")
 
 
 # --------------------------------------------------------------------------- derivatives
@@ -421,6 +437,11 @@ class HumanIdentification:
     accepted : bool
     failed : list of str
         Reasons when not accepted.
+    options : IdentifyOptions
+    estimator : dict
+        ``name`` (``"output error"`` or ``"least squares (19)"``) and ``why``.
+    oe : HumanOEFit or None
+        The output-error fit of the mixed model, when it was tried.
     """
 
     data: HumanData
@@ -432,11 +453,33 @@ class HumanIdentification:
     accepted: bool
     failed: list
     options: IdentifyOptions
+    estimator: dict = field(default_factory=lambda: {"name": "least squares (19)", "why": ""})
+    oe: object = None
+
+    @property
+    def output_error(self) -> bool:
+        """Whether the mixed model's reported values are the output-error estimate."""
+        return self.oe is not None and self.oe.result is not None
 
     def model(self, name: str) -> dict:
         """The identified.json object for a model (docs/commands.md): keys ``m_hat, d_hat, k_hat, alpha, beta`` (None if not in the model)."""
+        if name == "mixed" and self.output_error:
+            return {k: float(v) for k, v in zip(HUMAN_PARAMS, self.oe.result.theta)}
         vals = self.fits[name].values()
         return {k: vals.get(k) for k in HUMAN_PARAMS}
+
+    def stderr(self) -> dict:
+        """Standard errors of the reported mixed model (None for fixed parameters or when there are none)."""
+        se = self.oe.result.stderr if self.output_error else self.fits["mixed"].stderr
+        return {k: (float(v) if math.isfinite(v) else None) for k, v in zip(HUMAN_PARAMS, se)}
+
+    def intervals(self) -> dict:
+        """``alpha`` and ``beta`` as ``[estimate - 2 SE, estimate + 2 SE]`` of the output-error fit (empty without it)."""
+        if not self.output_error:
+            return {}
+        vals, se = self.model("mixed"), self.stderr()
+        return {k: [vals[k] - 2 * se[k], vals[k] + 2 * se[k]] for k in ("alpha", "beta")
+                if se[k] is not None and se[k] > 0}
 
     def to_dict(self) -> dict:
         """``identified.json``."""
@@ -449,6 +492,10 @@ class HumanIdentification:
         for name in MODEL_PARAMS:
             doc[name] = self.model(name)
         doc["fit"] = {name: f.to_dict() for name, f in self.fits.items()}
+        doc["estimator"] = dict(self.estimator)
+        doc["output_error"] = None if self.oe is None else _oe_dict(self.oe)
+        doc["uncertainty"] = {**self.intervals(), "level": "estimate +- 2 standard errors (output-error fit)"} \
+            if self.intervals() else None
         doc["plant"] = self.plant
         doc["validation"] = {**self.r, "initial_state": [float(d.z[0]), float(d.zdot[0])],
                              "method": "each model drives plant (1) along the recorded z_d (CVODES); "
@@ -459,9 +506,27 @@ class HumanIdentification:
         doc["accepted"] = self.accepted
         doc["failed"] = list(self.failed)
         doc["thresholds"] = {"r2_min": self.options.r2_min, "r_min": self.options.r_min,
-                             "cond_max": self.options.cond_max}
+                             "cond_max": self.options.cond_max, "r2_holdout_min": self.options.r2_holdout_min,
+                             "white_p_min": self.options.white_p_min}
         doc["tool"] = {"name": "cpgdesign", "version": cpgdesign_version()}
         return json_safe(doc)
+
+
+def _oe_dict(oe) -> dict:
+    """identified.json's ``output_error`` object (docs/commands.md)."""
+    out = {"identifiable": oe.identifiable, "fisher_condition": oe.condition,
+           "collinear": [dict(c) for c in oe.collinear], "note": oe.note}
+    res = oe.result
+    if res is not None:
+        out.update({"values": {k: float(v) for k, v in zip(HUMAN_PARAMS, res.theta)},
+                    "stderr": {k: (float(v) if math.isfinite(v) else None) for k, v in zip(HUMAN_PARAMS, res.stderr)},
+                    "initial_state": res.x0.tolist(), "solver": res.status, "iterations": res.iterations,
+                    "noise": dict(res.sigma), "autocorrelation_inflation": res.inflation,
+                    "residual": oe.residual, "holdout": oe.holdout,
+                    "method": "multiple shooting (CasADi, RK4 per sample) with IPOPT; residuals z, v (and z' when "
+                              "recorded) over their noise; standard errors from the Gauss-Newton covariance, "
+                              "inflated by the AR(1) factor of the residuals' lag-1 autocorrelation"})
+    return out
 
 
 def _eq16(mixed: dict, plant: dict | None) -> tuple[dict, float | None]:
@@ -569,12 +634,16 @@ def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plan
         sub = lambda d: {k: v for k, v in (d or {}).items() if k in params}  # noqa: E731
         fits[name] = constrained_lstsq_normal(eq.columns(cols), params, fix=sub(fix), lower=sub(lower),
                                               upper=sub(upper), cond_max=options.cond_max)
-    mixed = {k: float(v) for k, v in fits["mixed"].values().items()}
+    estimator, oe = _run_output_error(data, fits["mixed"], plant, fix, lower, upper, options)
+    if oe is not None and oe.result is not None:
+        mixed = {k: float(v) for k, v in zip(HUMAN_PARAMS, oe.result.theta)}
+    else:
+        mixed = {k: float(v) for k, v in fits["mixed"].values().items()}
     eq16, wn = _eq16(mixed, plant)
     r = {"r_m": None, "r_ff": None, "r_fb": None}
     if plant is not None:
         for key, name in (("r_m", "mixed"), ("r_ff", "feedforward"), ("r_fb", "feedback")):
-            vals = fits[name].values()
+            vals = mixed if name == "mixed" else fits[name].values()
             theta = [vals.get(k, 0.0) for k in HUMAN_PARAMS]
             r[key] = correlation(data.z, simulate_plant(data, plant, theta, options.rtol))
     failed = []
@@ -583,6 +652,23 @@ def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plan
         failed.append(not_identifiable_reason("mixed", fm, options.cond_max))
     if not fm.r2 >= options.r2_min:
         failed.append(f"mixed model R^2 = {fm.r2:.4g} < {options.r2_min:g}")
+    if oe is not None and fm.identifiable:
+        if not oe.identifiable:
+            failed.append(f"mixed model not identifiable by output error (Fisher information condition number "
+                          f"{oe.condition:.3g} >= {options.cond_max:g}): "
+                          f"{collinearity_text(_as_fit(oe))}")
+        elif oe.result is None:
+            failed.append(f"output-error fit failed ({oe.note}): the least-squares (19) estimate reported is "
+                          "biased by the differentiated z")
+        elif oe.holdout and not oe.holdout["r2_e"] >= options.r2_holdout_min:
+            failed.append(f"held-out fit of z - z_d: R^2 = {oe.holdout['r2_e']:.4g} < {options.r2_holdout_min:g} "
+                          "(the model does not predict the tracking error it was not fitted on)")
+        if oe.result is not None:
+            for ch, st in oe.residual.items():
+                if not st["ljung_box_p"] >= options.white_p_min:
+                    failed.append(f"output-error residuals of {ch} are not white (Ljung-Box p = {st['ljung_box_p']:.2g} "
+                                  f"< {options.white_p_min:g}, lag-1 autocorrelation "
+                                  f"{st['lag1_autocorrelation']:.3g}): (18) does not explain the record")
     if not eq16["holds"]:
         failed.append(f"eq16 fails with {eq16['plant_source']}: d - alpha = {eq16['d_alpha']:.4g}, "
                       f"k - beta = {eq16['k_beta']:.4g} (both must be > 0)")
@@ -590,19 +676,68 @@ def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plan
         rm = "undefined (simulation failed)" if r["r_m"] is None else f"{r['r_m']:.4g}"
         failed.append(f"r_m = {rm} < {options.r_min:g}")
     return HumanIdentification(data=data, fits=fits, plant=plant, r=r, eq16=eq16, omega_n=wn,
-                               accepted=not failed, failed=failed, options=options)
+                               accepted=not failed, failed=failed, options=options, estimator=estimator, oe=oe)
+
+
+def _as_fit(oe) -> LSQFit:
+    """An :class:`LSQFit` shell carrying an output-error fit's collinearity, for :func:`collinearity_text`."""
+    return LSQFit(names=HUMAN_PARAMS, x=np.zeros(5), stderr=np.full(5, np.nan), rms=math.nan, r2=math.nan,
+                  condition=oe.condition, identifiable=False, dof=0, status="", eq_residual=0.0,
+                  collinear=[{k: v for k, v in c.items() if k in HUMAN_PARAMS} or c for c in oe.collinear])
+
+
+def _run_output_error(data: HumanData, ls: LSQFit, plant, fix, lower, upper, options) -> tuple[dict, object]:
+    """Which estimator runs for the mixed model, and the output-error fit when it does (module notes)."""
+    from cpgdesign.design.identify.output_error import fit_human_oe
+
+    ls_name = "least squares (19)"
+    if not options.output_error:
+        return {"name": ls_name, "why": "output error switched off (IdentifyOptions.output_error)"}, None
+    if plant is None:
+        return {"name": ls_name, "why": "output error needs the plant (1) to simulate: give --plant m=..,d=..,k=.."}, None
+    if lower or upper:
+        return {"name": ls_name, "why": "bounds are constraints of the least squares only"}, None
+    if not ls.identifiable:
+        return {"name": ls_name, "why": "the regressors of (19) are collinear: nothing to start an output-error "
+                                        "fit from (see failed)"}, None
+    if data.n > options.oe_max_rows:
+        return {"name": ls_name, "why": f"{data.n} rows > {options.oe_max_rows} (IdentifyOptions.oe_max_rows): "
+                                        "the output-error fit was not run"}, None
+    theta0 = np.array([ls.values()[k] for k in HUMAN_PARAMS])
+    oe = fit_human_oe(data, plant, theta0, {k: float(v) for k, v in fix.items()}, cond_max=options.cond_max)
+    if oe.result is None:
+        return {"name": ls_name, "why": f"output error {oe.note}"}, oe
+    zdot = "z, v and the recorded z'" if data.columns.get("zdot") == "csv" else "z and v"
+    return {"name": "output error",
+            "why": f"--plant given: (18) simulated on plant (1) and fitted to the recorded {zdot} (no "
+                   "differentiated data), started from the least squares (19)"}, oe
 
 
 def human_toml(ident: HumanIdentification) -> str:
-    """``human.toml``: a ``[human]`` table (alpha, beta of the mixed model) to paste into a spec for ``rio design``."""
+    """``human.toml``: a ``[human]`` table (alpha, beta of the mixed model) to paste into a spec for ``rio design``.
+
+    With the output-error estimate it also has an ``[uncertainty]`` table with
+    ``alpha`` and ``beta`` as ``[estimate - 2 SE, estimate + 2 SE]`` (docs/spec.md),
+    the set ``rio design`` / ``rio robust`` certify a design over.
+    """
     mixed = ident.model("mixed")
     d = ident.data
+    how = ("output error (simulated plant (1) fitted to the record), started from least squares (19)"
+           if ident.output_error else "least squares (19)")
     lines = [f"# Human motor control (6) identified from {d.source} by cpgdesign identify human:",
-             "# mixed model (18) fitted by least squares (19); v = v_d + alpha (z' - z_d') + beta (z - z_d).",
+             f"# mixed model (18) fitted by {how}; v = v_d + alpha (z' - z_d') + beta (z - z_d).",
              f"# m_hat = {mixed['m_hat']:.6g}, d_hat = {mixed['d_hat']:.6g}, k_hat = {mixed['k_hat']:.6g}; "
              f"R^2 = {ident.fits['mixed'].r2:.4g}; eq16 {'holds' if ident.eq16['holds'] else 'FAILS'} "
              f"({ident.eq16['plant_source']})",
              "[human]", f"alpha = {mixed['alpha']!r}", f"beta = {mixed['beta']!r}"]
+    box = ident.intervals()
+    if box:
+        se = ident.stderr()
+        lines += ["", "# The identified person as a set: estimate +- 2 standard errors of the output-error fit",
+                  "# (" + ", ".join(f"{k} standard error {se[k]:.4g}" for k in box) + ").",
+                  "[uncertainty]"] + [f"{k} = [{lo!r}, {hi!r}]" for k, (lo, hi) in box.items()]
+    elif ident.plant is None:
+        lines += ["", "# No [uncertainty] intervals: they come from the output-error fit, which needs --plant."]
     if d.sine is not None and d.sine.rel_residual < SINE_RTOL:
         amp, ph = float(d.sine.amplitude), float(d.sine.phase)
         lines += ["", "# The recorded z_d as a [target] (eq. 2) if you need one:",
