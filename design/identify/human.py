@@ -159,7 +159,7 @@ class IdentifyOptions:
     output_error: bool = True
     r2_holdout_min: float = 0.9
     oe_max_rows: int = 200_000
-    white_p_min: float = 1e-3
+    white_p_min: float = 1e-5
 
     def __post_init__(self):
         if not 0 < self.r2_min <= 1 or not -1 <= self.r_min <= 1:

@@ -107,7 +107,7 @@ class ShootingProblem:
         nlp = {"x": ca.vertcat(TH, ca.vec(S)), "p": P, "f": f, "g": g}
         self.solver = ca.nlpsol("oe", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0,
                                                      "ipopt.sb": "yes", "ipopt.max_iter": 200,
-                                                     "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-7})
+                                                     "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6})
 
     def pack(self, c: np.ndarray, D: np.ndarray) -> np.ndarray:
         """The NLP parameter vector from the constants ``c`` and the step data ``D`` (nd x K L, padded)."""
@@ -381,7 +381,7 @@ def _segment_starts(X: np.ndarray, L: int, K: int) -> np.ndarray:
 
 
 def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: float = 1e8,
-                 holdout: bool = True, passes: int = 2) -> HumanOEFit:
+                 holdout: bool = True, passes: int = 1) -> HumanOEFit:
     """Output-error estimate of (18) along a human record driving plant (1), started from ``theta0``.
 
     The residuals are the measured ``z`` and ``v`` (and ``z'`` when recorded, a
