@@ -251,6 +251,27 @@ def cmd_rio_robust(args) -> int:
     return _write_staged(out, lambda d: run_robust(args.design, box, d, n=args.n, subjects=subjects))
 
 
+def cmd_rio_atlas(args) -> int:
+    from cpgdesign.design.rio.atlas import parse_axis
+
+    axes = {"varpi": parse_axis(args.varpi, "varpi", positive=True), "r": parse_axis(args.r, "r", positive=True),
+            "h": parse_axis(args.h, "h", nonzero=True), "mu": parse_axis(args.mu, "mu", positive=True)}
+    if args.workers is not None and not 1 <= args.workers <= 256:
+        raise SpecError(f"--workers: must be in 1..256 (got {args.workers})")
+    if args.scheduler is not None and args.workers is not None:
+        raise SpecError("--workers: the workers of --scheduler are the cluster's; give one of the two")
+    spec = _load(args.spec)
+    spec.require("plant", "target", "human", hint="rio atlas")
+    spec.require_single_dof("rio atlas")
+    from cpgdesign.cli.commands.atlas import run_atlas
+
+    out = Path(args.out) if args.out else Path("out") / spec.name / "atlas"
+    text = Path(args.spec).read_text(encoding="utf-8")
+    status = run_atlas(spec, text, axes, out, workers=args.workers, scheduler=args.scheduler)
+    print(f"wrote {out}/", file=sys.stderr)
+    return status
+
+
 def cmd_aho_simulate(args) -> int:
     from cpgdesign.cli.commands.aho import run_simulate
 
@@ -394,6 +415,19 @@ def _add_design_commands(sub) -> None:
                     help="people to mark and report: columns name and any of alpha, beta, m, d, k, omega")
     _out_opt(sp, "out/<name>/robust")
     sp.set_defaults(func=cmd_rio_robust)
+
+    sp = rsub.add_parser("atlas", help="the (varpi, r, h, mu) stability atlas on dask.distributed, into atlas.zarr")
+    _spec_arg(sp)
+    sp.add_argument("--varpi", required=True, metavar="LO:HI:N", help="varpi axis, log-spaced, LO > 0")
+    sp.add_argument("--r", required=True, metavar="LO:HI:N", help="r axis (delta = |d - alpha| / r), log-spaced, LO > 0")
+    sp.add_argument("--h", required=True, metavar="LO:HI:N", help="h axis, linear, not containing 0")
+    sp.add_argument("--mu", required=True, metavar="LO:HI:N", help="mu axis, linear, LO > 0")
+    sp.add_argument("--workers", type=int, default=None,
+                    help="worker processes of the local Dask cluster (default: the machine's cores)")
+    sp.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                    help="run on an existing Dask scheduler, e.g. tcp://host:8786, instead of a local cluster")
+    _out_opt(sp, "out/<name>/atlas")
+    sp.set_defaults(func=cmd_rio_atlas)
 
 
 def _add_aho_commands(sub) -> None:

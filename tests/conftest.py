@@ -80,9 +80,9 @@ class CLIResult:
         self.status, self.out, self.err = status, out, err
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def run_cli():
-    """Run ``cpgdesign ARGS`` in-process; returns status, stdout and stderr."""
+    """Run ``cpgdesign ARGS`` in-process; returns status, stdout and stderr (stateless: any scope may use it)."""
 
     def _run(*args) -> CLIResult:
         out, err = io.StringIO(), io.StringIO()

@@ -13,10 +13,8 @@ docs/commands.md.
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import textwrap
-from contextlib import redirect_stderr, redirect_stdout
 from itertools import product
 from pathlib import Path
 
@@ -25,7 +23,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cpgdesign.cli.main import main
 from cpgdesign.design.analysis.floquet import closed_loop_floquet
 from cpgdesign.design.analysis.orbit import rio_orbit
 from cpgdesign.design.errors import SpecError
@@ -48,19 +45,17 @@ n = 5
 """
 
 
-def _cli(*args):
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        status = main([str(a) for a in args])
-    return status, out.getvalue(), err.getvalue()
+def _run(run_cli, *args):
+    r = run_cli(*args)
+    return r.status, r.out, r.err
 
 
 @pytest.fixture(scope="module")
-def robust_run(tmp_path_factory):
+def robust_run(tmp_path_factory, run_cli):
     root = tmp_path_factory.mktemp("robust_design")
     spec = root / "spec.toml"
     spec.write_text(ROBUST)
-    status, out, err = _cli("rio", "design", spec, "--out", root / "design")
+    status, out, err = _run(run_cli, "rio", "design", spec, "--out", root / "design")
     return {"status": status, "out": out, "err": err, "dir": root / "design", "spec": load_spec(spec)}
 
 
@@ -123,8 +118,8 @@ def test_the_next_larger_delta_of_the_search_fails_on_the_set(robust_run):
         assert fm + des.floquet_tol >= 1, fm
 
 
-def test_rio_robust_without_box_rechecks_the_designs_own_set(robust_run, tmp_path):
-    status, _, err = _cli("rio", "robust", robust_run["dir"] / "design.json", "--n", "5", "--out", tmp_path / "r")
+def test_rio_robust_without_box_rechecks_the_designs_own_set(robust_run, tmp_path, run_cli):
+    status, _, err = _run(run_cli, "rio", "robust", robust_run["dir"] / "design.json", "--n", "5", "--out", tmp_path / "r")
     assert status == 0, err
     rob = json.loads((tmp_path / "r" / "robust.json").read_text())
     assert rob["box"] == {"alpha": [0.0, 3.0], "beta": [-4.0, -0.5], "d": [20.0, 30.0]}
@@ -134,16 +129,16 @@ def test_rio_robust_without_box_rechecks_the_designs_own_set(robust_run, tmp_pat
     dj = json.loads((robust_run["dir"] / "design.json").read_text())
     dj.pop("robust_design")
     plain.write_text(json.dumps(dj))
-    status, _, err = _cli("rio", "robust", plain, "--out", tmp_path / "p")
+    status, _, err = _run(run_cli, "rio", "robust", plain, "--out", tmp_path / "p")
     assert status == 2 and "--box" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "p").exists()
 
 
-def test_a_set_no_design_can_hold_exits_3(tmp_path):
+def test_a_set_no_design_can_hold_exits_3(tmp_path, run_cli):
     """alpha up to 30 > d = 25.8 breaks (16) at the box's corner for every delta: nothing is certified."""
     spec = tmp_path / "spec.toml"
     spec.write_text(BASE + "[uncertainty]\nalpha = [0.0, 30.0]\ndelta = [10.0, 24.0]\nn = 3\n")
-    status, out, err = _cli("rio", "design", spec, "--out", tmp_path / "d")
+    status, out, err = _run(run_cli, "rio", "design", spec, "--out", tmp_path / "d")
     assert status == 3, err
     doc = json.loads((tmp_path / "d" / "design.json").read_text())
     assert doc["conditions"]["robust"] is False and "robust" in doc["failed"]
@@ -167,10 +162,10 @@ def test_a_set_no_design_can_hold_exits_3(tmp_path):
     ("alpha = [0.0, 1.0]\nn = 1", "[uncertainty].n"),
     ("n = 3", "[uncertainty]"),
 ])
-def test_bad_uncertainty_is_exit_2_naming_the_field(tmp_path, table, field):
+def test_bad_uncertainty_is_exit_2_naming_the_field(tmp_path, table, field, run_cli):
     spec = tmp_path / "spec.toml"
     spec.write_text(BASE + "[uncertainty]\n" + table + "\n")
-    status, _, err = _cli("rio", "design", spec, "--out", tmp_path / "d")
+    status, _, err = _run(run_cli, "rio", "design", spec, "--out", tmp_path / "d")
     assert status == 2 and field in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "d").exists()
 

@@ -9,10 +9,10 @@ closed-loop Floquet test ``tau < 1 - tol`` of (14).  It is compared with
 - the averaging verdict at the point's own ``zeta = 1 - mu kappa`` (``Abar`` Hurwitz),
 
 which is the picture of where the averaged theory and the exact periodic
-analysis agree.  The points are one batched
-:func:`~cpgdesign.design.rio.sweep.rio_sweep` call split over the machine's
-cores (progress bar on a terminal).  The orbit ``x_d`` of (10) depends on
-``(h, mu, varpi)`` only, not on ``r``.
+analysis agree.  The points go through the atlas's evaluator
+(:func:`~cpgdesign.design.rio.atlas.evaluate_block` at the one ``mu``): the orbit ``x_d`` of (10)
+depends on ``(h, mu, varpi)`` only, not on ``r``, and is shared along it; the monodromies are
+compiled batches.
 
 Grid sizes: 25 x 25 x 3 (1875 design points) takes a few seconds on two cores.
 """
@@ -26,10 +26,9 @@ import numpy as np
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
 from cpgdesign.design.analysis.region import Region, stability_region
-from cpgdesign.design.analysis.averaging import fastest_rate
-from cpgdesign.design.rio.sweep import rate_limit, rio_sweep
+from cpgdesign.design.rio.atlas import AtlasProblem, evaluate_block
 from cpgdesign.design.spec.parse import Spec
-from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at, zeta_scan
+from cpgdesign.design.analysis.zeta import averaged_values, zeta_scan
 
 __all__ = ["FloquetRegion", "floquet_region", "DEFAULT_H_FACTORS",
            "AGREEMENT_CLASSES"]
@@ -132,9 +131,9 @@ def floquet_region(spec: Spec, h=None, *, n_varpi: int = 25, n_r: int = 25, step
     steps : int
         RK4 steps per period.
     processes : int
-        Worker processes (0: all cores).
+        Not used: the evaluator's compiled batches make one process enough (kept for callers).
     progress : bool, optional
-        Progress bar (default: when stderr is a terminal).
+        Not used (kept for callers).
     tol : float
         Floquet verdict ``tau < 1 - tol``.
 
@@ -161,29 +160,19 @@ def floquet_region(spec: Spec, h=None, *, n_varpi: int = 25, n_r: int = 25, step
     close = np.isclose(varpi, omega, rtol=1e-9, atol=0.0)
     varpi[close] *= 1 + 1e-6
     vals = averaged_values(spec)
-    d_alpha = vals["d"] - vals["alpha"]
-    scale = abs(d_alpha) if d_alpha != 0 else 1.0
-    H, R, W = np.meshgrid(h, r, varpi, indexing="ij")
-    # Points whose closed loop is too fast for the RK4 steps are not computed (NaN, grey).
-    rate = fastest_rate(vals["m"], vals["d"], vals["k"], vals["alpha"], vals["beta"], scale / R.ravel(), W.ravel(),
-                        mu, omega)
-    fast = ~(np.asarray(rate) <= rate_limit(omega, steps))
-    run = np.flatnonzero(~fast)
-    shape = H.shape
-    fmax = np.full(H.size, np.nan)
-    zeta = np.full(H.size, np.nan)
-    avg = np.zeros(H.size, dtype=bool)
-    failures = int(fast.sum())
-    if run.size:
-        sweep = rio_sweep(H.ravel()[run], mu=mu, varpi=W.ravel()[run], a=spec.target.a, omega=omega, m=vals["m"],
-                          d=vals["d"], k=vals["k"], alpha=vals["alpha"], beta=vals["beta"],
-                          delta=scale / R.ravel()[run], steps=steps, processes=processes, progress=progress)
-        fmax[run], zeta[run], avg[run] = sweep.floquet_max, sweep.zeta, sweep.averaged_hurwitz
-        failures += len(sweep.failures)
-    fmax = fmax.reshape(shape)
-    base = {key: val for key, val in vals.items() if key not in ("delta", "varpi")}
-    Wr, Rr = np.meshgrid(varpi, r)
-    region_stable = hurwitz_at(dict(base, delta=scale / Rr.ravel(), varpi=Wr.ravel()), 0.0).reshape(Rr.shape)
+    # The atlas's evaluator at this mu: orbits shared along r, monodromies in compiled batches.
+    problem = AtlasProblem(m=vals["m"], d=vals["d"], k=vals["k"], alpha=vals["alpha"], beta=vals["beta"],
+                           a=spec.target.a, omega=omega, steps=steps)
+    block = evaluate_block(problem, varpi, r, h, [mu])
+    # (varpi, r, h, 1) -> (h, r, varpi)
+    fmax = np.where(block["status"] == 1, block["floquet_max"], np.nan)[..., 0].transpose(2, 1, 0)
+    done = (block["status"] == 1)[..., 0].transpose(2, 1, 0)
+    zeta = np.where(done, block["zeta"][..., 0].transpose(2, 1, 0), np.nan)
+    avg = done & block["averaged_stable"][..., 0].transpose(2, 1, 0)
+    region_stable = block["region_stable"][:, :, 0, 0].T
+    fast = block["status"] == 3
+    failures = int(np.sum(block["status"] != 1))
+    shape = fmax.shape
     return FloquetRegion(varpi=varpi, r=r, h=h, mu=mu, floquet_max=fmax,
                          floquet_stable=np.isfinite(fmax) & (fmax < 1 - tol), zeta=zeta.reshape(shape),
                          averaged_stable=avg.reshape(shape), region_stable=region_stable,

@@ -12,8 +12,8 @@ Floquet multipliers on a refined grid (they decide, as the design does)
     (where the loop is closest to losing stability); between neighbouring grid points of
     different verdict the boundary is located by bisection.  The orbit ``x_d`` of (10) does
     not depend on the human or the plant, so it is computed once (once per grid value of
-    ``omega`` when ``omega`` is boxed), and the monodromies of all points are one mapped
-    CasADi call (:func:`cpgdesign.design.analysis.floquet.closed_loop_variational_function`).
+    ``omega`` when ``omega`` is boxed), and the monodromies of all points go through the compiled
+    batches of :func:`cpgdesign.design.rio.atlas.floquet_max_batch`.
     Certified when every evaluated point has ``floquet_max + tol < 1``, ``tol`` the design's
     ``floquet_tolerance``.  A refined grid, not a proof: it can miss an instability between
     its points narrower than the grid spacing.
@@ -47,6 +47,7 @@ from itertools import product
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.rio.atlas import floquet_max_batch
 from cpgdesign.design.spec.parse import UNCERTAIN_NAMES
 
 __all__ = ["ROBUST_NAMES", "parse_box", "parse_subjects", "RobustResult", "robust_check", "floquet_batch",
@@ -172,13 +173,6 @@ def parse_subjects(text: str, label: str = "--subjects") -> list:
     return out
 
 
-@lru_cache(maxsize=8)
-def _mapped(steps: int, n: int):
-    from cpgdesign.design.analysis.floquet import closed_loop_variational_function
-
-    return closed_loop_variational_function(steps).map(n, "serial")
-
-
 def _orbit(doc, omega: float):
     """The orbit ``x_d`` of (10) at ``omega``, or None where (10) has no periodic solution found."""
     from cpgdesign.design.analysis.orbit import rio_orbit
@@ -193,6 +187,10 @@ def _orbit(doc, omega: float):
 
 def floquet_batch(doc, points: dict, orbits: dict | None = None) -> np.ndarray:
     """``floquet_max`` of (14) for the design's controller at many ``(alpha, beta, m, d, k, omega)``.
+
+    The monodromies go through the atlas's compiled batch
+    (:func:`cpgdesign.design.rio.atlas.floquet_max_batch`), the one evaluator of ``rio grid``,
+    ``rio robust`` and ``rio atlas``.
 
     Parameters
     ----------
@@ -227,14 +225,8 @@ def floquet_batch(doc, points: dict, orbits: dict | None = None) -> np.ndarray:
         for i, k in enumerate(("m", "d", "k", "alpha", "beta")):
             q[5 + i] = cols[k][sel]
         q[10] = p.g
-        for c0 in range(0, sel.size, 4096):
-            c1 = min(sel.size, c0 + 4096)
-            _, Phi, _ = _mapped(orb.steps, c1 - c0)(orb.x0, orb.period, q[:, c0:c1])
-            Phi = np.asarray(Phi, dtype=float).reshape(6, c1 - c0, 6)
-            for j in range(c1 - c0):
-                M = Phi[:, j, :]
-                if np.all(np.isfinite(M)):
-                    out[sel[c0 + j]] = float(np.abs(np.linalg.eigvals(M)).max())
+        out[sel] = floquet_max_batch(np.repeat(np.asarray(orb.x0, dtype=float)[:, None], sel.size, axis=1),
+                                     np.full(sel.size, orb.period), q, orb.steps)
     return out
 
 

@@ -1,0 +1,410 @@
+"""The ``(varpi, r, h, mu)`` stability atlas of the 1-DOF RIO loop: the batched evaluator.
+
+At each point ``(varpi, r, h, mu)`` the spec's plant, human and target are closed with the RIO
+``(varpi, delta = |d - alpha| / r, h, mu)`` and ``g`` of (11a) with the computed ``kappa`` (as
+``rio grid`` does; ``|d - alpha|`` is replaced by 1 when it is 0).  Four results per point
+(:data:`ATLAS_VARIABLES`):
+
+``floquet_max``
+    the largest |multiplier| of the closed-loop linearization (14) (NaN: not computed, see
+    ``status``);
+``zeta``
+    ``1 - mu kappa`` of the orbit ``x_d`` of (10);
+``averaged_stable``
+    the averaged polynomial (27) Hurwitz at that ``zeta``;
+``region_stable``
+    Theorem 2's region, (16) and (17): (27) Hurwitz at ``zeta = 0`` (depends on ``varpi, r``).
+
+``status`` says what was computed (:data:`STATUS`).
+
+How it is fast
+    The orbit ``x_d`` depends on ``(varpi, h, mu)`` and the target, not on ``r``: it is computed
+    once per triple (:func:`~cpgdesign.design.analysis.orbit.rio_orbit`, Newton shooting with
+    continuation) and shared along ``r``.  The closed-loop monodromies of all points of a block are
+    evaluated by :func:`floquet_max_batch`: the fixed-step RK4 variational function of (14)
+    (:func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function`, its loop kept as
+    a CasADi ``mapaccum``) mapped over :data:`BATCH` points per call and compiled to C with
+    ``gcc -O3`` once per process (:func:`~cpgdesign.design.rio.sweep.batch_function`'s
+    compiler), the eigenvalues of all monodromies in one :func:`numpy.linalg.eigvals`.  The same
+    evaluator is behind ``rio robust`` (:func:`cpgdesign.design.rio.robust.floquet_batch`).
+Accuracy
+    RK4 with ``steps`` (default :data:`~cpgdesign.design.analysis.orbit.DEFAULT_STEPS`) steps per
+    period; a point whose closed loop is faster than the steps resolve
+    (:func:`~cpgdesign.design.rio.sweep.rate_limit`) is not computed (``status`` 3), one whose
+    orbit saturates ``psi`` below :data:`~cpgdesign.design.rio.sweep.KAPPA_MIN` or has none is
+    ``status`` 2.  ``benchmarks/atlas_speed.py`` and the tests compare ``floquet_max`` with a
+    tight-tolerance CVODES computation at sample points.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
+from cpgdesign.design.errors import NumericalError, SpecError
+
+__all__ = ["ATLAS_VARIABLES", "ATLAS_DIMS", "STATUS", "BATCH", "AtlasProblem", "floquet_max_batch",
+           "orbits_batch", "evaluate_block", "parse_axis", "AtlasChunk", "chunk_plan", "compute_chunk",
+           "CHUNK_POINTS"]
+
+#: The Dataset's variables (CONTRACT) and its dimensions, in this order.
+ATLAS_VARIABLES = ("floquet_max", "zeta", "averaged_stable", "region_stable")
+ATLAS_DIMS = ("varpi", "r", "h", "mu")
+
+#: ``status`` codes: 0 is the store's fill value (a chunk not computed yet).
+STATUS = {0: "not computed", 1: "computed", 2: "no orbit x_d (or psi saturated below KAPPA_MIN)",
+          3: "closed loop faster than the RK4 steps resolve"}
+
+#: Points per call of the compiled monodromy batch (a remainder goes to the smallest of :data:`BATCH_SIZES`
+#: that holds it, so little is computed on padding).
+BATCH = 256
+BATCH_SIZES = (16, 64, BATCH)
+
+
+def _pieces(N: int) -> list:
+    """``(start, stop, batch size)`` covering ``range(N)``."""
+    out, c0 = [], 0
+    while c0 < N:
+        rest = N - c0
+        size = next((b for b in BATCH_SIZES if b >= rest), BATCH)
+        c1 = min(N, c0 + size)
+        out.append((c0, c1, size))
+        c0 = c1
+    return out
+
+
+def parse_axis(text: str, name: str, positive: bool = False, nonzero: bool = False, n_max: int = 2000) -> tuple:
+    """``LO:HI:N`` of an atlas axis -> ``(lo, hi, n)`` (one-line SpecError naming ``--name``)."""
+    flag = f"--{name}"
+    parts = str(text).split(":")
+    if len(parts) != 3:
+        raise SpecError(f"{flag}: expected LO:HI:N (got {text!r})")
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+        n = int(parts[2])
+    except ValueError:
+        raise SpecError(f"{flag}: expected numbers LO:HI and an integer N (got {text!r})") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or max(abs(lo), abs(hi)) > 1e6:
+        raise SpecError(f"{flag}: LO and HI must be finite and within +-1e6 (got {text!r})")
+    if not 1 <= n <= n_max:
+        raise SpecError(f"{flag}: N must be in 1..{n_max} (got {n})")
+    if n > 1 and not lo < hi:
+        raise SpecError(f"{flag}: LO must be below HI (got {lo:g}:{hi:g})")
+    if n == 1 and lo != hi:
+        raise SpecError(f"{flag}: one point needs LO = HI (got {lo:g}:{hi:g})")
+    if positive and lo <= 0:
+        raise SpecError(f"{flag}: must be > 0 (got LO = {lo:g})")
+    if nonzero and (lo <= 0 <= hi):
+        raise SpecError(f"{flag}: must not contain 0 (g of (11a) is singular at h = 0; got {lo:g}:{hi:g})")
+    return lo, hi, n
+
+
+@dataclass(frozen=True)
+class AtlasProblem:
+    """The spec's plant (1), human (6) and target (2) the atlas closes with each RIO.
+
+    Attributes
+    ----------
+    m, d, k, alpha, beta : float
+    a, omega : float
+        ``z_d = a sin(omega t)``.
+    steps : int
+        RK4 steps per period.
+    """
+
+    m: float
+    d: float
+    k: float
+    alpha: float
+    beta: float
+    a: float
+    omega: float
+    steps: int = DEFAULT_STEPS
+
+    @classmethod
+    def from_spec(cls, spec, steps: int = DEFAULT_STEPS) -> "AtlasProblem":
+        """From a 1-DOF spec with [plant], [target] and [human]."""
+        spec.require("plant", "target", "human", hint="rio atlas")
+        spec.require_single_dof("rio atlas")
+        return cls(m=float(spec.plant.m), d=float(spec.plant.d), k=float(spec.plant.k),
+                   alpha=float(spec.human.alpha), beta=float(spec.human.beta), a=float(spec.target.a),
+                   omega=float(spec.target.omega), steps=int(steps))
+
+    @property
+    def scale(self) -> float:
+        """``|d - alpha|`` (1 when 0): ``delta = scale / r``."""
+        da = abs(self.d - self.alpha)
+        return da if da != 0 else 1.0
+
+    def values(self, delta, varpi) -> dict:
+        """Arguments of the averaged polynomial (27) (without zeta)."""
+        return dict(delta=delta, varpi=varpi, omega_d=self.omega, m=self.m, d=self.d, k=self.k, alpha=self.alpha,
+                    beta=self.beta)
+
+
+def _compiled(F, name: str):
+    """``F`` generated to C, compiled with ``gcc -O3`` and loaded (:func:`casadi.external`).
+
+    The shared library is kept in a directory of the user's own (mode 0700) in the system's temporary
+    directory under the hash of its C source,
+    so the worker processes of an atlas (and later runs) compile each batch once; written to a
+    unique name and renamed into place, so concurrent workers never load a half-written file.
+    Without a C compiler the CasADi virtual machine runs ``F`` (slower, same numbers).
+    """
+    import hashlib
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+
+    import casadi as ca
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        return F
+    ins = F.mx_in()
+    G = ca.Function(name, ins, F.call(ins), F.name_in(), F.name_out())
+    work = tempfile.mkdtemp(prefix="cpgdesign_cg_")
+    try:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        cg.add(G)
+        cg.generate(work + os.sep)
+        src = os.path.join(work, f"{name}.c")
+        with open(src, "rb") as fh:
+            digest = hashlib.sha256(fh.read() + cc.encode()).hexdigest()[:16]
+        uid = os.getuid() if hasattr(os, "getuid") else 0
+        cache = os.path.join(tempfile.gettempdir(), f"cpgdesign-casadi-{ca.__version__}-{uid}")
+        os.makedirs(cache, mode=0o700, exist_ok=True)
+        st = os.stat(cache)
+        if hasattr(os, "getuid") and (st.st_uid != uid or st.st_mode & 0o022):
+            cache = tempfile.mkdtemp(prefix="cpgdesign_lib_")  # not ours alone: never load a library from it
+        lib = os.path.join(cache, f"{name}-{digest}.so")
+        if not os.path.exists(lib):
+            part = os.path.join(work, f"{name}.so")
+            subprocess.run([cc, "-O3", "-fPIC", "-shared", src, "-o", part, "-lm"], check=True, capture_output=True)
+            tmp = f"{lib}.{os.getpid()}.part"
+            shutil.copyfile(part, tmp)
+            os.replace(tmp, lib)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return ca.external(name, lib)
+
+
+@lru_cache(maxsize=None)
+def _monodromy_function(steps: int, n: int):
+    """The compiled (or, without a C compiler, virtual-machine) batch of closed-loop monodromies."""
+    from cpgdesign.design.analysis.floquet import closed_loop_variational_function
+
+    F = closed_loop_variational_function(steps, expand=False).map(n, "serial")
+    return _compiled(F, f"cpgdesign_monodromy_{steps}_{n}")
+
+
+@lru_cache(maxsize=None)
+def _orbit_function(steps: int, n: int):
+    """Newton shooting of ``x_d`` of (10) for ``n`` triples in one compiled call: ``(guess, rp) -> (xs0, residual, kappa)``.
+
+    The same unrolled Newton as :func:`~cpgdesign.design.rio.sweep.design_point_function` (whose
+    notes say why it is hand-written); triples it leaves unconverged go to
+    :func:`~cpgdesign.design.analysis.orbit.rio_orbit` (rootfinder with continuation).
+    """
+    import casadi as ca
+
+    from cpgdesign.design.analysis.orbit import psi_prime_function
+    from cpgdesign.design.rio.sweep import NEWTON_ITERATIONS, _rio_period_map
+
+    pm = _rio_period_map(steps, False)
+    guess = ca.MX.sym("guess", 2)
+    rp = ca.MX.sym("rp", 5)
+    T = 2 * ca.pi / rp[4]
+    xs0 = guess
+    for _ in range(NEWTON_ITERATIONS):
+        xT, Phi_f, _ = pm(xs0, T, rp)
+        xs0 = xs0 - ca.solve(Phi_f - ca.DM.eye(2), xT - xs0)
+    xT, _, X = pm(xs0, T, rp)
+    kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps
+    F = ca.Function("atlas_orbit", [guess, rp], [xs0, ca.norm_inf(xT - xs0), kappa])
+    return _compiled(F.map(n, "serial"), f"cpgdesign_orbit_{steps}_{n}")
+
+
+def orbits_batch(h, mu, varpi, a: float, omega: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``x_d`` of (10) for many ``(h, mu, varpi)``: initial states (2, N) and ``kappa`` (N,) (NaN: none found)."""
+    from cpgdesign.design.analysis.orbit import rio_linear_guess, rio_orbit
+
+    h, mu, varpi = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (h, mu, varpi))
+    N = h.size
+    x0 = np.full((2, N), np.nan)
+    kappa = np.full(N, np.nan)
+    for c0, c1, size in _pieces(N):
+        F = _orbit_function(int(steps), size)
+        sel = slice(c0, c1)
+        rp = np.array([h[sel], mu[sel], varpi[sel], np.full(c1 - c0, a), np.full(c1 - c0, omega)])
+        guess = np.array([rio_linear_guess(*rp[:, j]) for j in range(c1 - c0)]).T
+        pad = size - (c1 - c0)
+        xs, res, kap = (np.asarray(v, dtype=float) for v in F(np.pad(guess, ((0, 0), (0, pad)), mode="edge"),
+                                                              np.pad(rp, ((0, 0), (0, pad)), mode="edge")))
+        xs, res, kap = xs[:, : c1 - c0], res.ravel()[: c1 - c0], kap.ravel()[: c1 - c0]
+        scale = np.maximum(1.0, np.max(np.abs(xs), axis=0))
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(res) & (res < 1e-8 * scale) & np.all(np.isfinite(xs), axis=0)
+        x0[:, sel][:, ok] = xs[:, ok]
+        kappa[sel][ok] = kap[ok]
+        for j in np.flatnonzero(~ok):
+            try:
+                orb = rio_orbit(float(h[c0 + j]), float(mu[c0 + j]), float(varpi[c0 + j]), a, omega, steps=steps)
+            except NumericalError:
+                continue
+            x0[:, c0 + j] = orb.x0
+            kappa[c0 + j] = orb.kappa
+    return x0, kappa
+
+
+def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
+    """``floquet_max`` of (14) at many points, :data:`BATCH` per compiled call.
+
+    Parameters
+    ----------
+    x0 : ndarray (2, N)
+        The orbit's initial ``(p, pdot)`` per point.
+    period : ndarray (N,)
+    q : ndarray (11, N)
+        :data:`~cpgdesign.design.analysis.floquet.CLOSED_LOOP_FLOQUET_PARAMS` per point.
+    steps : int
+
+    Returns
+    -------
+    ndarray (N,)
+        ``inf`` where the monodromy is not finite.
+    """
+    N = q.shape[1]
+    out = np.full(N, np.inf)
+    for c0, c1, size in _pieces(N):
+        F = _monodromy_function(int(steps), size)
+        pad = size - (c1 - c0)
+        xs = np.pad(x0[:, c0:c1], ((0, 0), (0, pad)), mode="edge")
+        T = np.pad(np.asarray(period[c0:c1], dtype=float)[None, :], ((0, 0), (0, pad)), mode="edge")
+        qq = np.pad(q[:, c0:c1], ((0, 0), (0, pad)), mode="edge")
+        _, Phi, _ = F(xs, T, qq)
+        M = np.asarray(Phi, dtype=float).reshape(6, size, 6).transpose(1, 0, 2)[: c1 - c0]
+        ok = np.all(np.isfinite(M), axis=(1, 2))
+        if ok.any():
+            out[c0:c1][ok] = np.abs(np.linalg.eigvals(M[ok])).max(axis=1)
+    return out
+
+
+def evaluate_block(problem: AtlasProblem, varpi, r, h, mu) -> dict:
+    """The atlas on the product grid ``varpi x r x h x mu`` (module notes).
+
+    Parameters
+    ----------
+    problem : AtlasProblem
+    varpi, r, h, mu : array_like
+        Axis values (``varpi, r > 0``; ``h != 0``).
+
+    Returns
+    -------
+    dict
+        :data:`ATLAS_VARIABLES` and ``status``, each an array of shape
+        ``(len(varpi), len(r), len(h), len(mu))``.
+    """
+    from cpgdesign.design.analysis.averaging import fastest_rate
+    from cpgdesign.design.analysis.orbit import rio_gain
+    from cpgdesign.design.analysis.zeta import hurwitz_at
+    from cpgdesign.design.rio.sweep import KAPPA_MIN, rate_limit
+
+    varpi, r, h, mu = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (varpi, r, h, mu))
+    shape = (varpi.size, r.size, h.size, mu.size)
+    p = problem
+    delta = p.scale / r
+    fm = np.full(shape, np.nan)
+    zeta = np.full(shape, np.nan)
+    avg = np.zeros(shape, dtype=bool)
+    status = np.full(shape, 2, dtype=np.int8)
+    W, R = np.meshgrid(varpi, r, indexing="ij")
+    region = hurwitz_at(p.values(p.scale / R.ravel(), W.ravel()), 0.0).reshape(W.shape)
+    region = np.broadcast_to(region[:, :, None, None], shape).copy()
+    # The closed loop's fastest rate depends on (varpi, r, mu), not on h: one batched call.
+    Wf, Rf, Mf = np.meshgrid(varpi, r, mu, indexing="ij")
+    rate = np.asarray(fastest_rate(p.m, p.d, p.k, p.alpha, p.beta, p.scale / Rf.ravel(), Wf.ravel(), Mf.ravel(),
+                                   p.omega)).reshape(Wf.shape)
+    too_fast = ~(rate <= rate_limit(p.omega, p.steps))
+    # The orbits of every (varpi, h, mu) triple, batched; shared along r.
+    Wt, Ht, Mt = np.meshgrid(varpi, h, mu, indexing="ij")
+    x0, kappa = orbits_batch(Ht.ravel(), Mt.ravel(), Wt.ravel(), p.a, p.omega, p.steps)
+    x0 = x0.reshape((2,) + Wt.shape)
+    kappa = kappa.reshape(Wt.shape)
+    period = 2 * np.pi / p.omega
+    xs, qs, where = [], [], []
+    for i, w in enumerate(varpi):
+        for k_h, hv in enumerate(h):
+            for k_m, mv in enumerate(mu):
+                fast = too_fast[i, :, k_m]
+                status[i, fast, k_h, k_m] = 3
+                kap = kappa[i, k_h, k_m]
+                if not kap >= KAPPA_MIN:
+                    continue
+                z = 1.0 - mv * kap
+                zeta[i, :, k_h, k_m] = z
+                avg[i, :, k_h, k_m] = hurwitz_at(p.values(delta, np.full(r.size, w)), np.full(r.size, z))
+                run = np.flatnonzero(~fast)
+                g = rio_gain(delta[run], hv, w, p.omega, kap)
+                xs.append(np.repeat(x0[:, i, k_h, k_m][:, None], run.size, axis=1))
+                qs.append(np.array([np.full(run.size, v) for v in (hv, mv, w, p.a, p.omega, p.m, p.d, p.k, p.alpha,
+                                                                     p.beta)] + [g]))
+                where += [(i, j, k_h, k_m) for j in run]
+    if where:
+        X0, Q = np.hstack(xs), np.hstack(qs)
+        f = floquet_max_batch(X0, np.full(Q.shape[1], period), Q, p.steps)
+        idx = tuple(np.array(where).T)
+        fm[idx] = np.where(np.isfinite(f), f, np.nan)
+        status[idx] = np.where(np.isfinite(f), 1, 2)
+    return {"floquet_max": fm, "zeta": zeta, "averaged_stable": avg, "region_stable": region, "status": status}
+
+
+#: Target points per chunk (the unit of work, of the Zarr store's chunks and of resuming).
+CHUNK_POINTS = 4096
+
+
+@dataclass(frozen=True)
+class AtlasChunk:
+    """One chunk of the atlas: slices of the ``varpi`` and ``r`` axes at one ``(h, mu)`` (the full ``r`` axis,
+    so the orbits are shared along it)."""
+
+    index: int
+    varpi: slice
+    r: slice
+    h: int
+    mu: int
+
+    def region(self) -> dict:
+        """The chunk as an xarray/Zarr region (slices per dimension of :data:`ATLAS_DIMS`)."""
+        return {"varpi": self.varpi, "r": self.r, "h": slice(self.h, self.h + 1), "mu": slice(self.mu, self.mu + 1)}
+
+
+def chunk_plan(shape: tuple, target: int = CHUNK_POINTS) -> tuple[tuple, list]:
+    """Chunks of an atlas of ``shape = (n_varpi, n_r, n_h, n_mu)``.
+
+    Returns
+    -------
+    chunks : tuple of int
+        The chunk shape (``varpi`` block, the whole ``r`` axis, 1, 1).
+    plan : list of AtlasChunk
+    """
+    nv, nr, nh, nm = shape
+    cv = max(1, min(nv, target // max(nr, 1)))
+    plan = []
+    for k_h in range(nh):
+        for k_m in range(nm):
+            for v0 in range(0, nv, cv):
+                plan.append(AtlasChunk(len(plan), slice(v0, min(nv, v0 + cv)), slice(0, nr), k_h, k_m))
+    return (cv, nr, 1, 1), plan
+
+
+def compute_chunk(problem: AtlasProblem, axes: dict, chunk: AtlasChunk) -> tuple[int, dict]:
+    """One chunk (a Dask task): ``(chunk.index, evaluate_block(...))`` on the chunk's axis values."""
+    block = evaluate_block(problem, axes["varpi"][chunk.varpi], axes["r"][chunk.r],
+                           axes["h"][chunk.h:chunk.h + 1], axes["mu"][chunk.mu:chunk.mu + 1])
+    return chunk.index, block
