@@ -30,6 +30,7 @@ from importlib import resources
 from pathlib import Path
 
 import jinja2
+import numpy as np
 
 from cpgdesign.design.documents.base import cpgdesign_version
 from cpgdesign.design.documents.manifest import (BuildFlags, DesignReference, EnvelopeRecord, FloatRoundingRecord,
@@ -41,7 +42,7 @@ from .discrete import MARGINS_WHY, STATE_FIELDS, STATUS_BITS, DiscreteController
 from .emit import c_literal, emit_function
 from .settings import ENVELOPE_OPTIONS, CodegenSettings
 # the flags are the targets' (:mod:`cpgdesign.codegen.targets`), re-exported here
-from .targets import CORTEX_M4F, HOST, HOST_FLAGS, M4_FLAGS, WARNING_FLAGS
+from .targets import CORTEX_M4F, HOST, HOST_FLAGS, M4_FLAGS, QEMU_MACHINE, WARNING_FLAGS
 
 __all__ = ["generate", "design_source", "template_environment", "HOST_FLAGS", "M4_FLAGS", "WARNING_FLAGS",
            "tool_versions", "cpgdesign_version", "sampled_for", "rounding_for"]
@@ -197,7 +198,42 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
             common, host_flags=HOST.flags, shared_flags=HOST.shared_flags, libraries=HOST.libraries,
             arm_cc=CORTEX_M4F.compiler, m4_flags=CORTEX_M4F.flags),
         DEVIATIONS_FILE: env.get_template("misra_deviations.md.j2").render(common),
+        **_cmake_files(dc, env, common),
     }
+
+
+#: SysTick clock of QEMU's mps2-an386 (the core clock), the example's default ``CPU_HZ``.
+EXAMPLE_CPU_HZ = 25_000_000
+
+
+def cmake_file_names(name: str) -> tuple:
+    """The CMake package's files in GENDIR (flat, like every generated file): CMakeLists.txt, the package
+    config template, the Cortex-M4F toolchain file and the bare-metal example's main, startup and linker script."""
+    return ("CMakeLists.txt", f"{name}Config.cmake.in", "arm-none-eabi-cortex-m4f.cmake", f"{name}_example.c",
+            f"{name}_example_startup.c", f"{name}_example.ld")
+
+
+def _cmake_files(dc: DiscreteController, env, common: dict) -> dict:
+    """The CMake package (issue: where users put the controller): a static library ``<name>::<name>``
+    with an installed package config, a toolchain file and a SysTick example for the Cortex-M4F."""
+    real = dc.real
+    orbit = dc.continuous.orbit
+    amp = [float(v) for v in (orbit.amplitude if orbit is not None else np.zeros(dc.nz))]
+    omega = float(orbit.omega) if orbit is not None else 0.0
+    arch = " ".join(t for t in CORTEX_M4F.flags.split() if not t.startswith(("-std", "-O", "-W")))
+    steps = int(min(1000, max(20, round(0.25 / dc.dt))))
+    version = common["version"]
+    numeric = ".".join((version.split("+")[0].split(".") + ["0", "0", "0"])[:3])
+    ctx = dict(common, cmake_version=numeric if all(p.isdigit() for p in numeric.split(".")) else "0.0.0",
+               warning_flags=WARNING_FLAGS, arm_cc=CORTEX_M4F.compiler, m4_arch=arch,
+               amplitudes=", ".join(c_literal(a, real, "amplitude") for a in amp),
+               omega_literal=c_literal(omega, real, "omega"), omega_text=repr(omega), example_steps=steps,
+               cpu_hz=EXAMPLE_CPU_HZ, machine=QEMU_MACHINE, memory=CORTEX_M4F.memory,
+               sin="sin" if real == "double" else "sinf")
+    names = cmake_file_names(dc.name)
+    templates = ("CMakeLists.txt.j2", "cmake_config.cmake.in.j2", "cmake_toolchain_m4.cmake.j2", "cmake_example.c.j2",
+                 "cmake_example_startup.c.j2", "cmake_example.ld.j2")
+    return {n: env.get_template(t).render(ctx) for n, t in zip(names, templates)}
 
 
 def sampled_for(doc, design_bytes: bytes, dc: DiscreteController):

@@ -45,12 +45,21 @@ def test_generation_is_reproducible_and_has_no_paths(tmp_path):
 
 
 def test_every_generated_file_says_where_it_came_from():
-    for p in GENERATED.rglob("*"):
-        if p.suffix in (".c", ".h") or p.name == "Makefile":
-            first = p.read_text().splitlines()[0]
-            tmpl = {".c": "controller.c.j2", ".h": "controller.h.j2"}.get(p.suffix, "Makefile.j2")
-            assert first.startswith(("/* generated from ", "# generated from ")) and tmpl in first
+    from cpgdesign.codegen.generate import cmake_file_names
+
+    templates = ("controller.c.j2", "controller.h.j2", "Makefile.j2", "CMakeLists.txt.j2", "cmake_config.cmake.in.j2",
+                 "cmake_toolchain_m4.cmake.j2", "cmake_example.c.j2", "cmake_example_startup.c.j2",
+                 "cmake_example.ld.j2")
+    seen = 0
+    for gendir in {p.parent for p in GENERATED.rglob("manifest.json")}:
+        name = json.loads((gendir / "manifest.json").read_text())["name"]
+        made = (f"{name}.c", f"{name}.h", "Makefile", *cmake_file_names(name))
+        for fname, tmpl in zip(made, templates):
+            first = (gendir / fname).read_text().splitlines()[0]
+            assert first.startswith(("/* generated from ", "# generated from ")) and f" {tmpl} " in first, fname
             assert "do not edit" in first
+            seen += 1
+    assert seen == 9 * 10
 
 
 @pytest.mark.slow

@@ -8,6 +8,7 @@ deviations, each with a reason; clang-tidy and the analyzer must report nothing 
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -21,11 +22,13 @@ DEVIATIONS = "misra_deviations.md"
 
 
 def _copy(gendir: Path, tmp_path: Path) -> Path:
-    """cppcheck writes .dump files next to the source: analyse a copy."""
+    """cppcheck writes .dump files next to the source: analyse a copy of the controller's .c and .h (the
+    CMake package's bare-metal example beside them is an example, not the shipped controller)."""
     out = tmp_path / gendir.parent.name / gendir.name
     out.mkdir(parents=True)
-    for f in gendir.glob("*.[ch]"):
-        shutil.copy(f, out / f.name)
+    name = json.loads((gendir / "manifest.json").read_text())["name"]
+    for f in (f"{name}.c", f"{name}.h"):
+        shutil.copy(gendir / f, out / f)
     return out
 
 
