@@ -224,17 +224,13 @@ def check_name(name, label: str = "design.json") -> str:
 
 # ----------------------------------------------------------------------------- RIO
 def _rio(doc, label: str, name: str) -> ContinuousController:
-    from cpgdesign.design.models.rio import rio_function
+    from cpgdesign.design.models.controller import rio_design_controller
 
     par = doc.params
     g, h, mu = (_finite(label, f"params.{k}", getattr(par, k)) for k in ("g", "h", "mu"))
     varpi = _finite(label, "params.varpi", par.varpi, positive=True)
-    rio = rio_function()
-    xc = ca.SX.sym("xc", 4)
-    z = ca.SX.sym("z")
-    xcdot, u = rio(xc, z, g, h, mu, varpi)
-    f = ca.Function("rio_f", [xc, z], [xcdot], ["x", "z"], ["xdot"])
-    hf = ca.Function("rio_h", [xc, z], [u], ["x", "z"], ["u"])
+    ctrl = rio_design_controller(g, h, mu, varpi)
+    f, hf = ctrl.f, ctrl.h
     probes = _rio_probes(1)
     if doc.target is None:
         raise _fail(label, "target", "missing (the envelope is derived from the target's orbit)")
@@ -249,7 +245,7 @@ def _rio(doc, label: str, name: str) -> ContinuousController:
                         x_peak=np.array([pk, pk, xk, xk]), x_groups=(0, 0, 1, 1), u_peak=u_peak,
                         source=f"x_d of (10) on the target z_d = a sin(omega t), a = {a!r}, omega = {omega!r}")
     return ContinuousController(
-        name=name, controller="rio", f=f, h=hf, x0=np.zeros(4), state_names=("p1", "p2", "p1dot", "p2dot"),
+        name=name, controller="rio", f=f, h=hf, x0=ctrl.x0, state_names=ctrl.state_names,
         probes=probes, u_max=u_max,
         description={
             "model": "RIO (7)-(8): pddot = 2 varpi (L Psi(pdot) + h l z - pdot) - varpi^2 p, u = g l' Psi(pdot)",
@@ -303,7 +299,7 @@ def _rio_probes(n: int) -> tuple:
 
 
 def _rio_multi(doc, label: str, name: str) -> ContinuousController:
-    from cpgdesign.design.rio.modal import rio_multi_function
+    from cpgdesign.design.models.controller import rio_modal_design_controller
 
     n = doc.n
     par = doc.params
@@ -311,17 +307,13 @@ def _rio_multi(doc, label: str, name: str) -> ContinuousController:
     varpi = _finite(label, "params.varpi", par.varpi, positive=True)
     E = _finite(label, "E", doc.E)
     M = _finite(label, "M", doc.M)
-    xc = ca.SX.sym("xc", 4 * n)
-    z = ca.SX.sym("z", n)
-    xcdot, u = rio_multi_function(n)(xc, z, g, h, mu, varpi, E, M)
-    f = ca.Function("rio_f", [xc, z], [xcdot], ["x", "z"], ["xdot"])
-    hf = ca.Function("rio_h", [xc, z], [u], ["x", "z"], ["u"])
+    ctrl = rio_modal_design_controller(n, g, h, mu, varpi, E, M)
+    f, hf, names = ctrl.f, ctrl.h, ctrl.state_names
     bound = float(np.max(2.0 * np.abs(M @ E) @ np.abs(g)))
-    names = tuple(f"{s}_{i + 1}" for i in range(n) for s in ("p1", "p2", "p1dot", "p2dot"))
     orbit = _rio_multi_orbit(doc, label, n, g, h, mu, varpi, E, M)
     u_max, u_text = _rio_u_max(orbit.u_peak, bound, "max_j |(M E u_m)_j|", "2 max_j sum_i |(M E)_ji| |g_i|")
     return ContinuousController(
-        name=name, controller="rio_modal", f=f, h=hf, x0=np.zeros(4 * n), state_names=names,
+        name=name, controller="rio_modal", f=f, h=hf, x0=ctrl.x0, state_names=names,
         probes=_rio_probes(n), u_max=u_max,
         description={
             "model": f"{n}-DOF RIO (2.26): z_m = E' M z, one RIO (7)-(8) per mode, u = M E u_m",
@@ -363,7 +355,7 @@ def _rio_multi_orbit(doc, label: str, n: int, g, h, mu, varpi, E, M) -> DesignOr
 
 # ----------------------------------------------------------------------------- AHO
 def _aho(doc, label: str, name: str) -> ContinuousController:
-    from cpgdesign.design.models.aho import ModalTransform, controller_state_names, entrainment_controller
+    from cpgdesign.design.models.controller import aho_design_controller
 
     if doc.mode != "entrainment":
         raise _fail(label, "mode", f"codegen supports the entrainment controller only (got {_short(doc.mode)}; "
@@ -388,15 +380,10 @@ def _aho(doc, label: str, name: str) -> ContinuousController:
     delta = np.atleast_1d(_finite(label, "modal.delta", modal.delta)) if n > 1 else np.zeros(0)
     # Only t_in and t_out enter the controller (entrainment_controller reads nothing else
     # of the transform); the other fields are what design.json records of the mode.
-    transform = None
-    if n > 1:
-        transform = ModalTransform(E=np.linalg.solve(t_in, np.eye(n)), e1=None, omega1=omega, nabla=None,
-                                   Lam=None, d=dm, delta=delta, t_in=t_in, t_out=t_out)
-    c = entrainment_controller(n, g["amplitude"], g["mu"], g["gamma"], g["eta"], g["kappa"], g["zeta"],
-                               transform=transform)
+    c = aho_design_controller(n, g["amplitude"], g["mu"], g["gamma"], g["eta"], g["kappa"], g["zeta"], omega, dm,
+                              delta, t_in, t_out)
     alpha = g["amplitude"]
-    x0 = np.zeros(n + 3)
-    x0[1], x0[2] = alpha, omega
+    x0 = c.x0
     est = np.concatenate([[dm], delta])
     peak = float(np.max(np.abs(t_out @ est))) * alpha * omega
     if not peak > 0:
@@ -435,7 +422,7 @@ def _aho(doc, label: str, name: str) -> ContinuousController:
         zm[0] = alpha * np.sin(th)
         probes.append((x, t_in_inv @ zm))
     return ContinuousController(
-        name=name, controller="aho", f=c.f, h=c.h, x0=x0, state_names=tuple(controller_state_names(n)),
+        name=name, controller="aho", f=c.f, h=c.h, x0=x0, state_names=c.state_names,
         probes=tuple(probes), u_max=U_MAX_FACTOR * peak,
         description={
             "model": ("AHO natural entrainment (3.21)" if n == 1 else

@@ -101,7 +101,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.analysis.integrate import rk4_step
+from cpgdesign.design.models.controller import discrete_step
 from cpgdesign.design.errors import SpecError
 
 from .controllers import ContinuousController, continuous_controller
@@ -290,33 +290,9 @@ def fastest_rate(cont: ContinuousController) -> float:
     return rho
 
 
-def rk4_step_function(f: ca.Function, h: ca.Function, dt: float, substeps: int, name: str = "step") -> ca.Function:
-    """``step(x, z) -> (x_next, u)``: RK4 with ``substeps`` steps, ``z`` held, ``u = h(x, z)``.
-
-    Parameters
-    ----------
-    f, h : casadi.Function
-        ``f(x, z) -> xdot``, ``h(x, z) -> u`` (SX).
-    dt : float
-        Sample time.
-    substeps : int
-        RK4 steps per sample.
-    name : str
-        Name of the returned Function.
-
-    Returns
-    -------
-    casadi.Function
-        SX Function with inputs ``x``, ``z`` and outputs ``x_next``, ``u`` (dense).
-    """
-    x = ca.SX.sym("x", f.size1_in(0))
-    z = ca.SX.sym("z", f.size1_in(1))
-    step = dt / substeps
-    xk = x
-    for _ in range(substeps):  # the design layer's RK4 step, z held (zero-order hold)
-        xk = rk4_step(lambda _t, xx: f(xx, z), 0.0, xk, step)
-    u = h(x, z)
-    return ca.Function(name, [x, z], [ca.densify(xk), ca.densify(u)], ["x", "z"], ["x_next", "u"])
+#: The discrete step the C is emitted from is the design layer's (one definition, shared with
+#: ``load_design(...).nlsys(dt)``).
+rk4_step_function = discrete_step
 
 
 def _floored(peaks, groups=None) -> np.ndarray:

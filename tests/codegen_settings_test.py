@@ -204,7 +204,10 @@ def test_run_codegen_writes_the_files_and_returns_0(tmp_path):
     p = GENERATED / "thesis_sec26" / "design.json"
     assert run_codegen(p, tmp_path / "gen", real="float", dt=0.002) == 0
     names = sorted(q.name for q in (tmp_path / "gen").iterdir())
-    assert names == ["Makefile", "design.json", "manifest.json", "misra_deviations.md", "thesis_sec26.c", "thesis_sec26.h"]
+    from cpgdesign.codegen.generate import cmake_file_names
+
+    assert names == sorted(["Makefile", "design.json", "manifest.json", "misra_deviations.md", "thesis_sec26.c",
+                            "thesis_sec26.h", *cmake_file_names("thesis_sec26")])
     m = json.loads((tmp_path / "gen" / "manifest.json").read_text())
     assert (m["real"], m["dt"], m["nx"], m["nz"]) == ("float", 0.002, 4, 1)
     h = (tmp_path / "gen" / "thesis_sec26.h").read_text()

@@ -52,6 +52,29 @@ class DesignDocument(Document):
             doc = _insert_after(doc, "controller", "schema_version", 1)
         return doc
 
+    def nlsys(self, dt: float | None = None, substeps: int = 1):
+        """The design's controller as a ``control.NonlinearIOSystem`` (python-control).
+
+        Parameters
+        ----------
+        dt : float, optional
+            None: the continuous controller (the design's CasADi model); else the discrete step
+            the generated C is emitted from, at sample time ``dt``
+            (:func:`cpgdesign.design.models.controller.discrete_step`).
+        substeps : int
+            RK4 steps per sample (``manifest.json`` ``substeps`` of the C).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            Inputs ``z[0]..``, outputs ``u[0]..``, the controller's named states; ``.x0`` is the
+            state at switch-on.  The C's safety layer (input screening, bounds, saturation, slew,
+            soft start) is not part of it (docs/python.md).
+        """
+        from cpgdesign.design.models.controller import controller_of, to_nlsys
+
+        return to_nlsys(controller_of(self), dt=dt, substeps=substeps, name=self.name)
+
 
 def _matrix_shape(rows) -> tuple[int, int] | None:
     """``(rows, columns)`` of a list of equal-length lists, None when ragged."""
