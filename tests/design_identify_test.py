@@ -402,7 +402,7 @@ def test_identify_plant_zoh_hold_exact(tmp_path):
     Gd = control.sample_system(control.tf([1.0], [2.0, 5.0, 16.0]), tau, method="zoh")
     y = np.asarray(control.forced_response(Gd, t, u).outputs).reshape(-1)
     csv = _write_csv(tmp_path / "zoh.csv", ["t", "u_total", "z"], [t, u, y])
-    ident = identify_plant(load_plant_data(csv, 2), 2, PlantOptions(hold="zoh"))
+    ident = identify_plant(load_plant_data(csv, 2), 2, PlantOptions(hold="zoh", output_error=False))
     assert ident.d2c == "zoh"
     assert_allclose([ident.mdk["m"], ident.mdk["d"], ident.mdk["k"]], [2.0, 5.0, 16.0], rtol=1e-6)
 
@@ -541,8 +541,8 @@ def test_iv4_removes_output_noise_bias_end_to_end(noisy_stiff_csv):
     from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data
 
     rec = load_plant_data(noisy_stiff_csv, 4)
-    ls = identify_plant(rec, 4, PlantOptions(estimator="arx"))
-    iv = identify_plant(rec, 4)
+    ls = identify_plant(rec, 4, PlantOptions(estimator="arx", output_error=False))
+    iv = identify_plant(rec, 4, PlantOptions(output_error=False))
     assert ls.estimator == "arx" and ls.arx.order == 4 and iv.estimator == "iv4"
     assert abs(ls.mdk["m"] / 2.0 - 1) > 0.3 and not ls.accepted
     assert iv.accepted, iv.failed
@@ -562,8 +562,8 @@ def test_identify_plant_zoh_without_decimation_noisy(tmp_path):
     from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data
 
     rec = load_plant_data(_plant_csv(tmp_path / "p.csv", 2.0, 5.0, 16.0, "z", 5e-4, 16), 4)
-    ls = identify_plant(rec, 4, PlantOptions(hold="zoh", estimator="arx"))
-    iv = identify_plant(rec, 4, PlantOptions(hold="zoh"))
+    ls = identify_plant(rec, 4, PlantOptions(hold="zoh", estimator="arx", output_error=False))
+    iv = identify_plant(rec, 4, PlantOptions(hold="zoh", output_error=False))
     assert abs(ls.mdk["m"] / 2.0 - 1) > 0.3
     assert_allclose([iv.mdk["m"], iv.mdk["d"], iv.mdk["k"]], [2.0, 5.0, 16.0], rtol=0.01)
     assert iv.accepted and iv.decimation == 1
@@ -575,7 +575,7 @@ def test_identify_plant_arx_estimator_position_integrator(tmp_path):
     from cpgdesign.design.identify.plant import PlantOptions, identify_plant, load_plant_data
 
     rec = load_plant_data(_plant_csv(tmp_path / "p.csv", 1.18, 25.8, 0.0, "z", 2e-3, 23), 4)
-    ident = identify_plant(rec, 4, PlantOptions(estimator="arx"))
+    ident = identify_plant(rec, 4, PlantOptions(estimator="arx", output_error=False))
     doc = ident.to_dict()
     bal = doc["transfer_functions"]["balanced_truncation"]
     assert ident.arx.order == 4 and bal["order"] == 2

@@ -101,8 +101,10 @@ def run_identify_plant(csv_path: str | Path, out_dir: str | Path, order: int = 4
     Returns
     -------
     ExitCode
-        OK accepted (simulation R^2 >= r2_min and frequency-response error <= fr_max), NOT_VERIFIED otherwise
-        (reasons printed to ``log``, stdout by default).
+        OK accepted (by default the output-error fit of (1): held-out simulation R^2 and the full
+        record's >= r2_min, white residuals, m, d, k resolved; see
+        :class:`~cpgdesign.design.identify.plant.PlantOptions`), NOT_VERIFIED otherwise, also for a
+        record that resolves no second-order model (reasons printed to ``log``, stdout by default).
     """
     log = log or sys.stdout
     if order < 1:
@@ -119,6 +121,13 @@ def run_identify_plant(csv_path: str | Path, out_dir: str | Path, order: int = 4
           f"m = {mdk['m']:.4g}, d = {mdk['d']:.4g}, k = {mdk['k']:.4g}; simulation R^2 = {ident.sim_r2:.4g}, "
           f"frequency-response error {ident.fr_error:.3g} over {ident.band[0]:.3g}..{ident.band[1]:.3g} rad/s",
           file=log)
+    oe = ident.oe
+    if oe is not None and oe.mdk is not None:
+        ci = ", ".join(f"{k} = {v:.5g} +- {2 * oe.stderr[k]:.2g}" for k, v in oe.mdk.items())
+        h = oe.holdout.get("r2")
+        print(f"{src}: output error of (1): {ci} (2 SE); held-out R^2 = "
+              f"{'n/a' if h is None else f'{h:.4g}'}, residual Ljung-Box p = {oe.residual['ljung_box_p']:.2g}",
+              file=log)
     if ident.accepted:
         print(f"{src}: accepted", file=log)
     for why in ident.failed:

@@ -38,6 +38,14 @@ condition numbers and standard errors.  A recording of 1e6 rows (a 9001-sample
 derivative window) is identified in ~20 s with a peak RSS of ~0.55 GB, most of it
 the CSV reader and the sinusoid fit (``benchmarks/identify_scale.py``).
 
+Output error: with ``--plant`` the mixed model is then re-estimated without
+differentiating the data (:func:`~cpgdesign.design.identify.output_error.fit_human_oe`:
+plant (1) under (18) simulated along ``z_d`` and fitted to the recorded ``z`` and ``v``,
+and ``z'`` when recorded, by multiple shooting with IPOPT), started from the least
+squares; its Gauss-Newton standard errors give the ``[uncertainty]`` intervals of
+``human.toml`` (:func:`human_toml`), and it is accepted on held-out blocks and on the
+whiteness of its residuals.  ``HumanIdentification.estimator`` says which ran and why.
+
 Identifiability: when the free regressors are (nearly) collinear (condition
 number of the column-scaled matrix ``>= cond_max``; e.g. ``z_d'' = -omega^2 z_d``
 for a sinusoidal ``z_d`` with ``k_hat`` free, or ``z = z_d``), the fit is the

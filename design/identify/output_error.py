@@ -41,8 +41,9 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["ShootingProblem", "shooting_problem", "segment_layout", "gauss_newton_covariance",
-           "autocorrelation", "ljung_box", "holdout_mask"]
+__all__ = ["ShootingProblem", "shooting_problem", "segment_layout", "gauss_newton_covariance", "profile_jacobian",
+           "fisher_check", "autocorrelation", "ljung_box", "holdout_mask", "neighbour_noise", "HumanOEFit",
+           "fit_human_oe", "PlantOEFit", "fit_plant_oe"]
 
 #: Steps per shooting segment.
 SEGMENT_STEPS = 64
@@ -56,9 +57,10 @@ def segment_layout(n_steps: int, L: int = SEGMENT_STEPS, bucket: int = SEGMENT_B
     return bucket * -(-K // bucket), L
 
 
-def rk4_step(ode: Callable, x, theta, c, h, w0, w1):
-    """One classical Runge-Kutta 4 step of ``x' = ode(x, theta, c, w)`` with ``w`` linear between ``w0`` and ``w1``."""
-    wm = 0.5 * (w0 + w1)
+def rk4_step(ode: Callable, x, theta, c, h, w0, w1, wm=None):
+    """One classical Runge-Kutta 4 step of ``x' = ode(x, theta, c, w)``, ``w`` = ``w0``, ``wm``, ``w1`` at the
+    step's start, middle and end (``wm`` the mean of the ends when not given: ``w`` linear)."""
+    wm = 0.5 * (w0 + w1) if wm is None else wm
     k1 = ode(x, theta, c, w0)
     k2 = ode(x + 0.5 * h * k1, theta, c, wm)
     k3 = ode(x + 0.5 * h * k2, theta, c, wm)
@@ -129,8 +131,9 @@ class ShootingProblem:
             x = xs[:, L]
         return X, R
 
-    def solve(self, theta0, S0, lbt, ubt, c, D) -> tuple[np.ndarray, np.ndarray, str, int]:
-        """Run IPOPT from ``theta0`` and the segment starts ``S0`` (nx x K); bounds ``lbt, ubt`` on theta.
+    def solve(self, theta0, S0, lbt, ubt, c, D, x0_fixed=()) -> tuple[np.ndarray, np.ndarray, str, int]:
+        """Run IPOPT from ``theta0`` and the segment starts ``S0`` (nx x K); bounds ``lbt, ubt`` on theta;
+        the initial-state components ``x0_fixed`` held at their values in ``S0``.
 
         Returns ``(theta, S, status, iterations)``.
         """
@@ -138,6 +141,8 @@ class ShootingProblem:
         x0 = np.concatenate([theta0, np.asarray(S0, float).reshape(-1, order="F")])
         lbx = np.concatenate([lbt, np.full(self.nx * self.K, -np.inf)])
         ubx = np.concatenate([ubt, np.full(self.nx * self.K, np.inf)])
+        for i in x0_fixed:
+            lbx[nt + i] = ubx[nt + i] = x0[nt + i]
         ng = self.nx * (self.K - 1)
         sol = self.solver(x0=x0, p=self.pack(c, D), lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
         st = self.solver.stats()
@@ -200,9 +205,25 @@ def ljung_box(r: np.ndarray, lags: int = 20) -> tuple[float, float]:
     return Q, float(chi2.sf(Q, lags))
 
 
-def gauss_newton_covariance(J: np.ndarray, r: np.ndarray, cols: list[int], channels: np.ndarray | None = None
-                            ) -> tuple[np.ndarray, float, float]:
-    """Gauss-Newton covariance ``s^2 (J_c' J_c)^-1`` of the columns ``cols``, inflated for autocorrelation.
+def profile_jacobian(J: np.ndarray, cols: list[int], nuisance: list[int]) -> np.ndarray:
+    """The columns ``cols`` of ``J`` with the nuisance columns (the initial state) projected out.
+
+    ``P J_c`` with ``P = I - J_n J_n^+`` (numpy pseudo-inverse, relative cut 1e-10): the
+    Fisher information of the parameters with the initial state estimated too, whose
+    inverse is the parameters' block of the full inverse; a nuisance column that the
+    record does not determine (the position offset of a spring-less plant seen in
+    velocity) drops out instead of making the information singular.
+    """
+    Jc = J[:, cols]
+    if not nuisance:
+        return Jc
+    Jn = J[:, nuisance]
+    return Jc - Jn @ (np.linalg.pinv(Jn, rcond=1e-10) @ Jc)
+
+
+def gauss_newton_covariance(J: np.ndarray, r: np.ndarray, cols: list[int], nuisance: list[int],
+                            channels: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
+    """Gauss-Newton covariance ``s^2 (J_p' J_p)^-1`` of the columns ``cols``, inflated for autocorrelation.
 
     Parameters
     ----------
@@ -211,7 +232,9 @@ def gauss_newton_covariance(J: np.ndarray, r: np.ndarray, cols: list[int], chann
     r : ndarray (N,)
         Residuals at the estimate.
     cols : list of int
-        Columns of the estimated coordinates.
+        Columns of the estimated parameters.
+    nuisance : list of int
+        Columns also estimated but not reported (the initial state), profiled out (:func:`profile_jacobian`).
     channels : ndarray of int (N,), optional
         Output channel of each row; the autocorrelation is taken per channel in
         time order and the largest AR(1) factor ``(1 + rho) / (1 - rho)`` is used.
@@ -223,8 +246,8 @@ def gauss_newton_covariance(J: np.ndarray, r: np.ndarray, cols: list[int], chann
     """
     used = np.any(J != 0, axis=1) | (r != 0)
     N = int(np.count_nonzero(used))
-    Jc = J[:, cols]
-    s2 = float(r @ r) / max(N - len(cols), 1)
+    Jp = profile_jacobian(J, cols, nuisance)
+    s2 = float(r @ r) / max(N - len(cols) - len(nuisance), 1)
     infl = 1.0
     chans = np.zeros(r.size, int) if channels is None else channels
     for ch in np.unique(chans[used]):
@@ -233,8 +256,20 @@ def gauss_newton_covariance(J: np.ndarray, r: np.ndarray, cols: list[int], chann
             rho = float(autocorrelation(rc, 1)[0])
             if rho > 0:
                 infl = max(infl, (1 + rho) / (1 - rho))
-    cov = s2 * infl * np.linalg.pinv(Jc.T @ Jc, rcond=1e-14)
+    cov = s2 * infl * np.linalg.pinv(Jp.T @ Jp, rcond=1e-14)
     return cov, infl, s2
+
+
+def fisher_check(J: np.ndarray, cols: list[int], nuisance: list[int], names: list[str], cond_max: float
+                 ) -> tuple[float, list]:
+    """Condition number of the column-scaled profiled Jacobian and, when ``>= cond_max``, the combinations
+    of parameters it cannot separate (:func:`~cpgdesign.design.identify.lsq._collinearity`)."""
+    from cpgdesign.design.identify.lsq import _collinearity
+
+    Jp = profile_jacobian(J, cols, nuisance)
+    norms = np.linalg.norm(Jp, axis=0)
+    S = np.where(norms > 0, 1 / np.where(norms > 0, norms, 1), 1.0)
+    return _collinearity(Jp * S, norms, list(range(len(cols))), list(names), S, cond_max)
 
 
 def holdout_mask(n: int, blocks: int = 8, every: int = 4, offset: int = 2) -> np.ndarray:
@@ -411,8 +446,6 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
     -------
     HumanOEFit
     """
-    from cpgdesign.design.identify.lsq import _collinearity
-
     from cpgdesign.design.identify.human import HUMAN_PARAMS
 
     n = data.n
@@ -432,13 +465,9 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
     x0 = np.array([data.z[0], data.zdot[0]])
     D = _human_rows(data, c, sig, none, K, L)
     X, _ = prob.simulate(x0, theta, c, D)
-    names = [HUMAN_PARAMS[j] for j in free] + ["z(t0)", "z'(t0)"]
-    cols = free + [5, 6]
+    names = [HUMAN_PARAMS[j] for j in free]
     _, J = prob.sensitivities(theta, _segment_starts(X, L, K), c, D)
-    Jc = J[:, cols]
-    norms = np.linalg.norm(Jc, axis=0)
-    S = np.where(norms > 0, 1 / np.where(norms > 0, norms, 1), 1.0)
-    cond, collinear = _collinearity(Jc * S, norms, list(range(len(cols))), names, S, cond_max)
+    cond, collinear = fisher_check(J, free, [5, 6], names, cond_max)
     if collinear:
         return HumanOEFit(None, False, cond, collinear, {}, {},
                           f"not run: the record cannot separate the parameters (Fisher information condition "
@@ -458,7 +487,7 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
     r, J = prob.sensitivities(theta, S0, c, D)
     nr = prob.nr
     chan = np.tile(np.arange(nr), K * L)
-    cov, infl, s2 = gauss_newton_covariance(J, r, cols, chan)
+    cov, infl, s2 = gauss_newton_covariance(J, r, free, [5, 6], chan)
     stderr = np.full(5, np.nan)
     stderr[free] = np.sqrt(np.diag(cov)[:len(free)])
     Rm = r.reshape(nr, K * L, order="F")[:, :n]
@@ -485,3 +514,178 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
                 "method": "blocks 3 and 7 of 8 equal blocks of the record left out of a second output-error "
                           "fit and predicted by it (simulated through)"}
     return HumanOEFit(result, True, cond, [], hold, residual, f"IPOPT {status}, {its} iterations")
+
+
+# --------------------------------------------------------------------------- the plant (1)
+
+#: Data rows of a plant step: h, u at the start, middle and end, y, weight.
+PLANT_ND = 6
+
+
+def _plant_functions():
+    """``(step, resid)`` of plant (1) with a constant force bias, ``m z'' + d z' + k z = u + f0``:
+    x = (z, z'), theta = (m, d, k, f0) / scale, c = (1 for a position output / 0 for velocity, the scales)."""
+    import casadi as ca
+
+    x, th, c, d = ca.SX.sym("x", 2), ca.SX.sym("th", 4), ca.SX.sym("c", 5), ca.SX.sym("d", PLANT_ND)
+
+    def ode(x, th, c, u):
+        m, dd, k, f0 = th[0] * c[1], th[1] * c[2], th[2] * c[3], th[3] * c[4]
+        return ca.vertcat(x[1], (u + f0 - dd * x[1] - k * x[0]) / m)
+
+    xn = rk4_step(ode, x, th, c, d[0], d[1], d[3], d[2])
+    y = c[0] * x[0] + (1 - c[0]) * x[1]
+    return (ca.Function("plant_step", [x, th, c, d], [xn]),
+            ca.Function("plant_resid", [x, th, c, d], [d[5] * (d[4] - y)]))
+
+
+@dataclass
+class PlantOEFit:
+    """The output-error estimate of plant (1)'s (m, d, k) (:func:`fit_plant_oe`).
+
+    Attributes
+    ----------
+    mdk : dict or None
+        ``m, d, k`` (None when the solver was not run or failed).
+    stderr : dict
+    x0 : list
+        Estimated initial state (z, z') at the first (decimated) sample.
+    identifiable : bool
+    condition : float
+        Condition number of the column-scaled Fisher information's square root at the start.
+    collinear : list of dict
+    holdout : dict
+        ``r2`` of the output on the held-out blocks, the fraction held out.
+    residual : dict
+        RMS, lag-1 autocorrelation, Ljung-Box p-value of the output residual.
+    sigma : float
+        Output noise level (RMS residual).
+    inflation : float
+    note : str
+    f0 : float
+        Estimated constant force bias.
+    """
+
+    mdk: dict | None
+    stderr: dict
+    x0: list
+    identifiable: bool
+    condition: float
+    collinear: list
+    holdout: dict
+    residual: dict
+    sigma: float
+    inflation: float
+    note: str
+    f0: float = 0.0
+
+
+def _cubic_mid(u: np.ndarray) -> np.ndarray:
+    """Values half-way between consecutive samples by the 4-point cubic ``(-u_{i-1} + 9 u_i + 9 u_{i+1} - u_{i+2}) / 16``
+    (the two-point mean at the ends); error O(h^4) on uniform samples."""
+    mid = 0.5 * (u[:-1] + u[1:])
+    if u.size >= 4:
+        mid[1:-1] = (-u[:-3] + 9 * u[1:-2] + 9 * u[2:-1] - u[3:]) / 16
+    return mid
+
+
+def _plant_rows(t, u, y, zoh, weight, K, L):
+    n = t.size
+    D = np.zeros((PLANT_ND, K * L))
+    D[0, :n - 1] = np.diff(t)
+    D[1, :n] = u
+    if zoh:                                    # held between samples
+        D[2, :n - 1] = u[:-1]
+        D[3, :n - 1] = u[:-1]
+    else:
+        D[2, :n - 1] = _cubic_mid(u)
+        D[3, :n - 1] = u[1:]
+    D[4, :n] = y
+    D[5, :n] = weight
+    return D
+
+
+def fit_plant_oe(t: np.ndarray, u: np.ndarray, y: np.ndarray, output: str, start: dict, x0: tuple, zoh: bool = False,
+                 cond_max: float = 1e8, holdout: bool = True) -> PlantOEFit:
+    """Output-error estimate of (m, d, k) of plant (1) from ``u`` to the output ``y``, started from ``start``.
+
+    The physical model is simulated along the record (RK4 per sample, ``u`` by the
+    4-point cubic at mid-steps, or held with ``zoh``) from a free initial state and
+    fitted to ``y`` (multiple shooting, IPOPT), with the bounds ``m > 0``,
+    ``d, k >= 0``.  A constant force ``f0`` (a sensor offset) is estimated with
+    them; with a velocity output the position is counted from its first sample
+    (``z(t0) = 0``; the spring's rest position is then ``-f0 / k``), so that a
+    spring-less plant has no undetermined state.  Parameters are scaled by the start (``k`` by
+    ``max(k, m w^2, d w)`` at ``w = 1 / record length``).  The Fisher information
+    at the start is checked before the solver (:func:`fisher_check`); standard
+    errors from the Gauss-Newton covariance (:func:`gauss_newton_covariance`);
+    held-out blocks 3 and 7 of 8 are predicted by a second fit without them.
+
+    Parameters
+    ----------
+    t, u, y : ndarray
+        Sample times (increasing), input force and output.
+    output : str
+        ``"z"`` or ``"zdot"``.
+    start : dict
+        ``m, d, k`` to start from (the ARX / IV4 frequency-response fit).
+    x0 : (float, float)
+        Initial state to start from.
+    zoh : bool
+    cond_max : float
+    holdout : bool
+
+    Returns
+    -------
+    PlantOEFit
+    """
+    n = t.size
+    K, L = segment_layout(n)
+    prob = shooting_problem("plant", _plant_functions, K, L)
+    T = float(t[-1] - t[0])
+    w = 2 * math.pi / T
+    scale = np.array([max(start["m"], 1e-12), max(start["d"], start["m"] * w, 1e-12),
+                      max(start["k"], start["m"] * w * w, start["d"] * w, 1e-12), max(float(np.std(u)), 1e-12)])
+    c = np.r_[1.0 if output == "z" else 0.0, scale]
+    th = np.r_[start["m"], start["d"], start["k"], 0.0] / scale
+    x0 = (0.0 if output == "zdot" else float(x0[0]), float(x0[1]))
+    fixed = (0,) if output == "zdot" else ()
+    nuis = [3, 5] if output == "zdot" else [3, 4, 5]
+    sig = max(neighbour_noise(t, y), 1e-12 * max(float(np.ptp(y)), 1e-300))
+    ones = np.ones(n)
+    D = _plant_rows(t, u, y, zoh, ones / sig, K, L)
+    X, _ = prob.simulate(np.asarray(x0, float), th, c, D)
+    _, J = prob.sensitivities(th, _segment_starts(X, L, K), c, D)
+    names = ["m", "d", "k"]
+    cond, collinear = fisher_check(J, [0, 1, 2], nuis, names, cond_max)
+    empty = PlantOEFit(None, {}, [], not collinear, cond, collinear, {}, {}, sig, 1.0, "")
+    if collinear:
+        empty.note = (f"not run: the record cannot separate the parameters (Fisher information condition number "
+                      f"{cond:.3g} >= {cond_max:g})")
+        return empty
+    lb, ub = np.array([1e-9, 0.0, 0.0, -np.inf]), np.full(4, np.inf)
+    th, S, status, its = prob.solve(th, _segment_starts(X, L, K), lb, ub, c, D, fixed)
+    if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        empty.note = f"IPOPT did not converge: {status}"
+        return empty
+    r, J = prob.sensitivities(th, S, c, D)
+    sig = sig * math.sqrt(float(r @ r) / n)          # the output noise from the residual
+    D = _plant_rows(t, u, y, zoh, ones / sig, K, L)
+    r, J = prob.sensitivities(th, S, c, D)
+    cov, infl, _ = gauss_newton_covariance(J, r, [0, 1, 2], nuis)
+    se = np.sqrt(np.diag(cov)) * scale[:3]
+    mdk = dict(zip(names, (th[:3] * scale[:3] + 0.0).tolist()))          # + 0.0: no -0.0 at a bound
+    q, pval = ljung_box(r[:n], 20)
+    residual = {"rms": sig, "lag1_autocorrelation": float(autocorrelation(r[:n], 1)[0]), "ljung_box_p": pval}
+    hold = {}
+    if holdout:
+        mask = holdout_mask(n)
+        Dm = _plant_rows(t, u, y, zoh, (~mask) / sig, K, L)
+        th_t, S_t, st_t, _ = prob.solve(th, S, lb, ub, c, Dm, fixed)
+        Xt, _ = prob.simulate(S_t[:, 0], th_t, c, Dm)
+        ys = Xt[0 if output == "z" else 1, :n]
+        hold = {"r2": r2(y[mask], ys[mask]), "fraction": float(np.mean(mask)), "solver": st_t,
+                "method": "blocks 3 and 7 of 8 equal blocks left out of a second output-error fit and predicted "
+                          "by it (simulated through)"}
+    return PlantOEFit(mdk, dict(zip(names, se.tolist())), S[:, 0].tolist(), True, cond, [], hold, residual, sig,
+                      infl, f"IPOPT {status}, {its} iterations", float(th[3] * scale[3]))

@@ -41,7 +41,17 @@ approximation of the frequency response down to the simple model (23)):
    ``control.balred`` (SLICOT through slycot; method ``"matchdc"``, unstable and
    marginal poles kept exactly, see :func:`balanced_reduction`) is reported
    alongside.
-5. Quality: the second-order model is simulated along the record
+5. Output error (default, ``PlantOptions.output_error``): the physical model (1) with a
+   constant force bias is fitted directly to the record, block-averaged to
+   ``oe_oversampling`` times the band, by
+   :func:`~cpgdesign.design.identify.output_error.fit_plant_oe` (CasADi RK4 per sample,
+   multiple shooting, IPOPT), started from step 4; its (m, d, k) are the ones reported,
+   with Gauss-Newton standard errors and 2-SE intervals.  It is accepted on the data:
+   simulation R^2 on held-out blocks, residual whiteness (Ljung-Box), and each parameter
+   resolved (``ci_max``); the frequency-response comparison with the ARX model is then
+   reported only (it compared a model with another model).  A record from which no
+   second-order model comes out is refused with the reason (exit 3).
+6. Quality: the second-order model is simulated along the record
    (``control.forced_response``); its initial state is the least-squares fit of
    the free responses to the record (the recorded first sample and a derivative
    of a noisy position are poor initial states: 2 % position noise put the
@@ -67,7 +77,7 @@ from pathlib import Path
 import numpy as np
 
 from cpgdesign.design.documents.base import cpgdesign_version, json_safe
-from cpgdesign.design.errors import SpecError
+from cpgdesign.design.errors import NumericalError, SpecError
 from cpgdesign.design.identify.arx import (ARXModel, IVOrderSelection, decimate, decimation_factor, fit_arx,
                                            fit_arx_iv4, select_iv4_order)
 from cpgdesign.design.identify.continuous import (BALRED_METHOD, SlycotMissingError, balanced_reduction, d2c_tustin,
@@ -131,6 +141,21 @@ class PlantOptions:
         ``"iv4"`` (default): least-squares ARX refined by instrumental variables
         (:func:`fit_arx_iv4`), unbiased under output noise.  ``"arx"``: the
         least-squares ARX fit alone (thesis Appendix A).
+    output_error : bool
+        True (default): (m, d, k) by the output-error fit of (1) to the record
+        (:func:`~cpgdesign.design.identify.output_error.fit_plant_oe`), started from the
+        frequency-response fit; accepted on the data (held-out blocks, residual whiteness,
+        resolved parameters).  False: the frequency-response fit and its checks alone.
+    oe_oversampling : float
+        The output-error fit works on the record block-averaged to a Nyquist frequency of about
+        this many times the top of the excited band (RK4 with a cubic mid-step input is accurate
+        to ``~(w tau)^4`` there).
+    ci_max : float
+        Largest relative half-width (2 standard errors) of m and d accepted; k is
+        resolved when its 2 SE are within ``ci_max`` of k, or of the smallest
+        impedance magnitude ``|k - m w^2 + j d w|`` over the excited band (k negligible there).
+    white_p_min : float
+        Smallest Ljung-Box p-value (20 lags) of the output-error residual accepted.
     """
 
     r2_min: float = 0.9
@@ -139,14 +164,19 @@ class PlantOptions:
     oversampling: float = 10.0
     hold: str = "smooth"
     estimator: str = "iv4"
+    output_error: bool = True
+    oe_oversampling: float = 10.0
+    ci_max: float = 0.025
+    white_p_min: float = 1e-5
 
     def __post_init__(self):
         if self.hold not in ("smooth", "zoh"):
             raise SpecError(f"plant options: hold must be 'smooth' or 'zoh' (got {self.hold!r})")
         if self.estimator not in ("iv4", "arx"):
             raise SpecError(f"plant options: estimator must be 'iv4' or 'arx' (got {self.estimator!r})")
-        if not self.oversampling > 1:
-            raise SpecError(f"plant options: oversampling must be > 1 (got {self.oversampling})")
+        if not self.oversampling > 1 or not self.oe_oversampling > 1:
+            raise SpecError(f"plant options: oversampling and oe_oversampling must be > 1 (got {self.oversampling}, "
+                            f"{self.oe_oversampling})")
 
 
 @dataclass(frozen=True)
@@ -268,6 +298,10 @@ class PlantIdentification:
         ``--order``: the ARX order, or with IV4 the highest order tried (``arx.order`` is the one used).
     decimation : int
         Block-averaging factor ``q`` applied before the fit (1 with ``hold = "zoh"``).
+    start : dict
+        The frequency-response (m, d, k) the output-error fit started from (``mdk`` without it).
+    oe : PlantOEFit or None
+        The output-error fit (None when switched off).
     accepted : bool
     failed : list of str
     """
@@ -289,12 +323,23 @@ class PlantIdentification:
     accepted: bool
     failed: list
     options: PlantOptions
+    start: dict = None
+    oe: object = None
+
+    def intervals(self) -> dict:
+        """``m, d, k`` as ``[estimate - 2 SE, estimate + 2 SE]`` (k and d not below 0) of the output-error fit."""
+        if self.oe is None or self.oe.mdk is None:
+            return {}
+        return {k: [max(v - 2 * self.oe.stderr[k], 0.0 if k != "m" else -math.inf), v + 2 * self.oe.stderr[k]]
+                for k, v in self.oe.mdk.items()}
 
     def reduced(self):
         """The second-order mechanical model (position or velocity output) as a transfer function."""
         import control
 
         m, d, k = self.mdk["m"], self.mdk["d"], self.mdk["k"]
+        if not math.isfinite(m):
+            return None
         return control.tf([1.0, 0.0] if self.record.output == "zdot" else [1.0], [m, d, k])
 
     def to_dict(self) -> dict:
@@ -303,9 +348,13 @@ class PlantIdentification:
         rec, arx = self.record, self.arx
         tfs = {"arx": {"num": arx.b.tolist(), "den": np.r_[1.0, arx.a].tolist(), "dt": rec.tau,
                        "variable": "z (discrete, descending powers)"},
-               "full": {**_tf_dict(self.full), "order": arx.order, "d2c": self.d2c},
-               "reduced": {**_tf_dict(self.reduced()), "order": 2,
-                           "method": "frequency-response fit of the mechanical impedance (m s^2 + d s + k)"},
+               "full": None if self.full is None else {**_tf_dict(self.full), "order": arx.order, "d2c": self.d2c},
+               "reduced": None if self.reduced() is None else {
+                   **_tf_dict(self.reduced()), "order": 2,
+                   "method": "the (m, d, k) of (1) reported: " + ("output error" if self.oe is not None and
+                                                                 self.oe.mdk is not None else
+                                                                 "frequency-response fit of the mechanical impedance "
+                                                                 "(m s^2 + d s + k)")},
                # key kept from the first release; "method" says which balanced reduction (matchdc by default)
                "balanced_truncation": None if self.balanced is None else {
                    **_tf_dict(self.balanced), "order": self.balanced.nstates, "method": self.balanced_note}}
@@ -319,10 +368,49 @@ class PlantIdentification:
                        "arx_one_step_r2": arx.r2, "arx_rms": arx.rms, "arx_condition": arx.condition,
                        "band": list(self.band), "fr_error": self.fr_error, "sim_r2": self.sim_r2,
                        "balanced_truncation": self.balanced_note},
+               "estimator": ("output error of (1) (multiple shooting, IPOPT), started from the "
+                             f"{self.estimator.split(':')[0]} frequency-response fit" if self.oe is not None and
+                             self.oe.mdk is not None else f"{self.estimator.split(':')[0]} frequency-response fit"),
+               "start": self.start, "output_error": None if self.oe is None else _oe_plant_dict(self),
+               "intervals": self.intervals() or None,
                "accepted": self.accepted, "failed": list(self.failed),
-               "thresholds": {"r2_min": self.options.r2_min, "fr_max": self.options.fr_max},
+               "thresholds": {"r2_min": self.options.r2_min, "fr_max": self.options.fr_max,
+                              "ci_max": self.options.ci_max, "white_p_min": self.options.white_p_min},
                "tool": {"name": "cpgdesign", "version": cpgdesign_version()}}
         return json_safe(doc)
+
+
+def _oe_plant_dict(ident: "PlantIdentification") -> dict:
+    """identified.json's ``output_error`` object of a plant (docs/commands.md)."""
+    oe = ident.oe
+    return {"values": oe.mdk, "stderr": oe.stderr or None, "f0": oe.f0, "initial_state": oe.x0,
+            "identifiable": oe.identifiable, "fisher_condition": oe.condition,
+            "collinear": [dict(c) for c in oe.collinear], "holdout": oe.holdout, "residual": oe.residual,
+            "noise": oe.sigma, "autocorrelation_inflation": oe.inflation, "note": oe.note,
+            "method": "plant (1) with a force bias f0 simulated along the (decimated) record, RK4 per sample, fitted "
+                      "to the output by multiple shooting (CasADi, IPOPT); Gauss-Newton standard errors"}
+
+
+def _resolution(ident_oe, band, options) -> list:
+    """The ``failed`` lines of parameters the output-error fit does not resolve (PlantOptions.ci_max)."""
+    out = []
+    mdk, se = ident_oe.mdk, ident_oe.stderr
+    w = np.logspace(math.log10(band[0]), math.log10(band[1]), 50)
+    zmin = float(np.min(np.abs(mdk["k"] - mdk["m"] * w**2 + 1j * mdk["d"] * w)))
+    for k in ("m", "d", "k"):
+        half = 2 * se[k]
+        if not math.isfinite(half):
+            out.append(f"{k} not resolved: no standard error")
+        elif half <= options.ci_max * abs(mdk[k]):
+            continue
+        elif k == "k" and half <= options.ci_max * zmin:
+            continue
+        else:
+            ref = (f"{options.ci_max:g} x |k| or of the smallest impedance {zmin:.3g} over the band" if k == "k"
+                   else f"{options.ci_max:g} x |{k}|")
+            out.append(f"{k} not resolved by the record: {k} = {mdk[k]:.4g} +- {half:.3g} (2 standard errors) "
+                       f"exceeds {ref}")
+    return out
 
 
 def _simulate_mdk(rec: PlantRecord, mdk: dict) -> np.ndarray:
@@ -344,12 +432,14 @@ def _simulate_mdk(rec: PlantRecord, mdk: dict) -> np.ndarray:
 def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | None = None) -> PlantIdentification:
     """ARX of ``order``, continuous model, second-order (m, d, k) fit and its checks (module notes).
 
+    A record from which no second-order model comes out (the frequency-response
+    fit finds no inertia, or the ARX model has no continuous equivalent) is not
+    an error but a refusal: ``accepted`` False with the reason, ``mdk`` all nan.
+
     Raises
     ------
     SpecError
         ``order`` < 1, or a constant input.
-    NumericalError
-        No usable (m, d, k) (zero inertia).
     SlycotMissingError
         slycot (needed by ``control.balred``) is not installed.
     """
@@ -362,11 +452,31 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
     if options.estimator == "iv4":
         sel = select_iv4_order(u, y, order, rec.tau * q, arx)
         arx, estimator, iv_orders = sel.model, sel.estimator, sel.candidates
-    if options.hold == "zoh":
-        full, how = d2c_zoh(arx.ss())
-    else:
-        full, how = d2c_tustin(arx.ss()), "tustin"
-    mdk, fr_err = fit_mdk(full, band, rec.output, options.n_freq)
+    full, how = None, "none"
+    try:
+        if options.hold == "zoh":
+            full, how = d2c_zoh(arx.ss())
+        else:
+            full, how = d2c_tustin(arx.ss()), "tustin"
+        mdk, fr_err = fit_mdk(full, band, rec.output, options.n_freq)
+    except NumericalError as exc:
+        nan = {"m": math.nan, "d": math.nan, "k": math.nan}
+        return PlantIdentification(record=rec, arx=arx, full=full, d2c=how, mdk=nan, band=band, fr_error=math.nan,
+                                   sim_r2=math.nan, balanced=None, balanced_note="not reduced (no model)",
+                                   estimator=estimator, iv_orders=iv_orders, order_requested=order, decimation=q,
+                                   accepted=False, options=options, start=None, oe=None,
+                                   failed=[f"the record does not resolve a second-order model: {exc}"])
+    start, oe = dict(mdk), None
+    if options.output_error:
+        from cpgdesign.design.identify.output_error import fit_plant_oe
+
+        # its own block averaging, to a Nyquist frequency of oe_oversampling x the band's top (also with
+        # hold = "zoh": the block means of a held input are then treated as smooth)
+        qo = decimation_factor(rec.tau, band[1], options.oe_oversampling, rec.t.size, 2)
+        oe = fit_plant_oe(decimate(rec.t, qo), decimate(rec.u, qo), decimate(rec.y, qo), rec.output, mdk,
+                          (rec.z0, rec.zdot0), zoh=options.hold == "zoh" and qo == 1)
+        if oe.mdk is not None:
+            mdk = dict(oe.mdk)
     ysim = _simulate_mdk(rec, mdk)
     tss = float(np.sum((rec.y - rec.y.mean()) ** 2))
     sim_r2 = 1 - float(np.sum((rec.y - ysim) ** 2)) / tss if tss > 0 else math.nan
@@ -374,23 +484,49 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
     failed = []
     if not sim_r2 >= options.r2_min:
         failed.append(f"simulated second-order model R^2 = {sim_r2:.4g} < {options.r2_min:g}")
-    if not fr_err <= options.fr_max:
+    if oe is not None:
+        if not oe.identifiable:
+            cols = "; ".join(" and ".join(c) for c in oe.collinear)
+            failed.append(f"the record cannot separate m, d, k (Fisher information condition number "
+                          f"{oe.condition:.3g}): {cols} are not separable; excite a wider band")
+        elif oe.mdk is None:
+            failed.append(f"output-error fit of (1) failed: {oe.note}")
+        else:
+            if oe.holdout and not oe.holdout["r2"] >= options.r2_min:
+                failed.append(f"held-out blocks: simulated output R^2 = {oe.holdout['r2']:.4g} < {options.r2_min:g}")
+            if not oe.residual["ljung_box_p"] >= options.white_p_min:
+                failed.append(f"output-error residuals are not white (Ljung-Box p = {oe.residual['ljung_box_p']:.2g} "
+                              f"< {options.white_p_min:g}, lag-1 autocorrelation "
+                              f"{oe.residual['lag1_autocorrelation']:.3g}): the plant is not (1)-like")
+            failed += _resolution(oe, band, options)
+    elif not fr_err <= options.fr_max:
         failed.append(f"second-order model differs from the order-{arx.order} model by {fr_err:.3g} (relative RMS) "
                       f"> {options.fr_max:g} over {band[0]:.3g}..{band[1]:.3g} rad/s: the plant is not (1)-like there")
     return PlantIdentification(record=rec, arx=arx, full=full, d2c=how, mdk=mdk, band=band, fr_error=fr_err,
                                sim_r2=sim_r2, balanced=bal, balanced_note=bal_note, estimator=estimator,
                                iv_orders=iv_orders, order_requested=order, decimation=q, accepted=not failed,
-                               failed=failed, options=options)
+                               failed=failed, options=options, start=start, oe=oe)
 
 
 def plant_toml(ident: PlantIdentification) -> str:
-    """``plant.toml``: a ``[plant]`` table (eq. 1) to paste into a spec."""
+    """``plant.toml``: a ``[plant]`` table (eq. 1) to paste into a spec (commented out, with the reasons, when
+    the fit is not accepted)."""
     mdk = ident.mdk
-    return "\n".join([
-        f"# Plant (1) identified from {ident.record.source} by cpgdesign identify plant:",
-        f"# ARX order {ident.arx.order} ({ident.estimator.split(':')[0]}), continuous by {ident.d2c.split(':')[0]}, "
-        f"second-order fit over "
-        f"{ident.band[0]:.3g}..{ident.band[1]:.3g} rad/s; simulation R^2 = {ident.sim_r2:.4g}",
-        "[plant]", f"m = {float(mdk['m'])!r}", f"d = {float(mdk['d'])!r}", f"k = {float(mdk['k'])!r}", ""])
-
-
+    table = ["[plant]", f"m = {float(mdk['m'])!r}", f"d = {float(mdk['d'])!r}", f"k = {float(mdk['k'])!r}"]
+    if not ident.accepted:
+        lines = [f"# Plant (1) from {ident.record.source}: NOT accepted by cpgdesign identify plant:",
+                 *(f"# - {why}" for why in ident.failed)]
+        if all(math.isfinite(v) for v in mdk.values()):
+            lines += ["# The fit, not to be designed on:"] + [f"# {x}" for x in table]
+        return "\n".join(lines + [""])
+    how = (f"output error of (1), started from ARX order {ident.arx.order} ({ident.estimator.split(':')[0]})"
+           if ident.oe is not None and ident.oe.mdk is not None else
+           f"ARX order {ident.arx.order} ({ident.estimator.split(':')[0]}), continuous by {ident.d2c.split(':')[0]}, "
+           f"second-order fit over {ident.band[0]:.3g}..{ident.band[1]:.3g} rad/s")
+    lines = [f"# Plant (1) identified from {ident.record.source} by cpgdesign identify plant:",
+             f"# {how}; simulation R^2 = {ident.sim_r2:.4g}"]
+    box = ident.intervals()
+    if box:
+        lines.append("# estimate +- 2 standard errors: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]"
+                                                                     for k, (lo, hi) in box.items()))
+    return "\n".join(lines + table + [""])
