@@ -323,7 +323,7 @@ def cmd_codegen(args) -> int:
     envelope = {k: getattr(args, k) for k in ENVELOPE_OPTIONS if getattr(args, k) is not None}
     return run_codegen(args.design, args.out, real=args.real, dt=args.dt, force=args.force,
                        u_max=args.u_max, substeps=args.substeps, envelope=envelope,
-                       compensation_tol=args.compensation_tol)
+                       compensation_tol=args.compensation_tol, fmu=args.fmu)
 
 
 def cmd_verify(args) -> int:
@@ -503,6 +503,8 @@ def _add_codegen_verify_commands(sub) -> None:
     sp.add_argument("--substeps", type=int, default=None, help="RK4 steps per sample (default: picked from dt)")
     sp.add_argument("--force", action="store_true",
                     help="generate even if the design's verified is false or its recomputed certificate disagrees")
+    sp.add_argument("--fmu", action="store_true",
+                    help="also write <name>.fmu: an FMI 3.0 co-simulation FMU of the controller (docs/fmu.md)")
     _add_envelope_options(sp)
     _out_opt(sp, OUT_DESIGN)
     sp.set_defaults(func=cmd_codegen)
@@ -510,7 +512,8 @@ def _add_codegen_verify_commands(sub) -> None:
     sp = sub.add_parser("verify", help="co-simulate generated C in closed loop with the design's plant and human")
     sp.add_argument("gendir", metavar="GENDIR", help=GENDIR_HELP)
     sp.add_argument("--target", choices=tuple(TARGETS), default="host",
-                    help="host (ctypes + sanitizers) or an emulated Cortex-M4F (QEMU mps2-an386)")
+                    help="host (ctypes + sanitizers), an emulated Cortex-M4F (QEMU mps2-an386) or fmu (GENDIR's "
+                         "<name>.fmu of codegen --fmu, with FMPy)")
     scenario = sp.add_argument("--scenario", metavar="NAME", default=None, help="scenario (default nominal)")
     scenario.late_help = _scenario_help  # verification.scenarios imports casadi: only for verify --help
     sp.add_argument("--design", metavar="DESIGN.json", default=None, help="the design, if not GENDIR/design.json (the copy codegen writes)")

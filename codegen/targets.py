@@ -3,7 +3,7 @@
 A target owns its compiler, its compile flags (the ones the generated ``Makefile`` and
 ``manifest.json`` record), the extra flags of the builds the verification layer makes,
 its harness templates and the Debian packages that install its tools, the way a
-SymForce backend config owns its templates and printer.  Two targets exist, registered
+SymForce backend config owns its templates and printer.  Three targets exist, registered
 in :data:`TARGETS` by the ``--target`` name of ``cpgdesign verify``:
 
 * :data:`HOST` (``"host"``): C99 with ``gcc``, the shared library loaded through ctypes
@@ -13,6 +13,8 @@ in :data:`TARGETS` by the ``--target`` name of ``cpgdesign verify``:
   script into an ELF for QEMU's ``mps2-an386`` board, whose harness writes its outputs
   through ARM semihosting (``harness_m4_semihost.c.j2``, ``m4_startup.c.j2``,
   ``m4_semihost.h.j2``, ``m4.ld.j2``; the input sequence is ``m4_vectors.h.j2``).
+* :data:`FMU` (``"fmu"``): the FMI 3.0 co-simulation FMU of ``codegen --fmu``, built with the
+  host's ``gcc`` and flags and run with FMPy (its templates are :mod:`cpgdesign.codegen.fmu`'s).
 
 Every harness template is rendered through codegen's one Jinja2 environment
 (:func:`cpgdesign.codegen.generate.template_environment`, ``StrictUndefined``) by
@@ -27,7 +29,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Target", "HostTarget", "CrossTarget", "HarnessFile", "MemoryRegion", "HOST", "CORTEX_M4F", "TARGETS",
+__all__ = ["Target", "HostTarget", "CrossTarget", "HarnessFile", "MemoryRegion", "HOST", "CORTEX_M4F", "FMU",
+           "TARGETS",
            "WARNING_FLAGS", "HOST_FLAGS", "M4_FLAGS", "SANITIZE_FLAGS", "QEMU_MACHINE"]
 
 #: Warning flags the generated C compiles cleanly with (tests add ``-Werror``).
@@ -326,5 +329,19 @@ CORTEX_M4F = CrossTarget(
     emulator_flags="-nographic -monitor none -serial none -semihosting-config enable=on,target=native",
 )
 
+#: The FMI 3.0 co-simulation FMU of ``codegen --fmu`` run with FMPy: the host's gcc and flags build its
+#: binary (:mod:`cpgdesign.codegen.fmu` renders and builds it; no harness of its own).
+FMU = HostTarget(
+    name="fmu",
+    description="FMI 3.0 co-simulation FMU (gcc, x86_64-linux) run with FMPy",
+    compiler="gcc",
+    flags=HOST_FLAGS,
+    harness=(),
+    packages=(("gcc", "gcc"),),
+    shared_flags="-fPIC -shared -fvisibility=hidden",
+    libraries="-lm",
+    sanitize_flags=SANITIZE_FLAGS,
+)
+
 #: Every target by its ``--target`` name.
-TARGETS: dict[str, Target] = {t.name: t for t in (HOST, CORTEX_M4F)}
+TARGETS: dict[str, Target] = {t.name: t for t in (HOST, CORTEX_M4F, FMU)}

@@ -48,6 +48,12 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
   its ``z`` samples are fed to the emulated Cortex-M4F, and the plant is driven by the
   target's forces (:func:`~.cosim.simulate_forced`); every metric is taken on that run,
   the one-step error on the target's own states and the ``z`` it was fed.
+* FMU target: GENDIR's ``<name>.fmu`` (``codegen --fmu``, its sha256 the manifest's) passes
+  FMPy's validation and closes the scenario's loop itself, stepped by FMPy one ``doStep`` of
+  dt per sample (:class:`~.fmu.FmuController`); every metric is taken on that run, the
+  one-step error on the FMU's own states (its locals ``x``).  Its ``loop_consistency``
+  against the host library's loop must be ``<= consistency_max[real]``
+  (``bit_identical_to_host`` is reported: same C, same compiler and flags).
   ``loop_consistency``, the relative distance of that run's ``z`` from the ``z`` fed, must
   be ``<= consistency_max[real]`` (double ``1e-9``, float ``1e-4``): then the target's
   forces reproduce the closed loop they were computed in (0 when the target is
@@ -66,7 +72,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpgdesign.codegen.targets import CORTEX_M4F, HOST, QEMU_MACHINE
+from cpgdesign.codegen.targets import CORTEX_M4F, FMU, HOST, QEMU_MACHINE
 from cpgdesign.design.documents import VerifyDocument, load_design
 from cpgdesign.design.errors import SpecError
 
@@ -204,7 +210,11 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
 
     m = read_manifest(gendir)
     check_generated(m)  # the sha256 of every file, and the header against the manifest
-    toolchain(settings.target)
+    toolchain(_built_by(settings.target))
+    if settings.target == FMU.name:  # GENDIR's FMU exists and is the one codegen wrote
+        from .fmu import fmu_path
+
+        fmu_path(m)
     for target in _object_targets(settings.target):
         symbol_tool(target)
     doc, design_path = find_design(m, design)
@@ -269,6 +279,41 @@ def _on_qemu(setup: _Setup, host: _Loop, found: Findings) -> _Loop:
     return _Loop(res_q, q.states, host.z_fed, host.warnings + q.warnings)
 
 
+def _on_fmu(setup: _Setup, host: _Loop, found: Findings) -> _Loop:
+    """The scenario's closed loop stepped through GENDIR's FMU with FMPy (one ``doStep`` of dt per sample)."""
+    from .fmu import FmuController
+
+    m = setup.manifest
+    fmu = FmuController(m, setup.build_dir)
+    try:
+        trace = [fmu.state()]
+
+        def recorded_step(z):
+            if len(trace) - 1 == setup.reinit:
+                fmu.init()
+            out = fmu.step(z)
+            trace.append(fmu.state())
+            return out
+
+        res = simulate_sampled(setup.scenario, recorded_step, m.dt)
+    finally:
+        fmu.close()
+    states = np.array(trace)
+    same = bool(np.array_equal(res.u_c, host.loop.u_c) and np.array_equal(res.status, host.loop.status)
+                and np.array_equal(states, host.states))
+    cons = rel_error(res.z, host.loop.z)
+    found.add(fmu={"file": fmu.path.name, "fmi_version": fmu.model_description.fmiVersion,
+                   "validation_problems": fmu.problems, "loop_consistency": cons,
+                   "host_vs_fmu_max_rel_error": rel_error(res.u_c, host.loop.u_c),
+                   "host_vs_fmu_state_rel_error": rel_error(states, host.states), "bit_identical_to_host": same})
+    if fmu.problems:
+        found.fail(f"fmu: FMPy validation: {fmu.problems[0]}")
+    lim = setup.settings.consistency_max[m.real]
+    if not cons <= lim:
+        found.fail(f"fmu loop_consistency {cons:.3g} > {lim:g}")
+    return _Loop(res, states, res.z_meas, host.warnings + fmu.warnings)
+
+
 def _sanitizer(setup: _Setup, cl: _Loop, found: Findings) -> None:
     """The ASan/UBSan harness on the same inputs: clean, the same outputs, the guards' answers."""
     m, dc, res = setup.manifest, setup.dc, cl.loop
@@ -296,11 +341,18 @@ def _sanitizer(setup: _Setup, cl: _Loop, found: Findings) -> None:
 
 #: Per target: the build of the controller's object alone (read by :func:`~.trust.object_failures`).
 _OBJECT_BUILDS = {HOST.name: build_host_object, CORTEX_M4F.name: build_m4_object}
+#: Targets whose binary the host's toolchain builds (their tools and object are the host's).
+_HOST_BUILT = {FMU.name: HOST.name}
+
+
+def _built_by(target: str) -> str:
+    """The toolchain (``verification.build.toolchain`` name) that builds ``target``'s binary."""
+    return _HOST_BUILT.get(target, target)
 
 
 def _object_targets(target: str) -> list[str]:
     """The targets whose object a run checks: the host (every run loads the host library) and the run's own."""
-    return list(dict.fromkeys([HOST.name, target]))
+    return list(dict.fromkeys([HOST.name, _built_by(target)]))
 
 
 def _objects(setup: _Setup, found: Findings) -> None:
@@ -311,7 +363,7 @@ def _objects(setup: _Setup, found: Findings) -> None:
 
 
 #: Per target: a second stage of the closed loop (the run every metric is then taken on).
-_TARGET_LOOP = {CORTEX_M4F.name: _on_qemu}
+_TARGET_LOOP = {CORTEX_M4F.name: _on_qemu, FMU.name: _on_fmu}
 #: Per target: checks of other builds after the metrics, and their timing key.
 _TARGET_CHECKS = {HOST.name: ("sanitizer", _sanitizer)}
 

@@ -1,4 +1,4 @@
-"""``cpgdesign codegen DESIGN.json [--real double|float] [--dt SECONDS|auto] [--force] [--out DIR]``.
+"""``cpgdesign codegen DESIGN.json [--real double|float] [--dt SECONDS|auto] [--force] [--fmu] [--out DIR]``.
 
 :func:`run_codegen` is what the command line calls.  Files are written through
 :func:`cpgdesign.cli.staging.staged_output`, so a failing run leaves ``--out`` as it was.
@@ -43,7 +43,7 @@ def _auto_dt(doc, cont, settings, label):
 
 def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force: bool = False,
                 u_max: float | None = None, substeps: int | None = None, envelope: dict | None = None,
-                compensation_tol: float = 0.05) -> ExitCode:
+                compensation_tol: float = 0.05, fmu: bool = False) -> ExitCode:
     """Generate C from a ``design.json``: the ``cpgdesign codegen`` command.
 
     Parameters
@@ -70,6 +70,9 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force
         ``reject_limit``, ``fault_ramp``, ``soft_start``); absent keys are derived from the design.
     compensation_tol : float
         How much the sampled loop's damping-compensation error may exceed the continuous design's.
+    fmu : bool
+        Also write ``<name>.fmu``, the FMI 3.0 co-simulation FMU of the controller
+        (:func:`cpgdesign.codegen.fmu.write_fmu`; needs gcc and FMPy's FMI headers, checked first).
 
     Returns
     -------
@@ -83,7 +86,8 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force
     ------
     SpecError
         Bad input (file missing or not JSON, missing or bad key, unknown controller, bad
-        name, unverified design without ``force``, bad option): exit 2 at the command line.
+        name, unverified design without ``force``, bad option, ``fmu`` without gcc or FMPy):
+        exit 2 at the command line.
     """
     from cpgdesign.codegen.controllers import continuous_controller
     from cpgdesign.codegen.discrete import discrete_controller
@@ -94,6 +98,10 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force
         raise SpecError(f"--dt: must be a number of seconds or auto (got {dt!r})")
     settings = CodegenSettings(real=real, dt=0.001 if auto else dt, u_max=u_max, substeps=substeps,
                                compensation_tol=compensation_tol, **(envelope or {}))
+    if fmu:  # the FMU's tools, before any work
+        from cpgdesign.codegen.fmu import check_fmu_tools
+
+        check_fmu_tools()
     doc, label, data = design_source(design_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(doc)
     certified = bool(doc.verified)
@@ -144,6 +152,10 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force
 
             save_figure(sampled_figure(tried, chosen_dt=settings.dt), stage / SAMPLED_FIGURE)
             written.append(stage / SAMPLED_FIGURE)
+        if fmu:  # after generate: the FMU wraps the files it wrote (manifest.json gains its fmu record)
+            from cpgdesign.codegen.fmu import write_fmu
+
+            written += [p for p in write_fmu(stage) if p not in written]
     for line in said:
         print(line, file=sys.stderr)
     print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)

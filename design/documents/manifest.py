@@ -14,7 +14,7 @@ from cpgdesign.design.documents.base import Document, Record, key
 from cpgdesign.design.documents.design import NAME_SCHEMA
 
 __all__ = ["ManifestDocument", "DesignReference", "BuildFlags", "EnvelopeRecord", "SampledRecord",
-           "FloatRoundingRecord"]
+           "FloatRoundingRecord", "FmuReference"]
 
 _SHA = {"pattern": "^[0-9a-f]{64}$"}
 
@@ -26,6 +26,17 @@ class DesignReference(Record):
     file: str = key("file name of the design's copy, next to manifest.json (older manifests: the parent's)")
     sha256: str = key("sha256 of that file's bytes", **_SHA)
     verified: bool = key("the design's verified flag when the code was generated")
+
+
+@dataclass(frozen=True, kw_only=True)
+class FmuReference(Record):
+    """The FMI 3.0 co-simulation FMU of ``codegen --fmu`` (docs/fmu.md)."""
+
+    file: str = key("file name of the FMU, next to manifest.json (<name>.fmu)")
+    sha256: str = key("sha256 of that file's bytes", **_SHA)
+    fmi_version: str = key("FMI version of its modelDescription.xml", enum=["3.0"])
+    instantiation_token: str = key("its instantiationToken (from the sha256 of the controller's .h and .c)")
+    platforms: list[str] = key("the binaries/ it holds (FMI platform tuples)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -149,6 +160,7 @@ class ManifestDocument(Document):
                                                            optional=True)
     design: DesignReference = key("the design")
     files: dict[str, str] = key("generated file -> sha256", additionalProperties={"type": "string", **_SHA})
+    fmu: FmuReference | None = key("the FMU written by codegen --fmu (none without --fmu)", optional=True)
     build: BuildFlags = key("build flags")
     tools: dict[str, str] = key("tool versions the files were generated with")
 

@@ -23,7 +23,7 @@ class VerifyDocument(Document):
 
     # --- contract keys
     pass_: bool = key("every check passed")
-    target: str = key("where the C ran", enum=["host", "qemu-cortex-m4"])
+    target: str = key("where the C ran", enum=["host", "qemu-cortex-m4", "fmu"])
     scenario: str = key("scenario name")
     max_rel_error: float | None = key("generated C vs the toolkit's discrete-time controller, one step from the "
                                       "C's own state, same inputs; " + _METRIC)
@@ -66,6 +66,7 @@ class VerifyDocument(Document):
                            "encoder)", optional=True)
     sanitizer: dict | None = key("ASan/UBSan harness run", optional=True)
     qemu: dict | None = key("QEMU Cortex-M4F run", optional=True)
+    fmu: dict | None = key("FMI 3.0 FMU run with FMPy (verify --target fmu)", optional=True)
     thresholds: dict | None = key("the limits the checks used", optional=True)
     timings_s: dict | None = key("wall time of each part (s)", optional=True)
     failed: list[str] = key("the checks that failed", default=())
