@@ -36,8 +36,9 @@ def random_truth(rng) -> tuple[dict, dict]:
     return {"m": m, "d": d, "k": 0.0}, human
 
 
-def human_record(path, plant, human, rng, T=30.0, z0=0.0, period=None, amplitude=math.pi / 3, noise=NOISE):
-    """Write the record (module notes) to ``path``: columns t, z, z_d, v."""
+def human_record(path, plant, human, rng, T=30.0, z0=0.0, period=None, amplitude=math.pi / 3, noise=NOISE,
+                 zdot=False):
+    """Write the record (module notes) to ``path``: columns t, z, z_d, v (and a measured zdot, same noise)."""
     period = period or rng.uniform(4.0, 9.0)
     w = 2 * math.pi / period
 
@@ -54,12 +55,15 @@ def human_record(path, plant, human, rng, T=30.0, z0=0.0, period=None, amplitude
     m, d, k = plant["m"], plant["d"], plant["k"]
     sol = solve_ivp(lambda tt, x: [x[1], (v(tt, x[0], x[1]) - d * x[1] - k * x[0]) / m], (0.0, t[-1]), [z0, 0.0],
                     t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12)
-    z, zdot = sol.y
-    vv = v(t, z, zdot)
+    z, zdot_ = sol.y
+    vv = v(t, z, zdot_)
     zn = z + noise * np.std(z) * rng.standard_normal(t.size)
     vn = vv + noise * np.std(vv) * rng.standard_normal(t.size)
-    np.savetxt(path, np.column_stack([t, zn, zd(t), vn]), delimiter=",", header="t,z,z_d,v", comments="",
-               fmt="%.17g")
+    cols, header = [t, zn, zd(t), vn], "t,z,z_d,v"
+    if zdot:
+        cols.append(zdot_ + noise * np.std(zdot_) * rng.standard_normal(t.size))
+        header += ",zdot"
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.17g")
     return path
 
 
@@ -189,3 +193,16 @@ def test_no_plant_keeps_least_squares_and_says_why(twenty):
     assert ident.estimator["name"] == "least squares (19)" and "--plant" in ident.estimator["why"]
     assert ident.oe is None and ident.intervals() == {}
     assert set(ident.model("mixed")) == set(HUMAN_PARAMS)
+
+
+def test_measured_zdot_column_is_a_third_output(tmp_path):
+    """A recorded z' (0.5 % noise) is fitted as a third output: alpha, beta within 5 %, errors within 3 SE."""
+    rng = np.random.default_rng(8)
+    plant, human = random_truth(rng)
+    path = human_record(tmp_path / "h.csv", plant, human, rng, T=20.0, z0=math.pi / 4, zdot=True)
+    ident = identify_human(load_human_data(path), fix=FIX, plant=plant)
+    assert ident.accepted, ident.failed
+    assert "z'" in ident.estimator["why"] and set(ident.oe.residual) == {"z", "v", "zdot"}
+    vals, se = ident.model("mixed"), ident.stderr()
+    for k in ("alpha", "beta"):
+        assert abs(vals[k] / human[k] - 1) < 0.05 and abs(vals[k] - human[k]) <= 3 * se[k], (k, vals[k], human[k])

@@ -711,8 +711,13 @@ def _run_output_error(data: HumanData, ls: LSQFit, plant, fix, lower, upper, opt
     if data.n > options.oe_max_rows:
         return {"name": ls_name, "why": f"{data.n} rows > {options.oe_max_rows} (IdentifyOptions.oe_max_rows): "
                                         "the output-error fit was not run"}, None
+    from cpgdesign.design.identify.output_error import HumanOEFit
+
     theta0 = np.array([ls.values()[k] for k in HUMAN_PARAMS])
-    oe = fit_human_oe(data, plant, theta0, {k: float(v) for k, v in fix.items()}, cond_max=options.cond_max)
+    try:
+        oe = fit_human_oe(data, plant, theta0, {k: float(v) for k, v in fix.items()}, cond_max=options.cond_max)
+    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:   # CasADi/IPOPT failures: a refusal
+        oe = HumanOEFit(None, True, math.nan, [], {}, {}, f"failed ({type(exc).__name__}: {str(exc).splitlines()[0]})")
     if oe.result is None:
         return {"name": ls_name, "why": f"output error {oe.note}"}, oe
     zdot = "z, v and the recorded z'" if data.columns.get("zdot") == "csv" else "z and v"

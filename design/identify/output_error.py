@@ -415,6 +415,11 @@ def _segment_starts(X: np.ndarray, L: int, K: int) -> np.ndarray:
     return X[:, ::L][:, :K]
 
 
+def _bounded(X: np.ndarray, y: np.ndarray) -> bool:
+    """Whether a simulation stayed finite and within 1e3 times the record's range."""
+    return bool(np.all(np.isfinite(X)) and np.max(np.abs(X[0])) <= 1e3 * max(float(np.max(np.abs(y))), 1e-300))
+
+
 def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: float = 1e8,
                  holdout: bool = True, passes: int = 1) -> HumanOEFit:
     """Output-error estimate of (18) along a human record driving plant (1), started from ``theta0``.
@@ -466,13 +471,19 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
     D = _human_rows(data, c, sig, none, K, L)
     X, _ = prob.simulate(x0, theta, c, D)
     names = [HUMAN_PARAMS[j] for j in free]
-    _, J = prob.sensitivities(theta, _segment_starts(X, L, K), c, D)
-    cond, collinear = fisher_check(J, free, [5, 6], names, cond_max)
-    if collinear:
-        return HumanOEFit(None, False, cond, collinear, {}, {},
-                          f"not run: the record cannot separate the parameters (Fisher information condition "
-                          f"number {cond:.3g} >= {cond_max:g})")
-    S0 = _segment_starts(X, L, K)
+    diverged = not _bounded(X, data.z)
+    if diverged:
+        # the start's closed loop runs away: start the shooting nodes on the record instead (multiple
+        # shooting needs no stable start) and check the Fisher information at the solution
+        S0 = np.vstack([data.z, data.zdot])[:, np.minimum(np.arange(K) * L, n - 1)]
+    else:
+        S0 = _segment_starts(X, L, K)
+        _, J = prob.sensitivities(theta, S0, c, D)
+        cond, collinear = fisher_check(J, free, [5, 6], names, cond_max)
+        if collinear:
+            return HumanOEFit(None, False, cond, collinear, {}, {},
+                              f"not run: the record cannot separate the parameters (Fisher information condition "
+                              f"number {cond:.3g} >= {cond_max:g})")
     status, its = "", 0
     for _ in range(passes):
         D = _human_rows(data, c, sig, none, K, L)
@@ -485,6 +496,12 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
         sig = {k: max(float(np.sqrt(np.mean(R[i] ** 2))), sig[k] * 1e-6) for i, k in enumerate(sig)}
     D = _human_rows(data, c, sig, none, K, L)
     r, J = prob.sensitivities(theta, S0, c, D)
+    if diverged:
+        cond, collinear = fisher_check(J, free, [5, 6], names, cond_max)
+        if collinear:
+            return HumanOEFit(None, False, cond, collinear, {}, {},
+                              f"the record cannot separate the parameters (Fisher information condition number "
+                              f"{cond:.3g} >= {cond_max:g} at the output-error solution)")
     nr = prob.nr
     chan = np.tile(np.arange(nr), K * L)
     cov, infl, s2 = gauss_newton_covariance(J, r, free, [5, 6], chan)

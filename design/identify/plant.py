@@ -473,8 +473,14 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
         # its own block averaging, to a Nyquist frequency of oe_oversampling x the band's top (also with
         # hold = "zoh": the block means of a held input are then treated as smooth)
         qo = decimation_factor(rec.tau, band[1], options.oe_oversampling, rec.t.size, 2)
-        oe = fit_plant_oe(decimate(rec.t, qo), decimate(rec.u, qo), decimate(rec.y, qo), rec.output, mdk,
-                          (rec.z0, rec.zdot0), zoh=options.hold == "zoh" and qo == 1)
+        try:
+            oe = fit_plant_oe(decimate(rec.t, qo), decimate(rec.u, qo), decimate(rec.y, qo), rec.output, mdk,
+                              (rec.z0, rec.zdot0), zoh=options.hold == "zoh" and qo == 1)
+        except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:   # CasADi/IPOPT: a refusal
+            from cpgdesign.design.identify.output_error import PlantOEFit
+
+            oe = PlantOEFit(None, {}, [], True, math.nan, [], {}, {}, math.nan, 1.0,
+                            f"{type(exc).__name__}: {str(exc).splitlines()[0]}")
         if oe.mdk is not None:
             mdk = dict(oe.mdk)
     ysim = _simulate_mdk(rec, mdk)
