@@ -5,8 +5,8 @@ Printed, all on the bundled ``physical_load`` spec:
 1. the atlas evaluator (:func:`cpgdesign.design.rio.atlas.evaluate_block`, one process): the
    marginal cost of a point along ``r`` (the orbit shared, the monodromies in compiled batches)
    and the cost with the orbits included;
-2. today's ``rio grid`` route (:func:`cpgdesign.design.rio.sweep.rio_sweep`, one process: Newton
-   and monodromy per point in the CasADi virtual machine);
+2. the ``rio grid`` route before the atlas (:func:`cpgdesign.design.rio.sweep.batch_function`, one
+   process: Newton and monodromy per point in the CasADi virtual machine);
 3. the plain SciPy route: ``solve_ivp`` (DOP853, rtol 1e-11) shooting of the orbit and of the
    6 x 6 variational equation per point, on a few points;
 4. the Dask atlas (``cpgdesign rio atlas`` with a LocalCluster) with 1 and with 2 workers on
@@ -29,7 +29,7 @@ import numpy as np
 from cpgdesign.cli.commands.atlas import run_atlas
 from cpgdesign.design.analysis.orbit import rio_linear_guess
 from cpgdesign.design.rio.atlas import AtlasProblem, evaluate_block
-from cpgdesign.design.rio.sweep import rio_sweep
+from cpgdesign.design.rio.sweep import batch_function
 from cpgdesign.design.spec.parse import load_spec
 
 SPEC = Path(__file__).parents[1] / "design" / "spec" / "examples" / "physical_load.toml"
@@ -90,15 +90,21 @@ def main() -> None:
           f"with the orbits {1e3 * t_big / blk['status'].size:.4f} ms per point "
           f"({blk['status'].size} points, {n_run} computed, {varpi.size} orbits, {t_big:.2f} s)")
 
-    # 2. today's rio grid route
+    # 2. the rio grid route before the atlas: one design point (Newton + monodromy) per element of a
+    #    mapped CasADi virtual-machine call (sweep.batch_function), no orbit shared
     n_sw = 64
     W, R = np.meshgrid(varpi, r_small, indexing="ij")
+    q = np.array([np.full(n_sw, 0.1), np.full(n_sw, 1.001), W.ravel(), np.full(n_sw, p.a), np.full(n_sw, p.omega),
+                  np.full(n_sw, p.m), np.full(n_sw, p.d), np.full(n_sw, p.k), np.full(n_sw, p.alpha),
+                  np.full(n_sw, p.beta), p.scale / R.ravel()])
+    guesses = np.array([rio_linear_guess(*q[:5, j]) for j in range(n_sw)]).T
+    F = batch_function(n_sw, p.steps)
+    F(guesses, q)
     t0 = time.perf_counter()
-    rio_sweep(np.full(n_sw, 0.1), mu=1.001, varpi=W.ravel(), a=p.a, omega=p.omega, m=p.m, d=p.d, k=p.k,
-              alpha=p.alpha, beta=p.beta, delta=p.scale / R.ravel(), steps=p.steps, processes=1, progress=False)
+    F(guesses, q)
     t_sweep = (time.perf_counter() - t0) / n_sw
-    print(f"rio grid route (rio_sweep, 1 process, CasADi VM): {1e3 * t_sweep:.4f} ms per point ({n_sw} points); "
-          f"atlas marginal is {t_sweep / marginal:.0f}x cheaper")
+    print(f"rio grid route before the atlas (batch_function, CasADi VM, 1 process): {1e3 * t_sweep:.4f} ms per "
+          f"point ({n_sw} points); atlas marginal is {t_sweep / marginal:.0f}x cheaper")
 
     # 3. the plain SciPy route
     pts = [(5.0, 2.0), (10.0, 1.5), (20.0, 4.0)]

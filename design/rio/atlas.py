@@ -48,7 +48,7 @@ from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
 from cpgdesign.design.errors import NumericalError, SpecError
 
 __all__ = ["ATLAS_VARIABLES", "ATLAS_DIMS", "STATUS", "BATCH", "AtlasProblem", "floquet_max_batch",
-           "orbits_batch", "evaluate_block", "parse_axis", "AtlasChunk", "chunk_plan", "compute_chunk",
+           "orbits_batch", "orbit_newton_batch", "monodromies_batch", "evaluate_block", "parse_axis", "AtlasChunk", "chunk_plan", "compute_chunk",
            "CHUNK_POINTS"]
 
 #: The Dataset's variables (CONTRACT) and its dimensions, in this order.
@@ -205,11 +205,13 @@ def _monodromy_function(steps: int, n: int):
 
 @lru_cache(maxsize=None)
 def _orbit_function(steps: int, n: int):
-    """Newton shooting of ``x_d`` of (10) for ``n`` triples in one compiled call: ``(guess, rp) -> (xs0, residual, kappa)``.
+    """Newton shooting of ``x_d`` of (10) for ``n`` points in one compiled call.
 
-    The same unrolled Newton as :func:`~cpgdesign.design.rio.sweep.design_point_function` (whose
-    notes say why it is hand-written); triples it leaves unconverged go to
-    :func:`~cpgdesign.design.analysis.orbit.rio_orbit` (rootfinder with continuation).
+    ``(guess, rp) -> (xs0, residual, kappa, Phi_forced)``: the same unrolled Newton as
+    :func:`~cpgdesign.design.rio.sweep.design_point_function` (whose notes say why it is
+    hand-written), ``Phi_forced`` the 2 x 2 monodromy of ``x_d`` in (10) alone; points it leaves
+    unconverged are the caller's to retry (:func:`orbits_batch` with
+    :func:`~cpgdesign.design.analysis.orbit.rio_orbit`, the sweep with continuation).
     """
     import casadi as ca
 
@@ -224,46 +226,75 @@ def _orbit_function(steps: int, n: int):
     for _ in range(NEWTON_ITERATIONS):
         xT, Phi_f, _ = pm(xs0, T, rp)
         xs0 = xs0 - ca.solve(Phi_f - ca.DM.eye(2), xT - xs0)
-    xT, _, X = pm(xs0, T, rp)
+    xT, Phi_f, X = pm(xs0, T, rp)
     kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps
-    F = ca.Function("atlas_orbit", [guess, rp], [xs0, ca.norm_inf(xT - xs0), kappa])
+    F = ca.Function("atlas_orbit", [guess, rp], [xs0, ca.norm_inf(xT - xs0), kappa, Phi_f])
     return _compiled(F.map(n, "serial"), f"cpgdesign_orbit_{steps}_{n}")
 
 
-def orbits_batch(h, mu, varpi, a: float, omega: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """``x_d`` of (10) for many ``(h, mu, varpi)``: initial states (2, N) and ``kappa`` (N,) (NaN: none found)."""
+def orbit_newton_batch(guess: np.ndarray, rp: np.ndarray, steps: int) -> tuple:
+    """The compiled Newton of :func:`_orbit_function` on many points.
+
+    Parameters
+    ----------
+    guess : ndarray (2, N)
+        Newton starts (e.g. Lemma 2's linear solution).
+    rp : ndarray (5, N)
+        ``h, mu, varpi, a, omega`` per point.
+    steps : int
+
+    Returns
+    -------
+    xs0 : ndarray (2, N)
+    residual, kappa : ndarray (N,)
+    Phi_forced : ndarray (N, 2, 2)
+    """
+    N = rp.shape[1]
+    xs0, res, kap, Pf = np.zeros((2, N)), np.zeros(N), np.zeros(N), np.zeros((N, 2, 2))
+    for c0, c1, size in _pieces(N):
+        pad = size - (c1 - c0)
+        out = _orbit_function(int(steps), size)(np.pad(guess[:, c0:c1], ((0, 0), (0, pad)), mode="edge"),
+                                                np.pad(rp[:, c0:c1], ((0, 0), (0, pad)), mode="edge"))
+        x, r, k, P = (np.asarray(v, dtype=float) for v in out)
+        m = c1 - c0
+        xs0[:, c0:c1], res[c0:c1], kap[c0:c1] = x[:, :m], r.ravel()[:m], k.ravel()[:m]
+        Pf[c0:c1] = P.reshape(2, size, 2).transpose(1, 0, 2)[:m]
+    return xs0, res, kap, Pf
+
+
+def orbits_batch(h, mu, varpi, a, omega, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``x_d`` of (10) for many ``(h, mu, varpi)`` (and ``a, omega``, numbers or per point).
+
+    Returns
+    -------
+    x0 : ndarray (2, N)
+        Initial states (NaN where no orbit was found).
+    kappa : ndarray (N,)
+    """
     from cpgdesign.design.analysis.orbit import rio_linear_guess, rio_orbit
 
-    h, mu, varpi = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (h, mu, varpi))
+    h = np.atleast_1d(np.asarray(h, dtype=float))
+    rp = np.array([np.broadcast_to(np.asarray(v, dtype=float), h.shape) for v in (h, mu, varpi, a, omega)])
     N = h.size
-    x0 = np.full((2, N), np.nan)
-    kappa = np.full(N, np.nan)
-    for c0, c1, size in _pieces(N):
-        F = _orbit_function(int(steps), size)
-        sel = slice(c0, c1)
-        rp = np.array([h[sel], mu[sel], varpi[sel], np.full(c1 - c0, a), np.full(c1 - c0, omega)])
-        guess = np.array([rio_linear_guess(*rp[:, j]) for j in range(c1 - c0)]).T
-        pad = size - (c1 - c0)
-        xs, res, kap = (np.asarray(v, dtype=float) for v in F(np.pad(guess, ((0, 0), (0, pad)), mode="edge"),
-                                                              np.pad(rp, ((0, 0), (0, pad)), mode="edge")))
-        xs, res, kap = xs[:, : c1 - c0], res.ravel()[: c1 - c0], kap.ravel()[: c1 - c0]
-        scale = np.maximum(1.0, np.max(np.abs(xs), axis=0))
-        with np.errstate(invalid="ignore"):
-            ok = np.isfinite(res) & (res < 1e-8 * scale) & np.all(np.isfinite(xs), axis=0)
-        x0[:, sel][:, ok] = xs[:, ok]
-        kappa[sel][ok] = kap[ok]
-        for j in np.flatnonzero(~ok):
-            try:
-                orb = rio_orbit(float(h[c0 + j]), float(mu[c0 + j]), float(varpi[c0 + j]), a, omega, steps=steps)
-            except NumericalError:
-                continue
-            x0[:, c0 + j] = orb.x0
-            kappa[c0 + j] = orb.kappa
+    guess = np.array([rio_linear_guess(*rp[:, j]) for j in range(N)]).T.reshape(2, N)
+    xs, res, kap, _ = orbit_newton_batch(guess, rp, steps)
+    scale = np.maximum(1.0, np.max(np.abs(xs), axis=0))
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(res) & (res < 1e-8 * scale) & np.all(np.isfinite(xs), axis=0)
+    x0 = np.where(ok[None, :], xs, np.nan)
+    kappa = np.where(ok, kap, np.nan)
+    for j in np.flatnonzero(~ok):
+        try:
+            orb = rio_orbit(*(float(v) for v in rp[:, j]), steps=steps)
+        except NumericalError:
+            continue
+        x0[:, j] = orb.x0
+        kappa[j] = orb.kappa
     return x0, kappa
 
 
-def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
-    """``floquet_max`` of (14) at many points, :data:`BATCH` per compiled call.
+def monodromies_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
+    """The closed-loop monodromies of (14) at many points, :data:`BATCH` per compiled call.
 
     Parameters
     ----------
@@ -276,11 +307,10 @@ def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: 
 
     Returns
     -------
-    ndarray (N,)
-        ``inf`` where the monodromy is not finite.
+    ndarray (N, 6, 6)
     """
     N = q.shape[1]
-    out = np.full(N, np.inf)
+    out = np.zeros((N, 6, 6))
     for c0, c1, size in _pieces(N):
         F = _monodromy_function(int(steps), size)
         pad = size - (c1 - c0)
@@ -288,10 +318,23 @@ def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: 
         T = np.pad(np.asarray(period[c0:c1], dtype=float)[None, :], ((0, 0), (0, pad)), mode="edge")
         qq = np.pad(q[:, c0:c1], ((0, 0), (0, pad)), mode="edge")
         _, Phi, _ = F(xs, T, qq)
-        M = np.asarray(Phi, dtype=float).reshape(6, size, 6).transpose(1, 0, 2)[: c1 - c0]
-        ok = np.all(np.isfinite(M), axis=(1, 2))
-        if ok.any():
-            out[c0:c1][ok] = np.abs(np.linalg.eigvals(M[ok])).max(axis=1)
+        out[c0:c1] = np.asarray(Phi, dtype=float).reshape(6, size, 6).transpose(1, 0, 2)[: c1 - c0]
+    return out
+
+
+def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
+    """``floquet_max`` of (14) at many points (:func:`monodromies_batch`, the eigenvalues in one call).
+
+    Returns
+    -------
+    ndarray (N,)
+        ``inf`` where the monodromy is not finite.
+    """
+    M = monodromies_batch(x0, period, q, steps)
+    out = np.full(M.shape[0], np.inf)
+    ok = np.all(np.isfinite(M), axis=(1, 2))
+    if ok.any():
+        out[ok] = np.abs(np.linalg.eigvals(M[ok])).max(axis=1)
     return out
 
 

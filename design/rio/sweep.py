@@ -5,10 +5,12 @@ A *design point* is: the periodic solution ``x_d`` of (10) (Newton shooting),
 forced multipliers of ``x_d`` and the closed-loop multipliers of (14)-(15).
 :func:`design_point_function` composes the pieces of
 :mod:`cpgdesign.design.analysis.orbit` and :mod:`cpgdesign.design.analysis.floquet` into ONE
-CasADi Function of ``(guess, q)``; :func:`rio_sweep` maps it over a batch of
-points in a single call (optionally compiled to C: ``compile=True``), takes the
-eigenvalues of all monodromies with one batched :func:`numpy.linalg.eigvals`,
-and retries the points whose Newton did not converge with the continuation of
+CasADi Function of ``(guess, q)`` (code-generable; the reference of one design
+point).  :func:`rio_sweep` evaluates the points with the atlas's compiled batches
+(:mod:`cpgdesign.design.rio.atlas`: the same unrolled Newton, the closed-loop
+monodromies, the one evaluator of ``rio sweep``, ``rio grid``, ``rio robust`` and
+``rio atlas``), takes the eigenvalues of all monodromies with one batched
+:func:`numpy.linalg.eigvals`, and retries the points whose Newton did not converge with the continuation of
 :func:`~cpgdesign.design.analysis.orbit.rio_orbit`, warm-started from a converged
 neighbour.  Large grids can be split over processes (``processes``).
 
@@ -288,18 +290,40 @@ def _sorted_eigs(M):
     return np.take_along_axis(ev, idx, axis=-1)
 
 
+@lru_cache(maxsize=None)
+def _averaged_matrix_function(n: int) -> ca.Function:
+    """``A_slope`` of (15) mapped over ``n`` points (the averaged matrix: both slopes ``kappa``)."""
+    from cpgdesign.design.analysis.averaging import slope_linearization_function
+
+    return slope_linearization_function().map(n, "serial")
+
+
 def _run_batch(h, fixed, guesses, steps, compile):
+    """The design points of a chunk on the atlas's evaluator (:mod:`cpgdesign.design.rio.atlas`).
+
+    The orbit by the compiled Newton batch, the closed-loop monodromies by the compiled
+    monodromy batch (one evaluator behind ``rio sweep``, ``rio grid``, ``rio robust`` and
+    ``rio atlas``), the averaged matrix (15) with both slopes at ``kappa``.  ``compile`` is
+    kept for callers: the evaluator's batches are always compiled (or, without a C compiler,
+    run in the CasADi virtual machine).
+    """
+    from cpgdesign.design.rio.atlas import monodromies_batch, orbit_newton_batch
+
     n = h.size
     q = np.empty((len(SWEEP_PARAMS), n))
     q[0] = h
     for i, name in enumerate(SWEEP_PARAMS[1:], start=1):
         q[i] = fixed[name]
-    out = batch_function(n, steps, compile)(guesses.T, q)
-    xs0, res, kappa, g, Pf, P, tr, Ab = (np.asarray(o) for o in out)
-    Pf = Pf.reshape(2, n, 2).transpose(1, 0, 2)
-    P = P.reshape(6, n, 6).transpose(1, 0, 2)
-    Ab = Ab.reshape(6, n, 6).transpose(1, 0, 2)
-    return xs0.T, res.ravel(), kappa.ravel(), g.ravel(), Pf, P, Ab
+    rp = q[:5]
+    xs0, res, kappa, Pf = orbit_newton_batch(np.asarray(guesses, dtype=float).T, rp, steps)
+    h_, mu, varpi, a, omega = rp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = rio_gain(q[10], h_, varpi, omega, kappa)
+    qcl = np.vstack([q[:10], g[None, :]])
+    P = monodromies_batch(xs0, 2 * np.pi / omega, qcl, steps)
+    Ab = np.asarray(_averaged_matrix_function(n)(np.vstack([kappa, kappa]), *qcl[5:10], g, h_, mu, varpi),
+                    dtype=float).reshape(6, n, 6).transpose(1, 0, 2)
+    return xs0.T, res, kappa, g, Pf, P, Ab
 
 
 def rio_sweep(h, *, mu: float, varpi: float, a: float, omega: float, m: float, d: float, k: float,
