@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -119,16 +120,18 @@ def main() -> None:
     # 4. Dask: 1 and 2 workers on the same atlas
     axes = {"varpi": (0.5, 60.0, 40), "r": (0.1, 10.0, 100), "h": (0.05, 0.2, 3), "mu": (1.001, 1.05, 4)}
     n_pts = int(np.prod([a[2] for a in axes.values()]))
-    times = {}
+    times, computes = {}, {}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as tmp:
+            log = io.StringIO()
             t0 = time.perf_counter()
-            run_atlas(spec, SPEC.read_text(), axes, Path(tmp) / "a", workers=workers, log=io.StringIO())
+            run_atlas(spec, SPEC.read_text(), axes, Path(tmp) / "a", workers=workers, log=log)
             times[workers] = time.perf_counter() - t0
-        print(f"dask atlas, {workers} worker(s): {n_pts} points in {times[workers]:.1f} s wall "
-              f"({1e3 * times[workers] / n_pts * workers:.4f} ms per point per core, cluster start and figures "
-              "included)")
-    print(f"speed-up 1 -> 2 workers: {times[1] / times[2]:.2f}x")
+        computes[workers] = float(re.search(r"computed in ([0-9.]+) s", log.getvalue()).group(1))
+        print(f"dask atlas, {workers} worker(s): {n_pts} points in {times[workers]:.1f} s wall (cluster start, "
+              f"store and figures included), {computes[workers]:.2f} s from the cluster up to the last chunk "
+              f"written ({1e3 * computes[workers] / n_pts * workers:.4f} ms per point per core)")
+    print(f"speed-up 1 -> 2 workers: {computes[1] / computes[2]:.2f}x computing, {times[1] / times[2]:.2f}x wall")
 
     if args.million:
         axes = {"varpi": (0.5, 60.0, 100), "r": (0.1, 10.0, 100), "h": (0.05, 0.2, 10), "mu": (1.001, 1.05, 10)}

@@ -203,8 +203,11 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
         todo = list(plan)
         print(f"cpgdesign: rio atlas: {int(np.prod(shape))} points in {len(plan)} chunks into {store}", file=log)
     tic = time.perf_counter()
+    startup = 0.0
     if todo:
         client, cluster = _client(workers, scheduler)
+        startup = time.perf_counter() - tic
+        tic = time.perf_counter()
         bar = None
         if sys.stderr.isatty():
             from tqdm import tqdm
@@ -233,8 +236,8 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
     st = ds["status"].values
     fm = ds["floquet_max"].values
     computed = st == 1
-    print(f"cpgdesign: rio atlas: {int(computed.sum())} of {st.size} points computed in {elapsed:.1f} s "
-          f"({len(todo)} chunks this run); Floquet-stable {int(np.sum(computed & (fm < 1)))}; no orbit "
+    print(f"cpgdesign: rio atlas: {int(computed.sum())} of {st.size} points computed in {elapsed:.2f} s after "
+          f"{startup:.2f} s of cluster start ({len(todo)} chunks this run); Floquet-stable {int(np.sum(computed & (fm < 1)))}; no orbit "
           f"{int(np.sum(st == 2))}; too fast for the RK4 steps {int(np.sum(st == 3))}", file=log)
     from cpgdesign.design.figures.atlas import atlas_slices_figure, atlas_summary_figure
     from cpgdesign.design.figures.common import save_figure
