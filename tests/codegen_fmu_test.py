@@ -189,19 +189,30 @@ def test_fmu_driver_reinit_is_the_c_init(gendirs, host_build):
 
 
 @pytest.mark.parametrize("real", REALS)
-def test_wrapper_compiles_warning_free_with_the_strict_flags(gendirs, tmp_path, real):
+def test_the_build_description_builds_warning_free_with_the_strict_flags(gendirs, tmp_path, real):
+    """The sources and buildDescription.xml alone (as another platform has them) build the FMU's library."""
+    from lxml import etree
+
     d = gendirs["two_dof_rayleigh", real]
     with zipfile.ZipFile(d / "two_dof_rayleigh.fmu") as zf:
         zf.extractall(tmp_path)
     src = tmp_path / "sources"
-    proc = subprocess.run(["gcc", "-std=c99", "-O2", *WARNING_FLAGS.split(), "-Werror", "-fPIC", "-c",
-                           "-isystem", str(fmi_headers()), "-I", ".", "two_dof_rayleigh_fmi3.c"],
-                          cwd=src, capture_output=True, text=True, timeout=120)
+    config = etree.parse(str(src / "buildDescription.xml")).getroot().find("BuildConfiguration")
+    files = [f.get("name") for f in config.iter("SourceFile")]
+    includes = [a for i in config.iter("IncludeDirectory") for a in ("-I", i.get("name"))]
+    libs = [f"-l{lib.get('name')}" for lib in config.iter("Library")]
+    assert config.get("modelIdentifier") == "two_dof_rayleigh" and files == ["two_dof_rayleigh_fmi3.c",
+                                                                             "two_dof_rayleigh.c"]
+    proc = subprocess.run(["gcc", "-std=c99", "-O2", *WARNING_FLAGS.split(), "-Werror", "-fPIC", "-shared",
+                           "-fvisibility=hidden", "-isystem", str(fmi_headers()), *includes, "-o", "rebuilt.so",
+                           *files, *libs], cwd=src, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
-    nm = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "binaries" / PLATFORM / "two_dof_rayleigh.so")],
-                        capture_output=True, text=True, check=True).stdout
-    exported = {line.split()[-1] for line in nm.splitlines() if line.strip()}
-    assert "fmi3DoStep" in exported and all(s.startswith("fmi3") for s in exported), exported
+    header = (fmi_headers() / "fmi3Functions.h").read_text()
+    api = {line.split()[-1].rstrip(";") for line in header.splitlines() if line.startswith("FMI3_Export")}
+    for lib in (src / "rebuilt.so", tmp_path / "binaries" / PLATFORM / "two_dof_rayleigh.so"):
+        nm = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True, text=True, check=True)
+        exported = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
+        assert exported == api, exported ^ api  # every FMI 3.0 function, nothing of the controller
 
 
 def test_fmu_without_gcc_is_bad_input_and_writes_nothing(run_cli, tmp_path, monkeypatch):
