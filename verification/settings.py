@@ -72,7 +72,7 @@ class VerifySettings:
 
     Attributes
     ----------
-    target : {"host", "qemu-cortex-m4"}
+    target : {"host", "qemu-cortex-m4", "fmu"}
         Where the C runs (:data:`TARGETS`).
     scenario : str
         Scenario name (``None`` given: :data:`DEFAULT_SCENARIO`); whether the design's controller kind

@@ -86,7 +86,7 @@ def run_verify(gendir, out_dir, target: str = "host", scenario: str | None = Non
     out_dir : path
         Directory to write into (created if missing; the CLI passes its stage directory).
         The build cache is ``out_dir/build``.
-    target : {"host", "qemu-cortex-m4"}
+    target : {"host", "qemu-cortex-m4", "fmu"}
     scenario : str, optional
         Default :data:`cpgdesign.verification.settings.DEFAULT_SCENARIO`.
     design : path, optional
