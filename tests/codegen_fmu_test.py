@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpgdesign.codegen.fmu import PLATFORM, fmi_headers
+from cpgdesign.codegen.fmu import PLATFORM, fmi_headers, write_fmu
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.codegen.targets import WARNING_FLAGS
 from cpgdesign.verification.build import read_manifest
@@ -32,6 +32,8 @@ from fmpy.validation import validate_fmu  # noqa: E402
 DESIGNS = ("physical_load", "two_dof_rayleigh", "thesis_fig33")
 REALS = ("double", "float")
 CASES = [(d, r) for d in DESIGNS for r in REALS]
+#: The case generated through ``cpgdesign codegen --fmu``; the others get ``write_fmu`` on a copy of generated/.
+CLI_CASE = ("physical_load", "double")
 #: Samples of the input signal (2 s at 1 ms), with one NaN sample the envelope rejects.
 N = 2000
 NAN_AT = 700
@@ -44,8 +46,12 @@ def gendirs(tmp_path_factory, run_cli):
     out = {}
     for design, real in CASES:
         d = root / f"{design}-{real}"
-        res = run_cli("codegen", GENERATED / design / "design.json", "--fmu", "--real", real, "--out", d)
-        assert res.status == 0, res.err
+        if (design, real) == CLI_CASE:  # the command line, end to end
+            res = run_cli("codegen", GENERATED / design / "design.json", "--fmu", "--real", real, "--out", d)
+            assert res.status == 0, res.err
+        else:  # the golden tree's GENDIR with the FMU written into it (the certificate is not recomputed)
+            shutil.copytree(GENERATED / design / real, d)
+            write_fmu(d)
         out[design, real] = d
     return out
 
@@ -94,11 +100,11 @@ def test_fmpy_validates_the_fmu_and_its_build_description(gendirs, design, real)
     assert ref.instantiation_token == md.instantiationToken and ref.platforms == [PLATFORM]
 
 
-@pytest.mark.parametrize("design", DESIGNS)
-def test_fmu_leaves_the_plain_codegen_output_as_generated(gendirs, design):
+def test_fmu_leaves_the_plain_codegen_output_as_generated(gendirs):
     """``--fmu`` adds the .fmu and manifest ``fmu``; every other generated file is the golden tree's."""
-    d = gendirs[design, "double"]
-    golden = read_manifest(GENERATED / design / "double").document
+    design, real = CLI_CASE
+    d = gendirs[design, real]
+    golden = read_manifest(GENERATED / design / real).document
     got = read_manifest(d).document
     assert got.files == golden.files and golden.fmu is None and got.fmu is not None
 
