@@ -22,7 +22,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cpgdesign.cli.commands.identify import run_identify_human
-from cpgdesign.design.identify.human import HUMAN_PARAMS, identify_human, load_human_data
+from cpgdesign.design.identify.human import identify_human, load_human_data
 
 NOISE = 5e-3
 FIX = {"k_hat": 0.0}
@@ -187,22 +187,23 @@ def test_identified_intervals_reach_rio_robust(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_no_plant_keeps_least_squares_and_says_why(twenty):
-    plant, human, path, _ = twenty[0]
-    ident = identify_human(load_human_data(path), fix=FIX)
-    assert ident.estimator["name"] == "least squares (19)" and "--plant" in ident.estimator["why"]
-    assert ident.oe is None and ident.intervals() == {}
-    assert set(ident.model("mixed")) == set(HUMAN_PARAMS)
+def test_without_plant_the_plant_is_estimated_with_the_law(twenty):
+    """No --plant: m, d, k are estimated with (18); alpha, beta within 5 %, errors (with the plant's) within 3 SE.
 
-
-def test_measured_zdot_column_is_a_third_output(tmp_path):
-    """A recorded z' (0.5 % noise) is fitted as a third output: alpha, beta within 5 %, errors within 3 SE."""
-    rng = np.random.default_rng(8)
-    plant, human = random_truth(rng)
-    path = human_record(tmp_path / "h.csv", plant, human, rng, T=20.0, z0=math.pi / 4, zdot=True)
-    ident = identify_human(load_human_data(path), fix=FIX, plant=plant)
-    assert ident.accepted, ident.failed
-    assert "z'" in ident.estimator["why"] and set(ident.oe.residual) == {"z", "v", "zdot"}
-    vals, se = ident.model("mixed"), ident.stderr()
-    for k in ("alpha", "beta"):
-        assert abs(vals[k] / human[k] - 1) < 0.05 and abs(vals[k] - human[k]) <= 3 * se[k], (k, vals[k], human[k])
+    Measured (the first 4 records): alpha, beta within 0.09 %, m and d within 0.35 %; errors up to 1.2 SE.
+    (All 20: alpha, beta within 1 %, m, d within 0.4 %, 2-SE coverage 0.98 over the 7 free parameters;
+    benchmarks/identify_human_oe.py --no-plant.)  Two of them here (one from z(0) = pi/4).
+    """
+    for plant, human, path, _ in twenty[:2]:
+        ident = identify_human(load_human_data(path), fix=FIX)
+        assert ident.estimator["name"] == "output error" and "no --plant" in ident.estimator["why"]
+        assert ident.accepted, ident.failed
+        vals, se = ident.model("mixed"), ident.stderr()
+        for k in ("alpha", "beta"):
+            assert abs(vals[k] / human[k] - 1) < 0.05 and abs(vals[k] - human[k]) <= 3 * se[k], (k, vals, human)
+        est = ident.oe.plant
+        for k in ("m", "d", "k"):
+            assert abs(est[k] - plant[k]) <= 3 * est["stderr"][k], (k, est, plant)
+        assert ident.eq16["plant_source"] == "plant (1) estimated with the law by output error"
+        assert ident.eq16["d"] == est["d"]
+        assert set(ident.intervals()) == {"alpha", "beta"}

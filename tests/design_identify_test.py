@@ -279,11 +279,16 @@ def test_identify_human_free_k_hat_is_collinear(human_csv, tmp_path, capsys):
 
 
 def test_fix_other_parameter(human_csv):
-    ident = identify_human(load_human_data(human_csv), fix={"k_hat": 0.0, "alpha": 8.0})
+    from cpgdesign.design.identify.human import IdentifyOptions
+
+    # the least squares (19) alone (the output-error fit holds the same fixes: tests/design_identify_oe_test.py)
+    ident = identify_human(load_human_data(human_csv), fix={"k_hat": 0.0, "alpha": 8.0},
+                           options=IdentifyOptions(output_error=False))
     mixed = ident.model("mixed")
     assert mixed["alpha"] == 8.0 and mixed["k_hat"] == 0.0
     assert ident.model("feedback")["alpha"] == 8.0
     assert ident.eq16["plant_source"].startswith("human internal model")
+    assert ident.estimator["name"] == "least squares (19)" and "switched off" in ident.estimator["why"]
 
 
 def test_identified_human_feeds_rio_design(human_run, tmp_path):

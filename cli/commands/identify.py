@@ -35,6 +35,10 @@ def _report(ident: HumanIdentification, log: TextIO) -> None:
         res = ident.oe.result
         print(f"{src}: mixed (output error): {txt}; {res.status}, autocorrelation inflation {res.inflation:.3g}",
               file=log)
+        if ident.oe.plant is not None:
+            pl = ident.oe.plant
+            print(f"{src}: plant (1) estimated with the law: " + ", ".join(
+                f"{k} = {pl[k]:.4g} ({pl['stderr'][k]:.2g})" for k in ("m", "d", "k")), file=log)
         h = ident.oe.holdout
         if h:
             print(f"{src}: held-out blocks ({100 * h['fraction']:.0f} % of the record): R^2 of z - z_d = "

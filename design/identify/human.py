@@ -166,7 +166,7 @@ class IdentifyOptions:
     rtol: float = 1e-8
     output_error: bool = True
     r2_holdout_min: float = 0.9
-    oe_max_rows: int = 200_000
+    oe_max_rows: int = 50_000
     white_p_min: float = 1e-5
 
     def __post_init__(self):
@@ -530,16 +530,16 @@ def _oe_dict(oe) -> dict:
                     "stderr": {k: (float(v) if math.isfinite(v) else None) for k, v in zip(HUMAN_PARAMS, res.stderr)},
                     "initial_state": res.x0.tolist(), "solver": res.status, "iterations": res.iterations,
                     "noise": dict(res.sigma), "autocorrelation_inflation": res.inflation,
-                    "residual": oe.residual, "holdout": oe.holdout,
+                    "residual": oe.residual, "holdout": oe.holdout, "plant": oe.plant,
                     "method": "multiple shooting (CasADi, RK4 per sample) with IPOPT; residuals z, v (and z' when "
                               "recorded) over their noise; standard errors from the Gauss-Newton covariance, "
                               "inflated by the AR(1) factor of the residuals' lag-1 autocorrelation"})
     return out
 
 
-def _eq16(mixed: dict, plant: dict | None) -> tuple[dict, float | None]:
+def _eq16(mixed: dict, plant: dict | None, source: str | None = None) -> tuple[dict, float | None]:
     if plant is not None:
-        m, d, k, src = plant["m"], plant["d"], plant["k"], "--plant"
+        m, d, k, src = plant["m"], plant["d"], plant["k"], source or "--plant"
     else:
         m, d, k, src = mixed["m_hat"], mixed["d_hat"], mixed["k_hat"], "human internal model (m_hat, d_hat, k_hat)"
     d_alpha, k_beta = d - mixed["alpha"], k - mixed["beta"]
@@ -647,7 +647,9 @@ def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plan
         mixed = {k: float(v) for k, v in zip(HUMAN_PARAMS, oe.result.theta)}
     else:
         mixed = {k: float(v) for k, v in fits["mixed"].values().items()}
-    eq16, wn = _eq16(mixed, plant)
+    eq16, wn = _eq16(mixed, plant if plant is not None or oe is None or oe.plant is None else oe.plant,
+                     None if plant is not None or oe is None or oe.plant is None else
+                     "plant (1) estimated with the law by output error")
     r = {"r_m": None, "r_ff": None, "r_fb": None}
     if plant is not None:
         for key, name in (("r_m", "mixed"), ("r_ff", "feedforward"), ("r_fb", "feedback")):
@@ -673,7 +675,7 @@ def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plan
                           "(the model does not predict the tracking error it was not fitted on)")
         if oe.result is not None:
             for ch, st in oe.residual.items():
-                if not st["ljung_box_p"] >= options.white_p_min:
+                if not st["at_noise_floor"] and not st["ljung_box_p"] >= options.white_p_min:
                     failed.append(f"output-error residuals of {ch} are not white (Ljung-Box p = {st['ljung_box_p']:.2g} "
                                   f"< {options.white_p_min:g}, lag-1 autocorrelation "
                                   f"{st['lag1_autocorrelation']:.3g}): (18) does not explain the record")
@@ -701,8 +703,6 @@ def _run_output_error(data: HumanData, ls: LSQFit, plant, fix, lower, upper, opt
     ls_name = "least squares (19)"
     if not options.output_error:
         return {"name": ls_name, "why": "output error switched off (IdentifyOptions.output_error)"}, None
-    if plant is None:
-        return {"name": ls_name, "why": "output error needs the plant (1) to simulate: give --plant m=..,d=..,k=.."}, None
     if lower or upper:
         return {"name": ls_name, "why": "bounds are constraints of the least squares only"}, None
     if not ls.identifiable:
@@ -710,20 +710,25 @@ def _run_output_error(data: HumanData, ls: LSQFit, plant, fix, lower, upper, opt
                                         "fit from (see failed)"}, None
     if data.n > options.oe_max_rows:
         return {"name": ls_name, "why": f"{data.n} rows > {options.oe_max_rows} (IdentifyOptions.oe_max_rows): "
-                                        "the output-error fit was not run"}, None
+                                        "the output-error fit was not run (on long records the derivative "
+                                        "window is long and the least squares' bias small)"}, None
     from cpgdesign.design.identify.output_error import HumanOEFit
 
     theta0 = np.array([ls.values()[k] for k in HUMAN_PARAMS])
     try:
         oe = fit_human_oe(data, plant, theta0, {k: float(v) for k, v in fix.items()}, cond_max=options.cond_max)
+        if oe.result is None and plant is None:
+            oe.note += " (the plant (1) was estimated with the law: --plant m=..,d=..,k=.. removes 3 unknowns)"
     except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:   # CasADi/IPOPT failures: a refusal
         oe = HumanOEFit(None, True, math.nan, [], {}, {}, f"failed ({type(exc).__name__}: {str(exc).splitlines()[0]})")
     if oe.result is None:
         return {"name": ls_name, "why": f"output error {oe.note}"}, oe
     zdot = "z, v and the recorded z'" if data.columns.get("zdot") == "csv" else "z and v"
+    on = ("--plant given: (18) simulated on plant (1)" if plant is not None else
+          "no --plant: (18) simulated on plant (1) whose m, d, k are estimated with it")
     return {"name": "output error",
-            "why": f"--plant given: (18) simulated on plant (1) and fitted to the recorded {zdot} (no "
-                   "differentiated data), started from the least squares (19)"}, oe
+            "why": f"{on} and fitted to the recorded {zdot} (no differentiated data), started from the least "
+                   "squares (19)"}, oe
 
 
 def human_toml(ident: HumanIdentification) -> str:
@@ -749,8 +754,14 @@ def human_toml(ident: HumanIdentification) -> str:
         lines += ["", "# The identified person as a set: estimate +- 2 standard errors of the output-error fit",
                   "# (" + ", ".join(f"{k} standard error {se[k]:.4g}" for k in box) + ").",
                   "[uncertainty]"] + [f"{k} = [{lo!r}, {hi!r}]" for k, (lo, hi) in box.items()]
-    elif ident.plant is None:
-        lines += ["", "# No [uncertainty] intervals: they come from the output-error fit, which needs --plant."]
+    else:
+        lines += ["", "# No [uncertainty] intervals: they come from the output-error fit, which did not run "
+                      "(identified.json: estimator)."]
+    if ident.output_error and ident.oe.plant is not None:
+        pl = ident.oe.plant
+        lines.insert(3, f"# plant (1) estimated with the law: m = {pl['m']:.6g}, d = {pl['d']:.6g}, "
+                        f"k = {pl['k']:.6g} (standard errors {pl['stderr']['m']:.2g}, {pl['stderr']['d']:.2g}, "
+                        f"{pl['stderr']['k']:.2g})")
     if d.sine is not None and d.sine.rel_residual < SINE_RTOL:
         amp, ph = float(d.sine.amplitude), float(d.sine.phase)
         lines += ["", "# The recorded z_d as a [target] (eq. 2) if you need one:",

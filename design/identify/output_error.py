@@ -45,6 +45,9 @@ __all__ = ["ShootingProblem", "shooting_problem", "segment_layout", "gauss_newto
            "fisher_check", "autocorrelation", "ljung_box", "holdout_mask", "neighbour_noise", "HumanOEFit",
            "fit_human_oe", "PlantOEFit", "fit_plant_oe"]
 
+#: Smallest noise level a residual channel is weighted by, relative to the signal's RMS: a noise-free
+#: record is fitted to this precision (its residuals are then the integration error, not noise).
+NOISE_FLOOR = 1e-6
 #: Steps per shooting segment.
 SEGMENT_STEPS = 64
 #: The number of segments is rounded up to a multiple of this (fewer distinct compiled problems).
@@ -344,19 +347,21 @@ HUMAN_ND = 13
 
 
 def _human_functions():
-    """``(step, resid)`` of plant (1) under the mixed law (18): x = (z, z'), theta = (18)'s 5, c = (m, d, k)."""
+    """``(step, resid)`` of plant (1) under the mixed law (18): x = (z, z'),
+    theta = ((18)'s 5, m, d, k) / scale, c = the 8 scales (the plant's three held when it is given)."""
     import casadi as ca
 
-    x, th, c, d = ca.SX.sym("x", 2), ca.SX.sym("th", 5), ca.SX.sym("c", 3), ca.SX.sym("d", HUMAN_ND)
+    x, th, c, d = ca.SX.sym("x", 2), ca.SX.sym("th", 8), ca.SX.sym("c", 8), ca.SX.sym("d", HUMAN_ND)
+    p = th * c
 
-    def law(x, th, w):
-        return (th[0] * w[0] + th[1] * w[1] + th[2] * w[2] + th[3] * (x[1] - w[1]) + th[4] * (x[0] - w[2]))
+    def law(x, w):
+        return p[0] * w[0] + p[1] * w[1] + p[2] * w[2] + p[3] * (x[1] - w[1]) + p[4] * (x[0] - w[2])
 
     def ode(x, th, c, w):
-        return ca.vertcat(x[1], (law(x, th, w) - c[1] * x[1] - c[2] * x[0]) / c[0])
+        return ca.vertcat(x[1], (law(x, w) - p[6] * x[1] - p[7] * x[0]) / p[5])
 
     xn = rk4_step(ode, x, th, c, d[0], d[1:4], d[4:7])
-    r = ca.vertcat(d[10] * (d[7] - x[0]), d[11] * (d[8] - law(x, th, d[1:4])), d[12] * (d[9] - x[1]))
+    r = ca.vertcat(d[10] * (d[7] - x[0]), d[11] * (d[8] - law(x, d[1:4])), d[12] * (d[9] - x[1]))
     return (ca.Function("human_step", [x, th, c, d], [xn]), ca.Function("human_resid", [x, th, c, d], [r]))
 
 
@@ -381,6 +386,8 @@ class HumanOEFit:
         Per channel: RMS, lag-1 autocorrelation, Ljung-Box p-value.
     note : str
         What happened (solver status, or why it did not run).
+    plant : dict or None
+        Without a given plant: the plant (1) estimated with the law, ``m, d, k`` and ``stderr``.
     """
 
     result: OEResult | None
@@ -390,9 +397,10 @@ class HumanOEFit:
     holdout: dict
     residual: dict
     note: str
+    plant: dict | None = None
 
 
-def _human_rows(data, plant_c, sig, mask, K, L):
+def _human_rows(data, _unused, sig, mask, K, L):
     """The step data ``D`` (HUMAN_ND x K L) of a record: steps, reference, measurements, weights."""
     n = data.n
     D = np.zeros((HUMAN_ND, K * L))
@@ -420,25 +428,27 @@ def _bounded(X: np.ndarray, y: np.ndarray) -> bool:
     return bool(np.all(np.isfinite(X)) and np.max(np.abs(X[0])) <= 1e3 * max(float(np.max(np.abs(y))), 1e-300))
 
 
-def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: float = 1e8,
-                 holdout: bool = True, passes: int = 1) -> HumanOEFit:
+def fit_human_oe(data, plant: dict | None, theta0: np.ndarray, fixed: dict, cond_max: float = 1e8,
+                 holdout: bool = True, passes: int = 1, plant0: dict | None = None) -> HumanOEFit:
     """Output-error estimate of (18) along a human record driving plant (1), started from ``theta0``.
 
     The residuals are the measured ``z`` and ``v`` (and ``z'`` when recorded, a
     ``zdot`` column) minus the simulated ones, each divided by its noise level:
     first from :func:`neighbour_noise`, then from the previous pass's residuals
-    (``passes`` solves).  Before the solver, the residual Jacobian at the start
-    (the Fisher information's square root) is checked: a condition number
-    ``>= cond_max`` over the free parameters and the initial state means the
-    record cannot separate them (nothing is solved).  Held-out validation: blocks
-    2 and 6 of 8 equal blocks are left out of a second fit (weight 0; the
-    multiple shooting simulates through them) and predicted by it.
+    (``passes`` solves).  Without ``plant`` the plant's ``m, d, k`` are estimated
+    with the law (from ``plant0``; ``m > 0``): ``z`` fixes the closed loop's
+    ratios, ``v`` their scale.  Before the solver, the residual Jacobian at the
+    start (the Fisher information's square root) is checked: a condition number
+    ``>= cond_max`` over the free parameters, with the initial state profiled
+    out, means the record cannot separate them (nothing is solved).  Held-out
+    validation: blocks 3 and 7 of 8 equal blocks are left out of a second fit
+    (weight 0; the multiple shooting simulates through them) and predicted by it.
 
     Parameters
     ----------
     data : HumanData
-    plant : dict
-        ``m, d, k``.
+    plant : dict or None
+        ``m, d, k`` (held), or None to estimate them.
     theta0 : ndarray (5,)
         Start (the least-squares (19) estimate), fixed parameters at their values.
     fixed : dict
@@ -446,6 +456,8 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
     cond_max : float
     holdout : bool
     passes : int
+    plant0 : dict, optional
+        Start of the plant without ``plant`` (default: the law's internal model m_hat, d_hat, k_hat).
 
     Returns
     -------
@@ -456,22 +468,34 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
     n = data.n
     K, L = segment_layout(n)
     prob = shooting_problem("human", _human_functions, K, L)
-    c = np.array([plant["m"], plant["d"], plant["k"]])
+    names8 = list(HUMAN_PARAMS) + ["m", "d", "k"]
+    if plant is None:
+        plant0 = plant0 or {"m": theta0[0], "d": theta0[1], "k": theta0[2]}
+        p0 = np.array([plant0["m"], plant0["d"], plant0["k"]], float)
+    else:
+        p0 = np.array([plant["m"], plant["d"], plant["k"]], float)
+    full0 = np.r_[np.asarray(theta0, float), p0]
+    c = np.where(np.abs(full0) > 0, np.abs(full0), 1.0)            # the scales
+    held = dict(fixed)
+    if plant is not None:
+        held.update({"m": p0[0], "d": p0[1], "k": p0[2]})
+    free = [j for j, k in enumerate(names8) if k not in held]
+    lbt = np.array([held[k] / c[j] if k in held else -np.inf for j, k in enumerate(names8)])
+    ubt = np.array([held[k] / c[j] if k in held else np.inf for j, k in enumerate(names8)])
+    if plant is None:
+        lbt[5] = 1e-9 * p0[0] / c[5] if p0[0] > 0 else 1e-12
+    theta = full0 / c
     measured_zdot = data.columns.get("zdot") == "csv"
-    sig = {"z": max(neighbour_noise(data.t, data.z), 1e-12 * max(np.ptp(data.z), 1e-300)),
-           "v": max(neighbour_noise(data.t, data.v), 1e-12 * max(np.ptp(data.v), 1e-300))}
-    if measured_zdot:
-        sig["zdot"] = max(neighbour_noise(data.t, data.zdot), 1e-12 * max(np.ptp(data.zdot), 1e-300))
+    chans = {"z": data.z, "v": data.v, **({"zdot": data.zdot} if measured_zdot else {})}
+    floor = {k: NOISE_FLOOR * max(float(np.sqrt(np.mean(y**2))), 1e-300) for k, y in chans.items()}
+    sig = {k: max(neighbour_noise(data.t, y), floor[k]) for k, y in chans.items()}
     none = np.zeros(n, bool)
-    theta = np.array(theta0, float)
-    free = [j for j, k in enumerate(HUMAN_PARAMS) if k not in fixed]
-    lbt = np.array([fixed.get(k, -np.inf) for k in HUMAN_PARAMS])
-    ubt = np.array([fixed.get(k, np.inf) for k in HUMAN_PARAMS])
     x0 = np.array([data.z[0], data.zdot[0]])
-    D = _human_rows(data, c, sig, none, K, L)
+    D = _human_rows(data, None, sig, none, K, L)
+    names = [names8[j] for j in free]
     X, _ = prob.simulate(x0, theta, c, D)
-    names = [HUMAN_PARAMS[j] for j in free]
     diverged = not _bounded(X, data.z)
+    cond = math.nan
     if diverged:
         # the start's closed loop runs away: start the shooting nodes on the record instead (multiple
         # shooting needs no stable start) and check the Fisher information at the solution
@@ -479,58 +503,63 @@ def fit_human_oe(data, plant: dict, theta0: np.ndarray, fixed: dict, cond_max: f
     else:
         S0 = _segment_starts(X, L, K)
         _, J = prob.sensitivities(theta, S0, c, D)
-        cond, collinear = fisher_check(J, free, [5, 6], names, cond_max)
+        cond, collinear = fisher_check(J, free, [8, 9], names, cond_max)
         if collinear:
             return HumanOEFit(None, False, cond, collinear, {}, {},
                               f"not run: the record cannot separate the parameters (Fisher information condition "
                               f"number {cond:.3g} >= {cond_max:g})")
     status, its = "", 0
     for _ in range(passes):
-        D = _human_rows(data, c, sig, none, K, L)
+        D = _human_rows(data, None, sig, none, K, L)
         theta, S0, status, it = prob.solve(theta, S0, lbt, ubt, c, D)
         its += it
         if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
             return HumanOEFit(None, True, cond, [], {}, {}, f"IPOPT did not converge: {status}")
         X, R = prob.simulate(S0[:, 0], theta, c, D)
         R = R[:, :n] * np.vstack([sig["z"], sig["v"], sig.get("zdot", 1.0)])   # unweighted residuals
-        sig = {k: max(float(np.sqrt(np.mean(R[i] ** 2))), sig[k] * 1e-6) for i, k in enumerate(sig)}
-    D = _human_rows(data, c, sig, none, K, L)
+        sig = {k: max(float(np.sqrt(np.mean(R[i] ** 2))), floor[k]) for i, k in enumerate(sig)}
+    D = _human_rows(data, None, sig, none, K, L)
     r, J = prob.sensitivities(theta, S0, c, D)
     if diverged:
-        cond, collinear = fisher_check(J, free, [5, 6], names, cond_max)
+        cond, collinear = fisher_check(J, free, [8, 9], names, cond_max)
         if collinear:
             return HumanOEFit(None, False, cond, collinear, {}, {},
                               f"the record cannot separate the parameters (Fisher information condition number "
                               f"{cond:.3g} >= {cond_max:g} at the output-error solution)")
     nr = prob.nr
     chan = np.tile(np.arange(nr), K * L)
-    cov, infl, s2 = gauss_newton_covariance(J, r, free, [5, 6], chan)
-    stderr = np.full(5, np.nan)
-    stderr[free] = np.sqrt(np.diag(cov)[:len(free)])
+    cov, infl, s2 = gauss_newton_covariance(J, r, free, [8, 9], chan)
+    stderr8 = np.full(8, np.nan)
+    stderr8[free] = np.sqrt(np.diag(cov)) * c[free]
+    est = theta * c
     Rm = r.reshape(nr, K * L, order="F")[:, :n]
     residual = {}
     for i, k in enumerate(sig):
         q, pval = ljung_box(Rm[i], 20)
         residual[k] = {"rms": float(sig[k]), "lag1_autocorrelation": float(autocorrelation(Rm[i], 1)[0]),
-                       "ljung_box_p": pval}
-    result = OEResult(theta=theta, x0=S0[:, 0].copy(), stderr=stderr, cov=cov[:len(free), :len(free)], free=free,
+                       "ljung_box_p": pval, "at_noise_floor": bool(sig[k] <= floor[k])}
+    f5 = [j for j in free if j < 5]
+    result = OEResult(theta=est[:5], x0=S0[:, 0].copy(), stderr=stderr8[:5], cov=cov, free=f5,
                       status=status, iterations=its, inflation=infl, sigma=dict(sig))
+    est_plant = None if plant is not None else {"m": float(est[5]), "d": float(est[6]), "k": float(est[7]),
+                                                 "stderr": {k: float(stderr8[5 + i]) for i, k in enumerate("mdk")}}
     hold = {}
     if holdout:
         mask = holdout_mask(n)
-        Dm = _human_rows(data, c, sig, mask, K, L)
+        Dm = _human_rows(data, None, sig, mask, K, L)
         th_t, S_t, st_t, _ = prob.solve(theta, S0, lbt, ubt, c, Dm)
         Xt, _ = prob.simulate(S_t[:, 0], th_t, c, Dm)
         zs = Xt[0, :n]
-        vs = np.array([float(th_t @ [a, b, cc, Xt[1, i] - b, zs[i] - cc]) for i, (a, b, cc) in
-                       enumerate(zip(data.zddot_d, data.zdot_d, data.z_d))])
+        lw = (th_t * c)[:5]
+        vs = (lw[0] * data.zddot_d + lw[1] * data.zdot_d + lw[2] * data.z_d + lw[3] * (Xt[1, :n] - data.zdot_d)
+              + lw[4] * (zs - data.z_d))
         e, es = data.z - data.z_d, zs - data.z_d
         hold = {"r2_e": r2(e[mask], es[mask]), "r2_v": r2(data.v[mask], vs[mask]),
                 "r2_z": r2(data.z[mask], zs[mask]), "fraction": float(np.mean(mask)),
                 "solver": st_t,
                 "method": "blocks 3 and 7 of 8 equal blocks of the record left out of a second output-error "
                           "fit and predicted by it (simulated through)"}
-    return HumanOEFit(result, True, cond, [], hold, residual, f"IPOPT {status}, {its} iterations")
+    return HumanOEFit(result, True, cond, [], hold, residual, f"IPOPT {status}, {its} iterations", est_plant)
 
 
 # --------------------------------------------------------------------------- the plant (1)
@@ -668,7 +697,8 @@ def fit_plant_oe(t: np.ndarray, u: np.ndarray, y: np.ndarray, output: str, start
     x0 = (0.0 if output == "zdot" else float(x0[0]), float(x0[1]))
     fixed = (0,) if output == "zdot" else ()
     nuis = [3, 5] if output == "zdot" else [3, 4, 5]
-    sig = max(neighbour_noise(t, y), 1e-12 * max(float(np.ptp(y)), 1e-300))
+    floor = NOISE_FLOOR * max(float(np.sqrt(np.mean(y**2))), 1e-300)
+    sig = max(neighbour_noise(t, y), floor)
     ones = np.ones(n)
     D = _plant_rows(t, u, y, zoh, ones / sig, K, L)
     X, _ = prob.simulate(np.asarray(x0, float), th, c, D)
@@ -686,14 +716,15 @@ def fit_plant_oe(t: np.ndarray, u: np.ndarray, y: np.ndarray, output: str, start
         empty.note = f"IPOPT did not converge: {status}"
         return empty
     r, J = prob.sensitivities(th, S, c, D)
-    sig = sig * math.sqrt(float(r @ r) / n)          # the output noise from the residual
+    sig = max(sig * math.sqrt(float(r @ r) / n), floor)          # the output noise from the residual
     D = _plant_rows(t, u, y, zoh, ones / sig, K, L)
     r, J = prob.sensitivities(th, S, c, D)
     cov, infl, _ = gauss_newton_covariance(J, r, [0, 1, 2], nuis)
     se = np.sqrt(np.diag(cov)) * scale[:3]
     mdk = dict(zip(names, (th[:3] * scale[:3] + 0.0).tolist()))          # + 0.0: no -0.0 at a bound
     q, pval = ljung_box(r[:n], 20)
-    residual = {"rms": sig, "lag1_autocorrelation": float(autocorrelation(r[:n], 1)[0]), "ljung_box_p": pval}
+    residual = {"rms": sig, "lag1_autocorrelation": float(autocorrelation(r[:n], 1)[0]), "ljung_box_p": pval,
+                "at_noise_floor": bool(sig <= floor)}
     hold = {}
     if holdout:
         mask = holdout_mask(n)

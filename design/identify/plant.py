@@ -500,7 +500,7 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
         else:
             if oe.holdout and not oe.holdout["r2"] >= options.r2_min:
                 failed.append(f"held-out blocks: simulated output R^2 = {oe.holdout['r2']:.4g} < {options.r2_min:g}")
-            if not oe.residual["ljung_box_p"] >= options.white_p_min:
+            if not oe.residual["at_noise_floor"] and not oe.residual["ljung_box_p"] >= options.white_p_min:
                 failed.append(f"output-error residuals are not white (Ljung-Box p = {oe.residual['ljung_box_p']:.2g} "
                               f"< {options.white_p_min:g}, lag-1 autocorrelation "
                               f"{oe.residual['lag1_autocorrelation']:.3g}): the plant is not (1)-like")
