@@ -559,7 +559,8 @@ def _add_other_commands(sub) -> None:
 def cmd_study(args) -> int:
     from cpgdesign.cli.commands.study import run_study
 
-    return _write_staged(Path(args.out) if args.out else Path("out") / args.name, lambda d: run_study(args.name, d))
+    return _write_staged(Path(args.out) if args.out else Path("out") / args.name,
+                         lambda d: run_study(args.name, d, quick=args.quick))
 
 
 def _add_study_commands(sub) -> None:
@@ -570,6 +571,8 @@ def _add_study_commands(sub) -> None:
     sp.add_argument("name", metavar="NAME", choices=tuple(STUDY_FILES),
                     help="the study: " + ", ".join(STUDY_FILES))
     _out_opt(sp, DEFAULT_OUT)
+    # thesis_arm2dof's reduced grids (tests only)
+    sp.add_argument("--quick", action="store_true", help=argparse.SUPPRESS)
     sp.set_defaults(func=cmd_study)
 
 
