@@ -192,6 +192,10 @@ def test_cli_writes_the_contract_keys_and_figures(quick):
     for k in ("per_joint", "coupled"):
         assert isinstance(rec[k]["floquet_max"], float) and isinstance(rec[k]["verified"], bool)
     assert set(rec["per_joint"]["one_unit_alone"]) == {"joint1_alone", "joint2_alone"}
+    # at mu = 30 the per-joint design is stable on the nonlinear orbit and passes every check
+    # (orbit, tolerance, the CVODES long run, the co-simulated C)
+    assert rec["per_joint"]["verified"] and rec["coupled"]["verified"]
+    assert rec["per_joint"]["long_run"]["agree"]
     for name in ("arm2dof_multipliers.png", "arm2dof_tip.png", "arm2dof_cosim.png"):
         assert (quick / name).stat().st_size > 10000
 

@@ -26,7 +26,9 @@ For a :class:`cpgdesign.design.rio.arm2dof_design.UnitSet` (per-joint or coupled
    :class:`cpgdesign.design.rio.study_arm2dof.Arm2DofStudy` (the person alone, per-joint,
    coupled, and the first thesis-pattern point of the scan) and writes ``cosim`` into its record:
    agreement is a kick decaying within a factor 1.35 of ``floquet_max`` per period for a stable
-   loop, growing or running away for an unstable one.
+   loop, and for an unstable one growing, running away, or the C's safety envelope latching
+   FAULT (the C then ramps its force to 0: what a shipped controller does about an unstable
+   loop; ``fault_at_s`` says when).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from cpgdesign.codegen.discrete import STATUS_BITS
 from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.models.arm2dof import arm_function, arm_matrices
 
@@ -128,7 +131,11 @@ class ArmCosim:
                 "tip_error_max_m": float(np.nanmax(self.tip_error)),
                 "tip_error_rms_m": float(np.sqrt(np.nanmean(self.tip_error[len(self.t) // 2:] ** 2)))
                 if ok[len(self.t) // 2:].any() else None,
-                "nonzero_status_samples": int(np.count_nonzero(self.status))}
+                "nonzero_status_samples": int(np.count_nonzero(self.status)),
+                "status_bits_seen": [name for name, bit in STATUS_BITS.items() if np.any(self.status & bit)],
+                "first_status_s": float(self.t[np.argmax(self.status != 0)]) if np.any(self.status) else None,
+                "fault_at_s": float(self.t[np.argmax(self.status & STATUS_BITS["FAULT"] != 0)])
+                if np.any(self.status & STATUS_BITS["FAULT"]) else None}
 
 
 def _plant_step(setup, res, dt):

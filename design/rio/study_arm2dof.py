@@ -81,10 +81,10 @@ class Arm2DofStudy:
 def long_run(setup: ArmSetup, res, periods: int = 20, eps: float = 1e-4, samples_per_period: int = 50) -> dict:
     """Growth of a perturbation of the orbit over ``periods`` periods against ``|lambda_max|^k``.
 
-    The perturbation is the real part of the largest multiplier's eigenvector of the monodromy
-    (scaled to ``eps``), so the stroboscopic deviation ``|x(kT) - x*(0)|`` shrinks or grows like
-    ``|lambda_max|^k`` (up to the phase of a complex pair, hence the rate is fitted on the log over
-    the second half).
+    The perturbation is the leading eigenvector of the monodromy (real plus imaginary part, scaled
+    to ``eps``); the stroboscopic deviation from the unperturbed CVODES run shrinks or grows like
+    ``|lambda_max|^k`` (up to the phase of a complex pair), fitted on the log over the periods whose
+    deviation lies between ``1e-4 eps`` (integration error) and ``1e3 eps`` (nonlinear).
 
     Returns
     -------
@@ -98,15 +98,16 @@ def long_run(setup: ArmSetup, res, periods: int = 20, eps: float = 1e-4, samples
     k = int(np.argmin(np.abs(np.abs(w) - act)))
     v = np.real(V[:, k]) + np.imag(V[:, k])
     v = eps * v / np.linalg.norm(v)
-    t, x = simulate(res.ode, orb.x[0] + v, res.params, periods * setup.period, periods * samples_per_period)
-    strobe = x[::samples_per_period]
-    dev = np.linalg.norm(strobe - orb.x[0], axis=1)
-    half = max(1, periods // 2)
-    ks = np.arange(half, periods + 1)
-    ok = dev[ks] > 0
-    if ok.sum() >= 2 and np.all(np.isfinite(dev[ks])):
-        slope = np.polyfit(ks[ok], np.log(dev[ks][ok]), 1)[0]
-        rate = float(np.exp(slope))
+    n = periods * samples_per_period
+    _, x_ref = simulate(res.ode, orb.x[0], res.params, periods * setup.period, n)
+    t, x = simulate(res.ode, orb.x[0] + v, res.params, periods * setup.period, n)
+    # against the unperturbed run of the same integrator (its own error cancels); the fit uses the
+    # periods after the first whose deviation is above 1e-4 eps (above the integration error)
+    dev = np.linalg.norm(x[::samples_per_period] - x_ref[::samples_per_period], axis=1)
+    ks = np.arange(1, periods + 1)
+    ok = np.isfinite(dev[ks]) & (dev[ks] > 1e-4 * eps) & (dev[ks] < 1e3 * eps)
+    if ok.sum() >= 2:
+        rate = float(np.exp(np.polyfit(ks[ok], np.log(dev[ks][ok]), 1)[0]))
     else:
         rate = float("nan")
     agree = bool(np.isfinite(rate) and abs(rate - act) <= 0.05 * max(act, 1e-12) + 0.02)
