@@ -2,11 +2,10 @@
 
 The parametrization is the glob of the bundled examples, so a new example is covered
 automatically.  Every example runs every stage that applies to it, including the QEMU
-Cortex-M4F run when the cross tools are installed (skipped in the report otherwise): the
-whole set takes about 2.5 minutes on two shared cores (physical_load 16 s, thesis_sec26
-14 s, two_dof_rayleigh 30 s, thesis_fig31 1 s, thesis_fig33 8 s, thesis_fig34 65 s: 300 s
-of a 3-DOF loop three times), within the budget, so no example leaves QEMU out
-(``run_example(..., targets=("host",))`` would).
+Cortex-M4F run when the cross tools are installed (skipped in the report otherwise), except
+two run in full elsewhere (:data:`ELSEWHERE`): the default spec by tests/cli_example_test.py
+(the README's command) and thesis_fig34, whose 3-DOF loop takes 72 s with QEMU, on the host
+targets (49 s; the AHO on QEMU is thesis_fig33's run here).
 """
 
 from __future__ import annotations
@@ -22,6 +21,11 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import load_spec
 
 EXAMPLES = sorted(default_spec_path().parent.glob("*.toml"))
+#: Run in full elsewhere: the default spec by tests/cli_example_test.py (the README's main command, without
+#: a SPEC), thesis_fig34 (a 3-DOF AHO loop, 72 s with QEMU) with the host targets by
+#: test_example_without_the_qemu_run_says_so; every other bundled example runs every stage here.
+ELSEWHERE = ("physical_load", "thesis_fig34")
+FULL = [p for p in EXAMPLES if p.stem not in ELSEWHERE]
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 
 #: A markdown link or image: ``[text](target)`` / ``![alt](target)``.
@@ -32,7 +36,12 @@ def _links(report: str) -> list[str]:
     return [t for t in _LINK.findall(report) if not re.match(r"[a-z]+:|#", t)]
 
 
-@pytest.mark.parametrize("spec_path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_every_bundled_example_is_run_in_full_somewhere():
+    assert {p.stem for p in EXAMPLES} == {p.stem for p in FULL} | set(ELSEWHERE)
+    assert default_spec_path().stem == "physical_load"
+
+
+@pytest.mark.parametrize("spec_path", FULL, ids=[p.stem for p in FULL])
 def test_example_runs_every_stage_of_its_kind(run_cli, tmp_path, spec_path):
     spec = load_spec(spec_path)
     out = tmp_path / spec.name
@@ -101,7 +110,8 @@ def test_run_example_refuses_an_unknown_target(tmp_path):
 def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
     import cpgdesign.cli.example as example
 
-    spec = load_spec(default_spec_path().parent / "thesis_fig33.toml")
+    # host only: the 3-DOF AHO of thesis Fig. 3.4, every stage but the QEMU run (see ELSEWHERE)
+    spec = load_spec(default_spec_path().parent / ("thesis_fig34.toml" if case == "host only" else "thesis_fig33.toml"))
     if case == "host only":
         status = run_example(spec, tmp_path, targets=("host",))
         note = "The qemu-cortex-m4 run was not requested (targets: host)."
@@ -116,6 +126,13 @@ def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
     assert note in report and "| float | host | yes |" in report and "qemu-cortex-m4 | yes" not in report
     assert sorted(p.name for p in (tmp_path / "verify").iterdir()) == ["double_host", "float_host"]
     assert all((tmp_path / link).is_file() for link in _links(report))
+    assert "**Verdict:** all stages verified." in report
+    doc = load_design(tmp_path / "design" / "design.json")
+    assert doc.verified is True and doc.controller == controller_kind(spec)
+    scenario, _ = pick_scenario(spec.name, doc)
+    for path in (tmp_path / "verify").glob("*/verify.json"):
+        ver = VerifyDocument.read(path)
+        assert ver.passed is True and ver.scenario == scenario, (path, ver.failed)
 
 
 @pytest.mark.parametrize("plant", ["m = 1.0\nd = 2.0\nk = 4.0", "M = [[1.0, 0.0], [0.0, 1.0]]\n"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 from cpgdesign.cli.example import default_spec_path
 
@@ -29,6 +30,16 @@ def test_example_runs_every_stage(run_cli, tmp_path):
     assert ver["pass"] is True and ver["target"] == "host" and ver["scenario"] == "nominal"
     assert ver["effort_ratio"] < 1  # the assistive controller takes effort off the human
     assert "| float | host | yes |" in report
+    # what tests/cli_example_kinds_test.py checks of every example (this one runs here, not there)
+    assert "**Verdict:** all stages verified." in report and "NOT verified" not in report
+    for link in re.findall(r"!?\[[^\]]*\]\(([^)\s]+)\)", report):
+        if not re.match(r"[a-z]+:|#", link):
+            assert (out / link).resolve().is_file(), link
+    verifies = sorted(p.parent.name for p in (out / "verify").glob("*/verify.json"))
+    assert {"double_host", "float_host"} <= set(verifies)
+    for name in verifies:
+        v = json.loads((out / "verify" / name / "verify.json").read_text())
+        assert v["pass"] is True and v["scenario"] == "nominal", name
 
 
 def test_example_default_spec_is_the_physical_load():
