@@ -153,9 +153,9 @@ def test_classify_kinds():
     assert classify([-1.2 + 0j], 10.0)["frequency_hz"] == pytest.approx(0.05)  # period doubling: 1 / (2T)
 
 
-def _flow(res, x0, periods, rtol=1e-10):
+def _flow(res, x0, periods, rtol=1e-10, method="DOP853"):
     f, p, T = res.ode, res.params, res.orbit.period
-    sol = solve_ivp(lambda t, x: np.array(f(t, x, p)).ravel(), (0, periods * T), x0, method="DOP853", rtol=rtol,
+    sol = solve_ivp(lambda t, x: np.array(f(t, x, p)).ravel(), (0, periods * T), x0, method=method, rtol=rtol,
                     atol=1e-12, t_eval=np.arange(periods + 1) * T)
     return sol.y.T
 
@@ -236,3 +236,37 @@ def test_orbit_tracks_the_target(quick):
     rec = json.loads((quick / "arm2dof.json").read_text())
     # the orbit tracks the target circle (perfect feedforward with the units' u_d)
     assert rec["per_joint"]["tracking_rms_m"] < 1e-6
+
+
+def test_thesis_pattern_point_both_units_unstable_each_alone_stable():
+    """The pattern scan's point (varpi = 10, delta_fraction = 0.6): SciPy runs of the loop.
+
+    Unit 2 alone (the unit the 1-DOF procedure rejects): a 1e-4 kick off its orbit shrinks over
+    two periods, as its multipliers (< 1) say.  Both units: started on the target (the units on their forced orbits), the arm is
+    more than 0.1 rad off the target within one period (floquet_max ~ 1e12).
+    """
+    s = load_setup()
+    J, D = s.centre_linearization()
+    us = per_joint_units(s, delta=[0.6 * D[0, 0], 0.6 * D[1, 1]], varpi=[10.0, 10.0])
+    uo = forced_unit_orbits(s, us, 400)
+    for on in ((False, True),):
+        res = loop_orbit(s, us, on, steps=50, unit_orbits=uo)
+        assert res.floquet_max < 1
+        x0 = res.orbit.x[0]
+        d = 1e-4 * np.r_[1.0, -1.0, 0.0, 0.0, np.zeros(8)]
+        runs = [_flow(res, x, 2, rtol=1e-8, method="LSODA")[:, :4] for x in (x0 + d, x0)]
+        dev = np.linalg.norm(runs[0] - runs[1], axis=1)
+        assert dev[2] < 0.5 * dev[0]
+    from cpgdesign.design.rio.arm2dof_design import _on_target, _u_d
+    from cpgdesign.design.models.arm2dof import closed_loop_arm_function
+
+    ode, _ = closed_loop_arm_function(s.par, s.K_alpha, s.K_beta, s.target, _u_d(uo, us, s.omega), us.S, us.T,
+                                      s.theta_c)
+    p = us.params()
+    x0 = _on_target(s, uo, 0.0)
+    sol = solve_ivp(lambda t, x: np.array(ode(t, x, p)).ravel(), (0, s.period), x0, method="LSODA", rtol=1e-8,
+                    atol=1e-10, dense_output=True)
+    ts = np.linspace(0, sol.t[-1], 200)
+    thd = np.array(s.target.map(ts.size)(ts)[0]).T
+    err = np.abs(sol.sol(ts)[:2].T - thd).max()
+    assert err > 0.1

@@ -307,8 +307,8 @@ def _cosim_record(run, floquet_max: float) -> dict:
     rec = run.record()
     r = rec["rate_per_period"]
     rec["floquet_max"] = floquet_max
-    if floquet_max >= 1:  # unstable: the kicked run must grow or run away
-        rec["agrees"] = bool(rec["ran_away"] or (np.isfinite(r) and r > 1))
+    if floquet_max >= 1:  # unstable: the kicked run must grow, run away, or make the C latch FAULT
+        rec["agrees"] = bool(rec["ran_away"] or (np.isfinite(r) and r > 1) or rec["fault_at_s"] is not None)
     else:
         rec["agrees"] = bool(np.isfinite(r) and r > 0 and abs(math.log(r / floquet_max)) < 0.3 and r < 1)
     return rec

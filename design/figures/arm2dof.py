@@ -4,8 +4,9 @@
     The Floquet multipliers of the nonlinear orbit in the complex plane with the unit circle:
     the per-joint design (both units, each alone) and the coupled design (search, modal).
 ``arm2dof_tip.png``
-    The end-tip path in the workspace: the target circle, the orbit of each design, and the
-    long run from a perturbed start (the base, the links at the centre drawn for scale).
+    The end-tip path in the workspace: the target circle, the orbit of each design, the long run
+    from a perturbed start, and the co-simulated C's paths (with the soft start's transient and,
+    for a thesis-pattern design, its shaking); the links at the centre drawn for scale.
 ``arm2dof_cosim.png`` (:func:`cosim_figure`)
     The co-simulation of the generated C (:mod:`cpgdesign.verification.arm2dof`): end-tip error,
     joint efforts with and without the units, and the perturbation's growth.
@@ -74,6 +75,12 @@ def tip_figure(study):
         ok = np.all(np.isfinite(tip), axis=1) & (np.abs(tip).max(axis=1) < 3)
         col = _STYLE["both" if key == "per_joint" else key][0]
         ax.plot(tip[ok, 0], tip[ok, 1], color=col, lw=0.5, alpha=0.5, label=f"long run from a perturbation ({key})")
+    for lab, run in getattr(study, "cosims", {}).items():
+        if lab == "person alone" or (lab == "coupled" and run is study.cosims.get("per-joint")):
+            continue
+        tip = s.tip(np.nan_to_num(run.theta, nan=0.0))
+        tip[~np.all(np.isfinite(run.theta), axis=1)] = np.nan
+        ax.plot(tip[:, 0], tip[:, 1], lw=0.6, alpha=0.8, label=f"co-simulated C: {lab}")
     # the arm at the centre, for scale
     l1 = 2 * s.par[0]
     e = np.array([l1 * np.cos(s.theta_c[0]), l1 * np.sin(s.theta_c[0])])
@@ -89,19 +96,24 @@ def tip_figure(study):
 
 
 def cosim_figure(runs: dict):
-    """Co-simulation figure: ``runs`` maps a label to a :class:`cpgdesign.verification.arm2dof.ArmCosim`."""
+    """Co-simulation figure: ``runs`` maps a label to a :class:`cpgdesign.verification.arm2dof.ArmCosim`.
+
+    Top: the end-tip error; middle: the person's joint force (log scale) with the units and,
+    dashed black, without them; bottom: the kicked run minus the same run without the kick.
+    """
     fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.4), sharex=True)
     for lab, run in runs.items():
-        axes[0].plot(run.t, run.tip_error * 1e3, lw=0.8, label=lab)
-        axes[1].plot(run.t[:-1], np.linalg.norm(run.v, axis=1), lw=0.8, label=f"{lab}: |Bc f|")
-        axes[2].semilogy(run.t, np.maximum(run.deviation, 1e-16), lw=0.8, label=lab)
+        ls = "--" if lab == "coupled" else "-"
+        axes[0].plot(run.t, run.tip_error * 1e3, ls, lw=0.8, label=lab)
+        axes[1].semilogy(run.t[:-1], np.linalg.norm(run.v, axis=1), ls, lw=0.8, label=f"{lab}: |Bc f|")
+        axes[2].semilogy(run.t, np.maximum(run.deviation, 1e-16), ls, lw=0.8, label=lab)
     if runs:
         first = next(iter(runs.values()))
         axes[1].plot(first.t[:-1], np.linalg.norm(first.v_off, axis=1), "k--", lw=0.8,
                      label="|Bc f| without units (feedforward along the target)")
     axes[0].set_ylabel("tip error (mm)")
     axes[1].set_ylabel("joint effort (N m)")
-    axes[2].set_ylabel("|theta - theta_orbit| (rad)")
+    axes[2].set_ylabel("|theta_kicked - theta| (rad)")
     axes[2].set_xlabel("t (s)")
     for a in axes:
         a.legend(fontsize=7)

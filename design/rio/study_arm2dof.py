@@ -320,6 +320,14 @@ def _pattern_point(setup: ArmSetup, varpi: float, fraction: float) -> dict:
     # both unstable (orbit diverges or |lambda| >= 1) while each alone is stable
     both_bad = fm[0] is None or fm[0] >= 1
     row["thesis_pattern"] = bool(both_bad and all(f is not None and f < 1 for f in fm[1:]))
+    if row["thesis_pattern"]:  # the verdicts again at a 100 times tighter tolerance
+        for name, on in (("both", (True, True)), ("joint1_alone", (True, False)), ("joint2_alone", (False, True))):
+            try:
+                row[name]["floquet_max_tol_1e-12"] = loop_orbit(setup, us, on, steps=400, unit_orbits=uo,
+                                                                tol=1e-12).floquet_max
+            except NumericalError as e:
+                row[name]["floquet_max_tol_1e-12"] = None
+                row[name]["error_tol_1e-12"] = str(e)[:200]
     return row
 
 
