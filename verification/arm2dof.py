@@ -281,7 +281,8 @@ def run_cosims(study, cosim_dir, say=None) -> dict:
             cosims["thesis pattern, both units"] = cosimulate(setup, res_p, ctrl, periods=per, kick_period=kp)
             r0["cosim"] = _cosim_record(cosims["thesis pattern, both units"], res_p.floquet_max)
             say(f"co-simulation, thesis-pattern C (varpi {r0['varpi']:g}, delta_fraction "
-                f"{r0['delta_fraction']:g}): ran away {r0['cosim']['ran_away']} at {r0['cosim']['ran_away_at_s']} s")
+                f"{r0['delta_fraction']:g}): tip up to {r0['cosim']['tip_error_max_m']:.3g} m off the target, "
+                f"ran away {r0['cosim']['ran_away']}, FAULT at {r0['cosim']['fault_at_s']} s")
         except NumericalError as e:
             r0["cosim"] = {"error": str(e)}
 
