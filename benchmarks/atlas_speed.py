@@ -91,6 +91,28 @@ def main() -> None:
           f"with the orbits {1e3 * t_big / blk['status'].size:.4f} ms per point "
           f"({blk['status'].size} points, {n_run} computed, {varpi.size} orbits, {t_big:.2f} s)")
 
+    # the parts of a point's cost: the compiled monodromy batch alone, the eigenvalues, the rate guard
+    from cpgdesign.design.analysis.averaging import fastest_rate
+    from cpgdesign.design.rio.atlas import monodromies_batch, orbits_batch
+
+    x0, kap = orbits_batch([0.1], [1.001], [10.0], p.a, p.omega, p.steps)
+    n_k = 2048
+    q = np.array([np.full(n_k, v) for v in (0.1, 1.001, 10.0, p.a, p.omega, p.m, p.d, p.k, p.alpha, p.beta)]
+                 + [np.linspace(10.0, 100.0, n_k)])
+    t0 = time.perf_counter()
+    M = monodromies_batch(np.repeat(x0, n_k, axis=1), np.full(n_k, 2 * np.pi / p.omega), q, p.steps)
+    t_kernel = (time.perf_counter() - t0) / n_k
+    t0 = time.perf_counter()
+    np.linalg.eigvals(M)
+    t_eig = (time.perf_counter() - t0) / n_k
+    t0 = time.perf_counter()
+    fastest_rate(p.m, p.d, p.k, p.alpha, p.beta, np.linspace(1, 30, n_k), np.full(n_k, 10.0), np.full(n_k, 1.001),
+                 p.omega)
+    t_rate = (time.perf_counter() - t0) / n_k
+    print(f"  of which: compiled monodromy batch {1e3 * t_kernel:.4f} ms, eigenvalues {1e3 * t_eig:.4f} ms, "
+          f"rate guard {1e3 * t_rate:.4f} ms per point (the guard depends on varpi, r, mu, not on h: an atlas "
+          "with n_h values of h pays it once per n_h points)")
+
     # 2. the rio grid route before the atlas: one design point (Newton + monodromy) per element of a
     #    mapped CasADi virtual-machine call (sweep.batch_function), no orbit shared
     n_sw = 64

@@ -195,12 +195,43 @@ def _compiled(F, name: str):
 
 
 @lru_cache(maxsize=None)
+def _monodromy_point(steps: int):
+    """One period of ``x_d`` and the closed-loop variational equation of (14), keeping only the end.
+
+    The RK4 step and time grid of
+    :func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function` (the same numbers),
+    repeated with ``Function.fold`` instead of ``mapaccum``: the 38 states of every step are not
+    kept (that trajectory, 78 kB a point at 256 steps, made a batch memory-bound).
+    ``(xs0, T, q) -> (xsT, Phi)``.
+    """
+    import casadi as ca
+
+    from cpgdesign.design.analysis.floquet import closed_loop_jacobian_function, closed_loop_rhs_function
+    from cpgdesign.design.analysis.orbit import rk4_step_function
+
+    xdot, A = closed_loop_rhs_function(), closed_loop_jacobian_function()
+    nx, npar, ne = xdot.size1_in(1), xdot.numel_in(2), A.size1_out(0)
+    t, dt = ca.SX.sym("t"), ca.SX.sym("dt")
+    p = ca.SX.sym("p", npar)
+    x = ca.SX.sym("x", nx)
+    Phi = ca.SX.sym("Phi", ne, ne)
+    aug = ca.vertcat(x, ca.vec(Phi))
+    rhs = ca.Function("atlas_rhs", [t, aug, p], [ca.vertcat(xdot(t, x, p), ca.vec(ca.mtimes(A(t, x, p), Phi)))])
+    step = rk4_step_function(rhs, "atlas_rk4")
+    acc = ca.SX.sym("acc", aug.numel())
+    one = ca.Function("atlas_step", [acc, t, dt, p], [step(t, acc, dt, p)])
+    period = one.fold(steps)
+    x0, T, pm = ca.MX.sym("x0", nx), ca.MX.sym("T"), ca.MX.sym("q", npar)
+    h = T / steps
+    end = period(ca.vertcat(x0, ca.vec(ca.DM.eye(ne))), h * ca.DM(np.arange(steps)).T, h, pm)
+    return ca.Function("atlas_monodromy", [x0, T, pm], [end[:nx], ca.reshape(end[nx:], ne, ne)],
+                       ["x0", "T", "q"], ["xT", "Phi"])
+
+
+@lru_cache(maxsize=None)
 def _monodromy_function(steps: int, n: int):
     """The compiled (or, without a C compiler, virtual-machine) batch of closed-loop monodromies."""
-    from cpgdesign.design.analysis.floquet import closed_loop_variational_function
-
-    F = closed_loop_variational_function(steps, expand=False).map(n, "serial")
-    return _compiled(F, f"cpgdesign_monodromy_{steps}_{n}")
+    return _compiled(_monodromy_point(steps).map(n, "serial"), f"cpgdesign_monodromy_{steps}_{n}")
 
 
 @lru_cache(maxsize=None)
@@ -317,7 +348,7 @@ def monodromies_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: 
         xs = np.pad(x0[:, c0:c1], ((0, 0), (0, pad)), mode="edge")
         T = np.pad(np.asarray(period[c0:c1], dtype=float)[None, :], ((0, 0), (0, pad)), mode="edge")
         qq = np.pad(q[:, c0:c1], ((0, 0), (0, pad)), mode="edge")
-        _, Phi, _ = F(xs, T, qq)
+        _, Phi = F(xs, T, qq)
         out[c0:c1] = np.asarray(Phi, dtype=float).reshape(6, size, 6).transpose(1, 0, 2)[: c1 - c0]
     return out
 
