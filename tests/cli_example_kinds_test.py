@@ -3,9 +3,10 @@
 The parametrization is the glob of the bundled examples, so a new example is covered
 automatically.  Every example runs every stage that applies to it, including the QEMU
 Cortex-M4F run when the cross tools are installed (skipped in the report otherwise), except
-two run in full elsewhere (:data:`ELSEWHERE`): the default spec by tests/cli_example_test.py
-(the README's command) and thesis_fig34, whose 3-DOF loop takes 72 s with QEMU, on the host
-targets (49 s; the AHO on QEMU is thesis_fig33's run here).
+three run in full elsewhere (:data:`ELSEWHERE`): the default spec by tests/cli_example_test.py
+(the README's command), and thesis_fig34 (3-DOF AHO, 72 s with QEMU) and two_dof_rayleigh (modal
+RIO, 41 s) on the host targets (the AHO on QEMU is thesis_fig33's run here, the modal RIO's C on
+QEMU is in tests/verification_scenarios_test.py).
 """
 
 from __future__ import annotations
@@ -22,9 +23,12 @@ from cpgdesign.design.spec.parse import load_spec
 
 EXAMPLES = sorted(default_spec_path().parent.glob("*.toml"))
 #: Run in full elsewhere: the default spec by tests/cli_example_test.py (the README's main command, without
-#: a SPEC), thesis_fig34 (a 3-DOF AHO loop, 72 s with QEMU) with the host targets by
-#: test_example_without_the_qemu_run_says_so; every other bundled example runs every stage here.
-ELSEWHERE = ("physical_load", "thesis_fig34")
+#: a SPEC); thesis_fig34 (a 3-DOF AHO loop, 72 s with QEMU) and two_dof_rayleigh (the modal RIO, 41 s)
+#: with the host targets by test_example_without_the_qemu_run_says_so (the modal RIO's C runs on QEMU in
+#: tests/verification_scenarios_test.py, the AHO's in thesis_fig33's run here); every other bundled
+#: example runs every stage here.
+ELSEWHERE = ("physical_load", "thesis_fig34", "two_dof_rayleigh")
+HOST_ONLY = {"host only": "thesis_fig34", "host only, modal": "two_dof_rayleigh"}
 FULL = [p for p in EXAMPLES if p.stem not in ELSEWHERE]
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 
@@ -71,6 +75,11 @@ def test_example_runs_every_stage_of_its_kind(run_cli, tmp_path, spec_path):
         assert ver.passed is True, (path, ver.failed)
         assert ver.scenario == scenario and ver.name == spec.name
         assert f"| {ver.real} | {ver.target} | yes |" in report
+    _check_kind(report, kind, doc)
+
+
+def _check_kind(report: str, kind: str, doc) -> None:
+    """What report.md says of a modal RIO (the others' sections are checked by the stage files)."""
     if kind == "rio_modal":
         assert "| mode | omega_n | g | h | mu |" in report and "closed_loop_floquet_max" in report
         assert "Stability region" not in report  # no (varpi, r) region of the whole plant
@@ -106,13 +115,13 @@ def test_run_example_refuses_an_unknown_target(tmp_path):
     assert not any(tmp_path.iterdir()) and TARGETS == ("host", "qemu-cortex-m4")
 
 
-@pytest.mark.parametrize("case", ["host only", "no cross tools"])
+@pytest.mark.parametrize("case", ["host only", "host only, modal", "no cross tools"])
 def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
     import cpgdesign.cli.example as example
 
-    # host only: the 3-DOF AHO of thesis Fig. 3.4, every stage but the QEMU run (see ELSEWHERE)
-    spec = load_spec(default_spec_path().parent / ("thesis_fig34.toml" if case == "host only" else "thesis_fig33.toml"))
-    if case == "host only":
+    # host only: the 3-DOF AHO of thesis Fig. 3.4 and the modal RIO, every stage but the QEMU run (ELSEWHERE)
+    spec = load_spec(default_spec_path().parent / (HOST_ONLY.get(case, "thesis_fig33") + ".toml"))
+    if case in HOST_ONLY:
         status = run_example(spec, tmp_path, targets=("host",))
         note = "The qemu-cortex-m4 run was not requested (targets: host)."
     else:
@@ -133,6 +142,7 @@ def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
     for path in (tmp_path / "verify").glob("*/verify.json"):
         ver = VerifyDocument.read(path)
         assert ver.passed is True and ver.scenario == scenario, (path, ver.failed)
+    _check_kind(report, doc.controller, doc)
 
 
 @pytest.mark.parametrize("plant", ["m = 1.0\nd = 2.0\nk = 4.0", "M = [[1.0, 0.0], [0.0, 1.0]]\n"
