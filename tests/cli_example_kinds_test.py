@@ -3,10 +3,8 @@
 The parametrization is the glob of the bundled examples, so a new example is covered
 automatically.  Every example runs every stage that applies to it, including the QEMU
 Cortex-M4F run when the cross tools are installed (skipped in the report otherwise), except
-three run in full elsewhere (:data:`ELSEWHERE`): the default spec by tests/cli_example_test.py
-(the README's command), and thesis_fig34 (3-DOF AHO, 72 s with QEMU) and two_dof_rayleigh (modal
-RIO, 41 s) on the host targets (the AHO on QEMU is thesis_fig33's run here, the modal RIO's C on
-QEMU is in tests/verification_scenarios_test.py).
+four run elsewhere (:data:`ELSEWHERE`, which says where and why): the test time of the whole set
+was 2.5 minutes of a 15-minute suite.
 """
 
 from __future__ import annotations
@@ -22,13 +20,15 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import load_spec
 
 EXAMPLES = sorted(default_spec_path().parent.glob("*.toml"))
-#: Run in full elsewhere: the default spec by tests/cli_example_test.py (the README's main command, without
-#: a SPEC); thesis_fig34 (a 3-DOF AHO loop, 72 s with QEMU) and two_dof_rayleigh (the modal RIO, 41 s)
-#: with the host targets by test_example_without_the_qemu_run_says_so (the modal RIO's C runs on QEMU in
-#: tests/verification_scenarios_test.py, the AHO's in thesis_fig33's run here); every other bundled
-#: example runs every stage here.
-ELSEWHERE = ("physical_load", "thesis_fig34", "two_dof_rayleigh")
-HOST_ONLY = {"host only": "thesis_fig34", "host only, modal": "two_dof_rayleigh"}
+#: Run elsewhere: the default spec in full by tests/cli_example_test.py (the README's main command, without
+#: a SPEC); two_dof_rayleigh (the modal RIO) and thesis_sec26 (a 1-DOF RIO like the default) with the host
+#: targets by test_example_without_the_qemu_run_says_so (the modal RIO's C runs on QEMU in
+#: tests/verification_scenarios_test.py, a 1-DOF RIO's in cli_example_test, the AHO's in thesis_fig33's run
+#: here); thesis_fig34 (a 3-DOF AHO loop, 72 s as a whole example) by the verification of its generated
+#: float C in its own scenario (test_fig34_c_passes_its_scenario; its design and codegen stages are
+#: those of thesis_fig33 here and have their own tests); every other bundled example runs every stage here.
+ELSEWHERE = ("physical_load", "thesis_fig34", "two_dof_rayleigh", "thesis_sec26")
+HOST_ONLY = {"host only": "two_dof_rayleigh", "host only, 1-DOF RIO": "thesis_sec26"}
 FULL = [p for p in EXAMPLES if p.stem not in ELSEWHERE]
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 
@@ -86,6 +86,16 @@ def _check_kind(report: str, kind: str, doc) -> None:
         assert f"{doc.params.g[doc.n - 1]:.6g}" in report
 
 
+def test_fig34_c_passes_its_scenario(run_cli, tmp_path):
+    """The 3-DOF AHO of thesis Fig. 3.4: its generated float C verifies in the scenario the example picks."""
+    doc = load_design(GENERATED / "thesis_fig34" / "design.json")
+    scenario, _ = pick_scenario("thesis_fig34", doc)
+    res = run_cli("verify", GENERATED / "thesis_fig34" / "float", "--scenario", scenario, "--out", tmp_path / "v")
+    assert res.status == 0, res.err
+    ver = VerifyDocument.read(tmp_path / "v" / "verify.json")
+    assert ver.passed is True and ver.scenario == scenario == "fig34" and ver.real == "float"
+
+
 def test_controller_kind_dispatches_on_the_spec(write_spec):
     kinds = {p.stem: controller_kind(load_spec(p)) for p in EXAMPLES}
     assert kinds["physical_load"] == kinds["thesis_sec26"] == "rio"
@@ -115,11 +125,11 @@ def test_run_example_refuses_an_unknown_target(tmp_path):
     assert not any(tmp_path.iterdir()) and TARGETS == ("host", "qemu-cortex-m4")
 
 
-@pytest.mark.parametrize("case", ["host only", "host only, modal", "no cross tools"])
+@pytest.mark.parametrize("case", [*HOST_ONLY, "no cross tools"])
 def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
     import cpgdesign.cli.example as example
 
-    # host only: the 3-DOF AHO of thesis Fig. 3.4 and the modal RIO, every stage but the QEMU run (ELSEWHERE)
+    # host only: the modal RIO and a 1-DOF RIO, every stage but the QEMU run (ELSEWHERE)
     spec = load_spec(default_spec_path().parent / (HOST_ONLY.get(case, "thesis_fig33") + ".toml"))
     if case in HOST_ONLY:
         status = run_example(spec, tmp_path, targets=("host",))

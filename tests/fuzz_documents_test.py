@@ -139,7 +139,7 @@ def test_edited_manifest_is_read_and_checked_or_one_line(tmp_path_factory, data)
         assert "\n" not in str(exc), str(exc)
 
 
-@settings(_FAST, max_examples=25)
+@settings(_FAST, max_examples=12)
 @given(data=st.data())
 def test_verify_on_an_edited_manifest_exits_0_2_or_3(run_cli, tmp_path_factory, data):
     """The whole `cpgdesign verify` on a few edits (each consistent edit runs the co-simulation)."""
