@@ -195,7 +195,7 @@ def test_rio_grid_skips_points_too_fast_for_rk4():
     from cpgdesign.design.spec.parse import parse_spec
 
     spec = parse_spec(with_value(example("thesis_sec26"), "plant.k", 400.0))  # varpi axis up to 10 omega_n = 200
-    grid = floquet_region(spec, [0.1], n_varpi=5, n_r=5, processes=1, progress=False)
+    grid = floquet_region(spec, [0.1], n_varpi=5, n_r=5)
     assert 0 < grid.too_fast < grid.floquet_max.size and grid.failures >= grid.too_fast
     assert int(np.isnan(grid.floquet_max).sum()) >= grid.too_fast
 

@@ -23,7 +23,7 @@ THESIS = load_spec(EXAMPLES / "thesis_sec26.toml")
 @pytest.fixture(scope="module")
 def grid():
     # 6 x 6 x 2 = 72 points: two batches, split over two processes
-    return floquet_region(THESIS, h=(0.05, 0.2), n_varpi=6, n_r=6, processes=2, progress=False)
+    return floquet_region(THESIS, h=(0.05, 0.2), n_varpi=6, n_r=6)
 
 
 def test_grid_shape_and_region_is_eq16_eq17(grid):

@@ -392,7 +392,6 @@ def evaluate_block(problem: AtlasProblem, varpi, r, h, mu) -> dict:
     varpi, r, h, mu = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (varpi, r, h, mu))
     shape = (varpi.size, r.size, h.size, mu.size)
     p = problem
-    delta = p.scale / r
     fm = np.full(shape, np.nan)
     zeta = np.full(shape, np.nan)
     avg = np.zeros(shape, dtype=bool)
@@ -410,31 +409,25 @@ def evaluate_block(problem: AtlasProblem, varpi, r, h, mu) -> dict:
     x0, kappa = orbits_batch(Ht.ravel(), Mt.ravel(), Wt.ravel(), p.a, p.omega, p.steps)
     x0 = x0.reshape((2,) + Wt.shape)
     kappa = kappa.reshape(Wt.shape)
-    period = 2 * np.pi / p.omega
-    xs, qs, where = [], [], []
-    for i, w in enumerate(varpi):
-        for k_h, hv in enumerate(h):
-            for k_m, mv in enumerate(mu):
-                fast = too_fast[i, :, k_m]
-                status[i, fast, k_h, k_m] = 3
-                kap = kappa[i, k_h, k_m]
-                if not kap >= KAPPA_MIN:
-                    continue
-                z = 1.0 - mv * kap
-                zeta[i, :, k_h, k_m] = z
-                avg[i, :, k_h, k_m] = hurwitz_at(p.values(delta, np.full(r.size, w)), np.full(r.size, z))
-                run = np.flatnonzero(~fast)
-                g = rio_gain(delta[run], hv, w, p.omega, kap)
-                xs.append(np.repeat(x0[:, i, k_h, k_m][:, None], run.size, axis=1))
-                qs.append(np.array([np.full(run.size, v) for v in (hv, mv, w, p.a, p.omega, p.m, p.d, p.k, p.alpha,
-                                                                     p.beta)] + [g]))
-                where += [(i, j, k_h, k_m) for j in run]
-    if where:
-        X0, Q = np.hstack(xs), np.hstack(qs)
-        f = floquet_max_batch(X0, np.full(Q.shape[1], period), Q, p.steps)
-        idx = tuple(np.array(where).T)
-        fm[idx] = np.where(np.isfinite(f), f, np.nan)
-        status[idx] = np.where(np.isfinite(f), 1, 2)
+    # Every point at once: the orbit's kappa along r, the rate guard along h.
+    V, Rr, H, M = np.meshgrid(varpi, r, h, mu, indexing="ij")
+    fast = np.broadcast_to(too_fast[:, :, None, :], shape)
+    kap = np.broadcast_to(kappa[:, None, :, :], shape)
+    orbit = kap >= KAPPA_MIN  # False where no orbit was found (NaN)
+    status[fast] = 3
+    zeta[orbit] = 1.0 - M[orbit] * kap[orbit]
+    if orbit.any():
+        avg[orbit] = hurwitz_at(p.values(p.scale / Rr[orbit], V[orbit]), zeta[orbit])
+    run = orbit & ~fast
+    if run.any():
+        n = int(run.sum())
+        g = rio_gain(p.scale / Rr[run], H[run], V[run], p.omega, kap[run])
+        X0 = np.broadcast_to(x0[:, :, None, :, :], (2,) + shape)[:, run]
+        Q = np.vstack([H[run], M[run], V[run]] + [np.full(n, v) for v in (p.a, p.omega, p.m, p.d, p.k, p.alpha,
+                                                                           p.beta)] + [g])
+        f = floquet_max_batch(X0, np.full(n, 2 * np.pi / p.omega), Q, p.steps)
+        fm[run] = np.where(np.isfinite(f), f, np.nan)
+        status[run] = np.where(np.isfinite(f), 1, 2)
     return {"floquet_max": fm, "zeta": zeta, "averaged_stable": avg, "region_stable": region, "status": status}
 
 

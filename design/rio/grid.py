@@ -116,7 +116,7 @@ def _grid_mu(spec: Spec) -> float:
 
 
 def floquet_region(spec: Spec, h=None, *, n_varpi: int = 25, n_r: int = 25, steps: int = DEFAULT_STEPS,
-                   processes: int = 0, progress: bool | None = None, tol: float = 1e-9) -> FloquetRegion:
+                   tol: float = 1e-9) -> FloquetRegion:
     """Closed-loop Floquet stability on a (varpi, r, h) grid for the spec's plant, human and target.
 
     Parameters
@@ -130,10 +130,6 @@ def floquet_region(spec: Spec, h=None, *, n_varpi: int = 25, n_r: int = 25, step
         Grid points per axis (at least 3).
     steps : int
         RK4 steps per period.
-    processes : int
-        Not used: the evaluator's compiled batches make one process enough (kept for callers).
-    progress : bool, optional
-        Not used (kept for callers).
     tol : float
         Floquet verdict ``tau < 1 - tol``.
 

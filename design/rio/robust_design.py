@@ -373,8 +373,8 @@ def robust_design(spec: Spec, options=None, progress=None):
     from cpgdesign.design.rio.robust import _orbit
 
     fdoc = full.document()
-    orbits = {float(w): _orbit(fdoc, float(w)) for w in np.unique(cols["omega"])}
-    orbits[float(spec.target.omega)] = full.orbit
+    orbits = {float(spec.target.omega): full.orbit}  # the design's own; a boxed omega's computed once each
+    orbits.update({float(w): _orbit(fdoc, float(w)) for w in np.unique(cols["omega"]) if float(w) not in orbits})
     with_, without = _power(orbits, full.g, cols)
     pos = without > 0
     power = {"min_ratio": float(np.min(with_[pos] / without[pos])) if pos.any() else None,

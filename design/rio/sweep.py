@@ -27,10 +27,8 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import sys
 import warnings
-import tempfile
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -163,21 +161,15 @@ def batch_function(n: int, steps: int = DEFAULT_STEPS, compile: bool = False) ->
 
 
 def _compile(F: ca.Function, name: str) -> ca.Function:
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
+    """``F`` compiled to C by the atlas's compiler (:func:`cpgdesign.design.rio.atlas._compiled`, cached
+    under the C source's hash); without a C compiler, ``F`` itself with a warning."""
+    if shutil.which("gcc") is None and shutil.which("cc") is None:
         warnings.warn("no C compiler found; running the sweep in the CasADi virtual machine", RuntimeWarning,
                       stacklevel=3)
         return F
-    tmp = tempfile.mkdtemp(prefix="cpgdesign_")
-    src = os.path.join(tmp, f"{name}.c")
-    lib = os.path.join(tmp, f"{name}.so")
-    ins = F.mx_in()
-    F = ca.Function(name, ins, F.call(ins), F.name_in(), F.name_out())
-    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-    cg.add(F)
-    cg.generate(tmp + os.sep)
-    subprocess.run([cc, "-O3", "-fPIC", "-shared", src, "-o", lib, "-lm"], check=True, capture_output=True)
-    return ca.external(name, lib)
+    from cpgdesign.design.rio.atlas import _compiled
+
+    return _compiled(F, name)
 
 
 @dataclass
