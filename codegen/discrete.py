@@ -34,9 +34,13 @@ orbit (:class:`cpgdesign.codegen.controllers.DesignOrbit`), each bound overridab
   than ``reject_limit`` rejected samples of a ``z_i`` in a row raise FAULT;
   ``reject_limit = floor(REJECT_PHASE / (omega_max dt))`` (:data:`REJECT_PHASE` = 0.1
   rad: a value held that long lags the orbit by less than 10 % of its amplitude);
-* ``x_max_j = X_MARGIN x_j`` (:data:`X_MARGIN` = 6): the state bounds, ``x_j`` the
-  orbit's peak of state ``j`` floored at :data:`FLOOR` of the largest in its group;
-  a new state outside them raises FAULT;
+* the state bounds: for the RIO kinds the proven bound of the step's state from init for every
+  accepted input (:mod:`cpgdesign.codegen.state_bound`: ``psi`` is bounded, so the state is,
+  whatever the loop around the controller does: closed loop, before switch-on, a bench); for the
+  AHO ``x_max_j = X_MARGIN x_j`` (:data:`X_MARGIN` = 6), ``x_j`` the orbit's peak of state ``j``
+  floored at :data:`FLOOR` of the largest in its group; a new state outside them raises FAULT;
+* every derived constant is emitted at the stated precision of
+  :data:`~cpgdesign.codegen.controllers.STATED_DIGITS` significant digits;
 * FAULT is latched until ``<name>_init``: the state is frozen and the force ramps
   linearly from its last value to 0 over ``fault_ramp`` seconds
   (:data:`FAULT_RAMP_PERIODS` = 1/4 of the design period: the time the force takes
@@ -104,7 +108,8 @@ import numpy as np
 from cpgdesign.design.models.controller import discrete_step
 from cpgdesign.design.errors import SpecError
 
-from .controllers import ContinuousController, continuous_controller
+from .controllers import ContinuousController, continuous_controller, stated
+from .state_bound import ROUNDING_FACTOR, rio_state_bound
 from .settings import CodegenSettings, per_entry
 
 __all__ = [
@@ -287,7 +292,7 @@ def fastest_rate(cont: ContinuousController) -> float:
     for xp, zp in cont.probes:
         eig = np.linalg.eigvals(np.asarray(jac(xp, zp), dtype=float))
         rho = max(rho, float(np.max(np.abs(eig))))
-    return rho
+    return stated(rho)
 
 
 #: The discrete step the C is emitted from is the design layer's (one definition, shared with
@@ -306,8 +311,14 @@ def _floored(peaks, groups=None) -> np.ndarray:
     return out
 
 
+def _stated_array(values, key: str, given: list) -> np.ndarray:
+    """A derived envelope entry at the stated precision (:func:`~.controllers.stated`); a given one unchanged."""
+    a = np.asarray(values, dtype=float)
+    return a if key in given else np.array([stated(v) for v in np.atleast_1d(a)], dtype=float).reshape(a.shape)
+
+
 def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max: float, rho: float,
-                    label: str = "design.json") -> Envelope:
+                    label: str = "design.json", substeps: int = 1) -> Envelope:
     """The envelope of the generated step (module notes): derived from the design orbit, or as given.
 
     Parameters
@@ -322,6 +333,8 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
         The controller's fastest rate (:func:`fastest_rate`), 1/s.
     label : str
         File name for error messages.
+    substeps : int
+        RK4 steps per sample (the RIO's proven state bound is for this step).
 
     Returns
     -------
@@ -361,6 +374,16 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
         return DZ_MARGIN * v * dt
 
     def x_max():
+        if cont.rio_units is not None:
+            bound = rio_state_bound(cont.rio_units, zm, dt, substeps)
+            if bound is not None:
+                peak = np.max(orb.x_peak / bound) if orb is not None else None
+                notes["x_max"] = (f"the RIO's state bound from init for every accepted input (|z[i]| <= z_max[i]; "
+                                  f"|psi| <= 1), proved for this step (RK4, dt, substeps), x {ROUNDING_FACTOR:g} "
+                                  "for rounding (codegen/state_bound.py): it covers every mode the C runs in "
+                                  "(closed loop, before switch-on, a bench driven by any z)"
+                                  + (f"; the closed-loop orbit reaches {peak:.3g} of it" if peak is not None else ""))
+                return bound
         notes["x_max"] = (f"{X_MARGIN:g} x the orbit's peak of each state (floored at {FLOOR:g} x the largest "
                           "of its kind)")
         return X_MARGIN * _floored(orb.x_peak, orb.x_groups)
@@ -391,10 +414,11 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
                                    "adapts")
         return periods
 
-    zm = np.asarray(pick("z_max", z_max, nz, "DOF"), dtype=float)
-    dzm = np.asarray(pick("dz_max", dz_max, nz, "DOF"), dtype=float)
-    xm = np.asarray(pick("x_max", x_max, nx, "state"), dtype=float)
-    dum = float(pick("du_max", du_max))
+    # derived constants at their stated precision (byte-reproducible across machines), given ones as given
+    zm = _stated_array(pick("z_max", z_max, nz, "DOF"), "z_max", given)
+    dzm = _stated_array(pick("dz_max", dz_max, nz, "DOF"), "dz_max", given)
+    xm = _stated_array(pick("x_max", x_max, nx, "state"), "x_max", given)
+    dum = float(_stated_array([pick("du_max", du_max)], "du_max", given)[0])
     rl = int(pick("reject_limit", reject_limit))
     fr = float(pick("fault_ramp", fault_ramp))
     for key, v in (("z_max", zm), ("dz_max", dzm), ("x_max", xm), ("du_max", np.array([dum]))):
@@ -778,7 +802,7 @@ def discrete_controller(design, settings: CodegenSettings | None = None, label: 
             **cont.description,
             "u_max": f"{float(u_max)!r}, given with --u-max (the controller's own bound would be "
                      f"{cont.u_max!r}: {cont.description.get('u_max', '')})"})
-    envelope = derive_envelope(cont, settings, float(u_max), rho, label)
+    envelope = derive_envelope(cont, settings, float(u_max), rho, label, substeps=substeps)
     cont = dataclasses.replace(cont, description={**cont.description,
                                                   "soft_start": soft_start_description(envelope, settings.real)})
     return DiscreteController(

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import platform
 import textwrap
 from functools import lru_cache
@@ -161,6 +162,15 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
              f"du_max = {env.du_max!r}: {notes['du_max']}",
              f"reject_limit = {env.reject_limit}: {notes['reject_limit']}",
              f"fault_ramp = {env.fault_ramp} samples ({env.fault_ramp_s!r} s): {notes['fault_ramp']}"]
+    forced = dc.continuous.forced_floquet_max
+    if forced is not None and forced > 0 and dc.continuous.orbit is not None:
+        T = 2 * np.pi / dc.continuous.orbit.omega
+        if abs(math.log(forced)) > 1e-12:
+            n_e = 1.0 / abs(math.log(forced))
+            lines.append(f"forced (open-loop) multiplier of x_d in (10) alone: {forced:.4g} per period: driven by z_d "
+                         + ("alone the RIO leaves x_d (unstable), its drift grows e-fold every " if forced > 1 else
+                            "alone the RIO converges to x_d, a deviation decays e-fold every ")
+                         + f"{n_e:.3g} periods ({n_e * T:.3g} s); the state stays within x_max either way")
     if len(env.given) < len(ENVELOPE_OPTIONS):
         lines.append(MARGINS_WHY)
     wrapped = []

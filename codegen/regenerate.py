@@ -112,11 +112,35 @@ def _manifest_view(path: Path) -> dict:
     return doc
 
 
+#: ``manifest.json``'s computed figures (the sampled-data certificate, the float rounding bound: eigenvalues
+#: and sums that last-bit differences of BLAS or the CPU move) are compared to this relative precision;
+#: everything else, and every other file (whose computed constants are emitted at
+#: :data:`~cpgdesign.codegen.controllers.STATED_DIGITS` digits), exactly.
+FIGURE_RTOL = 1e-9
+
+
+def _figure_differences(a, b, where: str = "") -> list[str]:
+    """Where two JSON values differ: floats beyond :data:`FIGURE_RTOL`, anything else at all."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return [f"{where or '/'}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a for d in _figure_differences(a[k], b[k], f"{where}/{k}")]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{where}: length {len(a)} != {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _figure_differences(x, y, f"{where}[{i}]")]
+    if isinstance(a, float) and isinstance(b, float) and not (isinstance(a, bool) or isinstance(b, bool)):
+        same = a == b or abs(a - b) <= FIGURE_RTOL * max(abs(a), abs(b))
+        return [] if same else [f"{where}: {a!r} != {b!r}"]
+    return [] if a == b and type(a) is type(b) else [f"{where}: {a!r} != {b!r}"]
+
+
 def compare_trees(expected: Path, actual: Path) -> list[str]:
     """Differences between two generated trees (empty when equal).
 
-    Every file is compared byte for byte, except the environment entries of
-    ``manifest.json`` (:data:`ENVIRONMENT_KEYS`: tool versions), compared by keys.
+    Every file is compared byte for byte, except ``manifest.json``: its environment entries
+    (:data:`ENVIRONMENT_KEYS`: tool versions) by keys, its floats to :data:`FIGURE_RTOL`
+    (computed figures), the rest exactly.
     """
     expected, actual = Path(expected), Path(actual)
     files_e = {p.relative_to(expected) for p in expected.rglob("*") if p.is_file() and p.name != "README.md"}
@@ -126,8 +150,9 @@ def compare_trees(expected: Path, actual: Path) -> list[str]:
     for rel in sorted(files_e & files_a):
         a, b = expected / rel, actual / rel
         if rel.name == "manifest.json":
-            if _manifest_view(a) != _manifest_view(b):
-                diffs.append(f"differs: {rel}")
+            found = _figure_differences(_manifest_view(a), _manifest_view(b))
+            if found:
+                diffs.append(f"differs: {rel} ({'; '.join(found[:3])})")
         elif a.read_bytes() != b.read_bytes():
             diffs.append(f"differs: {rel}")
     return diffs

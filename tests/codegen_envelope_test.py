@@ -35,7 +35,7 @@ import numpy as np
 import pytest
 
 from cpgdesign.codegen import CodegenSettings, discrete_controller, generate
-from cpgdesign.codegen.controllers import RIO_U_MAX_FACTOR, continuous_controller
+from cpgdesign.codegen.controllers import RIO_U_MAX_FACTOR, STATED_DIGITS, continuous_controller
 from cpgdesign.codegen.discrete import (DZ_MARGIN, FAULT_RAMP_PERIODS, REJECT_PHASE, STATUS_BITS, X_MARGIN,
                                         Z_MARGIN)
 from cpgdesign.codegen.regenerate import GENERATED
@@ -50,6 +50,8 @@ REALS = ("double", "float")
 EXAMPLES = ("thesis_sec26", "physical_load", "two_dof_rayleigh", "thesis_fig33")
 GLITCHES = (1e3, 1e6, 1e30, math.nan, math.inf)
 REJECTED, FAULT, SATURATED = STATUS_BITS["INPUT_REJECTED"], STATUS_BITS["FAULT"], STATUS_BITS["SATURATED"]
+#: Constants codegen derives are emitted at STATED_DIGITS significant digits (codegen/controllers.py).
+STATED_REL = 0.5 * 10.0 ** (1 - STATED_DIGITS)
 #: The issue's criteria.
 PEAK_RATIO, BACK_WITHIN, BACK_AFTER_PERIODS = 1.5, 0.01, 3
 
@@ -247,11 +249,19 @@ def test_rio_envelope_is_the_design_orbit_with_its_margins(example):
     a, w = tg["amplitude"], tg["omega"]
     orb = rio_orbit(p["h"], p["mu"], p["varpi"], a, w)
     pk, xk = np.abs(orb.x[:, 0]).max(), np.abs(orb.x[:, 1]).max()
-    assert env["z_max"] == pytest.approx([Z_MARGIN * a], rel=1e-12)
-    assert env["dz_max"] == pytest.approx([DZ_MARGIN * a * w * dt], rel=1e-12)
-    assert env["x_max"] == pytest.approx([X_MARGIN * pk] * 2 + [X_MARGIN * xk] * 2, rel=1e-9)
+    # derived constants are emitted at STATED_DIGITS significant digits: relative 5e-6 at most
+    assert env["z_max"] == pytest.approx([Z_MARGIN * a], rel=STATED_REL)
+    assert env["dz_max"] == pytest.approx([DZ_MARGIN * a * w * dt], rel=STATED_REL)
+    # the state bound is the RIO's proven bound (codegen/state_bound.py); independently, the L1 norms of the
+    # critically damped filter p'' + 2 varpi p' + varpi^2 p = w (impulse responses t e^-varpi t and
+    # (1 - varpi t) e^-varpi t: 1/varpi^2 and 2/(e varpi)) with |w| <= 2 varpi (mu + |h| z_max):
+    c = p["mu"] + abs(p["h"]) * env["z_max"][0]
+    analytic = np.array([2 * c / p["varpi"]] * 2 + [4 * c / math.e] * 2)
+    assert np.all(np.array(env["x_max"]) >= 1.01 * analytic * (1 - 1e-5))  # RK4's stages only add to it
+    np.testing.assert_allclose(env["x_max"], 1.01 * analytic, rtol=0.01)
+    assert np.all(np.array(env["x_max"]) > [pk, pk, xk, xk])  # it covers the closed-loop orbit
     u_orbit = 2 * abs(p["g"]) * np.tanh(xk)  # u = g l' Psi(pdot), l = (1, -1), on (pdot, -pdot)
-    assert env["u_max"] == pytest.approx(RIO_U_MAX_FACTOR * u_orbit, rel=1e-9)
+    assert env["u_max"] == pytest.approx(RIO_U_MAX_FACTOR * u_orbit, rel=STATED_REL)
     assert env["u_max"] < 2 * abs(p["g"])  # below the RIO's intrinsic bound: SATURATED means something
     assert env["reject_limit"] == math.floor(REJECT_PHASE / (w * dt))
     assert env["fault_ramp_s"] == pytest.approx(FAULT_RAMP_PERIODS * 2 * math.pi / w, rel=1e-12)
@@ -263,9 +273,9 @@ def test_aho_envelope_covers_the_plant_schedule():
     """thesis_fig33: (1, 2, 4) then (1, 5, 16): omega 2 then 4, d 2 then 5 (the schedule's own orbits)."""
     env = json.loads((GENERATED / "thesis_fig33" / "float" / "manifest.json").read_text())["envelope"]
     alpha, dt = _doc("thesis_fig33")["params"]["amplitude"], 0.001
-    assert env["z_max"] == [Z_MARGIN * alpha]
-    assert env["dz_max"] == pytest.approx([DZ_MARGIN * alpha * 4.0 * dt], rel=1e-12)  # the faster plant
-    assert env["x_max"] == pytest.approx([X_MARGIN * alpha] * 2 + [X_MARGIN * 4.0, X_MARGIN * 5.0], rel=1e-12)
+    assert env["z_max"] == pytest.approx([Z_MARGIN * alpha], rel=STATED_REL)
+    assert env["dz_max"] == pytest.approx([DZ_MARGIN * alpha * 4.0 * dt], rel=STATED_REL)  # the faster plant
+    assert env["x_max"] == pytest.approx([X_MARGIN * alpha] * 2 + [X_MARGIN * 4.0, X_MARGIN * 5.0], rel=STATED_REL)
     assert env["reject_limit"] == math.floor(REJECT_PHASE / (4.0 * dt))
     assert env["fault_ramp_s"] == pytest.approx(FAULT_RAMP_PERIODS * 2 * math.pi / 2.0, rel=1e-12)
 
@@ -428,3 +438,36 @@ def test_slew_limit_bounds_the_change_of_the_force(host):
     dc = discrete_controller(doc, CodegenSettings.from_manifest(c.manifest.document))
     nxt, u_py, st_py = dc.step_state(pushed, z)
     assert st_py == st and np.array_equal(u_py, u) and nxt.equals(c.full_state())
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_rio_on_a_bench_stays_inside_its_envelope(host, real):
+    """physical_load outside the closed loop (issue 19): driven open loop by exactly z_d for 300 s (its forced
+    multiplier 1.037, design.json, makes the RIO leave x_d for a larger oscillation), and as the issue's CMake
+    consumer fed z = 0.3 sin 2t for 20 s (status 40 then: FAULT as soon as the state left 6 x the orbit).  The
+    state stays within the proven bound, so no FAULT; so do random inputs anywhere in the range the screen
+    lets through (|z| <= Z_MAX, jumps <= DZ_MAX)."""
+    c, doc = host("physical_load", real), _doc("physical_load")
+    assert doc["forced_floquet_max"] > 1  # the setting the issue measured
+    env = c.manifest.document.envelope
+    x_max, zmax, dzmax = np.array(env.x_max), env.z_max[0], env.dz_max[0]
+    dt = c.manifest.dt
+    t = np.arange(int(round(300.0 / dt))) * dt
+    orb = rio_orbit(doc["params"]["h"], doc["params"]["mu"], doc["params"]["varpi"], doc["target"]["amplitude"],
+                    doc["target"]["omega"])
+    old_bound = X_MARGIN * np.abs(orb.x[:, 1]).max()  # the rate bound before: 6 x the orbit's peak
+    rng = np.random.default_rng(7)
+    ramped = np.empty(20000)  # sweeps at the jump limit between random turns, reflected at the range limit
+    zk, direction = 0.0, 1.0
+    for k in range(ramped.size):
+        direction = -direction if rng.random() < 2e-3 or abs(zk) > 0.99 * zmax else direction
+        zk = float(np.clip(zk + direction * 0.99 * dzmax, -0.999 * zmax, 0.999 * zmax))
+        ramped[k] = zk
+    peaks = []
+    for z in (_target(doc, t), 0.3 * np.sin(2 * t[:20000])[:, None], ramped[:, None]):
+        _, st = c.run(z)
+        assert not np.any(st & FAULT)
+        peak = np.abs(c.states).max(axis=0)
+        assert np.all(peak <= x_max)
+        peaks.append(peak[2])
+    assert max(peaks) > old_bound  # the old bound would have faulted

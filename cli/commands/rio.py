@@ -74,6 +74,11 @@ def write_sweep_csv(sweep: RIOSweep, path: Path) -> Path:
 
 def _summary(des: RIODesign, log: TextIO) -> None:
     s = des.spec
+    if des.choice is not None:
+        ch = des.choice
+        print(f"{s.name}: chosen delta = {ch['delta']:.6g}, varpi = {ch['varpi']:.6g} (binding: {ch['binding']}; "
+              f"floquet_margin {ch['floquet_margin']:g}; {'forced-stable' if ch['forced_stable'] else 'forced-unstable'}"
+              f"; search {ch['timings']['search']:.1f} s)", file=log)
     print(f"{s.name}: mu = {des.mu:g} ({des.choices['mu']['source']}), h = {des.h:g} "
           f"({des.choices['h']['source']}), g = {des.g:.6g}, kappa = {des.orbit.kappa:.6g}, "
           f"zeta = {des.orbit.zeta:.4g}, epsilon = {des.epsilon:.4g}", file=log)
@@ -91,6 +96,8 @@ def _summary(des: RIODesign, log: TextIO) -> None:
         print(f"{s.name}: verified", file=log)
     else:
         print(f"{s.name}: NOT verified: failed {', '.join(des.failed)}", file=log)
+        for c, hint in (des.hints or {}).items():
+            print(f"{s.name}: {c}: what would pass: {hint['what_would_pass']}", file=sys.stderr)
 
 
 def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOptions | None = None) -> ExitCode:
@@ -120,8 +127,14 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
         des = rd.design
         spec = des.spec
     else:
-        des = design_rio(spec, options)
+        des = design_rio(spec, options, progress=lambda text: print(f"cpgdesign: rio design: choice: {text}",
+                                                                    file=sys.stderr))
+        spec = des.spec
     des.document().write(out / "design.json")
+    if des.choice is not None:
+        from cpgdesign.design.figures.choice import choice_figure
+
+        choice_figure(des.choice, out / "choice.png", spec.name)
     (out / "report.md").write_text(format_report(des))
     plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
     hc = des.h_choice

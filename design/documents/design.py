@@ -210,7 +210,14 @@ class RIODesignDocument(DesignDocument):
                                      "certificate, subjects and human power; the condition robust says whether it "
                                      "is certified over the whole set", optional=True)
     condition_values: dict = key("(16), (17) and the Routh first column at zeta = 0, evaluated")
-    choices: dict = key("how mu and h were chosen, and the conditions' tolerances")
+    choices: dict = key("how each value was chosen (delta, varpi, mu, h: value, source, why and, for a chosen "
+                        "delta or varpi, the binding constraint), and the conditions' tolerances")
+    choice: dict | None = key("a spec that left delta or varpi out: the search that chose them (floquet_margin, "
+                              "binding constraint, every varpi's largest feasible delta and why not larger, the "
+                              "trade-off curves delta against floquet_max); older files: none", optional=True)
+    hints: dict | None = key("per failed condition, what would pass (the varpi range and largest delta of (17), "
+                             "the largest alpha of (16), the missing Floquet margin); older files: none",
+                             optional=True)
     plant: Plant1 = key("the plant (1)")
     target: Target1 = key("the human-intended motion (2)")
     human: Human1 = key("the human model (6)")
@@ -388,7 +395,8 @@ class AHODesignDocument(DesignDocument):
                        "max + A1_tolerance < 1), B Hurwitz")
     periodicity_residual: float | None = key("|X(T) - X(0)| integrating the nonlinear system")
     liouville_defect: float | None = key("Liouville check of the monodromy")
-    conditions: dict[str, bool] = key("orbit, a1_stable, b_hurwitz, floquet, trivial_multiplier")
+    conditions: dict[str, bool] = key("orbit, a1_stable, b_hurwitz, floquet, trivial_multiplier (entrainment mode: "
+                                      "entrainment, the run from the default initial state)")
     verified: bool = key("all conditions hold")
     gain_sweep: dict | None = key("gain scale at which stability is lost", optional=True)
     n: int | None = key("degrees of freedom (entrainment mode)", optional=True, minimum=1, maximum=64)
@@ -396,6 +404,16 @@ class AHODesignDocument(DesignDocument):
     state_names: list[str] | None = key("controller state names (entrainment mode)", optional=True)
     plant: PlantMatrices | None = key("the spec's [plant] (entrainment mode)", optional=True)
     plant_schedule: list[ScheduledPlant] | None = key("the spec's [[plant_schedule]]", optional=True)
+    certificate_scope: str | None = key("what the certificate covers: local (Lemma 1 and the multipliers); absent in "
+                                        "files written before issue 19", optional=True)
+    choices: dict | None = key("how each gain (entrainment: and the default initial estimates y1_0, y2_0, y3_i_0 and "
+                               "the horizon t_end) was chosen: {name: {value, source: spec|picked, why}}; absent in "
+                               "files written before issue 19", optional=True)
+    choice_scales: dict | None = key("entrainment: the scales the rules used (omega, d, m_e, zeta_p, rho_p, amplitude, "
+                                     "n) and the rates (fast, slow_target, slow, 1/s)", optional=True)
+    entrainment: dict | None = key("entrainment: the run from the default initial state (initial_state, t_end, "
+                                   "outcome, entrained, criterion, errors, final_estimates, true_values, reason); "
+                                   "conditions.entrainment is its verdict", optional=True)
 
     def check(self, fail) -> None:
         k = len(self.averaged_matrix)

@@ -97,6 +97,10 @@ __all__ = [
 #: small that the generated C would multiply a vanishing ``h z`` by a huge ``g``.
 G_MAX_RATIO = 1e11
 
+#: A forced-stable ``h`` (``x_d`` of (10) alone stable) is preferred by :func:`pick_h` when its Theorem 1 error is
+#: at most this above the smallest admissible one.
+FORCED_H_COST = 0.02
+
 #: The verification conditions of design.json, in the order they are reported.
 CONDITIONS = ("eq16", "eq17", "routh", "floquet")
 
@@ -283,7 +287,8 @@ def _inside(interval, zeta) -> np.ndarray:
     return (interval[0] < zeta) & (zeta < interval[1])
 
 
-def pick_h(sweep: RIOSweep, theorem1: np.ndarray, interval, tol: float, digits: int = 2) -> tuple[float, np.ndarray, str]:
+def pick_h(sweep: RIOSweep, theorem1: np.ndarray, interval, tol: float, digits: int = 2,
+           limit: float = 1.0) -> tuple[float, np.ndarray, str]:
     """Choose ``h`` on a sweep by the module's rule.
 
     Parameters
@@ -297,6 +302,8 @@ def pick_h(sweep: RIOSweep, theorem1: np.ndarray, interval, tol: float, digits: 
         Tolerance of the Floquet condition.
     digits : int
         Significant digits of the result.
+    limit : float
+        ``tau(h) + tol`` must stay below it (``1 - floquet_margin``).
 
     Returns
     -------
@@ -308,13 +315,21 @@ def pick_h(sweep: RIOSweep, theorem1: np.ndarray, interval, tol: float, digits: 
     if not found.any():
         raise NumericalError("rio design: no periodic solution x_d of (10) was found at any h of the sweep; "
                              "give [rio].h in the spec or try another mu")
-    stable = found & (sweep.floquet_max < 1 - tol)
+    stable = found & (sweep.floquet_max < limit - tol)
     admissible = stable & _inside(interval, sweep.zeta)
     err = np.where(found, theorem1, np.inf)
-    if admissible.any():
+    forced = admissible & np.isfinite(sweep.forced_floquet_max) & (sweep.forced_floquet_max < 1)
+    if forced.any() and admissible.any():  # preferred only where it costs little Theorem 1 accuracy
+        forced &= err <= np.min(np.where(admissible, err, np.inf)) + FORCED_H_COST
+    if forced.any():
+        i = int(np.argmin(np.where(forced, err, np.inf)))
+        rule = (f"smallest Theorem 1 error |U1/(delta a omega) - 1| among the h with tau(h) < {limit:g} - tol, "
+                "zeta(h) inside the Hurwitz interval of (27) and x_d of (10) alone stable (forced multiplier < 1: "
+                "the controller driven by z before switch-on or on a bench converges to the orbit)")
+    elif admissible.any():
         i = int(np.argmin(np.where(admissible, err, np.inf)))
-        rule = ("smallest Theorem 1 error |U1/(delta a omega) - 1| among the h with tau(h) < 1 - tol and zeta(h) "
-                "inside the Hurwitz interval of (27)")
+        rule = (f"smallest Theorem 1 error |U1/(delta a omega) - 1| among the h with tau(h) < {limit:g} - tol and "
+                "zeta(h) inside the Hurwitz interval of (27) (none of them has x_d of (10) alone stable)")
     elif stable.any():
         i = int(np.argmin(np.where(stable, err, np.inf)))
         rule = ("no h had zeta(h) inside the Hurwitz interval and tau(h) < 1 - tol; smallest Theorem 1 error "
@@ -409,6 +424,8 @@ class RIODesign:
     floquet_bound: ResolutionBound | None = None
     human_limits: dict | None = None
     robust: dict | None = None
+    choice: dict | None = None
+    hints: dict | None = None
 
     @property
     def epsilon(self) -> float:
@@ -453,6 +470,8 @@ class RIODesign:
                                  "r": ev.r, "ratio_17": ev.ratio, "routh_zeta0": ev.routh_ok,
                                  "routh_first_column_zeta0": [float(v) for v in np.ravel(ev.routh0)]},
             "choices": self.choices,
+            **({} if self.choice is None else {"choice": self.choice}),
+            **({} if not self.hints else {"hints": self.hints}),
             "plant": {"m": s.plant.m, "d": s.plant.d, "k": s.plant.k},
             "target": {"amplitude": s.target.a, "omega": s.target.omega, "phase": float(s.target.phase[0])},
             "human": {"alpha": s.human.alpha, "beta": s.human.beta},
@@ -515,7 +534,8 @@ def _check_gain(spec: Spec, orbit: RIOOrbit, source: str, steps: int) -> None:
                         f"omega_d = {G_MAX_RATIO * scale:.3g}; use a larger |h| (docs/spec.md, Numeric ranges)")
 
 
-def design_rio(spec: Spec, options: DesignOptions | None = None, *, limits: bool = True) -> RIODesign:
+def design_rio(spec: Spec, options: DesignOptions | None = None, *, limits: bool = True,
+               progress=None) -> RIODesign:
     """Run the Theorem 2 design procedure on a 1-DOF spec (see the module notes).
 
     Parameters
@@ -527,6 +547,9 @@ def design_rio(spec: Spec, options: DesignOptions | None = None, *, limits: bool
     limits : bool
         Compute ``human_limits`` (the person's gains the loop tolerates; off inside the robust
         design's search, which checks the whole set instead).
+    progress : callable, optional
+        Called with a short text per stage of the choice (:mod:`cpgdesign.design.rio.choose`) when the
+        spec leaves ``delta`` or ``varpi`` out.
 
     Returns
     -------
@@ -545,6 +568,11 @@ def design_rio(spec: Spec, options: DesignOptions | None = None, *, limits: bool
     options = options or DesignOptions()
     spec.require("plant", "target", "human", "rio", hint="rio design")
     spec.require_single_dof("rio design")
+    from cpgdesign.design.rio.choose import DEFAULT_FLOQUET_MARGIN, choose_rio, needs_choice
+
+    if needs_choice(spec):
+        return choose_rio(spec, options, progress=progress).design
+    margin = DEFAULT_FLOQUET_MARGIN if spec.rio.floquet_margin is None else float(spec.rio.floquet_margin)
     check_rate(spec, spec.rio.mu, options.steps, "rio design")
     ev = evaluate_conditions(spec)
     values = averaged_values(spec)
@@ -566,11 +594,11 @@ def design_rio(spec: Spec, options: DesignOptions | None = None, *, limits: bool
     h_tol = options.floquet_floor
     if spec.rio.h is not None:
         h = spec.rio.h
-        stable = np.isfinite(sweep.floquet_max) & (sweep.floquet_max < 1 - h_tol)
+        stable = np.isfinite(sweep.floquet_max) & (sweep.floquet_max < 1 - margin - h_tol)
         admissible = stable & _inside(scan.interval, sweep.zeta)
         h_choice = HChoice(sweep, t1, admissible, h, "spec", "given in the spec")
     else:
-        h, admissible, why = pick_h(sweep, t1, scan.interval, h_tol, options.h_digits)
+        h, admissible, why = pick_h(sweep, t1, scan.interval, h_tol, options.h_digits, limit=1 - margin)
         h_choice = HChoice(sweep, t1, admissible, h, "picked", why)
     a, omega, varpi, delta = spec.target.a, spec.target.omega, spec.rio.varpi, spec.rio.delta
     try:
@@ -584,16 +612,22 @@ def design_rio(spec: Spec, options: DesignOptions | None = None, *, limits: bool
     bound = floquet_bound(orbit, fl, *loop, g=orbit.gain(delta), floor=options.floquet_floor)
     tol = bound.bound
     conditions = {"eq16": bool(ev.eq16), "eq17": bool(ev.eq17), "routh": routh,
-                  "floquet": bool(fl.floquet_max < 1 - tol)}
+                  "floquet": bool(fl.floquet_max < 1 - margin - tol)}
     failed = [c for c in CONDITIONS if not conditions[c]]
     choices = {"mu": mu_choice, "h": {"value": h, "source": h_choice.source, "why": h_choice.why},
-               "floquet_condition": f"floquet_max + tol < 1, tol = {tol:.3g} ({bound.regime}; {FLOQUET_RULE} "
-                                    f"{options.floquet_floor:g})",
+               "floquet_condition": f"floquet_max + tol < 1 - floquet_margin, floquet_margin = {margin:g} "
+                                    f"({'the spec' if spec.rio.floquet_margin is not None else 'the default'}), "
+                                    f"tol = {tol:.3g} ({bound.regime}; {FLOQUET_RULE} {options.floquet_floor:g})",
+               "floquet_margin": margin,
                "routh_condition": "(27) Hurwitz at the design's zeta = 1 - mu kappa (Routh on the derived polynomial)"}
     des = RIODesign(spec=spec, conditions=conditions, verified=not failed, failed=failed, g=orbit.gain(delta),
                     h=h, mu=mu, choices=choices, scan=scan, evaluation=ev, orbit=orbit, floquet=fl,
                     floquet_tol=tol, h_choice=h_choice, damping=theorem1_error(orbit, delta), options=options,
                     floquet_bound=bound)
+    if failed:
+        from cpgdesign.design.rio.hints import failure_hints
+
+        des.hints = failure_hints(spec, ev, fl.floquet_max, tol, margin, options.steps)
     if limits and conditions["floquet"]:
         from cpgdesign.design.rio.robust import human_limits
 

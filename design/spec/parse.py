@@ -194,15 +194,20 @@ class Human:
 class RIOParams:
     """Reciprocal-inhibition oscillator parameters (eqs. 7-8).
 
-    ``mu`` and ``h`` are ``None`` when the spec leaves them to the design procedure.
+    Every value is ``None`` when the spec leaves it to the toolkit: ``mu`` and ``h`` to the
+    design procedure's rules, ``delta`` and ``varpi`` to the choice of
+    :mod:`cpgdesign.design.rio.choose`; ``floquet_margin`` (a scalar in ``[0, 1)``): the chosen
+    or checked design's ``floquet_max + tol < 1 - floquet_margin`` (None: the default of
+    :data:`cpgdesign.design.rio.choose.DEFAULT_FLOQUET_MARGIN`).
     For an n-DOF plant each may be an array of n per-mode values (thesis 2.26,
     Theorem 3); a scalar applies to every mode.  For a 1-DOF plant they are floats.
     """
 
-    delta: float | np.ndarray
-    varpi: float | np.ndarray
+    delta: float | np.ndarray | None = None
+    varpi: float | np.ndarray | None = None
     mu: float | np.ndarray | None = None
     h: float | np.ndarray | None = None
+    floquet_margin: float | None = None
 
 
 @dataclass(frozen=True)
@@ -211,10 +216,10 @@ class AHOParams:
 
     mode: str
     amplitude: float
-    mu: float
-    gamma: float
-    eta: float
-    kappa: float
+    mu: float | None = None
+    gamma: float | None = None
+    eta: float | None = None
+    kappa: float | None = None
     zeta: float | None = None
 
 
@@ -580,12 +585,18 @@ def _rio_value(ctx: _Ctx, table: Mapping[str, Any], key: str, rule: str, n: int 
 
 
 def _parse_rio(ctx: _Ctx, table: Mapping[str, Any], omega_d: float | None, n: int | None = None) -> RIOParams:
-    _keys(ctx, "[rio]", table, {"delta", "varpi", "mu", "h"})
+    _keys(ctx, "[rio]", table, {"delta", "varpi", "mu", "h", "floquet_margin"})
+    margin = None
+    if "floquet_margin" in table:
+        margin = _number(ctx, "[rio].floquet_margin", table["floquet_margin"])
+        if not 0 <= margin < 1:
+            raise ctx.fail("[rio].floquet_margin", f"must be in [0, 1) (got {_fmt(margin)})")
     return RIOParams(
-        delta=_rio_value(ctx, table, "delta", ">0", n, omega_d, optional=False),
-        varpi=_rio_value(ctx, table, "varpi", ">0", n, omega_d, optional=False),
+        delta=_rio_value(ctx, table, "delta", ">0", n, omega_d, optional=True),
+        varpi=_rio_value(ctx, table, "varpi", ">0", n, omega_d, optional=True),
         mu=_rio_value(ctx, table, "mu", ">1", n, omega_d, optional=True),
         h=_rio_value(ctx, table, "h", "!=0", n, omega_d, optional=True),
+        floquet_margin=margin,
     )
 
 
@@ -704,10 +715,10 @@ def _parse_aho(ctx: _Ctx, table: Mapping[str, Any]) -> AHOParams:
     return AHOParams(
         mode=mode,
         amplitude=_get(ctx, "[aho]", table, "amplitude", ">0", default=1.0),
-        mu=_get(ctx, "[aho]", table, "mu", ">=0"),
-        gamma=_get(ctx, "[aho]", table, "gamma", ">0"),
-        eta=_get(ctx, "[aho]", table, "eta", ">0"),
-        kappa=_get(ctx, "[aho]", table, "kappa", ">0"),
+        mu=_get(ctx, "[aho]", table, "mu", ">=0", default=None),
+        gamma=_get(ctx, "[aho]", table, "gamma", ">0", default=None),
+        eta=_get(ctx, "[aho]", table, "eta", ">0", default=None),
+        kappa=_get(ctx, "[aho]", table, "kappa", ">0", default=None),
         zeta=_get(ctx, "[aho]", table, "zeta", ">0", default=None),
     )
 
@@ -835,11 +846,16 @@ def _aho_ranges(ctx: _Ctx, aho: AHOParams, plant: Plant | None, inp: InputSignal
         if not phases:
             return
         A, scales = aho.amplitude, "omega0 = the entrained natural frequency, A = [aho].amplitude"
-    for _, w0 in phases:
-        _in_range(ctx, "[aho].mu", "mu A^2/omega0", aho.mu * A**2 / w0, scales, low=not oscillator)
-        _in_range(ctx, "[aho].gamma", "gamma/omega0", aho.gamma / w0, scales)
-        _in_range(ctx, "[aho].eta", "eta A^2/omega0^2", aho.eta * A**2 / w0**2, scales)
-        if oscillator:
+    for _, w0 in phases:  # a gain left out is chosen by design/aho/choose.py, in range by construction
+        if aho.mu is not None:
+            _in_range(ctx, "[aho].mu", "mu A^2/omega0", aho.mu * A**2 / w0, scales, low=not oscillator)
+        if aho.gamma is not None:
+            _in_range(ctx, "[aho].gamma", "gamma/omega0", aho.gamma / w0, scales)
+        if aho.eta is not None:
+            _in_range(ctx, "[aho].eta", "eta A^2/omega0^2", aho.eta * A**2 / w0**2, scales)
+        if aho.kappa is None:
+            pass
+        elif oscillator:
             _in_range(ctx, "[aho].kappa", "kappa A/omega0", aho.kappa * A / w0, scales)
         else:
             _in_range(ctx, "[aho].kappa", "kappa A^2/omega0^2", aho.kappa * A**2 / w0**2, scales)
@@ -941,6 +957,8 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
     rio = _parse_rio(ctx, rio_t, target.omega if target is not None else None, n) if rio_t is not None else None
     aho_t = _table(ctx, data, "aho")
     aho = _parse_aho(ctx, aho_t) if aho_t is not None else None
+    if rio is None and aho is None and plant is not None and target is not None and human is not None:
+        rio = RIOParams()  # a RIO spec with every [rio] value left to the toolkit (design/rio/choose.py)
     input_t = _table(ctx, data, "input")
     inp = _parse_input(ctx, input_t) if input_t is not None else None
     sim_t = _table(ctx, data, "simulation")

@@ -14,24 +14,28 @@
  *   Call it when the force output is enabled (switch-on), not only at boot: a controller
  *   stepped while its output is not applied drifts from the state the loop needs
  *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
- * PHYSICAL_LOAD_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 15.421671098920797, capped at 2 |g| = 1219.2550188735045 (the largest force the RIO can produce).
+ * PHYSICAL_LOAD_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 15.4217, capped at 2 |g| = 1219.26 (the largest force the RIO can produce).
  *
  * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
  *   design orbit: x_d of (10) on the target z_d = a sin(omega t), a = 0.39269908169872414, omega
  *     = 1.5707963267948966
- *   z_max = {2.356194490192345}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the
- *     largest)
- *   dz_max = {0.003701101650408509}: 6 x the orbit's speed of each z[i] (amplitude x omega,
- *     floored at 0.5 x the largest) x dt
- *   x_max = {0.04831604279153248, 0.04831604279153248, 0.07589467342310277,
- *     0.07589467342310277}: 6 x the orbit's peak of each state (floored at 0.5 x the largest of
- *     its kind)
- *   du_max = 2.303507507153846: the design's default u_max (61.68668439568319) x rho x dt: its
- *     full range in 1/rho, rho = 37.3421 1/s the fastest rate
+ *   z_max = {2.35619}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
+ *   dz_max = {0.0037011}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at 0.5
+ *     x the largest) x dt
+ *   x_max = {0.249797, 0.249797, 1.84441, 1.84441}: the RIO's state bound from init for every
+ *     accepted input (|z[i]| <= z_max[i]; |psi| <= 1), proved for this step (RK4, dt, substeps),
+ *     x 1.01 for rounding (codegen/state_bound.py): it covers every mode the C runs in (closed
+ *     loop, before switch-on, a bench driven by any z); the closed-loop orbit reaches 0.0322 of
+ *     it
+ *   du_max = 2.30351: the design's default u_max (61.6867) x rho x dt: its full range in 1/rho,
+ *     rho = 37.3421 1/s the fastest rate
  *   reject_limit = 63: floor(0.1 rad / (omega_max dt)), omega_max = 1.5707963267948966 rad/s: a
  *     held value lags by < 10 % of the amplitude
  *   fault_ramp = 1000 samples (1.0 s): 0.25 x the design period 2 pi / omega, omega =
  *     1.5707963267948966 rad/s (peak force to zero on the orbit)
+ *   forced (open-loop) multiplier of x_d in (10) alone: 1.037 per period: driven by z_d alone
+ *     the RIO leaves x_d (unstable), its drift grows e-fold every 27.2 periods (109 s); the
+ *     state stays within x_max either way
  *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
  *     4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free response of
  *     paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters through
@@ -79,18 +83,18 @@ typedef float physical_load_real;
 #define PHYSICAL_LOAD_NZ 1  /* measured positions in, forces out */
 #define PHYSICAL_LOAD_NX 4  /* controller states */
 #define PHYSICAL_LOAD_SUBSTEPS 1  /* RK4 steps per sample */
-#define PHYSICAL_LOAD_U_MAX 61.686684f  /* output saturation |u[i]| <= U_MAX */
-#define PHYSICAL_LOAD_DU_MAX 2.3035076f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define PHYSICAL_LOAD_U_MAX 61.6867f  /* output saturation |u[i]| <= U_MAX */
+#define PHYSICAL_LOAD_DU_MAX 2.30351f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define PHYSICAL_LOAD_REJECT_LIMIT 63  /* FAULT after more rejected samples of a z[i] in a row */
 #define PHYSICAL_LOAD_FAULT_RAMP 1000  /* samples of the force ramp to 0 after FAULT (1.0 s) */
 #define PHYSICAL_LOAD_SOFT_START 40000  /* samples of the soft start after init (0: none) */
 #define PHYSICAL_LOAD_SOFT_START_RATE 0.00025f  /* soft start: 1 - exp(-k RATE) at sample k */
-#define PHYSICAL_LOAD_Z_MAX_0 2.3561945f  /* range |z[0]| */
-#define PHYSICAL_LOAD_DZ_MAX_0 0.0037011018f  /* jump of z[0] per sample */
-#define PHYSICAL_LOAD_X_MAX_0 0.048316043f  /* bound |x[0]| (p1) */
-#define PHYSICAL_LOAD_X_MAX_1 0.048316043f  /* bound |x[1]| (p2) */
-#define PHYSICAL_LOAD_X_MAX_2 0.075894676f  /* bound |x[2]| (p1dot) */
-#define PHYSICAL_LOAD_X_MAX_3 0.075894676f  /* bound |x[3]| (p2dot) */
+#define PHYSICAL_LOAD_Z_MAX_0 2.35619f  /* range |z[0]| */
+#define PHYSICAL_LOAD_DZ_MAX_0 0.0037011f  /* jump of z[0] per sample */
+#define PHYSICAL_LOAD_X_MAX_0 0.249797f  /* bound |x[0]| (p1) */
+#define PHYSICAL_LOAD_X_MAX_1 0.249797f  /* bound |x[1]| (p2) */
+#define PHYSICAL_LOAD_X_MAX_2 1.84441f  /* bound |x[2]| (p1dot) */
+#define PHYSICAL_LOAD_X_MAX_3 1.84441f  /* bound |x[3]| (p2dot) */
 
 #define PHYSICAL_LOAD_STATUS_INPUT_REJECTED 1
 #define PHYSICAL_LOAD_STATUS_NONFINITE_STATE 2

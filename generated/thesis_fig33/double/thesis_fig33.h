@@ -25,8 +25,8 @@
  *     the largest) x dt
  *   x_max = {6.0, 6.0, 24.0, 30.0}: 6 x the orbit's peak of each state (floored at 0.5 x the
  *     largest of its kind)
- *   du_max = 0.16000000000000003: the design's default u_max (40.0) x rho x dt: its full range
- *     in 1/rho, rho = 4 1/s the fastest rate
+ *   du_max = 0.16: the design's default u_max (40.0) x rho x dt: its full range in 1/rho, rho =
+ *     4 1/s the fastest rate
  *   reject_limit = 25: floor(0.1 rad / (omega_max dt)), omega_max = 4.0 rad/s: a held value lags
  *     by < 10 % of the amplitude
  *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,
@@ -74,7 +74,7 @@ typedef double thesis_fig33_real;
 #define THESIS_FIG33_NX 4  /* controller states */
 #define THESIS_FIG33_SUBSTEPS 1  /* RK4 steps per sample */
 #define THESIS_FIG33_U_MAX 40.0  /* output saturation |u[i]| <= U_MAX */
-#define THESIS_FIG33_DU_MAX 0.16000000000000003  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define THESIS_FIG33_DU_MAX 0.16  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define THESIS_FIG33_REJECT_LIMIT 25  /* FAULT after more rejected samples of a z[i] in a row */
 #define THESIS_FIG33_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
 #define THESIS_FIG33_SOFT_START 0  /* samples of the soft start after init (0: none) */

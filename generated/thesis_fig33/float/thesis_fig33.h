@@ -25,8 +25,8 @@
  *     the largest) x dt
  *   x_max = {6.0, 6.0, 24.0, 30.0}: 6 x the orbit's peak of each state (floored at 0.5 x the
  *     largest of its kind)
- *   du_max = 0.16000000000000003: the design's default u_max (40.0) x rho x dt: its full range
- *     in 1/rho, rho = 4 1/s the fastest rate
+ *   du_max = 0.16: the design's default u_max (40.0) x rho x dt: its full range in 1/rho, rho =
+ *     4 1/s the fastest rate
  *   reject_limit = 25: floor(0.1 rad / (omega_max dt)), omega_max = 4.0 rad/s: a held value lags
  *     by < 10 % of the amplitude
  *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,

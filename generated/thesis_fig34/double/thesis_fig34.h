@@ -23,12 +23,12 @@
  *     design (modal), the plant and each plant_schedule entry
  *   z_max = {6.0, 3.0, 3.0}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the
  *     largest)
- *   dz_max = {0.018000000000000002, 0.009000000000000001, 0.009000000000000001}: 6 x the orbit's
- *     speed of each z[i] (amplitude x omega, floored at 0.5 x the largest) x dt
+ *   dz_max = {0.018, 0.009, 0.009}: 6 x the orbit's speed of each z[i] (amplitude x omega,
+ *     floored at 0.5 x the largest) x dt
  *   x_max = {6.0, 6.0, 18.0, 12.0, 6.0, 6.0}: 6 x the orbit's peak of each state (floored at 0.5
  *     x the largest of its kind)
- *   du_max = 0.042430991164222685: the design's default u_max (12.0) x rho x dt: its full range
- *     in 1/rho, rho = 3.53592 1/s the fastest rate
+ *   du_max = 0.042431: the design's default u_max (12.0) x rho x dt: its full range in 1/rho,
+ *     rho = 3.53592 1/s the fastest rate
  *   reject_limit = 33: floor(0.1 rad / (omega_max dt)), omega_max = 3.0 rad/s: a held value lags
  *     by < 10 % of the amplitude
  *   fault_ramp = 524 samples (0.5235987755982988 s): 0.25 x the design period 2 pi / omega,
@@ -76,16 +76,16 @@ typedef double thesis_fig34_real;
 #define THESIS_FIG34_NX 6  /* controller states */
 #define THESIS_FIG34_SUBSTEPS 1  /* RK4 steps per sample */
 #define THESIS_FIG34_U_MAX 12.0  /* output saturation |u[i]| <= U_MAX */
-#define THESIS_FIG34_DU_MAX 0.042430991164222685  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define THESIS_FIG34_DU_MAX 0.042431  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define THESIS_FIG34_REJECT_LIMIT 33  /* FAULT after more rejected samples of a z[i] in a row */
 #define THESIS_FIG34_FAULT_RAMP 524  /* samples of the force ramp to 0 after FAULT (0.5235987755982988 s) */
 #define THESIS_FIG34_SOFT_START 0  /* samples of the soft start after init (0: none) */
 #define THESIS_FIG34_Z_MAX_0 6.0  /* range |z[0]| */
 #define THESIS_FIG34_Z_MAX_1 3.0  /* range |z[1]| */
 #define THESIS_FIG34_Z_MAX_2 3.0  /* range |z[2]| */
-#define THESIS_FIG34_DZ_MAX_0 0.018000000000000002  /* jump of z[0] per sample */
-#define THESIS_FIG34_DZ_MAX_1 0.009000000000000001  /* jump of z[1] per sample */
-#define THESIS_FIG34_DZ_MAX_2 0.009000000000000001  /* jump of z[2] per sample */
+#define THESIS_FIG34_DZ_MAX_0 0.018  /* jump of z[0] per sample */
+#define THESIS_FIG34_DZ_MAX_1 0.009  /* jump of z[1] per sample */
+#define THESIS_FIG34_DZ_MAX_2 0.009  /* jump of z[2] per sample */
 #define THESIS_FIG34_X_MAX_0 6.0  /* bound |x[0]| (x1) */
 #define THESIS_FIG34_X_MAX_1 6.0  /* bound |x[1]| (x2) */
 #define THESIS_FIG34_X_MAX_2 18.0  /* bound |x[2]| (y1) */

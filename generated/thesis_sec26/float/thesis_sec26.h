@@ -14,21 +14,27 @@
  *   Call it when the force output is enabled (switch-on), not only at boot: a controller
  *   stepped while its output is not applied drifts from the state the loop needs
  *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
- * THESIS_SEC26_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 20.191771482390664, capped at 2 |g| = 85.73409834607276 (the largest force the RIO can produce).
+ * THESIS_SEC26_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 20.1918, capped at 2 |g| = 85.7341 (the largest force the RIO can produce).
  *
  * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
  *   design orbit: x_d of (10) on the target z_d = a sin(omega t), a = 1.0, omega = 2.0
  *   z_max = {6.0}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
  *   dz_max = {0.012}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at 0.5 x
  *     the largest) x dt
- *   x_max = {0.7201351778377774, 0.7201351778377774, 1.4401300878671168, 1.4401300878671168}: 6
- *     x the orbit's peak of each state (floored at 0.5 x the largest of its kind)
- *   du_max = 0.9094991552007057: the design's default u_max (80.76708592956265) x rho x dt: its
- *     full range in 1/rho, rho = 11.2608 1/s the fastest rate
+ *   x_max = {1.08407, 1.08407, 2.3954, 2.3954}: the RIO's state bound from init for every
+ *     accepted input (|z[i]| <= z_max[i]; |psi| <= 1), proved for this step (RK4, dt, substeps),
+ *     x 1.01 for rounding (codegen/state_bound.py): it covers every mode the C runs in (closed
+ *     loop, before switch-on, a bench driven by any z); the closed-loop orbit reaches 0.111 of
+ *     it
+ *   du_max = 0.909502: the design's default u_max (80.7671) x rho x dt: its full range in 1/rho,
+ *     rho = 11.2608 1/s the fastest rate
  *   reject_limit = 50: floor(0.1 rad / (omega_max dt)), omega_max = 2.0 rad/s: a held value lags
  *     by < 10 % of the amplitude
  *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,
  *     omega = 2.0 rad/s (peak force to zero on the orbit)
+ *   forced (open-loop) multiplier of x_d in (10) alone: 0.8417 per period: driven by z_d alone
+ *     the RIO converges to x_d, a deviation decays e-fold every 5.8 periods (18.2 s); the state
+ *     stays within x_max either way
  *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
  *     4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free response of
  *     paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters through
@@ -76,18 +82,18 @@ typedef float thesis_sec26_real;
 #define THESIS_SEC26_NZ 1  /* measured positions in, forces out */
 #define THESIS_SEC26_NX 4  /* controller states */
 #define THESIS_SEC26_SUBSTEPS 1  /* RK4 steps per sample */
-#define THESIS_SEC26_U_MAX 80.76708f  /* output saturation |u[i]| <= U_MAX */
-#define THESIS_SEC26_DU_MAX 0.90949917f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define THESIS_SEC26_U_MAX 80.7671f  /* output saturation |u[i]| <= U_MAX */
+#define THESIS_SEC26_DU_MAX 0.909502f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define THESIS_SEC26_REJECT_LIMIT 50  /* FAULT after more rejected samples of a z[i] in a row */
 #define THESIS_SEC26_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
 #define THESIS_SEC26_SOFT_START 31416  /* samples of the soft start after init (0: none) */
 #define THESIS_SEC26_SOFT_START_RATE 0.00031830915f  /* soft start: 1 - exp(-k RATE) at sample k */
 #define THESIS_SEC26_Z_MAX_0 6.0f  /* range |z[0]| */
 #define THESIS_SEC26_DZ_MAX_0 0.012f  /* jump of z[0] per sample */
-#define THESIS_SEC26_X_MAX_0 0.72013515f  /* bound |x[0]| (p1) */
-#define THESIS_SEC26_X_MAX_1 0.72013515f  /* bound |x[1]| (p2) */
-#define THESIS_SEC26_X_MAX_2 1.4401301f  /* bound |x[2]| (p1dot) */
-#define THESIS_SEC26_X_MAX_3 1.4401301f  /* bound |x[3]| (p2dot) */
+#define THESIS_SEC26_X_MAX_0 1.08407f  /* bound |x[0]| (p1) */
+#define THESIS_SEC26_X_MAX_1 1.08407f  /* bound |x[1]| (p2) */
+#define THESIS_SEC26_X_MAX_2 2.3954f  /* bound |x[2]| (p1dot) */
+#define THESIS_SEC26_X_MAX_3 2.3954f  /* bound |x[3]| (p2dot) */
 
 #define THESIS_SEC26_STATUS_INPUT_REJECTED 1
 #define THESIS_SEC26_STATUS_NONFINITE_STATE 2

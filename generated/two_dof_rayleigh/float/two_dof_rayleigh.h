@@ -14,23 +14,27 @@
  *   Call it when the force output is enabled (switch-on), not only at boot: a controller
  *   stepped while its output is not applied drifts from the state the loop needs
  *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
- * TWO_DOF_RAYLEIGH_U_MAX: 4 x the largest force on the design orbit, max_j |(M E u_m)_j| = 1.7312978899941218, capped at 2 max_j sum_i |(M E)_ji| |g_i| = 10.697287666551608 (the largest force the RIO can produce).
+ * TWO_DOF_RAYLEIGH_U_MAX: 4 x the largest force on the design orbit, max_j |(M E u_m)_j| = 1.7313, capped at 2 max_j sum_i |(M E)_ji| |g_i| = 10.6973 (the largest force the RIO can produce).
  *
  * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
  *   design orbit: x_d of (10) per mode on its modal target (modal_target), omega_d = 2.5
- *   z_max = {1.7999999999999998, 1.200000000000001}: 6 x the orbit's amplitude of each z[i]
- *     (floored at 0.5 x the largest)
- *   dz_max = {0.0045000000000000005, 0.0030000000000000027}: 6 x the orbit's speed of each z[i]
- *     (amplitude x omega, floored at 0.5 x the largest) x dt
- *   x_max = {0.43125952871728923, 0.43125952871728923, 1.0781022043886113, 1.0781022043886113,
- *     0.24046811436220333, 0.24046811436220333, 0.6011642203654194, 0.6011642203654194}: 6 x the
- *     orbit's peak of each state (floored at 0.5 x the largest of its kind)
- *   du_max = 0.09098011194036411: the design's default u_max (6.925191559976487) x rho x dt: its
- *     full range in 1/rho, rho = 13.1376 1/s the fastest rate
+ *   z_max = {1.8, 1.2}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
+ *   dz_max = {0.0045, 0.003}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at
+ *     0.5 x the largest) x dt
+ *   x_max = {0.801692, 0.801692, 2.06707, 2.06707, 0.984035, 0.984035, 2.53722, 2.53722}: the
+ *     RIO's state bound from init for every accepted input (|z[i]| <= z_max[i]; |psi| <= 1),
+ *     proved for this step (RK4, dt, substeps), x 1.01 for rounding (codegen/state_bound.py): it
+ *     covers every mode the C runs in (closed loop, before switch-on, a bench driven by any z);
+ *     the closed-loop orbit reaches 0.0897 of it
+ *   du_max = 0.0909804: the design's default u_max (6.92519) x rho x dt: its full range in
+ *     1/rho, rho = 13.1376 1/s the fastest rate
  *   reject_limit = 40: floor(0.1 rad / (omega_max dt)), omega_max = 2.5 rad/s: a held value lags
  *     by < 10 % of the amplitude
  *   fault_ramp = 628 samples (0.6283185307179586 s): 0.25 x the design period 2 pi / omega,
  *     omega = 2.5 rad/s (peak force to zero on the orbit)
+ *   forced (open-loop) multiplier of x_d in (10) alone: 0.9825 per period: driven by z_d alone
+ *     the RIO converges to x_d, a deviation decays e-fold every 56.6 periods (142 s); the state
+ *     stays within x_max either way
  *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
  *     4.0 x in the jump and 4.65 x in the state (perturbed start of nominal, free response of
  *     paper_fig2) and must not be rejected or faulted; the AHO's plant schedule enters through
@@ -78,8 +82,8 @@ typedef float two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_NZ 2  /* measured positions in, forces out */
 #define TWO_DOF_RAYLEIGH_NX 8  /* controller states */
 #define TWO_DOF_RAYLEIGH_SUBSTEPS 1  /* RK4 steps per sample */
-#define TWO_DOF_RAYLEIGH_U_MAX 6.9251914f  /* output saturation |u[i]| <= U_MAX */
-#define TWO_DOF_RAYLEIGH_DU_MAX 0.09098011f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
+#define TWO_DOF_RAYLEIGH_U_MAX 6.92519f  /* output saturation |u[i]| <= U_MAX */
+#define TWO_DOF_RAYLEIGH_DU_MAX 0.0909804f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define TWO_DOF_RAYLEIGH_REJECT_LIMIT 40  /* FAULT after more rejected samples of a z[i] in a row */
 #define TWO_DOF_RAYLEIGH_FAULT_RAMP 628  /* samples of the force ramp to 0 after FAULT (0.6283185307179586 s) */
 #define TWO_DOF_RAYLEIGH_SOFT_START 25133  /* samples of the soft start after init (0: none) */
@@ -88,14 +92,14 @@ typedef float two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_Z_MAX_1 1.2f  /* range |z[1]| */
 #define TWO_DOF_RAYLEIGH_DZ_MAX_0 0.0045f  /* jump of z[0] per sample */
 #define TWO_DOF_RAYLEIGH_DZ_MAX_1 0.003f  /* jump of z[1] per sample */
-#define TWO_DOF_RAYLEIGH_X_MAX_0 0.43125954f  /* bound |x[0]| (p1_1) */
-#define TWO_DOF_RAYLEIGH_X_MAX_1 0.43125954f  /* bound |x[1]| (p2_1) */
-#define TWO_DOF_RAYLEIGH_X_MAX_2 1.0781022f  /* bound |x[2]| (p1dot_1) */
-#define TWO_DOF_RAYLEIGH_X_MAX_3 1.0781022f  /* bound |x[3]| (p2dot_1) */
-#define TWO_DOF_RAYLEIGH_X_MAX_4 0.24046811f  /* bound |x[4]| (p1_2) */
-#define TWO_DOF_RAYLEIGH_X_MAX_5 0.24046811f  /* bound |x[5]| (p2_2) */
-#define TWO_DOF_RAYLEIGH_X_MAX_6 0.6011642f  /* bound |x[6]| (p1dot_2) */
-#define TWO_DOF_RAYLEIGH_X_MAX_7 0.6011642f  /* bound |x[7]| (p2dot_2) */
+#define TWO_DOF_RAYLEIGH_X_MAX_0 0.801692f  /* bound |x[0]| (p1_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_1 0.801692f  /* bound |x[1]| (p2_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_2 2.06707f  /* bound |x[2]| (p1dot_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_3 2.06707f  /* bound |x[3]| (p2dot_1) */
+#define TWO_DOF_RAYLEIGH_X_MAX_4 0.984035f  /* bound |x[4]| (p1_2) */
+#define TWO_DOF_RAYLEIGH_X_MAX_5 0.984035f  /* bound |x[5]| (p2_2) */
+#define TWO_DOF_RAYLEIGH_X_MAX_6 2.53722f  /* bound |x[6]| (p1dot_2) */
+#define TWO_DOF_RAYLEIGH_X_MAX_7 2.53722f  /* bound |x[7]| (p2dot_2) */
 
 #define TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED 1
 #define TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE 2

@@ -1,0 +1,377 @@
+"""The toolkit chooses the RIO parameters a spec leaves out: ``delta``, ``varpi`` (then ``mu`` and ``h``).
+
+What is optimised
+    The largest compensated damping ``delta`` (the effort reduction: the person's damping force
+    drops from ``d z'`` to ``(d - delta) z'``; ``||v_o||^2 - ||v_delta||^2 = delta (2 d - delta)
+    (a omega)^2`` grows with ``delta`` up to ``d``), subject to
+
+    * (16): ``d - alpha > 0`` and ``k - beta > 0`` (no choice can meet it otherwise: refused);
+    * ``delta <= d`` (:data:`DELTA_CAP`): no over-compensation, the robot never does net work on
+      the person's hand along the target;
+    * (17): ``0 < (omega_d^2 - varpi^2) / (omega_n^2 - varpi^2) < (d - alpha) / delta``, closed
+      form per ``varpi``: ``delta < (d - alpha) / ratio_17(varpi)``;
+    * the Routh conditions of (27) at the orbit's ``zeta = 1 - mu kappa`` (``averaged_stable``);
+    * the closed-loop Floquet multiplier ``floquet_max < 1 - floquet_margin``
+      (``[rio].floquet_margin``, default :data:`DEFAULT_FLOQUET_MARGIN`: a deviation from the orbit
+      shrinks at least 10 % per period);
+    * the RK4 speed bound of the design layer (the closed loop's fastest rate against the steps per
+      period, :func:`~cpgdesign.design.rio.sweep.rate_limit`) and of the 1 kHz step the C runs
+      (fastest rate x :data:`TARGET_DT` <= :data:`RATE_DT_MAX`);
+    * a controller that stays inside its envelope in every mode the C runs in: the RIO's state is
+      bounded for every input (codegen's proven state bound), and a forced-stable design (``x_d`` of
+      (10) alone stable, ``zeta > 0``, so the controller driven by ``z`` before switch-on or on a
+      bench converges to the orbit instead of drifting to a saturated one) is preferred where it
+      costs at most :data:`FORCED_COST` of ``delta``.
+
+How: a structured search on the batched evaluator, not ``nlpsol``
+    The constraints are not smooth in ``(delta, varpi, h)``: the Floquet condition changes with the
+    orbit's existence and the sigmoid's saturation, ``averaged_stable`` is a sign test, the rules for
+    ``h`` and ``mu`` are discrete; a gradient method would need a smooth surrogate of each and could
+    stop at a local optimum with no certificate.  The whole feasible set is cheap to see instead:
+    for each ``varpi`` of a log grid over the target frequency (:data:`VARPI_RATIOS`, or the spec's),
+    ``delta`` at :data:`FRACTIONS` of its (17)/cap bound and every ``h`` candidate of the design
+    procedure (:func:`~cpgdesign.design.rio.design.h_candidates`) go through the atlas's compiled
+    batch (:func:`~cpgdesign.design.rio.atlas.evaluate_block`: one Newton batch of the orbits per
+    ``varpi``, the monodromies of all points in compiled batches).  The largest feasible ``delta`` is
+    refined by :data:`BISECT_STEPS` bisections towards the next candidate, and the chosen
+    ``(delta, varpi)`` is then designed by the ordinary procedure
+    (:func:`~cpgdesign.design.rio.design.design_rio`: ``mu`` and ``h`` by its rules with the margin),
+    so the result is exactly what ``rio design`` gives for those values; if that design misses a
+    condition the next candidate is tried (:data:`FINAL_TRIES`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cpgdesign.design.errors import NumericalError, SpecError
+
+__all__ = ["DEFAULT_FLOQUET_MARGIN", "VARPI_RATIOS", "FRACTIONS", "FORCED_COST", "RIOChoice", "NoDesignError",
+           "choose_rio", "needs_choice", "TARGET_DT", "RATE_DT_MAX"]
+
+#: Default ``[rio].floquet_margin``: the chosen design's ``floquet_max + tol < 1 - margin``.
+DEFAULT_FLOQUET_MARGIN = 0.1
+
+#: The margin the choice aims at first when the spec gives none: ``floquet_max < 0.1``, a loop that settles within
+#: a period or two.  The ``switch_on`` scenario needs it: the person sheds the machine's force within about a
+#: period while the controller builds up from rest, and a slowly settling loop with little net damping turns the
+#: mismatch into a large deviation (measured peak tracking deviation after the switch: physical_load, floquet_max
+#: 0.069, 4 %; a chosen design at floquet_max 0.35, 32 %; thesis_sec26, 0.52, 41 %; the scenario allows 10 %).
+#: When nothing meets it, :data:`DEFAULT_FLOQUET_MARGIN` is used.
+SWITCH_ON_MARGIN = 0.9
+
+#: ``varpi / omega_d`` candidates (log-spaced; those within 3 % of ``omega_d`` or ``omega_n`` are left out:
+#: ``g`` of (11a) is singular at ``varpi = omega_d`` and (17)'s ratio at ``omega_n``).
+VARPI_RATIOS = tuple(float(v) for v in np.geomspace(0.25, 40.0, 15))
+
+#: ``delta`` candidates per ``varpi`` as fractions of its bound ``min(d, (d - alpha) / ratio_17)``.
+FRACTIONS = (0.2, 0.35, 0.5, 0.6, 0.7, 0.78, 0.85, 0.9, 0.94, 0.97, 0.99)
+
+#: Bisections between the largest feasible fraction and the next.
+BISECT_STEPS = 4
+
+#: A forced-stable design is preferred when its ``delta`` is at least ``1 - FORCED_COST`` of the best.
+FORCED_COST = 0.05
+
+#: The sample time the C runs at by default (codegen's ``--dt``), and the largest fastest-rate x dt accepted.
+TARGET_DT = 1e-3
+RATE_DT_MAX = 0.5
+
+#: Smallest Hurwitz half-interval ``epsilon`` of (27) on the ``zeta < 0`` side a candidate needs: the rule for
+#: ``mu`` then picks the search's ``mu = 1.01`` (``mu - 1 = min(epsilon / 6, 0.01)``), and the loop keeps a
+#: margin in ``zeta``; near the (17) boundary the interval closes.
+EPSILON_MIN = 0.06
+
+#: Largest Theorem 1 error ``|U_1 / (delta a omega) - 1|`` of the chosen design (the RIO must compensate the
+#: ``delta`` it is credited with; the next candidate is tried otherwise).
+THEOREM1_MAX = 0.1
+
+#: Candidates given the ordinary design before the choice gives up.
+FINAL_TRIES = 4
+
+#: ``delta <= DELTA_CAP d``.
+DELTA_CAP = 1.0
+
+
+class NoDesignError(SpecError):
+    """No choice of the parameters left out can meet a condition (exit 3: the condition is named)."""
+
+
+def needs_choice(spec) -> bool:
+    """True when a RIO spec leaves ``delta`` or ``varpi`` to the toolkit."""
+    rio = spec.rio
+    return rio is not None and (rio.delta is None or rio.varpi is None)
+
+
+@dataclass
+class RIOChoice:
+    """Result of :func:`choose_rio`.
+
+    Attributes
+    ----------
+    design : RIODesign
+        The ordinary design at the chosen values (its ``choices`` hold the records below).
+    delta, varpi : float
+    margin : float
+    candidates : list of dict
+        Per ``varpi``: the (17) bound, the largest feasible ``delta`` (all ``h``; forced-stable ``h``), its
+        ``floquet_max`` and what stopped a larger ``delta``.
+    curves : list of dict
+        Per ``varpi``: ``delta`` and the best ``floquet_max`` over ``h`` at each (the trade-off figure).
+    binding : str
+        The constraint that stops a larger ``delta`` at the chosen ``varpi``.
+    method : str
+    timings : dict
+    """
+
+    design: object
+    delta: float
+    varpi: float
+    margin: float
+    candidates: list
+    curves: list
+    binding: str
+    method: str
+    forced_stable: bool
+    timings: dict = field(default_factory=dict)
+
+    def record(self) -> dict:
+        """design.json ``choice`` (the search; the chosen values are in ``choices``)."""
+        return {"delta": self.delta, "varpi": self.varpi, "floquet_margin": self.margin, "binding": self.binding,
+                "forced_stable": self.forced_stable, "method": self.method, "candidates": self.candidates,
+                "curves": self.curves, "timings": self.timings}
+
+
+def _refuse(spec, m, d, k, alpha, beta) -> None:
+    """(16) with the person's gains: no delta or varpi can meet it."""
+    if not d - alpha > 0:
+        raise NoDesignError(f"{spec.source}: (16) fails for every choice: d - alpha = {d - alpha:.4g} <= 0; the "
+                            f"person's rate feedback alpha must be below d = {d:.4g} (largest alpha: {d:.4g})")
+    if not k - beta > 0:
+        raise NoDesignError(f"{spec.source}: (16) fails for every choice: k - beta = {k - beta:.4g} <= 0; the "
+                            f"person's position feedback beta must be below k = {k:.4g} (largest beta: {k:.4g})")
+
+
+def _varpis(spec, omega, omega_n):
+    if spec.rio.varpi is not None:
+        return [float(spec.rio.varpi)]
+    out = []
+    for r in VARPI_RATIOS:
+        v = r * omega
+        if abs(v / omega - 1) < 0.03 or abs(v / omega_n - 1) < 0.03:
+            continue
+        out.append(float(v))
+    return out
+
+
+def _ratio17(varpi, omega, omega_n) -> float:
+    from cpgdesign.design.analysis.region import ratio_17
+
+    return float(ratio_17(np.array([varpi]), omega, omega_n)[0])
+
+
+def _why_not(fm, avg, status, zeta, limit) -> str:
+    """What made a (varpi, delta) infeasible over all h (the most common reason)."""
+    if np.all(status == 3):
+        return "speed bound (closed loop too fast for the RK4 steps)"
+    if np.all(status >= 2):
+        return "no orbit x_d"
+    ok_f = np.isfinite(fm) & (fm < limit)
+    if not np.any(ok_f):
+        return f"floquet margin (best floquet_max {np.nanmin(fm):.3g} >= {limit:.3g})"
+    if not np.any(ok_f & avg):
+        return "Routh of (27) at the orbit's zeta"
+    return "feasible"
+
+
+def _evaluate(problem, varpi, deltas, h, mu, limit, rate_ok):
+    """Per delta: best floquet_max over h, feasible (any h), forced-stable feasible, reason."""
+    from cpgdesign.design.rio.atlas import evaluate_block
+
+    r = problem.scale / np.asarray(deltas, dtype=float)
+    blk = evaluate_block(problem, [varpi], r, h, [mu])
+    fm, avg, st, zeta = (blk[k][0, :, :, 0] for k in ("floquet_max", "averaged_stable", "status", "zeta"))
+    from cpgdesign.design.analysis.zeta import hurwitz_at
+
+    out = []
+    for j, dl in enumerate(deltas):
+        wide = bool(np.all(hurwitz_at(problem.values(dl, varpi), -EPSILON_MIN * np.linspace(0.0, 1.0, 13))))
+        ok = (st[j] == 1) & np.isfinite(fm[j]) & (fm[j] < limit) & avg[j] & rate_ok(dl) & wide
+        forced = ok & (zeta[j] > 0)
+        best = float(np.nanmin(fm[j])) if np.any(np.isfinite(fm[j])) else None
+        fbest = float(np.min(fm[j][forced])) if forced.any() else None
+        reason = ("feasible" if ok.any() else f"speed bound of the {TARGET_DT * 1e3:g} ms step" if not rate_ok(dl)
+                  else f"Hurwitz interval of (27) narrower than epsilon = {EPSILON_MIN:g}" if not wide
+                  else _why_not(fm[j], avg[j], st[j], zeta[j], limit))
+        out.append({"delta": float(dl), "floquet_max": best, "feasible": bool(ok.any()), "forced": bool(forced.any()),
+                    "forced_floquet_best": fbest, "reason": reason})
+    return out
+
+
+def choose_rio(spec, options=None, progress=None) -> RIOChoice:
+    """Choose the ``[rio]`` values a 1-DOF spec leaves out (module notes) and design the result.
+
+    Parameters
+    ----------
+    spec : Spec
+        A 1-DOF RIO spec; any of ``delta, varpi, mu, h`` given is held fixed.
+    options : DesignOptions, optional
+    progress : callable, optional
+        Called with a short text per stage.
+
+    Returns
+    -------
+    RIOChoice
+
+    Raises
+    ------
+    NoDesignError
+        (16) fails with the person's gains, or no candidate meets the conditions (the message names
+        the condition and what would pass).
+    """
+    from cpgdesign.design.analysis.averaging import fastest_rate
+    from cpgdesign.design.rio.atlas import AtlasProblem
+    from cpgdesign.design.rio.design import DesignOptions, design_rio, h_candidates
+
+    options = options or DesignOptions()
+    say = progress or (lambda _t: None)
+    tic = time.perf_counter()
+    m, d, k = (float(getattr(spec.plant, x)) for x in ("m", "d", "k"))
+    alpha, beta = float(spec.human.alpha), float(spec.human.beta)
+    a, omega = float(spec.target.a), float(spec.target.omega)
+    _refuse(spec, m, d, k, alpha, beta)
+    omega_n = math.sqrt((k - beta) / m)
+    margin = spec.rio.floquet_margin if spec.rio.floquet_margin is not None else DEFAULT_FLOQUET_MARGIN
+    mu = float(spec.rio.mu) if spec.rio.mu is not None else 1.0 + options.mu_cap
+    problem = AtlasProblem.from_spec(spec, steps=options.steps)
+
+    def rate_ok_at(varpi):
+        def ok(delta):
+            return float(fastest_rate(m, d, k, alpha, beta, delta, varpi, mu, omega)) * TARGET_DT <= RATE_DT_MAX
+        return ok
+
+    def search(limit):
+        candidates, curves, found = [], [], []
+        for varpi in _varpis(spec, omega, omega_n):
+            ratio = _ratio17(varpi, omega, omega_n)
+            if spec.rio.delta is not None:
+                deltas, bound, bound_why = [float(spec.rio.delta)], float(spec.rio.delta), "given"
+            else:
+                if not ratio > 0:
+                    candidates.append({"varpi": varpi, "ratio_17": ratio, "delta_bound": None, "delta": None,
+                                       "reason": "(17): its ratio is <= 0 at this varpi (between omega_d and omega_n)"})
+                    continue
+                d17 = (d - alpha) / ratio
+                bound = min(DELTA_CAP * d, d17 * (1 - 1e-6))
+                bound_why = "(17)" if d17 * (1 - 1e-6) < DELTA_CAP * d else "delta <= d (no over-compensation)"
+                deltas = [f * bound for f in FRACTIONS] + [bound]
+            h = ([float(spec.rio.h)] if spec.rio.h is not None
+                 else h_candidates(mu, varpi, a, omega, options))
+            rate_ok = rate_ok_at(varpi)
+            rows = _evaluate(problem, varpi, deltas, h, mu, limit, rate_ok)
+            # refine between the largest feasible and the next candidate
+            ok = [i for i, r_ in enumerate(rows) if r_["feasible"]]
+            if ok and ok[-1] < len(rows) - 1 and spec.rio.delta is None:
+                good, bad = rows[ok[-1]]["delta"], rows[ok[-1] + 1]["delta"]
+                for _ in range(BISECT_STEPS):
+                    mid = 0.5 * (good + bad)
+                    row = _evaluate(problem, varpi, [mid], h, mu, limit, rate_ok)[0]
+                    rows.append(row)
+                    good, bad = (mid, bad) if row["feasible"] else (good, mid)
+            rows.sort(key=lambda r_: r_["delta"])
+            feas = [r_ for r_ in rows if r_["feasible"]]
+            forced = [r_ for r_ in rows if r_["forced"]]
+            best = feas[-1] if feas else None
+            nxt = next((r_ for r_ in rows if best is not None and r_["delta"] > best["delta"]), None)
+            if best is None:
+                stop = rows[0]["reason"] if rows else "no candidate"
+            elif nxt is None:
+                stop = bound_why
+            else:
+                stop = nxt["reason"]
+            candidates.append({"varpi": varpi, "ratio_17": ratio, "delta_bound": bound, "bound": bound_why,
+                               "delta": None if best is None else best["delta"],
+                               "floquet_max": None if best is None else best["floquet_max"],
+                               "delta_forced_stable": forced[-1]["delta"] if forced else None,
+                               "reason": stop})
+            curves.append({"varpi": varpi, "delta": [r_["delta"] for r_ in rows],
+                           "floquet_max": [r_["floquet_max"] for r_ in rows],
+                           "feasible": [r_["feasible"] for r_ in rows]})
+            if best is not None:
+                found.append((best["delta"], varpi, best["floquet_max"], False, stop))
+            if forced:
+                found.append((forced[-1]["delta"], varpi, forced[-1]["forced_floquet_best"], True, stop))
+            say(f"varpi = {varpi:.4g}: largest delta " + ("none" if best is None else f"{best['delta']:.4g}")
+                + f" ({stop})")
+        return candidates, curves, found
+
+    targets = [1.0 - margin] if spec.rio.floquet_margin is not None else [1.0 - SWITCH_ON_MARGIN, 1.0 - margin]
+    for limit in targets:
+        candidates, curves, found = search(limit)
+        if found:
+            break
+    margin = 1.0 - limit
+    search_time = time.perf_counter() - tic
+    if not found:
+        reasons = sorted({c["reason"] for c in candidates})
+        raise NoDesignError(f"{spec.source}: no (delta, varpi) meets the conditions with floquet_margin {margin:g}: "
+                            + "; ".join(reasons[:3]) + " (a smaller [rio].floquet_margin or a slower target may pass)")
+    ranked, seen = [], set()
+    # a forced-stable candidate ranks as if its delta were 1 / (1 - FORCED_COST) larger (module notes)
+    for f in sorted(found, key=lambda f: (-f[0] / ((1 - FORCED_COST) if f[3] else 1.0), f[2] or 1.0)):
+        if (f[0], f[1]) not in seen:
+            seen.add((f[0], f[1]))
+            ranked.append(f)
+    tic = time.perf_counter()
+    tried, des, chosen = 0, None, None
+    for cand in ranked[:FINAL_TRIES]:
+        tried += 1
+        spec_c = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, delta=float(cand[0]),
+                                                                   varpi=float(cand[1]), floquet_margin=margin))
+        say(f"design at delta = {cand[0]:.4g}, varpi = {cand[1]:.4g}")
+        try:
+            des = design_rio(spec_c, options)
+        except (SpecError, NumericalError) as exc:
+            say(f"  refused: {exc}")
+            continue
+        if des.verified and des.damping[2] <= THEOREM1_MAX:
+            chosen = cand
+            break
+        say(f"  not taken: " + (f"failed {', '.join(des.failed)}" if not des.verified else
+                                f"Theorem 1 error {des.damping[2]:.3g} > {THEOREM1_MAX:g}"))
+    if chosen is None:
+        if des is None:
+            raise NoDesignError(f"{spec.source}: none of the {tried} best candidates could be designed")
+        chosen = ranked[0]
+    delta, varpi, _, forced_ok, stop = chosen
+    method = (f"structured search on the batched evaluator: varpi in {len(curves)} values "
+              f"({'given' if spec.rio.varpi is not None else 'omega_d x ' + ', '.join(f'{r:.3g}' for r in VARPI_RATIOS)}), "
+              f"delta at {len(FRACTIONS) + 1} fractions of min(d, (17) bound) then {BISECT_STEPS} bisections, every h "
+              f"candidate of the design procedure, mu = {mu:g}; feasible: floquet_max < 1 - {margin:g}, (27) Hurwitz at "
+              f"the orbit's zeta, the RK4 speed bounds (steps per period; fastest rate x {TARGET_DT:g} s <= "
+              f"{RATE_DT_MAX:g}); a forced-stable design (zeta > 0) preferred within {FORCED_COST:.0%} of the largest "
+              f"delta; the chosen (delta, varpi) designed by the ordinary procedure (mu, h by its rules)")
+    binding = ("delta <= d (no over-compensation)" if stop.startswith("delta <= d") else stop)
+    ch = RIOChoice(design=des, delta=float(delta), varpi=float(varpi), margin=float(margin), candidates=candidates,
+                   curves=curves, binding=binding, method=method, forced_stable=bool(forced_ok),
+                   timings={"search": search_time, "design": time.perf_counter() - tic, "tried": tried})
+    if spec.rio.delta is None:
+        des.choices["delta"] = {"value": float(delta), "source": "chosen",
+                                "why": f"largest delta meeting the conditions at varpi = {varpi:.4g} "
+                                       f"({'forced-stable h preferred' if forced_ok else 'no forced-stable h within 5 %'})",
+                                "binding": binding}
+    if spec.rio.varpi is None:
+        best_any = max(found, key=lambda f: f[0])
+        des.choices["varpi"] = {"value": float(varpi), "source": "chosen",
+                                "why": f"the varpi of the largest feasible delta among {len(curves)} candidates"
+                                       + ("" if best_any[1] == varpi else
+                                          f" with a forced-stable design (varpi = {best_any[1]:.4g} reaches delta "
+                                          f"{best_any[0]:.4g} only forced-unstable)"),
+                                "binding": binding}
+    des.choice = ch.record()
+    return ch
