@@ -28,10 +28,21 @@ and then, for every controller with a force output:
 * ``codegen``: the verified design as C99, double and float -> ``c/double/``, ``c/float/``;
 * ``verify``: the generated C in closed loop, on the host (double and float) and on an
   emulated Cortex-M4F (float, QEMU) -> ``verify/<real>_<target>/``, with the scenario of
-  :func:`pick_scenario`.
+  :func:`pick_scenario`;
+* ``switch_on``: wherever the scenario registry has a ``switch_on`` scenario for the
+  controller kind (:func:`extra_scenarios`; every RIO it covers), the float C in that
+  scenario on the host -> ``verify/switch_on/float_host/`` (the float build is the one the
+  Cortex-M4F runs; the nominal scenario already covers the other builds and targets).
 
 ``report.md`` at the top of DIR summarises every stage and links the plots (relative to
-``report.md``).  The exit status is 0 when every stage verified, 3 otherwise.
+``report.md``; the spec is named by its file name, never by an absolute path).  The exit
+status is 0 when every stage verified, 3 otherwise: a design, a certificate or any
+scenario that fails, and an AHO simulation that does not settle, are all exit 3 with the
+report written.
+
+Progress: one line per stage on stderr, terminal or not (``example: design ... done in
+8.9 s (verified)``); the long stages (codegen, verify, switch_on) show a tqdm bar while
+they run, only on a terminal (:class:`StageProgress`).
 """
 
 from __future__ import annotations
@@ -40,6 +51,8 @@ import contextlib
 import io
 import json
 import shutil
+import sys
+import time
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -47,13 +60,22 @@ from pathlib import Path
 from cpgdesign.design.documents import ManifestDocument, VerifyDocument, load_design
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["default_spec_path", "controller_kind", "pick_scenario", "run_example", "TARGETS"]
+__all__ = ["default_spec_path", "controller_kind", "pick_scenario", "extra_scenarios", "run_example", "StageProgress",
+           "TARGETS", "EXTRA_SCENARIOS", "EXTRA_RUN"]
 
 #: Verification targets of :func:`run_example`: the host runs the double and the float
 #: build, the emulated Cortex-M4F the float build.
 TARGETS = ("host", "qemu-cortex-m4")
 
 _BUILDS = {"host": ("double", "float"), "qemu-cortex-m4": ("float",)}
+
+#: Scenarios the example runs after ``verify`` wherever the scenario registry has them for the
+#: design's controller kind (:func:`extra_scenarios`), each as a stage of its own.
+EXTRA_SCENARIOS = ("switch_on",)
+
+#: ``(real, target)`` of the extra scenarios: the float build (the one the Cortex-M4F runs) on the
+#: host, one run each (the nominal scenario already covers the other builds and targets).
+EXTRA_RUN = ("float", "host")
 
 
 def default_spec_path() -> Path:
@@ -120,13 +142,100 @@ def pick_scenario(spec_name: str, doc) -> tuple[str, str]:
     return "nominal", "a RIO is verified on its own design"
 
 
+def extra_scenarios(kind: str) -> list[str]:
+    """The scenarios of :data:`EXTRA_SCENARIOS` that the scenario registry has for a controller kind.
+
+    Parameters
+    ----------
+    kind : str
+        design.json ``controller`` (``"rio"``, ``"rio_modal"`` or ``"aho"``; :func:`controller_kind`
+        gives the same value for the spec).
+
+    Returns
+    -------
+    list of str
+        In the order of :data:`EXTRA_SCENARIOS`; empty when none applies (the AHO).
+    """
+    from cpgdesign.verification.scenarios import scenario_names
+
+    names = scenario_names(kind)
+    return [name for name in EXTRA_SCENARIOS if name in names]
+
+
+class StageProgress:
+    """Progress of :func:`run_example` on a stream: one line per stage, a tqdm bar for the long ones.
+
+    Each stage ends with one line, ``example: NAME ... done in T s (RESULT)``, whether or not
+    the stream is a terminal.  A stage that reports its sub-steps (:meth:`steps`, :meth:`step`)
+    shows a tqdm bar while it runs, on a terminal only (the contract: long work shows a bar on
+    a terminal and no bar otherwise); the bar is removed when the stage's line is written.
+
+    Parameters
+    ----------
+    stream : text stream, optional
+        Default ``sys.stderr`` at construction.
+    bar : bool, optional
+        Show bars; default: when ``stream`` is a terminal.
+    clock : callable, optional
+        Seconds (default :func:`time.perf_counter`).
+    """
+
+    def __init__(self, stream=None, bar: bool | None = None, clock=time.perf_counter):
+        self.stream = sys.stderr if stream is None else stream
+        if bar is None:
+            try:
+                bar = bool(self.stream.isatty())
+            except (AttributeError, ValueError, OSError):
+                bar = False
+        self.bar = bar
+        self.clock = clock
+        self.name = None
+        self.started = None
+        self.times: dict = {}
+        self._bar = None
+
+    def start(self, name: str) -> None:
+        """Start the stage ``name``."""
+        self.name, self.started = name, self.clock()
+
+    def steps(self, total: int, unit: str = "run") -> None:
+        """The running stage has ``total`` sub-steps: a bar on a terminal."""
+        if self.bar and total > 0:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=f"example: {self.name}", unit=unit, leave=False, file=self.stream)
+
+    def step(self, what: str = "") -> None:
+        """One sub-step of the running stage is done (``what``: shown next to the bar)."""
+        if self._bar is not None:
+            self._bar.set_postfix_str(what, refresh=False)
+            self._bar.update(1)
+
+    def skipped(self, name: str, why: str) -> None:
+        """The line of a stage that does not run."""
+        self.stream.write(f"example: {name} ... skipped ({why})\n")
+        self.stream.flush()
+
+    def done(self, result: str) -> float:
+        """End the running stage with its line; returns its time in seconds."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        elapsed = self.clock() - self.started
+        self.times[self.name] = elapsed
+        self.stream.write(f"example: {self.name} ... done in {elapsed:.1f} s ({result})\n")
+        self.stream.flush()
+        return elapsed
+
+
 @dataclass
 class _Run:
-    """What the stages of one example share: the spec, the output directory and the report."""
+    """What the stages of one example share: the spec, the output directory, the report and the progress."""
 
     spec: object
     out: Path
     targets: tuple
+    progress: StageProgress = field(default_factory=StageProgress)
     lines: list = field(default_factory=list)
     sections: int = 0
 
@@ -146,14 +255,28 @@ class _Run:
             self.lines += [f"![{alt}]({rel})", ""]
 
 
-def _num(v, fmt: str) -> str:
-    """``v`` formatted with ``fmt``, ``n/a`` for None."""
-    return "n/a" if v is None else format(v, fmt)
+def _num(v, fmt: str = "g") -> str:
+    """``v`` formatted with ``fmt``; ``n/a`` for None (an amplitude of a collapsed oscillation, a multiplier
+    not computed) and ``str(v)`` for what ``fmt`` does not apply to."""
+    if v is None:
+        return "n/a"
+    try:
+        return format(v, fmt)
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def _at(seq, i: int):
+    """``seq[i]``, None when ``seq`` is None or shorter (a per-mode list a failed design left out)."""
+    try:
+        return None if seq is None else seq[i]
+    except (IndexError, TypeError):
+        return None
 
 
 def _ok(conditions: dict) -> str:
     """``name ok`` / ``name **FAILS**`` for each condition."""
-    return ", ".join(f"{k} {'ok' if v else '**FAILS**'}" for k, v in conditions.items())
+    return ", ".join(f"{k} {'ok' if v else '**FAILS**'}" for k, v in (conditions or {}).items())
 
 
 def _row(*cells) -> str:
@@ -207,8 +330,8 @@ def _stage_design_rio(run: _Run) -> int:
     run.lines += ["Full report: [design/report.md](design/report.md); "
                   "design: [design/design.json](design/design.json).", ""]
     run.lines += _table(("g", "h", "mu", "varpi", "delta", "kappa", "zeta", "floquet_max", "verified"),
-                        [(f"{p.g:.6g}", f"{p.h:g}", f"{p.mu:g}", f"{p.varpi:g}", f"{p.delta:g}", f"{doc.kappa:.6g}",
-                          f"{doc.zeta:.3g}", _num(doc.floquet_max, ".4g"), doc.verified)])
+                        [(_num(p.g, ".6g"), _num(p.h), _num(p.mu), _num(p.varpi), _num(p.delta),
+                          _num(doc.kappa, ".6g"), _num(doc.zeta, ".3g"), _num(doc.floquet_max, ".4g"), doc.verified)])
     run.lines += ["Conditions: " + _ok(doc.conditions), ""]
     for alt, rel in (("zeta scan", "zeta_scan.png"), ("floquet", "floquet.png"), ("orbit", "orbit.png")):
         run.image(alt, f"design/{rel}")
@@ -228,9 +351,10 @@ def _stage_design_modal(run: _Run) -> int:
     run.lines += ["The n-DOF plant has no (varpi, r) region of its own: each mode is designed with the 1-DOF "
                   "procedure for its modal target (2.28), then the full closed loop is checked. "
                   "Design: [design/design.json](design/design.json).", ""]
-    rows = [(i + 1, f"{doc.omega_n[i]:.4g}", f"{p.g[i]:.6g}", f"{p.h[i]:.4g}", f"{p.mu[i]:g}", f"{p.varpi[i]:g}",
-             f"{p.delta[i]:g}", f"{doc.kappa[i]:.6g}", f"{doc.zeta[i]:.3g}", _num(doc.floquet_max[i], ".4g"),
-             _ok({k: v[i] for k, v in doc.mode_conditions.items()}))
+    rows = [(i + 1, _num(_at(doc.omega_n, i), ".4g"), _num(_at(p.g, i), ".6g"), _num(_at(p.h, i), ".4g"),
+             _num(_at(p.mu, i)), _num(_at(p.varpi, i)), _num(_at(p.delta, i)), _num(_at(doc.kappa, i), ".6g"),
+             _num(_at(doc.zeta, i), ".3g"), _num(_at(doc.floquet_max, i), ".4g"),
+             _ok({k: _at(v, i) for k, v in (doc.mode_conditions or {}).items()}))
             for i in range(doc.n)]
     run.lines += _table(("mode", "omega_n", "g", "h", "mu", "varpi", "delta", "kappa", "zeta", "floquet_max",
                          "conditions"), rows)
@@ -246,6 +370,8 @@ def _stage_design_modal(run: _Run) -> int:
 
 # ----------------------------------------------------------------------------- AHO
 def _stage_simulate_aho(run: _Run) -> int:
+    """``aho simulate``; a run whose oscillation collapsed or did not settle is exit 3 (its amplitudes
+    and frequencies are None: ``n/a`` in the report), never an error."""
     from cpgdesign.cli.commands.aho import run_simulate
 
     where = run.out / "simulate"
@@ -261,12 +387,16 @@ def _stage_simulate_aho(run: _Run) -> int:
     truth = summary.get("true_values") or {}
     settle = summary.get("settling_time") or {}
     run.lines += _table(("estimate", "final", "true", "5 % settling time (s)"),
-                        [(k, f"{v:.6g}", _num(truth.get(k), ".6g"), _num(settle.get(k), ".4g"))
+                        [(k, _num(v, ".6g"), _num(truth.get(k), ".6g"), _num(settle.get(k), ".4g"))
                          for k, v in (summary.get("final_estimates") or {}).items()])
     amp, freq = summary.get("amplitude") or {}, summary.get("frequency") or {}
     run.lines += _table(("signal", "amplitude", "frequency (rad/s)"),
-                        [(k, f"{v:.6g}", _num(freq.get(k), ".6g")) for k, v in amp.items()])
-    run.lines += [f"Converged: {summary.get('converged')}.", ""]
+                        [(k, _num(v, ".6g"), _num(freq.get(k), ".6g")) for k, v in amp.items()])
+    outcome = summary.get("outcome")
+    run.lines += [f"Converged: {summary.get('converged')}." + (f" Outcome: {_num(outcome)}." if outcome else ""), ""]
+    if status != 0:
+        run.lines += ["**The simulation did not verify** (a collapsed or unsettled oscillation, or an estimate that "
+                      "did not converge): the example's exit status is 3; `aho simulate` prints the same verdict.", ""]
     run.image("simulation", "simulate/simulation.png")
     return status
 
@@ -283,9 +413,8 @@ def _stage_design_aho(run: _Run) -> int:
     run.lines += [f"    {ln}" for ln in log.getvalue().splitlines()] + [""]
     run.lines += ["Design: [design/design.json](design/design.json).", ""]
     run.lines += _table(("mu", "gamma", "eta", "kappa", "amplitude", "zeta"),
-                        [(f"{p.mu:g}", f"{p.gamma:g}", f"{p.eta:g}", f"{p.kappa:g}", _num(p.amplitude, "g"),
-                          _num(p.zeta, "g"))])
-    b_max = max((re for re, _ in doc.averaged_eigenvalues), default=None)
+                        [(_num(p.mu), _num(p.gamma), _num(p.eta), _num(p.kappa), _num(p.amplitude), _num(p.zeta))])
+    b_max = max((re for re, _ in (doc.averaged_eigenvalues or ()) if re is not None), default=None)
     run.lines += _table(("max Re eig(B)", "floquet_max", "trivial multiplier defect", "verified"),
                         [(_num(b_max, ".4g"), _num(doc.floquet_max, ".4g"),
                           _num(doc.trivial_multiplier_defect, ".2e"), doc.verified)])
@@ -298,28 +427,39 @@ def _stage_design_aho(run: _Run) -> int:
 # ----------------------------------------------------------------------------- C and verification
 def _stage_codegen(run: _Run) -> int:
     from cpgdesign.codegen.generate import generate
+    from cpgdesign.codegen.sampled import RATES_HZ
     from cpgdesign.codegen.settings import CodegenSettings
 
     run.heading("Generated C (C API of docs/c_api.md)")
-    rows, status = [], 0
+    run.progress.steps(2 + len(RATES_HZ), unit="step")
+    rows, status, manifests = [], 0, {}
     for real in ("double", "float"):
         target = run.out / "c" / real
         target.mkdir(parents=True)
         written = generate(run.out / "design" / "design.json", target, CodegenSettings(real=real))
         man = ManifestDocument.read(target / ManifestDocument.FILE)
+        manifests[real] = man
         files = ", ".join(f"[{p.name}](c/{real}/{p.name})" for p in written)
         sampled = ("n/a" if man.sampled_certified is None else
                    f"{_num(man.sampled_floquet_max, '.6g')} ({'certified' if man.sampled_certified else '**FAILS**'})")
         if man.sampled_certified is False:
             status = 3
-        rows.append((real, files, f"{man.dt:g} s", man.substeps, f"{man.u_max:.6g}", sampled))
+        rows.append((real, files, f"{_num(man.dt)} s ({_num(1 / man.dt if man.dt else None)} Hz)", man.substeps,
+                     _num(man.u_max, ".6g"), sampled))
+        run.progress.step(f"{real} C")
     run.lines += _table(("build", "files", "sample time", "RK4 substeps", "u_max", "sampled-data floquet_max"), rows)
-    _sampled_sweep(run)
+    _sampled_sweep(run, manifests["double"])
     return status
 
 
-def _sampled_sweep(run: _Run) -> None:
-    """The sampled-data certificate over the usual rates (what ``codegen --dt auto`` would choose), with its figure."""
+def _rate(dt) -> str:
+    """``1000 Hz`` for ``dt = 0.001``."""
+    return "n/a" if not dt else f"{1 / dt:g} Hz"
+
+
+def _sampled_sweep(run: _Run, man) -> None:
+    """The sampled-data certificate of the generated C (its rate, from ``man``, the manifest it was generated
+    with) next to the usual rates ``codegen --dt auto`` tries, with the figure."""
     from cpgdesign.codegen.controllers import continuous_controller
     from cpgdesign.codegen.sampled import choose_dt
     from cpgdesign.codegen.settings import CodegenSettings
@@ -328,18 +468,27 @@ def _sampled_sweep(run: _Run) -> None:
     from cpgdesign.design.figures.sampled import sampled_figure
 
     doc = load_design(run.out / "design" / "design.json")
-    chosen, tried = choose_dt(doc, continuous_controller(doc), CodegenSettings())
-    if not tried:
-        return
-    save_figure(sampled_figure(tried, chosen_dt=chosen), run.out / "c" / "sampled.png")
-    run.lines += ["Sampled-data certificate (the closed loop with the generated step, zero-order hold; "
-                  "`codegen --dt auto` takes the longest rate that holds): "
-                  + ("no usual rate holds" if chosen is None else f"longest certified sample time {chosen:g} s") + ".",
-                  ""]
-    run.lines += _table(("rate", "sampled floquet_max", "compensation error", "certified"),
-                        [(f"{1 / c.dt:g} Hz", _num(c.floquet_max, ".6g"),
-                          "n/a" if c.compensation is None else f"{c.compensation['error']:.3g}",
-                          "yes" if c.certified else "no") for c in tried])
+    chosen, tried = choose_dt(doc, continuous_controller(doc), CodegenSettings(),
+                              progress=lambda cert: run.progress.step(f"{_rate(cert.dt)} certificate"))
+    comp = (getattr(man.sampled, "compensation", None) or {}) if man.sampled is not None else {}
+    generated = (man.dt, man.sampled_floquet_max, man.sampled_certified)
+    if tried:
+        save_figure(sampled_figure(tried, chosen_dt=chosen, generated=generated), run.out / "c" / "sampled.png")
+    run.lines += [f"The generated C runs at {_rate(man.dt)} (dt = {_num(man.dt)} s, manifest.json; `codegen --dt` "
+                  f"sets it): sampled-data floquet_max {_num(man.sampled_floquet_max, '.6g')}, "
+                  + ("not checked" if man.sampled_certified is None else
+                     "certified" if man.sampled_certified else "**not certified**") + ". "
+                  "`codegen --dt auto` would take the longest of the usual rates whose certificate holds "
+                  "(the closed loop with the generated step, zero-order hold): "
+                  + ("none holds" if chosen is None else f"{_rate(chosen)} (dt = {chosen:g} s)") + ".", ""]
+    rows = [(_rate(c.dt), "", _num(c.floquet_max, ".6g"),
+             "n/a" if c.compensation is None else _num(c.compensation.get("error"), ".3g"),
+             "yes" if c.certified else "no") for c in tried if c.dt != man.dt]
+    rows.append((_rate(man.dt), "**the generated C** (manifest.json)", _num(man.sampled_floquet_max, ".6g"),
+                 _num(comp.get("error"), ".3g"),
+                 "n/a" if man.sampled_certified is None else "yes" if man.sampled_certified else "no"))
+    rows.sort(key=lambda r: float(r[0].split()[0]) if r[0] != "n/a" else 0.0)
+    run.lines += _table(("rate", "note", "sampled floquet_max", "compensation error", "certified"), rows)
     run.image("sampled-data certificate against dt", "c/sampled.png")
 
 
@@ -357,9 +506,39 @@ def _verify_runs(run: _Run) -> list:
     return runs
 
 
-def _stage_verify(run: _Run) -> int:
+def _status_bits(r) -> str:
+    """The status bits the C returned (``verify.json`` ``status_counts``), FAULT first: ``none`` when none."""
+    counts = {k: v for k, v in (r.status_counts or {}).items() if k != "nonzero_steps" and v}
+    if not counts:
+        return "none" if r.status_counts is not None else "n/a"
+    order = sorted(counts, key=lambda k: (k != "FAULT", k != "SATURATED", k))
+    return ", ".join(f"{k} {counts[k]}" for k in order)
+
+
+def _verify_table(run: _Run, scenario: str, runs: list, where) -> int:
+    """Run ``scenario`` on each ``(real, target)`` of ``runs`` into ``where(real, target)``, with the report's table."""
     from cpgdesign.cli.commands.verify import run_verify
 
+    run.progress.steps(len(runs))
+    status, rows = 0, []
+    for real, target in runs:
+        rel = where(real, target)
+        (run.out / rel).mkdir(parents=True)
+        with contextlib.redirect_stderr(io.StringIO()):
+            status = max(status, run_verify(run.out / "c" / real, run.out / rel, target=target, scenario=scenario))
+        r = VerifyDocument.read(run.out / rel / VerifyDocument.FILE)
+        rows.append((real, target, "yes" if r.passed else "**NO**", *(_num(v, ".3g") for v in (
+            r.max_rel_error, r.discretization_error, r.tracking_error, r.effort_ratio)), _status_bits(r),
+            ", ".join(r.failed) or "none", f"[verify.png]({rel}/verify.png)"))
+        run.progress.step(f"{real} {target}")
+    run.lines += _table(("build", "target", "pass", "max_rel_error", "discretization_error", "tracking_error",
+                         "effort_ratio", "status bits", "failed", "plot"), rows)
+    if runs:
+        run.image(f"verification, {scenario}", f"{where(*runs[-1])}/verify.png")
+    return status
+
+
+def _stage_verify(run: _Run) -> int:
     from cpgdesign.verification.scenarios import SCENARIOS
 
     doc = load_design(run.out / "design" / "design.json")
@@ -367,23 +546,25 @@ def _stage_verify(run: _Run) -> int:
     loop = "plant and human" if doc.controller != "aho" else "plant; an AHO has no human model"
     run.heading(f"Verification of the generated C (closed loop with the scenario's {loop})")
     run.lines += [f"Scenario: `{scenario}` ({SCENARIOS[doc.controller][scenario]}); chosen because {why}.", ""]
-    runs = _verify_runs(run)
-    status, rows = 0, []
-    for real, target in runs:
-        where = run.out / "verify" / f"{real}_{target}"
-        where.mkdir(parents=True)
-        with contextlib.redirect_stderr(io.StringIO()):
-            status = max(status, run_verify(run.out / "c" / real, where, target=target, scenario=scenario))
-        r = VerifyDocument.read(where / VerifyDocument.FILE)
-        rows.append((real, target, "yes" if r.passed else "**NO**", *(_num(v, ".3g") for v in (
-            r.max_rel_error, r.discretization_error, r.tracking_error, r.effort_ratio)),
-            ", ".join(r.failed) or "none", f"[verify.png](verify/{real}_{target}/verify.png)"))
-    run.lines += _table(("build", "target", "pass", "max_rel_error", "discretization_error", "tracking_error",
-                         "effort_ratio", "failed", "plot"), rows)
-    if runs:
-        real, target = runs[-1]
-        run.image("verification", f"verify/{real}_{target}/verify.png")
-    return status
+    return _verify_table(run, scenario, _verify_runs(run), lambda real, target: f"verify/{real}_{target}")
+
+
+def _scenario_stage(name: str):
+    """The stage that runs the extra scenario ``name`` (:data:`EXTRA_SCENARIOS`) on :data:`EXTRA_RUN`."""
+
+    def stage(run: _Run) -> int:
+        from cpgdesign.verification.scenarios import SCENARIOS
+
+        doc = load_design(run.out / "design" / "design.json")
+        run.heading(f"Scenario `{name}` of the generated C")
+        real, target = EXTRA_RUN
+        run.lines += [f"`{name}`: {SCENARIOS[doc.controller][name]}. Run on the {real} build on the {target} "
+                      f"(`cpgdesign verify c/{real} --scenario {name}`); the nominal scenario above covers the "
+                      "other builds and targets.", ""]
+        return _verify_table(run, name, [EXTRA_RUN], lambda real, target: f"verify/{name}/{real}_{target}")
+
+    stage.__name__ = f"_stage_{name}"
+    return stage
 
 
 def _stages(spec, kind: str) -> list:
@@ -396,7 +577,8 @@ def _stages(spec, kind: str) -> list:
         first = [("simulate", _stage_simulate_aho), ("design", _stage_design_aho)]
     if kind == "aho" and spec.aho.mode != "entrainment":
         return first + [("codegen", None), ("verify", None)]
-    return first + [("codegen", _stage_codegen), ("verify", _stage_verify)]
+    return (first + [("codegen", _stage_codegen), ("verify", _stage_verify)]
+            + [(name, _scenario_stage(name)) for name in extra_scenarios(kind)])
 
 
 def _not_applicable(run: _Run) -> None:
@@ -407,7 +589,16 @@ def _not_applicable(run: _Run) -> None:
                   "to this spec.", ""]
 
 
-def run_example(spec, out_dir: Path, targets=TARGETS) -> int:
+def spec_label(spec) -> str:
+    """The spec as a report names it: its file name (never an absolute path), or its label without a file."""
+    return Path(str(spec.source)).name
+
+
+def _result(status) -> str:
+    return "not applicable" if status is None else "verified" if status == 0 else "NOT verified"
+
+
+def run_example(spec, out_dir: Path, targets=TARGETS, progress: StageProgress | None = None) -> int:
     """Run every stage that applies to ``spec`` into ``out_dir`` and write ``report.md``.
 
     Parameters
@@ -418,6 +609,8 @@ def run_example(spec, out_dir: Path, targets=TARGETS) -> int:
     targets : sequence of str, optional
         Verification targets, a subset of :data:`TARGETS` (default both): ``host`` runs
         the double and the float build, ``qemu-cortex-m4`` the float build in QEMU.
+    progress : StageProgress, optional
+        Where the stage lines go (default: a :class:`StageProgress` on stderr).
 
     Returns
     -------
@@ -434,25 +627,31 @@ def run_example(spec, out_dir: Path, targets=TARGETS) -> int:
     if unknown:
         raise SpecError(f"targets: unknown {', '.join(unknown)} (known: {', '.join(TARGETS)})")
     kind = controller_kind(spec)
-    run = _Run(spec=spec, out=Path(out_dir), targets=targets)
+    run = _Run(spec=spec, out=Path(out_dir), targets=targets, progress=progress or StageProgress())
     statuses = {}
-    for name, stage in _stages(spec, kind):
+    stages = _stages(spec, kind)
+    for name, stage in stages:
         if stage is None:
             if name == "codegen":
                 _not_applicable(run)
-        elif name in ("codegen", "verify") and statuses["design"] != 0:
-            run.heading("Generated C" if name == "codegen" else "Verification of the generated C")
+        elif name not in ("region", "conditions", "design", "simulate") and statuses["design"] != 0:
+            run.heading("Generated C" if name == "codegen" else f"Scenario `{name}`" if name in EXTRA_SCENARIOS
+                        else "Verification of the generated C")
             run.lines += ["Skipped: the design is not verified.", ""]
             statuses[name] = 3
+            run.progress.skipped(name, "the design is not verified")
         else:
+            run.progress.start(name)
             statuses[name] = stage(run)
+            run.progress.done(_result(statuses[name]))
     failed = [n for n, s in statuses.items() if s != 0]
     verdict = "all stages verified." if not failed else "NOT verified: " + ", ".join(failed) + "."
-    head = [f"# cpgdesign report: {spec.name}", "", f"Spec: `{spec.source}`; controller: {kind}.", "",
+    head = [f"# cpgdesign report: {spec.name}", "", f"Spec: `{spec_label(spec)}`; controller: {kind}.", "",
             f"**Verdict:** {verdict}", ""]
-    head += _table(("stage", "result"), [(n, "not applicable" if n not in statuses else
-                                          "verified" if statuses[n] == 0 else "**NOT verified**")
-                                         for n, _ in _stages(spec, kind)])
+    times = run.progress.times
+    head += _table(("stage", "result", "time (s)"),
+                   [(n, _result(statuses.get(n)).replace("NOT verified", "**NOT verified**"),
+                     _num(times.get(n), ".1f")) for n, _ in stages])
     (run.out / "report.md").write_text("\n".join(head + run.lines))
     print(f"{spec.name}: " + ", ".join(f"{n} {'ok' if s == 0 else 'NOT verified'}" for n, s in statuses.items()))
     return 0 if not failed else 3

@@ -386,7 +386,7 @@ def _add_design_commands(sub) -> None:
     rsub = rio.add_subparsers(dest="rio_command", required=True, parser_class=_Parser)
     sp = rsub.add_parser("conditions", help="print the averaged polynomial (27) and its Routh conditions")
     _spec_arg(sp)
-    sp.add_argument("--latex", action="store_true", help="print the symbolic expressions as LaTeX")
+    sp.add_argument("--latex", action="store_true", help="print the symbolic expressions as LaTeX (default: plain text)")
     sp.set_defaults(func=cmd_rio_conditions)
     sp = rsub.add_parser("design", help="Theorem 2 design procedure: design.json and plots")
     _spec_arg(sp)
@@ -394,7 +394,8 @@ def _add_design_commands(sub) -> None:
     sp.set_defaults(func=cmd_rio_design)
     sp = rsub.add_parser("sweep", help="h sweep: kappa, zeta, g and Floquet multipliers")
     _spec_arg(sp)
-    sp.add_argument("--h", required=True, metavar="START:STOP:N", help=f"h grid, both ends included, 2 <= N <= {SWEEP_N_MAX} (h != 0; e.g. --h -0.2:-0.05:4)")
+    sp.add_argument("--h", required=True, metavar="START:STOP:N", help=f"h grid, both ends included, 2 <= N <= {SWEEP_N_MAX} (h != 0; e.g. --h -0.2:-0.05:4); "
+                                                                      "required, no default")
     _out_opt(sp)
     sp.set_defaults(func=cmd_rio_sweep)
 
@@ -405,27 +406,35 @@ def _add_design_commands(sub) -> None:
     _out_opt(sp)
     sp.set_defaults(func=cmd_rio_grid)
 
-    sp = rsub.add_parser("robust", help="closed-loop stability of a designed RIO over a box of human gains and loads")
-    sp.add_argument("design", metavar="DESIGN.json", help=DESIGN_HELP)
+    sp = rsub.add_parser("robust", help="closed-loop stability of a designed 1-DOF RIO over a box of human gains "
+                                        "and loads (takes the design.json of rio design on a 1-DOF spec)")
+    sp.add_argument("design", metavar="DESIGN.json",
+                    help="design.json of a 1-DOF RIO, written by cpgdesign rio design (controller \"rio\"; not a "
+                         "modal n-DOF RIO or an AHO)")
     sp.add_argument("--box", default=None, metavar="NAME=LO:HI[,NAME=LO:HI...]",
                     help="the box; NAME in alpha, beta, m, d, k, omega (e.g. --box alpha=0:1,beta=-1.5:-0.5; "
                          "default: the [uncertainty] box a robust rio design recorded in design.json)")
     sp.add_argument("--n", type=int, default=21, help="grid points per boxed parameter, 2..201 (default 21)")
     sp.add_argument("--subjects", metavar="FILE.csv", default=None,
-                    help="people to mark and report: columns name and any of alpha, beta, m, d, k, omega")
+                    help="people to mark and report: columns name and any of alpha, beta, m, d, k, omega "
+                         "(default: the subjects a robust rio design recorded, else none)")
     _out_opt(sp, "out/<name>/robust")
     sp.set_defaults(func=cmd_rio_robust)
 
     sp = rsub.add_parser("atlas", help="the (varpi, r, h, mu) stability atlas on dask.distributed, into atlas.zarr")
     _spec_arg(sp)
-    sp.add_argument("--varpi", required=True, metavar="LO:HI:N", help="varpi axis, log-spaced, LO > 0")
-    sp.add_argument("--r", required=True, metavar="LO:HI:N", help="r axis (delta = |d - alpha| / r), log-spaced, LO > 0")
-    sp.add_argument("--h", required=True, metavar="LO:HI:N", help="h axis, linear, not containing 0")
-    sp.add_argument("--mu", required=True, metavar="LO:HI:N", help="mu axis, linear, LO > 0")
+    sp.add_argument("--varpi", required=True, metavar="LO:HI:N", help="varpi axis, log-spaced, LO > 0 (required, "
+                                                                       "no default)")
+    sp.add_argument("--r", required=True, metavar="LO:HI:N",
+                    help="r axis (delta = |d - alpha| / r), log-spaced, LO > 0 (required, no default)")
+    sp.add_argument("--h", required=True, metavar="LO:HI:N", help="h axis, linear, not containing 0 (required, "
+                                                                   "no default)")
+    sp.add_argument("--mu", required=True, metavar="LO:HI:N", help="mu axis, linear, LO > 0 (required, no default)")
     sp.add_argument("--workers", type=int, default=None,
                     help="worker processes of the local Dask cluster (default: the machine's cores)")
     sp.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                    help="run on an existing Dask scheduler, e.g. tcp://host:8786, instead of a local cluster")
+                    help="run on an existing Dask scheduler, e.g. tcp://host:8786, instead of a local cluster "
+                         "(default: a local cluster of --workers processes)")
     _out_opt(sp, "out/<name>/atlas")
     sp.set_defaults(func=cmd_rio_atlas)
 
@@ -470,19 +479,23 @@ def _float_list(text: str):
 def _add_envelope_options(sp) -> None:
     """The envelope overrides of ``codegen`` (docs/c_api.md; default: derived from the design orbit)."""
     env = sp.add_argument_group("safety envelope (default: derived from the design orbit, see manifest.json envelope)")
+    derived = "default: derived from the design, docs/commands.md#codegen; manifest.json envelope records it"
     env.add_argument("--z-max", dest="z_max", type=_float_list, metavar="Z[,Z...]",
-                     help="plausible range |z_i| <= Z (one value, or one per DOF)")
+                     help=f"plausible range |z_i| <= Z (one value, or one per DOF; {derived})")
     env.add_argument("--dz-max", dest="dz_max", type=_float_list, metavar="DZ[,DZ...]",
-                     help="largest accepted per-sample jump of z_i (one value, or one per DOF)")
+                     help=f"largest accepted per-sample jump of z_i (one value, or one per DOF; {derived})")
     env.add_argument("--x-max", dest="x_max", type=_float_list, metavar="X[,X...]",
-                     help="controller state bounds (one value, or one per state): outside latches FAULT")
-    env.add_argument("--du-max", dest="du_max", type=float, metavar="DU", help="output slew limit per sample")
+                     help=f"controller state bounds (one value, or one per state): outside latches FAULT ({derived})")
+    env.add_argument("--du-max", dest="du_max", type=float, metavar="DU",
+                     help="output slew limit per sample (default: u_max x rho x dt, rho the controller's fastest rate)")
     env.add_argument("--reject-limit", dest="reject_limit", type=int, metavar="N",
-                     help="rejected samples in a row before FAULT latches")
+                     help="rejected samples in a row before FAULT latches (default: about 0.1 rad of the fastest "
+                          "frequency)")
     env.add_argument("--fault-ramp", dest="fault_ramp", type=float, metavar="SECONDS",
-                     help="time over which the force ramps to 0 after FAULT")
+                     help="time over which the force ramps to 0 after FAULT (default: a quarter of the design period)")
     env.add_argument("--soft-start", dest="soft_start", type=float, metavar="PERIODS",
-                     help="design periods over which the force is ramped up after init (0: off)")
+                     help="design periods over which the force is ramped up after init, 0: off (default: 10 for a "
+                          "RIO, 0 for an AHO)")
 
 
 def _add_codegen_verify_commands(sub) -> None:
@@ -499,12 +512,17 @@ def _add_codegen_verify_commands(sub) -> None:
                     help="how far the sampled loop's damping compensation may be beyond the continuous design's "
                          "(default 0.05 of delta a omega)")
     sp.add_argument("--u-max", type=float, default=None, metavar="FORCE",
-                    help="output saturation (default: the controller's own bound, see manifest.json)")
-    sp.add_argument("--substeps", type=int, default=None, help="RK4 steps per sample (default: picked from dt)")
+                    help="output saturation (default: a RIO 4 x the largest force on the design orbit, capped at the "
+                         "largest force it can produce, 2 |g| for one DOF; an AHO 2 x its largest orbit force; "
+                         "manifest.json u_max)")
+    sp.add_argument("--substeps", type=int, default=None,
+                    help="RK4 steps per sample, 1..16 (default: the smallest N with (dt / N) rho <= 0.25)")
     sp.add_argument("--force", action="store_true",
-                    help="generate even if the design's verified is false or its recomputed certificate disagrees")
+                    help="generate even if the design's verified is false or its recomputed certificate disagrees "
+                         "(default: off, refuse)")
     sp.add_argument("--fmu", action="store_true",
-                    help="also write <name>.fmu: an FMI 3.0 co-simulation FMU of the controller (docs/fmu.md)")
+                    help="also write <name>.fmu: an FMI 3.0 co-simulation FMU of the controller (docs/fmu.md; "
+                         "default: off)")
     _add_envelope_options(sp)
     _out_opt(sp, OUT_DESIGN)
     sp.set_defaults(func=cmd_codegen)
@@ -513,12 +531,14 @@ def _add_codegen_verify_commands(sub) -> None:
     sp.add_argument("gendir", metavar="GENDIR", help=GENDIR_HELP)
     sp.add_argument("--target", choices=tuple(TARGETS), default="host",
                     help="host (ctypes + sanitizers), an emulated Cortex-M4F (QEMU mps2-an386) or fmu (GENDIR's "
-                         "<name>.fmu of codegen --fmu, with FMPy)")
+                         "<name>.fmu of codegen --fmu, with FMPy); default: %(default)s")
     scenario = sp.add_argument("--scenario", metavar="NAME", default=None, help="scenario (default nominal)")
     scenario.late_help = _scenario_help  # verification.scenarios imports casadi: only for verify --help
-    sp.add_argument("--design", metavar="DESIGN.json", default=None, help="the design, if not GENDIR/design.json (the copy codegen writes)")
+    sp.add_argument("--design", metavar="DESIGN.json", default=None,
+                    help="the design, if not GENDIR/design.json (default: GENDIR/design.json, the copy codegen writes)")
     sp.add_argument("--rig", metavar="RIG.toml", default=None,
-                    help="a TOML file whose [rig] table overrides the rig scenario's defaults (a spec file will do)")
+                    help="a TOML file whose [rig] table overrides the rig scenario's defaults (a spec file will do; "
+                         "default: the paper's rig, docs/commands.md#verify)")
     _out_opt(sp, OUT_VERIFY)
     sp.set_defaults(func=cmd_verify)
 
@@ -530,8 +550,11 @@ def _add_identify_commands(sub) -> None:
     sp = isub.add_parser("human", help="human models (18)-(21): CSV columns t, z, z_d, v [, zdot, zdot_d, zddot_d]")
     sp.add_argument("csv", metavar="CSV", help=HUMAN_CSV_HELP)
     sp.add_argument("--fix", metavar="NAME=VALUE[,...]",
-                    help="hold parameters, e.g. k_hat=0 (names: m_hat, d_hat, k_hat, alpha, beta)")
-    sp.add_argument("--plant", metavar="m=..,d=..,k=..", help="plant (1) for r_m, r_ff, r_fb and condition (16)")
+                    help="hold parameters, e.g. k_hat=0 (names: m_hat, d_hat, k_hat, alpha, beta; default: none "
+                         "held)")
+    sp.add_argument("--plant", metavar="m=..,d=..,k=..",
+                    help="plant (1), held in the output-error fit and used for r_m, r_ff, r_fb and condition (16) "
+                         "(default: none, estimated with the law)")
     _out_opt(sp, OUT_CSV)
     sp.set_defaults(func=cmd_identify_human)
     sp = isub.add_parser("plant", help="ARX plant model -> m, d, k: CSV columns t, u_total, zdot or z")
@@ -545,8 +568,11 @@ def _add_other_commands(sub) -> None:
     """``example`` and ``schema``."""
     from cpgdesign.design.documents import SCHEMA_KINDS
 
-    sp = sub.add_parser("example", help="the main job on the bundled example (physical load): every stage + report")
-    sp.add_argument("spec", metavar="SPEC", nargs="?", help=f"{SPEC_HELP} (default: the bundled example, physical_load.toml)")
+    sp = sub.add_parser("example", help="the main job on any spec (1-DOF RIO, modal n-DOF RIO or AHO; default: the "
+                                        "bundled physical load): every stage that applies + report.md")
+    sp.add_argument("spec", metavar="SPEC", nargs="?",
+                    help=f"{SPEC_HELP}: any spec, a 1-DOF RIO, a modal n-DOF RIO (M, D, K) or an AHO ([aho]) "
+                         "(default: the bundled example, physical_load.toml)")
     _out_opt(sp)
     sp.set_defaults(func=cmd_example)
 

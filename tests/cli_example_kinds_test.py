@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from cpgdesign.cli.example import TARGETS, controller_kind, default_spec_path, pick_scenario, run_example
+from cpgdesign.cli.example import TARGETS, controller_kind, default_spec_path, extra_scenarios, pick_scenario, run_example
 from cpgdesign.design.documents import VerifyDocument, load_design
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import load_spec
@@ -143,10 +143,16 @@ def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
     assert status == 0
     report = (tmp_path / "report.md").read_text()
     assert note in report and "| float | host | yes |" in report and "qemu-cortex-m4 | yes" not in report
-    assert sorted(p.name for p in (tmp_path / "verify").iterdir()) == ["double_host", "float_host"]
+    extra = extra_scenarios(controller_kind(spec))  # switch_on for every RIO the registry has it for
+    assert sorted(p.name for p in (tmp_path / "verify").iterdir()) == sorted(["double_host", "float_host", *extra])
     assert all((tmp_path / link).is_file() for link in _links(report))
-    assert "**Verdict:** all stages verified." in report
     doc = load_design(tmp_path / "design" / "design.json")
+    for name in extra:
+        ver = VerifyDocument.read(tmp_path / "verify" / name / "float_host" / VerifyDocument.FILE)
+        assert ver.scenario == name and ver.real == "float" and ver.target == "host"
+        assert ver.passed is True and ver.status_counts["FAULT"] == 0, (name, ver.failed)
+        assert f"| {name} | verified |" in report
+    assert "**Verdict:** all stages verified." in report
     assert doc.verified is True and doc.controller == controller_kind(spec)
     scenario, _ = pick_scenario(spec.name, doc)
     for path in (tmp_path / "verify").glob("*/verify.json"):

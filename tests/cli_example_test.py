@@ -40,6 +40,20 @@ def test_example_runs_every_stage(run_cli, tmp_path):
     for name in verifies:
         v = json.loads((out / "verify" / name / "verify.json").read_text())
         assert v["pass"] is True and v["scenario"] == "nominal", name
+    # switch_on too (issue 19): the float C on the host, in the report's stage table and its own section
+    so = json.loads((out / "verify" / "switch_on" / "float_host" / "verify.json").read_text())
+    assert so["scenario"] == "switch_on" and so["real"] == "float" and so["target"] == "host"
+    assert so["pass"] is True and so["status_counts"]["FAULT"] == 0, so["failed"]
+    assert "| switch_on | verified |" in report and "## 6. Scenario `switch_on`" in report
+    # one progress line per stage on stderr (not a terminal here: no bar)
+    stages = re.findall(r"^example: (\w+) \.\.\. done in \d+\.\d s \(verified\)$", res.err, re.M)
+    assert stages == ["region", "conditions", "design", "codegen", "verify", "switch_on"], res.err
+    # the rate table's row of the generated C is the manifest's rate (1 kHz), not only --dt auto's candidates
+    assert f"| {1 / man['dt']:g} Hz | **the generated C** (manifest.json) | {man['sampled_floquet_max']:.6g} |" in report
+    # reports name the spec by its file name, never by an absolute path
+    assert "Spec: `physical_load.toml`" in report
+    for path in [out / "report.md", out / "design" / "report.md", out / "conditions.txt", out / "conditions.tex"]:
+        assert str(default_spec_path().parent) not in path.read_text(), path
 
 
 def test_example_default_spec_is_the_physical_load():

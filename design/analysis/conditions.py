@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import PurePath
 
 import casadi as ca
 import numpy as np
@@ -183,7 +184,8 @@ def format_conditions(spec: Spec, latex: bool = False) -> str:
     ev = evaluate_conditions(spec)
     fmt = sp.latex if latex else sp.sstr
     out = []
-    out.append(f"# Averaged characteristic polynomial (27) for {spec.name} ({spec.source})")
+    # the spec's file name only: the text is a report (conditions.txt), it does not leak the absolute path
+    out.append(f"# Averaged characteristic polynomial (27) for {spec.name} ({PurePath(spec.source).name})")
     out.append("Derived with CasADi from the closed loop (13): Jacobian (15), psi'(x_d) -> kappa,")
     out.append("g eliminated with (11a), mu*kappa = 1 - zeta; factored by SymPy. Abbreviations:")
     out.append("  d_alpha = (d - alpha)/m,  k_beta = (k - beta)/m,  chi = (delta/m)(varpi^2 - omega_d^2)")

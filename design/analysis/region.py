@@ -27,7 +27,7 @@ import numpy as np
 
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import Spec
-from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at
+from cpgdesign.design.analysis.zeta import averaged_values, hurwitz_at, max_re_at
 
 __all__ = ["Region", "stability_region", "DEFAULT_ZETAS", "AXIS_SPAN", "operating_point", "ratio_17", "boundary_17"]
 
@@ -60,6 +60,10 @@ class Region:
         Routh verdict at the spec's own point, zeta = 0.
     human_ok : bool
         Condition (16).
+    max_re_zeta : ndarray, shape (n_z, n_r, n_varpi), or None
+        ``max Re`` of the roots of (27) at each point of each slice (:func:`max_re_at`): the
+        continuous margin whose zero level is the Hurwitz boundary (``region_zeta.png``
+        contours it instead of the 0/1 verdict); None when not computed.
     """
 
     varpi: np.ndarray
@@ -72,6 +76,7 @@ class Region:
     point: tuple
     point_stable: bool
     human_ok: bool
+    max_re_zeta: np.ndarray | None = None
 
     def rows(self):
         """Yield ``(varpi, r, stable)`` for every grid point (varpi fastest)."""
@@ -142,17 +147,18 @@ def stability_region(spec: Spec, n_varpi: int = 61, n_r: int = 61, zetas=DEFAULT
         zetas = np.union1d(zetas, [0.0])
     nz = zetas.size
     base = {key: val for key, val in vals.items() if key not in ("delta", "varpi")}
-    flat = hurwitz_at(
-        dict(base, delta=np.tile(delta, nz), varpi=np.tile(W.ravel(), nz)),
-        np.repeat(zetas, W.size),
-    )
+    grid_values = dict(base, delta=np.tile(delta, nz), varpi=np.tile(W.ravel(), nz))
+    flat = hurwitz_at(grid_values, np.repeat(zetas, W.size))
     stable_zeta = flat.reshape(nz, n_r, n_varpi)
+    max_re = None
+    if nz > 1:  # the zeta slices' margin (region_zeta.png): the zeta = 0 boundary has a closed form
+        max_re = np.asarray(max_re_at(grid_values, np.repeat(zetas, W.size)), dtype=float).reshape(nz, n_r, n_varpi)
     stable = stable_zeta[int(np.flatnonzero(zetas == 0.0)[0])]
     point = operating_point(spec)
     point_stable = bool(hurwitz_at(vals, 0.0))
     return Region(varpi=varpi, r=r, stable=stable, zetas=zetas, stable_zeta=stable_zeta,
                   omega_n=omega_n, omega_d=omega_d, point=point, point_stable=point_stable,
-                  human_ok=human_ok)
+                  human_ok=human_ok, max_re_zeta=max_re)
 
 
 def ratio_17(varpi, omega_d: float, omega_n: float) -> np.ndarray:

@@ -22,7 +22,7 @@ from cpgdesign.design.analysis.averaging import averaged_model, max_real_root
 from cpgdesign.design.analysis.routh import routh_hurwitz
 from cpgdesign.design.spec.parse import Spec
 
-__all__ = ["ZetaScan", "zeta_scan", "averaged_values", "hurwitz_at"]
+__all__ = ["ZetaScan", "zeta_scan", "averaged_values", "hurwitz_at", "max_re_at"]
 
 
 def averaged_values(spec: Spec, *, delta: float | None = None, varpi: float | None = None) -> dict:
@@ -63,6 +63,26 @@ def hurwitz_at(values: dict, zeta) -> np.ndarray:
     """
     model = averaged_model()
     return routh_hurwitz(model.evaluate("routh", zeta=zeta, **values))
+
+
+def max_re_at(values: dict, zeta) -> np.ndarray:
+    """``max Re`` of the roots of the averaged polynomial (27), batched over ``zeta`` (and any array value).
+
+    The continuous margin behind :func:`hurwitz_at`: negative exactly where (27) is
+    Hurwitz, so its zero level set is the boundary of the stable region.
+
+    Parameters
+    ----------
+    values : dict
+        Values of the other averaged-polynomial arguments (scalars or arrays).
+    zeta : float or array_like
+
+    Returns
+    -------
+    float or ndarray
+    """
+    model = averaged_model()
+    return max_real_root(model.evaluate("coeffs", zeta=zeta, **values))
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,10 @@ __all__ = ["plot_region", "plot_region_zeta", "plot_zeta_scan", "draw_asymptotes
 
 
 def save_figure(fig, path, dpi: float | None = None) -> Path:
-    """``tight_layout``, write the PNG (at ``dpi``, default the figure's own) and close the figure."""
-    fig.tight_layout()
+    """``tight_layout`` (unless the figure has a layout engine of its own), write the PNG (at ``dpi``,
+    default the figure's own) and close the figure."""
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return Path(path)
@@ -102,12 +104,24 @@ def plot_region(region: Region, path: Path, title: str = "") -> Path:
 
 
 def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
-    """Boundaries of the Hurwitz region of (27) for each zeta slice over the zeta = 0 region."""
-    fig, ax = plt.subplots(figsize=(6.4, 5.0), dpi=120)
+    """Boundaries of the Hurwitz region of (27) for each zeta slice over the zeta = 0 region.
+
+    The zeta = 0 region is shaded (its boundary is the closed-form curve of (17)); each
+    other slice's boundary is the zero contour of the continuous margin ``-max Re`` of the
+    roots of (27) (:attr:`Region.max_re_zeta`), so it is a smooth curve and not the
+    staircase of the grid's 0/1 verdict.  Ticks on every boundary point into its stable
+    side, and the legend says so.
+    """
+    from matplotlib import patheffects
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    fig, ax = plt.subplots(figsize=(8.4, 5.0), dpi=120)
     W, R = np.meshgrid(region.varpi, region.r)
     ax.contourf(W, R, region.stable.astype(float), levels=[0.5, 1.5], colors=["#deebf7"])
     cmap = plt.get_cmap("coolwarm")
     zmax = max(float(np.max(np.abs(region.zetas))), 1e-12)
+    ticks = [patheffects.withTickedStroke(angle=135, spacing=9, length=0.6)]
     drawn = []
     for k, z in enumerate(region.zetas):
         st = region.stable_zeta[k].astype(float)
@@ -116,19 +130,25 @@ def plot_region_zeta(region: Region, path: Path, title: str = "") -> Path:
         color = "k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)
         if z == 0:  # (17): the closed-form curve, not the grid's staircase
             draw_boundary_17(ax, region, color=color, lw=1.6)
+        elif region.max_re_zeta is not None:
+            # -max Re: positive (stable) on the left of matplotlib's contour paths, where the ticks go
+            cs = ax.contour(W, R, -region.max_re_zeta[k], levels=[0.0], colors=[color], linewidths=1.0)
+            cs.set(path_effects=ticks)
         else:
             ax.contour(W, R, st, levels=[0.5], colors=[color], linewidths=1.0)
         drawn.append(z)
     region_axes(ax, region)
     _mark_point(ax, region, region.point_stable)
-    from matplotlib.lines import Line2D
-
     proxies = [Line2D([], [], color="k" if z == 0 else cmap(0.5 + 0.5 * z / zmax)) for z in drawn]
-    ax.legend(proxies + ax.get_legend_handles_labels()[0],
-              [rf"$\zeta = {z:g}$" for z in drawn] + ax.get_legend_handles_labels()[1],
-              loc="lower right", fontsize=7, ncol=2, framealpha=0.9)
+    labels = [rf"$\zeta = {z:g}$" + (" ((17), closed form)" if z == 0 else "") for z in drawn]
+    proxies += [Patch(color="#deebf7", label="stable at zeta = 0"),
+                Line2D([], [], color="0.3", path_effects=ticks)]
+    labels += [r"shaded: (27) Hurwitz (stable) at $\zeta = 0$", "ticks point into each slice's stable side"]
+    handles, point = ax.get_legend_handles_labels()
+    ax.legend(proxies + handles, labels + point, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
+              frameon=False, borderaxespad=0.0)
     ax.set_xlabel(r"RIO intrinsic frequency $\varpi$ [rad/s]")
-    ax.set_ylabel(r"$r = (d - \alpha)/\delta$")
+    ax.set_ylabel(r"$r = (d - \alpha)/\delta$ [-]")
     ax.set_title(f"{title}: Hurwitz boundary of (27) by $\\zeta = 1 - \\mu\\kappa$".strip(": "), fontsize=10)
     ax.grid(True, which="major", alpha=0.3)
     return save_figure(fig, path)

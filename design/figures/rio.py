@@ -156,7 +156,8 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
         ax.set_title(f"Floquet, h = {hv:g}: agree {100 * frac[i]:.0f}%", fontsize=9)
     for ax in axes[n:]:
         ax.set_visible(False)
-    handles = [Patch(color=_COLORS[c], label=AGREEMENT_CLASSES[c]) for c in (1, 0, 2, 3, -1)]
+    handles = [Patch(color=_COLORS[c], label=AGREEMENT_CLASSES[c] if c != -1 else _grey_label(grid))
+               for c in (1, 0, 2, 3, -1)]
     fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
     fig.suptitle(f"{title}: closed-loop Floquet stability vs the averaged region (17), mu = {grid.mu:g}".strip(": "),
                  fontsize=10)
@@ -167,3 +168,14 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
 
 
 _COLORS = {-1: "#bdbdbd", 0: "#f7f7f7", 1: "#9ecae1", 2: "#de2d26", 3: "#31a354"}
+
+
+def _grey_label(grid: FloquetRegion) -> str:
+    """The legend of the grey points: those skipped because their closed loop is faster than the RK4
+    steps resolve (``grid.too_fast``) are named as such, not as points without an orbit."""
+    fast, missing = grid.too_fast, grid.failures - grid.too_fast
+    if fast and not missing:
+        return f"skipped: closed loop too fast for the RK4 steps ({fast})"
+    if fast:
+        return f"no orbit found ({missing}) or skipped as too fast for the RK4 steps ({fast})"
+    return "no orbit found" + (f" ({missing})" if missing else "")
