@@ -198,11 +198,12 @@ def test_run_design_writes_verified_design(tmp_path):
     assert run_design(parse_spec(FIG33_DESIGN), tmp_path, log=log) == 0
     lines = log.getvalue().splitlines()
     assert [ln.split(": ")[1] for ln in lines[:-1]] == ["orbit", "a1_stable", "b_hurwitz", "floquet",
-                                                        "trivial_multiplier"]
+                                                        "trivial_multiplier", "entrainment"]
     assert all(": ok: " in ln for ln in lines[:-1]) and lines[-1] == "fig33: verified"
     doc = json.loads((tmp_path / "design.json").read_text())
     assert doc["controller"] == "aho" and doc["verified"] is True
-    assert set(doc["conditions"]) == {"orbit", "a1_stable", "b_hurwitz", "floquet", "trivial_multiplier"}
+    assert set(doc["conditions"]) == {"orbit", "a1_stable", "b_hurwitz", "floquet", "trivial_multiplier",
+                                      "entrainment"}
     B = np.array(doc["averaged_matrix"])
     assert_allclose(B, -(np.pi / 2) * np.diag([2 * 3.0 / 2.0, 2 * 2.0 / (2 * 2.0)]), rtol=1e-8, atol=1e-9)  # Thm 5
     assert doc["params"]["eta"] == 3.0 and doc["trivial_multiplier_defect"] < 1e-8

@@ -242,7 +242,7 @@ def test_run_simulate_prints_the_failed_conditions(tmp_path):
                                        "y0": [1.0, 1.0]}))
     log = io.StringIO()
     assert run_simulate(spec, tmp_path, log=log) == 3
-    lines = log.getvalue().splitlines()
+    lines = [ln for ln in log.getvalue().splitlines() if not ln.startswith("fig33: basin: ")]
     assert [ln.split(":")[1].strip() for ln in lines] == ["y1", "y2", "amplitude", "NOT converged"]
     assert lines[0].startswith("fig33: y1: ended at ") and "true value 5" in lines[0]
     assert lines[-1].startswith("fig33: NOT converged: collapsed: y1 -> 0")
@@ -278,7 +278,7 @@ def test_cli_aho_simulate_mirror_orbit_exit_0_and_collapse_exit_3(run_cli, write
     mirror = write_spec(FIG33_GAINS_TOML.format(name="mirror", k=4.0, t_end=30.0, z0=0.0, zdot0=2.0,
                                                 x0=[0.0, -1.0], y0=[-2.0, 2.0]), "mirror.toml")
     res = run_cli("aho", "simulate", mirror, "--out", tmp_path / "m")
-    assert res.status == 0 and res.out == "mirror: entrained (mirror orbit y1 = -omega)\n", res.out + res.err
+    assert res.status == 0 and res.out.startswith("mirror: entrained (mirror orbit y1 = -omega)\nmirror: basin: ")
     summ = json.loads((tmp_path / "m" / "summary.json").read_text())
     assert summ["converged"] is True and summ["outcome"] == "entrained (mirror orbit y1 = -omega)"
     collapse = write_spec(FIG33_GAINS_TOML.format(name="collapse", k=COLLAPSE_PLANT[2], t_end=60.0, z0=1.0,

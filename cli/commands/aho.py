@@ -12,7 +12,10 @@ import numpy as np
 from cpgdesign.cli.status import ExitCode, verdict
 from cpgdesign.design.aho.hebbian import Comparison
 from cpgdesign.design.aho.design import design_aho
+from cpgdesign.design.aho.report import choice_lines, failed_summary, run_record
 from cpgdesign.design.aho.simulate import SimResult, simulate_spec, summarize, trajectory_columns
+from cpgdesign.design.aho.choose import choose_aho
+from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.documents.base import write_json
 
 __all__ = ["run_simulate", "run_design", "write_trajectory", "write_comparison"]
@@ -47,16 +50,27 @@ def run_simulate(spec, out_dir: pathlib.Path, log: TextIO | None = None) -> Exit
     log = log or sys.stdout
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    res = simulate_spec(spec)
+    choice = choose_aho(spec)
+    try:
+        res = simulate_spec(spec)
+    except NumericalError as exc:  # the run itself failed: a result (exit 3), with a summary saying so
+        doc = {"name": spec.name, "controller": "aho", **failed_summary(spec, choice, str(exc))}
+        write_json(out_dir / "summary.json", doc)
+        print(f"{spec.name}: NOT converged: {doc['outcome']}: {exc}", file=log)
+        return verdict(False)
     summ = summarize(res)
     write_trajectory(res, out_dir / "trajectory.csv")
-    doc = {"name": spec.name, "controller": "aho", **summ.to_dict()}
+    doc = {"name": spec.name, "controller": "aho", **summ.to_dict(), **run_record(spec, choice, res, summ)}
     write_json(out_dir / "summary.json", doc)
     plot_simulation(res, out_dir / "simulation.png", title=spec.name)
     if summ.converged:
         print(f"{spec.name}: {summ.outcome}", file=log)
     for line in summ.failure_lines():
         print(f"{spec.name}: {line}", file=log)
+    for line in choice_lines(choice):
+        print(f"{spec.name}: {line}", file=log)
+    if doc.get("basin") is not None:
+        print(f"{spec.name}: {doc['basin']['line']}", file=log)
     return verdict(summ.converged)
 
 

@@ -10,12 +10,21 @@ import numpy as np
 from cpgdesign.design.aho.lemma import (ORBIT_TOL, TRIVIAL_TOL, Lemma1Result, PeriodicSplit, a1_bound,
                                         entrainment_split, floquet_bound, lemma1, loop_floquet, oscillator_floquet,
                                         oscillator_split)
+from cpgdesign.design.aho.basin import CRITERION, EntrainmentCheck, entrainment_check
+from cpgdesign.design.aho.choose import AHOChoice, choose_aho, default_horizon, default_initial_state
 from cpgdesign.design.documents.base import json_safe
 from cpgdesign.design.analysis.floquet import FloquetResult, ResolutionBound
 from cpgdesign.design.documents.design import AHODesignDocument
 from cpgdesign.design.models.aho import ControllerModel, entrainment_target
 
-__all__ = ["GainSweep", "gain_sweep", "AHODesign", "design_aho", "spec_plant_echo"]
+__all__ = ["GainSweep", "gain_sweep", "AHODesign", "design_aho", "spec_plant_echo", "CERTIFICATE_SCOPE"]
+
+#: What the certificate covers (design.json ``certificate_scope``).
+CERTIFICATE_SCOPE = (
+    "local: Lemma 1 (A1 stable, B Hurwitz) and the orbital Floquet multipliers certify the natural oscillation "
+    "against small perturbations only (Theorems 4-6 hold for small enough gains); how far the loop entrains from is "
+    "measured, not proved: the condition entrainment (entrainment mode) is the run from the default initial state, "
+    "and aho simulate reports a basin estimate over a grid of initial estimates")
 
 
 @dataclass
@@ -125,6 +134,12 @@ class AHODesign:
     a1_bound : ResolutionBound or None
         The bound on the CVODES error of the largest ``|A1 multiplier|``
         (:func:`~cpgdesign.design.aho.lemma.a1_bound`); ``a1_stable`` is ``max + bound < 1``.
+    choice : AHOChoice or None
+        How each gain (and, in entrainment mode, the default initial estimates and horizon)
+        was chosen (:func:`~cpgdesign.design.aho.choose.choose_aho`).
+    entrainment : EntrainmentCheck or None
+        Entrainment mode: the run from the default initial state; its verdict is the
+        ``entrainment`` condition (the certificate of Lemma 1 and the multipliers is local).
     """
 
     name: str
@@ -142,6 +157,8 @@ class AHODesign:
     plant_schedule: list = field(default_factory=list)
     floquet_bound: ResolutionBound | None = None
     a1_bound: ResolutionBound | None = None
+    choice: AHOChoice | None = None
+    entrainment: EntrainmentCheck | None = None
 
     @property
     def floquet_tol(self) -> float:
@@ -187,6 +204,12 @@ class AHODesign:
             "floquet": f"floquet_max = {fl.floquet_max:.6g}, tol = {self.floquet_tol:.3g} (floquet_max + tol "
                        "must be < 1)",
         }
+        if self.entrainment is not None:
+            en = self.entrainment
+            err = "n/a" if en.errors is None else f"{en.errors['max']:.3g}"
+            values["entrainment"] = (f"from the default initial state over {en.t_end:.4g} s: {en.outcome}, largest "
+                                     f"relative error {err} (must be <= {CRITERION:g})"
+                                     + ("" if en.entrained else f"; {en.reason}"))
         if fl.trivial_defect is not None:
             values["trivial_multiplier"] = (f"|trivial multiplier - 1| = {fl.trivial_defect:.3g} "
                                             f"(must be < {TRIVIAL_TOL:g})")
@@ -227,7 +250,14 @@ class AHODesign:
             "liouville_defect": fl.liouville_defect,
             "conditions": self.conditions,
             "verified": self.verified,
+            "certificate_scope": CERTIFICATE_SCOPE,
         }
+        if self.choice is not None:
+            doc["choices"] = self.choice.choices
+            if self.choice.scales is not None:
+                doc["choice_scales"] = {**self.choice.scales.to_dict(), "rates": self.choice.rates}
+        if self.entrainment is not None:
+            doc["entrainment"] = self.entrainment.to_dict()
         if self.sweep is not None:
             doc["gain_sweep"] = {
                 "gains": list(self.sweep.gains),
@@ -269,6 +299,8 @@ def design_aho(spec, sweep: bool = True) -> AHODesign:
     from cpgdesign.design.aho.simulate import controller_from_spec, oscillator_from_spec, _spec_plant_entrainment
 
     spec.require("aho")
+    choice = choose_aho(spec)
+    entrainment = None
     if spec.aho.mode == "oscillator":
         model, sig = oscillator_from_spec(spec)
         g = model.gains
@@ -287,6 +319,8 @@ def design_aho(spec, sweep: bool = True) -> AHODesign:
         target = entrainment_target(controller, M, D, K)
         params = dict(controller.gains)
         sw = gain_sweep(controller, M, D, K) if sweep else None
+        entrainment = entrainment_check(controller, M, D, K, default_initial_state(choice.scales),
+                                        default_horizon(choice))
     lm = lemma1(split)
     a1 = a1_bound(split, lm)
     conditions = {
@@ -297,11 +331,14 @@ def design_aho(spec, sweep: bool = True) -> AHODesign:
     }
     if split.autonomous:
         conditions["trivial_multiplier"] = bool(fl.trivial_defect < TRIVIAL_TOL)
+    if entrainment is not None:
+        conditions["entrainment"] = entrainment.entrained
     plant, schedule = spec_plant_echo(spec)
     return AHODesign(name=spec.name, mode=spec.aho.mode, params=params, split=split, lemma=lm, floquet=fl,
                      periodicity_residual=resid, sweep=sw, controller=controller, target=target,
                      conditions=conditions, plant=plant, plant_schedule=schedule, floquet_bound=bound,
-                     a1_bound=a1)
+                     a1_bound=a1, choice=choice, entrainment=entrainment)
+
 
 
 def _mat(a) -> list:

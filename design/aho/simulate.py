@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.aho.choose import choose_aho
+from cpgdesign.design.aho.choose import spec_plant_entrainment as _spec_plant_entrainment
 from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.models.schedule import as_phases
 from cpgdesign.design.models.aho import (
@@ -606,18 +608,6 @@ def summarize(res: SimResult, cycles: int = 5) -> SimSummary:
 
 
 # ----------------------------------------------------------------------------- spec
-def _spec_plant_entrainment(spec):
-    """Plant matrices of the spec, checked for the AHO (positive definite, thesis 3.19/3.24)."""
-    spec.require("plant", hint="aho entrainment needs the plant")
-    M, D, K = spec.plant.M, spec.plant.D, spec.plant.K
-    if spec.plant.n == 1:
-        for key, val in (("d", D[0, 0]), ("k", K[0, 0])):
-            if val <= 0:
-                raise SpecError(f"{spec.source}: [plant].{key}: must be > 0 for AHO natural entrainment "
-                                f"(Theorem 5 needs positive m, d, k; got {val:g})")
-    return M, D, K
-
-
 def controller_from_spec(spec) -> ControllerModel:
     """The entrainment controller of a spec (``[aho]`` with ``mode = "entrainment"``).
 
@@ -625,12 +615,13 @@ def controller_from_spec(spec) -> ControllerModel:
     (default: the lowest mode).
     """
     spec.require("aho")
-    a = spec.aho
     M, D, K = _spec_plant_entrainment(spec)
     n = spec.plant.n
+    g = choose_aho(spec).gains
     try:
         transform = modal_transform(M, D, K, spec.plant.mode_shape) if n > 1 else None
-        return entrainment_controller(n, a.amplitude, a.mu, a.gamma, a.eta, a.kappa, a.zeta, transform=transform)
+        return entrainment_controller(n, g["amplitude"], g["mu"], g["gamma"], g["eta"], g["kappa"], g["zeta"],
+                                      transform=transform)
     except SpecError as exc:
         raise SpecError(f"{spec.source}: {exc}") from None
 
@@ -638,9 +629,9 @@ def controller_from_spec(spec) -> ControllerModel:
 def oscillator_from_spec(spec) -> tuple[OscillatorModel, Signal]:
     """The adaptive oscillator (3.17) of a spec and its input signal ``[input]``."""
     spec.require("aho", "input", hint="aho oscillator mode needs [input]")
-    a = spec.aho
+    g = choose_aho(spec).gains
     try:
-        model = adaptive_oscillator(a.mu, a.gamma, a.eta, a.kappa)
+        model = adaptive_oscillator(g["mu"], g["gamma"], g["eta"], g["kappa"])
     except SpecError as exc:
         raise SpecError(f"{spec.source}: {exc}") from None
     return model, Signal(spec.input.amplitude, spec.input.omega, spec.input.phase)
@@ -661,9 +652,10 @@ def initial_state(spec, n: int | None) -> np.ndarray:
     """Initial state from ``[simulation]`` with defaults.
 
     Defaults: ``z0 = zdot0 = 0``, ``x0 = (0, alpha)`` (``(0, 1)`` for the oscillator),
-    ``y0 = (1, 0, 0...)`` for entrainment (frequency guess 1 rad/s, no damping
-    compensation yet) and ``(1, 1)`` for the oscillator.  ``y0`` of an ``n``-DOF
-    entrainment may omit ``y3`` (then 0).
+    ``y0 = (omega, 0, 0...)`` for entrainment (the design plant's natural frequency of the
+    entrained mode and no damping compensation yet: the generated C's ``<name>_init``, see
+    :func:`cpgdesign.design.aho.choose.default_initial_state`) and ``(1, 1)`` for the
+    oscillator.  ``y0`` of an ``n``-DOF entrainment may omit ``y3`` (then 0).
     """
     sim = spec.simulation
     get = (lambda k: getattr(sim, k)) if sim is not None else (lambda k: None)
@@ -678,7 +670,8 @@ def initial_state(spec, n: int | None) -> np.ndarray:
     z0 = _vec(spec, "z0", get("z0"), n, np.zeros(n))
     zd0 = _vec(spec, "zdot0", get("zdot0"), n, np.zeros(n))
     x0 = _vec(spec, "x0", get("x0"), 2, [0.0, alpha])
-    y0 = _vec(spec, "y0", get("y0"), (2, n + 1) if n > 1 else 2, np.r_[1.0, np.zeros(n)])
+    scales = choose_aho(spec).scales
+    y0 = _vec(spec, "y0", get("y0"), (2, n + 1) if n > 1 else 2, np.r_[scales.omega, np.zeros(n)])
     y0 = np.concatenate([y0, np.zeros(n + 1 - y0.size)])
     return np.concatenate([z0, zd0, x0, y0])
 
@@ -697,8 +690,7 @@ def simulate_spec(spec) -> SimResult:
     if spec.plant_schedule and spec.plant_schedule[0].t == 0:
         e = spec.plant_schedule[0]
         schedule[0] = (0.0, e.M, e.D, e.K)
-    tgt = entrainment_target(controller, M, D, K)
-    t_end = sim.t_end if sim is not None else 50 * 2 * np.pi / (tgt.omega if tgt else 1.0)
+    t_end = choose_aho(spec).choices["t_end"]["value"]  # [simulation].t_end, else the horizon rule
     return simulate_entrainment(controller, schedule, initial_state(spec, controller.n), t_end)
 
 
