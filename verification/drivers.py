@@ -39,7 +39,7 @@ from cpgdesign.codegen.targets import CORTEX_M4F
 from .build import (TIMEOUT, BuildError, Manifest, build_host_library, build_m4_elf,
                     build_sanitizer_harness, run_tool, toolchain)
 
-__all__ = ["HostController", "SanitizedHarness", "SanitizerReport", "QemuController", "state_struct"]
+__all__ = ["HostController", "StateTrace", "SanitizedHarness", "SanitizerReport", "QemuController", "state_struct"]
 
 
 def _real_ctype(real: str):
@@ -116,9 +116,20 @@ class HostController:
         """The controller state (the struct's member ``x``) as double."""
         return np.array(self._state.x[:], dtype=float)
 
-    def full_state(self) -> ControllerState:
-        """All of ``<name>_state``: the controller state and the envelope's memory, as double and int."""
-        st = self._state
+    def snapshot(self) -> bytes:
+        """The bytes of ``<name>_state`` now (cheap: decode later with :meth:`decode`)."""
+        return bytes(self._state)
+
+    def decode(self, snapshot: bytes) -> ControllerState:
+        """A :meth:`snapshot` as a :class:`~cpgdesign.codegen.discrete.ControllerState` (as :meth:`full_state`)."""
+        return self.full_state(type(self._state).from_buffer_copy(snapshot))
+
+    def full_state(self, st=None) -> ControllerState:
+        """All of ``<name>_state``: the controller state and the envelope's memory, as double and int.
+
+        ``st``: a ctypes struct of the same type to read instead of the controller's own.
+        """
+        st = self._state if st is None else st
         return ControllerState(x=np.array(st.x[:], dtype=float), z_good=np.array(st.z_good[:], dtype=float),
                                u_last=np.array(st.u_last[:], dtype=float), held=np.array(st.held[:], dtype=int),
                                valid=np.array(st.valid[:], dtype=int), fault=int(st.fault), ramp=int(st.ramp),
@@ -231,6 +242,34 @@ class HostController:
         self.full_states = full
         self.states = np.array([f.x for f in full])
         return u, st
+
+
+class StateTrace:
+    """The whole ``<name>_state`` of a run, sample by sample, kept as bytes and decoded when read.
+
+    ``trace[k]`` is the :class:`~cpgdesign.codegen.discrete.ControllerState` recorded ``k``-th
+    (:meth:`HostController.snapshot`, :meth:`HostController.decode`): a closed loop of 10^5
+    samples keeps its structs without building 10^5 objects.
+
+    Parameters
+    ----------
+    controller : HostController
+        The controller whose struct layout the snapshots have.
+    """
+
+    def __init__(self, controller: "HostController"):
+        self._controller = controller
+        self._snapshots: list[bytes] = []
+
+    def record(self) -> None:
+        """Append the controller's struct as it is now."""
+        self._snapshots.append(self._controller.snapshot())
+
+    def __len__(self) -> int:
+        return len(self._snapshots)
+
+    def __getitem__(self, k: int) -> ControllerState:
+        return self._controller.decode(self._snapshots[k])
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,7 @@ from .cosim import LoopResult, Scenario, Window
 from .drivers import _as_real
 
 __all__ = ["tracking_error", "window_metrics", "window_failures", "one_step_error", "switch_on_metrics",
-           "soft_start_gains", "switch_on_span_metrics", "switch_time",
+           "soft_start_gains", "switch_on_span_metrics", "switch_time", "tracking_deviation",
            "aligned_error", "replay_outputs", "rel_error", "reference_omega"]
 
 
@@ -158,7 +158,7 @@ def _component_rel(c: np.ndarray, ref: np.ndarray) -> tuple[float, int]:
     return float(err[k].max()), k
 
 
-def one_step_error(dc, z, states, u, status, reinit: int | None = None) -> dict:
+def one_step_error(dc, z, states, u, status, reinit: int | None = None, full_states=None) -> dict:
     """The generated C's step against the toolkit's step from the C's own state (``max_rel_error``).
 
     At every sample the C's state ``x_k`` and its input ``z_k`` (rounded to
@@ -167,6 +167,18 @@ def one_step_error(dc, z, states, u, status, reinit: int | None = None) -> dict:
     compared with the C's.  Errors are relative per component to the component's largest
     toolkit value over the run (the convention of ``tests/codegen_c_test.py``); ``x_0``
     (after ``<name>_init``) is compared with the design's initial state too.
+
+    A step with a nonzero status (the envelope acted: an input rejected, a force saturated
+    or slew-limited, a FAULT latched and its ramp) depends on the envelope's memory
+    (``<name>_state``'s ``z_good``, ``u_last``, ``fault``, ``ramp``, ...), not on ``x``
+    alone.  With ``full_states`` (the C's whole struct, the host library's
+    :attr:`~.drivers.HostController.full_states`) those steps are replayed with
+    :meth:`~cpgdesign.codegen.discrete.DiscreteController.step_state` from it, and the
+    comparison is exact there too; without it (the sanitizer harness and QEMU record ``x``
+    alone) they are replayed from ``x`` by
+    :meth:`~cpgdesign.codegen.discrete.DiscreteController.step`, which is exact only where
+    the envelope did not act, and ``at_status_zero`` says what the error is on the other
+    steps.
 
     Parameters
     ----------
@@ -182,13 +194,18 @@ def one_step_error(dc, z, states, u, status, reinit: int | None = None) -> dict:
     reinit : int, optional
         The sample before whose step the C was re-initialised (its input state is then
         the C's initial state ``x_0``).
+    full_states : list of ControllerState, optional
+        The C's whole state after init and after each step (``N + 1``).
 
     Returns
     -------
     dict
         ``max_rel_error`` (the larger of ``state`` and ``output``), ``state``,
         ``output``, ``worst_sample``, ``status_mismatch`` (samples whose status differs
-        from the toolkit's) and ``per_sample`` (ndarray (N,): the relative error of
+        from the toolkit's), ``status_steps`` (samples with a nonzero status),
+        ``at_status_zero`` (``max_rel_error`` over ``x_0`` and the samples with status 0
+        alone), ``replayed_from`` (``"full_state"`` or ``"x"``: what the nonzero-status
+        steps were replayed from) and ``per_sample`` (ndarray (N,): the relative error of
         ``(x_{k+1}, u_k)`` per sample, for the plot).
     """
     z = _as_real(np.asarray(z, dtype=float).reshape(-1, dc.nz), dc.real)
@@ -196,8 +213,38 @@ def one_step_error(dc, z, states, u, status, reinit: int | None = None) -> dict:
     states = np.asarray(states, dtype=float)
     if states.shape != (N + 1, dc.nx) or not np.all(np.isfinite(states)):
         return {"max_rel_error": None, "state": None, "output": None, "worst_sample": None,
-                "status_mismatch": None, "note": "the C's states are missing or not finite",
-                "per_sample": None}
+                "status_mismatch": None, "status_steps": int(np.sum(np.asarray(status) != 0)), "at_status_zero": None,
+                "replayed_from": None, "note": "the C's states are missing or not finite", "per_sample": None}
+    xn, up, st = _toolkit_steps(dc, z, states, status, reinit, full_states)
+    x_ref = np.vstack([_as_real(dc.x0, dc.real)[None, :], xn])
+    uc = np.asarray(u, dtype=float).reshape(N, dc.nz)
+    ex, kx = _component_rel(states, x_ref)
+    eu, ku = _component_rel(uc, up)
+    sx, su = np.abs(x_ref).max(axis=0), np.abs(up).max(axis=0)
+    sx[sx == 0], su[su == 0] = 1.0, 1.0
+    per = np.maximum((np.abs(states[1:] - xn) / sx).max(axis=1), (np.abs(uc - up) / su).max(axis=1))
+    worst = max(ex, eu) if np.isfinite(ex) and np.isfinite(eu) else float("nan")
+    where = None  # the step k whose result differs most (-1: x_0 after init), None for an exact match
+    if not worst == 0.0:
+        where = kx - 1 if not eu > ex else ku
+    zero = np.asarray(status).ravel() == 0
+    x0_err = float((np.abs(states[0] - x_ref[0]) / sx).max())
+    at_zero = max(x0_err, float(per[zero].max())) if zero.any() else x0_err
+    return {"max_rel_error": worst if np.isfinite(worst) else None, "state": ex, "output": eu,
+            "worst_sample": where,
+            "status_mismatch": int(np.sum(st != np.asarray(status))), "status_steps": int(np.sum(~zero)),
+            "at_status_zero": at_zero if np.isfinite(at_zero) else None,
+            "replayed_from": "x" if full_states is None else "full_state", "per_sample": per}
+
+
+def _toolkit_steps(dc, z, states, status, reinit, full_states) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The toolkit's step from each of the C's states (:func:`one_step_error`): ``(x_{k+1}, u_k, status_k)``.
+
+    All samples at once (``casadi.Function.map``) with the soft start and the saturation, then the
+    samples where the envelope acted one by one: from the C's whole state when ``full_states`` is
+    given, else from ``x`` (:meth:`~cpgdesign.codegen.discrete.DiscreteController.step`).
+    """
+    N = len(z)
     xk = states[:-1].copy()
     if reinit is not None and 0 <= reinit < N:
         xk[reinit] = states[0]
@@ -210,22 +257,13 @@ def one_step_error(dc, z, states, u, status, reinit: int | None = None) -> dict:
     up = np.clip(up, -dc.u_max, dc.u_max)
     odd = np.nonzero((np.asarray(status) != 0) | ~np.all(np.isfinite(z), axis=1)
                      | ~np.all(np.isfinite(xn), axis=1) | ~np.all(np.isfinite(up), axis=1))[0]
-    for k in odd:  # faults: the guarded step, sample by sample
-        xn[k], up[k], st[k] = dc.step(xk[k], z[k], soft=int(soft[k]))
-    x_ref = np.vstack([_as_real(dc.x0, dc.real)[None, :], xn])
-    uc = np.asarray(u, dtype=float).reshape(N, dc.nz)
-    ex, kx = _component_rel(states, x_ref)
-    eu, ku = _component_rel(uc, up)
-    sx, su = np.abs(x_ref).max(axis=0), np.abs(up).max(axis=0)
-    sx[sx == 0], su[su == 0] = 1.0, 1.0
-    per = np.maximum((np.abs(states[1:] - xn) / sx).max(axis=1), (np.abs(uc - up) / su).max(axis=1))
-    worst = max(ex, eu) if np.isfinite(ex) and np.isfinite(eu) else float("nan")
-    where = None  # the step k whose result differs most (-1: x_0 after init), None for an exact match
-    if not worst == 0.0:
-        where = kx - 1 if not eu > ex else ku
-    return {"max_rel_error": worst if np.isfinite(worst) else None, "state": ex, "output": eu,
-            "worst_sample": where,
-            "status_mismatch": int(np.sum(st != np.asarray(status))), "per_sample": per}
+    for k in odd:  # the envelope acted: the guarded step, sample by sample
+        if full_states is None:
+            xn[k], up[k], st[k] = dc.step(xk[k], z[k], soft=int(soft[k]))
+        else:
+            nxt, up[k], st[k] = dc.step_state(dc.init_state() if k == reinit else full_states[k], z[k])
+            xn[k] = nxt.x
+    return xn, up, st
 
 
 #: Status bits of a step that does not count in the soft start (it returns before the force is computed).
@@ -275,6 +313,27 @@ def soft_start_gains(dc, status, reinit: int | None = None) -> tuple[np.ndarray,
     return soft, gains
 
 
+def tracking_deviation(z: np.ndarray, zd: np.ndarray, steady: np.ndarray) -> np.ndarray:
+    """``|z - z_d|`` per sample relative to the amplitude, the worst DOF: ``max_i |z_i - z_d,i| / a_i``.
+
+    ``a_i`` is the largest ``|z_d,i|`` over the samples ``steady`` (the headline window); a DOF
+    whose target does not move there (``a_i = 0``) is measured against the largest ``a_i``.
+    With one DOF this is ``|z - z_d| / a``.
+
+    Parameters
+    ----------
+    z, zd : ndarray (N, n)
+    steady : ndarray (N,) of bool
+
+    Returns
+    -------
+    ndarray (N,)
+    """
+    amp = np.abs(zd[steady]).max(axis=0)
+    amp = np.where(amp > 0, amp, amp.max())
+    return (np.abs(z - zd) / amp).max(axis=1)
+
+
 def switch_time(sc: Scenario) -> float:
     """When the controller's force is switched on: the first phase with ``assist = 1`` after one with 0.
 
@@ -298,7 +357,8 @@ def switch_on_metrics(res: LoopResult, sc: Scenario) -> dict:
     force step at the switch (``|u|`` of the first applied sample, the amplifier's jump
     from 0), the largest ``|v|`` in the first period after the switch against the steady
     ``|v|`` amplitude, and the largest tracking deviation ``|z - z_d|`` over the first
-    period relative to the amplitude of ``z_d``.
+    period relative to the amplitude of ``z_d`` (:func:`tracking_deviation`: per DOF, the
+    worst).
 
     Returns
     -------
@@ -311,7 +371,7 @@ def switch_on_metrics(res: LoopResult, sc: Scenario) -> dict:
     after = res.window(t_on, t_on + period, closed=False)
     steady = res.window(head.t0, head.t1)
     zd, _, _ = sc.reference(t)
-    dev = np.abs(res.z - zd).max(axis=1)
+    dev = tracking_deviation(res.z, zd, steady)
     k_on = int(np.argmax(after))
     return {"t": t_on, "window": [t_on, t_on + period],
             "switch_on_peak_force": float(u[after].max()),
@@ -322,7 +382,7 @@ def switch_on_metrics(res: LoopResult, sc: Scenario) -> dict:
             "human_peak_force": float(v[after].max()),
             "human_steady_amplitude": float(v[steady].max()),
             "human_peak_ratio": float(v[after].max() / v[steady].max()),
-            "peak_tracking_deviation": float(dev[after].max() / np.abs(zd[steady]).max())}
+            "peak_tracking_deviation": float(dev[after].max())}
 
 
 def switch_on_span_metrics(res: LoopResult, sc: Scenario, t1: float) -> dict:
@@ -330,7 +390,8 @@ def switch_on_span_metrics(res: LoopResult, sc: Scenario, t1: float) -> dict:
 
     ``peak_tracking_deviation`` is the largest ``|z - z_d|`` over ``[t_on, t1)``
     relative to the amplitude of ``z_d`` (its largest ``|z_d|`` over the headline
-    window), at ``t_peak_deviation``.  The force steps are per sample of the applied
+    window; per DOF, the worst: :func:`tracking_deviation`), at ``t_peak_deviation``.
+    The force steps are per sample of the applied
     force: ``force_step`` from 0 (the amplifier off before the switch) to the first
     applied sample, ``peak_force_change`` the largest ``|u_k - u_(k-1)|`` over the span
     and ``steady_force_change`` the largest over the headline window (the orbit's own
@@ -354,15 +415,14 @@ def switch_on_span_metrics(res: LoopResult, sc: Scenario, t1: float) -> dict:
     span = res.window(t_on, t1, closed=False)
     steady = res.window(head.t0, head.t1)
     zd, _, _ = sc.reference(t)
-    amp = float(np.abs(zd[steady]).max())
-    dev = np.abs(res.z - zd).max(axis=1)
+    dev = tracking_deviation(res.z, zd, steady)
     du = np.abs(np.diff(res.u, axis=0)).max(axis=1)  # du[k] = |u_(k+1) - u_k|
     k_on = int(np.argmax(span))
     k_dev = k_on + int(np.argmax(dev[span]))
     span_du = du[max(k_on - 1, 0):int(np.nonzero(span)[0][-1])]
     steady_du = float(du[np.nonzero(steady)[0][:-1]].max())
     return {"window": [t_on, float(t1)],
-            "peak_tracking_deviation": float(dev[k_dev] / amp), "t_peak_deviation": float(t[k_dev]),
+            "peak_tracking_deviation": float(dev[k_dev]), "t_peak_deviation": float(t[k_dev]),
             "force_step": float(u[k_on]), "peak_force_change": float(span_du.max()),
             "steady_force_change": steady_du, "force_change_ratio": float(span_du.max() / steady_du),
             "peak_force": float(np.abs(res.u[span]).max()),

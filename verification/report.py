@@ -19,7 +19,8 @@ from cpgdesign.design.documents import VerifyDocument
 from .build import Manifest
 from .cosim import Scenario
 
-__all__ = ["Findings", "report_header", "verify_document", "build_failure_document"]
+__all__ = ["Findings", "report_header", "verify_document", "build_failure_document", "status_bit_counts",
+           "status_phrase", "STATUS_ORDER"]
 
 
 class Findings:
@@ -108,3 +109,48 @@ def build_failure_document(header: dict, error: Exception) -> VerifyDocument:
     """``verify.json`` of a run whose C did not build: failed, with the compiler's message."""
     doc = {**header, "pass": False, "failed": [f"build: {str(error).splitlines()[0]}"], "build_error": str(error)}
     return VerifyDocument.parse(doc, VerifyDocument.FILE)
+
+
+#: The status bits named first, most severe first; the others follow in the manifest's order.
+STATUS_ORDER = ("FAULT", "SATURATED", "INPUT_REJECTED")
+
+
+def status_bit_counts(counts: dict) -> list[tuple[str, int]]:
+    """The status bits that were set, with their counts: :data:`STATUS_ORDER` first, then the others.
+
+    Parameters
+    ----------
+    counts : dict
+        ``verify.json`` ``status_counts`` (``nonzero_steps`` and one count per bit name).
+
+    Returns
+    -------
+    list of (str, int)
+        ``(bit name, steps)`` for each bit with a nonzero count.
+    """
+    names = [k for k in STATUS_ORDER if k in counts] + [k for k in counts
+                                                         if k not in STATUS_ORDER and k != "nonzero_steps"]
+    return [(k, int(counts[k])) for k in names if counts[k]]
+
+
+def status_phrase(counts: dict | None) -> str:
+    """The status bits of a run in a few words, :func:`status_bit_counts` order.
+
+    ``"FAULT 14149, SATURATED 2308 (16457 nonzero-status steps)"``; ``"no bit set"`` for a
+    clean run; ``"not run"`` without counts (the C did not build).
+
+    Parameters
+    ----------
+    counts : dict or None
+        ``verify.json`` ``status_counts``.
+
+    Returns
+    -------
+    str
+    """
+    if not counts:
+        return "not run"
+    bits = status_bit_counts(counts)
+    if not bits and not counts.get("nonzero_steps"):
+        return "no bit set"
+    return f"{', '.join(f'{k} {n}' for k, n in bits)} ({counts.get('nonzero_steps', 0)} nonzero-status steps)"

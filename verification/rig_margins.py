@@ -70,7 +70,7 @@ from .metrics import window_metrics
 from .rig import RigSettings
 from .scenario_base import ScenarioRun
 
-__all__ = ["rig_report", "multiplier_estimate", "quantization_holds", "search_margins", "force_amplitudes",
+__all__ = ["rig_report", "run_failures", "breaking_effects", "multiplier_estimate", "quantization_holds", "search_margins", "force_amplitudes",
            "PAPER", "SETTLE", "MEASURE", "PERTURBATION", "REL_TOL", "DELAY_MAX", "BANDWIDTH_MIN"]
 
 #: Paper Sec. III-C3 (Fig. 11): the human's remaining force amplitude with the RIO (N m), the fluid
@@ -365,6 +365,85 @@ def _anchor(rs: RigSettings, pred: dict, crude: dict, attribution: dict) -> dict
             "remaining_gap": PAPER["remaining_force_amplitude"] - pred["force_amplitude"]}
 
 
+def run_failures(defn, res, sc) -> list[str]:
+    """The checks a rig loop fails: each window's limits (:meth:`~.scenario_base.ScenarioDefinition.failures`) and
+    its nonzero-status steps (FAULT first, :func:`~.report.status_phrase`)."""
+    from .report import status_phrase
+
+    out = defn.failures(sc, {w.name: window_metrics(res, sc, w) for w in sc.windows}, {})
+    bad = np.asarray(res.status) != 0
+    if bad.any():
+        counts = {"nonzero_steps": int(bad.sum()),
+                  **{k: int(np.sum((np.asarray(res.status) & v) != 0)) for k, v in STATUS_BITS.items()}}
+        out.append(f"status: {status_phrase(counts)}")
+    return out
+
+
+def breaking_effects(defn, doc, dc, rs: RigSettings, loop_failed: list, mult: dict, crude_failed: list,
+                     attribution: dict) -> list[str]:
+    """The failure lines that name what breaks the rig loop (empty when it holds and passes its checks).
+
+    The rig fails when its loop fails a check (``loop_failed``) or does not hold at its settings
+    (``mult``).  The cause is looked for in the order a control engineer would: the crude model
+    (every effect off, model (23)) failing alone means the design does not fit the physical-load
+    plant, whatever the rig; else each effect alone (``attribution``, the runs the report makes
+    anyway, and for the multiplier each effect's own estimate); else no single effect breaks it
+    and the combination does.
+
+    Parameters
+    ----------
+    defn : RigScenario
+    doc : RIODesignDocument
+    dc : DiscreteController
+    rs : RigSettings
+    loop_failed : list of str
+        :func:`run_failures` of the rig run.
+    mult : dict
+        :func:`multiplier_estimate` at ``rs``.
+    crude_failed : list of str
+        :func:`run_failures` of the crude model's run.
+    attribution : dict
+        Per effect (:data:`_EFFECTS`): ``off``, or its run's ``failed`` (:func:`run_failures`).
+
+    Returns
+    -------
+    list of str
+    """
+    out = []
+    on = {name: only(rs) for name, only in _EFFECTS.items() if not attribution[name].get("off")}
+    if not mult["holds"]:
+        alone = {}
+        for name, s1 in on.items():
+            m1 = multiplier_estimate(defn, doc, dc, s1)
+            attribution[name]["multiplier"] = m1["multiplier"]
+            if not m1["holds"]:
+                alone[name] = m1
+        what = (f"rig: the loop does not hold at the [rig] settings (multiplier {_value(mult['multiplier'])}"
+                + (", FAULT" if mult["fault"] else "") + ")")
+        if alone:
+            out.append(what + ": " + "; ".join(f"{name} alone breaks it (multiplier {_value(m1['multiplier'])}"
+                                                + (", FAULT" if m1["fault"] else "") + ")"
+                                                for name, m1 in alone.items()))
+        else:
+            out.append(what + ": no effect alone breaks it (each alone holds); their combination does")
+    if loop_failed:
+        if crude_failed:
+            out.append(f"rig: the crude model (23) with every effect off fails already ({crude_failed[0]}): "
+                       "the design does not fit the physical-load plant, whatever the rig")
+        else:
+            alone = {name: attribution[name]["failed"] for name in on if attribution[name].get("failed")}
+            if alone:
+                out.append("rig: " + "; ".join(f"{name} alone breaks it ({failed[0]})" for name, failed in alone.items()))
+            else:
+                out.append(f"rig: no effect alone breaks it ({', '.join(on) or 'none on'} each pass alone); "
+                           f"their combination does ({loop_failed[0]})")
+    return out
+
+
+def _value(x) -> str:
+    return "null" if x is None else f"{x:.4g}"
+
+
 def rig_report(defn, run: ScenarioRun, dc) -> tuple[dict, list[str]]:
     """``verify.json`` ``rig`` and the failed checks (module notes).
 
@@ -387,7 +466,8 @@ def rig_report(defn, run: ScenarioRun, dc) -> tuple[dict, list[str]]:
     rs, doc = defn.settings, run.design
     pred = force_amplitudes(run.loop, run.scenario)
     sc0 = run.scenario.rig.reference or run.scenario  # every effect off, model (1): physical_load
-    crude = force_amplitudes(run.rerun(sc0) if sc0 is not run.scenario else run.loop, sc0)
+    res0 = run.rerun(sc0) if sc0 is not run.scenario else run.loop
+    crude = force_amplitudes(res0, sc0)
     attribution = {}
     for name, only in _EFFECTS.items():
         s1 = only(rs)
@@ -395,14 +475,17 @@ def rig_report(defn, run: ScenarioRun, dc) -> tuple[dict, list[str]]:
             attribution[name] = {"off": True}
             continue
         sc1 = defn.build(doc, settings=s1, reference=False)
-        fa = force_amplitudes(run.rerun(sc1), sc1)
-        attribution[name] = {"force_amplitude": fa["force_amplitude"], "reduction": fa["reduction"]}
+        res1 = run.rerun(sc1)
+        fa = force_amplitudes(res1, sc1)
+        attribution[name] = {"force_amplitude": fa["force_amplitude"], "reduction": fa["reduction"],
+                             "failed": run_failures(defn, res1, sc1)}
     anchor = _anchor(rs, pred, crude, attribution)
-    defn, dc = steady_loop(defn, dc)  # the multiplier and the margins are the steady loop's, after any soft start
-    mult = multiplier_estimate(defn, doc, dc, rs)
-    failed = []
-    if not mult["holds"]:
-        failed.append(f"rig: the loop does not hold at the [rig] settings (multiplier {mult['multiplier']})")
+    loop_failed = run_failures(defn, run.loop, run.scenario)
+    steady, steady_dc = steady_loop(defn, dc)  # the multiplier and the margins are the steady loop's, after any soft start
+    mult = multiplier_estimate(steady, doc, steady_dc, rs)
+    failed = breaking_effects(steady, doc, steady_dc, rs, loop_failed, mult, run_failures(defn, res0, sc0),
+                              attribution)
+    defn, dc = steady, steady_dc
     margins = search_margins(defn, doc, dc, rs) if rs.margins else None
     paper = {**PAPER, "reduction_vs_damping_torque": 1 - PAPER["remaining_force_amplitude"] / PAPER["damping_torque"]}
     report = {"settings": rs.to_dict(), "plant": run.scenario.rig.plant.source,

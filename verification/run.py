@@ -19,8 +19,10 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
   Cortex-M4F, has no symbol in ``.data`` / ``.bss`` / common (no mutable global) and no
   undefined reference to the heap, stdio or process control (:func:`~.trust.object_failures`);
 * ``build``: the C compiles with the strict flags without a warning;
-* ``status``: every step returned 0 (no non-finite value, no saturation), and the
-  toolkit's step gives the same status from the C's state;
+* ``status``: every step returned 0 (no non-finite value, no saturation, no FAULT), and the
+  toolkit's step gives the same status from the C's state; the failed line names the bits set
+  with their counts (:func:`~.report.status_phrase`: FAULT, SATURATED, INPUT_REJECTED, then the
+  others), as the one-line summary does first;
 * ``max_rel_error <= one_step_threshold(real, n)`` (:func:`~.settings.one_step_threshold`, ``n``
   the step Function's instruction count, an upper bound on the rounded operations of
   one step): float ``n 2^-24`` (each operation rounds by at most ``2^-24`` relative to
@@ -40,9 +42,15 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
   response: settled and bounded; AHO: ``tracking_error <= 1e-2``
   (:func:`~.metrics.window_failures`); and the checks a scenario adds
   (:meth:`~.scenario_base.ScenarioDefinition.extra_failures`, e.g. a switch-on peak);
+* ``max_rel_error`` is taken from the C's whole state (``<name>_state``, envelope memory
+  included) on the host, so it is exact at steps where the envelope acted too; a target that
+  records ``x`` alone (QEMU, the sanitizer harness) is exact only at the steps with status 0,
+  and an error found only at the nonzero-status steps is said to be that (the ``status``
+  line is then the cause);
 * host target: the sanitizer harness runs clean, its outputs and states equal the
   ctypes ones (same code, same inputs), its one-step error is within the limit, and the
-  guards answer ``BAD_ARGUMENT`` to a null pointer and ``INPUT_REJECTED`` to a NaN;
+  guards answer ``BAD_ARGUMENT`` to a null pointer and ``INPUT_REJECTED`` to a NaN; each
+  failed check has its own line (:func:`sanitizer_failures`);
 * QEMU target: the emulator runs a whole input sequence at once (the harness has it
   compiled in), so the closed loop is first run with the host build of the same ``real``,
   its ``z`` samples are fed to the emulated Cortex-M4F, and the plant is driven by the
@@ -79,16 +87,16 @@ from cpgdesign.design.errors import SpecError
 from .build import (BuildError, Manifest, build_host_object, build_m4_object, read_manifest, symbol_tool,
                     toolchain)
 from .cosim import LoopResult, Scenario, simulate_forced, simulate_sampled
-from .drivers import HostController, QemuController, SanitizedHarness, _as_real
+from .drivers import HostController, QemuController, SanitizedHarness, StateTrace, _as_real
 from .metrics import aligned_error, one_step_error, rel_error, replay_outputs, window_metrics
 from .references import continuous_reference, without_controller
-from .report import Findings, build_failure_document, report_header, verify_document
+from .report import Findings, build_failure_document, report_header, status_phrase, verify_document
 from .scenario_base import ScenarioDefinition, ScenarioRun
 from .scenarios import scenario_definition
 from .settings import VerifySettings
 from .trust import check_generated, find_design_copy, object_failures
 
-__all__ = ["verify", "VerifyResult", "find_design"]
+__all__ = ["verify", "VerifyResult", "find_design", "sanitizer_failures"]
 
 
 @dataclass
@@ -191,12 +199,14 @@ class _Setup:
 
 @dataclass(frozen=True)
 class _Loop:
-    """A closed loop with the C: the run (the target's), the C's states, the ``z`` it was fed, compiler warnings."""
+    """A closed loop with the C: the run (the target's), the C's states, the ``z`` it was fed, compiler warnings
+    and, on the host, the C's whole state at every sample."""
 
     loop: LoopResult
     states: np.ndarray
     z_fed: np.ndarray
     warnings: str
+    full_states: StateTrace | None = None  # the whole struct, where the driver can read it (the host library)
 
     @property
     def finite(self) -> bool:
@@ -240,16 +250,19 @@ def _host_loop(setup: _Setup, sc: Scenario) -> _Loop:
     host = HostController(m, setup.build_dir)
     reinit = sc.reset_sample(m.dt)
     trace = [host.state()]
+    full = StateTrace(host)
+    full.record()
 
     def recorded_step(z):
         if len(trace) - 1 == reinit:
             host.init()
         out = host.step(z)
         trace.append(host.state())
+        full.record()
         return out
 
     res = simulate_sampled(sc, recorded_step, m.dt)
-    return _Loop(res, np.array(trace), res.z_meas, host.warnings)
+    return _Loop(res, np.array(trace), res.z_meas, host.warnings, full)
 
 
 def _rerun(setup: _Setup, sc: Scenario) -> LoopResult:
@@ -327,16 +340,74 @@ def _sanitizer(setup: _Setup, cl: _Loop, found: Findings) -> None:
     rep = san.report
     same = bool(np.array_equal(u_s, res.u_c) and np.array_equal(st_s, res.status)
                 and np.array_equal(san.states, cl.states))
-    san_one = one_step_error(dc, np.nan_to_num(cl.z_fed), san.states, u_s, st_s, setup.reinit)["max_rel_error"]
+    one = one_step_error(dc, np.nan_to_num(cl.z_fed), san.states, u_s, st_s, setup.reinit)
+    vs_ctypes = rel_error(u_s, res.u_c)
     found.add(sanitizer={"clean": rep.clean, "returncode": rep.returncode, "same_outputs": same,
-                         "max_rel_error_vs_ctypes": rel_error(u_s, res.u_c), "one_step_rel_error": san_one,
+                         "max_rel_error_vs_ctypes": vs_ctypes, "one_step_rel_error": one["max_rel_error"],
+                         "one_step_at_status_zero": one["at_status_zero"], "status_steps": one["status_steps"],
                          "null_status": rep.null_status, "nan_status": rep.nan_status, "report": rep.stderr[-2000:]})
-    ok = (rep.clean and rel_error(u_s, res.u_c) <= setup.settings.consistency_max[m.real]
-          and san_one is not None and san_one <= setup.one_step_limit
-          and rep.null_status == m.status_bits.get("BAD_ARGUMENT", 16)
-          and rep.nan_status == m.status_bits["INPUT_REJECTED"])
-    if not ok:
-        found.fail("sanitizer: harness not clean or its outputs/guards differ")
+    found.fail(*sanitizer_failures(rep, vs_ctypes, one, setup.settings.consistency_max[m.real], setup.one_step_limit,
+                                   m.status_bits))
+
+
+def _only_at_status_steps(one: dict, limit: float) -> bool:
+    """True when a one-step error (:func:`~.metrics.one_step_error`) replayed from ``x`` alone exceeds ``limit``
+    at the nonzero-status steps only (where ``x`` does not decide the step: the envelope's memory does)."""
+    err, zero = one["max_rel_error"], one.get("at_status_zero")
+    return bool(one.get("replayed_from") == "x" and one.get("status_steps") and zero is not None
+                and zero <= limit and not (err is not None and err <= limit))
+
+
+def sanitizer_failures(rep, vs_ctypes: float, one: dict, consistency: float, limit: float,
+                       status_bits: dict) -> list[str]:
+    """The sanitizer harness's failed checks, each by its own cause (empty: every check holds).
+
+    Parameters
+    ----------
+    rep : SanitizerReport
+        The harness run.
+    vs_ctypes : float
+        Relative distance of its outputs from the ctypes library's on the same inputs.
+    one : dict
+        :func:`~.metrics.one_step_error` on the harness's own states (replayed from ``x``).
+    consistency : float
+        The largest ``vs_ctypes`` accepted (:attr:`~.settings.VerifySettings.consistency_max`).
+    limit : float
+        The one-step limit (:meth:`~.settings.VerifySettings.one_step_limit`).
+    status_bits : dict
+        The manifest's status bits (``BAD_ARGUMENT`` and ``INPUT_REJECTED`` are the guards' answers).
+
+    Returns
+    -------
+    list of str
+        One line per failed check: the harness not clean (its exit code and the sanitizer's first
+        report line), its outputs differ from ctypes, its one-step error (or, when it exceeds the
+        limit only at nonzero-status steps, that: the loop's ``status`` line is the cause), the
+        null-pointer and the NaN guards' answers.
+    """
+    out = []
+    if not rep.clean:
+        first = next((ln.strip() for ln in rep.stderr.splitlines()
+                      if "Sanitizer" in ln or "runtime error:" in ln), "no complete output")
+        out.append(f"sanitizer: harness not clean (exit {rep.returncode}: {first})")
+    if not vs_ctypes <= consistency:
+        out.append(f"sanitizer: its outputs differ from ctypes' (relative {vs_ctypes:.3g} > {consistency:g})")
+    err = one["max_rel_error"]
+    if _only_at_status_steps(one, limit):
+        who = "sanitizer (clean, outputs as ctypes')" if not out else "sanitizer"
+        out.append(f"{who}: its one-step error {err:.3g} is at the "
+                   f"{one['status_steps']} nonzero-status steps only, which its recorded x alone does not decide "
+                   f"({one['at_status_zero']:.3g} at the others): the cause is the status above")
+    elif err is None:
+        out.append("sanitizer: one-step error not computed (its states are missing or not finite)")
+    elif err > limit:
+        out.append(f"sanitizer: one-step error {err:.3g} > {limit:g}")
+    bad_arg, rejected = status_bits.get("BAD_ARGUMENT", 16), status_bits["INPUT_REJECTED"]
+    if rep.null_status != bad_arg:
+        out.append(f"sanitizer: the null-pointer guard answered {rep.null_status}, not BAD_ARGUMENT ({bad_arg})")
+    if rep.nan_status != rejected:
+        out.append(f"sanitizer: a NaN input was answered {rep.nan_status}, not INPUT_REJECTED ({rejected})")
+    return out
 
 
 #: Per target: the build of the controller's object alone (read by :func:`~.trust.object_failures`).
@@ -375,23 +446,27 @@ def _status(setup: _Setup, cl: _Loop, found: Findings) -> None:
     if cl.warnings.strip():
         found.fail("build: compiler warnings with the strict flags")
     bad = cl.loop.status != 0
-    found.add(status_counts={"nonzero_steps": int(bad.sum()), **{k: int(np.sum((cl.loop.status & v) != 0))
-                                                                 for k, v in setup.manifest.status_bits.items()}})
+    counts = {"nonzero_steps": int(bad.sum()), **{k: int(np.sum((cl.loop.status & v) != 0))
+                                                  for k, v in setup.manifest.status_bits.items()}}
+    found.add(status_counts=counts)
     if bad.any() or not cl.finite:
-        found.fail(f"status: {int(bad.sum())} steps with a nonzero status")
+        found.fail(f"status: {status_phrase(counts)}" if bad.any() else "status: the plant did not stay finite")
 
 
 def _one_step(setup: _Setup, cl: _Loop, found: Findings) -> tuple[np.ndarray | None, np.ndarray]:
     """``max_rel_error`` (one step from the C's state) and the open-loop replay; returns both per sample."""
     res, dc = cl.loop, setup.dc
     z = np.nan_to_num(cl.z_fed)
-    one = one_step_error(dc, z, cl.states, res.u_c, res.status, setup.reinit)
+    one = one_step_error(dc, z, cl.states, res.u_c, res.status, setup.reinit, full_states=cl.full_states)
     per_sample = one.pop("per_sample")
     err, lim = one["max_rel_error"], setup.one_step_limit
     found.add(max_rel_error=err, one_step=one)
-    if err is None or err > lim:
+    if _only_at_status_steps(one, lim):  # replayed from x alone: the envelope's memory decides those steps
+        found.fail(f"max_rel_error {err:.3g} > {lim:g} only at the {one['status_steps']} nonzero-status steps "
+                   f"(replayed from the C's x alone; {one['at_status_zero']:.3g} at the others)")
+    elif err is None or err > lim:
         found.fail(f"max_rel_error {err} > {lim:g} (one step from the C's state)")
-    if one["status_mismatch"]:
+    if one["status_mismatch"] and not _only_at_status_steps(one, lim):
         found.fail(f"status: {one['status_mismatch']} steps whose status differs from the toolkit's step")
     u_py = replay_outputs(dc, _as_real(z, setup.manifest.real), res.status, setup.reinit)
     found.add(replay_rel_error=rel_error(res.u_c, u_py) if cl.finite else None)

@@ -11,7 +11,8 @@ pass limits), and may add metrics and pass checks of its own to the generic ones
 
 The definitions are in :mod:`.scenarios_rio` (:class:`~.scenarios_rio.RIONominal`,
 :class:`~.scenarios_rio.ThesisTable21`, :class:`~.scenarios_rio.PaperFig2`,
-:class:`~.scenarios_rio.PhysicalLoad`, :class:`~.scenarios_rio.RIOModalNominal`) and
+:class:`~.scenarios_rio.PhysicalLoad`, :class:`~.scenarios_rio.SwitchOn`, :class:`~.scenarios_rio.RIOModalNominal`,
+:class:`~.scenarios_rio.RIOModalSwitchOn`), :mod:`.scenarios_rig` (:class:`~.scenarios_rig.RigScenario`) and
 :mod:`.scenarios_aho` (:class:`~.scenarios_aho.AHONominal`, :class:`~.scenarios_aho.Fig33`,
 :class:`~.scenarios_aho.Fig34`); each class's docstring describes its scenario.
 :data:`SCENARIOS` (name -> description, per controller kind) and :func:`scenario_names` are
@@ -30,7 +31,7 @@ from .settings import DEFAULT_SCENARIO
 from .scenarios_aho import FIG34_PLANT, AHONominal, Fig33, Fig34
 from .scenarios_rig import RigScenario
 from .scenarios_rio import (PHYSICAL_LOAD_PLANT, SWITCH_ON, SWITCH_ON_MAX, PaperFig2, PhysicalLoad, RIOModalNominal,
-                            RIONominal, SwitchOn, ThesisTable21, multi_plant, paper_fig2_design)
+                            RIOModalSwitchOn, RIONominal, SwitchOn, ThesisTable21, multi_plant, paper_fig2_design)
 from .signals import fourier_series, rio_feedforward
 
 __all__ = [
@@ -58,7 +59,7 @@ KINDS = ("rio", "rio_modal", "aho")
 
 #: Every scenario, in the order of ``--help`` and docs/commands.md.
 REGISTRY = (RIONominal(), ThesisTable21(), PaperFig2(), PhysicalLoad(), SwitchOn(), RigScenario(), RIOModalNominal(),
-            AHONominal(), Fig33(), Fig34())
+            RIOModalSwitchOn(), AHONominal(), Fig33(), Fig34())
 
 #: Scenario names and one-line descriptions, per controller kind (read off :data:`REGISTRY`).
 SCENARIOS = {kind: {d.name: d.description for d in REGISTRY if kind in d.kinds} for kind in KINDS}

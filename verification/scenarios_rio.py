@@ -1,4 +1,5 @@
-"""The RIO scenarios: ``nominal``, ``thesis_table_2_1``, ``paper_fig2``, ``physical_load``, ``switch_on``; ``nominal`` for n DOF.
+"""The RIO scenarios: ``nominal``, ``thesis_table_2_1``, ``paper_fig2``, ``physical_load``, ``switch_on``; ``nominal``
+and ``switch_on`` for n DOF.
 
 Each class's docstring describes its scenario; the human feedforward is built by
 :mod:`.signals`.
@@ -6,6 +7,7 @@ Each class's docstring describes its scenario; the human feedforward is built by
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -20,7 +22,8 @@ from .metrics import switch_on_metrics, switch_on_span_metrics, window_metrics
 from .scenario_base import MEASURE_PERIODS, TRACKING_CHECKS, ScenarioDefinition, ScenarioRun
 from .signals import adapting_feedforward, feedforward_functions, rio_feedforward, scalar_phase
 
-__all__ = ["RIONominal", "ThesisTable21", "PaperFig2", "PhysicalLoad", "SwitchOn", "RIOModalNominal",
+__all__ = ["RIONominal", "ThesisTable21", "PaperFig2", "PhysicalLoad", "SwitchOn", "RIOModalNominal", "RIOModalSwitchOn",
+           "modal_world",
            "paper_fig2_design", "multi_plant", "PHYSICAL_LOAD_PLANT", "SWITCH_ON", "SWITCH_ON_MAX", "SETTLE_TO",
            "ADAPTATION_PERIODS", "SWITCH_ON_DEVIATION_MAX"]
 
@@ -63,7 +66,7 @@ class _RIOScenario(ScenarioDefinition):
     def params(doc: RIODesignDocument) -> dict:
         """The design's ``g, h, mu, varpi``; :class:`SpecError` for a design that is not a 1-DOF RIO."""
         if not isinstance(doc, RIODesignDocument):
-            raise SpecError("--scenario: this scenario is for a 1-DOF RIO (an n-DOF RIO has the scenario nominal)")
+            raise SpecError("--scenario: this scenario is for a 1-DOF RIO (an n-DOF RIO has the scenarios nominal and switch_on)")
         return {k: float(getattr(doc.params, k)) for k in ("g", "h", "mu", "varpi")}
 
     def design_world(self, doc: RIODesignDocument) -> tuple:
@@ -247,7 +250,64 @@ class PhysicalLoad(_RIOScenario):
         return [f"switch_on_peak_ratio {ratio:.3g} > {lim:g}"]
 
 
-class SwitchOn(_RIOScenario):
+class _SwitchOnScenario(ScenarioDefinition):
+    """What every ``switch_on`` shares: the run built from a design's world, its metrics and its check.
+
+    A subclass gives the design's world (:meth:`world`); :meth:`build` makes the run of
+    :class:`SwitchOn` from it, for one DOF or n.
+    """
+
+    name = "switch_on"
+    checks = {**TRACKING_CHECKS, "effort_windows": ("last 10 periods",),
+              "switch_on_deviation_max": SWITCH_ON_DEVIATION_MAX, "adaptation_periods": ADAPTATION_PERIODS}
+
+    def world(self, doc) -> tuple:
+        """``(n, plant phase before the switch, (feedforward, v_without, feedforward_without), omega, xp0)``.
+
+        The phase has the design's plant and human gains (``assist`` is set by :meth:`build`);
+        ``xp0`` is ``(z_d(0), z_d'(0))``: the plant starts on the target.
+        """
+        raise NotImplementedError
+
+    def build(self, doc, tau_periods: float = ADAPTATION_PERIODS) -> Scenario:
+        """The scenario; ``tau_periods``: the human's adaptation time constant in design periods (0: at once)."""
+        n, off, (ff, v_o, ff0), omega, xp0 = self.world(doc)
+        T = 2 * math.pi / omega
+        t_on = MEASURE_PERIODS * T
+        if tau_periods > 0:
+            ff = adapting_feedforward(ff, ff0, t_on, tau_periods * T)
+        ramp = max(math.ceil(10 * tau_periods) * T, self.soft_start_time(doc))
+        t_end = t_on + ramp + (_settle_periods(doc) + MEASURE_PERIODS) * T
+        phases = (dataclasses.replace(off, t=0.0, assist=0.0, reset=False),
+                  dataclasses.replace(off, t=t_on, assist=1.0, reset=True))
+        windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),
+                   Window("before switch-on", t_on - MEASURE_PERIODS * T, t_on - 1e-6, omega=omega))
+        sc = self._scenario(n=n, t_end=t_end, phases=phases, xp0=xp0, feedforward=ff, v_without=v_o,
+                            feedforward_without=ff0, windows=windows, switch_on=t_on)
+        sc.checks["adaptation_periods"] = float(tau_periods)  # the tau used: in thresholds, read by extra_metrics
+        return sc
+
+    def extra_metrics(self, run: ScenarioRun) -> dict:
+        sc = run.scenario
+        T = 2 * math.pi / sc.windows[0].omega
+        tau = sc.checks["adaptation_periods"]
+        span = switch_on_span_metrics(run.loop, sc, sc.windows[0].t0)
+        first = switch_on_metrics(run.loop, sc)
+        on = {**span, "t": sc.switch_on, "adaptation_time_constant": tau * T,
+              "adaptation_time_constant_periods": tau,
+              "soft_start": {"periods": self.soft_start_periods, "samples": self.soft_start_samples},
+              "first_period": first}
+        return {"switch_on": on, "switch_on_peak_force": first["switch_on_peak_force"],
+                "switch_on_peak_ratio": first["switch_on_peak_ratio"]}
+
+    def extra_failures(self, extra: dict, sc: Scenario) -> list[str]:
+        lim, dev = sc.checks.get("switch_on_deviation_max"), extra["switch_on"]["peak_tracking_deviation"]
+        if lim is None or dev <= lim:
+            return []
+        return [f"switch_on peak_tracking_deviation {dev:.3g} > {lim:g} of the amplitude"]
+
+
+class SwitchOn(_SwitchOnScenario, _RIOScenario):
     """``switch_on``: the RIO switched on while the human tracks, the human's feedforward adapting gradually.
 
     The world of ``physical_load`` built from the design itself (so it applies to every
@@ -284,50 +344,17 @@ class SwitchOn(_RIOScenario):
     ``peak_tracking_deviation <= SWITCH_ON_DEVIATION_MAX`` (10 %).
     """
 
-    name = "switch_on"
+    name, kinds = "switch_on", ("rio",)
     description = ("design's plant, human and target; RIO switched on after 10 periods, the human's "
                    "feedforward adapting first order (tau = 1 period)")
     source = ("paper Sec. III-C3, Fig. 11 (RIO switched on while the human tracks); design.json plant, human, "
               "target; human adaptation time constant: an assumption (verification/scenarios_rio.py SwitchOn)")
-    checks = {**TRACKING_CHECKS, "effort_windows": ("last 10 periods",),
-              "switch_on_deviation_max": SWITCH_ON_DEVIATION_MAX, "adaptation_periods": ADAPTATION_PERIODS}
+    checks = _SwitchOnScenario.checks
 
-    def build(self, doc: RIODesignDocument, tau_periods: float = ADAPTATION_PERIODS) -> Scenario:
-        """The scenario; ``tau_periods``: the human's adaptation time constant in design periods (0: at once)."""
-        (m, d, k), (alpha, beta), (a, omega, phase), (ff, v_o, ff0), T = self.design_world(doc)
-        t_on = MEASURE_PERIODS * T
-        if tau_periods > 0:
-            ff = adapting_feedforward(ff, ff0, t_on, tau_periods * T)
-        ramp = max(math.ceil(10 * tau_periods) * T, self.soft_start_time(doc))
-        t_end = t_on + ramp + (_settle_periods(doc) + MEASURE_PERIODS) * T
-        off = scalar_phase(0.0, m, d, k, alpha, beta)
-        phases = (Phase(t=0.0, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=0.0),
-                  Phase(t=t_on, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=1.0, reset=True))
-        windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),
-                   Window("before switch-on", t_on - MEASURE_PERIODS * T, t_on - 1e-6, omega=omega))
+    def world(self, doc: RIODesignDocument) -> tuple:
+        (m, d, k), (alpha, beta), (a, omega, phase), ffs, _ = self.design_world(doc)
         xp0 = np.array([a * math.sin(phase), a * omega * math.cos(phase)])
-        sc = self._scenario(n=1, t_end=t_end, phases=phases, xp0=xp0, feedforward=ff, v_without=v_o,
-                            feedforward_without=ff0, windows=windows, switch_on=t_on)
-        sc.checks["adaptation_periods"] = float(tau_periods)  # the tau used: in thresholds, read by extra_metrics
-        return sc
-
-    def extra_metrics(self, run: ScenarioRun) -> dict:
-        sc = run.scenario
-        T = 2 * math.pi / float(run.design.target.omega)
-        tau = sc.checks["adaptation_periods"]
-        span = switch_on_span_metrics(run.loop, sc, sc.windows[0].t0)
-        first = switch_on_metrics(run.loop, sc)
-        on = {**span, "t": sc.switch_on, "adaptation_time_constant": tau * T,
-              "adaptation_time_constant_periods": tau, "soft_start": {"periods": self.soft_start_periods, "samples": self.soft_start_samples},
-              "first_period": first}
-        return {"switch_on": on, "switch_on_peak_force": first["switch_on_peak_force"],
-                "switch_on_peak_ratio": first["switch_on_peak_ratio"]}
-
-    def extra_failures(self, extra: dict, sc: Scenario) -> list[str]:
-        lim, dev = sc.checks.get("switch_on_deviation_max"), extra["switch_on"]["peak_tracking_deviation"]
-        if lim is None or dev <= lim:
-            return []
-        return [f"switch_on peak_tracking_deviation {dev:.3g} > {lim:g} of the amplitude"]
+        return 1, scalar_phase(0.0, m, d, k, alpha, beta), ffs, omega, xp0
 
 
 # ----------------------------------------------------------------------------- RIO, n DOF
@@ -349,7 +376,7 @@ class RIOModalNominal(ScenarioDefinition):
     :func:`cpgdesign.design.rio.modal.multi_orbit` builds it).  Perturbed start
     ``z(0) = z_d(0) + 0.2 a`` (``a`` the physical amplitudes), settled for
     ``closed_loop_floquet_max`` as the 1-DOF ``nominal`` and measured over the last 10
-    periods.  The only scenario for an n-DOF RIO.
+    periods.  An n-DOF RIO also has ``switch_on`` (:class:`RIOModalSwitchOn`).
     """
 
     name, kinds = "nominal", ("rio_modal",)
@@ -359,29 +386,85 @@ class RIOModalNominal(ScenarioDefinition):
     checks = TRACKING_CHECKS
 
     def build(self, doc: RIOModalDesignDocument) -> Scenario:
-        M, D, K = multi_plant(doc)
-        E = np.asarray(doc.E, dtype=float)
-        t = ca.SX.sym("t")
-        tgt = doc.modal_target
-        par = {k: np.asarray(getattr(doc.params, k), dtype=float) for k in ("g", "h", "mu", "varpi")}
-        zd, zdd, zddd, um = modal_feedforward(par, E, doc.omega_n, float(doc.rho), tgt.amplitude, tgt.phase,
-                                              np.asarray(tgt.excited, dtype=bool), float(doc.omega_d), t)
-        Ed, Md, Dd, Kd = (ca.DM(x) for x in (E, M, D, K))
-        v_o = ca.mtimes(Md, zddd) + ca.mtimes(Dd, zdd) + ca.mtimes(Kd, zd)
-        u_d = ca.mtimes(ca.mtimes(Md, Ed), um)
-        names = ["z_d", "zd_dot", "gamma"]
-        ff = ca.Function("feedforward", [t], [zd, zdd, v_o - u_d], ["t"], names)
-        ff0 = ca.Function("feedforward_without", [t], [zd, zdd, v_o], ["t"], names)
-        v_without = ca.Function("v_without", [t], [v_o], ["t"], ["v_o"])
-        T = 2 * math.pi / float(doc.omega_d)
+        M, D, K, (ff, v_without, ff0), omega, a_phys = modal_world(doc)
+        T = 2 * math.pi / omega
         t_end = self.soft_start_time(doc) + (_settle_periods(doc) + MEASURE_PERIODS) * T
         z0, zd0, _ = (np.asarray(f, dtype=float).ravel() for f in ff(0.0))
-        amp, ph = np.asarray(tgt.amplitude, dtype=float), np.asarray(tgt.phase, dtype=float)
-        a_phys = np.abs(E @ (np.where(np.asarray(tgt.excited, dtype=bool), amp, 0.0) * np.exp(1j * ph)))
         xp0 = np.concatenate([z0 + 0.2 * a_phys, zd0])
         return self._scenario(n=doc.n, t_end=t_end, phases=(Phase(t=0.0, M=M, D=D, K=K),), xp0=xp0, feedforward=ff,
                               v_without=v_without, feedforward_without=ff0,
                               windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end),))
+
+
+def modal_world(doc: RIOModalDesignDocument) -> tuple:
+    """The world of an n-DOF RIO design (:class:`RIOModalNominal`): plant, the open-loop human's feedforward, target.
+
+    Parameters
+    ----------
+    doc : RIOModalDesignDocument
+
+    Returns
+    -------
+    M, D, K : ndarray (n, n)
+        The plant (2.21) (:func:`multi_plant`).
+    feedforwards : tuple of casadi.Function
+        ``feedforward`` (``gamma = v_o - u_d``), ``v_without`` (``v_o``) and
+        ``feedforward_without`` (``gamma = v_o``), as :func:`~.signals.feedforward_functions`.
+    omega : float
+        The modal targets' frequency ``omega_d``.
+    amplitude : ndarray (n,)
+        The physical amplitudes ``|E (a_m e^{j phi_m})|`` of ``z_d``.
+    """
+    M, D, K = multi_plant(doc)
+    E = np.asarray(doc.E, dtype=float)
+    t = ca.SX.sym("t")
+    tgt = doc.modal_target
+    excited = np.asarray(tgt.excited, dtype=bool)
+    par = {k: np.asarray(getattr(doc.params, k), dtype=float) for k in ("g", "h", "mu", "varpi")}
+    zd, zdd, zddd, um = modal_feedforward(par, E, doc.omega_n, float(doc.rho), tgt.amplitude, tgt.phase,
+                                          excited, float(doc.omega_d), t)
+    Ed, Md, Dd, Kd = (ca.DM(x) for x in (E, M, D, K))
+    v_o = ca.mtimes(Md, zddd) + ca.mtimes(Dd, zdd) + ca.mtimes(Kd, zd)
+    u_d = ca.mtimes(ca.mtimes(Md, Ed), um)
+    names = ["z_d", "zd_dot", "gamma"]
+    ff = ca.Function("feedforward", [t], [zd, zdd, v_o - u_d], ["t"], names)
+    ff0 = ca.Function("feedforward_without", [t], [zd, zdd, v_o], ["t"], names)
+    v_without = ca.Function("v_without", [t], [v_o], ["t"], ["v_o"])
+    amp, ph = np.asarray(tgt.amplitude, dtype=float), np.asarray(tgt.phase, dtype=float)
+    a_phys = np.abs(E @ (np.where(excited, amp, 0.0) * np.exp(1j * ph)))
+    return M, D, K, (ff, v_without, ff0), float(doc.omega_d), a_phys
+
+
+class RIOModalSwitchOn(_SwitchOnScenario):
+    """``switch_on`` (n-DOF RIO): :class:`SwitchOn` for the modal RIO of Theorem 3.
+
+    The person switches on an n-DOF device too.  The world of :class:`RIOModalNominal`
+    (:func:`modal_world`: the plant (2.21) rebuilt from design.json, ``z_d = E z_m``, the
+    open-loop human of Theorem 3, ``v = v_d``) and the run of :class:`SwitchOn`: the plant
+    starts on ``z_d`` and the human tracks alone (``v_d = v_o``, the force that moves the
+    plant along ``z_d``) for 10 design periods ``2 pi / omega_d``, the controller stepped on
+    the measured ``z`` with its output not applied; then it is initialised
+    (``<name>_init``) and its force applied, and the human's feedforward adapts first order
+    to ``v_o - u_d`` (``u_d = M E u_m``, the modes' steady forces) with ``tau`` =
+    :data:`ADAPTATION_PERIODS` design periods.  The same windows, metrics and check
+    (``peak_tracking_deviation <= SWITCH_ON_DEVIATION_MAX`` of the amplitude, per DOF the
+    worst: :func:`~.metrics.tracking_deviation`) and, as every run, no step with a nonzero
+    status.
+    """
+
+    name, kinds = "switch_on", ("rio_modal",)
+    description = ("n-DOF plant and open-loop human of nominal (Theorem 3); RIO switched on after 10 periods, the "
+                   "human's feedforward adapting first order (tau = 1 period)")
+    source = ("thesis sec. 2.5, Theorem 3 (design.json M, E, omega_n, rho, modal_target); the RIO switched on while "
+              "the human tracks as paper Sec. III-C3, Fig. 11; human adaptation time constant: an assumption "
+              "(verification/scenarios_rio.py SwitchOn)")
+
+    def world(self, doc: RIOModalDesignDocument) -> tuple:
+        if not isinstance(doc, RIOModalDesignDocument):
+            raise SpecError("--scenario switch_on: this definition is for an n-DOF RIO")
+        M, D, K, ffs, omega, _ = modal_world(doc)
+        z0, zd0, _ = (np.asarray(f, dtype=float).ravel() for f in ffs[0](0.0))
+        return doc.n, Phase(t=0.0, M=M, D=D, K=K), ffs, omega, np.concatenate([z0, zd0])
 
 
 def paper_fig2_design(delta: float, name: str | None = None) -> dict:

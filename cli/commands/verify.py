@@ -15,7 +15,11 @@ def _number(value) -> str:
 
 
 def summary_line(doc) -> str:
-    """One line: the run, pass or FAIL, the four contract metrics and, on failure, what failed.
+    """One line: the run, pass or FAIL, the status bits, the four contract metrics and, on failure, what failed.
+
+    The status bits come first (:func:`~cpgdesign.verification.report.status_phrase`: FAULT,
+    SATURATED, INPUT_REJECTED, then the others, each with its count of steps), as
+    docs/commands.md states.
 
     Parameters
     ----------
@@ -25,8 +29,11 @@ def summary_line(doc) -> str:
     -------
     str
     """
+    from cpgdesign.verification.report import status_phrase
+
     line = (f"verify {doc.name} [{doc.target}, {doc.scenario}]: {'pass' if doc.passed else 'FAIL'}; "
-            f"max_rel_error {_number(doc.max_rel_error)}, discretization_error {_number(doc.discretization_error)}, "
+            f"status: {status_phrase(doc.status_counts)}; max_rel_error {_number(doc.max_rel_error)}, "
+            f"discretization_error {_number(doc.discretization_error)}, "
             f"tracking_error {_number(doc.tracking_error)}, effort_ratio {_number(doc.effort_ratio)}")
     return line if doc.passed else f"{line}; failed: {'; '.join(doc.failed)}"
 
