@@ -17,6 +17,8 @@ import json
 
 import numpy as np
 import pytest
+
+from cpgdesign.design.rio.choose import DEFAULT_FLOQUET_MARGIN
 from scipy.integrate import solve_ivp
 
 import scipy_reference as ref
@@ -138,7 +140,9 @@ def test_resonant_boundary_r1_reports_what_floquet_finds(write_spec, run_cli, tm
     assert doc["conditions"]["eq17"] is False and res.status == 3 and "eq17" in res.out
     tau = _tau_scipy(doc)
     assert doc["floquet_max"] == pytest.approx(tau, abs=1e-6)
-    assert doc["conditions"]["floquet"] == (tau < 1 - doc["floquet_tolerance"])
+    # the Floquet condition has the default margin (design/rio/choose.py DEFAULT_FLOQUET_MARGIN)
+    assert doc["choices"]["floquet_margin"] == DEFAULT_FLOQUET_MARGIN
+    assert doc["conditions"]["floquet"] == (tau < 1 - DEFAULT_FLOQUET_MARGIN - doc["floquet_tolerance"])
 
 
 def test_physical_load_delta_equals_d_open_loop_human_is_marginal(write_spec, run_cli, tmp_path):

@@ -98,7 +98,7 @@ BAD_INPUTS = [
     ("name keyword", GOOD.replace('"arm_1"', '"double"'), r"name: must not be a C keyword"),
     ("missing name", GOOD.replace('name = "arm_1"', ""), r"name: missing"),
     ("unknown key", GOOD.replace("delta = 25.0", "delta = 25.0\ndetla = 2.0"), r"\[rio\]\.detla: unknown key"),
-    ("missing field", GOOD.replace("varpi = 10.0\n", ""), r"\[rio\]\.varpi: missing"),
+    ("missing field", GOOD.replace("m = 1.18\n", ""), r"\[plant\]\.m: missing"),
     ("boolean is not a number", GOOD.replace("alpha = 0.0", "alpha = true"), r"\[human\]\.alpha: must be a number"),
     ("zero amplitude", GOOD.replace("amplitude = 0.3927", "amplitude = 0.0"), r"\[target\]\.amplitude: must not be zero"),
     ("non-symmetric K", NDOF.format(M="[[1.0, 0.0], [0.0, 1.0]]", K="[[2.0, 1.0], [0.0, 2.0]]"), r"\[plant\]\.K: must be symmetric"),

@@ -58,7 +58,10 @@ def run_grid(spec: Spec, out_dir, h=None, n: int = 25, log: TextIO | None = None
               f"points Floquet stable; agreement with (17): {100 * region_frac[i]:.1f}%, "
               f"with averaging at the point's zeta: {100 * zeta_frac[i]:.1f}%", file=log)
     if grid.failures:
-        print(f"{spec.name}: no orbit at {grid.failures} points (grey)", file=log)
+        missing, fast = grid.failures - grid.too_fast, grid.too_fast
+        parts = ([f"no orbit found at {missing} points"] if missing else []) + (
+            [f"{fast} points skipped: closed loop too fast for the RK4 steps"] if fast else [])
+        print(f"{spec.name}: grey: " + "; ".join(parts), file=log)
     return ExitCode.OK
 
 

@@ -215,6 +215,9 @@ class RIODesignDocument(DesignDocument):
     choice: dict | None = key("a spec that left delta or varpi out: the search that chose them (floquet_margin, "
                               "binding constraint, every varpi's largest feasible delta and why not larger, the "
                               "trade-off curves delta against floquet_max); older files: none", optional=True)
+    switch_on: dict | None = key("a chosen design: its switch-on transient in the continuous model of the switch_on "
+                                 "scenario (design/rio/switch_on.py): peak_tracking_deviation, passes, periods; "
+                                 "older files: none", optional=True)
     hints: dict | None = key("per failed condition, what would pass (the varpi range and largest delta of (17), "
                              "the largest alpha of (16), the missing Floquet margin); older files: none",
                              optional=True)
@@ -291,6 +294,9 @@ class RIOModalDesignDocument(DesignDocument):
     condition_227: dict = key("(2.27) per mode: ratio, r")
     picked: dict = key("per mode: whether mu and h were picked by the procedure")
     power: dict | None = key("power balance after Theorem 3 (null: not computed)")
+    choices: list[dict | None] | None = key("per mode: how delta and varpi were chosen when the spec left them out "
+                                            "(the 1-DOF choice of the mode's problem, design.json choice; null: "
+                                            "given); older files: none", optional=True)
 
     def check(self, fail) -> None:
         n = self.n

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.rio.switch_on import DEVIATION_MAX, switch_on_deviation
 
 __all__ = ["DEFAULT_FLOQUET_MARGIN", "VARPI_RATIOS", "FRACTIONS", "FORCED_COST", "RIOChoice", "NoDesignError",
            "choose_rio", "needs_choice", "TARGET_DT", "RATE_DT_MAX"]
@@ -91,11 +92,21 @@ EPSILON_MIN = 0.06
 #: ``delta`` it is credited with; the next candidate is tried otherwise).
 THEOREM1_MAX = 0.1
 
+#: The chosen design's switch-on deviation (:mod:`cpgdesign.design.rio.switch_on`) must stay below this
+#: fraction of the scenario's limit (room for the generated step's discretization).
+SWITCH_ON_SAFETY = 0.9
+
+#: A candidate whose switch-on transient is too large is retried at ``LADDER_FACTOR`` x its ``delta``, at most
+#: ``LADDER_STEPS`` times.
+LADDER_FACTOR = 0.8
+LADDER_STEPS = 6
+
 #: Candidates given the ordinary design before the choice gives up.
 FINAL_TRIES = 4
 
-#: ``delta <= DELTA_CAP d``.
-DELTA_CAP = 1.0
+#: ``delta <= DELTA_CAP d``: the person keeps at least 5 % of the damping force (the human power ratio along the
+#: target, ``(d - delta) / d``, stays positive with room for Theorem 1's error).
+DELTA_CAP = 0.95
 
 
 class NoDesignError(SpecError):
@@ -268,7 +279,7 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
                     continue
                 d17 = (d - alpha) / ratio
                 bound = min(DELTA_CAP * d, d17 * (1 - 1e-6))
-                bound_why = "(17)" if d17 * (1 - 1e-6) < DELTA_CAP * d else "delta <= d (no over-compensation)"
+                bound_why = "(17)" if d17 * (1 - 1e-6) < DELTA_CAP * d else "delta <= 0.95 d (no over-compensation)"
                 deltas = [f * bound for f in FRACTIONS] + [bound]
             h = ([float(spec.rio.h)] if spec.rio.h is not None
                  else h_candidates(mu, varpi, a, omega, options))
@@ -328,26 +339,44 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
             seen.add((f[0], f[1]))
             ranked.append(f)
     tic = time.perf_counter()
-    tried, des, chosen = 0, None, None
-    for cand in ranked[:FINAL_TRIES]:
+    tried, des, chosen, rejected, first = 0, None, None, [], None
+    queue, ladders = list(ranked[:FINAL_TRIES]), {}
+    while queue and tried < FINAL_TRIES + LADDER_STEPS:
+        cand = queue.pop(0)
         tried += 1
         spec_c = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, delta=float(cand[0]),
                                                                    varpi=float(cand[1]), floquet_margin=margin))
         say(f"design at delta = {cand[0]:.4g}, varpi = {cand[1]:.4g}")
         try:
-            des = design_rio(spec_c, options)
+            des_c = design_rio(spec_c, options)
         except (SpecError, NumericalError) as exc:
             say(f"  refused: {exc}")
+            rejected.append({"delta": float(cand[0]), "varpi": float(cand[1]), "why": f"refused: {exc}"})
             continue
-        if des.verified and des.damping[2] <= THEOREM1_MAX:
-            chosen = cand
-            break
-        say(f"  not taken: " + (f"failed {', '.join(des.failed)}" if not des.verified else
-                                f"Theorem 1 error {des.damping[2]:.3g} > {THEOREM1_MAX:g}"))
+        first = first or (cand, des_c)
+        on = None
+        if des_c.verified and des_c.damping[2] <= THEOREM1_MAX:
+            on = switch_on_deviation(m, d, k, alpha, beta, a, omega, des_c.g, des_c.h, des_c.mu, float(cand[1]))
+            des_c.switch_on = on
+            if on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX:
+                chosen, des = cand, des_c
+                break
+        why = (f"failed {', '.join(des_c.failed)}" if not des_c.verified else
+               f"Theorem 1 error {des_c.damping[2]:.3g} > {THEOREM1_MAX:g} (at the h its rule picks)" if on is None
+               else f"switch-on peak tracking deviation {on['peak_tracking_deviation']:.3g} > "
+                    f"{SWITCH_ON_SAFETY * DEVIATION_MAX:.3g} of the amplitude")
+        rejected.append({"delta": float(cand[0]), "varpi": float(cand[1]), "why": why})
+        say(f"  not taken: {why}")
+        if on is not None and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS:
+            # the switch-on transient is the person meeting the controller's force through the loop's net
+            # damping d - alpha - delta: a smaller delta at the same varpi (the rest of the design unchanged)
+            ladders[cand[1]] = ladders.get(cand[1], 0) + 1
+            queue.insert(0, (LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+                             f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"))
     if chosen is None:
-        if des is None:
+        if first is None:
             raise NoDesignError(f"{spec.source}: none of the {tried} best candidates could be designed")
-        chosen = ranked[0]
+        chosen, des = first
     delta, varpi, _, forced_ok, stop = chosen
     method = (f"structured search on the batched evaluator: varpi in {len(curves)} values "
               f"({'given' if spec.rio.varpi is not None else 'omega_d x ' + ', '.join(f'{r:.3g}' for r in VARPI_RATIOS)}), "
@@ -355,8 +384,13 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
               f"candidate of the design procedure, mu = {mu:g}; feasible: floquet_max < 1 - {margin:g}, (27) Hurwitz at "
               f"the orbit's zeta, the RK4 speed bounds (steps per period; fastest rate x {TARGET_DT:g} s <= "
               f"{RATE_DT_MAX:g}); a forced-stable design (zeta > 0) preferred within {FORCED_COST:.0%} of the largest "
-              f"delta; the chosen (delta, varpi) designed by the ordinary procedure (mu, h by its rules)")
-    binding = ("delta <= d (no over-compensation)" if stop.startswith("delta <= d") else stop)
+              f"delta; the chosen (delta, varpi) designed by the ordinary procedure (mu, h by its rules), taken when it "
+              f"verifies, its Theorem 1 error is <= {THEOREM1_MAX:g} and its switch-on transient (continuous model "
+              f"of the switch_on scenario) stays below {SWITCH_ON_SAFETY * DEVIATION_MAX:g} of the amplitude, else "
+              f"delta x {LADDER_FACTOR:g} at that varpi (up to {LADDER_STEPS} times) or the next candidate")
+    binding = ("delta <= 0.95 d (no over-compensation)" if stop.startswith("delta <= 0.95 d") else stop)
+    if stop.startswith("switch-on"):
+        binding = stop
     ch = RIOChoice(design=des, delta=float(delta), varpi=float(varpi), margin=float(margin), candidates=candidates,
                    curves=curves, binding=binding, method=method, forced_stable=bool(forced_ok),
                    timings={"search": search_time, "design": time.perf_counter() - tic, "tried": tried})
@@ -366,12 +400,13 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
                                        f"({'forced-stable h preferred' if forced_ok else 'no forced-stable h within 5 %'})",
                                 "binding": binding}
     if spec.rio.varpi is None:
-        best_any = max(found, key=lambda f: f[0])
         des.choices["varpi"] = {"value": float(varpi), "source": "chosen",
-                                "why": f"the varpi of the largest feasible delta among {len(curves)} candidates"
-                                       + ("" if best_any[1] == varpi else
-                                          f" with a forced-stable design (varpi = {best_any[1]:.4g} reaches delta "
-                                          f"{best_any[0]:.4g} only forced-unstable)"),
+                                "why": f"of the {len(curves)} varpi candidates, the first in the ranking (largest "
+                                       f"delta, forced-stable ones counted {1 / (1 - FORCED_COST):.3g} x) whose "
+                                       "ordinary design holds every condition and Theorem 1"
+                                       + ("" if not rejected else "; before it: " + "; ".join(
+                                           f"delta {r['delta']:.4g} at varpi {r['varpi']:.4g}: {r['why']}"
+                                           for r in rejected)),
                                 "binding": binding}
-    des.choice = ch.record()
+    des.choice = dict(ch.record(), rejected=rejected)
     return ch

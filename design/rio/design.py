@@ -426,6 +426,7 @@ class RIODesign:
     robust: dict | None = None
     choice: dict | None = None
     hints: dict | None = None
+    switch_on: dict | None = None
 
     @property
     def epsilon(self) -> float:
@@ -471,6 +472,7 @@ class RIODesign:
                                  "routh_first_column_zeta0": [float(v) for v in np.ravel(ev.routh0)]},
             "choices": self.choices,
             **({} if self.choice is None else {"choice": self.choice}),
+            **({} if self.switch_on is None else {"switch_on": self.switch_on}),
             **({} if not self.hints else {"hints": self.hints}),
             "plant": {"m": s.plant.m, "d": s.plant.d, "k": s.plant.k},
             "target": {"amplitude": s.target.a, "omega": s.target.omega, "phase": float(s.target.phase[0])},
@@ -665,23 +667,38 @@ def format_report(des: RIODesign) -> str:
                  f"omega_n = {wn} | {_fmt_bool(des.conditions['eq17'])} |")
     lines.append(f"| routh: (27) Hurwitz at the design's zeta | zeta = {orb.zeta:.6g}, interval = "
                  f"{_interval_text(des.scan)} | {_fmt_bool(des.conditions['routh'])} |")
-    lines.append(f"| floquet: floquet_max < 1 - tol | floquet_max = {fl.floquet_max:.10g}, tol = {des.floquet_tol:.3g} "
-                 f"| {_fmt_bool(des.conditions['floquet'])} |")
+    margin = des.choices.get("floquet_margin", 0.0)
+    lines.append(f"| floquet: floquet_max + tol < 1 - floquet_margin | floquet_max = {fl.floquet_max:.10g}, "
+                 f"tol = {des.floquet_tol:.3g}, floquet_margin = {margin:g} | {_fmt_bool(des.conditions['floquet'])} |")
+    averaged = bool(des.conditions["routh"])
+    floquet_stable = bool(fl.floquet_max < 1)
     lines += ["", f"Routh at zeta = 0: {'Hurwitz' if ev.routh_ok else 'NOT Hurwitz'} "
               f"(Theorem 2: equivalent to (16) and (17)).",
-              f"Averaging (Routh at the design's zeta) and Floquet "
-              f"{'DISAGREE' if fl.disagreement else 'agree'}.", "",
-              "## Choices", "",
+              f"Averaging (Routh at the design's zeta: {'Hurwitz' if averaged else 'not Hurwitz'}) and Floquet "
+              f"(largest multiplier {fl.floquet_max:.4g}: {'stable' if floquet_stable else 'unstable'}) "
+              + ("agree." if averaged == floquet_stable else "DISAGREE (the averaging is an approximation: "
+                 "Floquet is the certificate)."), ""]
+    if des.hints:
+        lines += ["## What would pass", ""] + [f"- {c}: {h['what_would_pass']}" for c, h in des.hints.items()] + [""]
+    if des.choice is not None:
+        lines += _choice_report(des.choice, des.choices)
+    lines += ["## Choices", "",
+              *(f"- {k} = {des.choices[k]['value']:.6g} ({des.choices[k]['source']}): {des.choices[k]['why']}"
+                + (f"; binding: {des.choices[k]['binding']}" if "binding" in des.choices[k] else "")
+                for k in ("delta", "varpi") if k in des.choices),
               f"- mu = {des.mu:g} ({des.choices['mu']['source']}): {des.choices['mu']['why']}",
               f"- h = {des.h:g} ({des.choices['h']['source']}): {des.choices['h']['why']}",
               f"- Floquet condition: {des.choices['floquet_condition']}", "",
               "## Orbit and multipliers", "",
-              f"- kappa = {orb.kappa:.8g}, zeta = 1 - mu kappa = {orb.zeta:.6g}, epsilon = {des.epsilon:.6g}",
+              f"- kappa = {orb.kappa:.8g}, zeta = 1 - mu kappa = {orb.zeta:.6g}, "
+              + (f"epsilon = {des.epsilon:.6g}" if des.scan.interval is not None else
+                 "epsilon: none ((27) is not Hurwitz at zeta = 0, so there is no interval around it)"),
               "- closed-loop multipliers (14): " + ", ".join(f"{abs(z):.6g}" for z in fl.multipliers)
               + " (moduli)",
               "- forced multipliers of x_d in (10) alone: " + ", ".join(f"{abs(z):.6g}" for z in orb.forced_multipliers)
               + (" (x_d alone is unstable; reported, not a verification condition)"
-                 if orb.forced_floquet_max >= 1 else " (x_d alone is stable)"), "",
+                 if orb.forced_floquet_max >= 1 else " (x_d alone is stable)"),
+              _drift_line(orb.forced_floquet_max, 2 * math.pi / s.target.omega), "",
               "## Theorem 1: u_d against delta z_d'", "",
               f"First harmonic of the steady output u_d = 2 g psi(x_d) against delta z_d': amplitude ratio "
               f"{ratio:.6g}, phase {phase:+.4g} rad ({math.degrees(phase):+.3g} deg), relative error {err:.3g}.", ""]
@@ -704,6 +721,39 @@ def format_report(des: RIODesign) -> str:
     if des.robust is not None:
         lines += _robust_report(des.robust)
     return "\n".join(lines)
+
+
+def _drift_line(forced: float, period: float) -> str:
+    """report.md: what the forced multiplier means for the controller run outside the closed loop."""
+    if not (forced > 0 and math.isfinite(forced)) or abs(math.log(forced)) < 1e-12:
+        return "- the controller driven by z alone (before switch-on, on a bench): marginal"
+    n = 1.0 / abs(math.log(forced))
+    if forced > 1:
+        return (f"- driven by z_d alone (before switch-on, on a bench) the RIO leaves x_d: a deviation grows e-fold "
+                f"every {n:.3g} periods ({n * period:.3g} s) until the sigmoid saturates; its state stays inside the "
+                "generated C's proven bound, and the firmware initialises it at switch-on")
+    return (f"- driven by z_d alone (before switch-on, on a bench) the RIO converges to x_d: a deviation decays "
+            f"e-fold every {n:.3g} periods ({n * period:.3g} s)")
+
+
+def _choice_report(ch: dict, choices: dict) -> list:
+    """report.md: how the toolkit chose delta and varpi (design.json ``choice``)."""
+    out = ["## How delta and varpi were chosen", "",
+           f"Chosen: delta = {ch['delta']:.6g}, varpi = {ch['varpi']:.6g} "
+           f"({'forced-stable' if ch['forced_stable'] else 'forced-unstable'}); binding constraint: {ch['binding']}; "
+           f"floquet_margin {ch['floquet_margin']:g}. Search {ch['timings']['search']:.1f} s, design "
+           f"{ch['timings']['design']:.1f} s ({ch['timings']['tried']} candidate(s) designed). Trade-off: "
+           "[choice.png](choice.png).", "", f"Method: {ch['method']}.", "",
+           "| varpi | bound on delta | largest feasible delta | its floquet_max | forced-stable delta | what stops a larger delta |",
+           "|---|---|---|---|---|---|"]
+
+    def num(v, f=".4g"):
+        return "-" if v is None else format(v, f)
+
+    for c in ch["candidates"]:
+        out.append(f"| {c['varpi']:.4g} | {num(c.get('delta_bound'))} ({c.get('bound', '-')}) | {num(c.get('delta'))} | "
+                   f"{num(c.get('floquet_max'), '.3g')} | {num(c.get('delta_forced_stable'))} | {c['reason']} |")
+    return out + [""]
 
 
 def _robust_report(rd: dict) -> list:

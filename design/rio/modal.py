@@ -208,6 +208,7 @@ class RIOMultiDesign:
             "condition_227": {"ratio": fl(m.ratio for m in self.modes), "r": fl(m.r for m in self.modes)},
             "picked": {"mu": [m.mu_picked for m in self.modes], "h": [m.h_picked for m in self.modes]},
             "power": None if self.power is None else self.power.summary(),
+            **({} if all(m.choice is None for m in self.modes) else {"choices": [m.choice for m in self.modes]}),
         }
 
     def document(self) -> RIOModalDesignDocument:

@@ -133,8 +133,9 @@ def mode_parameters(spec, per_mode: Mapping | None = None) -> dict:
         if arr.size != n:
             raise SpecError(f"{spec.source}: [rio].{key}: must be a number or have {n} entries (got {arr.size})")
         out[key] = arr
-    # (rule, text); mu and h may be NaN ("pick it"), delta and varpi may not.
-    rules = {"delta": (lambda x: x > 0, "must be > 0"), "varpi": (lambda x: x > 0, "must be > 0"),
+    # (rule, text); NaN: left to the toolkit (mu, h by the design rules, delta and varpi by design/rio/choose.py).
+    rules = {"delta": (lambda x: np.isnan(x) or x > 0, "must be > 0"),
+             "varpi": (lambda x: np.isnan(x) or x > 0, "must be > 0"),
              "mu": (lambda x: np.isnan(x) or x > 1, "must be > 1"),
              "h": (lambda x: np.isnan(x) or x != 0, "must be nonzero")}
     for key, (ok, text) in rules.items():
@@ -218,6 +219,7 @@ class ModeDesign:
     scan: ZetaScan
     rio_design: RIODesign | None = None
     floquet_bound: ResolutionBound | None = None
+    choice: dict | None = None
 
     @property
     def kappa(self) -> float:
@@ -276,29 +278,42 @@ def design_mode(index: int, omega_n: float, rho: float, a: float, phase: float, 
     options = options or DesignOptions()
     mu_picked, h_picked = not _given(mu), not _given(h)
     d, k = rho * omega_n**2, omega_n**2
+    chosen, rd = None, None
+    if excited and not (_given(delta) and _given(varpi)):  # the 1-DOF choice of the mode's problem
+        rd = _design_excited(index, d, k, a, omega_d, delta, varpi, mu, h, options)
+        chosen, delta, varpi = rd.choice, float(rd.spec.rio.delta), float(rd.spec.rio.varpi)
+    elif not (_given(delta) and _given(varpi)):
+        # an unexcited mode (x_d = 0) only has its linear loop: varpi well above both frequencies, delta half of
+        # the mode's damping (and within (17) there), the conditions then checked as for a given pair
+        varpi = varpi if _given(varpi) else 10.0 * max(omega_d, omega_n)
+        ratio_v = (omega_d**2 - varpi**2) / (omega_n**2 - varpi**2)
+        delta = delta if _given(delta) else 0.5 * min(d, d / ratio_v if ratio_v > 0 else d)
+        chosen = {"unexcited": True, "delta": float(delta), "varpi": float(varpi),
+                  "method": "unexcited mode (no orbit): varpi = 10 max(omega_d, omega_n), delta = d/2 within (17)"}
     den = omega_n**2 - varpi**2
     ratio = (omega_d**2 - varpi**2) / den if den != 0 else float("nan")
     r = d / delta
     if excited:
-        rd = _design_excited(index, d, k, a, omega_d, delta, varpi, mu, h, options)
+        rd = rd or _design_excited(index, d, k, a, omega_d, delta, varpi, mu, h, options)
         orbit, fl, tol, conditions, scan = rd.orbit, rd.floquet, rd.floquet_tol, dict(rd.conditions), rd.scan
         mu, h, bound = rd.mu, rd.h, rd.floquet_bound
     else:
         rd = None
         orbit, fl, bound, conditions, scan, mu, h = _design_unexcited(d, k, omega_d, delta, varpi, mu, h, options)
         tol = bound.bound
-    return ModeDesign(index=index, omega_n=float(omega_n), d=d, k=k, a=float(a), phase=float(phase),
+    md = ModeDesign(index=index, omega_n=float(omega_n), d=d, k=k, a=float(a), phase=float(phase),
                       excited=bool(excited), delta=float(delta), varpi=float(varpi), mu=float(mu), h=float(h),
                       g=float(orbit.gain(delta)), mu_picked=mu_picked, h_picked=h_picked, ratio=float(ratio),
                       r=float(r), epsilon=float(scan.epsilon), zeta_interval=scan.interval, orbit=orbit,
                       floquet=fl, floquet_tol=float(tol), conditions=conditions, scan=scan, rio_design=rd,
                       floquet_bound=bound)
+    md.choice = chosen
+    return md
 
 
 def _design_excited(index, d, k, a, omega_d, delta, varpi, mu, h, options: DesignOptions) -> RIODesign:
     """The 1-DOF design (Theorem 2) of an excited mode: ``m = 1``, ``alpha = beta = 0``."""
-    rio = dict(delta=float(delta), varpi=float(varpi))
-    rio.update({key: float(val) for key, val in (("mu", mu), ("h", h)) if _given(val)})
+    rio = {key: float(val) for key, val in (("delta", delta), ("varpi", varpi), ("mu", mu), ("h", h)) if _given(val)}
     spec1 = parse_spec(dict(name=f"mode{index}", plant=dict(m=1.0, d=float(d), k=float(k)),
                             target=dict(amplitude=float(a), omega=float(omega_d)),
                             human=dict(alpha=0.0, beta=0.0), rio=rio), source=f"mode {index}")

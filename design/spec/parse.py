@@ -957,7 +957,8 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>", path: Path | Non
     rio = _parse_rio(ctx, rio_t, target.omega if target is not None else None, n) if rio_t is not None else None
     aho_t = _table(ctx, data, "aho")
     aho = _parse_aho(ctx, aho_t) if aho_t is not None else None
-    if rio is None and aho is None and plant is not None and target is not None and human is not None:
+    if rio is None and aho is None and plant is not None and target is not None and (human is not None
+                                                                                        or plant.n > 1):
         rio = RIOParams()  # a RIO spec with every [rio] value left to the toolkit (design/rio/choose.py)
     input_t = _table(ctx, data, "input")
     inp = _parse_input(ctx, input_t) if input_t is not None else None
