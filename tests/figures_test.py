@@ -146,3 +146,16 @@ def test_floquet_region_names_points_skipped_as_too_fast(failures, too_fast, lab
     from cpgdesign.design.figures.rio import _grey_label
 
     assert _grey_label(SimpleNamespace(failures=failures, too_fast=too_fast)) == label
+
+
+def test_rio_grid_names_points_skipped_as_too_fast(run_cli, write_spec, tmp_path):
+    """A load 15 x the physical load's damping: every point's closed loop is faster than 256 RK4 steps resolve."""
+    from conftest import EXAMPLES
+
+    text = (EXAMPLES / "physical_load.toml").read_text().replace("d = 25.8", "d = 400.0").replace(
+        "delta = 25.0", "delta = 399.0")
+    res = run_cli("rio", "grid", write_spec(text), "--n", "5", "--h", "0.1", "--out", tmp_path / "g")
+    assert res.status == 0, res.err
+    assert "grey: 25 points skipped: closed loop too fast for the RK4 steps" in res.out
+    assert "no orbit" not in res.out
+    assert (tmp_path / "g" / "floquet_region.png").stat().st_size > 0

@@ -153,7 +153,9 @@ def plot_floquet_region(grid: FloquetRegion, path: Path, title: str = "") -> Pat
         ax = axes[i + 1]
         ax.pcolormesh(grid.varpi, grid.r, agreement[i], cmap=cmap, norm=norm, shading="nearest")
         frame(ax)
-        ax.set_title(f"Floquet, h = {hv:g}: agree {100 * frac[i]:.0f}%", fontsize=9)
+        found = int(np.isfinite(grid.floquet_max[i]).sum())
+        ax.set_title(f"Floquet, h = {hv:g}: " + (f"agree {100 * frac[i]:.0f}%" if found else "no point computed"),
+                     fontsize=9)
     for ax in axes[n:]:
         ax.set_visible(False)
     handles = [Patch(color=_COLORS[c], label=AGREEMENT_CLASSES[c] if c != -1 else _grey_label(grid))
