@@ -124,11 +124,11 @@ COLLAPSING_AHO = ('name = "new_aho"\n[plant]\nm = 0.5\nd = 8.0\nk = 20.0\n' + _a
 def test_a_collapsed_aho_run_is_exit_3_with_a_report(run_cli, write_spec, tmp_path, monkeypatch):
     """Issue 19: the simulate stage formatted the amplitude of a collapsed oscillation (None) and exited 1.
 
-    Through ``cpgdesign example`` (stderr is not a terminal here: the stage lines, no bar), on the
-    host target only (the QEMU run is not what this checks).
+    Through ``cpgdesign example`` (stderr is not a terminal here: the stage lines, no bar), with no
+    verification target (the runs of the C are not what this checks: 20 s saved).
     """
     run = example.run_example
-    monkeypatch.setattr(example, "run_example", lambda spec, out: run(spec, out, targets=("host",)))
+    monkeypatch.setattr(example, "run_example", lambda spec, out: run(spec, out, targets=()))
     out = tmp_path / "ex"
     res = run_cli("example", write_spec(COLLAPSING_AHO, "new_aho.toml"), "--out", out)
     assert res.status == 3, res.err
@@ -140,3 +140,13 @@ def test_a_collapsed_aho_run_is_exit_3_with_a_report(run_cli, write_spec, tmp_pa
     assert "| simulate | **NOT verified** |" in report and "NOT verified: simulate" in report
     assert "| z_modal | n/a | n/a |" in report  # the collapsed oscillation's amplitude and frequency
     assert "Spec: `new_aho.toml`" in report and str(tmp_path) not in report
+
+
+def test_conditions_text_names_the_spec_by_its_file_name(run_cli, tmp_path):
+    """conditions.txt (the ``rio conditions`` text the example writes) must not leak the spec's absolute path."""
+    spec = tmp_path / "deep" / "my_load.toml"
+    spec.parent.mkdir()
+    spec.write_text(example.default_spec_path().read_text())
+    res = run_cli("rio", "conditions", spec.resolve())
+    assert res.status == 0, res.err
+    assert "(my_load.toml)" in res.out.splitlines()[0] and str(tmp_path) not in res.out

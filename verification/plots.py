@@ -36,8 +36,8 @@ FORCE_UNIT = "N or N m"
 _WINDOW_COLORS = ("C2", "C4", "C8", "C9")
 
 #: The caption under the panels.
-CAPTION = ("Shaded: the scenario's windows (named in the top legend), where tracking_error and effort_ratio are "
-           "measured. Units are the spec's (docs/spec.md: SI in the bundled examples, z in m or rad, forces in N "
+CAPTION = ("Shaded: the scenario's windows (named in the top legend), over which verify.json's per-window metrics "
+           "are taken; tracking_error and effort_ratio are those of the first one named. Units are the spec's (docs/spec.md: SI in the bundled examples, z in m or rad, forces in N "
            "or N m). Bottom: |u_C - u_toolkit| / max |u_toolkit|, unitless; the C passes while the blue curve "
            "stays under the dashed limit.")
 
