@@ -48,6 +48,7 @@ they run, only on a terminal (:class:`StageProgress`).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import shutil
@@ -59,6 +60,7 @@ from pathlib import Path
 
 from cpgdesign.design.documents import ManifestDocument, VerifyDocument, load_design
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.rio.choose import needs_choice
 
 __all__ = ["default_spec_path", "controller_kind", "pick_scenario", "extra_scenarios", "run_example", "StageProgress",
            "TARGETS", "EXTRA_SCENARIOS", "EXTRA_RUN"]
@@ -326,7 +328,11 @@ def _stage_design_rio(run: _Run) -> int:
         status = run_design(run.spec, run.out / "design")
     doc = load_design(run.out / "design" / "design.json")
     p = doc.params
-    run.heading("RIO design (Theorem 2 procedure)")
+    if needs_choice(run.spec):  # the later stages (region, conditions) read the values the design chose
+        run.spec = dataclasses.replace(run.spec, rio=dataclasses.replace(
+            run.spec.rio, delta=float(p.delta), varpi=float(p.varpi), mu=float(p.mu), h=float(p.h)))
+    run.heading("RIO design (Theorem 2 procedure"
+                + ("; delta and varpi chosen by the toolkit: design/report.md says how" if doc.choice else "") + ")")
     run.lines += ["Full report: [design/report.md](design/report.md); "
                   "design: [design/design.json](design/design.json).", ""]
     run.lines += _table(("g", "h", "mu", "varpi", "delta", "kappa", "zeta", "floquet_max", "verified"),
@@ -569,7 +575,9 @@ def _scenario_stage(name: str):
 
 def _stages(spec, kind: str) -> list:
     """``(name, stage)`` pairs for ``kind``; ``stage`` None: does not apply (see :func:`_not_applicable`)."""
-    if kind == "rio":
+    if kind == "rio" and needs_choice(spec):  # the region and the conditions are drawn at the chosen values
+        first = [("design", _stage_design_rio), ("region", _stage_region), ("conditions", _stage_conditions)]
+    elif kind == "rio":
         first = [("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design_rio)]
     elif kind == "rio_modal":
         first = [("design", _stage_design_modal)]

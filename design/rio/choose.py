@@ -102,7 +102,7 @@ LADDER_FACTOR = 0.8
 LADDER_STEPS = 6
 
 #: Candidates given the ordinary design before the choice gives up.
-FINAL_TRIES = 4
+FINAL_TRIES = 5
 
 #: ``delta <= DELTA_CAP d``: the person keeps at least 5 % of the damping force (the human power ratio along the
 #: target, ``(d - delta) / d``, stays positive with room for Theorem 1's error).
@@ -369,10 +369,10 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
         say(f"  not taken: {why}")
         if on is not None and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS:
             # the switch-on transient is the person meeting the controller's force through the loop's net
-            # damping d - alpha - delta: a smaller delta at the same varpi (the rest of the design unchanged)
+            # damping d - alpha - delta: a smaller delta at the same varpi, tried after the other candidates
             ladders[cand[1]] = ladders.get(cand[1], 0) + 1
-            queue.insert(0, (LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
-                             f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"))
+            queue.append((LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+                          f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"))
     if chosen is None:
         if first is None:
             raise NoDesignError(f"{spec.source}: none of the {tried} best candidates could be designed")
