@@ -77,7 +77,10 @@ def sampled_figure(certificates, chosen_dt: float | None = None, title: str | No
         a.grid(True, which="both", alpha=0.3)
         if a.get_legend_handles_labels()[0]:
             a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    axes[0].set_title(title or (f"sampled-data certificate; chosen dt = {chosen_dt:g} s" if chosen_dt else
-                                "sampled-data certificate"))
+    default = f"sampled-data certificate; chosen dt = {chosen_dt:g} s" if chosen_dt else "sampled-data certificate"
+    if generated is not None and generated[0] and generated[0] != chosen_dt:
+        default = ("sampled-data certificate; " + (f"--dt auto would choose {chosen_dt:g} s, " if chosen_dt else "")
+                   + f"the generated C runs at {generated[0]:g} s")
+    axes[0].set_title(title or default)
     fig.tight_layout()
     return fig
