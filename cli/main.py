@@ -19,7 +19,7 @@ import traceback
 from pathlib import Path
 
 from cpgdesign.cli.status import ExitCode
-from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.errors import NoDesignError, NumericalError, SpecError
 
 __all__ = ["main", "build_parser", "parse_h_range", "REGION_N_MAX", "GRID_N_MAX", "GRID_H_MAX", "SWEEP_N_MAX"]
 
@@ -731,6 +731,9 @@ def main(argv=None) -> int:
     except SpecError as exc:
         print(f"cpgdesign: error: {_one_line(exc)}", file=sys.stderr)
         return ExitCode.BAD_INPUT
+    except NoDesignError as exc:
+        print(f"cpgdesign: no design: {_one_line(exc)}", file=sys.stderr)
+        return ExitCode.NOT_VERIFIED
     except NumericalError as exc:
         print(f"cpgdesign: numerical failure: {_one_line(exc)}", file=sys.stderr)
         return ExitCode.INTERNAL

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.errors import NoDesignError, NumericalError, SpecError
 from cpgdesign.design.rio.switch_on import DEVIATION_MAX, switch_on_deviation
 
 __all__ = ["DEFAULT_FLOQUET_MARGIN", "VARPI_RATIOS", "FRACTIONS", "FORCED_COST", "RIOChoice", "NoDesignError",
@@ -107,10 +107,6 @@ FINAL_TRIES = 5
 #: ``delta <= DELTA_CAP d``: the person keeps at least 5 % of the damping force (the human power ratio along the
 #: target, ``(d - delta) / d``, stays positive with room for Theorem 1's error).
 DELTA_CAP = 0.95
-
-
-class NoDesignError(SpecError):
-    """No choice of the parameters left out can meet a condition (exit 3: the condition is named)."""
 
 
 def needs_choice(spec) -> bool:
@@ -200,15 +196,21 @@ def _why_not(fm, avg, status, zeta, limit) -> str:
     return "feasible"
 
 
-def _evaluate(problem, varpi, deltas, h, mu, limit, rate_ok):
-    """Per delta: best floquet_max over h, feasible (any h), forced-stable feasible, reason."""
+def _evaluate(problem, varpi, deltas, h, mu, limit, rate_ok, cache=None):
+    """Per delta: best floquet_max over h, feasible (any h), forced-stable feasible, reason.
+
+    ``cache`` (a dict) keeps the evaluator's arrays per ``(varpi, delta)`` between the passes of the search.
+    """
+    from cpgdesign.design.analysis.zeta import hurwitz_at
     from cpgdesign.design.rio.atlas import evaluate_block
 
-    r = problem.scale / np.asarray(deltas, dtype=float)
-    blk = evaluate_block(problem, [varpi], r, h, [mu])
-    fm, avg, st, zeta = (blk[k][0, :, :, 0] for k in ("floquet_max", "averaged_stable", "status", "zeta"))
-    from cpgdesign.design.analysis.zeta import hurwitz_at
-
+    cache = {} if cache is None else cache
+    todo = [dl for dl in deltas if (varpi, dl) not in cache]
+    if todo:
+        blk = evaluate_block(problem, [varpi], problem.scale / np.asarray(todo, dtype=float), h, [mu])
+        for j, dl in enumerate(todo):
+            cache[varpi, dl] = tuple(blk[k][0, j, :, 0] for k in ("floquet_max", "averaged_stable", "status", "zeta"))
+    fm, avg, st, zeta = (np.array([cache[varpi, dl][i] for dl in deltas]) for i in range(4))
     out = []
     for j, dl in enumerate(deltas):
         wide = bool(np.all(hurwitz_at(problem.values(dl, varpi), -EPSILON_MIN * np.linspace(0.0, 1.0, 13))))
@@ -266,6 +268,8 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
             return float(fastest_rate(m, d, k, alpha, beta, delta, varpi, mu, omega)) * TARGET_DT <= RATE_DT_MAX
         return ok
 
+    cache: dict = {}
+
     def search(limit):
         candidates, curves, found = [], [], []
         for varpi in _varpis(spec, omega, omega_n):
@@ -284,14 +288,14 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
             h = ([float(spec.rio.h)] if spec.rio.h is not None
                  else h_candidates(mu, varpi, a, omega, options))
             rate_ok = rate_ok_at(varpi)
-            rows = _evaluate(problem, varpi, deltas, h, mu, limit, rate_ok)
+            rows = _evaluate(problem, varpi, deltas, h, mu, limit, rate_ok, cache)
             # refine between the largest feasible and the next candidate
             ok = [i for i, r_ in enumerate(rows) if r_["feasible"]]
             if ok and ok[-1] < len(rows) - 1 and spec.rio.delta is None:
                 good, bad = rows[ok[-1]]["delta"], rows[ok[-1] + 1]["delta"]
                 for _ in range(BISECT_STEPS):
                     mid = 0.5 * (good + bad)
-                    row = _evaluate(problem, varpi, [mid], h, mu, limit, rate_ok)[0]
+                    row = _evaluate(problem, varpi, [mid], h, mu, limit, rate_ok, cache)[0]
                     rows.append(row)
                     good, bad = (mid, bad) if row["feasible"] else (good, mid)
             rows.sort(key=lambda r_: r_["delta"])

@@ -665,8 +665,10 @@ def format_report(des: RIODesign) -> str:
                  f"| {_fmt_bool(des.conditions['eq16'])} |")
     lines.append(f"| eq17: 0 < (omega_d^2 - varpi^2)/(omega_n^2 - varpi^2) < r | ratio = {ratio17}, r = {ev.r:.6g}, "
                  f"omega_n = {wn} | {_fmt_bool(des.conditions['eq17'])} |")
-    lines.append(f"| routh: (27) Hurwitz at the design's zeta | zeta = {orb.zeta:.6g}, interval = "
-                 f"{_interval_text(des.scan)} | {_fmt_bool(des.conditions['routh'])} |")
+    interval = (f"Hurwitz interval {_interval_text(des.scan)}" if des.scan.interval is not None else
+                "no Hurwitz interval around zeta = 0 (not Hurwitz there: (16)/(17)); checked at this zeta alone")
+    lines.append(f"| routh: (27) Hurwitz at the design's zeta | zeta = {orb.zeta:.6g}, {interval} "
+                 f"| {_fmt_bool(des.conditions['routh'])} |")
     margin = des.choices.get("floquet_margin", 0.0)
     lines.append(f"| floquet: floquet_max + tol < 1 - floquet_margin | floquet_max = {fl.floquet_max:.10g}, "
                  f"tol = {des.floquet_tol:.3g}, floquet_margin = {margin:g} | {_fmt_bool(des.conditions['floquet'])} |")
@@ -677,7 +679,11 @@ def format_report(des: RIODesign) -> str:
               f"Averaging (Routh at the design's zeta: {'Hurwitz' if averaged else 'not Hurwitz'}) and Floquet "
               f"(largest multiplier {fl.floquet_max:.4g}: {'stable' if floquet_stable else 'unstable'}) "
               + ("agree." if averaged == floquet_stable else "DISAGREE (the averaging is an approximation: "
-                 "Floquet is the certificate)."), ""]
+                 "Floquet is the certificate).")
+              + ("" if des.verified or not floquet_stable else
+                 " The loop is Floquet-stable at these values, but the design is NOT verified: "
+                 + ", ".join(des.failed) + " fails, and Theorem 2's conditions are what certify the design "
+                 "(see What would pass)."), ""]
     if des.hints:
         lines += ["## What would pass", ""] + [f"- {c}: {h['what_would_pass']}" for c, h in des.hints.items()] + [""]
     if des.choice is not None:

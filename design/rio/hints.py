@@ -19,7 +19,7 @@ __all__ = ["failure_hints", "varpi_ranges_17"]
 
 
 def varpi_ranges_17(omega_d: float, omega_n: float, r: float, n: int = 20001) -> list:
-    """The ``varpi`` intervals where (17) holds at ``r``: ``[[lo, hi], ...]`` (``hi`` None: unbounded above)."""
+    """The ``varpi`` intervals where (17) holds at ``r``: ``[[lo, hi], ...]`` (None: unbounded on that side)."""
     from cpgdesign.design.analysis.region import ratio_17
 
     v = omega_d * np.geomspace(1e-3, 1e3, n)
@@ -31,7 +31,7 @@ def varpi_ranges_17(omega_d: float, omega_n: float, r: float, n: int = 20001) ->
             start = i
         if (not flag or i == n - 1) and start is not None:
             end = i if flag else i - 1
-            out.append([float(v[start]), None if end == n - 1 else float(v[end])])
+            out.append([None if start == 0 else float(v[start]), None if end == n - 1 else float(v[end])])
             start = None
     return out
 
@@ -39,7 +39,12 @@ def varpi_ranges_17(omega_d: float, omega_n: float, r: float, n: int = 20001) ->
 def _ranges_text(ranges: list) -> str:
     if not ranges:
         return "no varpi"
-    return " or ".join(f"varpi > {lo:.4g}" if hi is None else f"{lo:.4g} < varpi < {hi:.4g}" for lo, hi in ranges)
+    def one(lo, hi):
+        if lo is None:
+            return "varpi < " + f"{hi:.4g}" if hi is not None else "every varpi"
+        return f"varpi > {lo:.4g}" if hi is None else f"{lo:.4g} < varpi < {hi:.4g}"
+
+    return " or ".join(one(lo, hi) for lo, hi in ranges)
 
 
 def failure_hints(spec, ev, floquet_max: float, tol: float, margin: float, steps: int) -> dict:
