@@ -585,6 +585,33 @@ class DiscreteController:
                                u_last=np.zeros(self.nz), held=np.zeros(self.nz, dtype=int),
                                valid=np.zeros(self.nz, dtype=int), fault=0, ramp=0)
 
+    @property
+    def engage_keeps_state(self) -> bool:
+        """``<NAME>_ENGAGE_KEEPS_STATE``: ``<name>_engage`` keeps the state (True) or is ``<name>_init``.
+
+        The state is kept for a RIO whose forced multiplier (``x_d`` of (10) driven by ``z``
+        alone, every mode) is below ``ENGAGE_FORCED_MAX`` (:mod:`cpgdesign.design.rio.switch_on`): stepped while its force is not
+        applied, driven by the person's motion, it converges to the orbit's state, so at the
+        switch the force is the orbit's at once (under the soft start) and nothing builds up
+        slowly.  A forced-unstable RIO drifts from the orbit while its force is off (its state
+        stays within ``x_max``: the proven bound) and an AHO adapts to the person instead of the
+        plant: both are switched on from their initial state.
+        """
+        from cpgdesign.design.rio.switch_on import engage_keeps_state
+
+        return self.controller in ("rio", "rio_modal") and engage_keeps_state(self.continuous.forced_floquet_max)
+
+    def engage_state(self, state: ControllerState) -> ControllerState:
+        """The state after ``<name>_engage(state)`` (a copy; unchanged while FAULT is latched)."""
+        if state.fault:
+            return state.copy()
+        if not self.engage_keeps_state:
+            return self.init_state()
+        out = state.copy()
+        out.u_last = np.zeros(self.nz)
+        out.soft = 0
+        return out
+
     def _ramp(self, s: ControllerState) -> np.ndarray:
         """One sample of the fault ramp: ``u = u_last ramp / fault_ramp`` (``ramp`` counted down first)."""
         n = self.envelope.fault_ramp

@@ -183,6 +183,20 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
                 fault_ramp=env.fault_ramp, fault_ramp_s=repr(env.fault_ramp_s))
 
 
+def _engage_text(dc: DiscreteController) -> str:
+    """The header's sentence on what ``<name>_engage`` does for this design (and why)."""
+    forced = dc.continuous.forced_floquet_max
+    if dc.engage_keeps_state:
+        return (f"{dc.name.upper()}_ENGAGE_KEEPS_STATE 1: the state is kept, the soft start and the slew limit "
+                f"start again from 0 force: stepped with its force off, the RIO driven by z converges to the "
+                f"orbit (forced multiplier {forced:.4g} < 1 per period), so its force is the orbit's at once.  "
+                f"Keep calling {dc.name}_step while the force is off.")
+    why = ("the RIO driven by z alone drifts from the orbit (forced multiplier "
+           f"{forced:.4g} >= 1 per period)" if forced is not None and dc.controller in ("rio", "rio_modal")
+           else "the controller is started from its initial state when its force is applied")
+    return f"{dc.name.upper()}_ENGAGE_KEEPS_STATE 0: as {dc.name}_init (FAULT excepted): {why}."
+
+
 def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
     env = template_environment()
     real = dc.real
@@ -196,7 +210,8 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         status_bits=list(STATUS_BITS.items()), state_names=list(dc.state_names),
         param_lines=_param_lines(dc.continuous.description, real),
         state_fields=_state_fields(dc.name, NAME, dc), fabs="fabs" if real == "double" else "fabsf",
-        **_envelope_context(dc, NAME),
+        **_envelope_context(dc, NAME), engage_keeps_state=dc.engage_keeps_state,
+        engage_lines=textwrap.wrap(_engage_text(dc), width=92, break_long_words=False, break_on_hyphens=False),
     )
     x0 = [(c_literal(v, real, "initial state"), s) for v, s in zip(dc.x0, dc.state_names)]
     return {
@@ -370,7 +385,8 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
             reject_limit=dc.envelope.reject_limit, fault_ramp_s=dc.envelope.fault_ramp_s,
             fault_ramp_samples=dc.envelope.fault_ramp, given=list(dc.envelope.given),
             soft_start_periods=getattr(dc.envelope, "soft_start_periods", None),
-            soft_start_samples=getattr(dc.envelope, "soft_start", None)),
+            soft_start_samples=getattr(dc.envelope, "soft_start", None),
+            engage="keep_state" if dc.engage_keeps_state else "init"),
         sampled_floquet_max=None if sampled is None else sampled.floquet_max,
         sampled_certified=None if sampled is None else sampled.certified,
         sampled=None if sampled is None else SampledRecord(**sampled.record()),

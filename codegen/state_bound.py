@@ -107,6 +107,8 @@ def unit_state_bound(varpi: float, mu: float, h: float, z_in: float, dt: float, 
     P, q = rk4_input_maps(A, np.array([0.0, 1.0]), s)
     W = 2.0 * varpi * (abs(mu) + abs(h) * z_in)
     g = sum(np.abs(qj) for qj in q) * W
+    if float(np.max(np.abs(np.linalg.eigvals(P)))) >= 1.0:  # the RK4 step itself grows: no bound (no overflow)
+        return None
     acc, Pn = np.zeros(2), np.eye(2)
     for n in range(MAX_TERMS):
         acc += np.abs(Pn) @ g

@@ -165,7 +165,7 @@ class Target:
         ctx = {"target": self, "version": cpgdesign_version(), **context}
         return template_environment().get_template(template).render(ctx)
 
-    def render_harness(self, name: str, real: str, **context) -> dict[str, str]:
+    def render_harness(self, name: str, real: str, has_engage: bool = True, **context) -> dict[str, str]:
         """The harness of one controller: output file name -> rendered text.
 
         Parameters
@@ -174,10 +174,13 @@ class Target:
             The controller's name (``<name>.h`` is included, ``NAME`` is its upper case).
         real : {"double", "float"}
             The controller's ``<name>_real``.
+        has_engage : bool
+            The C has ``<name>_engage`` (the switch-on calls it; C generated before it: ``<name>_init``).
         **context
             More template variables.
         """
-        return {h.output: self.render(h.template, name=name, NAME=name.upper(), real=real, **context)
+        return {h.output: self.render(h.template, name=name, NAME=name.upper(), real=real, has_engage=has_engage,
+                                      **context)
                 for h in self.harness}
 
 

@@ -29,12 +29,6 @@ EXAMPLES = sorted(default_spec_path().parent.glob("*.toml"))
 #: those of thesis_fig33 here and have their own tests); every other bundled example runs every stage here.
 ELSEWHERE = ("physical_load", "thesis_fig34", "two_dof_rayleigh", "thesis_sec26")
 HOST_ONLY = {"host only": "two_dof_rayleigh", "host only, 1-DOF RIO": "thesis_sec26"}
-#: Bundled designs whose given values fail the switch_on scenario (issue 19, open): the peak tracking deviation
-#: after the switch measured on their float C (the continuous model of design/rio/switch_on.py gives 0.410 and
-#: 0.155).  Their RIO, started from rest at switch-on, converges at its closed-loop multiplier (0.52, 0.51/0.81)
-#: while the person sheds the force within a period; keeping the state the RIO had while it ran before the
-#: switch (an engage call) brings them to 6.3 % and 6.7 % (measured on the host library, not shipped yet).
-KNOWN_SWITCH_ON_FAILURES = {"thesis_sec26": 0.409, "two_dof_rayleigh": 0.156}
 FULL = [p for p in EXAMPLES if p.stem not in ELSEWHERE]
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 
@@ -146,8 +140,7 @@ def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
                             lambda tool: None if tool in ("qemu-system-arm", "arm-none-eabi-gcc") else which(tool))
         status = run_example(spec, tmp_path)
         note = "Cortex-M4F run skipped."
-    known = KNOWN_SWITCH_ON_FAILURES.get(spec.name)
-    assert status == (3 if known else 0)
+    assert status == 0
     report = (tmp_path / "report.md").read_text()
     assert note in report and "| float | host | yes |" in report and "qemu-cortex-m4 | yes" not in report
     extra = extra_scenarios(controller_kind(spec))  # switch_on for every RIO the registry has it for
@@ -158,14 +151,9 @@ def test_example_without_the_qemu_run_says_so(tmp_path, monkeypatch, case):
         ver = VerifyDocument.read(tmp_path / "verify" / name / "float_host" / VerifyDocument.FILE)
         assert ver.scenario == name and ver.real == "float" and ver.target == "host"
         assert ver.status_counts["nonzero_steps"] == 0 and ver.status_counts["FAULT"] == 0, (name, ver.failed)
-        if known and name == "switch_on":  # the known failure is the transient, nothing else (see KNOWN_...)
-            assert ver.passed is False and len(ver.failed) == 1 and "peak_tracking_deviation" in ver.failed[0]
-            assert ver.to_dict()["switch_on"]["peak_tracking_deviation"] == pytest.approx(known, rel=0.05)
-            assert f"| {name} | **NOT verified** |" in report
-            continue
         assert ver.passed is True, (name, ver.failed)
         assert f"| {name} | verified |" in report
-    assert ("**Verdict:** NOT verified: switch_on." if known else "**Verdict:** all stages verified.") in report
+    assert "**Verdict:** all stages verified." in report
     assert doc.verified is True and doc.controller == controller_kind(spec)
     scenario, _ = pick_scenario(spec.name, doc)
     for path in (tmp_path / "verify").glob("*/verify.json"):

@@ -195,7 +195,7 @@ def test_no_mutable_globals_heap_or_stdio(built, example, real):
     assert not [s for t, s in syms if t in "DdBbCGgSs"], syms  # .data / .bss / common
     undefined = {s for t, s in syms if t == "U"}
     assert not undefined & FORBIDDEN
-    assert {s for t, s in syms if t == "T"} == {f"{dc.name}_init", f"{dc.name}_step"}
+    assert {s for t, s in syms if t == "T"} == {f"{dc.name}_init", f"{dc.name}_engage", f"{dc.name}_step"}
     sfx = "f" if real == "float" else ""
     math_fns = ({"tanh"} if dc.controller in ("rio", "rio_modal") else set()) | ({"exp"} if dc.envelope.soft_start else set())
     assert undefined == {f + sfx for f in math_fns}  # the RIO's tanh, the soft start's exp (the RIO's default)

@@ -11,6 +11,7 @@ import pytest
 
 from cpgdesign.codegen import CodegenSettings, continuous_controller, discrete_controller, generate
 from cpgdesign.cli.commands.codegen import run_codegen
+from cpgdesign.codegen.controllers import STATED_DIGITS, stated
 from cpgdesign.codegen.discrete import fastest_rate
 from cpgdesign.codegen.emit import c_literal
 from cpgdesign.codegen.regenerate import GENERATED
@@ -57,7 +58,11 @@ def test_fastest_rate_of_the_rio_is_its_in_phase_pole(example):
     doc = _doc(example)
     p = doc["params"]
     rho = fastest_rate(continuous_controller(doc))
-    assert rho == pytest.approx(_rio_rate(p["varpi"], p["mu"]), rel=1e-12)
+    # codegen states its derived constants at STATED_DIGITS digits (machine-independent bytes)
+    assert rho == stated(_rio_rate(p["varpi"], p["mu"]))
+    exact = _rio_rate(p["varpi"], p["mu"])
+    half_unit = 0.5 * 10.0 ** (math.floor(math.log10(exact)) - STATED_DIGITS + 1)
+    assert abs(rho - exact) <= half_unit
 
 
 def test_dt_rule_picks_substeps_and_refuses_no_dt():

@@ -24,7 +24,7 @@ from cpgdesign.design.errors import NoDesignError
 from cpgdesign.design.rio.choose import DELTA_CAP, SWITCH_ON_SAFETY, choose_rio, needs_choice
 from cpgdesign.design.rio.design import design_rio
 from cpgdesign.design.rio.hints import varpi_ranges_17
-from cpgdesign.design.rio.switch_on import DEVIATION_MAX, switch_on_deviation
+from cpgdesign.design.rio.switch_on import DEVIATION_MAX, engage_keeps_state, switch_on_deviation
 from cpgdesign.design.spec.parse import parse_spec
 
 #: Issue 19's first-time user: m = 0.5, d = 8, k = 20, 0.3 sin 2t, alpha = 1, beta = -2.
@@ -48,7 +48,8 @@ def _reference(data, delta=None, varpis=(5.0, 10.0, 20.0, 30.0)):
             continue
         if des.verified:
             on = switch_on_deviation(p["m"], p["d"], p["k"], hu["alpha"], hu["beta"], tg["amplitude"], tg["omega"],
-                                     des.g, des.h, des.mu, ratio * tg["omega"])
+                                     des.g, des.h, des.mu, ratio * tg["omega"],
+                                     keeps_state=engage_keeps_state(des.orbit.forced_floquet_max))
             return des, on
     return None, None
 
@@ -129,8 +130,10 @@ def test_the_switch_on_model_agrees_with_the_scenario_on_the_generated_c(tmp_pat
     for example in ("physical_load", "thesis_sec26"):
         doc = json.loads((GENERATED / example / "design.json").read_text())
         p, pl, hu, tg = doc["params"], doc["plant"], doc["human"], doc["target"]
+        keeps = engage_keeps_state(doc["forced_floquet_max"])
+        assert keeps == (example == "thesis_sec26")  # forced multipliers 1.037 and 0.842 (design.json)
         model = switch_on_deviation(pl["m"], pl["d"], pl["k"], hu["alpha"], hu["beta"], tg["amplitude"],
-                                    tg["omega"], p["g"], p["h"], p["mu"], p["varpi"])
+                                    tg["omega"], p["g"], p["h"], p["mu"], p["varpi"], keeps_state=keeps)
         res = verify(GENERATED / example / "double", scenario="switch_on", build_dir=tmp_path / example)
         c = res.document.to_dict()["switch_on"]["peak_tracking_deviation"]
         assert model["peak_tracking_deviation"] == pytest.approx(c, rel=0.05, abs=2e-3)
@@ -158,7 +161,8 @@ def test_random_new_loads_get_a_design_that_survives_switch_on(m, d, k, a, w, af
     des = ch.design
     assert des.verified and des.damping[2] <= 0.1
     assert ch.delta <= DELTA_CAP * d * (1 + 1e-12)
-    on = switch_on_deviation(m, d, k, af * d, beta, a, w, des.g, des.h, des.mu, ch.varpi)
+    on = switch_on_deviation(m, d, k, af * d, beta, a, w, des.g, des.h, des.mu, ch.varpi,
+                             keeps_state=engage_keeps_state(des.orbit.forced_floquet_max))
     assert on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX
     ref, ref_on = _reference(data)
     if ref is not None and ref_on["passes"] and ref.damping[2] <= 0.1:

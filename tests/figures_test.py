@@ -28,7 +28,7 @@ def _fake_run(switch_on=20.0, windows=(("before switch-on", 0.0, 20.0), ("last 1
     tt = ca.SX.sym("t")
     loop = SimpleNamespace(t=t, z=z, u=u, v=-u, u_c=u * (1 + 1e-9))
     scenario = SimpleNamespace(
-        name="switch_on", n=1, has_human=True, switch_on=switch_on,
+        name="switch_on", n=1, has_human=True, t_switch=switch_on,
         windows=tuple(Window(n, a, b) for n, a, b in windows),
         reference=lambda t: (0.3 * np.sin(2 * t)[:, None], None, None),
         v_without=ca.Function("v_o", [tt], [-1.2 * ca.sin(2 * tt)]))

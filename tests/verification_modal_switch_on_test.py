@@ -50,7 +50,7 @@ def test_the_modal_scenario_is_the_switch_on_of_the_nominal_world():
     sc = build_scenario("switch_on", doc)
     M, D, K = multi_plant(doc)
     t_on = 10 * PERIOD
-    assert sc.n == 2 and sc.switch_on == pytest.approx(t_on)
+    assert sc.n == 2 and sc.t_switch == pytest.approx(t_on)
     assert [(p.t, p.assist, p.reset) for p in sc.phases] == [(0.0, 0.0, False), (pytest.approx(t_on), 1.0, True)]
     for p in sc.phases:
         np.testing.assert_array_equal(p.M, M)
@@ -93,12 +93,12 @@ def test_modal_switch_on_runs_without_a_nonzero_status(run):
     s = run["extra"]["switch_on"]
     assert s["t"] == pytest.approx(10 * PERIOD) and s["adaptation_time_constant"] == pytest.approx(PERIOD)
     assert s["soft_start"]["periods"] == setup.dc.envelope.soft_start_periods
-    assert s["force_step"] == 0.0  # init at the switch, the soft start's first factor 1 - exp(0) = 0
+    assert s["force_step"] == 0.0  # engage at the switch (the soft start again), its first factor 1 - exp(0) = 0
 
 
 def test_modal_human_alone_before_the_switch_tracks_exactly(run):
     res, sc = run["loop"], run["scenario"]
-    before = res.t < sc.switch_on
+    before = res.t < sc.t_switch
     zd, _, _ = sc.reference(res.t[before])
     assert np.all(res.u[before] == 0.0)
     assert np.abs(res.z[before] - zd).max() <= 1e-9 * np.abs(zd).max()
@@ -111,8 +111,8 @@ def test_modal_deviation_check_is_the_one_named(run):
     assert bool(named) == (dev > SWITCH_ON_DEVIATION_MAX), (dev, run["failed"])
 
 
-@pytest.mark.xfail(strict=True, reason="issue 19: the bundled two_dof_rayleigh C fails switch_on (peak tracking "
-                                       "deviation 0.156 > 0.10: the RIO from init lags about 40 deg in the first "
-                                       "period, then overshoots 1.5x); remove this mark when it passes")
 def test_modal_switch_on_passes(run):
+    """The bundled two_dof_rayleigh C passes switch_on: forced-stable in both modes, its two_dof_rayleigh_engage
+    keeps the state the RIO reached driven by the person's motion (from rest at the switch it failed, 0.156)."""
+    assert run["setup"].manifest.engage_keeps_state
     assert run["failed"] == []

@@ -259,7 +259,7 @@ def physical_load(tmp_path_factory):
 
 def test_physical_load_switches_on_at_40s(physical_load):
     res, sc = physical_load.loop, physical_load.scenario
-    assert sc.switch_on == 40.0  # paper Fig. 11
+    assert sc.t_switch == 40.0  # paper Fig. 11
     assert np.all(res.u[res.t < 40.0] == 0.0)  # the amplifier is off: no force applied
     assert np.any(res.u_c[res.t < 40.0] != 0.0)  # the controller was stepped all the same
     assert res.u[res.t >= 40.0][0] == 0.0  # initialised at switch-on: the RIO at rest outputs g l'Psi(0) = 0

@@ -128,7 +128,7 @@ def test_the_summary_of_a_clean_run_says_no_bit_was_set():
 
 
 def test_status_bits_beyond_the_named_three_follow_them():
-    """A sensor bit added after FAULT (CONTRACT.md, third round) is named too, after FAULT, SATURATED, INPUT_REJECTED."""
+    """A sensor bit added after FAULT (a later status bit such as a stuck-sensor flag) is named too, after FAULT, SATURATED, INPUT_REJECTED."""
     counts = {"nonzero_steps": 5, "INPUT_REJECTED": 2, "SATURATED": 0, "FAULT": 3, "SENSOR_STUCK": 1}
     assert status_phrase(counts) == "FAULT 3, INPUT_REJECTED 2, SENSOR_STUCK 1 (5 nonzero-status steps)"
     assert status_phrase(None) == "not run"

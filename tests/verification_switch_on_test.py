@@ -63,7 +63,7 @@ def test_matched_soft_start_keeps_the_deviation_within_10_percent(runs):
     # the applied force against the reference's, gated alike before the switch (was 1.0: the ungated reference)
     assert r["discretization_force_error"] < 0.05
     assert r["status_counts"]["nonzero_steps"] == 0 and r["max_rel_error"] == 0.0
-    assert s["force_step"] == 0.0  # init at the switch and the ramp's first factor 1 - exp(0): no force step
+    assert s["force_step"] == 0.0  # engage at the switch (the soft start again) and its first factor 1 - exp(0): no force step
     assert s["t"] == 10 * PERIOD == 40.0
     assert s["adaptation_time_constant"] == pytest.approx(PERIOD) and s["adaptation_time_constant_periods"] == 1.0
     assert s["soft_start"] == {"periods": SOFT_START_PERIODS, "samples": round(SOFT_START_PERIODS * PERIOD / 0.001)}
@@ -72,7 +72,7 @@ def test_matched_soft_start_keeps_the_deviation_within_10_percent(runs):
 
 def test_human_alone_before_the_switch_tracks_exactly(runs):
     res, sc = runs["soft"].loop, runs["soft"].scenario
-    before = res.t < sc.switch_on
+    before = res.t < sc.t_switch
     zd, _, _ = sc.reference(res.t[before])
     assert np.all(res.u[before] == 0.0)
     assert np.abs(res.z[before] - zd).max() <= 1e-9 * (math.pi / 8)

@@ -138,6 +138,11 @@ class Manifest:
     document: ManifestDocument
 
     @property
+    def engage_keeps_state(self) -> bool:
+        """``<name>_engage`` keeps the controller's state at switch-on (``envelope.engage``; older manifests: no)."""
+        return getattr(self.document.envelope, "engage", None) == "keep_state"
+
+    @property
     def source(self) -> Path:
         """``<name>.c``."""
         return self.gendir / f"{self.name}.c"
@@ -146,6 +151,11 @@ class Manifest:
     def header(self) -> Path:
         """``<name>.h``."""
         return self.gendir / f"{self.name}.h"
+
+
+def _has_engage(m: Manifest) -> bool:
+    """The generated C has ``<name>_engage`` (manifests from before it have no ``envelope.engage``)."""
+    return getattr(m.document.envelope, "engage", None) is not None
 
 
 def read_manifest(gendir) -> Manifest:
@@ -332,7 +342,7 @@ def _build_object(m: Manifest, build_dir, kind: str, cmd: list[str], cc: str, wh
 def build_sanitizer_harness(m: Manifest, build_dir) -> BuildResult:
     """The host harness with AddressSanitizer and UBSan (cached); see the module notes."""
     cc = toolchain("sanitize")[HOST.compiler]
-    files = HOST.render_harness(m.name, m.real)
+    files = HOST.render_harness(m.name, m.real, has_engage=_has_engage(m))
     cmd = HOST.sanitizer_command(cc, "harness", [*files, m.source.name])
     d = _cache_dir(build_dir, "sanitize", _sources(m) + [files[k] for k in sorted(files)]
                    + [cmd[1:], _compiler_version(cc)])
@@ -346,28 +356,31 @@ def build_sanitizer_harness(m: Manifest, build_dir) -> BuildResult:
 
 
 # ----------------------------------------------------------------------------- Cortex-M4F
-def vectors_header(m: Manifest, z: np.ndarray, reinit: int | None = None) -> str:
+def vectors_header(m: Manifest, z: np.ndarray, reinit: int | None = None, engage: int | None = None) -> str:
     """``cpgv_vectors.h``: the input sequence as exact literals (codegen.emit.c_literal) of ``<name>_real``.
 
-    ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+    ``reinit``: the sample before whose step ``<name>_init`` is called again; ``engage``: before whose
+    step ``<name>_engage`` is (the switch-on); None: never.
     """
     z = np.asarray(z, dtype=float).reshape(-1, m.nz)
     flat = [c_literal(v, m.real, "test input", nonfinite=True) for v in z.ravel()] or ["0"]
     rows = [flat[i:i + 6] for i in range(0, len(flat), 6)]
     return CORTEX_M4F.render(CORTEX_M4F.vectors.template, name=m.name, real=m.real, n=len(z), nz=m.nz,
-                             reinit="0xFFFFFFFFu" if reinit is None else f"{int(reinit)}u", size=max(1, z.size),
+                             reinit="0xFFFFFFFFu" if reinit is None else f"{int(reinit)}u",
+                             engage="0xFFFFFFFFu" if engage is None else f"{int(engage)}u", size=max(1, z.size),
                              rows=rows)
 
 
-def build_m4_elf(m: Manifest, build_dir, z: np.ndarray, reinit: int | None = None) -> BuildResult:
+def build_m4_elf(m: Manifest, build_dir, z: np.ndarray, reinit: int | None = None,
+                 engage: int | None = None) -> BuildResult:
     """The Cortex-M4F ELF of the controller and an input sequence (cached on the sequence too).
 
-    ``reinit``: the sample before whose step the harness calls ``<name>_init`` again (the
-    controller switched on mid-run); None: only at the start.
+    ``reinit``: the sample before whose step the harness calls ``<name>_init`` again; ``engage``:
+    before whose step it calls ``<name>_engage`` (the controller switched on mid-run); None: never.
     """
     cc = toolchain(CORTEX_M4F.name)[CORTEX_M4F.compiler]
-    files = CORTEX_M4F.render_harness(m.name, m.real)
-    files[CORTEX_M4F.vectors.output] = vectors_header(m, z, reinit)
+    files = CORTEX_M4F.render_harness(m.name, m.real, has_engage=_has_engage(m))
+    files[CORTEX_M4F.vectors.output] = vectors_header(m, z, reinit, engage)
     obj = f"{m.name}.o"
     compile_cmd = CORTEX_M4F.object_command(cc, obj, m.source.name)
     sources = [f for f in files if f.endswith(".c")]

@@ -75,8 +75,8 @@ class Phase(PlantPhase):
 
     ``assist`` is 1 when the controller's force is applied (and the human's feedforward
     is the one with ``u_d``), 0 when the controller is switched off (see the module notes).
-    ``reset``: the controller is set to its initial state (``<name>_init``) at ``t`` (the
-    moment it is switched on).  The plant part ``t, M, D, K`` is the design layer's
+    ``reset``: the controller is switched on at ``t`` (``<name>_engage``: its initial state,
+    or its state kept when :attr:`Scenario.engage_keeps_state`; the soft start begins).  The plant part ``t, M, D, K`` is the design layer's
     :class:`~cpgdesign.design.models.schedule.PlantPhase`.
     """
 
@@ -145,9 +145,12 @@ class Scenario:
         the checks a scenario definition adds, :mod:`cpgdesign.verification.scenarios`).
     source : str
         Where the scenario's numbers come from.
-    switch_on : float or None
+    t_switch : float or None
         Time the controller's force is switched on (a phase with ``assist = 1`` after one
         with ``assist = 0``); None: on throughout.
+    engage_keeps_state : bool
+        At a phase's ``reset`` the controller is switched on by ``<name>_engage``: True, it keeps
+        its state (a forced-stable RIO); False, it restarts from its initial state.
     rig : object or None
         What model (1) leaves out (:class:`cpgdesign.verification.rig.RigModel`: actuator
         lag, computation delay, encoder, noise, friction, a higher-order plant); None: the
@@ -176,8 +179,9 @@ class Scenario:
     feedforward_without: ca.Function | None = None
     checks: dict = field(default_factory=dict)
     source: str = ""
-    switch_on: float | None = None
+    t_switch: float | None = None
     rig: object | None = None
+    engage_keeps_state: bool = False
 
     @property
     def autonomous(self) -> bool:
@@ -503,7 +507,7 @@ def simulate_continuous(sc: Scenario, loop: ca.Function, X0, t: np.ndarray, outp
     out = np.empty((t.size, X0.size))
     x, tc = X0, float(t[0])
     for i, ph in enumerate(sc.phases):
-        if ph.reset:  # the controller switched on from its initial state
+        if ph.reset and not sc.engage_keeps_state:  # switched on (<name>_engage) from its initial state
             x = np.concatenate([x[:2 * sc.n], X0[2 * sc.n:]])
         last = i + 1 == len(sc.phases) or sc.phases[i + 1].t > t[-1]
         t_hi = float(t[-1]) if last else float(sc.phases[i + 1].t)

@@ -96,6 +96,12 @@ class HostController:
         self._init = self._lib[f"{manifest.name}_init"]
         self._init.restype = None
         self._init.argtypes = [ctypes.c_void_p]
+        try:  # older generated C has no <name>_engage: the switch-on is <name>_init there
+            self._engage = self._lib[f"{manifest.name}_engage"]
+            self._engage.restype = None
+            self._engage.argtypes = [ctypes.c_void_p]
+        except AttributeError:
+            self._engage = None
         self._step = self._lib[f"{manifest.name}_step"]
         self._step.restype = ctypes.c_int
         self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
@@ -111,6 +117,13 @@ class HostController:
     def init(self) -> None:
         """``<name>_init``: the design's initial state."""
         self._init(ctypes.byref(self._state))
+
+    def engage(self) -> None:
+        """``<name>_engage``: the switch-on (``<name>_init`` for C generated before it existed)."""
+        if self._engage is None:
+            self.init()
+        else:
+            self._engage(ctypes.byref(self._state))
 
     def state(self) -> np.ndarray:
         """The controller state (the struct's member ``x``) as double."""
@@ -221,10 +234,11 @@ class HostController:
         st = self._step(ctypes.byref(self._state), self._z, self._u)
         return np.array(self._u[:], dtype=float), int(st)
 
-    def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, z, reinit: int | None = None, engage: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Feed a whole sequence from the initial state (see the module notes).
 
-        ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+        ``reinit``: the sample before whose step ``<name>_init`` is called again; ``engage``: before
+        whose step ``<name>_engage`` is (the switch-on); None: never.
         Fills :attr:`states` (the member ``x``, ``(N + 1, nx)``) and :attr:`full_states`
         (the whole struct after init and after each step, ``N + 1``
         :class:`~cpgdesign.codegen.discrete.ControllerState`).
@@ -235,6 +249,8 @@ class HostController:
         st = np.empty(len(z), dtype=int)
         full = [self.full_state()]
         for k, zk in enumerate(z):
+            if k == engage:
+                self.engage()
             if k == reinit:
                 self.init()
             u[k], st[k] = self.step(zk)
@@ -313,10 +329,11 @@ class SanitizedHarness:
         self.report: SanitizerReport | None = None
         self.states: np.ndarray | None = None
 
-    def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, z, reinit: int | None = None, engage: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Feed a sequence; the run's :class:`SanitizerReport` is left in :attr:`report`.
 
-        ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+        ``reinit``: the sample before whose step ``<name>_init`` is called again; ``engage``: before
+        whose step ``<name>_engage`` is (the switch-on); None: never.
         """
         import subprocess
 
@@ -330,7 +347,8 @@ class SanitizedHarness:
         env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=99",
                "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=98", "PATH": "/usr/bin:/bin"}
         try:
-            args = [str(self.exe), "z.bin", "u.bin"] + ([] if reinit is None else [str(int(reinit))])
+            args = [str(self.exe), "z.bin", "u.bin"] + ([] if reinit is None and engage is None else [
+                str(-1 if reinit is None else int(reinit)), str(-1 if engage is None else int(engage))])
             proc = subprocess.run(args, cwd=work, capture_output=True, text=True,
                                   timeout=TIMEOUT, env=env)
         except subprocess.TimeoutExpired:
@@ -387,14 +405,15 @@ class QemuController:
         """The emulator command line."""
         return CORTEX_M4F.emulator_command(self.qemu, str(elf))
 
-    def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, z, reinit: int | None = None, engage: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Feed a sequence on the emulated target (see the module notes).
 
-        ``reinit``: the sample before whose step ``<name>_init`` is called again (None: never).
+        ``reinit``: the sample before whose step ``<name>_init`` is called again; ``engage``: before
+        whose step ``<name>_engage`` is (the switch-on); None: never.
         """
         m = self.manifest
         z = np.asarray(z, dtype=float).reshape(-1, m.nz)
-        built = build_m4_elf(m, self.build_dir, z, reinit)
+        built = build_m4_elf(m, self.build_dir, z, reinit, engage)
         self.warnings = built.warnings
         work = built.path.parent
         out = work / "u.bin"

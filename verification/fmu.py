@@ -132,6 +132,22 @@ class FmuController:
         self._slave.enterInitializationMode(startTime=t)
         self._slave.exitInitializationMode()
 
+    def engage(self) -> None:
+        """The switch-on: ``<name>_engage`` is :meth:`init` for a controller whose ``engage`` is ``init``.
+
+        Raises
+        ------
+        SpecError
+            The controller keeps its state at switch-on (``envelope.engage = keep_state``): the FMU has
+            no input that calls ``<name>_engage``, and ``fmi3Reset`` would restart the controller
+            from rest instead.
+        """
+        if self.manifest.engage_keeps_state:
+            raise SpecError(f"--target fmu: {self.manifest.name}_engage keeps the controller's state at the "
+                            "scenario's switch-on and the FMU has no input that calls it: run this scenario "
+                            "with --target host or qemu-cortex-m4")
+        self.init()
+
     def state(self) -> np.ndarray:
         """The locals ``x[j]``: the controller state, as double."""
         return self._get(self._vr_x)
@@ -146,14 +162,17 @@ class FmuController:
         status = int(self._slave.getUInt32(self._vr_status)[0])
         return self._get(self._vr_u), status
 
-    def run(self, z, reinit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Feed a whole sequence from the initial state; ``reinit``: the sample before whose step init is called."""
+    def run(self, z, reinit: int | None = None, engage: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a whole sequence from the initial state; ``reinit``/``engage``: the sample before whose step
+        init/:meth:`engage` is called."""
         z = np.asarray(z, dtype=float).reshape(-1, self.manifest.nz)
         self.init()
         u = np.empty_like(z)
         st = np.empty(len(z), dtype=int)
         states = [self.state()]
         for k, zk in enumerate(z):
+            if k == engage:
+                self.engage()
             if k == reinit:
                 self.init()
             u[k], st[k] = self.step(zk)

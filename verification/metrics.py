@@ -246,8 +246,8 @@ def _toolkit_steps(dc, z, states, status, reinit, full_states) -> tuple[np.ndarr
     """
     N = len(z)
     xk = states[:-1].copy()
-    if reinit is not None and 0 <= reinit < N:
-        xk[reinit] = states[0]
+    if reinit is not None and 0 <= reinit < N and not dc.engage_keeps_state:
+        xk[reinit] = states[0]  # <name>_engage is <name>_init for this controller
     xn, up = (np.asarray(v, dtype=float).T for v in dc.step_function.map(N)(xk.T, z.T))
     xn, up = xn.reshape(N, dc.nx), up.reshape(N, dc.nz)
     soft, gains = soft_start_gains(dc, status, reinit)
@@ -261,7 +261,7 @@ def _toolkit_steps(dc, z, states, status, reinit, full_states) -> tuple[np.ndarr
         if full_states is None:
             xn[k], up[k], st[k] = dc.step(xk[k], z[k], soft=int(soft[k]))
         else:
-            nxt, up[k], st[k] = dc.step_state(dc.init_state() if k == reinit else full_states[k], z[k])
+            nxt, up[k], st[k] = dc.step_state(dc.engage_state(full_states[k]) if k == reinit else full_states[k], z[k])
             xn[k] = nxt.x
     return xn, up, st
 
@@ -503,17 +503,26 @@ def aligned_error(res: LoopResult, zc: np.ndarray, sc: Scenario) -> tuple[float,
 def replay_outputs(dc, z: np.ndarray, status: np.ndarray, reinit: int | None = None) -> np.ndarray:
     """The toolkit's discrete controller on the input sequence ``z`` (saturated like the C), open loop.
 
-    ``reinit``: restart from the initial state before this sample's step (as the C was).
+    ``reinit``: the switch-on (``<name>_engage``) before this sample's step, as the C had it: the
+    soft start again, from the state reached (``engage_keeps_state``) or from the initial state.
     """
     if reinit is not None and 0 < reinit < len(z):
-        return np.vstack([replay_outputs(dc, z[:reinit], status[:reinit]),
-                          replay_outputs(dc, z[reinit:], status[reinit:])])
+        u1, x1 = _replay(dc, z[:reinit], status[:reinit], dc.x0)
+        u2, _ = _replay(dc, z[reinit:], status[reinit:], x1 if dc.engage_keeps_state else dc.x0)
+        return np.vstack([u1, u2])
+    return _replay(dc, z, status, dc.x0)[0]
+
+
+def _replay(dc, z: np.ndarray, status: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`replay_outputs` of one stretch from ``x0`` (the soft start from its first sample): ``(u, last x)``."""
     if status.any():  # faults: the step with its guards, sample by sample
-        return dc.simulate(z)[1]
+        x, u, _ = dc.simulate(z, x0)
+        return u, x[-1]
     acc = dc.step_function.mapaccum("replay", len(z))
-    _, u = acc(dc.x0, z.T)
+    xs, u = acc(x0, z.T)
     u = np.asarray(u, dtype=float).T.reshape(len(z), -1)
     _, gains = soft_start_gains(dc, status)
     if gains is not None:  # the soft start, then the saturation (as the C)
         u = u * gains[:, None]
-    return np.clip(u, -dc.u_max, dc.u_max)
+    last = np.asarray(xs, dtype=float)[:, -1] if len(z) else np.asarray(x0, dtype=float)
+    return np.clip(u, -dc.u_max, dc.u_max), last

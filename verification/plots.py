@@ -60,8 +60,8 @@ def _motion(ax, vr, t) -> None:
     for k, w in enumerate(sc.windows):
         ax.axvspan(w.t0, w.t1, color=_WINDOW_COLORS[k % len(_WINDOW_COLORS)], alpha=0.08,
                    label=f"window: {w.name}")
-    if sc.switch_on is not None:
-        ax.axvline(sc.switch_on, color="C3", lw=0.9, ls=":", label=f"switch-on, t = {sc.switch_on:g} s")
+    if sc.t_switch is not None:
+        ax.axvline(sc.t_switch, color="C3", lw=0.9, ls=":", label=f"switch-on, t = {sc.t_switch:g} s")
     _legend(ax)
     ax.set_ylabel(f"position z [{POSITION_UNIT}]")
     doc = vr.document

@@ -236,10 +236,18 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
         raise SpecError(f"--rig: only the rig scenario reads a [rig] table (scenario {settings.scenario!r})")
     # the settings the C was generated with, envelope overrides included
     dc = discrete_controller(doc, CodegenSettings.from_manifest(m.document), str(design_path))
-    definition = definition.for_controller(dc)  # its soft start: the scenarios measure after the ramp
+    if m.engage_keeps_state != dc.engage_keeps_state:  # a manifest without envelope.engage: init (older C)
+        raise SpecError(f"{m.gendir / 'manifest.json'}: envelope.engage is "
+                        f"{getattr(m.document.envelope, 'engage', None) or 'init'!r}, the "
+                        f"design's is {'keep_state' if dc.engage_keeps_state else 'init'} (regenerate the C)")
+    definition = definition.for_controller(dc)  # its soft start and engage: the scenarios measure after the ramp
     sc = definition.build(doc)
     if sc.n != m.nz:
         raise SpecError(f"--scenario {sc.name}: {sc.n}-DOF scenario for a controller with nz = {m.nz}")
+    if settings.target == FMU.name and sc.reset_sample(m.dt) is not None and m.engage_keeps_state:
+        raise SpecError(f"--target fmu: scenario {sc.name} switches the controller on with {m.name}_engage, which "
+                        "keeps its state, and the FMU has no input that calls it: run it with --target host or "
+                        "qemu-cortex-m4")
     build_dir = settings.build_dir or Path(tempfile.mkdtemp(prefix="cpgdesign-verify-"))
     return _Setup(m, doc, design_path, definition, sc, dc, settings, build_dir)
 
@@ -255,7 +263,7 @@ def _host_loop(setup: _Setup, sc: Scenario) -> _Loop:
 
     def recorded_step(z):
         if len(trace) - 1 == reinit:
-            host.init()
+            host.engage()
         out = host.step(z)
         trace.append(host.state())
         full.record()
@@ -277,7 +285,7 @@ def _on_qemu(setup: _Setup, host: _Loop, found: Findings) -> _Loop:
     """The host loop's ``z`` fed to the emulated Cortex-M4F, the plant driven by its forces."""
     m = setup.manifest
     q = QemuController(m, setup.build_dir)
-    u_q, st_q = q.run(host.z_fed, reinit=setup.reinit)
+    u_q, st_q = q.run(host.z_fed, engage=setup.reinit)
     res_q = simulate_forced(setup.scenario, u_q, m.dt)
     res_q.status = st_q
     cons = rel_error(res_q.z, host.loop.z)
@@ -303,7 +311,7 @@ def _on_fmu(setup: _Setup, host: _Loop, found: Findings) -> _Loop:
 
         def recorded_step(z):
             if len(trace) - 1 == setup.reinit:
-                fmu.init()
+                fmu.engage()
             out = fmu.step(z)
             trace.append(fmu.state())
             return out
@@ -332,7 +340,7 @@ def _sanitizer(setup: _Setup, cl: _Loop, found: Findings) -> None:
     m, dc, res = setup.manifest, setup.dc, cl.loop
     try:
         san = SanitizedHarness(m, setup.build_dir)
-        u_s, st_s = san.run(np.nan_to_num(cl.z_fed), reinit=setup.reinit)
+        u_s, st_s = san.run(np.nan_to_num(cl.z_fed), engage=setup.reinit)
     except BuildError as exc:
         found.add(sanitizer={"clean": False, "error": str(exc)})
         found.fail("sanitizer: " + str(exc).splitlines()[0])

@@ -76,6 +76,8 @@ class ScenarioDefinition:
     #: The generated controller's soft start in design periods and in samples (:meth:`for_controller`; 0: none).
     soft_start_periods: float = 0.0
     soft_start_samples: int = 0
+    #: ``<name>_engage`` keeps the controller's state at a switch-on (:meth:`for_controller`; False: it is init).
+    engage_keeps_state: bool = False
 
     def for_controller(self, dc) -> "ScenarioDefinition":
         """This definition for the generated controller ``dc`` (its soft start), a copy.
@@ -95,6 +97,7 @@ class ScenarioDefinition:
         out = copy.copy(self)
         out.soft_start_periods = float(getattr(dc.envelope, "soft_start_periods", 0.0) or 0.0)
         out.soft_start_samples = int(getattr(dc.envelope, "soft_start", 0) or 0)
+        out.engage_keeps_state = bool(getattr(dc, "engage_keeps_state", False))
         return out
 
     def soft_start_time(self, doc) -> float:
@@ -153,4 +156,5 @@ class ScenarioDefinition:
     def _scenario(self, **fields) -> Scenario:
         """A :class:`~.cosim.Scenario` with this definition's name, description, source and checks."""
         fields.setdefault("source", self.source)
+        fields.setdefault("engage_keeps_state", self.engage_keeps_state)
         return Scenario(name=self.name, description=self.description, checks=dict(self.checks), **fields)

@@ -152,7 +152,7 @@ class RigScenario(_RIOScenario):
             rig.reference = self.build(doc, RigSettings.ideal(), assist_on=assist_on, reference=False)
         return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.array([0.0, a * omega]),
                               feedforward=feed, v_without=v_o, feedforward_without=feed0, windows=windows,
-                              switch_on=switch, rig=rig)
+                              t_switch=switch, rig=rig)
 
     def extra_metrics(self, run: ScenarioRun) -> dict:
         on = switch_on_metrics(run.loop, run.scenario)

@@ -232,7 +232,7 @@ class PhysicalLoad(_RIOScenario):
         windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),
                    Window("before switch-on", SWITCH_ON - MEASURE_PERIODS * T, SWITCH_ON - 1e-6, omega=omega))
         return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.array([0.0, a * omega]), feedforward=ff,
-                              v_without=v_o, feedforward_without=ff0, windows=windows, switch_on=SWITCH_ON)
+                              v_without=v_o, feedforward_without=ff0, windows=windows, t_switch=SWITCH_ON)
 
     def extra_metrics(self, run: ScenarioRun) -> dict:
         on = switch_on_metrics(run.loop, run.scenario)
@@ -283,7 +283,7 @@ class _SwitchOnScenario(ScenarioDefinition):
         windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),
                    Window("before switch-on", t_on - MEASURE_PERIODS * T, t_on - 1e-6, omega=omega))
         sc = self._scenario(n=n, t_end=t_end, phases=phases, xp0=xp0, feedforward=ff, v_without=v_o,
-                            feedforward_without=ff0, windows=windows, switch_on=t_on)
+                            feedforward_without=ff0, windows=windows, t_switch=t_on)
         sc.checks["adaptation_periods"] = float(tau_periods)  # the tau used: in thresholds, read by extra_metrics
         return sc
 
@@ -293,7 +293,7 @@ class _SwitchOnScenario(ScenarioDefinition):
         tau = sc.checks["adaptation_periods"]
         span = switch_on_span_metrics(run.loop, sc, sc.windows[0].t0)
         first = switch_on_metrics(run.loop, sc)
-        on = {**span, "t": sc.switch_on, "adaptation_time_constant": tau * T,
+        on = {**span, "t": sc.t_switch, "adaptation_time_constant": tau * T,
               "adaptation_time_constant_periods": tau,
               "soft_start": {"periods": self.soft_start_periods, "samples": self.soft_start_samples},
               "first_period": first}

@@ -10,7 +10,7 @@ what names the files, so nothing in it is believed on its own:
 * :func:`check_header`: the generated header agrees with the manifest: ``<NAME>_NX``,
   ``<NAME>_NZ``, ``typedef ... <name>_real;``, ``<NAME>_SUBSTEPS``, ``<NAME>_DT``,
   ``<NAME>_U_MAX``, the ``<NAME>_STATUS_*`` bits, the state struct's member
-  ``<name>_real x[<NAME>_NX]`` and the prototypes of ``<name>_init`` and ``<name>_step``
+  ``<name>_real x[<NAME>_NX]`` and the prototypes of ``<name>_init``, ``<name>_engage`` and ``<name>_step``
   that the drivers call.  The manifest itself carries the hashes and so cannot be hashed;
   this is what keeps an edited ``"real"`` or ``"nx"`` from sizing a ctypes buffer wrongly
   (a segmentation fault or a bus error before this check).
@@ -259,8 +259,14 @@ def check_header(m: Manifest) -> HeaderInfo:
     if member not in info.state_members:
         raise SpecError(f"{h}: {m.name}_state has no member '{member}' (the state the drivers read; "
                         f"members: {info.state_members})")
+    engage = getattr(m.document.envelope, "engage", None)
+    if engage is not None:  # C generated with <name>_engage: its policy as the manifest says
+        got = _int_define(info, "ENGAGE_KEEPS_STATE")
+        if got != (1 if engage == "keep_state" else 0):
+            fail(f"{NAME}_ENGAGE_KEEPS_STATE", got, "envelope.engage", engage)
     expected = {f"{m.name}_init": f"void {m.name}_init({m.name}_state*)",
-                f"{m.name}_step": f"int {m.name}_step({m.name}_state*,const {m.name}_real*,{m.name}_real*)"}
+                f"{m.name}_step": f"int {m.name}_step({m.name}_state*,const {m.name}_real*,{m.name}_real*)",
+                **({f"{m.name}_engage": f"void {m.name}_engage({m.name}_state*)"} if engage is not None else {})}
     for fn, proto in expected.items():
         got = info.prototypes.get(fn)
         if got is None:

@@ -72,6 +72,9 @@ class EnvelopeRecord(Record):
                                            "<name>_init (0: none; older manifests: none)", optional=True,
                                            minimum=0)
     soft_start_samples: int | None = key("samples of the soft start (0: none)", optional=True, minimum=0)
+    engage: str | None = key("what <name>_engage does at switch-on: keep_state (the RIO's state kept, the soft "
+                             "start and the slew limit from 0 force; a forced-stable RIO) or init (as <name>_init, "
+                             "FAULT excepted); older manifests: init", optional=True, enum=["keep_state", "init"])
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpgdesign.design.errors import NoDesignError, NumericalError, SpecError
-from cpgdesign.design.rio.switch_on import DEVIATION_MAX, switch_on_deviation
+from cpgdesign.design.rio.switch_on import DEVIATION_MAX, engage_keeps_state, switch_on_deviation
 
 __all__ = ["DEFAULT_FLOQUET_MARGIN", "VARPI_RATIOS", "FRACTIONS", "FORCED_COST", "RIOChoice", "NoDesignError",
            "choose_rio", "needs_choice", "TARGET_DT", "RATE_DT_MAX"]
@@ -360,7 +360,8 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
         first = first or (cand, des_c)
         on = None
         if des_c.verified and des_c.damping[2] <= THEOREM1_MAX:
-            on = switch_on_deviation(m, d, k, alpha, beta, a, omega, des_c.g, des_c.h, des_c.mu, float(cand[1]))
+            on = switch_on_deviation(m, d, k, alpha, beta, a, omega, des_c.g, des_c.h, des_c.mu, float(cand[1]),
+                                     keeps_state=engage_keeps_state(des_c.orbit.forced_floquet_max))
             des_c.switch_on = on
             if on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX:
                 chosen, des = cand, des_c

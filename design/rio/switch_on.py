@@ -2,7 +2,8 @@
 
 The ``switch_on`` verification scenario (``cpgdesign verify --scenario switch_on``) closes the
 generated C with the design's plant and a person who has been tracking ``z_d`` alone; at the
-switch the controller starts from rest (``<name>_init``), its force rises by the soft start
+switch the controller is switched on (``<name>_engage``: from rest, or with the state it reached
+driven by the person's motion while its force was off, for a forced-stable RIO), its force rises by the soft start
 ``1 - exp(-10 t / T_s)`` (``T_s`` = :data:`SOFT_START_PERIODS` design periods), and the person's
 feedforward moves from ``v_o`` to ``v_o - u_d`` with the time constant ``tau`` =
 :data:`ADAPTATION_PERIODS` period (first order).  It passes when the peak tracking deviation
@@ -23,7 +24,7 @@ import math
 import casadi as ca
 import numpy as np
 
-__all__ = ["switch_on_deviation", "DEVIATION_MAX", "ADAPTATION_PERIODS", "SOFT_START_PERIODS", "STEPS"]
+__all__ = ["switch_on_deviation", "engage_keeps_state", "ENGAGE_FORCED_MAX", "BEFORE_PERIODS", "DEVIATION_MAX", "ADAPTATION_PERIODS", "SOFT_START_PERIODS", "STEPS"]
 
 #: The scenario's limit on the peak tracking deviation after the switch, relative to the amplitude.
 DEVIATION_MAX = 0.10
@@ -31,6 +32,11 @@ DEVIATION_MAX = 0.10
 ADAPTATION_PERIODS = 1.0
 SOFT_START_PERIODS = 10.0
 SOFT_START_TIME_CONSTANTS = 10.0
+#: The generated C's ``<name>_engage`` keeps a RIO's state when its forced multiplier (``x_d`` of (10) driven
+#: by ``z`` alone, every mode) is below this (codegen's ``<NAME>_ENGAGE_KEEPS_STATE``).
+ENGAGE_FORCED_MAX = 1.0
+#: Design periods the scenario runs with the force off before the switch (the person tracking alone).
+BEFORE_PERIODS = 10
 #: RK4 steps per period of ``z_d``.
 STEPS = 256
 
@@ -44,20 +50,32 @@ def _step_function(u_d, m, d, k, alpha, beta, g, h, mu, varpi, a, omega, dt) -> 
     tau, ts = ADAPTATION_PERIODS * T, SOFT_START_PERIODS * T
     rio = rio_function()
 
+    on = ca.SX.sym("on")  # 1 after the switch (t from the switch), 0 before (the force off, v_d = v_o)
+
     def f(tt, xx):
         zd, zdd, zddd = a * ca.sin(omega * tt), a * omega * ca.cos(omega * tt), -a * omega**2 * ca.sin(omega * tt)
-        v_d = m * zddd + d * zdd + k * zd - (1 - ca.exp(-tt / tau)) * u_d(tt)  # v_o - (1 - e^-t/tau) u_d
+        v_d = m * zddd + d * zdd + k * zd - on * (1 - ca.exp(-tt / tau)) * u_d(tt)  # v_o - (1 - e^-t/tau) u_d
         xcdot, u = rio(xx[2:], xx[0], g, h, mu, varpi)
-        soft = 1 - ca.exp(-SOFT_START_TIME_CONSTANTS * tt / ts)
+        soft = on * (1 - ca.exp(-SOFT_START_TIME_CONSTANTS * tt / ts))
         v = v_d + alpha * (xx[1] - zdd) + beta * (xx[0] - zd)
         return ca.vertcat(xx[1], (v + soft * u - d * xx[1] - k * xx[0]) / m, xcdot)
 
     x = ca.SX.sym("x", 6)
     t = ca.SX.sym("t")
-    return ca.Function("switch_on_step", [x, t], [rk4_step(f, t, x, dt)])
+    return ca.Function("switch_on_step", [x, t, on], [rk4_step(f, t, x, dt)])
 
 
-def switch_on_deviation(m, d, k, alpha, beta, a, omega, g, h, mu, varpi, periods: int | None = None) -> dict:
+def engage_keeps_state(forced_floquet_max) -> bool:
+    """The C's ``<name>_engage`` keeps the RIO's state: its forced multiplier (a list: every mode's) is finite and
+    below :data:`ENGAGE_FORCED_MAX`."""
+    if forced_floquet_max is None:
+        return False
+    values = np.atleast_1d(np.asarray(forced_floquet_max, dtype=float))
+    return bool(values.size and np.all(np.isfinite(values)) and np.all(values < ENGAGE_FORCED_MAX))
+
+
+def switch_on_deviation(m, d, k, alpha, beta, a, omega, g, h, mu, varpi, periods: int | None = None,
+                        keeps_state: bool = False) -> dict:
     """Peak tracking deviation after the switch (module notes) of a 1-DOF RIO design.
 
     Parameters
@@ -70,6 +88,10 @@ def switch_on_deviation(m, d, k, alpha, beta, a, omega, g, h, mu, varpi, periods
         The design's RIO.
     periods : int, optional
         Length of the run after the switch (default: 10 adaptation time constants and the soft start, plus 5).
+    keeps_state : bool
+        The C's ``<name>_engage`` keeps the state (``<NAME>_ENGAGE_KEEPS_STATE``, a forced-stable RIO):
+        the RIO runs from rest, its force off, for the scenario's :data:`BEFORE_PERIODS` before the
+        switch and keeps its state; False: it starts from rest at the switch.
 
     Returns
     -------
@@ -87,9 +109,13 @@ def switch_on_deviation(m, d, k, alpha, beta, a, omega, g, h, mu, varpi, periods
     dt = T / STEPS
     step = _step_function(u_d, m, d, k, alpha, beta, g, h, mu, varpi, a, omega, dt)
     x = np.array([0.0, a * omega, 0.0, 0.0, 0.0, 0.0])
+    if keeps_state:  # the force off: the plant stays on z_d (v_d = v_o), the RIO driven by it
+        for j in range(BEFORE_PERIODS * STEPS):
+            x = np.asarray(step(x, j * dt, 0.0), dtype=float).ravel()
+        x[:2] = (0.0, a * omega)  # whole periods: the plant on z_d(0), the RIO where z_d drove it
     peak = 0.0
     for j in range(n_per * STEPS):
-        x = np.asarray(step(x, j * dt), dtype=float).ravel()
+        x = np.asarray(step(x, j * dt, 1.0), dtype=float).ravel()
         tj = (j + 1) * dt
         dev = abs(x[0] - a * math.sin(omega * tj)) / a
         if not math.isfinite(dev):

@@ -179,7 +179,8 @@ static int physical_load_latch(physical_load_state *s, physical_load_real *u, in
     return status | PHYSICAL_LOAD_STATUS_FAULT;
 }
 
-void physical_load_init(physical_load_state *s)
+/* The design's initial state, the envelope's memory cleared, FAULT cleared (s not NULL). */
+static void physical_load_reset(physical_load_state *s)
 {
     /* Initial state: x = 0: the RIO at rest, first output u = 0. */
     static const physical_load_real x0[PHYSICAL_LOAD_NX] = {
@@ -189,9 +190,6 @@ void physical_load_init(physical_load_state *s)
         0.0  /* p2dot */
     };
     int i;
-    if (s == NULL) {
-        return;
-    }
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
         s->x[i] = x0[i];
     }
@@ -204,6 +202,23 @@ void physical_load_init(physical_load_state *s)
     s->fault = 0;
     s->ramp = 0;
     s->soft = 0;  /* the soft start begins (see physical_load.h) */
+}
+
+void physical_load_init(physical_load_state *s)
+{
+    if (s == NULL) {
+        return;
+    }
+    physical_load_reset(s);
+}
+
+void physical_load_engage(physical_load_state *s)
+{
+    /* PHYSICAL_LOAD_ENGAGE_KEEPS_STATE 0 (see physical_load.h): as physical_load_init, FAULT excepted. */
+    if ((s == NULL) || (s->fault != 0)) {
+        return;
+    }
+    physical_load_reset(s);
 }
 
 int physical_load_step(physical_load_state *s, const physical_load_real *z, physical_load_real *u)

@@ -11,9 +11,11 @@
  * varpi = 10.0
  *
  * PHYSICAL_LOAD_init: x = 0: the RIO at rest, first output u = 0.
- *   Call it when the force output is enabled (switch-on), not only at boot: a controller
- *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
+ *   Call it at boot and to clear FAULT (the only call that does).
+ * physical_load_engage: call it when the force output is enabled (switch-on; cpgdesign verify's
+ *   scenarios with a switch-on do).  It does nothing while FAULT is latched.
+ *   PHYSICAL_LOAD_ENGAGE_KEEPS_STATE 0: as physical_load_init (FAULT excepted): the RIO driven
+ *   by z alone drifts from the orbit (forced multiplier 1.037 >= 1 per period).
  * PHYSICAL_LOAD_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 15.4217, capped at 2 |g| = 1219.26 (the largest force the RIO can produce).
  *
  * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
@@ -51,7 +53,7 @@
  * Switch-on: physical_load_init sets the last output to 0 and marks z as not yet seen: the first
  *   sample is checked against the range only (switch-on anywhere on the motion), and the force
  *   rises from 0 by at most PHYSICAL_LOAD_DU_MAX per sample.
- * Soft start: the force of the k-th sample after physical_load_init (k = 0, 1, ...; counted in
+ * Soft start: the force of the k-th sample after physical_load_init or physical_load_engage (k = 0, 1, ...; counted in
  *   s->soft) is the controller's output times 1 - exp(-k PHYSICAL_LOAD_SOFT_START_RATE), before
  *   the saturation and the slew limit, for k < PHYSICAL_LOAD_SOFT_START; from then on it is not
  *   multiplied.  The first force after init is 0.  Samples in FAULT, with a non-finite state or
@@ -87,6 +89,7 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_DU_MAX 2.30351  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define PHYSICAL_LOAD_REJECT_LIMIT 63  /* FAULT after more rejected samples of a z[i] in a row */
 #define PHYSICAL_LOAD_FAULT_RAMP 1000  /* samples of the force ramp to 0 after FAULT (1.0 s) */
+#define PHYSICAL_LOAD_ENGAGE_KEEPS_STATE 0  /* physical_load_engage keeps the state (1) or is init (0) */
 #define PHYSICAL_LOAD_SOFT_START 40000  /* samples of the soft start after init (0: none) */
 #define PHYSICAL_LOAD_SOFT_START_RATE 0.00025  /* soft start: 1 - exp(-k RATE) at sample k */
 #define PHYSICAL_LOAD_Z_MAX_0 2.35619  /* range |z[0]| */
@@ -119,6 +122,9 @@ typedef struct {
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void physical_load_init(physical_load_state *s);
+
+/* Switch-on: the force is enabled from the next step (see above; no effect while FAULT is latched). */
+void physical_load_engage(physical_load_state *s);
 
 /* One sample: read z[PHYSICAL_LOAD_NZ], write u[PHYSICAL_LOAD_NZ], advance s; returns the status bits. */
 int physical_load_step(physical_load_state *s, const physical_load_real *z, physical_load_real *u);

@@ -12,9 +12,11 @@
  * kappa = 1.0
  *
  * THESIS_FIG33_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0.
- *   Call it when the force output is enabled (switch-on), not only at boot: a controller
- *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
+ *   Call it at boot and to clear FAULT (the only call that does).
+ * thesis_fig33_engage: call it when the force output is enabled (switch-on; cpgdesign verify's
+ *   scenarios with a switch-on do).  It does nothing while FAULT is latched.
+ *   THESIS_FIG33_ENGAGE_KEEPS_STATE 0: as thesis_fig33_init (FAULT excepted): the controller is
+ *   started from its initial state when its force is applied.
  * THESIS_FIG33_U_MAX: 2 x the largest orbit force alpha omega max |t_out (d, delta)| over the design orbit, the plant and each plant_schedule entry (omega, d, delta from its M, D, K).
  *
  * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
@@ -77,6 +79,7 @@ typedef double thesis_fig33_real;
 #define THESIS_FIG33_DU_MAX 0.16  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define THESIS_FIG33_REJECT_LIMIT 25  /* FAULT after more rejected samples of a z[i] in a row */
 #define THESIS_FIG33_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
+#define THESIS_FIG33_ENGAGE_KEEPS_STATE 0  /* thesis_fig33_engage keeps the state (1) or is init (0) */
 #define THESIS_FIG33_SOFT_START 0  /* samples of the soft start after init (0: none) */
 #define THESIS_FIG33_Z_MAX_0 6.0  /* range |z[0]| */
 #define THESIS_FIG33_DZ_MAX_0 0.024  /* jump of z[0] per sample */
@@ -108,6 +111,9 @@ typedef struct {
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void thesis_fig33_init(thesis_fig33_state *s);
+
+/* Switch-on: the force is enabled from the next step (see above; no effect while FAULT is latched). */
+void thesis_fig33_engage(thesis_fig33_state *s);
 
 /* One sample: read z[THESIS_FIG33_NZ], write u[THESIS_FIG33_NZ], advance s; returns the status bits. */
 int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_fig33_real *u);

@@ -178,7 +178,8 @@ static int thesis_fig33_latch(thesis_fig33_state *s, thesis_fig33_real *u, int s
     return status | THESIS_FIG33_STATUS_FAULT;
 }
 
-void thesis_fig33_init(thesis_fig33_state *s)
+/* The design's initial state, the envelope's memory cleared, FAULT cleared (s not NULL). */
+static void thesis_fig33_reset(thesis_fig33_state *s)
 {
     /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
     static const thesis_fig33_real x0[THESIS_FIG33_NX] = {
@@ -188,9 +189,6 @@ void thesis_fig33_init(thesis_fig33_state *s)
         0.0f  /* y2 */
     };
     int i;
-    if (s == NULL) {
-        return;
-    }
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
         s->x[i] = x0[i];
     }
@@ -203,6 +201,23 @@ void thesis_fig33_init(thesis_fig33_state *s)
     s->fault = 0;
     s->ramp = 0;
     s->soft = 0;  /* the soft start begins (see thesis_fig33.h) */
+}
+
+void thesis_fig33_init(thesis_fig33_state *s)
+{
+    if (s == NULL) {
+        return;
+    }
+    thesis_fig33_reset(s);
+}
+
+void thesis_fig33_engage(thesis_fig33_state *s)
+{
+    /* THESIS_FIG33_ENGAGE_KEEPS_STATE 0 (see thesis_fig33.h): as thesis_fig33_init, FAULT excepted. */
+    if ((s == NULL) || (s->fault != 0)) {
+        return;
+    }
+    thesis_fig33_reset(s);
 }
 
 int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_fig33_real *u)

@@ -211,7 +211,8 @@ static int thesis_fig34_latch(thesis_fig34_state *s, thesis_fig34_real *u, int s
     return status | THESIS_FIG34_STATUS_FAULT;
 }
 
-void thesis_fig34_init(thesis_fig34_state *s)
+/* The design's initial state, the envelope's memory cleared, FAULT cleared (s not NULL). */
+static void thesis_fig34_reset(thesis_fig34_state *s)
 {
     /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
     static const thesis_fig34_real x0[THESIS_FIG34_NX] = {
@@ -223,9 +224,6 @@ void thesis_fig34_init(thesis_fig34_state *s)
         0.0  /* y3_2 */
     };
     int i;
-    if (s == NULL) {
-        return;
-    }
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
         s->x[i] = x0[i];
     }
@@ -238,6 +236,23 @@ void thesis_fig34_init(thesis_fig34_state *s)
     s->fault = 0;
     s->ramp = 0;
     s->soft = 0;  /* the soft start begins (see thesis_fig34.h) */
+}
+
+void thesis_fig34_init(thesis_fig34_state *s)
+{
+    if (s == NULL) {
+        return;
+    }
+    thesis_fig34_reset(s);
+}
+
+void thesis_fig34_engage(thesis_fig34_state *s)
+{
+    /* THESIS_FIG34_ENGAGE_KEEPS_STATE 0 (see thesis_fig34.h): as thesis_fig34_init, FAULT excepted. */
+    if ((s == NULL) || (s->fault != 0)) {
+        return;
+    }
+    thesis_fig34_reset(s);
 }
 
 int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_fig34_real *u)

@@ -11,9 +11,13 @@
  * varpi = 3.0
  *
  * THESIS_SEC26_init: x = 0: the RIO at rest, first output u = 0.
- *   Call it when the force output is enabled (switch-on), not only at boot: a controller
- *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
+ *   Call it at boot and to clear FAULT (the only call that does).
+ * thesis_sec26_engage: call it when the force output is enabled (switch-on; cpgdesign verify's
+ *   scenarios with a switch-on do).  It does nothing while FAULT is latched.
+ *   THESIS_SEC26_ENGAGE_KEEPS_STATE 1: the state is kept, the soft start and the slew limit
+ *   start again from 0 force: stepped with its force off, the RIO driven by z converges to the
+ *   orbit (forced multiplier 0.8417 < 1 per period), so its force is the orbit's at once.  Keep
+ *   calling thesis_sec26_step while the force is off.
  * THESIS_SEC26_U_MAX: 4 x the largest force on the design orbit, 2 |g| psi(max |x_d|) = 20.1918, capped at 2 |g| = 85.7341 (the largest force the RIO can produce).
  *
  * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
@@ -50,7 +54,7 @@
  * Switch-on: thesis_sec26_init sets the last output to 0 and marks z as not yet seen: the first
  *   sample is checked against the range only (switch-on anywhere on the motion), and the force
  *   rises from 0 by at most THESIS_SEC26_DU_MAX per sample.
- * Soft start: the force of the k-th sample after thesis_sec26_init (k = 0, 1, ...; counted in
+ * Soft start: the force of the k-th sample after thesis_sec26_init or thesis_sec26_engage (k = 0, 1, ...; counted in
  *   s->soft) is the controller's output times 1 - exp(-k THESIS_SEC26_SOFT_START_RATE), before
  *   the saturation and the slew limit, for k < THESIS_SEC26_SOFT_START; from then on it is not
  *   multiplied.  The first force after init is 0.  Samples in FAULT, with a non-finite state or
@@ -86,6 +90,7 @@ typedef double thesis_sec26_real;
 #define THESIS_SEC26_DU_MAX 0.909502  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define THESIS_SEC26_REJECT_LIMIT 50  /* FAULT after more rejected samples of a z[i] in a row */
 #define THESIS_SEC26_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
+#define THESIS_SEC26_ENGAGE_KEEPS_STATE 1  /* thesis_sec26_engage keeps the state (1) or is init (0) */
 #define THESIS_SEC26_SOFT_START 31416  /* samples of the soft start after init (0: none) */
 #define THESIS_SEC26_SOFT_START_RATE 0.0003183091418385536  /* soft start: 1 - exp(-k RATE) at sample k */
 #define THESIS_SEC26_Z_MAX_0 6.0  /* range |z[0]| */
@@ -118,6 +123,9 @@ typedef struct {
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void thesis_sec26_init(thesis_sec26_state *s);
+
+/* Switch-on: the force is enabled from the next step (see above; no effect while FAULT is latched). */
+void thesis_sec26_engage(thesis_sec26_state *s);
 
 /* One sample: read z[THESIS_SEC26_NZ], write u[THESIS_SEC26_NZ], advance s; returns the status bits. */
 int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_sec26_real *u);

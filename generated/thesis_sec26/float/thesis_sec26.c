@@ -179,7 +179,8 @@ static int thesis_sec26_latch(thesis_sec26_state *s, thesis_sec26_real *u, int s
     return status | THESIS_SEC26_STATUS_FAULT;
 }
 
-void thesis_sec26_init(thesis_sec26_state *s)
+/* The design's initial state, the envelope's memory cleared, FAULT cleared (s not NULL). */
+static void thesis_sec26_reset(thesis_sec26_state *s)
 {
     /* Initial state: x = 0: the RIO at rest, first output u = 0. */
     static const thesis_sec26_real x0[THESIS_SEC26_NX] = {
@@ -189,9 +190,6 @@ void thesis_sec26_init(thesis_sec26_state *s)
         0.0f  /* p2dot */
     };
     int i;
-    if (s == NULL) {
-        return;
-    }
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
         s->x[i] = x0[i];
     }
@@ -204,6 +202,27 @@ void thesis_sec26_init(thesis_sec26_state *s)
     s->fault = 0;
     s->ramp = 0;
     s->soft = 0;  /* the soft start begins (see thesis_sec26.h) */
+}
+
+void thesis_sec26_init(thesis_sec26_state *s)
+{
+    if (s == NULL) {
+        return;
+    }
+    thesis_sec26_reset(s);
+}
+
+void thesis_sec26_engage(thesis_sec26_state *s)
+{
+    /* The state kept (THESIS_SEC26_ENGAGE_KEEPS_STATE 1, see thesis_sec26.h): the soft start and the slew limit from 0. */
+    int i;
+    if ((s == NULL) || (s->fault != 0)) {
+        return;
+    }
+    for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+        s->u_last[i] = 0.0f;
+    }
+    s->soft = 0;
 }
 
 int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_sec26_real *u)

@@ -11,9 +11,13 @@
  * varpi = [3.5, 3.5]
  *
  * TWO_DOF_RAYLEIGH_init: x = 0: every RIO at rest, first output u = 0.
- *   Call it when the force output is enabled (switch-on), not only at boot: a controller
- *   stepped while its output is not applied drifts from the state the loop needs
- *   (cpgdesign verify, scenario physical_load, reports both policies).  It also clears FAULT.
+ *   Call it at boot and to clear FAULT (the only call that does).
+ * two_dof_rayleigh_engage: call it when the force output is enabled (switch-on; cpgdesign verify's
+ *   scenarios with a switch-on do).  It does nothing while FAULT is latched.
+ *   TWO_DOF_RAYLEIGH_ENGAGE_KEEPS_STATE 1: the state is kept, the soft start and the slew limit
+ *   start again from 0 force: stepped with its force off, the RIO driven by z converges to the
+ *   orbit (forced multiplier 0.9825 < 1 per period), so its force is the orbit's at once.  Keep
+ *   calling two_dof_rayleigh_step while the force is off.
  * TWO_DOF_RAYLEIGH_U_MAX: 4 x the largest force on the design orbit, max_j |(M E u_m)_j| = 1.7313, capped at 2 max_j sum_i |(M E)_ji| |g_i| = 10.6973 (the largest force the RIO can produce).
  *
  * Envelope (docs/c_api.md), derived at codegen from the design orbit unless given:
@@ -50,7 +54,7 @@
  * Switch-on: two_dof_rayleigh_init sets the last output to 0 and marks z as not yet seen: the first
  *   sample is checked against the range only (switch-on anywhere on the motion), and the force
  *   rises from 0 by at most TWO_DOF_RAYLEIGH_DU_MAX per sample.
- * Soft start: the force of the k-th sample after two_dof_rayleigh_init (k = 0, 1, ...; counted in
+ * Soft start: the force of the k-th sample after two_dof_rayleigh_init or two_dof_rayleigh_engage (k = 0, 1, ...; counted in
  *   s->soft) is the controller's output times 1 - exp(-k TWO_DOF_RAYLEIGH_SOFT_START_RATE), before
  *   the saturation and the slew limit, for k < TWO_DOF_RAYLEIGH_SOFT_START; from then on it is not
  *   multiplied.  The first force after init is 0.  Samples in FAULT, with a non-finite state or
@@ -86,6 +90,7 @@ typedef double two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_DU_MAX 0.0909804  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define TWO_DOF_RAYLEIGH_REJECT_LIMIT 40  /* FAULT after more rejected samples of a z[i] in a row */
 #define TWO_DOF_RAYLEIGH_FAULT_RAMP 628  /* samples of the force ramp to 0 after FAULT (0.6283185307179586 s) */
+#define TWO_DOF_RAYLEIGH_ENGAGE_KEEPS_STATE 1  /* two_dof_rayleigh_engage keeps the state (1) or is init (0) */
 #define TWO_DOF_RAYLEIGH_SOFT_START 25133  /* samples of the soft start after init (0: none) */
 #define TWO_DOF_RAYLEIGH_SOFT_START_RATE 0.0003978832610512076  /* soft start: 1 - exp(-k RATE) at sample k */
 #define TWO_DOF_RAYLEIGH_Z_MAX_0 1.8  /* range |z[0]| */
@@ -124,6 +129,9 @@ typedef struct {
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
 void two_dof_rayleigh_init(two_dof_rayleigh_state *s);
+
+/* Switch-on: the force is enabled from the next step (see above; no effect while FAULT is latched). */
+void two_dof_rayleigh_engage(two_dof_rayleigh_state *s);
 
 /* One sample: read z[TWO_DOF_RAYLEIGH_NZ], write u[TWO_DOF_RAYLEIGH_NZ], advance s; returns the status bits. */
 int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real *z, two_dof_rayleigh_real *u);

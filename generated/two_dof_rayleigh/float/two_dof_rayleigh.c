@@ -348,7 +348,8 @@ static int two_dof_rayleigh_latch(two_dof_rayleigh_state *s, two_dof_rayleigh_re
     return status | TWO_DOF_RAYLEIGH_STATUS_FAULT;
 }
 
-void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
+/* The design's initial state, the envelope's memory cleared, FAULT cleared (s not NULL). */
+static void two_dof_rayleigh_reset(two_dof_rayleigh_state *s)
 {
     /* Initial state: x = 0: every RIO at rest, first output u = 0. */
     static const two_dof_rayleigh_real x0[TWO_DOF_RAYLEIGH_NX] = {
@@ -362,9 +363,6 @@ void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
         0.0f  /* p2dot_2 */
     };
     int i;
-    if (s == NULL) {
-        return;
-    }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
         s->x[i] = x0[i];
     }
@@ -377,6 +375,27 @@ void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
     s->fault = 0;
     s->ramp = 0;
     s->soft = 0;  /* the soft start begins (see two_dof_rayleigh.h) */
+}
+
+void two_dof_rayleigh_init(two_dof_rayleigh_state *s)
+{
+    if (s == NULL) {
+        return;
+    }
+    two_dof_rayleigh_reset(s);
+}
+
+void two_dof_rayleigh_engage(two_dof_rayleigh_state *s)
+{
+    /* The state kept (TWO_DOF_RAYLEIGH_ENGAGE_KEEPS_STATE 1, see two_dof_rayleigh.h): the soft start and the slew limit from 0. */
+    int i;
+    if ((s == NULL) || (s->fault != 0)) {
+        return;
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+        s->u_last[i] = 0.0f;
+    }
+    s->soft = 0;
 }
 
 int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real *z, two_dof_rayleigh_real *u)
