@@ -58,14 +58,6 @@ __all__ = ["DEFAULT_FLOQUET_MARGIN", "VARPI_RATIOS", "FRACTIONS", "FORCED_COST",
 #: Default ``[rio].floquet_margin``: the chosen design's ``floquet_max + tol < 1 - margin``.
 DEFAULT_FLOQUET_MARGIN = 0.1
 
-#: The margin the choice aims at first when the spec gives none: ``floquet_max < 0.1``, a loop that settles within
-#: a period or two.  The ``switch_on`` scenario needs it: the person sheds the machine's force within about a
-#: period while the controller builds up from rest, and a slowly settling loop with little net damping turns the
-#: mismatch into a large deviation (measured peak tracking deviation after the switch: physical_load, floquet_max
-#: 0.069, 4 %; a chosen design at floquet_max 0.35, 32 %; thesis_sec26, 0.52, 41 %; the scenario allows 10 %).
-#: When nothing meets it, :data:`DEFAULT_FLOQUET_MARGIN` is used.
-SWITCH_ON_MARGIN = 0.9
-
 #: ``varpi / omega_d`` candidates (log-spaced; those within 3 % of ``omega_d`` or ``omega_n`` are left out:
 #: ``g`` of (11a) is singular at ``varpi = omega_d`` and (17)'s ratio at ``omega_n``).
 VARPI_RATIOS = tuple(float(v) for v in np.geomspace(0.25, 40.0, 15))
@@ -101,8 +93,9 @@ SWITCH_ON_SAFETY = 0.9
 LADDER_FACTOR = 0.8
 LADDER_STEPS = 6
 
-#: Candidates given the ordinary design before the choice gives up.
-FINAL_TRIES = 5
+#: Candidates given the ordinary design before the choice gives up (ranked ones first, one per ``varpi``, then the
+#: ``delta`` ladders of those that failed the switch-on check).
+FINAL_TRIES = 16
 
 #: ``delta <= DELTA_CAP d``: the person keeps at least 5 % of the damping force (the human power ratio along the
 #: target, ``(d - delta) / d``, stays positive with room for Theorem 1's error).
@@ -325,12 +318,10 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
                 + f" ({stop})")
         return candidates, curves, found
 
-    targets = [1.0 - margin] if spec.rio.floquet_margin is not None else [1.0 - SWITCH_ON_MARGIN, 1.0 - margin]
-    for limit in targets:
-        candidates, curves, found = search(limit)
-        if found:
-            break
-    margin = 1.0 - limit
+    # one margin: the switch-on transient is checked on its own (the continuous model of the switch_on scenario,
+    # with the C's engage policy) for each ranked candidate below, with a delta ladder where it fails
+    limit = 1.0 - margin
+    candidates, curves, found = search(limit)
     search_time = time.perf_counter() - tic
     if not found:
         reasons = sorted({c["reason"] for c in candidates})
@@ -344,9 +335,11 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
             ranked.append(f)
     tic = time.perf_counter()
     tried, des, chosen, rejected, first = 0, None, None, [], None
-    queue, ladders = list(ranked[:FINAL_TRIES]), {}
-    while queue and tried < FINAL_TRIES + LADDER_STEPS:
+    queue, ladders, failed_varpi = list(ranked), {}, set()
+    while queue and tried < FINAL_TRIES:
         cand = queue.pop(0)
+        if cand[1] in failed_varpi and not str(cand[4]).startswith("switch-on"):
+            continue  # a larger delta at this varpi failed: its ladder (queued below) covers the smaller ones
         tried += 1
         spec_c = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, delta=float(cand[0]),
                                                                    varpi=float(cand[1]), floquet_margin=margin))
@@ -371,6 +364,7 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
                else f"switch-on peak tracking deviation {on['peak_tracking_deviation']:.3g} > "
                     f"{SWITCH_ON_SAFETY * DEVIATION_MAX:.3g} of the amplitude")
         rejected.append({"delta": float(cand[0]), "varpi": float(cand[1]), "why": why})
+        failed_varpi.add(cand[1])
         say(f"  not taken: {why}")
         if on is not None and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS:
             # the switch-on transient is the person meeting the controller's force through the loop's net
