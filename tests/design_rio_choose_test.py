@@ -162,7 +162,9 @@ def _random_load(m, d, k, a, w, af, beta):
                 human=dict(alpha=af * d, beta=beta))
 
 
-@settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# derandomized: the same drawn loads on every machine (a choice runs 10-40 s; the draws a run may add are the
+# benchmarks' and the held-out loads' job, not CI's)
+@settings(max_examples=3, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(m=st.floats(0.2, 5.0), d=st.floats(1.0, 30.0), k=st.sampled_from([0.0, 2.0, 20.0]),
        a=st.floats(0.1, 0.8), w=st.floats(0.5, 4.0), af=st.floats(0.0, 0.3), beta=st.floats(-3.0, -0.1))
 @example(**LIGHT_LOADS[0])
