@@ -106,6 +106,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.models.controller import discrete_step
+from cpgdesign.design.rio.switch_on import engage_keeps_state
 from cpgdesign.design.errors import SpecError
 
 from .controllers import ContinuousController, continuous_controller, stated
@@ -597,8 +598,6 @@ class DiscreteController:
         stays within ``x_max``: the proven bound) and an AHO adapts to the person instead of the
         plant: both are switched on from their initial state.
         """
-        from cpgdesign.design.rio.switch_on import engage_keeps_state
-
         return self.controller in ("rio", "rio_modal") and engage_keeps_state(self.continuous.forced_floquet_max)
 
     def engage_state(self, state: ControllerState) -> ControllerState:

@@ -138,9 +138,14 @@ class Manifest:
     document: ManifestDocument
 
     @property
+    def engage(self) -> str | None:
+        """``envelope.engage``: ``"keep_state"`` or ``"init"``; None: C generated before ``<name>_engage`` existed."""
+        return getattr(self.document.envelope, "engage", None)
+
+    @property
     def engage_keeps_state(self) -> bool:
-        """``<name>_engage`` keeps the controller's state at switch-on (``envelope.engage``; older manifests: no)."""
-        return getattr(self.document.envelope, "engage", None) == "keep_state"
+        """``<name>_engage`` keeps the controller's state at switch-on (older manifests: no)."""
+        return self.engage == "keep_state"
 
     @property
     def source(self) -> Path:
@@ -151,11 +156,6 @@ class Manifest:
     def header(self) -> Path:
         """``<name>.h``."""
         return self.gendir / f"{self.name}.h"
-
-
-def _has_engage(m: Manifest) -> bool:
-    """The generated C has ``<name>_engage`` (manifests from before it have no ``envelope.engage``)."""
-    return getattr(m.document.envelope, "engage", None) is not None
 
 
 def read_manifest(gendir) -> Manifest:
@@ -342,7 +342,7 @@ def _build_object(m: Manifest, build_dir, kind: str, cmd: list[str], cc: str, wh
 def build_sanitizer_harness(m: Manifest, build_dir) -> BuildResult:
     """The host harness with AddressSanitizer and UBSan (cached); see the module notes."""
     cc = toolchain("sanitize")[HOST.compiler]
-    files = HOST.render_harness(m.name, m.real, has_engage=_has_engage(m))
+    files = HOST.render_harness(m.name, m.real, has_engage=m.engage is not None)
     cmd = HOST.sanitizer_command(cc, "harness", [*files, m.source.name])
     d = _cache_dir(build_dir, "sanitize", _sources(m) + [files[k] for k in sorted(files)]
                    + [cmd[1:], _compiler_version(cc)])
@@ -379,7 +379,7 @@ def build_m4_elf(m: Manifest, build_dir, z: np.ndarray, reinit: int | None = Non
     before whose step it calls ``<name>_engage`` (the controller switched on mid-run); None: never.
     """
     cc = toolchain(CORTEX_M4F.name)[CORTEX_M4F.compiler]
-    files = CORTEX_M4F.render_harness(m.name, m.real, has_engage=_has_engage(m))
+    files = CORTEX_M4F.render_harness(m.name, m.real, has_engage=m.engage is not None)
     files[CORTEX_M4F.vectors.output] = vectors_header(m, z, reinit, engage)
     obj = f"{m.name}.o"
     compile_cmd = CORTEX_M4F.object_command(cc, obj, m.source.name)

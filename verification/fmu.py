@@ -26,7 +26,24 @@ from cpgdesign.design.errors import SpecError
 
 from .build import Manifest
 
-__all__ = ["FmuController", "fmu_path", "validate"]
+__all__ = ["FmuController", "check_fmu_switch_on", "fmu_path", "validate"]
+
+
+def check_fmu_switch_on(manifest: Manifest, what: str) -> None:
+    """Refuse a switch-on through the FMU of a controller whose ``<name>_engage`` keeps its state.
+
+    The FMU has no input that calls ``<name>_engage``; its only re-initialization, ``fmi3Reset``,
+    is ``<name>_init``, which equals the switch-on only for ``envelope.engage = init``.
+
+    Raises
+    ------
+    SpecError
+        ``envelope.engage`` is ``keep_state`` (``what`` names the run in the message).
+    """
+    if manifest.engage_keeps_state:
+        raise SpecError(f"--target fmu: {what} switches the controller on with {manifest.name}_engage, which keeps "
+                        "its state, and the FMU has no input that calls it: run it with --target host or "
+                        "qemu-cortex-m4")
 
 
 def fmu_path(manifest: Manifest) -> Path:
@@ -142,10 +159,7 @@ class FmuController:
             no input that calls ``<name>_engage``, and ``fmi3Reset`` would restart the controller
             from rest instead.
         """
-        if self.manifest.engage_keeps_state:
-            raise SpecError(f"--target fmu: {self.manifest.name}_engage keeps the controller's state at the "
-                            "scenario's switch-on and the FMU has no input that calls it: run this scenario "
-                            "with --target host or qemu-cortex-m4")
+        check_fmu_switch_on(self.manifest, "the run")
         self.init()
 
     def state(self) -> np.ndarray:

@@ -238,16 +238,16 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
     dc = discrete_controller(doc, CodegenSettings.from_manifest(m.document), str(design_path))
     if m.engage_keeps_state != dc.engage_keeps_state:  # a manifest without envelope.engage: init (older C)
         raise SpecError(f"{m.gendir / 'manifest.json'}: envelope.engage is "
-                        f"{getattr(m.document.envelope, 'engage', None) or 'init'!r}, the "
+                        f"{m.engage or 'init'!r}, the "
                         f"design's is {'keep_state' if dc.engage_keeps_state else 'init'} (regenerate the C)")
     definition = definition.for_controller(dc)  # its soft start and engage: the scenarios measure after the ramp
     sc = definition.build(doc)
     if sc.n != m.nz:
         raise SpecError(f"--scenario {sc.name}: {sc.n}-DOF scenario for a controller with nz = {m.nz}")
-    if settings.target == FMU.name and sc.reset_sample(m.dt) is not None and m.engage_keeps_state:
-        raise SpecError(f"--target fmu: scenario {sc.name} switches the controller on with {m.name}_engage, which "
-                        "keeps its state, and the FMU has no input that calls it: run it with --target host or "
-                        "qemu-cortex-m4")
+    if settings.target == FMU.name and sc.reset_sample(m.dt) is not None:  # refused before anything is built
+        from .fmu import check_fmu_switch_on
+
+        check_fmu_switch_on(m, f"scenario {sc.name}")
     build_dir = settings.build_dir or Path(tempfile.mkdtemp(prefix="cpgdesign-verify-"))
     return _Setup(m, doc, design_path, definition, sc, dc, settings, build_dir)
 

@@ -259,7 +259,7 @@ def check_header(m: Manifest) -> HeaderInfo:
     if member not in info.state_members:
         raise SpecError(f"{h}: {m.name}_state has no member '{member}' (the state the drivers read; "
                         f"members: {info.state_members})")
-    engage = getattr(m.document.envelope, "engage", None)
+    engage = m.engage
     if engage is not None:  # C generated with <name>_engage: its policy as the manifest says
         got = _int_define(info, "ENGAGE_KEEPS_STATE")
         if got != (1 if engage == "keep_state" else 0):

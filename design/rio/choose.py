@@ -335,10 +335,10 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
             ranked.append(f)
     tic = time.perf_counter()
     tried, des, chosen, rejected, first = 0, None, None, [], None
-    queue, ladders, failed_varpi = list(ranked), {}, set()
+    queue, ladders, failed_varpi = [(c, False) for c in ranked], {}, set()  # (candidate, a ladder step)
     while queue and tried < FINAL_TRIES:
-        cand = queue.pop(0)
-        if cand[1] in failed_varpi and not str(cand[4]).startswith("switch-on"):
+        cand, laddered = queue.pop(0)
+        if cand[1] in failed_varpi and not laddered:
             continue  # a larger delta at this varpi failed: its ladder (queued below) covers the smaller ones
         tried += 1
         spec_c = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, delta=float(cand[0]),
@@ -370,8 +370,9 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
             # the switch-on transient is the person meeting the controller's force through the loop's net
             # damping d - alpha - delta: a smaller delta at the same varpi, tried after the other candidates
             ladders[cand[1]] = ladders.get(cand[1], 0) + 1
-            queue.append((LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
-                          f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"))
+            queue.append(((LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+                           f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"),
+                          True))
     if chosen is None:
         if first is None:
             raise NoDesignError(f"{spec.source}: none of the {tried} best candidates could be designed")
