@@ -180,10 +180,9 @@ def test_random_new_loads_get_a_design_that_survives_switch_on(m, d, k, a, w, af
     assert on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX
 
 
-@pytest.mark.xfail(strict=True, reason="issue 19, open: on this light load the choice reaches delta 0.697 at varpi "
-                                       "2.2, the reference 0.9 at varpi 5 (verified, switch-on 0.45 %): its search "
-                                       "finds varpi 4.5 and 6.5 infeasible (epsilon < 0.06, Theorem 1 error 0.76)")
 def test_the_choice_reaches_0_9_of_the_reference_on_a_light_load():
+    """Issue 19's criterion on the light load where the choice once stopped at delta 0.697 (varpi 2.2): the Theorem 1
+    error at the edge of the feasible set (0.63 at delta 0.947, varpi 4.54) is now retried at a slightly smaller delta."""
     data = _random_load(**LIGHT_LOADS[0])
     ch = choose_rio(_spec(data))
     ref, ref_on = _reference(data)

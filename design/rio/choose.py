@@ -89,12 +89,16 @@ THEOREM1_MAX = 0.1
 SWITCH_ON_SAFETY = 0.9
 
 #: A candidate whose switch-on transient is too large is retried at ``LADDER_FACTOR`` x its ``delta``, at most
-#: ``LADDER_STEPS`` times.
+#: ``LADDER_STEPS`` times per ``varpi``.
 LADDER_FACTOR = 0.8
 LADDER_STEPS = 6
+#: A candidate whose Theorem 1 error is too large is retried at ``THEOREM1_LADDER_FACTOR`` x its ``delta``: the
+#: error grows near the edge of the feasible set, where the ``h`` rule moves (a light load: 0.0058 at delta 0.9,
+#: 0.63 at 0.947, varpi 4.54).
+THEOREM1_LADDER_FACTOR = 0.95
 
-#: Candidates given the ordinary design before the choice gives up (ranked ones first, one per ``varpi``, then the
-#: ``delta`` ladders of those that failed the switch-on check).
+#: Candidates given the ordinary design before the choice gives up, one per ``varpi`` and the ``delta`` ladders of
+#: those that failed the Theorem 1 or the switch-on check, each in the ranking's order.
 FINAL_TRIES = 16
 
 #: ``delta <= DELTA_CAP d``: the person keeps at least 5 % of the damping force (the human power ratio along the
@@ -327,9 +331,11 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
         reasons = sorted({c["reason"] for c in candidates})
         raise NoDesignError(f"{spec.source}: no (delta, varpi) meets the conditions with floquet_margin {margin:g}: "
                             + "; ".join(reasons[:3]) + " (a smaller [rio].floquet_margin or a slower target may pass)")
+    def rank(f):  # a forced-stable candidate ranks as if its delta were 1 / (1 - FORCED_COST) larger (module notes)
+        return (-f[0] / ((1 - FORCED_COST) if f[3] else 1.0), f[2] or 1.0)
+
     ranked, seen = [], set()
-    # a forced-stable candidate ranks as if its delta were 1 / (1 - FORCED_COST) larger (module notes)
-    for f in sorted(found, key=lambda f: (-f[0] / ((1 - FORCED_COST) if f[3] else 1.0), f[2] or 1.0)):
+    for f in sorted(found, key=rank):
         if (f[0], f[1]) not in seen:
             seen.add((f[0], f[1]))
             ranked.append(f)
@@ -366,13 +372,17 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
         rejected.append({"delta": float(cand[0]), "varpi": float(cand[1]), "why": why})
         failed_varpi.add(cand[1])
         say(f"  not taken: {why}")
-        if on is not None and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS:
+        if des_c.verified and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS:
             # the switch-on transient is the person meeting the controller's force through the loop's net
-            # damping d - alpha - delta: a smaller delta at the same varpi, tried after the other candidates
+            # damping d - alpha - delta, and the Theorem 1 error grows at the edge of the feasible set: a smaller
+            # delta at the same varpi, ranked among the other candidates by its delta
             ladders[cand[1]] = ladders.get(cand[1], 0) + 1
-            queue.append(((LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
-                           f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"),
-                          True))
+            step = ((THEOREM1_LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+                     f"Theorem 1 accuracy (at delta = {cand[0]:.4g}: error {des_c.damping[2]:.3g})") if on is None else
+                    (LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+                     f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"))
+            at = next((i for i, (c, _) in enumerate(queue) if rank(c) > rank(step)), len(queue))
+            queue.insert(at, (step, True))
     if chosen is None:
         if first is None:
             raise NoDesignError(f"{spec.source}: none of the {tried} best candidates could be designed")
@@ -387,7 +397,8 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
               f"delta; the chosen (delta, varpi) designed by the ordinary procedure (mu, h by its rules), taken when it "
               f"verifies, its Theorem 1 error is <= {THEOREM1_MAX:g} and its switch-on transient (continuous model "
               f"of the switch_on scenario) stays below {SWITCH_ON_SAFETY * DEVIATION_MAX:g} of the amplitude, else "
-              f"delta x {LADDER_FACTOR:g} at that varpi (up to {LADDER_STEPS} times) or the next candidate")
+              f"delta x {THEOREM1_LADDER_FACTOR:g} (Theorem 1) or x {LADDER_FACTOR:g} (switch-on) at that varpi (up to "
+              f"{LADDER_STEPS} times), ranked among the other candidates by its delta")
     binding = ("delta <= 0.95 d (no over-compensation)" if stop.startswith("delta <= 0.95 d") else stop)
     if stop.startswith("switch-on"):
         binding = stop
