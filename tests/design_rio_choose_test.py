@@ -188,3 +188,30 @@ def test_the_choice_reaches_0_9_of_the_reference_on_a_light_load():
     ref, ref_on = _reference(data)
     assert ref is not None and ref_on["passes"] and ref.damping[2] <= 0.1
     assert ch.delta >= 0.9 * ref.spec.rio.delta
+
+
+#: A Rayleigh 2-DOF load not bundled (D = 0.5 K), no [rio]: mode 1's own switch-on (7.6 % of its amplitude) passes,
+#: but DOF 2 sees E_21 of it against its small amplitude: the generated C measured 12.1 % before the modes were
+#: fitted to the per-DOF bound.
+TWO_DOF = dict(name="two_new", plant=dict(M=[[1.5, 0.3], [0.3, 0.8]], D=[[3.0, -0.6], [-0.6, 1.6]],
+                                          K=[[6.0, -1.2], [-1.2, 3.2]]),
+               target=dict(amplitude=[0.25, 0.15], phase=[0.0, 0.7], omega=1.8))
+
+
+def test_a_modal_choice_passes_switch_on_per_dof_in_c(tmp_path):
+    """Each mode chosen, the per-DOF bound of their switch-on transients within the choice's limit, and the
+    generated C's switch_on scenario (every DOF against its own amplitude) passing with no status bit."""
+    from cpgdesign.codegen import generate
+    from cpgdesign.design.rio.modal import design_multi
+    from cpgdesign.design.rio.modal_modes import dof_switch_on_deviation
+    from cpgdesign.verification import verify
+
+    des = design_multi(_spec(TWO_DOF))
+    assert des.verified and all(m.choice is not None for m in des.modes)
+    bound, _ = dof_switch_on_deviation(des.modes, des.modal.E, TWO_DOF["target"]["amplitude"], 1.8)
+    assert bound.max() <= SWITCH_ON_SAFETY * DEVIATION_MAX
+    generate(des.document(), tmp_path / "c")
+    res = verify(tmp_path / "c", scenario="switch_on", build_dir=tmp_path / "b").document.to_dict()
+    assert res["pass"] is True, res["failed"]
+    assert res["status_counts"]["nonzero_steps"] == 0
+    assert res["switch_on"]["peak_tracking_deviation"] <= bound.max() * 1.05  # the bound holds on the C (5 %: dt)

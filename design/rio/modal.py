@@ -49,6 +49,7 @@ from cpgdesign.design.models.rio_modal import closed_loop_multi_function, rio_mu
 from cpgdesign.design.rio.design import DesignOptions
 from cpgdesign.design.rio.modal_floquet import full_floquet, match_multipliers
 from cpgdesign.design.rio.modal_modes import (EXCITATION_RTOL, MODE_PARAMS, ModalTarget, ModeDesign, design_mode,
+                                              fit_switch_on,
                                               modal_targets, mode_arrays, mode_parameters)
 from cpgdesign.design.rio.modal_orbit import MultiOrbit, Simulation, multi_orbit, simulate_multi
 from cpgdesign.design.rio.modal_power import PowerCheck, power_check
@@ -250,6 +251,7 @@ def design_multi(spec, per_mode: Mapping | None = None, *, options: DesignOption
     modes = [design_mode(i + 1, mp.omega[i], mp.rho, tgt.amplitude[i], tgt.phase[i], tgt.omega,
                          delta=par["delta"][i], varpi=par["varpi"][i], mu=par["mu"][i], h=par["h"][i],
                          excited=bool(tgt.excited[i]), options=options) for i in range(mp.n)]
+    modes = fit_switch_on(modes, mp.E, np.broadcast_to(spec.target.amplitude, (mp.n,)), tgt.omega, options)
     des = RIOMultiDesign(name=spec.name, modal=mp, target=tgt,
                          target_amplitude=np.broadcast_to(spec.target.amplitude, (mp.n,)).astype(float),
                          target_phase=np.broadcast_to(spec.target.phase, (mp.n,)).astype(float), modes=modes,

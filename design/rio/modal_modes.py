@@ -30,6 +30,8 @@ from cpgdesign.design.rio.design import DesignOptions, RIODesign, design_rio, fl
 from cpgdesign.design.spec.parse import parse_spec
 
 __all__ = [
+    "dof_switch_on_deviation",
+    "fit_switch_on",
     "MODE_PARAMS",
     "EXCITATION_RTOL",
     "ModalTarget",
@@ -344,3 +346,62 @@ def _design_unexcited(d, k, omega_d, delta, varpi, mu, h, options: DesignOptions
 def mode_arrays(modes) -> dict:
     """``{"g", "h", "mu", "varpi", "delta"}``: one array over the modes each (the Functions' inputs)."""
     return {k: np.array([getattr(m, k) for m in modes]) for k in ("g", "h", "mu", "varpi", "delta")}
+
+
+def dof_switch_on_deviation(modes, E, amplitudes, omega_d: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bound of the per-DOF switch-on deviation from the modes' own (:mod:`cpgdesign.design.rio.switch_on`).
+
+    The plant is Rayleigh, so the modes' switch-on transients are independent and the DOFs' are
+    ``z - z_d = E (q - q_d)``: ``|z_i - z_d,i| <= sum_j |E_ij| dev_j a_j``, relative to the DOF's
+    amplitude ``A_i`` (a DOF whose target does not move: the largest ``A``, as the ``switch_on``
+    scenario measures).  Each mode's transient is the 1-DOF model with the generated C's engage
+    policy, one for the whole controller (the state kept only if every mode is forced-stable).
+
+    Returns
+    -------
+    bound : ndarray (n,)
+        Per DOF, relative to its amplitude.
+    contributions : ndarray (n, n_modes)
+        ``|E_ij| dev_j a_j / A_i``.
+    """
+    from cpgdesign.design.rio.switch_on import engage_keeps_state, switch_on_deviation
+
+    keeps = engage_keeps_state([m.orbit.forced_floquet_max for m in modes if m.excited])
+    dev = np.array([switch_on_deviation(1.0, m.d, m.k, 0.0, 0.0, m.a, omega_d, m.g, m.h, m.mu, m.varpi,
+                                        keeps_state=keeps)["peak_tracking_deviation"] * m.a if m.excited else 0.0
+                    for m in modes])
+    A = np.abs(np.asarray(amplitudes, dtype=float))
+    A = np.where(A > 0, A, A.max())
+    contributions = np.abs(np.asarray(E, dtype=float)) * dev[None, :] / A[:, None]
+    return contributions.sum(axis=1), contributions
+
+
+def fit_switch_on(modes, E, amplitudes, omega_d: float, options: DesignOptions | None = None) -> list:
+    """The modes with the chosen ``delta`` of the mode that drives the worst DOF's switch-on lowered until the
+    bound of :func:`dof_switch_on_deviation` meets the choice's limit (given values are never changed).
+
+    Each step redesigns that mode at :data:`~cpgdesign.design.rio.choose.LADDER_FACTOR` x its ``delta``, its
+    ``varpi`` kept (``mu`` and ``h`` by the rules), at most
+    :data:`~cpgdesign.design.rio.choose.LADDER_STEPS` times in all; the mode's ``choice`` records it.
+    """
+    from cpgdesign.design.rio.choose import LADDER_FACTOR, LADDER_STEPS, SWITCH_ON_SAFETY
+    from cpgdesign.design.rio.switch_on import DEVIATION_MAX
+
+    modes = list(modes)
+    free = [j for j, m in enumerate(modes) if m.choice is not None and not m.choice.get("unexcited")]
+    limit = SWITCH_ON_SAFETY * DEVIATION_MAX
+    for _ in range(LADDER_STEPS if free else 0):  # every delta given: nothing to choose
+        bound, contrib = dof_switch_on_deviation(modes, E, amplitudes, omega_d)
+        if not np.any(bound > limit):
+            break
+        worst = int(np.argmax(bound))
+        j = max(free, key=lambda j_: contrib[worst, j_])
+        m = modes[j]
+        delta = LADDER_FACTOR * m.delta
+        new = design_mode(m.index, m.omega_n, m.d / m.omega_n**2, m.a, m.phase, omega_d, delta=delta, varpi=m.varpi,
+                          excited=m.excited, options=options)
+        new.choice = dict(m.choice, delta=float(delta), switch_on_dof=(
+            f"delta x {LADDER_FACTOR:g} (from {m.delta:.4g}): the per-DOF switch-on bound of DOF {worst + 1} was "
+            f"{bound[worst]:.3g} > {limit:.3g} of its amplitude, mode {m.index} its largest part"))
+        modes[j] = new
+    return modes
