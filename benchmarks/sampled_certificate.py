@@ -22,6 +22,7 @@ import numpy as np
 
 from cpgdesign.codegen import sampled as S
 from cpgdesign.codegen.discrete import discrete_controller, rk4_step_function
+from cpgdesign.design.models.controller import discrete_output
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.codegen.settings import CodegenSettings
 from cpgdesign.design import load_design
@@ -55,7 +56,8 @@ def main() -> None:
             t_cert = time.perf_counter() - tic
             p = cert.points[0]
             mp = S._sample_map(world, dc.step_function if p.dt == dc.dt else
-                               rk4_step_function(dc.continuous.f, dc.continuous.h, p.dt, dc.substeps),
+                               rk4_step_function(dc.continuous.f, dc.continuous.h, p.dt, dc.substeps,
+                                                 output=discrete_output(dc.controller)),
                                p.dt, p.samples, p.plant_substeps)
             x0 = p.states[:, 0]
             tic = time.perf_counter()

@@ -462,7 +462,8 @@ def _aho(doc, label: str, name: str) -> ContinuousController:
             "model": ("AHO natural entrainment (3.21)" if n == 1 else
                       f"AHO natural entrainment (3.28), {n} DOF, z_modal = t_in z, u = t_out u_modal"),
             "params": {k: v for k, v in g.items() if v is not None},
-            "init": "x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0",
+            "init": ("x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output y2(dt) y1 x2, "
+                     "about 0 (u is computed from the state at the end of the sample)"),
             "u_max": u_max_text,
         },
         orbit=orbit,

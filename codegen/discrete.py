@@ -3,10 +3,13 @@
 ``step(x_k, z_k) -> (x_{k+1}, u_k)`` is built from the design's continuous-time
 controller ``x' = f(x, z)``, ``u = h(x, z)`` (:mod:`cpgdesign.codegen.controllers`):
 
-* ``u_k = h(x_k, z_k)``: the controller outputs from the state at the start of the
-  sample, before it advances (so a sample of ``z`` acts on ``u`` one sample later);
 * ``x_{k+1}``: ``substeps`` classical Runge-Kutta (RK4) steps of length
-  ``dt / substeps`` of ``x' = f(x, z_k)``, the input held over the sample.
+  ``dt / substeps`` of ``x' = f(x, z_k)``, the input held over the sample;
+* ``u_k = h(x_k, z_k)`` for the RIO: the output from the state at the start of the
+  sample, before it advances (so a sample of ``z`` acts on ``u`` one sample later);
+  ``u_k = h(x_{k+1}, z_k)`` for the AHO, the state at the sample's end, which removes the
+  loop's effective delay of one sample (:func:`cpgdesign.design.models.controller.discrete_step`,
+  :data:`~cpgdesign.design.models.controller.DISCRETE_OUTPUT`).
 
 The generated C is emitted from :attr:`DiscreteController.step_function` itself
 (:mod:`cpgdesign.codegen.emit`), so this Function is the reference verification compares
@@ -105,7 +108,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.models.controller import discrete_step
+from cpgdesign.design.models.controller import discrete_output, discrete_step
 from cpgdesign.design.rio.switch_on import engage_keeps_state
 from cpgdesign.design.errors import SpecError
 
@@ -821,7 +824,8 @@ def discrete_controller(design, settings: CodegenSettings | None = None, label: 
     cont = design if isinstance(design, ContinuousController) else continuous_controller(design, label)
     rho = fastest_rate(cont)
     substeps = settings.resolve_substeps(rho)
-    step = rk4_step_function(cont.f, cont.h, settings.dt, substeps, name=f"{cont.name}_step")
+    step = rk4_step_function(cont.f, cont.h, settings.dt, substeps, name=f"{cont.name}_step",
+                             output=discrete_output(cont.controller))
     u_max = cont.u_max if settings.u_max is None else settings.u_max
     if settings.u_max is not None:  # the header documents the limit in force, not the default
         cont = dataclasses.replace(cont, description={

@@ -113,9 +113,9 @@ def check_fmu_tools() -> tuple[str, Path]:
     return cc, fmi_headers()
 
 
-def value_references(nz: int) -> dict[str, int]:
-    """The first value reference of each group: ``time``, ``z`` (nz), ``u`` (nz), ``status``, ``x`` (nx)."""
-    return {"time": 0, "z": 1, "u": 1 + nz, "status": 1 + 2 * nz, "x": 2 + 2 * nz}
+def value_references(nz: int, nx: int) -> dict[str, int]:
+    """The first value reference of each group: ``time``, ``z`` (nz), ``u`` (nz), ``status``, ``x`` (nx), ``engage``."""
+    return {"time": 0, "z": 1, "u": 1 + nz, "status": 1 + 2 * nz, "x": 2 + 2 * nz, "engage": 2 + 2 * nz + nx}
 
 
 def instantiation_token(header: bytes, source: bytes) -> str:
@@ -136,7 +136,7 @@ def _variables(m, vr: dict[str, int]) -> list[dict]:
     for i in range(m.nz):
         out.append(dict(type=ftype, name=f"u[{i}]", vr=vr["u"] + i, causality="output", variability="discrete",
                         initial="exact", start="0", description=quoteattr(
-                            f"force u[{i}] of the last controller step, u_k = h(x_k, z_k) (0 before the first)")))
+                            f"force u[{i}] of the last controller step, u_k of the sample at t_k (0 before the first)")))
     bits = ", ".join(f"{k} {v}" for k, v in m.status_bits.items())
     out.append(dict(type="UInt32", name="status", vr=vr["status"], causality="output", variability="discrete",
                     initial="exact", start="0", description=quoteattr(
@@ -145,6 +145,10 @@ def _variables(m, vr: dict[str, int]) -> list[dict]:
         out.append(dict(type=ftype, name=f"x[{j}]", vr=vr["x"] + j, causality="local", variability="discrete",
                         initial="calculated", start=None,
                         description=quoteattr(f"controller state {state} after the last step")))
+    out.append(dict(type="Boolean", name="engage", vr=vr["engage"], causality="input", variability="discrete",
+                    initial=None, start="false", description=quoteattr(
+                        f"the switch-on: a doStep that sees it turn true calls {m.name}_engage before its first "
+                        "step (envelope.engage of manifest.json)")))
     return out
 
 
@@ -169,7 +173,7 @@ def fmu_files(manifest, header: bytes, source: bytes) -> dict[str, bytes]:
     from .generate import template_environment
 
     name = manifest.name
-    vr = value_references(manifest.nz)
+    vr = value_references(manifest.nz, len(manifest.state_names))
     wrapper = f"{name}{WRAPPER_SUFFIX}"
     ctx = dict(version=cpgdesign_version(), name=name, NAME=name.upper(), real=manifest.real,
                dt=repr(float(manifest.dt)), token=instantiation_token(header, source), vr=vr,

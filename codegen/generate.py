@@ -37,6 +37,7 @@ from cpgdesign.design.documents.base import cpgdesign_version
 from cpgdesign.design.documents.manifest import (BuildFlags, DesignReference, EnvelopeRecord, FloatRoundingRecord,
                                                   SampledRecord)
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.models.controller import discrete_output
 
 from .controllers import continuous_controller
 from .discrete import MARGINS_WHY, STATE_FIELDS, STATUS_BITS, DiscreteController, discrete_controller
@@ -212,6 +213,9 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         state_fields=_state_fields(dc.name, NAME, dc), fabs="fabs" if real == "double" else "fabsf",
         **_envelope_context(dc, NAME), engage_keeps_state=dc.engage_keeps_state,
         engage_lines=textwrap.wrap(_engage_text(dc), width=92, break_long_words=False, break_on_hyphens=False),
+        output_text=("the state at the start of the sample, before the state advances"
+                     if discrete_output(dc.controller) == "start" else
+                     "the state at the end of the sample (x_next: no loop delay, docs/c_api.md)"),
     )
     x0 = [(c_literal(v, real, "initial state"), s) for v, s in zip(dc.x0, dc.state_names)]
     return {

@@ -3,7 +3,8 @@
 The design's certificate (Floquet multipliers of (14), Lemma 1 for the AHO) is for the
 continuous-time loop.  The C that ships is the discrete controller of
 :mod:`cpgdesign.codegen.discrete`: at ``t_k = k dt`` it reads ``z(t_k)``, returns
-``u_k = h(x_k, z_k)`` and advances its state by ``substeps`` RK4 steps with ``z`` held;
+``u_k = h(x_k, z_k)`` (the AHO ``h(x_{k+1}, z_k)``) and advances its state by ``substeps`` RK4
+steps with ``z`` held;
 ``u_k`` is held over ``[t_k, t_k+1)`` (zero-order hold).  This module certifies that loop:
 
 the world
@@ -513,10 +514,11 @@ def _zoh_first_harmonic(U: np.ndarray, dt: float, omega: float) -> np.ndarray:
 
 def _point_map(world: SampledWorld, dc, dt: float, N: int):
     """The controller step at ``dt``, the plant substeps and the sample map of one certified sample time."""
-    from .discrete import rk4_step_function
+    from .discrete import discrete_output, rk4_step_function
 
     cont = dc.continuous
-    step = dc.step_function if dt == dc.dt else rk4_step_function(cont.f, cont.h, dt, dc.substeps, name="step")
+    step = dc.step_function if dt == dc.dt else rk4_step_function(cont.f, cont.h, dt, dc.substeps, name="step",
+                                                                    output=discrete_output(cont.controller))
     rate = float(np.abs(np.linalg.eigvals(world.A)).max())
     S = max(2, math.ceil(dt * rate / PLANT_STEP - 1e-12))
     return step, S, _sample_map(world, step, dt, N, S)

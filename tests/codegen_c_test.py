@@ -285,7 +285,14 @@ def test_init_is_the_documented_state(built, example, real):
     np.testing.assert_array_equal(c.state(), c.as_real(expected))
     np.testing.assert_array_equal(dc.x0, expected)
     u, status = c.step(np.zeros(dc.nz))
-    assert status == 0 and np.all(u == 0.0)  # first output: no force
+    if doc["controller"] in ("rio", "rio_modal"):
+        assert status == 0 and np.all(u == 0.0)  # first output: no force
+    else:  # u = y2 y1 x2 of the state at the sample's end (docs/c_api.md): y2 barely moved from 0
+        x1, x2, y1, y2 = c.state()[:4]
+        if doc["n"] == 1:
+            assert u[0] == pytest.approx(float(y2) * float(y1) * float(x2), rel=1e-5, abs=1e-30)
+        assert status == 0
+        assert np.all(np.abs(u) <= 1e-6 * dc.u_max)
 
 
 @pytest.mark.parametrize("example,real", [("physical_load", "float"), ("thesis_fig34", "double")])

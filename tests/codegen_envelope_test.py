@@ -365,7 +365,11 @@ def test_state_outside_its_bounds_latches_fault_and_ramps_the_force_to_zero(host
     assert steps.max() <= np.abs(before.u_last).max() / N * (1 + 1e-3)
     c.init()  # init clears the latch
     u, st = c.step(z)
-    assert st == 0 and np.all(u == 0.0)
+    assert st == 0
+    if doc["controller"] == "aho":  # its force from the state at the sample's end (docs/c_api.md): y2 barely moved
+        assert np.all(np.abs(u) <= 1e-2 * c.manifest.u_max)
+    else:
+        assert np.all(u == 0.0)
 
 
 @pytest.mark.parametrize("real", REALS)

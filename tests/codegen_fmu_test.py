@@ -195,6 +195,32 @@ def test_fmu_driver_reinit_is_the_c_init(gendirs, host_build):
 
 
 @pytest.mark.parametrize("real", REALS)
+def test_fmu_engage_input_is_the_c_engage(gendirs, host_build, real):
+    """The FMU's Boolean input ``engage`` (a rising edge) is ``<name>_engage`` of the C library, for a modal
+    RIO whose switch-on keeps its state: the same outputs, statuses and states as the ctypes run, and not
+    the run re-initialized there (``fmi3Reset``)."""
+    from cpgdesign.verification.fmu import FmuController
+
+    d = gendirs["two_dof_rayleigh", real]
+    m = read_manifest(d)
+    assert m.engage_keeps_state
+    _, z = _signal(m.nz, m.dt)
+    z = z[:900]
+    host = HostController(m, host_build)
+    u_c, st_c = host.run(z, engage=300)
+    states_c = host.states.copy()
+    f = FmuController(m, host_build)
+    try:
+        assert f._slave.getBoolean(f._vr_engage) == [False]
+        u_f, st_f = f.run(z, engage=300)
+        assert f._slave.getBoolean(f._vr_engage) == [False]  # lowered after the doStep that saw it
+    finally:
+        f.close()
+    assert np.array_equal(u_f, u_c) and np.array_equal(st_f, st_c) and np.array_equal(f.states, states_c)
+    assert not np.array_equal(u_c, host.run(z, reinit=300)[0])  # keeping the state is not init
+
+
+@pytest.mark.parametrize("real", REALS)
 def test_the_build_description_builds_warning_free_with_the_strict_flags(gendirs, tmp_path, real):
     """The sources and buildDescription.xml alone (as another platform has them) build the FMU's library."""
     from lxml import etree

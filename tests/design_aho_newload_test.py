@@ -101,6 +101,45 @@ def test_random_loads_entrain_within_one_percent(omega, zeta, m, amplitude):
     assert abs(check.final_estimates["y2"] - d) <= CRITERION * d
 
 
+def _c_nominal(tmp_path, plant, amplitude) -> dict:
+    """``aho design`` -> ``codegen`` (double, 1 kHz) -> ``verify --scenario nominal`` on the host: verify.json."""
+    from cpgdesign.codegen import generate
+    from cpgdesign.design.aho.design import design_aho
+    from cpgdesign.verification import verify
+
+    des = design_aho(_spec(plant, amplitude))
+    assert des.verified, des.failed
+    generate(des.document(), tmp_path / "c")
+    return verify(tmp_path / "c", scenario="nominal", build_dir=tmp_path / "b").document.to_dict()
+
+
+@pytest.mark.parametrize("plant", [{"m": 1.0, "d": 16.0, "k": 40.0}, {"m": 1.0, "d": 120.0, "k": 400.0}],
+                         ids=["d_over_m_16", "d_over_m_120"])
+def test_heavily_damped_loads_entrain_in_c_at_the_natural_frequency(tmp_path, plant):
+    """The sampled AHO's force from the state at the sample's end (no loop delay): on plants where one
+    sample of delay would lower the entrained frequency by d dt / (2 m) (0.8 % and 6 % at 1 kHz), the C
+    loop oscillates at sqrt(k/m) with the amplitude alpha (tracking_error, phase fitted, within verify's
+    limit) and stays within verify's discretization limit of the continuous loop, with no status bit."""
+    res = _c_nominal(tmp_path, plant, 0.3)
+    assert res["pass"] is True, res["failed"]
+    assert res["status_counts"]["nonzero_steps"] == 0
+    # One sample of delay: frequency off by f = d dt / (2 m), a phase ramp of 2 pi 10 f over the 10-period
+    # window, whose least-squares residual after the fitted phase is (2 pi 10 f)^2 / 12 of the amplitude^2.
+    f = plant["d"] * res["dt"] / (2 * plant["m"])
+    assert res["tracking_error"] < 1e-4 * (2 * math.pi * 10 * f) ** 2 / 12  # below 1 % of that frequency offset
+    assert abs(res["discretization_phase_drift"]) < 0.1
+
+
+@settings(max_examples=2, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(omega=st.floats(0.5, 20.0), zeta=st.floats(0.05, 3.0), m=st.floats(0.1, 10.0), amplitude=st.floats(0.05, 5.0))
+def test_random_loads_pass_nominal_in_c(tmp_path_factory, omega, zeta, m, amplitude):
+    """The shipped C of a random AHO load with only mode and amplitude passes verify's nominal scenario."""
+    k, d = m * omega**2, 2 * zeta * m * omega
+    res = _c_nominal(tmp_path_factory.mktemp("aho"), {"m": m, "d": d, "k": k}, amplitude)
+    assert res["pass"] is True, res["failed"]
+    assert res["status_counts"]["nonzero_steps"] == 0
+
+
 def test_two_dof_load_with_mode_and_amplitude_only():
     spec = parse_spec({"name": "two", "plant": {"M": [[1.0, 0.0], [0.0, 2.0]], "D": [[1.0, 0.2], [0.2, 2.0]],
                                                 "K": [[4.0, 1.0], [1.0, 18.0]]},

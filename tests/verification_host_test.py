@@ -233,6 +233,7 @@ def test_verify_json_has_the_contract_keys_and_exit_zero(tmp_path):
     assert status is ExitCode.OK and r["pass"] is True
     assert CONTRACT_KEYS <= set(r)
     assert r["scenario"] == "physical_load" and r["target"] == "host"
+    assert r["design"] == "design.json"  # GENDIR's copy, relative: the record survives moving the directories
     assert all(isinstance(r[k], float) for k in ("max_rel_error", "discretization_error", "tracking_error",
                                                   "effort_ratio", "replay_rel_error", "power_ratio",
                                                   "switch_on_peak_force", "switch_on_peak_ratio"))

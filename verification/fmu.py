@@ -30,20 +30,27 @@ __all__ = ["FmuController", "check_fmu_switch_on", "fmu_path", "validate"]
 
 
 def check_fmu_switch_on(manifest: Manifest, what: str) -> None:
-    """Refuse a switch-on through the FMU of a controller whose ``<name>_engage`` keeps its state.
+    """Refuse a switch-on through an FMU that has no ``engage`` input (written before it existed).
 
-    The FMU has no input that calls ``<name>_engage``; its only re-initialization, ``fmi3Reset``,
-    is ``<name>_init``, which equals the switch-on only for ``envelope.engage = init``.
+    The FMU's Boolean input ``engage`` calls ``<name>_engage`` on its rising edge; without it
+    the only re-initialization, ``fmi3Reset``, is ``<name>_init``, which equals the switch-on
+    only for ``envelope.engage = init``.
 
     Raises
     ------
     SpecError
-        ``envelope.engage`` is ``keep_state`` (``what`` names the run in the message).
+        ``envelope.engage`` is ``keep_state`` and the FMU has no ``engage`` (``what`` names the
+        run in the message).
     """
-    if manifest.engage_keeps_state:
+    if not manifest.engage_keeps_state:
+        return
+    from fmpy import read_model_description
+
+    path = fmu_path(manifest)
+    if "engage" not in {v.name for v in read_model_description(str(path)).modelVariables}:
         raise SpecError(f"--target fmu: {what} switches the controller on with {manifest.name}_engage, which keeps "
-                        "its state, and the FMU has no input that calls it: run it with --target host or "
-                        "qemu-cortex-m4")
+                        f"its state, and {path.name} has no input engage that calls it (written by an older "
+                        "cpgdesign): regenerate it with codegen --fmu")
 
 
 def fmu_path(manifest: Manifest) -> Path:
@@ -114,12 +121,13 @@ class FmuController:
         unzip = Path(build_dir) / "fmu"
         unzip.mkdir(parents=True, exist_ok=True)
         self._dir = extract(str(self.path), unzipdir=str(unzip / manifest.name))
-        vr = value_references(manifest.nz)
+        vr = value_references(manifest.nz, manifest.nx)
         names = {v.name: v.valueReference for v in md.modelVariables}
         self._vr_z = [names[f"z[{i}]"] for i in range(manifest.nz)]
         self._vr_u = [names[f"u[{i}]"] for i in range(manifest.nz)]
         self._vr_status = [names["status"]]
         self._vr_x = [names[f"x[{j}]"] for j in range(manifest.nx)]
+        self._vr_engage = [names["engage"]] if "engage" in names else None
         if self._vr_z[0] != vr["z"] or self._vr_x[0] != vr["x"]:
             raise SpecError(f"--target fmu: {self.path}: value references differ from codegen's")
         self._float = manifest.real == "float"
@@ -127,6 +135,7 @@ class FmuController:
         self._slave = FMU3Slave(guid=md.guid, unzipDirectory=self._dir,
                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=manifest.name)
         self._slave.instantiate()
+        self._engaging = False
         self._k = 0
         self._start = 0.0
         self._slave.enterInitializationMode(startTime=0.0)
@@ -150,17 +159,23 @@ class FmuController:
         self._slave.exitInitializationMode()
 
     def engage(self) -> None:
-        """The switch-on: ``<name>_engage`` is :meth:`init` for a controller whose ``engage`` is ``init``.
+        """The switch-on: the input ``engage`` turned true (``<name>_engage`` at the next doStep).
+
+        ``engage`` is set false again after that doStep (:meth:`step`), ready for the next
+        switch-on.  An FMU without the input (an older one) is switched on by :meth:`init`
+        when its ``engage`` is ``init``, and refused otherwise.
 
         Raises
         ------
         SpecError
-            The controller keeps its state at switch-on (``envelope.engage = keep_state``): the FMU has
-            no input that calls ``<name>_engage``, and ``fmi3Reset`` would restart the controller
-            from rest instead.
+            ``envelope.engage = keep_state`` and the FMU has no input ``engage``.
         """
-        check_fmu_switch_on(self.manifest, "the run")
-        self.init()
+        if self._vr_engage is None:
+            check_fmu_switch_on(self.manifest, "the run")
+            self.init()
+            return
+        self._slave.setBoolean(self._vr_engage, [True])
+        self._engaging = True
 
     def state(self) -> np.ndarray:
         """The locals ``x[j]``: the controller state, as double."""
@@ -173,6 +188,9 @@ class FmuController:
         (self._slave.setFloat32 if self._float else self._slave.setFloat64)(self._vr_z, values)
         self._slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=self.manifest.dt)
         self._k += 1
+        if self._engaging:  # the edge was seen: lowered for the next switch-on
+            self._slave.setBoolean(self._vr_engage, [False])
+            self._engaging = False
         status = int(self._slave.getUInt32(self._vr_status)[0])
         return self._get(self._vr_u), status
 

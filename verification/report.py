@@ -11,8 +11,10 @@ writes the document through :meth:`VerifyDocument.write`.
 from __future__ import annotations
 
 import math
+import os
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 from cpgdesign.design.documents import VerifyDocument
 
@@ -69,7 +71,9 @@ def report_header(manifest: Manifest, sc: Scenario, target: str, design_path) ->
     sc : Scenario
     target : str
     design_path : path
-        The design.json the run used.
+        The design.json the run used; recorded relative to ``manifest.gendir`` (``design.json``
+        for the copy codegen writes), so that verify.json stays true when the directories
+        are moved or archived.
 
     Returns
     -------
@@ -79,7 +83,8 @@ def report_header(manifest: Manifest, sc: Scenario, target: str, design_path) ->
     return {"target": target, "scenario": sc.name, "max_rel_error": None, "discretization_error": None,
             "tracking_error": None, "effort_ratio": None, "name": m.name, "controller": m.controller, "real": m.real,
             "dt": m.dt, "t_end": sc.t_end, "samples": int(math.floor(sc.t_end / m.dt + 1e-9)) + 1,
-            "scenario_description": sc.description, "scenario_source": sc.source, "design": str(design_path)}
+            "scenario_description": sc.description, "scenario_source": sc.source,
+            "design": Path(os.path.relpath(Path(design_path).resolve(), Path(m.gendir).resolve())).as_posix()}
 
 
 def verify_document(header: dict, found: Findings) -> VerifyDocument:

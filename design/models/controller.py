@@ -32,7 +32,7 @@ from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["DesignController", "rio_design_controller", "rio_modal_design_controller", "aho_design_controller",
-           "controller_of", "discrete_step", "to_nlsys"]
+           "controller_of", "discrete_step", "discrete_output", "DISCRETE_OUTPUT", "to_nlsys"]
 
 
 @dataclass(frozen=True)
@@ -143,8 +143,27 @@ def controller_of(doc) -> DesignController:
     raise SpecError(f"design: controller: unknown kind {kind!r}")
 
 
-def discrete_step(f: ca.Function, h: ca.Function, dt: float, substeps: int, name: str = "step") -> ca.Function:
+#: The state each controller's sampled force is computed from (:func:`discrete_step` ``output``).
+DISCRETE_OUTPUT = {"rio": "start", "rio_modal": "start", "aho": "end"}
+
+
+def discrete_output(controller: str) -> str:
+    """:data:`DISCRETE_OUTPUT` of a controller kind (``"start"`` for a kind not listed)."""
+    return DISCRETE_OUTPUT.get(controller, "start")
+
+
+def discrete_step(f: ca.Function, h: ca.Function, dt: float, substeps: int, name: str = "step",
+                  output: str = "start") -> ca.Function:
     """``step(x, z) -> (x_next, u)``: RK4 with ``substeps`` steps, ``z`` held, ``u = h(x, z)``.
+
+    ``output = "end"`` computes ``u = h(x_next, z)`` instead: the force of the state at the end of
+    the sample.  With ``z`` held over the sample that state is the continuous controller's at
+    about the sample's middle, the time the held force acts on average, so the loop has no
+    effective delay; ``u = h(x, z)`` acts about one sample late (half from the held ``z``, half
+    from the held ``u``).  The AHO uses ``"end"`` (:class:`cpgdesign.codegen.controllers.ContinuousController`
+    ``output``): a delay ``tau`` in its force ``y2 y1 x2`` (the damping ``d z'``) is a stiffness
+    ``-d tau omega^2``, which lowers the entrained frequency by ``d tau / (2 m)`` (0.8 % at
+    ``d / m = 16`` and 1 kHz).
 
     The generated C is emitted from this Function (``cpgdesign.codegen.discrete``).
 
@@ -158,19 +177,23 @@ def discrete_step(f: ca.Function, h: ca.Function, dt: float, substeps: int, name
         RK4 steps per sample.
     name : str
         Name of the returned Function.
+    output : {"start", "end"}
+        The state the force is computed from: ``x`` (default) or ``x_next``.
 
     Returns
     -------
     casadi.Function
         SX Function with inputs ``x``, ``z`` and outputs ``x_next``, ``u`` (dense).
     """
+    if output not in ("start", "end"):
+        raise ValueError(f"discrete_step: output must be 'start' or 'end', not {output!r}")
     x = ca.SX.sym("x", f.size1_in(0))
     z = ca.SX.sym("z", f.size1_in(1))
     step = dt / substeps
     xk = x
     for _ in range(substeps):  # the design layer's RK4 step, z held (zero-order hold)
         xk = rk4_step(lambda _t, xx: f(xx, z), 0.0, xk, step)
-    u = h(x, z)
+    u = h(x if output == "start" else xk, z)
     return ca.Function(name, [x, z], [ca.densify(xk), ca.densify(u)], ["x", "z"], ["x_next", "u"])
 
 
@@ -182,7 +205,8 @@ def to_nlsys(ctrl: DesignController, dt: float | None = None, substeps: int = 1,
     ctrl : DesignController
     dt : float, optional
         None: continuous (``x' = f(x, z)``, ``u = h(x, z)``); else the discrete step of
-        :func:`discrete_step` with sample time ``dt`` (``x[k+1]``, ``u[k] = h(x[k], z[k])``).
+        :func:`discrete_step` with sample time ``dt`` (``x[k+1]``, ``u[k] = h(x[k], z[k])``, for
+        the AHO ``h(x[k+1], z[k])``: :data:`DISCRETE_OUTPUT`).
     substeps : int
         RK4 steps per sample (``manifest.json`` ``substeps`` of the generated C).
     name : str, optional
@@ -209,7 +233,7 @@ def to_nlsys(ctrl: DesignController, dt: float | None = None, substeps: int = 1,
             raise SpecError(f"nlsys: dt must be a positive number of seconds (got {dt!r})")
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise SpecError(f"nlsys: substeps must be a positive integer (got {substeps!r})")
-        step = discrete_step(ctrl.f, ctrl.h, float(dt), substeps)
+        step = discrete_step(ctrl.f, ctrl.h, float(dt), substeps, output=discrete_output(ctrl.controller))
 
         def upd(t, x, u, params):
             return np.asarray(step(x, u)[0], dtype=float).ravel()

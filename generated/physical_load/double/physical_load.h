@@ -2,8 +2,8 @@
 /*
  * physical_load: RIO (7)-(8): pddot = 2 varpi (L Psi(pdot) + h l z - pdot) - varpi^2 p, u = g l' Psi(pdot)
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
- * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
- * start of the sample, before the state advances.
+ * (RK4) step(s) per sample with z held over the sample; u is computed from
+ * the state at the start of the sample, before the state advances.
  * Design: design.json (sha256 42a0f280c4c91e9956b016c316da7c60b9ad5f7673bca52e22cfc3527e596907), controller "rio".
  * g = 609.6275094367522
  * h = 0.1

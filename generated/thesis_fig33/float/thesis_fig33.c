@@ -121,35 +121,35 @@ static void thesis_fig33_eval(const thesis_fig33_real *x, const thesis_fig33_rea
     w[14] = w[14] * w[16];
     w[15] = w[15] + w[14];
     w[15] = w[1] * w[15];
-    w[15] = w[6] + w[15];
-    x_next[2] = w[15];
+    w[6] = w[6] + w[15];
+    x_next[2] = w[6];
     w[15] = x[3];
     w[14] = w[7] * w[7];
     w[14] = w[2] - w[14];
-    w[16] = w[4] * w[4];
-    w[14] = w[14] - w[16];
-    w[16] = w[7] * w[7];
-    w[16] = w[2] - w[16];
+    w[4] = w[4] * w[4];
+    w[14] = w[14] - w[4];
+    w[4] = w[7] * w[7];
+    w[4] = w[2] - w[4];
     w[12] = w[12] * w[12];
-    w[16] = w[16] - w[12];
-    w[16] = w[16] + w[16];
-    w[14] = w[14] + w[16];
-    w[16] = w[7] * w[7];
-    w[16] = w[2] - w[16];
+    w[4] = w[4] - w[12];
+    w[4] = w[4] + w[4];
+    w[14] = w[14] + w[4];
+    w[4] = w[7] * w[7];
+    w[4] = w[2] - w[4];
     w[8] = w[8] * w[8];
-    w[16] = w[16] - w[8];
-    w[16] = w[16] + w[16];
-    w[14] = w[14] + w[16];
+    w[4] = w[4] - w[8];
+    w[4] = w[4] + w[4];
+    w[14] = w[14] + w[4];
     w[7] = w[7] * w[7];
     w[2] = w[2] - w[7];
     w[9] = w[9] * w[9];
     w[2] = w[2] - w[9];
     w[14] = w[14] + w[2];
     w[1] = w[1] * w[14];
-    w[1] = w[15] + w[1];
-    x_next[3] = w[1];
+    w[15] = w[15] + w[1];
+    x_next[3] = w[15];
     w[15] = w[15] * w[6];
-    w[15] = w[15] * w[4];
+    w[15] = w[15] * w[3];
     u[0] = w[15];
 }
 
@@ -181,7 +181,7 @@ static int thesis_fig33_latch(thesis_fig33_state *s, thesis_fig33_real *u, int s
 /* The design's initial state, the envelope's memory cleared, FAULT cleared (s not NULL). */
 static void thesis_fig33_reset(thesis_fig33_state *s)
 {
-    /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
+    /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output y2(dt) y1 x2, about 0 (u is computed from the state at the end of the sample). */
     static const thesis_fig33_real x0[THESIS_FIG33_NX] = {
         0.0f,  /* x1 */
         1.0f,  /* x2 */

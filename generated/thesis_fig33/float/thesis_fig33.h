@@ -2,8 +2,8 @@
 /*
  * thesis_fig33: AHO natural entrainment (3.21)
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
- * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
- * start of the sample, before the state advances.
+ * (RK4) step(s) per sample with z held over the sample; u is computed from
+ * the state at the end of the sample (x_next: no loop delay, docs/c_api.md).
  * Design: design.json (sha256 3eff52c97d489aa083d78d3db333d6884e1a32bb2963ec22ac10fc74fab9b6c8), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
@@ -11,7 +11,7 @@
  * eta = 3.0
  * kappa = 1.0
  *
- * THESIS_FIG33_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0.
+ * THESIS_FIG33_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output y2(dt) y1 x2, about 0 (u is computed from the state at the end of the sample).
  *   Call it at boot and to clear FAULT (the only call that does).
  * thesis_fig33_engage: call it when the force output is enabled (switch-on; cpgdesign verify's
  *   scenarios with a switch-on do).  It does nothing while FAULT is latched.

@@ -116,33 +116,33 @@ static void thesis_fig34_eval(const thesis_fig34_real *x, const thesis_fig34_rea
     w[22] = w[9] * w[22];
     w[8] = w[8] + w[22];
     w[8] = w[1] * w[8];
-    w[8] = w[6] + w[8];
-    x_next[2] = w[8];
+    w[6] = w[6] + w[8];
+    x_next[2] = w[6];
     w[8] = x[3];
     w[22] = w[7] * w[7];
     w[22] = w[2] - w[22];
-    w[18] = w[4] * w[4];
-    w[22] = w[22] - w[18];
-    w[18] = w[7] * w[7];
-    w[18] = w[2] - w[18];
+    w[4] = w[4] * w[4];
+    w[22] = w[22] - w[4];
+    w[4] = w[7] * w[7];
+    w[4] = w[2] - w[4];
     w[12] = w[12] * w[12];
-    w[18] = w[18] - w[12];
-    w[18] = w[18] + w[18];
-    w[22] = w[22] + w[18];
-    w[18] = w[7] * w[7];
-    w[18] = w[2] - w[18];
+    w[4] = w[4] - w[12];
+    w[4] = w[4] + w[4];
+    w[22] = w[22] + w[4];
+    w[4] = w[7] * w[7];
+    w[4] = w[2] - w[4];
     w[14] = w[14] * w[14];
-    w[18] = w[18] - w[14];
-    w[18] = w[18] + w[18];
-    w[22] = w[22] + w[18];
+    w[4] = w[4] - w[14];
+    w[4] = w[4] + w[4];
+    w[22] = w[22] + w[4];
     w[7] = w[7] * w[7];
     w[2] = w[2] - w[7];
     w[9] = w[9] * w[9];
     w[2] = w[2] - w[9];
     w[22] = w[22] + w[2];
     w[22] = w[1] * w[22];
-    w[22] = w[8] + w[22];
-    x_next[3] = w[22];
+    w[8] = w[8] + w[22];
+    x_next[3] = w[8];
     w[22] = x[4];
     w[2] = z[1];
     w[9] = w[2] * w[10];
@@ -157,8 +157,8 @@ static void thesis_fig34_eval(const thesis_fig34_real *x, const thesis_fig34_rea
     w[2] = w[2] * w[17];
     w[9] = w[9] - w[2];
     w[9] = w[1] * w[9];
-    w[9] = w[22] + w[9];
-    x_next[4] = w[9];
+    w[22] = w[22] + w[9];
+    x_next[4] = w[22];
     w[9] = x[5];
     w[2] = z[2];
     w[10] = w[2] * w[10];
@@ -173,16 +173,16 @@ static void thesis_fig34_eval(const thesis_fig34_real *x, const thesis_fig34_rea
     w[2] = w[2] * w[17];
     w[10] = w[10] - w[2];
     w[1] = w[1] * w[10];
-    w[1] = w[9] + w[1];
-    x_next[5] = w[1];
+    w[9] = w[9] + w[1];
+    x_next[5] = w[9];
     w[8] = w[8] * w[6];
-    w[8] = w[8] * w[4];
+    w[8] = w[8] * w[3];
     u[0] = w[8];
     w[22] = w[22] * w[6];
-    w[22] = w[22] * w[4];
+    w[22] = w[22] * w[3];
     u[1] = w[22];
     w[9] = w[9] * w[6];
-    w[9] = w[9] * w[4];
+    w[9] = w[9] * w[3];
     u[2] = w[9];
 }
 
@@ -214,7 +214,7 @@ static int thesis_fig34_latch(thesis_fig34_state *s, thesis_fig34_real *u, int s
 /* The design's initial state, the envelope's memory cleared, FAULT cleared (s not NULL). */
 static void thesis_fig34_reset(thesis_fig34_state *s)
 {
-    /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0. */
+    /* Initial state: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output y2(dt) y1 x2, about 0 (u is computed from the state at the end of the sample). */
     static const thesis_fig34_real x0[THESIS_FIG34_NX] = {
         0.0,  /* x1 */
         1.0,  /* x2 */

@@ -2,8 +2,8 @@
 /*
  * thesis_fig34: AHO natural entrainment (3.28), 3 DOF, z_modal = t_in z, u = t_out u_modal
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
- * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
- * start of the sample, before the state advances.
+ * (RK4) step(s) per sample with z held over the sample; u is computed from
+ * the state at the end of the sample (x_next: no loop delay, docs/c_api.md).
  * Design: design.json (sha256 10a1375f67abd179a3d7c2295c6e2abcce66d0bf4062840364f88102fccf7e2e), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
@@ -12,7 +12,7 @@
  * kappa = 1.0
  * zeta = 1.0
  *
- * THESIS_FIG34_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output u = 0.
+ * THESIS_FIG34_init: x1 = 0, x2 = alpha, y1 = omega (modal.omega), y2 = y3 = 0: first output y2(dt) y1 x2, about 0 (u is computed from the state at the end of the sample).
  *   Call it at boot and to clear FAULT (the only call that does).
  * thesis_fig34_engage: call it when the force output is enabled (switch-on; cpgdesign verify's
  *   scenarios with a switch-on do).  It does nothing while FAULT is latched.

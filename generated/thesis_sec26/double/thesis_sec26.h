@@ -2,8 +2,8 @@
 /*
  * thesis_sec26: RIO (7)-(8): pddot = 2 varpi (L Psi(pdot) + h l z - pdot) - varpi^2 p, u = g l' Psi(pdot)
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
- * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
- * start of the sample, before the state advances.
+ * (RK4) step(s) per sample with z held over the sample; u is computed from
+ * the state at the start of the sample, before the state advances.
  * Design: design.json (sha256 5339b0215cec06892e8feae13ec1873df7556946d3b93365da6a7afe9b3d2e14), controller "rio".
  * g = 42.86704917303638
  * h = 0.1

@@ -2,8 +2,8 @@
 /*
  * two_dof_rayleigh: 2-DOF RIO (2.26): z_m = E' M z, one RIO (7)-(8) per mode, u = M E u_m
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
- * (RK4) step(s) per sample with z held over the sample; u is computed from the state at the
- * start of the sample, before the state advances.
+ * (RK4) step(s) per sample with z held over the sample; u is computed from
+ * the state at the start of the sample, before the state advances.
  * Design: design.json (sha256 4dbfe4ac894864069ceb7411d37d79d0c7aa67b21ef8e17f388c7225cc372bcc), controller "rio_modal".
  * g = [3.6290865433878707, 1.196451801029525]
  * h = [0.12, 0.36]
