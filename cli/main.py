@@ -484,6 +484,10 @@ def _add_envelope_options(sp) -> None:
                      help=f"plausible range |z_i| <= Z (one value, or one per DOF; {derived})")
     env.add_argument("--dz-max", dest="dz_max", type=_float_list, metavar="DZ[,DZ...]",
                      help=f"largest accepted per-sample jump of z_i (one value, or one per DOF; {derived})")
+    env.add_argument("--sensor-noise", dest="sensor_noise", type=_float_list, metavar="SIGMA[,SIGMA...]",
+                     help="the sensors' noise, standard deviation in the units of z (one value, or one per DOF; "
+                          "the jump test allows 5 SIGMA for it; default: 5 %% of the design orbit's amplitude; "
+                          "manifest.json envelope records it)")
     env.add_argument("--x-max", dest="x_max", type=_float_list, metavar="X[,X...]",
                      help=f"controller state bounds (one value, or one per state): outside latches FAULT ({derived})")
     env.add_argument("--du-max", dest="du_max", type=float, metavar="DU",

@@ -31,7 +31,14 @@ orbit (:class:`cpgdesign.codegen.controllers.DesignOrbit`), each bound overridab
   in transients);
 * ``dz_max_i = DZ_MARGIN v_i dt`` (:data:`DZ_MARGIN` = 6): the per-sample jump, ``v_i``
   the orbit's speed ``a_i omega`` (floored the same way).  After ``n`` rejected samples
-  the next one may differ from the held value by ``(n + 1) dz_max_i``;
+  the next one may differ from the held value by ``(n + 1) dz_max_i + dz_noise_i``;
+* ``dz_noise_i = NOISE_SIGMAS sigma_i`` (:data:`NOISE_SIGMAS` = 5): the sensor noise's share
+  of the jump test, ``sigma_i`` the stated noise of sensor ``i`` (standard deviation, the
+  units of ``z``; ``--sensor-noise``, by default :data:`SENSOR_NOISE_FRACTION` = 5 % of the
+  orbit's amplitude ``a_i``, floored).  The test compares two noisy samples, whose difference
+  has the standard deviation ``sqrt(2) sigma_i``: 5 sigma is 3.5 of those, so white noise of
+  the stated level is rejected on 0.04 % of the samples (and noise of 1.4 x the stated level
+  on under 1 %), while a glitch of 10 sigma or more is rejected in its sample;
 * a sample that is not finite, out of range or too far from the last accepted value is
   rejected: the last accepted value is held for the step (``INPUT_REJECTED``).  More
   than ``reject_limit`` rejected samples of a ``z_i`` in a row raise FAULT;
@@ -128,6 +135,8 @@ __all__ = [
     "STATE_FIELDS",
     "Z_MARGIN",
     "DZ_MARGIN",
+    "SENSOR_NOISE_FRACTION",
+    "NOISE_SIGMAS",
     "X_MARGIN",
     "FLOOR",
     "REJECT_PHASE",
@@ -166,6 +175,10 @@ STATE_FIELDS = (
 
 #: Input range: ``z_max_i = Z_MARGIN a_i`` (module notes).
 Z_MARGIN = 6.0
+#: Default sensor noise (standard deviation) as a fraction of the orbit's amplitude (module notes).
+SENSOR_NOISE_FRACTION = 0.05
+#: The jump test's noise allowance in standard deviations of one sample: ``dz_noise = NOISE_SIGMAS sigma``.
+NOISE_SIGMAS = 5.0
 #: Per-sample jump: ``dz_max_i = DZ_MARGIN a_i omega dt``.
 DZ_MARGIN = 6.0
 #: State bounds: ``x_max_j = X_MARGIN x_j``.
@@ -200,6 +213,9 @@ class Envelope:
     ----------
     z_max, dz_max : ndarray (nz,)
         Input range and per-sample jump limit.
+    sensor_noise, dz_noise : ndarray (nz,)
+        The stated sensor noise (standard deviation) and the jump test's allowance for it,
+        ``NOISE_SIGMAS sensor_noise``.
     x_max : ndarray (nx,)
         State bounds.
     u_max, du_max : float
@@ -236,6 +252,14 @@ class Envelope:
     soft_start_rate: float = 0.0
     given: tuple = ()
     notes: dict = field(default_factory=dict)
+    sensor_noise: np.ndarray | None = None
+    dz_noise: np.ndarray | None = None
+
+    def __post_init__(self):
+        zeros = np.zeros(np.size(self.z_max))
+        for key in ("sensor_noise", "dz_noise"):  # none stated: no allowance (as before the noise existed)
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, zeros.copy())
 
 
 @dataclass
@@ -352,7 +376,8 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     from .settings import ENVELOPE_OPTIONS
 
     orb, dt, nz, nx = cont.orbit, settings.dt, cont.nz, cont.nx
-    need = [k for k in ("z_max", "dz_max", "x_max", "reject_limit", "fault_ramp") if getattr(settings, k) is None]
+    need = [k for k in ("z_max", "dz_max", "x_max", "reject_limit", "fault_ramp", "sensor_noise")
+            if getattr(settings, k) is None]
     if orb is None and need:
         raise SpecError(f"{label}: the controller has no design orbit to derive the envelope from; give "
                         + ", ".join(ENVELOPE_OPTIONS[k] for k in need))
@@ -376,6 +401,12 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
         notes["dz_max"] = (f"{DZ_MARGIN:g} x the orbit's speed of each z[i] (amplitude x omega, floored at "
                            f"{FLOOR:g} x the largest) x dt")
         return DZ_MARGIN * v * dt
+
+    def sensor_noise():
+        notes["sensor_noise"] = (f"{SENSOR_NOISE_FRACTION:g} x the orbit's amplitude of each z[i] (floored at "
+                                 f"{FLOOR:g} x the largest): white noise up to this level is rejected on under "
+                                 "0.1 % of the samples (codegen --sensor-noise states a sensor's own)")
+        return SENSOR_NOISE_FRACTION * _floored(orb.amplitude)
 
     def x_max():
         if cont.rio_units is not None:
@@ -421,6 +452,11 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     # derived constants at their stated precision (byte-reproducible across machines), given ones as given
     zm = _stated_array(pick("z_max", z_max, nz, "DOF"), "z_max", given)
     dzm = _stated_array(pick("dz_max", dz_max, nz, "DOF"), "dz_max", given)
+    noise = _stated_array(pick("sensor_noise", sensor_noise, nz, "DOF"), "sensor_noise", given)
+    if not np.all(np.isfinite(noise) & (noise >= 0)):
+        raise SpecError(f"{label}: the design orbit gives no sensor_noise; give {ENVELOPE_OPTIONS['sensor_noise']}")
+    dz_noise = np.array([stated(NOISE_SIGMAS * v) for v in noise])
+    notes["dz_noise"] = f"{NOISE_SIGMAS:g} x sensor_noise (the difference of two noisy samples at 3.5 sigma)"
     xm = _stated_array(pick("x_max", x_max, nx, "state"), "x_max", given)
     dum = float(_stated_array([pick("du_max", du_max)], "du_max", given)[0])
     rl = int(pick("reject_limit", reject_limit))
@@ -438,7 +474,7 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     return Envelope(z_max=zm, dz_max=dzm, x_max=xm, u_max=float(u_max), du_max=dum, reject_limit=rl,
                     fault_ramp_s=fr, fault_ramp=n_ramp, soft_start_periods=ss, soft_start=n_soft,
                     soft_start_rate=SOFT_START_TIME_CONSTANTS / n_soft if n_soft else 0.0,
-                    given=tuple(given), notes=notes)
+                    given=tuple(given), notes=notes, sensor_noise=noise, dz_noise=dz_noise)
 
 
 def soft_start_samples(periods: float, omega: float | None, dt: float, label: str = "design.json") -> int:
@@ -667,7 +703,7 @@ class DiscreteController:
             zi = float(z[i])
             ok = math.isfinite(zi) and abs(zi) <= env.z_max[i]
             if ok and s.valid[i]:
-                ok = abs(zi - s.z_good[i]) <= env.dz_max[i] * float(s.held[i] + 1)
+                ok = abs(zi - s.z_good[i]) <= env.dz_max[i] * float(s.held[i] + 1) + env.dz_noise[i]
             if ok:
                 s.z_good[i], s.held[i], s.valid[i] = zi, 0, 1
             else:

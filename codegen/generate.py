@@ -143,6 +143,7 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
     env, real = dc.envelope, dc.real
     macros, refs = [], {}
     tables = (("Z_MAX", env.z_max, "range |z[{i}]|"), ("DZ_MAX", env.dz_max, "jump of z[{i}] per sample"),
+              ("DZ_NOISE", env.dz_noise, "the jump test's allowance for the noise of z[{i}]"),
               ("X_MAX", env.x_max, "bound |x[{i}]| ({s})"))
     for key, values, what in tables:
         refs[key] = []
@@ -159,6 +160,8 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
     lines = [f"design orbit: {source}",
              f"z_max = {vals(env.z_max)}: {notes['z_max']}",
              f"dz_max = {vals(env.dz_max)}: {notes['dz_max']}",
+             f"sensor_noise = {vals(env.sensor_noise)}: {notes['sensor_noise']}",
+             f"dz_noise = {vals(env.dz_noise)}: {notes['dz_noise']}",
              f"x_max = {vals(env.x_max)}: {notes['x_max']}",
              f"du_max = {env.du_max!r}: {notes['du_max']}",
              f"reject_limit = {env.reject_limit}: {notes['reject_limit']}",
@@ -179,6 +182,7 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
         wrapped += textwrap.wrap(line, width=92, subsequent_indent="  ", break_long_words=False,
                                  break_on_hyphens=False)
     return dict(envelope_macros=macros, z_max_refs=refs["Z_MAX"], dz_max_refs=refs["DZ_MAX"],
+                dz_noise_refs=refs["DZ_NOISE"],
                 x_max_refs=refs["X_MAX"], envelope_lines=wrapped,
                 du_max=c_literal(env.du_max, real, "du_max"), reject_limit=env.reject_limit,
                 fault_ramp=env.fault_ramp, fault_ramp_s=repr(env.fault_ramp_s))
@@ -385,6 +389,8 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
         state_names=list(dc.state_names), x0=[float(v) for v in dc.x0], status_bits=dict(STATUS_BITS),
         envelope=EnvelopeRecord(
             z_max=[float(v) for v in dc.envelope.z_max], dz_max=[float(v) for v in dc.envelope.dz_max],
+            sensor_noise=[float(v) for v in dc.envelope.sensor_noise],
+            dz_noise=[float(v) for v in dc.envelope.dz_noise],
             x_max=[float(v) for v in dc.envelope.x_max], u_max=dc.u_max, du_max=dc.envelope.du_max,
             reject_limit=dc.envelope.reject_limit, fault_ramp_s=dc.envelope.fault_ramp_s,
             fault_ramp_samples=dc.envelope.fault_ramp, given=list(dc.envelope.given),

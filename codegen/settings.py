@@ -34,7 +34,10 @@ The generated step screens its input, bounds its state and limits its output
 design orbit at codegen; these settings override one each (``None``: derived):
 
 * ``z_max`` (``--z-max``): the plausible range ``|z_i| <= z_max_i``, one value or one per DOF;
-* ``dz_max`` (``--dz-max``): the per-sample jump ``|z_i - z_good_i| <= dz_max_i``, one or per DOF;
+* ``dz_max`` (``--dz-max``): the per-sample jump ``|z_i - z_good_i| <= dz_max_i + dz_noise_i``, one or
+  per DOF;
+* ``sensor_noise`` (``--sensor-noise``): the sensors' noise (standard deviation, units of ``z``), one or
+  per DOF, ``>= 0``; the jump test allows ``dz_noise_i = 5 sensor_noise_i`` for it;
 * ``x_max`` (``--x-max``): the state bounds ``|x_j| <= x_max_j``, one value or one per state;
 * ``du_max`` (``--du-max``): the output slew ``|u_k - u_(k-1)| <= du_max`` per sample;
 * ``reject_limit`` (``--reject-limit``): FAULT after more than this many rejected samples
@@ -71,7 +74,8 @@ MAX_SUBSTEPS = 16
 
 #: The envelope settings and their command-line option names (module notes).
 ENVELOPE_OPTIONS = {"z_max": "--z-max", "dz_max": "--dz-max", "x_max": "--x-max", "du_max": "--du-max",
-                    "reject_limit": "--reject-limit", "fault_ramp": "--fault-ramp", "soft_start": "--soft-start"}
+                    "reject_limit": "--reject-limit", "fault_ramp": "--fault-ramp", "soft_start": "--soft-start",
+                    "sensor_noise": "--sensor-noise"}
 
 
 def _number(option: str, value) -> float:
@@ -90,13 +94,20 @@ def _positive(option: str, value) -> float:
     return v
 
 
-def _bounds(option: str, value):
-    """One positive number, or a non-empty sequence of them (a tuple)."""
+def _nonnegative(option: str, value) -> float:
+    v = _number(option, value)
+    if v < 0:
+        raise SpecError(f"{option}: must be >= 0 (got {value!r})")
+    return v
+
+
+def _bounds(option: str, value, check=_positive):
+    """One positive number (``check``), or a non-empty sequence of them (a tuple)."""
     if isinstance(value, (list, tuple)):
         if not value:
             raise SpecError(f"{option}: must not be empty")
-        return tuple(_positive(option, v) for v in value)
-    return _positive(option, value)
+        return tuple(check(option, v) for v in value)
+    return check(option, value)
 
 
 def per_entry(option: str, value, n: int, what: str):
@@ -150,6 +161,9 @@ class CodegenSettings:
         every DOF or one per DOF; None derives them from the design orbit.
     x_max : float, sequence of float or None
         State bounds (``--x-max``): one value for every state or one per state.
+    sensor_noise : float, sequence of float or None
+        The sensors' noise, standard deviation in the units of ``z`` (``--sensor-noise``, ``>= 0``):
+        one value for every DOF or one per DOF; None derives it from the design orbit.
     du_max : float or None
         Output slew limit per sample (``--du-max``).
     reject_limit : int or None
@@ -179,6 +193,7 @@ class CodegenSettings:
     z_max: float | tuple | None = None
     dz_max: float | tuple | None = None
     x_max: float | tuple | None = None
+    sensor_noise: float | tuple | None = None
     du_max: float | None = None
     reject_limit: int | None = None
     fault_ramp: float | None = None
@@ -207,6 +222,8 @@ class CodegenSettings:
         for key in ("z_max", "dz_max", "x_max"):
             if getattr(self, key) is not None:
                 object.__setattr__(self, key, _bounds(ENVELOPE_OPTIONS[key], getattr(self, key)))
+        if self.sensor_noise is not None:
+            object.__setattr__(self, "sensor_noise", _bounds("--sensor-noise", self.sensor_noise, _nonnegative))
         for key in ("du_max", "fault_ramp"):
             if getattr(self, key) is not None:
                 object.__setattr__(self, key, _positive(ENVELOPE_OPTIONS[key], getattr(self, key)))
@@ -246,7 +263,9 @@ class CodegenSettings:
         extra = {}
         if env is not None:
             extra = {"z_max": tuple(env.z_max), "dz_max": tuple(env.dz_max), "x_max": tuple(env.x_max),
-                     "du_max": env.du_max, "reject_limit": env.reject_limit, "fault_ramp": env.fault_ramp_s}
+                     "du_max": env.du_max, "reject_limit": env.reject_limit, "fault_ramp": env.fault_ramp_s,
+                     # a manifest without the sensor noise is of a C generated before it existed: none
+                     "sensor_noise": tuple(getattr(env, "sensor_noise", None) or [0.0] * len(env.z_max))}
         # a manifest without the soft start is of a C generated before it existed: none
         extra["soft_start"] = float(getattr(env, "soft_start_periods", None) or 0.0) if env is not None else 0.0
         return cls(real=manifest.real, dt=manifest.dt, substeps=manifest.substeps, u_max=manifest.u_max, **extra)

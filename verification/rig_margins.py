@@ -23,8 +23,8 @@ what the C computes, guards included) on the rig (:class:`~.rig.RigModel`):
   bounded (finite), raises no FAULT and tracks: ``tracking_error`` over the last
   :data:`MEASURE` periods at most the scenario's ``tracking_max`` (1e-3).  Rejected
   samples (``INPUT_REJECTED``: one count larger than the envelope's per-sample jump
-  ``dz_max``) are allowed; they are reported as the counts below which they start,
-  ``2 pi / (dz_max gear_ratio)``.
+  ``dz_max + dz_noise``) are allowed; they are reported as the counts below which they start,
+  ``2 pi / ((dz_max + dz_noise) gear_ratio)``.
 
 The margins
 -----------
@@ -318,7 +318,8 @@ def search_margins(defn, doc, dc, settings: RigSettings) -> dict:
                                           f"{MEASURE} periods",
                              "runs": {str(k): {kk: v[kk] for kk in ("holds", "tracking_error", "rejected_steps")}
                                       for k, v in sorted(tried.items())},
-                             "rejections_below": 2 * math.pi / (float(dc.envelope.dz_max[0]) * rs.gear_ratio)}
+                             "rejections_below": 2 * math.pi / (float(dc.envelope.dz_max[0] + dc.envelope.dz_noise[0])
+                                                                 * rs.gear_ratio)}
     out["seconds"] = time.perf_counter() - tic
     return out
 

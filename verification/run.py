@@ -94,9 +94,11 @@ from .report import Findings, build_failure_document, report_header, status_phra
 from .scenario_base import ScenarioDefinition, ScenarioRun
 from .scenarios import scenario_definition
 from .settings import VerifySettings
+from .envelope_drive import drive_envelope
 from .trust import check_generated, find_design_copy, object_failures
+from .trust_envelope import certificate_failures, check_envelope_derivation, check_records
 
-__all__ = ["verify", "VerifyResult", "find_design", "sanitizer_failures"]
+__all__ = ["verify", "VerifyResult", "find_design", "sanitizer_failures", "closed_loop"]
 
 
 @dataclass
@@ -219,7 +221,7 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
     from cpgdesign.codegen import CodegenSettings, discrete_controller
 
     m = read_manifest(gendir)
-    check_generated(m)  # the sha256 of every file, and the header against the manifest
+    check_records(m, check_generated(m))  # the sha256 of every file, the header and the records against the manifest
     toolchain(_built_by(settings.target))
     if settings.target == FMU.name:  # GENDIR's FMU exists and is the one codegen wrote
         from .fmu import fmu_path
@@ -228,6 +230,7 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
     for target in _object_targets(settings.target):
         symbol_tool(target)
     doc, design_path = find_design(m, design)
+    check_envelope_derivation(m, doc, str(design_path))
     definition = scenario_definition(doc.controller, settings.scenario)
     configure = getattr(definition, "configured", None)  # a definition that reads the run's settings (rig)
     if configure is not None:
@@ -461,6 +464,15 @@ def _status(setup: _Setup, cl: _Loop, found: Findings) -> None:
         found.fail(f"status: {status_phrase(counts)}" if bad.any() else "status: the plant did not stay finite")
 
 
+def _envelope(setup: _Setup, cl: _Loop, found: Findings) -> None:
+    """The certificate records (module notes) and the envelope driven on the host library (:mod:`.envelope_drive`)."""
+    found.fail(*certificate_failures(setup.manifest))
+    tol = 0.0 if setup.manifest.real == "double" else setup.one_step_limit
+    record, failed = drive_envelope(HostController(setup.manifest, setup.build_dir), setup.dc, cl.z_fed, tol)
+    found.add(envelope_drive=record)
+    found.fail(*failed)
+
+
 def _one_step(setup: _Setup, cl: _Loop, found: Findings) -> tuple[np.ndarray | None, np.ndarray]:
     """``max_rel_error`` (one step from the C's state) and the open-loop replay; returns both per sample."""
     res, dc = cl.loop, setup.dc
@@ -568,6 +580,8 @@ def verify(gendir, settings: VerifySettings | None = None, *, design=None, **opt
     except BuildError as exc:
         return VerifyResult(document=build_failure_document(header, exc), scenario=setup.scenario)
     _status(setup, cl, found)
+    with found.timed("envelope_drive"):
+        _envelope(setup, cl, found)
     with found.timed("python_step"):
         one_step, u_py = _one_step(setup, cl, found)
     with found.timed("continuous_reference"):
@@ -588,3 +602,13 @@ def verify(gendir, settings: VerifySettings | None = None, *, design=None, **opt
     return VerifyResult(document=verify_document(header, found), loop=cl.loop, reference=zc, u_python=u_py,
                         u_reference=uc, without=without, scenario=setup.scenario, states=cl.states,
                         one_step=one_step)
+
+
+def closed_loop(gendir, settings: VerifySettings | None = None, *, design=None, **options) -> tuple[LoopResult, dict]:
+    """The scenario's closed loop with GENDIR's C on the host, inputs checked as by :func:`verify`, no other metric:
+    ``(loop, {window name: window_metrics})``, for studies that need the loop many times (benchmarks)."""
+    settings = VerifySettings.of(settings, **options)
+    setup = _prepare(gendir, settings, design)
+    sc = setup.scenario
+    res = _host_loop(setup, sc).loop
+    return res, {w.name: window_metrics(res, sc, w) for w in sc.windows}

@@ -54,9 +54,14 @@ class EnvelopeRecord(Record):
 
     z_max: list[float] = key("per DOF: a sample with |z_i| > z_max_i is rejected (6 x the orbit's amplitude)",
                              items={"type": "number", "exclusiveMinimum": 0})
-    dz_max: list[float] = key("per DOF: a sample farther than dz_max_i x (rejected in a row + 1) from the last "
-                              "accepted one is rejected (6 x the orbit's speed x dt)",
+    dz_max: list[float] = key("per DOF: a sample farther than dz_max_i x (rejected in a row + 1) + dz_noise_i "
+                              "from the last accepted one is rejected (6 x the orbit's speed x dt)",
                               items={"type": "number", "exclusiveMinimum": 0})
+    sensor_noise: list[float] | None = key("per DOF: the sensor noise the jump test allows for (standard deviation, "
+                                           "units of z; 5 % of the orbit's amplitude unless given; older manifests: "
+                                           "none)", optional=True, items={"type": "number", "minimum": 0})
+    dz_noise: list[float] | None = key("per DOF: the jump test's noise allowance, 5 x sensor_noise (older "
+                                       "manifests: none)", optional=True, items={"type": "number", "minimum": 0})
     x_max: list[float] = key("per state: a new state with |x_j| > x_max_j raises FAULT (6 x the orbit's peak)",
                              items={"type": "number", "exclusiveMinimum": 0})
     u_max: float = key("output saturation |u_i| <= u_max (as the top-level u_max)", exclusiveMinimum=0)

@@ -64,6 +64,10 @@ class VerifyDocument(Document):
                            "amplitude next to the crude model's and the paper's, each effect alone, the loop's "
                            "multiplier estimate and the margins (longest delay, lowest actuator bandwidth, coarsest "
                            "encoder)", optional=True)
+    envelope_drive: dict | None = key("the envelope driven on the host library after the run: a glitch and a NaN "
+                                      "(rejected, the next sample accepted), a burst (FAULT at REJECT_LIMIT + 1), "
+                                      "the fault ramp (linear to 0), init clearing FAULT, and the samples where the "
+                                      "C differs from the toolkit's step", optional=True)
     sanitizer: dict | None = key("ASan/UBSan harness run", optional=True)
     qemu: dict | None = key("QEMU Cortex-M4F run", optional=True)
     fmu: dict | None = key("FMI 3.0 FMU run with FMPy (verify --target fmu)", optional=True)

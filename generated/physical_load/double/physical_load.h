@@ -24,6 +24,10 @@
  *   z_max = {2.35619}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
  *   dz_max = {0.0037011}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at 0.5
  *     x the largest) x dt
+ *   sensor_noise = {0.019635}: 0.05 x the orbit's amplitude of each z[i] (floored at 0.5 x the
+ *     largest): white noise up to this level is rejected on under 0.1 % of the samples (codegen
+ *     --sensor-noise states a sensor's own)
+ *   dz_noise = {0.098175}: 5 x sensor_noise (the difference of two noisy samples at 3.5 sigma)
  *   x_max = {0.249797, 0.249797, 1.84441, 1.84441}: the RIO's state bound from init for every
  *     accepted input (|z[i]| <= z_max[i]; |psi| <= 1), proved for this step (RK4, dt, substeps),
  *     x 1.01 for rounding (codegen/state_bound.py): it covers every mode the C runs in (closed
@@ -44,8 +48,9 @@
  *     the entries' own orbits
  * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > PHYSICAL_LOAD_Z_MAX_<i> or differs
  *   from the last accepted value by more than PHYSICAL_LOAD_DZ_MAX_<i> x (rejected samples in a row + 1)
- *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
- *   PHYSICAL_LOAD_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ *   + PHYSICAL_LOAD_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
+ *   is used for the step (INPUT_REJECTED).  More than PHYSICAL_LOAD_REJECT_LIMIT rejected samples of a
+ *   z[i] in a row raise FAULT.
  * State bounds: a new state with |x[j]| > PHYSICAL_LOAD_X_MAX_<j> raises FAULT.
  * FAULT is latched until physical_load_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over PHYSICAL_LOAD_FAULT_RAMP samples (not stepped).
@@ -94,6 +99,7 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_SOFT_START_RATE 0.00025  /* soft start: 1 - exp(-k RATE) at sample k */
 #define PHYSICAL_LOAD_Z_MAX_0 2.35619  /* range |z[0]| */
 #define PHYSICAL_LOAD_DZ_MAX_0 0.0037011  /* jump of z[0] per sample */
+#define PHYSICAL_LOAD_DZ_NOISE_0 0.098175  /* the jump test's allowance for the noise of z[0] */
 #define PHYSICAL_LOAD_X_MAX_0 0.249797  /* bound |x[0]| (p1) */
 #define PHYSICAL_LOAD_X_MAX_1 0.249797  /* bound |x[1]| (p2) */
 #define PHYSICAL_LOAD_X_MAX_2 1.84441  /* bound |x[2]| (p1dot) */

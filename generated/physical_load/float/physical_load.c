@@ -226,6 +226,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     /* The envelope (see physical_load.h): input range, per-sample jump, state bounds. */
     static const physical_load_real z_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_Z_MAX_0 };
     static const physical_load_real dz_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_DZ_MAX_0 };
+    static const physical_load_real dz_noise[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_DZ_NOISE_0 };
     static const physical_load_real x_max[PHYSICAL_LOAD_NX] = {
         PHYSICAL_LOAD_X_MAX_0,
         PHYSICAL_LOAD_X_MAX_1,
@@ -250,7 +251,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabsf(z[i]) <= z_max[i]);
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabsf(z[i] - s->z_good[i]) <= (dz_max[i] * ((physical_load_real)s->held[i] + 1.0f)));
+            ok = (fabsf(z[i] - s->z_good[i]) <= ((dz_max[i] * ((physical_load_real)s->held[i] + 1.0f)) + dz_noise[i]));
         }
         if (ok) {
             s->z_good[i] = z[i];

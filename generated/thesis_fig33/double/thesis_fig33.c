@@ -225,6 +225,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     /* The envelope (see thesis_fig33.h): input range, per-sample jump, state bounds. */
     static const thesis_fig33_real z_max[THESIS_FIG33_NZ] = { THESIS_FIG33_Z_MAX_0 };
     static const thesis_fig33_real dz_max[THESIS_FIG33_NZ] = { THESIS_FIG33_DZ_MAX_0 };
+    static const thesis_fig33_real dz_noise[THESIS_FIG33_NZ] = { THESIS_FIG33_DZ_NOISE_0 };
     static const thesis_fig33_real x_max[THESIS_FIG33_NX] = {
         THESIS_FIG33_X_MAX_0,
         THESIS_FIG33_X_MAX_1,
@@ -248,7 +249,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabs(z[i] - s->z_good[i]) <= (dz_max[i] * ((thesis_fig33_real)s->held[i] + 1.0)));
+            ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((thesis_fig33_real)s->held[i] + 1.0)) + dz_noise[i]));
         }
         if (ok) {
             s->z_good[i] = z[i];

@@ -25,6 +25,10 @@
  *   z_max = {6.0}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
  *   dz_max = {0.024}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at 0.5 x
  *     the largest) x dt
+ *   sensor_noise = {0.05}: 0.05 x the orbit's amplitude of each z[i] (floored at 0.5 x the
+ *     largest): white noise up to this level is rejected on under 0.1 % of the samples (codegen
+ *     --sensor-noise states a sensor's own)
+ *   dz_noise = {0.25}: 5 x sensor_noise (the difference of two noisy samples at 3.5 sigma)
  *   x_max = {6.0, 6.0, 24.0, 30.0}: 6 x the orbit's peak of each state (floored at 0.5 x the
  *     largest of its kind)
  *   du_max = 0.16: the design's default u_max (40.0) x rho x dt: its full range in 1/rho, rho =
@@ -39,8 +43,9 @@
  *     the entries' own orbits
  * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > THESIS_FIG33_Z_MAX_<i> or differs
  *   from the last accepted value by more than THESIS_FIG33_DZ_MAX_<i> x (rejected samples in a row + 1)
- *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
- *   THESIS_FIG33_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ *   + THESIS_FIG33_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
+ *   is used for the step (INPUT_REJECTED).  More than THESIS_FIG33_REJECT_LIMIT rejected samples of a
+ *   z[i] in a row raise FAULT.
  * State bounds: a new state with |x[j]| > THESIS_FIG33_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_fig33_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_FIG33_FAULT_RAMP samples (not stepped).
@@ -83,6 +88,7 @@ typedef float thesis_fig33_real;
 #define THESIS_FIG33_SOFT_START 0  /* samples of the soft start after init (0: none) */
 #define THESIS_FIG33_Z_MAX_0 6.0f  /* range |z[0]| */
 #define THESIS_FIG33_DZ_MAX_0 0.024f  /* jump of z[0] per sample */
+#define THESIS_FIG33_DZ_NOISE_0 0.25f  /* the jump test's allowance for the noise of z[0] */
 #define THESIS_FIG33_X_MAX_0 6.0f  /* bound |x[0]| (x1) */
 #define THESIS_FIG33_X_MAX_1 6.0f  /* bound |x[1]| (x2) */
 #define THESIS_FIG33_X_MAX_2 24.0f  /* bound |x[2]| (y1) */

@@ -260,6 +260,7 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     /* The envelope (see thesis_fig34.h): input range, per-sample jump, state bounds. */
     static const thesis_fig34_real z_max[THESIS_FIG34_NZ] = { THESIS_FIG34_Z_MAX_0, THESIS_FIG34_Z_MAX_1, THESIS_FIG34_Z_MAX_2 };
     static const thesis_fig34_real dz_max[THESIS_FIG34_NZ] = { THESIS_FIG34_DZ_MAX_0, THESIS_FIG34_DZ_MAX_1, THESIS_FIG34_DZ_MAX_2 };
+    static const thesis_fig34_real dz_noise[THESIS_FIG34_NZ] = { THESIS_FIG34_DZ_NOISE_0, THESIS_FIG34_DZ_NOISE_1, THESIS_FIG34_DZ_NOISE_2 };
     static const thesis_fig34_real x_max[THESIS_FIG34_NX] = {
         THESIS_FIG34_X_MAX_0,
         THESIS_FIG34_X_MAX_1,
@@ -285,7 +286,7 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabs(z[i] - s->z_good[i]) <= (dz_max[i] * ((thesis_fig34_real)s->held[i] + 1.0)));
+            ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((thesis_fig34_real)s->held[i] + 1.0)) + dz_noise[i]));
         }
         if (ok) {
             s->z_good[i] = z[i];

@@ -27,6 +27,11 @@
  *     largest)
  *   dz_max = {0.018, 0.009, 0.009}: 6 x the orbit's speed of each z[i] (amplitude x omega,
  *     floored at 0.5 x the largest) x dt
+ *   sensor_noise = {0.05, 0.025, 0.025}: 0.05 x the orbit's amplitude of each z[i] (floored at
+ *     0.5 x the largest): white noise up to this level is rejected on under 0.1 % of the samples
+ *     (codegen --sensor-noise states a sensor's own)
+ *   dz_noise = {0.25, 0.125, 0.125}: 5 x sensor_noise (the difference of two noisy samples at
+ *     3.5 sigma)
  *   x_max = {6.0, 6.0, 18.0, 12.0, 6.0, 6.0}: 6 x the orbit's peak of each state (floored at 0.5
  *     x the largest of its kind)
  *   du_max = 0.042431: the design's default u_max (12.0) x rho x dt: its full range in 1/rho,
@@ -41,8 +46,9 @@
  *     the entries' own orbits
  * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > THESIS_FIG34_Z_MAX_<i> or differs
  *   from the last accepted value by more than THESIS_FIG34_DZ_MAX_<i> x (rejected samples in a row + 1)
- *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
- *   THESIS_FIG34_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ *   + THESIS_FIG34_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
+ *   is used for the step (INPUT_REJECTED).  More than THESIS_FIG34_REJECT_LIMIT rejected samples of a
+ *   z[i] in a row raise FAULT.
  * State bounds: a new state with |x[j]| > THESIS_FIG34_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_fig34_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_FIG34_FAULT_RAMP samples (not stepped).
@@ -89,6 +95,9 @@ typedef float thesis_fig34_real;
 #define THESIS_FIG34_DZ_MAX_0 0.018f  /* jump of z[0] per sample */
 #define THESIS_FIG34_DZ_MAX_1 0.009f  /* jump of z[1] per sample */
 #define THESIS_FIG34_DZ_MAX_2 0.009f  /* jump of z[2] per sample */
+#define THESIS_FIG34_DZ_NOISE_0 0.25f  /* the jump test's allowance for the noise of z[0] */
+#define THESIS_FIG34_DZ_NOISE_1 0.125f  /* the jump test's allowance for the noise of z[1] */
+#define THESIS_FIG34_DZ_NOISE_2 0.125f  /* the jump test's allowance for the noise of z[2] */
 #define THESIS_FIG34_X_MAX_0 6.0f  /* bound |x[0]| (x1) */
 #define THESIS_FIG34_X_MAX_1 6.0f  /* bound |x[1]| (x2) */
 #define THESIS_FIG34_X_MAX_2 18.0f  /* bound |x[2]| (y1) */

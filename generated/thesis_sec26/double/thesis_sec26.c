@@ -230,6 +230,7 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     /* The envelope (see thesis_sec26.h): input range, per-sample jump, state bounds. */
     static const thesis_sec26_real z_max[THESIS_SEC26_NZ] = { THESIS_SEC26_Z_MAX_0 };
     static const thesis_sec26_real dz_max[THESIS_SEC26_NZ] = { THESIS_SEC26_DZ_MAX_0 };
+    static const thesis_sec26_real dz_noise[THESIS_SEC26_NZ] = { THESIS_SEC26_DZ_NOISE_0 };
     static const thesis_sec26_real x_max[THESIS_SEC26_NX] = {
         THESIS_SEC26_X_MAX_0,
         THESIS_SEC26_X_MAX_1,
@@ -254,7 +255,7 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabs(z[i] - s->z_good[i]) <= (dz_max[i] * ((thesis_sec26_real)s->held[i] + 1.0)));
+            ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((thesis_sec26_real)s->held[i] + 1.0)) + dz_noise[i]));
         }
         if (ok) {
             s->z_good[i] = z[i];

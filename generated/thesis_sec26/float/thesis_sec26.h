@@ -25,6 +25,10 @@
  *   z_max = {6.0}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
  *   dz_max = {0.012}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at 0.5 x
  *     the largest) x dt
+ *   sensor_noise = {0.05}: 0.05 x the orbit's amplitude of each z[i] (floored at 0.5 x the
+ *     largest): white noise up to this level is rejected on under 0.1 % of the samples (codegen
+ *     --sensor-noise states a sensor's own)
+ *   dz_noise = {0.25}: 5 x sensor_noise (the difference of two noisy samples at 3.5 sigma)
  *   x_max = {1.08407, 1.08407, 2.3954, 2.3954}: the RIO's state bound from init for every
  *     accepted input (|z[i]| <= z_max[i]; |psi| <= 1), proved for this step (RK4, dt, substeps),
  *     x 1.01 for rounding (codegen/state_bound.py): it covers every mode the C runs in (closed
@@ -45,8 +49,9 @@
  *     the entries' own orbits
  * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > THESIS_SEC26_Z_MAX_<i> or differs
  *   from the last accepted value by more than THESIS_SEC26_DZ_MAX_<i> x (rejected samples in a row + 1)
- *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
- *   THESIS_SEC26_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ *   + THESIS_SEC26_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
+ *   is used for the step (INPUT_REJECTED).  More than THESIS_SEC26_REJECT_LIMIT rejected samples of a
+ *   z[i] in a row raise FAULT.
  * State bounds: a new state with |x[j]| > THESIS_SEC26_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_sec26_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_SEC26_FAULT_RAMP samples (not stepped).
@@ -95,6 +100,7 @@ typedef float thesis_sec26_real;
 #define THESIS_SEC26_SOFT_START_RATE 0.00031830915f  /* soft start: 1 - exp(-k RATE) at sample k */
 #define THESIS_SEC26_Z_MAX_0 6.0f  /* range |z[0]| */
 #define THESIS_SEC26_DZ_MAX_0 0.012f  /* jump of z[0] per sample */
+#define THESIS_SEC26_DZ_NOISE_0 0.25f  /* the jump test's allowance for the noise of z[0] */
 #define THESIS_SEC26_X_MAX_0 1.08407f  /* bound |x[0]| (p1) */
 #define THESIS_SEC26_X_MAX_1 1.08407f  /* bound |x[1]| (p2) */
 #define THESIS_SEC26_X_MAX_2 2.3954f  /* bound |x[2]| (p1dot) */

@@ -25,6 +25,11 @@
  *   z_max = {1.8, 1.2}: 6 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest)
  *   dz_max = {0.0045, 0.003}: 6 x the orbit's speed of each z[i] (amplitude x omega, floored at
  *     0.5 x the largest) x dt
+ *   sensor_noise = {0.015, 0.01}: 0.05 x the orbit's amplitude of each z[i] (floored at 0.5 x
+ *     the largest): white noise up to this level is rejected on under 0.1 % of the samples
+ *     (codegen --sensor-noise states a sensor's own)
+ *   dz_noise = {0.075, 0.05}: 5 x sensor_noise (the difference of two noisy samples at 3.5
+ *     sigma)
  *   x_max = {0.801692, 0.801692, 2.06707, 2.06707, 0.984035, 0.984035, 2.53722, 2.53722}: the
  *     RIO's state bound from init for every accepted input (|z[i]| <= z_max[i]; |psi| <= 1),
  *     proved for this step (RK4, dt, substeps), x 1.01 for rounding (codegen/state_bound.py): it
@@ -45,8 +50,9 @@
  *     the entries' own orbits
  * Input screening, per DOF: a z[i] that is not finite, has |z[i]| > TWO_DOF_RAYLEIGH_Z_MAX_<i> or differs
  *   from the last accepted value by more than TWO_DOF_RAYLEIGH_DZ_MAX_<i> x (rejected samples in a row + 1)
- *   is rejected: the last accepted value is used for the step (INPUT_REJECTED).  More than
- *   TWO_DOF_RAYLEIGH_REJECT_LIMIT rejected samples of a z[i] in a row raise FAULT.
+ *   + TWO_DOF_RAYLEIGH_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
+ *   is used for the step (INPUT_REJECTED).  More than TWO_DOF_RAYLEIGH_REJECT_LIMIT rejected samples of a
+ *   z[i] in a row raise FAULT.
  * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT.
  * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).
@@ -97,6 +103,8 @@ typedef double two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_Z_MAX_1 1.2  /* range |z[1]| */
 #define TWO_DOF_RAYLEIGH_DZ_MAX_0 0.0045  /* jump of z[0] per sample */
 #define TWO_DOF_RAYLEIGH_DZ_MAX_1 0.003  /* jump of z[1] per sample */
+#define TWO_DOF_RAYLEIGH_DZ_NOISE_0 0.075  /* the jump test's allowance for the noise of z[0] */
+#define TWO_DOF_RAYLEIGH_DZ_NOISE_1 0.05  /* the jump test's allowance for the noise of z[1] */
 #define TWO_DOF_RAYLEIGH_X_MAX_0 0.801692  /* bound |x[0]| (p1_1) */
 #define TWO_DOF_RAYLEIGH_X_MAX_1 0.801692  /* bound |x[1]| (p2_1) */
 #define TWO_DOF_RAYLEIGH_X_MAX_2 2.06707  /* bound |x[2]| (p1dot_1) */

@@ -403,6 +403,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     /* The envelope (see two_dof_rayleigh.h): input range, per-sample jump, state bounds. */
     static const two_dof_rayleigh_real z_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_Z_MAX_0, TWO_DOF_RAYLEIGH_Z_MAX_1 };
     static const two_dof_rayleigh_real dz_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_DZ_MAX_0, TWO_DOF_RAYLEIGH_DZ_MAX_1 };
+    static const two_dof_rayleigh_real dz_noise[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_DZ_NOISE_0, TWO_DOF_RAYLEIGH_DZ_NOISE_1 };
     static const two_dof_rayleigh_real x_max[TWO_DOF_RAYLEIGH_NX] = {
         TWO_DOF_RAYLEIGH_X_MAX_0,
         TWO_DOF_RAYLEIGH_X_MAX_1,
@@ -431,7 +432,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabsf(z[i]) <= z_max[i]);
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabsf(z[i] - s->z_good[i]) <= (dz_max[i] * ((two_dof_rayleigh_real)s->held[i] + 1.0f)));
+            ok = (fabsf(z[i] - s->z_good[i]) <= ((dz_max[i] * ((two_dof_rayleigh_real)s->held[i] + 1.0f)) + dz_noise[i]));
         }
         if (ok) {
             s->z_good[i] = z[i];

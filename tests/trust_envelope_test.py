@@ -1,0 +1,139 @@
+"""verify checks and drives the envelope (issue 20, item 3).
+
+Each case is one of issue 20's measured defects, each of which verified with exit 0 before the
+check existed: an envelope define edited in the header with its sha256 updated, the manifest's
+``envelope`` edited (alone, or with the header), a file dropped from ``files`` and replaced,
+``design.file`` outside GENDIR, ``-ffast-math`` appended to ``build.host``, ``design.verified`` or
+``sampled_certified`` false, and a ``.c`` whose fault ramp holds the last force.  The drive's
+expectations are the envelope's documented rules (docs/c_api.md, the envelope): a glitch and a NaN
+rejected, FAULT one sample past ``REJECT_LIMIT``, the ramp linear over ``FAULT_RAMP`` samples.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from trust_chain_test import _one_line, _rehash
+from trust_chain_test import _copy as _copy_example
+
+
+def _copy(tmp_path: Path, example: str = "physical_load", real: str = "double") -> Path:
+    return _copy_example(tmp_path, example, real)
+
+
+def _manifest(gd: Path, edit) -> None:
+    mp = gd / "manifest.json"
+    man = json.loads(mp.read_text())
+    edit(man)
+    mp.write_text(json.dumps(man, indent=2) + "\n")
+
+
+def _edit_define(gd: Path, key: str, factor: float) -> None:
+    h = gd / "physical_load.h"
+    text = h.read_text()
+    mm = re.search(rf"#define PHYSICAL_LOAD_{key} (\S+)", text)
+    assert mm, key
+    value = float(mm.group(1))
+    new = repr(value * factor) if "." in mm.group(1) or "e" in mm.group(1) else str(int(value * factor))
+    h.write_text(text.replace(mm.group(0), f"#define PHYSICAL_LOAD_{key} {new}", 1))
+
+
+@pytest.mark.parametrize("key", ["Z_MAX_0", "DZ_MAX_0", "DZ_NOISE_0", "X_MAX_0", "DU_MAX", "REJECT_LIMIT",
+                                 "FAULT_RAMP"])
+def test_an_envelope_define_edited_with_its_sha256_is_refused(run_cli, tmp_path, key):
+    gd = _copy(tmp_path)
+    _edit_define(gd, key, 3.0)
+    _rehash(gd)
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 2, r.err
+    line = _one_line(r.err)
+    assert f"PHYSICAL_LOAD_{key} is" in line and "manifest.json envelope." in line
+    assert not (tmp_path / "v").exists()
+
+
+def test_an_edited_envelope_record_is_refused_against_the_design(run_cli, tmp_path):
+    gd = _copy(tmp_path)
+    _edit_define(gd, "Z_MAX_0", 3.0)  # header and manifest edited together: only the design can tell
+    _manifest(gd, lambda m: m["envelope"].update(z_max=[m["envelope"]["z_max"][0] * 3.0]))
+    _rehash(gd)
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 2, r.err
+    line = _one_line(r.err)
+    assert "envelope.z_max is" in line and "codegen derives" in line and "design.json" in line
+
+
+def test_the_manifest_envelope_alone_edited_is_refused(run_cli, tmp_path):
+    gd = _copy(tmp_path)
+    _manifest(gd, lambda m: m["envelope"].update(z_max=[m["envelope"]["z_max"][0] * 2.0]))
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 2 and "envelope.z_max" in _one_line(r.err), r.err
+
+
+def test_a_file_dropped_from_files_is_refused(run_cli, tmp_path):
+    gd = _copy(tmp_path)
+    (gd / "Makefile").write_text("all:\n\ttrue\n")
+    _manifest(gd, lambda m: m["files"].pop("Makefile"))
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 2, r.err
+    assert "files: Makefile not listed" in _one_line(r.err)
+
+
+@pytest.mark.parametrize("where", ["../../x.json", "/etc/passwd", "sub/design.json", ".."])
+def test_a_design_file_outside_gendir_is_refused(run_cli, tmp_path, where):
+    gd = _copy(tmp_path)
+    _manifest(gd, lambda m: m["design"].update(file=where))
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 2, r.err
+    assert f"design.file {where!r} is not a file name" in _one_line(r.err)
+
+
+def test_build_flags_that_are_not_the_toolkits_are_refused(run_cli, tmp_path):
+    gd = _copy(tmp_path)
+    _manifest(gd, lambda m: m["build"].update(host=m["build"]["host"] + " -ffast-math"))
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 2 and "build.host" in _one_line(r.err) and "-ffast-math" in r.err, r.err
+
+
+@pytest.mark.parametrize("key,edit", [("design.verified", lambda m: m["design"].update(verified=False)),
+                                      ("sampled_certified", lambda m: m.update(sampled_certified=False))])
+def test_a_false_certificate_record_fails_the_run(run_cli, tmp_path, key, edit):
+    gd = _copy(tmp_path)
+    _manifest(gd, edit)
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 3, r.err
+    doc = json.loads((tmp_path / "v" / "verify.json").read_text())
+    assert doc["pass"] is False and any(f.startswith(f"manifest: {key}") for f in doc["failed"]), doc["failed"]
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_every_run_drives_the_envelope_and_the_c_does_what_the_toolkit_does(run_cli, tmp_path, real):
+    gd = _copy(tmp_path, real=real)
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 0, r.err
+    drive = json.loads((tmp_path / "v" / "verify.json").read_text())["envelope_drive"]
+    man = json.loads((gd / "manifest.json").read_text())["envelope"]
+    assert drive["glitch"] == {"rejected": True, "next_accepted": True}
+    assert drive["nan"] == {"rejected": True, "next_accepted": True}
+    assert drive["burst"] == {"samples": man["reject_limit"] + 1, "fault_at": man["reject_limit"]}
+    assert drive["ramp"]["samples"] == man["fault_ramp_samples"] and drive["ramp"]["zero_after"]
+    assert drive["ramp"]["max_rel_error"] <= 1e-5 and drive["ramp"]["fault_held"]
+    assert drive["init_clears"] and drive["toolkit_mismatches"] == 0
+    assert abs(drive["ramp"]["u_last"][0]) > 0  # the ramp started from a force, so its shape was seen
+
+
+def test_a_fault_ramp_that_holds_the_last_force_fails_the_run(run_cli, tmp_path):
+    gd = _copy(tmp_path)
+    c = gd / "physical_load.c"
+    text = c.read_text()
+    old = "u[i] = s->u_last[i] * ((physical_load_real)s->ramp / (physical_load_real)PHYSICAL_LOAD_FAULT_RAMP);"
+    assert old in text
+    c.write_text(text.replace(old, "u[i] = s->u_last[i];"))
+    _rehash(gd)
+    r = run_cli("verify", gd, "--out", tmp_path / "v")
+    assert r.status == 3, r.err
+    doc = json.loads((tmp_path / "v" / "verify.json").read_text())
+    assert any("fault ramp is not linear" in f for f in doc["failed"]), doc["failed"]

@@ -1,0 +1,160 @@
+"""verify drives the envelope: a glitch, a NaN and a burst injected into the built C, and the fault ramp read back.
+
+The scenarios exercise the envelope only where the loop happens to leave the orbit. This check
+makes every run exercise it on the host library, on the inputs the C saw in the scenario's closed
+loop (``z_fed``, so any controller and any number of DOF), and compares every injected sample with
+the toolkit's own step (:meth:`cpgdesign.codegen.discrete.DiscreteController.step_state` from the
+C's whole state):
+
+1. ``warm`` samples of the scenario's input from ``<name>_init`` (the C's path of the run);
+2. a glitch on ``z[0]`` of 10 x the jump test's allowance ``dz_max + dz_noise`` (toward the range
+   limit, or past it): rejected in its sample, and the next sample accepted;
+3. a NaN on ``z[0]``: rejected, and the next sample accepted;
+4. a burst of ``REJECT_LIMIT + 1`` samples outside the range (alternating signs): each rejected
+   and held, FAULT latched at the last one;
+5. ``FAULT_RAMP + 3`` good samples: FAULT on every one and the force ramping linearly from the
+   last output, ``u_j = u_last (N - 1 - j) / N`` with ``N = FAULT_RAMP``, 0 from ``j = N - 1``;
+6. ``<name>_init`` clears FAULT: the next good sample has no FAULT.
+
+The record goes into ``verify.json`` ``envelope_drive``; each broken expectation is a failed
+check of the run (exit 3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cpgdesign.codegen.discrete import STATUS_BITS, DiscreteController
+
+from .drivers import HostController
+
+__all__ = ["drive_envelope", "WARM_SAMPLES"]
+
+#: Samples of the scenario's input before the first injection (at most: the run may be shorter).
+WARM_SAMPLES = 2000
+
+_REJECTED, _FAULT = STATUS_BITS["INPUT_REJECTED"], STATUS_BITS["FAULT"]
+
+
+class _Drive:
+    """The C and the toolkit's step side by side, sample by sample."""
+
+    def __init__(self, host: HostController, dc: DiscreteController, u_tol: float):
+        self.host, self.dc, self.u_tol = host, dc, u_tol
+        self.mismatches: list[str] = []
+
+    def step(self, z, what: str) -> tuple[np.ndarray, int]:
+        before = self.host.full_state()
+        zz = self.host.as_real(np.asarray(z, dtype=float).reshape(-1))
+        _, u_py, st_py = self.dc.step_state(before, zz)
+        u, st = self.host.step(zz)
+        scale = max(float(np.max(np.abs(u_py))), self.dc.u_max * 1e-6)
+        if st != st_py or not np.all(np.abs(u - u_py) <= self.u_tol * scale):
+            self.mismatches.append(f"{what}: C status {st}, u {u.tolist()}; toolkit status {st_py}, u {u_py.tolist()}")
+        return u, st
+
+
+def _glitch(z0: float, env) -> float:
+    """``z[0]`` plus 10 x the jump allowance, toward the nearer range limit (past it if it is nearer)."""
+    g = 10.0 * (float(env.dz_max[0]) + float(env.dz_noise[0]))
+    return z0 - g if z0 > 0 else z0 + g
+
+
+def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarray,
+                   u_tol: float) -> tuple[dict, list[str]]:
+    """Inject the module's sequence into the host library (see the module notes).
+
+    Parameters
+    ----------
+    host : HostController
+        The built C (its state is reset with ``<name>_init``).
+    dc : DiscreteController
+        The toolkit's step with the C's envelope.
+    z_fed : ndarray (N, nz)
+        The inputs the C saw in the scenario's run.
+    u_tol : float
+        Relative tolerance of the C's force against the toolkit's (0 for a double build).
+
+    Returns
+    -------
+    record : dict
+        ``verify.json`` ``envelope_drive``.
+    failures : list of str
+    """
+    env, nz = dc.envelope, dc.nz
+    z_fed = np.asarray(z_fed, dtype=float).reshape(-1, nz)
+    good = z_fed[np.all(np.isfinite(z_fed), axis=1)]
+    R, N = int(env.reject_limit), int(env.fault_ramp)
+    need = R + N + 12
+    warm = max(0, min(WARM_SAMPLES, len(good) - need))
+    if len(good) < need + 1:
+        return {"skipped": f"the run has {len(good)} finite input samples, fewer than the {need + 1} it needs"}, []
+    d = _Drive(host, dc, u_tol)
+    host.init()
+    for zk in good[:warm]:
+        host.step(zk)
+    k = warm
+    fails = []
+
+    def nxt() -> np.ndarray:
+        nonlocal k
+        k += 1
+        return good[k - 1].copy()
+
+    def injected(value: float) -> np.ndarray:
+        z = nxt()
+        z[0] = value
+        return z
+
+    rec = {"warm_samples": warm}
+    for label, value in (("glitch", None), ("nan", math.nan)):
+        z = nxt()
+        bad = z.copy()
+        bad[0] = _glitch(float(z[0]), env) if value is None else value
+        _, st = d.step(bad, label)
+        _, st_next = d.step(nxt(), f"{label} + 1")
+        rec[label] = {"rejected": bool(st & _REJECTED), "next_accepted": not bool(st_next & _REJECTED)}
+        if not rec[label]["rejected"]:
+            fails.append(f"envelope drive: a {label} on z[0] was not rejected (status {st})")
+        if not rec[label]["next_accepted"]:
+            fails.append(f"envelope drive: the good sample after a {label} was rejected (status {st_next})")
+    span = 2.0 * float(env.z_max[0])
+    sts = []
+    for j in range(R + 1):
+        u, st = d.step(injected(span if j % 2 == 0 else -span), f"burst {j}")
+        sts.append(st)
+    u_last = host.full_state().u_last.copy()  # the force the ramp starts from (latched with FAULT)
+    fault_at = next((j for j, s in enumerate(sts) if s & _FAULT), None)
+    rec["burst"] = {"samples": R + 1, "fault_at": fault_at}
+    if fault_at != R or not all(s & _REJECTED for s in sts):
+        fails.append(f"envelope drive: a burst of {R + 1} rejected samples latched FAULT at sample {fault_at}, "
+                     f"not {R} (REJECT_LIMIT {R})")
+    ramp = [u]  # the latching sample returns the ramp's first value
+    ramp_st = []
+    for j in range(N + 3):
+        u, st = d.step(nxt(), f"ramp {j}")
+        ramp.append(u)
+        ramp_st.append(st)
+    ramp = np.array(ramp)
+    jj = np.arange(len(ramp))[:, None]
+    expected = u_last[None, :] * np.clip(N - 1 - jj, 0, None) / N
+    err = float(np.max(np.abs(ramp - expected))) / max(float(np.max(np.abs(u_last))), 1e-300)
+    rec["ramp"] = {"samples": N, "u_last": u_last.tolist(), "max_rel_error": err,
+                   "fault_held": all(s & _FAULT for s in ramp_st), "zero_after": bool(np.all(ramp[N - 1:] == 0.0))}
+    if err > 1e-5 or not rec["ramp"]["zero_after"]:
+        fails.append(f"envelope drive: the fault ramp is not linear from the last force to 0 over {N} samples "
+                     f"(max error {err:.3g} of the last force)")
+    if not rec["ramp"]["fault_held"]:
+        fails.append("envelope drive: FAULT cleared without <name>_init")
+    host.init()
+    _, st = d.step(nxt(), "after init")
+    rec["init_clears"] = not bool(st & _FAULT)
+    if not rec["init_clears"]:
+        fails.append(f"envelope drive: <name>_init did not clear FAULT (status {st})")
+    rec["toolkit_mismatches"] = len(d.mismatches)
+    if d.mismatches:
+        fails.append(f"envelope drive: the C differs from the toolkit's step at {len(d.mismatches)} injected "
+                     f"samples (first: {d.mismatches[0]})")
+    return rec, fails
