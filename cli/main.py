@@ -495,6 +495,9 @@ def _add_envelope_options(sp) -> None:
     env.add_argument("--reject-limit", dest="reject_limit", type=int, metavar="N",
                      help="rejected samples in a row before FAULT latches (default: about 0.1 rad of the fastest "
                           "frequency)")
+    env.add_argument("--stuck-limit", dest="stuck_limit", type=int, metavar="N",
+                     help="repeats of a sample in a row, counted from a moment the force was on, before FAULT "
+                          "(SENSOR_STUCK) latches; 0: no stuck test (default: 0.5 rad of the fastest frequency)")
     env.add_argument("--fault-ramp", dest="fault_ramp", type=float, metavar="SECONDS",
                      help="time over which the force ramps to 0 after FAULT (default: a quarter of the design period)")
     env.add_argument("--soft-start", dest="soft_start", type=float, metavar="PERIODS",

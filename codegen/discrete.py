@@ -140,6 +140,9 @@ __all__ = [
     "X_MARGIN",
     "FLOOR",
     "REJECT_PHASE",
+    "CONFIRM",
+    "STUCK_PHASE",
+    "STUCK_FORCE_FRACTION",
     "FAULT_RAMP_PERIODS",
     "SOFT_START_PERIODS",
     "SOFT_START_TIME_CONSTANTS",
@@ -156,6 +159,7 @@ STATUS_BITS = {
     "SATURATED": 8,         # some |u[i]| > u_max or |u[i] - u_last[i]| > du_max: limited (state advances)
     "BAD_ARGUMENT": 16,     # C only: a null pointer (nothing read or written)
     "FAULT": 32,            # latched until init: state out of bounds or too many rejected samples; force ramps to 0
+    "SENSOR_STUCK": 64,     # with FAULT: a z[i] repeated for more than stuck_limit samples from a moment the force was on
 }
 
 #: The members of ``<name>_state``, in order: ``(name, type, length, comment)``; ``type`` is
@@ -167,10 +171,13 @@ STATE_FIELDS = (
     ("z_good", "real", "NZ", "last accepted z (held while samples are rejected)"),
     ("u_last", "real", "NZ", "last output (slew reference; the fault ramp starts from it)"),
     ("held", "int", "NZ", "rejected samples of z[i] in a row"),
-    ("valid", "int", "NZ", "1 once z[i] was accepted after init (0: the jump is not checked)"),
+    ("valid", "int", "NZ", "consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not "
+                           "checked; below CONFIRM a jump re-seeds the reference)"),
     ("fault", "int", None, "1: FAULT latched (cleared by init)"),
     ("ramp", "int", None, "samples left of the fault ramp"),
     ("soft", "int", None, "samples of the soft start done since init (counts up to SOFT_START)"),
+    ("z_prev", "real", "NZ", "last finite in-range z[i] (a stuck sensor repeats it)"),
+    ("stuck", "int", "NZ", "samples in a row z[i] repeated z_prev[i], counted from a sample with the force on"),
 )
 
 #: Input range: ``z_max_i = Z_MARGIN a_i`` (module notes).
@@ -187,6 +194,12 @@ X_MARGIN = 6.0
 FLOOR = 0.5
 #: A held value may lag the fastest orbit by this phase (rad) before FAULT.
 REJECT_PHASE = 0.1
+#: Samples of z[i] that must agree after init before the first accepted one is trusted as the jump's reference.
+CONFIRM = 3
+#: A sensor that repeats its sample for this phase of the fastest orbit (rad) is stuck: FAULT.
+STUCK_PHASE = 0.5
+#: The force is "on" for the stuck test above this fraction of the orbit's largest force.
+STUCK_FORCE_FRACTION = 0.25
 #: Fault ramp as a fraction of the design period.
 FAULT_RAMP_PERIODS = 0.25
 #: Time constants of the soft start's first-order rise in its length (module notes).
@@ -216,6 +229,11 @@ class Envelope:
     sensor_noise, dz_noise : ndarray (nz,)
         The stated sensor noise (standard deviation) and the jump test's allowance for it,
         ``NOISE_SIGMAS sensor_noise``.
+    stuck_limit : int
+        FAULT (with ``SENSOR_STUCK``) after more than this many repeats in a row of a ``z_i``
+        counted from a sample with ``|u_last| >= stuck_force`` (0: no stuck test).
+    stuck_force : float
+        The force above which the stuck test starts counting.
     x_max : ndarray (nx,)
         State bounds.
     u_max, du_max : float
@@ -254,6 +272,8 @@ class Envelope:
     notes: dict = field(default_factory=dict)
     sensor_noise: np.ndarray | None = None
     dz_noise: np.ndarray | None = None
+    stuck_limit: int = 0
+    stuck_force: float = 0.0
 
     def __post_init__(self):
         zeros = np.zeros(np.size(self.z_max))
@@ -276,6 +296,10 @@ class ControllerState:
     fault, ramp : int
     soft : int
         Samples of the soft start done since init.
+    z_prev : ndarray (nz,)
+        The last finite in-range sample of each ``z_i``.
+    stuck : ndarray (nz,) of int
+        Repeats of ``z_prev`` in a row (the stuck-sensor test).
     """
 
     x: np.ndarray
@@ -286,19 +310,30 @@ class ControllerState:
     fault: int = 0
     ramp: int = 0
     soft: int = 0
+    z_prev: np.ndarray | None = None
+    stuck: np.ndarray | None = None
+
+    def __post_init__(self):
+        n = np.size(self.z_good)
+        if self.z_prev is None:
+            self.z_prev = np.zeros(n)
+        if self.stuck is None:
+            self.stuck = np.zeros(n, dtype=int)
 
     def copy(self) -> "ControllerState":
         """A deep copy."""
         return ControllerState(x=self.x.copy(), z_good=self.z_good.copy(),
                                u_last=None if self.u_last is None else self.u_last.copy(),
                                held=self.held.copy(), valid=self.valid.copy(), fault=int(self.fault),
-                               ramp=int(self.ramp), soft=int(self.soft))
+                               ramp=int(self.ramp), soft=int(self.soft), z_prev=self.z_prev.copy(),
+                               stuck=self.stuck.copy())
 
     def equals(self, other: "ControllerState") -> bool:
         """Every member equal (bit for bit in the reals; NaN never occurs in a state the step keeps)."""
         same = [np.array_equal(self.x, other.x), np.array_equal(self.z_good, other.z_good),
                 np.array_equal(self.held, other.held), np.array_equal(self.valid, other.valid),
-                self.fault == other.fault, self.ramp == other.ramp, self.soft == other.soft]
+                self.fault == other.fault, self.ramp == other.ramp, self.soft == other.soft,
+                np.array_equal(self.z_prev, other.z_prev), np.array_equal(self.stuck, other.stuck)]
         if self.u_last is None or other.u_last is None:
             same.append(self.u_last is None and other.u_last is None)
         else:
@@ -376,7 +411,7 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     from .settings import ENVELOPE_OPTIONS
 
     orb, dt, nz, nx = cont.orbit, settings.dt, cont.nz, cont.nx
-    need = [k for k in ("z_max", "dz_max", "x_max", "reject_limit", "fault_ramp", "sensor_noise")
+    need = [k for k in ("z_max", "dz_max", "x_max", "reject_limit", "fault_ramp", "sensor_noise", "stuck_limit")
             if getattr(settings, k) is None]
     if orb is None and need:
         raise SpecError(f"{label}: the controller has no design orbit to derive the envelope from; give "
@@ -433,6 +468,12 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
                                  "rad/s: a held value lags by < 10 % of the amplitude")
         return max(1, int(math.floor(REJECT_PHASE / (orb.omega_max * dt) + 1e-9)))
 
+    def stuck_limit():
+        notes["stuck_limit"] = (f"ceil({STUCK_PHASE:g} rad / (omega_max dt)), omega_max = {orb.omega_max!r} rad/s: "
+                                "a sensor that repeats its sample that long, from a moment the force was on, is "
+                                "stuck (an encoder's dwell at a turning point is shorter, module notes)")
+        return max(1, int(math.ceil(STUCK_PHASE / (orb.omega_max * dt) - 1e-9)))
+
     def fault_ramp():
         notes["fault_ramp"] = (f"{FAULT_RAMP_PERIODS:g} x the design period 2 pi / omega, omega = {orb.omega!r} "
                                "rad/s (peak force to zero on the orbit)")
@@ -460,6 +501,14 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     xm = _stated_array(pick("x_max", x_max, nx, "state"), "x_max", given)
     dum = float(_stated_array([pick("du_max", du_max)], "du_max", given)[0])
     rl = int(pick("reject_limit", reject_limit))
+    sl = int(pick("stuck_limit", stuck_limit))
+    if orb is not None:
+        sf = stated(STUCK_FORCE_FRACTION * min(orb.u_peak, float(u_max)))
+        notes["stuck_force"] = (f"{STUCK_FORCE_FRACTION:g} x the orbit's largest force ({orb.u_peak:.6g}, at most "
+                                "u_max)")
+    else:
+        sf = stated(STUCK_FORCE_FRACTION * float(u_max))
+        notes["stuck_force"] = f"{STUCK_FORCE_FRACTION:g} x u_max (no design orbit)"
     fr = float(pick("fault_ramp", fault_ramp))
     for key, v in (("z_max", zm), ("dz_max", dzm), ("x_max", xm), ("du_max", np.array([dum]))):
         if not (np.all(np.isfinite(v)) and np.all(v > 0)):
@@ -474,7 +523,8 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     return Envelope(z_max=zm, dz_max=dzm, x_max=xm, u_max=float(u_max), du_max=dum, reject_limit=rl,
                     fault_ramp_s=fr, fault_ramp=n_ramp, soft_start_periods=ss, soft_start=n_soft,
                     soft_start_rate=SOFT_START_TIME_CONSTANTS / n_soft if n_soft else 0.0,
-                    given=tuple(given), notes=notes, sensor_noise=noise, dz_noise=dz_noise)
+                    given=tuple(given), notes=notes, sensor_noise=noise, dz_noise=dz_noise, stuck_limit=sl,
+                    stuck_force=sf)
 
 
 def soft_start_samples(periods: float, omega: float | None, dt: float, label: str = "design.json") -> int:
@@ -648,6 +698,7 @@ class DiscreteController:
         out = state.copy()
         out.u_last = np.zeros(self.nz)
         out.soft = 0
+        out.stuck = np.zeros(self.nz, dtype=int)
         return out
 
     def _ramp(self, s: ControllerState) -> np.ndarray:
@@ -697,22 +748,41 @@ class DiscreteController:
         z = np.asarray(z, dtype=float).reshape(self.nz)
         if s.fault:
             return s, self._ramp(s), bits["FAULT"]
-        status, fault = 0, False
+        status, fault, stuck = 0, False, False
         z_in = np.empty(self.nz)
+        force_on = s.u_last is not None and bool(np.any(np.abs(s.u_last) >= env.stuck_force))
         for i in range(self.nz):  # the input screening, DOF by DOF, in the C's order
             zi = float(z[i])
             ok = math.isfinite(zi) and abs(zi) <= env.z_max[i]
+            if ok and env.stuck_limit > 0:  # the stuck test, on every finite in-range sample
+                if s.valid[i] and abs(zi - s.z_prev[i]) <= 0.0 and (force_on or s.stuck[i] > 0):
+                    if s.stuck[i] < env.stuck_limit:
+                        s.stuck[i] += 1
+                    else:
+                        stuck = True
+                else:
+                    s.stuck[i] = 0
+            if ok:
+                s.z_prev[i] = zi
+            reseed = False
             if ok and s.valid[i]:
                 ok = abs(zi - s.z_good[i]) <= env.dz_max[i] * float(s.held[i] + 1) + env.dz_noise[i]
+                reseed = (not ok) and s.valid[i] < CONFIRM
             if ok:
-                s.z_good[i], s.held[i], s.valid[i] = zi, 0, 1
-            else:
+                s.z_good[i], s.held[i] = zi, 0
+                if s.valid[i] < CONFIRM:
+                    s.valid[i] += 1
+            else:  # rejected; during the acquisition (valid < CONFIRM) the sample re-seeds the reference
                 status |= bits["INPUT_REJECTED"]
+                if reseed:
+                    s.z_good[i], s.valid[i] = zi, 1
                 if s.held[i] < env.reject_limit:
                     s.held[i] += 1
                 else:
                     fault = True
             z_in[i] = s.z_good[i]
+        if stuck:
+            return self._latch(s, status | bits["SENSOR_STUCK"])
         if fault:
             return self._latch(s, status)
         xn, u = self.evaluate_step(s.x, z_in)

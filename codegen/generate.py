@@ -40,7 +40,7 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.models.controller import discrete_output
 
 from .controllers import continuous_controller
-from .discrete import MARGINS_WHY, STATE_FIELDS, STATUS_BITS, DiscreteController, discrete_controller
+from .discrete import CONFIRM, MARGINS_WHY, STATE_FIELDS, STATUS_BITS, DiscreteController, discrete_controller
 from .emit import c_literal, emit_function
 from .settings import ENVELOPE_OPTIONS, CodegenSettings
 # the flags are the targets' (:mod:`cpgdesign.codegen.targets`), re-exported here
@@ -165,6 +165,8 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
              f"x_max = {vals(env.x_max)}: {notes['x_max']}",
              f"du_max = {env.du_max!r}: {notes['du_max']}",
              f"reject_limit = {env.reject_limit}: {notes['reject_limit']}",
+             f"stuck_limit = {env.stuck_limit}: {notes['stuck_limit']}",
+             f"stuck_force = {env.stuck_force!r}: {notes['stuck_force']}",
              f"fault_ramp = {env.fault_ramp} samples ({env.fault_ramp_s!r} s): {notes['fault_ramp']}"]
     forced = dc.continuous.forced_floquet_max
     if forced is not None and forced > 0 and dc.continuous.orbit is not None:
@@ -185,6 +187,7 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
                 dz_noise_refs=refs["DZ_NOISE"],
                 x_max_refs=refs["X_MAX"], envelope_lines=wrapped,
                 du_max=c_literal(env.du_max, real, "du_max"), reject_limit=env.reject_limit,
+                confirm=CONFIRM, stuck_limit=env.stuck_limit, stuck_force=c_literal(env.stuck_force, real, "stuck_force"),
                 fault_ramp=env.fault_ramp, fault_ramp_s=repr(env.fault_ramp_s))
 
 
@@ -393,6 +396,7 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
             dz_noise=[float(v) for v in dc.envelope.dz_noise],
             x_max=[float(v) for v in dc.envelope.x_max], u_max=dc.u_max, du_max=dc.envelope.du_max,
             reject_limit=dc.envelope.reject_limit, fault_ramp_s=dc.envelope.fault_ramp_s,
+            stuck_limit=dc.envelope.stuck_limit, stuck_force=dc.envelope.stuck_force,
             fault_ramp_samples=dc.envelope.fault_ramp, given=list(dc.envelope.given),
             soft_start_periods=getattr(dc.envelope, "soft_start_periods", None),
             soft_start_samples=getattr(dc.envelope, "soft_start", None),

@@ -42,6 +42,8 @@ design orbit at codegen; these settings override one each (``None``: derived):
 * ``du_max`` (``--du-max``): the output slew ``|u_k - u_(k-1)| <= du_max`` per sample;
 * ``reject_limit`` (``--reject-limit``): FAULT after more than this many rejected samples
   of one ``z_i`` in a row;
+* ``stuck_limit`` (``--stuck-limit``): FAULT after more than this many repeats of one ``z_i`` in a
+  row, counted from a sample with the force on (``0``: no stuck test);
 * ``fault_ramp`` (``--fault-ramp``): the seconds over which the force ramps to 0 after FAULT;
 * ``soft_start`` (``--soft-start``): the design periods over which the controller's force is
   ramped up after ``<name>_init`` (``0``: no soft start).
@@ -75,7 +77,7 @@ MAX_SUBSTEPS = 16
 #: The envelope settings and their command-line option names (module notes).
 ENVELOPE_OPTIONS = {"z_max": "--z-max", "dz_max": "--dz-max", "x_max": "--x-max", "du_max": "--du-max",
                     "reject_limit": "--reject-limit", "fault_ramp": "--fault-ramp", "soft_start": "--soft-start",
-                    "sensor_noise": "--sensor-noise"}
+                    "sensor_noise": "--sensor-noise", "stuck_limit": "--stuck-limit"}
 
 
 def _number(option: str, value) -> float:
@@ -169,6 +171,9 @@ class CodegenSettings:
     reject_limit : int or None
         FAULT after more than this many rejected samples of a ``z_i`` in a row
         (``--reject-limit``, ``>= 0``).
+    stuck_limit : int or None
+        FAULT (``SENSOR_STUCK``) after more than this many repeats of a ``z_i`` in a row,
+        counted from a sample with the force on (``--stuck-limit``, ``>= 0``; 0: no stuck test).
     fault_ramp : float or None
         Time in seconds over which the force ramps linearly to 0 after FAULT
         (``--fault-ramp``; at least one sample).
@@ -196,6 +201,7 @@ class CodegenSettings:
     sensor_noise: float | tuple | None = None
     du_max: float | None = None
     reject_limit: int | None = None
+    stuck_limit: int | None = None
     fault_ramp: float | None = None
     soft_start: float | None = None
     compensation_tol: float = 0.05
@@ -236,11 +242,14 @@ class CodegenSettings:
             if not 0 <= soft <= 1000:
                 raise SpecError(f"--soft-start: must be in 0..1000 design periods (got {self.soft_start!r})")
             object.__setattr__(self, "soft_start", soft)
-        if self.reject_limit is not None:
-            if isinstance(self.reject_limit, bool) or not isinstance(self.reject_limit, int):
-                raise SpecError(f"--reject-limit: must be an integer (got {self.reject_limit!r})")
-            if not 0 <= self.reject_limit <= 2**30:
-                raise SpecError(f"--reject-limit: must be in 0..{2**30} (got {self.reject_limit})")
+        for key in ("reject_limit", "stuck_limit"):
+            value, option = getattr(self, key), ENVELOPE_OPTIONS[key]
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise SpecError(f"{option}: must be an integer (got {value!r})")
+            if not 0 <= value <= 2**30:
+                raise SpecError(f"{option}: must be in 0..{2**30} (got {value})")
 
     @classmethod
     def from_manifest(cls, manifest) -> "CodegenSettings":
@@ -265,7 +274,9 @@ class CodegenSettings:
             extra = {"z_max": tuple(env.z_max), "dz_max": tuple(env.dz_max), "x_max": tuple(env.x_max),
                      "du_max": env.du_max, "reject_limit": env.reject_limit, "fault_ramp": env.fault_ramp_s,
                      # a manifest without the sensor noise is of a C generated before it existed: none
-                     "sensor_noise": tuple(getattr(env, "sensor_noise", None) or [0.0] * len(env.z_max))}
+                     "sensor_noise": tuple(getattr(env, "sensor_noise", None) or [0.0] * len(env.z_max)),
+                     # likewise without the stuck test: off
+                     "stuck_limit": int(getattr(env, "stuck_limit", None) or 0)}
         # a manifest without the soft start is of a C generated before it existed: none
         extra["soft_start"] = float(getattr(env, "soft_start_periods", None) or 0.0) if env is not None else 0.0
         return cls(real=manifest.real, dt=manifest.dt, substeps=manifest.substeps, u_max=manifest.u_max, **extra)

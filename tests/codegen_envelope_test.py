@@ -187,7 +187,8 @@ def _glitchy(c: HostController, doc: dict, n_reject: int) -> tuple[np.ndarray, i
     for k, v in zip((100, 200, 300, 400, 500), GLITCHES):
         z[k, 0] = v
     z[600, -1] = -1e6
-    z[700, 0] += 10 * m.document.envelope.dz_max[0]  # in range, but a jump
+    env = m.document.envelope
+    z[700, 0] += 10 * (env.dz_max[0] + (env.dz_noise or [0.0])[0])  # in range, but a jump
     z[800:801 + n_reject, 0] = math.nan  # one more than the limit: FAULT
     return z, 2000
 
@@ -390,13 +391,14 @@ def test_more_than_reject_limit_rejected_samples_fault(host, real):
 
 def test_a_jump_in_range_is_rejected_and_the_allowance_grows_with_the_held_samples(host):
     c, doc = host("thesis_sec26", "double"), _doc("thesis_sec26")
-    dz = c.manifest.document.envelope.dz_max[0]
+    env = c.manifest.document.envelope
+    dz, noise = env.dz_max[0], env.dz_noise[0]
     z = _settle(c, doc)
     good = c.full_state().z_good[0]
-    u, st = c.step(np.array([good + 10 * dz]))  # in range (6), but 10 x the jump limit
+    u, st = c.step(np.array([good + 1.01 * (dz + noise)]))  # in range (6), but past the jump allowance
     assert st == REJECTED and c.full_state().z_good[0] == good
-    u, st = c.step(np.array([good + 1.9 * dz]))  # 1 held: 2 dz allowed
-    assert st == 0 and c.full_state().z_good[0] == good + 1.9 * dz
+    u, st = c.step(np.array([good + 1.9 * dz + noise]))  # 1 held: 2 dz + dz_noise allowed
+    assert st == 0 and c.full_state().z_good[0] == good + 1.9 * dz + noise
 
 
 def test_soft_start_checks_the_first_sample_against_the_range_only(host):

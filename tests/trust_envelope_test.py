@@ -119,6 +119,7 @@ def test_every_run_drives_the_envelope_and_the_c_does_what_the_toolkit_does(run_
     assert drive["glitch"] == {"rejected": True, "next_accepted": True}
     assert drive["nan"] == {"rejected": True, "next_accepted": True}
     assert drive["burst"] == {"samples": man["reject_limit"] + 1, "fault_at": man["reject_limit"]}
+    assert drive["stuck"] == {"limit": man["stuck_limit"], "fault_at": man["stuck_limit"] + 1, "sensor_stuck": True}
     assert drive["ramp"]["samples"] == man["fault_ramp_samples"] and drive["ramp"]["zero_after"]
     assert drive["ramp"]["max_rel_error"] <= 1e-5 and drive["ramp"]["fault_held"]
     assert drive["init_clears"] and drive["toolkit_mismatches"] == 0

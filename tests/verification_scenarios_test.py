@@ -85,10 +85,16 @@ def test_fig2_gain_is_the_printed_formula():
         assert p["g"] == pytest.approx(delta * 1.01 * (25 - 1) / (4 * 0.5 * 5), rel=1e-15)
 
 
+def _only_the_certificate_records_fail(r: dict) -> bool:
+    """The paper's Fig. 2 designs are generated with --force (no human, no certificate): verify fails them on
+    the manifest's records alone (``design.verified``, ``sampled_certified``), every loop check passing."""
+    return r["pass"] is False and bool(r["failed"]) and all(f.startswith("manifest: ") for f in r["failed"])
+
+
 @pytest.mark.parametrize("delta", [9.0, 11.0])
 def test_fig2_rio_free_response_converges(fig2, delta):
     r = fig2[delta].report
-    assert r["pass"] is True, r["failed"]
+    assert _only_the_certificate_records_fail(r), r["failed"]
     w = r["windows"]["last 10 periods"]
     assert w["settle_change"] <= 1e-3 and w["peak"] <= 10.0
     res = fig2[delta].loop
@@ -175,12 +181,12 @@ def test_fig2_delta9_rio_alone_is_unstable_at_rest():
 
 
 @needs_qemu
-def test_fig2_delta9_float_on_qemu_passes_with_the_one_step_error(tmp_path):
+def test_fig2_delta9_float_on_qemu_loop_passes_with_the_one_step_error(tmp_path):
     (tmp_path / "design.json").write_text(json.dumps(paper_fig2_design(9.0)))
     generate(tmp_path / "design.json", tmp_path / "float", CodegenSettings(real="float"), force=True)
     r = verify(tmp_path / "float", target="qemu-cortex-m4", scenario="paper_fig2", build_dir=tmp_path / "b",
                with_without=False).report
-    assert r["pass"] is True, r["failed"]
+    assert _only_the_certificate_records_fail(r), r["failed"]
     n = discrete_controller(paper_fig2_design(9.0), CodegenSettings(real="float")).step_function.n_instructions()
     assert 2.0**-24 < r["max_rel_error"] <= n * 2.0**-24  # one float step from the target's own state
     # the open-loop replay amplifies that rounding (the RIO alone is unstable at rest, test above)

@@ -146,7 +146,8 @@ class HostController:
         return ControllerState(x=np.array(st.x[:], dtype=float), z_good=np.array(st.z_good[:], dtype=float),
                                u_last=np.array(st.u_last[:], dtype=float), held=np.array(st.held[:], dtype=int),
                                valid=np.array(st.valid[:], dtype=int), fault=int(st.fault), ramp=int(st.ramp),
-                               soft=int(st.soft))
+                               soft=int(st.soft), z_prev=np.array(st.z_prev[:], dtype=float),
+                               stuck=np.array(st.stuck[:], dtype=int))
 
     def set_full_state(self, state: ControllerState) -> None:
         """Overwrite all of ``<name>_state`` (reals converted to ``<name>_real``, round to nearest).
@@ -165,6 +166,8 @@ class HostController:
             st.u_last[i] = float(state.u_last[i])
             st.held[i] = int(state.held[i])
             st.valid[i] = int(state.valid[i])
+            st.z_prev[i] = float(state.z_prev[i])
+            st.stuck[i] = int(state.stuck[i])
         st.fault, st.ramp, st.soft = int(state.fault), int(state.ramp), int(state.soft)
 
     def set_state(self, x) -> None:

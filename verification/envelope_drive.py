@@ -6,15 +6,20 @@ loop (``z_fed``, so any controller and any number of DOF), and compares every in
 the toolkit's own step (:meth:`cpgdesign.codegen.discrete.DiscreteController.step_state` from the
 C's whole state):
 
-1. ``warm`` samples of the scenario's input from ``<name>_init`` (the C's path of the run);
+1. the C's whole state at a sample near the run's end (steady operation, the force on) and the
+   scenario's inputs from there (``<name>_init`` and ``warm`` samples of them without the
+   recorded states);
 2. a glitch on ``z[0]`` of 10 x the jump test's allowance ``dz_max + dz_noise`` (toward the range
    limit, or past it): rejected in its sample, and the next sample accepted;
 3. a NaN on ``z[0]``: rejected, and the next sample accepted;
-4. a burst of ``REJECT_LIMIT + 1`` samples outside the range (alternating signs): each rejected
+4. a stuck sensor: ``z[0]`` repeated ``STUCK_LIMIT + 1`` times from a sample with the force on
+   (``|u| >= STUCK_FORCE``): FAULT with SENSOR_STUCK at the last repeat, then the state restored
+   (skipped when the force is below ``STUCK_FORCE`` there, or the test is off);
+5. a burst of ``REJECT_LIMIT + 1`` samples outside the range (alternating signs): each rejected
    and held, FAULT latched at the last one;
-5. ``FAULT_RAMP + 3`` good samples: FAULT on every one and the force ramping linearly from the
+6. ``FAULT_RAMP + 3`` good samples: FAULT on every one and the force ramping linearly from the
    last output, ``u_j = u_last (N - 1 - j) / N`` with ``N = FAULT_RAMP``, 0 from ``j = N - 1``;
-6. ``<name>_init`` clears FAULT: the next good sample has no FAULT.
+7. ``<name>_init`` clears FAULT: the next good sample has no FAULT.
 
 The record goes into ``verify.json`` ``envelope_drive``; each broken expectation is a failed
 check of the run (exit 3).
@@ -35,7 +40,7 @@ __all__ = ["drive_envelope", "WARM_SAMPLES"]
 #: Samples of the scenario's input before the first injection (at most: the run may be shorter).
 WARM_SAMPLES = 2000
 
-_REJECTED, _FAULT = STATUS_BITS["INPUT_REJECTED"], STATUS_BITS["FAULT"]
+_REJECTED, _FAULT, _STUCK = STATUS_BITS["INPUT_REJECTED"], STATUS_BITS["FAULT"], STATUS_BITS["SENSOR_STUCK"]
 
 
 class _Drive:
@@ -62,72 +67,63 @@ def _glitch(z0: float, env) -> float:
     return z0 - g if z0 > 0 else z0 + g
 
 
-def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarray,
-                   u_tol: float) -> tuple[dict, list[str]]:
-    """Inject the module's sequence into the host library (see the module notes).
-
-    Parameters
-    ----------
-    host : HostController
-        The built C (its state is reset with ``<name>_init``).
-    dc : DiscreteController
-        The toolkit's step with the C's envelope.
-    z_fed : ndarray (N, nz)
-        The inputs the C saw in the scenario's run.
-    u_tol : float
-        Relative tolerance of the C's force against the toolkit's (0 for a double build).
-
-    Returns
-    -------
-    record : dict
-        ``verify.json`` ``envelope_drive``.
-    failures : list of str
-    """
-    env, nz = dc.envelope, dc.nz
-    z_fed = np.asarray(z_fed, dtype=float).reshape(-1, nz)
-    good = z_fed[np.all(np.isfinite(z_fed), axis=1)]
-    R, N = int(env.reject_limit), int(env.fault_ramp)
-    need = R + N + 12
-    warm = max(0, min(WARM_SAMPLES, len(good) - need))
-    if len(good) < need + 1:
-        return {"skipped": f"the run has {len(good)} finite input samples, fewer than the {need + 1} it needs"}, []
-    d = _Drive(host, dc, u_tol)
-    host.init()
-    for zk in good[:warm]:
-        host.step(zk)
-    k = warm
+def _rejected_once(d: _Drive, nxt, env, label: str, value) -> tuple[dict, list[str]]:
+    """Steps 2 and 3 of the module notes: one bad ``z[0]`` (a glitch when ``value`` is None) rejected, the next accepted."""
+    z = nxt()
+    bad = z.copy()
+    bad[0] = _glitch(float(z[0]), env) if value is None else value
+    _, st = d.step(bad, label)
+    _, st_next = d.step(nxt(), f"{label} + 1")
+    rec = {"rejected": bool(st & _REJECTED), "next_accepted": not bool(st_next & _REJECTED)}
     fails = []
+    if not rec["rejected"]:
+        fails.append(f"envelope drive: a {label} on z[0] was not rejected (status {st})")
+    if not rec["next_accepted"]:
+        fails.append(f"envelope drive: the good sample after a {label} was rejected (status {st_next})")
+    return rec, fails
 
-    def nxt() -> np.ndarray:
-        nonlocal k
-        k += 1
-        return good[k - 1].copy()
 
-    def injected(value: float) -> np.ndarray:
-        z = nxt()
-        z[0] = value
-        return z
+def _stuck(d: _Drive, nxt, env, budget: int) -> tuple[dict, list[str]]:
+    """Step 4 of the module notes: a repeated ``z[0]`` latches FAULT with SENSOR_STUCK one past ``STUCK_LIMIT``.
 
-    rec = {"warm_samples": warm}
-    for label, value in (("glitch", None), ("nan", math.nan)):
-        z = nxt()
-        bad = z.copy()
-        bad[0] = _glitch(float(z[0]), env) if value is None else value
-        _, st = d.step(bad, label)
-        _, st_next = d.step(nxt(), f"{label} + 1")
-        rec[label] = {"rejected": bool(st & _REJECTED), "next_accepted": not bool(st_next & _REJECTED)}
-        if not rec[label]["rejected"]:
-            fails.append(f"envelope drive: a {label} on z[0] was not rejected (status {st})")
-        if not rec[label]["next_accepted"]:
-            fails.append(f"envelope drive: the good sample after a {label} was rejected (status {st_next})")
+    The good samples are stepped (at most ``budget``) until the force is 1.5 x ``STUCK_FORCE``.
+    """
+    S = int(env.stuck_limit)
+    host = d.host
+    if S == 0:
+        return {"skipped": "no stuck test (STUCK_LIMIT 0)"}, []
+    for _ in range(budget):
+        if np.any(np.abs(host.full_state().u_last) >= 1.5 * env.stuck_force):
+            break
+        d.step(nxt(), "to the force")
+    before = host.full_state()
+    if not np.any(np.abs(before.u_last) >= 1.5 * env.stuck_force):
+        return {"skipped": f"the force stayed below 1.5 x STUCK_FORCE for {budget} samples"}, []
+    z = nxt()
+    sts = [d.step(z, "stuck 0")[1]]
+    for j in range(S + 1):
+        sts.append(d.step(z, f"stuck {j + 1}")[1])
+    fault_at = next((j for j, s in enumerate(sts) if s & _FAULT), None)
+    rec = {"limit": S, "fault_at": fault_at, "sensor_stuck": bool(sts[-1] & _STUCK)}
+    host.set_full_state(before)  # the run goes on from the state before the stuck stretch
+    if fault_at != S + 1 or not rec["sensor_stuck"]:
+        return rec, [f"envelope drive: a sensor repeating its sample latched FAULT at repeat {fault_at}, not "
+                     f"{S + 1} with SENSOR_STUCK (STUCK_LIMIT {S})"]
+    return rec, []
+
+
+def _burst_and_ramp(d: _Drive, nxt, injected, env) -> tuple[dict, dict, list[str]]:
+    """Steps 5 and 6 of the module notes: a burst out of range latches FAULT, then the linear ramp to 0."""
+    R, N = int(env.reject_limit), int(env.fault_ramp)
+    fails = []
     span = 2.0 * float(env.z_max[0])
     sts = []
     for j in range(R + 1):
         u, st = d.step(injected(span if j % 2 == 0 else -span), f"burst {j}")
         sts.append(st)
-    u_last = host.full_state().u_last.copy()  # the force the ramp starts from (latched with FAULT)
+    u_last = d.host.full_state().u_last.copy()  # the force the ramp starts from (latched with FAULT)
     fault_at = next((j for j, s in enumerate(sts) if s & _FAULT), None)
-    rec["burst"] = {"samples": R + 1, "fault_at": fault_at}
+    burst = {"samples": R + 1, "fault_at": fault_at}
     if fault_at != R or not all(s & _REJECTED for s in sts):
         fails.append(f"envelope drive: a burst of {R + 1} rejected samples latched FAULT at sample {fault_at}, "
                      f"not {R} (REJECT_LIMIT {R})")
@@ -141,13 +137,81 @@ def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarr
     jj = np.arange(len(ramp))[:, None]
     expected = u_last[None, :] * np.clip(N - 1 - jj, 0, None) / N
     err = float(np.max(np.abs(ramp - expected))) / max(float(np.max(np.abs(u_last))), 1e-300)
-    rec["ramp"] = {"samples": N, "u_last": u_last.tolist(), "max_rel_error": err,
-                   "fault_held": all(s & _FAULT for s in ramp_st), "zero_after": bool(np.all(ramp[N - 1:] == 0.0))}
-    if err > 1e-5 or not rec["ramp"]["zero_after"]:
+    ramp_rec = {"samples": N, "u_last": u_last.tolist(), "max_rel_error": err,
+                "fault_held": all(s & _FAULT for s in ramp_st), "zero_after": bool(np.all(ramp[N - 1:] == 0.0))}
+    if err > 1e-5 or not ramp_rec["zero_after"]:
         fails.append(f"envelope drive: the fault ramp is not linear from the last force to 0 over {N} samples "
                      f"(max error {err:.3g} of the last force)")
-    if not rec["ramp"]["fault_held"]:
+    if not ramp_rec["fault_held"]:
         fails.append("envelope drive: FAULT cleared without <name>_init")
+    return burst, ramp_rec, fails
+
+
+def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarray,
+                   u_tol: float, states=None) -> tuple[dict, list[str]]:
+    """Inject the module's sequence into the host library (see the module notes).
+
+    Parameters
+    ----------
+    host : HostController
+        The built C (its state is reset with ``<name>_init``).
+    dc : DiscreteController
+        The toolkit's step with the C's envelope.
+    z_fed : ndarray (N, nz)
+        The inputs the C saw in the scenario's run.
+    u_tol : float
+        Relative tolerance of the C's force against the toolkit's (0 for a double build).
+    states : sequence of ControllerState, optional
+        The C's whole state before each sample of the run (:class:`~.drivers.StateTrace`); without
+        it the drive starts from ``<name>_init``.
+
+    Returns
+    -------
+    record : dict
+        ``verify.json`` ``envelope_drive``.
+    failures : list of str
+    """
+    env, nz = dc.envelope, dc.nz
+    z_fed = np.asarray(z_fed, dtype=float).reshape(-1, nz)
+    R, N, S = int(env.reject_limit), int(env.fault_ramp), int(env.stuck_limit)
+    orbit = dc.continuous.orbit
+    budget = int(math.ceil(math.pi / (orbit.omega * dc.dt))) if orbit is not None else 0  # half a period
+    need = R + N + S + budget + 14
+    finite = np.all(np.isfinite(z_fed), axis=1)
+    if len(z_fed) < need + 1 or not finite[-need:].all():
+        return {"skipped": f"the run has no {need} finite input samples at its end"}, []
+    d = _Drive(host, dc, u_tol)
+    if states is not None and len(states) > len(z_fed) - need:
+        k = len(z_fed) - need - 1
+        host.set_full_state(states[k])
+        warm = 0
+    else:
+        k = max(0, min(WARM_SAMPLES, len(z_fed) - need - 1))
+        host.init()
+        for zk in z_fed[:k]:
+            host.step(np.nan_to_num(zk))
+        warm = k
+    fails = []
+    rec = {"start_sample": int(k), "warm_samples": warm}
+
+    def nxt() -> np.ndarray:
+        nonlocal k
+        k += 1
+        return z_fed[k - 1].copy()
+
+    def injected(value: float) -> np.ndarray:
+        z = nxt()
+        z[0] = value
+        return z
+
+    for label, value in (("glitch", None), ("nan", math.nan)):
+        rec[label], failed = _rejected_once(d, nxt, env, label, value)
+        fails += failed
+    rec["stuck"], failed = _stuck(d, nxt, env, budget)
+    fails += failed
+    burst, ramp, failed = _burst_and_ramp(d, nxt, injected, env)
+    rec.update(burst=burst, ramp=ramp)
+    fails += failed
     host.init()
     _, st = d.step(nxt(), "after init")
     rec["init_clears"] = not bool(st & _FAULT)

@@ -468,7 +468,8 @@ def _envelope(setup: _Setup, cl: _Loop, found: Findings) -> None:
     """The certificate records (module notes) and the envelope driven on the host library (:mod:`.envelope_drive`)."""
     found.fail(*certificate_failures(setup.manifest))
     tol = 0.0 if setup.manifest.real == "double" else setup.one_step_limit
-    record, failed = drive_envelope(HostController(setup.manifest, setup.build_dir), setup.dc, cl.z_fed, tol)
+    record, failed = drive_envelope(HostController(setup.manifest, setup.build_dir), setup.dc, cl.z_fed, tol,
+                                    cl.full_states)
     found.add(envelope_drive=record)
     found.fail(*failed)
 
@@ -573,7 +574,7 @@ def verify(gendir, settings: VerifySettings | None = None, *, design=None, **opt
         with found.timed("object_check"):
             _objects(setup, found)
         with found.timed("closed_loop"):
-            cl = _host_loop(setup, setup.scenario)
+            cl = host_cl = _host_loop(setup, setup.scenario)
             on_target = _TARGET_LOOP.get(settings.target)
             if on_target is not None:
                 cl = on_target(setup, cl, found)
@@ -581,7 +582,7 @@ def verify(gendir, settings: VerifySettings | None = None, *, design=None, **opt
         return VerifyResult(document=build_failure_document(header, exc), scenario=setup.scenario)
     _status(setup, cl, found)
     with found.timed("envelope_drive"):
-        _envelope(setup, cl, found)
+        _envelope(setup, host_cl, found)
     with found.timed("python_step"):
         one_step, u_py = _one_step(setup, cl, found)
     with found.timed("continuous_reference"):

@@ -11,7 +11,7 @@ sha256 in the manifest, or an edited manifest, passed.  These checks close that:
   ``-ffast-math`` breaks the non-finite checks the envelope relies on);
 * :func:`check_envelope_defines`: every envelope define of the header equals the manifest's
   ``envelope`` (``Z_MAX_i``, ``DZ_MAX_i``, ``DZ_NOISE_i``, ``X_MAX_j``, ``DU_MAX``,
-  ``REJECT_LIMIT``, ``FAULT_RAMP``, ``SOFT_START``);
+  ``REJECT_LIMIT``, ``STUCK_LIMIT``, ``STUCK_FORCE``, ``FAULT_RAMP``, ``SOFT_START``);
 * :func:`check_envelope_derivation`: the manifest's ``envelope`` is what codegen derives from
   the design for the bounds it does not list as ``given`` (codegen's derivation recomputed);
 * :func:`certificate_failures`: ``design.verified`` and ``sampled_certified`` are true, or the
@@ -92,6 +92,8 @@ def check_envelope_defines(m: Manifest, info: HeaderInfo) -> None:
     reals += [(f"DZ_NOISE_{i}", v, f"envelope.dz_noise[{i}]") for i, v in enumerate(env.dz_noise or [])]
     reals += [(f"X_MAX_{j}", v, f"envelope.x_max[{j}]") for j, v in enumerate(env.x_max)]
     reals += [("DU_MAX", env.du_max, "envelope.du_max")]
+    if env.stuck_force is not None:
+        reals.append(("STUCK_FORCE", env.stuck_force, "envelope.stuck_force"))
     for key, value, where in reals:
         got = _real_define(info, key)
         if got is None:
@@ -100,6 +102,10 @@ def check_envelope_defines(m: Manifest, info: HeaderInfo) -> None:
             raise SpecError(f"{h}: {NAME}_{key} is {got} but {mp} {where} is {value!r} (edited? generate it again)")
     ints = [("REJECT_LIMIT", env.reject_limit, "envelope.reject_limit"),
             ("FAULT_RAMP", env.fault_ramp_samples, "envelope.fault_ramp_samples")]
+    if env.stuck_limit is not None:
+        from cpgdesign.codegen.discrete import CONFIRM
+
+        ints += [("STUCK_LIMIT", env.stuck_limit, "envelope.stuck_limit"), ("CONFIRM", CONFIRM, "(the toolkit's) CONFIRM")]
     if env.soft_start_samples is not None:
         ints.append(("SOFT_START", env.soft_start_samples, "envelope.soft_start_samples"))
     for key, value, where in ints:
@@ -128,8 +134,9 @@ def check_envelope_derivation(m: Manifest, doc, label: str) -> None:
     recorded = CodegenSettings.from_manifest(m.document)
     given = set(env.given or [])
     keep = {k: getattr(recorded, k) for k in ENVELOPE_OPTIONS if k in given}
-    if env.sensor_noise is None:  # a C generated before the noise allowance: none, as given
-        keep["sensor_noise"] = recorded.sensor_noise
+    for k in ("sensor_noise", "stuck_limit"):  # a C generated before the noise allowance / stuck test: as given
+        if getattr(env, k) is None:
+            keep[k] = getattr(recorded, k)
     settings = CodegenSettings(real=m.real, dt=m.dt, substeps=m.substeps, u_max=m.u_max, **keep)
     derived = discrete_controller(doc, settings, label).envelope
     pairs = [("z_max", env.z_max, derived.z_max), ("dz_max", env.dz_max, derived.dz_max),
@@ -138,6 +145,8 @@ def check_envelope_derivation(m: Manifest, doc, label: str) -> None:
     if env.sensor_noise is not None:
         pairs += [("sensor_noise", env.sensor_noise, derived.sensor_noise),
                   ("dz_noise", env.dz_noise or [], derived.dz_noise)]
+    if env.stuck_force is not None:
+        pairs.append(("stuck_force", [env.stuck_force], [derived.stuck_force]))
     if env.soft_start_periods is not None:
         pairs.append(("soft_start_periods", [env.soft_start_periods], [derived.soft_start_periods]))
     for key, got, want in pairs:
@@ -145,8 +154,11 @@ def check_envelope_derivation(m: Manifest, doc, label: str) -> None:
         if got.shape != want.shape or not all(_close(a, b, DERIVATION_RTOL) for a, b in zip(got, want)):
             raise SpecError(f"{mp}: envelope.{key} is {got.tolist()} but codegen derives {want.tolist()} from "
                             f"{label} (edited? generate it again, or give the bound as a codegen option)")
-    for key, got, want in (("reject_limit", env.reject_limit, derived.reject_limit),
-                           ("fault_ramp_samples", env.fault_ramp_samples, derived.fault_ramp)):
+    ints = [("reject_limit", env.reject_limit, derived.reject_limit),
+            ("fault_ramp_samples", env.fault_ramp_samples, derived.fault_ramp)]
+    if env.stuck_limit is not None:
+        ints.append(("stuck_limit", env.stuck_limit, derived.stuck_limit))
+    for key, got, want in ints:
         if got != want:
             raise SpecError(f"{mp}: envelope.{key} is {got} but codegen derives {want} from {label} (edited? "
                             "generate it again, or give the bound as a codegen option)")

@@ -69,6 +69,11 @@ class EnvelopeRecord(Record):
                         "fastest_rate x dt)",
                         exclusiveMinimum=0)
     reject_limit: int = key("FAULT after more than this many rejected samples of a z_i in a row", minimum=0)
+    stuck_limit: int | None = key("FAULT (SENSOR_STUCK) after more than this many repeats in a row of a z_i, counted "
+                                  "from a sample with |last u| >= stuck_force (0: off; older manifests: none)",
+                                  optional=True, minimum=0)
+    stuck_force: float | None = key("the force above which the stuck test starts counting (1/4 of the orbit's "
+                                    "largest force)", optional=True, minimum=0)
     fault_ramp_s: float = key("time (s) the force ramps linearly to 0 after FAULT (1/4 of the design period)",
                               exclusiveMinimum=0)
     fault_ramp_samples: int = key("samples of that ramp, round(fault_ramp_s / dt), at least 1", minimum=1)

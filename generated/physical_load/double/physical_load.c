@@ -198,6 +198,8 @@ static void physical_load_reset(physical_load_state *s)
         s->u_last[i] = 0.0;  /* soft start: the force rises from 0 */
         s->held[i] = 0;
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+        s->z_prev[i] = 0.0;
+        s->stuck[i] = 0;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -238,6 +240,8 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     physical_load_real u_raw[PHYSICAL_LOAD_NZ];
     int status = 0;
     bool fault = false;
+    bool stuck = false;
+    bool force_on = false;
     physical_load_real gain = 1.0;
     int i;
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
@@ -247,18 +251,46 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
         physical_load_ramp(s, u);
         return PHYSICAL_LOAD_STATUS_FAULT;
     }
+    for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {  /* the stuck test's "force on": from the last output */
+        if (fabs(s->u_last[i]) >= PHYSICAL_LOAD_STUCK_FORCE) {
+            force_on = true;
+        }
+    }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        bool reseed = false;
+        if (ok && (PHYSICAL_LOAD_STUCK_LIMIT > 0)) {  /* stuck: the same sample again, counted from a force */
+            if ((s->valid[i] != 0) && (fabs(z[i] - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
+                if (s->stuck[i] < PHYSICAL_LOAD_STUCK_LIMIT) {
+                    ++s->stuck[i];
+                } else {
+                    stuck = true;
+                }
+            } else {
+                s->stuck[i] = 0;
+            }
+        }
+        if (ok) {
+            s->z_prev[i] = z[i];
+        }
         if (ok && (s->valid[i] != 0)) {
             ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((physical_load_real)s->held[i] + 1.0)) + dz_noise[i]));
+            reseed = (!ok) && (s->valid[i] < PHYSICAL_LOAD_CONFIRM);
         }
         if (ok) {
             s->z_good[i] = z[i];
             s->held[i] = 0;
-            s->valid[i] = 1;
+            if (s->valid[i] < PHYSICAL_LOAD_CONFIRM) {
+                ++s->valid[i];
+            }
         } else {
+            /* rejected; while the reference is not confirmed (valid < CONFIRM) the sample re-seeds it */
             status |= PHYSICAL_LOAD_STATUS_INPUT_REJECTED;
+            if (reseed) {
+                s->z_good[i] = z[i];
+                s->valid[i] = 1;
+            }
             if (s->held[i] < PHYSICAL_LOAD_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
@@ -266,6 +298,9 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             }
         }
         z_in[i] = s->z_good[i];
+    }
+    if (stuck) {
+        return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_STUCK);
     }
     if (fault) {
         return physical_load_latch(s, u, status);

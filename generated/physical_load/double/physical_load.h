@@ -37,6 +37,10 @@
  *     rho = 37.3421 1/s the fastest rate
  *   reject_limit = 63: floor(0.1 rad / (omega_max dt)), omega_max = 1.5707963267948966 rad/s: a
  *     held value lags by < 10 % of the amplitude
+ *   stuck_limit = 319: ceil(0.5 rad / (omega_max dt)), omega_max = 1.5707963267948966 rad/s: a
+ *     sensor that repeats its sample that long, from a moment the force was on, is stuck (an
+ *     encoder's dwell at a turning point is shorter, module notes)
+ *   stuck_force = 3.85542: 0.25 x the orbit's largest force (15.4217, at most u_max)
  *   fault_ramp = 1000 samples (1.0 s): 0.25 x the design period 2 pi / omega, omega =
  *     1.5707963267948966 rad/s (peak force to zero on the orbit)
  *   forced (open-loop) multiplier of x_d in (10) alone: 1.037 per period: driven by z_d alone
@@ -51,6 +55,12 @@
  *   + PHYSICAL_LOAD_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
  *   is used for the step (INPUT_REJECTED).  More than PHYSICAL_LOAD_REJECT_LIMIT rejected samples of a
  *   z[i] in a row raise FAULT.
+ * After init the first accepted sample is checked against the range only; until PHYSICAL_LOAD_CONFIRM
+ *   samples agree, a sample that jumps from it replaces it (INPUT_REJECTED: the earlier one was
+ *   implausible), so a glitch on the first sample does not become the reference.
+ * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
+ *   |last u| >= PHYSICAL_LOAD_STUCK_FORCE, more than PHYSICAL_LOAD_STUCK_LIMIT times in a row raises FAULT
+ *   with SENSOR_STUCK.
  * State bounds: a new state with |x[j]| > PHYSICAL_LOAD_X_MAX_<j> raises FAULT.
  * FAULT is latched until physical_load_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over PHYSICAL_LOAD_FAULT_RAMP samples (not stepped).
@@ -73,7 +83,8 @@
  *   NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
  *   SATURATED: some u[i] was clipped to +-PHYSICAL_LOAD_U_MAX or its change to +-PHYSICAL_LOAD_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
- *   FAULT: latched (see above); u is the fault ramp.
+ *   FAULT: latched (see above); u is the fault ramp;
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -93,6 +104,9 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_U_MAX 61.6867  /* output saturation |u[i]| <= U_MAX */
 #define PHYSICAL_LOAD_DU_MAX 2.30351  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define PHYSICAL_LOAD_REJECT_LIMIT 63  /* FAULT after more rejected samples of a z[i] in a row */
+#define PHYSICAL_LOAD_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
+#define PHYSICAL_LOAD_STUCK_LIMIT 319  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
+#define PHYSICAL_LOAD_STUCK_FORCE 3.85542  /* the force above which the stuck test starts counting */
 #define PHYSICAL_LOAD_FAULT_RAMP 1000  /* samples of the force ramp to 0 after FAULT (1.0 s) */
 #define PHYSICAL_LOAD_ENGAGE_KEEPS_STATE 0  /* physical_load_engage keeps the state (1) or is init (0) */
 #define PHYSICAL_LOAD_SOFT_START 40000  /* samples of the soft start after init (0: none) */
@@ -111,6 +125,7 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_STATUS_SATURATED 8
 #define PHYSICAL_LOAD_STATUS_BAD_ARGUMENT 16
 #define PHYSICAL_LOAD_STATUS_FAULT 32
+#define PHYSICAL_LOAD_STATUS_SENSOR_STUCK 64
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define PHYSICAL_LOAD_STATUS_NONFINITE_INPUT PHYSICAL_LOAD_STATUS_INPUT_REJECTED
 
@@ -120,10 +135,12 @@ typedef struct {
     physical_load_real z_good[PHYSICAL_LOAD_NZ];  /* last accepted z (held while samples are rejected) */
     physical_load_real u_last[PHYSICAL_LOAD_NZ];  /* last output (slew reference; the fault ramp starts from it) */
     int held[PHYSICAL_LOAD_NZ];  /* rejected samples of z[i] in a row */
-    int valid[PHYSICAL_LOAD_NZ];  /* 1 once z[i] was accepted after init (0: the jump is not checked) */
+    int valid[PHYSICAL_LOAD_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
     int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    physical_load_real z_prev[PHYSICAL_LOAD_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
+    int stuck[PHYSICAL_LOAD_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
 } physical_load_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */

@@ -35,6 +35,10 @@
  *     4 1/s the fastest rate
  *   reject_limit = 25: floor(0.1 rad / (omega_max dt)), omega_max = 4.0 rad/s: a held value lags
  *     by < 10 % of the amplitude
+ *   stuck_limit = 125: ceil(0.5 rad / (omega_max dt)), omega_max = 4.0 rad/s: a sensor that
+ *     repeats its sample that long, from a moment the force was on, is stuck (an encoder's dwell
+ *     at a turning point is shorter, module notes)
+ *   stuck_force = 5.0: 0.25 x the orbit's largest force (20, at most u_max)
  *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,
  *     omega = 2.0 rad/s (peak force to zero on the orbit)
  *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
@@ -46,6 +50,12 @@
  *   + THESIS_FIG33_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
  *   is used for the step (INPUT_REJECTED).  More than THESIS_FIG33_REJECT_LIMIT rejected samples of a
  *   z[i] in a row raise FAULT.
+ * After init the first accepted sample is checked against the range only; until THESIS_FIG33_CONFIRM
+ *   samples agree, a sample that jumps from it replaces it (INPUT_REJECTED: the earlier one was
+ *   implausible), so a glitch on the first sample does not become the reference.
+ * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
+ *   |last u| >= THESIS_FIG33_STUCK_FORCE, more than THESIS_FIG33_STUCK_LIMIT times in a row raises FAULT
+ *   with SENSOR_STUCK.
  * State bounds: a new state with |x[j]| > THESIS_FIG33_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_fig33_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_FIG33_FAULT_RAMP samples (not stepped).
@@ -63,7 +73,8 @@
  *   NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
  *   SATURATED: some u[i] was clipped to +-THESIS_FIG33_U_MAX or its change to +-THESIS_FIG33_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
- *   FAULT: latched (see above); u is the fault ramp.
+ *   FAULT: latched (see above); u is the fault ramp;
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -83,6 +94,9 @@ typedef double thesis_fig33_real;
 #define THESIS_FIG33_U_MAX 40.0  /* output saturation |u[i]| <= U_MAX */
 #define THESIS_FIG33_DU_MAX 0.16  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define THESIS_FIG33_REJECT_LIMIT 25  /* FAULT after more rejected samples of a z[i] in a row */
+#define THESIS_FIG33_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
+#define THESIS_FIG33_STUCK_LIMIT 125  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
+#define THESIS_FIG33_STUCK_FORCE 5.0  /* the force above which the stuck test starts counting */
 #define THESIS_FIG33_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
 #define THESIS_FIG33_ENGAGE_KEEPS_STATE 0  /* thesis_fig33_engage keeps the state (1) or is init (0) */
 #define THESIS_FIG33_SOFT_START 0  /* samples of the soft start after init (0: none) */
@@ -100,6 +114,7 @@ typedef double thesis_fig33_real;
 #define THESIS_FIG33_STATUS_SATURATED 8
 #define THESIS_FIG33_STATUS_BAD_ARGUMENT 16
 #define THESIS_FIG33_STATUS_FAULT 32
+#define THESIS_FIG33_STATUS_SENSOR_STUCK 64
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define THESIS_FIG33_STATUS_NONFINITE_INPUT THESIS_FIG33_STATUS_INPUT_REJECTED
 
@@ -109,10 +124,12 @@ typedef struct {
     thesis_fig33_real z_good[THESIS_FIG33_NZ];  /* last accepted z (held while samples are rejected) */
     thesis_fig33_real u_last[THESIS_FIG33_NZ];  /* last output (slew reference; the fault ramp starts from it) */
     int held[THESIS_FIG33_NZ];  /* rejected samples of z[i] in a row */
-    int valid[THESIS_FIG33_NZ];  /* 1 once z[i] was accepted after init (0: the jump is not checked) */
+    int valid[THESIS_FIG33_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
     int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    thesis_fig33_real z_prev[THESIS_FIG33_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
+    int stuck[THESIS_FIG33_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
 } thesis_fig33_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */

@@ -198,6 +198,8 @@ static void thesis_sec26_reset(thesis_sec26_state *s)
         s->u_last[i] = 0.0;  /* soft start: the force rises from 0 */
         s->held[i] = 0;
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+        s->z_prev[i] = 0.0;
+        s->stuck[i] = 0;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -221,6 +223,7 @@ void thesis_sec26_engage(thesis_sec26_state *s)
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
         s->u_last[i] = 0.0;
+        s->stuck[i] = 0;
     }
     s->soft = 0;
 }
@@ -242,6 +245,8 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     thesis_sec26_real u_raw[THESIS_SEC26_NZ];
     int status = 0;
     bool fault = false;
+    bool stuck = false;
+    bool force_on = false;
     thesis_sec26_real gain = 1.0;
     int i;
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
@@ -251,18 +256,46 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
         thesis_sec26_ramp(s, u);
         return THESIS_SEC26_STATUS_FAULT;
     }
+    for (i = 0; i < THESIS_SEC26_NZ; ++i) {  /* the stuck test's "force on": from the last output */
+        if (fabs(s->u_last[i]) >= THESIS_SEC26_STUCK_FORCE) {
+            force_on = true;
+        }
+    }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        bool reseed = false;
+        if (ok && (THESIS_SEC26_STUCK_LIMIT > 0)) {  /* stuck: the same sample again, counted from a force */
+            if ((s->valid[i] != 0) && (fabs(z[i] - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
+                if (s->stuck[i] < THESIS_SEC26_STUCK_LIMIT) {
+                    ++s->stuck[i];
+                } else {
+                    stuck = true;
+                }
+            } else {
+                s->stuck[i] = 0;
+            }
+        }
+        if (ok) {
+            s->z_prev[i] = z[i];
+        }
         if (ok && (s->valid[i] != 0)) {
             ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((thesis_sec26_real)s->held[i] + 1.0)) + dz_noise[i]));
+            reseed = (!ok) && (s->valid[i] < THESIS_SEC26_CONFIRM);
         }
         if (ok) {
             s->z_good[i] = z[i];
             s->held[i] = 0;
-            s->valid[i] = 1;
+            if (s->valid[i] < THESIS_SEC26_CONFIRM) {
+                ++s->valid[i];
+            }
         } else {
+            /* rejected; while the reference is not confirmed (valid < CONFIRM) the sample re-seeds it */
             status |= THESIS_SEC26_STATUS_INPUT_REJECTED;
+            if (reseed) {
+                s->z_good[i] = z[i];
+                s->valid[i] = 1;
+            }
             if (s->held[i] < THESIS_SEC26_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
@@ -270,6 +303,9 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
             }
         }
         z_in[i] = s->z_good[i];
+    }
+    if (stuck) {
+        return thesis_sec26_latch(s, u, status | THESIS_SEC26_STATUS_SENSOR_STUCK);
     }
     if (fault) {
         return thesis_sec26_latch(s, u, status);

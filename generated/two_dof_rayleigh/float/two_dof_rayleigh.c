@@ -371,6 +371,8 @@ static void two_dof_rayleigh_reset(two_dof_rayleigh_state *s)
         s->u_last[i] = 0.0f;  /* soft start: the force rises from 0 */
         s->held[i] = 0;
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
+        s->z_prev[i] = 0.0f;
+        s->stuck[i] = 0;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -394,6 +396,7 @@ void two_dof_rayleigh_engage(two_dof_rayleigh_state *s)
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
         s->u_last[i] = 0.0f;
+        s->stuck[i] = 0;
     }
     s->soft = 0;
 }
@@ -419,6 +422,8 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     two_dof_rayleigh_real u_raw[TWO_DOF_RAYLEIGH_NZ];
     int status = 0;
     bool fault = false;
+    bool stuck = false;
+    bool force_on = false;
     two_dof_rayleigh_real gain = 1.0f;
     int i;
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
@@ -428,18 +433,46 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
         two_dof_rayleigh_ramp(s, u);
         return TWO_DOF_RAYLEIGH_STATUS_FAULT;
     }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {  /* the stuck test's "force on": from the last output */
+        if (fabsf(s->u_last[i]) >= TWO_DOF_RAYLEIGH_STUCK_FORCE) {
+            force_on = true;
+        }
+    }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
         bool ok = (isfinite(z[i]) != 0) && (fabsf(z[i]) <= z_max[i]);
+        bool reseed = false;
+        if (ok && (TWO_DOF_RAYLEIGH_STUCK_LIMIT > 0)) {  /* stuck: the same sample again, counted from a force */
+            if ((s->valid[i] != 0) && (fabsf(z[i] - s->z_prev[i]) <= 0.0f) && (force_on || (s->stuck[i] > 0))) {
+                if (s->stuck[i] < TWO_DOF_RAYLEIGH_STUCK_LIMIT) {
+                    ++s->stuck[i];
+                } else {
+                    stuck = true;
+                }
+            } else {
+                s->stuck[i] = 0;
+            }
+        }
+        if (ok) {
+            s->z_prev[i] = z[i];
+        }
         if (ok && (s->valid[i] != 0)) {
             ok = (fabsf(z[i] - s->z_good[i]) <= ((dz_max[i] * ((two_dof_rayleigh_real)s->held[i] + 1.0f)) + dz_noise[i]));
+            reseed = (!ok) && (s->valid[i] < TWO_DOF_RAYLEIGH_CONFIRM);
         }
         if (ok) {
             s->z_good[i] = z[i];
             s->held[i] = 0;
-            s->valid[i] = 1;
+            if (s->valid[i] < TWO_DOF_RAYLEIGH_CONFIRM) {
+                ++s->valid[i];
+            }
         } else {
+            /* rejected; while the reference is not confirmed (valid < CONFIRM) the sample re-seeds it */
             status |= TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED;
+            if (reseed) {
+                s->z_good[i] = z[i];
+                s->valid[i] = 1;
+            }
             if (s->held[i] < TWO_DOF_RAYLEIGH_REJECT_LIMIT) {
                 ++s->held[i];
             } else {
@@ -447,6 +480,9 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             }
         }
         z_in[i] = s->z_good[i];
+    }
+    if (stuck) {
+        return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_STUCK);
     }
     if (fault) {
         return two_dof_rayleigh_latch(s, u, status);

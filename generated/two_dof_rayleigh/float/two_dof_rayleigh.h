@@ -39,6 +39,10 @@
  *     1/rho, rho = 13.1376 1/s the fastest rate
  *   reject_limit = 40: floor(0.1 rad / (omega_max dt)), omega_max = 2.5 rad/s: a held value lags
  *     by < 10 % of the amplitude
+ *   stuck_limit = 200: ceil(0.5 rad / (omega_max dt)), omega_max = 2.5 rad/s: a sensor that
+ *     repeats its sample that long, from a moment the force was on, is stuck (an encoder's dwell
+ *     at a turning point is shorter, module notes)
+ *   stuck_force = 0.432824: 0.25 x the orbit's largest force (1.7313, at most u_max)
  *   fault_ramp = 628 samples (0.6283185307179586 s): 0.25 x the design period 2 pi / omega,
  *     omega = 2.5 rad/s (peak force to zero on the orbit)
  *   forced (open-loop) multiplier of x_d in (10) alone: 0.9825 per period: driven by z_d alone
@@ -53,6 +57,12 @@
  *   + TWO_DOF_RAYLEIGH_DZ_NOISE_<i> (5 x the sensor's stated noise) is rejected: the last accepted value
  *   is used for the step (INPUT_REJECTED).  More than TWO_DOF_RAYLEIGH_REJECT_LIMIT rejected samples of a
  *   z[i] in a row raise FAULT.
+ * After init the first accepted sample is checked against the range only; until TWO_DOF_RAYLEIGH_CONFIRM
+ *   samples agree, a sample that jumps from it replaces it (INPUT_REJECTED: the earlier one was
+ *   implausible), so a glitch on the first sample does not become the reference.
+ * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
+ *   |last u| >= TWO_DOF_RAYLEIGH_STUCK_FORCE, more than TWO_DOF_RAYLEIGH_STUCK_LIMIT times in a row raises FAULT
+ *   with SENSOR_STUCK.
  * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT.
  * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).
@@ -75,7 +85,8 @@
  *   NONFINITE_STATE, NONFINITE_OUTPUT: u is set to 0 and the state is kept;
  *   SATURATED: some u[i] was clipped to +-TWO_DOF_RAYLEIGH_U_MAX or its change to +-TWO_DOF_RAYLEIGH_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
- *   FAULT: latched (see above); u is the fault ramp.
+ *   FAULT: latched (see above); u is the fault ramp;
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -95,6 +106,9 @@ typedef float two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_U_MAX 6.92519f  /* output saturation |u[i]| <= U_MAX */
 #define TWO_DOF_RAYLEIGH_DU_MAX 0.0909804f  /* output slew |u[i] - last u[i]| <= DU_MAX per sample */
 #define TWO_DOF_RAYLEIGH_REJECT_LIMIT 40  /* FAULT after more rejected samples of a z[i] in a row */
+#define TWO_DOF_RAYLEIGH_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
+#define TWO_DOF_RAYLEIGH_STUCK_LIMIT 200  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
+#define TWO_DOF_RAYLEIGH_STUCK_FORCE 0.432824f  /* the force above which the stuck test starts counting */
 #define TWO_DOF_RAYLEIGH_FAULT_RAMP 628  /* samples of the force ramp to 0 after FAULT (0.6283185307179586 s) */
 #define TWO_DOF_RAYLEIGH_ENGAGE_KEEPS_STATE 1  /* two_dof_rayleigh_engage keeps the state (1) or is init (0) */
 #define TWO_DOF_RAYLEIGH_SOFT_START 25133  /* samples of the soft start after init (0: none) */
@@ -120,6 +134,7 @@ typedef float two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_STATUS_SATURATED 8
 #define TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT 16
 #define TWO_DOF_RAYLEIGH_STATUS_FAULT 32
+#define TWO_DOF_RAYLEIGH_STATUS_SENSOR_STUCK 64
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define TWO_DOF_RAYLEIGH_STATUS_NONFINITE_INPUT TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED
 
@@ -129,10 +144,12 @@ typedef struct {
     two_dof_rayleigh_real z_good[TWO_DOF_RAYLEIGH_NZ];  /* last accepted z (held while samples are rejected) */
     two_dof_rayleigh_real u_last[TWO_DOF_RAYLEIGH_NZ];  /* last output (slew reference; the fault ramp starts from it) */
     int held[TWO_DOF_RAYLEIGH_NZ];  /* rejected samples of z[i] in a row */
-    int valid[TWO_DOF_RAYLEIGH_NZ];  /* 1 once z[i] was accepted after init (0: the jump is not checked) */
+    int valid[TWO_DOF_RAYLEIGH_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
     int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    two_dof_rayleigh_real z_prev[TWO_DOF_RAYLEIGH_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
+    int stuck[TWO_DOF_RAYLEIGH_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
 } two_dof_rayleigh_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
