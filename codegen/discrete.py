@@ -515,6 +515,9 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
             raise SpecError(f"{label}: the design orbit gives no {key} (some bound is 0 or not finite); give "
                             f"{ENVELOPE_OPTIONS[key]}")
     ss = float(pick("soft_start", soft_start))
+    if not fr / dt <= 2**30:  # an int of the C (and no 300-digit literal)
+        raise SpecError(f"{ENVELOPE_OPTIONS['fault_ramp']}: {fr!r} s are {fr / dt:.6g} samples of {dt!r} s "
+                        "(at most 2**30)")
     n_ramp = max(1, int(round(fr / dt)))
     n_soft = soft_start_samples(ss, orb.omega if orb is not None else None, dt, label)
     if ss > 0:

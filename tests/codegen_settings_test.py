@@ -171,6 +171,8 @@ def _mutate(doc, path, value):
     ("physical_load", ["params", "g"], "big", r"params\.g: must be a number"),
     ("physical_load", ["params", "g"], math.nan, r"params\.g: must be finite"),
     ("physical_load", ["params", "varpi"], -3.0, r"params\.varpi: must be > 0"),
+    ("physical_load", ["params", "g"], 1e308, r"params\.g: must be at most 1e\+12 in magnitude"),
+    ("thesis_fig34", ["params", "eta"], -2e13, r"params\.eta: must be at most 1e\+12 in magnitude"),
     ("physical_load", ["verified"], KeyError, r"verified: missing"),
     ("physical_load", ["verified"], "yes", r"verified: must be true or false"),
     ("thesis_fig33", ["mode"], "oscillator", r"mode: codegen supports the entrainment controller only"),
@@ -244,3 +246,11 @@ def test_u_max_option_is_what_the_header_documents(tmp_path):
 def test_literal_of_a_test_input_may_be_nonfinite(v, real, text):
     """The harnesses' test inputs use the one literal emitter too; only they may be non-finite."""
     assert c_literal(v, real, nonfinite=True) == text
+
+
+@pytest.mark.parametrize("seconds", [3e6, 1e300])
+def test_a_fault_ramp_beyond_an_int_of_samples_is_refused_by_name(tmp_path, seconds):
+    """Issue 20: --fault-ramp 3000000 gave a 32-bit overflow in the header and 1e300 a 301-digit literal."""
+    with pytest.raises(SpecError, match=r"^--fault-ramp: .* samples of 0\.001 s \(at most 2\*\*30\)$"):
+        generate(GENERATED / "physical_load" / "design.json", tmp_path / "out", CodegenSettings(fault_ramp=seconds))
+    assert not (tmp_path / "out").exists()

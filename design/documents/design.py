@@ -13,6 +13,7 @@ read as ``"rio_modal"``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -467,9 +468,35 @@ def design_schema() -> dict:
             "allOf": subs}
 
 
+#: Largest magnitude of a design parameter (``params``): beyond it the controller's products (``varpi^2 p``,
+#: ``g psi``) and the certificates' matrices leave the range where their arithmetic means anything (a gain of
+#: 1e308 overflowed a linear solve, exit 1, before this bound).
+PARAM_MAGNITUDE_MAX = 1e12
+
+
+def _huge_param(params, path=("params",)):
+    """``(path, value)`` of the first number in ``params`` beyond :data:`PARAM_MAGNITUDE_MAX`, or None."""
+    if isinstance(params, dict):
+        items = params.items()
+    elif isinstance(params, list):
+        items = enumerate(params)
+    else:
+        num = isinstance(params, (int, float)) and not isinstance(params, bool)
+        return (path, params) if num and math.isfinite(params) and abs(params) > PARAM_MAGNITUDE_MAX else None
+    for k, v in items:
+        found = _huge_param(v, (*path, k))
+        if found is not None:
+            return found
+    return None
+
+
 def _kind(doc, label: str) -> type[DesignDocument]:
     if not isinstance(doc, dict):
         raise SpecError(f"{label}: must be a JSON object (got {type(doc).__name__})")
+    huge = _huge_param(doc.get("params"))
+    if huge is not None:
+        where = ".".join(str(k) if not isinstance(k, int) else f"[{k}]" for k in huge[0]).replace(".[", "[")
+        raise SpecError(f"{label}: {where}: must be at most {PARAM_MAGNITUDE_MAX:g} in magnitude (got {huge[1]!r})")
     kind = doc.get("controller")
     if "controller" not in doc:
         raise SpecError(f"{label}: controller: missing (is this a design.json from 'rio design' or 'aho design'?)")
