@@ -131,6 +131,10 @@ def _rows(n, fmt=lambda i: f"{0.01 * i},0,0,0"):
     ("t,z,z_d,v\n" + _rows(5), r"5 data rows; at least 20"),
     ("t,z,z_d,v\n" + _rows(30).replace("0.03,0,0,0", "0.03,0,0"), r"row 4: column 'v' missing"),
     ("t,z,z,z_d,v\n" + _rows(30, lambda i: f"{i},0,0,0,0"), r"column 'z' appears 2 times"),
+    # issue 20: a row with extra fields was accepted; t scaled by 1e-300 was exit 1 with several stderr lines
+    ("t,z,z_d,v\n" + _rows(30).replace("0.03,0,0,0", "0.03,0,0,0,7"), r"row 4: 5 fields, more than the header's 4"),
+    ("t,z,z_d,v\n" + _rows(30, lambda i: f"{i * 1e-302!r},0,0,0"), r"column 't': a median sample step of 1e-302 s"),
+    ("t,z,z_d,v\n" + _rows(30, lambda i: f"{i * 3600.0},0,0,0"), r"column 't': a median sample step of 3600 s"),
 ])
 def test_bad_human_csv_one_line(tmp_path, body, match):
     p = _bad(tmp_path, body)

@@ -481,8 +481,11 @@ def _huge_param(params, path=("params",)):
     elif isinstance(params, list):
         items = enumerate(params)
     else:
-        num = isinstance(params, (int, float)) and not isinstance(params, bool)
-        return (path, params) if num and math.isfinite(params) and abs(params) > PARAM_MAGNITUDE_MAX else None
+        if isinstance(params, bool) or not isinstance(params, (int, float)):
+            return None
+        if isinstance(params, int) and abs(params) > 2**1023:  # beyond a double: the reader names it so
+            return None
+        return (path, params) if math.isfinite(params) and abs(params) > PARAM_MAGNITUDE_MAX else None
     for k, v in items:
         found = _huge_param(v, (*path, k))
         if found is not None:

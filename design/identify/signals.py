@@ -22,6 +22,11 @@ VALUE_MAX = 1e12
 #: Largest step between two samples of a recording, as a multiple of its median step.
 TIME_GAP_MAX = 1000.0
 
+#: The range of a recording's median sample step (s): that of the sample times codegen generates for
+#: (:data:`cpgdesign.codegen.settings.DT_RANGE`, 1 MHz to 0.1 Hz).  Outside it the times are not seconds
+#: (``t`` scaled by 1e-300 was exit 1 in the fits' linear algebra before this check).
+STEP_RANGE = (1e-6, 10.0)
+
 #: Fewest data rows accepted (the local polynomial window and the 5-parameter fit need more).
 MIN_ROWS = 20
 
@@ -114,8 +119,9 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
         One line naming the file and the column and/or row (rows are counted from 1
         for the first data row; the header is line 1 of the file; a UTF-8 byte-order
         mark before the header is ignored): unreadable file,
-        missing column, duplicate column, short row, non-numeric or non-finite value,
-        non-increasing time, too few rows.
+        missing column, duplicate column, short row, a row with more fields than the header,
+        non-numeric or non-finite value, non-increasing time, a median sample step outside
+        :data:`STEP_RANGE`, too few rows.
     """
     path = Path(path)
     try:
@@ -148,6 +154,9 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
         raise SpecError(f"{path}: {len(data)} data rows; at least {min_rows} are needed")
     out = {c: np.empty(len(data)) for c in wanted}
     for i, row in enumerate(data, start=1):
+        if len(row) > len(header):
+            raise SpecError(f"{path}: row {i}: {len(row)} fields, more than the header's {len(header)} (a stray "
+                            "separator?)")
         for c, j in idx.items():
             if j >= len(row):
                 raise SpecError(f"{path}: row {i}: column {c!r} missing (row has {len(row)} fields, "
@@ -171,6 +180,9 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
             raise SpecError(f"{path}: row {i}, column 't': time does not increase "
                             f"(t = {float(out['t'][i - 1])!r} after {float(out['t'][i - 2])!r})")
         step = float(np.median(dt)) if dt.size else 0.0
+        if dt.size and not STEP_RANGE[0] <= step <= STEP_RANGE[1]:
+            raise SpecError(f"{path}: column 't': a median sample step of {step:.6g} s, outside "
+                            f"{STEP_RANGE[0]:g}..{STEP_RANGE[1]:g} s (are the times in seconds?)")
         if dt.size and not float(dt.max()) <= TIME_GAP_MAX * step:
             i = int(np.argmax(dt)) + 2
             raise SpecError(f"{path}: row {i}, column 't': a gap of {float(dt.max()):.6g} s, more than "
