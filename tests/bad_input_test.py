@@ -578,3 +578,32 @@ def test_bad_soft_start_is_exit_2_one_line_naming_the_option(value):
     lines = err.strip().splitlines()
     assert status == 2 and len(lines) == 1 and "--soft-start" in lines[0], err[-2000:]
     assert "Traceback" not in err and not out.exists()
+
+
+# --------------------------------------------------------------------------- codegen: the sensor options (issue 20)
+#: What each option refuses (codegen/settings.py, codegen/discrete.py): --sensor-noise not a number, not finite
+#: or negative; --stuck-limit not an integer or outside 0..2**30; --fault-ramp not > 0 or beyond 2**30 samples.
+_BAD_SENSOR_OPTIONS = st.one_of(
+    st.tuples(st.just("--sensor-noise"), st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True).filter(lambda v: not (math.isfinite(v) and v >= 0)).map(repr),
+        st.text(min_size=1, max_size=8).filter(lambda s: not _is_float(s) and "," not in s))),
+    st.tuples(st.just("--stuck-limit"), st.one_of(
+        st.integers().filter(lambda n: not 0 <= n <= 2**30).map(str),
+        st.floats(allow_nan=False, allow_infinity=False).filter(lambda v: v != int(v)).map(repr))),
+    st.tuples(st.just("--fault-ramp"), st.one_of(
+        st.floats(min_value=1.1e6, max_value=1e300).map(repr),
+        st.floats(max_value=0.0).map(repr))),
+)
+
+
+@settings(max_examples=40, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_BAD_SENSOR_OPTIONS)
+def test_bad_sensor_options_are_exit_2_one_line_naming_the_option(option_value):
+    from cpgdesign.codegen.regenerate import GENERATED
+
+    option, value = option_value
+    out = Path(tempfile.mkdtemp()) / "out"
+    status, _, err = run("codegen", GENERATED / "physical_load" / "design.json", f"{option}={value}", "--out", out)
+    lines = err.strip().splitlines()
+    assert status == 2 and len(lines) == 1 and option in lines[0], (option, value, err[-2000:])
+    assert "Traceback" not in err and not out.exists()
