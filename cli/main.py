@@ -264,8 +264,10 @@ def cmd_rio_atlas(args) -> int:
     spec.require("plant", "target", "human", hint="rio atlas")
     spec.require_single_dof("rio atlas")
     from cpgdesign.cli.commands.atlas import run_atlas
+    from cpgdesign.cli.staging import check_target
 
     out = Path(args.out) if args.out else Path("out") / spec.name / "atlas"
+    check_target(out)  # the store is written in place, not staged
     text = Path(args.spec).read_text(encoding="utf-8")
     status = run_atlas(spec, text, axes, out, workers=args.workers, scheduler=args.scheduler)
     print(f"wrote {out}/", file=sys.stderr)
@@ -368,6 +370,22 @@ def cmd_example(args) -> int:
 
 def _out_opt(sp, default=OUT_SPEC) -> None:
     sp.add_argument("--out", metavar="DIR", help=f"output directory (default: {default})")
+
+
+def _check_out(args) -> None:
+    """Refuse a bad ``--out`` before the command does anything: empty, or one
+    :func:`~cpgdesign.cli.staging.check_target` refuses (a name too long, inside the toolkit's packages, a file).
+
+    The default directories are checked where they are written (:func:`~cpgdesign.cli.staging.staged_output`).
+    """
+    out = getattr(args, "out", None)
+    if out is None:
+        return
+    if not out:
+        raise SpecError("--out: is empty; give a directory, or leave --out out for the default")
+    from cpgdesign.cli.staging import check_target
+
+    check_target(Path(out))
 
 
 def _spec_arg(sp) -> None:
@@ -622,6 +640,65 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class StdoutError(Exception):
+    """stdout cannot be written (closed, full, a broken pipe): :func:`main` makes it exit 2 with one line."""
+
+
+def _stdout_problem(exc: BaseException) -> str:
+    """What went wrong writing to stdout, in a few words."""
+    if isinstance(exc, AttributeError):  # sys.stdout is None: descriptor 1 was closed when Python started
+        return "it is closed"
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+class _CheckedStdout:
+    """A text stream that passes writes on to ``stream`` (stdout); a failed write or flush raises
+    :class:`StdoutError`."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text):
+        try:
+            return self._stream.write(text)
+        except (OSError, ValueError, AttributeError) as exc:  # ValueError: a closed file
+            raise StdoutError(_stdout_problem(exc)) from None
+
+    def flush(self):
+        try:
+            self._stream.flush()
+        except (OSError, ValueError, AttributeError) as exc:
+            raise StdoutError(_stdout_problem(exc)) from None
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _checked_stdout():
+    """While active, ``sys.stdout`` is a :class:`_CheckedStdout` of what it was."""
+    stream = sys.stdout
+    sys.stdout = _CheckedStdout(stream)
+    try:
+        yield
+    finally:
+        sys.stdout = stream
+
+
+def _drop_stdout() -> None:
+    """After a failed write to the process's stdout: point descriptor 1 at /dev/null, so that what its buffer
+    still holds is dropped when the interpreter flushes it at exit (instead of failing again: exit 120)."""
+    stream = sys.stdout
+    if stream is None or stream is not sys.__stdout__:  # a stream of the caller's (main called in-process)
+        return
+    with contextlib.suppress(OSError, ValueError):
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, stream.fileno())
+        os.close(null)
+
+
 class _LibraryOutputFilter:
     """A text stream that passes writes on to ``stream``, except those CasADi makes.
 
@@ -682,16 +759,24 @@ def _native_output_captured():
         filtered = {name: getattr(sys, name) for name in streams.values()}
         for name, stream in filtered.items():
             setattr(sys, name, _LibraryOutputFilter(stream, dropped))
+        raised, failed = True, None
         try:
             yield sink
+            raised = False
         finally:
             for name, stream in filtered.items():
                 setattr(sys, name, stream)
             _flush_c_streams()  # C stdio buffers what it writes to a file (SUNDIALS' messages on stdout)
             for fd, name in streams.items():
-                getattr(sys, name).flush()
+                try:
+                    getattr(sys, name).flush()
+                except (OSError, ValueError) as exc:  # stdout closed or full: the descriptors are restored first
+                    if name != "stdout":
+                        raise
+                    failed = _stdout_problem(exc)
                 if name in swapped:
-                    getattr(sys, name).close()  # closefd=False: saved[fd] stays open
+                    with contextlib.suppress(OSError, ValueError):  # closes even when its last flush fails
+                        getattr(sys, name).close()  # closefd=False: saved[fd] stays open
                     setattr(sys, name, swapped[name])
                 os.dup2(saved[fd], fd)
                 os.close(saved[fd])
@@ -700,6 +785,8 @@ def _native_output_captured():
                 text = "".join(dropped) + sink.read().decode("utf-8", errors="replace")
                 if text:
                     sys.stderr.write(f"cpgdesign: native output:\n{text}")
+            if failed is not None and not raised:
+                raise StdoutError(failed)
 
 
 def _flush_c_streams() -> None:
@@ -725,16 +812,29 @@ def main(argv=None) -> int:
 
     Bad input (:class:`SpecError`) is exit 2 with one line on stderr; what the numerical
     libraries print is captured (:func:`_native_output_captured`), so a failure is one line.
+    A stdout that cannot be written (closed, full, a broken pipe: :class:`StdoutError`) is exit 2
+    with one line, "cannot write to stdout: ...", for every command.
     The spec's notes (:attr:`Spec.notes`) are printed when the command did not fail on bad input.
     """
     _NOTES.clear()
     try:
-        args = build_parser().parse_args(argv)
-        with _native_output_captured():
-            status = int(args.func(args))
+        with _checked_stdout():
+            try:
+                args = build_parser().parse_args(argv)
+            except SystemExit:  # --help, --version: their text is checked as any other output
+                sys.stdout.flush()
+                raise
+            _check_out(args)
+            with _native_output_captured(), _checked_stdout():
+                status = int(args.func(args))
+            sys.stdout.flush()
         for note in _NOTES:
             print(f"cpgdesign: note: {note}", file=sys.stderr)
         return status
+    except StdoutError as exc:
+        _drop_stdout()
+        print(f"cpgdesign: error: cannot write to stdout: {exc}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
     except SpecError as exc:
         print(f"cpgdesign: error: {_one_line(exc)}", file=sys.stderr)
         return ExitCode.BAD_INPUT

@@ -40,7 +40,8 @@ from pathlib import Path
 
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["staged_output", "Terminated", "LOCK_TIMEOUT_ENV", "WAIT_MESSAGE_AFTER", "TERMINATED_STATUS"]
+__all__ = ["staged_output", "check_target", "Terminated", "LOCK_TIMEOUT_ENV", "WAIT_MESSAGE_AFTER",
+           "TERMINATED_STATUS", "NAME_MAX", "PACKAGES"]
 
 #: Environment variable giving the seconds to wait for another run's lock (unset: wait forever).
 LOCK_TIMEOUT_ENV = "CPGDESIGN_LOCK_TIMEOUT"
@@ -51,6 +52,12 @@ TERMINATED_STATUS = 128 + signal.SIGTERM
 #: Name of the file in a stage directory that records its owner process.
 OWNER_FILE = ".owner"
 _POLL = 0.05
+#: The longest file name, in bytes, of the file systems written to (Linux's NAME_MAX).
+NAME_MAX = 255
+#: What the stage directory's name adds to the target's: ``.<name>.stage-`` and mkdtemp's 8 characters.
+STAGE_EXTRA = len("..stage-") + 8
+#: The toolkit's own packages: no ``--out`` may lie inside one (its files would become part of the package).
+PACKAGES = ("cpgdesign.cli", "cpgdesign.codegen", "cpgdesign.design", "cpgdesign.templates", "cpgdesign.verification")
 
 
 class Terminated(SystemExit):
@@ -268,13 +275,46 @@ def _copy_in(files: list) -> None:
 
 
 # ----------------------------------------------------------------------------- the context manager
+def _package_dirs() -> list[Path]:
+    """The directories of :data:`PACKAGES` as installed (the source tree of an editable install)."""
+    import importlib.util
+
+    dirs = []
+    for name in PACKAGES:
+        spec = importlib.util.find_spec(name)
+        if spec is not None:
+            dirs += [Path(d).resolve() for d in spec.submodule_search_locations or ()]
+    return dirs
+
+
 def check_target(out: Path) -> None:
-    """Refuse an ``--out`` that cannot take the files (a dangling symlink, a file): :class:`SpecError`."""
+    """Refuse an ``--out`` that cannot take the files: :class:`SpecError` naming ``--out``.
+
+    Refused: a path component longer than :data:`NAME_MAX` bytes, a last component too long for
+    its stage directory (:data:`STAGE_EXTRA` more bytes), a directory inside the toolkit's own
+    packages (:data:`PACKAGES`), a dangling symbolic link and an existing file.  Nothing is written.
+    """
     out = Path(out)
-    if out.is_symlink() and not out.exists():
-        raise SpecError(f"--out {out}: is a symbolic link to {os.readlink(out)}, which does not exist")
-    if out.exists() and not out.is_dir():
-        raise SpecError(f"--out {out}: exists and is not a directory")
+    for part in out.parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            raise SpecError(f"--out {out}: a path component is {len(os.fsencode(part))} bytes, longer than the "
+                            f"file-name limit of {NAME_MAX}")
+    name = Path(os.path.abspath(out)).name
+    if len(os.fsencode(name)) > NAME_MAX - STAGE_EXTRA:
+        raise SpecError(f"--out {out}: the directory name is {len(os.fsencode(name))} bytes; at most "
+                        f"{NAME_MAX - STAGE_EXTRA}, so that its stage directory .<name>.stage-XXXXXXXX fits the "
+                        f"file-name limit of {NAME_MAX}")
+    try:
+        target = out.resolve()
+        for d in _package_dirs():
+            if target == d or d in target.parents:
+                raise SpecError(f"--out {out}: is inside the toolkit's own package directory {d}; write elsewhere")
+        if out.is_symlink() and not out.exists():
+            raise SpecError(f"--out {out}: is a symbolic link to {os.readlink(out)}, which does not exist")
+        if out.exists() and not out.is_dir():
+            raise SpecError(f"--out {out}: exists and is not a directory")
+    except OSError as exc:  # a loop of symbolic links, a component that is not searchable
+        raise SpecError(f"--out {out}: cannot be used ({exc.strerror or exc.__class__.__name__})") from None
 
 
 @contextlib.contextmanager
@@ -300,7 +340,8 @@ def staged_output(out_dir: str | Path, lock_timeout: float | None = None, log=No
     Raises
     ------
     SpecError
-        If ``out_dir`` exists and is not a directory, is a dangling symbolic link, or cannot
+        If ``out_dir`` is refused by :func:`check_target` (exists and is not a directory, is a
+        dangling symbolic link, lies inside the toolkit's packages, has too long a name) or cannot
         be created, if ``CPGDESIGN_LOCK_TIMEOUT`` is not a number >= 0, or if another run
         holds the lock longer than ``lock_timeout``.  All before the body runs.
     Terminated

@@ -17,8 +17,8 @@ environment (:func:`cpgdesign.codegen.generate.template_environment`).  The vari
 ``time`` is a ``Float64`` in both.  The communication step is fixed at the manifest's ``dt``
 (``DefaultExperiment stepSize``, ``fixedInternalStepSize``,
 ``canHandleVariableCommunicationStepSize="false"``); a ``doStep`` whose end lies on the
-sample grid does ``round(h / dt)`` controller steps with ``z`` held, any other is an
-``fmi3Error`` (:data:`GRID_TOLERANCE`).
+sample grid does ``round(h / dt)`` controller steps with ``z`` held, at most
+:data:`MAX_STEPS`; any other is an ``fmi3Error`` (:data:`GRID_TOLERANCE`).
 
 The FMI 3.0 headers come from the installed FMPy (``fmpy/c-code``, :func:`fmi_headers`) at
 build time; they are not put into the FMU (an importer that builds from ``sources/`` has
@@ -49,13 +49,16 @@ from cpgdesign.design.errors import SpecError
 from .targets import FMU
 
 __all__ = ["write_fmu", "check_fmu_tools", "fmi_headers", "fmu_files", "value_references", "instantiation_token",
-           "fmu_build_command", "FmuBuildError", "PLATFORM", "GRID_TOLERANCE", "FMI_HEADERS", "TEMPLATES",
-           "WRAPPER_SUFFIX"]
+           "fmu_build_command", "FmuBuildError", "PLATFORM", "GRID_TOLERANCE", "MAX_STEPS", "FMI_HEADERS",
+           "TEMPLATES", "WRAPPER_SUFFIX"]
 
 #: The FMI 3.0 platform tuple of the binary :func:`write_fmu` builds.
 PLATFORM = "x86_64-linux"
 #: How far (in samples of dt) a doStep's start and end may be from the sample grid.
 GRID_TOLERANCE = 1e-6
+#: The most controller steps one doStep runs (FMU_MAX_STEPS of the wrapper; 10^6 samples are 1000 s at
+#: dt = 1 ms): a longer communication step is an fmi3Error that leaves the instance unchanged (docs/fmu.md, Time).
+MAX_STEPS = 1_000_000
 #: The FMI 3.0 headers the wrapper includes (found in FMPy's ``c-code``).
 FMI_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 #: The templates, by the file of the FMU each renders (``{name}``: the controller's name).
@@ -177,7 +180,7 @@ def fmu_files(manifest, header: bytes, source: bytes) -> dict[str, bytes]:
     wrapper = f"{name}{WRAPPER_SUFFIX}"
     ctx = dict(version=cpgdesign_version(), name=name, NAME=name.upper(), real=manifest.real,
                dt=repr(float(manifest.dt)), token=instantiation_token(header, source), vr=vr,
-               grid_tolerance=repr(GRID_TOLERANCE), sources=[wrapper, f"{name}.c"],
+               grid_tolerance=repr(GRID_TOLERANCE), max_steps=MAX_STEPS, sources=[wrapper, f"{name}.c"],
                variables=_variables(manifest, vr),
                description=quoteattr(f"cpgdesign controller {name} ({manifest.controller}, {manifest.real}, "
                                      f"dt = {manifest.dt!r} s): inputs z, outputs u and status"))

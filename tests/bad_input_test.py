@@ -15,6 +15,8 @@ import json
 import math
 import os
 import re
+import subprocess
+import sys
 import tempfile
 import tomllib
 from contextlib import redirect_stderr, redirect_stdout
@@ -266,6 +268,34 @@ def test_manifest_deep_nesting_is_exit_2_naming_the_file(run_cli, tmp_path):
     (gendir / "manifest.json").write_text('{"name": ' + "[" * 5000 + "]" * 5000 + "}")
     line = assert_bad_input(run_cli("verify", gendir, "--out", tmp_path / "out"), "manifest.json", tmp_path / "out")
     assert "nested more than" in line and "name" in line
+
+
+# --------------------------------------------------------------------------- duplicate keys in JSON
+
+
+@pytest.mark.parametrize("doc, opening, where, argv", [
+    ("generated/physical_load/design.json", "{", "name", ("codegen", "FILE", "--out", "OUT")),
+    ("generated/physical_load/design.json", '"params": {', "params.g", ("codegen", "FILE", "--out", "OUT")),
+    ("generated/physical_load/design.json", "{", "name", ("rio", "robust", "FILE", "--out", "OUT")),
+    ("generated/physical_load/double/manifest.json", "{", "name", ("verify", "GENDIR", "--out", "OUT")),
+], ids=["design-name-codegen", "design-params.g-codegen", "design-name-robust", "manifest-name-verify"])
+def test_a_duplicate_json_key_is_exit_2_naming_file_and_key(run_cli, tmp_path, doc, opening, where, argv):
+    """Two "name" keys (or two "g" in params): the last one won silently; now refused (tests/fuzz_documents_test.py
+    writes any key of any object twice)."""
+    import shutil
+
+    src = ROOT / doc
+    gendir = tmp_path / "gen"
+    shutil.copytree(src.parent, gendir)
+    path = gendir / src.name
+    text = src.read_text()
+    assert opening in text
+    key = where.split(".")[-1]
+    path.write_text(text.replace(opening, f'{opening}"{key}": "a value that must not win", ', 1))
+    out = tmp_path / "out"
+    args = [path if a == "FILE" else gendir if a == "GENDIR" else out if a == "OUT" else a for a in argv]
+    line = assert_bad_input(run_cli(*args), f"{where}: the key appears twice", out)
+    assert str(path) in line
 
 
 # --------------------------------------------------------------------------- grid sizes
@@ -607,3 +637,161 @@ def test_bad_sensor_options_are_exit_2_one_line_naming_the_option(option_value):
     lines = err.strip().splitlines()
     assert status == 2 and len(lines) == 1 and option in lines[0], (option, value, err[-2000:])
     assert "Traceback" not in err and not out.exists()
+
+
+# --------------------------------------------------------------------------- --out
+
+#: The commands run on a bad --out (each refuses it before any work, the atlas store included).
+_OUT_COMMANDS = [("region", EXAMPLES / "physical_load.toml", "--n", "50"),
+                 ("rio", "atlas", EXAMPLES / "physical_load.toml", "--varpi=1:10:3", "--r=0.5:2:3", "--h=0.1:0.2:2",
+                  "--mu=1.001:1.01:2", "--workers", "1"),
+                 ("codegen", ROOT / "generated" / "physical_load" / "design.json")]
+
+
+def _listing(d: Path) -> list:
+    return sorted(str(p.relative_to(d)) for p in d.rglob("*"))
+
+
+@pytest.mark.parametrize("command", _OUT_COMMANDS, ids=["region", "rio-atlas", "codegen"])
+@pytest.mark.parametrize("out, what", [("", "is empty"), ("x" * 256, "longer than the file-name limit of 255"),
+                                       ("x" * 240, "at most 239"), ("a/" + "é" * 128 + "/b", "256 bytes")],
+                         ids=["empty", "256-chars", "240-chars", "256-bytes-inside"])
+def test_a_bad_out_is_exit_2_naming_it_and_writes_nothing(run_cli, tmp_path, monkeypatch, command, out, what):
+    monkeypatch.chdir(tmp_path)  # "" was the default directory out/<name> of the working directory
+    line = assert_bad_input(run_cli(*command, "--out", out), "--out")
+    assert what in line and os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("command", _OUT_COMMANDS, ids=["region", "rio-atlas", "codegen"])
+@pytest.mark.parametrize("inside", ["", "new"])
+def test_an_out_inside_the_toolkits_package_is_exit_2_and_writes_nothing(run_cli, command, inside):
+    from cpgdesign.cli.staging import PACKAGES, _package_dirs
+
+    assert len(_package_dirs()) == len(PACKAGES)
+    before = _listing(EXAMPLES.parent)
+    line = assert_bad_input(run_cli(*command, "--out", EXAMPLES / inside), "--out")
+    assert "inside the toolkit's own package directory" in line and _listing(EXAMPLES.parent) == before
+
+
+def test_the_default_out_inside_the_package_is_refused(run_cli, monkeypatch):
+    """Run from inside the package, out/<name> would be in it: refused as an --out is."""
+    monkeypatch.chdir(EXAMPLES)
+    before = _listing(EXAMPLES.parent)
+    assert_bad_input(run_cli("region", "physical_load.toml", "--n", "50"), "--out")
+    assert _listing(EXAMPLES.parent) == before
+
+
+@settings(max_examples=150, deadline=None, database=None)
+@given(st.lists(st.text(alphabet=st.sampled_from("aé\u4e2d-"), min_size=1, max_size=300), min_size=1, max_size=3))
+def test_check_target_refuses_names_beyond_the_limits_by_name(parts):
+    """Any path under a temporary directory: refused (one line naming --out) exactly when a component is over
+    255 bytes or the last one over 239 (its stage directory adds 16)."""
+    from cpgdesign.cli.staging import NAME_MAX, STAGE_EXTRA, check_target
+
+    sizes = [len(p.encode()) for p in parts]
+    too_long = max(sizes) > NAME_MAX or sizes[-1] > NAME_MAX - STAGE_EXTRA
+    out = Path(tempfile.gettempdir()) / "cpgdesign-no-such-dir" / Path(*parts)
+    try:
+        check_target(out)
+    except SpecError as exc:
+        assert too_long and str(exc).startswith("--out ") and "\n" not in str(exc), str(exc)
+    else:
+        assert not too_long, sizes
+
+
+def test_an_out_of_239_bytes_is_written(run_cli, tmp_path):
+    """The longest name check_target takes: its stage directory is 255 bytes and works."""
+    out = tmp_path / ("x" * 239)
+    res = run_cli("region", EXAMPLES / "physical_load.toml", "--n", "50", "--out", out)
+    assert res.status == 0, res.err
+    assert (out / "region.csv").is_file() and [p.name for p in tmp_path.iterdir()] == [out.name]
+
+
+# --------------------------------------------------------------------------- a stdout that cannot be written
+
+
+def _cli_process(args, **kw):
+    """``python -m cpgdesign.cli.main ARGS`` (the console script's entry) as a child process."""
+    return subprocess.run([sys.executable, "-m", "cpgdesign.cli.main", *map(str, args)], stderr=subprocess.PIPE,
+                          text=True, timeout=300, **kw)
+
+
+def _closed_pipe():
+    r, w = os.pipe()
+    os.close(r)  # every write to w is EPIPE
+    return w
+
+
+@pytest.mark.parametrize("args", [("rio", "conditions", EXAMPLES / "physical_load.toml"), ("schema", "design"),
+                                  ("--help",)], ids=["rio-conditions", "schema", "help"])
+@pytest.mark.parametrize("stdout, problem", [("/dev/full", "No space left on device"), ("closed", "it is closed"),
+                                             ("broken-pipe", "Broken pipe")])
+def test_a_full_or_closed_stdout_is_exit_2_in_one_line(args, stdout, problem):
+    """Was exit 120 (Python's failed flush at exit) or 1 (internal error) with two lines."""
+    if stdout == "/dev/full":
+        with open("/dev/full", "w") as full:
+            proc = _cli_process(args, stdout=full)
+    elif stdout == "closed":
+        proc = _cli_process(args, stdout=subprocess.DEVNULL, preexec_fn=lambda: os.close(1))
+    else:
+        w = _closed_pipe()
+        try:
+            proc = _cli_process(args, stdout=w)
+        finally:
+            os.close(w)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert proc.stderr.splitlines() == [f"cpgdesign: error: cannot write to stdout: {problem}"], proc.stderr
+
+
+@pytest.mark.parametrize("stdout, problem", [("/dev/full", "No space left on device"), ("closed", "it is closed")])
+def test_a_command_that_writes_files_and_then_cannot_print_writes_nothing(tmp_path, stdout, problem):
+    out = tmp_path / "out"
+    args = ["region", EXAMPLES / "physical_load.toml", "--n", "50", "--out", out]
+    if stdout == "closed":
+        proc = _cli_process(args, stdout=subprocess.DEVNULL, preexec_fn=lambda: os.close(1))
+    else:
+        with open("/dev/full", "w") as full:
+            proc = _cli_process(args, stdout=full)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines() == [f"cpgdesign: error: cannot write to stdout: {problem}"]
+    assert not out.exists()
+
+
+class _FailingStdout(io.StringIO):
+    """A stdout whose ``fail_at``-th write (0-based) and every later one fails with ``error``."""
+
+    def __init__(self, fail_at: int, error: BaseException):
+        super().__init__()
+        self.fail_at, self.error, self.writes, self.failed = fail_at, error, 0, False
+
+    def write(self, text):
+        if self.writes >= self.fail_at:
+            self.failed = True
+            raise self.error
+        self.writes += 1
+        return super().write(text)
+
+
+_STDOUT_COMMANDS = [("rio", "conditions", EXAMPLES / "physical_load.toml"),
+                    ("rio", "conditions", EXAMPLES / "thesis_sec26.toml", "--latex"),
+                    ("schema", "design"), ("schema", "manifest"), ("schema", "verify"), ("schema", "robust"),
+                    ("--version",), ("rio", "--help"), ("codegen", "--help")]
+_STDOUT_ERRORS = st.sampled_from([OSError(28, "No space left on device"), BrokenPipeError(32, "Broken pipe"),
+                                  OSError(5, "Input/output error"), ValueError("I/O operation on closed file.")])
+
+
+@settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(_STDOUT_COMMANDS), st.integers(min_value=0, max_value=40), _STDOUT_ERRORS)
+def test_whichever_write_to_stdout_fails_the_command_is_exit_2_in_one_line(args, fail_at, error):
+    """Any command that prints, any of its writes failing, any error: exit 2 and one line on stderr."""
+    stdout, err = _FailingStdout(fail_at, error), io.StringIO()
+    with redirect_stdout(stdout), redirect_stderr(err):
+        try:
+            status = main([str(a) for a in args])
+        except SystemExit as exc:  # --help, --version printed in full
+            status = exc.code
+    if stdout.failed:
+        problem = error.strerror if isinstance(error, OSError) else str(error)
+        assert status == 2 and err.getvalue().splitlines() == [f"cpgdesign: error: cannot write to stdout: {problem}"]
+    else:
+        assert status == 0 and err.getvalue() == "", err.getvalue()

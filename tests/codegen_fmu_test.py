@@ -20,7 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpgdesign.codegen.fmu import PLATFORM, fmi_headers, write_fmu
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cpgdesign.codegen.fmu import MAX_STEPS, PLATFORM, fmi_headers, value_references, write_fmu
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.codegen.targets import WARNING_FLAGS
 from cpgdesign.verification.build import read_manifest
@@ -169,6 +172,69 @@ def test_a_do_step_of_several_samples_and_an_off_grid_one(gendirs, host_build):
         assert s.getFloat64([2]) == [u_c[3, 0]] and s.getUInt32([3]) == [st_c[3]]
         with pytest.raises(FMICallException):
             s.setFloat64([2], [1.0])  # an output is not settable
+    finally:
+        s.terminate()
+        s.freeInstance()
+
+
+def _instance_values(s, m) -> tuple:
+    """time, u, status and x of the slave (what a refused doStep must leave as it was)."""
+    vr = value_references(m.nz, m.nx)
+    reals = s.getFloat64([vr["time"]] + [vr["u"] + i for i in range(m.nz)] + [vr["x"] + j for j in range(m.nx)])
+    return tuple(reals), tuple(s.getUInt32([vr["status"]]))
+
+
+#: Communication steps beyond the bound: 1e30 converted to unsigned long was undefined (0 steps, fmi3OK),
+#: 1e6 s ran 10^9 controller steps in one call.
+_HUGE_STEPS = (1e30, 1e6, 1.7e308)
+
+
+@pytest.fixture(scope="module")
+def stepped_slave(gendirs):
+    """The physical_load double FMU after 3 samples of z = 0.1 (closed after the module)."""
+    d = gendirs["physical_load", "double"]
+    m = read_manifest(d)
+    s = _slave(d, m)
+    s.setFloat64([1], [0.1])
+    s.doStep(currentCommunicationPoint=0.0, communicationStepSize=3 * m.dt)
+    yield s, m
+    s.terminate()
+    s.freeInstance()
+
+
+def _assert_refused(s, m, h: float) -> None:
+    from fmpy.fmi1 import FMICallException
+
+    before = _instance_values(s, m)
+    with pytest.raises(FMICallException):
+        s.doStep(currentCommunicationPoint=3 * m.dt, communicationStepSize=h)
+    assert _instance_values(s, m) == before, h  # the refused call changed nothing
+
+
+@pytest.mark.parametrize("h", _HUGE_STEPS)
+def test_a_do_step_of_more_than_max_steps_samples_is_an_error(stepped_slave, h):
+    s, m = stepped_slave
+    _assert_refused(s, m, h)
+
+
+@settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.one_of(st.integers(min_value=MAX_STEPS + 1, max_value=10**18).map(float),
+                 st.floats(min_value=MAX_STEPS + 1.0, max_value=1.7e308)))
+def test_no_do_step_beyond_max_steps_is_accepted(stepped_slave, samples):
+    """Any step of more than MAX_STEPS samples, on the grid or off it, is fmi3Error and leaves the instance."""
+    s, m = stepped_slave
+    _assert_refused(s, m, samples * m.dt)
+
+
+def test_a_do_step_of_max_steps_samples_runs(gendirs):
+    """The bound itself is accepted: MAX_STEPS controller steps in one call, and the time moves on by them."""
+    d = gendirs["physical_load", "double"]
+    m = read_manifest(d)
+    s = _slave(d, m)
+    try:
+        s.setFloat64([1], [0.1])
+        s.doStep(currentCommunicationPoint=0.0, communicationStepSize=MAX_STEPS * m.dt)
+        assert s.getFloat64([0]) == [MAX_STEPS * m.dt]
     finally:
         s.terminate()
         s.freeInstance()

@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy_reference as ref
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cpgdesign.cli.commands.atlas import ATLAS_STORE, open_atlas, run_atlas
 from cpgdesign.design.analysis.floquet import closed_loop_jacobian_function, closed_loop_rhs_function
@@ -177,3 +179,125 @@ def test_parse_axis_round_trips():
     assert parse_axis("-0.2:-0.05:3", "h", nonzero=True) == (-0.2, -0.05, 3)
     with pytest.raises(SpecError, match="--h: must not contain 0"):
         parse_axis("-0.1:0.1:3", "h", nonzero=True)
+
+
+# --------------------------------------------------------------------------- --scheduler and the store's integrity
+
+ATLAS_ARGS = [f"--{k}={a}:{b}:{n}" for k, (a, b, n) in AXES.items()]
+
+
+def _assert_refused(res, field: str) -> str:
+    """Exit 2 and exactly one line on stderr, naming ``field``."""
+    lines = res.err.strip().splitlines()
+    assert res.status == 2 and len(lines) == 1, (res.status, res.err[-2000:])
+    assert lines[0].startswith("cpgdesign: error: ") and field in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.mark.parametrize("address", ["not a url", "tcp://host", "foo://x:1", "tcp://h:99999", "tcp://a b:80",
+                                     "tcp://:80", "", "inproc://x", "tcp://h:1/path"])
+def test_a_scheduler_address_of_the_wrong_form_is_exit_2_writing_nothing(run_cli, tmp_path, address):
+    res = run_cli("rio", "atlas", EXAMPLE, *ATLAS_ARGS, f"--scheduler={address}", "--out", tmp_path / "o")
+    _assert_refused(res, "--scheduler")
+    assert not (tmp_path / "o").exists()
+
+
+@settings(max_examples=80, deadline=None, database=None)
+@given(st.text(max_size=24))
+def test_check_scheduler_refuses_by_name_or_accepts_a_host_and_port(address):
+    """Any text: a one-line SpecError naming --scheduler, or SCHEME://HOST:PORT that parses."""
+    from distributed.comm import get_address_host_port
+
+    from cpgdesign.cli.commands.atlas import check_scheduler
+
+    try:
+        check_scheduler(address)
+    except SpecError as exc:
+        assert str(exc).startswith("--scheduler: ") and "\n" not in str(exc)
+        return
+    host, port = get_address_host_port(address)
+    assert host.strip() == host and host and 0 < port < 65536
+
+
+def test_a_scheduler_out_of_reach_is_exit_2_in_one_line_writing_nothing(run_cli, tmp_path, monkeypatch):
+    from cpgdesign.cli.commands import atlas
+
+    monkeypatch.setattr(atlas, "CONNECT_TIMEOUT", 1.0)
+    with socket.socket() as s_:  # a port nobody listens on
+        s_.bind(("127.0.0.1", 0))
+        port = s_.getsockname()[1]
+    res = run_cli("rio", "atlas", EXAMPLE, *ATLAS_ARGS, "--scheduler", f"tcp://127.0.0.1:{port}", "--out",
+                  tmp_path / "o")
+    assert "cannot connect" in _assert_refused(res, "--scheduler")
+    assert not (tmp_path / "o").exists()
+
+
+def _tree(d: Path) -> dict:
+    """Every file under ``d``: bytes and modification time."""
+    return {p.relative_to(d): (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture
+def atlas_copy(local_atlas, tmp_path):
+    """A copy of the finished local atlas's output directory."""
+    import shutil
+
+    _, out, _ = local_atlas
+    shutil.copytree(out, tmp_path / "copy")
+    return tmp_path / "copy"
+
+
+def test_a_chunk_of_fill_values_is_written_and_counts_as_computed(tmp_path):
+    """zarr skips a chunk equal to the fill value unless told: written, so that a missing file is a missing chunk.
+    Here floquet_max and zeta NaN, averaged_stable and region_stable False (a chunk with no orbit anywhere)."""
+    from cpgdesign.cli.commands.atlas import _axes, _chunks_to_compute, _create_store, _write_chunk
+
+    axes = _axes(**AXES)
+    shape = tuple(axes[k].size for k in ("varpi", "r", "h", "mu"))
+    chunks, plan = chunk_plan(shape)
+    store = tmp_path / ATLAS_STORE
+    _create_store(store, axes, chunks, {})
+    c = plan[0]
+    size = (c.varpi.stop - c.varpi.start, c.r.stop - c.r.start, 1, 1)
+    _write_chunk(store, c, {"floquet_max": np.full(size, np.nan), "zeta": np.full(size, np.nan),
+                            "averaged_stable": np.zeros(size, bool), "region_stable": np.zeros(size, bool),
+                            "status": np.full(size, 2, dtype=np.int8)})
+    for var in ("floquet_max", "zeta", "averaged_stable", "region_stable", "status"):
+        assert (store / var / "c" / "0" / "0" / "0" / "0").is_file(), var
+    assert [t.index for t in _chunks_to_compute(store, plan, shape, chunks)] == [t.index for t in plan[1:]]
+
+
+@pytest.mark.parametrize("var", ["floquet_max", "averaged_stable", "status"])
+def test_a_deleted_chunk_is_recomputed_on_a_rerun(local_atlas, atlas_copy, run_cli, var):
+    ds, _, _ = local_atlas
+    store = atlas_copy / ATLAS_STORE
+    (store / var / "c" / "0" / "0" / "1" / "0").unlink()
+    res = run_cli("rio", "atlas", EXAMPLE, *ATLAS_ARGS, "--workers", "1", "--out", atlas_copy)
+    assert res.status == 0, res.err
+    assert "3 of 4 chunks already computed, 1 to compute" in res.err and "(1 chunks this run)" in res.err
+    stable = int(np.sum((ds["status"].values == 1) & (ds["floquet_max"].values < 1)))
+    assert f"Floquet-stable {stable};" in res.err
+    resumed = open_atlas(store).load()
+    for v in ("floquet_max", "zeta", "averaged_stable", "region_stable", "status"):
+        np.testing.assert_array_equal(resumed[v].values, ds[v].values, err_msg=v)
+
+
+@pytest.mark.parametrize("damage, field", [
+    ("zeta/c/0/0/0/1", "zeta/c/0/0/0/1"),  # 64 random bytes
+    ("status/c/0/0/1/1", "status/c/0/0/1/1"),
+    ("region_stable", "region_stable"),  # the variable removed
+    ("status", "status"),
+], ids=["random-bytes-zeta", "random-bytes-status", "no-region_stable", "no-status"])
+def test_an_unreadable_chunk_or_a_missing_variable_is_exit_2_naming_it(atlas_copy, run_cli, damage, field):
+    import shutil
+
+    store = atlas_copy / ATLAS_STORE
+    if "/" in damage:
+        (store / damage).write_bytes(os.urandom(64))
+    else:
+        shutil.rmtree(store / damage)
+    before = _tree(atlas_copy)
+    res = run_cli("rio", "atlas", EXAMPLE, *ATLAS_ARGS, "--workers", "1", "--out", atlas_copy)
+    line = _assert_refused(res, field)
+    assert str(store) in line
+    assert _tree(atlas_copy) == before  # nothing written

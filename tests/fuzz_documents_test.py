@@ -117,6 +117,61 @@ def test_codegen_on_an_edited_design_exits_0_2_or_3(run_cli, tmp_path_factory, e
     _one_line_or_ok(run_cli("codegen", p, "--out", out), out)
 
 
+# ----------------------------------------------------------------------------- a key written twice
+def _dump_duplicating(v, target: tuple, key: str, extra, where: tuple = ()) -> str:
+    """JSON text of ``v`` in which the object at path ``target`` has ``key`` twice: first ``extra``, then its own."""
+    if isinstance(v, dict):
+        items = [f"{json.dumps(k)}: {_dump_duplicating(x, target, key, extra, (*where, k))}" for k, x in v.items()]
+        if where == target:
+            items.insert(0, f"{json.dumps(key)}: {json.dumps(extra)}")
+        return "{" + ", ".join(items) + "}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_dump_duplicating(x, target, key, extra, (*where, i)) for i, x in enumerate(v)) + "]"
+    return json.dumps(v)
+
+
+def _at(v, where: tuple):
+    for k in where:
+        v = v[k]
+    return v
+
+
+_TWICE = {"design": GENERATED / "physical_load" / "design.json",
+          "modal design": GENERATED / "two_dof_rayleigh" / "design.json",
+          "manifest": GENERATED / "thesis_fig33" / "float" / "manifest.json"}
+
+
+@st.composite
+def _key_twice(draw):
+    """A design.json or manifest.json with one key of one of its objects written twice (even with its own value)."""
+    kind = draw(st.sampled_from(sorted(_TWICE)))
+    doc = json.loads(_TWICE[kind].read_text())
+    target = draw(st.sampled_from([p for p in _paths(doc) if isinstance(_at(doc, p), dict) and _at(doc, p)]))
+    key = draw(st.sampled_from(sorted(_at(doc, target))))
+    extra = draw(st.one_of(st.just(_at(doc, target)[key]), st.none(), st.integers(), st.text(max_size=5)))
+    return kind, target, key, _dump_duplicating(doc, target, key, extra)
+
+
+@settings(_FAST, max_examples=150)
+@given(_key_twice())
+def test_any_key_written_twice_is_refused_naming_its_path(case):
+    """Any object of the document, any of its keys twice: one line naming the file and the key's path (Python's
+    json kept the last one silently)."""
+    import tempfile
+
+    from cpgdesign.design.documents import ManifestDocument
+    from cpgdesign.design.documents.base import _path
+
+    kind, target, key, text = case
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / _TWICE[kind].name
+        path.write_text(text)
+        with pytest.raises(SpecError) as err:
+            (ManifestDocument.read if kind == "manifest" else load_design)(path)
+    assert str(err.value) == (f"{path}: {_path([*target, key])}: the key appears twice in one object; remove one "
+                              "(JSON readers differ on which counts)"), str(err.value)
+
+
 # ----------------------------------------------------------------------------- manifest.json
 _GENDIR = GENERATED / "thesis_sec26" / "double"
 _MANIFEST = json.loads((_GENDIR / "manifest.json").read_text())

@@ -9,15 +9,18 @@ attributes.
 Resuming
     The store is created first (metadata only: ``to_zarr(compute=False)`` of a lazy template) with
     its Zarr chunks equal to the work chunks (:func:`~cpgdesign.design.rio.atlas.chunk_plan`), so
-    each finished chunk is one region write.  A chunk's ``status`` (0: not computed, the store's fill
-    value) is written after its data: a chunk whose ``status`` is still 0 was not finished, and
-    rerunning the same command computes only those.  A store made for another spec or other axes is
-    refused (exit 2), not mixed.
+    each finished chunk is one region write (every chunk of every variable is written, even one
+    equal to the fill value).  A chunk's ``status`` (0: not computed, the store's fill value) is
+    written after its data: a chunk whose ``status`` is still 0 was not finished, and rerunning the
+    same command computes only those, and those of which a variable's chunk is missing
+    (:func:`_chunks_to_compute`).  A store made for another spec or other axes, one without a
+    variable or with a chunk that does not decode is refused (exit 2, naming it), not mixed.
 Where it runs
     By default a ``LocalCluster`` with ``--workers`` single-threaded worker processes (default: the
     machine's cores); with ``--scheduler tcp://host:port`` the same tasks go to an existing Dask
-    cluster (its workers need cpgdesign installed).  The client writes the store as results
-    arrive, so the workers need no access to its file system.
+    cluster (its workers need cpgdesign installed).  The address's form is checked first
+    (:func:`check_scheduler`), and the client connects before anything is written or printed.
+    The client writes the store as results arrive, so the workers need no access to its file system.
 """
 
 from __future__ import annotations
@@ -34,13 +37,16 @@ import numpy as np
 from cpgdesign.cli.status import ExitCode
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["run_atlas", "ATLAS_STORE", "open_atlas"]
+__all__ = ["run_atlas", "ATLAS_STORE", "open_atlas", "check_scheduler"]
 
 #: The store's name inside the output directory.
 ATLAS_STORE = "atlas.zarr"
 
 #: Most points of one atlas.
 MAX_POINTS = 10**8
+
+#: Seconds the client tries to reach ``--scheduler``.
+CONNECT_TIMEOUT = 20.0
 
 
 def _axes(varpi, r, h, mu) -> dict:
@@ -98,15 +104,82 @@ def open_atlas(path):
 
 
 def _write_chunk(path: Path, chunk, block: dict) -> None:
+    """Write one computed chunk: its data, then its ``status`` (every chunk file, even one of fill values)."""
     import xarray as xr
 
     from cpgdesign.design.rio.atlas import ATLAS_DIMS, ATLAS_VARIABLES
 
     region = chunk.region()
     data = xr.Dataset({k: (ATLAS_DIMS, block[k]) for k in ATLAS_VARIABLES})
-    data.to_zarr(path, region=region, mode="r+", consolidated=False)
+    data.to_zarr(path, region=region, mode="r+", consolidated=False, write_empty_chunks=True)
     xr.Dataset({"status": (ATLAS_DIMS, block["status"])}).to_zarr(path, region=region, mode="r+",
-                                                                       consolidated=False)
+                                                                       consolidated=False, write_empty_chunks=True)
+
+
+def _chunks_to_compute(store: Path, plan: list, shape: tuple, chunks: tuple) -> list:
+    """The chunks of ``plan`` a run into an existing ``store`` computes, each chunk of each variable checked.
+
+    A chunk is computed when its ``status`` has a 0 (not finished) or when one of its variables' chunk
+    files is missing (:func:`_write_chunk` writes them all).
+
+    Raises
+    ------
+    SpecError
+        A variable is missing or not an array of the atlas's shape, or a chunk file does not decode
+        (named; deleting that file makes the next run recompute the chunk).
+    """
+    import zarr
+
+    from cpgdesign.design.rio.atlas import ATLAS_DIMS, ATLAS_VARIABLES
+
+    group = zarr.open_group(store, mode="r")
+    arrays = {}
+    for var in (*ATLAS_VARIABLES, "status"):
+        try:
+            arrays[var] = group[var]
+        except KeyError:
+            raise SpecError(f"{store}: the variable {var} is missing; remove the store or use another --out") from None
+        except Exception as exc:  # its zarr.json is not one zarr wrote
+            raise SpecError(f"{store}: the variable {var} is unreadable ({exc.__class__.__name__}); remove the store "
+                            "or use another --out") from None
+        if not isinstance(arrays[var], zarr.Array) or (arrays[var].shape, arrays[var].chunks) != (shape, chunks):
+            raise SpecError(f"{store}: the variable {var} is not an array of this atlas's shape and chunks; remove "
+                            "the store or use another --out")
+    todo = []
+    for c in plan:
+        region = c.region()
+        where = tuple(region[k] for k in ATLAS_DIMS)
+        coords = tuple(region[k].start // n for k, n in zip(ATLAS_DIMS, chunks))
+        finished = True
+        for var, arr in arrays.items():
+            key = arr.metadata.encode_chunk_key(coords)
+            if not (store / var / key).is_file():
+                finished = False
+                continue
+            try:
+                block = arr[where]
+            except Exception as exc:  # whatever the codecs raise on bytes they did not write
+                raise SpecError(f"{store}: the chunk {var}/{key} is unreadable ({exc.__class__.__name__}); delete "
+                                "that file to have the chunk recomputed, or use another --out") from None
+            if var == "status" and np.any(block == 0):
+                finished = False
+        if not finished:
+            todo.append(c)
+    return todo
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse a ``--scheduler`` that is not of the form ``SCHEME://HOST:PORT`` (one-line :class:`SpecError`)."""
+    from distributed.comm import get_address_host_port
+
+    try:
+        host, port = get_address_host_port(address)
+    except ValueError as exc:
+        reason = " ".join(str(exc).split())
+        raise SpecError(f"--scheduler: expected a Dask scheduler address such as tcp://host:8786 (got {address!r}: "
+                        f"{reason})") from None
+    if not host or any(ch.isspace() for ch in host) or not 0 < port < 65536:
+        raise SpecError(f"--scheduler: expected a Dask scheduler address such as tcp://host:8786 (got {address!r})")
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -115,9 +188,10 @@ def _client(workers: int | None, scheduler: str | None):
 
     if scheduler is not None:
         try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as exc:
-            raise SpecError(f"--scheduler: cannot connect to {scheduler} ({exc.__class__.__name__})") from None
+            return Client(scheduler, timeout=f"{CONNECT_TIMEOUT:g}s"), None
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # TypeError: tls:// without a TLS config
+            reason = " ".join(str(exc).split()) or exc.__class__.__name__
+            raise SpecError(f"--scheduler: cannot connect to {scheduler!r} ({reason})") from None
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=40)
@@ -141,7 +215,8 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
     workers : int, optional
         LocalCluster worker processes (default: the machine's cores).
     scheduler : str, optional
-        Address of an existing Dask scheduler.
+        Address of an existing Dask scheduler (:func:`check_scheduler`; the client connects before anything
+        is written).
     log : file, optional
         Where the summary goes (stderr by default).
     on_chunk : callable, optional
@@ -160,6 +235,8 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
     from cpgdesign.design.documents.base import cpgdesign_version
     from cpgdesign.design.rio.atlas import ATLAS_DIMS, STATUS, AtlasProblem, chunk_plan, compute_chunk
 
+    if scheduler is not None:
+        check_scheduler(scheduler)
     log = log or sys.stderr
     steps = int(steps or DEFAULT_STEPS)
     problem = AtlasProblem.from_spec(spec, steps=steps)
@@ -174,7 +251,8 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
     identity = _identity(spec_text, axes, steps)
     out = Path(out_dir)
     store = out / ATLAS_STORE
-    if store.exists():
+    resuming = store.exists()
+    if resuming:
         try:
             held = open_atlas(store)
         except Exception as exc:  # not a store this command wrote
@@ -182,39 +260,41 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
                             "--out or remove it") from None
         if held.attrs.get("identity") != identity:
             raise SpecError(f"{store}: holds an atlas of another spec or other axes; use another --out or remove it")
-        status = held["status"].values
-        todo = [c for c in plan if np.any(status[c.varpi, c.r, c.h, c.mu] == 0)]
-        print(f"cpgdesign: rio atlas: resuming {store}: {len(plan) - len(todo)} of {len(plan)} chunks already "
-              f"computed, {len(todo)} to compute", file=log)
+        todo = _chunks_to_compute(store, plan, shape, chunks)
     else:
-        out.mkdir(parents=True, exist_ok=True)
-        attrs = {"title": f"cpgdesign rio atlas of {spec.name}", "identity": identity, "spec_name": spec.name,
-                 "spec": spec_text, "cpgdesign_version": cpgdesign_version(), "steps": steps,
-                 "problem": json.dumps({k: getattr(problem, k) for k in ("m", "d", "k", "alpha", "beta", "a",
-                                                                          "omega")}),
-                 "method": ("per point (varpi, r, h, mu): the RIO (varpi, delta = |d - alpha| / r, h, mu) with g of "
-                            "(11a) at the orbit's kappa closed with the spec's plant (1), human (6) and target (2); "
-                            f"floquet_max of (14) by fixed-step RK4 ({steps} steps per period), the orbit x_d of (10) "
-                            "computed once per (varpi, h, mu) and shared along r, the monodromies in compiled "
-                            "CasADi batches; zeta = 1 - mu kappa; averaged_stable: (27) Hurwitz at zeta; "
-                            "region_stable: (27) Hurwitz at zeta = 0, i.e. (16) and (17)"),
-                 "status_codes": json.dumps({str(k): v for k, v in STATUS.items()})}
-        _create_store(store, axes, chunks, attrs)
         todo = list(plan)
-        print(f"cpgdesign: rio atlas: {int(np.prod(shape))} points in {len(plan)} chunks into {store}", file=log)
     tic = time.perf_counter()
-    startup = 0.0
-    if todo:
+    client = cluster = None
+    if todo:  # connected (or refused, one line) before anything is written or printed
         client, cluster = _client(workers, scheduler)
-        startup = time.perf_counter() - tic
+    startup = time.perf_counter() - tic
+    bar = None
+    try:
+        if resuming:
+            print(f"cpgdesign: rio atlas: resuming {store}: {len(plan) - len(todo)} of {len(plan)} chunks already "
+                  f"computed, {len(todo)} to compute", file=log)
+        else:
+            out.mkdir(parents=True, exist_ok=True)
+            attrs = {"title": f"cpgdesign rio atlas of {spec.name}", "identity": identity, "spec_name": spec.name,
+                     "spec": spec_text, "cpgdesign_version": cpgdesign_version(), "steps": steps,
+                     "problem": json.dumps({k: getattr(problem, k) for k in ("m", "d", "k", "alpha", "beta", "a",
+                                                                              "omega")}),
+                     "method": ("per point (varpi, r, h, mu): the RIO (varpi, delta = |d - alpha| / r, h, mu) with g "
+                                "of (11a) at the orbit's kappa closed with the spec's plant (1), human (6) and target "
+                                f"(2); floquet_max of (14) by fixed-step RK4 ({steps} steps per period), the orbit x_d "
+                                "of (10) computed once per (varpi, h, mu) and shared along r, the monodromies in "
+                                "compiled CasADi batches; zeta = 1 - mu kappa; averaged_stable: (27) Hurwitz at zeta; "
+                                "region_stable: (27) Hurwitz at zeta = 0, i.e. (16) and (17)"),
+                     "status_codes": json.dumps({str(k): v for k, v in STATUS.items()})}
+            _create_store(store, axes, chunks, attrs)
+            print(f"cpgdesign: rio atlas: {int(np.prod(shape))} points in {len(plan)} chunks into {store}", file=log)
         tic = time.perf_counter()
-        bar = None
-        if sys.stderr.isatty():
-            from tqdm import tqdm
+        if todo:
+            if sys.stderr.isatty():
+                from tqdm import tqdm
 
-            bar = tqdm(total=len(plan), initial=len(plan) - len(todo), desc="rio atlas", unit="chunk",
-                       file=sys.stderr)
-        try:
+                bar = tqdm(total=len(plan), initial=len(plan) - len(todo), desc="rio atlas", unit="chunk",
+                           file=sys.stderr)
             by_index = {c.index: c for c in todo}
             futures = [client.submit(compute_chunk, problem, axes, c, pure=False) for c in todo]
             done = len(plan) - len(todo)
@@ -225,12 +305,13 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
                     bar.update(1)
                 if on_chunk is not None:
                     on_chunk(done, len(plan))
-        finally:
-            if bar is not None:
-                bar.close()
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
             client.close()
-            if cluster is not None:
-                cluster.close()
+        if cluster is not None:
+            cluster.close()
     elapsed = time.perf_counter() - tic
     ds = open_atlas(store)
     st = ds["status"].values

@@ -33,7 +33,8 @@ import numpy as np
 
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["Record", "Document", "key", "json_safe", "write_json", "cpgdesign_version", "DRAFT", "MAX_DEPTH"]
+__all__ = ["Record", "Document", "key", "json_safe", "write_json", "cpgdesign_version", "DRAFT", "MAX_DEPTH",
+           "json_loads", "DuplicateKeyError"]
 
 #: The JSON Schema dialect of every document schema.
 DRAFT = "https://json-schema.org/draft/2020-12/schema"
@@ -331,9 +332,12 @@ class Document(Record):
             raise SpecError(f"{label}: {deep}: arrays or objects nested more than {MAX_DEPTH} deep "
                             f"(not a {cls.FILE or 'JSON document'})")
         try:
-            raw = json.loads(text)
+            raw = json_loads(text)
         except json.JSONDecodeError as exc:
             raise SpecError(f"{label}: not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+        except DuplicateKeyError as exc:
+            raise SpecError(f"{label}: {exc.where}: the key appears twice in one object; remove one (JSON readers "
+                            "differ on which counts)") from None
         except RecursionError:  # pragma: no cover - _json_too_deep refuses the nesting first
             raise SpecError(f"{label}: arrays or objects nested too deep (not a {cls.FILE or 'JSON document'})") from None
         except ValueError as exc:  # an integer beyond Python's digit limit (sys.get_int_max_str_digits)
@@ -379,6 +383,52 @@ class Document(Record):
 
 #: Deepest nesting of arrays and objects in a document the toolkit reads (its own are at most 5 deep).
 MAX_DEPTH = 32
+
+
+class DuplicateKeyError(ValueError):
+    """A JSON object with a key twice (:func:`json_loads`); ``where`` is the key's path (``params.g``)."""
+
+    def __init__(self, where: str):
+        super().__init__(f"duplicate key {where}")
+        self.where = where
+
+
+class _DuplicateKeys(dict):
+    """An object :func:`json_loads` parsed that had the key ``duplicate`` more than once."""
+
+    duplicate = None
+
+
+def _unique_keys(pairs: list) -> dict:
+    """``object_pairs_hook`` of :func:`json_loads`: the object, marked if a key came twice."""
+    obj = dict(pairs)
+    if len(obj) == len(pairs):
+        return obj
+    seen = set()
+    marked = _DuplicateKeys(obj)
+    marked.duplicate = next(k for k, _ in pairs if k in seen or seen.add(k))
+    return marked
+
+
+def json_loads(text: str):
+    """``json.loads`` that refuses an object with a duplicate key (Python's keeps the last one silently).
+
+    Raises
+    ------
+    DuplicateKeyError
+        An object has a key twice (the first such object in document order).
+    json.JSONDecodeError
+        Not JSON.
+    """
+    raw = json.loads(text, object_pairs_hook=_unique_keys)
+    stack = [(raw, [])]  # iterative: the nesting is bounded by MAX_DEPTH where documents are read
+    while stack:
+        x, path = stack.pop()
+        if isinstance(x, _DuplicateKeys):
+            raise DuplicateKeyError(_path([*path, x.duplicate]))
+        items = list(x.items()) if isinstance(x, dict) else list(enumerate(x)) if isinstance(x, list) else ()
+        stack.extend((val, [*path, k]) for k, val in reversed(items))
+    return raw
 
 
 def _nonfinite(v, where=()):

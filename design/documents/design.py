@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 
-from cpgdesign.design.documents.base import Document, Record, key
+from cpgdesign.design.documents.base import Document, Record, json_loads, key
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["DesignDocument", "RIODesignDocument", "RIOModalDesignDocument", "AHODesignDocument",
@@ -518,13 +518,12 @@ def parse_design(doc: dict, label: str = "design.json") -> DesignDocument:
 
 def load_design(path) -> DesignDocument:
     """Read a design.json: the document object of its kind (:class:`SpecError` naming file and key if bad)."""
-    import json
     from pathlib import Path
 
     p = Path(path)
-    # The kind is known only after parsing; Document.read does the reading and its errors.
+    # The kind is known only after parsing; Document.read does the reading and its errors (a duplicate key too).
     try:
-        raw = json.loads(p.read_bytes().decode("utf-8"))
+        raw = json_loads(p.read_bytes().decode("utf-8"))
     except Exception:
         raw = None
     cls = _kind(raw, str(p)) if isinstance(raw, dict) else RIODesignDocument
