@@ -21,8 +21,7 @@ import time
 import numpy as np
 
 from cpgdesign.codegen import sampled as S
-from cpgdesign.codegen.discrete import discrete_controller, rk4_step_function
-from cpgdesign.design.models.controller import discrete_output
+from cpgdesign.codegen.discrete import discrete_controller
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.codegen.settings import CodegenSettings
 from cpgdesign.design import load_design
@@ -55,10 +54,7 @@ def main() -> None:
             cert = S.sampled_certificate(doc, dc, world)
             t_cert = time.perf_counter() - tic
             p = cert.points[0]
-            mp = S._sample_map(world, dc.step_function if p.dt == dc.dt else
-                               rk4_step_function(dc.continuous.f, dc.continuous.h, p.dt, dc.substeps,
-                                                 output=discrete_output(dc.controller)),
-                               p.dt, p.samples, p.plant_substeps)
+            mp = S._sample_map(world, dc.step_at(p.dt), p.dt, p.samples, p.plant_substeps)
             x0 = p.states[:, 0]
             tic = time.perf_counter()
             X, _ = S._run(mp, x0)

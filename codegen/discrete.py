@@ -643,6 +643,14 @@ class DiscreteController:
             buf.set_res(i, memoryview(a))
         return buf, trigger, x, z, xn, u
 
+    def step_at(self, dt: float) -> ca.Function:
+        """The step of this controller at the sample time ``dt``: :attr:`step_function` at :attr:`dt`, else
+        rebuilt with the same substeps and output rule (:func:`~cpgdesign.design.models.controller.discrete_output`)."""
+        if dt == self.dt:
+            return self.step_function
+        cont = self.continuous
+        return rk4_step_function(cont.f, cont.h, dt, self.substeps, name="step", output=discrete_output(cont.controller))
+
     def evaluate_step(self, x, z) -> tuple[np.ndarray, np.ndarray]:
         """``step_function(x, z)`` as numpy arrays ``(x_next, u)`` (copies), through :attr:`_buffer`."""
         _, trigger, xb, zb, xn, u = self._buffer

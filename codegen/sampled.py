@@ -514,11 +514,7 @@ def _zoh_first_harmonic(U: np.ndarray, dt: float, omega: float) -> np.ndarray:
 
 def _point_map(world: SampledWorld, dc, dt: float, N: int):
     """The controller step at ``dt``, the plant substeps and the sample map of one certified sample time."""
-    from .discrete import discrete_output, rk4_step_function
-
-    cont = dc.continuous
-    step = dc.step_function if dt == dc.dt else rk4_step_function(cont.f, cont.h, dt, dc.substeps, name="step",
-                                                                    output=discrete_output(cont.controller))
+    step = dc.step_at(dt)
     rate = float(np.abs(np.linalg.eigvals(world.A)).max())
     S = max(2, math.ceil(dt * rate / PLANT_STEP - 1e-12))
     return step, S, _sample_map(world, step, dt, N, S)

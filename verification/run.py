@@ -209,6 +209,7 @@ class _Loop:
     z_fed: np.ndarray
     warnings: str
     full_states: StateTrace | None = None  # the whole struct, where the driver can read it (the host library)
+    host: HostController | None = None  # the host library the loop ran on (reused by the envelope drive)
 
     @property
     def finite(self) -> bool:
@@ -273,7 +274,7 @@ def _host_loop(setup: _Setup, sc: Scenario) -> _Loop:
         return out
 
     res = simulate_sampled(sc, recorded_step, m.dt)
-    return _Loop(res, np.array(trace), res.z_meas, host.warnings, full)
+    return _Loop(res, np.array(trace), res.z_meas, host.warnings, full, host)
 
 
 def _rerun(setup: _Setup, sc: Scenario) -> LoopResult:
@@ -468,8 +469,7 @@ def _envelope(setup: _Setup, cl: _Loop, found: Findings) -> None:
     """The certificate records (module notes) and the envelope driven on the host library (:mod:`.envelope_drive`)."""
     found.fail(*certificate_failures(setup.manifest))
     tol = 0.0 if setup.manifest.real == "double" else setup.one_step_limit
-    record, failed = drive_envelope(HostController(setup.manifest, setup.build_dir), setup.dc, cl.z_fed, tol,
-                                    cl.full_states)
+    record, failed = drive_envelope(cl.host, setup.dc, cl.z_fed, tol, cl.full_states)
     found.add(envelope_drive=record)
     found.fail(*failed)
 

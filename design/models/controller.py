@@ -160,8 +160,7 @@ def discrete_step(f: ca.Function, h: ca.Function, dt: float, substeps: int, name
     the sample.  With ``z`` held over the sample that state is the continuous controller's at
     about the sample's middle, the time the held force acts on average, so the loop has no
     effective delay; ``u = h(x, z)`` acts about one sample late (half from the held ``z``, half
-    from the held ``u``).  The AHO uses ``"end"`` (:class:`cpgdesign.codegen.controllers.ContinuousController`
-    ``output``): a delay ``tau`` in its force ``y2 y1 x2`` (the damping ``d z'``) is a stiffness
+    from the held ``u``).  The AHO uses ``"end"`` (:data:`DISCRETE_OUTPUT`): a delay ``tau`` in its force ``y2 y1 x2`` (the damping ``d z'``) is a stiffness
     ``-d tau omega^2``, which lowers the entrained frequency by ``d tau / (2 m)`` (0.8 % at
     ``d / m = 16`` and 1 kHz).
 
