@@ -138,3 +138,26 @@ def test_a_fault_ramp_that_holds_the_last_force_fails_the_run(run_cli, tmp_path)
     assert r.status == 3, r.err
     doc = json.loads((tmp_path / "v" / "verify.json").read_text())
     assert any("fault ramp is not linear" in f for f in doc["failed"]), doc["failed"]
+
+
+def test_the_drive_of_a_run_that_latched_fault_is_skipped_not_misreported(tmp_path):
+    """A run whose C latched FAULT fails on its status; the drive then has nothing to drive (a glitch on a latched
+    C reads FAULT, not INPUT_REJECTED) and says so instead of reporting the glitch as not rejected."""
+    import math
+
+    import numpy as np
+
+    from cpgdesign.codegen import CodegenSettings, discrete_controller
+    from cpgdesign.design.documents import load_design
+    from cpgdesign.verification.build import read_manifest
+    from cpgdesign.verification.drivers import HostController
+    from cpgdesign.verification.envelope_drive import drive_envelope
+
+    gd = _copy(tmp_path)
+    m = read_manifest(gd)
+    dc = discrete_controller(load_design(gd / "design.json"), CodegenSettings.from_manifest(m.document))
+    t = np.arange(20000) * m.dt
+    z = (0.3 * np.sin(t))[:, None]
+    z[500:500 + dc.envelope.reject_limit + 1] = math.nan  # a dropout past the limit: FAULT at sample ~560
+    record, failed = drive_envelope(HostController(m, tmp_path / "b"), dc, z, 0.0)
+    assert failed == [] and record["skipped"].startswith("the C has FAULT latched at sample")

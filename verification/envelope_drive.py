@@ -189,8 +189,10 @@ def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarr
         k = max(0, min(WARM_SAMPLES, len(z_fed) - need - 1))
         host.init()
         for zk in z_fed[:k]:
-            host.step(np.nan_to_num(zk))
+            host.step(zk)  # what the C saw, NaN included
         warm = k
+    if host.full_state().fault:  # nothing to drive: the run's own status names the FAULT and fails it
+        return {"skipped": f"the C has FAULT latched at sample {k} of the run"}, []
     fails = []
     rec = {"start_sample": int(k), "warm_samples": warm}
 
