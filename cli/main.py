@@ -516,6 +516,12 @@ def _add_envelope_options(sp) -> None:
     env.add_argument("--stuck-limit", dest="stuck_limit", type=int, metavar="N",
                      help="repeats of a sample in a row, counted from a moment the force was on, before FAULT "
                           "(SENSOR_STUCK) latches; 0: no stuck test (default: 0.5 rad of the fastest frequency)")
+    env.add_argument("--offset-max", dest="offset_max", type=_float_list, metavar="B[,B...]",
+                     help="bound on the running mean of z_i: beyond it FAULT (SENSOR_OFFSET) latches, an offset or "
+                          "a drift of the sensor (one value, or one per DOF; 0: no offset test; default: half the "
+                          "design orbit's amplitude)")
+    env.add_argument("--offset-time", dest="offset_time", type=float, metavar="SECONDS",
+                     help="time constant of each of the running mean's two low-pass stages (default: 10 / omega)")
     env.add_argument("--fault-ramp", dest="fault_ramp", type=float, metavar="SECONDS",
                      help="time over which the force ramps to 0 after FAULT (default: a quarter of the design period)")
     env.add_argument("--soft-start", dest="soft_start", type=float, metavar="PERIODS",

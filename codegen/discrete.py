@@ -160,6 +160,7 @@ STATUS_BITS = {
     "BAD_ARGUMENT": 16,     # C only: a null pointer (nothing read or written)
     "FAULT": 32,            # latched until init: state out of bounds or too many rejected samples; force ramps to 0
     "SENSOR_STUCK": 64,     # with FAULT: a z[i] repeated for more than stuck_limit samples from a moment the force was on
+    "SENSOR_OFFSET": 128,   # with FAULT: the running mean of a z[i] beyond offset_max (an offset or a drift)
 }
 
 #: The members of ``<name>_state``, in order: ``(name, type, length, comment)``; ``type`` is
@@ -175,9 +176,13 @@ STATE_FIELDS = (
                            "checked; below CONFIRM a jump re-seeds the reference)"),
     ("fault", "int", None, "1: FAULT latched (cleared by init)"),
     ("ramp", "int", None, "samples left of the fault ramp"),
-    ("soft", "int", None, "samples of the soft start done since init (counts up to SOFT_START)"),
+    ("soft", "int", None, "samples since init or engage, counted up to OFFSET_ARM (>= SOFT_START): the soft start's "
+                          "and the offset test's clock"),
     ("z_prev", "real", "NZ", "last finite in-range z[i] (a stuck sensor repeats it)"),
     ("stuck", "int", "NZ", "samples in a row z[i] repeated z_prev[i], counted from a sample with the force on"),
+    ("z_lp", "real", "NZ", "first low-pass stage of the accepted z[i] (the offset test; 0 until the soft start is "
+                           "over)"),
+    ("z_mean", "real", "NZ", "second stage: the running mean of z[i] the offset test bounds"),
 )
 
 #: Input range: ``z_max_i = Z_MARGIN a_i`` (module notes).
@@ -200,6 +205,15 @@ CONFIRM = 3
 STUCK_PHASE = 0.5
 #: The force is "on" for the stuck test above this fraction of the orbit's largest force.
 STUCK_FORCE_FRACTION = 0.25
+#: Default offset bound as a fraction of the orbit's amplitude (module notes).
+OFFSET_FRACTION = 0.5
+#: Time constant of each of the offset test's two low-pass stages, in rad of the design frequency:
+#: ``tau = OFFSET_TIME_CONSTANT / omega`` (the orbit's ripple in the mean is ``(omega tau)^-2`` = 1 % of it).
+OFFSET_TIME_CONSTANT = 10.0
+#: The offset test waits this many design periods after init or engage (at least the soft start), per controller
+#: kind (module notes): the RIO's soft start covers its settling; the AHO has none and adapts for longer (thesis
+#: Fig. 3.4: a non-targeted DOF displaced at t = 0 decays over about 20 periods).
+OFFSET_ARM_PERIODS = {"rio": 0.0, "rio_modal": 0.0, "aho": 20.0}
 #: Fault ramp as a fraction of the design period.
 FAULT_RAMP_PERIODS = 0.25
 #: Time constants of the soft start's first-order rise in its length (module notes).
@@ -234,6 +248,14 @@ class Envelope:
         counted from a sample with ``|u_last| >= stuck_force`` (0: no stuck test).
     stuck_force : float
         The force above which the stuck test starts counting.
+    offset_max : ndarray (nz,)
+        FAULT (with ``SENSOR_OFFSET``) when the running mean of ``z_i`` leaves ``|mean| <= offset_max_i``
+        (0: no offset test of that DOF).
+    offset_time : float
+        Time constant (s) of each of the mean's two first-order stages;
+        ``offset_rate = 1 - exp(-dt / offset_time)`` per sample.
+    offset_arm : int
+        Samples after init or engage before the offset test runs (``>= soft_start``).
     x_max : ndarray (nx,)
         State bounds.
     u_max, du_max : float
@@ -274,10 +296,14 @@ class Envelope:
     dz_noise: np.ndarray | None = None
     stuck_limit: int = 0
     stuck_force: float = 0.0
+    offset_max: np.ndarray | None = None
+    offset_time: float = 0.0
+    offset_rate: float = 0.0
+    offset_arm: int = 0
 
     def __post_init__(self):
         zeros = np.zeros(np.size(self.z_max))
-        for key in ("sensor_noise", "dz_noise"):  # none stated: no allowance (as before the noise existed)
+        for key in ("sensor_noise", "dz_noise", "offset_max"):  # none stated: no allowance (as before the noise existed)
             if getattr(self, key) is None:
                 object.__setattr__(self, key, zeros.copy())
 
@@ -300,6 +326,8 @@ class ControllerState:
         The last finite in-range sample of each ``z_i``.
     stuck : ndarray (nz,) of int
         Repeats of ``z_prev`` in a row (the stuck-sensor test).
+    z_lp, z_mean : ndarray (nz,)
+        The offset test's two low-pass stages of the accepted ``z_i``.
     """
 
     x: np.ndarray
@@ -312,11 +340,14 @@ class ControllerState:
     soft: int = 0
     z_prev: np.ndarray | None = None
     stuck: np.ndarray | None = None
+    z_lp: np.ndarray | None = None
+    z_mean: np.ndarray | None = None
 
     def __post_init__(self):
         n = np.size(self.z_good)
-        if self.z_prev is None:
-            self.z_prev = np.zeros(n)
+        for key in ("z_prev", "z_lp", "z_mean"):
+            if getattr(self, key) is None:
+                setattr(self, key, np.zeros(n))
         if self.stuck is None:
             self.stuck = np.zeros(n, dtype=int)
 
@@ -326,14 +357,15 @@ class ControllerState:
                                u_last=None if self.u_last is None else self.u_last.copy(),
                                held=self.held.copy(), valid=self.valid.copy(), fault=int(self.fault),
                                ramp=int(self.ramp), soft=int(self.soft), z_prev=self.z_prev.copy(),
-                               stuck=self.stuck.copy())
+                               stuck=self.stuck.copy(), z_lp=self.z_lp.copy(), z_mean=self.z_mean.copy())
 
     def equals(self, other: "ControllerState") -> bool:
         """Every member equal (bit for bit in the reals; NaN never occurs in a state the step keeps)."""
         same = [np.array_equal(self.x, other.x), np.array_equal(self.z_good, other.z_good),
                 np.array_equal(self.held, other.held), np.array_equal(self.valid, other.valid),
                 self.fault == other.fault, self.ramp == other.ramp, self.soft == other.soft,
-                np.array_equal(self.z_prev, other.z_prev), np.array_equal(self.stuck, other.stuck)]
+                np.array_equal(self.z_prev, other.z_prev), np.array_equal(self.stuck, other.stuck),
+                np.array_equal(self.z_lp, other.z_lp), np.array_equal(self.z_mean, other.z_mean)]
         if self.u_last is None or other.u_last is None:
             same.append(self.u_last is None and other.u_last is None)
         else:
@@ -411,7 +443,8 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     from .settings import ENVELOPE_OPTIONS
 
     orb, dt, nz, nx = cont.orbit, settings.dt, cont.nz, cont.nx
-    need = [k for k in ("z_max", "dz_max", "x_max", "reject_limit", "fault_ramp", "sensor_noise", "stuck_limit")
+    need = [k for k in ("z_max", "dz_max", "x_max", "reject_limit", "fault_ramp", "sensor_noise", "stuck_limit",
+                        "offset_max", "offset_time")
             if getattr(settings, k) is None]
     if orb is None and need:
         raise SpecError(f"{label}: the controller has no design orbit to derive the envelope from; give "
@@ -442,6 +475,17 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
                                  f"{FLOOR:g} x the largest): white noise up to this level is rejected on under "
                                  "0.1 % of the samples (codegen --sensor-noise states a sensor's own)")
         return SENSOR_NOISE_FRACTION * _floored(orb.amplitude)
+
+    def offset_max():
+        notes["offset_max"] = (f"{OFFSET_FRACTION:g} x the orbit's amplitude of each z[i] (floored at {FLOOR:g} x the "
+                               "largest): the running mean of a z[i] beyond it latches FAULT (an offset or a drift "
+                               "of the sensor; codegen --offset-max states a rig's own, 0 switches the test off)")
+        return OFFSET_FRACTION * _floored(orb.amplitude)
+
+    def offset_time():
+        notes["offset_time"] = (f"{OFFSET_TIME_CONSTANT:g} / omega, omega = {orb.omega!r} rad/s: the orbit's ripple "
+                                f"in the mean is (omega tau)^-2 = {OFFSET_TIME_CONSTANT ** -2:g} of its amplitude")
+        return OFFSET_TIME_CONSTANT / orb.omega
 
     def x_max():
         if cont.rio_units is not None:
@@ -502,6 +546,15 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     dum = float(_stated_array([pick("du_max", du_max)], "du_max", given)[0])
     rl = int(pick("reject_limit", reject_limit))
     sl = int(pick("stuck_limit", stuck_limit))
+    om = _stated_array(pick("offset_max", offset_max, nz, "DOF"), "offset_max", given)
+    if not np.all(np.isfinite(om) & (om >= 0)):
+        raise SpecError(f"{label}: the design orbit gives no offset_max; give {ENVELOPE_OPTIONS['offset_max']}")
+    ot = float(_stated_array([pick("offset_time", offset_time)], "offset_time", given)[0])
+    if not (math.isfinite(ot) and ot > 0 and ot / dt <= 2**30):
+        raise SpecError(f"{ENVELOPE_OPTIONS['offset_time']}: {ot!r} s must be > 0 and at most 2**30 samples of "
+                        f"{dt!r} s")
+    orate = stated(-math.expm1(-dt / ot))
+    notes["offset_rate"] = "1 - exp(-dt / offset_time) per sample, each of the two stages"
     if orb is not None:
         sf = stated(STUCK_FORCE_FRACTION * min(orb.u_peak, float(u_max)))
         notes["stuck_force"] = (f"{STUCK_FORCE_FRACTION:g} x the orbit's largest force ({orb.u_peak:.6g}, at most "
@@ -520,6 +573,11 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
                         "(at most 2**30)")
     n_ramp = max(1, int(round(fr / dt)))
     n_soft = soft_start_samples(ss, orb.omega if orb is not None else None, dt, label)
+    arm_periods = OFFSET_ARM_PERIODS.get(cont.controller, 0.0) if orb is not None else 0.0
+    n_arm = max(n_soft, int(round(arm_periods * 2 * math.pi / (orb.omega * dt))) if arm_periods else 0)
+    notes["offset_arm"] = (f"{n_arm} samples after init or engage: the soft start"
+                           + (f", or {arm_periods:g} design periods if longer (the {cont.controller.upper()} adapts "
+                              "that long from a displaced start)" if arm_periods else ""))
     if ss > 0:
         notes["soft_start"] += (f": the force rises as 1 - exp(-{SOFT_START_TIME_CONSTANTS:g} t / T_s) over "
                                 f"T_s = {ss!r} design periods, {n_soft} samples")
@@ -527,7 +585,7 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
                     fault_ramp_s=fr, fault_ramp=n_ramp, soft_start_periods=ss, soft_start=n_soft,
                     soft_start_rate=SOFT_START_TIME_CONSTANTS / n_soft if n_soft else 0.0,
                     given=tuple(given), notes=notes, sensor_noise=noise, dz_noise=dz_noise, stuck_limit=sl,
-                    stuck_force=sf)
+                    stuck_force=sf, offset_max=om, offset_time=ot, offset_rate=orate, offset_arm=n_arm)
 
 
 def soft_start_samples(periods: float, omega: float | None, dt: float, label: str = "design.json") -> int:
@@ -710,6 +768,7 @@ class DiscreteController:
         out.u_last = np.zeros(self.nz)
         out.soft = 0
         out.stuck = np.zeros(self.nz, dtype=int)
+        out.z_lp, out.z_mean = np.zeros(self.nz), np.zeros(self.nz)
         return out
 
     def _ramp(self, s: ControllerState) -> np.ndarray:
@@ -722,18 +781,18 @@ class DiscreteController:
         return s.u_last * (float(s.ramp) / float(n))
 
     def _soft_gain(self, s: ControllerState) -> float | None:
-        """The soft start's factor of this sample, ``1 - exp(-soft rate)`` (1 after it), and ``soft`` counted up.
+        """The soft start's factor of this sample, ``1 - exp(-soft rate)`` (1 after it), and ``soft`` counted up
+        (to ``offset_arm``).
 
         None without a soft start (``soft_start = 0``: the force is not multiplied).
         """
         n = self.envelope.soft_start
-        if n == 0:
-            return None
-        if s.soft < n:
-            gain = 1.0 - math.exp(-float(s.soft) * self.envelope.soft_start_rate)
+        gain = None
+        if n > 0:
+            gain = 1.0 - math.exp(-float(s.soft) * self.envelope.soft_start_rate) if s.soft < n else 1.0
+        if s.soft < max(n, self.envelope.offset_arm):  # the clock of the soft start and of the offset test's arming
             s.soft += 1
-            return gain
-        return 1.0
+        return gain
 
     def step_state(self, state: ControllerState, z) -> tuple[ControllerState, np.ndarray, int]:
         """One sample with the semantics and the floating-point operations of ``<name>_step`` (double).
@@ -796,6 +855,8 @@ class DiscreteController:
             return self._latch(s, status | bits["SENSOR_STUCK"])
         if fault:
             return self._latch(s, status)
+        if s.soft >= env.offset_arm and self._offset(s, z_in):
+            return self._latch(s, status | bits["SENSOR_OFFSET"])
         xn, u = self.evaluate_step(s.x, z_in)
         if not np.all(np.isfinite(xn)):
             status |= bits["NONFINITE_STATE"]
@@ -829,6 +890,18 @@ class DiscreteController:
         if s.u_last is not None:
             s.u_last = out.copy()
         return s, out, status
+
+    def _offset(self, s: ControllerState, z_in: np.ndarray) -> bool:
+        """The offset test of one sample (the soft start over): both low-pass stages advanced, True past a bound."""
+        env, out = self.envelope, False
+        c = env.offset_rate
+        for i in range(self.nz):
+            if env.offset_max[i] > 0.0:
+                s.z_lp[i] = s.z_lp[i] + c * (z_in[i] - s.z_lp[i])
+                s.z_mean[i] = s.z_mean[i] + c * (s.z_lp[i] - s.z_mean[i])
+                if abs(s.z_mean[i]) > env.offset_max[i]:
+                    out = True
+        return out
 
     def _latch(self, s: ControllerState, status: int) -> tuple[ControllerState, np.ndarray, int]:
         """FAULT: latched, the state frozen, the first sample of the force ramp."""

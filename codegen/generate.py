@@ -144,6 +144,7 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
     macros, refs = [], {}
     tables = (("Z_MAX", env.z_max, "range |z[{i}]|"), ("DZ_MAX", env.dz_max, "jump of z[{i}] per sample"),
               ("DZ_NOISE", env.dz_noise, "the jump test's allowance for the noise of z[{i}]"),
+              ("OFFSET_MAX", env.offset_max, "bound of the running mean of z[{i}] (0: no offset test)"),
               ("X_MAX", env.x_max, "bound |x[{i}]| ({s})"))
     for key, values, what in tables:
         refs[key] = []
@@ -167,6 +168,10 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
              f"reject_limit = {env.reject_limit}: {notes['reject_limit']}",
              f"stuck_limit = {env.stuck_limit}: {notes['stuck_limit']}",
              f"stuck_force = {env.stuck_force!r}: {notes['stuck_force']}",
+             f"offset_max = {vals(env.offset_max)}: {notes['offset_max']}",
+             f"offset_time = {env.offset_time!r} s: {notes['offset_time']}",
+             f"offset_rate = {env.offset_rate!r}: {notes['offset_rate']}",
+             f"offset_arm = {notes['offset_arm']}",
              f"fault_ramp = {env.fault_ramp} samples ({env.fault_ramp_s!r} s): {notes['fault_ramp']}"]
     forced = dc.continuous.forced_floquet_max
     if forced is not None and forced > 0 and dc.continuous.orbit is not None:
@@ -184,11 +189,12 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
         wrapped += textwrap.wrap(line, width=92, subsequent_indent="  ", break_long_words=False,
                                  break_on_hyphens=False)
     return dict(envelope_macros=macros, z_max_refs=refs["Z_MAX"], dz_max_refs=refs["DZ_MAX"],
-                dz_noise_refs=refs["DZ_NOISE"],
+                dz_noise_refs=refs["DZ_NOISE"], offset_max_refs=refs["OFFSET_MAX"],
+                offset_rate=c_literal(env.offset_rate, real, "offset_rate"), offset_arm=env.offset_arm,
                 x_max_refs=refs["X_MAX"], envelope_lines=wrapped,
                 du_max=c_literal(env.du_max, real, "du_max"), reject_limit=env.reject_limit,
                 confirm=CONFIRM, stuck_limit=env.stuck_limit, stuck_force=c_literal(env.stuck_force, real, "stuck_force"),
-                fault_ramp=env.fault_ramp, fault_ramp_s=repr(env.fault_ramp_s))
+                fault_ramp=env.fault_ramp, fault_ramp_s=repr(env.fault_ramp_s), offset_time=f"{env.offset_time:.6g}")
 
 
 def _engage_text(dc: DiscreteController) -> str:
@@ -397,6 +403,8 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
             x_max=[float(v) for v in dc.envelope.x_max], u_max=dc.u_max, du_max=dc.envelope.du_max,
             reject_limit=dc.envelope.reject_limit, fault_ramp_s=dc.envelope.fault_ramp_s,
             stuck_limit=dc.envelope.stuck_limit, stuck_force=dc.envelope.stuck_force,
+            offset_max=[float(v) for v in dc.envelope.offset_max], offset_time=dc.envelope.offset_time,
+            offset_rate=dc.envelope.offset_rate, offset_arm_samples=dc.envelope.offset_arm,
             fault_ramp_samples=dc.envelope.fault_ramp, given=list(dc.envelope.given),
             soft_start_periods=getattr(dc.envelope, "soft_start_periods", None),
             soft_start_samples=getattr(dc.envelope, "soft_start", None),

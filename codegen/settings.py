@@ -44,6 +44,11 @@ design orbit at codegen; these settings override one each (``None``: derived):
   of one ``z_i`` in a row;
 * ``stuck_limit`` (``--stuck-limit``): FAULT after more than this many repeats of one ``z_i`` in a
   row, counted from a sample with the force on (``0``: no stuck test);
+* ``offset_max`` (``--offset-max``): FAULT when the running mean of ``z_i`` leaves
+  ``|mean| <= offset_max_i`` (an offset or a drift of the sensor), one or per DOF, ``>= 0``
+  (``0``: no offset test of that DOF);
+* ``offset_time`` (``--offset-time``): the time constant in seconds of each of that mean's two
+  first-order stages;
 * ``fault_ramp`` (``--fault-ramp``): the seconds over which the force ramps to 0 after FAULT;
 * ``soft_start`` (``--soft-start``): the design periods over which the controller's force is
   ramped up after ``<name>_init`` (``0``: no soft start).
@@ -77,7 +82,8 @@ MAX_SUBSTEPS = 16
 #: The envelope settings and their command-line option names (module notes).
 ENVELOPE_OPTIONS = {"z_max": "--z-max", "dz_max": "--dz-max", "x_max": "--x-max", "du_max": "--du-max",
                     "reject_limit": "--reject-limit", "fault_ramp": "--fault-ramp", "soft_start": "--soft-start",
-                    "sensor_noise": "--sensor-noise", "stuck_limit": "--stuck-limit"}
+                    "sensor_noise": "--sensor-noise", "stuck_limit": "--stuck-limit", "offset_max": "--offset-max",
+                    "offset_time": "--offset-time"}
 
 
 def _number(option: str, value) -> float:
@@ -174,6 +180,11 @@ class CodegenSettings:
     stuck_limit : int or None
         FAULT (``SENSOR_STUCK``) after more than this many repeats of a ``z_i`` in a row,
         counted from a sample with the force on (``--stuck-limit``, ``>= 0``; 0: no stuck test).
+    offset_max : float, sequence of float or None
+        FAULT (``SENSOR_OFFSET``) when the running mean of a ``z_i`` leaves ``|mean| <= offset_max_i``
+        (``--offset-max``, ``>= 0``; one value or one per DOF; 0: no offset test of that DOF).
+    offset_time : float or None
+        Time constant (s) of each of the running mean's two first-order stages (``--offset-time``, ``> 0``).
     fault_ramp : float or None
         Time in seconds over which the force ramps linearly to 0 after FAULT
         (``--fault-ramp``; at least one sample).
@@ -202,6 +213,8 @@ class CodegenSettings:
     du_max: float | None = None
     reject_limit: int | None = None
     stuck_limit: int | None = None
+    offset_max: float | tuple | None = None
+    offset_time: float | None = None
     fault_ramp: float | None = None
     soft_start: float | None = None
     compensation_tol: float = 0.05
@@ -230,7 +243,9 @@ class CodegenSettings:
                 object.__setattr__(self, key, _bounds(ENVELOPE_OPTIONS[key], getattr(self, key)))
         if self.sensor_noise is not None:
             object.__setattr__(self, "sensor_noise", _bounds("--sensor-noise", self.sensor_noise, _nonnegative))
-        for key in ("du_max", "fault_ramp"):
+        if self.offset_max is not None:
+            object.__setattr__(self, "offset_max", _bounds("--offset-max", self.offset_max, _nonnegative))
+        for key in ("du_max", "fault_ramp", "offset_time"):
             if getattr(self, key) is not None:
                 object.__setattr__(self, key, _positive(ENVELOPE_OPTIONS[key], getattr(self, key)))
         tol = _number("--compensation-tol", self.compensation_tol)
@@ -276,7 +291,10 @@ class CodegenSettings:
                      # a manifest without the sensor noise is of a C generated before it existed: none
                      "sensor_noise": tuple(getattr(env, "sensor_noise", None) or [0.0] * len(env.z_max)),
                      # likewise without the stuck test: off
-                     "stuck_limit": int(getattr(env, "stuck_limit", None) or 0)}
+                     "stuck_limit": int(getattr(env, "stuck_limit", None) or 0),
+                     # likewise without the offset test: off (any positive time constant)
+                     "offset_max": tuple(getattr(env, "offset_max", None) or [0.0] * len(env.z_max)),
+                     "offset_time": float(getattr(env, "offset_time", None) or 1.0)}
         # a manifest without the soft start is of a C generated before it existed: none
         extra["soft_start"] = float(getattr(env, "soft_start_periods", None) or 0.0) if env is not None else 0.0
         return cls(real=manifest.real, dt=manifest.dt, substeps=manifest.substeps, u_max=manifest.u_max, **extra)

@@ -612,7 +612,8 @@ def test_bad_soft_start_is_exit_2_one_line_naming_the_option(value):
 
 # --------------------------------------------------------------------------- codegen: the sensor options (issue 20)
 #: What each option refuses (codegen/settings.py, codegen/discrete.py): --sensor-noise not a number, not finite
-#: or negative; --stuck-limit not an integer or outside 0..2**30; --fault-ramp not > 0 or beyond 2**30 samples.
+#: or negative; --stuck-limit not an integer or outside 0..2**30; --fault-ramp not > 0 or beyond 2**30 samples;
+#: --offset-max like --sensor-noise; --offset-time not > 0 or beyond 2**30 samples.
 _BAD_SENSOR_OPTIONS = st.one_of(
     st.tuples(st.just("--sensor-noise"), st.one_of(
         st.floats(allow_nan=True, allow_infinity=True).filter(lambda v: not (math.isfinite(v) and v >= 0)).map(repr),
@@ -620,9 +621,12 @@ _BAD_SENSOR_OPTIONS = st.one_of(
     st.tuples(st.just("--stuck-limit"), st.one_of(
         st.integers().filter(lambda n: not 0 <= n <= 2**30).map(str),
         st.floats(allow_nan=False, allow_infinity=False).filter(lambda v: v != int(v)).map(repr))),
-    st.tuples(st.just("--fault-ramp"), st.one_of(
+    st.tuples(st.sampled_from(["--fault-ramp", "--offset-time"]), st.one_of(
         st.floats(min_value=1.1e6, max_value=1e300).map(repr),
         st.floats(max_value=0.0).map(repr))),
+    st.tuples(st.just("--offset-max"), st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True).filter(lambda v: not (math.isfinite(v) and v >= 0)).map(repr),
+        st.text(min_size=1, max_size=8).filter(lambda s: not _is_float(s) and "," not in s))),
 )
 
 

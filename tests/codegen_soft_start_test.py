@@ -101,7 +101,8 @@ def test_ramp_multiplies_the_output_from_zero_and_ends_at_its_length(gen, exampl
     u0, st0 = c0.run(z)
     assert not st.any() and not st0.any()
     np.testing.assert_array_equal(c.states, c0.states)  # the output does not feed the state open loop
-    assert [f.soft for f in c.full_states] == [min(k, n) for k in range(N_SAMPLES + 1)]
+    arm = c.manifest.document.envelope.offset_arm_samples  # the counter is the offset test's clock too
+    assert arm >= n and [f.soft for f in c.full_states] == [min(k, arm) for k in range(N_SAMPLES + 1)]
     assert u[0, 0] == 0.0  # the first force after init
     rate = SOFT_START_TIME_CONSTANTS / n  # <NAME>_SOFT_START_RATE (its literal is this double's repr)
     gain = np.array([1.0 - math.exp(-float(k) * rate) for k in range(n)])

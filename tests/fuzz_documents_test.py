@@ -194,6 +194,60 @@ def test_edited_manifest_is_read_and_checked_or_one_line(tmp_path_factory, data)
         assert "\n" not in str(exc), str(exc)
 
 
+_ENVELOPE_LEAVES = [p for p in _paths(_MANIFEST["envelope"]) if p and p[0] != "given"
+                    and isinstance(_MANIFEST["envelope"][p[0]] if len(p) == 1 else _MANIFEST["envelope"][p[0]][p[1]],
+                                   (int, float))]
+
+
+#: The header define of each envelope record (``{i}``: the entry's index).
+_ENVELOPE_DEFINES = {"z_max": "Z_MAX_{i}", "dz_max": "DZ_MAX_{i}", "dz_noise": "DZ_NOISE_{i}", "x_max": "X_MAX_{i}",
+                     "u_max": "U_MAX", "du_max": "DU_MAX", "reject_limit": "REJECT_LIMIT", "stuck_limit": "STUCK_LIMIT",
+                     "stuck_force": "STUCK_FORCE", "offset_max": "OFFSET_MAX_{i}", "offset_rate": "OFFSET_RATE",
+                     "fault_ramp_samples": "FAULT_RAMP", "soft_start_samples": "SOFT_START"}
+
+
+@settings(_FAST, max_examples=150)
+@given(where=st.sampled_from(_ENVELOPE_LEAVES), factor=st.sampled_from([-1.0, 0.0, 0.5, 0.999, 1.001, 2.0, 1e9]),
+       with_define=st.booleans())
+def test_an_edited_envelope_number_never_passes_the_trust_checks(tmp_path_factory, where, factor, with_define):
+    """Every number of manifest.json ``envelope`` (offset_max, offset_time, offset_rate and the stuck test's
+    included), scaled alone or with its header define (the header's sha256 updated), is refused in one line by
+    verify's checks before a build: the define against the record, the record against codegen's derivation."""
+    import hashlib
+    import re
+
+    from cpgdesign.design.documents import load_design
+    from cpgdesign.verification.build import read_manifest
+    from cpgdesign.verification.trust import check_generated
+    from cpgdesign.verification.trust_envelope import check_envelope_derivation, check_records
+
+    doc = copy.deepcopy(_MANIFEST)
+    parent = doc["envelope"] if len(where) == 1 else doc["envelope"][where[0]]
+    old = parent[where[-1]]
+    new = old * factor
+    if isinstance(old, int) and not isinstance(old, bool):
+        new = int(round(new))
+    if new == old:
+        return
+    parent[where[-1]] = new
+    gd = tmp_path_factory.mktemp("e") / "gen"
+    shutil.copytree(_GENDIR, gd)
+    define = _ENVELOPE_DEFINES.get(where[0])
+    if with_define and define is not None:
+        h = gd / "thesis_sec26.h"
+        key = "THESIS_SEC26_" + define.format(i=where[-1])
+        text, n = re.subn(rf"#define {key} \S+", f"#define {key} {new!r}", h.read_text(), count=1)
+        assert n == 1, key
+        h.write_text(text)
+        doc["files"]["thesis_sec26.h"] = hashlib.sha256(h.read_bytes()).hexdigest()
+    (gd / "manifest.json").write_text(_dump(doc))
+    with pytest.raises(SpecError) as err:
+        m = read_manifest(gd)
+        check_records(m, check_generated(m))
+        check_envelope_derivation(m, load_design(gd / "design.json"), "design.json")
+    assert "\n" not in str(err.value), str(err.value)
+
+
 @settings(_FAST, max_examples=12)
 @given(data=st.data())
 def test_verify_on_an_edited_manifest_exits_0_2_or_3(run_cli, tmp_path_factory, data):

@@ -43,7 +43,8 @@ def _edit_define(gd: Path, key: str, factor: float) -> None:
 
 
 @pytest.mark.parametrize("key", ["Z_MAX_0", "DZ_MAX_0", "DZ_NOISE_0", "X_MAX_0", "DU_MAX", "REJECT_LIMIT",
-                                 "FAULT_RAMP"])
+                                 "FAULT_RAMP", "OFFSET_MAX_0", "OFFSET_RATE", "STUCK_LIMIT", "STUCK_FORCE",
+                                 "SOFT_START", "SOFT_START_RATE"])
 def test_an_envelope_define_edited_with_its_sha256_is_refused(run_cli, tmp_path, key):
     gd = _copy(tmp_path)
     _edit_define(gd, key, 3.0)
@@ -120,6 +121,12 @@ def test_every_run_drives_the_envelope_and_the_c_does_what_the_toolkit_does(run_
     assert drive["nan"] == {"rejected": True, "next_accepted": True}
     assert drive["burst"] == {"samples": man["reject_limit"] + 1, "fault_at": man["reject_limit"]}
     assert drive["stuck"] == {"limit": man["stuck_limit"], "fault_at": man["stuck_limit"] + 1, "sensor_stuck": True}
+    # 3 OFFSET_MAX reached after the ramp: the two stages' step response 1 - (1 + s) e^-s crosses 1/3 at s = 1.189,
+    # 1.19 tau after it at most (the mean has moved during the ramp)
+    off = drive["offset"]
+    tau = man["offset_time"] / json.loads((gd / "manifest.json").read_text())["dt"]
+    assert off["sensor_offset"] and off["rejected"] == 0 and abs(off["offset"]) == pytest.approx(3 * man["offset_max"][0])
+    assert off["ramp_samples"] < off["fault_at"] < off["ramp_samples"] + 1.5 * tau
     assert drive["ramp"]["samples"] == man["fault_ramp_samples"] and drive["ramp"]["zero_after"]
     assert drive["ramp"]["max_rel_error"] <= 1e-5 and drive["ramp"]["fault_held"]
     assert drive["init_clears"] and drive["toolkit_mismatches"] == 0

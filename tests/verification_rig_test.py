@@ -33,7 +33,7 @@ from hypothesis import strategies as st
 from cpgdesign.cli.main import main
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.design.errors import SpecError
-from cpgdesign.verification.rig import RIG_KEYS, RigPlant, RigSettings, load_rig, rig_settings
+from cpgdesign.verification.rig import RIG_KEYS, SIGNED_KEYS, RigPlant, RigSettings, load_rig, rig_settings
 from cpgdesign.verification.rig_margins import force_amplitudes, multiplier_estimate, quantization_holds, steady_loop
 from cpgdesign.verification.run import _host_loop, _prepare, verify
 from cpgdesign.verification.scenarios import physical_load_scenario
@@ -167,7 +167,8 @@ def _toml(v) -> str:
     return json.dumps(v) if isinstance(v, str) else str(v)
 
 
-_NUMERIC = [k for k, (d, _, _) in RIG_KEYS.items() if isinstance(d, (int, float)) and not isinstance(d, bool)]
+_NUMERIC = [k for k, (d, _, _) in RIG_KEYS.items()
+            if isinstance(d, (int, float)) and not isinstance(d, bool) and k not in SIGNED_KEYS]
 _BAD_VALUES = st.one_of(st.text(st.characters(min_codepoint=32, max_codepoint=126), max_size=5), st.booleans(), st.floats(max_value=-1e-300, allow_infinity=True),
                         st.just(float("nan")), st.lists(st.integers(), max_size=2), st.integers(max_value=-1))
 
@@ -182,6 +183,26 @@ def test_property_bad_rig_values_exit_2_naming_the_key(tmp_path, key, value):
     assert f"[rig].{key}:" in err and len(err.strip().splitlines()) == 1, err
     with pytest.raises(SpecError, match=rf"\[rig\]\.{key}:"):
         rig_settings({key: value})
+
+
+@pytest.mark.parametrize("key", SIGNED_KEYS)
+@pytest.mark.parametrize("value", [math.nan, math.inf, "x", True, [1]])
+def test_a_sensor_fault_key_takes_any_finite_number_and_nothing_else(key, value):
+    assert getattr(rig_settings({key: -0.25}), key) == -0.25
+    with pytest.raises(SpecError, match=rf"\[rig\]\.{key}: must be a finite number"):
+        rig_settings({key: value})
+
+
+def test_the_sensor_fault_is_an_offset_and_a_drift_from_its_start():
+    from cpgdesign.design.documents import load_design
+    from cpgdesign.verification.scenarios_rig import RigScenario
+
+    doc = load_design(GENERATED / "physical_load" / "design.json")
+    rs = RigSettings(sensor_offset=0.02, sensor_drift=-0.001, sensor_fault_start=3.0)
+    rig = RigScenario(rs, 0.001).build(doc).rig
+    t = np.array([0.0, 2.999, 3.0, 5.0, 13.0])
+    np.testing.assert_allclose(rig.sensor_error(t), [0.0, 0.0, 0.02, 0.02 - 0.002, 0.02 - 0.01], rtol=0, atol=1e-15)
+    assert np.all(RigScenario(RigSettings(), 0.001).build(doc).rig.sensor_error(t) == 0.0)
 
 
 # ----------------------------------------------------------------------------- the loop

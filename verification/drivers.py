@@ -143,11 +143,12 @@ class HostController:
         ``st``: a ctypes struct of the same type to read instead of the controller's own.
         """
         st = self._state if st is None else st
-        return ControllerState(x=np.array(st.x[:], dtype=float), z_good=np.array(st.z_good[:], dtype=float),
-                               u_last=np.array(st.u_last[:], dtype=float), held=np.array(st.held[:], dtype=int),
-                               valid=np.array(st.valid[:], dtype=int), fault=int(st.fault), ramp=int(st.ramp),
-                               soft=int(st.soft), z_prev=np.array(st.z_prev[:], dtype=float),
-                               stuck=np.array(st.stuck[:], dtype=int))
+        values = {}
+        for key, kind, length, _ in STATE_FIELDS:  # every member, by the table the struct is built from
+            v = getattr(st, key)
+            values[key] = (np.array(v[:], dtype=float if kind == "real" else int) if length is not None
+                           else (float(v) if kind == "real" else int(v)))
+        return ControllerState(**values)
 
     def set_full_state(self, state: ControllerState) -> None:
         """Overwrite all of ``<name>_state`` (reals converted to ``<name>_real``, round to nearest).
@@ -157,18 +158,17 @@ class HostController:
         state : ControllerState
             ``u_last`` must be known (not None).
         """
-        m, st = self.manifest, self._state
-        self.set_state(state.x)
+        st = self._state
         if state.u_last is None:
             raise ValueError("set_full_state: u_last is not known")
-        for i in range(m.nz):
-            st.z_good[i] = float(state.z_good[i])
-            st.u_last[i] = float(state.u_last[i])
-            st.held[i] = int(state.held[i])
-            st.valid[i] = int(state.valid[i])
-            st.z_prev[i] = float(state.z_prev[i])
-            st.stuck[i] = int(state.stuck[i])
-        st.fault, st.ramp, st.soft = int(state.fault), int(state.ramp), int(state.soft)
+        for key, kind, length, _ in STATE_FIELDS:  # every member, by the table the struct is built from
+            v = getattr(state, key)
+            if length is None:
+                setattr(st, key, float(v) if kind == "real" else int(v))
+            else:
+                member = getattr(st, key)
+                for i, vi in enumerate(np.ravel(v)):
+                    member[i] = float(vi) if kind == "real" else int(vi)
 
     def set_state(self, x) -> None:
         """Overwrite the controller state (the struct's ``x[<NAME>_NX]``).
@@ -289,6 +289,11 @@ class StateTrace:
 
     def __getitem__(self, k: int) -> ControllerState:
         return self._controller.decode(self._snapshots[k])
+
+    def member(self, name: str) -> np.ndarray:
+        """One member of every recorded struct, ``(len(self), length)`` (a scalar member: ``(len(self),)``)."""
+        dtype = np.dtype(type(self._controller._state))
+        return np.frombuffer(b"".join(self._snapshots), dtype=dtype)[name].astype(float)
 
 
 @dataclass(frozen=True)

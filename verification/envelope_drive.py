@@ -15,11 +15,16 @@ C's whole state):
 4. a stuck sensor: ``z[0]`` repeated ``STUCK_LIMIT + 1`` times from a sample with the force on
    (``|u| >= STUCK_FORCE``): FAULT with SENSOR_STUCK at the last repeat, then the state restored
    (skipped when the force is below ``STUCK_FORCE`` there, or the test is off);
-5. a burst of ``REJECT_LIMIT + 1`` samples outside the range (alternating signs): each rejected
+5. an offset: from a sample with the offset test armed (``OFFSET_ARM`` after init), ``z[0]`` drifts away
+   at half the jump allowance per sample to ``3 OFFSET_MAX_0`` (capped below the range) and stays
+   there: FAULT with SENSOR_OFFSET within ``3 offset_time`` of reaching it, no sample rejected
+   before, then the state restored (skipped when the test is off, not armed, the run too short or
+   the range too narrow for ``1.5 OFFSET_MAX_0``);
+6. a burst of ``REJECT_LIMIT + 1`` samples outside the range (alternating signs): each rejected
    and held, FAULT latched at the last one;
-6. ``FAULT_RAMP + 3`` good samples: FAULT on every one and the force ramping linearly from the
+7. ``FAULT_RAMP + 3`` good samples: FAULT on every one and the force ramping linearly from the
    last output, ``u_j = u_last (N - 1 - j) / N`` with ``N = FAULT_RAMP``, 0 from ``j = N - 1``;
-7. ``<name>_init`` clears FAULT: the next good sample has no FAULT.
+8. ``<name>_init`` clears FAULT: the next good sample has no FAULT.
 
 The record goes into ``verify.json`` ``envelope_drive``; each broken expectation is a failed
 check of the run (exit 3).
@@ -35,12 +40,39 @@ from cpgdesign.codegen.discrete import STATUS_BITS, DiscreteController
 
 from .drivers import HostController
 
-__all__ = ["drive_envelope", "WARM_SAMPLES"]
+__all__ = ["drive_envelope", "offset_margin", "WARM_SAMPLES", "OFFSET_DRIVE"]
 
 #: Samples of the scenario's input before the first injection (at most: the run may be shorter).
 WARM_SAMPLES = 2000
 
+#: The offset the drive holds ``z[0]`` at, in ``OFFSET_MAX_0`` (step 5 of the module notes).
+OFFSET_DRIVE = 3.0
+
 _REJECTED, _FAULT, _STUCK = STATUS_BITS["INPUT_REJECTED"], STATUS_BITS["FAULT"], STATUS_BITS["SENSOR_STUCK"]
+_OFFSET = STATUS_BITS["SENSOR_OFFSET"]
+
+
+def offset_margin(states, env) -> float | None:
+    """The largest ``|z_mean_i| / OFFSET_MAX_i`` of a run (< 1: the offset test never fired; None: it is off).
+
+    ``states``: the C's whole state sample by sample (:class:`~.drivers.StateTrace`).
+    """
+    bound = np.asarray(env.offset_max, dtype=float)
+    on = bound > 0
+    if states is None or not on.any() or len(states) == 0:
+        return None
+    mean = np.asarray(states.member("z_mean"), dtype=float).reshape(len(states), -1)
+    return float(np.max(np.abs(mean[:, on]) / bound[on]))
+
+
+def _offset_samples(dc: DiscreteController) -> tuple[int, int]:
+    """``(ramp, hold)`` samples of the offset drive: the drift to ``OFFSET_DRIVE OFFSET_MAX_0``, then 3 offset_time."""
+    env = dc.envelope
+    B = float(env.offset_max[0])
+    if B <= 0:
+        return 0, 0
+    rate = 0.5 * float(env.dz_max[0])
+    return int(math.ceil(OFFSET_DRIVE * B / rate)), int(math.ceil(3.0 * env.offset_time / dc.dt))
 
 
 class _Drive:
@@ -112,6 +144,73 @@ def _stuck(d: _Drive, nxt, env, budget: int) -> tuple[dict, list[str]]:
     return rec, []
 
 
+def _longest_repeat(z: np.ndarray) -> int:
+    """The longest run of equal consecutive values in ``z`` (1 when every sample differs from the last)."""
+    if z.size == 0:
+        return 0
+    change = np.flatnonzero(np.diff(z) != 0)
+    edges = np.concatenate([[-1], change, [z.size - 1]])
+    return int(np.max(np.diff(edges)))
+
+
+def _offset_window(dc: DiscreteController, z_fed: np.ndarray, finite: np.ndarray, need: int) -> tuple[int, int]:
+    """The offset drive's ``(ramp, hold)`` samples, or ``(0, 0)`` when the run cannot carry it: too short, not
+    finite there, or its ``z[0]`` repeating for more than ``STUCK_LIMIT`` samples (a loop at rest: the stuck
+    test would answer first)."""
+    ramp, hold = _offset_samples(dc)
+    extra = ramp + hold
+    if extra == 0 or len(z_fed) < need + extra + 1 or not finite[-need - extra:].all():
+        return 0, 0
+    S = int(dc.envelope.stuck_limit)
+    window = z_fed[-need - extra:, 0]
+    if S > 0 and max(_longest_repeat(window + v) for v in (-_offset_target(dc), 0.0, _offset_target(dc))) > S:
+        return 0, 0
+    return ramp, hold
+
+
+def _offset_target(dc: DiscreteController) -> float:
+    """The offset the drive holds: ``OFFSET_DRIVE OFFSET_MAX_0``, capped at 0.9 ``z_max`` less the orbit's amplitude."""
+    env, orbit = dc.envelope, dc.continuous.orbit
+    B = OFFSET_DRIVE * float(env.offset_max[0])
+    return B if orbit is None else min(B, 0.9 * float(env.z_max[0]) - float(np.max(np.abs(orbit.amplitude))))
+
+
+def _offset(d: _Drive, nxt, dc: DiscreteController, samples: tuple[int, int]) -> tuple[dict, list[str]]:
+    """Step 5 of the module notes: a drift of ``z[0]`` to ``OFFSET_DRIVE OFFSET_MAX_0`` latches FAULT with SENSOR_OFFSET."""
+    env, host = dc.envelope, d.host
+    B = float(env.offset_max[0])
+    ramp, hold = samples
+    if B <= 0:
+        return {"skipped": "no offset test of z[0] (OFFSET_MAX_0 0)"}, []
+    if ramp + hold == 0:
+        return {"skipped": "the run cannot carry the offset drive: too short, or its z[0] at rest (repeated for "
+                           "more than STUCK_LIMIT samples)"}, []
+    before = host.full_state()
+    if before.soft < env.offset_arm:
+        return {"skipped": f"the offset test is not armed yet (OFFSET_ARM {env.offset_arm} samples)"}, []
+    sign = 1.0 if before.z_mean[0] >= 0 else -1.0
+    target = _offset_target(dc)
+    if target < 1.5 * B:
+        return {"skipped": f"the range leaves no room for 1.5 OFFSET_MAX_0 beyond the orbit (at most {target:.3g})"}, []
+    step = target / ramp
+    sts = []
+    for j in range(ramp + hold):
+        z = nxt()
+        z[0] += sign * min(target, step * (j + 1))
+        sts.append(d.step(z, f"offset {j}")[1])
+        if sts[-1] & _FAULT:
+            break
+    fault_at = next((j for j, s in enumerate(sts) if s & _FAULT), None)
+    rec = {"offset": sign * target, "ramp_samples": ramp, "fault_at": fault_at,
+           "sensor_offset": bool(sts[-1] & _OFFSET), "rejected": int(sum(1 for s in sts if s & _REJECTED))}
+    host.set_full_state(before)  # the run goes on from the state before the offset
+    if fault_at is None or not rec["sensor_offset"] or rec["rejected"]:
+        return rec, [f"envelope drive: an offset of {target:.3g} on z[0] (OFFSET_MAX_0 {B:.3g}) did not latch FAULT "
+                     f"with SENSOR_OFFSET within {ramp + hold} samples without a rejected sample (fault at "
+                     f"{fault_at}, {rec['rejected']} rejected)"]
+    return rec, []
+
+
 def _burst_and_ramp(d: _Drive, nxt, injected, env) -> tuple[dict, dict, list[str]]:
     """Steps 5 and 6 of the module notes: a burst out of range latches FAULT, then the linear ramp to 0."""
     R, N = int(env.reject_limit), int(env.fault_ramp)
@@ -180,11 +279,12 @@ def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarr
     finite = np.all(np.isfinite(z_fed), axis=1)
     if len(z_fed) < need + 1 or not finite[-need:].all():
         return {"skipped": f"the run has no {need} finite input samples at its end"}, []
+    offset_samples = _offset_window(dc, z_fed, finite, need)
+    need += sum(offset_samples)
     d = _Drive(host, dc, u_tol)
     if states is not None and len(states) > len(z_fed) - need:
-        k = len(z_fed) - need - 1
+        k, warm = len(z_fed) - need - 1, 0
         host.set_full_state(states[k])
-        warm = 0
     else:
         k = max(0, min(WARM_SAMPLES, len(z_fed) - need - 1))
         host.init()
@@ -210,6 +310,8 @@ def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarr
         rec[label], failed = _rejected_once(d, nxt, env, label, value)
         fails += failed
     rec["stuck"], failed = _stuck(d, nxt, env, budget)
+    fails += failed
+    rec["offset"], failed = _offset(d, nxt, dc, offset_samples)
     fails += failed
     burst, ramp, failed = _burst_and_ramp(d, nxt, injected, env)
     rec.update(burst=burst, ramp=ramp)

@@ -275,7 +275,7 @@ def soft_start_gains(dc, status, reinit: int | None = None) -> tuple[np.ndarray,
 
     ``<name>_state.soft`` is 0 after ``<name>_init`` (sample 0, and ``reinit``) and counts
     up by one at every step that computes a force (no :data:`_NOT_COUNTED` bit) until
-    ``soft_start``; the force of step ``k`` is the controller's output times
+    ``max(soft_start, offset_arm)`` (it is the offset test's clock too); the force of step ``k`` is the controller's output times
     ``1 - exp(-soft_k rate)`` while ``soft_k < soft_start`` (the operations of
     :meth:`~cpgdesign.codegen.discrete.DiscreteController.step_state`, in double).
 
@@ -306,7 +306,7 @@ def soft_start_gains(dc, status, reinit: int | None = None) -> tuple[np.ndarray,
             c = 0
         soft[k] = c
         if not status[k] & skip:
-            c = min(c + 1, n)
+            c = min(c + 1, max(n, int(getattr(dc.envelope, "offset_arm", 0))))
     if n == 0:
         return soft, None
     gains = np.array([1.0 - math.exp(-float(c) * rate) if c < n else 1.0 for c in soft])

@@ -29,7 +29,10 @@ closes the loop of a scenario with them:
   quantization), ``z_q = q round(z / q)``;
 * **sensor noise**: white Gaussian, standard deviation ``noise_std`` (rad), added to the
   quantized reading, from ``numpy.random.default_rng(noise_seed)`` (the same sequence in
-  every run of a scenario: reproducible).
+  every run of a scenario: reproducible);
+* **sensor faults** (off by default): from ``t = sensor_fault_start`` on, the reading is off
+  by ``sensor_offset + sensor_drift (t - sensor_fault_start)`` (rad), an offset and a drift
+  to exercise the controller's offset test.
 
 The human of the rig scenario is the idealised human (6) of ``physical_load`` for the rig:
 the feedforward ``v_o`` moves *the rig* along ``z_d`` (friction and a higher-order plant
@@ -58,7 +61,8 @@ from cpgdesign.design.errors import SpecError
 
 from .cosim import PLANT_SUBSTEPS, LoopResult, Scenario, sample_grid
 
-__all__ = ["RigSettings", "RigPlant", "RigModel", "IdentifiedPlantDocument", "RIG_KEYS", "RATE_STEP", "load_rig", "rig_settings"]
+__all__ = ["RigSettings", "RigPlant", "RigModel", "IdentifiedPlantDocument", "RIG_KEYS", "RATE_STEP", "SIGNED_KEYS", "load_rig",
+           "rig_settings"]
 
 #: Largest ``rate * h`` of an RK4 substep ``h`` (``rate`` the rig's stiffest: a plant pole, the
 #: actuator's ``2 pi f_a`` or the friction's ``F_c / (w m)``); RK4 is accurate to about 1e-4
@@ -81,6 +85,11 @@ RIG_KEYS = {
     "noise_std": (0.0, "rad", "an optical incremental encoder has no analog noise, its error is the quantization: 0 "
                   "(set it for a potentiometer or an analog sensor)"),
     "noise_seed": (0, "", "numpy default_rng seed of the noise (reproducible)"),
+    "sensor_offset": (0.0, "rad", "a sensor fault to exercise the controller's offset test (docs/c_api.md): a constant "
+                      "added to the reading from sensor_fault_start on; 0: none"),
+    "sensor_drift": (0.0, "rad/s", "a sensor fault: a reading error growing at this rate from sensor_fault_start on; "
+                     "0: none"),
+    "sensor_fault_start": (0.0, "s", "when sensor_offset and sensor_drift begin"),
     "friction": (1.0, "N m", "assumption (ours): model (23) is linear and the paper identifies no Coulomb friction; "
                  "1 N m at the arm, 6 % of the 15.9 N m damping torque of the experiment (Sec. III-C3)"),
     "friction_width": (0.01, "rad/s", "ours: tanh smoothing band, 1.6 % of the target's peak speed a omega = 0.62 "
@@ -94,15 +103,23 @@ RIG_KEYS = {
 }
 
 
-def _number(label: str, key: str, value, *, integer: bool = False, positive: bool = False, allow_inf: bool = False):
+#: ``[rig]`` keys that take any finite number (a signed sensor error).
+SIGNED_KEYS = ("sensor_offset", "sensor_drift")
+
+
+def _number(label: str, key: str, value, *, integer: bool = False, positive: bool = False, allow_inf: bool = False,
+            signed: bool = False):
     """``value`` checked as a number of ``[rig].key`` (a one-line :class:`SpecError` otherwise)."""
     what = "an integer" if integer else "a number"
     ok = isinstance(value, (int, float)) and not isinstance(value, bool)
     if ok and integer:
         ok = isinstance(value, int)
     if ok:
-        ok = (math.isfinite(value) or (allow_inf and value == math.inf)) and (value > 0 if positive else value >= 0)
+        ok = (math.isfinite(value) or (allow_inf and value == math.inf)) and (
+            signed or (value > 0 if positive else value >= 0))
     if not ok:
+        if signed:
+            raise SpecError(f"{label}: [rig].{key}: must be a finite number (got {value!r})")
         bound = "> 0" if positive else ">= 0"
         raise SpecError(f"{label}: [rig].{key}: must be {what} {bound}{' (or inf)' if allow_inf else ''} "
                         f"(got {value!r})")
@@ -134,6 +151,9 @@ class RigSettings:
     noise_std : float
         rad.
     noise_seed : int
+    sensor_offset, sensor_drift, sensor_fault_start : float
+        The reading's error ``sensor_offset + sensor_drift (t - sensor_fault_start)`` from
+        ``sensor_fault_start`` (s) on (rad, rad/s; signed).
     friction, friction_width : float
         Coulomb friction ``F_c`` (N m) and its tanh band ``w`` (rad/s).
     plant : tuple or None
@@ -150,6 +170,9 @@ class RigSettings:
     gear_ratio: float = RIG_KEYS["gear_ratio"][0]
     noise_std: float = RIG_KEYS["noise_std"][0]
     noise_seed: int = RIG_KEYS["noise_seed"][0]
+    sensor_offset: float = RIG_KEYS["sensor_offset"][0]
+    sensor_drift: float = RIG_KEYS["sensor_drift"][0]
+    sensor_fault_start: float = RIG_KEYS["sensor_fault_start"][0]
     friction: float = RIG_KEYS["friction"][0]
     friction_width: float = RIG_KEYS["friction_width"][0]
     plant: tuple | None = None
@@ -238,9 +261,13 @@ def rig_settings(table, label: str = "[rig]", base: Path | None = None) -> RigSe
                                              ("encoder_counts", True, False, False),
                                              ("gear_ratio", False, True, False), ("noise_std", False, False, False),
                                              ("noise_seed", True, False, False), ("friction", False, False, False),
-                                             ("friction_width", False, True, False)):
+                                             ("friction_width", False, True, False),
+                                             ("sensor_offset", False, False, False),
+                                             ("sensor_drift", False, False, False),
+                                             ("sensor_fault_start", False, False, False)):
         if name in table:
-            kw[name] = _number(label, name, table[name], integer=integer, positive=positive, allow_inf=allow_inf)
+            kw[name] = _number(label, name, table[name], integer=integer, positive=positive, allow_inf=allow_inf,
+                               signed=name in SIGNED_KEYS)
     if "margins" in table:
         if not isinstance(table["margins"], bool):
             raise SpecError(f"{label}: [rig].margins: must be true or false (got {table['margins']!r})")
@@ -464,6 +491,13 @@ class RigModel:
             return np.zeros(N)
         return self.settings.noise_std * np.random.default_rng(self.settings.noise_seed).standard_normal(N)
 
+    def sensor_error(self, t: np.ndarray) -> np.ndarray:
+        """The sensor fault at the sample times ``t``: ``sensor_offset + sensor_drift (t - t_0)`` from
+        ``t_0 = sensor_fault_start`` on, 0 before."""
+        s = self.settings
+        on = t >= s.sensor_fault_start
+        return np.where(on, s.sensor_offset + s.sensor_drift * (t - s.sensor_fault_start), 0.0)
+
     def initial(self) -> tuple[np.ndarray, deque]:
         """The rig's state at ``t = 0``: ``xr = (x0, tau = 0)`` and the delay line (zeros)."""
         xr = np.concatenate([self.x0, [0.0]]) if self.lag else self.x0.copy()
@@ -486,7 +520,8 @@ class RigModel:
         line : deque, optional
             The delay line at ``k0`` (the last ``delay_samples`` gated outputs; modified).
         noise : ndarray (N,), optional
-            Default: :meth:`noise` (from the run's start).
+            The reading's error per sample; default: :meth:`noise` (from the run's start) plus
+            :meth:`sensor_error`.
 
         Returns
         -------
@@ -503,7 +538,7 @@ class RigModel:
         phases = [sc.phase_at(tk + dt / 2) for tk in t]
         p = np.array([[ph.alpha, ph.beta, ph.assist] for ph in phases])
         gam = self.gammas(sc, t, dt, p[:, 2])
-        noise = self.noise(N) if noise is None else noise
+        noise = self.noise(N) + self.sensor_error(t) if noise is None else noise
         X = np.full((N, xr.size), np.nan)
         U, ZM, TAU = np.full(N, np.nan), np.full(N, np.nan), np.full(N, np.nan)
         st = np.zeros(N, dtype=int)

@@ -341,7 +341,9 @@ _EFFECTS = {
     "actuator lag": lambda s: RigSettings.ideal(actuator_bandwidth=s.actuator_bandwidth),
     "computation delay": lambda s: RigSettings.ideal(delay_samples=s.delay_samples),
     "encoder and noise": lambda s: RigSettings.ideal(encoder_counts=s.encoder_counts, gear_ratio=s.gear_ratio,
-                                                     noise_std=s.noise_std, noise_seed=s.noise_seed),
+                                                     noise_std=s.noise_std, noise_seed=s.noise_seed,
+                                                     sensor_offset=s.sensor_offset, sensor_drift=s.sensor_drift,
+                                                     sensor_fault_start=s.sensor_fault_start),
     "Coulomb friction": lambda s: RigSettings.ideal(friction=s.friction, friction_width=s.friction_width),
     "higher-order plant": lambda s: RigSettings.ideal(plant=s.plant, plant_source=s.plant_source),
 }

@@ -94,7 +94,7 @@ from .report import Findings, build_failure_document, report_header, status_phra
 from .scenario_base import ScenarioDefinition, ScenarioRun
 from .scenarios import scenario_definition
 from .settings import VerifySettings
-from .envelope_drive import drive_envelope
+from .envelope_drive import drive_envelope, offset_margin
 from .trust import check_generated, find_design_copy, object_failures
 from .trust_envelope import certificate_failures, check_envelope_derivation, check_records
 
@@ -470,7 +470,7 @@ def _envelope(setup: _Setup, cl: _Loop, found: Findings) -> None:
     found.fail(*certificate_failures(setup.manifest))
     tol = 0.0 if setup.manifest.real == "double" else setup.one_step_limit
     record, failed = drive_envelope(cl.host, setup.dc, cl.z_fed, tol, cl.full_states)
-    found.add(envelope_drive=record)
+    found.add(envelope_drive=record, offset_margin=offset_margin(cl.full_states, setup.dc.envelope))
     found.fail(*failed)
 
 

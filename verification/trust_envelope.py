@@ -94,6 +94,14 @@ def check_envelope_defines(m: Manifest, info: HeaderInfo) -> None:
     reals += [("DU_MAX", env.du_max, "envelope.du_max")]
     if env.stuck_force is not None:
         reals.append(("STUCK_FORCE", env.stuck_force, "envelope.stuck_force"))
+    reals += [(f"OFFSET_MAX_{i}", v, f"envelope.offset_max[{i}]") for i, v in enumerate(env.offset_max or [])]
+    if env.offset_rate is not None:
+        reals.append(("OFFSET_RATE", env.offset_rate, "envelope.offset_rate"))
+    if env.soft_start_samples:  # the rate is the toolkit's rule of the samples (codegen/discrete.py)
+        from cpgdesign.codegen.discrete import SOFT_START_TIME_CONSTANTS
+
+        reals.append(("SOFT_START_RATE", SOFT_START_TIME_CONSTANTS / env.soft_start_samples,
+                      f"envelope.soft_start_samples ({SOFT_START_TIME_CONSTANTS:g} / samples)"))
     for key, value, where in reals:
         got = _real_define(info, key)
         if got is None:
@@ -108,6 +116,8 @@ def check_envelope_defines(m: Manifest, info: HeaderInfo) -> None:
         ints += [("STUCK_LIMIT", env.stuck_limit, "envelope.stuck_limit"), ("CONFIRM", CONFIRM, "(the toolkit's) CONFIRM")]
     if env.soft_start_samples is not None:
         ints.append(("SOFT_START", env.soft_start_samples, "envelope.soft_start_samples"))
+    if env.offset_arm_samples is not None:
+        ints.append(("OFFSET_ARM", env.offset_arm_samples, "envelope.offset_arm_samples"))
     for key, value, where in ints:
         got = _int_define(info, key)
         if got is None:
@@ -134,7 +144,7 @@ def check_envelope_derivation(m: Manifest, doc, label: str) -> None:
     recorded = CodegenSettings.from_manifest(m.document)
     given = set(env.given or [])
     keep = {k: getattr(recorded, k) for k in ENVELOPE_OPTIONS if k in given}
-    for k in ("sensor_noise", "stuck_limit"):  # a C generated before the noise allowance / stuck test: as given
+    for k in ("sensor_noise", "stuck_limit", "offset_max", "offset_time"):  # a C from before the test: as given
         if getattr(env, k) is None:
             keep[k] = getattr(recorded, k)
     settings = CodegenSettings(real=m.real, dt=m.dt, substeps=m.substeps, u_max=m.u_max, **keep)
@@ -147,6 +157,10 @@ def check_envelope_derivation(m: Manifest, doc, label: str) -> None:
                   ("dz_noise", env.dz_noise or [], derived.dz_noise)]
     if env.stuck_force is not None:
         pairs.append(("stuck_force", [env.stuck_force], [derived.stuck_force]))
+    if env.offset_max is not None:
+        pairs += [("offset_max", env.offset_max, derived.offset_max),
+                  ("offset_time", [env.offset_time], [derived.offset_time]),
+                  ("offset_rate", [env.offset_rate], [derived.offset_rate])]
     if env.soft_start_periods is not None:
         pairs.append(("soft_start_periods", [env.soft_start_periods], [derived.soft_start_periods]))
     for key, got, want in pairs:
@@ -158,6 +172,10 @@ def check_envelope_derivation(m: Manifest, doc, label: str) -> None:
             ("fault_ramp_samples", env.fault_ramp_samples, derived.fault_ramp)]
     if env.stuck_limit is not None:
         ints.append(("stuck_limit", env.stuck_limit, derived.stuck_limit))
+    if env.soft_start_samples is not None:
+        ints.append(("soft_start_samples", env.soft_start_samples, derived.soft_start))
+    if env.offset_arm_samples is not None:
+        ints.append(("offset_arm_samples", env.offset_arm_samples, derived.offset_arm))
     for key, got, want in ints:
         if got != want:
             raise SpecError(f"{mp}: envelope.{key} is {got} but codegen derives {want} from {label} (edited? "

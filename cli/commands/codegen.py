@@ -66,7 +66,8 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force
         RK4 steps per sample (default: picked by the rule of :mod:`cpgdesign.codegen.settings`).
     envelope : dict, optional
         Overrides of the safety envelope, keys of :data:`cpgdesign.codegen.settings.ENVELOPE_OPTIONS`
-        (``z_max``, ``dz_max``, ``sensor_noise``, ``x_max``: one value or one per DOF / state; ``du_max``,
+        (``z_max``, ``dz_max``, ``sensor_noise``, ``offset_max``, ``x_max``: one value or one per DOF / state;
+        ``du_max``, ``offset_time``,
         ``reject_limit``, ``fault_ramp``, ``soft_start``); absent keys are derived from the design.
     compensation_tol : float
         How much the sampled loop's damping-compensation error may exceed the continuous design's.

@@ -74,6 +74,15 @@ class EnvelopeRecord(Record):
                                   optional=True, minimum=0)
     stuck_force: float | None = key("the force above which the stuck test starts counting (1/4 of the orbit's "
                                     "largest force)", optional=True, minimum=0)
+    offset_max: list[float] | None = key("per DOF: FAULT (SENSOR_OFFSET) when the running mean of z_i leaves "
+                                         "|mean| <= offset_max_i (1/2 of the orbit's amplitude unless given; 0: off; "
+                                         "older manifests: none)", optional=True, items={"type": "number", "minimum": 0})
+    offset_time: float | None = key("time constant (s) of each of the running mean's two first-order stages "
+                                    "(10 / omega unless given)", optional=True, exclusiveMinimum=0)
+    offset_rate: float | None = key("1 - exp(-dt / offset_time): the stages' gain per sample", optional=True,
+                                    minimum=0)
+    offset_arm_samples: int | None = key("samples after init or engage before the offset test runs (the soft start, "
+                                         "or 20 design periods for an AHO)", optional=True, minimum=0)
     fault_ramp_s: float = key("time (s) the force ramps linearly to 0 after FAULT (1/4 of the design period)",
                               exclusiveMinimum=0)
     fault_ramp_samples: int = key("samples of that ramp, round(fault_ramp_s / dt), at least 1", minimum=1)

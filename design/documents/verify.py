@@ -65,9 +65,13 @@ class VerifyDocument(Document):
                            "multiplier estimate and the margins (longest delay, lowest actuator bandwidth, coarsest "
                            "encoder)", optional=True)
     envelope_drive: dict | None = key("the envelope driven on the host library after the run: a glitch and a NaN "
-                                      "(rejected, the next sample accepted), a burst (FAULT at REJECT_LIMIT + 1), "
+                                      "(rejected, the next sample accepted), a stuck sensor (FAULT with "
+                                      "SENSOR_STUCK), an offset (FAULT with SENSOR_OFFSET), a burst (FAULT at "
+                                      "REJECT_LIMIT + 1), "
                                       "the fault ramp (linear to 0), init clearing FAULT, and the samples where the "
                                       "C differs from the toolkit's step", optional=True)
+    offset_margin: float | None = key("the largest |running mean of z_i| / OFFSET_MAX_i of the run (the offset "
+                                      "test fires at 1; null: no offset test)", optional=True)
     sanitizer: dict | None = key("ASan/UBSan harness run", optional=True)
     qemu: dict | None = key("QEMU Cortex-M4F run", optional=True)
     fmu: dict | None = key("FMI 3.0 FMU run with FMPy (verify --target fmu)", optional=True)

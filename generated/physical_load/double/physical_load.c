@@ -200,6 +200,8 @@ static void physical_load_reset(physical_load_state *s)
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
         s->z_prev[i] = 0.0;
         s->stuck[i] = 0;
+        s->z_lp[i] = 0.0;  /* the offset test's mean starts at the orbit's centre */
+        s->z_mean[i] = 0.0;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -229,6 +231,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     static const physical_load_real z_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_Z_MAX_0 };
     static const physical_load_real dz_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_DZ_MAX_0 };
     static const physical_load_real dz_noise[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_DZ_NOISE_0 };
+    static const physical_load_real offset_max[PHYSICAL_LOAD_NZ] = { PHYSICAL_LOAD_OFFSET_MAX_0 };
     static const physical_load_real x_max[PHYSICAL_LOAD_NX] = {
         PHYSICAL_LOAD_X_MAX_0,
         PHYSICAL_LOAD_X_MAX_1,
@@ -241,6 +244,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     int status = 0;
     bool fault = false;
     bool stuck = false;
+    bool offset = false;
     bool force_on = false;
     physical_load_real gain = 1.0;
     int i;
@@ -305,6 +309,20 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if (fault) {
         return physical_load_latch(s, u, status);
     }
+    if (s->soft >= PHYSICAL_LOAD_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
+        for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
+            if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
+                s->z_lp[i] = s->z_lp[i] + (PHYSICAL_LOAD_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
+                s->z_mean[i] = s->z_mean[i] + (PHYSICAL_LOAD_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                if (fabs(s->z_mean[i]) > offset_max[i]) {
+                    offset = true;
+                }
+            }
+        }
+    }
+    if (offset) {
+        return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_OFFSET);
+    }
     physical_load_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
         if (isfinite(x_next[i]) == 0) {
@@ -338,6 +356,8 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     /* soft start: the force times 1 - exp(-soft x SOFT_START_RATE) for the first SOFT_START samples after init */
     if (s->soft < PHYSICAL_LOAD_SOFT_START) {
         gain = 1.0 - exp(-(physical_load_real)s->soft * PHYSICAL_LOAD_SOFT_START_RATE);
+    }
+    if (s->soft < PHYSICAL_LOAD_OFFSET_ARM) {  /* the clock of the soft start and of the offset test's arming */
         ++s->soft;
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {

@@ -41,6 +41,13 @@
  *     sensor that repeats its sample that long, from a moment the force was on, is stuck (an
  *     encoder's dwell at a turning point is shorter, module notes)
  *   stuck_force = 3.85542: 0.25 x the orbit's largest force (15.4217, at most u_max)
+ *   offset_max = {0.19635}: 0.5 x the orbit's amplitude of each z[i] (floored at 0.5 x the
+ *     largest): the running mean of a z[i] beyond it latches FAULT (an offset or a drift of the
+ *     sensor; codegen --offset-max states a rig's own, 0 switches the test off)
+ *   offset_time = 6.3662 s: 10 / omega, omega = 1.5707963267948966 rad/s: the orbit's ripple in
+ *     the mean is (omega tau)^-2 = 0.01 of its amplitude
+ *   offset_rate = 0.000157067: 1 - exp(-dt / offset_time) per sample, each of the two stages
+ *   offset_arm = 40000 samples after init or engage: the soft start
  *   fault_ramp = 1000 samples (1.0 s): 0.25 x the design period 2 pi / omega, omega =
  *     1.5707963267948966 rad/s (peak force to zero on the orbit)
  *   forced (open-loop) multiplier of x_d in (10) alone: 1.037 per period: driven by z_d alone
@@ -61,6 +68,11 @@
  * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
  *   |last u| >= PHYSICAL_LOAD_STUCK_FORCE, more than PHYSICAL_LOAD_STUCK_LIMIT times in a row raises FAULT
  *   with SENSOR_STUCK.
+ * Offset or drift: from PHYSICAL_LOAD_OFFSET_ARM samples after init or engage on (s->soft counts them;
+ *   at least the soft start), the accepted z[i] passes
+ *   through two first-order low-pass stages of gain PHYSICAL_LOAD_OFFSET_RATE per sample (time
+ *   constant 6.3662 s each, from 0 at init and engage); a running mean with
+ *   |mean| > PHYSICAL_LOAD_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
  * State bounds: a new state with |x[j]| > PHYSICAL_LOAD_X_MAX_<j> raises FAULT.
  * FAULT is latched until physical_load_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over PHYSICAL_LOAD_FAULT_RAMP samples (not stepped).
@@ -84,7 +96,8 @@
  *   SATURATED: some u[i] was clipped to +-PHYSICAL_LOAD_U_MAX or its change to +-PHYSICAL_LOAD_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
  *   FAULT: latched (see above); u is the fault ramp;
- *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it;
+ *   SENSOR_OFFSET: with FAULT, the running mean of a z[i] beyond OFFSET_MAX latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -107,6 +120,8 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
 #define PHYSICAL_LOAD_STUCK_LIMIT 319  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
 #define PHYSICAL_LOAD_STUCK_FORCE 3.85542  /* the force above which the stuck test starts counting */
+#define PHYSICAL_LOAD_OFFSET_ARM 40000  /* samples after init or engage before the offset test runs (>= SOFT_START) */
+#define PHYSICAL_LOAD_OFFSET_RATE 0.000157067  /* gain per sample of the offset test's two low-pass stages */
 #define PHYSICAL_LOAD_FAULT_RAMP 1000  /* samples of the force ramp to 0 after FAULT (1.0 s) */
 #define PHYSICAL_LOAD_ENGAGE_KEEPS_STATE 0  /* physical_load_engage keeps the state (1) or is init (0) */
 #define PHYSICAL_LOAD_SOFT_START 40000  /* samples of the soft start after init (0: none) */
@@ -114,6 +129,7 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_Z_MAX_0 2.35619  /* range |z[0]| */
 #define PHYSICAL_LOAD_DZ_MAX_0 0.0037011  /* jump of z[0] per sample */
 #define PHYSICAL_LOAD_DZ_NOISE_0 0.098175  /* the jump test's allowance for the noise of z[0] */
+#define PHYSICAL_LOAD_OFFSET_MAX_0 0.19635  /* bound of the running mean of z[0] (0: no offset test) */
 #define PHYSICAL_LOAD_X_MAX_0 0.249797  /* bound |x[0]| (p1) */
 #define PHYSICAL_LOAD_X_MAX_1 0.249797  /* bound |x[1]| (p2) */
 #define PHYSICAL_LOAD_X_MAX_2 1.84441  /* bound |x[2]| (p1dot) */
@@ -126,6 +142,7 @@ typedef double physical_load_real;
 #define PHYSICAL_LOAD_STATUS_BAD_ARGUMENT 16
 #define PHYSICAL_LOAD_STATUS_FAULT 32
 #define PHYSICAL_LOAD_STATUS_SENSOR_STUCK 64
+#define PHYSICAL_LOAD_STATUS_SENSOR_OFFSET 128
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define PHYSICAL_LOAD_STATUS_NONFINITE_INPUT PHYSICAL_LOAD_STATUS_INPUT_REJECTED
 
@@ -138,9 +155,11 @@ typedef struct {
     int valid[PHYSICAL_LOAD_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
-    int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    int soft;  /* samples since init or engage, counted up to OFFSET_ARM (>= SOFT_START): the soft start's and the offset test's clock */
     physical_load_real z_prev[PHYSICAL_LOAD_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
     int stuck[PHYSICAL_LOAD_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
+    physical_load_real z_lp[PHYSICAL_LOAD_NZ];  /* first low-pass stage of the accepted z[i] (the offset test; 0 until the soft start is over) */
+    physical_load_real z_mean[PHYSICAL_LOAD_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } physical_load_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */

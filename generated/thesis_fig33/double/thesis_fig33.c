@@ -199,6 +199,8 @@ static void thesis_fig33_reset(thesis_fig33_state *s)
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
         s->z_prev[i] = 0.0;
         s->stuck[i] = 0;
+        s->z_lp[i] = 0.0;  /* the offset test's mean starts at the orbit's centre */
+        s->z_mean[i] = 0.0;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -228,6 +230,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     static const thesis_fig33_real z_max[THESIS_FIG33_NZ] = { THESIS_FIG33_Z_MAX_0 };
     static const thesis_fig33_real dz_max[THESIS_FIG33_NZ] = { THESIS_FIG33_DZ_MAX_0 };
     static const thesis_fig33_real dz_noise[THESIS_FIG33_NZ] = { THESIS_FIG33_DZ_NOISE_0 };
+    static const thesis_fig33_real offset_max[THESIS_FIG33_NZ] = { THESIS_FIG33_OFFSET_MAX_0 };
     static const thesis_fig33_real x_max[THESIS_FIG33_NX] = {
         THESIS_FIG33_X_MAX_0,
         THESIS_FIG33_X_MAX_1,
@@ -240,6 +243,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     int status = 0;
     bool fault = false;
     bool stuck = false;
+    bool offset = false;
     bool force_on = false;
     int i;
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
@@ -303,6 +307,20 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if (fault) {
         return thesis_fig33_latch(s, u, status);
     }
+    if (s->soft >= THESIS_FIG33_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
+        for (i = 0; i < THESIS_FIG33_NZ; ++i) {
+            if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
+                s->z_lp[i] = s->z_lp[i] + (THESIS_FIG33_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
+                s->z_mean[i] = s->z_mean[i] + (THESIS_FIG33_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                if (fabs(s->z_mean[i]) > offset_max[i]) {
+                    offset = true;
+                }
+            }
+        }
+    }
+    if (offset) {
+        return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_OFFSET);
+    }
     thesis_fig33_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
         if (isfinite(x_next[i]) == 0) {
@@ -332,6 +350,9 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     }
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
         s->x[i] = x_next[i];
+    }
+    if (s->soft < THESIS_FIG33_OFFSET_ARM) {  /* the clock of the soft start and of the offset test's arming */
+        ++s->soft;
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
         thesis_fig33_real v = u_raw[i];

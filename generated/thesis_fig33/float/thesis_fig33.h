@@ -39,6 +39,14 @@
  *     repeats its sample that long, from a moment the force was on, is stuck (an encoder's dwell
  *     at a turning point is shorter, module notes)
  *   stuck_force = 5.0: 0.25 x the orbit's largest force (20, at most u_max)
+ *   offset_max = {0.5}: 0.5 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest):
+ *     the running mean of a z[i] beyond it latches FAULT (an offset or a drift of the sensor;
+ *     codegen --offset-max states a rig's own, 0 switches the test off)
+ *   offset_time = 5.0 s: 10 / omega, omega = 2.0 rad/s: the orbit's ripple in the mean is (omega
+ *     tau)^-2 = 0.01 of its amplitude
+ *   offset_rate = 0.00019998: 1 - exp(-dt / offset_time) per sample, each of the two stages
+ *   offset_arm = 62832 samples after init or engage: the soft start, or 20 design periods if
+ *     longer (the AHO adapts that long from a displaced start)
  *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,
  *     omega = 2.0 rad/s (peak force to zero on the orbit)
  *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
@@ -56,6 +64,11 @@
  * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
  *   |last u| >= THESIS_FIG33_STUCK_FORCE, more than THESIS_FIG33_STUCK_LIMIT times in a row raises FAULT
  *   with SENSOR_STUCK.
+ * Offset or drift: from THESIS_FIG33_OFFSET_ARM samples after init or engage on (s->soft counts them;
+ *   at least the soft start), the accepted z[i] passes
+ *   through two first-order low-pass stages of gain THESIS_FIG33_OFFSET_RATE per sample (time
+ *   constant 5 s each, from 0 at init and engage); a running mean with
+ *   |mean| > THESIS_FIG33_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
  * State bounds: a new state with |x[j]| > THESIS_FIG33_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_fig33_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_FIG33_FAULT_RAMP samples (not stepped).
@@ -74,7 +87,8 @@
  *   SATURATED: some u[i] was clipped to +-THESIS_FIG33_U_MAX or its change to +-THESIS_FIG33_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
  *   FAULT: latched (see above); u is the fault ramp;
- *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it;
+ *   SENSOR_OFFSET: with FAULT, the running mean of a z[i] beyond OFFSET_MAX latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -97,12 +111,15 @@ typedef float thesis_fig33_real;
 #define THESIS_FIG33_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
 #define THESIS_FIG33_STUCK_LIMIT 125  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
 #define THESIS_FIG33_STUCK_FORCE 5.0f  /* the force above which the stuck test starts counting */
+#define THESIS_FIG33_OFFSET_ARM 62832  /* samples after init or engage before the offset test runs (>= SOFT_START) */
+#define THESIS_FIG33_OFFSET_RATE 0.00019998f  /* gain per sample of the offset test's two low-pass stages */
 #define THESIS_FIG33_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
 #define THESIS_FIG33_ENGAGE_KEEPS_STATE 0  /* thesis_fig33_engage keeps the state (1) or is init (0) */
 #define THESIS_FIG33_SOFT_START 0  /* samples of the soft start after init (0: none) */
 #define THESIS_FIG33_Z_MAX_0 6.0f  /* range |z[0]| */
 #define THESIS_FIG33_DZ_MAX_0 0.024f  /* jump of z[0] per sample */
 #define THESIS_FIG33_DZ_NOISE_0 0.25f  /* the jump test's allowance for the noise of z[0] */
+#define THESIS_FIG33_OFFSET_MAX_0 0.5f  /* bound of the running mean of z[0] (0: no offset test) */
 #define THESIS_FIG33_X_MAX_0 6.0f  /* bound |x[0]| (x1) */
 #define THESIS_FIG33_X_MAX_1 6.0f  /* bound |x[1]| (x2) */
 #define THESIS_FIG33_X_MAX_2 24.0f  /* bound |x[2]| (y1) */
@@ -115,6 +132,7 @@ typedef float thesis_fig33_real;
 #define THESIS_FIG33_STATUS_BAD_ARGUMENT 16
 #define THESIS_FIG33_STATUS_FAULT 32
 #define THESIS_FIG33_STATUS_SENSOR_STUCK 64
+#define THESIS_FIG33_STATUS_SENSOR_OFFSET 128
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define THESIS_FIG33_STATUS_NONFINITE_INPUT THESIS_FIG33_STATUS_INPUT_REJECTED
 
@@ -127,9 +145,11 @@ typedef struct {
     int valid[THESIS_FIG33_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
-    int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    int soft;  /* samples since init or engage, counted up to OFFSET_ARM (>= SOFT_START): the soft start's and the offset test's clock */
     thesis_fig33_real z_prev[THESIS_FIG33_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
     int stuck[THESIS_FIG33_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
+    thesis_fig33_real z_lp[THESIS_FIG33_NZ];  /* first low-pass stage of the accepted z[i] (the offset test; 0 until the soft start is over) */
+    thesis_fig33_real z_mean[THESIS_FIG33_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } thesis_fig33_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */

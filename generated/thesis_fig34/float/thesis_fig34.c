@@ -234,6 +234,8 @@ static void thesis_fig34_reset(thesis_fig34_state *s)
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
         s->z_prev[i] = 0.0f;
         s->stuck[i] = 0;
+        s->z_lp[i] = 0.0f;  /* the offset test's mean starts at the orbit's centre */
+        s->z_mean[i] = 0.0f;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -263,6 +265,7 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     static const thesis_fig34_real z_max[THESIS_FIG34_NZ] = { THESIS_FIG34_Z_MAX_0, THESIS_FIG34_Z_MAX_1, THESIS_FIG34_Z_MAX_2 };
     static const thesis_fig34_real dz_max[THESIS_FIG34_NZ] = { THESIS_FIG34_DZ_MAX_0, THESIS_FIG34_DZ_MAX_1, THESIS_FIG34_DZ_MAX_2 };
     static const thesis_fig34_real dz_noise[THESIS_FIG34_NZ] = { THESIS_FIG34_DZ_NOISE_0, THESIS_FIG34_DZ_NOISE_1, THESIS_FIG34_DZ_NOISE_2 };
+    static const thesis_fig34_real offset_max[THESIS_FIG34_NZ] = { THESIS_FIG34_OFFSET_MAX_0, THESIS_FIG34_OFFSET_MAX_1, THESIS_FIG34_OFFSET_MAX_2 };
     static const thesis_fig34_real x_max[THESIS_FIG34_NX] = {
         THESIS_FIG34_X_MAX_0,
         THESIS_FIG34_X_MAX_1,
@@ -277,6 +280,7 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     int status = 0;
     bool fault = false;
     bool stuck = false;
+    bool offset = false;
     bool force_on = false;
     int i;
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
@@ -340,6 +344,20 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     if (fault) {
         return thesis_fig34_latch(s, u, status);
     }
+    if (s->soft >= THESIS_FIG34_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
+        for (i = 0; i < THESIS_FIG34_NZ; ++i) {
+            if (offset_max[i] > 0.0f) {  /* two first-order stages: the running mean of z[i] */
+                s->z_lp[i] = s->z_lp[i] + (THESIS_FIG34_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
+                s->z_mean[i] = s->z_mean[i] + (THESIS_FIG34_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                if (fabsf(s->z_mean[i]) > offset_max[i]) {
+                    offset = true;
+                }
+            }
+        }
+    }
+    if (offset) {
+        return thesis_fig34_latch(s, u, status | THESIS_FIG34_STATUS_SENSOR_OFFSET);
+    }
     thesis_fig34_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
         if (isfinite(x_next[i]) == 0) {
@@ -369,6 +387,9 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     }
     for (i = 0; i < THESIS_FIG34_NX; ++i) {
         s->x[i] = x_next[i];
+    }
+    if (s->soft < THESIS_FIG34_OFFSET_ARM) {  /* the clock of the soft start and of the offset test's arming */
+        ++s->soft;
     }
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
         thesis_fig34_real v = u_raw[i];

@@ -42,6 +42,14 @@
  *     repeats its sample that long, from a moment the force was on, is stuck (an encoder's dwell
  *     at a turning point is shorter, module notes)
  *   stuck_force = 1.5: 0.25 x the orbit's largest force (6, at most u_max)
+ *   offset_max = {0.5, 0.25, 0.25}: 0.5 x the orbit's amplitude of each z[i] (floored at 0.5 x
+ *     the largest): the running mean of a z[i] beyond it latches FAULT (an offset or a drift of
+ *     the sensor; codegen --offset-max states a rig's own, 0 switches the test off)
+ *   offset_time = 3.33333 s: 10 / omega, omega = 3.0 rad/s: the orbit's ripple in the mean is
+ *     (omega tau)^-2 = 0.01 of its amplitude
+ *   offset_rate = 0.000299955: 1 - exp(-dt / offset_time) per sample, each of the two stages
+ *   offset_arm = 41888 samples after init or engage: the soft start, or 20 design periods if
+ *     longer (the AHO adapts that long from a displaced start)
  *   fault_ramp = 524 samples (0.5235987755982988 s): 0.25 x the design period 2 pi / omega,
  *     omega = 3.0 rad/s (peak force to zero on the orbit)
  *   margins 6 (z, jump, state): the verification scenarios leave the orbit by up to 4.2 x in z,
@@ -59,6 +67,11 @@
  * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
  *   |last u| >= THESIS_FIG34_STUCK_FORCE, more than THESIS_FIG34_STUCK_LIMIT times in a row raises FAULT
  *   with SENSOR_STUCK.
+ * Offset or drift: from THESIS_FIG34_OFFSET_ARM samples after init or engage on (s->soft counts them;
+ *   at least the soft start), the accepted z[i] passes
+ *   through two first-order low-pass stages of gain THESIS_FIG34_OFFSET_RATE per sample (time
+ *   constant 3.33333 s each, from 0 at init and engage); a running mean with
+ *   |mean| > THESIS_FIG34_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
  * State bounds: a new state with |x[j]| > THESIS_FIG34_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_fig34_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_FIG34_FAULT_RAMP samples (not stepped).
@@ -77,7 +90,8 @@
  *   SATURATED: some u[i] was clipped to +-THESIS_FIG34_U_MAX or its change to +-THESIS_FIG34_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
  *   FAULT: latched (see above); u is the fault ramp;
- *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it;
+ *   SENSOR_OFFSET: with FAULT, the running mean of a z[i] beyond OFFSET_MAX latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -100,6 +114,8 @@ typedef float thesis_fig34_real;
 #define THESIS_FIG34_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
 #define THESIS_FIG34_STUCK_LIMIT 167  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
 #define THESIS_FIG34_STUCK_FORCE 1.5f  /* the force above which the stuck test starts counting */
+#define THESIS_FIG34_OFFSET_ARM 41888  /* samples after init or engage before the offset test runs (>= SOFT_START) */
+#define THESIS_FIG34_OFFSET_RATE 0.000299955f  /* gain per sample of the offset test's two low-pass stages */
 #define THESIS_FIG34_FAULT_RAMP 524  /* samples of the force ramp to 0 after FAULT (0.5235987755982988 s) */
 #define THESIS_FIG34_ENGAGE_KEEPS_STATE 0  /* thesis_fig34_engage keeps the state (1) or is init (0) */
 #define THESIS_FIG34_SOFT_START 0  /* samples of the soft start after init (0: none) */
@@ -112,6 +128,9 @@ typedef float thesis_fig34_real;
 #define THESIS_FIG34_DZ_NOISE_0 0.25f  /* the jump test's allowance for the noise of z[0] */
 #define THESIS_FIG34_DZ_NOISE_1 0.125f  /* the jump test's allowance for the noise of z[1] */
 #define THESIS_FIG34_DZ_NOISE_2 0.125f  /* the jump test's allowance for the noise of z[2] */
+#define THESIS_FIG34_OFFSET_MAX_0 0.5f  /* bound of the running mean of z[0] (0: no offset test) */
+#define THESIS_FIG34_OFFSET_MAX_1 0.25f  /* bound of the running mean of z[1] (0: no offset test) */
+#define THESIS_FIG34_OFFSET_MAX_2 0.25f  /* bound of the running mean of z[2] (0: no offset test) */
 #define THESIS_FIG34_X_MAX_0 6.0f  /* bound |x[0]| (x1) */
 #define THESIS_FIG34_X_MAX_1 6.0f  /* bound |x[1]| (x2) */
 #define THESIS_FIG34_X_MAX_2 18.0f  /* bound |x[2]| (y1) */
@@ -126,6 +145,7 @@ typedef float thesis_fig34_real;
 #define THESIS_FIG34_STATUS_BAD_ARGUMENT 16
 #define THESIS_FIG34_STATUS_FAULT 32
 #define THESIS_FIG34_STATUS_SENSOR_STUCK 64
+#define THESIS_FIG34_STATUS_SENSOR_OFFSET 128
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define THESIS_FIG34_STATUS_NONFINITE_INPUT THESIS_FIG34_STATUS_INPUT_REJECTED
 
@@ -138,9 +158,11 @@ typedef struct {
     int valid[THESIS_FIG34_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
-    int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    int soft;  /* samples since init or engage, counted up to OFFSET_ARM (>= SOFT_START): the soft start's and the offset test's clock */
     thesis_fig34_real z_prev[THESIS_FIG34_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
     int stuck[THESIS_FIG34_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
+    thesis_fig34_real z_lp[THESIS_FIG34_NZ];  /* first low-pass stage of the accepted z[i] (the offset test; 0 until the soft start is over) */
+    thesis_fig34_real z_mean[THESIS_FIG34_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } thesis_fig34_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */

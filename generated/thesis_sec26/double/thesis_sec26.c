@@ -200,6 +200,8 @@ static void thesis_sec26_reset(thesis_sec26_state *s)
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
         s->z_prev[i] = 0.0;
         s->stuck[i] = 0;
+        s->z_lp[i] = 0.0;  /* the offset test's mean starts at the orbit's centre */
+        s->z_mean[i] = 0.0;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -224,6 +226,8 @@ void thesis_sec26_engage(thesis_sec26_state *s)
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
         s->u_last[i] = 0.0;
         s->stuck[i] = 0;
+        s->z_lp[i] = 0.0;  /* the offset test starts again OFFSET_ARM samples later */
+        s->z_mean[i] = 0.0;
     }
     s->soft = 0;
 }
@@ -234,6 +238,7 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     static const thesis_sec26_real z_max[THESIS_SEC26_NZ] = { THESIS_SEC26_Z_MAX_0 };
     static const thesis_sec26_real dz_max[THESIS_SEC26_NZ] = { THESIS_SEC26_DZ_MAX_0 };
     static const thesis_sec26_real dz_noise[THESIS_SEC26_NZ] = { THESIS_SEC26_DZ_NOISE_0 };
+    static const thesis_sec26_real offset_max[THESIS_SEC26_NZ] = { THESIS_SEC26_OFFSET_MAX_0 };
     static const thesis_sec26_real x_max[THESIS_SEC26_NX] = {
         THESIS_SEC26_X_MAX_0,
         THESIS_SEC26_X_MAX_1,
@@ -246,6 +251,7 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     int status = 0;
     bool fault = false;
     bool stuck = false;
+    bool offset = false;
     bool force_on = false;
     thesis_sec26_real gain = 1.0;
     int i;
@@ -310,6 +316,20 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     if (fault) {
         return thesis_sec26_latch(s, u, status);
     }
+    if (s->soft >= THESIS_SEC26_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
+        for (i = 0; i < THESIS_SEC26_NZ; ++i) {
+            if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
+                s->z_lp[i] = s->z_lp[i] + (THESIS_SEC26_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
+                s->z_mean[i] = s->z_mean[i] + (THESIS_SEC26_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                if (fabs(s->z_mean[i]) > offset_max[i]) {
+                    offset = true;
+                }
+            }
+        }
+    }
+    if (offset) {
+        return thesis_sec26_latch(s, u, status | THESIS_SEC26_STATUS_SENSOR_OFFSET);
+    }
     thesis_sec26_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
         if (isfinite(x_next[i]) == 0) {
@@ -343,6 +363,8 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     /* soft start: the force times 1 - exp(-soft x SOFT_START_RATE) for the first SOFT_START samples after init */
     if (s->soft < THESIS_SEC26_SOFT_START) {
         gain = 1.0 - exp(-(thesis_sec26_real)s->soft * THESIS_SEC26_SOFT_START_RATE);
+    }
+    if (s->soft < THESIS_SEC26_OFFSET_ARM) {  /* the clock of the soft start and of the offset test's arming */
         ++s->soft;
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {

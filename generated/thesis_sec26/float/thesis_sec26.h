@@ -42,6 +42,13 @@
  *     repeats its sample that long, from a moment the force was on, is stuck (an encoder's dwell
  *     at a turning point is shorter, module notes)
  *   stuck_force = 5.04794: 0.25 x the orbit's largest force (20.1918, at most u_max)
+ *   offset_max = {0.5}: 0.5 x the orbit's amplitude of each z[i] (floored at 0.5 x the largest):
+ *     the running mean of a z[i] beyond it latches FAULT (an offset or a drift of the sensor;
+ *     codegen --offset-max states a rig's own, 0 switches the test off)
+ *   offset_time = 5.0 s: 10 / omega, omega = 2.0 rad/s: the orbit's ripple in the mean is (omega
+ *     tau)^-2 = 0.01 of its amplitude
+ *   offset_rate = 0.00019998: 1 - exp(-dt / offset_time) per sample, each of the two stages
+ *   offset_arm = 31416 samples after init or engage: the soft start
  *   fault_ramp = 785 samples (0.7853981633974483 s): 0.25 x the design period 2 pi / omega,
  *     omega = 2.0 rad/s (peak force to zero on the orbit)
  *   forced (open-loop) multiplier of x_d in (10) alone: 0.8417 per period: driven by z_d alone
@@ -62,6 +69,11 @@
  * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
  *   |last u| >= THESIS_SEC26_STUCK_FORCE, more than THESIS_SEC26_STUCK_LIMIT times in a row raises FAULT
  *   with SENSOR_STUCK.
+ * Offset or drift: from THESIS_SEC26_OFFSET_ARM samples after init or engage on (s->soft counts them;
+ *   at least the soft start), the accepted z[i] passes
+ *   through two first-order low-pass stages of gain THESIS_SEC26_OFFSET_RATE per sample (time
+ *   constant 5 s each, from 0 at init and engage); a running mean with
+ *   |mean| > THESIS_SEC26_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
  * State bounds: a new state with |x[j]| > THESIS_SEC26_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_sec26_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_SEC26_FAULT_RAMP samples (not stepped).
@@ -85,7 +97,8 @@
  *   SATURATED: some u[i] was clipped to +-THESIS_SEC26_U_MAX or its change to +-THESIS_SEC26_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
  *   FAULT: latched (see above); u is the fault ramp;
- *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it;
+ *   SENSOR_OFFSET: with FAULT, the running mean of a z[i] beyond OFFSET_MAX latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -108,6 +121,8 @@ typedef float thesis_sec26_real;
 #define THESIS_SEC26_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
 #define THESIS_SEC26_STUCK_LIMIT 250  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
 #define THESIS_SEC26_STUCK_FORCE 5.04794f  /* the force above which the stuck test starts counting */
+#define THESIS_SEC26_OFFSET_ARM 31416  /* samples after init or engage before the offset test runs (>= SOFT_START) */
+#define THESIS_SEC26_OFFSET_RATE 0.00019998f  /* gain per sample of the offset test's two low-pass stages */
 #define THESIS_SEC26_FAULT_RAMP 785  /* samples of the force ramp to 0 after FAULT (0.7853981633974483 s) */
 #define THESIS_SEC26_ENGAGE_KEEPS_STATE 1  /* thesis_sec26_engage keeps the state (1) or is init (0) */
 #define THESIS_SEC26_SOFT_START 31416  /* samples of the soft start after init (0: none) */
@@ -115,6 +130,7 @@ typedef float thesis_sec26_real;
 #define THESIS_SEC26_Z_MAX_0 6.0f  /* range |z[0]| */
 #define THESIS_SEC26_DZ_MAX_0 0.012f  /* jump of z[0] per sample */
 #define THESIS_SEC26_DZ_NOISE_0 0.25f  /* the jump test's allowance for the noise of z[0] */
+#define THESIS_SEC26_OFFSET_MAX_0 0.5f  /* bound of the running mean of z[0] (0: no offset test) */
 #define THESIS_SEC26_X_MAX_0 1.08407f  /* bound |x[0]| (p1) */
 #define THESIS_SEC26_X_MAX_1 1.08407f  /* bound |x[1]| (p2) */
 #define THESIS_SEC26_X_MAX_2 2.3954f  /* bound |x[2]| (p1dot) */
@@ -127,6 +143,7 @@ typedef float thesis_sec26_real;
 #define THESIS_SEC26_STATUS_BAD_ARGUMENT 16
 #define THESIS_SEC26_STATUS_FAULT 32
 #define THESIS_SEC26_STATUS_SENSOR_STUCK 64
+#define THESIS_SEC26_STATUS_SENSOR_OFFSET 128
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define THESIS_SEC26_STATUS_NONFINITE_INPUT THESIS_SEC26_STATUS_INPUT_REJECTED
 
@@ -139,9 +156,11 @@ typedef struct {
     int valid[THESIS_SEC26_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
-    int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    int soft;  /* samples since init or engage, counted up to OFFSET_ARM (>= SOFT_START): the soft start's and the offset test's clock */
     thesis_sec26_real z_prev[THESIS_SEC26_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
     int stuck[THESIS_SEC26_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
+    thesis_sec26_real z_lp[THESIS_SEC26_NZ];  /* first low-pass stage of the accepted z[i] (the offset test; 0 until the soft start is over) */
+    thesis_sec26_real z_mean[THESIS_SEC26_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } thesis_sec26_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */

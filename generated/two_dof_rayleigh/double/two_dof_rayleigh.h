@@ -43,6 +43,13 @@
  *     repeats its sample that long, from a moment the force was on, is stuck (an encoder's dwell
  *     at a turning point is shorter, module notes)
  *   stuck_force = 0.432824: 0.25 x the orbit's largest force (1.7313, at most u_max)
+ *   offset_max = {0.15, 0.1}: 0.5 x the orbit's amplitude of each z[i] (floored at 0.5 x the
+ *     largest): the running mean of a z[i] beyond it latches FAULT (an offset or a drift of the
+ *     sensor; codegen --offset-max states a rig's own, 0 switches the test off)
+ *   offset_time = 4.0 s: 10 / omega, omega = 2.5 rad/s: the orbit's ripple in the mean is (omega
+ *     tau)^-2 = 0.01 of its amplitude
+ *   offset_rate = 0.000249969: 1 - exp(-dt / offset_time) per sample, each of the two stages
+ *   offset_arm = 25133 samples after init or engage: the soft start
  *   fault_ramp = 628 samples (0.6283185307179586 s): 0.25 x the design period 2 pi / omega,
  *     omega = 2.5 rad/s (peak force to zero on the orbit)
  *   forced (open-loop) multiplier of x_d in (10) alone: 0.9825 per period: driven by z_d alone
@@ -63,6 +70,11 @@
  * Stuck sensor: a finite in-range z[i] equal to the previous one, counted from a sample where some
  *   |last u| >= TWO_DOF_RAYLEIGH_STUCK_FORCE, more than TWO_DOF_RAYLEIGH_STUCK_LIMIT times in a row raises FAULT
  *   with SENSOR_STUCK.
+ * Offset or drift: from TWO_DOF_RAYLEIGH_OFFSET_ARM samples after init or engage on (s->soft counts them;
+ *   at least the soft start), the accepted z[i] passes
+ *   through two first-order low-pass stages of gain TWO_DOF_RAYLEIGH_OFFSET_RATE per sample (time
+ *   constant 4 s each, from 0 at init and engage); a running mean with
+ *   |mean| > TWO_DOF_RAYLEIGH_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
  * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT.
  * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).
@@ -86,7 +98,8 @@
  *   SATURATED: some u[i] was clipped to +-TWO_DOF_RAYLEIGH_U_MAX or its change to +-TWO_DOF_RAYLEIGH_DU_MAX;
  *   BAD_ARGUMENT: a null pointer was passed (nothing is read or written);
  *   FAULT: latched (see above); u is the fault ramp;
- *   SENSOR_STUCK: with FAULT, a stuck sensor latched it.
+ *   SENSOR_STUCK: with FAULT, a stuck sensor latched it;
+ *   SENSOR_OFFSET: with FAULT, the running mean of a z[i] beyond OFFSET_MAX latched it.
  * No heap, no mutable globals, no stdio; C99.  Do not compile with -ffast-math (the
  * non-finite checks rely on IEEE semantics).
  */
@@ -109,6 +122,8 @@ typedef double two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_CONFIRM 3  /* consistent samples after init before the jump's reference is trusted */
 #define TWO_DOF_RAYLEIGH_STUCK_LIMIT 200  /* FAULT after more repeats of a z[i] from a moment the force was on (0: off) */
 #define TWO_DOF_RAYLEIGH_STUCK_FORCE 0.432824  /* the force above which the stuck test starts counting */
+#define TWO_DOF_RAYLEIGH_OFFSET_ARM 25133  /* samples after init or engage before the offset test runs (>= SOFT_START) */
+#define TWO_DOF_RAYLEIGH_OFFSET_RATE 0.000249969  /* gain per sample of the offset test's two low-pass stages */
 #define TWO_DOF_RAYLEIGH_FAULT_RAMP 628  /* samples of the force ramp to 0 after FAULT (0.6283185307179586 s) */
 #define TWO_DOF_RAYLEIGH_ENGAGE_KEEPS_STATE 1  /* two_dof_rayleigh_engage keeps the state (1) or is init (0) */
 #define TWO_DOF_RAYLEIGH_SOFT_START 25133  /* samples of the soft start after init (0: none) */
@@ -119,6 +134,8 @@ typedef double two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_DZ_MAX_1 0.003  /* jump of z[1] per sample */
 #define TWO_DOF_RAYLEIGH_DZ_NOISE_0 0.075  /* the jump test's allowance for the noise of z[0] */
 #define TWO_DOF_RAYLEIGH_DZ_NOISE_1 0.05  /* the jump test's allowance for the noise of z[1] */
+#define TWO_DOF_RAYLEIGH_OFFSET_MAX_0 0.15  /* bound of the running mean of z[0] (0: no offset test) */
+#define TWO_DOF_RAYLEIGH_OFFSET_MAX_1 0.1  /* bound of the running mean of z[1] (0: no offset test) */
 #define TWO_DOF_RAYLEIGH_X_MAX_0 0.801692  /* bound |x[0]| (p1_1) */
 #define TWO_DOF_RAYLEIGH_X_MAX_1 0.801692  /* bound |x[1]| (p2_1) */
 #define TWO_DOF_RAYLEIGH_X_MAX_2 2.06707  /* bound |x[2]| (p1dot_1) */
@@ -135,6 +152,7 @@ typedef double two_dof_rayleigh_real;
 #define TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT 16
 #define TWO_DOF_RAYLEIGH_STATUS_FAULT 32
 #define TWO_DOF_RAYLEIGH_STATUS_SENSOR_STUCK 64
+#define TWO_DOF_RAYLEIGH_STATUS_SENSOR_OFFSET 128
 /* Kept for code written against earlier headers: a non-finite z is one kind of rejected sample. */
 #define TWO_DOF_RAYLEIGH_STATUS_NONFINITE_INPUT TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED
 
@@ -147,9 +165,11 @@ typedef struct {
     int valid[TWO_DOF_RAYLEIGH_NZ];  /* consistent samples of z[i] accepted since init, up to CONFIRM (0: the jump is not checked; below CONFIRM a jump re-seeds the reference) */
     int fault;  /* 1: FAULT latched (cleared by init) */
     int ramp;  /* samples left of the fault ramp */
-    int soft;  /* samples of the soft start done since init (counts up to SOFT_START) */
+    int soft;  /* samples since init or engage, counted up to OFFSET_ARM (>= SOFT_START): the soft start's and the offset test's clock */
     two_dof_rayleigh_real z_prev[TWO_DOF_RAYLEIGH_NZ];  /* last finite in-range z[i] (a stuck sensor repeats it) */
     int stuck[TWO_DOF_RAYLEIGH_NZ];  /* samples in a row z[i] repeated z_prev[i], counted from a sample with the force on */
+    two_dof_rayleigh_real z_lp[TWO_DOF_RAYLEIGH_NZ];  /* first low-pass stage of the accepted z[i] (the offset test; 0 until the soft start is over) */
+    two_dof_rayleigh_real z_mean[TWO_DOF_RAYLEIGH_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } two_dof_rayleigh_state;
 
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */

@@ -373,6 +373,8 @@ static void two_dof_rayleigh_reset(two_dof_rayleigh_state *s)
         s->valid[i] = 0;  /* no z seen yet: the first sample is checked against the range only */
         s->z_prev[i] = 0.0f;
         s->stuck[i] = 0;
+        s->z_lp[i] = 0.0f;  /* the offset test's mean starts at the orbit's centre */
+        s->z_mean[i] = 0.0f;
     }
     s->fault = 0;
     s->ramp = 0;
@@ -397,6 +399,8 @@ void two_dof_rayleigh_engage(two_dof_rayleigh_state *s)
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
         s->u_last[i] = 0.0f;
         s->stuck[i] = 0;
+        s->z_lp[i] = 0.0f;  /* the offset test starts again OFFSET_ARM samples later */
+        s->z_mean[i] = 0.0f;
     }
     s->soft = 0;
 }
@@ -407,6 +411,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     static const two_dof_rayleigh_real z_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_Z_MAX_0, TWO_DOF_RAYLEIGH_Z_MAX_1 };
     static const two_dof_rayleigh_real dz_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_DZ_MAX_0, TWO_DOF_RAYLEIGH_DZ_MAX_1 };
     static const two_dof_rayleigh_real dz_noise[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_DZ_NOISE_0, TWO_DOF_RAYLEIGH_DZ_NOISE_1 };
+    static const two_dof_rayleigh_real offset_max[TWO_DOF_RAYLEIGH_NZ] = { TWO_DOF_RAYLEIGH_OFFSET_MAX_0, TWO_DOF_RAYLEIGH_OFFSET_MAX_1 };
     static const two_dof_rayleigh_real x_max[TWO_DOF_RAYLEIGH_NX] = {
         TWO_DOF_RAYLEIGH_X_MAX_0,
         TWO_DOF_RAYLEIGH_X_MAX_1,
@@ -423,6 +428,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     int status = 0;
     bool fault = false;
     bool stuck = false;
+    bool offset = false;
     bool force_on = false;
     two_dof_rayleigh_real gain = 1.0f;
     int i;
@@ -487,6 +493,20 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if (fault) {
         return two_dof_rayleigh_latch(s, u, status);
     }
+    if (s->soft >= TWO_DOF_RAYLEIGH_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
+        for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
+            if (offset_max[i] > 0.0f) {  /* two first-order stages: the running mean of z[i] */
+                s->z_lp[i] = s->z_lp[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
+                s->z_mean[i] = s->z_mean[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                if (fabsf(s->z_mean[i]) > offset_max[i]) {
+                    offset = true;
+                }
+            }
+        }
+    }
+    if (offset) {
+        return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_OFFSET);
+    }
     two_dof_rayleigh_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
         if (isfinite(x_next[i]) == 0) {
@@ -520,6 +540,8 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     /* soft start: the force times 1 - exp(-soft x SOFT_START_RATE) for the first SOFT_START samples after init */
     if (s->soft < TWO_DOF_RAYLEIGH_SOFT_START) {
         gain = 1.0f - expf(-(two_dof_rayleigh_real)s->soft * TWO_DOF_RAYLEIGH_SOFT_START_RATE);
+    }
+    if (s->soft < TWO_DOF_RAYLEIGH_OFFSET_ARM) {  /* the clock of the soft start and of the offset test's arming */
         ++s->soft;
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
