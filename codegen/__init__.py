@@ -10,7 +10,7 @@ by :func:`discrete_controller` (RK4, input held), emitted as straight-line C by
 Modules: :mod:`.settings` (options and the sample-time rule), :mod:`.controllers`
 (design.json -> continuous-time controller, initial state, default output limit),
 :mod:`.discrete` (the discrete-time reference), :mod:`.emit` (SX -> C),
-:mod:`.generate` (file contents), :mod:`.targets` (the host and Cortex-M4F targets: compilers,
+:mod:`.generate` (file contents), :mod:`.loaded` (a GENDIR back in Python: :func:`load_generated`), :mod:`.targets` (the host and Cortex-M4F targets: compilers,
 flags, harness templates, Debian packages), :mod:`.regenerate` (the checked-in ``generated/``
 tree).  The ``cpgdesign codegen`` command is :mod:`cpgdesign.cli.commands.codegen`.
 """
@@ -18,6 +18,7 @@ tree).  The ``cpgdesign codegen`` command is :mod:`cpgdesign.cli.commands.codege
 from .controllers import ContinuousController, continuous_controller
 from .discrete import STATUS_BITS, DiscreteController, discrete_controller
 from .generate import generate
+from .loaded import GeneratedController, load_generated
 from .settings import CodegenSettings
 from .targets import CORTEX_M4F, HOST, TARGETS, Target
 
@@ -29,6 +30,8 @@ __all__ = [
     "discrete_controller",
     "STATUS_BITS",
     "generate",
+    "load_generated",
+    "GeneratedController",
     "Target",
     "HOST",
     "CORTEX_M4F",
