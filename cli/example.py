@@ -61,6 +61,7 @@ from pathlib import Path
 from cpgdesign.design.documents import ManifestDocument, VerifyDocument, load_design
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.rio.choose import needs_choice
+from cpgdesign.flow import controller_kind
 
 __all__ = ["default_spec_path", "controller_kind", "pick_scenario", "extra_scenarios", "run_example", "StageProgress",
            "TARGETS", "EXTRA_SCENARIOS", "EXTRA_RUN"]
@@ -83,27 +84,6 @@ EXTRA_RUN = ("float", "host")
 def default_spec_path() -> Path:
     """The bundled default example: ``physical_load.toml``."""
     return Path(str(resources.files("cpgdesign.design.spec").joinpath("examples/physical_load.toml")))
-
-
-def controller_kind(spec) -> str:
-    """The controller the example designs for ``spec``.
-
-    Parameters
-    ----------
-    spec : Spec
-
-    Returns
-    -------
-    str
-        ``"aho"`` when the spec has ``[aho]`` and no ``[rio]``; otherwise ``"rio_modal"``
-        for an n-DOF plant (``n > 1``) and ``"rio"`` for a 1-DOF plant (or none: the
-        stages then name the missing table).
-    """
-    if spec.aho is not None and spec.rio is None:
-        return "aho"
-    if spec.plant is not None and spec.plant.n > 1:
-        return "rio_modal"
-    return "rio"
 
 
 def pick_scenario(spec_name: str, doc) -> tuple[str, str]:

@@ -284,7 +284,7 @@ def test_c_api_example_compiles(real, tmp_path):
 
 # ----------------------------------------------------------------------------- architecture
 #: The packages whose every module docs/architecture.md names.
-PACKAGES = ("design", "cli", "codegen", "verification")
+PACKAGES = ("design", "cli", "codegen", "verification", "flow")
 
 
 def _modules(*packages: str) -> list[Path]:
@@ -337,6 +337,7 @@ def _imports_from(path: Path, *prefixes: str) -> list[str]:
     ("design", ("cpgdesign.codegen", "cpgdesign.verification", "cpgdesign.cli", "codegen", "verification", "cli")),
     ("codegen", ("cpgdesign.verification", "cpgdesign.cli", "verification", "cli")),
     ("verification", ("cpgdesign.cli", "cli")),
+    ("flow", ("cpgdesign.cli", "cli")),
 ])
 def test_layers_import_only_earlier_stages(package, forbidden):
     bad = {_rel(p): hits for p in _modules(package) if (hits := _imports_from(p, *forbidden))}

@@ -52,7 +52,8 @@ def test_settings_are_frozen_and_replaced_by_options():
     with pytest.raises(dataclasses.FrozenInstanceError):
         s.target = "host"
     t = VerifySettings.of(s, scenario="fig33")
-    assert (t.target, t.scenario, t.build_dir) == ("qemu-cortex-m4", "fig33", Path("b"))
+    # a relative build directory is made absolute: the harnesses run in directories of their own
+    assert (t.target, t.scenario, t.build_dir) == ("qemu-cortex-m4", "fig33", Path("b").absolute())
     assert VerifySettings.of(s) is s and VerifySettings.of(None, target="host") == VerifySettings()
 
 

@@ -114,7 +114,7 @@ class VerifySettings:
             raise SpecError(f"--scenario: must be a scenario name (got {self.scenario!r})")
         object.__setattr__(self, "scenario", scenario)
         if self.build_dir is not None:
-            object.__setattr__(self, "build_dir", Path(self.build_dir))
+            object.__setattr__(self, "build_dir", Path(self.build_dir).absolute())  # harnesses run elsewhere
         if self.rig is not None:
             object.__setattr__(self, "rig", Path(self.rig))
         object.__setattr__(self, "with_without", bool(self.with_without))

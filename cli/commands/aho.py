@@ -86,16 +86,14 @@ def run_design(spec, out_dir: pathlib.Path, log: TextIO | None = None) -> ExitCo
         OK when verified (orbit exists, ``A1`` stable, ``B`` Hurwitz, multipliers inside the
         unit circle apart from the trivial one), NOT_VERIFIED otherwise.
     """
-    from cpgdesign.design.figures.aho import plot_gain_sweep, plot_multipliers
+    from cpgdesign.flow import write_design_figures
 
     log = log or sys.stdout
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     des = design_aho(spec)
     des.document().write(out_dir / "design.json")
-    plot_multipliers(des.floquet.multipliers, out_dir / "floquet.png", f"{spec.name}: Floquet multipliers")
-    if des.sweep is not None:
-        plot_gain_sweep(des.sweep, out_dir / "gain_sweep.png", f"{spec.name}: gain sweep")
+    write_design_figures("aho", des, spec, out_dir)
     for cond, value in des.condition_values().items():
         print(f"{spec.name}: {cond}: {'ok' if des.conditions[cond] else 'FAILED'}: {value}", file=log)
     print(f"{spec.name}: {'verified' if des.verified else 'NOT verified: failed ' + ', '.join(des.failed)}",

@@ -6,39 +6,24 @@
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
 from cpgdesign.cli.staging import staged_output
 from cpgdesign.cli.status import ExitCode, verdict
-from cpgdesign.codegen.certify import recertify
 from cpgdesign.codegen.controllers import check_name
-from cpgdesign.codegen.generate import design_source, generate
-from cpgdesign.codegen.sampled import RATES_HZ
+from cpgdesign.codegen.generate import design_source
+from cpgdesign.codegen.pipeline import SAMPLED_FIGURE
 from cpgdesign.codegen.settings import CodegenSettings
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["run_codegen", "default_out_dir", "SAMPLED_FIGURE"]
-
-#: The figure ``--dt auto`` writes: the certificate against the sample time (:mod:`cpgdesign.design.figures.sampled`).
-SAMPLED_FIGURE = "sampled.png"
 
 
 def default_out_dir(design) -> Path:
     """``out/<name>`` for the design's name (the other commands' default); a path or a design document."""
     doc, label, _ = design_source(design)
     return Path("out") / check_name(doc.name, label)
-
-
-def _auto_dt(doc, cont, settings, label):
-    """``--dt auto``: the chosen sample time (or None) and the certificates tried, each printed as it comes."""
-    from cpgdesign.codegen.sampled import choose_dt
-
-    def show(cert):
-        print(f"cpgdesign: --dt auto: {1 / cert.dt:g} Hz: {cert.summary()}", file=sys.stderr)
-
-    return choose_dt(doc, cont, settings, label, progress=show)
 
 
 def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force: bool = False,
@@ -90,9 +75,7 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force
         name, unverified design without ``force``, bad option, ``fmu`` without gcc or FMPy):
         exit 2 at the command line.
     """
-    from cpgdesign.codegen.controllers import continuous_controller
-    from cpgdesign.codegen.discrete import discrete_controller
-    from cpgdesign.codegen.generate import sampled_for
+    from cpgdesign.codegen.pipeline import plan_codegen
 
     auto = isinstance(dt, str)
     if auto and dt != "auto":
@@ -103,61 +86,19 @@ def run_codegen(design_path, out_dir=None, real: str = "double", dt=0.001, force
         from cpgdesign.codegen.fmu import check_fmu_tools
 
         check_fmu_tools()
-    doc, label, data = design_source(design_path)
+    doc, _, _ = design_source(design_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(doc)
-    certified = bool(doc.verified)
-    said = []  # printed once the files are written: bad input later is then still one line
-    if doc.verified:  # the claim is checked, not believed
-        cert = recertify(doc, label)
-        problem = cert.problem()
-        if problem is not None and not force:
-            print(f"cpgdesign: codegen refused: {problem} (--force generates anyway)", file=sys.stderr)
-            return ExitCode.NOT_VERIFIED
-        if problem is not None:
-            said.append(f"cpgdesign: warning: {problem}; generated anyway (--force)")
-            certified = False
-        else:
-            said.append(cert.summary())
-    cont = continuous_controller(doc, label)
-    tried = []
-    if auto:
-        chosen, tried = _auto_dt(doc, cont, settings, label)
-        if chosen is None and not tried:
-            raise SpecError(f"{label}: --dt auto: this design has no plant to certify the sampled loop with; give --dt")
-        if chosen is None:
-            msg = (f"--dt auto: no rate of {max(RATES_HZ)} Hz .. {min(RATES_HZ)} Hz keeps the sampled-data "
-                   f"certificate (fastest: {tried[-1].problem()})")
-            if not force:
-                print(f"cpgdesign: codegen refused: {msg} (--force generates at {max(RATES_HZ)} Hz)", file=sys.stderr)
-                return ExitCode.NOT_VERIFIED
-            chosen = 1.0 / max(RATES_HZ)
-        settings = dataclasses.replace(settings, dt=chosen)
-    dc = discrete_controller(cont, settings, label)
-    sampled = sampled_for(doc, data, dc)
-    if sampled is not None:
-        sampled = dataclasses.replace(sampled, compensation_tol=settings.compensation_tol)
-        if not sampled.certified:
-            if not force:
-                print(f"cpgdesign: codegen refused: sampled-data certificate: {sampled.problem()} (--force "
-                      "generates anyway, with sampled_certified false)", file=sys.stderr)
-                return ExitCode.NOT_VERIFIED
-            said.append(f"cpgdesign: warning: sampled-data certificate: {sampled.problem()}; generated anyway (--force)")
-            certified = False
-        else:
-            said.append(f"cpgdesign: {sampled.summary()}")
+
+    def show(cert):
+        print(f"cpgdesign: --dt auto: {1 / cert.dt:g} Hz: {cert.summary()}", file=sys.stderr)
+
+    plan = plan_codegen(design_path, settings, auto_dt=auto, force=force, progress=show)
+    if plan.refused is not None:
+        print(f"cpgdesign: codegen refused: {plan.refused}", file=sys.stderr)
+        return ExitCode.NOT_VERIFIED
     with staged_output(out) as stage:
-        written = generate(doc, stage, settings, force=force, sampled=sampled)  # the document read above
-        if tried:
-            from cpgdesign.design.figures.common import save_figure
-            from cpgdesign.design.figures.sampled import sampled_figure
-
-            save_figure(sampled_figure(tried, chosen_dt=settings.dt), stage / SAMPLED_FIGURE)
-            written.append(stage / SAMPLED_FIGURE)
-        if fmu:  # after generate: the FMU wraps the files it wrote (manifest.json gains its fmu record)
-            from cpgdesign.codegen.fmu import write_fmu
-
-            written += [p for p in write_fmu(stage) if p not in written]
-    for line in said:
+        written = plan.write(stage, fmu=fmu)
+    for line in plan.messages:  # printed once the files are written: bad input later is then still one line
         print(line, file=sys.stderr)
     print(f"wrote {out}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
-    return verdict(certified)
+    return verdict(plan.certified)

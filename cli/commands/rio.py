@@ -115,8 +115,7 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
     ExitCode
         OK verified, NOT_VERIFIED not (the failing conditions are printed to ``log``, stdout by default).
     """
-    from cpgdesign.design.figures.common import plot_zeta_scan
-    from cpgdesign.design.figures.rio import plot_h_sweep, plot_orbit
+    from cpgdesign.flow import write_design_figures
 
     log = log or sys.stdout
     out = Path(out_dir)
@@ -134,26 +133,12 @@ def run_design(spec: Spec, out_dir, log: TextIO | None = None, options: DesignOp
                                                                     file=sys.stderr))
         spec = des.spec
     des.document().write(out / "design.json")
-    if des.choice is not None:
-        from cpgdesign.design.figures.choice import choice_figure
-
-        choice_figure(des.choice, out / "choice.png", spec.name)
     (out / "report.md").write_text(format_report(des))
-    plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
-    hc = des.h_choice
-    plot_h_sweep(hc.sweep, out / "floquet.png", spec.name, interval=des.scan.interval, theorem1=hc.theorem1,
-                 chosen=(des.h, des.floquet.floquet_max, des.orbit.zeta, des.damping[2]))
-    plot_orbit(des.orbit, des.g, spec.rio.delta, out / "orbit.png", spec.name)
-    if rd is not None:
+    write_design_figures("rio", des, spec, out, robust=rd)
+    if rd is not None and rd.certificate is not None:
         from cpgdesign.cli.commands.robust import write_robust
-        from cpgdesign.design.figures.common import save_figure
-        from cpgdesign.design.figures.robust import robust_design_figure
 
-        save_figure(robust_design_figure(rd, title=f"{spec.name}: robust design, "
-                                         + ("certified over the whole set" if rd.certified else "NOT certified")),
-                    out / "robust_design.png")
-        if rd.certificate is not None:
-            write_robust(rd.certificate, spec.name, out)
+        write_robust(rd.certificate, spec.name, out)
     _summary(des, log)
     return verdict(des.verified)
 
@@ -212,9 +197,9 @@ def run_design_multi(spec, out_dir, per_mode: Mapping | None = None, log: TextIO
     out.mkdir(parents=True, exist_ok=True)
     des = design_multi(spec, per_mode, options=options)
     des.document().write(out / "design.json")
-    from cpgdesign.design.figures.modal import plot_design_multi  # matplotlib only when plotting
+    from cpgdesign.flow import write_design_figures
 
-    plot_design_multi(des, out)
+    write_design_figures("rio_modal", des, spec, out)
     for m in des.modes:
         print(f"{spec.name}: mode {m.index}: omega_n = {m.omega_n:.4g}, a = {m.a:.4g}, (2.27) ratio = {m.ratio:.4g} "
               f"< r = {m.r:.4g}: {m.conditions['eq17']}; mu = {m.mu:g}, h = {m.h:.4g}, kappa = {m.kappa:.6f}, "
