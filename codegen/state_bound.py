@@ -38,6 +38,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cpgdesign.design.analysis.integrate import rk4_stages
+
 __all__ = ["rk4_input_maps", "unit_state_bound", "rio_state_bound", "ROUNDING_FACTOR", "TAIL_TOL"]
 
 #: Factor on the exact-arithmetic bound for the rounding of the step (double or float).
@@ -64,19 +66,14 @@ def rk4_input_maps(A: np.ndarray, b: np.ndarray, s: float) -> tuple[np.ndarray, 
     -------
     P : ndarray (n, n)
     q : list of 4 ndarray (n,)
-        ``x+ = P x + sum_j q_j w_j`` exactly (the stages ``k1 = A x + b w_1``,
-        ``k2 = A (x + s/2 k1) + b w_2``, ``k3 = A (x + s/2 k2) + b w_3``, ``k4 = A (x + s k3) + b w_4``).
+        ``x+ = P x + sum_j q_j w_j`` exactly (the toolkit's one RK4 step,
+        :func:`cpgdesign.design.analysis.integrate.rk4_stages`, with ``w_j`` the input of stage ``j``).
     """
     n = A.shape[0]
     cols = np.eye(n + 4)  # the step is linear in (x, w_1..w_4): evaluate it on unit vectors
 
     def step(v):
-        x, w = v[:n], v[n:]
-        k1 = A @ x + b * w[0]
-        k2 = A @ (x + s / 2 * k1) + b * w[1]
-        k3 = A @ (x + s / 2 * k2) + b * w[2]
-        k4 = A @ (x + s * k3) + b * w[3]
-        return x + s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return rk4_stages(lambda wj, x: A @ x + b * wj, v[n:], v[:n], s)
 
     M = np.column_stack([step(c) for c in cols])
     return M[:, :n], [M[:, n + j] for j in range(4)]

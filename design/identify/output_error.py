@@ -28,9 +28,10 @@ parameters at all.
 Hand-written (numpy): the segment chaining of the sensitivities, the covariance
 and its autocorrelation inflation (the AR(1) variance factor ``(1 + rho) / (1 - rho)``
 of the lag-1 residual autocorrelation ``rho``), the Ljung-Box statistic.  The
-integration is CasADi symbolic RK4 (one step per sample, accurate to
-``(lambda h)^5 / 120`` per step, ~1e-8 for this project's loops at 5..15 ms);
-the optimization is IPOPT.
+integration is the toolkit's one RK4 step on CasADi expressions
+(:func:`cpgdesign.design.analysis.integrate.rk4_stages`, the inputs at the step's start,
+middle and end; one step per sample, accurate to ``(lambda h)^5 / 120`` per step, ~1e-8
+for this project's loops at 5..15 ms); the optimization is IPOPT.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+
+from cpgdesign.design.analysis.integrate import rk4_stages
 
 __all__ = ["ShootingProblem", "shooting_problem", "segment_layout", "gauss_newton_covariance", "profile_jacobian",
            "fisher_check", "autocorrelation", "ljung_box", "holdout_mask", "neighbour_noise", "HumanOEFit",
@@ -58,17 +61,6 @@ def segment_layout(n_steps: int, L: int = SEGMENT_STEPS, bucket: int = SEGMENT_B
     """``(K, L)``: segments and steps per segment holding ``n_steps`` steps (``K`` a multiple of ``bucket``)."""
     K = -(-n_steps // L)
     return bucket * -(-K // bucket), L
-
-
-def rk4_step(ode: Callable, x, theta, c, h, w0, w1, wm=None):
-    """One classical Runge-Kutta 4 step of ``x' = ode(x, theta, c, w)``, ``w`` = ``w0``, ``wm``, ``w1`` at the
-    step's start, middle and end (``wm`` the mean of the ends when not given: ``w`` linear)."""
-    wm = 0.5 * (w0 + w1) if wm is None else wm
-    k1 = ode(x, theta, c, w0)
-    k2 = ode(x + 0.5 * h * k1, theta, c, wm)
-    k3 = ode(x + 0.5 * h * k2, theta, c, wm)
-    k4 = ode(x + h * k3, theta, c, w1)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 class ShootingProblem:
@@ -357,10 +349,12 @@ def _human_functions():
     def law(x, w):
         return p[0] * w[0] + p[1] * w[1] + p[2] * w[2] + p[3] * (x[1] - w[1]) + p[4] * (x[0] - w[2])
 
-    def ode(x, th, c, w):
+    def ode(w, x):
         return ca.vertcat(x[1], (law(x, w) - p[6] * x[1] - p[7] * x[0]) / p[5])
 
-    xn = rk4_step(ode, x, th, c, d[0], d[1:4], d[4:7])
+    w0, w1 = d[1:4], d[4:7]
+    wm = 0.5 * (w0 + w1)                        # the reference at mid-step: linear between the samples
+    xn = rk4_stages(ode, (w0, wm, wm, w1), x, d[0])
     r = ca.vertcat(d[10] * (d[7] - x[0]), d[11] * (d[8] - law(x, d[1:4])), d[12] * (d[9] - x[1]))
     return (ca.Function("human_step", [x, th, c, d], [xn]), ca.Function("human_resid", [x, th, c, d], [r]))
 
@@ -575,11 +569,11 @@ def _plant_functions():
 
     x, th, c, d = ca.SX.sym("x", 2), ca.SX.sym("th", 4), ca.SX.sym("c", 5), ca.SX.sym("d", PLANT_ND)
 
-    def ode(x, th, c, u):
+    def ode(u, x):
         m, dd, k, f0 = th[0] * c[1], th[1] * c[2], th[2] * c[3], th[3] * c[4]
         return ca.vertcat(x[1], (u + f0 - dd * x[1] - k * x[0]) / m)
 
-    xn = rk4_step(ode, x, th, c, d[0], d[1], d[3], d[2])
+    xn = rk4_stages(ode, (d[1], d[2], d[2], d[3]), x, d[0])     # u at the step's start, middle, end
     y = c[0] * x[0] + (1 - c[0]) * x[1]
     return (ca.Function("plant_step", [x, th, c, d], [xn]),
             ca.Function("plant_resid", [x, th, c, d], [d[5] * (d[4] - y)]))
