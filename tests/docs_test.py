@@ -384,3 +384,22 @@ def test_documents_are_read_only_through_design_documents():
                     and getattr(node.value, "id", None) == "json"):
                 bad.append(f"{rel}:{node.lineno}: json.{node.attr}")
     assert not bad, f"read design.json / manifest.json / verify.json through cpgdesign.design.documents: {bad}"
+
+
+@pytest.mark.parametrize("doc", ["glossary.md", "seeds.md"])
+def test_every_test_and_path_the_seed_documents_name_exists(doc):
+    """docs/glossary.md and docs/seeds.md name ``tests/<file>.py::<test>`` and module paths: each must exist."""
+    import re
+
+    text = (ROOT / "docs" / doc).read_text()
+    tests = re.findall(r"(tests/[\w/]+\.py)::(\w+)", text)
+    assert tests, doc
+    missing = []
+    for path, name in tests:
+        p = ROOT / path
+        defs = {n.name for n in ast.parse(p.read_text()).body if isinstance(n, ast.FunctionDef)} if p.is_file() else set()
+        if name not in defs:
+            missing.append(f"{path}::{name}")
+    paths = set(re.findall(r"`((?:design|codegen|verification|cli|flow)/[\w/]+\.py)`", text))
+    missing += [p for p in sorted(paths) if not (ROOT / p).is_file()]
+    assert not missing, missing
