@@ -91,17 +91,21 @@ def test_a_refused_codegen_is_a_one_line_error_and_writes_nothing(tmp_path):
     assert not (tmp_path / "c").exists()
 
 
-def test_the_docs_block_runs_as_written(tmp_path, monkeypatch):
-    """docs/python.md's cpgdesign.flow block, as it stands, from a directory with the source tree's specs."""
+@pytest.mark.parametrize("doc, heading", [("docs/python.md", "## Design, C and verification in three calls"),
+                                          ("README.md", "### From Python")])
+def test_the_docs_block_runs_as_written(tmp_path, monkeypatch, doc, heading):
+    """The cpgdesign.flow blocks of docs/python.md and README.md, as they stand, from a directory with the specs."""
     import re
 
-    text = (GENERATED.parent / "docs" / "python.md").read_text()
-    section = text[text.index("## Design, C and verification in three calls"):]
+    text = (GENERATED.parent / doc).read_text()
+    section = text[text.index(heading):]
     block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     (tmp_path / "design").symlink_to(GENERATED.parent / "design")
     monkeypatch.chdir(tmp_path)
     env: dict = {}
     exec(compile(block, "docs/python.md", "exec"), env)  # noqa: S102 (the documented example)
-    assert env["v"].document.pass_ and env["d"].verified
-    assert (tmp_path / "out" / "physical_load" / "verify" / "verify.json").is_file()
-    assert (tmp_path / "out" / "physical_load" / "design" / "report.md").is_file()
+    assert env["d"].verified and (tmp_path / "out" / "physical_load" / "c" / "double" / "manifest.json").is_file()
+    if "v" in env:
+        assert env["v"].document.pass_
+        assert (tmp_path / "out" / "physical_load" / "verify" / "verify.json").is_file()
+        assert (tmp_path / "out" / "physical_load" / "design" / "report.md").is_file()
