@@ -91,6 +91,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_step
+from cpgdesign.design.analysis.shooting import newton_shooting
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["SampledWorld", "SampledPoint", "SampledCertificate", "SampledOrbit", "sampled_world",
@@ -459,23 +460,21 @@ def _orbit(world: SampledWorld, mp: _Map):
         x = X[:, -1]
         if not np.all(np.isfinite(x)) or np.abs(x).max() > 1e6 * scale:
             return None, None, math.inf, "the sampled loop diverges from the continuous orbit"
-    X, U = _run(mp, x)
     if world.autonomous:
-        return X, U, float(np.abs(X[:, -1] - x).max()), None
-    for _ in range(NEWTON_MAX):
-        r = X[:, -1] - x
-        res = float(np.abs(r).max())
-        if res <= NEWTON_TOL * scale:
-            return X, U, res, None
-        Phi = _monodromy(mp, X)
-        try:
-            x = x - np.linalg.solve(Phi - np.eye(x.size), r)
-        except np.linalg.LinAlgError:
-            return X, U, res, "Newton shooting: singular (a multiplier at 1)"
-        if not np.all(np.isfinite(x)):
-            return None, None, math.inf, "Newton shooting diverged"
         X, U = _run(mp, x)
-    res = float(np.abs(X[:, -1] - x).max())
+        return X, U, float(np.abs(X[:, -1] - x).max()), None
+
+    def period_map(v):  # F^N, its monodromy evaluated only for a step
+        X, U = _run(mp, v)
+        return X[:, -1], lambda: _monodromy(mp, X), X, U
+
+    sol = newton_shooting(period_map, x, tol=NEWTON_TOL, max_iter=NEWTON_MAX, scale=scale, final_evaluation=True)
+    X, U = sol.extra
+    res = sol.residual
+    if sol.status == "singular":
+        return X, U, res, "Newton shooting: singular (a multiplier at 1)"
+    if sol.status in ("diverged", "nonfinite"):
+        return None, None, math.inf, "Newton shooting diverged"
     if res <= 1e-8 * scale:
         return X, U, res, None
     return X, U, res, f"Newton shooting did not converge (residual {res:.3g})"

@@ -51,6 +51,7 @@ from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.models.rio import L_VECTOR, PLANT_PARAMS, HUMAN_PARAMS, closed_loop_function
 from cpgdesign.design.analysis.orbit import (PeriodicOrbit, RIOOrbit, RIO_ORBIT_PARAMS, rk4_step_function,
                                              rk4_trajectory, rio_system)
+from cpgdesign.design.analysis.shooting import newton_shooting
 
 __all__ = [
     "FloquetResult",
@@ -629,21 +630,14 @@ def _closed_loop_level(orbit: RIOOrbit, q: np.ndarray, steps: int, iterations: i
     """``floquet_max`` of (14) with ``steps`` RK4 steps: Newton on (10) from ``orbit.x0``, then the monodromy."""
     period_map = _forced_period_map(steps)
     rp = q[:len(RIO_ORBIT_PARAMS)]
-    x = np.asarray(orbit.x0, float).ravel().copy()
-    scale = max(1.0, float(np.max(np.abs(x))))
-    for _ in range(iterations):
-        xT, P, _X = period_map(x, orbit.period, rp)
-        r = np.asarray(xT).ravel() - x
-        if not np.all(np.isfinite(r)):
-            break
-        if np.max(np.abs(r)) <= 1e-13 * scale:
-            break
-        x = x - np.linalg.solve(np.asarray(P) - np.eye(2), r)
-    else:
+    x0 = np.asarray(orbit.x0, float).ravel()
+    sol = newton_shooting(lambda x: period_map(x, orbit.period, rp), x0, tol=1e-13, max_iter=iterations,
+                          scale=max(1.0, float(np.max(np.abs(x0)))))
+    if sol.status == "max_iter":
         raise NumericalError(f"floquet bound: Newton on (10) with {steps} RK4 steps did not converge")
-    if not np.all(np.isfinite(x)) or not np.max(np.abs(r)) <= 1e-8 * scale:
+    if not sol.converged:
         raise NumericalError(f"floquet bound: no periodic solution of (10) with {steps} RK4 steps")
-    _, Phi, _ = closed_loop_variational_function(steps, False)(x, orbit.period, q)
+    _, Phi, _ = closed_loop_variational_function(steps, False)(sol.x, orbit.period, q)
     return float(np.max(np.abs(np.linalg.eigvals(np.asarray(Phi)))))
 
 

@@ -5,7 +5,8 @@ Two layers:
 - generic: the periodic orbit of a ``T``-periodic forced ODE
   ``xdot = f(t, x, p)`` (:func:`periodic_orbit`) and the limit cycle of an
   autonomous ODE with unknown period (:func:`limit_cycle`), by single or
-  multiple shooting and CasADi's ``rootfinder`` (Newton);
+  multiple shooting and CasADi's ``rootfinder`` (Newton, built and checked by
+  :mod:`cpgdesign.design.analysis.shooting`);
 - RIO-specific: the periodic solution ``x_d`` of (10) for
   ``z_d = a sin(omega_d t)`` (:func:`rio_orbit`), with the average slope
   ``kappa`` of ``psi`` on it, ``zeta = 1 - mu kappa`` and its own (forced)
@@ -40,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_step
+from cpgdesign.design.analysis.shooting import cyclic_defect, newton_rootfinder, solve_shooting
 from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.models.rio import psi, rio_scalar_function
 
@@ -239,8 +241,7 @@ def _orbit_functions(system: OdeSystem, steps: int, segments: int, autonomous: b
         ends.append(e)
         trajs.append(tr)
     ends = ca.horzcat(*ends)
-    nxt = ca.horzcat(X[:, 1:], X[:, :1]) if segments > 1 else X
-    res = ca.vec(ends - nxt)
+    res = cyclic_defect(ends, X)
     if autonomous:
         # Poincare phase condition: x(0) lies on the hyperplane through xref normal to f(xref).
         fref = system.f(0, xref, p)
@@ -249,8 +250,7 @@ def _orbit_functions(system: OdeSystem, steps: int, segments: int, autonomous: b
     inputs = [unknowns, p, *extra_in]
     names = ["w", "p", *extra_names]
     G = ca.Function("bvp_residual", inputs, [res], names, ["res"]).expand()
-    solver = ca.rootfinder("bvp_newton", "newton", G,
-                           {"abstol": 1e-12, "abstolStep": 1e-14, "max_iter": 60, "error_on_fail": False})
+    solver = newton_rootfinder("bvp_newton", G, abstol=1e-12, abstol_step=1e-14, max_iter=60)
     Tfun = ca.Function("bvp_traj", inputs, [traj, ends[:, -1]], names, ["traj", "xT"]).expand()
     # Monodromy: Jacobian of the full one-period map from x(0).
     x0 = ca.MX.sym("x0", nx)
@@ -263,12 +263,10 @@ def _orbit_functions(system: OdeSystem, steps: int, segments: int, autonomous: b
 
 def _solve_bvp(system, steps, segments, autonomous, w0, p, extra, what, hint):
     G, solver, Tfun, Mfun = _orbit_functions(system, steps, segments, autonomous)
-    w = np.asarray(solver(w0, p, extra)).ravel()
-    res = np.asarray(G(w, p, extra)).ravel()
-    scale = max(1.0, float(np.max(np.abs(w))))
-    if not np.all(np.isfinite(w)) or not np.max(np.abs(res)) < 1e-8 * scale:
+    w, res, ok = solve_shooting(solver, G, w0, (p, extra), 1e-8)
+    if not ok:
         raise NumericalError(f"{what}: Newton on the periodic boundary value problem did not converge "
-                             f"(residual {np.max(np.abs(res)):.3g}); {hint}")
+                             f"(residual {res:.3g}); {hint}")
     return w
 
 

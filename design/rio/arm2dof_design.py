@@ -18,10 +18,10 @@ The pieces of ``cpgdesign study thesis_arm2dof`` (:mod:`cpgdesign.design.rio.stu
 :func:`loop_orbit`
     The full nonlinear closed loop (arm, human, two units): the forced orbits of the units on the
     target give ``u_d`` (a Fourier series in the human's feedforward), then the loop's periodic
-    orbit by Newton shooting (:func:`cpgdesign.design.analysis.orbit.periodic_orbit`, CasADi
-    rootfinder on the RK4 map) and its Floquet multipliers
-    (:func:`cpgdesign.design.analysis.floquet.floquet_multipliers`), classified by
-    :func:`classify`.
+    orbit by Newton shooting on the CVODES period map (:func:`newton_shooting`, and
+    :func:`multiple_shooting` when the loop is too unstable for it; both on
+    :mod:`cpgdesign.design.analysis.shooting`) and its Floquet multipliers (the eigenvalues of
+    the monodromy), classified by :func:`classify`.
 
 Effort is the mean square of the human's joint force ``Bc f`` on the orbit (``effort_on``) and
 of the feedforward alone without units (``effort_off``); ``reduction = 1 - on / off``.
@@ -38,6 +38,8 @@ import casadi as ca
 import numpy as np
 
 from cpgdesign.design.analysis.orbit import ode_system, periodic_orbit
+from cpgdesign.design.analysis.shooting import cvodes_flow, cyclic_defect, newton_rootfinder, solve_shooting
+from cpgdesign.design.analysis.shooting import newton_shooting as _newton_shooting
 from cpgdesign.design.errors import NumericalError, SpecError
 from cpgdesign.design.models.arm2dof import (arm_matrices, circle_target, closed_loop_arm_function,
                                              inverse_kinematics, tip_position)
@@ -459,27 +461,16 @@ def _sorted(z):
     return z[np.argsort(-np.abs(z), kind="stable")]
 
 
-def cvodes_flow(ode: ca.Function, period: float, tol: float = 1e-10) -> ca.Function:
-    """The period map ``x(T; x0, p)`` of ``ode(t, x, p)`` by CVODES, ``flow(x0, p) -> (xf, dxf/dx0)``."""
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", ode.size1_in(1))
-    p = ca.SX.sym("p", ode.size1_in(2))
-    F = ca.integrator("period_map", "cvodes", {"t": t, "x": x, "p": p, "ode": ode(t, x, p)}, 0.0, period,
-                      {"abstol": tol, "reltol": tol, "max_num_steps": 50000})
-    x0 = ca.MX.sym("x0", x.shape[0])
-    pm = ca.MX.sym("p", p.shape[0])
-    xf = F(x0=x0, p=pm)["xf"]
-    return ca.Function("flow", [x0, pm], [xf, ca.jacobian(xf, x0)])
-
-
 def newton_shooting(ode: ca.Function, x0, period: float, params, *, samples: int = 400, tol: float = 1e-10,
                     max_iter: int = 12, flow: ca.Function | None = None) -> ShootingOrbit:
     """Periodic orbit of a ``T``-periodic ODE by Newton shooting on the CVODES period map.
 
-    Written by hand (a plain Newton iteration ``x0 <- x0 - (Phi - I)^{-1} (x(T) - x0)``) on top
-    of CasADi's CVODES integrator and its forward sensitivities ``Phi = dx(T)/dx0`` (the
-    monodromy); the toolkit's :func:`cpgdesign.design.analysis.orbit.periodic_orbit` does the
-    same with RK4 and CasADi's rootfinder but expands a 12-state, trig-heavy RK4 map in ~15 s.
+    :func:`cpgdesign.design.analysis.shooting.newton_shooting` on the period map of CasADi's
+    CVODES integrator with its forward sensitivities ``Phi = dx(T)/dx0`` (the monodromy,
+    :func:`cpgdesign.design.analysis.shooting.cvodes_flow`), stopping at
+    ``|x(T) - x0| <= 1e-10 max(1, |x0|)``; the toolkit's
+    :func:`cpgdesign.design.analysis.orbit.periodic_orbit` does the same with RK4 and CasADi's
+    rootfinder but expands a 12-state, trig-heavy RK4 map in ~15 s.
     The orbit is resampled on ``samples`` uniform points (CVODES again).
 
     Raises
@@ -488,28 +479,14 @@ def newton_shooting(ode: ca.Function, x0, period: float, params, *, samples: int
         No convergence (``|x(T) - x0| > 1e-7 max(1, |x0|)``) in ``max_iter`` steps.
     """
     flow = cvodes_flow(ode, period, tol) if flow is None else flow
-    x = np.asarray(x0, dtype=float).copy()
     p = np.asarray(params, dtype=float)
-    res = np.inf
-
-    def scale(v):
-        return max(1.0, float(np.abs(v).max()))
-
-    for it in range(max_iter):
-        try:
-            xf, Phi = (np.array(a) for a in flow(x, p))
-        except RuntimeError:  # CVODES gave up (the trajectory ran away)
-            res = float("nan")
-            break
-        r = xf.ravel() - x
-        res = float(np.abs(r).max())
-        if not np.isfinite(res):
-            break
-        if res < 1e-10 * scale(x):
-            break
-        x = x - np.linalg.solve(Phi - np.eye(x.size), r)
-    if not res < 1e-7 * scale(x):
-        raise NumericalError(f"newton_shooting: no periodic orbit (residual {res:.3g} after {it + 1} iterations)")
+    # CVODES giving up (a RuntimeError: the trajectory ran away) is a failed Newton
+    sol = _newton_shooting(lambda v: [np.array(a) for a in flow(v, p)], x0, tol=1e-10, max_iter=max_iter,
+                          failures=(RuntimeError,))
+    x, res, Phi = sol.x, sol.residual, sol.monodromy
+    if sol.status in ("singular", "diverged") or not res < 1e-7 * max(1.0, float(np.abs(x).max())):
+        raise NumericalError(f"newton_shooting: no periodic orbit (residual {res:.3g} after {sol.iterations} "
+                             "iterations)")
     tt = np.linspace(0.0, period, samples + 1)
     tsym = ca.SX.sym("t")
     xs = ca.SX.sym("x", x.size)
@@ -519,7 +496,7 @@ def newton_shooting(ode: ca.Function, x0, period: float, params, *, samples: int
     traj = np.array(G(x0=x, p=p)["xf"]).T
     X = np.vstack([x, traj])
     return ShootingOrbit(t=tt, x=X, period=period, monodromy=Phi, multipliers=_sorted(np.linalg.eigvals(Phi)),
-                         residual=res, iterations=it + 1, params=p)
+                         residual=res, iterations=sol.iterations, params=p)
 
 
 def multiple_shooting(ode: ca.Function, x0, period: float, params, *, segments: int = 20, samples: int = 400,
@@ -541,21 +518,17 @@ def multiple_shooting(ode: ca.Function, x0, period: float, params, *, segments: 
                         {"abstol": tol, "reltol": tol, "max_num_steps": 50000})
     W = ca.MX.sym("W", nx, segments)
     P = ca.MX.sym("P", p.shape[0])
-    cols = []
-    for k in range(segments):
-        xf = seg(x0=W[:, k], p=ca.vertcat(P, k * h))["xf"]
-        cols.append(xf - W[:, (k + 1) % segments])
-    G = ca.Function("ms_residual", [W, P], [ca.vec(ca.horzcat(*cols))])
+    ends = ca.horzcat(*[seg(x0=W[:, k], p=ca.vertcat(P, k * h))["xf"] for k in range(segments)])
+    G = ca.Function("ms_residual", [W, P], [cyclic_defect(ends, W)])
     Wv = ca.MX.sym("Wv", nx * segments)
-    rf = ca.rootfinder("ms", "newton", ca.Function("g", [Wv, P], [G(ca.reshape(Wv, nx, segments), P)]),
-                       {"abstol": 1e-9, "max_iter": 30, "error_on_fail": False})
+    g = ca.Function("g", [Wv, P], [G(ca.reshape(Wv, nx, segments), P)])
+    rf = newton_rootfinder("ms", g, abstol=1e-9, max_iter=30)
     pv = np.asarray(params, dtype=float)
     w0 = np.column_stack([np.asarray(x0, dtype=float) if guess is None else np.asarray(guess(k * h), dtype=float)
                           for k in range(segments)])
-    w = np.array(rf(w0.ravel(order="F"), pv)).ravel()
+    w, res, ok = solve_shooting(rf, g, w0.ravel(order="F"), (pv,), 1e-6)
     Wm = w.reshape(nx, segments, order="F")
-    res = float(np.abs(np.array(G(Wm, pv))).max())
-    if not res < 1e-6 * max(1.0, float(np.abs(Wm).max())):
+    if not ok:
         raise NumericalError(f"multiple_shooting: no periodic orbit (residual {res:.3g})")
     xs = ca.MX.sym("xs", nx)
     ps = ca.MX.sym("ps", p.shape[0])

@@ -247,16 +247,14 @@ def _orbit_function(steps: int, n: int):
     import casadi as ca
 
     from cpgdesign.design.analysis.orbit import psi_prime_function
+    from cpgdesign.design.analysis.shooting import unrolled_newton
     from cpgdesign.design.rio.sweep import NEWTON_ITERATIONS, _rio_period_map
 
     pm = _rio_period_map(steps, False)
     guess = ca.MX.sym("guess", 2)
     rp = ca.MX.sym("rp", 5)
     T = 2 * ca.pi / rp[4]
-    xs0 = guess
-    for _ in range(NEWTON_ITERATIONS):
-        xT, Phi_f, _ = pm(xs0, T, rp)
-        xs0 = xs0 - ca.solve(Phi_f - ca.DM.eye(2), xT - xs0)
+    xs0 = unrolled_newton(lambda x: pm(x, T, rp), guess, NEWTON_ITERATIONS)
     xT, Phi_f, X = pm(xs0, T, rp)
     kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps
     F = ca.Function("atlas_orbit", [guess, rp], [xs0, ca.norm_inf(xT - xs0), kappa, Phi_f])

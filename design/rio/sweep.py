@@ -40,6 +40,7 @@ from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.analysis.floquet import (closed_loop_average_function, closed_loop_floquet, closed_loop_variational_function,
                       variational_function)
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, psi_prime_function, rio_gain, rio_linear_guess, rio_orbit, rio_system
+from cpgdesign.design.analysis.shooting import unrolled_newton
 
 __all__ = [
     "SWEEP_PARAMS",
@@ -113,8 +114,9 @@ def design_point_function(steps: int = DEFAULT_STEPS, iterations: int = NEWTON_I
 
     Notes
     -----
-    Hand-written numerics: a fixed number of plain Newton steps
-    ``x <- x - J^{-1} r`` (CasADi's ``rootfinder`` cannot be code-generated);
+    A fixed number of plain Newton steps ``x <- x - J^{-1} r``
+    (:func:`~cpgdesign.design.analysis.shooting.unrolled_newton`: CasADi's ``rootfinder``
+    cannot be code-generated);
     points whose residual stays large are retried by :func:`rio_sweep` with
     :func:`~cpgdesign.design.analysis.orbit.rio_orbit` (rootfinder and continuation).
     """
@@ -124,10 +126,7 @@ def design_point_function(steps: int = DEFAULT_STEPS, iterations: int = NEWTON_I
     h, mu, varpi, a, omega, m, d, k, alpha, beta, delta = ca.vertsplit(q)
     rp = q[:5]
     T = 2 * ca.pi / omega
-    xs0 = guess
-    for _ in range(iterations):
-        xT, Phi_f, _ = pm(xs0, T, rp)
-        xs0 = xs0 - ca.solve(Phi_f - ca.DM.eye(2), xT - xs0)
+    xs0 = unrolled_newton(lambda x: pm(x, T, rp), guess, iterations)
     xT, Phi_f, X = pm(xs0, T, rp)
     residual = ca.norm_inf(xT - xs0)
     kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps  # trapezoid, periodic grid
