@@ -157,7 +157,7 @@ def newton_shooting(period_map: Callable, x0, *, tol: float, max_iter: int, scal
             break
         J = Phi() if callable(Phi) else Phi
         try:
-            x = x - np.linalg.solve(np.asarray(J, dtype=float) - np.eye(x.size), r)
+            x = newton_step(x, out[0], J)
         except np.linalg.LinAlgError:
             status = "singular"
             break
