@@ -27,7 +27,7 @@ from .certify import recertify
 from .controllers import continuous_controller
 from .discrete import DiscreteController, discrete_controller
 from .generate import design_source, generate, sampled_for
-from .sampled import RATES_HZ, choose_dt
+from .sampled import RATES_HZ, check_sample_time, choose_dt, sampled_world
 from .settings import CodegenSettings
 
 __all__ = ["CodegenPlan", "plan_codegen", "SAMPLED_FIGURE"]
@@ -122,6 +122,8 @@ def plan_codegen(design, settings: CodegenSettings, *, auto_dt: bool = False, fo
     from cpgdesign.design.errors import SpecError
 
     doc, label, data = design_source(design)
+    if not auto_dt:  # a sample time the certificate cannot take is refused before any work
+        check_sample_time(sampled_world(doc), settings.dt)
     plan = CodegenPlan(design=doc, label=label, data=data, settings=settings, force=force,
                        certified=bool(doc.verified))
     if doc.verified:  # the claim is checked, not believed

@@ -95,7 +95,7 @@ from cpgdesign.design.analysis.shooting import newton_shooting
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["SampledWorld", "SampledPoint", "SampledCertificate", "SampledOrbit", "sampled_world",
-           "sampled_certificate", "sampled_orbit", "plant_sample_map",
+           "sampled_certificate", "check_sample_time", "sampled_orbit", "plant_sample_map",
            "choose_dt", "RATES_HZ", "COMPENSATION_TOL", "PLANT_STEP", "TOLERANCE_FLOOR",
            "AHO_SETTLE_PERIODS", "MAX_SAMPLES"]
 
@@ -772,6 +772,29 @@ def plant_sample_map(world: SampledWorld, orbit: SampledOrbit):
     return jac[: 2 * n, : 2 * n], jac[: 2 * n, 2 * n:], w
 
 
+def check_sample_time(world: SampledWorld | None, dt: float) -> float:
+    """``T / dt``, the samples per design period, checked: at least 2 (Nyquist), at most :data:`MAX_SAMPLES`.
+
+    Cheap, so codegen refuses a sample time at once, before the step is built (``world`` None: no check, 0).
+
+    Raises
+    ------
+    SpecError
+        Naming ``--dt``.
+    """
+    if world is None:
+        return 0.0
+    T = world.period
+    r = T / dt
+    if r < 2:
+        raise SpecError(f"--dt: {dt:g} s is longer than half the design period {T:.4g} s: no sampled loop "
+                        "resolves the oscillation (Nyquist)")
+    if r > MAX_SAMPLES:
+        raise SpecError(f"--dt: {dt:g} s gives {r:.3g} samples per design period {T:.4g} s; the sampled-data "
+                        f"certificate takes at most {MAX_SAMPLES} (dt >= {T / MAX_SAMPLES:.3g} s)")
+    return r
+
+
 def sampled_certificate(doc, dc, world: SampledWorld | None = None) -> SampledCertificate | None:
     """The sampled-data certificate of ``dc`` (a :class:`~cpgdesign.codegen.discrete.DiscreteController`).
 
@@ -792,13 +815,7 @@ def sampled_certificate(doc, dc, world: SampledWorld | None = None) -> SampledCe
     if world is None:
         return None
     T, dt = world.period, dc.dt
-    r = T / dt
-    if r < 2:
-        raise SpecError(f"--dt: {dt:g} s is longer than half the design period {T:.4g} s: no sampled loop "
-                        "resolves the oscillation (Nyquist)")
-    if r > MAX_SAMPLES:
-        raise SpecError(f"--dt: {dt:g} s gives {r:.3g} samples per design period {T:.4g} s; the sampled-data "
-                        f"certificate takes at most {MAX_SAMPLES} (dt >= {T / MAX_SAMPLES:.3g} s)")
+    r = check_sample_time(world, dt)
     if world.autonomous or abs(r - round(r)) <= 1e-9 * r:
         Ns = [max(1, int(round(r)))]
     else:
