@@ -185,6 +185,21 @@ def test_property_bad_rig_values_exit_2_naming_the_key(tmp_path, key, value):
         rig_settings({key: value})
 
 
+#: What a signed key refuses: anything but a finite number (negative numbers are its values).
+_BAD_SIGNED = st.one_of(st.text(st.characters(min_codepoint=32, max_codepoint=126), max_size=5), st.booleans(),
+                        st.sampled_from([math.inf, -math.inf, math.nan]), st.lists(st.integers(), max_size=2))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(SIGNED_KEYS), value=_BAD_SIGNED)
+def test_property_bad_sensor_fault_values_exit_2_naming_the_key(tmp_path, key, value):
+    p = tmp_path / "rig.toml"
+    p.write_text(f"[rig]\n{key} = {_toml(value)}\n")
+    status, err = _cli("verify", GENDIR, "--scenario", "rig", "--rig", p, "--out", tmp_path / "out")
+    assert status == 2 and f"[rig].{key}: must be a finite number" in err, err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize("key", SIGNED_KEYS)
 @pytest.mark.parametrize("value", [math.nan, math.inf, "x", True, [1]])
 def test_a_sensor_fault_key_takes_any_finite_number_and_nothing_else(key, value):
