@@ -133,6 +133,7 @@ __all__ = [
     "ControllerState",
     "STATUS_BITS",
     "STATE_FIELDS",
+    "state_layout",
     "Z_MARGIN",
     "DZ_MARGIN",
     "SENSOR_NOISE_FRACTION",
@@ -184,6 +185,12 @@ STATE_FIELDS = (
                            "over)"),
     ("z_mean", "real", "NZ", "second stage: the running mean of z[i] the offset test bounds"),
 )
+
+
+def state_layout(nx: int, nz: int) -> list[tuple[str, str, int | None]]:
+    """:data:`STATE_FIELDS` with the lengths resolved: ``(name, type, length or None for a scalar)``."""
+    sizes = {"NX": nx, "NZ": nz, None: None}
+    return [(key, kind, sizes[length]) for key, kind, length, _ in STATE_FIELDS]
 
 #: Input range: ``z_max_i = Z_MARGIN a_i`` (module notes).
 Z_MARGIN = 6.0
@@ -352,25 +359,26 @@ class ControllerState:
             self.stuck = np.zeros(n, dtype=int)
 
     def copy(self) -> "ControllerState":
-        """A deep copy."""
-        return ControllerState(x=self.x.copy(), z_good=self.z_good.copy(),
-                               u_last=None if self.u_last is None else self.u_last.copy(),
-                               held=self.held.copy(), valid=self.valid.copy(), fault=int(self.fault),
-                               ramp=int(self.ramp), soft=int(self.soft), z_prev=self.z_prev.copy(),
-                               stuck=self.stuck.copy(), z_lp=self.z_lp.copy(), z_mean=self.z_mean.copy())
+        """A deep copy (every member of :data:`STATE_FIELDS`)."""
+        values = {}
+        for key, _, length, _ in STATE_FIELDS:
+            v = getattr(self, key)
+            values[key] = (None if v is None else v.copy()) if length is not None else int(v)
+        return ControllerState(**values)
 
     def equals(self, other: "ControllerState") -> bool:
         """Every member equal (bit for bit in the reals; NaN never occurs in a state the step keeps)."""
-        same = [np.array_equal(self.x, other.x), np.array_equal(self.z_good, other.z_good),
-                np.array_equal(self.held, other.held), np.array_equal(self.valid, other.valid),
-                self.fault == other.fault, self.ramp == other.ramp, self.soft == other.soft,
-                np.array_equal(self.z_prev, other.z_prev), np.array_equal(self.stuck, other.stuck),
-                np.array_equal(self.z_lp, other.z_lp), np.array_equal(self.z_mean, other.z_mean)]
-        if self.u_last is None or other.u_last is None:
-            same.append(self.u_last is None and other.u_last is None)
-        else:
-            same.append(np.array_equal(self.u_last, other.u_last))
-        return all(same)
+        for key, _, length, _ in STATE_FIELDS:
+            a, b = getattr(self, key), getattr(other, key)
+            if length is None:
+                same = a == b
+            elif a is None or b is None:  # only u_last may be unknown
+                same = a is None and b is None
+            else:
+                same = np.array_equal(a, b)
+            if not same:
+                return False
+        return True
 
 
 def fastest_rate(cont: ContinuousController) -> float:

@@ -27,7 +27,7 @@ import numpy as np
 from cpgdesign.design.documents import ManifestDocument, load_design
 from cpgdesign.design.errors import SpecError
 
-from .discrete import STATE_FIELDS, ControllerState, DiscreteController, discrete_controller
+from .discrete import ControllerState, DiscreteController, discrete_controller, state_layout
 from .settings import CodegenSettings
 
 __all__ = ["GeneratedController", "load_generated"]
@@ -74,8 +74,7 @@ class GeneratedController:
     def state_names(self) -> list[str]:
         """The names of :meth:`state_vector`'s entries: each member of ``<name>_state``, indexed."""
         out = []
-        for key, _, length, _ in STATE_FIELDS:
-            n = {"NX": self.nx, "NZ": self.nz, None: None}[length]
+        for key, _, n in state_layout(self.nx, self.nz):
             out += [key] if n is None else [f"{key}[{i}]" for i in range(n)]
         return out
 
@@ -93,18 +92,14 @@ class GeneratedController:
 
     def state_vector(self, state: ControllerState) -> np.ndarray:
         """``state`` as one float vector in :data:`~cpgdesign.codegen.discrete.STATE_FIELDS` order."""
-        parts = []
-        for key, _, length, _ in STATE_FIELDS:
-            v = getattr(state, key)
-            parts.append(np.atleast_1d(np.asarray(v, dtype=float)).ravel())
-        return np.concatenate(parts)
+        return np.concatenate([np.atleast_1d(np.asarray(getattr(state, key), dtype=float)).ravel()
+                               for key, _, _ in state_layout(self.nx, self.nz)])
 
     def state_of(self, vector) -> ControllerState:
         """The inverse of :meth:`state_vector`."""
         v = np.asarray(vector, dtype=float).ravel()
         values, i = {}, 0
-        for key, kind, length, _ in STATE_FIELDS:
-            n = {"NX": self.nx, "NZ": self.nz, None: None}[length]
+        for key, kind, n in state_layout(self.nx, self.nz):
             part = v[i:i + (1 if n is None else n)]
             i += part.size
             if kind == "int":

@@ -25,7 +25,7 @@ from typing import Callable
 
 from .certify import recertify
 from .controllers import continuous_controller
-from .discrete import DiscreteController, discrete_controller
+from .discrete import discrete_controller
 from .generate import design_source, generate, sampled_for
 from .sampled import RATES_HZ, check_sample_time, choose_dt, sampled_world
 from .settings import CodegenSettings
@@ -56,11 +56,12 @@ class CodegenPlan:
         The checks' summaries and warnings, as the command prints them after writing.
     tried : list
         The sampled-data certificates an automatic sample time tried (its figure).
+    sampled : SampledCertificate or None
+        The sampled-data certificate at ``dt`` (None: the design has no plant to close the loop with).
     """
 
     design: object
     label: str
-    data: bytes
     settings: CodegenSettings
     force: bool
     refused: str | None = None
@@ -68,7 +69,6 @@ class CodegenPlan:
     messages: list = field(default_factory=list)
     tried: list = field(default_factory=list)
     sampled: object = None
-    discrete: DiscreteController | None = None
 
     def write(self, out_dir, fmu: bool = False) -> list[Path]:
         """Write the C (and ``sampled.png`` after an automatic sample time, the FMU with ``fmu``) into ``out_dir``.
@@ -124,7 +124,7 @@ def plan_codegen(design, settings: CodegenSettings, *, auto_dt: bool = False, fo
     doc, label, data = design_source(design)
     if not auto_dt:  # a sample time the certificate cannot take is refused before any work
         check_sample_time(sampled_world(doc), settings.dt)
-    plan = CodegenPlan(design=doc, label=label, data=data, settings=settings, force=force,
+    plan = CodegenPlan(design=doc, label=label, settings=settings, force=force,
                        certified=bool(doc.verified))
     if doc.verified:  # the claim is checked, not believed
         cert = recertify(doc, label)
@@ -150,7 +150,7 @@ def plan_codegen(design, settings: CodegenSettings, *, auto_dt: bool = False, fo
                 return plan
             chosen = 1.0 / max(RATES_HZ)
         settings = plan.settings = dataclasses.replace(settings, dt=chosen)
-    dc = plan.discrete = discrete_controller(cont, settings, label)
+    dc = discrete_controller(cont, settings, label)
     sampled = sampled_for(doc, data, dc)
     if sampled is not None:
         sampled = plan.sampled = dataclasses.replace(sampled, compensation_tol=settings.compensation_tol)

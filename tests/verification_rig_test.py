@@ -173,31 +173,25 @@ _BAD_VALUES = st.one_of(st.text(st.characters(min_codepoint=32, max_codepoint=12
                         st.just(float("nan")), st.lists(st.integers(), max_size=2), st.integers(max_value=-1))
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(key=st.sampled_from(_NUMERIC), value=_BAD_VALUES)
-def test_property_bad_rig_values_exit_2_naming_the_key(tmp_path, key, value):
-    p = tmp_path / "rig.toml"
-    p.write_text(f"[rig]\n{key} = {_toml(value)}\n")
-    status, err = _cli("verify", GENDIR, "--scenario", "rig", "--rig", p, "--out", tmp_path / "out")
-    assert status == 2, err
-    assert f"[rig].{key}:" in err and len(err.strip().splitlines()) == 1, err
-    with pytest.raises(SpecError, match=rf"\[rig\]\.{key}:"):
-        rig_settings({key: value})
-
-
 #: What a signed key refuses: anything but a finite number (negative numbers are its values).
 _BAD_SIGNED = st.one_of(st.text(st.characters(min_codepoint=32, max_codepoint=126), max_size=5), st.booleans(),
                         st.sampled_from([math.inf, -math.inf, math.nan]), st.lists(st.integers(), max_size=2))
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(key=st.sampled_from(SIGNED_KEYS), value=_BAD_SIGNED)
-def test_property_bad_sensor_fault_values_exit_2_naming_the_key(tmp_path, key, value):
+@settings(max_examples=45, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(case=st.one_of(st.tuples(st.sampled_from(_NUMERIC), _BAD_VALUES),
+                      st.tuples(st.sampled_from(SIGNED_KEYS), _BAD_SIGNED)))
+def test_property_bad_rig_values_exit_2_naming_the_key(tmp_path, case):
+    key, value = case
+    said = f"[rig].{key}: must be a finite number" if key in SIGNED_KEYS else f"[rig].{key}:"
     p = tmp_path / "rig.toml"
     p.write_text(f"[rig]\n{key} = {_toml(value)}\n")
     status, err = _cli("verify", GENDIR, "--scenario", "rig", "--rig", p, "--out", tmp_path / "out")
-    assert status == 2 and f"[rig].{key}: must be a finite number" in err, err
-    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
+    assert status == 2, err
+    assert said in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(SpecError, match=rf"\[rig\]\.{key}:"):
+        rig_settings({key: value})
 
 
 @pytest.mark.parametrize("key", SIGNED_KEYS)

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpgdesign.codegen.discrete import STATE_FIELDS, ControllerState
+from cpgdesign.codegen.discrete import STATE_FIELDS, ControllerState, state_layout
 from cpgdesign.codegen.targets import CORTEX_M4F
 
 from .build import (TIMEOUT, BuildError, Manifest, build_host_library, build_m4_elf,
@@ -59,11 +59,9 @@ def state_struct(real: str, nx: int, nz: int) -> type:
     type
         A :class:`ctypes.Structure` subclass with the C struct's members and layout.
     """
-    sizes = {"NX": nx, "NZ": nz, None: None}
     fields = []
-    for key, kind, length, _ in STATE_FIELDS:
+    for key, kind, n in state_layout(nx, nz):
         base = _real_ctype(real) if kind == "real" else ctypes.c_int
-        n = sizes[length]
         fields.append((key, base if n is None else base * n))
     return type("ControllerStateStruct", (ctypes.Structure,), {"_fields_": fields})
 
