@@ -168,3 +168,33 @@ def test_the_drive_of_a_run_that_latched_fault_is_skipped_not_misreported(tmp_pa
     z[500:500 + dc.envelope.reject_limit + 1] = math.nan  # a dropout past the limit: FAULT at sample ~560
     record, failed = drive_envelope(HostController(m, tmp_path / "b"), dc, z, 0.0)
     assert failed == [] and record["skipped"].startswith("the C has FAULT latched at sample")
+
+
+def test_the_offset_drive_fits_the_run_or_says_why_it_cannot():
+    """A run near the range limit (thesis_table_2_1 on a small design) or moving near the jump limit cannot carry a
+    drift to 3 OFFSET_MAX without rejections: the drive is skipped with the reason, not failed (found on a random
+    load); an ordinary run gets a drift slower than what the jump test leaves beside the run's own motion."""
+    import math
+
+    import numpy as np
+
+    from cpgdesign.codegen import CodegenSettings, discrete_controller
+    from cpgdesign.codegen.regenerate import GENERATED
+    from cpgdesign.design.documents import load_design
+    from cpgdesign.verification.build import read_manifest
+    from cpgdesign.verification.envelope_drive import OFFSET_DRIVE, _offset_plan
+
+    m = read_manifest(GENERATED / "physical_load" / "double")
+    dc = discrete_controller(load_design(GENERATED / "physical_load" / "design.json"),
+                             CodegenSettings.from_manifest(m.document))
+    env = dc.envelope
+    a, w, n = 0.5 * env.z_max[0] / 6, 1.5707963267948966, 200_000
+    t = np.arange(n) * dc.dt
+    plain = _offset_plan(dc, (a * np.sin(w * t))[:, None], np.ones(n, bool), 1000)
+    room = env.dz_max[0] - np.max(np.abs(np.diff(a * np.sin(w * t))))
+    assert plain["target"] == OFFSET_DRIVE * env.offset_max[0]
+    assert plain["ramp"] == math.ceil(plain["target"] / (0.5 * room))
+    wide = _offset_plan(dc, (0.9 * env.z_max[0] * np.sin(w * t))[:, None], np.ones(n, bool), 1000)
+    assert "range leaves no room" in wide["skipped"]
+    fast = _offset_plan(dc, (a * np.sin(0.6 * env.dz_max[0] / (a * dc.dt) * t))[:, None], np.ones(n, bool), 1000)
+    assert "jump limit" in fast["skipped"]

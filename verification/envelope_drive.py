@@ -16,10 +16,10 @@ C's whole state):
    (``|u| >= STUCK_FORCE``): FAULT with SENSOR_STUCK at the last repeat, then the state restored
    (skipped when the force is below ``STUCK_FORCE`` there, or the test is off);
 5. an offset: from a sample with the offset test armed (``OFFSET_ARM`` after init), ``z[0]`` drifts away
-   at half the jump allowance per sample to ``3 OFFSET_MAX_0`` (capped below the range) and stays
-   there: FAULT with SENSOR_OFFSET within ``3 offset_time`` of reaching it, no sample rejected
-   before, then the state restored (skipped when the test is off, not armed, the run too short or
-   the range too narrow for ``1.5 OFFSET_MAX_0``);
+   at half of what the jump limit leaves beside the run's own motion per sample, to ``3 OFFSET_MAX_0``
+   (capped below the range, beside the run's own ``|z[0]|``), and stays there: FAULT with SENSOR_OFFSET
+   within ``3 offset_time`` of reaching it, no sample rejected before, then the state restored (skipped,
+   with the reason, when the test is off or not armed, or the run leaves no room for it);
 6. a burst of ``REJECT_LIMIT + 1`` samples outside the range (alternating signs): each rejected
    and held, FAULT latched at the last one;
 7. ``FAULT_RAMP + 3`` good samples: FAULT on every one and the force ramping linearly from the
@@ -63,16 +63,6 @@ def offset_margin(states, env) -> float | None:
         return None
     mean = np.asarray(states.member("z_mean"), dtype=float).reshape(len(states), -1)
     return float(np.max(np.abs(mean[:, on]) / bound[on]))
-
-
-def _offset_samples(dc: DiscreteController) -> tuple[int, int]:
-    """``(ramp, hold)`` samples of the offset drive: the drift to ``OFFSET_DRIVE OFFSET_MAX_0``, then 3 offset_time."""
-    env = dc.envelope
-    B = float(env.offset_max[0])
-    if B <= 0:
-        return 0, 0
-    rate = 0.5 * float(env.dz_max[0])
-    return int(math.ceil(OFFSET_DRIVE * B / rate)), int(math.ceil(3.0 * env.offset_time / dc.dt))
 
 
 class _Drive:
@@ -153,45 +143,46 @@ def _longest_repeat(z: np.ndarray) -> int:
     return int(np.max(np.diff(edges)))
 
 
-def _offset_window(dc: DiscreteController, z_fed: np.ndarray, finite: np.ndarray, need: int) -> tuple[int, int]:
-    """The offset drive's ``(ramp, hold)`` samples, or ``(0, 0)`` when the run cannot carry it: too short, not
-    finite there, or its ``z[0]`` repeating for more than ``STUCK_LIMIT`` samples (a loop at rest: the stuck
-    test would answer first)."""
-    ramp, hold = _offset_samples(dc)
-    extra = ramp + hold
-    if extra == 0 or len(z_fed) < need + extra + 1 or not finite[-need - extra:].all():
-        return 0, 0
-    S = int(dc.envelope.stuck_limit)
+def _offset_plan(dc: DiscreteController, z_fed: np.ndarray, finite: np.ndarray, need: int) -> dict:
+    """The offset drive fitted to the run's input at its end: ``ramp`` and ``hold`` samples and the ``target``
+    offset, or ``skipped`` (why) when the run cannot carry it: no test, too short or not finite there, no room
+    in the range for ``1.5 OFFSET_MAX_0`` beside its own ``|z[0]|``, no room under the jump limit for a drift
+    beside its own motion per sample, or its ``z[0]`` repeating for more than ``STUCK_LIMIT`` samples (a loop at
+    rest: the stuck test would answer first)."""
+    env = dc.envelope
+    B, dz = float(env.offset_max[0]), float(env.dz_max[0])
+    if B <= 0:
+        return {"skipped": "no offset test of z[0] (OFFSET_MAX_0 0)"}
+    hold = int(math.ceil(3.0 * env.offset_time / dc.dt))
+    extra = 2 * int(math.ceil(OFFSET_DRIVE * B / (0.5 * dz))) + hold  # the longest window the drift below takes
+    if len(z_fed) < need + extra + 1 or not finite[-need - extra:].all():
+        return {"skipped": f"the run has no {need + extra} finite input samples at its end for the offset drive"}
     window = z_fed[-need - extra:, 0]
-    if S > 0 and max(_longest_repeat(window + v) for v in (-_offset_target(dc), 0.0, _offset_target(dc))) > S:
-        return 0, 0
-    return ramp, hold
+    target = min(OFFSET_DRIVE * B, 0.9 * float(env.z_max[0]) - float(np.max(np.abs(window))))
+    if target < 1.5 * B:
+        return {"skipped": f"the range leaves no room for 1.5 OFFSET_MAX_0 beside the run's |z[0]| (at most "
+                           f"{target:.3g})"}
+    room = dz - float(np.max(np.abs(np.diff(window))))  # what the jump test leaves beside the run's own motion
+    if room < 0.5 * dz:
+        return {"skipped": "the run moves z[0] by more than half the jump limit per sample: no room for a drift"}
+    S = int(env.stuck_limit)
+    if S > 0 and max(_longest_repeat(window + v) for v in (-target, 0.0, target)) > S:
+        return {"skipped": "the run's z[0] is at rest (repeated for more than STUCK_LIMIT samples): the stuck test "
+                           "would answer first"}
+    return {"ramp": int(math.ceil(target / (0.5 * room))), "hold": hold, "target": target}
 
 
-def _offset_target(dc: DiscreteController) -> float:
-    """The offset the drive holds: ``OFFSET_DRIVE OFFSET_MAX_0``, capped at 0.9 ``z_max`` less the orbit's amplitude."""
-    env, orbit = dc.envelope, dc.continuous.orbit
-    B = OFFSET_DRIVE * float(env.offset_max[0])
-    return B if orbit is None else min(B, 0.9 * float(env.z_max[0]) - float(np.max(np.abs(orbit.amplitude))))
-
-
-def _offset(d: _Drive, nxt, dc: DiscreteController, samples: tuple[int, int]) -> tuple[dict, list[str]]:
-    """Step 5 of the module notes: a drift of ``z[0]`` to ``OFFSET_DRIVE OFFSET_MAX_0`` latches FAULT with SENSOR_OFFSET."""
+def _offset(d: _Drive, nxt, dc: DiscreteController, plan: dict) -> tuple[dict, list[str]]:
+    """Step 5 of the module notes: a drift of ``z[0]`` to ``plan["target"]`` latches FAULT with SENSOR_OFFSET."""
     env, host = dc.envelope, d.host
     B = float(env.offset_max[0])
-    ramp, hold = samples
-    if B <= 0:
-        return {"skipped": "no offset test of z[0] (OFFSET_MAX_0 0)"}, []
-    if ramp + hold == 0:
-        return {"skipped": "the run cannot carry the offset drive: too short, or its z[0] at rest (repeated for "
-                           "more than STUCK_LIMIT samples)"}, []
+    if "skipped" in plan:
+        return {"skipped": plan["skipped"]}, []
+    ramp, hold, target = plan["ramp"], plan["hold"], plan["target"]
     before = host.full_state()
     if before.soft < env.offset_arm:
         return {"skipped": f"the offset test is not armed yet (OFFSET_ARM {env.offset_arm} samples)"}, []
     sign = 1.0 if before.z_mean[0] >= 0 else -1.0
-    target = _offset_target(dc)
-    if target < 1.5 * B:
-        return {"skipped": f"the range leaves no room for 1.5 OFFSET_MAX_0 beyond the orbit (at most {target:.3g})"}, []
     step = target / ramp
     sts = []
     for j in range(ramp + hold):
@@ -279,8 +270,8 @@ def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarr
     finite = np.all(np.isfinite(z_fed), axis=1)
     if len(z_fed) < need + 1 or not finite[-need:].all():
         return {"skipped": f"the run has no {need} finite input samples at its end"}, []
-    offset_samples = _offset_window(dc, z_fed, finite, need)
-    need += sum(offset_samples)
+    offset_plan = _offset_plan(dc, z_fed, finite, need)
+    need += offset_plan.get("ramp", 0) + offset_plan.get("hold", 0)
     d = _Drive(host, dc, u_tol)
     if states is not None and len(states) > len(z_fed) - need:
         k, warm = len(z_fed) - need - 1, 0
@@ -311,7 +302,7 @@ def drive_envelope(host: HostController, dc: DiscreteController, z_fed: np.ndarr
         fails += failed
     rec["stuck"], failed = _stuck(d, nxt, env, budget)
     fails += failed
-    rec["offset"], failed = _offset(d, nxt, dc, offset_samples)
+    rec["offset"], failed = _offset(d, nxt, dc, offset_plan)
     fails += failed
     burst, ramp, failed = _burst_and_ramp(d, nxt, injected, env)
     rec.update(burst=burst, ramp=ramp)
