@@ -1,6 +1,6 @@
 """``identify human`` on random synthetic records: the bias and the standard-error coverage of each estimator.
 
-The records are those of tests/design_identify_oe_test.py (its generator, scipy
+The records are those of tests/design/design_identify_oe_test.py (its generator, scipy
 ``solve_ivp``: plant (1) under the mixed law (18) with parameters drawn around the
 paper's Table I, z_d a sinusoid of period 4..9 s, non-uniform 5..15 ms steps,
 0.5 % white noise on z and v, every other record from z(0) = pi/4).  For each

@@ -1,6 +1,6 @@
 """``identify plant`` at 5 % output noise: the output-error (m, d, k) against the truth, over seeds and plants.
 
-Records from tests/design_identify_test.py's generator (``_plant_csv``: scipy
+Records from tests/design/design_identify_test.py's generator (``_plant_csv``: scipy
 ``solve_ivp`` of plant (1) under the exponential chirp of the paper's Appendix C
 band, non-uniform 0.5..1.5 ms steps, output noise a fraction of the output's
 standard deviation).  For each record: the exit code, the largest relative error of

@@ -1,10 +1,10 @@
 """``identify human`` at scale: the blocked route vs the old dense route, time and peak memory, in one run.
 
-The recording is the one of tests/design_identify_test.py made denser: plant (1)
+The recording is the one of tests/design/design_identify_test.py made denser: plant (1)
 with m = 2, d = 10, k = 0 driven by the paper's Table I mixed model (18) along
 z_d of (22) for 50 s, at non-uniform steps of 0.5..1.5 x 50 s / n, with
 measurement noise sigma_z = 1e-3 rad and sigma_v = 0.05 N m (scipy solve_ivp; the
-generator of tests/design_identify_test.py).
+generator of tests/design/design_identify_test.py).
 The derivative window is 1/20 of z_d's period, so it grows with n (9001 samples
 at n = 1e6).
 
@@ -51,7 +51,7 @@ FIX = {"k_hat": 0.0}
 
 
 def write_recording(path: Path, n: int, seed: int = 2020) -> Path:
-    """The Table I recording with n samples over 50 s (module notes; as in tests/design_identify_scale_test.py)."""
+    """The Table I recording with n samples over 50 s (module notes; as in tests/design/design_identify_scale_test.py)."""
     rng = np.random.default_rng(seed)
     h = 50.0 / n
     t = np.cumsum(np.r_[0.0, rng.uniform(0.5 * h, 1.5 * h, n - 1)])

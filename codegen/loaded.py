@@ -10,7 +10,7 @@ slew limit and soft start, with the C's floating-point operations in double. Whe
 ``load_design(p).nlsys(dt)`` is the design's controller alone, this is the controller that
 ships: :meth:`GeneratedController.nlsys` is a ``control.NonlinearIOSystem`` whose state is
 all of ``<name>_state``, bit for bit the double build's and within single-precision rounding
-the float build's (``tests/codegen_loaded_test.py``).
+the float build's (``tests/codegen/codegen_loaded_test.py``).
 
 It does not run the C: ``cpgdesign verify GENDIR`` builds and checks the C itself (its
 sha256, its header against this manifest, the closed loop).

@@ -16,7 +16,7 @@ Usage::
     python -m cpgdesign.codegen.regenerate --update   # rewrite generated/ from the design.json files
     python -m cpgdesign.codegen.regenerate --designs --update   # also re-run the designs
 
-The golden test (``tests/codegen_golden_test.py``) runs the check and, with
+The golden test (``tests/codegen/codegen_golden_test.py``) runs the check and, with
 ``CPGDESIGN_UPDATE_GOLDEN=1``, the update.
 """
 

@@ -14,7 +14,7 @@ returns ``v_i (1 + delta_i)`` instead of its exact value ``v_i``, with
   an ulp of ``y`` is at most ``2^-23 |y|`` in float, and :data:`LIBM_ULPS` = 3: glibc
   documents 2 for ``tanh`` in float and double on x86-64
   (``sysdeps/x86_64/fpu/libm-test-ulps``), but its ``tanhf`` errs by up to 2.05 ulp on
-  [-1, 1] (measured against double ``tanh``, ``tests/codegen_float_soak_test.py``);
+  [-1, 1] (measured against double ``tanh``, ``tests/codegen/codegen_float_soak_test.py``);
   another libm (newlib on the Cortex-M4F) is assumed to do as well;
 * ``|delta_i| = |fl(c) - c| / |c|`` (computed, at most ``u``) for a constant ``c``
   that float does not represent (0 in double: the literals are exact);
@@ -62,7 +62,7 @@ AHO's loop is autonomous: its phase is neutral (a Floquet multiplier at 1), roun
 accumulate along it without bound, and no steady bound exists (``problem``).
 
 Measured against the generated C in a one-hour closed loop (3.6e6 samples of 1 ms,
-``physical_load``, ``tests/codegen_float_soak_test.py``): the largest difference is 1/58
+``physical_load``, ``tests/codegen/codegen_float_soak_test.py``): the largest difference is 1/58
 of the bound (the bound aligns every rounding of the ~1500 samples the loop remembers
 against the force; the measured ones are not aligned), and :func:`rounding_rms`, the same
 sites and linearization with independent uniform roundings, predicts its RMS to 4 %.

@@ -165,7 +165,7 @@ def one_step_error(dc, z, states, u, status, reinit: int | None = None, full_sta
     ``<name>_real``, as the C read it) are fed to :meth:`DiscreteController.step`
     (double precision, with the C's guards and saturation); its ``(x_{k+1}, u_k)`` is
     compared with the C's.  Errors are relative per component to the component's largest
-    toolkit value over the run (the convention of ``tests/codegen_c_test.py``); ``x_0``
+    toolkit value over the run (the convention of ``tests/codegen/codegen_c_test.py``); ``x_0``
     (after ``<name>_init``) is compared with the design's initial state too.
 
     A step with a nonzero status (the envelope acted: an input rejected, a force saturated

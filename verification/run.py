@@ -27,7 +27,7 @@ Pass conditions (all must hold; ``failed`` lists the ones that do not)
   the step Function's instruction count, an upper bound on the rounded operations of
   one step): float ``n 2^-24`` (each operation rounds by at most ``2^-24`` relative to
   its result, and the results are bounded by the run's largest values, the bound of
-  ``tests/codegen_c_test.py``; about ``8e-6`` for the 140 instructions of a 1-DOF RIO,
+  ``tests/codegen/codegen_c_test.py``; about ``8e-6`` for the 140 instructions of a 1-DOF RIO,
   measured ``1e-7 .. 2e-7``); double ``max(1e-12, n 2^-53)`` (the C performs the
   CasADi SX operations in CasADi's order, so only ``libm`` may differ, by an ulp: ``n
   2^-53`` is below ``4e-14`` for the bundled designs; ``1e-12`` leaves room for a

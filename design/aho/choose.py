@@ -31,7 +31,7 @@ tracking errors ``e1, e2``) and slow states (the estimates).
   ``zeta_p - sqrt(zeta_p^2 - 1)``).
 * **Slow rates.**  Theorem 5's averaged matrix ``B = -(T/2) diag(2 eta~/d, kappa~/(omega d))``
   with ``eps (eta~, kappa~) = (eta alpha^2, 2 kappa alpha^2 omega)`` (the factor 2 of the
-  (1, 1) entry, which the printed proof drops, is derived in ``tests/design_aho_lemma_test.py``)
+  (1, 1) entry, which the printed proof drops, is derived in ``tests/design/design_aho_lemma_test.py``)
   gives, per unit time and with the mass put back (``d -> d/m``, ``kappa -> kappa/m``), the
   rates ``lambda_1 = eta alpha^2 m_e / d`` of the frequency estimate and
   ``lambda_2 = kappa alpha^2 / d`` of the damping estimate; in ``tau`` units

@@ -1,7 +1,7 @@
 """``docs/documents.md`` from the document classes' JSON Schemas (never written by hand).
 
 ``python -m cpgdesign.design.documents.reference --update`` rewrites the file; the test
-``tests/documents_test.py`` fails when it is out of date.
+``tests/design/documents_test.py`` fails when it is out of date.
 """
 
 from __future__ import annotations
