@@ -2,7 +2,8 @@
 
 ``cpgdesign example [SPEC] [--out DIR]`` runs, on the bundled physical-load spec by
 default (the default spec of docs/spec.md: paper Sec. III-C3, model (23)), the stages
-that apply to the spec's controller (:func:`controller_kind`):
+that apply to the spec's controller (:func:`controller_kind`; each kind names its stages before
+``codegen``, :attr:`cpgdesign.design.kinds.ControllerKind.example_stages`, from :data:`KIND_STAGES`):
 
 * **1-DOF RIO** (a 1-DOF plant and ``[rio]``):
 
@@ -60,11 +61,12 @@ from pathlib import Path
 
 from cpgdesign.design.documents import ManifestDocument, VerifyDocument, load_design
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.kinds import kind_of
 from cpgdesign.design.rio.choose import needs_choice
 from cpgdesign.flow import controller_kind
 
 __all__ = ["default_spec_path", "controller_kind", "pick_scenario", "extra_scenarios", "run_example", "StageProgress",
-           "TARGETS", "EXTRA_SCENARIOS", "EXTRA_RUN"]
+           "TARGETS", "EXTRA_SCENARIOS", "EXTRA_RUN", "KIND_STAGES"]
 
 #: Verification targets of :func:`run_example`: the host runs the double and the float
 #: build, the emulated Cortex-M4F the float build.
@@ -89,8 +91,9 @@ def default_spec_path() -> Path:
 def pick_scenario(spec_name: str, doc) -> tuple[str, str]:
     """The verification scenario of the example, and why.
 
-    An AHO is verified with the scenario the spec's name ends in (``thesis_fig33`` ->
-    ``fig33``, ``thesis_fig34`` -> ``fig34``) when that is a registered AHO scenario
+    A kind that says so (:attr:`~cpgdesign.design.kinds.ControllerKind.scenario_from_spec_name`: the
+    AHO) is verified with the scenario the spec's name ends in (``thesis_fig33`` -> ``fig33``,
+    ``thesis_fig34`` -> ``fig34``) when that is a registered scenario of the kind
     (:data:`cpgdesign.verification.scenarios.SCENARIOS`) that can be built for the design;
     every other case, and every RIO, uses ``nominal`` (the design's own plant, and its
     human and target for a RIO).
@@ -109,18 +112,19 @@ def pick_scenario(spec_name: str, doc) -> tuple[str, str]:
     """
     from cpgdesign.verification.scenarios import build_scenario, scenario_names
 
-    if doc.controller == "aho":
+    kind = kind_of(doc)
+    if kind.scenario_from_spec_name:
         parts = spec_name.split("_")
         for i in range(len(parts)):
             name = "_".join(parts[i:])
-            if name == "nominal" or name not in scenario_names("aho"):
+            if name == "nominal" or name not in scenario_names(kind.name):
                 continue
             try:
                 build_scenario(name, doc)
             except SpecError as exc:
                 return "nominal", f"the spec's name ends in `{name}`, a scenario that does not fit this design ({exc})"
             return name, f"the spec's name {spec_name} ends in it"
-        return "nominal", f"the spec's name {spec_name} names no other AHO scenario"
+        return "nominal", f"the spec's name {spec_name} names no other {kind.label} scenario"
     return "nominal", "a RIO is verified on its own design"
 
 
@@ -529,7 +533,8 @@ def _stage_verify(run: _Run) -> int:
 
     doc = load_design(run.out / "design" / "design.json")
     scenario, why = pick_scenario(run.spec.name, doc)
-    loop = "plant and human" if doc.controller != "aho" else "plant; an AHO has no human model"
+    kind = kind_of(doc)
+    loop = "plant and human" if kind.has_human else f"plant; an {kind.label} has no human model"
     run.heading(f"Verification of the generated C (closed loop with the scenario's {loop})")
     run.lines += [f"Scenario: `{scenario}` ({SCENARIOS[doc.controller][scenario]}); chosen because {why}.", ""]
     return _verify_table(run, scenario, _verify_runs(run), lambda real, target: f"verify/{real}_{target}")
@@ -553,17 +558,24 @@ def _scenario_stage(name: str):
     return stage
 
 
+#: The stages a controller kind's :attr:`~cpgdesign.design.kinds.ControllerKind.example_stages` name:
+#: ``(name in the report, stage)``.
+KIND_STAGES = {"region": ("region", _stage_region), "conditions": ("conditions", _stage_conditions),
+               "rio_design": ("design", _stage_design_rio), "modal_design": ("design", _stage_design_modal),
+               "aho_simulate": ("simulate", _stage_simulate_aho), "aho_design": ("design", _stage_design_aho)}
+
+
 def _stages(spec, kind: str) -> list:
-    """``(name, stage)`` pairs for ``kind``; ``stage`` None: does not apply (see :func:`_not_applicable`)."""
-    if kind == "rio" and needs_choice(spec):  # the region and the conditions are drawn at the chosen values
-        first = [("design", _stage_design_rio), ("region", _stage_region), ("conditions", _stage_conditions)]
-    elif kind == "rio":
-        first = [("region", _stage_region), ("conditions", _stage_conditions), ("design", _stage_design_rio)]
-    elif kind == "rio_modal":
-        first = [("design", _stage_design_modal)]
-    else:
-        first = [("simulate", _stage_simulate_aho), ("design", _stage_design_aho)]
-    if kind == "aho" and spec.aho.mode != "entrainment":
+    """``(name, stage)`` pairs for ``kind``; ``stage`` None: does not apply (see :func:`_not_applicable`).
+
+    The kind's stages first (:data:`KIND_STAGES`), the design first when it chooses values the spec leaves
+    out (the others are drawn at them); codegen and verify where there is a force output; the extra scenarios.
+    """
+    k = kind_of(kind)
+    first = [KIND_STAGES[name] for name in k.example_stages]
+    if needs_choice(spec):
+        first.sort(key=lambda stage: stage[0] != "design")  # stable: the others keep their order
+    if not k.force_output(spec):
         return first + [("codegen", None), ("verify", None)]
     return (first + [("codegen", _stage_codegen), ("verify", _stage_verify)]
             + [(name, _scenario_stage(name)) for name in extra_scenarios(kind)])

@@ -8,8 +8,8 @@ controller ``x' = f(x, z)``, ``u = h(x, z)`` (:mod:`cpgdesign.codegen.controller
 * ``u_k = h(x_k, z_k)`` for the RIO: the output from the state at the start of the
   sample, before it advances (so a sample of ``z`` acts on ``u`` one sample later);
   ``u_k = h(x_{k+1}, z_k)`` for the AHO, the state at the sample's end, which removes the
-  loop's effective delay of one sample (:func:`cpgdesign.design.models.controller.discrete_step`,
-  :data:`~cpgdesign.design.models.controller.DISCRETE_OUTPUT`).
+  loop's effective delay of one sample (:func:`cpgdesign.design.models.controller.discrete_step`;
+  the kind's :attr:`~cpgdesign.design.kinds.ControllerKind.discrete_output`).
 
 The generated C is emitted from :attr:`DiscreteController.step_function` itself
 (:mod:`cpgdesign.codegen.emit`), so this Function is the reference verification compares
@@ -85,8 +85,9 @@ period), against 78 % / 191 % when the person adapts twice as fast / slow: the d
 compensates 97 % of the damping, so the loop's net damping is small and every mismatch of
 the two forces is amplified.  A linear ramp cannot follow a first-order adaptation closely
 enough (ramps of 1 to 12 periods against the same person: 78 % at best, measured).  The
-default (:data:`SOFT_START_DEFAULT`) is that matched soft start for the RIO kinds and none
-for the AHO, whose force starts at 0 and grows as its damping estimate adapts.  The
+default (each kind's :attr:`~cpgdesign.design.kinds.ControllerKind.soft_start_periods`) is that matched
+soft start for the RIO kinds and none for the AHO, whose force starts at 0 and grows as its damping
+estimate adapts.  The
 verification scenarios whose human relies on the machine's force from the start measure
 after the ramp (:meth:`cpgdesign.verification.scenario_base.ScenarioDefinition.for_controller`),
 and verify's continuous-time reference applies the C's soft start
@@ -115,6 +116,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.kinds import SOFT_START_PERIODS, kind_of
 from cpgdesign.design.models.controller import discrete_output, discrete_step
 from cpgdesign.design.rio.switch_on import engage_keeps_state
 from cpgdesign.design.errors import SpecError
@@ -147,7 +149,6 @@ __all__ = [
     "FAULT_RAMP_PERIODS",
     "SOFT_START_PERIODS",
     "SOFT_START_TIME_CONSTANTS",
-    "SOFT_START_DEFAULT",
     "soft_start_samples",
     "MARGINS_WHY",
 ]
@@ -217,20 +218,14 @@ OFFSET_FRACTION = 0.5
 #: Time constant of each of the offset test's two low-pass stages, in rad of the design frequency:
 #: ``tau = OFFSET_TIME_CONSTANT / omega`` (the orbit's ripple in the mean is ``(omega tau)^-2`` = 1 % of it).
 OFFSET_TIME_CONSTANT = 10.0
-#: The offset test waits this many design periods after init or engage (at least the soft start), per controller
-#: kind (module notes): the RIO's soft start covers its settling; the AHO has none and adapts for longer (thesis
-#: Fig. 3.4: a non-targeted DOF displaced at t = 0 decays over about 20 periods).
-OFFSET_ARM_PERIODS = {"rio": 0.0, "rio_modal": 0.0, "aho": 20.0}
 #: Fault ramp as a fraction of the design period.
 FAULT_RAMP_PERIODS = 0.25
 #: Time constants of the soft start's first-order rise in its length (module notes).
 SOFT_START_TIME_CONSTANTS = 10.0
-#: The soft start matched to the switch_on scenario's human, in design periods (module notes):
-#: SOFT_START_TIME_CONSTANTS x its adaptation time constant of 1 design period.
-SOFT_START_PERIODS = 10.0
-#: The default soft start, in design periods, per controller kind (module notes): the RIO's the one matched
-#: to the switch_on human; the AHO's none (its force starts at 0 and grows as its damping estimate adapts).
-SOFT_START_DEFAULT = {"rio": SOFT_START_PERIODS, "rio_modal": SOFT_START_PERIODS, "aho": 0.0}
+# SOFT_START_PERIODS (from cpgdesign.design.kinds): the soft start matched to the switch_on scenario's human, in
+# design periods (module notes), SOFT_START_TIME_CONSTANTS x its adaptation time constant of 1 design period; the
+# RIO kinds' default.  Each controller kind declares its default soft start and how long the offset test waits
+# after init or engage (soft_start_periods, offset_arm_periods of its ControllerKind).
 
 #: Why the margins are what they are (module notes), one line for the header's comment.
 MARGINS_WHY = (f"margins {Z_MARGIN:g} (z, jump, state): the verification scenarios leave the orbit by up to "
@@ -532,7 +527,7 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
         return FAULT_RAMP_PERIODS * 2 * math.pi / orb.omega
 
     def soft_start():
-        periods = SOFT_START_DEFAULT.get(cont.controller, 0.0)
+        periods = kind_of(cont.controller).soft_start_periods
         if periods > 0:
             notes["soft_start"] = (f"{periods:g} design periods, matched to a human who sheds the machine's share "
                                    "of the force with a time constant of one design period (cpgdesign verify "
@@ -581,7 +576,7 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
                         "(at most 2**30)")
     n_ramp = max(1, int(round(fr / dt)))
     n_soft = soft_start_samples(ss, orb.omega if orb is not None else None, dt, label)
-    arm_periods = OFFSET_ARM_PERIODS.get(cont.controller, 0.0) if orb is not None else 0.0
+    arm_periods = kind_of(cont.controller).offset_arm_periods if orb is not None else 0.0
     n_arm = max(n_soft, int(round(arm_periods * 2 * math.pi / (orb.omega * dt))) if arm_periods else 0)
     notes["offset_arm"] = (f"{n_arm} samples after init or engage: the soft start"
                            + (f", or {arm_periods:g} design periods if longer (the {cont.controller.upper()} adapts "
@@ -764,7 +759,7 @@ class DiscreteController:
         stays within ``x_max``: the proven bound) and an AHO adapts to the person instead of the
         plant: both are switched on from their initial state.
         """
-        return self.controller in ("rio", "rio_modal") and engage_keeps_state(self.continuous.forced_floquet_max)
+        return kind_of(self.controller).engage_keeps_state and engage_keeps_state(self.continuous.forced_floquet_max)
 
     def engage_state(self, state: ControllerState) -> ControllerState:
         """The state after ``<name>_engage(state)`` (a copy; unchanged while FAULT is latched)."""

@@ -37,6 +37,7 @@ from cpgdesign.design.documents.base import cpgdesign_version
 from cpgdesign.design.documents.manifest import (BuildFlags, DesignReference, EnvelopeRecord, FloatRoundingRecord,
                                                   SampledRecord)
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.kinds import kind_of
 from cpgdesign.design.models.controller import discrete_output
 
 from .controllers import continuous_controller
@@ -206,7 +207,7 @@ def _engage_text(dc: DiscreteController) -> str:
                 f"orbit (forced multiplier {forced:.4g} < 1 per period), so its force is the orbit's at once.  "
                 f"Keep calling {dc.name}_step while the force is off.")
     why = ("the RIO driven by z alone drifts from the orbit (forced multiplier "
-           f"{forced:.4g} >= 1 per period)" if forced is not None and dc.controller in ("rio", "rio_modal")
+           f"{forced:.4g} >= 1 per period)" if forced is not None and kind_of(dc.controller).engage_keeps_state
            else "the controller is started from its initial state when its force is applied")
     return f"{dc.name.upper()}_ENGAGE_KEEPS_STATE 0: as {dc.name}_init (FAULT excepted): {why}."
 
@@ -346,7 +347,7 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
     Parameters
     ----------
     design : dict or path
-        A parsed ``design.json`` or its path (``controller`` "rio" or "aho").
+        A parsed ``design.json`` or its path (``controller`` a kind of :data:`cpgdesign.design.kinds.KINDS`).
     out_dir : path
         Directory to write into (created if missing; files of the same name replaced).
     settings : CodegenSettings, optional

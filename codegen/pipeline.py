@@ -3,7 +3,7 @@
 :func:`plan_codegen` takes a design (a ``design.json`` path or a document) and the settings and
 decides, before anything is written:
 
-1. a design that claims ``verified`` has its certificate recomputed (:func:`~.certify.recertify`);
+1. a design that claims ``verified`` has its certificate recomputed (:func:`cpgdesign.design.certify.recertify`);
    a disagreement refuses (``force`` generates anyway, not certified);
 2. ``auto_dt``: the longest sample time of :data:`~.sampled.RATES_HZ` whose sampled-data
    certificate holds (none holds: refused; ``force`` takes the fastest);
@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .certify import recertify
+from cpgdesign.design.certify import recertify
+
 from .controllers import continuous_controller
 from .discrete import discrete_controller
 from .generate import design_source, generate, sampled_for

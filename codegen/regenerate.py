@@ -34,14 +34,9 @@ from .settings import REALS, CodegenSettings
 
 __all__ = ["EXAMPLES", "GENERATED", "SPECS", "regenerate", "compare_trees", "run_design", "main"]
 
-#: Bundled example specs with checked-in generated C: name -> controller ("rio"/"aho").
-EXAMPLES = {
-    "physical_load": "rio",
-    "thesis_sec26": "rio",
-    "thesis_fig33": "aho",
-    "thesis_fig34": "aho",
-    "two_dof_rayleigh": "rio",
-}
+#: Bundled example specs with checked-in generated C (each designed for the kind its spec asks for:
+#: :func:`cpgdesign.design.kinds.kind_for_spec`).
+EXAMPLES = ("physical_load", "thesis_sec26", "thesis_fig33", "thesis_fig34", "two_dof_rayleigh")
 
 _ROOT = Path(__file__).resolve().parent.parent
 #: The checked-in tree (source checkout / editable install only).
@@ -54,21 +49,13 @@ ENVIRONMENT_KEYS = ("tools",)
 
 
 def run_design(example: str):
-    """The design layer's design.json document for a bundled example (as ``rio/aho design`` write it)."""
+    """The design layer's design.json document for a bundled example (as ``rio/aho design`` write it): the design
+    procedure of the spec's controller kind (:attr:`cpgdesign.design.kinds.ControllerKind.design`)."""
+    from cpgdesign.design.kinds import kind_for_spec
     from cpgdesign.design.spec.parse import load_spec
 
     spec = load_spec(SPECS / f"{example}.toml")
-    if EXAMPLES[example] == "rio" and spec.plant.n > 1:
-        from cpgdesign.design.rio.modal import design_multi
-
-        return design_multi(spec).document()
-    if EXAMPLES[example] == "rio":
-        from cpgdesign.design.rio.design import design_rio
-
-        return design_rio(spec).document()
-    from cpgdesign.design.aho.design import design_aho
-
-    return design_aho(spec).document()
+    return kind_for_spec(spec).design(spec).document()
 
 
 def regenerate(root: Path, designs: bool = False, source: Path | None = None) -> list[Path]:

@@ -28,6 +28,7 @@ from cpgdesign.codegen.loaded import GeneratedController, load_generated as _loa
 from cpgdesign.codegen.pipeline import plan_codegen
 from cpgdesign.codegen.settings import CodegenSettings
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.kinds import kind_for_spec, kind_of
 from cpgdesign.design.spec.parse import Spec, load_spec
 
 __all__ = ["design", "DesignResult", "Generated", "load_generated", "controller_kind", "write_design_figures"]
@@ -35,49 +36,18 @@ __all__ = ["design", "DesignResult", "Generated", "load_generated", "controller_
 
 def controller_kind(spec: Spec) -> str:
     """The controller a spec is designed for: ``"aho"`` (``[aho]`` and no ``[rio]``), ``"rio_modal"``
-    (an n-DOF plant) or ``"rio"`` (1 DOF, or no plant: the design then names the missing table)."""
-    if spec.aho is not None and spec.rio is None:
-        return "aho"
-    if spec.plant is not None and spec.plant.n > 1:
-        return "rio_modal"
-    return "rio"
+    (an n-DOF plant) or ``"rio"`` (1 DOF, or no plant: the design then names the missing table); the kind
+    that recognises the spec (:func:`cpgdesign.design.kinds.kind_for_spec`)."""
+    return kind_for_spec(spec).name
 
 
 def write_design_figures(kind: str, procedure, spec: Spec, out_dir, robust=None) -> list[Path]:
-    """The figures of a design, as ``rio design`` / ``aho design`` write them into ``out_dir``."""
+    """The figures of a design, as ``rio design`` / ``aho design`` write them into ``out_dir``: those of the
+    kind (:attr:`cpgdesign.design.kinds.ControllerKind.write_figures`); the paths written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     before = set(out.iterdir())
-    if kind == "aho":
-        from cpgdesign.design.figures.aho import plot_gain_sweep, plot_multipliers
-
-        plot_multipliers(procedure.floquet.multipliers, out / "floquet.png", f"{spec.name}: Floquet multipliers")
-        if procedure.sweep is not None:
-            plot_gain_sweep(procedure.sweep, out / "gain_sweep.png", f"{spec.name}: gain sweep")
-    elif kind == "rio_modal":
-        from cpgdesign.design.figures.modal import plot_design_multi
-
-        plot_design_multi(procedure, out)
-    else:
-        from cpgdesign.design.figures.common import plot_zeta_scan, save_figure
-        from cpgdesign.design.figures.rio import plot_h_sweep, plot_orbit
-
-        des, spec = procedure, procedure.spec
-        if des.choice is not None:
-            from cpgdesign.design.figures.choice import choice_figure
-
-            choice_figure(des.choice, out / "choice.png", spec.name)
-        plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
-        hc = des.h_choice
-        plot_h_sweep(hc.sweep, out / "floquet.png", spec.name, interval=des.scan.interval, theorem1=hc.theorem1,
-                     chosen=(des.h, des.floquet.floquet_max, des.orbit.zeta, des.damping[2]))
-        plot_orbit(des.orbit, des.g, spec.rio.delta, out / "orbit.png", spec.name)
-        if robust is not None:
-            from cpgdesign.design.figures.robust import robust_design_figure
-
-            save_figure(robust_design_figure(robust, title=f"{spec.name}: robust design, "
-                                             + ("certified over the whole set" if robust.certified
-                                                else "NOT certified")), out / "robust_design.png")
+    kind_of(kind).write_figures(procedure, spec, out, robust=robust)
     return sorted(set(out.iterdir()) - before)
 
 
@@ -148,7 +118,8 @@ class DesignResult:
     ----------
     spec : Spec
         The spec as designed (with the chosen values where the spec left them out).
-    kind : {"rio", "rio_modal", "aho"}
+    kind : str
+        The controller kind (:data:`cpgdesign.design.kinds.KINDS`: ``"rio"``, ``"rio_modal"``, ``"aho"``).
     procedure
         The design procedure's own result (``RIODesign``, ``MultiDesign`` or ``AHODesign``).
     robust
@@ -176,10 +147,10 @@ class DesignResult:
         return list(f() if callable(f) else f)
 
     def report(self) -> str:
-        """The design report (Markdown): ``rio design``'s report.md for a 1-DOF RIO, else the conditions."""
-        if self.kind == "rio":
-            from cpgdesign.design.rio.design import format_report
-
+        """The design report (Markdown): ``rio design``'s report.md for a 1-DOF RIO (the kind's
+        :attr:`~cpgdesign.design.kinds.ControllerKind.format_report`), else the conditions."""
+        format_report = kind_of(self.kind).format_report
+        if format_report is not None:
             return format_report(self.procedure)
         doc = self.document
         lines = [f"# {self.spec.name}: {self.kind} design", "",
@@ -252,21 +223,10 @@ def design(spec, *, options=None, progress: Callable | None = None) -> DesignRes
     """
     if not isinstance(spec, Spec):
         spec = load_spec(spec)
-    kind = controller_kind(spec)
-    if kind == "aho":
-        from cpgdesign.design.aho.design import design_aho
-
-        return DesignResult(spec=spec, kind=kind, procedure=design_aho(spec))
-    if kind == "rio_modal":
-        from cpgdesign.design.rio.modal import design_multi
-
-        return DesignResult(spec=spec, kind=kind, procedure=design_multi(spec, None, options=options))
-    if spec.uncertainty is not None:
-        from cpgdesign.design.rio.robust_design import robust_design
-
-        rd = robust_design(spec, options, progress=progress)
-        return DesignResult(spec=rd.design.spec, kind=kind, procedure=rd.design, robust=rd)
-    from cpgdesign.design.rio.design import design_rio
-
-    des = design_rio(spec, options, progress=progress)
-    return DesignResult(spec=des.spec, kind=kind, procedure=des)
+    kind = kind_for_spec(spec)
+    if spec.uncertainty is not None and kind.robust_design is not None:
+        rd = kind.robust_design(spec, options, progress=progress)
+        return DesignResult(spec=rd.design.spec, kind=kind.name, procedure=rd.design, robust=rd)
+    procedure = kind.design(spec, options, progress=progress)
+    # a procedure that chose values the spec left out (the 1-DOF RIO) carries the spec as designed
+    return DesignResult(spec=getattr(procedure, "spec", spec), kind=kind.name, procedure=procedure)

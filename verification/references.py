@@ -14,6 +14,8 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.kinds import kind_of
+
 from .cosim import (Scenario, controller_loop_function, rio_multi_reference_loop, rio_reference_loop,
                     simulate_continuous)
 
@@ -27,7 +29,8 @@ def continuous_reference(sc: Scenario, doc, dc, t: np.ndarray) -> tuple[np.ndarr
     ----------
     sc : Scenario
     doc : DesignDocument
-        ``controller`` picks the loop: ``rio``, ``rio_modal``, else the controller of ``dc``.
+        Its kind picks the loop (:attr:`~cpgdesign.design.kinds.ControllerKind.reference_loop`): the RIO's
+        closed loop (13), the n-DOF RIO's (2.21) + (2.26), or the plant with the controller of ``dc``.
     dc : DiscreteController
         Its initial state starts the controller; its ``continuous`` model is the AHO's.
     t : ndarray (N,)
@@ -40,20 +43,36 @@ def continuous_reference(sc: Scenario, doc, dc, t: np.ndarray) -> tuple[np.ndarr
         The controller's force.
     """
     X0 = np.concatenate([sc.xp0, dc.x0])
-    if doc.controller == "rio":
-        loop, out = rio_reference_loop(sc, {k: float(getattr(doc.params, k)) for k in ("g", "h", "mu", "varpi")})
-    elif doc.controller == "rio_modal":
-        loop, out = rio_multi_reference_loop(sc, doc)
-    else:
-        cont = dc.continuous
-        loop = controller_loop_function(sc, cont.f, cont.h)
-        X = ca.SX.sym("X", loop.size1_in(0))
-        tt = ca.SX.sym("t")
-        p = ca.SX.sym("p", loop.size1_in(2))
-        out = ca.Function("u", [X, tt, p], [cont.h(X[2 * sc.n:], X[:sc.n])])
+    loop, out = _REFERENCE_LOOPS[kind_of(doc).reference_loop](sc, doc, dc)
     if dc.envelope.soft_start:
         loop, out = _with_soft_start(sc, dc, loop, out)
     return simulate_continuous(sc, loop, X0, t, out)
+
+
+def _closed_loop(sc: Scenario, doc, dc) -> tuple[ca.Function, ca.Function]:
+    """The 1-DOF RIO's closed loop (13) with the design's gains (:func:`~.cosim.rio_reference_loop`)."""
+    return rio_reference_loop(sc, {k: float(getattr(doc.params, k)) for k in ("g", "h", "mu", "varpi")})
+
+
+def _modal_closed_loop(sc: Scenario, doc, dc) -> tuple[ca.Function, ca.Function]:
+    """The n-DOF RIO's closed loop (2.21) + (2.26) (:func:`~.cosim.rio_multi_reference_loop`)."""
+    return rio_multi_reference_loop(sc, doc)
+
+
+def _controller_loop(sc: Scenario, doc, dc) -> tuple[ca.Function, ca.Function]:
+    """The scenario's plant with the vector field and output map of ``dc``'s continuous controller."""
+    cont = dc.continuous
+    loop = controller_loop_function(sc, cont.f, cont.h)
+    X = ca.SX.sym("X", loop.size1_in(0))
+    tt = ca.SX.sym("t")
+    p = ca.SX.sym("p", loop.size1_in(2))
+    out = ca.Function("u", [X, tt, p], [cont.h(X[2 * sc.n:], X[:sc.n])])
+    return loop, out
+
+
+#: The continuous-time loops, by the name a controller kind gives
+#: (:attr:`~cpgdesign.design.kinds.ControllerKind.reference_loop`).
+_REFERENCE_LOOPS = {"closed_loop": _closed_loop, "modal_closed_loop": _modal_closed_loop, "controller": _controller_loop}
 
 
 def _with_soft_start(sc: Scenario, dc, loop: ca.Function, out: ca.Function) -> tuple[ca.Function, ca.Function]:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from cpgdesign.design.documents import parse_design
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.kinds import KINDS as CONTROLLER_KINDS
 
 from .cosim import Scenario
 from .scenario_base import ScenarioDefinition, ScenarioRun
@@ -54,8 +55,9 @@ __all__ = [
     "physical_load_scenario",
 ]
 
-#: Controller kinds (design.json ``controller``), in the order of :data:`SCENARIOS`.
-KINDS = ("rio", "rio_modal", "aho")
+#: Controller kinds (design.json ``controller``), in the order of :data:`SCENARIOS`: the registry's
+#: (:data:`cpgdesign.design.kinds.KINDS`).
+KINDS = tuple(CONTROLLER_KINDS)
 
 #: Every scenario, in the order of ``--help`` and docs/commands.md.
 REGISTRY = (RIONominal(), ThesisTable21(), PaperFig2(), PhysicalLoad(), SwitchOn(), RigScenario(), RIOModalNominal(),

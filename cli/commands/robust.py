@@ -86,11 +86,11 @@ def run_robust(design_path, box: dict, out_dir, n: int = 21, subjects=None) -> E
     SpecError
         Bad design file, not a 1-DOF RIO, bad ``--n``.
     """
-    from cpgdesign.design.documents import load_design
+    from cpgdesign.design.documents import RIODesignDocument, load_design
     from cpgdesign.design.rio.robust import robust_check
 
     doc = load_design(design_path)
-    if doc.controller != "rio":
+    if doc.controller != RIODesignDocument.CONTROLLER:
         raise SpecError(f"{design_path}: controller: rio robust is for a 1-DOF RIO design (got {doc.controller!r})")
     res = robust_check(doc, box, n=n, subjects=subjects,
                        progress=lambda text: print(f"cpgdesign: rio robust: {text}", file=sys.stderr))

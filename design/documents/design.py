@@ -20,6 +20,7 @@ from typing import ClassVar
 
 from cpgdesign.design.documents.base import Document, Record, json_loads, key
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.kinds import KINDS
 
 __all__ = ["DesignDocument", "RIODesignDocument", "RIOModalDesignDocument", "AHODesignDocument",
            "RIOParams", "RIOModalParams", "AHOParams", "ToleranceMethod", "AHOModal", "PlantMatrices",
@@ -320,8 +321,8 @@ class RIOModalDesignDocument(DesignDocument):
 
     @classmethod
     def upgrade(cls, doc: dict) -> dict:
-        if "schema_version" not in doc and doc.get("controller") == "rio":
-            doc = dict(doc, controller="rio_modal")
+        if "schema_version" not in doc and doc.get("controller") == RIODesignDocument.CONTROLLER:
+            doc = dict(doc, controller=cls.CONTROLLER)
         return super().upgrade(doc)
 
 
@@ -446,9 +447,9 @@ class AHODesignDocument(DesignDocument):
                         fail(f"{where}.{k}", f"must have shape {(n, n)} (got {_shape_text(shape)})")
 
 
-#: design.json class by ``controller``.
-DESIGN_CLASSES: dict[str, type[DesignDocument]] = {
-    "rio": RIODesignDocument, "rio_modal": RIOModalDesignDocument, "aho": AHODesignDocument}
+#: design.json class by ``controller``: each kind's :attr:`~cpgdesign.design.kinds.ControllerKind.document`, in the
+#: registry's order (the classes above are defined by now, so the registry resolves them from this module).
+DESIGN_CLASSES: dict[str, type[DesignDocument]] = {name: kind.document for name, kind in KINDS.items()}
 
 
 def design_schema() -> dict:
@@ -503,7 +504,7 @@ def _kind(doc, label: str) -> type[DesignDocument]:
     kind = doc.get("controller")
     if "controller" not in doc:
         raise SpecError(f"{label}: controller: missing (is this a design.json from 'rio design' or 'aho design'?)")
-    if kind == "rio" and "schema_version" not in doc and ("n" in doc or isinstance(
+    if kind == RIODesignDocument.CONTROLLER and "schema_version" not in doc and ("n" in doc or isinstance(
             (doc.get("params") or {}).get("g") if isinstance(doc.get("params"), dict) else None, list)):
         return RIOModalDesignDocument
     if not isinstance(kind, str) or kind not in DESIGN_CLASSES:

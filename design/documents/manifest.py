@@ -12,6 +12,7 @@ from typing import ClassVar
 
 from cpgdesign.design.documents.base import Document, Record, key
 from cpgdesign.design.documents.design import NAME_SCHEMA
+from cpgdesign.design.kinds import KINDS
 
 __all__ = ["ManifestDocument", "DesignReference", "BuildFlags", "EnvelopeRecord", "SampledRecord",
            "FloatRoundingRecord", "FmuReference"]
@@ -155,7 +156,7 @@ class ManifestDocument(Document):
     DESCRIPTION: ClassVar[str] = "Written by cpgdesign codegen next to the generated C; read by cpgdesign verify."
 
     name: str = key("controller name = C prefix", **NAME_SCHEMA)
-    controller: str = key("the design's controller kind", enum=["rio", "rio_modal", "aho"])
+    controller: str = key("the design's controller kind", enum=list(KINDS))
     schema_version: int = key("manifest.json schema version", const=1)
     real: str = key("C real type", enum=["double", "float"])
     dt: float = key("sample time (s) the step was generated for", exclusiveMinimum=0)
@@ -204,9 +205,9 @@ class ManifestDocument(Document):
     @classmethod
     def upgrade(cls, doc: dict) -> dict:
         if "schema_version" not in doc:
-            from cpgdesign.design.documents.design import _insert_after
+            from cpgdesign.design.documents.design import RIODesignDocument, RIOModalDesignDocument, _insert_after
 
             doc = _insert_after(doc, "controller", "schema_version", 1)
-            if doc.get("controller") == "rio" and doc.get("nz", 1) != 1:
-                doc["controller"] = "rio_modal"
+            if doc.get("controller") == RIODesignDocument.CONTROLLER and doc.get("nz", 1) != 1:
+                doc["controller"] = RIOModalDesignDocument.CONTROLLER
         return doc

@@ -7,7 +7,7 @@
 * :func:`plot_hebbian` -- Fig 3.2: frequency estimates of (3.34) for large and small
   ``epsilon`` next to the AHO's ``y1``.
 * :func:`plot_multipliers`, :func:`plot_gain_sweep` -- the design's Floquet multipliers
-  and its gain sweep.
+  and its gain sweep (both written by :func:`design_figures`, as ``aho design`` does).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from cpgdesign.design.figures.common import save_figure  # noqa: E402
 
-__all__ = ["plot_simulation", "plot_hebbian", "plot_multipliers", "plot_gain_sweep"]
+__all__ = ["plot_simulation", "plot_hebbian", "plot_multipliers", "plot_gain_sweep", "design_figures"]
 
 
 def _truth_steps(ax, res, index: int, label: str) -> None:
@@ -127,3 +127,11 @@ def plot_gain_sweep(sweep, path, title: str = "") -> pathlib.Path:
     ax.set_title(title or "Gain sweep")
     ax.legend(fontsize=8)
     return save_figure(fig, path, dpi=110)
+
+
+def design_figures(procedure, spec, out, robust=None) -> None:
+    """The figures ``aho design`` writes into the directory ``out``: ``floquet.png`` (the multipliers) and, after
+    a gain sweep, ``gain_sweep.png`` (``robust`` unused: the AHO has no ``[uncertainty]`` design)."""
+    plot_multipliers(procedure.floquet.multipliers, out / "floquet.png", f"{spec.name}: Floquet multipliers")
+    if procedure.sweep is not None:
+        plot_gain_sweep(procedure.sweep, out / "gain_sweep.png", f"{spec.name}: gain sweep")

@@ -2,7 +2,7 @@
 
 Agg backend; every ``plot_*`` function takes the design (a
 :class:`~cpgdesign.design.rio.modal.RIOMultiDesign`) and the PNG's path, writes the PNG and
-returns its path.  :func:`plot_design_multi`
+returns its path.  :func:`plot_design_multi` (and :func:`design_figures`, as ``rio design`` calls it)
 writes all four for a :class:`~cpgdesign.design.rio.modal.RIOMultiDesign`.
 """
 
@@ -22,7 +22,8 @@ from cpgdesign.design.figures.common import save_figure  # noqa: E402
 if TYPE_CHECKING:
     from cpgdesign.design.rio.modal import RIOMultiDesign
 
-__all__ = ["plot_mode_floquet", "plot_mode_zeta_scans", "plot_mode_orbits", "plot_power", "plot_design_multi"]
+__all__ = ["plot_mode_floquet", "plot_mode_zeta_scans", "plot_mode_orbits", "plot_power", "plot_design_multi",
+           "design_figures"]
 
 
 def _finish(fig, ax, path: Path, xlabel: str, ylabel: str, title: str, zero: float | None = None) -> Path:
@@ -124,3 +125,9 @@ def plot_design_multi(des: "RIOMultiDesign", out: Path) -> list:
     if des.power is not None:
         paths.append(plot_power(des, out / "power.png"))
     return paths
+
+
+def design_figures(procedure: "RIOMultiDesign", spec, out: Path, robust=None) -> None:
+    """The figures ``rio design`` writes into ``out`` for an n-DOF plant (:func:`plot_design_multi`; ``spec`` and
+    ``robust`` unused: the modal design has no ``[uncertainty]`` design)."""
+    plot_design_multi(procedure, out)

@@ -1,6 +1,7 @@
 """Figures of the RIO design procedure: the h sweep (thesis Fig. 2.4 middle/bottom) and the orbit.
 
-Agg backend; every function writes a PNG and returns its path.
+Agg backend; every function writes a PNG and returns its path (:func:`design_figures`: those of
+``rio design``, into a directory).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from cpgdesign.design.figures.common import save_figure  # noqa: E402
 from cpgdesign.design.rio.grid import FloquetRegion  # noqa: E402
 from cpgdesign.design.rio.sweep import RIOSweep  # noqa: E402
 
-__all__ = ["plot_h_sweep", "plot_orbit", "plot_floquet_region"]
+__all__ = ["plot_h_sweep", "plot_orbit", "plot_floquet_region", "design_figures"]
 
 
 def _h_axis(ax, h: np.ndarray) -> None:
@@ -181,3 +182,38 @@ def _grey_label(grid: FloquetRegion) -> str:
     if fast:
         return f"no orbit found ({missing}) or skipped as too fast for the RK4 steps ({fast})"
     return "no orbit found" + (f" ({missing})" if missing else "")
+
+
+def design_figures(procedure, spec, out: Path, robust=None) -> None:
+    """The figures ``rio design`` writes into ``out`` for a 1-DOF RIO design.
+
+    Parameters
+    ----------
+    procedure : RIODesign
+        The design (its own ``spec``, with the values it chose, titles the figures).
+    spec : Spec
+        Unused: the design's spec is drawn.
+    out : Path
+        Directory: ``choice.png`` (when the design chose ``delta`` and ``varpi``), ``zeta_scan.png``,
+        ``floquet.png``, ``orbit.png`` and, with ``robust``, ``robust_design.png``.
+    robust : RobustDesign, optional
+        The robust design with ``[uncertainty]``.
+    """
+    from cpgdesign.design.figures.common import plot_zeta_scan
+
+    des, spec = procedure, procedure.spec
+    if des.choice is not None:
+        from cpgdesign.design.figures.choice import choice_figure
+
+        choice_figure(des.choice, out / "choice.png", spec.name)
+    plot_zeta_scan(des.scan, out / "zeta_scan.png", spec.name, zeta_design=des.orbit.zeta)
+    hc = des.h_choice
+    plot_h_sweep(hc.sweep, out / "floquet.png", spec.name, interval=des.scan.interval, theorem1=hc.theorem1,
+                 chosen=(des.h, des.floquet.floquet_max, des.orbit.zeta, des.damping[2]))
+    plot_orbit(des.orbit, des.g, spec.rio.delta, out / "orbit.png", spec.name)
+    if robust is not None:
+        from cpgdesign.design.figures.robust import robust_design_figure
+
+        save_figure(robust_design_figure(robust, title=f"{spec.name}: robust design, "
+                                         + ("certified over the whole set" if robust.certified
+                                            else "NOT certified")), out / "robust_design.png")

@@ -4,13 +4,15 @@ A design document (:func:`cpgdesign.design.documents.load_design`) names its con
 ``controller`` and its parameters; :func:`controller_of` builds it from the design layer's
 named models, evaluated at those numbers:
 
-* ``"rio"``: the RIO (7)-(8), :func:`cpgdesign.design.models.rio.rio_function`, state
+* ``"rio"`` (:func:`rio_of`): the RIO (7)-(8), :func:`cpgdesign.design.models.rio.rio_function`, state
   ``(p1, p2, p1dot, p2dot)``, at rest (``x = 0``) at switch-on;
-* ``"rio_modal"``: one RIO per mode (2.26), :func:`cpgdesign.design.rio.modal.rio_multi_function`
+* ``"rio_modal"`` (:func:`rio_modal_of`): one RIO per mode (2.26), :func:`cpgdesign.design.rio.modal.rio_multi_function`
   with the design's ``E`` and ``M``;
-* ``"aho"`` in entrainment mode: (3.21) / (3.28),
+* ``"aho"`` (:func:`aho_of`) in entrainment mode: (3.21) / (3.28),
   :func:`cpgdesign.design.models.aho.entrainment_controller`, started on its amplitude circle at
   phase 0 with ``y1`` the design's natural frequency and no damping estimate.
+
+Each kind names its builder in the registry (:mod:`cpgdesign.design.kinds`).
 
 These are the controllers the generated C is emitted from (``cpgdesign.codegen.controllers``
 builds its continuous controller with these functions, and its discrete step is
@@ -30,9 +32,10 @@ import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.kinds import KINDS, kind_of
 
 __all__ = ["DesignController", "rio_design_controller", "rio_modal_design_controller", "aho_design_controller",
-           "controller_of", "discrete_step", "discrete_output", "DISCRETE_OUTPUT", "to_nlsys"]
+           "rio_of", "rio_modal_of", "aho_of", "controller_of", "discrete_step", "discrete_output", "to_nlsys"]
 
 
 @dataclass(frozen=True)
@@ -116,40 +119,56 @@ def aho_design_controller(n: int, amplitude: float, mu: float, gamma: float, eta
     return DesignController("aho", c.f, c.h, x0, tuple(controller_state_names(n)))
 
 
+def rio_of(doc) -> DesignController:
+    """The controller of a 1-DOF RIO design document (``controller = "rio"``)."""
+    p = doc.params
+    return rio_design_controller(float(p.g), float(p.h), float(p.mu), float(p.varpi))
+
+
+def rio_modal_of(doc) -> DesignController:
+    """The controller of a modal n-DOF RIO design document (``controller = "rio_modal"``)."""
+    p = doc.params
+    arr = [np.asarray(getattr(p, k), dtype=float) for k in ("g", "h", "mu", "varpi")]
+    return rio_modal_design_controller(int(doc.n), *arr, np.asarray(doc.E, dtype=float),
+                                       np.asarray(doc.M, dtype=float))
+
+
+def aho_of(doc) -> DesignController:
+    """The controller of an AHO design document (``controller = "aho"``) in entrainment mode.
+
+    Raises
+    ------
+    SpecError
+        An AHO design in oscillator mode (it has no force output).
+    """
+    p = doc.params
+    if doc.mode != "entrainment":
+        raise SpecError(f"design {doc.name}: mode: the oscillator (3.17) has no force output; only the "
+                        "entrainment controller is a controller")
+    m = doc.modal
+    return aho_design_controller(int(doc.n), float(p.amplitude), float(p.mu), float(p.gamma), float(p.eta),
+                                 float(p.kappa), None if p.zeta is None else float(p.zeta), float(m.omega),
+                                 float(m.d), m.delta, m.t_in, m.t_out)
+
+
 def controller_of(doc) -> DesignController:
-    """The controller of a design document (module notes).
+    """The controller of a design document (module notes): its kind's builder
+    (:attr:`cpgdesign.design.kinds.ControllerKind.build_controller`: :func:`rio_of`, :func:`rio_modal_of`,
+    :func:`aho_of`).
 
     Raises
     ------
     SpecError
         An AHO design in oscillator mode (it has no force output) or an unknown kind.
     """
-    kind = getattr(doc, "controller", None)
-    p = doc.params
-    if kind == "rio":
-        return rio_design_controller(float(p.g), float(p.h), float(p.mu), float(p.varpi))
-    if kind == "rio_modal":
-        arr = [np.asarray(getattr(p, k), dtype=float) for k in ("g", "h", "mu", "varpi")]
-        return rio_modal_design_controller(int(doc.n), *arr, np.asarray(doc.E, dtype=float),
-                                           np.asarray(doc.M, dtype=float))
-    if kind == "aho":
-        if doc.mode != "entrainment":
-            raise SpecError(f"design {doc.name}: mode: the oscillator (3.17) has no force output; only the "
-                            "entrainment controller is a controller")
-        m = doc.modal
-        return aho_design_controller(int(doc.n), float(p.amplitude), float(p.mu), float(p.gamma), float(p.eta),
-                                     float(p.kappa), None if p.zeta is None else float(p.zeta), float(m.omega),
-                                     float(m.d), m.delta, m.t_in, m.t_out)
-    raise SpecError(f"design: controller: unknown kind {kind!r}")
-
-
-#: The state each controller's sampled force is computed from (:func:`discrete_step` ``output``).
-DISCRETE_OUTPUT = {"rio": "start", "rio_modal": "start", "aho": "end"}
+    return kind_of(doc).build_controller(doc)
 
 
 def discrete_output(controller: str) -> str:
-    """:data:`DISCRETE_OUTPUT` of a controller kind (``"start"`` for a kind not listed)."""
-    return DISCRETE_OUTPUT.get(controller, "start")
+    """The state a controller kind's sampled force is computed from
+    (:attr:`cpgdesign.design.kinds.ControllerKind.discrete_output`; ``"start"`` for a kind not listed)."""
+    kind = KINDS.get(controller)
+    return "start" if kind is None else kind.discrete_output
 
 
 def discrete_step(f: ca.Function, h: ca.Function, dt: float, substeps: int, name: str = "step",
@@ -160,7 +179,7 @@ def discrete_step(f: ca.Function, h: ca.Function, dt: float, substeps: int, name
     the sample.  With ``z`` held over the sample that state is the continuous controller's at
     about the sample's middle, the time the held force acts on average, so the loop has no
     effective delay; ``u = h(x, z)`` acts about one sample late (half from the held ``z``, half
-    from the held ``u``).  The AHO uses ``"end"`` (:data:`DISCRETE_OUTPUT`): a delay ``tau`` in its force ``y2 y1 x2`` (the damping ``d z'``) is a stiffness
+    from the held ``u``).  The AHO uses ``"end"`` (:func:`discrete_output`): a delay ``tau`` in its force ``y2 y1 x2`` (the damping ``d z'``) is a stiffness
     ``-d tau omega^2``, which lowers the entrained frequency by ``d tau / (2 m)`` (0.8 % at
     ``d / m = 16`` and 1 kHz).
 
@@ -205,7 +224,7 @@ def to_nlsys(ctrl: DesignController, dt: float | None = None, substeps: int = 1,
     dt : float, optional
         None: continuous (``x' = f(x, z)``, ``u = h(x, z)``); else the discrete step of
         :func:`discrete_step` with sample time ``dt`` (``x[k+1]``, ``u[k] = h(x[k], z[k])``, for
-        the AHO ``h(x[k+1], z[k])``: :data:`DISCRETE_OUTPUT`).
+        the AHO ``h(x[k+1], z[k])``: :func:`discrete_output`).
     substeps : int
         RK4 steps per sample (``manifest.json`` ``substeps`` of the generated C).
     name : str, optional

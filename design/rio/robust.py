@@ -46,6 +46,7 @@ from itertools import product
 
 import numpy as np
 
+from cpgdesign.design.documents.design import RIODesignDocument
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.rio.atlas import floquet_max_batch
 from cpgdesign.design.spec.parse import UNCERTAIN_NAMES
@@ -569,7 +570,7 @@ def robust_check(doc, box: dict, n: int = 21, progress=None, subjects=None) -> R
     SpecError
         Not a 1-DOF RIO design, or a bad ``n``.
     """
-    if getattr(doc, "controller", None) != "rio":
+    if getattr(doc, "controller", None) != RIODesignDocument.CONTROLLER:
         raise SpecError("design.json: controller: rio robust is for a 1-DOF RIO design (controller \"rio\")")
     if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 201:
         raise SpecError(f"--n: must be an integer in 2..201 (got {n!r})")

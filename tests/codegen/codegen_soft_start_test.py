@@ -192,7 +192,8 @@ def test_gcc_analyzer_clean_on_a_soft_start_build(gen, tmp_path, real):
 @pytest.mark.parametrize("example, periods", [("physical_load", SOFT_START_PERIODS),
                                               ("two_dof_rayleigh", SOFT_START_PERIODS), ("thesis_fig33", 0.0)])
 def test_the_default_soft_start_is_the_matched_one_for_the_rio_and_none_for_the_aho(example, periods):
-    """codegen/discrete.py SOFT_START_DEFAULT: the checked-in C has it (its manifest and its macro)."""
+    """Each kind's default soft start (design/kinds.py `soft_start_periods`): the checked-in C has it (its manifest
+    and its macro)."""
     m = json.loads((GENERATED / example / "double" / "manifest.json").read_text())
     env, doc = m["envelope"], _doc(example)
     omega = doc["target"]["omega"] if "target" in doc else doc.get("omega_d")

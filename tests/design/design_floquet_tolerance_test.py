@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES
-from cpgdesign.codegen.certify import recertify
+from cpgdesign.design.certify import recertify
 from cpgdesign.design.analysis.floquet import (RK4_RATIO_RANGE, closed_loop_floquet, closed_loop_floquet_bound,
                                                floquet_from_monodromy, linear_floquet, refined_bound,
                                                resolution_bound)

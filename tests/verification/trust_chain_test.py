@@ -1,6 +1,6 @@
 """The trust chain design.json -> codegen -> verify: no stage believes a flag or a hash it can check.
 
-* codegen recomputes a design's certificate from its parameters (:mod:`cpgdesign.codegen.certify`)
+* codegen recomputes a design's certificate from its parameters (:mod:`cpgdesign.design.certify`)
   and refuses, with exit 3 and one line, a design whose ``verified`` or values disagree with it;
 * verify refuses (exit 2, one line naming the file and key) a generated directory whose files do
   not have the manifest's sha256, or whose header disagrees with the manifest;
@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 from conftest import EXAMPLES
-from cpgdesign.codegen.certify import recertify
+from cpgdesign.design.certify import recertify
 from cpgdesign.design.documents import load_design
 from cpgdesign.verification.build import build_m4_object, read_manifest, symbol_tool
 from cpgdesign.verification.trust import object_failures
