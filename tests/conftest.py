@@ -91,3 +91,15 @@ def run_cli():
         return CLIResult(status, out.getvalue(), err.getvalue())
 
     return _run
+
+
+def assert_bad_input(res, field: str, out_dir: Path | None = None) -> str:
+    """Exit 2, exactly one line on stderr naming ``field``, no traceback, nothing written (``res``: run_cli's)."""
+    lines = res.err.strip().splitlines()
+    assert res.status == 2, (res.status, res.err[-2000:])
+    assert len(lines) == 1, res.err[-3000:]
+    assert lines[0].startswith("cpgdesign: error: ") and field in lines[0], lines[0]
+    assert "Traceback" not in res.err and "np.float" not in res.err
+    if out_dir is not None:
+        assert not out_dir.exists(), "nothing may be written for bad input"
+    return lines[0]

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.batch import compiled
 from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.models.schedule import PlantPhase
@@ -64,6 +65,9 @@ __all__ = [
 
 #: RK4 steps of the plant per controller sample.
 PLANT_SUBSTEPS = 4
+#: Above this many virtual-machine instructions (samples x step instructions, about 0.1 s) the plant step is
+#: compiled (:func:`cpgdesign.design.analysis.batch.compiled`: 0.3 s once per step function, the same numbers).
+COMPILE_WORK = 2e7
 
 #: Tolerance (absolute and relative) of the continuous-time reference.
 REFERENCE_TOL = 1e-11
@@ -209,6 +213,14 @@ class Scenario:
                 cur = ph
         return cur
 
+    def phase_indices(self, t) -> np.ndarray:
+        """Index in :attr:`phases` of the phase in force at each of the times ``t`` (:meth:`phase_at`'s)."""
+        t = np.asarray(t, dtype=float)
+        idx = np.zeros(t.shape, dtype=int)
+        for i, ph in enumerate(self.phases):
+            idx[ph.t <= t] = i
+        return idx
+
     def reference(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``z_d``, ``z_d'`` and ``gamma`` at the times ``t`` (zeros without a human), each ``(N, n)``."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -224,9 +236,9 @@ class Scenario:
         if self.feedforward is None:
             return np.zeros((t.size, self.n))
         _, _, gamma = self.reference(t)
-        ph = [self.phase_at(tk) for tk in t]
-        ab = np.array([[p.alpha, p.beta] for p in ph])
-        on = np.array([p.assist for p in ph])[:, None]
+        ph = self.phase_indices(t)
+        ab = np.array([[p.alpha, p.beta] for p in self.phases])[ph].reshape(-1, 2)
+        on = np.array([p.assist for p in self.phases])[ph].reshape(-1, 1)
         if self.feedforward_without is not None and np.any(on != 1.0):
             g0 = self.feedforward_without.map(t.size)(t[None, :])[2]
             gamma = on * gamma + (1.0 - on) * np.asarray(g0, dtype=float).T.reshape(t.size, self.n)
@@ -337,7 +349,7 @@ def plant_step_function(sc: Scenario, dt: float, substeps: int = PLANT_SUBSTEPS)
 
 def _phase_vectors(sc: Scenario, t: np.ndarray, dt: float) -> np.ndarray:
     """Phase parameters in force over each sample interval (taken at its midpoint)."""
-    return np.array([sc.phase_at(tk + dt / 2).vector() for tk in t])
+    return np.array([ph.vector() for ph in sc.phases])[sc.phase_indices(t + dt / 2)]
 
 
 @dataclass(frozen=True)
@@ -374,7 +386,8 @@ def affine_plant(sc: Scenario, t: np.ndarray, dt: float, substeps: int = PLANT_S
     jac = ca.Function("plant_step_jac", [t0, p], [ca.jacobian(out, xp), ca.jacobian(out, u)])
     pv = _phase_vectors(sc, t, dt)
     N = t.size
-    r = np.asarray(step.map(N)(np.zeros((2 * n, N)), np.zeros((n, N)), t[None, :], pv.T), dtype=float).T
+    batch = compiled(step, "cpgdesign_plant_step") if N * step.n_instructions() > COMPILE_WORK else step
+    r = np.asarray(batch.map(N)(np.zeros((2 * n, N)), np.zeros((n, N)), t[None, :], pv.T), dtype=float).T
     A = np.empty((N, 2 * n, 2 * n))
     B = np.empty((N, 2 * n, n))
     cache = {}
@@ -426,7 +439,7 @@ def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
         U[k], st[k] = step(xp[:n])
         if k + 1 < N:
             xp = plant.step(k, xp, gate[k] * U[k])
-            if not np.all(np.isfinite(xp)):
+            if not np.isfinite(xp).all():
                 break
     z, zdot = X[:, :n], X[:, n:]
     return LoopResult(t=t, z=z, zdot=zdot, u=gate[:, None] * U, v=sc.human_force(t, z, zdot), status=st, u_c=U)
@@ -434,7 +447,7 @@ def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
 
 def _assist(sc: Scenario, t: np.ndarray, dt: float) -> np.ndarray:
     """``assist`` of the phase in force over each sample interval (at its midpoint, as :func:`affine_plant`)."""
-    return np.array([sc.phase_at(tk + dt / 2).assist for tk in t], dtype=float)
+    return np.array([ph.assist for ph in sc.phases], dtype=float)[sc.phase_indices(t + dt / 2)]
 
 
 def simulate_forced(sc: Scenario, u, dt: float) -> LoopResult:
@@ -523,7 +536,7 @@ def simulate_continuous(sc: Scenario, loop: ca.Function, X0, t: np.ndarray, outp
             break
     u = None
     if output is not None:
-        pv = np.array([sc.phase_at(tk).vector() for tk in t])
+        pv = np.array([ph.vector() for ph in sc.phases])[sc.phase_indices(t)]
         u = np.asarray(output.map(t.size)(out.T, t[None, :], pv.T), dtype=float).T.reshape(t.size, -1)
     return out, u
 

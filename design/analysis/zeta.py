@@ -15,6 +15,7 @@ the Routh conditions.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -93,8 +94,8 @@ class ZetaScan:
     ----------
     zeta : ndarray
         Grid of zeta values (contains 0).
-    max_re : ndarray
-        ``max Re`` of the roots of (27) at each zeta.
+    values : dict
+        The arguments of (27) the scan was made at (:func:`averaged_values`).
     interval : tuple of float or None
         ``(lo, hi)``: the largest interval around 0 on which (27) is Hurwitz,
         ends refined to ``tol``; ``None`` when (27) is not Hurwitz at zeta = 0.
@@ -102,13 +103,22 @@ class ZetaScan:
     truncated : tuple of bool
         Whether ``lo`` / ``hi`` is the end of the scanned range rather than a
         stability boundary.
+    max_re : ndarray
+        ``max Re`` of the roots of (27) at each zeta: computed on first use (only the figures draw
+        it; the interval comes from the Routh conditions), 0.2 s of companion-matrix eigenvalues
+        for the default 10001 points.
     """
 
     zeta: np.ndarray
-    max_re: np.ndarray
+    values: dict
     interval: tuple | None
     hurwitz_at_zero: bool
     truncated: tuple
+
+    @cached_property
+    def max_re(self) -> np.ndarray:
+        """``max Re`` of the roots of (27) at each :attr:`zeta` (:func:`max_real_root`)."""
+        return max_real_root(averaged_model().evaluate("coeffs", zeta=self.zeta, **self.values))
 
     @property
     def epsilon(self) -> float:
@@ -156,10 +166,9 @@ def zeta_scan(values: dict, zeta_range: tuple = (-0.25, 0.25), n: int = 10001, t
     model = averaged_model()
     while True:
         zeta = np.union1d(np.linspace(lo_r, hi_r, n), [0.0])
-        max_re = max_real_root(model.evaluate("coeffs", zeta=zeta, **values))
         i0 = int(np.flatnonzero(zeta == 0.0)[0])
         if not bool(hurwitz_at(values, 0.0)):
-            return ZetaScan(zeta, max_re, None, False, (False, False))
+            return ZetaScan(zeta, dict(values), None, False, (False, False))
         stable = routh_hurwitz(model.evaluate("routh", zeta=zeta, **values))
         lo = i0
         while lo > 0 and stable[lo - 1]:
@@ -175,4 +184,4 @@ def zeta_scan(values: dict, zeta_range: tuple = (-0.25, 0.25), n: int = 10001, t
         hi_r = min(2 * hi_r, max_range) if widen[1] else hi_r
     z_lo = zeta[lo] if trunc[0] else _refine(values, zeta[lo], zeta[lo - 1], tol)
     z_hi = zeta[hi] if trunc[1] else _refine(values, zeta[hi], zeta[hi + 1], tol)
-    return ZetaScan(zeta, max_re, (float(z_lo), float(z_hi)), True, trunc)
+    return ZetaScan(zeta, dict(values), (float(z_lo), float(z_hi)), True, trunc)

@@ -44,6 +44,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from cpgdesign.design.analysis.batch import compiled
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
 from cpgdesign.design.errors import NumericalError, SpecError
 
@@ -146,54 +147,6 @@ class AtlasProblem:
                     beta=self.beta)
 
 
-def _compiled(F, name: str):
-    """``F`` generated to C, compiled with ``gcc -O3`` and loaded (:func:`casadi.external`).
-
-    The shared library is kept in a directory of the user's own (mode 0700) in the system's temporary
-    directory under the hash of its C source,
-    so the worker processes of an atlas (and later runs) compile each batch once; written to a
-    unique name and renamed into place, so concurrent workers never load a half-written file.
-    Without a C compiler the CasADi virtual machine runs ``F`` (slower, same numbers).
-    """
-    import hashlib
-    import os
-    import shutil
-    import subprocess
-    import tempfile
-
-    import casadi as ca
-
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        return F
-    ins = F.mx_in()
-    G = ca.Function(name, ins, F.call(ins), F.name_in(), F.name_out())
-    work = tempfile.mkdtemp(prefix="cpgdesign_cg_")
-    try:
-        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-        cg.add(G)
-        cg.generate(work + os.sep)
-        src = os.path.join(work, f"{name}.c")
-        with open(src, "rb") as fh:
-            digest = hashlib.sha256(fh.read() + cc.encode()).hexdigest()[:16]
-        uid = os.getuid() if hasattr(os, "getuid") else 0
-        cache = os.path.join(tempfile.gettempdir(), f"cpgdesign-casadi-{ca.__version__}-{uid}")
-        os.makedirs(cache, mode=0o700, exist_ok=True)
-        st = os.stat(cache)
-        if hasattr(os, "getuid") and (st.st_uid != uid or st.st_mode & 0o022):
-            cache = tempfile.mkdtemp(prefix="cpgdesign_lib_")  # not ours alone: never load a library from it
-        lib = os.path.join(cache, f"{name}-{digest}.so")
-        if not os.path.exists(lib):
-            part = os.path.join(work, f"{name}.so")
-            subprocess.run([cc, "-O3", "-fPIC", "-shared", src, "-o", part, "-lm"], check=True, capture_output=True)
-            tmp = f"{lib}.{os.getpid()}.part"
-            shutil.copyfile(part, tmp)
-            os.replace(tmp, lib)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    return ca.external(name, lib)
-
-
 @lru_cache(maxsize=None)
 def _monodromy_point(steps: int):
     """One period of ``x_d`` and the closed-loop variational equation of (14), keeping only the end.
@@ -231,7 +184,7 @@ def _monodromy_point(steps: int):
 @lru_cache(maxsize=None)
 def _monodromy_function(steps: int, n: int):
     """The compiled (or, without a C compiler, virtual-machine) batch of closed-loop monodromies."""
-    return _compiled(_monodromy_point(steps).map(n, "serial"), f"cpgdesign_monodromy_{steps}_{n}")
+    return compiled(_monodromy_point(steps).map(n, "serial"), f"cpgdesign_monodromy_{steps}_{n}")
 
 
 @lru_cache(maxsize=None)
@@ -258,7 +211,7 @@ def _orbit_function(steps: int, n: int):
     xT, Phi_f, X = pm(xs0, T, rp)
     kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps
     F = ca.Function("atlas_orbit", [guess, rp], [xs0, ca.norm_inf(xT - xs0), kappa, Phi_f])
-    return _compiled(F.map(n, "serial"), f"cpgdesign_orbit_{steps}_{n}")
+    return compiled(F.map(n, "serial"), f"cpgdesign_orbit_{steps}_{n}")
 
 
 def orbit_newton_batch(guess: np.ndarray, rp: np.ndarray, steps: int) -> tuple:

@@ -160,15 +160,15 @@ def batch_function(n: int, steps: int = DEFAULT_STEPS, compile: bool = False) ->
 
 
 def _compile(F: ca.Function, name: str) -> ca.Function:
-    """``F`` compiled to C by the atlas's compiler (:func:`cpgdesign.design.rio.atlas._compiled`, cached
+    """``F`` compiled to C by the atlas's compiler (:func:`cpgdesign.design.analysis.batch.compiled`, cached
     under the C source's hash); without a C compiler, ``F`` itself with a warning."""
     if shutil.which("gcc") is None and shutil.which("cc") is None:
         warnings.warn("no C compiler found; running the sweep in the CasADi virtual machine", RuntimeWarning,
                       stacklevel=3)
         return F
-    from cpgdesign.design.rio.atlas import _compiled
+    from cpgdesign.design.analysis.batch import compiled
 
-    return _compiled(F, name)
+    return compiled(F, name)
 
 
 @dataclass

@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 
 from cpgdesign.cli.main import main
 from cpgdesign.design import SpecError, load_spec
-from conftest import EXAMPLES
+from conftest import EXAMPLES, assert_bad_input
 
 ROOT = EXAMPLES.parent.parent.parent
 
@@ -113,18 +113,6 @@ def with_value(data: dict, key: str, value) -> dict:
     table, name = key.split(".")
     out[table][name] = value
     return out
-
-
-def assert_bad_input(res, field: str, out_dir: Path | None = None) -> str:
-    """Exit 2, exactly one line on stderr naming ``field``, no traceback, nothing written (``res``: run_cli's)."""
-    lines = res.err.strip().splitlines()
-    assert res.status == 2, (res.status, res.err[-2000:])
-    assert len(lines) == 1, res.err[-3000:]
-    assert lines[0].startswith("cpgdesign: error: ") and field in lines[0], lines[0]
-    assert "Traceback" not in res.err and "np.float" not in res.err
-    if out_dir is not None:
-        assert not out_dir.exists(), "nothing may be written for bad input"
-    return lines[0]
 
 
 # --------------------------------------------------------------------------- spec numbers the numerics cannot take

@@ -37,7 +37,7 @@ from cpgdesign.codegen.settings import CodegenSettings
 from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.design import load_design
 
-from bad_input_test import assert_bad_input
+from conftest import assert_bad_input
 
 
 def _doc(name):

@@ -1,0 +1,76 @@
+"""Compiled batches: a CasADi function generated to C once, compiled and cached on disk.
+
+The CasADi virtual machine interprets a function instruction by instruction; the same
+function generated to C and compiled with ``gcc -O3`` runs it 5-10 times faster (measured:
+the 4845-instruction plant step of a verification run over 92001 samples, 1.87 s in the
+virtual machine, 0.38 s compiled, bit for bit the same numbers) and is compiled once per
+machine (the library's name carries the hash of its C source).  Used by the atlas's
+batches (:mod:`cpgdesign.design.rio.atlas`), the sweep (:mod:`cpgdesign.design.rio.sweep`)
+and the verification's plant steps (:mod:`cpgdesign.verification.cosim`).
+"""
+
+from __future__ import annotations
+
+__all__ = ["compiled"]
+
+
+def compiled(F, name: str):
+    """``F`` generated to C, compiled with ``gcc -O3`` and loaded (:func:`casadi.external`).
+
+    Parameters
+    ----------
+    F : casadi.Function
+        Any function (SX or MX, a ``map`` of one, ...); its inputs and outputs keep their names.
+    name : str
+        The C symbol and the library's file name (with the hash of the source).
+
+    Returns
+    -------
+    casadi.Function
+        The compiled function, or ``F`` itself without a C compiler.
+
+    Notes
+    -----
+    The shared library is kept in a directory of the user's own (mode 0700) in the system's temporary
+    directory under the hash of its C source,
+    so the worker processes of an atlas (and later runs) compile each batch once; written to a
+    unique name and renamed into place, so concurrent workers never load a half-written file.
+    Without a C compiler the CasADi virtual machine runs ``F`` (slower, same numbers).
+    """
+    import hashlib
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+
+    import casadi as ca
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        return F
+    ins = F.mx_in()
+    G = ca.Function(name, ins, F.call(ins), F.name_in(), F.name_out())
+    work = tempfile.mkdtemp(prefix="cpgdesign_cg_")
+    try:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        cg.add(G)
+        cg.generate(work + os.sep)
+        src = os.path.join(work, f"{name}.c")
+        with open(src, "rb") as fh:
+            digest = hashlib.sha256(fh.read() + cc.encode()).hexdigest()[:16]
+        uid = os.getuid() if hasattr(os, "getuid") else 0
+        cache = os.path.join(tempfile.gettempdir(), f"cpgdesign-casadi-{ca.__version__}-{uid}")
+        os.makedirs(cache, mode=0o700, exist_ok=True)
+        st = os.stat(cache)
+        if hasattr(os, "getuid") and (st.st_uid != uid or st.st_mode & 0o022):
+            cache = tempfile.mkdtemp(prefix="cpgdesign_lib_")  # not ours alone: never load a library from it
+        lib = os.path.join(cache, f"{name}-{digest}.so")
+        if not os.path.exists(lib):
+            part = os.path.join(work, f"{name}.so")
+            subprocess.run([cc, "-O3", "-fPIC", "-shared", src, "-o", part, "-lm"], check=True, capture_output=True)
+            tmp = f"{lib}.{os.getpid()}.part"
+            shutil.copyfile(part, tmp)
+            os.replace(tmp, lib)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return ca.external(name, lib)
