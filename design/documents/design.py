@@ -431,6 +431,8 @@ class AHODesignDocument(DesignDocument):
             for k in ("n", "modal", "state_names"):
                 if getattr(self, k) is None:
                     fail(k, "missing (needed in entrainment mode)")
+            if self.params.amplitude is None:
+                fail("params.amplitude", "missing (needed in entrainment mode: alpha of (3.21))")
             n = self.n
             for k in ("t_in", "t_out"):
                 shape = _matrix_shape(getattr(self.modal, k))

@@ -787,3 +787,14 @@ def test_whichever_write_to_stdout_fails_the_command_is_exit_2_in_one_line(args,
         assert status == 2 and err.getvalue().splitlines() == [f"cpgdesign: error: cannot write to stdout: {problem}"]
     else:
         assert status == 0 and err.getvalue() == "", err.getvalue()
+
+
+def test_an_entrainment_aho_without_its_amplitude_is_exit_2_naming_it(run_cli, tmp_path):
+    """Found by the fuzz of edited design.json files: ``params.amplitude: null`` in an entrainment design
+    (alpha of (3.21), optional only in oscillator mode) was an internal error (TypeError) in codegen's early
+    sample-time check; every command that reads the design refuses it by name."""
+    doc = json.loads((ROOT / "generated" / "thesis_fig33" / "design.json").read_text())
+    doc["params"]["amplitude"] = None
+    path = tmp_path / "design.json"
+    path.write_text(json.dumps(doc))
+    assert_bad_input(run_cli("codegen", path, "--out", tmp_path / "c"), "params.amplitude", tmp_path / "c")
