@@ -66,6 +66,10 @@ Examples
 
 The command ``cpgdesign identify human`` (:mod:`cpgdesign.cli.commands.identify`) writes
 ``identified.json`` and ``human.toml`` from it.
+
+The model itself (its parameters and regressors, its simulation on plant (1), the correlation and
+the collinearity diagnosis) is in :mod:`cpgdesign.design.identify.human_model`, the derivatives in
+:mod:`cpgdesign.design.identify.signals`; their public names are importable from here as well.
 """
 
 from __future__ import annotations
@@ -73,14 +77,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.design.identify.human_model import (HUMAN_PARAMS, MODEL_PARAMS, PAIR_MEANING, REGRESSORS,
+                                                   ZERO_MEANING, collinearity_text, correlation,
+                                                   not_identifiable_reason, simulate_plant)
 from cpgdesign.design.identify.lsq import CHUNK_ROWS, LSQFit, NormalEquations, constrained_lstsq, constrained_lstsq_normal
-from cpgdesign.design.identify.signals import (PLANT_KEYS, poly_windows, SineFit, _check_plant, fit_sinusoid,
-                                               local_poly_derivatives, parse_assignments, read_csv)
+from cpgdesign.design.identify.signals import (DERIV_BLOCK_ELEMENTS, PLANT_KEYS, SineFit, _check_plant,
+                                               fit_sinusoid, local_poly_derivatives, parse_assignments, read_csv,
+                                               sliding_poly_derivatives)
 from cpgdesign.design.documents.base import cpgdesign_version, json_safe
 
 __all__ = [
@@ -107,23 +115,19 @@ __all__ = [
     "collinearity_text",
     "not_identifiable_reason",
     "human_toml",
-
+    "REGRESSORS",
+    "MODEL_PARAMS",
+    "ZERO_MEANING",
+    "PAIR_MEANING",
+    "DERIV_BLOCK_ELEMENTS",
 ]
 
-#: Parameters of the mixed model (18), in the order of the regressor a(t) of (19).
-HUMAN_PARAMS = ("m_hat", "d_hat", "k_hat", "alpha", "beta")
-#: The regressor of each parameter of :data:`HUMAN_PARAMS`, as printed in a collinearity diagnosis.
-REGRESSORS = ("z_d''", "z_d'", "z_d", "z' - z_d'", "z - z_d")
-#: Parameters of each model: mixed (18), feedforward (20), feedback (21).
-MODEL_PARAMS = {"mixed": HUMAN_PARAMS, "feedforward": HUMAN_PARAMS[:3], "feedback": HUMAN_PARAMS[3:]}
 #: Required columns of a human CSV.
 HUMAN_COLUMNS = ("t", "z", "z_d", "v")
 #: Optional columns (computed when absent).
 HUMAN_OPTIONAL_COLUMNS = ("zdot", "zdot_d", "zddot_d")
 #: A sinusoid fit of z_d is used for its derivatives when its RMS residual is below this fraction of z_d's RMS.
 SINE_RTOL = 1e-3
-#: Span samples per group of blocks in :func:`sliding_poly_derivatives` (a few 15 MB arrays at degree 3).
-DERIV_BLOCK_ELEMENTS = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -178,95 +182,6 @@ class IdentifyOptions:
             raise SpecError(f"identify options: degree must be >= 2 (got {self.degree})")
         if not -math.inf < self.r2_holdout_min <= 1:
             raise SpecError(f"identify options: r2_holdout_min must be <= 1 (got {self.r2_holdout_min})")
-
-
-# --------------------------------------------------------------------------- derivatives
-
-
-def sliding_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: int = 3,
-                             budget: int = DERIV_BLOCK_ELEMENTS) -> tuple[np.ndarray, np.ndarray]:
-    """First and second derivatives by local polynomial least squares, in O(n) time and memory.
-
-    The estimator of :func:`local_poly_derivatives` (at sample ``i`` a polynomial
-    of ``degree`` fitted to the ``2 half + 1`` nearest samples in index, the window
-    shifted at the ends, and differentiated at ``t_i``; on uniform samples the
-    Savitzky-Golay differentiator), computed without its ``n x (2 half + 1)``
-    arrays.  The samples are taken in blocks of ``B = half`` consecutive
-    outputs; within a block every window is a stretch of the block's span of
-    ``B + 2 half`` samples, and the polynomial is written in
-    ``x = (t - c) / h`` about the block's middle sample ``c`` (``h`` its window's
-    half-width), so that ``|x| <~ 1.5`` over the span.  Prefix sums of
-    ``x^k`` (``k <= 2 degree``) and ``x^k (y - y_c)`` over the span give every
-    window's normal equations (a (degree + 1)-square Hankel system of moments)
-    as differences of two prefix sums; they are solved batched
-    (``numpy.linalg.solve``) and the polynomial's derivatives are evaluated at
-    ``x_i``.  The same polynomial space and window as the direct fit, so the same
-    estimate up to rounding (measured ~1e-12 relative to the direct
-    pseudo-inverses).  Work ~ ``3 n (3 degree + 2)`` and memory ``budget``
-    elements per group of blocks, whatever ``half``.
-
-    Parameters
-    ----------
-    t, y : ndarray, shape (n,)
-    half : int
-        Half-width of the window in samples (>= degree / 2).
-    degree : int
-        Polynomial degree, >= 2.
-    budget : int
-        Span samples per group of blocks (memory ~ ``budget * (3 degree + 2) * 8`` bytes
-        for each of a few arrays).
-
-    Returns
-    -------
-    dy, ddy : ndarray, shape (n,)
-
-    Raises
-    ------
-    SpecError
-        The window is longer than the record or too short for the degree.
-    """
-    n, w, start = poly_windows(t.size, half, degree)
-    p = degree
-    scale = np.maximum(t[start + w - 1] - t, t - t[start])
-    B = max(1, half)
-    L = B - 1 + w                                    # the span of a block's windows
-    nblk = -(-n // B)
-    hank = np.add.outer(np.arange(p + 1), np.arange(p + 1))
-    k1 = np.arange(1, p + 1, dtype=float)
-    dy, ddy = np.empty(n), np.empty(n)
-    per = max(1, budget // L)
-    for g0 in range(0, nblk, per):
-        first = np.arange(g0, min(g0 + per, nblk)) * B
-        nb = first.size
-        lo = start[first]
-        idx = np.minimum(lo[:, None] + np.arange(L), n - 1)
-        mid = np.minimum(first + B // 2, n - 1)
-        c, h = t[mid], scale[mid]
-        x = (t[idx] - c[:, None]) / h[:, None]
-        yc = y[idx] - y[mid][:, None]
-        # prefix sums P[k] of x^k (k <= 2p) and Q[k] of x^k y (k <= p), each with a leading 0
-        P = np.zeros((nb, 2 * p + 1, L + 1))
-        Q = np.zeros((nb, p + 1, L + 1))
-        xk = np.ones_like(x)
-        for k in range(2 * p + 1):
-            np.cumsum(xk, axis=1, out=P[:, k, 1:])
-            if k <= p:
-                np.cumsum(xk * yc, axis=1, out=Q[:, k, 1:])
-            xk *= x
-        ii = np.minimum(first[:, None] + np.arange(B), n - 1)        # outputs (the last block repeats n - 1)
-        j0 = (start[ii] - lo[:, None])[:, None, :]
-        M = np.take_along_axis(P, j0 + w, 2) - np.take_along_axis(P, j0, 2)   # (nb, 2p+1, B)
-        r = np.take_along_axis(Q, j0 + w, 2) - np.take_along_axis(Q, j0, 2)   # (nb, p+1, B)
-        G = np.moveaxis(M, 1, 2)[..., hank]                            # (nb, B, p+1, p+1)
-        coef = np.linalg.solve(G, np.moveaxis(r, 1, 2)[..., None])[..., 0]
-        a = (t[ii] - c[:, None]) / h[:, None]
-        ak = a[..., None] ** np.arange(p)                              # a^0 .. a^(p-1)
-        d1 = np.sum(k1 * coef[..., 1:] * ak, axis=-1) / h[:, None]
-        d2 = np.sum(k1[1:] * (k1[1:] - 1) * coef[..., 2:] * ak[..., :p - 1], axis=-1) / h[:, None] ** 2
-        dy[ii] = d1
-        ddy[ii] = d2
-    return dy, ddy
-
 
 
 # --------------------------------------------------------------------------- data
@@ -366,60 +281,6 @@ def load_human_data(path: str | Path, options: IdentifyOptions | None = None) ->
         how["zdot"] = poly
     return HumanData(t=t, z=cols["z"], zdot=cols["zdot"], z_d=cols["z_d"], zdot_d=cols["zdot_d"],
                      zddot_d=cols["zddot_d"], v=cols["v"], source=str(path), columns=how, sine=sine)
-
-
-# --------------------------------------------------------------------------- validation by simulation
-
-
-def simulate_plant(data: HumanData, plant: Mapping[str, float], theta: Sequence[float],
-                   rtol: float = 1e-9) -> np.ndarray:
-    """Position of plant (1), ``m z'' + d z' + k z = v`` (``u = 0``), driven by a human law along ``z_d``.
-
-    ``v = theta . [z_d'', z_d', z_d, z' - z_d', z - z_d]`` with the recorded reference
-    signals taken piecewise constant on each sampling interval at their interval
-    means (second-order accurate in the step), from the recorded initial state
-    ``(z(t0), z'(t0))``; CasADi CVODES, output at the recorded times.
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        Model position at the recorded times (``nan`` from where the simulation failed).
-    """
-    import casadi as ca
-
-    x = ca.SX.sym("x", 2)
-    w = ca.SX.sym("w", 3)          # z_d'', z_d', z_d
-    p = ca.SX.sym("p", 8)          # m, d, k, theta (5)
-    z, zd = x[0], x[1]
-    v = p[3] * w[0] + p[4] * w[1] + p[5] * w[2] + p[6] * (zd - w[1]) + p[7] * (z - w[2])
-    ode = ca.vertcat(zd, (v - p[1] * zd - p[2] * z) / p[0])
-    t = data.t
-    sig = np.vstack([data.zddot_d, data.zdot_d, data.z_d])
-    wmid = 0.5 * (sig[:, 1:] + sig[:, :-1])
-    pv = [plant["m"], plant["d"], plant["k"], *map(float, theta)]
-    # CVODES sometimes fails its error test on a fast-diverging loop at tight
-    # tolerances: retry once 100 times looser before reporting a failure.
-    for tol in (rtol, 100 * rtol):
-        F = ca.integrator("identify_validation", "cvodes", {"x": x, "u": w, "p": p, "ode": ode}, float(t[0]),
-                          t[1:].tolist(), {"abstol": tol, "reltol": tol, "max_num_steps": 100000,
-                                           "disable_internal_warnings": True})
-        try:
-            res = F(x0=[data.z[0], data.zdot[0]], p=pv, u=wmid)
-        except RuntimeError:
-            continue
-        return np.concatenate([[data.z[0]], np.array(res["xf"])[0]])
-    return np.full(t.size, np.nan)
-
-
-def correlation(z: np.ndarray, zm: np.ndarray) -> float | None:
-    """The paper's correlation ``sum z zm / sqrt(sum z^2 sum zm^2)`` (None if zm is not finite)."""
-    if not np.all(np.isfinite(zm)):
-        return None
-    sz, sm = np.max(np.abs(z)), np.max(np.abs(zm))
-    if sz == 0 or sm == 0:
-        return None
-    a, b = z / sz, zm / sm                     # scale first: a diverged model reaches 1e150
-    return float(a @ b) / math.sqrt(float(a @ a) * float(b @ b))
 
 
 # --------------------------------------------------------------------------- identification
@@ -547,64 +408,6 @@ def _eq16(mixed: dict, plant: dict | None, source: str | None = None) -> tuple[d
     return ({"d_alpha": d_alpha, "k_beta": k_beta, "holds": bool(d_alpha > 0 and k_beta > 0),
              "plant_source": src, "m": m, "d": d, "k": k}, wn)
 
-
-#: What a zero regressor column means, by parameter.
-ZERO_MEANING = {"m_hat": "z_d'' = 0", "d_hat": "z_d' = 0", "k_hat": "z_d = 0", "alpha": "z' = z_d'",
-                "beta": "z = z_d"}
-#: Why known pairs of parameters are collinear.
-PAIR_MEANING = {frozenset(("m_hat", "k_hat")): "a sinusoidal z_d has z_d'' = -omega^2 z_d",
-                frozenset(("k_hat", "beta")): "z and z_d move together",
-                frozenset(("d_hat", "alpha")): "z' and z_d' move together",
-                frozenset(("m_hat", "beta")): "z - z_d follows z_d''"}
-
-
-def collinearity_text(fit: LSQFit) -> str:
-    """One-line description of what makes a fit not identifiable, from :attr:`LSQFit.collinear`.
-
-    Each combination is named with the regressors of (19): a zero column
-    (``beta has a zero regressor: z = z_d``) or a relation between columns
-    (``m_hat and k_hat are collinear: z_d'' + 0.4874 z_d ~ 0 (a sinusoidal z_d has
-    z_d'' = -omega^2 z_d)``), followed by the parameters to fix, one per
-    combination (``k_hat`` when it is in the combination, as in Table I, else the
-    last one).
-
-    Parameters
-    ----------
-    fit : LSQFit
-        A fit of one of the models of :data:`MODEL_PARAMS`.
-
-    Returns
-    -------
-    str
-    """
-    parts, fixes = [], []
-    for comb in fit.collinear:
-        names = [k for k in HUMAN_PARAMS if k in comb]
-        if len(names) == 1:
-            parts.append(f"{names[0]} has a zero regressor: {ZERO_MEANING[names[0]]}")
-        else:
-            c0 = comb[names[0]]
-            label = {k: REGRESSORS[HUMAN_PARAMS.index(k)] for k in names}
-            label = {k: f"({a})" if " " in a else a for k, a in label.items()}
-            terms = [label[names[0]]]
-            for k in names[1:]:
-                c = comb[k] / c0
-                terms.append(f"{'-' if c < 0 else '+'} {abs(c):.4g} {label[k]}")
-            why = PAIR_MEANING.get(frozenset(names))
-            parts.append(f"{' and '.join(names)} are collinear: {' '.join(terms)} ~ 0" + (f" ({why})" if why else ""))
-        pick = "k_hat" if "k_hat" in names else names[-1]
-        if pick not in fixes:
-            fixes.append(pick)
-    if not parts:
-        return f"regressor condition number {fit.condition:.3g}"
-    hint = ",".join(f"{k}=0" for k in fixes)
-    return "; ".join(parts) + f"; fix {'one of them' if len(parts) == 1 else 'one parameter of each'}, e.g. --fix {hint}"
-
-
-def not_identifiable_reason(model: str, fit: LSQFit, cond_max: float) -> str:
-    """The ``failed`` line of a model that is not identifiable: the condition number and :func:`collinearity_text`."""
-    return (f"{model} model not identifiable (regressor condition number {fit.condition:.3g} >= {cond_max:g}): "
-            f"{collinearity_text(fit)}")
 
 
 def identify_human(data: HumanData, fix: Mapping[str, float] | None = None, plant: Mapping[str, float] | None = None,

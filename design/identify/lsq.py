@@ -265,6 +265,35 @@ def constrained_lstsq_normal(eq: NormalEquations, names: Sequence[str], fix: Map
     """
     names = tuple(names)
     fix, lower, upper = dict(fix or {}), dict(lower or {}), dict(upper or {})
+    _check_names(names, eq, fix, lower, upper)
+    p = len(names)
+    norms = eq.norms
+    S = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+    Rs = eq.R[:, :p] * S
+    fidx = [names.index(k) for k in fix]
+    bnames = [k for k in names if (k in lower or k in upper) and k not in fix]
+    cons = _constraints(names, S, fix, lower, upper, bnames)
+    lo_x = np.array([lower.get(k, -np.inf) for k in names])
+    hi_x = np.array([upper.get(k, np.inf) for k in names])
+    free0 = [j for j in range(p) if j not in fidx]
+    cond0, collinear = _collinearity(Rs, norms, free0, names, S, cond_max)
+    x, status, eq_res = _solve_scaled(eq, names, S, fix, (lo_x, hi_x), bool(bnames), cons, collinear, cond_max)
+    x = np.minimum(np.maximum(x, lo_x), hi_x)   # bounds hold exactly too (proxsuite meets them to eps_abs)
+    rss = eq.rss(x)
+    active = _active_bounds(names, x, lower, upper, bnames)
+    free = [j for j in free0 if j not in active]
+    if collinear:
+        stderr, cond, ident = np.full(p, np.nan), cond0, False
+    else:
+        stderr, cond, ident = _standard_errors(Rs, S, norms, free, rss, eq.n, cond_max)
+    return LSQFit(names=names, x=x, stderr=stderr, rms=math.sqrt(rss / eq.n),
+                  r2=1 - rss / eq.tss if eq.tss > 0 else math.nan, condition=cond, identifiable=ident,
+                  dof=eq.n - len(free), status=status, eq_residual=eq_res,
+                  fixed={k: float(v) for k, v in fix.items()}, collinear=collinear)
+
+
+def _check_names(names: tuple, eq: NormalEquations, fix: dict, lower: dict, upper: dict) -> None:
+    """Refuse a fixed or bounded name that is not a parameter, and names that do not match the columns."""
     for what, d in (("fix", fix), ("lower", lower), ("upper", upper)):
         for k in d:
             if k not in names:
@@ -272,21 +301,22 @@ def constrained_lstsq_normal(eq: NormalEquations, names: Sequence[str], fix: Map
     p = len(names)
     if eq.p != p:
         raise SpecError(f"least squares: {p} names for {eq.p} columns")
-    norms = eq.norms
-    S = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+
+
+def _solve_scaled(eq: NormalEquations, names: tuple, S: np.ndarray, fix: dict, box: tuple, bounded: bool,
+                  cons: tuple, collinear: list, cond_max: float) -> tuple[np.ndarray, str, float]:
+    """``x`` by the route of :func:`constrained_lstsq_normal` (minimum norm, proxsuite polished, or bvls), the
+    fixes exact; with the solver's status and the QP's equality residual."""
+    p = len(names)
     Rs, rb = eq.R[:, :p] * S, eq.R[:, p]
     fidx = [names.index(k) for k in fix]
-    bnames = [k for k in names if (k in lower or k in upper) and k not in fix]
-    cons = _constraints(names, S, fix, lower, upper, bnames)
-    lo_x = np.array([lower.get(k, -np.inf) for k in names])
-    hi_x = np.array([upper.get(k, np.inf) for k in names])
+    lo_x, hi_x = box
     free0 = [j for j in range(p) if j not in fidx]
     y_fix = np.zeros(p)
     for j, k in zip(fidx, fix):
         y_fix[j] = fix[k] / S[j]
-    cond0, collinear = _collinearity(Rs, norms, free0, names, S, cond_max)
     eq_res = 0.0
-    if collinear and not bnames:
+    if collinear and not bounded:
         y = _min_norm(Rs, rb, free0, y_fix, cond_max)
         status = f"minimum-norm (truncated SVD, rcond {1 / cond_max:.3g}): not identifiable"
     else:
@@ -299,23 +329,18 @@ def constrained_lstsq_normal(eq: NormalEquations, names: Sequence[str], fix: Map
     x = y * S
     for j, k in zip(fidx, fix):
         x[j] = fix[k]
-    x = np.minimum(np.maximum(x, lo_x), hi_x)   # bounds hold exactly too (proxsuite meets them to eps_abs)
-    rss = eq.rss(x)
+    return x, status, eq_res
+
+
+def _active_bounds(names: tuple, x: np.ndarray, lower: dict, upper: dict, bnames: list) -> set:
+    """The coordinates at one of their bounds (to 1e-9 relative)."""
     active = set()
     for k in bnames:
         j = names.index(k)
         tol = 1e-9 * max(1.0, abs(x[j]))
         if (k in lower and x[j] - lower[k] <= tol) or (k in upper and upper[k] - x[j] <= tol):
             active.add(j)
-    free = [j for j in free0 if j not in active]
-    if collinear:
-        stderr, cond, ident = np.full(p, np.nan), cond0, False
-    else:
-        stderr, cond, ident = _standard_errors(Rs, S, norms, free, rss, eq.n, cond_max)
-    return LSQFit(names=names, x=x, stderr=stderr, rms=math.sqrt(rss / eq.n),
-                  r2=1 - rss / eq.tss if eq.tss > 0 else math.nan, condition=cond, identifiable=ident,
-                  dof=eq.n - len(free), status=status, eq_residual=eq_res,
-                  fixed={k: float(v) for k, v in fix.items()}, collinear=collinear)
+    return active
 
 
 def _constraints(names, S, fix, lower, upper, bnames) -> tuple:

@@ -31,255 +31,37 @@ of the lag-1 residual autocorrelation ``rho``), the Ljung-Box statistic.  The
 integration is the toolkit's one RK4 step on CasADi expressions
 (:func:`cpgdesign.design.analysis.integrate.rk4_stages`, the inputs at the step's start,
 middle and end; one step per sample, accurate to ``(lambda h)^5 / 120`` per step, ~1e-8
-for this project's loops at 5..15 ms); the optimization is IPOPT.
+
+The problem is :mod:`cpgdesign.design.identify.oe_shooting`, the statistics
+:mod:`cpgdesign.design.identify.oe_statistics`; this module holds the two models' fits, and every
+public name of the two is importable from here as well.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_stages
+from cpgdesign.design.identify.oe_shooting import (SEGMENT_BUCKET, SEGMENT_STEPS, ShootingProblem, _segment_starts,
+                                                   segment_layout, shooting_problem)
+from cpgdesign.design.identify.oe_statistics import (_whiteness, autocorrelation, fisher_check,
+                                                     gauss_newton_covariance, holdout_mask, ljung_box,
+                                                     neighbour_noise, profile_jacobian, r2)
 
 __all__ = ["ShootingProblem", "shooting_problem", "segment_layout", "gauss_newton_covariance", "profile_jacobian",
            "fisher_check", "autocorrelation", "ljung_box", "holdout_mask", "neighbour_noise", "HumanOEFit",
-           "fit_human_oe", "PlantOEFit", "fit_plant_oe"]
+           "fit_human_oe", "PlantOEFit", "fit_plant_oe", "SEGMENT_STEPS", "SEGMENT_BUCKET", "r2", "OEResult",
+           "NOISE_FLOOR"]
 
 #: Smallest noise level a residual channel is weighted by, relative to the signal's RMS: a noise-free
 #: record is fitted to this precision (its residuals are then the integration error, not noise).
 NOISE_FLOOR = 1e-6
-#: Steps per shooting segment.
-SEGMENT_STEPS = 64
-#: The number of segments is rounded up to a multiple of this (fewer distinct compiled problems).
-SEGMENT_BUCKET = 8
 
-
-def segment_layout(n_steps: int, L: int = SEGMENT_STEPS, bucket: int = SEGMENT_BUCKET) -> tuple[int, int]:
-    """``(K, L)``: segments and steps per segment holding ``n_steps`` steps (``K`` a multiple of ``bucket``)."""
-    K = -(-n_steps // L)
-    return bucket * -(-K // bucket), L
-
-
-class ShootingProblem:
-    """A multiple-shooting output-error NLP of a fixed shape, with its sensitivity functions.
-
-    Parameters
-    ----------
-    step : casadi.Function
-        ``(x[nx], theta[nt], c[nc], d[nd]) -> x_next[nx]``.
-    resid : casadi.Function
-        ``(x[nx], theta[nt], c[nc], d[nd]) -> r[nr]``, the weighted residuals at the step's start state.
-    K, L : int
-        Segments and steps per segment.
-    """
-
-    def __init__(self, step, resid, K: int, L: int):
-        import casadi as ca
-
-        self.K, self.L = K, L
-        nx, nt, nc, nd = (step.size1_in(i) for i in range(4))
-        self.nx, self.nt, self.nc, self.nd, self.nr = nx, nt, nc, nd, resid.size1_out(0)
-        x, th, c = ca.MX.sym("x", nx), ca.MX.sym("th", nt), ca.MX.sym("c", nc)
-        D = ca.MX.sym("D", nd, L)
-        X = step.mapaccum("acc", L)(x, th, c, D)                # states after each step
-        starts = ca.horzcat(x, X[:, :L - 1])
-        R = ca.vec(resid.map(L)(starts, th, c, D))               # (nr L,), step by step
-        xe = X[:, L - 1]
-        # expanded to SX: a segment is evaluated (and differentiated) by CasADi's SX virtual machine
-        self._one = ca.Function("seg1", [x, th, c, D], [ca.horzcat(starts, xe), R]).expand()
-        seg = ca.Function("seg", [x, th, c, D], [xe, R]).expand()
-        J = ca.Function("segjac", [x, th, c, D], [xe, R, ca.jacobian(xe, x), ca.jacobian(xe, th),
-                                                   ca.jacobian(R, x), ca.jacobian(R, th)]).expand()
-        self._seg, self._segjac = seg.map(K), J.map(K)
-        S, TH = ca.MX.sym("S", nx, K), ca.MX.sym("TH", nt)
-        P = ca.MX.sym("P", nc + nd * L * K)
-        cc = P[:nc]
-        DD = ca.reshape(P[nc:], nd, L * K)
-        xend, r = self._seg(S, TH, cc, DD)
-        f = 0.5 * ca.sumsqr(r)
-        g = ca.vec(xend[:, :K - 1] - S[:, 1:]) if K > 1 else ca.MX(0, 1)
-        nlp = {"x": ca.vertcat(TH, ca.vec(S)), "p": P, "f": f, "g": g}
-        self.solver = ca.nlpsol("oe", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0,
-                                                     "ipopt.sb": "yes", "ipopt.max_iter": 200,
-                                                     "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6})
-
-    def pack(self, c: np.ndarray, D: np.ndarray) -> np.ndarray:
-        """The NLP parameter vector from the constants ``c`` and the step data ``D`` (nd x K L, padded)."""
-        return np.concatenate([np.asarray(c, float), np.asarray(D, float).reshape(-1, order="F")])
-
-    def simulate(self, x0, theta, c, D) -> tuple[np.ndarray, np.ndarray]:
-        """States at every step start (nx x K L) and residuals (nr x K L), segment after segment from ``x0``."""
-        x = np.asarray(x0, float).reshape(-1)
-        L = self.L
-        one = self._one
-        X = np.empty((self.nx, self.K * L))
-        R = np.empty((self.nr, self.K * L))
-        for k in range(self.K):
-            Dk = D[:, k * L:(k + 1) * L]
-            xs, r = one(x, theta, c, Dk)
-            xs = np.array(xs)
-            X[:, k * L:(k + 1) * L] = xs[:, :L]
-            R[:, k * L:(k + 1) * L] = np.array(r).reshape(self.nr, L, order="F")
-            x = xs[:, L]
-        return X, R
-
-    def solve(self, theta0, S0, lbt, ubt, c, D, x0_fixed=()) -> tuple[np.ndarray, np.ndarray, str, int]:
-        """Run IPOPT from ``theta0`` and the segment starts ``S0`` (nx x K); bounds ``lbt, ubt`` on theta;
-        the initial-state components ``x0_fixed`` held at their values in ``S0``.
-
-        Returns ``(theta, S, status, iterations)``.
-        """
-        nt = self.nt
-        x0 = np.concatenate([theta0, np.asarray(S0, float).reshape(-1, order="F")])
-        lbx = np.concatenate([lbt, np.full(self.nx * self.K, -np.inf)])
-        ubx = np.concatenate([ubt, np.full(self.nx * self.K, np.inf)])
-        for i in x0_fixed:
-            lbx[nt + i] = ubx[nt + i] = x0[nt + i]
-        ng = self.nx * (self.K - 1)
-        sol = self.solver(x0=x0, p=self.pack(c, D), lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
-        st = self.solver.stats()
-        xs = np.array(sol["x"]).reshape(-1)
-        return (xs[:nt], xs[nt:].reshape(self.nx, self.K, order="F"), str(st.get("return_status")),
-                int(st.get("iter_count", -1)))
-
-    def sensitivities(self, theta, S, c, D) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals (nr K L,) and their Jacobian w.r.t. ``[theta, x0]`` (nr K L x (nt + nx)), segments chained.
-
-        Exact for the single-shooting problem when ``S`` satisfies continuity (a
-        solution, or the simulation from ``x0``).
-        """
-        nx, nt, L, nr = self.nx, self.nt, self.L, self.nr
-        _, r, dxs, dxt, drs, drt = (np.array(a) for a in self._segjac(S, theta, c, D))
-        r = r.reshape(nr * L, self.K, order="F")
-        n = nr * L
-        Jac = np.empty((n * self.K, nt + nx))
-        dS = np.hstack([np.zeros((nx, nt)), np.eye(nx)])       # d S_k / d [theta, x0]
-        for k in range(self.K):
-            A = dxs[:, k * nx:(k + 1) * nx]
-            B = dxt[:, k * nt:(k + 1) * nt]
-            Rs = drs[:, k * nx:(k + 1) * nx]
-            Rt = drt[:, k * nt:(k + 1) * nt]
-            Jk = Rs @ dS
-            Jk[:, :nt] += Rt
-            Jac[k * n:(k + 1) * n] = Jk
-            dS = A @ dS
-            dS[:, :nt] += B
-        return r.reshape(-1, order="F"), Jac
-
-
-def shooting_problem(kind: str, build: Callable, K: int, L: int) -> ShootingProblem:
-    """The cached :class:`ShootingProblem` of model ``kind`` (``build() -> (step, resid)``) for shape ``(K, L)``."""
-    key = (kind, K, L)
-    if key not in _CACHE:
-        _CACHE[key] = ShootingProblem(*build(), K, L)
-    return _CACHE[key]
-
-
-_CACHE: dict = {}
-
-
-def autocorrelation(r: np.ndarray, lags: int) -> np.ndarray:
-    """Sample autocorrelations of ``r`` at lags 1..``lags`` (numpy)."""
-    r = np.asarray(r, float) - np.mean(r)
-    d = float(r @ r)
-    if d <= 0:
-        return np.zeros(lags)
-    return np.array([float(r[:-j] @ r[j:]) / d for j in range(1, lags + 1)])
-
-
-def ljung_box(r: np.ndarray, lags: int = 20) -> tuple[float, float]:
-    """Ljung-Box statistic ``Q = n (n + 2) sum rho_j^2 / (n - j)`` and its chi^2(lags) p-value (scipy.stats)."""
-    from scipy.stats import chi2
-
-    n = r.size
-    rho = autocorrelation(r, lags)
-    Q = float(n * (n + 2) * np.sum(rho**2 / (n - np.arange(1, lags + 1))))
-    return Q, float(chi2.sf(Q, lags))
-
-
-def profile_jacobian(J: np.ndarray, cols: list[int], nuisance: list[int]) -> np.ndarray:
-    """The columns ``cols`` of ``J`` with the nuisance columns (the initial state) projected out.
-
-    ``P J_c`` with ``P = I - J_n J_n^+`` (numpy pseudo-inverse, relative cut 1e-10): the
-    Fisher information of the parameters with the initial state estimated too, whose
-    inverse is the parameters' block of the full inverse; a nuisance column that the
-    record does not determine (the position offset of a spring-less plant seen in
-    velocity) drops out instead of making the information singular.
-    """
-    Jc = J[:, cols]
-    if not nuisance:
-        return Jc
-    Jn = J[:, nuisance]
-    return Jc - Jn @ (np.linalg.pinv(Jn, rcond=1e-10) @ Jc)
-
-
-def gauss_newton_covariance(J: np.ndarray, r: np.ndarray, cols: list[int], nuisance: list[int],
-                            channels: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
-    """Gauss-Newton covariance ``s^2 (J_p' J_p)^-1`` of the columns ``cols``, inflated for autocorrelation.
-
-    Parameters
-    ----------
-    J : ndarray (N, p)
-        Residual Jacobian (rows of zero weight are zero and do not count).
-    r : ndarray (N,)
-        Residuals at the estimate.
-    cols : list of int
-        Columns of the estimated parameters.
-    nuisance : list of int
-        Columns also estimated but not reported (the initial state), profiled out (:func:`profile_jacobian`).
-    channels : ndarray of int (N,), optional
-        Output channel of each row; the autocorrelation is taken per channel in
-        time order and the largest AR(1) factor ``(1 + rho) / (1 - rho)`` is used.
-
-    Returns
-    -------
-    (ndarray, float, float)
-        Covariance (len(cols) square), the inflation factor (>= 1) and ``s^2``.
-    """
-    used = np.any(J != 0, axis=1) | (r != 0)
-    N = int(np.count_nonzero(used))
-    Jp = profile_jacobian(J, cols, nuisance)
-    s2 = float(r @ r) / max(N - len(cols) - len(nuisance), 1)
-    infl = 1.0
-    chans = np.zeros(r.size, int) if channels is None else channels
-    for ch in np.unique(chans[used]):
-        rc = r[used & (chans == ch)]
-        if rc.size > 10:
-            rho = float(autocorrelation(rc, 1)[0])
-            if rho > 0:
-                infl = max(infl, (1 + rho) / (1 - rho))
-    cov = s2 * infl * np.linalg.pinv(Jp.T @ Jp, rcond=1e-14)
-    return cov, infl, s2
-
-
-def fisher_check(J: np.ndarray, cols: list[int], nuisance: list[int], names: list[str], cond_max: float
-                 ) -> tuple[float, list]:
-    """Condition number of the column-scaled profiled Jacobian and, when ``>= cond_max``, the combinations
-    of parameters it cannot separate (:func:`~cpgdesign.design.identify.lsq._collinearity`)."""
-    from cpgdesign.design.identify.lsq import _collinearity
-
-    Jp = profile_jacobian(J, cols, nuisance)
-    norms = np.linalg.norm(Jp, axis=0)
-    S = np.where(norms > 0, 1 / np.where(norms > 0, norms, 1), 1.0)
-    return _collinearity(Jp * S, norms, list(range(len(cols))), list(names), S, cond_max)
-
-
-def holdout_mask(n: int, blocks: int = 8, every: int = 4, offset: int = 2) -> np.ndarray:
-    """True on the held-out samples: block ``offset``, ``offset + every``, ... of ``blocks`` equal blocks."""
-    edges = np.linspace(0, n, blocks + 1).astype(int)
-    mask = np.zeros(n, bool)
-    for b in range(offset, blocks, every):
-        mask[edges[b]:edges[b + 1]] = True
-    return mask
-
-
-def r2(y: np.ndarray, yhat: np.ndarray) -> float:
-    """``1 - sum (y - yhat)^2 / sum (y - mean y)^2`` (nan for a constant ``y``)."""
-    tss = float(np.sum((y - np.mean(y)) ** 2))
-    return 1 - float(np.sum((y - yhat) ** 2)) / tss if tss > 0 else math.nan
+#: The IPOPT return statuses of a converged fit.
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 @dataclass
@@ -315,21 +97,6 @@ class OEResult:
     iterations: int
     inflation: float
     sigma: dict
-
-
-def neighbour_noise(t: np.ndarray, y: np.ndarray) -> float:
-    """Noise level of a smooth signal from its deviation from the linear interpolation of its two neighbours.
-
-    ``e_i = y_i - (a y_{i-1} + (1 - a) y_{i+1})`` with ``a`` the interpolation
-    weight has variance ``sigma^2 (1 + a^2 + (1 - a)^2)`` for white noise; the
-    signal's own curvature adds ``~h^2 y'' / 8``, negligible at the sampling
-    steps of a record.  Hand-written (numpy).
-    """
-    if y.size < 3:
-        return 0.0
-    a = (t[2:] - t[1:-1]) / (t[2:] - t[:-2])
-    e = y[1:-1] - (a * y[:-2] + (1 - a) * y[2:])
-    return math.sqrt(float(np.mean(e**2 / (1 + a**2 + (1 - a) ** 2))))
 
 
 # --------------------------------------------------------------------------- the human model (18) on plant (1)
@@ -413,13 +180,10 @@ def _human_rows(data, _unused, sig, mask, K, L):
     return D
 
 
-def _segment_starts(X: np.ndarray, L: int, K: int) -> np.ndarray:
-    return X[:, ::L][:, :K]
-
-
 def _bounded(X: np.ndarray, y: np.ndarray) -> bool:
     """Whether a simulation stayed finite and within 1e3 times the record's range."""
     return bool(np.all(np.isfinite(X)) and np.max(np.abs(X[0])) <= 1e3 * max(float(np.max(np.abs(y))), 1e-300))
+
 
 
 def fit_human_oe(data, plant: dict | None, theta0: np.ndarray, fixed: dict, cond_max: float = 1e8,
@@ -463,26 +227,8 @@ def fit_human_oe(data, plant: dict | None, theta0: np.ndarray, fixed: dict, cond
     K, L = segment_layout(n)
     prob = shooting_problem("human", _human_functions, K, L)
     names8 = list(HUMAN_PARAMS) + ["m", "d", "k"]
-    if plant is None:
-        plant0 = plant0 or {"m": theta0[0], "d": theta0[1], "k": theta0[2]}
-        p0 = np.array([plant0["m"], plant0["d"], plant0["k"]], float)
-    else:
-        p0 = np.array([plant["m"], plant["d"], plant["k"]], float)
-    full0 = np.r_[np.asarray(theta0, float), p0]
-    c = np.where(np.abs(full0) > 0, np.abs(full0), 1.0)            # the scales
-    held = dict(fixed)
-    if plant is not None:
-        held.update({"m": p0[0], "d": p0[1], "k": p0[2]})
-    free = [j for j, k in enumerate(names8) if k not in held]
-    lbt = np.array([held[k] / c[j] if k in held else -np.inf for j, k in enumerate(names8)])
-    ubt = np.array([held[k] / c[j] if k in held else np.inf for j, k in enumerate(names8)])
-    if plant is None:
-        lbt[5] = 1e-9 * p0[0] / c[5] if p0[0] > 0 else 1e-12
-    theta = full0 / c
-    measured_zdot = data.columns.get("zdot") == "csv"
-    chans = {"z": data.z, "v": data.v, **({"zdot": data.zdot} if measured_zdot else {})}
-    floor = {k: NOISE_FLOOR * max(float(np.sqrt(np.mean(y**2))), 1e-300) for k, y in chans.items()}
-    sig = {k: max(neighbour_noise(data.t, y), floor[k]) for k, y in chans.items()}
+    c, theta, lbt, ubt, free = _human_start(names8, theta0, fixed, plant, plant0)
+    sig, floor = _human_noise(data)
     none = np.zeros(n, bool)
     x0 = np.array([data.z[0], data.zdot[0]])
     D = _human_rows(data, None, sig, none, K, L)
@@ -502,16 +248,9 @@ def fit_human_oe(data, plant: dict | None, theta0: np.ndarray, fixed: dict, cond
             return HumanOEFit(None, False, cond, collinear, {}, {},
                               f"not run: the record cannot separate the parameters (Fisher information condition "
                               f"number {cond:.3g} >= {cond_max:g})")
-    status, its = "", 0
-    for _ in range(passes):
-        D = _human_rows(data, None, sig, none, K, L)
-        theta, S0, status, it = prob.solve(theta, S0, lbt, ubt, c, D)
-        its += it
-        if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-            return HumanOEFit(None, True, cond, [], {}, {}, f"IPOPT did not converge: {status}")
-        X, R = prob.simulate(S0[:, 0], theta, c, D)
-        R = R[:, :n] * np.vstack([sig["z"], sig["v"], sig.get("zdot", 1.0)])   # unweighted residuals
-        sig = {k: max(float(np.sqrt(np.mean(R[i] ** 2))), floor[k]) for i, k in enumerate(sig)}
+    theta, S0, sig, status, its, ok = _human_passes(prob, data, theta, S0, lbt, ubt, c, sig, floor, passes)
+    if not ok:
+        return HumanOEFit(None, True, cond, [], {}, {}, f"IPOPT did not converge: {status}")
     D = _human_rows(data, None, sig, none, K, L)
     r, J = prob.sensitivities(theta, S0, c, D)
     if diverged:
@@ -520,40 +259,99 @@ def fit_human_oe(data, plant: dict | None, theta0: np.ndarray, fixed: dict, cond
             return HumanOEFit(None, False, cond, collinear, {}, {},
                               f"the record cannot separate the parameters (Fisher information condition number "
                               f"{cond:.3g} >= {cond_max:g} at the output-error solution)")
-    nr = prob.nr
+    result, est_plant, residual = _human_estimate(prob, data, r, J, theta, S0, c, free, sig, floor, status, its,
+                                                  plant is None)
+    hold = _human_holdout(prob, data, theta, S0, lbt, ubt, c, sig) if holdout else {}
+    return HumanOEFit(result, True, cond, [], hold, residual, f"IPOPT {status}, {its} iterations", est_plant)
+
+
+def _human_start(names8: list, theta0: np.ndarray, fixed: dict, plant: dict | None,
+                 plant0: dict | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list]:
+    """The scales ``c``, the scaled start and bounds of the 8 parameters, and the free ones."""
+    if plant is None:
+        plant0 = plant0 or {"m": theta0[0], "d": theta0[1], "k": theta0[2]}
+        p0 = np.array([plant0["m"], plant0["d"], plant0["k"]], float)
+    else:
+        p0 = np.array([plant["m"], plant["d"], plant["k"]], float)
+    full0 = np.r_[np.asarray(theta0, float), p0]
+    c = np.where(np.abs(full0) > 0, np.abs(full0), 1.0)            # the scales
+    held = dict(fixed)
+    if plant is not None:
+        held.update({"m": p0[0], "d": p0[1], "k": p0[2]})
+    free = [j for j, k in enumerate(names8) if k not in held]
+    lbt = np.array([held[k] / c[j] if k in held else -np.inf for j, k in enumerate(names8)])
+    ubt = np.array([held[k] / c[j] if k in held else np.inf for j, k in enumerate(names8)])
+    if plant is None:
+        lbt[5] = 1e-9 * p0[0] / c[5] if p0[0] > 0 else 1e-12
+    return c, full0 / c, lbt, ubt, free
+
+
+def _human_noise(data) -> tuple[dict, dict]:
+    """The first noise level of each residual channel (:func:`neighbour_noise`) and its floor."""
+    measured_zdot = data.columns.get("zdot") == "csv"
+    chans = {"z": data.z, "v": data.v, **({"zdot": data.zdot} if measured_zdot else {})}
+    floor = {k: NOISE_FLOOR * max(float(np.sqrt(np.mean(y**2))), 1e-300) for k, y in chans.items()}
+    sig = {k: max(neighbour_noise(data.t, y), floor[k]) for k, y in chans.items()}
+    return sig, floor
+
+
+def _human_passes(prob: ShootingProblem, data, theta, S0, lbt, ubt, c, sig: dict, floor: dict, passes: int):
+    """``passes`` IPOPT solves, each weighting the residuals by the noise levels of the one before.
+
+    Returns ``(theta, S0, sig, status, iterations, converged)``.
+    """
+    n, K, L = data.n, prob.K, prob.L
+    none = np.zeros(n, bool)
+    status, its = "", 0
+    for _ in range(passes):
+        D = _human_rows(data, None, sig, none, K, L)
+        theta, S0, status, it = prob.solve(theta, S0, lbt, ubt, c, D)
+        its += it
+        if status not in _CONVERGED:
+            return theta, S0, sig, status, its, False
+        X, R = prob.simulate(S0[:, 0], theta, c, D)
+        R = R[:, :n] * np.vstack([sig["z"], sig["v"], sig.get("zdot", 1.0)])   # unweighted residuals
+        sig = {k: max(float(np.sqrt(np.mean(R[i] ** 2))), floor[k]) for i, k in enumerate(sig)}
+    return theta, S0, sig, status, its, True
+
+
+def _human_estimate(prob: ShootingProblem, data, r, J, theta, S0, c, free, sig: dict, floor: dict, status: str,
+                    its: int, with_plant: bool) -> tuple[OEResult, dict | None, dict]:
+    """The estimate with its Gauss-Newton covariance, the plant estimated with the law (``with_plant``) and each
+    residual channel's whiteness."""
+    n, K, L, nr = data.n, prob.K, prob.L, prob.nr
     chan = np.tile(np.arange(nr), K * L)
     cov, infl, s2 = gauss_newton_covariance(J, r, free, [8, 9], chan)
     stderr8 = np.full(8, np.nan)
     stderr8[free] = np.sqrt(np.diag(cov)) * c[free]
     est = theta * c
     Rm = r.reshape(nr, K * L, order="F")[:, :n]
-    residual = {}
-    for i, k in enumerate(sig):
-        q, pval = ljung_box(Rm[i], 20)
-        residual[k] = {"rms": float(sig[k]), "lag1_autocorrelation": float(autocorrelation(Rm[i], 1)[0]),
-                       "ljung_box_p": pval, "at_noise_floor": bool(sig[k] <= floor[k])}
+    residual = {k: _whiteness(Rm[i], sig[k], floor[k]) for i, k in enumerate(sig)}
     f5 = [j for j in free if j < 5]
     result = OEResult(theta=est[:5], x0=S0[:, 0].copy(), stderr=stderr8[:5], cov=cov, free=f5,
                       status=status, iterations=its, inflation=infl, sigma=dict(sig))
-    est_plant = None if plant is not None else {"m": float(est[5]), "d": float(est[6]), "k": float(est[7]),
-                                                 "stderr": {k: float(stderr8[5 + i]) for i, k in enumerate("mdk")}}
-    hold = {}
-    if holdout:
-        mask = holdout_mask(n)
-        Dm = _human_rows(data, None, sig, mask, K, L)
-        th_t, S_t, st_t, _ = prob.solve(theta, S0, lbt, ubt, c, Dm)
-        Xt, _ = prob.simulate(S_t[:, 0], th_t, c, Dm)
-        zs = Xt[0, :n]
-        lw = (th_t * c)[:5]
-        vs = (lw[0] * data.zddot_d + lw[1] * data.zdot_d + lw[2] * data.z_d + lw[3] * (Xt[1, :n] - data.zdot_d)
-              + lw[4] * (zs - data.z_d))
-        e, es = data.z - data.z_d, zs - data.z_d
-        hold = {"r2_e": r2(e[mask], es[mask]), "r2_v": r2(data.v[mask], vs[mask]),
-                "r2_z": r2(data.z[mask], zs[mask]), "fraction": float(np.mean(mask)),
-                "solver": st_t,
-                "method": "blocks 3 and 7 of 8 equal blocks of the record left out of a second output-error "
-                          "fit and predicted by it (simulated through)"}
-    return HumanOEFit(result, True, cond, [], hold, residual, f"IPOPT {status}, {its} iterations", est_plant)
+    est_plant = None if not with_plant else {"m": float(est[5]), "d": float(est[6]), "k": float(est[7]),
+                                             "stderr": {k: float(stderr8[5 + i]) for i, k in enumerate("mdk")}}
+    return result, est_plant, residual
+
+
+def _human_holdout(prob: ShootingProblem, data, theta, S0, lbt, ubt, c, sig: dict) -> dict:
+    """Blocks 3 and 7 of 8 left out of a second fit and predicted by it: ``R^2`` of ``z - z_d``, ``v`` and ``z``."""
+    n = data.n
+    mask = holdout_mask(n)
+    Dm = _human_rows(data, None, sig, mask, prob.K, prob.L)
+    th_t, S_t, st_t, _ = prob.solve(theta, S0, lbt, ubt, c, Dm)
+    Xt, _ = prob.simulate(S_t[:, 0], th_t, c, Dm)
+    zs = Xt[0, :n]
+    lw = (th_t * c)[:5]
+    vs = (lw[0] * data.zddot_d + lw[1] * data.zdot_d + lw[2] * data.z_d + lw[3] * (Xt[1, :n] - data.zdot_d)
+          + lw[4] * (zs - data.z_d))
+    e, es = data.z - data.z_d, zs - data.z_d
+    return {"r2_e": r2(e[mask], es[mask]), "r2_v": r2(data.v[mask], vs[mask]),
+            "r2_z": r2(data.z[mask], zs[mask]), "fraction": float(np.mean(mask)),
+            "solver": st_t,
+            "method": "blocks 3 and 7 of 8 equal blocks of the record left out of a second output-error "
+                      "fit and predicted by it (simulated through)"}
 
 
 # --------------------------------------------------------------------------- the plant (1)
@@ -681,13 +479,10 @@ def fit_plant_oe(t: np.ndarray, u: np.ndarray, y: np.ndarray, output: str, start
     """
     n = t.size
     K, L = segment_layout(n)
+    n = t.size
+    K, L = segment_layout(n)
     prob = shooting_problem("plant", _plant_functions, K, L)
-    T = float(t[-1] - t[0])
-    w = 2 * math.pi / T
-    scale = np.array([max(start["m"], 1e-12), max(start["d"], start["m"] * w, 1e-12),
-                      max(start["k"], start["m"] * w * w, start["d"] * w, 1e-12), max(float(np.std(u)), 1e-12)])
-    c = np.r_[1.0 if output == "z" else 0.0, scale]
-    th = np.r_[start["m"], start["d"], start["k"], 0.0] / scale
+    scale, c, th = _plant_start(t, u, output, start)
     x0 = (0.0 if output == "zdot" else float(x0[0]), float(x0[1]))
     fixed = (0,) if output == "zdot" else ()
     nuis = [3, 5] if output == "zdot" else [3, 4, 5]
@@ -706,7 +501,7 @@ def fit_plant_oe(t: np.ndarray, u: np.ndarray, y: np.ndarray, output: str, start
         return empty
     lb, ub = np.array([1e-9, 0.0, 0.0, -np.inf]), np.full(4, np.inf)
     th, S, status, its = prob.solve(th, _segment_starts(X, L, K), lb, ub, c, D, fixed)
-    if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+    if status not in _CONVERGED:
         empty.note = f"IPOPT did not converge: {status}"
         return empty
     r, J = prob.sensitivities(th, S, c, D)
@@ -716,18 +511,36 @@ def fit_plant_oe(t: np.ndarray, u: np.ndarray, y: np.ndarray, output: str, start
     cov, infl, _ = gauss_newton_covariance(J, r, [0, 1, 2], nuis)
     se = np.sqrt(np.diag(cov)) * scale[:3]
     mdk = dict(zip(names, (th[:3] * scale[:3] + 0.0).tolist()))          # + 0.0: no -0.0 at a bound
-    q, pval = ljung_box(r[:n], 20)
-    residual = {"rms": sig, "lag1_autocorrelation": float(autocorrelation(r[:n], 1)[0]), "ljung_box_p": pval,
-                "at_noise_floor": bool(sig <= floor)}
-    hold = {}
+    residual = _whiteness(r[:n], sig, floor)
     if holdout:
-        mask = holdout_mask(n)
-        Dm = _plant_rows(t, u, y, zoh, (~mask) / sig, K, L)
-        th_t, S_t, st_t, _ = prob.solve(th, S, lb, ub, c, Dm, fixed)
-        Xt, _ = prob.simulate(S_t[:, 0], th_t, c, Dm)
-        ys = Xt[0 if output == "z" else 1, :n]
-        hold = {"r2": r2(y[mask], ys[mask]), "fraction": float(np.mean(mask)), "solver": st_t,
-                "method": "blocks 3 and 7 of 8 equal blocks left out of a second output-error fit and predicted "
-                          "by it (simulated through)"}
+        hold = _plant_holdout(prob, t, u, y, output, zoh, sig, th, S, (lb, ub), c, fixed)
+    else:
+        hold = {}
     return PlantOEFit(mdk, dict(zip(names, se.tolist())), S[:, 0].tolist(), True, cond, [], hold, residual, sig,
                       infl, f"IPOPT {status}, {its} iterations", float(th[3] * scale[3]))
+
+
+def _plant_start(t: np.ndarray, u: np.ndarray, output: str, start: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The parameters' scales (``k`` by ``max(k, m w^2, d w)`` at ``w = 1 / record length``), the constants ``c``
+    and the scaled start."""
+    T = float(t[-1] - t[0])
+    w = 2 * math.pi / T
+    scale = np.array([max(start["m"], 1e-12), max(start["d"], start["m"] * w, 1e-12),
+                      max(start["k"], start["m"] * w * w, start["d"] * w, 1e-12), max(float(np.std(u)), 1e-12)])
+    c = np.r_[1.0 if output == "z" else 0.0, scale]
+    th = np.r_[start["m"], start["d"], start["k"], 0.0] / scale
+    return scale, c, th
+
+
+def _plant_holdout(prob: ShootingProblem, t, u, y, output: str, zoh: bool, sig: float, th, S, bounds, c,
+                   fixed) -> dict:
+    """Blocks 3 and 7 of 8 left out of a second fit and predicted by it: ``R^2`` of the output."""
+    n = t.size
+    mask = holdout_mask(n)
+    Dm = _plant_rows(t, u, y, zoh, (~mask) / sig, prob.K, prob.L)
+    th_t, S_t, st_t, _ = prob.solve(th, S, *bounds, c, Dm, fixed)
+    Xt, _ = prob.simulate(S_t[:, 0], th_t, c, Dm)
+    ys = Xt[0 if output == "z" else 1, :n]
+    return {"r2": r2(y[mask], ys[mask]), "fraction": float(np.mean(mask)), "solver": st_t,
+            "method": "blocks 3 and 7 of 8 equal blocks left out of a second output-error fit and predicted "
+                      "by it (simulated through)"}

@@ -466,27 +466,41 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
                                    estimator=estimator, iv_orders=iv_orders, order_requested=order, decimation=q,
                                    accepted=False, options=options, start=None, oe=None,
                                    failed=[f"the record does not resolve a second-order model: {exc}"])
-    start, oe = dict(mdk), None
-    if options.output_error:
-        from cpgdesign.design.identify.output_error import fit_plant_oe
-
-        # its own block averaging, to a Nyquist frequency of oe_oversampling x the band's top (also with
-        # hold = "zoh": the block means of a held input are then treated as smooth)
-        qo = decimation_factor(rec.tau, band[1], options.oe_oversampling, rec.t.size, 2)
-        try:
-            oe = fit_plant_oe(decimate(rec.t, qo), decimate(rec.u, qo), decimate(rec.y, qo), rec.output, mdk,
-                              (rec.z0, rec.zdot0), zoh=options.hold == "zoh" and qo == 1)
-        except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:   # CasADi/IPOPT: a refusal
-            from cpgdesign.design.identify.output_error import PlantOEFit
-
-            oe = PlantOEFit(None, {}, [], True, math.nan, [], {}, {}, math.nan, 1.0,
-                            f"{type(exc).__name__}: {str(exc).splitlines()[0]}")
-        if oe.mdk is not None:
-            mdk = dict(oe.mdk)
+    start = dict(mdk)
+    oe = _plant_oe(rec, band, mdk, options) if options.output_error else None
+    if oe is not None and oe.mdk is not None:
+        mdk = dict(oe.mdk)
     ysim = _simulate_mdk(rec, mdk)
     tss = float(np.sum((rec.y - rec.y.mean()) ** 2))
     sim_r2 = 1 - float(np.sum((rec.y - ysim) ** 2)) / tss if tss > 0 else math.nan
     bal, bal_note = balanced_reduction(full, 2)
+    failed = _plant_failures(oe, sim_r2, fr_err, arx.order, band, options)
+    return PlantIdentification(record=rec, arx=arx, full=full, d2c=how, mdk=mdk, band=band, fr_error=fr_err,
+                               sim_r2=sim_r2, balanced=bal, balanced_note=bal_note, estimator=estimator,
+                               iv_orders=iv_orders, order_requested=order, decimation=q, accepted=not failed,
+                               failed=failed, options=options, start=start, oe=oe)
+
+
+def _plant_oe(rec: PlantRecord, band: tuple, mdk: dict, options: PlantOptions):
+    """The output-error fit of (1) started from ``mdk`` (:func:`~cpgdesign.design.identify.output_error.fit_plant_oe`),
+    a CasADi or IPOPT failure as a refusal."""
+    from cpgdesign.design.identify.output_error import fit_plant_oe
+
+    # its own block averaging, to a Nyquist frequency of oe_oversampling x the band's top (also with
+    # hold = "zoh": the block means of a held input are then treated as smooth)
+    qo = decimation_factor(rec.tau, band[1], options.oe_oversampling, rec.t.size, 2)
+    try:
+        return fit_plant_oe(decimate(rec.t, qo), decimate(rec.u, qo), decimate(rec.y, qo), rec.output, mdk,
+                            (rec.z0, rec.zdot0), zoh=options.hold == "zoh" and qo == 1)
+    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:   # CasADi/IPOPT: a refusal
+        from cpgdesign.design.identify.output_error import PlantOEFit
+
+        return PlantOEFit(None, {}, [], True, math.nan, [], {}, {}, math.nan, 1.0,
+                          f"{type(exc).__name__}: {str(exc).splitlines()[0]}")
+
+
+def _plant_failures(oe, sim_r2: float, fr_err: float, arx_order: int, band: tuple, options: PlantOptions) -> list:
+    """Why the identified plant is not accepted (empty: accepted), in the order of the checks."""
     failed = []
     if not sim_r2 >= options.r2_min:
         failed.append(f"simulated second-order model R^2 = {sim_r2:.4g} < {options.r2_min:g}")
@@ -506,12 +520,9 @@ def identify_plant(rec: PlantRecord, order: int = 4, options: PlantOptions | Non
                               f"{oe.residual['lag1_autocorrelation']:.3g}): the plant is not (1)-like")
             failed += _resolution(oe, band, options)
     elif not fr_err <= options.fr_max:
-        failed.append(f"second-order model differs from the order-{arx.order} model by {fr_err:.3g} (relative RMS) "
+        failed.append(f"second-order model differs from the order-{arx_order} model by {fr_err:.3g} (relative RMS) "
                       f"> {options.fr_max:g} over {band[0]:.3g}..{band[1]:.3g} rad/s: the plant is not (1)-like there")
-    return PlantIdentification(record=rec, arx=arx, full=full, d2c=how, mdk=mdk, band=band, fr_error=fr_err,
-                               sim_r2=sim_r2, balanced=bal, balanced_note=bal_note, estimator=estimator,
-                               iv_orders=iv_orders, order_requested=order, decimation=q, accepted=not failed,
-                               failed=failed, options=options, start=start, oe=oe)
+    return failed
 
 
 def plant_toml(ident: PlantIdentification) -> str:

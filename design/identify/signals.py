@@ -30,7 +30,11 @@ STEP_RANGE = (1e-6, 10.0)
 #: Fewest data rows accepted (the local polynomial window and the 5-parameter fit need more).
 MIN_ROWS = 20
 
-__all__ = ["PLANT_KEYS", "MIN_ROWS", "parse_assignments", "read_csv", "local_poly_derivatives", "SineFit", "fit_sinusoid"]
+#: Span samples per group of blocks in :func:`sliding_poly_derivatives` (a few 15 MB arrays at degree 3).
+DERIV_BLOCK_ELEMENTS = 1 << 18
+
+__all__ = ["PLANT_KEYS", "MIN_ROWS", "parse_assignments", "read_csv", "local_poly_derivatives",
+           "sliding_poly_derivatives", "DERIV_BLOCK_ELEMENTS", "SineFit", "fit_sinusoid"]
 
 
 def parse_assignments(text: str, allowed: Sequence[str], option: str = "--fix") -> dict[str, float]:
@@ -124,6 +128,19 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
         :data:`STEP_RANGE`, too few rows.
     """
     path = Path(path)
+    rows = _csv_rows(path, required)
+    header, idx = _csv_columns(path, rows[0], required, optional, one_of)
+    data = rows[1:]
+    if len(data) < min_rows:
+        raise SpecError(f"{path}: {len(data)} data rows; at least {min_rows} are needed")
+    out = _csv_values(path, data, header, idx)
+    if "t" in out:
+        _check_times(path, out["t"])
+    return out
+
+
+def _csv_rows(path: Path, required: Sequence[str]) -> list[list[str]]:
+    """The file's non-blank rows, the header first (a byte-order mark dropped)."""
     try:
         # utf-8-sig: a byte-order mark (spreadsheet exports) is not part of the first column's name.
         with open(path, newline="", encoding="utf-8-sig") as fh:
@@ -135,7 +152,13 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
     rows = [r for r in rows if r and any(c.strip() for c in r)]
     if not rows:
         raise SpecError(f"{path}: empty file (expected a header row with columns {', '.join(required)})")
-    header = [h.strip() for h in rows[0]]
+    return rows
+
+
+def _csv_columns(path: Path, first: list[str], required: Sequence[str], optional: Sequence[str],
+                 one_of: Sequence[Sequence[str]]) -> tuple[list[str], dict[str, int]]:
+    """The header, and the index of each column read (the required, the present optional and one-of columns)."""
+    header = [h.strip() for h in first]
     for name in header:
         if name and header.count(name) > 1:
             raise SpecError(f"{path}: column {name!r} appears {header.count(name)} times in the header")
@@ -148,11 +171,12 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
                             f"(header has: {', '.join(header)})")
     wanted = list(required) + [c for c in optional if c in header and c not in required]
     wanted += [c for g in one_of for c in g if c in header and c not in wanted]
-    idx = {c: header.index(c) for c in wanted}
-    data = rows[1:]
-    if len(data) < min_rows:
-        raise SpecError(f"{path}: {len(data)} data rows; at least {min_rows} are needed")
-    out = {c: np.empty(len(data)) for c in wanted}
+    return header, {c: header.index(c) for c in wanted}
+
+
+def _csv_values(path: Path, data: list[list[str]], header: list[str], idx: dict[str, int]) -> dict[str, np.ndarray]:
+    """The columns ``idx`` of the data rows as float arrays, each cell a finite number within :data:`VALUE_MAX`."""
+    out = {c: np.empty(len(data)) for c in idx}
     for i, row in enumerate(data, start=1):
         if len(row) > len(header):
             raise SpecError(f"{path}: row {i}: {len(row)} fields, more than the header's {len(header)} (a stray "
@@ -172,22 +196,26 @@ def read_csv(path: str | Path, required: Sequence[str], optional: Sequence[str] 
                 raise SpecError(f"{path}: row {i}, column {c!r}: {cell} (values must be within +-{VALUE_MAX:g}, "
                                 "the numeric range of docs/spec.md)")
             out[c][i - 1] = x
-    if "t" in out:
-        dt = np.diff(out["t"])
-        bad = np.flatnonzero(dt <= 0)
-        if bad.size:
-            i = int(bad[0]) + 2
-            raise SpecError(f"{path}: row {i}, column 't': time does not increase "
-                            f"(t = {float(out['t'][i - 1])!r} after {float(out['t'][i - 2])!r})")
-        step = float(np.median(dt)) if dt.size else 0.0
-        if dt.size and not STEP_RANGE[0] <= step <= STEP_RANGE[1]:
-            raise SpecError(f"{path}: column 't': a median sample step of {step:.6g} s, outside "
-                            f"{STEP_RANGE[0]:g}..{STEP_RANGE[1]:g} s (are the times in seconds?)")
-        if dt.size and not float(dt.max()) <= TIME_GAP_MAX * step:
-            i = int(np.argmax(dt)) + 2
-            raise SpecError(f"{path}: row {i}, column 't': a gap of {float(dt.max()):.6g} s, more than "
-                            f"{TIME_GAP_MAX:g} x the median sample step {step:.6g} s (not one recording?)")
     return out
+
+
+def _check_times(path: Path, t: np.ndarray) -> None:
+    """Refuse a time column that does not increase, whose median step is outside :data:`STEP_RANGE` or that has
+    a gap of more than :data:`TIME_GAP_MAX` median steps."""
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        i = int(bad[0]) + 2
+        raise SpecError(f"{path}: row {i}, column 't': time does not increase "
+                        f"(t = {float(t[i - 1])!r} after {float(t[i - 2])!r})")
+    step = float(np.median(dt)) if dt.size else 0.0
+    if dt.size and not STEP_RANGE[0] <= step <= STEP_RANGE[1]:
+        raise SpecError(f"{path}: column 't': a median sample step of {step:.6g} s, outside "
+                        f"{STEP_RANGE[0]:g}..{STEP_RANGE[1]:g} s (are the times in seconds?)")
+    if dt.size and not float(dt.max()) <= TIME_GAP_MAX * step:
+        i = int(np.argmax(dt)) + 2
+        raise SpecError(f"{path}: row {i}, column 't': a gap of {float(dt.max()):.6g} s, more than "
+                        f"{TIME_GAP_MAX:g} x the median sample step {step:.6g} s (not one recording?)")
 
 
 def poly_windows(n: int, half: int, degree: int) -> tuple[int, int, np.ndarray]:
@@ -236,6 +264,105 @@ def local_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: int 
     coef = np.einsum("nkw,nw->nk", np.linalg.pinv(V), y[rows])
     sc = scale[:, 0]
     return coef[:, 1] / sc, 2.0 * coef[:, 2] / sc**2
+
+
+def sliding_poly_derivatives(t: np.ndarray, y: np.ndarray, half: int, degree: int = 3,
+                             budget: int = DERIV_BLOCK_ELEMENTS) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivatives by local polynomial least squares, in O(n) time and memory.
+
+    The estimator of :func:`local_poly_derivatives` (at sample ``i`` a polynomial
+    of ``degree`` fitted to the ``2 half + 1`` nearest samples in index, the window
+    shifted at the ends, and differentiated at ``t_i``; on uniform samples the
+    Savitzky-Golay differentiator), computed without its ``n x (2 half + 1)``
+    arrays.  The samples are taken in blocks of ``B = half`` consecutive
+    outputs; within a block every window is a stretch of the block's span of
+    ``B + 2 half`` samples, and the polynomial is written in
+    ``x = (t - c) / h`` about the block's middle sample ``c`` (``h`` its window's
+    half-width), so that ``|x| <~ 1.5`` over the span.  Prefix sums of
+    ``x^k`` (``k <= 2 degree``) and ``x^k (y - y_c)`` over the span give every
+    window's normal equations (a (degree + 1)-square Hankel system of moments)
+    as differences of two prefix sums; they are solved batched
+    (``numpy.linalg.solve``) and the polynomial's derivatives are evaluated at
+    ``x_i``.  The same polynomial space and window as the direct fit, so the same
+    estimate up to rounding (measured ~1e-12 relative to the direct
+    pseudo-inverses).  Work ~ ``3 n (3 degree + 2)`` and memory ``budget``
+    elements per group of blocks, whatever ``half``.
+
+    Parameters
+    ----------
+    t, y : ndarray, shape (n,)
+    half : int
+        Half-width of the window in samples (>= degree / 2).
+    degree : int
+        Polynomial degree, >= 2.
+    budget : int
+        Span samples per group of blocks (memory ~ ``budget * (3 degree + 2) * 8`` bytes
+        for each of a few arrays).
+
+    Returns
+    -------
+    dy, ddy : ndarray, shape (n,)
+
+    Raises
+    ------
+    SpecError
+        The window is longer than the record or too short for the degree.
+    """
+    n, w, start = poly_windows(t.size, half, degree)
+    scale = np.maximum(t[start + w - 1] - t, t - t[start])
+    B = max(1, half)
+    L = B - 1 + w                                    # the span of a block's windows
+    nblk = -(-n // B)
+    dy, ddy = np.empty(n), np.empty(n)
+    per = max(1, budget // L)
+    for g0 in range(0, nblk, per):
+        first = np.arange(g0, min(g0 + per, nblk)) * B
+        ii, d1, d2 = _block_derivatives(t, y, start, scale, first, B, w, degree)
+        dy[ii] = d1
+        ddy[ii] = d2
+    return dy, ddy
+
+
+def _block_derivatives(t: np.ndarray, y: np.ndarray, start: np.ndarray, scale: np.ndarray, first: np.ndarray,
+                       B: int, w: int, p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The outputs of the blocks of ``B`` samples from ``first`` and their two derivatives (one batched solve)."""
+    n = t.size
+    L = B - 1 + w
+    hank = np.add.outer(np.arange(p + 1), np.arange(p + 1))
+    k1 = np.arange(1, p + 1, dtype=float)
+    lo = start[first]
+    idx = np.minimum(lo[:, None] + np.arange(L), n - 1)
+    mid = np.minimum(first + B // 2, n - 1)
+    c, h = t[mid], scale[mid]
+    x = (t[idx] - c[:, None]) / h[:, None]
+    yc = y[idx] - y[mid][:, None]
+    P, Q = _prefix_moments(x, yc, p)
+    ii = np.minimum(first[:, None] + np.arange(B), n - 1)        # outputs (the last block repeats n - 1)
+    j0 = (start[ii] - lo[:, None])[:, None, :]
+    M = np.take_along_axis(P, j0 + w, 2) - np.take_along_axis(P, j0, 2)   # (nb, 2p+1, B)
+    r = np.take_along_axis(Q, j0 + w, 2) - np.take_along_axis(Q, j0, 2)   # (nb, p+1, B)
+    G = np.moveaxis(M, 1, 2)[..., hank]                            # (nb, B, p+1, p+1)
+    coef = np.linalg.solve(G, np.moveaxis(r, 1, 2)[..., None])[..., 0]
+    a = (t[ii] - c[:, None]) / h[:, None]
+    ak = a[..., None] ** np.arange(p)                              # a^0 .. a^(p-1)
+    d1 = np.sum(k1 * coef[..., 1:] * ak, axis=-1) / h[:, None]
+    d2 = np.sum(k1[1:] * (k1[1:] - 1) * coef[..., 2:] * ak[..., :p - 1], axis=-1) / h[:, None] ** 2
+    return ii, d1, d2
+
+
+def _prefix_moments(x: np.ndarray, yc: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
+    """Prefix sums ``P[k]`` of ``x^k`` (``k <= 2p``) and ``Q[k]`` of ``x^k y`` (``k <= p``) along each span, each
+    with a leading 0."""
+    nb, L = x.shape
+    P = np.zeros((nb, 2 * p + 1, L + 1))
+    Q = np.zeros((nb, p + 1, L + 1))
+    xk = np.ones_like(x)
+    for k in range(2 * p + 1):
+        np.cumsum(xk, axis=1, out=P[:, k, 1:])
+        if k <= p:
+            np.cumsum(xk * yc, axis=1, out=Q[:, k, 1:])
+        xk *= x
+    return P, Q
 
 
 @dataclass(frozen=True)
