@@ -41,7 +41,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from functools import lru_cache
 from itertools import product
 
 import numpy as np
@@ -49,10 +48,11 @@ import numpy as np
 from cpgdesign.design.documents.design import RIODesignDocument
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.rio.atlas import floquet_max_batch
+from cpgdesign.design.rio.robust_routh import ROUTH_MAX_BOXES, _routh_grid_counterexample, routh_interval_proof
 from cpgdesign.design.spec.parse import UNCERTAIN_NAMES
 
 __all__ = ["ROBUST_NAMES", "parse_box", "parse_subjects", "RobustResult", "robust_check", "floquet_batch",
-           "routh_interval_proof", "human_limits", "INTERVAL_RTOL", "MAX_POINTS"]
+           "routh_interval_proof", "human_limits", "INTERVAL_RTOL", "MAX_POINTS", "ROUTH_MAX_BOXES"]
 
 #: The parameters a box may hold (CONTRACT: alpha, beta, m, d, k, omega).
 ROBUST_NAMES = UNCERTAIN_NAMES
@@ -73,9 +73,6 @@ REFINE_POINTS = 5
 
 #: Bisection steps locating the boundary between neighbouring grid points of different verdict.
 BOUNDARY_STEPS = 12
-
-#: Most sub-boxes of the interval Routh proof.
-ROUTH_MAX_BOXES = 4000
 
 
 def parse_box(text: str) -> dict:
@@ -235,98 +232,6 @@ def design_point(doc) -> dict:
     """The design's ``alpha, beta, m, d, k, omega``."""
     return {"alpha": float(doc.human.alpha), "beta": float(doc.human.beta), "m": float(doc.plant.m),
             "d": float(doc.plant.d), "k": float(doc.plant.k), "omega": float(doc.target.omega)}
-
-
-# ----------------------------------------------------------------------------- interval Routh
-@lru_cache(maxsize=1)
-def _routh_lambdas():
-    """The factored Routh entries of (27) as mpmath functions of ``(zeta, varpi, d_alpha, k_beta, chi)``."""
-    import mpmath
-    import sympy as sp
-
-    from cpgdesign.design.analysis.conditions import symbolic_conditions
-
-    sc = symbolic_conditions()
-    names = ("zeta", "varpi", "d_alpha", "k_beta", "chi")
-    args = [sc.symbols[n] for n in names]
-    return names, [sp.lambdify(args, e, modules=[mpmath]) for col in sc.routh for e in col]
-
-
-def _abbreviations(v: dict, iv):
-    """``d_alpha = (d - alpha)/m``, ``k_beta = (k - beta)/m``, ``chi = delta (varpi^2 - omega_d^2)/m`` (intervals)."""
-    m = v["m"]
-    return {"zeta": v["zeta"], "varpi": v["varpi"], "d_alpha": (v["d"] - v["alpha"]) / m,
-            "k_beta": (v["k"] - v["beta"]) / m, "chi": v["delta"] * (v["varpi"] ** 2 - v["omega_d"] ** 2) / m}
-
-
-def routh_interval_proof(fixed: dict, box: dict, max_boxes: int = ROUTH_MAX_BOXES) -> dict:
-    """Branch and bound over ``box`` of the averaged Routh first column (module notes).
-
-    The polynomial (27) is Hurwitz iff each of its factors is
-    (:func:`cpgdesign.design.analysis.conditions.symbolic_conditions`: a quadratic in
-    ``zeta, varpi`` and a quartic in ``d_alpha, k_beta, chi`` as well), so the entries of the
-    factors' Routh columns are evaluated, on interval enclosures of the abbreviations over
-    each sub-box: sound (every attainable value is inside), and tighter than the raw entries.
-    A sub-box is split along the side whose two halves have the largest worst lower bound
-    (``m`` enters all three abbreviations, so splitting it is often what tightens them).
-
-    Parameters
-    ----------
-    fixed : dict of str to float
-        ``zeta, delta, varpi, omega_d`` and the unboxed ones of ``m, d, k, alpha, beta``.
-    box : dict of str to (float, float)
-        Boxed arguments among ``m, d, k, alpha, beta``.
-    max_boxes : int
-
-    Returns
-    -------
-    dict
-        ``proved`` (bool: every sub-box Hurwitz), ``counterexample`` (the centre of a sub-box
-        where an entry is <= 0 throughout, or None), ``boxes`` (sub-boxes examined),
-        ``undecided`` (sub-boxes left when the budget ran out).
-    """
-    from mpmath import iv
-
-    names, fns = _routh_lambdas()
-    iv.dps = 30
-    base = {k: iv.mpf(float(v)) for k, v in fixed.items()}
-
-    def bounds(b):
-        vals = dict(base)
-        vals.update({k: iv.mpf([lo, hi]) for k, (lo, hi) in b.items()})
-        try:
-            ab = _abbreviations(vals, iv)
-            res = [iv.mpf(f(*[ab[n] for n in names])) for f in fns]
-            return [float(r.a) for r in res], [float(r.b) for r in res]
-        except (ZeroDivisionError, ValueError, TypeError):
-            return [-math.inf], [math.inf]
-
-    def halves(b, k):
-        lo, hi = b[k]
-        mid = 0.5 * (lo + hi)
-        return {**b, k: (lo, mid)}, {**b, k: (mid, hi)}
-
-    queue = [dict(box)]
-    examined = 0
-    while queue:
-        b = queue.pop()
-        examined += 1
-        los, his = bounds(b)
-        if all(lo > 0 for lo in los):
-            continue
-        if any(hi <= 0 for hi in his):
-            point = {k: 0.5 * (v[0] + v[1]) for k, v in b.items()}
-            return {"proved": False, "counterexample": point, "boxes": examined, "undecided": len(queue)}
-        if examined + len(queue) >= max_boxes:
-            return {"proved": False, "counterexample": None, "boxes": examined, "undecided": len(queue) + 1}
-        # split where it helps most: the side whose halves have the largest worst lower bound
-        best, best_score = None, -math.inf
-        for k in b:
-            score = min(min(bounds(h)[0]) for h in halves(b, k))
-            if score > best_score:
-                best, best_score = k, score
-        queue += list(halves(b, best))
-    return {"proved": True, "counterexample": None, "boxes": examined, "undecided": 0}
 
 
 # ----------------------------------------------------------------------------- the check
@@ -494,25 +399,6 @@ def _interval(doc, name: str, base: dict, orbits, tol_rel: float = INTERVAL_RTOL
     return [float(ends[0]), float(ends[1])], open_ends
 
 
-def _routh_grid_counterexample(doc, names, pts, base, zeta):
-    """The averaged Routh column at the grid points (batched): a failing point is a counterexample.
-
-    ``zeta`` is one value, or one per point (``omega`` boxed: each point's orbit's); ``omega_d`` is the
-    points' when boxed, else the design's.
-    """
-    from cpgdesign.design.analysis.averaging import averaged_model
-
-    vals = {k: (pts[:, names.index(k)] if k in names else base[k]) for k in ("m", "d", "k", "alpha", "beta", "omega")}
-    omega = vals.pop("omega")
-    r = averaged_model().evaluate("routh", zeta=zeta, delta=doc.params.delta, varpi=doc.params.varpi,
-                                  omega_d=omega, **vals)
-    bad = np.nonzero(~np.all(r.reshape(7, -1) > 0, axis=0))[0]
-    if bad.size == 0:
-        return None
-    return {"proved": False, "counterexample": {k: float(pts[bad[0], i]) for i, k in enumerate(names)}, "boxes": 0,
-            "undecided": None}
-
-
 def human_limits(doc) -> dict | None:
     """The person's gains the designed loop tolerates: the Floquet-stable interval of ``alpha`` and of ``beta``.
 
@@ -570,13 +456,7 @@ def robust_check(doc, box: dict, n: int = 21, progress=None, subjects=None) -> R
     SpecError
         Not a 1-DOF RIO design, or a bad ``n``.
     """
-    if getattr(doc, "controller", None) != RIODesignDocument.CONTROLLER:
-        raise SpecError("design.json: controller: rio robust is for a 1-DOF RIO design (controller \"rio\")")
-    if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 201:
-        raise SpecError(f"--n: must be an integer in 2..201 (got {n!r})")
-    names = tuple(box)
-    if n ** len(names) > MAX_POINTS:
-        raise SpecError(f"--n: {n}^{len(names)} grid points exceed {MAX_POINTS}; give a smaller --n")
+    names = _check_request(doc, box, n)
     say = progress or (lambda _text: None)
     timings = {}
     tic = time.perf_counter()
@@ -601,14 +481,51 @@ def robust_check(doc, box: dict, n: int = 21, progress=None, subjects=None) -> R
     floquet_ok = bool(np.all(finite + tol < 1))
     say(f"refined: {rpts.shape[0]} + {epts.shape[0]} points, worst floquet_max {worst['floquet_max']}")
     tic = time.perf_counter()
+    intervals, open_ends = _intervals(doc, names, base, orbits)
+    timings["intervals"] = time.perf_counter() - tic
+    say("intervals: " + ", ".join(f"{k} [{v[0]:.6g}, {v[1]:.6g}]" for k, v in intervals.items()))
+    tic = time.perf_counter()
+    routh, routh_ok, routh_text = _routh_check(doc, box, names, pts, base, orbits)
+    timings["routh"] = time.perf_counter() - tic
+    method = (f"Floquet multipliers of (14) for the designed controller (g, h, mu, varpi fixed) on a refined grid "
+              f"(not a proof): {n} points per parameter, corners included ({pts.shape[0]} points), "
+              f"{REFINE_LEVELS} refinement rounds around the {REFINE_CELLS} worst points "
+              f"({rpts.shape[0]} points), {bpts.shape[0]} boundary crossings bisected; certified when every "
+              f"point has floquet_max + tol < 1, tol = {tol:.3g} (the design's floquet_tolerance). "
+              f"{routh_text}. Intervals: each parameter alone (the others at the design's values), by bisection "
+              f"to {INTERVAL_RTOL:g} relative on floquet_max < 1.")
+    listed = _subject_records(doc, subjects, box, names, base, tol, orbits) if subjects else []
+    return RobustResult(subjects=listed, certified=floquet_ok and routh_ok, method=method, worst=worst, intervals=intervals,
+                        open_ends=open_ends, box=dict(box), design=base, tolerance=tol,
+                        grid={k: a for k, a in zip(names, axes)}, floquet_grid=fm.reshape([n] * len(names)),
+                        points=all_pts, floquet_points=all_fm, boundary=bpts, routh=routh, timings=timings)
+
+
+def _check_request(doc, box: dict, n) -> tuple:
+    """The boxed names, after refusing a design that is not a 1-DOF RIO and a bad ``n``."""
+    if getattr(doc, "controller", None) != RIODesignDocument.CONTROLLER:
+        raise SpecError("design.json: controller: rio robust is for a 1-DOF RIO design (controller \"rio\")")
+    if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 201:
+        raise SpecError(f"--n: must be an integer in 2..201 (got {n!r})")
+    names = tuple(box)
+    if n ** len(names) > MAX_POINTS:
+        raise SpecError(f"--n: {n}^{len(names)} grid points exceed {MAX_POINTS}; give a smaller --n")
+    return names
+
+
+def _intervals(doc, names: tuple, base: dict, orbits: dict) -> tuple[dict, dict]:
+    """The Floquet-stable interval of each boxed parameter alone (:func:`_interval`), and the open ends."""
     intervals, open_ends = {}, {}
     for k in names:
         intervals[k], ends = _interval(doc, k, base, orbits)
         if ends:
             open_ends[k] = ends
-    timings["intervals"] = time.perf_counter() - tic
-    say("intervals: " + ", ".join(f"{k} [{v[0]:.6g}, {v[1]:.6g}]" for k, v in intervals.items()))
-    tic = time.perf_counter()
+    return intervals, open_ends
+
+
+def _routh_check(doc, box: dict, names: tuple, pts: np.ndarray, base: dict, orbits: dict) -> tuple[dict, bool, str]:
+    """The averaged Routh conditions (28) over the box: proved by interval arithmetic, or on the grid when
+    ``omega`` is boxed; the record, the verdict and the sentence of ``method``."""
     zeta = float(doc.zeta)
     if "omega" in names:
         w = pts[:, names.index("omega")]
@@ -619,40 +536,31 @@ def robust_check(doc, box: dict, n: int = 21, progress=None, subjects=None) -> R
             zetas = np.array([1 - o.mu * o.kappa for o in orbs])
             grid_ok = _routh_grid_counterexample(doc, names, pts, base, zetas) is None
         routh = {"proved": False, "grid_ok": grid_ok, "boxes": 0, "undecided": None, "counterexample": None}
-        routh_ok = routh["grid_ok"]
-        routh_text = ("the averaged Routh conditions (28) on the regular grid only (omega is boxed: zeta moves with "
-                      "the orbit, no interval proof)")
-    else:
-        fixed = {"zeta": zeta, "delta": float(doc.params.delta), "varpi": float(doc.params.varpi),
-                 "omega_d": base["omega"], **{k: base[k] for k in ("m", "d", "k", "alpha", "beta")}}
-        routh = _routh_grid_counterexample(doc, names, pts, base, zeta)
-        if routh is None:
-            routh = routh_interval_proof(fixed, box)
-        routh_ok = routh["proved"]
-        routh_text = (f"the averaged Routh conditions (28) proved over the whole box by interval arithmetic "
-                      f"(mpmath.iv, branch and bound, {routh['boxes']} sub-boxes)" if routh_ok else
-                      f"the averaged Routh conditions (28) by interval arithmetic: NOT proved ({routh['boxes']} "
-                      f"sub-boxes, " + ("counterexample " + ", ".join(f"{k} = {v:.6g}" for k, v in
-                                                                    routh["counterexample"].items())
-                                        if routh["counterexample"] else f"{routh['undecided']} undecided") + ")")
-    timings["routh"] = time.perf_counter() - tic
-    method = (f"Floquet multipliers of (14) for the designed controller (g, h, mu, varpi fixed) on a refined grid "
-              f"(not a proof): {n} points per parameter, corners included ({pts.shape[0]} points), "
-              f"{REFINE_LEVELS} refinement rounds around the {REFINE_CELLS} worst points "
-              f"({rpts.shape[0]} points), {bpts.shape[0]} boundary crossings bisected; certified when every "
-              f"point has floquet_max + tol < 1, tol = {tol:.3g} (the design's floquet_tolerance). "
-              f"{routh_text}. Intervals: each parameter alone (the others at the design's values), by bisection "
-              f"to {INTERVAL_RTOL:g} relative on floquet_max < 1.")
+        return routh, routh["grid_ok"], ("the averaged Routh conditions (28) on the regular grid only (omega is "
+                                         "boxed: zeta moves with the orbit, no interval proof)")
+    fixed = {"zeta": zeta, "delta": float(doc.params.delta), "varpi": float(doc.params.varpi),
+             "omega_d": base["omega"], **{k: base[k] for k in ("m", "d", "k", "alpha", "beta")}}
+    routh = _routh_grid_counterexample(doc, names, pts, base, zeta)
+    if routh is None:
+        routh = routh_interval_proof(fixed, box)
+    routh_ok = routh["proved"]
+    routh_text = (f"the averaged Routh conditions (28) proved over the whole box by interval arithmetic "
+                  f"(mpmath.iv, branch and bound, {routh['boxes']} sub-boxes)" if routh_ok else
+                  f"the averaged Routh conditions (28) by interval arithmetic: NOT proved ({routh['boxes']} "
+                  f"sub-boxes, " + ("counterexample " + ", ".join(f"{k} = {v:.6g}" for k, v in
+                                                                routh["counterexample"].items())
+                                    if routh["counterexample"] else f"{routh['undecided']} undecided") + ")")
+    return routh, routh_ok, routh_text
+
+
+def _subject_records(doc, subjects: list, box: dict, names: tuple, base: dict, tol: float, orbits: dict) -> list:
+    """The listed subjects with their ``floquet_max``, whether they are stable and whether they are in the box."""
     listed = []
-    if subjects:
-        fms = floquet_batch(doc, {k: [s_["point"].get(k, base[k]) for s_ in subjects] for k in ROBUST_NAMES},
-                            orbits)
-        for s_, f in zip(subjects, fms):
-            pt = {k: s_["point"].get(k, base[k]) for k in ROBUST_NAMES}
-            listed.append({"name": s_["name"], "point": pt, "floquet_max": float(f) if np.isfinite(f) else None,
-                           "stable": bool(np.isfinite(f) and f + tol < 1),
-                           "inside": all(box[k][0] <= pt[k] <= box[k][1] for k in names)})
-    return RobustResult(subjects=listed, certified=floquet_ok and routh_ok, method=method, worst=worst, intervals=intervals,
-                        open_ends=open_ends, box=dict(box), design=base, tolerance=tol,
-                        grid={k: a for k, a in zip(names, axes)}, floquet_grid=fm.reshape([n] * len(names)),
-                        points=all_pts, floquet_points=all_fm, boundary=bpts, routh=routh, timings=timings)
+    fms = floquet_batch(doc, {k: [s_["point"].get(k, base[k]) for s_ in subjects] for k in ROBUST_NAMES},
+                        orbits)
+    for s_, f in zip(subjects, fms):
+        pt = {k: s_["point"].get(k, base[k]) for k in ROBUST_NAMES}
+        listed.append({"name": s_["name"], "point": pt, "floquet_max": float(f) if np.isfinite(f) else None,
+                       "stable": bool(np.isfinite(f) and f + tol < 1),
+                       "inside": all(box[k][0] <= pt[k] <= box[k][1] for k in names)})
+    return listed

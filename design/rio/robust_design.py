@@ -300,8 +300,6 @@ def robust_design(spec: Spec, options=None, progress=None):
     SpecError
         No ``[uncertainty]`` table, or a table the ordinary design refuses.
     """
-    from cpgdesign.design.rio.design import design_rio
-
     if spec.uncertainty is None:
         raise SpecError(f"{spec.source}: missing table [uncertainty] (robust rio design)")
     spec.require("plant", "target", "human", "rio", hint="rio design")
@@ -312,76 +310,14 @@ def robust_design(spec: Spec, options=None, progress=None):
     cols, n_grid = members(spec, unc)
     lo, hi = unc.delta if unc.delta is not None else (float(spec.rio.delta) / 20, float(spec.rio.delta))
     varpis = unc.varpi if unc.varpi is not None else (float(spec.rio.varpi),)
-    cands: list[Candidate] = []
-    for varpi in varpis:
-        deltas = np.linspace(lo, hi, DELTA_POINTS)
-        scan = []
-        for d in deltas:
-            c = _evaluate(spec, unc, cols, d, varpi, "scan", options)
-            scan.append(c)
-            say(f"varpi = {varpi:g}, delta = {d:.4g}: {c.reason}")
-        cands += scan
-        ok = [i for i, c in enumerate(scan) if c.passed]
-        if ok and ok[-1] < len(scan) - 1:
-            good, bad = deltas[ok[-1]], deltas[ok[-1] + 1]
-            for _ in range(BISECT_STEPS):
-                mid = 0.5 * (good + bad)
-                c = _evaluate(spec, unc, cols, mid, varpi, "bisect", options)
-                cands.append(c)
-                say(f"varpi = {varpi:g}, delta = {mid:.4g} (bisection): {c.reason}")
-                good, bad = (mid, bad) if c.passed else (good, mid)
+    cands = [c for varpi in varpis for c in _search(spec, unc, cols, (lo, hi), varpi, options, say)]
     search_time = time.perf_counter() - tic
     tic = time.perf_counter()
-    ranked = sorted((c for c in cands if c.passed), key=lambda c: (-c.delta, c.worst_floquet_max))
-    chosen, cert, subjects, tried, full = None, None, [], 0, None
-    for c in ranked[:FINAL_TRIES]:
-        tried += 1
-        full = design_rio(_spec_at(spec, c.delta, c.varpi), options)
-        doc = full.document()
-        cert = _box_certificate(doc, unc, say)
-        subjects = _subjects(doc, unc, full.floquet_tol)
-        margin = cert is None or (cert.worst["floquet_max"] is not None
-                                  and cert.worst["floquet_max"] + full.floquet_tol < _limit(unc))
-        ok = (full.verified and (cert is None or cert.certified) and margin
-              and all(s["stable"] and s["floquet_max"] + full.floquet_tol < _limit(unc) for s in subjects))
-        say(f"certificate of delta = {c.delta:.4g}, varpi = {c.varpi:g}: {'holds' if ok else 'FAILS'}")
-        if ok:
-            chosen = c
-            break
-        c.passed = False
-        why = [f"subject {s_['name']} not stable" for s_ in subjects if not s_["stable"]]
-        if cert is not None and not cert.certified:
-            why.insert(0, f"box: worst floquet_max {cert.worst['floquet_max']} at {cert.worst['point']}, Routh "
-                          f"{'proved' if cert.routh.get('proved') else 'not proved'}")
-        if cert is not None and cert.certified and not margin:
-            why.append(f"box: worst floquet_max {cert.worst['floquet_max']} above max_floquet {_limit(unc):g}")
-        if not full.verified:
-            why.insert(0, "nominal: failed " + ", ".join(full.failed))
-        c.reason = "the full certificate failed: " + "; ".join(why)
+    chosen, cert, subjects, tried, full = _certify(spec, unc, cands, options, say)
     if chosen is None:
-        # Nothing holds: the least unstable candidate the procedure could design, reported as NOT certified.
-        computed = [c for c in cands if c.worst_floquet_max is not None]
-        if not computed:
-            raise NumericalError(f"{spec.source}: [uncertainty]: no candidate of the robust design could be designed "
-                                 f"(e.g. {cands[0].reason})")
-        best = min(computed, key=lambda c: (c.worst_floquet_max, -c.delta))
-        full = design_rio(_spec_at(spec, best.delta, best.varpi), options)
-        doc = full.document()
-        cert = _box_certificate(doc, unc, say)
-        subjects = _subjects(doc, unc, full.floquet_tol)
+        full, cert, subjects = _least_unstable(spec, unc, cands, options, say)
     certified = chosen is not None
-    from cpgdesign.design.rio.robust import _orbit
-
-    fdoc = full.document()
-    orbits = {float(spec.target.omega): full.orbit}  # the design's own; a boxed omega's computed once each
-    orbits.update({float(w): _orbit(fdoc, float(w)) for w in np.unique(cols["omega"]) if float(w) not in orbits})
-    with_, without = _power(orbits, full.g, cols)
-    pos = without > 0
-    power = {"min_ratio": float(np.min(with_[pos] / without[pos])) if pos.any() else None,
-             "bound": unc.min_human_power,
-             "over_compensation": bool(np.any(with_ < 0)),
-             "what": "ratio of the human's mean power along z = z_d with the RIO to without it, smallest over the "
-                     "set; over_compensation: some member gets net work from the robot"}
+    power = _set_power(spec, unc, full, cols)
     method = (f"largest delta over {DELTA_POINTS} evenly spaced values in [{lo:g}, {hi:g}] per varpi in "
               f"{list(varpis)}, then {BISECT_STEPS} bisections; at each, the ordinary design (mu, h by its rules or "
               f"the spec's) verified at the spec's human, and floquet_max + tol < {_limit(unc):g} on the set: "
@@ -399,3 +335,93 @@ def robust_design(spec: Spec, options=None, progress=None):
                       timings={"search": search_time, "certificate": time.perf_counter() - tic})
     full.robust = rd.record()
     return rd
+
+
+def _search(spec: Spec, unc: Uncertainty, cols: dict, span: tuple, varpi: float, options, say) -> list:
+    """The candidates at one ``varpi``: :data:`DELTA_POINTS` values of ``delta`` over ``span``, then
+    :data:`BISECT_STEPS` bisections above the largest that passed."""
+    lo, hi = span
+    deltas = np.linspace(lo, hi, DELTA_POINTS)
+    scan = []
+    for d in deltas:
+        c = _evaluate(spec, unc, cols, d, varpi, "scan", options)
+        scan.append(c)
+        say(f"varpi = {varpi:g}, delta = {d:.4g}: {c.reason}")
+    cands = list(scan)
+    ok = [i for i, c in enumerate(scan) if c.passed]
+    if ok and ok[-1] < len(scan) - 1:
+        good, bad = deltas[ok[-1]], deltas[ok[-1] + 1]
+        for _ in range(BISECT_STEPS):
+            mid = 0.5 * (good + bad)
+            c = _evaluate(spec, unc, cols, mid, varpi, "bisect", options)
+            cands.append(c)
+            say(f"varpi = {varpi:g}, delta = {mid:.4g} (bisection): {c.reason}")
+            good, bad = (mid, bad) if c.passed else (good, mid)
+    return cands
+
+
+def _certify(spec: Spec, unc: Uncertainty, cands: list, options, say) -> tuple:
+    """The full certificate of the passed candidates, largest ``delta`` first (at most :data:`FINAL_TRIES`): the
+    first that holds is chosen; each that fails gets the reason.
+
+    Returns ``(chosen or None, certificate, subjects, tried, design)``.
+    """
+    from cpgdesign.design.rio.design import design_rio
+
+    ranked = sorted((c for c in cands if c.passed), key=lambda c: (-c.delta, c.worst_floquet_max))
+    cert, subjects, tried, full = None, [], 0, None
+    for c in ranked[:FINAL_TRIES]:
+        tried += 1
+        full = design_rio(_spec_at(spec, c.delta, c.varpi), options)
+        doc = full.document()
+        cert = _box_certificate(doc, unc, say)
+        subjects = _subjects(doc, unc, full.floquet_tol)
+        margin = cert is None or (cert.worst["floquet_max"] is not None
+                                  and cert.worst["floquet_max"] + full.floquet_tol < _limit(unc))
+        ok = (full.verified and (cert is None or cert.certified) and margin
+              and all(s["stable"] and s["floquet_max"] + full.floquet_tol < _limit(unc) for s in subjects))
+        say(f"certificate of delta = {c.delta:.4g}, varpi = {c.varpi:g}: {'holds' if ok else 'FAILS'}")
+        if ok:
+            return c, cert, subjects, tried, full
+        c.passed = False
+        why = [f"subject {s_['name']} not stable" for s_ in subjects if not s_["stable"]]
+        if cert is not None and not cert.certified:
+            why.insert(0, f"box: worst floquet_max {cert.worst['floquet_max']} at {cert.worst['point']}, Routh "
+                          f"{'proved' if cert.routh.get('proved') else 'not proved'}")
+        if cert is not None and cert.certified and not margin:
+            why.append(f"box: worst floquet_max {cert.worst['floquet_max']} above max_floquet {_limit(unc):g}")
+        if not full.verified:
+            why.insert(0, "nominal: failed " + ", ".join(full.failed))
+        c.reason = "the full certificate failed: " + "; ".join(why)
+    return None, cert, subjects, tried, full
+
+
+def _least_unstable(spec: Spec, unc: Uncertainty, cands: list, options, say) -> tuple:
+    """Nothing holds: the least unstable candidate the procedure could design, with its certificate and subjects
+    (reported as NOT certified)."""
+    from cpgdesign.design.rio.design import design_rio
+
+    computed = [c for c in cands if c.worst_floquet_max is not None]
+    if not computed:
+        raise NumericalError(f"{spec.source}: [uncertainty]: no candidate of the robust design could be designed "
+                             f"(e.g. {cands[0].reason})")
+    best = min(computed, key=lambda c: (c.worst_floquet_max, -c.delta))
+    full = design_rio(_spec_at(spec, best.delta, best.varpi), options)
+    doc = full.document()
+    return full, _box_certificate(doc, unc, say), _subjects(doc, unc, full.floquet_tol)
+
+
+def _set_power(spec: Spec, unc: Uncertainty, full, cols: dict) -> dict:
+    """The chosen design's human power ratio over the set (design.json ``robust_design.power``)."""
+    from cpgdesign.design.rio.robust import _orbit
+
+    fdoc = full.document()
+    orbits = {float(spec.target.omega): full.orbit}  # the design's own; a boxed omega's computed once each
+    orbits.update({float(w): _orbit(fdoc, float(w)) for w in np.unique(cols["omega"]) if float(w) not in orbits})
+    with_, without = _power(orbits, full.g, cols)
+    pos = without > 0
+    return {"min_ratio": float(np.min(with_[pos] / without[pos])) if pos.any() else None,
+            "bound": unc.min_human_power,
+            "over_compensation": bool(np.any(with_ < 0)),
+            "what": "ratio of the human's mean power along z = z_d with the RIO to without it, smallest over the "
+                    "set; over_compensation: some member gets net work from the robot"}
