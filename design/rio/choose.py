@@ -244,102 +244,178 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
         (16) fails with the person's gains, or no candidate meets the conditions (the message names
         the condition and what would pass).
     """
-    from cpgdesign.design.analysis.averaging import fastest_rate
-    from cpgdesign.design.rio.atlas import AtlasProblem
-    from cpgdesign.design.rio.design import DesignOptions, design_rio, h_candidates
+    from cpgdesign.design.rio.design import DesignOptions
 
     options = options or DesignOptions()
-    say = progress or (lambda _t: None)
     tic = time.perf_counter()
-    m, d, k = (float(getattr(spec.plant, x)) for x in ("m", "d", "k"))
-    alpha, beta = float(spec.human.alpha), float(spec.human.beta)
-    a, omega = float(spec.target.a), float(spec.target.omega)
-    _refuse(spec, m, d, k, alpha, beta)
-    omega_n = math.sqrt((k - beta) / m)
-    margin = spec.rio.floquet_margin if spec.rio.floquet_margin is not None else DEFAULT_FLOQUET_MARGIN
-    mu = float(spec.rio.mu) if spec.rio.mu is not None else 1.0 + options.mu_cap
-    problem = AtlasProblem.from_spec(spec, steps=options.steps)
-
-    def rate_ok_at(varpi):
-        def ok(delta):
-            return float(fastest_rate(m, d, k, alpha, beta, delta, varpi, mu, omega)) * TARGET_DT <= RATE_DT_MAX
-        return ok
-
-    cache: dict = {}
-
-    def search(limit):
-        candidates, curves, found = [], [], []
-        for varpi in _varpis(spec, omega, omega_n):
-            ratio = _ratio17(varpi, omega, omega_n)
-            if spec.rio.delta is not None:
-                deltas, bound, bound_why = [float(spec.rio.delta)], float(spec.rio.delta), "given"
-            else:
-                if not ratio > 0:
-                    candidates.append({"varpi": varpi, "ratio_17": ratio, "delta_bound": None, "delta": None,
-                                       "reason": "(17): its ratio is <= 0 at this varpi (between omega_d and omega_n)"})
-                    continue
-                d17 = (d - alpha) / ratio
-                bound = min(DELTA_CAP * d, d17 * (1 - 1e-6))
-                bound_why = "(17)" if d17 * (1 - 1e-6) < DELTA_CAP * d else "delta <= 0.95 d (no over-compensation)"
-                deltas = [f * bound for f in FRACTIONS] + [bound]
-            h = ([float(spec.rio.h)] if spec.rio.h is not None
-                 else h_candidates(mu, varpi, a, omega, options))
-            rate_ok = rate_ok_at(varpi)
-            rows = _evaluate(problem, varpi, deltas, h, mu, limit, rate_ok, cache)
-            # refine between the largest feasible and the next candidate
-            ok = [i for i, r_ in enumerate(rows) if r_["feasible"]]
-            if ok and ok[-1] < len(rows) - 1 and spec.rio.delta is None:
-                good, bad = rows[ok[-1]]["delta"], rows[ok[-1] + 1]["delta"]
-                for _ in range(BISECT_STEPS):
-                    mid = 0.5 * (good + bad)
-                    row = _evaluate(problem, varpi, [mid], h, mu, limit, rate_ok, cache)[0]
-                    rows.append(row)
-                    good, bad = (mid, bad) if row["feasible"] else (good, mid)
-            rows.sort(key=lambda r_: r_["delta"])
-            feas = [r_ for r_ in rows if r_["feasible"]]
-            forced = [r_ for r_ in rows if r_["forced"]]
-            best = feas[-1] if feas else None
-            nxt = next((r_ for r_ in rows if best is not None and r_["delta"] > best["delta"]), None)
-            if best is None:
-                stop = rows[0]["reason"] if rows else "no candidate"
-            elif nxt is None:
-                stop = bound_why
-            else:
-                stop = nxt["reason"]
-            candidates.append({"varpi": varpi, "ratio_17": ratio, "delta_bound": bound, "bound": bound_why,
-                               "delta": None if best is None else best["delta"],
-                               "floquet_max": None if best is None else best["floquet_max"],
-                               "delta_forced_stable": forced[-1]["delta"] if forced else None,
-                               "reason": stop})
-            curves.append({"varpi": varpi, "delta": [r_["delta"] for r_ in rows],
-                           "floquet_max": [r_["floquet_max"] for r_ in rows],
-                           "feasible": [r_["feasible"] for r_ in rows]})
-            if best is not None:
-                found.append((best["delta"], varpi, best["floquet_max"], False, stop))
-            if forced:
-                found.append((forced[-1]["delta"], varpi, forced[-1]["forced_floquet_best"], True, stop))
-            say(f"varpi = {varpi:.4g}: largest delta " + ("none" if best is None else f"{best['delta']:.4g}")
-                + f" ({stop})")
-        return candidates, curves, found
-
+    ctx = _Search.of(spec, options, progress)
     # one margin: the switch-on transient is checked on its own (the continuous model of the switch_on scenario,
     # with the C's engage policy) for each ranked candidate below, with a delta ladder where it fails
-    limit = 1.0 - margin
-    candidates, curves, found = search(limit)
+    candidates, curves, found = _search(ctx, 1.0 - ctx.margin)
     search_time = time.perf_counter() - tic
     if not found:
         reasons = sorted({c["reason"] for c in candidates})
-        raise NoDesignError(f"{spec.source}: no (delta, varpi) meets the conditions with floquet_margin {margin:g}: "
-                            + "; ".join(reasons[:3]) + " (a smaller [rio].floquet_margin or a slower target may pass)")
-    def rank(f):  # a forced-stable candidate ranks as if its delta were 1 / (1 - FORCED_COST) larger (module notes)
-        return (-f[0] / ((1 - FORCED_COST) if f[3] else 1.0), f[2] or 1.0)
-
+        raise NoDesignError(f"{spec.source}: no (delta, varpi) meets the conditions with floquet_margin "
+                            f"{ctx.margin:g}: " + "; ".join(reasons[:3])
+                            + " (a smaller [rio].floquet_margin or a slower target may pass)")
     ranked, seen = [], set()
-    for f in sorted(found, key=rank):
+    for f in sorted(found, key=_rank):
         if (f[0], f[1]) not in seen:
             seen.add((f[0], f[1]))
             ranked.append(f)
     tic = time.perf_counter()
+    chosen, des, rejected, tried = _design_ranked(ctx, ranked)
+    delta, varpi, _, forced_ok, stop = chosen
+    binding = ("delta <= 0.95 d (no over-compensation)" if stop.startswith("delta <= 0.95 d") else stop)
+    if stop.startswith("switch-on"):
+        binding = stop
+    ch = RIOChoice(design=des, delta=float(delta), varpi=float(varpi), margin=float(ctx.margin),
+                   candidates=candidates, curves=curves, binding=binding, method=_method(ctx, len(curves)),
+                   forced_stable=bool(forced_ok),
+                   timings={"search": search_time, "design": time.perf_counter() - tic, "tried": tried})
+    _record_choices(spec, ch, rejected)
+    return ch
+
+
+@dataclass
+class _Search:
+    """The problem the choice searches: the spec's values, the search's ``mu``, the atlas's evaluator and its
+    cache, and where progress goes."""
+
+    spec: object
+    options: object
+    say: object
+    m: float
+    d: float
+    k: float
+    alpha: float
+    beta: float
+    a: float
+    omega: float
+    omega_n: float
+    margin: float
+    mu: float
+    problem: object
+    cache: dict = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, spec, options, progress) -> "_Search":
+        """The search of ``spec`` (refused when (16) fails with the person's gains)."""
+        from cpgdesign.design.rio.atlas import AtlasProblem
+
+        m, d, k = (float(getattr(spec.plant, x)) for x in ("m", "d", "k"))
+        alpha, beta = float(spec.human.alpha), float(spec.human.beta)
+        a, omega = float(spec.target.a), float(spec.target.omega)
+        _refuse(spec, m, d, k, alpha, beta)
+        omega_n = math.sqrt((k - beta) / m)
+        margin = spec.rio.floquet_margin if spec.rio.floquet_margin is not None else DEFAULT_FLOQUET_MARGIN
+        mu = float(spec.rio.mu) if spec.rio.mu is not None else 1.0 + options.mu_cap
+        problem = AtlasProblem.from_spec(spec, steps=options.steps)
+        return cls(spec, options, progress or (lambda _t: None), m, d, k, alpha, beta, a, omega, omega_n, margin,
+                   mu, problem)
+
+    def rate_ok(self, varpi: float):
+        """Whether a ``delta`` at ``varpi`` meets the speed bound of the C's step (fastest rate x :data:`TARGET_DT`)."""
+        from cpgdesign.design.analysis.averaging import fastest_rate
+
+        def ok(delta):
+            return float(fastest_rate(self.m, self.d, self.k, self.alpha, self.beta, delta, varpi, self.mu,
+                                      self.omega)) * TARGET_DT <= RATE_DT_MAX
+        return ok
+
+
+def _search(ctx: _Search, limit: float) -> tuple[list, list, list]:
+    """Every ``varpi`` candidate searched: the candidates' records, the trade-off curves and the feasible
+    ``(delta, varpi, floquet_max, forced, stop)`` found."""
+    candidates, curves, found = [], [], []
+    for varpi in _varpis(ctx.spec, ctx.omega, ctx.omega_n):
+        record, curve, entries = _search_varpi(ctx, varpi, limit)
+        candidates.append(record)
+        if curve is not None:
+            curves.append(curve)
+            found += entries
+    return candidates, curves, found
+
+
+def _search_varpi(ctx: _Search, varpi: float, limit: float) -> tuple[dict, dict | None, list]:
+    """One ``varpi``: the ``delta`` candidates on the batched evaluator, refined, and the largest feasible
+    (all ``h``; forced-stable ``h``) with what stops a larger one."""
+    from cpgdesign.design.rio.design import h_candidates
+
+    spec = ctx.spec
+    ratio = _ratio17(varpi, ctx.omega, ctx.omega_n)
+    if spec.rio.delta is not None:
+        deltas, bound, bound_why = [float(spec.rio.delta)], float(spec.rio.delta), "given"
+    elif not ratio > 0:
+        return ({"varpi": varpi, "ratio_17": ratio, "delta_bound": None, "delta": None,
+                 "reason": "(17): its ratio is <= 0 at this varpi (between omega_d and omega_n)"}, None, [])
+    else:
+        d17 = (ctx.d - ctx.alpha) / ratio
+        bound = min(DELTA_CAP * ctx.d, d17 * (1 - 1e-6))
+        bound_why = "(17)" if d17 * (1 - 1e-6) < DELTA_CAP * ctx.d else "delta <= 0.95 d (no over-compensation)"
+        deltas = [f * bound for f in FRACTIONS] + [bound]
+    h = ([float(spec.rio.h)] if spec.rio.h is not None
+         else h_candidates(ctx.mu, varpi, ctx.a, ctx.omega, ctx.options))
+    rows = _refined_rows(ctx, varpi, deltas, h, limit)
+    feas = [r_ for r_ in rows if r_["feasible"]]
+    forced = [r_ for r_ in rows if r_["forced"]]
+    best = feas[-1] if feas else None
+    nxt = next((r_ for r_ in rows if best is not None and r_["delta"] > best["delta"]), None)
+    if best is None:
+        stop = rows[0]["reason"] if rows else "no candidate"
+    elif nxt is None:
+        stop = bound_why
+    else:
+        stop = nxt["reason"]
+    record = {"varpi": varpi, "ratio_17": ratio, "delta_bound": bound, "bound": bound_why,
+              "delta": None if best is None else best["delta"],
+              "floquet_max": None if best is None else best["floquet_max"],
+              "delta_forced_stable": forced[-1]["delta"] if forced else None,
+              "reason": stop}
+    curve = {"varpi": varpi, "delta": [r_["delta"] for r_ in rows], "floquet_max": [r_["floquet_max"] for r_ in rows],
+             "feasible": [r_["feasible"] for r_ in rows]}
+    found = []
+    if best is not None:
+        found.append((best["delta"], varpi, best["floquet_max"], False, stop))
+    if forced:
+        found.append((forced[-1]["delta"], varpi, forced[-1]["forced_floquet_best"], True, stop))
+    ctx.say(f"varpi = {varpi:.4g}: largest delta " + ("none" if best is None else f"{best['delta']:.4g}")
+            + f" ({stop})")
+    return record, curve, found
+
+
+def _refined_rows(ctx: _Search, varpi: float, deltas: list, h, limit: float) -> list:
+    """:func:`_evaluate` at ``deltas``, then :data:`BISECT_STEPS` bisections between the largest feasible and the
+    next candidate; sorted by ``delta``."""
+    rate_ok = ctx.rate_ok(varpi)
+    rows = _evaluate(ctx.problem, varpi, deltas, h, ctx.mu, limit, rate_ok, ctx.cache)
+    ok = [i for i, r_ in enumerate(rows) if r_["feasible"]]
+    if ok and ok[-1] < len(rows) - 1 and ctx.spec.rio.delta is None:
+        good, bad = rows[ok[-1]]["delta"], rows[ok[-1] + 1]["delta"]
+        for _ in range(BISECT_STEPS):
+            mid = 0.5 * (good + bad)
+            row = _evaluate(ctx.problem, varpi, [mid], h, ctx.mu, limit, rate_ok, ctx.cache)[0]
+            rows.append(row)
+            good, bad = (mid, bad) if row["feasible"] else (good, mid)
+    rows.sort(key=lambda r_: r_["delta"])
+    return rows
+
+
+def _rank(f):
+    """The ranking of a found candidate: a forced-stable one ranks as if its delta were 1 / (1 - FORCED_COST)
+    larger (module notes)."""
+    return (-f[0] / ((1 - FORCED_COST) if f[3] else 1.0), f[2] or 1.0)
+
+
+def _design_ranked(ctx: _Search, ranked: list) -> tuple:
+    """The ordinary design of the ranked candidates in turn (at most :data:`FINAL_TRIES`), with the ``delta``
+    ladders of those that miss Theorem 1 or the switch-on check; the first taken, else the first designed.
+
+    Returns ``(chosen, design, rejected, tried)``.
+    """
+    from cpgdesign.design.rio.design import design_rio
+
+    spec, say = ctx.spec, ctx.say
     tried, des, chosen, rejected, first = 0, None, None, [], None
     queue, ladders, failed_varpi = [(c, False) for c in ranked], {}, set()  # (candidate, a ladder step)
     while queue and tried < FINAL_TRIES:
@@ -348,23 +424,19 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
             continue  # a larger delta at this varpi failed: its ladder (queued below) covers the smaller ones
         tried += 1
         spec_c = dataclasses.replace(spec, rio=dataclasses.replace(spec.rio, delta=float(cand[0]),
-                                                                   varpi=float(cand[1]), floquet_margin=margin))
+                                                                   varpi=float(cand[1]), floquet_margin=ctx.margin))
         say(f"design at delta = {cand[0]:.4g}, varpi = {cand[1]:.4g}")
         try:
-            des_c = design_rio(spec_c, options)
+            des_c = design_rio(spec_c, ctx.options)
         except (SpecError, NumericalError) as exc:
             say(f"  refused: {exc}")
             rejected.append({"delta": float(cand[0]), "varpi": float(cand[1]), "why": f"refused: {exc}"})
             continue
         first = first or (cand, des_c)
-        on = None
-        if des_c.verified and des_c.damping[2] <= THEOREM1_MAX:
-            on = switch_on_deviation(m, d, k, alpha, beta, a, omega, des_c.g, des_c.h, des_c.mu, float(cand[1]),
-                                     keeps_state=engage_keeps_state(des_c.orbit.forced_floquet_max))
-            des_c.switch_on = on
-            if on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX:
-                chosen, des = cand, des_c
-                break
+        on = _switch_on(ctx, cand, des_c)
+        if on is not None and on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX:
+            chosen, des = cand, des_c
+            break
         why = (f"failed {', '.join(des_c.failed)}" if not des_c.verified else
                f"Theorem 1 error {des_c.damping[2]:.3g} > {THEOREM1_MAX:g} (at the h its rule picks)" if on is None
                else f"switch-on peak tracking deviation {on['peak_tracking_deviation']:.3g} > "
@@ -373,51 +445,70 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
         failed_varpi.add(cand[1])
         say(f"  not taken: {why}")
         if des_c.verified and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS:
-            # the switch-on transient is the person meeting the controller's force through the loop's net
-            # damping d - alpha - delta, and the Theorem 1 error grows at the edge of the feasible set: a smaller
-            # delta at the same varpi, ranked among the other candidates by its delta
             ladders[cand[1]] = ladders.get(cand[1], 0) + 1
-            step = ((THEOREM1_LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
-                     f"Theorem 1 accuracy (at delta = {cand[0]:.4g}: error {des_c.damping[2]:.3g})") if on is None else
-                    (LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
-                     f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})"))
-            at = next((i for i, (c, _) in enumerate(queue) if rank(c) > rank(step)), len(queue))
+            step = _ladder_step(cand, des_c, on)
+            at = next((i for i, (c, _) in enumerate(queue) if _rank(c) > _rank(step)), len(queue))
             queue.insert(at, (step, True))
     if chosen is None:
         if first is None:
             raise NoDesignError(f"{spec.source}: none of the {tried} best candidates could be designed")
         chosen, des = first
-    delta, varpi, _, forced_ok, stop = chosen
-    method = (f"structured search on the batched evaluator: varpi in {len(curves)} values "
-              f"({'given' if spec.rio.varpi is not None else 'omega_d x ' + ', '.join(f'{r:.3g}' for r in VARPI_RATIOS)}), "
-              f"delta at {len(FRACTIONS) + 1} fractions of min(d, (17) bound) then {BISECT_STEPS} bisections, every h "
-              f"candidate of the design procedure, mu = {mu:g}; feasible: floquet_max < 1 - {margin:g}, (27) Hurwitz at "
-              f"the orbit's zeta, the RK4 speed bounds (steps per period; fastest rate x {TARGET_DT:g} s <= "
-              f"{RATE_DT_MAX:g}); a forced-stable design (zeta > 0) preferred within {FORCED_COST:.0%} of the largest "
-              f"delta; the chosen (delta, varpi) designed by the ordinary procedure (mu, h by its rules), taken when it "
-              f"verifies, its Theorem 1 error is <= {THEOREM1_MAX:g} and its switch-on transient (continuous model "
-              f"of the switch_on scenario) stays below {SWITCH_ON_SAFETY * DEVIATION_MAX:g} of the amplitude, else "
-              f"delta x {THEOREM1_LADDER_FACTOR:g} (Theorem 1) or x {LADDER_FACTOR:g} (switch-on) at that varpi (up to "
-              f"{LADDER_STEPS} times), ranked among the other candidates by its delta")
-    binding = ("delta <= 0.95 d (no over-compensation)" if stop.startswith("delta <= 0.95 d") else stop)
-    if stop.startswith("switch-on"):
-        binding = stop
-    ch = RIOChoice(design=des, delta=float(delta), varpi=float(varpi), margin=float(margin), candidates=candidates,
-                   curves=curves, binding=binding, method=method, forced_stable=bool(forced_ok),
-                   timings={"search": search_time, "design": time.perf_counter() - tic, "tried": tried})
+    return chosen, des, rejected, tried
+
+
+def _switch_on(ctx: _Search, cand: tuple, des_c) -> dict | None:
+    """The switch-on transient of a verified design within Theorem 1's accuracy (attached to it), else None."""
+    if not (des_c.verified and des_c.damping[2] <= THEOREM1_MAX):
+        return None
+    on = switch_on_deviation(ctx.m, ctx.d, ctx.k, ctx.alpha, ctx.beta, ctx.a, ctx.omega, des_c.g, des_c.h, des_c.mu,
+                             float(cand[1]), keeps_state=engage_keeps_state(des_c.orbit.forced_floquet_max))
+    des_c.switch_on = on
+    return on
+
+
+def _ladder_step(cand: tuple, des_c, on: dict | None) -> tuple:
+    """A smaller ``delta`` at the same ``varpi`` after a miss.
+
+    The switch-on transient is the person meeting the controller's force through the loop's net damping
+    ``d - alpha - delta``, and the Theorem 1 error grows at the edge of the feasible set.
+    """
+    if on is None:
+        return (THEOREM1_LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+                f"Theorem 1 accuracy (at delta = {cand[0]:.4g}: error {des_c.damping[2]:.3g})")
+    return (LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+            f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})")
+
+
+def _method(ctx: _Search, n_varpi: int) -> str:
+    """design.json ``choice.method``: the search, in one paragraph."""
+    return (f"structured search on the batched evaluator: varpi in {n_varpi} values "
+            f"({'given' if ctx.spec.rio.varpi is not None else 'omega_d x ' + ', '.join(f'{r:.3g}' for r in VARPI_RATIOS)}), "
+            f"delta at {len(FRACTIONS) + 1} fractions of min(d, (17) bound) then {BISECT_STEPS} bisections, every h "
+            f"candidate of the design procedure, mu = {ctx.mu:g}; feasible: floquet_max < 1 - {ctx.margin:g}, (27) "
+            f"Hurwitz at the orbit's zeta, the RK4 speed bounds (steps per period; fastest rate x {TARGET_DT:g} s <= "
+            f"{RATE_DT_MAX:g}); a forced-stable design (zeta > 0) preferred within {FORCED_COST:.0%} of the largest "
+            f"delta; the chosen (delta, varpi) designed by the ordinary procedure (mu, h by its rules), taken when it "
+            f"verifies, its Theorem 1 error is <= {THEOREM1_MAX:g} and its switch-on transient (continuous model "
+            f"of the switch_on scenario) stays below {SWITCH_ON_SAFETY * DEVIATION_MAX:g} of the amplitude, else "
+            f"delta x {THEOREM1_LADDER_FACTOR:g} (Theorem 1) or x {LADDER_FACTOR:g} (switch-on) at that varpi (up to "
+            f"{LADDER_STEPS} times), ranked among the other candidates by its delta")
+
+
+def _record_choices(spec, ch: RIOChoice, rejected: list) -> None:
+    """The design's ``choices.delta`` and ``choices.varpi`` (those the spec left out) and its ``choice`` record."""
+    des = ch.design
     if spec.rio.delta is None:
-        des.choices["delta"] = {"value": float(delta), "source": "chosen",
-                                "why": f"largest delta meeting the conditions at varpi = {varpi:.4g} "
-                                       f"({'forced-stable h preferred' if forced_ok else 'no forced-stable h within 5 %'})",
-                                "binding": binding}
+        des.choices["delta"] = {"value": ch.delta, "source": "chosen",
+                                "why": f"largest delta meeting the conditions at varpi = {ch.varpi:.4g} "
+                                       f"({'forced-stable h preferred' if ch.forced_stable else 'no forced-stable h within 5 %'})",
+                                "binding": ch.binding}
     if spec.rio.varpi is None:
-        des.choices["varpi"] = {"value": float(varpi), "source": "chosen",
-                                "why": f"of the {len(curves)} varpi candidates, the first in the ranking (largest "
+        des.choices["varpi"] = {"value": ch.varpi, "source": "chosen",
+                                "why": f"of the {len(ch.curves)} varpi candidates, the first in the ranking (largest "
                                        f"delta, forced-stable ones counted {1 / (1 - FORCED_COST):.3g} x) whose "
                                        "ordinary design holds every condition and Theorem 1"
                                        + ("" if not rejected else "; before it: " + "; ".join(
                                            f"delta {r['delta']:.4g} at varpi {r['varpi']:.4g}: {r['why']}"
                                            for r in rejected)),
-                                "binding": binding}
+                                "binding": ch.binding}
     des.choice = dict(ch.record(), rejected=rejected)
-    return ch
