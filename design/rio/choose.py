@@ -279,23 +279,16 @@ def choose_rio(spec, options=None, progress=None) -> RIOChoice:
 
 @dataclass
 class _Search:
-    """The problem the choice searches: the spec's values, the search's ``mu``, the atlas's evaluator and its
-    cache, and where progress goes."""
+    """The problem the choice searches: the spec's plant, human and target (``problem``, the atlas's), the
+    search's ``mu`` and margin, the evaluator's cache, and where progress goes."""
 
     spec: object
     options: object
     say: object
-    m: float
-    d: float
-    k: float
-    alpha: float
-    beta: float
-    a: float
-    omega: float
+    problem: object
     omega_n: float
     margin: float
     mu: float
-    problem: object
     cache: dict = field(default_factory=dict)
 
     @classmethod
@@ -305,22 +298,22 @@ class _Search:
 
         m, d, k = (float(getattr(spec.plant, x)) for x in ("m", "d", "k"))
         alpha, beta = float(spec.human.alpha), float(spec.human.beta)
-        a, omega = float(spec.target.a), float(spec.target.omega)
         _refuse(spec, m, d, k, alpha, beta)
         omega_n = math.sqrt((k - beta) / m)
         margin = spec.rio.floquet_margin if spec.rio.floquet_margin is not None else DEFAULT_FLOQUET_MARGIN
         mu = float(spec.rio.mu) if spec.rio.mu is not None else 1.0 + options.mu_cap
         problem = AtlasProblem.from_spec(spec, steps=options.steps)
-        return cls(spec, options, progress or (lambda _t: None), m, d, k, alpha, beta, a, omega, omega_n, margin,
-                   mu, problem)
+        return cls(spec, options, progress or (lambda _t: None), problem, omega_n, margin, mu)
 
     def rate_ok(self, varpi: float):
         """Whether a ``delta`` at ``varpi`` meets the speed bound of the C's step (fastest rate x :data:`TARGET_DT`)."""
         from cpgdesign.design.analysis.averaging import fastest_rate
 
+        p = self.problem
+
         def ok(delta):
-            return float(fastest_rate(self.m, self.d, self.k, self.alpha, self.beta, delta, varpi, self.mu,
-                                      self.omega)) * TARGET_DT <= RATE_DT_MAX
+            return float(fastest_rate(p.m, p.d, p.k, p.alpha, p.beta, delta, varpi, self.mu, p.omega)) * TARGET_DT \
+                <= RATE_DT_MAX
         return ok
 
 
@@ -328,7 +321,7 @@ def _search(ctx: _Search, limit: float) -> tuple[list, list, list]:
     """Every ``varpi`` candidate searched: the candidates' records, the trade-off curves and the feasible
     ``(delta, varpi, floquet_max, forced, stop)`` found."""
     candidates, curves, found = [], [], []
-    for varpi in _varpis(ctx.spec, ctx.omega, ctx.omega_n):
+    for varpi in _varpis(ctx.spec, ctx.problem.omega, ctx.omega_n):
         record, curve, entries = _search_varpi(ctx, varpi, limit)
         candidates.append(record)
         if curve is not None:
@@ -342,20 +335,20 @@ def _search_varpi(ctx: _Search, varpi: float, limit: float) -> tuple[dict, dict 
     (all ``h``; forced-stable ``h``) with what stops a larger one."""
     from cpgdesign.design.rio.design import h_candidates
 
-    spec = ctx.spec
-    ratio = _ratio17(varpi, ctx.omega, ctx.omega_n)
+    spec, p = ctx.spec, ctx.problem
+    ratio = _ratio17(varpi, p.omega, ctx.omega_n)
     if spec.rio.delta is not None:
         deltas, bound, bound_why = [float(spec.rio.delta)], float(spec.rio.delta), "given"
     elif not ratio > 0:
         return ({"varpi": varpi, "ratio_17": ratio, "delta_bound": None, "delta": None,
                  "reason": "(17): its ratio is <= 0 at this varpi (between omega_d and omega_n)"}, None, [])
     else:
-        d17 = (ctx.d - ctx.alpha) / ratio
-        bound = min(DELTA_CAP * ctx.d, d17 * (1 - 1e-6))
-        bound_why = "(17)" if d17 * (1 - 1e-6) < DELTA_CAP * ctx.d else "delta <= 0.95 d (no over-compensation)"
+        d17 = (p.d - p.alpha) / ratio
+        bound = min(DELTA_CAP * p.d, d17 * (1 - 1e-6))
+        bound_why = "(17)" if d17 * (1 - 1e-6) < DELTA_CAP * p.d else "delta <= 0.95 d (no over-compensation)"
         deltas = [f * bound for f in FRACTIONS] + [bound]
     h = ([float(spec.rio.h)] if spec.rio.h is not None
-         else h_candidates(ctx.mu, varpi, ctx.a, ctx.omega, ctx.options))
+         else h_candidates(ctx.mu, varpi, p.a, p.omega, ctx.options))
     rows = _refined_rows(ctx, varpi, deltas, h, limit)
     feas = [r_ for r_ in rows if r_["feasible"]]
     forced = [r_ for r_ in rows if r_["forced"]]
@@ -460,8 +453,9 @@ def _switch_on(ctx: _Search, cand: tuple, des_c) -> dict | None:
     """The switch-on transient of a verified design within Theorem 1's accuracy (attached to it), else None."""
     if not (des_c.verified and des_c.damping[2] <= THEOREM1_MAX):
         return None
-    on = switch_on_deviation(ctx.m, ctx.d, ctx.k, ctx.alpha, ctx.beta, ctx.a, ctx.omega, des_c.g, des_c.h, des_c.mu,
-                             float(cand[1]), keeps_state=engage_keeps_state(des_c.orbit.forced_floquet_max))
+    p = ctx.problem
+    on = switch_on_deviation(p.m, p.d, p.k, p.alpha, p.beta, p.a, p.omega, des_c.g, des_c.h, des_c.mu, float(cand[1]),
+                             keeps_state=engage_keeps_state(des_c.orbit.forced_floquet_max))
     des_c.switch_on = on
     return on
 
