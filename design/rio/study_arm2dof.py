@@ -206,28 +206,8 @@ def thesis_arm2dof(spec=None, *, mu: float | None = None, quick: bool = False, p
     varpis = QUICK["varpi"] if quick else [float(v) for v in search_cfg["varpi"]]
     periods = QUICK["periods"] if quick else 20
     J, D = setup.centre_linearization()
-
-    pj = per_joint_units(setup)
-    uo = forced_unit_orbits(setup, pj, 400)
-    results = {}
-    for name, on in (("both", (True, True)), ("joint1_alone", (True, False)), ("joint2_alone", (False, True)),
-                     ("none", (False, False))):
-        results[name] = loop_orbit(setup, pj, on, steps=400, unit_orbits=uo)
-        say(f"per-joint, {name}: floquet_max {results[name].floquet_max:.4g} "
-            f"({results[name].verdict['kind']}), effort reduction {results[name].reduction:.3f}")
-    pj_rec, pj_lr = _design_record(setup, pj, results["both"], margin, periods, {
-        "one_unit_alone": {k: results[k].record() for k in ("joint1_alone", "joint2_alone")},
-        "human_alone": results["none"].record()})
-
-    modal = modal_units(setup)
-    try:
-        results["modal"] = loop_orbit(setup, modal, steps=400)
-        modal_rec, modal_lr = _design_record(setup, modal, results["modal"], margin, periods,
-                                             {"E": modal.E.tolist(), "M": modal.M.tolist()})
-        say(f"modal (Theorem 3, averaged linearization): floquet_max {results['modal'].floquet_max:.4g}")
-    except NumericalError as e:
-        modal_rec, modal_lr = {"floquet_max": None, "verified": False, "error": str(e)}, None
-
+    pj, results, pj_rec, pj_lr = _per_joint(setup, margin, periods, say)
+    modal, modal_rec, modal_lr = _modal(setup, margin, periods, results, say)
     rows, best, best_res = search_coupled(setup, fractions, varpis, margin)
     say(f"search: {len(rows)} points, best: " + ("none admissible" if best is None else
         f"floquet_max {best_res.floquet_max:.4g}, effort reduction {best_res.reduction:.3f}"))
@@ -240,38 +220,9 @@ def thesis_arm2dof(spec=None, *, mu: float | None = None, quick: bool = False, p
         co_rec = {"floquet_max": None, "verified": False, "error": "no admissible point of the search"}
     co_rec = dict(co_rec, route="search over per-unit (delta_i, varpi_i) on the nonlinear orbit", margin=margin,
                   search=rows, modal=modal_rec)
-
-    sweep = []
-    for m in (QUICK["mu_sweep"] if quick else sorted(float(k) for k in setup.raw["human"]["table"])):
-        s2 = load_setup(spec, m)
-        row = {"mu": m, "D_minus_K_alpha_eig": np.linalg.eigvalsh(s2.centre_linearization()[1] - s2.K_alpha).tolist()}
-        try:
-            u2 = per_joint_units(s2)
-            o2 = forced_unit_orbits(s2, u2, 400)
-            for name, on in (("both", (True, True)), ("joint1_alone", (True, False)), ("joint2_alone", (False, True)),
-                             ("none", (False, False))):
-                r = loop_orbit(s2, u2, on, steps=400, unit_orbits=o2)
-                row[name] = {"floquet_max": r.floquet_max, "kind": r.verdict["kind"],
-                             "frequency_hz": r.verdict["frequency_hz"], "effort_reduction": r.reduction}
-            row["units_verified_1dof"] = [u.design["verified_1dof"] for u in u2.units]
-        except NumericalError as e:
-            row["error"] = str(e)
-        sweep.append(row)
-        say(f"mu = {m:g}: " + ", ".join(f"{k} {row[k]['floquet_max']:.3g}" for k in ("both", "joint1_alone",
-                                                                                       "joint2_alone", "none")
-                                         if k in row))
-
-    pattern = []
-    pv, pf = QUICK["pattern"] if quick else PATTERN
-    for vp in pv:
-        for fr in pf:
-            pattern.append(_pattern_point(setup, vp, fr))
-            say("pattern varpi = {varpi:g}, delta_fraction = {delta_fraction:g}: both {b}, alone {a1} / {a2}, "
-                "units verified (1-DOF) {v}: thesis pattern {tp}".format(
-                    b=_fmtf(pattern[-1]["both"]), a1=_fmtf(pattern[-1]["joint1_alone"]),
-                    a2=_fmtf(pattern[-1]["joint2_alone"]), v=pattern[-1]["units_verified_1dof"],
-                    tp=pattern[-1]["thesis_pattern"], **pattern[-1]))
-
+    sweep = _mu_sweep(spec, QUICK["mu_sweep"] if quick else sorted(float(k) for k in setup.raw["human"]["table"]),
+                      say)
+    pattern = _pattern_scan(setup, *(QUICK["pattern"] if quick else PATTERN), say)
     record = {
         "setup": {"arm_params": dict(zip(("l1", "l2", "m1", "m2", "J1", "J2", "mu"), setup.par)),
                   "centre_m": setup.centre.tolist(), "radius_m": setup.radius, "period_s": setup.period,
@@ -288,6 +239,77 @@ def thesis_arm2dof(spec=None, *, mu: float | None = None, quick: bool = False, p
     st = Arm2DofStudy(setup=setup, per_joint=pj, coupled=best, modal=modal, results=results, search=rows,
                       mu_sweep=sweep, long_runs=long_runs, record=record, quick=quick)
     return st
+
+
+#: The switch states of the two units a loop is run in: both on, each alone, none (the person alone).
+_SWITCHES = (("both", (True, True)), ("joint1_alone", (True, False)), ("joint2_alone", (False, True)),
+            ("none", (False, False)))
+
+
+def _per_joint(setup: ArmSetup, margin: float, periods: int, say) -> tuple:
+    """The thesis's per-joint units in every switch state, and their record and long run."""
+    pj = per_joint_units(setup)
+    uo = forced_unit_orbits(setup, pj, 400)
+    results = {}
+    for name, on in _SWITCHES:
+        results[name] = loop_orbit(setup, pj, on, steps=400, unit_orbits=uo)
+        say(f"per-joint, {name}: floquet_max {results[name].floquet_max:.4g} "
+            f"({results[name].verdict['kind']}), effort reduction {results[name].reduction:.3f}")
+    pj_rec, pj_lr = _design_record(setup, pj, results["both"], margin, periods, {
+        "one_unit_alone": {k: results[k].record() for k in ("joint1_alone", "joint2_alone")},
+        "human_alone": results["none"].record()})
+    return pj, results, pj_rec, pj_lr
+
+
+def _modal(setup: ArmSetup, margin: float, periods: int, results: dict, say) -> tuple:
+    """Theorem 3's modal RIO on the averaged linearization, on the nonlinear loop (its result added to
+    ``results``), with its record and long run (None when it has no orbit)."""
+    modal = modal_units(setup)
+    try:
+        results["modal"] = loop_orbit(setup, modal, steps=400)
+        modal_rec, modal_lr = _design_record(setup, modal, results["modal"], margin, periods,
+                                             {"E": modal.E.tolist(), "M": modal.M.tolist()})
+        say(f"modal (Theorem 3, averaged linearization): floquet_max {results['modal'].floquet_max:.4g}")
+    except NumericalError as e:
+        modal_rec, modal_lr = {"floquet_max": None, "verified": False, "error": str(e)}, None
+    return modal, modal_rec, modal_lr
+
+
+def _mu_sweep(spec, mus, say) -> list:
+    """The per-joint units at each ``mu`` of Table 5.4, in every switch state."""
+    sweep = []
+    for m in mus:
+        s2 = load_setup(spec, m)
+        row = {"mu": m, "D_minus_K_alpha_eig": np.linalg.eigvalsh(s2.centre_linearization()[1] - s2.K_alpha).tolist()}
+        try:
+            u2 = per_joint_units(s2)
+            o2 = forced_unit_orbits(s2, u2, 400)
+            for name, on in _SWITCHES:
+                r = loop_orbit(s2, u2, on, steps=400, unit_orbits=o2)
+                row[name] = {"floquet_max": r.floquet_max, "kind": r.verdict["kind"],
+                             "frequency_hz": r.verdict["frequency_hz"], "effort_reduction": r.reduction}
+            row["units_verified_1dof"] = [u.design["verified_1dof"] for u in u2.units]
+        except NumericalError as e:
+            row["error"] = str(e)
+        sweep.append(row)
+        say(f"mu = {m:g}: " + ", ".join(f"{k} {row[k]['floquet_max']:.3g}" for k in ("both", "joint1_alone",
+                                                                                       "joint2_alone", "none")
+                                         if k in row))
+    return sweep
+
+
+def _pattern_scan(setup: ArmSetup, varpis, fractions, say) -> list:
+    """The thesis's stability pattern at each ``(varpi, delta_fraction)`` (:func:`_pattern_point`)."""
+    pattern = []
+    for vp in varpis:
+        for fr in fractions:
+            pattern.append(_pattern_point(setup, vp, fr))
+            say("pattern varpi = {varpi:g}, delta_fraction = {delta_fraction:g}: both {b}, alone {a1} / {a2}, "
+                "units verified (1-DOF) {v}: thesis pattern {tp}".format(
+                    b=_fmtf(pattern[-1]["both"]), a1=_fmtf(pattern[-1]["joint1_alone"]),
+                    a2=_fmtf(pattern[-1]["joint2_alone"]), v=pattern[-1]["units_verified_1dof"],
+                    tp=pattern[-1]["thesis_pattern"], **pattern[-1]))
+    return pattern
 
 
 def _fmtf(r) -> str:
