@@ -6,9 +6,9 @@ Every name these tests look for comes from the code: the argument parser
 of the generated C. Nothing is retyped here.
 
 The spec keys come from the parser itself. ``parse.py`` has ``_TOP_KEYS`` for the top
-level. For each table it passes the allowed keys straight to its "unknown key" check
-(``_keys``), so each table's list is read from that check's answer: a table with one key
-the parser cannot know is parsed, and the message lists the allowed keys.
+level. For each table its parser (``design/spec/tables.py``) passes the allowed keys straight
+to the "unknown key" check (``_keys``), so each table's list is read from that check's answer:
+a table with one key the parser cannot know is parsed, and the message lists the allowed keys.
 
 docs/architecture.md names every module file of ``design/``, ``cli/``, ``codegen/`` and
 ``verification/`` (each ``*.py`` found by a recursive glob, ``__init__.py`` excluded) by its
