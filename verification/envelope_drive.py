@@ -2,9 +2,10 @@
 
 The scenarios exercise the envelope only where the loop happens to leave the orbit. This check
 makes every run exercise it on the host library, on the inputs the C saw in the scenario's closed
-loop (``z_fed``, so any controller and any number of DOF), and compares every injected sample with
-the toolkit's own step (:meth:`cpgdesign.codegen.discrete.DiscreteController.step_state` from the
-C's whole state):
+loop (``z_fed``, so any controller and any number of DOF), and compares every injected sample (of
+the offset's slow drift: every :data:`OFFSET_CHECK_EVERY`-th and the one that latches FAULT) with the
+toolkit's own step (:meth:`cpgdesign.codegen.discrete.DiscreteController.step_state` from the C's
+whole state):
 
 1. the C's whole state at a sample near the run's end (steady operation, the force on) and the
    scenario's inputs from there (``<name>_init`` and ``warm`` samples of them without the
@@ -40,13 +41,16 @@ from cpgdesign.codegen.discrete import STATUS_BITS, DiscreteController
 
 from .drivers import HostController
 
-__all__ = ["drive_envelope", "offset_margin", "WARM_SAMPLES", "OFFSET_DRIVE"]
+__all__ = ["drive_envelope", "offset_margin", "WARM_SAMPLES", "OFFSET_DRIVE", "OFFSET_CHECK_EVERY"]
 
 #: Samples of the scenario's input before the first injection (at most: the run may be shorter).
 WARM_SAMPLES = 2000
 
 #: The offset the drive holds ``z[0]`` at, in ``OFFSET_MAX_0`` (step 5 of the module notes).
 OFFSET_DRIVE = 3.0
+#: The drift's samples compared with the toolkit's step: every this many, and the one that latches FAULT (the
+#: other samples of a slow drift repeat the same arithmetic; the run's one-step check covers every sample).
+OFFSET_CHECK_EVERY = 16
 
 _REJECTED, _FAULT, _STUCK = STATUS_BITS["INPUT_REJECTED"], STATUS_BITS["FAULT"], STATUS_BITS["SENSOR_STUCK"]
 _OFFSET = STATUS_BITS["SENSOR_OFFSET"]
@@ -72,11 +76,14 @@ class _Drive:
         self.host, self.dc, self.u_tol = host, dc, u_tol
         self.mismatches: list[str] = []
 
-    def step(self, z, what: str) -> tuple[np.ndarray, int]:
+    def step(self, z, what: str, check: bool = True) -> tuple[np.ndarray, int]:
+        """One sample of the C, compared with the toolkit's step when ``check`` or when it latches FAULT."""
         before = self.host.full_state()
         zz = self.host.as_real(np.asarray(z, dtype=float).reshape(-1))
-        _, u_py, st_py = self.dc.step_state(before, zz)
         u, st = self.host.step(zz)
+        if not check and not st & _FAULT:
+            return u, st
+        _, u_py, st_py = self.dc.step_state(before, zz)
         scale = max(float(np.max(np.abs(u_py))), self.dc.u_max * 1e-6)
         if st != st_py or not np.all(np.abs(u - u_py) <= self.u_tol * scale):
             self.mismatches.append(f"{what}: C status {st}, u {u.tolist()}; toolkit status {st_py}, u {u_py.tolist()}")
@@ -188,7 +195,7 @@ def _offset(d: _Drive, nxt, dc: DiscreteController, plan: dict) -> tuple[dict, l
     for j in range(ramp + hold):
         z = nxt()
         z[0] += sign * min(target, step * (j + 1))
-        sts.append(d.step(z, f"offset {j}")[1])
+        sts.append(d.step(z, f"offset {j}", check=j % OFFSET_CHECK_EVERY == 0)[1])
         if sts[-1] & _FAULT:
             break
     fault_at = next((j for j, s in enumerate(sts) if s & _FAULT), None)
