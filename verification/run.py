@@ -261,20 +261,18 @@ def _host_loop(setup: _Setup, sc: Scenario) -> _Loop:
     m = setup.manifest
     host = HostController(m, setup.build_dir)
     reinit = sc.reset_sample(m.dt)
-    trace = [host.state()]
     full = StateTrace(host)
     full.record()
 
     def recorded_step(z):
-        if len(trace) - 1 == reinit:
+        if len(full) - 1 == reinit:
             host.engage()
         out = host.step(z)
-        trace.append(host.state())
         full.record()
         return out
 
     res = simulate_sampled(sc, recorded_step, m.dt)
-    return _Loop(res, np.array(trace), res.z_meas, host.warnings, full, host)
+    return _Loop(res, full.member("x").reshape(len(full), -1), res.z_meas, host.warnings, full, host)
 
 
 def _rerun(setup: _Setup, sc: Scenario) -> LoopResult:
