@@ -229,17 +229,51 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
     ExitCode
         OK (the atlas is a picture, not a certificate).
     """
-    from distributed import as_completed
-
     from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
-    from cpgdesign.design.documents.base import cpgdesign_version
-    from cpgdesign.design.rio.atlas import ATLAS_DIMS, STATUS, AtlasProblem, chunk_plan, compute_chunk
+    from cpgdesign.design.rio.atlas import AtlasProblem, chunk_plan
 
     if scheduler is not None:
         check_scheduler(scheduler)
     log = log or sys.stderr
     steps = int(steps or DEFAULT_STEPS)
     problem = AtlasProblem.from_spec(spec, steps=steps)
+    axes, shape = _grid(problem, axes_args)
+    chunks, plan = chunk_plan(shape)
+    identity = _identity(spec_text, axes, steps)
+    out = Path(out_dir)
+    store = out / ATLAS_STORE
+    resuming = store.exists()
+    todo = _resumed_chunks(store, identity, plan, shape, chunks) if resuming else list(plan)
+    tic = time.perf_counter()
+    client = cluster = None
+    if todo:  # connected (or refused, one line) before anything is written or printed
+        client, cluster = _client(workers, scheduler)
+    startup = time.perf_counter() - tic
+    try:
+        if resuming:
+            print(f"cpgdesign: rio atlas: resuming {store}: {len(plan) - len(todo)} of {len(plan)} chunks already "
+                  f"computed, {len(todo)} to compute", file=log)
+        else:
+            out.mkdir(parents=True, exist_ok=True)
+            _create_store(store, axes, chunks, _attrs(spec, spec_text, identity, steps, problem))
+            print(f"cpgdesign: rio atlas: {int(np.prod(shape))} points in {len(plan)} chunks into {store}", file=log)
+        tic = time.perf_counter()
+        if todo:
+            _compute(client, problem, axes, store, plan, todo, on_chunk)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    elapsed = time.perf_counter() - tic
+    _summarize(spec, store, len(todo), elapsed, startup, log)
+    return ExitCode.OK
+
+
+def _grid(problem, axes_args: dict) -> tuple[dict, tuple]:
+    """The axes' values and the atlas's shape, refused (one line) at a singular ``varpi`` or too many points."""
+    from cpgdesign.design.rio.atlas import ATLAS_DIMS
+
     axes = _axes(**axes_args)
     if np.any(np.isclose(axes["varpi"], problem.omega, rtol=1e-9, atol=0.0)):
         raise SpecError(f"--varpi: a grid value equals [target].omega = {problem.omega:g}, where g of (11a) is "
@@ -247,82 +281,78 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
     shape = tuple(axes[k].size for k in ATLAS_DIMS)
     if int(np.prod(shape)) > MAX_POINTS:
         raise SpecError(f"--varpi, --r, --h, --mu: {int(np.prod(shape))} points exceed {MAX_POINTS:g}")
-    chunks, plan = chunk_plan(shape)
-    identity = _identity(spec_text, axes, steps)
-    out = Path(out_dir)
-    store = out / ATLAS_STORE
-    resuming = store.exists()
-    if resuming:
-        try:
-            held = open_atlas(store)
-        except Exception as exc:  # not a store this command wrote
-            raise SpecError(f"{store}: exists and is not an atlas store ({exc.__class__.__name__}); use another "
-                            "--out or remove it") from None
-        if held.attrs.get("identity") != identity:
-            raise SpecError(f"{store}: holds an atlas of another spec or other axes; use another --out or remove it")
-        todo = _chunks_to_compute(store, plan, shape, chunks)
-    else:
-        todo = list(plan)
-    tic = time.perf_counter()
-    client = cluster = None
-    if todo:  # connected (or refused, one line) before anything is written or printed
-        client, cluster = _client(workers, scheduler)
-    startup = time.perf_counter() - tic
+    return axes, shape
+
+
+def _resumed_chunks(store: Path, identity: str, plan: list, shape: tuple, chunks: tuple) -> list:
+    """The chunks a rerun into the existing ``store`` computes; a store of another atlas is refused (one line)."""
+    try:
+        held = open_atlas(store)
+    except Exception as exc:  # not a store this command wrote
+        raise SpecError(f"{store}: exists and is not an atlas store ({exc.__class__.__name__}); use another "
+                        "--out or remove it") from None
+    if held.attrs.get("identity") != identity:
+        raise SpecError(f"{store}: holds an atlas of another spec or other axes; use another --out or remove it")
+    return _chunks_to_compute(store, plan, shape, chunks)
+
+
+def _attrs(spec, spec_text: str, identity: str, steps: int, problem) -> dict:
+    """The new store's attributes: its identity, the spec, the toolkit's version, the problem and the method."""
+    from cpgdesign.design.documents.base import cpgdesign_version
+    from cpgdesign.design.rio.atlas import STATUS
+
+    return {"title": f"cpgdesign rio atlas of {spec.name}", "identity": identity, "spec_name": spec.name,
+            "spec": spec_text, "cpgdesign_version": cpgdesign_version(), "steps": steps,
+            "problem": json.dumps({k: getattr(problem, k) for k in ("m", "d", "k", "alpha", "beta", "a",
+                                                                     "omega")}),
+            "method": ("per point (varpi, r, h, mu): the RIO (varpi, delta = |d - alpha| / r, h, mu) with g "
+                       "of (11a) at the orbit's kappa closed with the spec's plant (1), human (6) and target "
+                       f"(2); floquet_max of (14) by fixed-step RK4 ({steps} steps per period), the orbit x_d "
+                       "of (10) computed once per (varpi, h, mu) and shared along r, the monodromies in "
+                       "compiled CasADi batches; zeta = 1 - mu kappa; averaged_stable: (27) Hurwitz at zeta; "
+                       "region_stable: (27) Hurwitz at zeta = 0, i.e. (16) and (17)"),
+            "status_codes": json.dumps({str(k): v for k, v in STATUS.items()})}
+
+
+def _compute(client, problem, axes: dict, store: Path, plan: list, todo: list, on_chunk) -> None:
+    """The chunks ``todo`` on the cluster, each written into ``store`` as it arrives (a bar on a terminal)."""
+    from distributed import as_completed
+
+    from cpgdesign.design.rio.atlas import compute_chunk
+
     bar = None
     try:
-        if resuming:
-            print(f"cpgdesign: rio atlas: resuming {store}: {len(plan) - len(todo)} of {len(plan)} chunks already "
-                  f"computed, {len(todo)} to compute", file=log)
-        else:
-            out.mkdir(parents=True, exist_ok=True)
-            attrs = {"title": f"cpgdesign rio atlas of {spec.name}", "identity": identity, "spec_name": spec.name,
-                     "spec": spec_text, "cpgdesign_version": cpgdesign_version(), "steps": steps,
-                     "problem": json.dumps({k: getattr(problem, k) for k in ("m", "d", "k", "alpha", "beta", "a",
-                                                                              "omega")}),
-                     "method": ("per point (varpi, r, h, mu): the RIO (varpi, delta = |d - alpha| / r, h, mu) with g "
-                                "of (11a) at the orbit's kappa closed with the spec's plant (1), human (6) and target "
-                                f"(2); floquet_max of (14) by fixed-step RK4 ({steps} steps per period), the orbit x_d "
-                                "of (10) computed once per (varpi, h, mu) and shared along r, the monodromies in "
-                                "compiled CasADi batches; zeta = 1 - mu kappa; averaged_stable: (27) Hurwitz at zeta; "
-                                "region_stable: (27) Hurwitz at zeta = 0, i.e. (16) and (17)"),
-                     "status_codes": json.dumps({str(k): v for k, v in STATUS.items()})}
-            _create_store(store, axes, chunks, attrs)
-            print(f"cpgdesign: rio atlas: {int(np.prod(shape))} points in {len(plan)} chunks into {store}", file=log)
-        tic = time.perf_counter()
-        if todo:
-            if sys.stderr.isatty():
-                from tqdm import tqdm
+        if sys.stderr.isatty():
+            from tqdm import tqdm
 
-                bar = tqdm(total=len(plan), initial=len(plan) - len(todo), desc="rio atlas", unit="chunk",
-                           file=sys.stderr)
-            by_index = {c.index: c for c in todo}
-            futures = [client.submit(compute_chunk, problem, axes, c, pure=False) for c in todo]
-            done = len(plan) - len(todo)
-            for _, (index, block) in as_completed(futures, with_results=True):
-                _write_chunk(store, by_index[index], block)
-                done += 1
-                if bar is not None:
-                    bar.update(1)
-                if on_chunk is not None:
-                    on_chunk(done, len(plan))
+            bar = tqdm(total=len(plan), initial=len(plan) - len(todo), desc="rio atlas", unit="chunk",
+                       file=sys.stderr)
+        by_index = {c.index: c for c in todo}
+        futures = [client.submit(compute_chunk, problem, axes, c, pure=False) for c in todo]
+        done = len(plan) - len(todo)
+        for _, (index, block) in as_completed(futures, with_results=True):
+            _write_chunk(store, by_index[index], block)
+            done += 1
+            if bar is not None:
+                bar.update(1)
+            if on_chunk is not None:
+                on_chunk(done, len(plan))
     finally:
         if bar is not None:
             bar.close()
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
-    elapsed = time.perf_counter() - tic
+
+
+def _summarize(spec, store: Path, chunks_run: int, elapsed: float, startup: float, log) -> None:
+    """The summary line of the store's points on ``log``, and the two figures next to the store."""
     ds = open_atlas(store)
     st = ds["status"].values
     fm = ds["floquet_max"].values
     computed = st == 1
     print(f"cpgdesign: rio atlas: {int(computed.sum())} of {st.size} points computed in {elapsed:.2f} s after "
-          f"{startup:.2f} s of cluster start ({len(todo)} chunks this run); Floquet-stable {int(np.sum(computed & (fm < 1)))}; no orbit "
+          f"{startup:.2f} s of cluster start ({chunks_run} chunks this run); Floquet-stable {int(np.sum(computed & (fm < 1)))}; no orbit "
           f"{int(np.sum(st == 2))}; too fast for the RK4 steps {int(np.sum(st == 3))}", file=log)
     from cpgdesign.design.figures.atlas import atlas_slices_figure, atlas_summary_figure
     from cpgdesign.design.figures.common import save_figure
 
-    save_figure(atlas_slices_figure(ds, spec), out / "atlas_slices.png")
-    save_figure(atlas_summary_figure(ds, spec.name), out / "atlas_summary.png")
-    return ExitCode.OK
+    save_figure(atlas_slices_figure(ds, spec), store.parent / "atlas_slices.png")
+    save_figure(atlas_summary_figure(ds, spec.name), store.parent / "atlas_summary.png")
