@@ -1,5 +1,5 @@
-"""The size rules of issue 21 (item 6) on the design layer: no module of ``design/`` is longer than 620
-lines, no function or method longer than 80, its docstring included.
+"""The size rules of issue 21 (item 6): no module of the packages of :data:`PACKAGES` (``design/``, ``cli/``,
+``verification/``, ``flow/``) is longer than 620 lines, no function or method longer than 80, its docstring included.
 
 A module is measured by its newline count (``wc -l``), a function by ``end_lineno - lineno + 1`` of its
 ``def`` (nested functions too; decorators are not counted).  A module that would grow past a rule is
@@ -18,6 +18,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 DESIGN = ROOT / "design"
+#: The top-level folders whose every module is measured.
+PACKAGES = ("design", "cli", "verification", "flow")
 
 #: Longest module (lines) and function (lines, docstring included).
 MODULE_LINES_MAX = 620
@@ -26,7 +28,7 @@ FUNCTION_LINES_MAX = 80
 #: Path from the repository root -> why that module may break a rule (none may).
 EXCEPTIONS: dict[str, str] = {}
 
-MODULES = sorted(p for p in DESIGN.rglob("*.py") if "__pycache__" not in p.parts)
+MODULES = sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py") if "__pycache__" not in p.parts)
 
 
 def _rel(path: Path) -> str:
@@ -51,6 +53,7 @@ def _violations(path: Path) -> list[str]:
 def test_every_module_of_the_design_layer_is_measured():
     assert len(MODULES) > 50
     assert DESIGN / "spec" / "parse.py" in MODULES and DESIGN / "identify" / "human.py" in MODULES
+    assert {ROOT / "cli" / "main.py", ROOT / "verification" / "run.py", ROOT / "flow" / "front.py"} <= set(MODULES)
 
 
 @pytest.mark.parametrize("path", [p for p in MODULES if _rel(p) not in EXCEPTIONS], ids=_rel)
