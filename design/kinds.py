@@ -35,7 +35,7 @@ from cpgdesign.design.errors import SpecError
 __all__ = ["ControllerKind", "Lazy", "KINDS", "kind_of", "kind_for_spec", "SOFT_START_PERIODS"]
 
 #: The soft start matched to the ``switch_on`` scenario's human, in design periods: 10 time constants of its
-#: adaptation time constant of one design period (``codegen/discrete.py`` module notes); the RIO kinds' default.
+#: adaptation time constant of one design period (``codegen/envelope.py`` module notes); the RIO kinds' default.
 SOFT_START_PERIODS = 10.0
 
 

@@ -97,7 +97,7 @@ def check_envelope_defines(m: Manifest, info: HeaderInfo) -> None:
     reals += [(f"OFFSET_MAX_{i}", v, f"envelope.offset_max[{i}]") for i, v in enumerate(env.offset_max or [])]
     if env.offset_rate is not None:
         reals.append(("OFFSET_RATE", env.offset_rate, "envelope.offset_rate"))
-    if env.soft_start_samples:  # the rate is the toolkit's rule of the samples (codegen/discrete.py)
+    if env.soft_start_samples:  # the rate is the toolkit's rule of the samples (codegen/envelope.py)
         from cpgdesign.codegen.discrete import SOFT_START_TIME_CONSTANTS
 
         reals.append(("SOFT_START_RATE", SOFT_START_TIME_CONSTANTS / env.soft_start_samples,
