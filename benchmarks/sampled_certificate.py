@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from cpgdesign.codegen import sample_map as M
 from cpgdesign.codegen import sampled as S
 from cpgdesign.codegen.discrete import discrete_controller
 from cpgdesign.codegen.regenerate import GENERATED
@@ -54,11 +55,11 @@ def main() -> None:
             cert = S.sampled_certificate(doc, dc, world)
             t_cert = time.perf_counter() - tic
             p = cert.points[0]
-            mp = S._sample_map(world, dc.step_at(p.dt), p.dt, p.samples, p.plant_substeps)
+            mp = M.sample_map(world, dc.step_at(p.dt), p.dt, p.samples, p.plant_substeps)
             x0 = p.states[:, 0]
             tic = time.perf_counter()
-            X, _ = S._run(mp, x0)
-            Phi = S._monodromy(mp, X)
+            X, _ = M.run_period(mp, x0)
+            Phi = M.monodromy(mp, X)
             t_fast = time.perf_counter() - tic
             tic = time.perf_counter()
             _, Phi_plain = _plain(mp, x0)

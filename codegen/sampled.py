@@ -86,19 +86,19 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
-from cpgdesign.design.analysis.integrate import rk4_step
-from cpgdesign.design.analysis.shooting import newton_shooting
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.kinds import KINDS
 from cpgdesign.design.models.sampled_world import AHO_SETTLE_PERIODS, SampledWorld
 
+from .sample_map import (NEWTON_MAX, NEWTON_TOL, PLANT_STEP, SampledOrbit, multipliers, periodic_orbit,
+                         plant_sample_map, point_map, sample_map, sampled_orbit)
+
 __all__ = ["SampledWorld", "SampledPoint", "SampledCertificate", "SampledOrbit", "sampled_world",
            "sampled_certificate", "check_sample_time", "sampled_orbit", "plant_sample_map",
            "choose_dt", "RATES_HZ", "COMPENSATION_TOL", "PLANT_STEP", "TOLERANCE_FLOOR",
-           "AHO_SETTLE_PERIODS", "MAX_SAMPLES"]
+           "AHO_SETTLE_PERIODS", "MAX_SAMPLES", "NEWTON_TOL", "NEWTON_MAX"]
 
 #: The usual control rates ``--dt auto`` chooses from (Hz), fastest first.
 RATES_HZ = (10000, 5000, 2000, 1000, 500, 200, 100)
@@ -106,17 +106,8 @@ RATES_HZ = (10000, 5000, 2000, 1000, 500, 200, 100)
 #: How much the sampled loop's damping compensation error may exceed the continuous design's.
 COMPENSATION_TOL = 0.05
 
-#: Largest ``|lambda| h`` of one plant RK4 substep (``lambda`` the plant's fastest eigenvalue).
-PLANT_STEP = 0.05
-
 #: Smallest tolerance (rounding of the eigenvalues of an ``N``-fold product).
 TOLERANCE_FLOOR = 1e-9
-
-#: Newton shooting: stop when the periodicity residual is below this (relative to the state's size).
-NEWTON_TOL = 1e-12
-
-#: Newton iterations at most.
-NEWTON_MAX = 12
 
 #: Most samples per period the certificate takes (``--dt`` shorter than ``T / MAX_SAMPLES`` is refused).
 MAX_SAMPLES = 500_000
@@ -139,73 +130,6 @@ def sampled_world(doc) -> SampledWorld | None:
     if kind is None:
         raise SpecError(f"design.json: controller: no sampled-data certificate for {doc.controller!r}")
     return kind.sampled_world(doc)
-
-
-# ----------------------------------------------------------------------------- the sample map
-@dataclass(frozen=True)
-class _Map:
-    """The sample map of one (world, controller step, dt, plant substeps), with its Jacobian."""
-
-    F: ca.Function       # (xs, w) -> (xs_next, u)
-    J: ca.Function       # (xs, w) -> dxs_next/dxs
-    W: np.ndarray        # (nw, N) the forcing at the stage times of each sample of one period
-    N: int
-    dt: float
-
-
-def _sample_map(world: SampledWorld, step: ca.Function, dt: float, N: int, substeps: int) -> _Map:
-    n, nxs = world.n, 2 * world.n + step.size1_in(0)
-    xs = ca.SX.sym("xs", nxs)
-    stages = 2 * substeps + 1  # forcing at t_k + j h / 2, j = 0..2 substeps
-    w = ca.SX.sym("w", 2 * n * stages)
-    xp, xc = xs[: 2 * n], xs[2 * n:]
-    xc_next, u = step(xc, xp[:n])
-    A, B = ca.DM(world.A), ca.DM(world.B)
-    h = dt / substeps
-
-    def f(tt, x):
-        r = ca.mtimes(A, x) + ca.mtimes(B, u)
-        if world.forcing is not None:
-            j = int(round(tt / (h / 2)))
-            r = r + w[2 * n * j: 2 * n * (j + 1)]
-        return r
-
-    x = xp
-    for j in range(substeps):
-        x = rk4_step(f, j * h, x, h)
-    nxt = ca.vertcat(x, xc_next)
-    F = ca.Function("sample", [xs, w], [nxt, u])
-    J = ca.Function("sample_jacobian", [xs, w], [ca.jacobian(nxt, xs)])
-    if world.forcing is not None:
-        ts = ca.SX.sym("t")
-        fo = ca.Function("forcing", [ts], [ca.densify(world.forcing(ts))])
-        times = (np.arange(N)[:, None] * dt + np.arange(stages)[None, :] * (h / 2)).ravel()
-        vals = np.asarray(fo.map(times.size)(times.reshape(1, -1)), dtype=float)  # (2n, N stages)
-        # column k of W: the forcing at the stages of sample k, stage after stage
-        W = vals.reshape(2 * n, N, stages).transpose(2, 0, 1).reshape(stages * 2 * n, N)
-    else:
-        W = np.zeros((2 * n * stages, N))
-    return _Map(F=F, J=J, W=W, N=N, dt=dt)
-
-
-def _run(mp: _Map, xs0: np.ndarray):
-    """One period from ``xs0``: the states ``(nxs, N + 1)`` and forces ``(n, N)``."""
-    acc = mp.F.mapaccum("period", mp.N)
-    X, U = acc(xs0, mp.W)
-    X = np.column_stack([xs0, np.asarray(X, dtype=float)])
-    return X, np.asarray(U, dtype=float)
-
-
-def _monodromy(mp: _Map, X: np.ndarray, chunk: int = 20000) -> np.ndarray:
-    """``J_(N-1) ... J_0`` along the states ``X``, the Jacobians evaluated ``chunk`` samples at a time."""
-    nxs = X.shape[0]
-    Phi = np.eye(nxs)
-    for k0 in range(0, mp.N, chunk):
-        m = min(chunk, mp.N - k0)
-        Js = np.asarray(mp.J.map(m)(X[:, k0:k0 + m], mp.W[:, k0:k0 + m]), dtype=float).reshape(nxs, m, nxs)
-        for k in range(m):  # [J_k0, J_k0+1, ..] side by side
-            Phi = Js[:, k, :] @ Phi
-    return Phi
 
 
 @dataclass(frozen=True)
@@ -273,46 +197,6 @@ class SampledPoint:
         return self.bound if self.trivial_defect is None else max(self.bound, self.trivial_defect)
 
 
-def _orbit(world: SampledWorld, mp: _Map):
-    """The periodic orbit (RIO) or the invariant circle's N-sample stretch (AHO): states, forces, residual."""
-    scale = max(1.0, float(np.abs(world.xs0).max()))
-    x = np.asarray(world.xs0, dtype=float)
-    for _ in range(world.settle_periods):
-        X, _ = _run(mp, x)
-        x = X[:, -1]
-        if not np.all(np.isfinite(x)) or np.abs(x).max() > 1e6 * scale:
-            return None, None, math.inf, "the sampled loop diverges from the continuous orbit"
-    if world.autonomous:
-        X, U = _run(mp, x)
-        return X, U, float(np.abs(X[:, -1] - x).max()), None
-
-    def period_map(v):  # F^N, its monodromy evaluated only for a step
-        X, U = _run(mp, v)
-        return X[:, -1], lambda: _monodromy(mp, X), X, U
-
-    sol = newton_shooting(period_map, x, tol=NEWTON_TOL, max_iter=NEWTON_MAX, scale=scale, final_evaluation=True)
-    X, U = sol.extra
-    res = sol.residual
-    if sol.status == "singular":
-        return X, U, res, "Newton shooting: singular (a multiplier at 1)"
-    if sol.status in ("diverged", "nonfinite"):
-        return None, None, math.inf, "Newton shooting diverged"
-    if res <= 1e-8 * scale:
-        return X, U, res, None
-    return X, U, res, f"Newton shooting did not converge (residual {res:.3g})"
-
-
-def _multipliers(world: SampledWorld, mp: _Map, X) -> tuple[float, np.ndarray, float | None, np.ndarray]:
-    Phi = _monodromy(mp, X)
-    mult = np.linalg.eigvals(Phi)
-    mult = mult[np.argsort(-np.abs(mult))]
-    if world.autonomous:
-        i = int(np.argmin(np.abs(mult - 1)))
-        rest = np.delete(mult, i)
-        return float(np.abs(rest).max()), mult, float(abs(mult[i] - 1)), Phi
-    return float(np.abs(mult).max()), mult, None, Phi
-
-
 def _envelope_use(env, world: SampledWorld, X: np.ndarray, U: np.ndarray) -> dict:
     n = world.n
     z, xc = X[:n, :-1], X[2 * n:, :-1]
@@ -333,22 +217,14 @@ def _zoh_first_harmonic(U: np.ndarray, dt: float, omega: float) -> np.ndarray:
     return 2 / (N * dt) * (U @ w)
 
 
-def _point_map(world: SampledWorld, dc, dt: float, N: int):
-    """The controller step at ``dt``, the plant substeps and the sample map of one certified sample time."""
-    step = dc.step_at(dt)
-    rate = float(np.abs(np.linalg.eigvals(world.A)).max())
-    S = max(2, math.ceil(dt * rate / PLANT_STEP - 1e-12))
-    return step, S, _sample_map(world, step, dt, N, S)
-
-
 def _point(world: SampledWorld, dc, dt: float, N: int) -> SampledPoint:
-    step, S, mp = _point_map(world, dc, dt, N)
-    X, U, res, problem = _orbit(world, mp)
+    step, S, mp = point_map(world, dc, dt, N)
+    X, U, res, problem = periodic_orbit(world, mp)
     if problem is not None:
         return SampledPoint(dt=dt, samples=N, plant_substeps=S, floquet_max=None, fine_floquet_max=None,
                             multipliers=np.zeros(0, complex), trivial_defect=None, residual=res, compensation=None,
                             envelope_use={}, problem=problem)
-    fm, mult, triv, Phi = _multipliers(world, mp, X)
+    fm, mult, triv, Phi = multipliers(world, mp, X)
     from cpgdesign.design.analysis.floquet import refined_bound
     from cpgdesign.design.errors import NumericalError
 
@@ -356,11 +232,11 @@ def _point(world: SampledWorld, dc, dt: float, N: int) -> SampledPoint:
     start = dataclasses.replace(world, xs0=X[:, 0], settle_periods=0)
 
     def at_level(k: int) -> float:  # floquet_max with 2^k times the plant substeps, from this orbit
-        fine = _sample_map(world, step, dt, N, S * 2**k)
-        Xf, _, _, pf = _orbit(start, fine)
+        fine = sample_map(world, step, dt, N, S * 2**k)
+        Xf, _, _, pf = periodic_orbit(start, fine)
         if pf is not None:
             raise NumericalError(pf)
-        return _multipliers(world, fine, Xf)[0]
+        return multipliers(world, fine, Xf)[0]
 
     bound = refined_bound(at_level, fm, floor=TOLERANCE_FLOOR, levels=lambda k: S * 2**k)
     comp = world.compensation(_zoh_first_harmonic(U, dt, world.omega)) if world.reference is not None else None
@@ -497,101 +373,6 @@ class SampledCertificate:
             "compensation": c,
             "problem": self.problem(),
         }
-
-
-@dataclass(frozen=True)
-class SampledOrbit:
-    """The periodic orbit of one certified sample time and the sample map's linearization along it.
-
-    Attributes
-    ----------
-    point : SampledPoint
-        The certified sample time it belongs to.
-    step : casadi.Function
-        The controller step at ``point.dt`` (the generated step's Function at the design's ``dt``).
-    F : casadi.Function
-        The sample map ``(xs, w) -> (xs_next, u)``, ``xs = (x_p, x_c)``.
-    W : ndarray (nw, N)
-        The forcing input ``w`` of each sample of one period.
-    X : ndarray (nxs, N + 1)
-        The orbit's states at ``t_k = k dt``, ``k = 0..N`` (``X[:, N] = X[:, 0]`` up to the residual).
-    U : ndarray (n, N)
-        The forces on the orbit.
-    J : ndarray (N, nxs, nxs)
-        ``J[k] = d xs_(k+1) / d xs_k`` on the orbit (their product is the monodromy).
-    C : ndarray (N, n, nxs)
-        ``C[k] = d u_k / d xs_k`` on the orbit.
-    """
-
-    point: SampledPoint
-    step: ca.Function
-    F: ca.Function
-    W: np.ndarray
-    X: np.ndarray
-    U: np.ndarray
-    J: np.ndarray
-    C: np.ndarray
-
-
-def sampled_orbit(world: SampledWorld, dc, point: SampledPoint) -> SampledOrbit | None:
-    """The orbit of a certified point with the per-sample Jacobians (recomputed as :func:`sampled_certificate` did).
-
-    Parameters
-    ----------
-    world : SampledWorld
-    dc : DiscreteController
-    point : SampledPoint
-        One of :attr:`SampledCertificate.points`.
-
-    Returns
-    -------
-    SampledOrbit or None
-        None for an autonomous world (the AHO: an invariant circle, no periodic orbit) or a
-        point without an orbit.
-    """
-    if world.autonomous or point.problem is not None:
-        return None
-    step, _, mp = _point_map(world, dc, point.dt, point.samples)
-    X, U, _, problem = _orbit(world, mp)
-    if problem is not None:
-        return None
-    nxs, N = X.shape[0], mp.N
-    J = np.asarray(mp.J.map(N)(X[:, :-1], mp.W), dtype=float).reshape(nxs, N, nxs).transpose(1, 0, 2)
-    xs = ca.SX.sym("xs", nxs)
-    w = ca.SX.sym("w", mp.W.shape[0])
-    Cf = ca.Function("output_jacobian", [xs, w], [ca.jacobian(mp.F(xs, w)[1], xs)])
-    n = U.shape[0]
-    C = np.asarray(Cf.map(N)(X[:, :-1], mp.W), dtype=float).reshape(n, N, nxs).transpose(1, 0, 2)
-    return SampledOrbit(point=point, step=step, F=mp.F, W=mp.W, X=X, U=U, J=J, C=C)
-
-
-def plant_sample_map(world: SampledWorld, orbit: SampledOrbit):
-    """The plant part of the sample map as numbers: ``x_p(k+1) = Ad x_p(k) + Bd u(k) + w[:, k mod N]``.
-
-    The plant part of :func:`_sample_map` is affine in ``(x_p, u)``; it is evaluated here with
-    the same RK4 substeps and forcing stages, closed with a trivial controller whose state is
-    the force (``u = x_c``).
-
-    Parameters
-    ----------
-    world : SampledWorld
-    orbit : SampledOrbit
-        The certified sample time (``dt``, ``N``, plant substeps) and its forcing.
-
-    Returns
-    -------
-    Ad : ndarray (2n, 2n)
-    Bd : ndarray (2n, n)
-    w : ndarray (2n, N)
-        The forcing's contribution over each sample of one period.
-    """
-    n, p = world.n, orbit.point
-    xc, zz = ca.SX.sym("u", n), ca.SX.sym("z", n)
-    hold = ca.Function("hold", [xc, zz], [xc, xc])
-    mp = _sample_map(world, hold, p.dt, p.samples, p.plant_substeps)
-    jac = np.asarray(mp.J(np.zeros(3 * n), mp.W[:, 0]), dtype=float)
-    w = np.asarray(mp.F.map(p.samples)(np.zeros((3 * n, p.samples)), mp.W)[0], dtype=float)[: 2 * n]
-    return jac[: 2 * n, : 2 * n], jac[: 2 * n, 2 * n:], w
 
 
 def check_sample_time(world: SampledWorld | None, dt: float) -> float:
