@@ -212,32 +212,9 @@ def propagate(J: np.ndarray, C: np.ndarray, rho: np.ndarray, direct: np.ndarray,
     q = C.shape[1]
     L = max(1, min(int(block), N))
     B = -(-N // L)
-    pad = B * L - N  # identity steps without sources or outputs: the same products
-    if pad:
-        J = np.concatenate([J, np.broadcast_to(np.eye(n), (pad, n, n))])
-        C = np.concatenate([C, np.zeros((pad, q, n))])
-        rho = np.concatenate([rho, np.zeros((pad, n))])
-        direct = np.concatenate([direct, np.zeros((pad, q))])
-    J = J.reshape(B, L, n, n)
-    C = C.reshape(B, L, q, n)
-    rho = rho.reshape(B, L, n)
+    J, C, rho, direct = _pad_blocks(J, C, rho, direct, B, L)
+    P, Pi, nu, inner = _block_sources(J, C, rho)
     eye = np.broadcast_to(np.eye(n), (B, n, n))
-    P = np.empty((B, L, n, n))  # Phi(k, block start)
-    P[:, 0] = eye
-    for i in range(1, L):
-        P[:, i] = J[:, i - 1] @ P[:, i - 1]
-    Pi = J[:, L - 1] @ P[:, L - 1]  # Phi(block end, block start)
-    M = np.empty((B, L, n, n))  # Phi(block end, s + 1)
-    M[:, L - 1] = eye
-    for i in range(L - 2, -1, -1):
-        M[:, i] = M[:, i + 1] @ J[:, i + 1]
-    nu = np.einsum("blij,blj->bi", np.abs(M), rho)[..., None]  # the block's sources, at its end
-    inner = np.zeros((B, L, q))  # sources in the output's own block, exact
-    R = C.copy()
-    for d in range(1, L):
-        inner[:, d:] += np.einsum("blqi,bli->blq", np.abs(R[:, d:]), rho[:, : L - d])
-        if d + 1 < L:
-            R[:, d + 1:] = R[:, d + 1:] @ J[:, 1: L - d]
     # the first period: the outputs' rows and the basis (eta1, the monodromy at each block start)
     rows = np.concatenate([(C @ P).reshape(B, L * q, n), np.array(eye)], axis=1)
     acc = np.zeros((B, L * q + n, 1))
@@ -264,6 +241,43 @@ def propagate(J: np.ndarray, C: np.ndarray, rho: np.ndarray, direct: np.ndarray,
             rows = rows @ Pi[src]
         periods += 1
     return total.reshape(B * L, q)[:N], beyond.reshape(B * L, q)[:N], periods
+
+
+def _pad_blocks(J, C, rho, direct, B: int, L: int):
+    """``J``, ``C``, ``rho`` as ``B`` blocks of ``L`` samples, padded with identity steps; ``direct`` padded."""
+    N, n, q = J.shape[0], J.shape[1], C.shape[1]
+    pad = B * L - N  # identity steps without sources or outputs: the same products
+    if pad:
+        J = np.concatenate([J, np.broadcast_to(np.eye(n), (pad, n, n))])
+        C = np.concatenate([C, np.zeros((pad, q, n))])
+        rho = np.concatenate([rho, np.zeros((pad, n))])
+        direct = np.concatenate([direct, np.zeros((pad, q))])
+    return J.reshape(B, L, n, n), C.reshape(B, L, q, n), rho.reshape(B, L, n), direct
+
+
+def _block_sources(J, C, rho):
+    """Per block: ``Phi(k, block start)``, ``Phi(block end, block start)``, its sources at its end and the exact
+    sum of the sources in an output's own block."""
+    B, L, n = J.shape[0], J.shape[1], J.shape[2]
+    q = C.shape[2]
+    eye = np.broadcast_to(np.eye(n), (B, n, n))
+    P = np.empty((B, L, n, n))  # Phi(k, block start)
+    P[:, 0] = eye
+    for i in range(1, L):
+        P[:, i] = J[:, i - 1] @ P[:, i - 1]
+    Pi = J[:, L - 1] @ P[:, L - 1]  # Phi(block end, block start)
+    M = np.empty((B, L, n, n))  # Phi(block end, s + 1)
+    M[:, L - 1] = eye
+    for i in range(L - 2, -1, -1):
+        M[:, i] = M[:, i + 1] @ J[:, i + 1]
+    nu = np.einsum("blij,blj->bi", np.abs(M), rho)[..., None]  # the block's sources, at its end
+    inner = np.zeros((B, L, q))  # sources in the output's own block, exact
+    R = C.copy()
+    for d in range(1, L):
+        inner[:, d:] += np.einsum("blqi,bli->blq", np.abs(R[:, d:]), rho[:, : L - d])
+        if d + 1 < L:
+            R[:, d + 1:] = R[:, d + 1:] @ J[:, 1: L - d]
+    return P, Pi, nu, inner
 
 
 def _beyond(rows: np.ndarray, mon: np.ndarray, eta1: np.ndarray) -> np.ndarray | None:
