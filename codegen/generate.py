@@ -340,6 +340,23 @@ _ROUNDING_CACHE: dict = {}
 _SAMPLED_CACHE: dict = {}
 
 
+def _envelope_record(dc) -> EnvelopeRecord:
+    """The manifest's ``envelope`` of a discrete controller (JSON types)."""
+    return EnvelopeRecord(
+        z_max=[float(v) for v in dc.envelope.z_max], dz_max=[float(v) for v in dc.envelope.dz_max],
+        sensor_noise=[float(v) for v in dc.envelope.sensor_noise],
+        dz_noise=[float(v) for v in dc.envelope.dz_noise],
+        x_max=[float(v) for v in dc.envelope.x_max], u_max=dc.u_max, du_max=dc.envelope.du_max,
+        reject_limit=dc.envelope.reject_limit, fault_ramp_s=dc.envelope.fault_ramp_s,
+        stuck_limit=dc.envelope.stuck_limit, stuck_force=dc.envelope.stuck_force,
+        offset_max=[float(v) for v in dc.envelope.offset_max], offset_time=dc.envelope.offset_time,
+        offset_rate=dc.envelope.offset_rate, offset_arm_samples=dc.envelope.offset_arm,
+        fault_ramp_samples=dc.envelope.fault_ramp, given=list(dc.envelope.given),
+        soft_start_periods=getattr(dc.envelope, "soft_start_periods", None),
+        soft_start_samples=getattr(dc.envelope, "soft_start", None),
+        engage="keep_state" if dc.engage_keeps_state else "init")
+
+
 def generate(design, out_dir, settings: CodegenSettings | None = None, force: bool = False,
              sampled=None) -> list[Path]:
     """Generate the C controller of a design into ``out_dir``, with a copy of the design.
@@ -397,19 +414,7 @@ def generate(design, out_dir, settings: CodegenSettings | None = None, force: bo
         name=dc.name, controller=dc.controller, schema_version=ManifestDocument.SCHEMA_VERSION, real=dc.real,
         dt=dc.dt, substeps=dc.substeps, nx=dc.nx, nz=dc.nz, u_max=dc.u_max, fastest_rate=dc.rho,
         state_names=list(dc.state_names), x0=[float(v) for v in dc.x0], status_bits=dict(STATUS_BITS),
-        envelope=EnvelopeRecord(
-            z_max=[float(v) for v in dc.envelope.z_max], dz_max=[float(v) for v in dc.envelope.dz_max],
-            sensor_noise=[float(v) for v in dc.envelope.sensor_noise],
-            dz_noise=[float(v) for v in dc.envelope.dz_noise],
-            x_max=[float(v) for v in dc.envelope.x_max], u_max=dc.u_max, du_max=dc.envelope.du_max,
-            reject_limit=dc.envelope.reject_limit, fault_ramp_s=dc.envelope.fault_ramp_s,
-            stuck_limit=dc.envelope.stuck_limit, stuck_force=dc.envelope.stuck_force,
-            offset_max=[float(v) for v in dc.envelope.offset_max], offset_time=dc.envelope.offset_time,
-            offset_rate=dc.envelope.offset_rate, offset_arm_samples=dc.envelope.offset_arm,
-            fault_ramp_samples=dc.envelope.fault_ramp, given=list(dc.envelope.given),
-            soft_start_periods=getattr(dc.envelope, "soft_start_periods", None),
-            soft_start_samples=getattr(dc.envelope, "soft_start", None),
-            engage="keep_state" if dc.engage_keeps_state else "init"),
+        envelope=_envelope_record(dc),
         sampled_floquet_max=None if sampled is None else sampled.floquet_max,
         sampled_certified=None if sampled is None else sampled.certified,
         sampled=None if sampled is None else SampledRecord(**sampled.record()),
