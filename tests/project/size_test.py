@@ -1,5 +1,6 @@
-"""The size rules of issue 21 (item 6): no module of the packages of :data:`PACKAGES` (``design/``, ``cli/``,
-``verification/``, ``flow/``) is longer than 620 lines, no function or method longer than 80, its docstring included.
+"""The size rules of issue 21 (item 6): no module of the packages of :data:`PACKAGES` (``design/``,
+``codegen/``, ``cli/``, ``verification/``, ``flow/``) is longer than 620 lines, no function or method
+longer than 80, its docstring included.
 
 A module is measured by its newline count (``wc -l``), a function by ``end_lineno - lineno + 1`` of its
 ``def`` (nested functions too; decorators are not counted).  A module that would grow past a rule is
@@ -19,7 +20,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 DESIGN = ROOT / "design"
 #: The top-level folders whose every module is measured.
-PACKAGES = ("design", "cli", "verification", "flow")
+PACKAGES = ("design", "codegen", "cli", "verification", "flow")
+CODEGEN = ROOT / "codegen"
 
 #: Longest module (lines) and function (lines, docstring included).
 MODULE_LINES_MAX = 620
@@ -54,6 +56,11 @@ def test_every_module_of_the_design_layer_is_measured():
     assert len(MODULES) > 50
     assert DESIGN / "spec" / "parse.py" in MODULES and DESIGN / "identify" / "human.py" in MODULES
     assert {ROOT / "cli" / "main.py", ROOT / "verification" / "run.py", ROOT / "flow" / "front.py"} <= set(MODULES)
+
+
+def test_every_module_of_codegen_is_measured():
+    assert CODEGEN / "discrete.py" in MODULES and CODEGEN / "envelope.py" in MODULES
+    assert CODEGEN / "sampled.py" in MODULES and CODEGEN / "sample_map.py" in MODULES
 
 
 @pytest.mark.parametrize("path", [p for p in MODULES if _rel(p) not in EXCEPTIONS], ids=_rel)
