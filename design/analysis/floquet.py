@@ -63,6 +63,7 @@ __all__ = [
     "closed_loop_floquet",
     "closed_loop_jacobian_function",
     "closed_loop_variational_function",
+    "forced_variational_function",
     "closed_loop_average_function",
     "closed_loop_rhs_function",
     "grid_average_function",
@@ -196,11 +197,15 @@ def floquet_from_monodromy(monodromy, period: float, trace_integral: float, aver
 
 
 def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: str = "variational",
-                         expand: bool = True) -> ca.Function:
-    """One-period RK4 integration of an orbit and its variational equation.
+                         expand: bool = True, trajectory: bool = True) -> ca.Function:
+    """One-period RK4 integration of an orbit and its variational equation: the toolkit's one RK4 monodromy.
 
     Integrates ``x' = xdot(t, x, p)`` and ``Phi' = A(t, x, p) Phi`` with
-    ``Phi(0) = I`` over ``[0, T]``.
+    ``Phi(0) = I`` over ``[0, T]`` with ``steps`` steps of
+    :func:`~cpgdesign.design.analysis.orbit.rk4_step_function` at ``t_i = i T / steps``.
+    Every RK4 monodromy of a continuous flow is built here: the Floquet multipliers below, the
+    closed loop (14) (:func:`closed_loop_variational_function`), the forced RIO (10)
+    (:func:`forced_variational_function`), the atlas's compiled batches and the n-DOF loop.
 
     Parameters
     ----------
@@ -213,13 +218,18 @@ def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: st
     name : str
     expand : bool
         Expand to one SX Function (fastest in CasADi's virtual machine); else
-        keep an MX loop (``mapaccum``) over the SX step (small generated C).
+        keep an MX loop over the SX step (small generated C).
+    trajectory : bool
+        Keep the states of every step (``mapaccum``, the output ``X``); ``False`` repeats the
+        same step with ``Function.fold`` and returns only the end (the same numbers: the atlas's
+        batches, where the kept trajectory of 38 states a step made a batch memory-bound).
 
     Returns
     -------
     casadi.Function
         ``name(x0, T, p) -> (xT, Phi, X)`` with ``X`` (nx x steps) the states at
-        ``t_i = i T / steps``, ``i = 0 .. steps - 1``.
+        ``t_i = i T / steps``, ``i = 0 .. steps - 1``; without ``trajectory``
+        ``name(x0, T, p) -> (xT, Phi)``.
     """
     nx, npar = xdot.size1_in(1), xdot.numel_in(2)
     ne = A.size1_out(0)
@@ -233,7 +243,15 @@ def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: st
     x0 = ca.MX.sym("x0", nx)
     T = ca.MX.sym("T")
     pm = ca.MX.sym("p", npar)
-    traj = rk4_trajectory(step, ca.vertcat(x0, ca.vec(ca.DM.eye(ne))), 0, T, pm, steps)
+    start = ca.vertcat(x0, ca.vec(ca.DM.eye(ne)))
+    if not trajectory:
+        acc, dt = ca.SX.sym("acc", aug.numel()), ca.SX.sym("dt")
+        one = ca.Function(f"{name}_step", [acc, t, dt, p], [step(t, acc, dt, p)])
+        h = T / steps
+        aT = one.fold(steps)(start, h * ca.DM(np.arange(steps)).T, h, pm)
+        F = ca.Function(name, [x0, T, pm], [aT[:nx], ca.reshape(aT[nx:], ne, ne)], ["x0", "T", "p"], ["xT", "Phi"])
+        return F.expand() if expand else F
+    traj = rk4_trajectory(step, start, 0, T, pm, steps)
     aT = traj[:, -1]
     X = ca.horzcat(x0, traj[:nx, :-1])
     F = ca.Function(name, [x0, T, pm], [aT[:nx], ca.reshape(aT[nx:], ne, ne), X], ["x0", "T", "p"],
@@ -363,24 +381,36 @@ def closed_loop_rhs_function() -> ca.Function:
 
 
 @lru_cache(maxsize=None)
-def closed_loop_variational_function(steps: int, expand: bool = True) -> ca.Function:
+def closed_loop_variational_function(steps: int, expand: bool = True, trajectory: bool = True) -> ca.Function:
     """One-period integration of ``x_d`` and the closed-loop monodromy of (14).
 
     Parameters
     ----------
     steps : int
         RK4 steps per period.
-    expand : bool
-        See :func:`variational_function`.
+    expand, trajectory : bool
+        See :func:`variational_function` (the atlas's batches: neither).
 
     Returns
     -------
     casadi.Function
-        ``(xs0, T, q) -> (xsT, Phi, X)`` with ``q`` ordered as
-        :data:`CLOSED_LOOP_FLOQUET_PARAMS` (see :func:`variational_function`).
+        ``(xs0, T, q) -> (xsT, Phi, X)`` (without ``trajectory`` ``(xsT, Phi)``) with ``q``
+        ordered as :data:`CLOSED_LOOP_FLOQUET_PARAMS` (see :func:`variational_function`).
     """
     return variational_function(closed_loop_rhs_function(), closed_loop_jacobian_function(), steps,
-                                "closed_loop_variational", expand)
+                                "closed_loop_variational", expand, trajectory)
+
+
+@lru_cache(maxsize=None)
+def forced_variational_function(steps: int, expand: bool = True) -> ca.Function:
+    """``(xs0, T, rp) -> (xsT, Phi, X)`` of the forced RIO (10) with its 2 x 2 variational equation.
+
+    The period map of the Newton shootings of ``x_d`` with ``rp = (h, mu, varpi, a, omega)``:
+    the Floquet bound's (:func:`closed_loop_floquet_bound`, ``expand=False``: cheap to build) and
+    the atlas's compiled orbit batch (:mod:`cpgdesign.design.rio.atlas`).
+    """
+    system = rio_system()
+    return variational_function(system.f, system.jacobian(), steps, "rio_forced_variational", expand)
 
 
 @lru_cache(maxsize=None)
@@ -434,16 +464,9 @@ def closed_loop_floquet(orbit: RIOOrbit, m: float, d: float, k: float, alpha: fl
 # ----------------------------------------------------------------------------- error bounds
 
 
-@lru_cache(maxsize=None)
-def _forced_period_map(steps: int) -> ca.Function:
-    """``(xs0, T, rp) -> (xsT, Phi, X)`` of (10) with its 2 x 2 variational equation (MX loop: cheap to build)."""
-    system = rio_system()
-    return variational_function(system.f, system.jacobian(), steps, "rio_forced_bound", expand=False)
-
-
 def _closed_loop_level(orbit: RIOOrbit, q: np.ndarray, steps: int, iterations: int = 20) -> float:
     """``floquet_max`` of (14) with ``steps`` RK4 steps: Newton on (10) from ``orbit.x0``, then the monodromy."""
-    period_map = _forced_period_map(steps)
+    period_map = forced_variational_function(steps, False)
     rp = q[:len(RIO_ORBIT_PARAMS)]
     x0 = np.asarray(orbit.x0, float).ravel()
     sol = newton_shooting(lambda x: period_map(x, orbit.period, rp), x0, tol=1e-13, max_iter=iterations,

@@ -22,10 +22,10 @@ How it is fast
     once per triple (:func:`~cpgdesign.design.analysis.orbit.rio_orbit`, Newton shooting with
     continuation) and shared along ``r``.  The closed-loop monodromies of all points of a block are
     evaluated by :func:`floquet_max_batch`: the fixed-step RK4 variational function of (14)
-    (:func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function`, its loop kept as
-    a CasADi ``mapaccum``) mapped over :data:`BATCH` points per call and compiled to C with
-    ``gcc -O3`` once per process (:func:`~cpgdesign.design.rio.sweep.batch_function`'s
-    compiler), the eigenvalues of all monodromies in one :func:`numpy.linalg.eigvals`.  The same
+    (:func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function` without its
+    trajectory, a CasADi ``fold``) mapped over :data:`BATCH` points per call and compiled to C
+    with ``gcc -O3`` once per machine (:func:`~cpgdesign.design.analysis.batch.compiled`), the
+    eigenvalues of all monodromies in one :func:`numpy.linalg.eigvals`.  The same
     evaluator is behind ``rio robust`` (:func:`cpgdesign.design.rio.robust.floquet_batch`).
 Accuracy
     RK4 with ``steps`` (default :data:`~cpgdesign.design.analysis.orbit.DEFAULT_STEPS`) steps per
@@ -148,62 +148,38 @@ class AtlasProblem:
 
 
 @lru_cache(maxsize=None)
-def _monodromy_point(steps: int):
-    """One period of ``x_d`` and the closed-loop variational equation of (14), keeping only the end.
-
-    The RK4 step and time grid of
-    :func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function` (the same numbers),
-    repeated with ``Function.fold`` instead of ``mapaccum``: the 38 states of every step are not
-    kept (that trajectory, 78 kB a point at 256 steps, made a batch memory-bound).
-    ``(xs0, T, q) -> (xsT, Phi)``.
-    """
-    import casadi as ca
-
-    from cpgdesign.design.analysis.floquet import closed_loop_jacobian_function, closed_loop_rhs_function
-    from cpgdesign.design.analysis.orbit import rk4_step_function
-
-    xdot, A = closed_loop_rhs_function(), closed_loop_jacobian_function()
-    nx, npar, ne = xdot.size1_in(1), xdot.numel_in(2), A.size1_out(0)
-    t, dt = ca.SX.sym("t"), ca.SX.sym("dt")
-    p = ca.SX.sym("p", npar)
-    x = ca.SX.sym("x", nx)
-    Phi = ca.SX.sym("Phi", ne, ne)
-    aug = ca.vertcat(x, ca.vec(Phi))
-    rhs = ca.Function("atlas_rhs", [t, aug, p], [ca.vertcat(xdot(t, x, p), ca.vec(ca.mtimes(A(t, x, p), Phi)))])
-    step = rk4_step_function(rhs, "atlas_rk4")
-    acc = ca.SX.sym("acc", aug.numel())
-    one = ca.Function("atlas_step", [acc, t, dt, p], [step(t, acc, dt, p)])
-    period = one.fold(steps)
-    x0, T, pm = ca.MX.sym("x0", nx), ca.MX.sym("T"), ca.MX.sym("q", npar)
-    h = T / steps
-    end = period(ca.vertcat(x0, ca.vec(ca.DM.eye(ne))), h * ca.DM(np.arange(steps)).T, h, pm)
-    return ca.Function("atlas_monodromy", [x0, T, pm], [end[:nx], ca.reshape(end[nx:], ne, ne)],
-                       ["x0", "T", "q"], ["xT", "Phi"])
-
-
-@lru_cache(maxsize=None)
 def _monodromy_function(steps: int, n: int):
-    """The compiled (or, without a C compiler, virtual-machine) batch of closed-loop monodromies."""
-    return compiled(_monodromy_point(steps).map(n, "serial"), f"cpgdesign_monodromy_{steps}_{n}")
+    """The compiled (or, without a C compiler, virtual-machine) batch of closed-loop monodromies.
+
+    One point is :func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function`
+    without its trajectory (``Function.fold``: the 38 states of every step are not kept; that
+    trajectory, 78 kB a point at 256 steps, made a batch memory-bound), ``(xs0, T, q) -> (xsT, Phi)``.
+    """
+    from cpgdesign.design.analysis.floquet import closed_loop_variational_function
+
+    point = closed_loop_variational_function(steps, expand=False, trajectory=False)
+    return compiled(point.map(n, "serial"), f"cpgdesign_monodromy_{steps}_{n}")
 
 
 @lru_cache(maxsize=None)
 def _orbit_function(steps: int, n: int):
     """Newton shooting of ``x_d`` of (10) for ``n`` points in one compiled call.
 
-    ``(guess, rp) -> (xs0, residual, kappa, Phi_forced)``: the same unrolled Newton as
-    :func:`~cpgdesign.design.rio.sweep.design_point_function` (whose notes say why it is
-    hand-written), ``Phi_forced`` the 2 x 2 monodromy of ``x_d`` in (10) alone; points it leaves
-    unconverged are the caller's to retry (:func:`orbits_batch` with
+    ``(guess, rp) -> (xs0, residual, kappa, Phi_forced)``: the unrolled Newton of
+    :func:`~cpgdesign.design.analysis.shooting.unrolled_newton` (CasADi's ``rootfinder``
+    cannot be code-generated) on
+    :func:`~cpgdesign.design.analysis.floquet.forced_variational_function`, ``Phi_forced`` the
+    2 x 2 monodromy of ``x_d`` in (10) alone; points it leaves unconverged are the caller's to retry (:func:`orbits_batch` with
     :func:`~cpgdesign.design.analysis.orbit.rio_orbit`, the sweep with continuation).
     """
     import casadi as ca
 
     from cpgdesign.design.analysis.orbit import psi_prime_function
     from cpgdesign.design.analysis.shooting import unrolled_newton
-    from cpgdesign.design.rio.sweep import NEWTON_ITERATIONS, _rio_period_map
+    from cpgdesign.design.analysis.floquet import forced_variational_function
+    from cpgdesign.design.rio.sweep import NEWTON_ITERATIONS
 
-    pm = _rio_period_map(steps, False)
+    pm = forced_variational_function(steps, False)
     guess = ca.MX.sym("guess", 2)
     rp = ca.MX.sym("rp", 5)
     T = 2 * ca.pi / rp[4]
