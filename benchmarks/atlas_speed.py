@@ -5,7 +5,7 @@ Printed, all on the bundled ``physical_load`` spec:
 1. the atlas evaluator (:func:`cpgdesign.design.rio.atlas.evaluate_block`, one process): the
    marginal cost of a point along ``r`` (the orbit shared, the monodromies in compiled batches)
    and the cost with the orbits included;
-2. the ``rio grid`` route before the atlas (:func:`cpgdesign.design.rio.sweep.batch_function`, one
+2. the ``rio grid`` route before the atlas (``benchmarks/design_point.py`` ``batch_function``, one
    process: Newton and monodromy per point in the CasADi virtual machine);
 3. the plain SciPy route: ``solve_ivp`` (DOP853, rtol 1e-11) shooting of the orbit and of the
    6 x 6 variational equation per point, on a few points;
@@ -30,7 +30,7 @@ import numpy as np
 from cpgdesign.cli.commands.atlas import run_atlas
 from cpgdesign.design.analysis.orbit import rio_linear_guess
 from cpgdesign.design.rio.atlas import AtlasProblem, evaluate_block
-from cpgdesign.design.rio.sweep import batch_function
+from design_point import batch_function
 from cpgdesign.design.spec.parse import load_spec
 
 SPEC = Path(__file__).parents[1] / "design" / "spec" / "examples" / "physical_load.toml"
@@ -114,7 +114,7 @@ def main() -> None:
           "with n_h values of h pays it once per n_h points)")
 
     # 2. the rio grid route before the atlas: one design point (Newton + monodromy) per element of a
-    #    mapped CasADi virtual-machine call (sweep.batch_function), no orbit shared
+    #    mapped CasADi virtual-machine call (design_point.batch_function), no orbit shared
     n_sw = 64
     W, R = np.meshgrid(varpi, r_small, indexing="ij")
     q = np.array([np.full(n_sw, 0.1), np.full(n_sw, 1.001), W.ravel(), np.full(n_sw, p.a), np.full(n_sw, p.omega),

@@ -25,7 +25,8 @@ from scipy.integrate import solve_ivp
 
 from cpgdesign.design.analysis.floquet import closed_loop_jacobian_function
 from cpgdesign.design.analysis.orbit import psi_prime_function, rio_gain, rio_linear_guess, rio_system
-from cpgdesign.design.rio.sweep import batch_function, rio_sweep
+from cpgdesign.design.rio.sweep import rio_sweep
+from design_point import batch_function
 
 CASES = {
     # thesis sec. 2.6

@@ -58,8 +58,6 @@ from cpgdesign.design.rio.sweep import (
     SWEEP_PARAMS,
     SWEEP_COLUMNS,
     RIOSweep,
-    design_point_function,
-    batch_function,
     rio_sweep,
     sweep_from_spec,
 )
@@ -103,8 +101,6 @@ __all__ = [
     "SWEEP_PARAMS",
     "SWEEP_COLUMNS",
     "RIOSweep",
-    "design_point_function",
-    "batch_function",
     "rio_sweep",
     "sweep_from_spec",
 ]

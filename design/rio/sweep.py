@@ -3,10 +3,7 @@
 A *design point* is: the periodic solution ``x_d`` of (10) (Newton shooting),
 ``kappa``, ``zeta = 1 - mu kappa``, ``g`` from (11a) with that ``kappa``, the
 forced multipliers of ``x_d`` and the closed-loop multipliers of (14)-(15).
-:func:`design_point_function` composes the pieces of
-:mod:`cpgdesign.design.analysis.orbit` and :mod:`cpgdesign.design.analysis.floquet` into ONE
-CasADi Function of ``(guess, q)`` (code-generable; the reference of one design
-point).  :func:`rio_sweep` evaluates the points with the atlas's compiled batches
+:func:`rio_sweep` evaluates the points with the atlas's compiled batches
 (:mod:`cpgdesign.design.rio.atlas`: the same unrolled Newton, the closed-loop
 monodromies, the one evaluator of ``rio sweep``, ``rio grid``, ``rio robust`` and
 ``rio atlas``), takes the eigenvalues of all monodromies with one batched
@@ -26,9 +23,7 @@ True
 from __future__ import annotations
 
 import os
-import shutil
 import sys
-import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -37,17 +32,13 @@ import numpy as np
 
 from cpgdesign.design.analysis.averaging import fastest_rate
 from cpgdesign.design.errors import NumericalError
-from cpgdesign.design.analysis.floquet import (closed_loop_average_function, closed_loop_floquet, closed_loop_variational_function,
-                      variational_function)
-from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, psi_prime_function, rio_gain, rio_linear_guess, rio_orbit, rio_system
-from cpgdesign.design.analysis.shooting import unrolled_newton
+from cpgdesign.design.analysis.floquet import closed_loop_floquet
+from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, rio_gain, rio_linear_guess, rio_orbit
 
 __all__ = [
     "SWEEP_PARAMS",
     "SWEEP_COLUMNS",
     "RIOSweep",
-    "design_point_function",
-    "batch_function",
     "rio_sweep",
     "sweep_from_spec",
     "RATE_STEP_MAX",
@@ -76,99 +67,8 @@ SWEEP_PARAMS = ("h", "mu", "varpi", "a", "omega", "m", "d", "k", "alpha", "beta"
 SWEEP_COLUMNS = ("h", "kappa", "zeta", "g", "floquet_max", "forced_floquet_max")
 
 
-#: Newton iterations unrolled in :func:`design_point_function`.
+#: Newton iterations unrolled in the atlas's compiled orbit batch (:mod:`cpgdesign.design.rio.atlas`).
 NEWTON_ITERATIONS = 6
-
-
-@lru_cache(maxsize=None)
-def _rio_period_map(steps: int, expand: bool) -> ca.Function:
-    """``(xs0, T, rp) -> (xsT, Phi, X)`` of (10): one period with its 2 x 2 variational equation."""
-    system = rio_system()
-    return variational_function(system.f, system.jacobian(), steps, "rio_forced_variational", expand)
-
-
-@lru_cache(maxsize=None)
-def design_point_function(steps: int = DEFAULT_STEPS, iterations: int = NEWTON_ITERATIONS,
-                          expand: bool = True) -> ca.Function:
-    """One design point as a single CasADi Function (code-generable).
-
-    Parameters
-    ----------
-    steps : int
-        RK4 steps per period.
-    iterations : int
-        Newton iterations on the periodicity residual of (10), unrolled.
-    expand : bool
-        Expand the integrators to SX (fast in the CasADi virtual machine); use
-        ``False`` before generating C (keeps the RK4 loops as loops).
-
-    Returns
-    -------
-    casadi.Function
-        ``rio_design_point(guess, q) -> (xs0, residual, kappa, g, Phi_forced,
-        Phi, trace_int, Abar)`` with ``guess = (p(0), pdot(0))`` the Newton start,
-        ``q`` ordered as :data:`SWEEP_PARAMS`, ``residual`` the periodicity
-        defect after the last iteration (check it: nothing raises here),
-        ``Phi_forced`` the 2 x 2 monodromy of ``x_d`` in (10) and ``Phi`` the
-        6 x 6 closed-loop monodromy of (14) with its ``int trace A`` and ``Abar``.
-
-    Notes
-    -----
-    A fixed number of plain Newton steps ``x <- x - J^{-1} r``
-    (:func:`~cpgdesign.design.analysis.shooting.unrolled_newton`: CasADi's ``rootfinder``
-    cannot be code-generated);
-    points whose residual stays large are retried by :func:`rio_sweep` with
-    :func:`~cpgdesign.design.analysis.orbit.rio_orbit` (rootfinder and continuation).
-    """
-    pm = _rio_period_map(steps, expand)
-    guess = ca.MX.sym("guess", 2)
-    q = ca.MX.sym("q", len(SWEEP_PARAMS))
-    h, mu, varpi, a, omega, m, d, k, alpha, beta, delta = ca.vertsplit(q)
-    rp = q[:5]
-    T = 2 * ca.pi / omega
-    xs0 = unrolled_newton(lambda x: pm(x, T, rp), guess, iterations)
-    xT, Phi_f, X = pm(xs0, T, rp)
-    residual = ca.norm_inf(xT - xs0)
-    kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps  # trapezoid, periodic grid
-    g = rio_gain(delta, h, varpi, omega, kappa)
-    qcl = ca.vertcat(q[:10], g)
-    _, Phi, _ = closed_loop_variational_function(steps, expand)(xs0, T, qcl)
-    Abar, tr = closed_loop_average_function(steps)(X, T, qcl)
-    return ca.Function("rio_design_point", [guess, q], [xs0, residual, kappa, g, Phi_f, Phi, tr, Abar],
-                       ["guess", "q"], ["xs0", "residual", "kappa", "g", "Phi_forced", "Phi", "trace_int", "Abar"])
-
-
-@lru_cache(maxsize=None)
-def batch_function(n: int, steps: int = DEFAULT_STEPS, compile: bool = False) -> ca.Function:
-    """:func:`design_point_function` mapped over ``n`` points (one call for the batch).
-
-    Parameters
-    ----------
-    n : int
-        Batch size; inputs are ``guess`` (2 x n) and ``q`` (11 x n).
-    steps : int
-        RK4 steps per period.
-    compile : bool
-        Generate C for the batch, compile it with ``gcc -O3`` and load it back
-        with :func:`casadi.external` (cached per process).  Needs a C compiler;
-        falls back to the CasADi virtual machine with a warning when none is found.
-    """
-    F = design_point_function(steps, expand=not compile).map(n)
-    if compile:
-        F = _compile(F, f"rio_batch_{n}_{steps}")
-    return F
-
-
-def _compile(F: ca.Function, name: str) -> ca.Function:
-    """``F`` compiled to C by the atlas's compiler (:func:`cpgdesign.design.analysis.batch.compiled`, cached
-    under the C source's hash); without a C compiler, ``F`` itself with a warning."""
-    if shutil.which("gcc") is None and shutil.which("cc") is None:
-        warnings.warn("no C compiler found; running the sweep in the CasADi virtual machine", RuntimeWarning,
-                      stacklevel=3)
-        return F
-    from cpgdesign.design.analysis.batch import compiled
-
-    return compiled(F, name)
 
 
 @dataclass
@@ -341,8 +241,8 @@ def rio_sweep(h, *, mu: float, varpi: float, a: float, omega: float, m: float, d
     steps : int
         RK4 steps per period.
     compile : bool
-        Compile the batch to C first (see :func:`batch_function`); pays off for
-        large or repeated sweeps.
+        Kept for callers: the atlas's batches the points run on are always compiled
+        (:func:`_run_batch`).
     processes : int
         Split the points over this many worker processes (``0``: all cores).
     progress : bool, optional
