@@ -28,7 +28,8 @@ integrates ``Phi' = A1 Phi`` (``Phi(0) = I``), a particular solution ``L_p`` (``
 condition ``(I - Phi(T)) L_o(0) = L_p(T)`` is linear, and ``Phi(T)`` is also the monodromy
 of ``A1``.  The exact Floquet multipliers of the nonlinear closed loop at the actual
 gains come from the variational equation integrated with CVODES
-(:func:`loop_floquet`, :func:`oscillator_floquet`).
+(:func:`loop_floquet`, :func:`oscillator_floquet`, on
+:func:`cpgdesign.design.analysis.shooting.cvodes_variational`).
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from cpgdesign.design.models.aho import (
 from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.analysis.floquet import (FloquetResult, ResolutionBound, floquet_from_monodromy,
                                                resolution_bound)
+from cpgdesign.design.analysis.shooting import cvodes_variational
 
 __all__ = [
     "PeriodicSplit",
@@ -340,24 +342,9 @@ def lemma1(split: PeriodicSplit, samples: int = 65, tol: float = TOL) -> Lemma1R
 
 
 # ----------------------------------------------------------------------------- Floquet
-def _variational(t, X, Xdot, A, X0, T, tol) -> tuple:
-    """CVODES pass over one period of ``X' = Xdot``, ``Phi' = A Phi``, ``int tr A``, ``int A``."""
-    ne = A.size1()
-    Phi = ca.SX.sym("Phi", ne, ne)
-    state = ca.vertcat(X, ca.vec(Phi))
-    ode = ca.vertcat(Xdot, ca.vec(ca.mtimes(A, Phi)))
-    quad = ca.vertcat(ca.trace(A), ca.vec(A))
-    integ = ca.integrator("aho_variational", "cvodes", {"x": state, "t": t, "ode": ode, "quad": quad}, 0.0, T,
-                          {"abstol": tol, "reltol": tol, "max_num_steps": 200000, "quad_err_con": True})
-    out = integ(x0=np.concatenate([np.asarray(X0, float).ravel(), np.eye(ne).ravel(order="F")]))
-    xf, qf = np.asarray(out["xf"]).ravel(), np.asarray(out["qf"]).ravel()
-    nX = X.numel()
-    return xf[:nX], xf[nX:].reshape(ne, ne, order="F"), float(qf[0]), qf[1:].reshape(ne, ne, order="F") / T
-
-
 def split_floquet(split: PeriodicSplit, tol: float = TOL) -> FloquetResult:
     """Floquet multipliers of the whole periodic system ``split.J`` (``Sigma(t)``)."""
-    _, Phi, tr, Abar = _variational(split.t, ca.SX(0, 1), ca.SX(0, 1), split.J, np.zeros(0), split.period, tol)
+    _, Phi, tr, Abar = cvodes_variational(split.t, ca.SX(0, 1), ca.SX(0, 1), split.J, np.zeros(0), split.period, tol)
     return floquet_from_monodromy(Phi, split.period, tr, Abar)
 
 
@@ -381,7 +368,7 @@ def loop_floquet(controller: ControllerModel, M, D, K, tol: float = TOL) -> tupl
     A = ca.jacobian(Xdot, X)
     X0 = target.state(controller, 0.0)[0]
     T = 2 * np.pi / target.omega
-    XT, Phi, tr, Abar = _variational(t, X, Xdot, A, X0, T, tol)
+    XT, Phi, tr, Abar = cvodes_variational(t, X, Xdot, A, X0, T, tol)
     return floquet_from_monodromy(Phi, T, tr, Abar, autonomous=True), float(np.abs(XT - X0).max())
 
 
@@ -394,7 +381,7 @@ def oscillator_floquet(mu, gamma, eta, kappa, amplitude, omega, phase=0.0, tol: 
     Xdot = model.f(X, z)
     X0 = np.array([amplitude * np.sin(phase), amplitude * np.cos(phase), omega, amplitude])
     T = 2 * np.pi / omega
-    XT, Phi, tr, Abar = _variational(t, X, Xdot, ca.jacobian(Xdot, X), X0, T, tol)
+    XT, Phi, tr, Abar = cvodes_variational(t, X, Xdot, ca.jacobian(Xdot, X), X0, T, tol)
     return floquet_from_monodromy(Phi, T, tr, Abar), float(np.abs(XT - X0).max())
 
 

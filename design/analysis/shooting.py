@@ -17,7 +17,11 @@ written once here (:func:`newton_step`) for NumPy arrays and CasADi expressions,
 - multiple shooting with CasADi's Newton ``rootfinder``: :func:`cyclic_defect` (the
   continuity conditions of the segments), :func:`newton_rootfinder` and
   :func:`solve_shooting` (solve and check the residual);
-- :func:`cvodes_flow`: the period map of an ODE by CVODES with its forward sensitivities.
+- :func:`cvodes_flow`: the period map of an ODE by CVODES with its forward sensitivities (on
+  :func:`cvodes_integrator`), the CVODES monodromy of the arm's shootings; and
+  :func:`cvodes_variational`, the variational equation as CVODES states with the quadratures of
+  ``trace A`` and ``A`` (the AHO's multipliers).  The RK4 monodromy is
+  :func:`cpgdesign.design.analysis.floquet.variational_function`.
 
 Notes
 -----
@@ -38,7 +42,7 @@ import casadi as ca
 import numpy as np
 
 __all__ = ["newton_step", "ShootingResult", "newton_shooting", "unrolled_newton", "cyclic_defect",
-           "newton_rootfinder", "solve_shooting", "cvodes_flow"]
+           "newton_rootfinder", "solve_shooting", "cvodes_integrator", "cvodes_flow", "cvodes_variational"]
 
 
 def newton_step(x, xT, Phi):
@@ -265,8 +269,29 @@ def solve_shooting(solver: ca.Function, G: ca.Function, w0, args, accept: float)
     return w, res, bool(np.all(np.isfinite(w)) and res < accept * scale)
 
 
-def cvodes_flow(ode: ca.Function, period: float, tol: float = 1e-10) -> ca.Function:
+def cvodes_integrator(ode: ca.Function, duration: float, tol: float = 1e-10, *, shift: bool = False,
+                      name: str = "period_map") -> ca.Function:
+    """CVODES over ``[0, duration]`` of ``ode(t, x, p)`` (``shift``: of ``ode(t + t0, x, p)``, ``t0`` the last parameter).
+
+    The integrator of :func:`cvodes_flow` and of the arm's multiple shooting's segments
+    (:mod:`cpgdesign.design.rio.arm2dof_shooting`), CVODES's absolute and relative tolerance ``tol``.
+    """
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", ode.size1_in(1))
+    p = ca.SX.sym("p", ode.size1_in(2))
+    t0 = ca.SX.sym("t0")
+    dae = ({"t": t, "x": x, "p": ca.vertcat(p, t0), "ode": ode(t + t0, x, p)} if shift else
+           {"t": t, "x": x, "p": p, "ode": ode(t, x, p)})
+    return ca.integrator(name, "cvodes", dae, 0.0, duration, {"abstol": tol, "reltol": tol, "max_num_steps": 50000})
+
+
+def cvodes_flow(ode: ca.Function, period: float, tol: float = 1e-10, *, shift: bool = False) -> ca.Function:
     """The period map ``x(T; x0, p)`` of ``ode(t, x, p)`` by CVODES, ``flow(x0, p) -> (xf, dxf/dx0)``.
+
+    The toolkit's CVODES monodromy of a flow: the forward sensitivities of :func:`cvodes_integrator`
+    (the arm's single and multiple shooting).  The AHO's multipliers integrate the variational
+    equation as states instead (:func:`cvodes_variational`), because they need ``int trace A`` and
+    ``int A`` from the same pass and their periodic systems may have no state.
 
     Parameters
     ----------
@@ -276,18 +301,41 @@ def cvodes_flow(ode: ca.Function, period: float, tol: float = 1e-10) -> ca.Funct
         ``T``.
     tol : float
         CVODES's absolute and relative tolerance.
+    shift : bool
+        From ``t0`` instead of 0, ``t0`` the last entry of ``p`` (a segment of multiple shooting).
 
     Returns
     -------
     casadi.Function
         The state after one period from ``t = 0`` and its forward sensitivity (the monodromy).
     """
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", ode.size1_in(1))
-    p = ca.SX.sym("p", ode.size1_in(2))
-    F = ca.integrator("period_map", "cvodes", {"t": t, "x": x, "p": p, "ode": ode(t, x, p)}, 0.0, period,
-                      {"abstol": tol, "reltol": tol, "max_num_steps": 50000})
-    x0 = ca.MX.sym("x0", x.shape[0])
-    pm = ca.MX.sym("p", p.shape[0])
+    F = cvodes_integrator(ode, period, tol, shift=shift)
+    x0 = ca.MX.sym("x0", F.numel_in("x0"))
+    pm = ca.MX.sym("p", F.numel_in("p"))
     xf = F(x0=x0, p=pm)["xf"]
     return ca.Function("flow", [x0, pm], [xf, ca.jacobian(xf, x0)])
+
+
+def cvodes_variational(t: ca.SX, X: ca.SX, Xdot: ca.SX, A: ca.SX, X0, T: float, tol: float) -> tuple:
+    """One CVODES pass over a period of ``X' = Xdot``, ``Phi' = A Phi`` (``Phi(0) = I``), ``int tr A``, ``int A``.
+
+    The variational equation integrated as states, with the quadratures under error control:
+    the AHO's Floquet multipliers (:mod:`cpgdesign.design.aho.lemma`).  ``X`` may have size 0
+    (a linear periodic system ``A(t)``).
+
+    Returns
+    -------
+    tuple
+        ``X(T)``, ``Phi(T)``, ``int_0^T trace A dt``, ``Abar = (1/T) int_0^T A dt``.
+    """
+    ne = A.size1()
+    Phi = ca.SX.sym("Phi", ne, ne)
+    state = ca.vertcat(X, ca.vec(Phi))
+    ode = ca.vertcat(Xdot, ca.vec(ca.mtimes(A, Phi)))
+    quad = ca.vertcat(ca.trace(A), ca.vec(A))
+    integ = ca.integrator("variational", "cvodes", {"x": state, "t": t, "ode": ode, "quad": quad}, 0.0, T,
+                          {"abstol": tol, "reltol": tol, "max_num_steps": 200000, "quad_err_con": True})
+    out = integ(x0=np.concatenate([np.asarray(X0, float).ravel(), np.eye(ne).ravel(order="F")]))
+    xf, qf = np.asarray(out["xf"]).ravel(), np.asarray(out["qf"]).ravel()
+    nX = X.numel()
+    return xf[:nX], xf[nX:].reshape(ne, ne, order="F"), float(qf[0]), qf[1:].reshape(ne, ne, order="F") / T

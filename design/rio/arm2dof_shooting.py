@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.analysis.shooting import cvodes_flow, cyclic_defect, newton_rootfinder, solve_shooting
+from cpgdesign.design.analysis.shooting import (cvodes_flow, cvodes_integrator, cyclic_defect, newton_rootfinder,
+                                                solve_shooting)
 from cpgdesign.design.analysis.shooting import newton_shooting as _newton_shooting
 from cpgdesign.design.errors import NumericalError
 
@@ -84,19 +85,14 @@ def multiple_shooting(ode: ca.Function, x0, period: float, params, *, segments: 
 
     ``segments`` CVODES segments of ``T / segments`` (the time shift a parameter), unknowns the
     segment starts, started from ``guess(t)`` at the segment times (default: ``x0`` everywhere).
-    The monodromy is the product of the segment Jacobians at the solution.
+    The monodromy is the product of the segment Jacobians at the solution (the forward sensitivities of
+    :func:`cpgdesign.design.analysis.shooting.cvodes_flow` on each segment).
     """
     nx = ode.size1_in(1)
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", nx)
-    p = ca.SX.sym("p", ode.size1_in(2))
-    t0 = ca.SX.sym("t0")
     h = period / segments
-    seg = ca.integrator("segment", "cvodes", {"t": t, "x": x, "p": ca.vertcat(p, t0),
-                                              "ode": ode(t + t0, x, p)}, 0.0, h,
-                        {"abstol": tol, "reltol": tol, "max_num_steps": 50000})
+    seg = cvodes_integrator(ode, h, tol, shift=True, name="segment")
     W = ca.MX.sym("W", nx, segments)
-    P = ca.MX.sym("P", p.shape[0])
+    P = ca.MX.sym("P", ode.size1_in(2))
     ends = ca.horzcat(*[seg(x0=W[:, k], p=ca.vertcat(P, k * h))["xf"] for k in range(segments)])
     G = ca.Function("ms_residual", [W, P], [cyclic_defect(ends, W)])
     Wv = ca.MX.sym("Wv", nx * segments)
@@ -109,14 +105,10 @@ def multiple_shooting(ode: ca.Function, x0, period: float, params, *, segments: 
     Wm = w.reshape(nx, segments, order="F")
     if not ok:
         raise NumericalError(f"multiple_shooting: no periodic orbit (residual {res:.3g})")
-    xs = ca.MX.sym("xs", nx)
-    ps = ca.MX.sym("ps", p.shape[0])
-    ts = ca.MX.sym("ts")
-    xf = seg(x0=xs, p=ca.vertcat(ps, ts))["xf"]
-    Jseg = ca.Function("seg_jac", [xs, ps, ts], [ca.jacobian(xf, xs)])
+    Jseg = cvodes_flow(ode, h, tol, shift=True)
     Phi = np.eye(nx)
     for k in range(segments):
-        Phi = np.array(Jseg(Wm[:, k], pv, k * h)) @ Phi
+        Phi = np.array(Jseg(Wm[:, k], np.append(pv, k * h))[1]) @ Phi
     orb = newton_grid(ode, Wm[:, 0], period, pv, samples, tol)
     return ShootingOrbit(t=orb[0], x=orb[1], period=period, monodromy=Phi,
                          multipliers=_sorted(np.linalg.eigvals(Phi)), residual=res, iterations=-1, params=pv)

@@ -32,7 +32,8 @@ from cpgdesign.design.certify import recertify
 from cpgdesign.design.analysis.floquet import (RK4_RATIO_RANGE, closed_loop_floquet, closed_loop_floquet_bound,
                                                floquet_from_monodromy, linear_floquet, refined_bound,
                                                resolution_bound)
-from cpgdesign.design.aho.lemma import CVODES_RATIO_RANGE, FLOQUET_FLOOR, _variational, floquet_bound
+from cpgdesign.design.aho.lemma import CVODES_RATIO_RANGE, FLOQUET_FLOOR, floquet_bound
+from cpgdesign.design.analysis.shooting import cvodes_variational
 from cpgdesign.design.documents.design import parse_design
 from cpgdesign.design.errors import NumericalError
 from cpgdesign.design.rio.design import design_rio
@@ -139,7 +140,7 @@ def test_cvodes_bound_covers_the_scalar_closed_form():
     Ax = ca.reshape(a + b * ca.cos(t), 1, 1)
 
     def run(tol):
-        _, Phi, tr, Abar = _variational(t, ca.SX(0, 1), ca.SX(0, 1), Ax, np.zeros(0), 2 * np.pi, tol)
+        _, Phi, tr, Abar = cvodes_variational(t, ca.SX(0, 1), ca.SX(0, 1), Ax, np.zeros(0), 2 * np.pi, tol)
         return floquet_from_monodromy(Phi, 2 * np.pi, tr, Abar)
 
     exact = np.exp(2 * np.pi * a)
