@@ -205,7 +205,11 @@ def variational_function(xdot: ca.Function, A: ca.Function, steps: int, name: st
     :func:`~cpgdesign.design.analysis.orbit.rk4_step_function` at ``t_i = i T / steps``.
     Every RK4 monodromy of a continuous flow is built here: the Floquet multipliers below, the
     closed loop (14) (:func:`closed_loop_variational_function`), the forced RIO (10)
-    (:func:`forced_variational_function`), the atlas's compiled batches and the n-DOF loop.
+    (:func:`forced_variational_function`), the atlas's compiled batches, the n-DOF loop and the
+    orbits of :mod:`cpgdesign.design.analysis.orbit` (``PeriodicOrbit.monodromy``; until issue 21
+    the AD Jacobian of the RK4 period map there: the same matrix up to rounding, measured
+    ``|dPhi| <= 7e-15`` and ``forced_floquet_max`` changed by 5e-16 (physical_load) and 1e-15
+    (thesis_sec26); everything else here is bit for bit what it replaced).
 
     Parameters
     ----------

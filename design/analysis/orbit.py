@@ -24,7 +24,8 @@ Notes
 The integrator is a fixed-step classical Runge-Kutta scheme (RK4) written here
 as a CasADi ``Function`` and repeated with ``mapaccum``: a hand-written
 numerical method, chosen because a fixed step makes the one-period map, its
-Jacobian (the monodromy, by CasADi's algorithmic differentiation) and any
+monodromy (the variational equation on the same RK4 steps,
+:func:`cpgdesign.design.analysis.floquet.variational_function`) and any
 batch over design points cheap and exactly reproducible.  Its error is
 ``O((T/steps)^4)``; ``steps`` is an argument everywhere, and the tests compare
 against SciPy's adaptive ``solve_ivp`` at tight tolerances.  Averages over the
@@ -252,10 +253,10 @@ def _orbit_functions(system: OdeSystem, steps: int, segments: int, autonomous: b
     G = ca.Function("bvp_residual", inputs, [res], names, ["res"]).expand()
     solver = newton_rootfinder("bvp_newton", G, abstol=1e-12, abstol_step=1e-14, max_iter=60)
     Tfun = ca.Function("bvp_traj", inputs, [traj, ends[:, -1]], names, ["traj", "xT"]).expand()
-    # Monodromy: Jacobian of the full one-period map from x(0).
-    x0 = ca.MX.sym("x0", nx)
-    full = rk4_trajectory(step, x0, 0, T, p, steps)[:, -1]
-    Mfun = ca.Function("monodromy_map", [x0, T, p], [ca.jacobian(full, x0)]).expand()
+    # Monodromy: the one RK4 monodromy builder (floquet imports this module, hence here).
+    from cpgdesign.design.analysis.floquet import variational_function
+
+    Mfun = variational_function(system.f, system.jacobian(), steps, f"{system.f.name()}_monodromy", trajectory=False)
     out = (G, solver, Tfun, Mfun)
     system._cache[key] = out
     return out
@@ -375,7 +376,7 @@ def _make_orbit(system, w, p, period, steps, segments, autonomous, xref=None):
     step = rk4_step_function(system.f)
     xT = np.asarray(rk4_trajectory(step, ca.DM(x0), 0, period, ca.DM(p), steps))[:, -1]
     residual = float(np.max(np.abs(xT - x0)))
-    M = np.asarray(Mfun(x0, period, p))
+    M = np.asarray(Mfun(x0, period, p)[1])
     t = np.linspace(0.0, period, steps + 1)
     return PeriodicOrbit(system=system, params=p, t=t, x=traj.T.copy(), period=float(period),
                          residual=residual, monodromy=M, autonomous=autonomous, steps=steps)
