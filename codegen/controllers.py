@@ -9,7 +9,7 @@ CasADi Functions evaluated at the design's numeric parameters,
 * ``controller = "rio"``, 1 DOF: :func:`cpgdesign.design.models.rio.rio_function`
   (RIO (7)-(8)), state ``(p1, p2, p1dot, p2dot)``;
 * ``controller = "rio"`` with ``n`` and per-mode parameter arrays (the n-DOF RIO of
-  :mod:`cpgdesign.design.rio.modal`): :func:`cpgdesign.design.rio.modal.rio_multi_function`
+  :mod:`cpgdesign.design.rio.modal.procedure`): :func:`cpgdesign.design.rio.modal.procedure.rio_multi_function`
   with ``E`` and ``M`` of the design (2.26);
 * ``controller = "aho"``, ``mode = "entrainment"``:
   :func:`cpgdesign.design.models.aho.entrainment_controller`, (3.21) for one DOF and (3.28) with

@@ -189,8 +189,8 @@ def _robust_design_rio(spec, options=None, progress=None):
 
 
 def _design_rio_modal(spec, options=None, progress=None):
-    """:func:`cpgdesign.design.rio.modal.design_multi` (Theorem 3; ``progress`` unused)."""
-    from cpgdesign.design.rio.modal import design_multi
+    """:func:`cpgdesign.design.rio.modal.procedure.design_multi` (Theorem 3; ``progress`` unused)."""
+    from cpgdesign.design.rio.modal.procedure import design_multi
 
     return design_multi(spec, None, options=options)
 

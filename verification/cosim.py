@@ -584,7 +584,7 @@ def rio_reference_loop(sc: Scenario, params: dict) -> tuple[ca.Function, ca.Func
 
 
 def rio_multi_reference_loop(sc: Scenario, doc: dict) -> tuple[ca.Function, ca.Function]:
-    """The n-DOF RIO closed loop of the design layer (:func:`cpgdesign.design.rio.modal.closed_loop_multi_function`).
+    """The n-DOF RIO closed loop of the design layer (:func:`cpgdesign.design.rio.modal.procedure.closed_loop_multi_function`).
 
     Parameters
     ----------
@@ -600,9 +600,9 @@ def rio_multi_reference_loop(sc: Scenario, doc: dict) -> tuple[ca.Function, ca.F
         ``(X, t, p) -> Xdot``, ``X = (z, z', xc_1 .. xc_n)``, ``xc_i = (p1, p2, p1', p2')``
         of mode ``i`` (the generated C's state order), ``p`` = :meth:`Phase.vector`.
     output : casadi.Function
-        ``(X, t, p) -> u`` (:func:`cpgdesign.design.rio.modal.rio_multi_function`).
+        ``(X, t, p) -> u`` (:func:`cpgdesign.design.rio.modal.procedure.rio_multi_function`).
     """
-    from cpgdesign.design.rio.modal import closed_loop_multi_function, rio_multi_function
+    from cpgdesign.design.rio.modal.procedure import closed_loop_multi_function, rio_multi_function
 
     n = sc.n
     X = ca.SX.sym("X", 6 * n)

@@ -27,7 +27,7 @@ What is compared
   the same way as float rounding, so no pass rule for double either.
 * ``discretization_error``: the closed loop with the C against the continuous-time closed
   loop of the design (the design layer's closed loop (13) for a 1-DOF RIO, its n-DOF
-  loop (2.21)+(2.26) :func:`cpgdesign.design.rio.modal.closed_loop_multi_function` for
+  loop (2.21)+(2.26) :func:`cpgdesign.design.rio.modal.procedure.closed_loop_multi_function` for
   an n-DOF RIO, the plant with the AHO's vector field and output map otherwise; CVODES
   at 1e-11): ``max_k |z_C(t_k) - z_cont(t_k)|_inf / max_k |z_cont(t_k)|_inf``.
 * ``tracking_error``: ``sum_k ||z_k - z_d,k||^2 / sum_k ||z_d,k||^2`` (summed over the

@@ -373,7 +373,7 @@ class RIOModalNominal(ScenarioDefinition):
     ``v = v_o - u_d`` with ``v_o = M z_d'' + D z_d' + K z_d`` (2.23) and
     ``u_d = M E u_m``, ``u_m,i`` the steady output of mode ``i``'s RIO on its modal target
     (the 1-DOF orbit of :func:`~cpgdesign.design.analysis.orbit.rio_orbit`, as
-    :func:`cpgdesign.design.rio.modal.multi_orbit` builds it).  Perturbed start
+    :func:`cpgdesign.design.rio.modal.procedure.multi_orbit` builds it).  Perturbed start
     ``z(0) = z_d(0) + 0.2 a`` (``a`` the physical amplitudes), settled for
     ``closed_loop_floquet_max`` as the 1-DOF ``nominal`` and measured over the last 10
     periods.  An n-DOF RIO also has ``switch_on`` (:class:`RIOModalSwitchOn`).

@@ -15,7 +15,7 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.rio.design import (CONDITIONS, DesignOptions, RIODesign, design_rio,
                                          format_report, pick_mu)
 from cpgdesign.design.rio.grid import FloquetRegion, floquet_region
-from cpgdesign.design.rio.modal import design_multi
+from cpgdesign.design.rio.modal.procedure import design_multi
 from cpgdesign.design.rio.sweep import SWEEP_COLUMNS, RIOSweep, sweep_from_spec
 from cpgdesign.design.spec.parse import Spec
 

@@ -1,13 +1,13 @@
 """``cpgdesign study NAME [--out DIR]``: the studies that reproduce the source documents' figures.
 
-``paper_fig8`` (:func:`cpgdesign.design.rio.study_fig8.paper_fig8`): the paper's Fig. 8 study in
-the fixed-human model; writes ``fig8.csv`` (:data:`~cpgdesign.design.rio.study_fig8.COLUMNS`, one
+``paper_fig8`` (:func:`cpgdesign.design.studies.fig8.paper_fig8`): the paper's Fig. 8 study in
+the fixed-human model; writes ``fig8.csv`` (:data:`~cpgdesign.design.studies.fig8.COLUMNS`, one
 row per load and human) and ``fig8.png`` (:func:`cpgdesign.design.figures.study.fig8_figure`).
-``thesis_arm2dof`` (:func:`cpgdesign.design.rio.study_arm2dof.thesis_arm2dof`): two RIO units on the
+``thesis_arm2dof`` (:func:`cpgdesign.design.studies.arm2dof.thesis_arm2dof`): two RIO units on the
 thesis's nonlinear two-link arm (sec. 6.5); writes ``arm2dof.json`` (``per_joint``, ``coupled``, each
 with ``floquet_max`` and ``verified``; :func:`write_arm2dof_json`), ``arm2dof_multipliers.png``,
 ``arm2dof_tip.png`` and ``arm2dof_cosim.png`` (:mod:`cpgdesign.design.figures.arm2dof`); the
-co-simulation (:func:`cpgdesign.verification.arm2dof.run_cosims`) generates and builds its C in a
+co-simulation (:func:`cpgdesign.verification.studies.arm2dof.run_cosims`) generates and builds its C in a
 temporary directory.
 Exit 0 when written: a study is a measurement, not a certificate.
 """
@@ -33,8 +33,8 @@ DEFAULT_OUT = "out/<name>"
 
 
 def write_fig8_csv(study, path: Path) -> Path:
-    """``fig8.csv``: the :data:`~cpgdesign.design.rio.study_fig8.COLUMNS` of every row (empty where unstable)."""
-    from cpgdesign.design.rio.study_fig8 import COLUMNS
+    """``fig8.csv``: the :data:`~cpgdesign.design.studies.fig8.COLUMNS` of every row (empty where unstable)."""
+    from cpgdesign.design.studies.fig8 import COLUMNS
 
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
@@ -45,7 +45,7 @@ def write_fig8_csv(study, path: Path) -> Path:
 
 
 def write_arm2dof_json(study, path: Path) -> Path:
-    """``arm2dof.json``: the study's record (:class:`cpgdesign.design.rio.study_arm2dof.Arm2DofStudy`)."""
+    """``arm2dof.json``: the study's record (:class:`cpgdesign.design.studies.arm2dof.Arm2DofStudy`)."""
     import json
 
     from cpgdesign.design.documents.base import json_safe
@@ -59,11 +59,11 @@ def write_arm2dof_json(study, path: Path) -> Path:
 def _run_arm2dof(name: str, out: Path, quick: bool) -> ExitCode:
     from cpgdesign.design.figures.arm2dof import cosim_figure, multipliers_figure, tip_figure
     from cpgdesign.design.figures.common import save_figure
-    from cpgdesign.design.rio.study_arm2dof import thesis_arm2dof
+    from cpgdesign.design.studies.arm2dof import thesis_arm2dof
 
     import tempfile
 
-    from cpgdesign.verification.arm2dof import run_cosims
+    from cpgdesign.verification.studies.arm2dof import run_cosims
 
     def say(s):
         print(f"cpgdesign: study {name}: {s}", file=sys.stderr)
@@ -96,7 +96,7 @@ def run_study(name: str, out_dir, quick: bool = False) -> ExitCode:
         Directory to write into (the CLI passes its stage directory).
     quick : bool
         ``thesis_arm2dof`` only: the reduced grids of
-        :data:`cpgdesign.design.rio.study_arm2dof.QUICK` (the hidden ``--quick`` of the tests).
+        :data:`cpgdesign.design.studies.arm2dof.QUICK` (the hidden ``--quick`` of the tests).
 
     Returns
     -------
@@ -114,7 +114,7 @@ def run_study(name: str, out_dir, quick: bool = False) -> ExitCode:
         return _run_arm2dof(name, Path(out_dir), quick)
     from cpgdesign.design.figures.common import save_figure
     from cpgdesign.design.figures.study import fig8_figure
-    from cpgdesign.design.rio.study_fig8 import paper_fig8
+    from cpgdesign.design.studies.fig8 import paper_fig8
 
     study = paper_fig8()
     out = Path(out_dir)

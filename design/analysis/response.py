@@ -2,7 +2,7 @@
 
 Every simulation of the toolkit returns a :class:`TimeResponse` subclass: the AHO runs
 (:class:`cpgdesign.design.aho.simulate.SimResult`), the n-DOF RIO closed loop
-(:class:`cpgdesign.design.rio.modal_orbit.Simulation`) and the co-simulated loop of the
+(:class:`cpgdesign.design.rio.modal.orbit.Simulation`) and the co-simulated loop of the
 verification (:class:`cpgdesign.verification.cosim.LoopResult`).  A subclass names its signals
 (:meth:`TimeResponse.signal_names`); the base gives the common access: a signal by name, the
 samples of a time window, and the samples as a table.  Plotting is at the edge (figures/).

@@ -274,7 +274,7 @@ def cvodes_integrator(ode: ca.Function, duration: float, tol: float = 1e-10, *, 
     """CVODES over ``[0, duration]`` of ``ode(t, x, p)`` (``shift``: of ``ode(t + t0, x, p)``, ``t0`` the last parameter).
 
     The integrator of :func:`cvodes_flow` and of the arm's multiple shooting's segments
-    (:mod:`cpgdesign.design.rio.arm2dof_shooting`), CVODES's absolute and relative tolerance ``tol``.
+    (:mod:`cpgdesign.design.studies.arm2dof_shooting`), CVODES's absolute and relative tolerance ``tol``.
     """
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", ode.size1_in(1))

@@ -5,7 +5,7 @@ can say ``true`` over conditions that fail, or carry a gain that no design produ
 :func:`recertify` recomputes the certificate from the inputs the document states (the
 plant, the target, the human and the controller's parameters) with the design layer's
 own functions, the same calls :func:`~cpgdesign.design.rio.design.design_rio`,
-:func:`~cpgdesign.design.rio.modal.design_multi` and
+:func:`~cpgdesign.design.rio.modal.procedure.design_multi` and
 :func:`~cpgdesign.design.aho.design.design_aho` make for the chosen parameters (no
 ``mu`` / ``h`` sweep, no gain sweep), and compares it with what the document records.
 Each controller kind has its own re-certification, the ``certify`` of its module

@@ -3,7 +3,7 @@
 The checks of the 1-DOF RIO (:func:`.rio.rio_point`) per mode on the modal plant
 ``m = 1, d = rho omega_i^2, k = omega_i^2`` with the open-loop human, the modal basis
 ``E' M E = I``, and the full ``6n``-state loop: its periodic solution, its multipliers, their
-match with the modes' and the power balance (:mod:`cpgdesign.design.rio.modal_orbit`,
+match with the modes' and the power balance (:mod:`cpgdesign.design.rio.modal.orbit`,
 ``modal_floquet``, ``modal_power``).
 """
 
@@ -66,11 +66,11 @@ def certify(doc, label: str) -> Certificate:
 def _full_loop(rec: Recorder, doc, points: list) -> None:
     """The full 6n-state loop of the document's E, M and gains: orbit, multipliers, their match, power."""
     from cpgdesign.design.models.modal import ModalPlant
-    from cpgdesign.design.rio.modal import RIOMultiDesign
-    from cpgdesign.design.rio.modal_floquet import full_floquet, match_multipliers
-    from cpgdesign.design.rio.modal_modes import ModalTarget, ModeDesign
-    from cpgdesign.design.rio.modal_orbit import multi_orbit
-    from cpgdesign.design.rio.modal_power import power_check
+    from cpgdesign.design.rio.modal.procedure import RIOMultiDesign
+    from cpgdesign.design.rio.modal.floquet import full_floquet, match_multipliers
+    from cpgdesign.design.rio.modal.modes import ModalTarget, ModeDesign
+    from cpgdesign.design.rio.modal.orbit import multi_orbit
+    from cpgdesign.design.rio.modal.power import power_check
 
     p, mt = doc.params, doc.modal_target
     E, M = np.asarray(doc.E, float), np.asarray(doc.M, float)

@@ -1,4 +1,4 @@
-"""Figures of ``cpgdesign study thesis_arm2dof`` (:mod:`cpgdesign.design.rio.study_arm2dof`).
+"""Figures of ``cpgdesign study thesis_arm2dof`` (:mod:`cpgdesign.design.studies.arm2dof`).
 
 ``arm2dof_multipliers.png``
     The Floquet multipliers of the nonlinear orbit in the complex plane with the unit circle:
@@ -8,7 +8,7 @@
     from a perturbed start, and the co-simulated C's paths (with the soft start's transient and,
     for a thesis-pattern design, its shaking); the links at the centre drawn for scale.
 ``arm2dof_cosim.png`` (:func:`cosim_figure`)
-    The co-simulation of the generated C (:mod:`cpgdesign.verification.arm2dof`): end-tip error,
+    The co-simulation of the generated C (:mod:`cpgdesign.verification.studies.arm2dof`): end-tip error,
     joint efforts with and without the units, and the perturbation's growth.
 """
 
@@ -96,7 +96,7 @@ def tip_figure(study):
 
 
 def cosim_figure(runs: dict):
-    """Co-simulation figure: ``runs`` maps a label to a :class:`cpgdesign.verification.arm2dof.ArmCosim`.
+    """Co-simulation figure: ``runs`` maps a label to a :class:`cpgdesign.verification.studies.arm2dof.ArmCosim`.
 
     Top: the end-tip error; middle: the person's joint force (log scale) with the units and,
     dashed black, without them; bottom: the kicked run minus the same run without the kick.

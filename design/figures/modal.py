@@ -1,9 +1,9 @@
 """Figures of the multi-DOF RIO design (Theorem 3): per-mode Floquet, zeta scans, orbits, human power.
 
 Agg backend; every ``plot_*`` function takes the design (a
-:class:`~cpgdesign.design.rio.modal.RIOMultiDesign`) and the PNG's path, writes the PNG and
+:class:`~cpgdesign.design.rio.modal.procedure.RIOMultiDesign`) and the PNG's path, writes the PNG and
 returns its path.  :func:`plot_design_multi` (and :func:`design_figures`, as ``rio design`` calls it)
-writes all four for a :class:`~cpgdesign.design.rio.modal.RIOMultiDesign`.
+writes all four for a :class:`~cpgdesign.design.rio.modal.procedure.RIOMultiDesign`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 from cpgdesign.design.figures.common import save_figure  # noqa: E402
 
 if TYPE_CHECKING:
-    from cpgdesign.design.rio.modal import RIOMultiDesign
+    from cpgdesign.design.rio.modal.procedure import RIOMultiDesign
 
 __all__ = ["plot_mode_floquet", "plot_mode_zeta_scans", "plot_mode_orbits", "plot_power", "plot_design_multi",
            "design_figures"]
@@ -88,7 +88,7 @@ def plot_power(des: "RIOMultiDesign", path: Path) -> Path:
     Parameters
     ----------
     des : RIOMultiDesign
-        With its :class:`~cpgdesign.design.rio.modal_power.PowerCheck` (``des.power``).
+        With its :class:`~cpgdesign.design.rio.modal.power.PowerCheck` (``des.power``).
     path : Path
 
     Returns

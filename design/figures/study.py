@@ -1,4 +1,4 @@
-"""``fig8.png``: the paper's Fig. 8 layout for the fixed-human study (:mod:`cpgdesign.design.rio.study_fig8`).
+"""``fig8.png``: the paper's Fig. 8 layout for the fixed-human study (:mod:`cpgdesign.design.studies.fig8`).
 
 Paper Fig. 8 ("Comparisons of human effort and tracking error") shows, per virtual load, the
 average effort and the average error with and without the RIO.  Here: the average effort (top
@@ -24,7 +24,7 @@ _BARS = (("tableI", False, "#bdbdbd", "", "Table I human, RIO off"),
 
 
 def fig8_figure(study, title: str | None = None):
-    """Figure of a :class:`cpgdesign.design.rio.study_fig8.Fig8Study` (module notes).
+    """Figure of a :class:`cpgdesign.design.studies.fig8.Fig8Study` (module notes).
 
     Parameters
     ----------

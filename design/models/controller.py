@@ -6,7 +6,7 @@ named models, evaluated at those numbers:
 
 * ``"rio"`` (:func:`rio_of`): the RIO (7)-(8), :func:`cpgdesign.design.models.rio.rio_function`, state
   ``(p1, p2, p1dot, p2dot)``, at rest (``x = 0``) at switch-on;
-* ``"rio_modal"`` (:func:`rio_modal_of`): one RIO per mode (2.26), :func:`cpgdesign.design.rio.modal.rio_multi_function`
+* ``"rio_modal"`` (:func:`rio_modal_of`): one RIO per mode (2.26), :func:`cpgdesign.design.rio.modal.procedure.rio_multi_function`
   with the design's ``E`` and ``M``;
 * ``"aho"`` (:func:`aho_of`) in entrainment mode: (3.21) / (3.28),
   :func:`cpgdesign.design.models.aho.entrainment_controller`, started on its amplitude circle at
@@ -89,7 +89,7 @@ def rio_design_controller(g: float, h: float, mu: float, varpi: float) -> Design
 
 def rio_modal_design_controller(n: int, g, h, mu, varpi, E, M) -> DesignController:
     """One RIO per mode (2.26): ``z_m = E' M z``, ``u = M E u_m``; per-mode gains of length ``n``."""
-    from cpgdesign.design.rio.modal import rio_multi_function
+    from cpgdesign.design.rio.modal.procedure import rio_multi_function
 
     xc = ca.SX.sym("xc", 4 * n)
     z = ca.SX.sym("z", n)

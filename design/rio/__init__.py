@@ -28,7 +28,7 @@ from cpgdesign.design.models.rio_modal import (
     rio_multi_function,
     closed_loop_multi_function,
 )
-from cpgdesign.design.rio.modal_modes import (
+from cpgdesign.design.rio.modal.modes import (
     MODE_PARAMS,
     ModalTarget,
     modal_targets,
@@ -36,21 +36,21 @@ from cpgdesign.design.rio.modal_modes import (
     ModeDesign,
     design_mode,
 )
-from cpgdesign.design.rio.modal_orbit import (
+from cpgdesign.design.rio.modal.orbit import (
     MultiOrbit,
     multi_orbit,
     Simulation,
     simulate_multi,
 )
-from cpgdesign.design.rio.modal_floquet import (
+from cpgdesign.design.rio.modal.floquet import (
     full_floquet,
     match_multipliers,
 )
-from cpgdesign.design.rio.modal_power import (
+from cpgdesign.design.rio.modal.power import (
     PowerCheck,
     power_check,
 )
-from cpgdesign.design.rio.modal import (
+from cpgdesign.design.rio.modal.procedure import (
     RIOMultiDesign,
     design_multi,
 )

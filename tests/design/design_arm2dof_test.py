@@ -27,9 +27,9 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from cpgdesign.cli.main import main
-from cpgdesign.design.models.arm2dof import (arm_function, arm_matrices, energy, inverse_kinematics,
+from cpgdesign.design.studies.arm2dof_model import (arm_function, arm_matrices, energy, inverse_kinematics,
                                              tip_position)
-from cpgdesign.design.rio.arm2dof_design import classify, forced_unit_orbits, load_setup, loop_orbit, per_joint_units
+from cpgdesign.design.studies.arm2dof_design import classify, forced_unit_orbits, load_setup, loop_orbit, per_joint_units
 
 PAR = [0.3, 0.3, 1.458, 1.458, 0.04374, 0.04374, 30.0]
 
@@ -257,8 +257,8 @@ def test_thesis_pattern_point_both_units_unstable_each_alone_stable():
         runs = [_flow(res, x, 2, rtol=1e-8, method="LSODA")[:, :4] for x in (x0 + d, x0)]
         dev = np.linalg.norm(runs[0] - runs[1], axis=1)
         assert dev[2] < 0.5 * dev[0]
-    from cpgdesign.design.rio.arm2dof_design import _on_target, _u_d
-    from cpgdesign.design.models.arm2dof import closed_loop_arm_function
+    from cpgdesign.design.studies.arm2dof_design import _on_target, _u_d
+    from cpgdesign.design.studies.arm2dof_model import closed_loop_arm_function
 
     ode, _ = closed_loop_arm_function(s.par, s.K_alpha, s.K_beta, s.target, _u_d(uo, us, s.omega), us.S, us.T,
                                       s.theta_c)

@@ -189,7 +189,7 @@ def test_time_response_is_the_one_result_type():
 
     from cpgdesign.design.analysis.response import WINDOW_TOL, TimeResponse
     from cpgdesign.design.aho.simulate import SimResult
-    from cpgdesign.design.rio.modal_orbit import Simulation
+    from cpgdesign.design.rio.modal.orbit import Simulation
     from cpgdesign.verification.cosim import LoopResult
 
     for cls in (SimResult, Simulation, LoopResult):

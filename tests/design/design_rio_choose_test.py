@@ -202,8 +202,8 @@ def test_a_modal_choice_passes_switch_on_per_dof_in_c(tmp_path):
     """Each mode chosen, the per-DOF bound of their switch-on transients within the choice's limit, and the
     generated C's switch_on scenario (every DOF against its own amplitude) passing with no status bit."""
     from cpgdesign.codegen import generate
-    from cpgdesign.design.rio.modal import design_multi
-    from cpgdesign.design.rio.modal_modes import dof_switch_on_deviation
+    from cpgdesign.design.rio.modal.procedure import design_multi
+    from cpgdesign.design.rio.modal.modes import dof_switch_on_deviation
     from cpgdesign.verification import verify
 
     des = design_multi(_spec(TWO_DOF))

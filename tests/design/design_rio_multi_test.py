@@ -29,7 +29,7 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.models.aho import modal_transform
 from cpgdesign.design.models.modal import ModalBasis, m_orthonormal_frame, modal_basis
 from cpgdesign.design.models.rio import closed_loop_function, rio_function
-from cpgdesign.design.rio.modal import (closed_loop_multi_function, design_multi, modal_decomposition,
+from cpgdesign.design.rio.modal.procedure import (closed_loop_multi_function, design_multi, modal_decomposition,
                                         rio_multi_function, simulate_multi)
 from cpgdesign.cli.commands.rio import run_design_multi
 from cpgdesign.design.spec.parse import load_spec, parse_spec
@@ -179,9 +179,9 @@ def test_rio_basis_and_aho_transform_come_from_one_modal_basis(example):
 
 def test_computation_modules_import_no_plotting():
     """The n-DOF design modules load no matplotlib; only run_design_multi imports design.figures.modal."""
-    mods = ["cpgdesign.design.models.modal", "cpgdesign.design.models.rio_modal", "cpgdesign.design.rio.modal_modes",
-            "cpgdesign.design.rio.modal_orbit", "cpgdesign.design.rio.modal_floquet",
-            "cpgdesign.design.rio.modal_power", "cpgdesign.design.rio.modal"]
+    mods = ["cpgdesign.design.models.modal", "cpgdesign.design.models.rio_modal", "cpgdesign.design.rio.modal.modes",
+            "cpgdesign.design.rio.modal.orbit", "cpgdesign.design.rio.modal.floquet",
+            "cpgdesign.design.rio.modal.power", "cpgdesign.design.rio.modal.procedure"]
     code = f"import sys, importlib; [importlib.import_module(m) for m in {mods!r}]; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "False"

@@ -1,4 +1,4 @@
-"""``study paper_fig8``: the paper's Fig. 8 study in the fixed-human model (design/rio/study_fig8.py).
+"""``study paper_fig8``: the paper's Fig. 8 study in the fixed-human model (design/studies/fig8.py).
 
 Sources of the asserted numbers:
 
@@ -32,7 +32,7 @@ from cpgdesign.cli.main import main
 from cpgdesign.design.analysis.floquet import closed_loop_floquet
 from cpgdesign.design.analysis.orbit import rio_orbit
 from cpgdesign.design.models.feedforward import rio_feedforward
-from cpgdesign.design.rio.study_fig8 import ALPHA_STAR_TOL, COLUMNS, paper_fig8
+from cpgdesign.design.studies.fig8 import ALPHA_STAR_TOL, COLUMNS, paper_fig8
 
 #: The columns of fig8.csv as the issue's contract gives them.
 CONTRACT_COLUMNS = "m,d,human,alpha,beta,eq16,eq17,floquet_max,alpha_star,effort_on,effort_off,error_on,error_off"

@@ -18,11 +18,11 @@ from cpgdesign.design.analysis.floquet import (FloquetResult, floquet_from_monod
                                                variational_function)
 from cpgdesign.design.models.rio import L_VECTOR
 from cpgdesign.design.models.rio_modal import closed_loop_multi_function
-from cpgdesign.design.rio.modal_modes import mode_arrays
-from cpgdesign.design.rio.modal_orbit import MultiOrbit, forced_stack, multi_orbit, target_expressions
+from cpgdesign.design.rio.modal.modes import mode_arrays
+from cpgdesign.design.rio.modal.orbit import MultiOrbit, forced_stack, multi_orbit, target_expressions
 
 if TYPE_CHECKING:
-    from cpgdesign.design.rio.modal import RIOMultiDesign
+    from cpgdesign.design.rio.modal.procedure import RIOMultiDesign
 
 __all__ = ["full_floquet", "match_multipliers"]
 

@@ -4,7 +4,7 @@ multiple shooting for strongly unstable loops (:func:`multiple_shooting`), each 
 CVODES simulation (:func:`simulate`).
 
 Both shootings run on :mod:`cpgdesign.design.analysis.shooting`; every public name here is importable from
-:mod:`cpgdesign.design.rio.arm2dof_design` as well.
+:mod:`cpgdesign.design.studies.arm2dof_design` as well.
 """
 
 from __future__ import annotations

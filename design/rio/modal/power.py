@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cpgdesign.design.rio.modal_modes import mode_arrays
-from cpgdesign.design.rio.modal_orbit import MultiOrbit, multi_orbit
+from cpgdesign.design.rio.modal.modes import mode_arrays
+from cpgdesign.design.rio.modal.orbit import MultiOrbit, multi_orbit
 
 if TYPE_CHECKING:
-    from cpgdesign.design.rio.modal import RIOMultiDesign
+    from cpgdesign.design.rio.modal.procedure import RIOMultiDesign
 
 __all__ = ["PowerCheck", "power_check"]
 

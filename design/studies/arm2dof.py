@@ -3,8 +3,8 @@
 The thesis reports (sec. 6.5) that two RIO units, each designed for its own joint, make the
 virtual two-link arm shake, that the shaking disappears when either unit is switched off, and
 blames the nonlinear coupling of the joints.  This study puts the question to the toolkit on the
-model of :mod:`cpgdesign.design.models.arm2dof` with the spec ``thesis_arm2dof.toml``
-(:mod:`cpgdesign.design.rio.arm2dof_design` has the pieces):
+model of :mod:`cpgdesign.design.studies.arm2dof_model` with the spec ``thesis_arm2dof.toml``
+(:mod:`cpgdesign.design.studies.arm2dof_design` has the pieces):
 
 ``per_joint``
     the thesis's route, both units on, each alone, none (the person alone), with the
@@ -25,14 +25,14 @@ model of :mod:`cpgdesign.design.models.arm2dof` with the spec ``thesis_arm2dof.t
     per design, the growth of a perturbation of the orbit over many periods of a CVODES
     simulation against the Floquet verdict (``|lambda_max|^k``);
 ``cosim``
-    added by :func:`cpgdesign.verification.arm2dof.run_cosims` (the command runs it after the
+    added by :func:`cpgdesign.verification.studies.arm2dof.run_cosims` (the command runs it after the
     study): per design, the generated C in closed loop with the arm and the person.
 
 A design is ``verified`` when its nonlinear orbit converged, ``floquet_max < 1 - margin``, the
 multipliers recomputed at a 100 times tighter integration tolerance agree to 1e-6, the long
 run decays with the rate the largest multiplier predicts (within 5 % per period, + 0.02) and, when
 the co-simulation ran, the generated C's loop decays at the predicted rate
-(:func:`cpgdesign.verification.arm2dof.run_cosims` updates ``verified``).
+(:func:`cpgdesign.verification.studies.arm2dof.run_cosims` updates ``verified``).
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpgdesign.design.errors import NumericalError
-from cpgdesign.design.rio.arm2dof_design import (ArmSetup, UnitSet, _design_1dof, forced_unit_orbits, load_setup,
+from cpgdesign.design.studies.arm2dof_design import (ArmSetup, UnitSet, _design_1dof, forced_unit_orbits, load_setup,
                                                  loop_orbit, modal_units, per_joint_units, simulate)
 
 __all__ = ["Arm2DofStudy", "thesis_arm2dof", "long_run", "search_coupled", "QUICK"]

@@ -1,6 +1,6 @@
 """Co-simulation of the generated 2-DOF C with the thesis's nonlinear two-link arm and the person.
 
-For a :class:`cpgdesign.design.rio.arm2dof_design.UnitSet` (per-joint or coupled):
+For a :class:`cpgdesign.design.studies.arm2dof_design.UnitSet` (per-joint or coupled):
 
 1. :func:`design_document` writes a ``design.json`` of controller ``rio_modal`` for it (the
    per-joint units are the modal RIO with ``E = M = I``: ``z_m = z``, ``u = u_m``; the modal
@@ -13,7 +13,7 @@ For a :class:`cpgdesign.design.rio.arm2dof_design.UnitSet` (per-joint or coupled
    :class:`cpgdesign.verification.drivers.HostController` (ctypes).
 3. :func:`cosimulate` closes the loop: every sample ``dt`` the C reads ``z = theta - theta_c``
    (the joint angles about the orbit's centre; the RIO is blind to the offset, see
-   :mod:`cpgdesign.design.models.arm2dof`) and returns ``u``, held over the sample; the arm
+   :mod:`cpgdesign.design.studies.arm2dof_model`) and returns ``u``, held over the sample; the arm
    (6.2) and the person (sec. 5.3.1, feedforward with the design's ``u_d``) are integrated by
    the toolkit's RK4 (:func:`cpgdesign.design.analysis.integrate.rk4_step`) with
    :data:`SUBSTEPS` steps per sample.  The run starts on the study's orbit (``theta(0)``,
@@ -23,7 +23,7 @@ For a :class:`cpgdesign.design.rio.arm2dof_design.UnitSet` (per-joint or coupled
    measured against the same sampled loop run without the kick (so the sampled orbit's own small
    offset from the continuous one does not mask the decay).
 4. :func:`run_cosims` does this for the designs of a
-   :class:`cpgdesign.design.rio.study_arm2dof.Arm2DofStudy` (the person alone, per-joint,
+   :class:`cpgdesign.design.studies.arm2dof.Arm2DofStudy` (the person alone, per-joint,
    coupled, and the first thesis-pattern point of the scan) and writes ``cosim`` into its record:
    agreement is a kick decaying within a factor 1.35 of ``floquet_max`` per period for a stable
    loop, and for an unstable one growing, running away, or the C's safety envelope latching
@@ -43,7 +43,7 @@ import numpy as np
 
 from cpgdesign.codegen.discrete import STATUS_BITS
 from cpgdesign.design.analysis.integrate import rk4_step
-from cpgdesign.design.models.arm2dof import arm_function, arm_matrices
+from cpgdesign.design.studies.arm2dof_model import arm_function, arm_matrices
 
 __all__ = ["ArmCosim", "design_document", "generate", "cosimulate", "run_cosims", "SUBSTEPS", "DT"]
 
@@ -241,8 +241,8 @@ def run_cosims(study, cosim_dir, say=None) -> dict:
         Label -> :class:`ArmCosim` (also ``study.cosims``).
     """
     from cpgdesign.design.errors import NumericalError
-    from cpgdesign.design.rio.arm2dof_design import loop_orbit, per_joint_units
-    from cpgdesign.design.rio.study_arm2dof import COSIM_PERIODS, KICK_PERIOD, QUICK
+    from cpgdesign.design.studies.arm2dof_design import loop_orbit, per_joint_units
+    from cpgdesign.design.studies.arm2dof import COSIM_PERIODS, KICK_PERIOD, QUICK
 
     say = say or (lambda s: None)
     setup, results, pj, best = study.setup, study.results, study.per_joint, study.coupled

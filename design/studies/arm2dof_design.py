@@ -1,9 +1,9 @@
 """Two RIO units on the nonlinear two-link arm: setup, designs, nonlinear orbit and Floquet verdict.
 
-The pieces of ``cpgdesign study thesis_arm2dof`` (:mod:`cpgdesign.design.rio.study_arm2dof`):
+The pieces of ``cpgdesign study thesis_arm2dof`` (:mod:`cpgdesign.design.studies.arm2dof`):
 
 :func:`load_setup`
-    ``design/spec/studies/thesis_arm2dof.toml``: arm (sec. 4.3), target (sec. 5.3.2), human
+    ``design/studies/thesis_arm2dof.toml``: arm (sec. 4.3), target (sec. 5.3.2), human
     (Table 5.4) -> :class:`ArmSetup` (every value the thesis does not give is stated there).
 :func:`per_joint_units`
     The thesis's route (sec. 6.5): one 1-DOF RIO per joint, each designed by the toolkit's
@@ -20,7 +20,7 @@ The pieces of ``cpgdesign study thesis_arm2dof`` (:mod:`cpgdesign.design.rio.stu
     target give ``u_d`` (a Fourier series in the human's feedforward), then the loop's periodic
     orbit by Newton shooting on the CVODES period map (:func:`newton_shooting`, and
     :func:`multiple_shooting` when the loop is too unstable for it; both in
-    :mod:`cpgdesign.design.rio.arm2dof_shooting`, on :mod:`cpgdesign.design.analysis.shooting`) and its
+    :mod:`cpgdesign.design.studies.arm2dof_shooting`, on :mod:`cpgdesign.design.analysis.shooting`) and its
     Floquet multipliers (the eigenvalues of the monodromy), classified by :func:`classify`.
 
 Effort is the mean square of the human's joint force ``Bc f`` on the orbit (``effort_on``) and
@@ -39,11 +39,11 @@ import numpy as np
 
 from cpgdesign.design.analysis.orbit import ode_system, periodic_orbit
 from cpgdesign.design.errors import NumericalError, SpecError
-from cpgdesign.design.models.arm2dof import (arm_matrices, circle_target, closed_loop_arm_function,
+from cpgdesign.design.studies.arm2dof_model import (arm_matrices, circle_target, closed_loop_arm_function,
                                              inverse_kinematics, tip_position)
 from cpgdesign.design.models.feedforward import fourier_series
 from cpgdesign.design.models.rio import L_VECTOR, rio_function
-from cpgdesign.design.rio.arm2dof_shooting import (ShootingOrbit, _sorted, cvodes_flow, multiple_shooting, newton_grid,
+from cpgdesign.design.studies.arm2dof_shooting import (ShootingOrbit, _sorted, cvodes_flow, multiple_shooting, newton_grid,
                                                    newton_shooting, simulate)
 
 __all__ = ["ArmSetup", "Unit", "UnitSet", "LoopResult", "load_setup", "per_joint_units", "modal_units",
@@ -54,7 +54,7 @@ __all__ = ["ArmSetup", "Unit", "UnitSet", "LoopResult", "load_setup", "per_joint
 STEPS = 1000
 
 #: Where the study's spec ships (package data).
-SPEC_RESOURCE = ("cpgdesign.design.spec.studies", "thesis_arm2dof.toml")
+SPEC_RESOURCE = ("cpgdesign.design.studies", "thesis_arm2dof.toml")
 
 
 @dataclass
@@ -64,7 +64,7 @@ class ArmSetup:
     Attributes
     ----------
     par : list of float
-        :data:`cpgdesign.design.models.arm2dof.ARM_PARAMS` with the chosen ``mu``.
+        :data:`cpgdesign.design.studies.arm2dof_model.ARM_PARAMS` with the chosen ``mu``.
     mu : float
         Tip damping of (4.8) (a column of Table 5.4).
     K_alpha, K_beta : ndarray (2, 2)
@@ -74,7 +74,7 @@ class ArmSetup:
     theta_c : ndarray (2,)
         Inverse kinematics of the centre.
     target : casadi.Function
-        :func:`cpgdesign.design.models.arm2dof.circle_target`.
+        :func:`cpgdesign.design.studies.arm2dof_model.circle_target`.
     delta_fraction, varpi : float
         The per-joint design's ``delta_i = delta_fraction D_ii(theta_c)`` and ``varpi``.
     search : dict

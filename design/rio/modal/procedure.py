@@ -19,13 +19,13 @@ This module holds the design result and its ``design.json`` (:class:`RIOMultiDes
 * :mod:`cpgdesign.design.models.rio_modal`: the multiplexed controller and the full
   closed loop as named CasADi Functions (:func:`rio_multi_function`,
   :func:`closed_loop_multi_function`);
-* :mod:`cpgdesign.design.rio.modal_modes`: the modal targets and the per-mode designs
+* :mod:`cpgdesign.design.rio.modal.modes`: the modal targets and the per-mode designs
   (:func:`modal_targets`, :func:`mode_parameters`, :func:`design_mode`);
-* :mod:`cpgdesign.design.rio.modal_orbit`: the periodic solution of the full loop and its
+* :mod:`cpgdesign.design.rio.modal.orbit`: the periodic solution of the full loop and its
   simulation (:func:`multi_orbit`, :func:`simulate_multi`);
-* :mod:`cpgdesign.design.rio.modal_floquet`: the multipliers of the full loop's
+* :mod:`cpgdesign.design.rio.modal.floquet`: the multipliers of the full loop's
   linearization (:func:`full_floquet`, :func:`match_multipliers`);
-* :mod:`cpgdesign.design.rio.modal_power`: the power balance after Theorem 3
+* :mod:`cpgdesign.design.rio.modal.power`: the power balance after Theorem 3
   (:func:`power_check`);
 * :mod:`cpgdesign.design.figures.modal`: the plots.
 
@@ -47,12 +47,12 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.models.modal import RAYLEIGH_RTOL, ModalPlant, modal_decomposition
 from cpgdesign.design.models.rio_modal import closed_loop_multi_function, rio_multi_function
 from cpgdesign.design.rio.design import DesignOptions
-from cpgdesign.design.rio.modal_floquet import full_floquet, match_multipliers
-from cpgdesign.design.rio.modal_modes import (EXCITATION_RTOL, MODE_PARAMS, ModalTarget, ModeDesign, design_mode,
+from cpgdesign.design.rio.modal.floquet import full_floquet, match_multipliers
+from cpgdesign.design.rio.modal.modes import (EXCITATION_RTOL, MODE_PARAMS, ModalTarget, ModeDesign, design_mode,
                                               fit_switch_on,
                                               modal_targets, mode_arrays, mode_parameters)
-from cpgdesign.design.rio.modal_orbit import MultiOrbit, Simulation, multi_orbit, simulate_multi
-from cpgdesign.design.rio.modal_power import PowerCheck, power_check
+from cpgdesign.design.rio.modal.orbit import MultiOrbit, Simulation, multi_orbit, simulate_multi
+from cpgdesign.design.rio.modal.power import PowerCheck, power_check
 
 __all__ = [
     "MODE_PARAMS",

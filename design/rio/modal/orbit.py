@@ -20,10 +20,10 @@ from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.analysis.orbit import PeriodicOrbit, RIOOrbit, ode_system, periodic_orbit, psi_function
 from cpgdesign.design.models.rio import L_VECTOR, rio_scalar_function
 from cpgdesign.design.models.rio_modal import closed_loop_multi_function
-from cpgdesign.design.rio.modal_modes import ModalTarget, mode_arrays
+from cpgdesign.design.rio.modal.modes import ModalTarget, mode_arrays
 
 if TYPE_CHECKING:
-    from cpgdesign.design.rio.modal import RIOMultiDesign
+    from cpgdesign.design.rio.modal.procedure import RIOMultiDesign
 
 __all__ = [
     "MultiOrbit",

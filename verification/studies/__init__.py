@@ -1,0 +1,1 @@
+"""The studies' co-simulations (the two-link arm with the generated C)."""
