@@ -207,19 +207,20 @@ class Scenario:
 
     def phase_at(self, t: float) -> Phase:
         """The phase in force at time ``t``."""
-        cur = self.phases[0]
-        for ph in self.phases:
-            if ph.t <= t:
-                cur = ph
-        return cur
+        return self.phases[int(self.phase_indices(t))]
 
     def phase_indices(self, t) -> np.ndarray:
-        """Index in :attr:`phases` of the phase in force at each of the times ``t`` (:meth:`phase_at`'s)."""
+        """Index in :attr:`phases` of the phase in force at each of the times ``t``: the last one in the list
+        that has started (``ph.t <= t``), the first before any has."""
         t = np.asarray(t, dtype=float)
         idx = np.zeros(t.shape, dtype=int)
         for i, ph in enumerate(self.phases):
             idx[ph.t <= t] = i
         return idx
+
+    def in_force(self, t, value) -> np.ndarray:
+        """``value(phase)`` of the phase in force at each of the times ``t``, as floats (``(len(t), ...)``)."""
+        return np.array([value(ph) for ph in self.phases], dtype=float)[self.phase_indices(t)]
 
     def reference(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``z_d``, ``z_d'`` and ``gamma`` at the times ``t`` (zeros without a human), each ``(N, n)``."""
@@ -236,9 +237,8 @@ class Scenario:
         if self.feedforward is None:
             return np.zeros((t.size, self.n))
         _, _, gamma = self.reference(t)
-        ph = self.phase_indices(t)
-        ab = np.array([[p.alpha, p.beta] for p in self.phases])[ph].reshape(-1, 2)
-        on = np.array([p.assist for p in self.phases])[ph].reshape(-1, 1)
+        ab = self.in_force(t, lambda p: (p.alpha, p.beta))
+        on = self.in_force(t, lambda p: p.assist)[:, None]
         if self.feedforward_without is not None and np.any(on != 1.0):
             g0 = self.feedforward_without.map(t.size)(t[None, :])[2]
             gamma = on * gamma + (1.0 - on) * np.asarray(g0, dtype=float).T.reshape(t.size, self.n)
@@ -349,7 +349,7 @@ def plant_step_function(sc: Scenario, dt: float, substeps: int = PLANT_SUBSTEPS)
 
 def _phase_vectors(sc: Scenario, t: np.ndarray, dt: float) -> np.ndarray:
     """Phase parameters in force over each sample interval (taken at its midpoint)."""
-    return np.array([ph.vector() for ph in sc.phases])[sc.phase_indices(t + dt / 2)]
+    return sc.in_force(t + dt / 2, Phase.vector)
 
 
 @dataclass(frozen=True)
@@ -447,7 +447,7 @@ def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
 
 def _assist(sc: Scenario, t: np.ndarray, dt: float) -> np.ndarray:
     """``assist`` of the phase in force over each sample interval (at its midpoint, as :func:`affine_plant`)."""
-    return np.array([ph.assist for ph in sc.phases], dtype=float)[sc.phase_indices(t + dt / 2)]
+    return sc.in_force(t + dt / 2, lambda ph: ph.assist)
 
 
 def simulate_forced(sc: Scenario, u, dt: float) -> LoopResult:
@@ -536,7 +536,7 @@ def simulate_continuous(sc: Scenario, loop: ca.Function, X0, t: np.ndarray, outp
             break
     u = None
     if output is not None:
-        pv = np.array([ph.vector() for ph in sc.phases])[sc.phase_indices(t)]
+        pv = sc.in_force(t, Phase.vector)
         u = np.asarray(output.map(t.size)(out.T, t[None, :], pv.T), dtype=float).T.reshape(t.size, -1)
     return out, u
 

@@ -535,7 +535,7 @@ class RigModel:
         if xr is None or line is None:
             xr, line = self.initial()
         t = (k0 + np.arange(N)) * dt
-        p = np.array([[ph.alpha, ph.beta, ph.assist] for ph in sc.phases])[sc.phase_indices(t + dt / 2)]
+        p = sc.in_force(t + dt / 2, lambda ph: (ph.alpha, ph.beta, ph.assist))
         gam = self.gammas(sc, t, dt, p[:, 2])
         noise = self.noise(N) + self.sensor_error(t) if noise is None else noise
         X = np.full((N, xr.size), np.nan)

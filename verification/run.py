@@ -507,7 +507,7 @@ def _discretization(setup: _Setup, cl: _Loop, found: Findings) -> tuple[np.ndarr
         err = rel_error(res.z, zc) if cl.finite else None
     # the force applied to the plant: the reference's output gated as the sampled loop's is (assist 0 before a
     # switch-on: the firmware runs, its force is not applied)
-    gate = np.array([ph.assist for ph in sc.phases], dtype=float)[sc.phase_indices(res.t + setup.dc.dt / 2)]
+    gate = sc.in_force(res.t + setup.dc.dt / 2, lambda ph: ph.assist)
     uc_applied = gate[:, None] * np.asarray(uc, dtype=float).reshape(len(res.t), -1)
     found.add(discretization_error=err, discretization_force_error=rel_error(res.u, uc_applied) if cl.finite else None)
     lim = setup.settings.discretization_max
