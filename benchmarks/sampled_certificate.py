@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from cpgdesign.codegen import sample_map as M
+from cpgdesign.design.analysis import sample_map as M
 from cpgdesign.codegen import sampled as S
 from cpgdesign.codegen.discrete import discrete_controller
 from cpgdesign.codegen.regenerate import GENERATED

@@ -87,6 +87,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.models.controller import RIO_U_MAX_FACTOR
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import name_problem
 
@@ -109,9 +110,9 @@ def stated(value: float, digits: int = STATED_DIGITS) -> float:
 #: Default AHO output limit as a multiple of the largest force on the design orbit.
 U_MAX_FACTOR = 2.0
 
-#: Default RIO output limit as a multiple of the largest force on the design orbit (capped at
-#: the RIO's own bound; module notes).
-RIO_U_MAX_FACTOR = 4.0
+# RIO_U_MAX_FACTOR (from cpgdesign.design.models.controller): the default RIO output limit as a multiple of the
+# largest force on the design orbit (capped at the RIO's own bound; module notes); the RIO choice checks its
+# candidates against the same limit.
 
 
 @dataclass(frozen=True)

@@ -384,7 +384,9 @@ class DiscreteController:
             return self._latch(s, status | bits["SENSOR_STUCK"])
         if fault:
             return self._latch(s, status)
-        if s.soft >= env.offset_arm and self._offset(s, z_in):
+        gate = (not kind_of(self.controller).offset_needs_force  # the kind's rule; force_on as _screen's
+                or (s.u_last is not None and bool(np.any(np.abs(s.u_last) >= env.stuck_force))))
+        if s.soft >= env.offset_arm and self._offset(s, z_in) and gate:
             return self._latch(s, status | bits["SENSOR_OFFSET"])
         xn, u = self.evaluate_step(s.x, z_in)
         if not np.all(np.isfinite(xn)):
@@ -465,7 +467,8 @@ class DiscreteController:
         return out, status
 
     def _offset(self, s: ControllerState, z_in: np.ndarray) -> bool:
-        """The offset test of one sample (the soft start over): both low-pass stages advanced, True past a bound."""
+        """The offset test of one sample (the soft start over): both low-pass stages advanced, True past a bound
+        (the step latches it only while the force is on: the stuck test's ``force_on``)."""
         env, out = self.envelope, False
         c = env.offset_rate
         for i in range(self.nz):

@@ -90,10 +90,10 @@ import numpy as np
 
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.kinds import KINDS
-from cpgdesign.design.models.sampled_world import AHO_SETTLE_PERIODS, SampledWorld
+from cpgdesign.design.models.sampled_world import AHO_SETTLE_PERIODS, TRACKING_MAX, SampledWorld
 
-from .sample_map import (NEWTON_MAX, NEWTON_TOL, PLANT_STEP, SampledOrbit, multipliers, periodic_orbit,
-                         plant_sample_map, point_map, sample_map, sampled_orbit)
+from cpgdesign.design.analysis.sample_map import (NEWTON_MAX, NEWTON_TOL, PLANT_STEP, SampledOrbit, multipliers, periodic_orbit,
+                         plant_sample_map, point_map, sample_map, sampled_orbit, tracking_error)
 
 __all__ = ["SampledWorld", "SampledPoint", "SampledCertificate", "SampledOrbit", "sampled_world",
            "sampled_certificate", "check_sample_time", "sampled_orbit", "plant_sample_map",
@@ -154,6 +154,9 @@ class SampledPoint:
         Periodicity residual of the orbit (``|F^N(x) - x|``; the AHO: after settling).
     compensation : dict or None
         ``error``, ``amplitude_ratio``, ``phase`` (:meth:`SampledWorld.compensation`).
+    tracking_error : float or None
+        The steady tracking error on the orbit (:func:`~cpgdesign.design.analysis.sample_map.tracking_error`;
+        None: the world has no target).
     envelope_use : dict of str to float
         Largest ratio of the orbit to each envelope bound (``z_max``, ``dz_max``, ``x_max``,
         ``u_max``, ``du_max``); every one must be < 1.
@@ -188,6 +191,7 @@ class SampledPoint:
     monodromy: np.ndarray | None = field(default=None, repr=False)
     bound: float = math.inf
     bound_regime: str = "unresolved"
+    tracking_error: float | None = None
 
     @property
     def tolerance(self) -> float:
@@ -243,7 +247,7 @@ def _point(world: SampledWorld, dc, dt: float, N: int) -> SampledPoint:
     return SampledPoint(dt=dt, samples=N, plant_substeps=S, floquet_max=fm, fine_floquet_max=bound.values[1],
                         multipliers=mult, trivial_defect=triv, residual=res, compensation=comp,
                         envelope_use=_envelope_use(dc.envelope, world, X, U), states=X, forces=U, monodromy=Phi,
-                        bound=bound.bound, bound_regime=bound.regime)
+                        bound=bound.bound, bound_regime=bound.regime, tracking_error=tracking_error(world, X, dt, N))
 
 
 @dataclass(frozen=True)
@@ -260,6 +264,8 @@ class SampledCertificate:
         The sample times certified (one, or the two that bracket ``dt``).
     world : SampledWorld
     compensation_tol : float
+    tracking_max : float
+        The largest steady tracking error certified (:data:`TRACKING_MAX`, the scenarios' limit).
     """
 
     dt: float
@@ -267,6 +273,7 @@ class SampledCertificate:
     points: tuple
     world: SampledWorld
     compensation_tol: float = COMPENSATION_TOL
+    tracking_max: float = TRACKING_MAX
 
     @property
     def floquet_max(self) -> float | None:
@@ -305,6 +312,20 @@ class SampledCertificate:
         return c["error"] <= (c["continuous_error"] or 0.0) + c["tolerance"]
 
     @property
+    def tracking_error(self) -> float | None:
+        """The largest steady tracking error of the points (None: no target, or a point without an orbit)."""
+        vals = [p.tracking_error for p in self.points]
+        return None if not vals or any(v is None for v in vals) else float(max(vals))
+
+    @property
+    def tracking_ok(self) -> bool:
+        """No target, or the sampled loop's steady tracking error at most :attr:`tracking_max`."""
+        if self.world.target is None:
+            return True
+        te = self.tracking_error
+        return te is not None and te <= self.tracking_max
+
+    @property
     def stable(self) -> bool:
         """Every point has an orbit with ``floquet_max + tolerance < 1`` inside the envelope."""
         fm = self.floquet_max
@@ -314,8 +335,8 @@ class SampledCertificate:
 
     @property
     def certified(self) -> bool:
-        """:attr:`stable` and :attr:`compensation_ok`."""
-        return self.stable and self.compensation_ok
+        """:attr:`stable`, :attr:`compensation_ok` and :attr:`tracking_ok`."""
+        return self.stable and self.compensation_ok and self.tracking_ok
 
     def problem(self) -> str | None:
         """One line: why the certificate fails, or None."""
@@ -334,6 +355,10 @@ class SampledCertificate:
             c = self.compensation
             return (f"the damping compensation at dt = {self.dt:g} s is {c['error']:.3g} from Theorem 1's "
                     f"delta z_d' (continuous design {c['continuous_error']:.3g}; allowed + {c['tolerance']:g})")
+        if not self.tracking_ok:
+            return (f"the sampled loop's steady tracking error at dt = {self.dt:g} s is {self.tracking_error:.4g} > "
+                    f"{self.tracking_max:g} (the scenarios' limit; a shorter --dt, --dt auto, or a design with more "
+                    "net damping d - alpha - delta)")
         return None
 
     def summary(self) -> str:
@@ -347,6 +372,8 @@ class SampledCertificate:
         c = self.compensation
         if c is not None:
             head += f", compensation error {c['error']:.3g} (continuous {c['continuous_error']:.3g})"
+        if self.tracking_error is not None:
+            head += f", tracking error {self.tracking_error:.3g}"
         return head + ("; certified" if self.certified else f"; NOT certified: {self.problem()}")
 
     def record(self) -> dict:
@@ -371,6 +398,8 @@ class SampledCertificate:
             "envelope_use": {k: float(max(p.envelope_use.get(k, 0.0) for p in self.points))
                              for k in ("z_max", "dz_max", "x_max", "u_max", "du_max")},
             "compensation": c,
+            "tracking_error": self.tracking_error,
+            "tracking_max": self.tracking_max if self.world.target is not None else None,
             "problem": self.problem(),
         }
 

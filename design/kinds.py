@@ -93,6 +93,10 @@ class ControllerKind:
         (:func:`cpgdesign.design.models.controller.discrete_step` ``output``).
     soft_start_periods : float
         The generated C's default soft start, in design periods (0: none).
+    offset_needs_force : bool
+        The offset test latches only while the force is on (the stuck test's ``force_on``): the RIO reads ``z``
+        through a filter with a zero at ``s = 0``, so an offset with no force moves nothing (a handle left off
+        centre on a load without stiffness); the AHO takes ``z`` unfiltered (an offset shifts its oscillation).
     offset_arm_periods : float
         Design periods the C's offset test waits after init or engage, when longer than the soft start.
     engage_keeps_state : bool
@@ -129,6 +133,7 @@ class ControllerKind:
     soft_start_periods: float
     offset_arm_periods: float
     engage_keeps_state: bool
+    offset_needs_force: bool
     has_human: bool
     reference_loop: str
     example_stages: tuple
@@ -218,7 +223,8 @@ KINDS: dict[str, ControllerKind] = {k.name: k for k in (
         build_controller=Lazy(f"{_CONTROLLERS}:rio_of"), certify=Lazy("cpgdesign.design.certify.rio:certify"),
         sampled_world=Lazy(f"{_WORLDS}:rio_world"), write_figures=Lazy("cpgdesign.design.figures.rio:design_figures"),
         force_output=_always, discrete_output="start", soft_start_periods=SOFT_START_PERIODS,
-        offset_arm_periods=0.0, engage_keeps_state=True, has_human=True, reference_loop="closed_loop",
+        offset_arm_periods=0.0, engage_keeps_state=True, offset_needs_force=True, has_human=True,
+        reference_loop="closed_loop",
         example_stages=("region", "conditions", "rio_design"), scenario_from_spec_name=False,
         robust_design=_robust_design_rio, format_report=Lazy("cpgdesign.design.rio.design:format_report")),
     ControllerKind(
@@ -228,7 +234,8 @@ KINDS: dict[str, ControllerKind] = {k.name: k for k in (
         certify=Lazy("cpgdesign.design.certify.rio_modal:certify"), sampled_world=Lazy(f"{_WORLDS}:rio_modal_world"),
         write_figures=Lazy("cpgdesign.design.figures.modal:design_figures"), force_output=_always,
         discrete_output="start", soft_start_periods=SOFT_START_PERIODS, offset_arm_periods=0.0,
-        engage_keeps_state=True, has_human=True, reference_loop="modal_closed_loop", example_stages=("modal_design",),
+        engage_keeps_state=True, offset_needs_force=True, has_human=True, reference_loop="modal_closed_loop",
+        example_stages=("modal_design",),
         scenario_from_spec_name=False),
     # The AHO: its force from the state at the end of the sample (no loop delay: a delay in its damping force is
     # a stiffness that lowers the entrained frequency); no soft start (its force starts at 0 and grows as its
@@ -241,7 +248,7 @@ KINDS: dict[str, ControllerKind] = {k.name: k for k in (
         build_controller=Lazy(f"{_CONTROLLERS}:aho_of"), certify=Lazy("cpgdesign.design.certify.aho:certify"),
         sampled_world=Lazy(f"{_WORLDS}:aho_world"), write_figures=Lazy("cpgdesign.design.figures.aho:design_figures"),
         force_output=_aho_force_output, discrete_output="end", soft_start_periods=0.0, offset_arm_periods=20.0,
-        engage_keeps_state=False, has_human=False, reference_loop="controller",
+        engage_keeps_state=False, offset_needs_force=False, has_human=False, reference_loop="controller",
         example_stages=("aho_simulate", "aho_design"), scenario_from_spec_name=True),
 )}
 

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from typing import Callable, ClassVar
 
+from cpgdesign.design.models.sampled_world import TRACKING_MAX
+
 from .cosim import LoopResult, Scenario
 from .metrics import window_failures
 
@@ -21,7 +23,7 @@ __all__ = ["ScenarioDefinition", "ScenarioRun", "MEASURE_PERIODS", "TRACKING_CHE
 MEASURE_PERIODS = 10
 
 #: Pass limits of a scenario with a human tracking ``z_d``.
-TRACKING_CHECKS = {"tracking_max": 1e-3, "effort_max": 1.0}
+TRACKING_CHECKS = {"tracking_max": TRACKING_MAX, "effort_max": 1.0}
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 :class:`RigScenario` is :class:`~.scenarios_rio.PhysicalLoad` (paper Sec. III-C3, Fig. 11:
 model (23), ``z_d = (pi/8) sin(pi t / 2)``, the design's human gains, the RIO switched on at
-40 s from its initial state, measured over the last 10 periods) with the plant, the
+40 s from its initial state, measured over the last 10 periods; carried to the design's world as
+``physical_load`` is, :func:`~.scenarios_rio.physical_load_world`) with the plant, the
 actuator, the encoder and the computer of :mod:`.rig` (:class:`~.rig.RigSettings`, the
 defaults or a ``[rig]`` table, ``verify --rig RIG.toml``).  The human is the idealised
 human (6) of the rig (:mod:`.rig`, module notes): feedforward ``v_o - u_d`` with ``v_o``
@@ -31,7 +32,7 @@ from .cosim import Phase, Scenario, Window
 from .metrics import switch_on_metrics
 from .rig import RigModel, RigPlant, RigSettings, load_rig
 from .scenario_base import MEASURE_PERIODS, TRACKING_CHECKS, ScenarioRun
-from .scenarios_rio import PHYSICAL_LOAD_PLANT, SWITCH_ON, _RIOScenario, _settle_periods
+from .scenarios_rio import _RIOScenario, _settle_periods, physical_load_world
 from .signals import feedforward_functions, fourier_series, scalar_phase
 
 __all__ = ["RigScenario", "DEFAULT_DT", "TARGET"]
@@ -39,7 +40,8 @@ __all__ = ["RigScenario", "DEFAULT_DT", "TARGET"]
 #: The controller's sample time when the run does not give it (codegen's default, 1 ms).
 DEFAULT_DT = 0.001
 
-#: Paper Sec. III-C3: ``z_d = (pi/8) sin(pi t / 2)``: amplitude (rad) and frequency (rad/s).
+#: Paper Sec. III-C3: ``z_d = (pi/8) sin(pi t / 2)``: amplitude (rad) and frequency (rad/s) (the run takes the
+#: design's own, :func:`~.scenarios_rio.physical_load_world`: these for the bundled physical_load design).
 TARGET = (math.pi / 8, math.pi / 2)
 
 #: RK4 steps per period of the design orbit whose force ``u_d`` the human relies on (as ``physical_load``).
@@ -104,8 +106,8 @@ class RigScenario(_RIOScenario):
         par = self.params(doc)
         rs = self.settings if settings is None else settings
         alpha, beta = doc.human.alpha, doc.human.beta
-        m, d, k = PHYSICAL_LOAD_PLANT
-        a, omega = TARGET
+        w, t_on = physical_load_world(doc)  # physical_load's world carried to the design's (the paper's for its design)
+        m, d, k, a, omega = w.m, w.d, w.k, w.a, w.omega
         if rs.plant is None:
             plant = RigPlant.model1(m, d, k)
             xp0 = np.array([0.0, a * omega])  # as physical_load: on z_d (z, z')
@@ -141,13 +143,13 @@ class RigScenario(_RIOScenario):
             t_end, switch = self.soft_start_time(doc) + (_settle_periods(doc) + MEASURE_PERIODS) * T, None
         else:
             phases = (Phase(t=0.0, M=on.M, D=on.D, K=on.K, alpha=on.alpha, beta=on.beta, assist=0.0),
-                      Phase(t=SWITCH_ON, M=on.M, D=on.D, K=on.K, alpha=on.alpha, beta=on.beta, assist=1.0,
+                      Phase(t=t_on, M=on.M, D=on.D, K=on.K, alpha=on.alpha, beta=on.beta, assist=1.0,
                             reset=True))
-            t_end = SWITCH_ON + self.soft_start_time(doc) + (_settle_periods(doc) + MEASURE_PERIODS) * T
-            switch = SWITCH_ON
+            t_end = t_on + self.soft_start_time(doc) + (_settle_periods(doc) + MEASURE_PERIODS) * T
+            switch = t_on
         windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),)
         if switch is not None:
-            windows += (Window("before switch-on", SWITCH_ON - MEASURE_PERIODS * T, SWITCH_ON - 1e-6, omega=omega),)
+            windows += (Window("before switch-on", t_on - MEASURE_PERIODS * T, t_on - 1e-6, omega=omega),)
         if reference and rs != RigSettings.ideal():
             rig.reference = self.build(doc, RigSettings.ideal(), assist_on=assist_on, reference=False)
         return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.array([0.0, a * omega]),

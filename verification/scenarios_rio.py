@@ -21,14 +21,18 @@ from .cosim import Phase, Scenario, Window
 from .metrics import switch_on_metrics, switch_on_span_metrics, window_metrics
 from .scenario_base import MEASURE_PERIODS, TRACKING_CHECKS, ScenarioDefinition, ScenarioRun
 from .signals import adapting_feedforward, feedforward_functions, rio_feedforward, scalar_phase
+from cpgdesign.design.models.worlds import (PAPER_FIG2_REFERENCE, PHYSICAL_LOAD_EXPERIMENT, PHYSICAL_LOAD_REFERENCE, TABLE_2_1_NOMINAL,
+                     TABLE_2_1_PERTURBED, TABLE_2_1_REFERENCE_FLOQUET, carry, design_world, settling_stretch,
+                     time_scale)
 
 __all__ = ["RIONominal", "ThesisTable21", "PaperFig2", "PhysicalLoad", "SwitchOn", "RIOModalNominal", "RIOModalSwitchOn",
            "modal_world",
-           "paper_fig2_design", "multi_plant", "PHYSICAL_LOAD_PLANT", "SWITCH_ON", "SWITCH_ON_MAX", "SETTLE_TO",
+           "paper_fig2_design", "physical_load_world", "multi_plant", "PHYSICAL_LOAD_PLANT", "SWITCH_ON", "SWITCH_ON_MAX", "SETTLE_TO",
            "ADAPTATION_PERIODS", "SWITCH_ON_DEVIATION_MAX"]
 
-#: Paper (23): G_m = 1/(1.12 s + 22.5), D_m = -(0.056 s + 3.33): m, d, k of (1).
-PHYSICAL_LOAD_PLANT = (1.12 + 0.056, 22.5 + 3.33, 0.0)
+#: Paper (23): G_m = 1/(1.12 s + 22.5), D_m = -(0.056 s + 3.33): m, d, k of (1) (the experiment's plant of
+#: :data:`~.worlds.PHYSICAL_LOAD_EXPERIMENT`, for the paper's own design).
+PHYSICAL_LOAD_PLANT = (PHYSICAL_LOAD_EXPERIMENT.m, PHYSICAL_LOAD_EXPERIMENT.d, PHYSICAL_LOAD_EXPERIMENT.k)
 
 #: Paper Fig. 11: the RIO is switched on at this time (s) in the physical-load experiment.
 SWITCH_ON = 40.0
@@ -54,6 +58,19 @@ def _settle_periods(doc) -> int:
     if fm is None or not 0 < fm < 1:
         return 10
     return int(min(30, max(3, math.ceil(math.log(SETTLE_TO) / math.log(fm)))))
+
+
+def physical_load_world(doc) -> tuple:
+    """``physical_load``'s world carried to the design's (:mod:`.worlds`) and its switch-on time.
+
+    The plant of model (23) in its ratio to the rounded plant the paper designed for
+    (``m`` x 1.176 / 1.18, ``d`` x 25.83 / 25.8, the design's ``k``), the design's human and
+    target, the switch at :data:`SWITCH_ON` in periods of ``(pi/8) sin(pi t / 2)`` (10 of
+    the design's periods).  The bundled physical_load design gets the paper's world exactly.
+    """
+    w = design_world(doc)
+    return (carry(PHYSICAL_LOAD_EXPERIMENT, PHYSICAL_LOAD_REFERENCE, w, human="design"),
+            SWITCH_ON * time_scale(PHYSICAL_LOAD_REFERENCE, w))
 
 
 class _RIOScenario(ScenarioDefinition):
@@ -103,28 +120,42 @@ class RIONominal(_RIOScenario):
 
 
 class ThesisTable21(_RIOScenario):
-    """``thesis_table_2_1``: thesis sec. 2.6, Table 2.1.
+    """``thesis_table_2_1``: thesis sec. 2.6, Table 2.1, carried to the design's world (:mod:`.worlds`).
 
-    ``m = 1, k = 1``; nominal ``d = 10, alpha = beta = 0, z_d = sin 2t`` for ``t < 30``;
-    from ``t = 30`` on ``d = 15, alpha = 3, beta = 0.5``; ``z_d`` and the human feedforward
-    ``gamma`` of (2.4) interpolated linearly with ``sigma = (t - 30) / 15`` to
+    The thesis: ``m = 1, k = 1``; nominal ``d = 10, alpha = beta = 0, z_d = sin 2t`` for
+    ``t < 30``; from ``t = 30`` on ``d = 15, alpha = 3, beta = 0.5``; ``z_d`` and the human
+    feedforward ``gamma`` of (2.4) interpolated linearly with ``sigma = (t - 30) / 15`` to
     ``z_dp = 2 sin 1.2t``, reached at ``t = 45``; end at 80 s.  The plant starts at rest
     (the thesis gives no initial state).  Windows: the last 6 whole periods of ``z_dp``
     (headline) and the last 5 periods of ``z_dn`` before 30 s.
+
+    For a design of another world the nominal phase is the design's own plant, human and
+    target, and the perturbed one stands to it as Table 2.1's stands to the thesis's nominal
+    (:data:`~.worlds.TABLE_2_1_NOMINAL`, :func:`~.worlds.carry`): ``d`` x 1.5, the net damping
+    ``d - alpha`` x 1.2, the net stiffness ``k - beta`` x 0.5, the amplitude x 2, the frequency
+    x 0.6, the times in periods of ``z_d`` (30 s = 30 / pi of them) and stretched by the design's
+    settling against the thesis design's (:func:`~.worlds.settling_stretch`: a slower loop gets
+    its phases long enough to settle, up to 10x).  On the thesis_sec26 design it is the thesis's
+    run, bit for bit.
     """
 
     name = "thesis_table_2_1"
-    description = "thesis sec. 2.6 Table 2.1: nominal 0-30 s, transition 30-45 s, perturbed 45-80 s"
-    source = "thesis sec. 2.6, Table 2.1"
+    description = ("thesis sec. 2.6 Table 2.1 in the design's world: nominal 0-30 s, transition 30-45 s, "
+                   "perturbed 45-80 s (times of z_d = sin 2t)")
+    source = "thesis sec. 2.6, Table 2.1 (carried to the design's world: design/models/worlds.py)"
 
     def build(self, doc: RIODesignDocument) -> Scenario:
         par = self.params(doc)
-        m, k = 1.0, 1.0
-        nominal = rio_feedforward(par, m, 10.0, k, 0.0, 0.0, 1.0, 2.0)
-        perturbed = rio_feedforward(par, m, 15.0, k, 3.0, 0.5, 2.0, 1.2)
+        w = design_world(doc)
+        p = carry(TABLE_2_1_PERTURBED, TABLE_2_1_NOMINAL, w)
+        s = time_scale(TABLE_2_1_NOMINAL, w) * settling_stretch(doc.floquet_certificate, TABLE_2_1_REFERENCE_FLOQUET)
+        t_on, t_ramp, t_stop = 30.0 * s, 15.0 * s, 80.0 * s
+        phase = float(doc.target.phase)
+        nominal = rio_feedforward(par, w.m, w.d, w.k, w.alpha, w.beta, w.a, w.omega, phase)
+        perturbed = rio_feedforward(par, p.m, p.d, p.k, p.alpha, p.beta, p.a, p.omega, phase)
         t = ca.SX.sym("t")
         shift = self.soft_start_time(doc)  # the thesis's timeline starts once the soft start's ramp is over
-        sigma = ca.fmin(1.0, ca.fmax(0.0, (t - 30.0 - shift) / 15.0))
+        sigma = ca.fmin(1.0, ca.fmax(0.0, (t - t_on - shift) / t_ramp))
         zn, zdn, gn, von, udn = nominal(t)
         zp, zdp, gp, vop, udp = perturbed(t)
         blend = lambda x, y: (1 - sigma) * x + sigma * y  # noqa: E731 - Table 2.1's interpolation
@@ -133,39 +164,43 @@ class ThesisTable21(_RIOScenario):
         v_o = ca.Function("v_without", [t], [blend(von, vop)], ["t"], ["v_o"])
         ff0 = ca.Function("feedforward_without", [t],
                           [blend(zn, zp), blend(zdn, zdp), blend(gn + udn, gp + udp)], ["t"], names)
-        Tn, Tp = math.pi, 2 * math.pi / 1.2
-        t_end = 80.0 + shift
-        windows = (Window("perturbed", t_end - 6 * Tp, t_end), Window("nominal", 30.0 + shift - 5 * Tn, 30.0 + shift))
-        phases = (scalar_phase(0.0, m, 10.0, k, 0.0, 0.0), scalar_phase(30.0 + shift, m, 15.0, k, 3.0, 0.5))
+        Tn, Tp = 2 * math.pi / w.omega, 2 * math.pi / p.omega
+        t_end = t_stop + shift
+        windows = (Window("perturbed", t_end - 6 * Tp, t_end), Window("nominal", t_on + shift - 5 * Tn, t_on + shift))
+        phases = (scalar_phase(0.0, w.m, w.d, w.k, w.alpha, w.beta),
+                  scalar_phase(t_on + shift, p.m, p.d, p.k, p.alpha, p.beta))
         return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.zeros(2), feedforward=ff, v_without=v_o,
                               feedforward_without=ff0, windows=windows)
 
 
 class PaperFig2(_RIOScenario):
-    """``paper_fig2``: paper Fig. 2, the free response (``v = 0``) of ``(m, d, k) = (1, 10, 2)`` with the RIO.
+    """``paper_fig2``: paper Fig. 2, the free response (``v = 0``) of the plant with the RIO, in the design's world.
 
-    ``z(0) = 1, z'(0) = 0`` (the figure's initial state is not in the text).  Meant for the
-    Fig. 2 controllers ``(h, mu, varpi) = (0.5, 1.01, 5)``,
+    The paper: ``(m, d, k) = (1, 10, 2)`` from ``z(0) = 1, z'(0) = 0`` (the figure's initial
+    state is not in the text), the Fig. 2 controllers ``(h, mu, varpi) = (0.5, 1.01, 5)``,
     ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` with ``delta`` 9 or 11, built by
-    :func:`paper_fig2_design`.  Measured over the last 10 periods of ``omega_d = 1``:
-    "convergent" (paper) is checked as settled, the peak ``|z|`` of the window's two
-    halves equal to ``1e-3 z(0)``, and bounded, ``|z| <= 10 z(0)``.  With ``delta < d``
-    the loop comes to rest; with ``delta > d`` the origin is unstable (net damping
-    ``d - delta < 0`` for small motion) and the RIO's bounded ``tanh`` stops the growth on
-    a steady oscillation, where the linear law ``u = delta z'`` diverges.
+    :func:`paper_fig2_design`, ``omega_d = 1``.  Carried to the design's world
+    (:data:`~.worlds.PAPER_FIG2_REFERENCE`): the design's plant from ``z(0) = a``, 20 periods
+    of ``z_d`` (the Fig. 2 designs' world is the paper's: its run, bit for bit).  Measured
+    over the last 10 periods: "convergent" (paper) is checked as settled, the peak ``|z|``
+    of the window's two halves equal to ``1e-3 z(0)``, and bounded, ``|z| <= 10 z(0)``.
+    With ``delta < d`` the loop comes to rest; with ``delta > d`` the origin is unstable
+    (net damping ``d - delta < 0`` for small motion) and the RIO's bounded ``tanh`` stops
+    the growth on a steady oscillation, where the linear law ``u = delta z'`` diverges.
     """
 
     name = "paper_fig2"
-    description = "paper Fig. 2: free response (v = 0) of (m, d, k) = (1, 10, 2) with the RIO"
-    source = "paper Sec. II-B, Fig. 2"
+    description = "paper Fig. 2 in the design's world: free response (v = 0) of the design's plant with the RIO"
+    source = "paper Sec. II-B, Fig. 2 (carried to the design's world: design/models/worlds.py)"
     checks = {"settle_max": 1e-3, "bound": 10.0}
 
     def build(self, doc: RIODesignDocument) -> Scenario:
         self.params(doc)
-        T = 2 * math.pi  # omega_d = 1
+        w = carry(PAPER_FIG2_REFERENCE, PAPER_FIG2_REFERENCE, design_world(doc))  # the design's own plant
+        T = 2 * math.pi / w.omega
         t_end = self.soft_start_time(doc) + 20 * T
-        return self._scenario(n=1, t_end=t_end, phases=(scalar_phase(0.0, 1.0, 10.0, 2.0),),
-                              xp0=np.array([1.0, 0.0]), feedforward=None, v_without=None,
+        return self._scenario(n=1, t_end=t_end, phases=(scalar_phase(0.0, w.m, w.d, w.k),),
+                              xp0=np.array([w.a, 0.0]), feedforward=None, v_without=None,
                               windows=(Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, "settled"),))
 
 
@@ -177,7 +212,10 @@ class PhysicalLoad(_RIOScenario):
     used the rounded ``1.18, 25.8``); ``z_d = (pi/8) sin(pi t / 2)``; the human (6) with
     the design's gains (``alpha = 0, beta = -1`` in the bundled design, the default spec of
     docs/spec.md).  As in Fig. 11 the RIO is switched on at ``t = 40 s``
-    (:data:`SWITCH_ON`) while the human keeps tracking:
+    (:data:`SWITCH_ON`) while the human keeps tracking.  Carried to the design's world
+    (:func:`physical_load_world`): the design's target and human, the plant in model (23)'s
+    ratio to the rounded one, the switch after 10 periods of ``z_d``; the bundled
+    physical_load design's world is the paper's, so its run is the experiment's, bit for bit:
 
     * the machine: the controller is stepped at every sample from ``t = 0`` on the
       measured ``z`` (the firmware runs; the amplifier is disabled: its output is not
@@ -210,7 +248,8 @@ class PhysicalLoad(_RIOScenario):
     """
 
     name = "physical_load"
-    description = "paper Sec. III-C3, Fig. 11: plant of model (23), z_d = (pi/8) sin(pi t/2), RIO on at 40 s"
+    description = ("paper Sec. III-C3, Fig. 11 in the design's world: plant of model (23), the design's z_d, RIO on "
+                   "after 10 periods (40 s)")
     source = ("paper Sec. III-C3 and Fig. 11 (RIO on at 40 s), model (23), z_d = (pi/8) sin(pi t/2); "
               "human gains of design.json")
     checks = {**TRACKING_CHECKS, "effort_windows": ("last 10 periods",), "switch_on_max": SWITCH_ON_MAX}
@@ -218,21 +257,19 @@ class PhysicalLoad(_RIOScenario):
     def build(self, doc: RIODesignDocument, running: bool = False) -> Scenario:
         """The scenario; ``running``: the controller keeps its state at switch-on (not initialised)."""
         par = self.params(doc)
-        alpha, beta = doc.human.alpha, doc.human.beta
-        m, d, k = PHYSICAL_LOAD_PLANT
-        a, omega = math.pi / 8, math.pi / 2
-        ff, v_o, ff0 = feedforward_functions(rio_feedforward(par, m, d, k, alpha, beta, a, omega))
-        T = 2 * math.pi / omega
+        w, t_on = physical_load_world(doc)
+        ff, v_o, ff0 = feedforward_functions(rio_feedforward(par, w.m, w.d, w.k, w.alpha, w.beta, w.a, w.omega))
+        T = 2 * math.pi / w.omega
         soft = 0.0 if running else self.soft_start_time(doc)  # the ramp restarts with the init at the switch
-        t_end = SWITCH_ON + soft + (_settle_periods(doc) + MEASURE_PERIODS) * T
-        off = scalar_phase(0.0, m, d, k, alpha, beta)
+        t_end = t_on + soft + (_settle_periods(doc) + MEASURE_PERIODS) * T
+        off = scalar_phase(0.0, w.m, w.d, w.k, w.alpha, w.beta)
         phases = (Phase(t=0.0, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=0.0),
-                  Phase(t=SWITCH_ON, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=1.0,
+                  Phase(t=t_on, M=off.M, D=off.D, K=off.K, alpha=off.alpha, beta=off.beta, assist=1.0,
                         reset=running is False))
-        windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=omega),
-                   Window("before switch-on", SWITCH_ON - MEASURE_PERIODS * T, SWITCH_ON - 1e-6, omega=omega))
-        return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.array([0.0, a * omega]), feedforward=ff,
-                              v_without=v_o, feedforward_without=ff0, windows=windows, t_switch=SWITCH_ON)
+        windows = (Window("last 10 periods", t_end - MEASURE_PERIODS * T, t_end, omega=w.omega),
+                   Window("before switch-on", t_on - MEASURE_PERIODS * T, t_on - 1e-6, omega=w.omega))
+        return self._scenario(n=1, t_end=t_end, phases=phases, xp0=np.array([0.0, w.a * w.omega]), feedforward=ff,
+                              v_without=v_o, feedforward_without=ff0, windows=windows, t_switch=t_on)
 
     def extra_metrics(self, run: ScenarioRun) -> dict:
         on = switch_on_metrics(run.loop, run.scenario)

@@ -220,6 +220,13 @@ class RIODesignDocument(DesignDocument):
     switch_on: dict | None = key("a chosen design: its switch-on transient in the continuous model of the switch_on "
                                  "scenario (design/rio/switch_on.py): peak_tracking_deviation, passes, periods; "
                                  "older files: none", optional=True)
+    sampled_tracking: dict | None = key("a chosen design: the steady tracking error of its sampled loop predicted at "
+                                        "the default sample time (design/analysis/sample_map.py "
+                                        "steady_tracking_error): dt, tracking_error, limit; older files: none",
+                                        optional=True)
+    table_2_1: dict | None = key("a chosen design: thesis Table 2.1's change of the world carried to its load "
+                                 "(design/rio/experiments.py): world, peak_ratio, effort_ratio, floquet_max, passes, "
+                                 "why; older files: none", optional=True)
     hints: dict | None = key("per failed condition, what would pass (the varpi range and largest delta of (17), "
                              "the largest alpha of (16), the missing Floquet margin); older files: none",
                              optional=True)

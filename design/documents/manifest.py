@@ -122,6 +122,11 @@ class SampledRecord(Record):
                                          "envelope does not act on the orbit)")
     compensation: dict | None = key("RIO: first harmonic of the held force on the sampled orbit against Theorem 1's "
                                     "delta z_d': error, amplitude_ratio, phase (rad), continuous_error, tolerance")
+    tracking_error: float | None = key("RIO kinds: the sampled loop's steady tracking error on its orbit, "
+                                       "sum (z_k - z_d)^2 / sum z_d^2 (the scenarios' tracking_error); null: no "
+                                       "target (AHO); older files: none", optional=True)
+    tracking_max: float | None = key("the largest tracking_error certified (the scenarios' limit); null: no target; "
+                                     "older files: none", optional=True)
     problem: str | None = key("why the certificate fails (null: it holds)")
 
 

@@ -35,8 +35,13 @@ from cpgdesign.design.errors import SpecError
 from cpgdesign.design.kinds import KINDS, kind_of
 
 __all__ = ["DesignController", "rio_design_controller", "rio_modal_design_controller", "aho_design_controller",
-           "rio_of", "rio_modal_of", "aho_of", "controller_of", "discrete_step", "discrete_output", "to_nlsys"]
+           "rio_of", "rio_modal_of", "aho_of", "controller_of", "discrete_step", "discrete_output", "to_nlsys",
+           "RIO_U_MAX_FACTOR"]
 
+
+#: Default RIO output limit of the generated C as a multiple of the largest force on the design orbit, capped at the
+#: RIO's own bound (``cpgdesign.codegen.controllers``' module notes); the RIO choice checks candidates against it.
+RIO_U_MAX_FACTOR = 4.0
 
 @dataclass(frozen=True)
 class DesignController:

@@ -28,7 +28,12 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-__all__ = ["SampledWorld", "rio_world", "rio_modal_world", "aho_world", "AHO_SETTLE_PERIODS"]
+__all__ = ["SampledWorld", "rio_world", "rio_modal_world", "aho_world", "AHO_SETTLE_PERIODS", "TRACKING_MAX"]
+
+#: The verification scenarios' limit on ``tracking_error`` with a human tracking ``z_d``
+#: (``verification/scenario_base.py`` ``TRACKING_CHECKS``): the sampled-data certificate requires the sampled loop's
+#: steady tracking error below it, so a certified C passes the scenarios' tracking checks on its orbit.
+TRACKING_MAX = 1e-3
 
 #: Periods the AHO runs on the sampled loop before its linearization is taken.
 AHO_SETTLE_PERIODS = 4
@@ -63,6 +68,9 @@ class SampledWorld:
         Periods of forward simulation before Newton (from the continuous multiplier).
     source : str
         One line: what the world is.
+    target : callable or None
+        ``t (N,) -> z_d (n, N)``: the intended motion on the world's clock (RIO kinds), for the
+        steady tracking error (:func:`cpgdesign.design.analysis.sample_map.tracking_error`); None: none (AHO).
     """
 
     kind: str
@@ -78,6 +86,7 @@ class SampledWorld:
     continuous_floquet_max: float | None
     settle_periods: int
     source: str
+    target: Callable | None = None
 
     @property
     def omega(self) -> float:
@@ -140,7 +149,8 @@ def rio_world(doc) -> SampledWorld:
         reference=np.array([delta * a * omega], dtype=complex), continuous_u1=np.atleast_1d(u1),
         continuous_floquet_max=doc.floquet_max, settle_periods=_settle(doc.floquet_max),
         source=("plant (1) and human (6)/(2.4) of design.json, feedforward making z_d = a sin(omega t) a solution "
-                "of the continuous loop"))
+                "of the continuous loop"),
+        target=lambda t: a * np.sin(omega * np.asarray(t, dtype=float))[None, :])
 
 
 def rio_modal_world(doc) -> SampledWorld:
@@ -184,7 +194,9 @@ def rio_modal_world(doc) -> SampledWorld:
         continuous_u1=(M @ E) @ _first_harmonic(um, axis=1).ravel(), continuous_floquet_max=fm,
         settle_periods=3,  # Newton from there (the loop is mildly nonlinear; measured: 3-4 iterations)
         source=("plant (2.21) rebuilt from the modal data (D = rho K), open-loop human v = v_o - u_d of Theorem 3 "
-                "on z_d = E z_m"))
+                "on z_d = E z_m"),
+        target=lambda t: E @ (np.where(exc, amp, 0.0)[:, None]
+                              * np.sin(omega * np.asarray(t, dtype=float)[None, :] + ph[:, None])))
 
 
 def aho_world(doc) -> SampledWorld | None:

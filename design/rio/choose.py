@@ -17,6 +17,16 @@ What is optimised
     * the RK4 speed bound of the design layer (the closed loop's fastest rate against the steps per
       period, :func:`~cpgdesign.design.rio.sweep.rate_limit`) and of the 1 kHz step the C runs
       (fastest rate x :data:`TARGET_DT` <= :data:`RATE_DT_MAX`);
+    * the sampled loop at :data:`TARGET_DT` (the design's controller stepped as the C steps it, the
+      plant and the person between samples) keeps the steady tracking error below
+      :data:`TRACKING_SAFETY` of the scenarios' limit: the RIO's force acts about one sample late,
+      which a small net damping ``d - alpha - delta`` turns into percents of ``z_d`` (checked on the
+      candidate that passes the switch-on check; a miss ladders ``delta`` down);
+    * Table 2.1's change of the world (thesis sec. 2.6: the plant's damping x 1.5, the person's net
+      damping x 1.2 and net stiffness x 0.5, the target's amplitude x 2 and frequency x 0.6) carried to
+      the load (:mod:`~cpgdesign.design.rio.experiments`): the RIO's force on the perturbed orbit within
+      the C's limit, the person's effort still reduced, the perturbed loop Floquet-stable (the
+      ``thesis_table_2_1`` scenario runs that change on the C);
     * a controller that stays inside its envelope in every mode the C runs in: the RIO's state is
       bounded for every input (codegen's proven state bound), and a forced-stable design (``x_d`` of
       (10) alone stable, ``zeta > 0``, so the controller driven by ``z`` before switch-on or on a
@@ -53,7 +63,7 @@ from cpgdesign.design.errors import NoDesignError, NumericalError, SpecError
 from cpgdesign.design.rio.switch_on import DEVIATION_MAX, engage_keeps_state, switch_on_deviation
 
 __all__ = ["DEFAULT_FLOQUET_MARGIN", "VARPI_RATIOS", "FRACTIONS", "FORCED_COST", "RIOChoice", "NoDesignError",
-           "choose_rio", "needs_choice", "TARGET_DT", "RATE_DT_MAX"]
+           "choose_rio", "needs_choice", "TARGET_DT", "RATE_DT_MAX", "TRACKING_SAFETY"]
 
 #: Default ``[rio].floquet_margin``: the chosen design's ``floquet_max + tol < 1 - margin``.
 DEFAULT_FLOQUET_MARGIN = 0.1
@@ -87,6 +97,13 @@ THEOREM1_MAX = 0.1
 #: The chosen design's switch-on deviation (:mod:`cpgdesign.design.rio.switch_on`) must stay below this
 #: fraction of the scenario's limit (room for the generated step's discretization).
 SWITCH_ON_SAFETY = 0.9
+
+#: The chosen design's sampled loop at :data:`TARGET_DT` must keep its steady tracking error below this fraction of
+#: the scenarios' limit (:data:`~cpgdesign.design.models.sampled_world.TRACKING_MAX`; codegen's certificate
+#: requires the limit itself with the generated step): the RIO's force acts about one sample late, and where the
+#: net damping ``d - alpha - delta`` is small that lag moves ``z`` off ``z_d`` by percents (a load with
+#: ``d = 25.6, alpha = 0.63``, ``delta = 24.3``: 1.0e-3 at 1 kHz).
+TRACKING_SAFETY = 0.5
 
 #: A candidate whose switch-on transient is too large is retried at ``LADDER_FACTOR`` x its ``delta``, at most
 #: ``LADDER_STEPS`` times per ``varpi``.
@@ -427,17 +444,26 @@ def _design_ranked(ctx: _Search, ranked: list) -> tuple:
             continue
         first = first or (cand, des_c)
         on = _switch_on(ctx, cand, des_c)
-        if on is not None and on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX:
+        on_ok = on is not None and on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX
+        te = _sampled_tracking(des_c) if on_ok else None
+        te_ok = on_ok and te["tracking_error"] is not None and te["tracking_error"] <= te["limit"]
+        t21 = _table_2_1(ctx, des_c) if te_ok else None
+        if te_ok and t21["passes"]:
             chosen, des = cand, des_c
             break
         why = (f"failed {', '.join(des_c.failed)}" if not des_c.verified else
                f"Theorem 1 error {des_c.damping[2]:.3g} > {THEOREM1_MAX:g} (at the h its rule picks)" if on is None
                else f"switch-on peak tracking deviation {on['peak_tracking_deviation']:.3g} > "
-                    f"{SWITCH_ON_SAFETY * DEVIATION_MAX:.3g} of the amplitude")
+                    f"{SWITCH_ON_SAFETY * DEVIATION_MAX:.3g} of the amplitude" if not on_ok
+               else f"sampled loop's steady tracking error {te['tracking_error']:.3g} at dt = {TARGET_DT:g} s > "
+                    f"{te['limit']:.3g}" if te["tracking_error"] is not None and not te_ok
+               else f"the sampled loop at dt = {TARGET_DT:g} s has no periodic orbit" if not te_ok
+               else t21["why"])
         rejected.append({"delta": float(cand[0]), "varpi": float(cand[1]), "why": why})
         failed_varpi.add(cand[1])
         say(f"  not taken: {why}")
-        if des_c.verified and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS:
+        # Table 2.1's miss is the varpi's (the RIO's response at 0.6 omega scales with delta): no ladder, the next varpi
+        if des_c.verified and spec.rio.delta is None and ladders.get(cand[1], 0) < LADDER_STEPS and t21 is None:
             ladders[cand[1]] = ladders.get(cand[1], 0) + 1
             step = _ladder_step(cand, des_c, on)
             at = next((i for i, (c, _) in enumerate(queue) if _rank(c) > _rank(step)), len(queue))
@@ -460,6 +486,26 @@ def _switch_on(ctx: _Search, cand: tuple, des_c) -> dict | None:
     return on
 
 
+def _table_2_1(ctx: _Search, des_c) -> dict:
+    """The thesis's robustness experiment carried to the load (:mod:`~cpgdesign.design.rio.experiments`), attached."""
+    from cpgdesign.design.rio.experiments import table_2_1_check
+
+    des_c.table_2_1 = table_2_1_check(des_c.document(), 1.0 - ctx.margin)
+    return des_c.table_2_1
+
+
+def _sampled_tracking(des_c) -> dict:
+    """The steady tracking error of the design's sampled loop at :data:`TARGET_DT` (attached to it)."""
+    from cpgdesign.design.analysis.sample_map import steady_tracking_error
+    from cpgdesign.design.models.sampled_world import TRACKING_MAX
+
+    te = steady_tracking_error(des_c.document(), TARGET_DT)
+    des_c.sampled_tracking = {"dt": TARGET_DT, "tracking_error": te, "limit": TRACKING_SAFETY * TRACKING_MAX,
+                              "what": "sum (z_k - z_d)^2 / sum z_d^2 on the sampled loop's orbit (the scenarios' "
+                                      "tracking_error), the design's controller stepped as the C steps it"}
+    return des_c.sampled_tracking
+
+
 def _ladder_step(cand: tuple, des_c, on: dict | None) -> tuple:
     """A smaller ``delta`` at the same ``varpi`` after a miss.
 
@@ -469,6 +515,11 @@ def _ladder_step(cand: tuple, des_c, on: dict | None) -> tuple:
     if on is None:
         return (THEOREM1_LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
                 f"Theorem 1 accuracy (at delta = {cand[0]:.4g}: error {des_c.damping[2]:.3g})")
+    te = des_c.sampled_tracking
+    if te is not None and on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX:
+        return (LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
+                f"sampled tracking (at delta = {cand[0]:.4g}: "
+                f"{'no orbit' if te['tracking_error'] is None else format(te['tracking_error'], '.3g')})")
     return (LADDER_FACTOR * cand[0], cand[1], cand[2], cand[3],
             f"switch-on transient (at delta = {cand[0]:.4g}: {on['peak_tracking_deviation']:.3g})")
 

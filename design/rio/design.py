@@ -191,6 +191,8 @@ class RIODesign:
     choice: dict | None = None
     hints: dict | None = None
     switch_on: dict | None = None
+    sampled_tracking: dict | None = None
+    table_2_1: dict | None = None
 
     @property
     def epsilon(self) -> float:
@@ -237,6 +239,8 @@ class RIODesign:
             "choices": self.choices,
             **({} if self.choice is None else {"choice": self.choice}),
             **({} if self.switch_on is None else {"switch_on": self.switch_on}),
+            **({} if self.sampled_tracking is None else {"sampled_tracking": self.sampled_tracking}),
+            **({} if self.table_2_1 is None else {"table_2_1": self.table_2_1}),
             **({} if not self.hints else {"hints": self.hints}),
             "plant": {"m": s.plant.m, "d": s.plant.d, "k": s.plant.k},
             "target": {"amplitude": s.target.a, "omega": s.target.omega, "phase": float(s.target.phase[0])},

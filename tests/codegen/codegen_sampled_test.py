@@ -108,10 +108,14 @@ def test_codegen_accepts_a_long_dt_the_sampled_loop_holds(tmp_path):
     assert run_codegen(GENERATED / "thesis_fig33" / "design.json", tmp_path / "aho", dt=0.15) == ExitCode.OK
     m = _manifest(tmp_path / "aho")
     assert m["sampled_certified"] is True and m["fastest_rate"] * m["dt"] > 0.5
+    # at 50 Hz the RIO loop holds (multiplier < 1) but its force is a sample late on a heavily damped load: the
+    # steady tracking error (0.13) is what refuses it, not a rule of thumb on dt * rho
     assert run_codegen(GENERATED / "physical_load" / "design.json", tmp_path / "rio", dt=0.02,
-                       compensation_tol=1.0) == ExitCode.OK
+                       compensation_tol=1.0, force=True) == ExitCode.NOT_VERIFIED
     m = _manifest(tmp_path / "rio")
-    assert m["sampled_certified"] is True and m["sampled_floquet_max"] < 1
+    assert m["sampled_certified"] is False and m["sampled_floquet_max"] < 1
+    assert m["sampled"]["tracking_error"] > m["sampled"]["tracking_max"] == 1e-3
+    assert "tracking error" in m["sampled"]["problem"]
 
 
 @pytest.mark.parametrize("name", ["physical_load", "two_dof_rayleigh", "thesis_fig33"])
@@ -239,3 +243,45 @@ def test_aho_perturbation_decay_of_the_generated_c_matches_the_sampled_multiplie
     rate = (d[-1] / d[0]) ** (1.0 / (periods - 1))
     assert abs(lam[trivial] - 1) < 1e-3 and d[-1] > 1e-13
     assert rate == pytest.approx(abs(lam[i]), rel=0.01)
+
+
+# ----------------------------------------------------------------------------- the sampled loop's tracking
+def test_the_certified_tracking_error_is_what_verify_measures(tmp_path):
+    """The certificate's steady tracking error on the sampled orbit against ``verify --scenario nominal``'s
+    ``tracking_error`` on the shipped C (an independent run: the perturbed start, settled, the last 10 periods)."""
+    from cpgdesign.design.analysis.sample_map import steady_tracking_error
+    from cpgdesign.verification.run import verify
+
+    m = _manifest(GENERATED / "physical_load" / "double")
+    r = verify(GENERATED / "physical_load" / "double", scenario="nominal", build_dir=tmp_path,
+               with_without=False).document.to_dict()
+    assert m["sampled"]["tracking_error"] == pytest.approx(r["tracking_error"], rel=0.02)
+    # the design layer's prediction (its own discrete step, no envelope) is the certificate's to its substeps
+    assert steady_tracking_error(_doc("physical_load"), m["dt"]) == pytest.approx(m["sampled"]["tracking_error"],
+                                                                                    rel=0.02)
+
+
+def test_codegen_refuses_a_design_whose_sampled_loop_tracks_off_the_limit(run_cli, write_spec, tmp_path):
+    """The heavily damped load of tests/design/design_rio_choose_test.py HEAVY_DAMPING with the largest feasible delta
+    given: every continuous condition holds, the C at 1 ms tracks 1.0016e-3 in verify --scenario nominal."""
+    spec = write_spec("""
+        name = "heavy"
+        [plant]
+        m = 0.8427
+        d = 25.58
+        k = 0.0
+        [target]
+        amplitude = 0.2412
+        omega = 2.234
+        [human]
+        alpha = 0.63
+        beta = -0.72
+        [rio]
+        delta = 24.2968
+        varpi = 14.5869
+    """)
+    assert run_cli("rio", "design", str(spec), "--out", str(tmp_path / "d")).status == ExitCode.OK
+    out = tmp_path / "c"
+    r = run_cli("codegen", str(tmp_path / "d" / "design.json"), "--out", str(out))
+    assert r.status == ExitCode.NOT_VERIFIED and not out.exists()
+    assert "steady tracking error at dt = 0.001 s is 0.001" in r.err and "> 0.001" in r.err

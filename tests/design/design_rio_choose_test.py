@@ -21,7 +21,10 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from cpgdesign.design.errors import NoDesignError
-from cpgdesign.design.rio.choose import DELTA_CAP, SWITCH_ON_SAFETY, choose_rio, needs_choice
+from cpgdesign.design.analysis.sample_map import steady_tracking_error
+from cpgdesign.design.models.sampled_world import TRACKING_MAX
+from cpgdesign.design.rio.choose import (DELTA_CAP, SWITCH_ON_SAFETY, TARGET_DT, TRACKING_SAFETY, choose_rio,
+                                         needs_choice)
 from cpgdesign.design.rio.design import design_rio
 from cpgdesign.design.rio.hints import varpi_ranges_17
 from cpgdesign.design.rio.switch_on import DEVIATION_MAX, engage_keeps_state, switch_on_deviation
@@ -157,6 +160,12 @@ LIGHT_LOADS = [dict(m=1.0, d=1.0, k=0.0, a=0.5, w=1.0, af=0.0, beta=-2.0),
                dict(m=0.5, d=1.0, k=0.0, a=0.5, w=1.0, af=0.0, beta=-2.5)]
 
 
+#: A heavily damped light load (hypothesis's draw in a sweep of random loads): the largest feasible delta (24.3,
+#: net damping d - alpha - delta = 0.65) passed every continuous check, but its C at 1 ms tracked 1.0016e-3 in
+#: verify --scenario nominal (the limit 1e-3): the force a sample late. The choice now ladders delta down.
+HEAVY_DAMPING = dict(m=0.8427, d=25.58, k=0.0, a=0.2412, w=2.234, af=0.63 / 25.58, beta=-0.72)
+
+
 def _random_load(m, d, k, a, w, af, beta):
     return dict(name="rand", plant=dict(m=m, d=d, k=k), target=dict(amplitude=a, omega=w),
                 human=dict(alpha=af * d, beta=beta))
@@ -168,6 +177,7 @@ def _random_load(m, d, k, a, w, af, beta):
 @given(m=st.floats(0.2, 5.0), d=st.floats(1.0, 30.0), k=st.sampled_from([0.0, 2.0, 20.0]),
        a=st.floats(0.1, 0.8), w=st.floats(0.5, 4.0), af=st.floats(0.0, 0.3), beta=st.floats(-3.0, -0.1))
 @example(**LIGHT_LOADS[0])
+@example(**HEAVY_DAMPING)
 def test_random_new_loads_get_a_design_that_survives_switch_on(m, d, k, a, w, af, beta):
     """(16) holds for every drawn load (beta < 0 <= k, alpha <= 0.3 d): the choice must give a verified design
     whose continuous switch-on transient (the C's engage policy) passes with the choice's safety factor."""
@@ -178,6 +188,9 @@ def test_random_new_loads_get_a_design_that_survives_switch_on(m, d, k, a, w, af
     on = switch_on_deviation(m, d, k, af * d, beta, a, w, des.g, des.h, des.mu, ch.varpi,
                              keeps_state=engage_keeps_state(des.orbit.forced_floquet_max))
     assert on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX
+    # the sampled loop's steady tracking at 1 ms, recomputed here from the design document
+    te = steady_tracking_error(des.document(), TARGET_DT)
+    assert te == des.sampled_tracking["tracking_error"] and te <= TRACKING_SAFETY * TRACKING_MAX
 
 
 def test_the_choice_reaches_0_9_of_the_reference_on_a_light_load():

@@ -60,7 +60,7 @@ def test_every_module_of_the_design_layer_is_measured():
 
 def test_every_module_of_codegen_is_measured():
     assert CODEGEN / "discrete.py" in MODULES and CODEGEN / "envelope.py" in MODULES
-    assert CODEGEN / "sampled.py" in MODULES and CODEGEN / "sample_map.py" in MODULES
+    assert CODEGEN / "sampled.py" in MODULES and CODEGEN / "rounding.py" in MODULES
 
 
 @pytest.mark.parametrize("path", [p for p in MODULES if _rel(p) not in EXCEPTIONS], ids=_rel)

@@ -314,7 +314,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             if (offset_max[i] > 0.0f) {  /* two first-order stages: the running mean of z[i] */
                 s->z_lp[i] = s->z_lp[i] + (PHYSICAL_LOAD_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
                 s->z_mean[i] = s->z_mean[i] + (PHYSICAL_LOAD_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
-                if (fabsf(s->z_mean[i]) > offset_max[i]) {
+                if ((fabsf(s->z_mean[i]) > offset_max[i]) && force_on) {  /* an offset with no force is harmless */
                     offset = true;
                 }
             }

@@ -72,7 +72,8 @@
  *   at least the soft start), the accepted z[i] passes
  *   through two first-order low-pass stages of gain PHYSICAL_LOAD_OFFSET_RATE per sample (time
  *   constant 6.3662 s each, from 0 at init and engage); a running mean with
- *   |mean| > PHYSICAL_LOAD_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
+ *   |mean| > PHYSICAL_LOAD_OFFSET_MAX_<i> (> 0) while some |last u| >= PHYSICAL_LOAD_STUCK_FORCE raises
+ *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > PHYSICAL_LOAD_X_MAX_<j> raises FAULT.
  * FAULT is latched until physical_load_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over PHYSICAL_LOAD_FAULT_RAMP samples (not stepped).

@@ -321,7 +321,7 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
                 s->z_lp[i] = s->z_lp[i] + (THESIS_SEC26_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
                 s->z_mean[i] = s->z_mean[i] + (THESIS_SEC26_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
-                if (fabs(s->z_mean[i]) > offset_max[i]) {
+                if ((fabs(s->z_mean[i]) > offset_max[i]) && force_on) {  /* an offset with no force is harmless */
                     offset = true;
                 }
             }

@@ -73,7 +73,8 @@
  *   at least the soft start), the accepted z[i] passes
  *   through two first-order low-pass stages of gain THESIS_SEC26_OFFSET_RATE per sample (time
  *   constant 5 s each, from 0 at init and engage); a running mean with
- *   |mean| > THESIS_SEC26_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
+ *   |mean| > THESIS_SEC26_OFFSET_MAX_<i> (> 0) while some |last u| >= THESIS_SEC26_STUCK_FORCE raises
+ *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > THESIS_SEC26_X_MAX_<j> raises FAULT.
  * FAULT is latched until thesis_sec26_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_SEC26_FAULT_RAMP samples (not stepped).

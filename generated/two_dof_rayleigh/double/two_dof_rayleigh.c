@@ -498,7 +498,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
                 s->z_lp[i] = s->z_lp[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
                 s->z_mean[i] = s->z_mean[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
-                if (fabs(s->z_mean[i]) > offset_max[i]) {
+                if ((fabs(s->z_mean[i]) > offset_max[i]) && force_on) {  /* an offset with no force is harmless */
                     offset = true;
                 }
             }

@@ -74,7 +74,8 @@
  *   at least the soft start), the accepted z[i] passes
  *   through two first-order low-pass stages of gain TWO_DOF_RAYLEIGH_OFFSET_RATE per sample (time
  *   constant 4 s each, from 0 at init and engage); a running mean with
- *   |mean| > TWO_DOF_RAYLEIGH_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
+ *   |mean| > TWO_DOF_RAYLEIGH_OFFSET_MAX_<i> (> 0) while some |last u| >= TWO_DOF_RAYLEIGH_STUCK_FORCE raises
+ *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT.
  * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).

@@ -8,13 +8,17 @@ period of it (:func:`run_period`) and its monodromy (:func:`monodromy`); the per
 orbit of a certified sample time with its per-sample Jacobians (:func:`sampled_orbit`) and the plant part of the
 map as numbers (:func:`plant_sample_map`), which the float rounding bound (:mod:`cpgdesign.codegen.rounding`)
 uses.  :mod:`cpgdesign.codegen.sampled` builds the certificate on them and re-exports the public names.
+
+The steady tracking error of the sampled loop (:func:`tracking_error`) is read off the orbit: the verification
+scenarios' ``tracking_error`` (``sum (z_k - z_d(t_k))^2 / sum z_d(t_k)^2``) of a run that has settled on it.  The
+design layer predicts it for a design at a sample time with its own discrete step (:func:`steady_tracking_error`,
+what the RIO choice checks before it commits); codegen's certificate takes it with the generated step.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -23,11 +27,9 @@ from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.analysis.shooting import newton_shooting
 from cpgdesign.design.models.sampled_world import SampledWorld
 
-if TYPE_CHECKING:
-    from .sampled import SampledPoint
-
 __all__ = ["SampleMap", "sample_map", "run_period", "monodromy", "periodic_orbit", "multipliers", "point_map",
-           "SampledOrbit", "sampled_orbit", "plant_sample_map", "PLANT_STEP", "NEWTON_TOL", "NEWTON_MAX"]
+           "SampledOrbit", "sampled_orbit", "plant_sample_map", "tracking_error", "steady_tracking_error", "PLANT_STEP",
+           "NEWTON_TOL", "NEWTON_MAX"]
 
 #: Largest ``|lambda| h`` of one plant RK4 substep (``lambda`` the plant's fastest eigenvalue).
 PLANT_STEP = 0.05
@@ -250,3 +252,48 @@ def plant_sample_map(world: SampledWorld, orbit: SampledOrbit):
     jac = np.asarray(mp.J(np.zeros(3 * n), mp.W[:, 0]), dtype=float)
     w = np.asarray(mp.F.map(p.samples)(np.zeros((3 * n, p.samples)), mp.W)[0], dtype=float)[: 2 * n]
     return jac[: 2 * n, : 2 * n], jac[: 2 * n, 2 * n:], w
+
+
+def tracking_error(world: SampledWorld, X: np.ndarray, dt: float, N: int) -> float | None:
+    """The steady tracking error of the sampled loop on its orbit ``X`` (module notes); None without a target.
+
+    ``sum_k |z_k - z_d(t_k)|^2 / sum_k |z_d(t_k)|^2`` over the ``N`` samples of one period, ``t_k = k dt``
+    (the world's orbit starts at ``t = 0``), every DOF together: the scenarios' ``tracking_error``.
+    """
+    if world.target is None:
+        return None
+    t = np.arange(N) * dt
+    zd = np.asarray(world.target(t), dtype=float).reshape(world.n, N)
+    z = np.asarray(X, dtype=float)[: world.n, :N]
+    return float(np.sum((z - zd) ** 2) / np.sum(zd**2))
+
+
+def steady_tracking_error(doc, dt: float, substeps: int = 1) -> float | None:
+    """The design layer's prediction of the sampled loop's steady tracking error at ``dt`` (module notes).
+
+    The design's world (its kind's :attr:`~cpgdesign.design.kinds.ControllerKind.sampled_world`) closed with the
+    design's controller stepped as the generated C steps it (:func:`~cpgdesign.design.models.controller.discrete_step`,
+    ``substeps`` RK4 steps a sample, the kind's output rule), without the envelope (on the orbit it does not act).
+    None when the design has no target or the sampled loop has no periodic orbit.
+
+    Parameters
+    ----------
+    doc : DesignDocument
+    dt : float
+        Sample time (s).
+    substeps : int
+        RK4 steps of the controller a sample.
+    """
+    from cpgdesign.design.kinds import kind_of
+    from cpgdesign.design.models.controller import controller_of, discrete_output, discrete_step
+
+    world = kind_of(doc).sampled_world(doc)
+    if world is None or world.target is None:
+        return None
+    ctrl = controller_of(doc)
+    step = discrete_step(ctrl.f, ctrl.h, dt, substeps, output=discrete_output(doc.controller))
+    N = max(1, round(world.period / dt))
+    rate = float(np.abs(np.linalg.eigvals(world.A)).max())
+    S = max(2, math.ceil(dt * rate / PLANT_STEP - 1e-12))
+    X, _, _, problem = periodic_orbit(world, sample_map(world, step, world.period / N, N, S))
+    return None if problem is not None else tracking_error(world, X, world.period / N, N)
