@@ -17,10 +17,15 @@ from cpgdesign.design.documents import AHODesignDocument
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.models.aho import entrainment_target, modal_transform
 
+from cpgdesign.design.models.worlds import World
 from .cosim import Phase, Scenario, Window
 from .scenario_base import MEASURE_PERIODS, ScenarioDefinition
 
-__all__ = ["AHONominal", "Fig33", "Fig34", "FIG34_PLANT"]
+__all__ = ["AHONominal", "Fig33", "Fig34", "FIG34_PLANT", "FIG33_REFERENCE"]
+
+#: Thesis sec. 3.6.2 (Fig. 3.3): the world of the bundled thesis_fig33 design (amplitude 1, natural frequency 2), the
+#: reference of the scenario's initial state.
+FIG33_REFERENCE = World(m=1.0, d=2.0, k=4.0, alpha=0.0, beta=0.0, a=1.0, omega=2.0)
 
 #: Thesis sec. 3.6.3 (Fig. 3.4): M, D, K and the targeted mode.
 FIG34_PLANT = {
@@ -119,20 +124,53 @@ class AHONominal(_AHOScenario):
 
 
 class Fig33(_AHOScenario):
-    """``fig33``: thesis Fig. 3.3, ``(m, d, k) = (1, 2, 4)`` switching to ``(1, 5, 16)`` at 30 s.
+    """``fig33``: thesis Fig. 3.3, the plant switching under the AHO: the design's own ``[[plant_schedule]]``.
 
-    From ``z(0) = z'(0) = 1``, 60 s; windows: the last 10 periods (``omega = 4``) and the 5
-    before the switch (``omega = 2``).
+    The thesis: ``(m, d, k) = (1, 2, 4)`` switching to ``(1, 5, 16)`` at 30 s, from
+    ``z(0) = z'(0) = 1``, 60 s; windows: the last 10 periods (``omega = 4``) and the 5 before
+    the switch (``omega = 2``).  That switch is the bundled thesis_fig33 spec's
+    ``[[plant_schedule]]``, which its design's envelope covers (the output limit takes every
+    entry's orbit).  So the scenario runs a design's own schedule: its plant, then each entry
+    from its time on, the run as long again as the last phase before the last switch (60 s for
+    the thesis), from ``z(0) = a``, ``z'(0) = a omega_n / 2`` (the thesis's start in the ratio
+    of the design's amplitude and natural frequency to the thesis design's 1 and 2: the
+    thesis's run, bit for bit, on thesis_fig33).  Windows: 5 natural periods before each
+    switch, the last 10 periods of the run (headline).  A 1-DOF AHO with a plant and a
+    schedule; a design without a schedule is refused (exit 2) naming the spec's table: Fig.
+    3.3's switch run on a design that was not made for it leaves its envelope (a plant whose
+    natural frequency doubles needs several times the force its orbit does).
     """
 
     name = "fig33"
-    description = "thesis Fig. 3.3: (1, 2, 4) -> (1, 5, 16) at 30 s"
-    source = "thesis sec. 3.6.2, Fig. 3.3"
+    description = "thesis Fig. 3.3: the design's [[plant_schedule]] (thesis: (1, 2, 4) -> (1, 5, 16) at 30 s)"
+    source = "thesis sec. 3.6.2, Fig. 3.3 (the design's plant schedule)"
 
     def build(self, doc: AHODesignDocument) -> Scenario:
-        one = lambda v: np.array([[float(v)]])  # noqa: E731
-        schedule = [(0.0, one(1), one(2), one(4)), (30.0, one(1), one(5), one(16))]
-        return self._aho(doc, schedule, np.ones(2), 60.0, [5, MEASURE_PERIODS])
+        w = _aho_world(doc, self.name)
+        if doc.plant is None or not doc.plant_schedule:
+            raise SpecError(f"--scenario {self.name}: runs the design's plant schedule (thesis Fig. 3.3's switch); "
+                            "this design has none: give the spec a [[plant_schedule]] table, so its envelope "
+                            "covers the plants it switches to")
+        entries = sorted(doc.plant_schedule, key=lambda e: float(e.t))
+        schedule = [(0.0, doc.plant.M, doc.plant.D, doc.plant.K)] + [(float(e.t), e.M, e.D, e.K) for e in entries]
+        times = [float(p[0]) for p in schedule]
+        t_end = times[-1] + (times[-1] - times[-2])
+        xp0 = np.array([1.0 * (w.a / FIG33_REFERENCE.a),
+                        1.0 * ((w.a * w.omega) / (FIG33_REFERENCE.a * FIG33_REFERENCE.omega))])
+        return self._aho(doc, [(t, *(np.atleast_2d(np.asarray(x, dtype=float)) for x in mats))
+                               for t, *mats in schedule], xp0, t_end, [5] * len(entries) + [MEASURE_PERIODS])
+
+
+def _aho_world(doc: AHODesignDocument, name: str) -> World:
+    """The world of a 1-DOF AHO design: its plant (or the modal plant ``z'' + d z' + omega^2 z = u``), its amplitude,
+    the plant's natural frequency ``sqrt(k / m)``; :class:`SpecError` for an n-DOF AHO."""
+    if doc.n_dof != 1:
+        raise SpecError(f"--scenario {name}: needs a 1-DOF AHO (this design has n = {doc.n_dof})")
+    if doc.plant is not None:
+        m, d, k = (float(np.asarray(getattr(doc.plant, q), dtype=float).ravel()[0]) for q in ("M", "D", "K"))
+    else:
+        m, d, k = 1.0, float(doc.modal.d), float(doc.modal.omega) ** 2
+    return World(m=m, d=d, k=k, alpha=0.0, beta=0.0, a=float(doc.params.amplitude), omega=math.sqrt(k / m))
 
 
 class Fig34(_AHOScenario):

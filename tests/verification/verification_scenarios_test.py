@@ -141,8 +141,12 @@ def test_fig33_default_u_max_covers_the_switch(tmp_path):
         assert r["windows"][w]["tracking_error"] <= 1e-2
 
 
-def test_fig33_design_orbit_limit_saturates_after_the_switch(tmp_path):
-    """A design.json without plant_schedule (older files) keeps 2 x the design orbit's force, below alpha omega d."""
+def test_fig33_is_refused_for_a_design_whose_envelope_has_no_schedule(tmp_path):
+    """A design.json without plant_schedule (older files) keeps 2 x the design orbit's force, below alpha omega d
+    after Fig. 3.3's switch: the C saturated there (measured before the scenario ran the design's own schedule), so
+    fig33 refuses such a design by name (exit 2) instead of running it outside its envelope."""
+    from cpgdesign.design.errors import SpecError
+
     doc = json.loads((GENERATED / "thesis_fig33" / "design.json").read_text())
     del doc["plant"], doc["plant_schedule"]
     (tmp_path / "design.json").write_text(json.dumps(doc))
@@ -150,10 +154,8 @@ def test_fig33_design_orbit_limit_saturates_after_the_switch(tmp_path):
     manifest = json.loads((tmp_path / "float" / "manifest.json").read_text())
     needed = doc["params"]["amplitude"] * 4.0 * 5.0
     assert manifest["u_max"] < needed
-    r = verify(tmp_path / "float", scenario="fig33", build_dir=tmp_path / "b", with_without=False).report
-    assert r["pass"] is False
-    assert r["status_counts"]["SATURATED"] > 0
-    assert r["windows"]["before t = 30"]["tracking_error"] <= 1e-2  # fine before the switch
+    with pytest.raises(SpecError, match=r"plant_schedule"):
+        verify(tmp_path / "float", scenario="fig33", build_dir=tmp_path / "b", with_without=False)
 
 
 def test_fig33_entrains_both_plants_with_room_to_act(tmp_path):

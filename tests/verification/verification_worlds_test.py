@@ -163,3 +163,17 @@ def test_the_choices_table_2_1_check_predicts_the_scenario_on_the_c(tmp_path):
     bad = table_2_1_check(light, 0.9)
     assert not bad["passes"] and bad["peak_ratio"] > PEAK_MAX and bad["effort_ratio"] > EFFORT_MAX
     assert "Table 2.1" in bad["why"]
+
+
+# ----------------------------------------------------------------------------- the AHO's Fig. 3.3
+def test_fig33_runs_the_designs_plant_schedule_and_refuses_a_design_without_one():
+    """thesis_fig33's own schedule is Fig. 3.3's (sec. 3.6.2: (1, 2, 4) -> (1, 5, 16) at 30 s, z(0) = z'(0) = 1,
+    60 s); a design with no [[plant_schedule]] gets exit 2 naming the table, not a run outside its envelope."""
+    from cpgdesign.design.errors import SpecError
+
+    doc = json.loads((GENERATED / "thesis_fig33" / "design.json").read_text())
+    sc = build_scenario("fig33", doc)
+    assert [(p.t, p.M[0, 0], p.D[0, 0], p.K[0, 0]) for p in sc.phases] == [(0.0, 1.0, 2.0, 4.0), (30.0, 1.0, 5.0, 16.0)]
+    assert tuple(sc.xp0) == (1.0, 1.0) and sc.t_end == 60.0
+    with pytest.raises(SpecError, match=r"fig33: .*\[\[plant_schedule\]\]"):
+        build_scenario("fig33", {k: v for k, v in doc.items() if k != "plant_schedule"})
