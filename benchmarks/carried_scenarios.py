@@ -14,7 +14,7 @@ A load the choice refuses (exit 3: no RIO meets the conditions, named) is counte
 limits, not a verification failure.
 
 Run: ``.venv/bin/python benchmarks/carried_scenarios.py [--loads N] [--seed S]`` (about a minute a load on
-2 cores; the tests run two loads, tests/verification/verification_worlds_test.py).
+2 cores; the tests run the load that first failed, tests/verification/verification_worlds_test.py).
 """
 
 from __future__ import annotations

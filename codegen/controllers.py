@@ -87,7 +87,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.models.controller import RIO_U_MAX_FACTOR
+from cpgdesign.design.models.controller import RIO_U_MAX_FACTOR, rio_u_max
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.spec.parse import name_problem
 
@@ -312,7 +312,7 @@ def _rio_mode_orbit(h: float, mu: float, varpi: float, a: float, omega: float):
 def _rio_u_max(u_peak: float, bound: float, peak_text: str, bound_text: str) -> tuple[float, str]:
     """The RIO's default limit (module notes) and the header's sentence about it."""
     capped = RIO_U_MAX_FACTOR * u_peak >= bound
-    u_max = stated(min(RIO_U_MAX_FACTOR * u_peak, bound))
+    u_max = stated(rio_u_max(u_peak, bound))
     text = (f"{RIO_U_MAX_FACTOR:g} x the largest force on the design orbit, {peak_text} = {u_peak:.6g}, "
             f"capped at {bound_text} = {bound:.6g} (the largest force the RIO can produce)")
     text += ": the cap applies" if capped else ""

@@ -305,6 +305,12 @@ class DiscreteController:
                                u_last=np.zeros(self.nz), held=np.zeros(self.nz, dtype=int),
                                valid=np.zeros(self.nz, dtype=int), fault=0, ramp=0)
 
+    @cached_property
+    def offset_needs_force(self) -> bool:
+        """The offset test latches only while the force is on (the kind's
+        :attr:`~cpgdesign.design.kinds.ControllerKind.offset_needs_force`)."""
+        return kind_of(self.controller).offset_needs_force
+
     @property
     def engage_keeps_state(self) -> bool:
         """``<NAME>_ENGAGE_KEEPS_STATE``: ``<name>_engage`` keeps the state (True) or is ``<name>_init``.
@@ -379,13 +385,13 @@ class DiscreteController:
         z = np.asarray(z, dtype=float).reshape(self.nz)
         if s.fault:
             return s, self._ramp(s), bits["FAULT"]
-        status, fault, stuck, z_in = self._screen(s, z)
+        force_on = s.u_last is not None and bool(np.any(np.abs(s.u_last) >= env.stuck_force))  # from the last output
+        status, fault, stuck, z_in = self._screen(s, z, force_on)
         if stuck:
             return self._latch(s, status | bits["SENSOR_STUCK"])
         if fault:
             return self._latch(s, status)
-        gate = (not kind_of(self.controller).offset_needs_force  # the kind's rule; force_on as _screen's
-                or (s.u_last is not None and bool(np.any(np.abs(s.u_last) >= env.stuck_force))))
+        gate = force_on or not self.offset_needs_force
         if s.soft >= env.offset_arm and self._offset(s, z_in) and gate:
             return self._latch(s, status | bits["SENSOR_OFFSET"])
         xn, u = self.evaluate_step(s.x, z_in)
@@ -406,12 +412,12 @@ class DiscreteController:
             s.u_last = out.copy()
         return s, out, status
 
-    def _screen(self, s: ControllerState, z: np.ndarray) -> tuple[int, bool, bool, np.ndarray]:
-        """The input screening, DOF by DOF in the C's order: ``(status, fault, stuck, z_in)``, ``s`` advanced."""
+    def _screen(self, s: ControllerState, z: np.ndarray, force_on: bool) -> tuple[int, bool, bool, np.ndarray]:
+        """The input screening, DOF by DOF in the C's order: ``(status, fault, stuck, z_in)``, ``s`` advanced
+        (``force_on``: some ``|u_last|`` at least ``stuck_force``, the stuck test's and the offset test's gate)."""
         bits, env = STATUS_BITS, self.envelope
         status, fault, stuck = 0, False, False
         z_in = np.empty(self.nz)
-        force_on = s.u_last is not None and bool(np.any(np.abs(s.u_last) >= env.stuck_force))
         for i in range(self.nz):
             zi = float(z[i])
             ok = math.isfinite(zi) and abs(zi) <= env.z_max[i]

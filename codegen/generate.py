@@ -226,7 +226,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         param_lines=_param_lines(dc.continuous.description, real),
         state_fields=_state_fields(dc.name, NAME, dc), fabs="fabs" if real == "double" else "fabsf",
         **_envelope_context(dc, NAME), engage_keeps_state=dc.engage_keeps_state,
-        offset_needs_force=kind_of(dc.controller).offset_needs_force,
+        offset_needs_force=dc.offset_needs_force,
         engage_lines=textwrap.wrap(_engage_text(dc), width=92, break_long_words=False, break_on_hyphens=False),
         output_text=("the state at the start of the sample, before the state advances"
                      if discrete_output(dc.controller) == "start" else

@@ -157,8 +157,7 @@ class Fig33(_AHOScenario):
         t_end = times[-1] + (times[-1] - times[-2])
         xp0 = np.array([1.0 * (w.a / FIG33_REFERENCE.a),
                         1.0 * ((w.a * w.omega) / (FIG33_REFERENCE.a * FIG33_REFERENCE.omega))])
-        return self._aho(doc, [(t, *(np.atleast_2d(np.asarray(x, dtype=float)) for x in mats))
-                               for t, *mats in schedule], xp0, t_end, [5] * len(entries) + [MEASURE_PERIODS])
+        return self._aho(doc, schedule, xp0, t_end, [5] * len(entries) + [MEASURE_PERIODS])
 
 
 def _aho_world(doc: AHODesignDocument, name: str) -> World:

@@ -21,9 +21,9 @@ from .cosim import Phase, Scenario, Window
 from .metrics import switch_on_metrics, switch_on_span_metrics, window_metrics
 from .scenario_base import MEASURE_PERIODS, TRACKING_CHECKS, ScenarioDefinition, ScenarioRun
 from .signals import adapting_feedforward, feedforward_functions, rio_feedforward, scalar_phase
-from cpgdesign.design.models.worlds import (PAPER_FIG2_REFERENCE, PHYSICAL_LOAD_EXPERIMENT, PHYSICAL_LOAD_REFERENCE, TABLE_2_1_NOMINAL,
-                     TABLE_2_1_PERTURBED, TABLE_2_1_REFERENCE_FLOQUET, carry, design_world, settling_stretch,
-                     time_scale)
+from cpgdesign.design.models.worlds import (PHYSICAL_LOAD_EXPERIMENT, PHYSICAL_LOAD_REFERENCE, TABLE_2_1_NOMINAL,
+                                            TABLE_2_1_PERTURBED, TABLE_2_1_REFERENCE_FLOQUET, carry, design_world,
+                                            settling_stretch, time_scale)
 
 __all__ = ["RIONominal", "ThesisTable21", "PaperFig2", "PhysicalLoad", "SwitchOn", "RIOModalNominal", "RIOModalSwitchOn",
            "modal_world",
@@ -31,7 +31,7 @@ __all__ = ["RIONominal", "ThesisTable21", "PaperFig2", "PhysicalLoad", "SwitchOn
            "ADAPTATION_PERIODS", "SWITCH_ON_DEVIATION_MAX"]
 
 #: Paper (23): G_m = 1/(1.12 s + 22.5), D_m = -(0.056 s + 3.33): m, d, k of (1) (the experiment's plant of
-#: :data:`~.worlds.PHYSICAL_LOAD_EXPERIMENT`, for the paper's own design).
+#: :data:`~cpgdesign.design.models.worlds.PHYSICAL_LOAD_EXPERIMENT`, for the paper's own design).
 PHYSICAL_LOAD_PLANT = (PHYSICAL_LOAD_EXPERIMENT.m, PHYSICAL_LOAD_EXPERIMENT.d, PHYSICAL_LOAD_EXPERIMENT.k)
 
 #: Paper Fig. 11: the RIO is switched on at this time (s) in the physical-load experiment.
@@ -61,7 +61,7 @@ def _settle_periods(doc) -> int:
 
 
 def physical_load_world(doc) -> tuple:
-    """``physical_load``'s world carried to the design's (:mod:`.worlds`) and its switch-on time.
+    """``physical_load``'s world carried to the design's (:mod:`cpgdesign.design.models.worlds`) and its switch-on time.
 
     The plant of model (23) in its ratio to the rounded plant the paper designed for
     (``m`` x 1.176 / 1.18, ``d`` x 25.83 / 25.8, the design's ``k``), the design's human and
@@ -120,7 +120,7 @@ class RIONominal(_RIOScenario):
 
 
 class ThesisTable21(_RIOScenario):
-    """``thesis_table_2_1``: thesis sec. 2.6, Table 2.1, carried to the design's world (:mod:`.worlds`).
+    """``thesis_table_2_1``: thesis sec. 2.6, Table 2.1, carried to the design's world (:mod:`cpgdesign.design.models.worlds`).
 
     The thesis: ``m = 1, k = 1``; nominal ``d = 10, alpha = beta = 0, z_d = sin 2t`` for
     ``t < 30``; from ``t = 30`` on ``d = 15, alpha = 3, beta = 0.5``; ``z_d`` and the human
@@ -131,10 +131,10 @@ class ThesisTable21(_RIOScenario):
 
     For a design of another world the nominal phase is the design's own plant, human and
     target, and the perturbed one stands to it as Table 2.1's stands to the thesis's nominal
-    (:data:`~.worlds.TABLE_2_1_NOMINAL`, :func:`~.worlds.carry`): ``d`` x 1.5, the net damping
+    (:data:`~cpgdesign.design.models.worlds.TABLE_2_1_NOMINAL`, :func:`~cpgdesign.design.models.worlds.carry`): ``d`` x 1.5, the net damping
     ``d - alpha`` x 1.2, the net stiffness ``k - beta`` x 0.5, the amplitude x 2, the frequency
     x 0.6, the times in periods of ``z_d`` (30 s = 30 / pi of them) and stretched by the design's
-    settling against the thesis design's (:func:`~.worlds.settling_stretch`: a slower loop gets
+    settling against the thesis design's (:func:`~cpgdesign.design.models.worlds.settling_stretch`: a slower loop gets
     its phases long enough to settle, up to 10x).  On the thesis_sec26 design it is the thesis's
     run, bit for bit.
     """
@@ -180,7 +180,7 @@ class PaperFig2(_RIOScenario):
     state is not in the text), the Fig. 2 controllers ``(h, mu, varpi) = (0.5, 1.01, 5)``,
     ``g = delta mu (varpi^2 - omega_d^2) / (4 h varpi)`` with ``delta`` 9 or 11, built by
     :func:`paper_fig2_design`, ``omega_d = 1``.  Carried to the design's world
-    (:data:`~.worlds.PAPER_FIG2_REFERENCE`): the design's plant from ``z(0) = a``, 20 periods
+    (:data:`~cpgdesign.design.models.worlds.PAPER_FIG2_REFERENCE`): the design's plant from ``z(0) = a``, 20 periods
     of ``z_d`` (the Fig. 2 designs' world is the paper's: its run, bit for bit).  Measured
     over the last 10 periods: "convergent" (paper) is checked as settled, the peak ``|z|``
     of the window's two halves equal to ``1e-3 z(0)``, and bounded, ``|z| <= 10 z(0)``.
@@ -196,7 +196,7 @@ class PaperFig2(_RIOScenario):
 
     def build(self, doc: RIODesignDocument) -> Scenario:
         self.params(doc)
-        w = carry(PAPER_FIG2_REFERENCE, PAPER_FIG2_REFERENCE, design_world(doc))  # the design's own plant
+        w = design_world(doc)  # Fig. 2 keeps its reference's plant: the design's own (design/models/worlds.py)
         T = 2 * math.pi / w.omega
         t_end = self.soft_start_time(doc) + 20 * T
         return self._scenario(n=1, t_end=t_end, phases=(scalar_phase(0.0, w.m, w.d, w.k),),

@@ -28,7 +28,7 @@ from cpgdesign.design.analysis.shooting import newton_shooting
 from cpgdesign.design.models.sampled_world import SampledWorld
 
 __all__ = ["SampleMap", "sample_map", "run_period", "monodromy", "periodic_orbit", "multipliers", "point_map",
-           "SampledOrbit", "sampled_orbit", "plant_sample_map", "tracking_error", "steady_tracking_error", "PLANT_STEP",
+           "SampledOrbit", "sampled_orbit", "plant_sample_map", "plant_substeps", "tracking_error", "steady_tracking_error", "PLANT_STEP",
            "NEWTON_TOL", "NEWTON_MAX"]
 
 #: Largest ``|lambda| h`` of one plant RK4 substep (``lambda`` the plant's fastest eigenvalue).
@@ -153,9 +153,14 @@ def multipliers(world: SampledWorld, mp: SampleMap, X) -> tuple[float, np.ndarra
 def point_map(world: SampledWorld, dc, dt: float, N: int):
     """The controller step at ``dt``, the plant substeps and the sample map of one certified sample time."""
     step = dc.step_at(dt)
-    rate = float(np.abs(np.linalg.eigvals(world.A)).max())
-    S = max(2, math.ceil(dt * rate / PLANT_STEP - 1e-12))
+    S = plant_substeps(world, dt)
     return step, S, sample_map(world, step, dt, N, S)
+
+
+def plant_substeps(world: SampledWorld, dt: float) -> int:
+    """Plant RK4 substeps a sample: ``|lambda| h <= PLANT_STEP`` for the plant's fastest eigenvalue, at least 2."""
+    rate = float(np.abs(np.linalg.eigvals(world.A)).max())
+    return max(2, math.ceil(dt * rate / PLANT_STEP - 1e-12))
 
 
 @dataclass(frozen=True)
@@ -293,7 +298,6 @@ def steady_tracking_error(doc, dt: float, substeps: int = 1) -> float | None:
     ctrl = controller_of(doc)
     step = discrete_step(ctrl.f, ctrl.h, dt, substeps, output=discrete_output(doc.controller))
     N = max(1, round(world.period / dt))
-    rate = float(np.abs(np.linalg.eigvals(world.A)).max())
-    S = max(2, math.ceil(dt * rate / PLANT_STEP - 1e-12))
-    X, _, _, problem = periodic_orbit(world, sample_map(world, step, world.period / N, N, S))
-    return None if problem is not None else tracking_error(world, X, world.period / N, N)
+    dtp = world.period / N
+    X, _, _, problem = periodic_orbit(world, sample_map(world, step, dtp, N, plant_substeps(world, dtp)))
+    return None if problem is not None else tracking_error(world, X, dtp, N)

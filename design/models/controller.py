@@ -36,12 +36,18 @@ from cpgdesign.design.kinds import KINDS, kind_of
 
 __all__ = ["DesignController", "rio_design_controller", "rio_modal_design_controller", "aho_design_controller",
            "rio_of", "rio_modal_of", "aho_of", "controller_of", "discrete_step", "discrete_output", "to_nlsys",
-           "RIO_U_MAX_FACTOR"]
+           "RIO_U_MAX_FACTOR", "rio_u_max"]
 
 
 #: Default RIO output limit of the generated C as a multiple of the largest force on the design orbit, capped at the
 #: RIO's own bound (``cpgdesign.codegen.controllers``' module notes); the RIO choice checks candidates against it.
 RIO_U_MAX_FACTOR = 4.0
+
+
+def rio_u_max(u_peak: float, bound: float) -> float:
+    """The generated C's default RIO output limit: :data:`RIO_U_MAX_FACTOR` x the design orbit's peak force
+    ``u_peak``, capped at the largest force the RIO can produce, ``bound``."""
+    return min(RIO_U_MAX_FACTOR * float(u_peak), float(bound))
 
 @dataclass(frozen=True)
 class DesignController:

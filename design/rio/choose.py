@@ -445,9 +445,10 @@ def _design_ranked(ctx: _Search, ranked: list) -> tuple:
         first = first or (cand, des_c)
         on = _switch_on(ctx, cand, des_c)
         on_ok = on is not None and on["peak_tracking_deviation"] <= SWITCH_ON_SAFETY * DEVIATION_MAX
-        te = _sampled_tracking(des_c) if on_ok else None
+        doc_c = des_c.document() if on_ok else None  # the candidate's design.json, for the two sampled checks
+        te = _sampled_tracking(des_c, doc_c) if on_ok else None
         te_ok = on_ok and te["tracking_error"] is not None and te["tracking_error"] <= te["limit"]
-        t21 = _table_2_1(ctx, des_c) if te_ok else None
+        t21 = _table_2_1(ctx, des_c, doc_c) if te_ok else None
         if te_ok and t21["passes"]:
             chosen, des = cand, des_c
             break
@@ -486,20 +487,20 @@ def _switch_on(ctx: _Search, cand: tuple, des_c) -> dict | None:
     return on
 
 
-def _table_2_1(ctx: _Search, des_c) -> dict:
+def _table_2_1(ctx: _Search, des_c, doc_c) -> dict:
     """The thesis's robustness experiment carried to the load (:mod:`~cpgdesign.design.rio.experiments`), attached."""
     from cpgdesign.design.rio.experiments import table_2_1_check
 
-    des_c.table_2_1 = table_2_1_check(des_c.document(), 1.0 - ctx.margin)
+    des_c.table_2_1 = table_2_1_check(doc_c, 1.0 - ctx.margin)
     return des_c.table_2_1
 
 
-def _sampled_tracking(des_c) -> dict:
+def _sampled_tracking(des_c, doc_c) -> dict:
     """The steady tracking error of the design's sampled loop at :data:`TARGET_DT` (attached to it)."""
     from cpgdesign.design.analysis.sample_map import steady_tracking_error
     from cpgdesign.design.models.sampled_world import TRACKING_MAX
 
-    te = steady_tracking_error(des_c.document(), TARGET_DT)
+    te = steady_tracking_error(doc_c, TARGET_DT)
     des_c.sampled_tracking = {"dt": TARGET_DT, "tracking_error": te, "limit": TRACKING_SAFETY * TRACKING_MAX,
                               "what": "sum (z_k - z_d)^2 / sum z_d^2 on the sampled loop's orbit (the scenarios' "
                                       "tracking_error), the design's controller stepped as the C steps it"}

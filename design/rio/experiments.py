@@ -55,7 +55,7 @@ def table_2_1_check(doc, floquet_limit: float) -> dict:
     """
     from cpgdesign.design.analysis.orbit import rio_orbit
     from cpgdesign.design.errors import NumericalError
-    from cpgdesign.design.models.controller import RIO_U_MAX_FACTOR
+    from cpgdesign.design.models.controller import rio_u_max
     from cpgdesign.design.models.worlds import TABLE_2_1_NOMINAL, TABLE_2_1_PERTURBED, carry, design_world
     from cpgdesign.design.rio.robust import floquet_batch
 
@@ -70,7 +70,7 @@ def table_2_1_check(doc, floquet_limit: float) -> dict:
         return {**out, "passes": False, "why": f"Table 2.1 carried to the load: no orbit of (10) ({exc})"}
     u_design = np.asarray(design_orbit.u_d(p.g), dtype=float).ravel()[:-1]
     u = np.asarray(orb.u_d(p.g), dtype=float).ravel()[:-1]
-    u_max = min(RIO_U_MAX_FACTOR * float(np.abs(u_design).max()), 2 * abs(float(p.g)))
+    u_max = rio_u_max(float(np.abs(u_design).max()), 2 * abs(float(p.g)))
     t = np.arange(u.size) * orb.period / u.size
     th = q.omega * t
     v_o = -q.m * q.a * q.omega**2 * np.sin(th) + q.d * q.a * q.omega * np.cos(th) + q.k * q.a * np.sin(th)
