@@ -7,7 +7,9 @@ Layout, per bundled example spec ``design/spec/examples/<example>.toml`` of :dat
     generated/<example>/float/{...}
 
 The C is generated from the checked-in ``design.json`` (so it is reproducible byte for
-byte on any machine); ``--designs`` first re-runs the design layer on the specs (what
+byte on any machine; the documents' computed figures are written at their keys' stated
+precision, :mod:`cpgdesign.design.documents.precision`, and compared to one quantum of it);
+``--designs`` first re-runs the design layer on the specs (what
 ``rio design`` / ``aho design`` write) to refresh those ``design.json`` files.
 
 Usage::
@@ -32,7 +34,7 @@ from pathlib import Path
 from .generate import generate
 from .settings import REALS, CodegenSettings
 
-__all__ = ["EXAMPLES", "GENERATED", "SPECS", "regenerate", "compare_trees", "run_design", "main"]
+__all__ = ["EXAMPLES", "GENERATED", "SPECS", "regenerate", "compare_trees", "document_differences", "run_design", "main"]
 
 #: Bundled example specs with checked-in generated C (each designed for the kind its spec asks for:
 #: :func:`cpgdesign.design.kinds.kind_for_spec`).
@@ -99,35 +101,42 @@ def _manifest_view(path: Path) -> dict:
     return doc
 
 
-#: ``manifest.json``'s computed figures (the sampled-data certificate, the float rounding bound: eigenvalues
-#: and sums that last-bit differences of BLAS or the CPU move) are compared to this relative precision;
-#: everything else, and every other file (whose computed constants are emitted at
-#: :data:`~cpgdesign.codegen.controllers.STATED_DIGITS` digits), exactly.
-FIGURE_RTOL = 1e-9
+def _document_class(rel: Path, doc):
+    """The document class whose stated precisions compare ``rel`` (None: compare the bytes)."""
+    from cpgdesign.design.documents.design import DESIGN_CLASSES
+    from cpgdesign.design.documents.manifest import ManifestDocument
+
+    if rel.name == "manifest.json":
+        return ManifestDocument
+    if rel.name == "design.json" and isinstance(doc, dict):
+        return DESIGN_CLASSES.get(doc.get("controller"))
+    return None
 
 
-def _figure_differences(a, b, where: str = "") -> list[str]:
-    """Where two JSON values differ: floats beyond :data:`FIGURE_RTOL`, anything else at all."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        if a.keys() != b.keys():
-            return [f"{where or '/'}: keys {sorted(set(a) ^ set(b))}"]
-        return [d for k in a for d in _figure_differences(a[k], b[k], f"{where}/{k}")]
-    if isinstance(a, list) and isinstance(b, list):
-        if len(a) != len(b):
-            return [f"{where}: length {len(a)} != {len(b)}"]
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _figure_differences(x, y, f"{where}[{i}]")]
-    if isinstance(a, float) and isinstance(b, float) and not (isinstance(a, bool) or isinstance(b, bool)):
-        same = a == b or abs(a - b) <= FIGURE_RTOL * max(abs(a), abs(b))
-        return [] if same else [f"{where}: {a!r} != {b!r}"]
-    return [] if a == b and type(a) is type(b) else [f"{where}: {a!r} != {b!r}"]
+def document_differences(rel: Path, a: Path, b: Path) -> list[str]:
+    """Where two written documents differ: floats by more than one quantum of their key's stated precision
+    (:mod:`cpgdesign.design.documents.precision`), anything else at all, environment entries
+    (:data:`ENVIRONMENT_KEYS`) by keys only; a file that is not a document, byte for byte."""
+    if a.read_bytes() == b.read_bytes():
+        return []
+    try:
+        da, db = _manifest_view(a), _manifest_view(b)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return [f"differs: {rel}"]
+    cls = _document_class(rel, da)
+    if cls is None:
+        return [f"differs: {rel}"]
+    found = cls.stated_differences(da, db)
+    return [f"differs: {rel} ({'; '.join(found[:3])})"] if found else []
 
 
 def compare_trees(expected: Path, actual: Path) -> list[str]:
     """Differences between two generated trees (empty when equal).
 
-    Every file is compared byte for byte, except ``manifest.json``: its environment entries
-    (:data:`ENVIRONMENT_KEYS`: tool versions) by keys, its floats to :data:`FIGURE_RTOL`
-    (computed figures), the rest exactly.
+    Every file is compared byte for byte, except the documents (``manifest.json``, ``design.json``):
+    their floats to one quantum of each key's stated precision (a stated figure can fall on either
+    side of a rounding boundary on two machines), their environment entries by keys, the rest
+    exactly (:func:`document_differences`).
     """
     expected, actual = Path(expected), Path(actual)
     files_e = {p.relative_to(expected) for p in expected.rglob("*") if p.is_file() and p.name != "README.md"}
@@ -135,13 +144,7 @@ def compare_trees(expected: Path, actual: Path) -> list[str]:
     diffs = [f"missing from the checked-in tree: {p}" for p in sorted(files_a - files_e)]
     diffs += [f"not generated any more: {p}" for p in sorted(files_e - files_a)]
     for rel in sorted(files_e & files_a):
-        a, b = expected / rel, actual / rel
-        if rel.name == "manifest.json":
-            found = _figure_differences(_manifest_view(a), _manifest_view(b))
-            if found:
-                diffs.append(f"differs: {rel} ({'; '.join(found[:3])})")
-        elif a.read_bytes() != b.read_bytes():
-            diffs.append(f"differs: {rel}")
+        diffs += document_differences(rel, expected / rel, actual / rel)
     return diffs
 
 

@@ -86,7 +86,7 @@ class ResolutionBound:
                          f"change by >= {lo:g}; checked: the last ratio d_(K-1)/d_K >= {lo:g}"
                          f"{'' if self.signed else ' in magnitude'} (or every change below the floor)"),
                 "regime": self.regime, "levels": list(self.levels), "values": list(self.values),
-                "ratios": [float(r) if math.isfinite(r) else None for r in self.ratios],
+                "ratios": [float(r) if math.isfinite(r) and self.regime != "resolved" else None for r in self.ratios],
                 "safety": self.safety, "floor": self.floor, "ratio_range": list(self.ratio_range),
                 "signed": self.signed}
 

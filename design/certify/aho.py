@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cpgdesign.design.documents.precision import BOUND_RTOL
 from cpgdesign.design.errors import NumericalError, SpecError
 
 from .base import Certificate, Recorder, claim, tolerance_checks
@@ -87,7 +88,7 @@ def certify(doc, label: str) -> Certificate:
         tolerance_checks(rec, recorded, des.floquet_bound)
     if des.a1_bound is not None and isinstance(doc.lemma1, dict) and "A1_tolerance" in doc.lemma1:
         rec.value("lemma1.A1_tolerance", doc.lemma1["A1_tolerance"], des.a1_bound.bound,
-                  "the recomputed error bound of the largest |A1 multiplier| is")
+                  "the recomputed error bound of the largest |A1 multiplier| is", rtol=BOUND_RTOL)
     if des.controller is not None and doc.modal is not None:
         c, tgt = des.controller, des.target
         rec.value("modal.t_in", doc.modal.t_in, c.t_in)

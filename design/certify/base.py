@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cpgdesign.design.documents.precision import BOUND_RTOL
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.kinds import KINDS
 
@@ -170,13 +171,15 @@ class Recorder:
                     f"{_verdict(bool(recorded))}")
         self.checks.append(Check(self.name(name), "condition", ok, recorded, computed, text))
 
-    def value(self, name: str, recorded, computed, what: str = "recomputed") -> None:
-        """A recorded number (or sequence, or None) against its recomputation."""
-        ok = _close(recorded, computed)
+    def value(self, name: str, recorded, computed, what: str = "recomputed", rtol: float = VALUE_RTOL) -> None:
+        """A recorded number (or sequence, or None) against its recomputation, to ``rtol`` (:data:`VALUE_RTOL`;
+        a key design.json states to :data:`~cpgdesign.design.documents.precision.BOUND` is compared to
+        :data:`~cpgdesign.design.documents.precision.BOUND_RTOL`)."""
+        ok = _close(recorded, computed, rtol)
         text = f"{self.name(name)}: design.json has {_show(recorded)}, {what} {_show(computed)}"
         if not ok:
             text = _where(self.name(name), recorded, computed, what) or text
-            text += f" (rtol {VALUE_RTOL:g})"
+            text += f" (rtol {rtol:g})"
         self.checks.append(Check(self.name(name), "value", ok, recorded, computed, text))
 
     def claim(self, name: str, ok: bool, recorded, computed, text: str) -> None:
@@ -221,7 +224,7 @@ def _finite_or_none(v):
     return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
 
 
-def _close(a, b) -> bool:
+def _close(a, b, rtol: float = VALUE_RTOL) -> bool:
     a, b = _finite_or_none(a), _finite_or_none(b)
     if a is None or b is None:
         return a is None and b is None
@@ -233,10 +236,10 @@ def _close(a, b) -> bool:
     if x.shape != y.shape:
         return False
     both_nan = np.isnan(x) & np.isnan(y)
-    tol = VALUE_ATOL + VALUE_RTOL * np.maximum(np.abs(x), np.abs(y))
+    tol = VALUE_ATOL + rtol * np.maximum(np.abs(x), np.abs(y))
     # a matrix is compared on its own scale (entries near 0 next to large ones)
     if x.ndim >= 1 and x.size > 1:
-        tol = VALUE_ATOL + VALUE_RTOL * max(float(np.nanmax(np.abs(x))), float(np.nanmax(np.abs(y))))
+        tol = VALUE_ATOL + rtol * max(float(np.nanmax(np.abs(x))), float(np.nanmax(np.abs(y))))
     return bool(np.all(both_nan | (np.abs(x - y) <= tol)))
 
 
@@ -261,7 +264,7 @@ def tolerance_checks(rec: Recorder, recorded: dict, bound) -> None:
     """``floquet_tolerance`` and its ``floquet_tolerance_method`` (each when recorded) against the recomputed bound."""
     if recorded.get("floquet_tolerance", ABSENT) is not ABSENT:
         rec.value("floquet_tolerance", recorded["floquet_tolerance"], bound.bound,
-                  "the recomputed error bound of floquet_max is")
+                  "the recomputed error bound of floquet_max is", rtol=BOUND_RTOL)
     method = recorded.get("floquet_tolerance_method")  # a ToleranceMethod record (schema-checked) or None
     if method is not None:
         rec.value("floquet_tolerance_method.values", method.values,

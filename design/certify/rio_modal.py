@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cpgdesign.design.documents.precision import BOUND_RTOL
 from cpgdesign.design.errors import NumericalError
 
 from .base import Certificate, Recorder, claim, default_steps
@@ -111,7 +112,7 @@ def _full_loop(rec: Recorder, doc, points: list) -> None:
                   "(multiplier defect + the largest per-mode tolerance) against 1")
     rec.value("closed_loop_floquet_max", doc.closed_loop_floquet_max, full.floquet_max)
     if doc.closed_loop_floquet_tolerance is not None:
-        rec.value("closed_loop_floquet_tolerance", doc.closed_loop_floquet_tolerance, full_tol)
+        rec.value("closed_loop_floquet_tolerance", doc.closed_loop_floquet_tolerance, full_tol, rtol=BOUND_RTOL)
     rec.condition("multipliers_match", defect <= RIOMultiDesign.MULTIPLIER_TOL, doc.conditions.get("multipliers_match"),
                   f"full-loop multipliers vs the modes' differ by {defect:.3g} "
                   f"(tolerance {RIOMultiDesign.MULTIPLIER_TOL:g})")

@@ -31,6 +31,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from cpgdesign.design.documents.precision import FIGURE, Precision, record_differences, state
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["Record", "Document", "key", "json_safe", "write_json", "cpgdesign_version", "DRAFT", "MAX_DEPTH",
@@ -80,7 +81,7 @@ def write_json(path, obj) -> Path:
 
 
 def key(doc: str = "", *, optional: bool = False, write_null: bool = False, default: Any = dataclasses.MISSING,
-        **schema) -> Any:
+        precision: Precision | None = None, **schema) -> Any:
     """A document field: its description, extra JSON Schema keywords, and whether it may be absent.
 
     Parameters
@@ -94,10 +95,13 @@ def key(doc: str = "", *, optional: bool = False, write_null: bool = False, defa
         With ``optional``: write ``null`` for ``None`` instead of leaving the key out.
     default : optional
         Default of a required key (written always).
+    precision : Precision, optional
+        How :meth:`Document.text` writes the key's floats (:mod:`cpgdesign.design.documents.precision`;
+        default: the record's :attr:`Record.PRECISION`; a nested record's keys have their own).
     **schema
         Extra JSON Schema keywords (``minimum``, ``enum``, ``const``, ``items``, ...).
     """
-    meta = {"doc": doc, "schema": schema, "optional": optional, "write_null": write_null}
+    meta = {"doc": doc, "schema": schema, "optional": optional, "write_null": write_null, "precision": precision}
     if optional:
         return dataclasses.field(default=None, metadata=meta)
     if default is not dataclasses.MISSING:
@@ -174,6 +178,8 @@ class Record:
     OPEN: ClassVar[bool] = False
     #: JSON key of a field whose Python name differs (a keyword such as ``pass``).
     JSON_NAMES: ClassVar[dict] = {}
+    #: Stated precision of the fields that give none (:mod:`cpgdesign.design.documents.precision`).
+    PRECISION: ClassVar[Precision] = FIGURE
 
     # ------------------------------------------------------------------ schema
     @classmethod
@@ -190,6 +196,9 @@ class Record:
             s.update(f.metadata.get("schema", {}))
             if f.metadata.get("doc"):
                 s["description"] = f.metadata["doc"]
+            p = f.metadata.get("precision") or cls.PRECISION
+            if p is not FIGURE and '"number"' in json.dumps(s):
+                s["description"] = f"{s.get('description', '')} [written: {p.name}]".lstrip()
             name = cls.JSON_NAMES.get(f.name, f.name)
             props[name] = s
             if not f.metadata.get("optional") and f.default is dataclasses.MISSING:
@@ -226,6 +235,29 @@ class Record:
                 continue
             out[self.JSON_NAMES.get(f.name, f.name)] = json_safe(v)
         return out
+
+    def stated_dict(self) -> dict:
+        """:meth:`to_dict` with every float at its key's stated precision (what :meth:`Document.text` writes)."""
+        out = self.to_dict()
+        for f, tp in self._fields():
+            name = self.JSON_NAMES.get(f.name, f.name)
+            if name not in out:
+                continue
+            v = getattr(self, f.name)
+            if isinstance(v, Record):
+                out[name] = v.stated_dict()
+            elif isinstance(v, (list, tuple)) and v and all(isinstance(x, Record) for x in v):
+                out[name] = [x.stated_dict() for x in v]
+            else:
+                out[name] = state(out[name], f.metadata.get("precision") or self.PRECISION)
+        return out
+
+    @classmethod
+    def stated_differences(cls, a: dict, b: dict, where: str = "") -> list[str]:
+        """Where two written objects of this record differ: floats by more than one quantum of their
+        key's stated precision, anything else at all (``[]`` when they agree;
+        :func:`~cpgdesign.design.documents.precision.record_differences`)."""
+        return record_differences(cls, a, b, where)
 
     def check(self, fail) -> None:
         """Consistency checks beyond the schema; call ``fail(key, message)`` (raises) on a violation."""
@@ -365,8 +397,9 @@ class Document(Record):
         return getattr(self, "_source_path", None)
 
     def text(self) -> str:
-        """The document as written: indented JSON, strict (no NaN), final newline."""
-        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+        """The document as written: indented JSON, strict (no NaN), final newline, every float at its key's
+        stated precision (:meth:`Record.stated_dict`: the same bytes on every machine)."""
+        return json.dumps(self.stated_dict(), indent=2, allow_nan=False) + "\n"
 
     def sha256(self) -> str:
         """sha256 of :meth:`text` (what :meth:`write` puts on disk)."""

@@ -19,6 +19,7 @@ from typing import ClassVar
 
 
 from cpgdesign.design.documents.base import Document, Record, json_loads, key
+from cpgdesign.design.documents.precision import BOUND, C_NUMBERS, SPECTRUM, absolute, by_key
 from cpgdesign.design.errors import SpecError
 from cpgdesign.design.kinds import KINDS
 
@@ -106,6 +107,8 @@ def _insert_after(doc: dict, after: str, k: str, v) -> dict:
 class RIOParams(Record):
     """RIO gains (7)-(8) and (11a)."""
 
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
+
     g: float = key("output gain (11a)")
     h: float = key("input gain (nonzero; its sign is absorbed in the orbit's phase)")
     mu: float = key("inhibition strength")
@@ -117,6 +120,8 @@ class RIOParams(Record):
 class Plant1(Record):
     """1-DOF plant (1): m z'' + d z' + k z = v + u."""
 
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
+
     m: float = key("mass", exclusiveMinimum=0)
     d: float = key("damping")
     k: float = key("stiffness")
@@ -126,6 +131,8 @@ class Plant1(Record):
 class Target1(Record):
     """Human-intended motion (2): z_d = amplitude sin(omega t + phase)."""
 
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
+
     amplitude: float = key("amplitude", exclusiveMinimum=0)
     omega: float = key("frequency (rad/s)", exclusiveMinimum=0)
     phase: float = key("phase (rad)")
@@ -134,6 +141,8 @@ class Target1(Record):
 @dataclass(frozen=True, kw_only=True)
 class Human1(Record):
     """Human feedback gains (6)."""
+
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
 
     alpha: float = key("velocity feedback gain")
     beta: float = key("position feedback gain")
@@ -159,7 +168,8 @@ class ToleranceMethod(Record):
                       enum=["asymptotic", "fast", "resolved", "unresolved"])
     levels: list[int | float] = key("the resolutions, coarsest first: RK4 steps per period, or CVODES tolerances")
     values: list[float | None] = key("floquet_max at each level (null: not computed)")
-    ratios: list[float | None] = key("ratios of successive changes of values")
+    ratios: list[float | None] = key("ratios of successive changes of values (null: not finite, or regime resolved, "
+                                     "where every change is below the floor and the ratios are noise)", precision=BOUND)
     safety: float = key("safety factor of the bound", minimum=1)
     floor: float = key("rounding floor, relative to max(1, floquet_max)", minimum=0)
     ratio_range: list[float] = key("accepted contraction of the changes per level: (q_min, q_max)", **_PAIR)
@@ -191,13 +201,16 @@ class RIODesignDocument(DesignDocument):
         "bound on the numerical error of floquet_max; the Floquet condition is floquet_max + tol < 1 (RK4 at 2x and "
         "4x, up to 16x, the steps with the same g: twice the change seen plus its geometric tail, the contraction of "
         "the changes checked against RK4's order; at least the rounding floor 1e-9; null: not bounded, nothing "
-        "certified)", minimum=0)
+        "certified)", minimum=0, precision=BOUND)
     floquet_tolerance_method: ToleranceMethod | None = key(
         "how floquet_tolerance was obtained (absent in files written before issue 9)", optional=True)
-    multipliers: list[list[float]] = key("closed-loop Floquet multipliers as [re, im]", **_COMPLEX)
-    forced_multipliers: list[list[float]] = key("multipliers of x_d alone as [re, im]", **_COMPLEX)
+    multipliers: list[list[float]] = key("closed-loop Floquet multipliers as [re, im]", precision=SPECTRUM,
+                                         **_COMPLEX)
+    forced_multipliers: list[list[float]] = key("multipliers of x_d alone as [re, im]", precision=SPECTRUM,
+                                                **_COMPLEX)
     averaging_floquet_disagreement: bool = key("averaging and Floquet disagree on stability")
-    liouville: dict = key("Liouville check of the monodromy: defect (null: below the rounding floor), floor, checkable")
+    liouville: dict = key("Liouville check of the monodromy: defect (null: below the rounding floor), floor, checkable",
+                          precision=by_key(defect=BOUND))
     damping_compensation: dict = key("Theorem 1: first harmonic of u_d against delta z_d'")
     human_power: dict | None = key("the human's mean power on the design orbit z = z_d, with and without the RIO: "
                                    "mean_without = mean(v_o z_d'), mean_with = mean((v_o - u_d) z_d'), ratio, "
@@ -242,6 +255,8 @@ class RIODesignDocument(DesignDocument):
 class RIOModalParams(Record):
     """Per-mode RIO gains (one entry per mode)."""
 
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
+
     g: list[float] = key("output gains (11a)")
     h: list[float] = key("input gains")
     mu: list[float] = key("inhibition strengths")
@@ -252,6 +267,8 @@ class RIOModalParams(Record):
 @dataclass(frozen=True, kw_only=True)
 class ModalTarget(Record):
     """z_d in modal coordinates: z_m,i = amplitude_i sin(omega_d t + phase_i)."""
+
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
 
     amplitude: list[float] = key("modal amplitudes")
     phase: list[float] = key("modal phases (rad)")
@@ -278,7 +295,7 @@ class RIOModalDesignDocument(DesignDocument):
     floquet_max: list[float | None] = key("per-mode largest |multiplier|")
     averaging_floquet_disagreement: list[bool] = key("per mode: averaging and Floquet disagree")
     floquet_tolerance: list[float | None] = key("per-mode bound on the error of floquet_max (the 1-DOF rule; null: "
-                                                "not bounded)")
+                                                "not bounded)", precision=BOUND)
     floquet_tolerance_method: list[ToleranceMethod] | None = key(
         "per mode: how floquet_tolerance was obtained (the 1-DOF record; absent in files written before issue 9)",
         optional=True)
@@ -288,17 +305,18 @@ class RIOModalDesignDocument(DesignDocument):
         "bound on the error of closed_loop_floquet_max: multiplier_defect + the largest per-mode floquet_tolerance "
         "(the exact full-loop multipliers are the union of the modes'); full_floquet is closed_loop_floquet_max + "
         "this < 1 (absent in files written before issue 9, whose condition was closed_loop_floquet_max < 1)",
-        optional=True)
-    multiplier_defect: float | None = key("full-loop multipliers vs the union of the per-mode ones")
+        optional=True, precision=BOUND)
+    multiplier_defect: float | None = key("full-loop multipliers vs the union of the per-mode ones (must be <= 1e-6)",
+                                          precision=absolute(1e-12))
     conditions: dict[str, bool] = key("overall conditions (all modes, full loop, power)")
     mode_conditions: dict[str, list[bool]] = key("per-mode conditions")
     verified: bool = key("all conditions hold")
     failed: list[str] = key("what did not hold")
-    E: list[list[float]] = key("modal matrix: E' M E = I")
-    M: list[list[float]] = key("mass matrix")
-    omega_n: list[float] = key("natural frequencies (rad/s)")
-    rho: float = key("Rayleigh coefficient, D = rho K", minimum=0)
-    omega_d: float = key("target frequency (rad/s)", exclusiveMinimum=0)
+    E: list[list[float]] = key("modal matrix: E' M E = I", precision=C_NUMBERS)
+    M: list[list[float]] = key("mass matrix", precision=C_NUMBERS)
+    omega_n: list[float] = key("natural frequencies (rad/s)", precision=C_NUMBERS)
+    rho: float = key("Rayleigh coefficient, D = rho K", minimum=0, precision=C_NUMBERS)
+    omega_d: float = key("target frequency (rad/s)", exclusiveMinimum=0, precision=C_NUMBERS)
     modal_target: ModalTarget = key("z_d in modal coordinates")
     condition_227: dict = key("(2.27) per mode: ratio, r")
     picked: dict = key("per mode: whether mu and h were picked by the procedure")
@@ -338,6 +356,8 @@ class RIOModalDesignDocument(DesignDocument):
 class AHOParams(Record):
     """AHO gains of (3.17) / (3.21) / (3.28)."""
 
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
+
     amplitude: float | None = key("alpha of (3.21): oscillation amplitude (entrainment mode)", optional=True)
     mu: float = key("Hopf gain")
     gamma: float = key("frequency adaptation gain")
@@ -352,6 +372,8 @@ class AHOParams(Record):
 class AHOModal(Record):
     """The targeted mode and the modal transform of the entrainment controller."""
 
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
+
     t_in: list[list[float]] = key("z_modal = t_in z")
     t_out: list[list[float]] = key("u = t_out u_modal")
     omega: float = key("natural frequency of the targeted mode (rad/s)", exclusiveMinimum=0)
@@ -364,6 +386,8 @@ class AHOModal(Record):
 class PlantMatrices(Record):
     """An n-DOF plant M z'' + D z' + K z = u as n x n nested lists."""
 
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
+
     M: list[list[float]] = key("mass matrix")
     D: list[list[float]] = key("damping matrix")
     K: list[list[float]] = key("stiffness matrix")
@@ -373,6 +397,8 @@ class PlantMatrices(Record):
 @dataclass(frozen=True, kw_only=True)
 class ScheduledPlant(Record):
     """From time t on the plant has these matrices (the spec's [[plant_schedule]])."""
+
+    PRECISION: ClassVar = C_NUMBERS  # the C is built from these numbers
 
     t: float = key("switch time (s)")
     M: list[list[float]] = key("mass matrix")
@@ -395,21 +421,23 @@ class AHODesignDocument(DesignDocument):
     params: AHOParams = key("the gains (oscillator mode: and the input signal)")
     averaged_matrix: list[list[float]] = key("B of Lemma 1")
     averaged_eigenvalues: list[list[float]] = key("eigenvalues of B as [re, im]", **_COMPLEX)
-    floquet_multipliers: list[list[float]] = key("orbital Floquet multipliers as [re, im]", **_COMPLEX)
+    floquet_multipliers: list[list[float]] = key("orbital Floquet multipliers as [re, im]", precision=SPECTRUM,
+                                                 **_COMPLEX)
     floquet_max: float | None = key("largest |multiplier| apart from the trivial one")
     floquet_tolerance: float | None = key(
         "bound on the numerical error of floquet_max (CVODES at TOL = 1e-12 against runs at TOL/10 and TOL/100, "
         "twice the change seen plus its tail, at least the floor 1e-9); the Floquet condition is floquet_max + tol < 1 "
         "(absent when not bounded, then floquet_tolerance_method.regime is unresolved and nothing is certified, and "
-        "in files written before issue 9, whose condition was floquet_max < 1)", optional=True)
+        "in files written before issue 9, whose condition was floquet_max < 1)", optional=True, precision=BOUND)
     floquet_tolerance_method: ToleranceMethod | None = key("how floquet_tolerance was obtained (absent in files "
                                                            "written before issue 9)", optional=True)
-    trivial_multiplier_defect: float | None = key("|trivial multiplier - 1|")
+    trivial_multiplier_defect: float | None = key("|trivial multiplier - 1| (must be < 1e-6)", precision=absolute(1e-9))
     lemma1: dict = key("the Lemma 1 split: fast/slow states, L0, A1 multipliers (A1_tolerance: the bound on the "
                        "CVODES error of the largest |A1 multiplier|, by the floquet_tolerance rule; a1_stable is "
-                       "max + A1_tolerance < 1), B Hurwitz")
+                       "max + A1_tolerance < 1), B Hurwitz",
+                       precision=by_key(A1_multipliers=SPECTRUM, A1_tolerance=BOUND))
     periodicity_residual: float | None = key("|X(T) - X(0)| integrating the nonlinear system")
-    liouville_defect: float | None = key("Liouville check of the monodromy")
+    liouville_defect: float | None = key("Liouville check of the monodromy", precision=absolute(1e-5))
     conditions: dict[str, bool] = key("orbit, a1_stable, b_hurwitz, floquet, trivial_multiplier (entrainment mode: "
                                       "entrainment, the run from the default initial state)")
     verified: bool = key("all conditions hold")
@@ -428,7 +456,8 @@ class AHODesignDocument(DesignDocument):
                                      "n) and the rates (fast, slow_target, slow, 1/s)", optional=True)
     entrainment: dict | None = key("entrainment: the run from the default initial state (initial_state, t_end, "
                                    "outcome, entrained, criterion, errors, final_estimates, true_values, reason); "
-                                   "conditions.entrainment is its verdict", optional=True)
+                                   "conditions.entrainment is its verdict", optional=True,
+                                   precision=by_key(errors=BOUND))
 
     def check(self, fail) -> None:
         k = len(self.averaged_matrix)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from cpgdesign.design.documents.base import Document, Record, key
+from cpgdesign.design.documents.precision import BOUND, C_NUMBERS, FIGURE
 from cpgdesign.design.documents.design import NAME_SCHEMA
 from cpgdesign.design.kinds import KINDS
 
@@ -52,6 +53,8 @@ class BuildFlags(Record):
 @dataclass(frozen=True, kw_only=True)
 class EnvelopeRecord(Record):
     """The bounds compiled into the step (docs/c_api.md): derived from the design orbit unless given."""
+
+    PRECISION: ClassVar = C_NUMBERS  # the header's own numbers (verify re-derives them from design.json)
 
     z_max: list[float] = key("per DOF: a sample with |z_i| > z_max_i is rejected (6 x the orbit's amplitude)",
                              items={"type": "number", "exclusiveMinimum": 0})
@@ -111,13 +114,15 @@ class SampledRecord(Record):
     tolerance: float | None = key("bound on the error of floquet_max from the plant's integration: recomputed "
                                   "with 2, 4 (up to 16) x the plant's RK4 substeps, twice the change seen plus its "
                                   "geometric tail, the contraction checked against RK4's order, at least 1e-9 (the "
-                                  "AHO: at least trivial_defect); null: not bounded", minimum=0)
+                                  "AHO: at least trivial_defect); null: not bounded", minimum=0, precision=BOUND)
     tolerance_regime: list[str] | None = key("the bound's regime per certified sample time (asymptotic, fast, "
                                              "resolved, unresolved)", optional=True)
-    spread: float | None = key("difference of floquet_max across the bracketing sample times", minimum=0)
+    spread: float | None = key("difference of floquet_max across the bracketing sample times", minimum=0,
+                               precision=BOUND)
     plant_substeps: int = key("RK4 steps of the plant per sample", minimum=1)
     continuous_floquet_max: float | None = key("the design's continuous-time certificate")
-    trivial_defect: float | None = key("AHO: |trivial multiplier - 1| of the N-sample linearization")
+    trivial_defect: float | None = key("AHO: |trivial multiplier - 1| of the N-sample linearization",
+                                       precision=BOUND)
     envelope_use: dict[str, float] = key("largest ratio of the sampled orbit to each envelope bound (all < 1: the "
                                          "envelope does not act on the orbit)")
     compensation: dict | None = key("RIO: first harmonic of the held force on the sampled orbit against Theorem 1's "
@@ -159,6 +164,7 @@ class ManifestDocument(Document):
     FILE: ClassVar[str] = "manifest.json"
     TITLE: ClassVar[str] = "manifest.json"
     DESCRIPTION: ClassVar[str] = "Written by cpgdesign codegen next to the generated C; read by cpgdesign verify."
+    PRECISION: ClassVar = C_NUMBERS  # dt, u_max, x0: the C's own numbers; the certificates' figures say FIGURE
 
     name: str = key("controller name = C prefix", **NAME_SCHEMA)
     controller: str = key("the design's controller kind", enum=list(KINDS))
@@ -169,7 +175,8 @@ class ManifestDocument(Document):
     nx: int = key("controller states", minimum=1)
     nz: int = key("measured positions in = forces out", minimum=1)
     u_max: float = key("output saturation |u_i| <= u_max", exclusiveMinimum=0)
-    fastest_rate: float = key("largest |eigenvalue| of the controller's Jacobian over its probes (1/s)")
+    fastest_rate: float = key("largest |eigenvalue| of the controller's Jacobian over its probes (1/s)",
+                              precision=FIGURE)
     state_names: list[str] = key("controller state names, in state order")
     x0: list[float] = key("initial state set by <name>_init")
     status_bits: dict[str, int] = key("status bits <name>_step returns")
@@ -177,7 +184,8 @@ class ManifestDocument(Document):
                                           "none)", optional=True)
     sampled_floquet_max: float | None = key("largest |multiplier| of the closed loop with this discrete step at dt "
                                             "(continuous plant and human, zero-order hold; null: no orbit or no "
-                                            "world to close the loop with)", optional=True, write_null=True)
+                                            "world to close the loop with)", optional=True, write_null=True,
+                                            precision=FIGURE)
     sampled_certified: bool | None = key("the sampled-data certificate holds: sampled_floquet_max + tolerance < 1, "
                                          "the orbit inside the envelope, the damping compensation within tolerance "
                                          "(older manifests: none)", optional=True, write_null=True)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from cpgdesign.design.documents.design import DESIGN_CLASSES
 from cpgdesign.design.documents.manifest import ManifestDocument
+from cpgdesign.design.documents.precision import BOUND_DIGITS, FIGURE, SPECTRUM_QUANTUM
 from cpgdesign.design.documents.robust import RobustDocument
 from cpgdesign.design.documents.verify import VerifyDocument
 
@@ -85,6 +86,13 @@ def markdown() -> str:
              "a byte-for-byte copy of design.json and manifest.json (with the copy's sha256); `verify GENDIR`",
              "reads manifest.json and the copy (refusing a copy whose sha256 differs) and writes verify.json.",
              "Non-finite numbers are written as `null`.", "",
+             "**Stated precision.** A computed number is written at its key's stated precision, so that the",
+             "last-bit differences of BLAS kernels and CPUs cannot change a file (`design/documents/precision.py`):",
+             f"{FIGURE.name} unless the key says otherwise in brackets: error bounds and ratios of differences to",
+             f"{BOUND_DIGITS} significant digits, lists of multipliers to {SPECTRUM_QUANTUM:g} of max(1, the largest",
+             "modulus), defects of a computation to an absolute quantum, and the numbers the generated C is built",
+             "from (gains, plant, target, modal basis) exactly. `python -m cpgdesign.codegen.regenerate` compares",
+             "two files to one quantum of each key's precision and everything else exactly.", "",
              "## design.json", "",
              "The key `controller` selects the kind: " + ", ".join(f"`{k}`" for k in DESIGN_CLASSES) + ". "
              "`schema_version` is 1; a file without it (written before version 1) is upgraded on reading "

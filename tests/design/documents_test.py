@@ -122,7 +122,10 @@ def test_fresh_designs_validate(fresh_designs, tmp_path):
         assert type(doc) is KIND_OF[ex]
         p = doc.write(tmp_path / f"{ex}.json")
         v.validate(json.loads(p.read_text()))
-        assert load_design(p) == doc
+        back = load_design(p)  # reads back as the document at its stated precision, and writes the same bytes
+        assert back.to_dict() == doc.stated_dict() and back.text() == p.read_text() == doc.text()
+        if ex != "two_dof_rayleigh":
+            assert back != doc  # the stated precision dropped digits (the modal design's figures happen to be short)
 
 
 def test_cli_design_outputs_validate(run_cli, tmp_path):

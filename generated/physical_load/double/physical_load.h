@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from
  * the state at the start of the sample, before the state advances.
- * Design: design.json (sha256 42a0f280c4c91e9956b016c316da7c60b9ad5f7673bca52e22cfc3527e596907), controller "rio".
+ * Design: design.json (sha256 60a90005869b94c70781e883c4fda064f5346b13a03382ad95cabd6981cbd93d), controller "rio".
  * g = 609.6275094367522
  * h = 0.1
  * mu = 1.001

@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from
  * the state at the end of the sample (x_next: no loop delay, docs/c_api.md).
- * Design: design.json (sha256 3eff52c97d489aa083d78d3db333d6884e1a32bb2963ec22ac10fc74fab9b6c8), controller "aho".
+ * Design: design.json (sha256 098c6db3be763d22a4a632023c218a8be97468cdc9f52a6ef8545b315648b437), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
  * gamma = 1.0

@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from
  * the state at the end of the sample (x_next: no loop delay, docs/c_api.md).
- * Design: design.json (sha256 10a1375f67abd179a3d7c2295c6e2abcce66d0bf4062840364f88102fccf7e2e), controller "aho".
+ * Design: design.json (sha256 78b5b2b95240d60d1c13eda4c403d3dd5fb903f1fd07a434c8cc0d0c13e9c68f), controller "aho".
  * amplitude = 1.0
  * mu = 2.0
  * gamma = 1.0

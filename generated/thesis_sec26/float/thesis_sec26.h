@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from
  * the state at the start of the sample, before the state advances.
- * Design: design.json (sha256 5339b0215cec06892e8feae13ec1873df7556946d3b93365da6a7afe9b3d2e14), controller "rio".
+ * Design: design.json (sha256 5432608560dfa48a341d760a24881c386dbc7324e255c832ed247086cbdcbdba), controller "rio".
  * g = 42.86704917303638
  * h = 0.1
  * mu = 1.01

@@ -4,7 +4,7 @@
  * Discrete-time controller for a sample time of 0.001 s: 1 classical Runge-Kutta
  * (RK4) step(s) per sample with z held over the sample; u is computed from
  * the state at the start of the sample, before the state advances.
- * Design: design.json (sha256 4dbfe4ac894864069ceb7411d37d79d0c7aa67b21ef8e17f388c7225cc372bcc), controller "rio_modal".
+ * Design: design.json (sha256 94f6c02d2eec240b1bbe6c615531db908b2a907535db4d47b271635f12033378), controller "rio_modal".
  * g = [3.6290865433878707, 1.196451801029525]
  * h = [0.12, 0.36]
  * mu = [1.01, 1.003]
