@@ -23,7 +23,7 @@ from cpgdesign.codegen.regenerate import GENERATED
 from cpgdesign.design import load_design
 from cpgdesign.design.analysis.floquet import closed_loop_floquet
 from cpgdesign.design.analysis.orbit import rio_orbit
-from cpgdesign.design.rio.robust import floquet_batch, parse_box, robust_check
+from cpgdesign.design.rio.robust import floquet_batch, robust_check
 
 
 def main() -> None:
@@ -44,7 +44,7 @@ def main() -> None:
                                  g=p.g).floquet_max for i in idx]
     t_plain = (time.perf_counter() - tic) * a.size / idx.size
     tic = time.perf_counter()
-    res = robust_check(doc, parse_box("alpha=0:1,beta=-1.5:-0.5"), n=args.n)
+    res = robust_check(doc, {"alpha": (0.0, 1.0), "beta": (-1.5, -0.5)}, n=args.n)
     t_all = time.perf_counter() - tic
     print(f"{args.n} x {args.n} box of (alpha, beta) around physical_load")
     print(f"  batched monodromies : {t_fast:8.2f} s")

@@ -1,6 +1,7 @@
 """The ``cmd_*`` handlers of the command line: the parsed arguments of one command to its adapter.
 
-Each checks what argparse does not (ranges, ``--h`` grids and lists), loads the spec (its notes kept
+Each checks what argparse does not (ranges; ``--h`` grids and lists, boxes and the like parsed by
+:mod:`cpgdesign.cli.values`, so the design layer gets values), loads the spec (its notes kept
 for :func:`cpgdesign.cli.main.main` to print), picks the ``--out`` default and stages the command's
 files (:func:`cpgdesign.cli.staging.staged_output`) around one ``run_*`` adapter of
 ``cpgdesign.cli.commands``; :func:`cpgdesign.cli.parser.build_parser` attaches each to its command.
@@ -8,50 +9,17 @@ files (:func:`cpgdesign.cli.staging.staged_output`) around one ``run_*`` adapter
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
 from cpgdesign.cli.status import ExitCode
+from cpgdesign.cli.values import (GRID_N_MAX, REGION_N_MAX, parse_assignments, parse_axis, parse_box, parse_h_list,
+                                  parse_h_range, parse_subjects)
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["REGION_N_MAX", "GRID_N_MAX", "GRID_H_MAX", "SWEEP_N_MAX", "parse_h_range", "parse_h_list",
-           "cmd_region", "cmd_rio_conditions", "cmd_rio_design", "cmd_rio_sweep", "cmd_rio_grid", "cmd_rio_robust",
+__all__ = ["cmd_region", "cmd_rio_conditions", "cmd_rio_design", "cmd_rio_sweep", "cmd_rio_grid", "cmd_rio_robust",
            "cmd_rio_atlas", "cmd_aho_simulate", "cmd_aho_design", "cmd_aho_compare", "cmd_schema", "cmd_codegen",
            "cmd_verify", "cmd_identify_human", "cmd_identify_plant", "cmd_example", "cmd_study"]
-
-#: Largest ``region --n``: N x N points in each of the ten zeta slices (301: about 15 s and 0.6 GB).
-REGION_N_MAX = 301
-#: Largest ``rio grid --n``: N x N Floquet design points per h slice (100: about 2 minutes on two cores).
-GRID_N_MAX = 100
-#: Most ``rio grid --h`` slices.
-GRID_H_MAX = 10
-#: Largest N of ``rio sweep --h START:STOP:N`` (one orbit each: 10000 take about 2 minutes on two cores).
-SWEEP_N_MAX = 10000
-
-
-def parse_h_range(text: str) -> tuple[float, float, int]:
-    """Parse ``--h START:STOP:N`` (N >= 2 points, both ends included, no point at h = 0)."""
-    parts = text.split(":")
-    if len(parts) != 3:
-        raise SpecError(f"--h: expected START:STOP:N (got {text!r})")
-    try:
-        start, stop = float(parts[0]), float(parts[1])
-        n = int(parts[2])
-    except ValueError:
-        raise SpecError(f"--h: expected numbers START:STOP and an integer N (got {text!r})") from None
-    if not (math.isfinite(start) and math.isfinite(stop)):
-        raise SpecError(f"--h: START and STOP must be finite (got {text!r})")
-    if not 2 <= n <= SWEEP_N_MAX:
-        raise SpecError(f"--h: N must be >= 2 and <= {SWEEP_N_MAX} (got {n})")
-    if start == stop:
-        raise SpecError(f"--h: START and STOP must differ (got {text!r})")
-    import numpy as np
-
-    if np.any(np.linspace(start, stop, n) == 0.0):
-        raise SpecError(f"--h: the grid {text} contains h = 0, where g of (11a) is singular")
-    return start, stop, n
-
 
 #: Notes of the specs loaded by the running command (printed when it does not fail on bad input).
 _NOTES: list = []
@@ -119,19 +87,6 @@ def cmd_rio_sweep(args) -> int:
     return _staged(args, spec, lambda d: run_sweep(spec, h, d))
 
 
-def parse_h_list(text: str) -> list[float]:
-    """Parse ``--h H1,H2,...`` (nonzero finite numbers)."""
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise SpecError(f"--h: expected comma-separated numbers (got {text!r})") from None
-    if not values or any(not math.isfinite(v) or v == 0 for v in values):
-        raise SpecError(f"--h: expected nonzero finite numbers (got {text!r})")
-    if len(values) > GRID_H_MAX:
-        raise SpecError(f"--h: at most {GRID_H_MAX} values (got {len(values)})")
-    return values
-
-
 def cmd_rio_grid(args) -> int:
     h = parse_h_list(args.h) if args.h is not None else None
     _check_n(args.n, 5, GRID_N_MAX, "grid points per axis")
@@ -142,8 +97,6 @@ def cmd_rio_grid(args) -> int:
 
 
 def cmd_rio_robust(args) -> int:
-    from cpgdesign.design.rio.robust import parse_box, parse_subjects
-
     from cpgdesign.cli.commands.robust import run_robust
     from cpgdesign.design.documents import load_design
 
@@ -170,8 +123,6 @@ def cmd_rio_robust(args) -> int:
 
 
 def cmd_rio_atlas(args) -> int:
-    from cpgdesign.design.rio.atlas import parse_axis
-
     axes = {"varpi": parse_axis(args.varpi, "varpi", positive=True), "r": parse_axis(args.r, "r", positive=True),
             "h": parse_axis(args.h, "h", nonzero=True), "mu": parse_axis(args.mu, "mu", positive=True)}
     if args.workers is not None and not 1 <= args.workers <= 256:
@@ -264,7 +215,7 @@ def _staged_csv(args, fn) -> int:
 
 def cmd_identify_human(args) -> int:
     from cpgdesign.cli.commands.identify import run_identify_human
-    from cpgdesign.design.identify.human import HUMAN_PARAMS, PLANT_KEYS, parse_assignments
+    from cpgdesign.design.identify.human import HUMAN_PARAMS, PLANT_KEYS
 
     fix = parse_assignments(args.fix, HUMAN_PARAMS, "--fix") if args.fix is not None else {}
     plant = parse_assignments(args.plant, PLANT_KEYS, "--plant") if args.plant is not None else None

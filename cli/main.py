@@ -16,14 +16,14 @@ import traceback
 from pathlib import Path
 
 from cpgdesign.cli.handlers import (
-    GRID_H_MAX, GRID_N_MAX, REGION_N_MAX, SWEEP_N_MAX, _NOTES, cmd_aho_compare, cmd_aho_design, cmd_aho_simulate,
-    cmd_codegen, cmd_example, cmd_identify_human, cmd_identify_plant, cmd_region, cmd_rio_atlas, cmd_rio_conditions,
-    cmd_rio_design, cmd_rio_grid, cmd_rio_robust, cmd_rio_sweep, cmd_schema, cmd_study, cmd_verify, parse_h_list,
-    parse_h_range)
+    _NOTES, cmd_aho_compare, cmd_aho_design, cmd_aho_simulate, cmd_codegen, cmd_example, cmd_identify_human,
+    cmd_identify_plant, cmd_region, cmd_rio_atlas, cmd_rio_conditions, cmd_rio_design, cmd_rio_grid, cmd_rio_robust,
+    cmd_rio_sweep, cmd_schema, cmd_study, cmd_verify)
 from cpgdesign.cli.parser import (
     DESIGN_HELP, GENDIR_HELP, HUMAN_CSV_HELP, OUT_COMPARE, OUT_CSV, OUT_DESIGN, OUT_SPEC, OUT_VERIFY, PLANT_CSV_HELP,
     SIGNED_VALUE_OPTIONS, SPEC_HELP, build_parser, join_signed_values)
 from cpgdesign.cli.status import ExitCode
+from cpgdesign.cli.values import GRID_H_MAX, GRID_N_MAX, REGION_N_MAX, SWEEP_N_MAX, parse_h_list, parse_h_range
 from cpgdesign.design.errors import NoDesignError, NumericalError, SpecError
 
 #: The names of the handlers (cpgdesign.cli.handlers) and of the parser (cpgdesign.cli.parser) are

@@ -12,9 +12,10 @@ import re
 import sys
 
 from cpgdesign.cli.handlers import (
-    GRID_H_MAX, GRID_N_MAX, REGION_N_MAX, SWEEP_N_MAX, cmd_aho_compare, cmd_aho_design, cmd_aho_simulate, cmd_codegen,
+    cmd_aho_compare, cmd_aho_design, cmd_aho_simulate, cmd_codegen,
     cmd_example, cmd_identify_human, cmd_identify_plant, cmd_region, cmd_rio_atlas, cmd_rio_conditions,
     cmd_rio_design, cmd_rio_grid, cmd_rio_robust, cmd_rio_sweep, cmd_schema, cmd_study, cmd_verify)
+from cpgdesign.cli.values import GRID_H_MAX, GRID_N_MAX, REGION_N_MAX, SWEEP_N_MAX, parse_dt, parse_float_list
 from cpgdesign.design.errors import SpecError
 
 __all__ = ["build_parser", "join_signed_values", "SIGNED_VALUE_OPTIONS", "SPEC_HELP", "DESIGN_HELP", "GENDIR_HELP",
@@ -190,38 +191,19 @@ def _add_aho_commands(sub) -> None:
     sp.set_defaults(func=cmd_aho_compare)
 
 
-def _dt(text: str):
-    """``--dt 0.001`` or ``--dt auto``."""
-    if text.strip().lower() == "auto":
-        return "auto"
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds or auto (got {text!r})") from None
-
-
-def _float_list(text: str):
-    """``--z-max 0.5`` or ``--z-max 0.5,0.7`` (one per DOF / state)."""
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or a comma-separated list (got {text!r})") from None
-    return vals[0] if len(vals) == 1 else tuple(vals)
-
-
 def _add_envelope_options(sp) -> None:
     """The envelope overrides of ``codegen`` (docs/c_api.md; default: derived from the design orbit)."""
     env = sp.add_argument_group("safety envelope (default: derived from the design orbit, see manifest.json envelope)")
     derived = "default: derived from the design, docs/commands.md#codegen; manifest.json envelope records it"
-    env.add_argument("--z-max", dest="z_max", type=_float_list, metavar="Z[,Z...]",
+    env.add_argument("--z-max", dest="z_max", type=parse_float_list, metavar="Z[,Z...]",
                      help=f"plausible range |z_i| <= Z (one value, or one per DOF; {derived})")
-    env.add_argument("--dz-max", dest="dz_max", type=_float_list, metavar="DZ[,DZ...]",
+    env.add_argument("--dz-max", dest="dz_max", type=parse_float_list, metavar="DZ[,DZ...]",
                      help=f"largest accepted per-sample jump of z_i (one value, or one per DOF; {derived})")
-    env.add_argument("--sensor-noise", dest="sensor_noise", type=_float_list, metavar="SIGMA[,SIGMA...]",
+    env.add_argument("--sensor-noise", dest="sensor_noise", type=parse_float_list, metavar="SIGMA[,SIGMA...]",
                      help="the sensors' noise, standard deviation in the units of z (one value, or one per DOF; "
                           "the jump test allows 5 SIGMA for it; default: 5 %% of the design orbit's amplitude; "
                           "manifest.json envelope records it)")
-    env.add_argument("--x-max", dest="x_max", type=_float_list, metavar="X[,X...]",
+    env.add_argument("--x-max", dest="x_max", type=parse_float_list, metavar="X[,X...]",
                      help=f"controller state bounds (one value, or one per state): outside latches FAULT ({derived})")
     env.add_argument("--du-max", dest="du_max", type=float, metavar="DU",
                      help="output slew limit per sample (default: u_max x rho x dt, rho the controller's fastest rate)")
@@ -231,7 +213,7 @@ def _add_envelope_options(sp) -> None:
     env.add_argument("--stuck-limit", dest="stuck_limit", type=int, metavar="N",
                      help="repeats of a sample in a row, counted from a moment the force was on, before FAULT "
                           "(SENSOR_STUCK) latches; 0: no stuck test (default: 0.5 rad of the fastest frequency)")
-    env.add_argument("--offset-max", dest="offset_max", type=_float_list, metavar="B[,B...]",
+    env.add_argument("--offset-max", dest="offset_max", type=parse_float_list, metavar="B[,B...]",
                      help="bound on the running mean of z_i: beyond it FAULT (SENSOR_OFFSET) latches, an offset or "
                           "a drift of the sensor (one value, or one per DOF; 0: no offset test; default: half the "
                           "design orbit's amplitude)")
@@ -251,7 +233,7 @@ def _add_codegen_verify_commands(sub) -> None:
     sp = sub.add_parser("codegen", help="C99 controller (one .h, one .c) from a verified design.json")
     sp.add_argument("design", metavar="DESIGN.json", help=DESIGN_HELP)
     sp.add_argument("--real", choices=("double", "float"), default="double", help="C real type (default double)")
-    sp.add_argument("--dt", type=_dt, default=0.001, metavar="SECONDS|auto",
+    sp.add_argument("--dt", type=parse_dt, default=0.001, metavar="SECONDS|auto",
                     help="sample time (default 0.001); auto: the longest of 10 kHz .. 100 Hz the sampled-data "
                          "certificate holds at")
     sp.add_argument("--compensation-tol", dest="compensation_tol", type=float, default=0.05, metavar="TOL",

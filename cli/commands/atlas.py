@@ -209,7 +209,7 @@ def run_atlas(spec, spec_text: str, axes_args: dict, out_dir, workers: int | Non
     spec_text : str
         The spec file's text (stored in the attributes; part of the store's identity).
     axes_args : dict
-        ``varpi, r, h, mu`` -> ``(lo, hi, n)`` from :func:`~cpgdesign.design.rio.atlas.parse_axis`.
+        ``varpi, r, h, mu`` -> ``(lo, hi, n)`` from :func:`~cpgdesign.cli.values.parse_axis`.
     out_dir : path
         Directory of ``atlas.zarr`` and the figures.
     workers : int, optional

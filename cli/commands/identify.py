@@ -68,9 +68,9 @@ def run_identify_human(csv_path: str | Path, out_dir: str | Path, fix: Mapping[s
     out_dir : str or Path
         Directory to write into (the CLI passes a stage directory).
     fix : mapping, optional
-        From :func:`parse_assignments` with ``allowed = HUMAN_PARAMS``.
+        From :func:`~cpgdesign.cli.values.parse_assignments` with ``allowed = HUMAN_PARAMS``.
     plant : mapping, optional
-        From :func:`parse_assignments` with ``allowed = PLANT_KEYS`` (all three required).
+        From :func:`~cpgdesign.cli.values.parse_assignments` with ``allowed = PLANT_KEYS`` (all three required).
     log : text stream, optional
         Summary and reasons (stdout by default).
 

@@ -68,13 +68,13 @@ def run_robust(design_path, box: dict, out_dir, n: int = 21, subjects=None) -> E
     design_path : path
         A 1-DOF RIO ``design.json``.
     box : dict
-        From :func:`cpgdesign.design.rio.robust.parse_box`.
+        From :func:`cpgdesign.cli.values.parse_box`.
     out_dir : path
         Directory to write into (the CLI passes its stage directory).
     n : int
         Grid points per boxed parameter.
     subjects : list of dict, optional
-        From :func:`cpgdesign.design.rio.robust.parse_subjects` (``--subjects FILE.csv``).
+        From :func:`cpgdesign.cli.values.parse_subjects` (``--subjects FILE.csv``).
 
     Returns
     -------

@@ -87,7 +87,7 @@ from cpgdesign.design.identify.human_model import (HUMAN_PARAMS, MODEL_PARAMS, P
                                                    not_identifiable_reason, simulate_plant)
 from cpgdesign.design.identify.lsq import CHUNK_ROWS, LSQFit, NormalEquations, constrained_lstsq, constrained_lstsq_normal
 from cpgdesign.design.identify.signals import (DERIV_BLOCK_ELEMENTS, PLANT_KEYS, SineFit, _check_plant,
-                                               fit_sinusoid, local_poly_derivatives, parse_assignments, read_csv,
+                                               fit_sinusoid, local_poly_derivatives, read_csv,
                                                sliding_poly_derivatives)
 from cpgdesign.design.documents.base import cpgdesign_version, json_safe
 
@@ -102,7 +102,6 @@ __all__ = [
     "SineFit",
     "HumanData",
     "HumanIdentification",
-    "parse_assignments",
     "read_csv",
     "local_poly_derivatives",
     "sliding_poly_derivatives",

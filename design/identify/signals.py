@@ -1,4 +1,4 @@
-"""Recorded data for identification: option parsing, CSV reading, derivatives (local polynomials) and sinusoid fits.
+"""Recorded data for identification: the plant of ``--plant`` checked, CSV reading, derivatives (local polynomials) and sinusoid fits.
 """
 
 from __future__ import annotations
@@ -33,53 +33,8 @@ MIN_ROWS = 20
 #: Span samples per group of blocks in :func:`sliding_poly_derivatives` (a few 15 MB arrays at degree 3).
 DERIV_BLOCK_ELEMENTS = 1 << 18
 
-__all__ = ["PLANT_KEYS", "MIN_ROWS", "parse_assignments", "read_csv", "local_poly_derivatives",
+__all__ = ["PLANT_KEYS", "MIN_ROWS", "read_csv", "local_poly_derivatives",
            "sliding_poly_derivatives", "DERIV_BLOCK_ELEMENTS", "SineFit", "fit_sinusoid"]
-
-
-def parse_assignments(text: str, allowed: Sequence[str], option: str = "--fix") -> dict[str, float]:
-    """Parse ``name=value[,name=value...]`` (e.g. ``--fix k_hat=0`` or ``--plant m=2,d=10,k=0``).
-
-    Parameters
-    ----------
-    text : str
-        The option's argument.
-    allowed : sequence of str
-        Names that may appear.
-    option : str
-        Option name used in error messages.
-
-    Returns
-    -------
-    dict
-        name -> float, in the order given.
-
-    Raises
-    ------
-    SpecError
-        One line naming the option: empty item, no ``=``, unknown or repeated name,
-        value not a finite number.
-    """
-    out: dict[str, float] = {}
-    if not text or not text.strip():
-        raise SpecError(f"{option}: expected name=value[,name=value...] (got an empty string)")
-    for item in text.split(","):
-        item = item.strip()
-        if "=" not in item:
-            raise SpecError(f"{option}: expected name=value, got {item!r}")
-        name, _, value = (s.strip() for s in item.partition("="))
-        if name not in allowed:
-            raise SpecError(f"{option}: unknown name {name!r} (allowed: {', '.join(allowed)})")
-        if name in out:
-            raise SpecError(f"{option}: {name} given twice")
-        try:
-            x = float(value)
-        except ValueError:
-            raise SpecError(f"{option}: {name}={value!r} is not a number") from None
-        if not math.isfinite(x):
-            raise SpecError(f"{option}: {name}={value} is not finite")
-        out[name] = x
-    return out
 
 
 def _check_plant(plant: Mapping[str, float] | None) -> dict[str, float] | None:

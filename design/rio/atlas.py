@@ -38,7 +38,6 @@ Accuracy
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -46,10 +45,10 @@ import numpy as np
 
 from cpgdesign.design.analysis.batch import compiled
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
-from cpgdesign.design.errors import NumericalError, SpecError
+from cpgdesign.design.errors import NumericalError
 
 __all__ = ["ATLAS_VARIABLES", "ATLAS_DIMS", "STATUS", "BATCH", "AtlasProblem", "floquet_max_batch",
-           "orbits_batch", "orbit_newton_batch", "monodromies_batch", "evaluate_block", "parse_axis", "AtlasChunk", "chunk_plan", "compute_chunk",
+           "orbits_batch", "orbit_newton_batch", "monodromies_batch", "evaluate_block", "AtlasChunk", "chunk_plan", "compute_chunk",
            "CHUNK_POINTS"]
 
 #: The Dataset's variables (CONTRACT) and its dimensions, in this order.
@@ -76,32 +75,6 @@ def _pieces(N: int) -> list:
         out.append((c0, c1, size))
         c0 = c1
     return out
-
-
-def parse_axis(text: str, name: str, positive: bool = False, nonzero: bool = False, n_max: int = 2000) -> tuple:
-    """``LO:HI:N`` of an atlas axis -> ``(lo, hi, n)`` (one-line SpecError naming ``--name``)."""
-    flag = f"--{name}"
-    parts = str(text).split(":")
-    if len(parts) != 3:
-        raise SpecError(f"{flag}: expected LO:HI:N (got {text!r})")
-    try:
-        lo, hi = float(parts[0]), float(parts[1])
-        n = int(parts[2])
-    except ValueError:
-        raise SpecError(f"{flag}: expected numbers LO:HI and an integer N (got {text!r})") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or max(abs(lo), abs(hi)) > 1e6:
-        raise SpecError(f"{flag}: LO and HI must be finite and within +-1e6 (got {text!r})")
-    if not 1 <= n <= n_max:
-        raise SpecError(f"{flag}: N must be in 1..{n_max} (got {n})")
-    if n > 1 and not lo < hi:
-        raise SpecError(f"{flag}: LO must be below HI (got {lo:g}:{hi:g})")
-    if n == 1 and lo != hi:
-        raise SpecError(f"{flag}: one point needs LO = HI (got {lo:g}:{hi:g})")
-    if positive and lo <= 0:
-        raise SpecError(f"{flag}: must be > 0 (got LO = {lo:g})")
-    if nonzero and (lo <= 0 <= hi):
-        raise SpecError(f"{flag}: must not contain 0 (g of (11a) is singular at h = 0; got {lo:g}:{hi:g})")
-    return lo, hi, n
 
 
 @dataclass(frozen=True)

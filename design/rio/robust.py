@@ -38,7 +38,6 @@ The intervals
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from itertools import product
@@ -51,7 +50,7 @@ from cpgdesign.design.rio.atlas import floquet_max_batch
 from cpgdesign.design.rio.robust_routh import ROUTH_MAX_BOXES, _routh_grid_counterexample, routh_interval_proof
 from cpgdesign.design.spec.parse import UNCERTAIN_NAMES
 
-__all__ = ["ROBUST_NAMES", "parse_box", "parse_subjects", "RobustResult", "robust_check", "floquet_batch",
+__all__ = ["ROBUST_NAMES", "RobustResult", "robust_check", "floquet_batch",
            "routh_interval_proof", "human_limits", "INTERVAL_RTOL", "MAX_POINTS", "ROUTH_MAX_BOXES"]
 
 #: The parameters a box may hold (CONTRACT: alpha, beta, m, d, k, omega).
@@ -73,102 +72,6 @@ REFINE_POINTS = 5
 
 #: Bisection steps locating the boundary between neighbouring grid points of different verdict.
 BOUNDARY_STEPS = 12
-
-
-def parse_box(text: str) -> dict:
-    """``alpha=LO:HI,beta=LO:HI`` -> ``{"alpha": (lo, hi), ...}`` (one-line SpecError naming ``--box``).
-
-    Parameters
-    ----------
-    text : str
-
-    Returns
-    -------
-    dict of str to (float, float)
-        In :data:`ROBUST_NAMES` order.
-    """
-    if not isinstance(text, str) or not text.strip():
-        raise SpecError("--box: give NAME=LO:HI[,NAME=LO:HI...] with NAME in " + ", ".join(ROBUST_NAMES))
-    box = {}
-    for part in text.split(","):
-        name, eq, rng = part.partition("=")
-        name = name.strip()
-        if not eq or name not in ROBUST_NAMES:
-            raise SpecError(f"--box: {part.strip()!r}: expected NAME=LO:HI with NAME in {', '.join(ROBUST_NAMES)}")
-        if name in box:
-            raise SpecError(f"--box: {name} given twice")
-        lo_s, colon, hi_s = rng.partition(":")
-        try:
-            lo, hi = float(lo_s), float(hi_s)
-        except ValueError:
-            raise SpecError(f"--box: {name}: expected LO:HI numbers (got {rng.strip()!r})") from None
-        if not colon or not (math.isfinite(lo) and math.isfinite(hi)):
-            raise SpecError(f"--box: {name}: expected finite LO:HI (got {rng.strip()!r})")
-        if not lo < hi:
-            raise SpecError(f"--box: {name}: LO must be below HI (got {lo:g}:{hi:g})")
-        if max(abs(lo), abs(hi)) > 1e6:
-            raise SpecError(f"--box: {name}: values beyond +-1e6 are outside the model's range (got {lo:g}:{hi:g})")
-        if name in ("m", "omega") and lo <= 0:
-            raise SpecError(f"--box: {name}: must be > 0 (got LO = {lo:g})")
-        box[name] = (lo, hi)
-    return {k: box[k] for k in ROBUST_NAMES if k in box}
-
-
-def parse_subjects(text: str, label: str = "--subjects") -> list:
-    """Subjects from CSV text: a header with ``name`` (optional) and names of :data:`ROBUST_NAMES`.
-
-    Parameters
-    ----------
-    text : str
-        E.g. ``name,alpha,beta`` then one row per person.
-    label : str
-        File name for messages.
-
-    Returns
-    -------
-    list of dict
-        ``{"name": str, "point": {parameter: value}}`` per row (missing parameters: the design's).
-
-    Raises
-    ------
-    SpecError
-        One line naming the file, row and column.
-    """
-    import csv
-    import io
-
-    rows = list(csv.reader(io.StringIO(text.lstrip("\ufeff"))))
-    rows = [r for r in rows if any(c.strip() for c in r)]
-    if not rows:
-        raise SpecError(f"{label}: empty (expected a header such as name,alpha,beta and one row per subject)")
-    head = [c.strip() for c in rows[0]]
-    unknown = [c for c in head if c not in ROBUST_NAMES and c != "name"]
-    if unknown or not any(c in ROBUST_NAMES for c in head):
-        raise SpecError(f"{label}: header: columns must be name and any of {', '.join(ROBUST_NAMES)} (got "
-                        f"{', '.join(repr(c) for c in unknown) or 'no parameter'})")
-    if len(set(head)) != len(head):
-        raise SpecError(f"{label}: header: a column is given twice")
-    if len(rows) > 1001:
-        raise SpecError(f"{label}: at most 1000 subjects (got {len(rows) - 1})")
-    out = []
-    for i, r in enumerate(rows[1:], start=2):
-        if len(r) != len(head):
-            raise SpecError(f"{label}: row {i}: {len(r)} values for {len(head)} columns")
-        point, name = {}, f"subject {i - 1}"
-        for c, v in zip(head, r):
-            if c == "name":
-                name = v.strip() or name
-                continue
-            try:
-                x = float(v)
-            except ValueError:
-                raise SpecError(f"{label}: row {i}, {c}: not a number ({v.strip()!r})") from None
-            if not math.isfinite(x) or abs(x) > 1e6 or (c in ("m", "omega") and x <= 0):
-                raise SpecError(f"{label}: row {i}, {c}: must be finite, within +-1e6" +
-                                (" and > 0" if c in ("m", "omega") else "") + f" (got {v.strip()!r})")
-            point[c] = x
-        out.append({"name": name, "point": point})
-    return out
 
 
 def _orbit(doc, omega: float):
@@ -269,7 +172,7 @@ class RobustResult:
         ``omega`` boxed.
     timings : dict
     subjects : list of dict
-        Listed subjects (:func:`parse_subjects`) with their ``floquet_max``, ``stable`` and
+        Listed subjects (``{"name", "point"}`` each, as given to :func:`robust_check`) with their ``floquet_max``, ``stable`` and
         ``inside`` (within the box); reported, not part of ``certified``.
     """
 
@@ -439,13 +342,14 @@ def robust_check(doc, box: dict, n: int = 21, progress=None, subjects=None) -> R
     doc : RIODesignDocument
         A 1-DOF RIO design (``controller = "rio"``).
     box : dict of str to (float, float)
-        From :func:`parse_box`.
+        Parameter of :data:`ROBUST_NAMES` -> ``(lo, hi)``, ``lo < hi`` (the command line's ``--box``).
     n : int
         Grid points per boxed parameter (2..201; at most :data:`MAX_POINTS` in all).
     progress : callable, optional
         Called with a short text after each stage.
     subjects : list of dict, optional
-        From :func:`parse_subjects`: evaluated and reported (marked in ``robust.png``).
+        ``{"name": str, "point": {parameter: value}}`` per person (missing parameters: the design's; the
+        command line's ``--subjects`` file): evaluated and reported (marked in ``robust.png``).
 
     Returns
     -------

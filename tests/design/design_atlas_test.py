@@ -28,7 +28,8 @@ from cpgdesign.cli.commands.atlas import ATLAS_STORE, open_atlas, run_atlas
 from cpgdesign.design.analysis.floquet import closed_loop_jacobian_function, closed_loop_rhs_function
 from cpgdesign.design.analysis.orbit import rio_gain, rio_orbit
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.rio.atlas import AtlasProblem, chunk_plan, evaluate_block, parse_axis
+from cpgdesign.cli.values import parse_axis
+from cpgdesign.design.rio.atlas import AtlasProblem, chunk_plan, evaluate_block
 from cpgdesign.design.spec.parse import load_spec
 
 EXAMPLE = Path(__file__).parents[2] / "design" / "spec" / "examples" / "physical_load.toml"

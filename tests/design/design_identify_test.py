@@ -29,9 +29,9 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import lstsq as scipy_lstsq
 
 from cpgdesign.design.errors import SpecError
+from cpgdesign.cli.values import parse_assignments
 from cpgdesign.design.identify.human import (HUMAN_PARAMS, PLANT_KEYS, constrained_lstsq, fit_sinusoid,
-                                       identify_human, load_human_data, local_poly_derivatives,
-                                       parse_assignments, read_csv)
+                                       identify_human, load_human_data, local_poly_derivatives, read_csv)
 from cpgdesign.design.identify.plant import d2c_zoh
 from cpgdesign.cli.commands.identify import run_identify_human, run_identify_plant
 

@@ -23,7 +23,8 @@ from cpgdesign.design.analysis.averaging import averaged_model
 from cpgdesign.design.analysis.floquet import closed_loop_floquet
 from cpgdesign.design.analysis.orbit import rio_orbit
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.rio.robust import (INTERVAL_RTOL, ROBUST_NAMES, floquet_batch, parse_box, robust_check,
+from cpgdesign.cli.values import parse_box
+from cpgdesign.design.rio.robust import (INTERVAL_RTOL, ROBUST_NAMES, floquet_batch, robust_check,
                                          routh_interval_proof)
 
 DESIGN = GENERATED / "physical_load" / "design.json"
