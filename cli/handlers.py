@@ -4,7 +4,7 @@ Each checks what argparse does not (ranges; ``--h`` grids and lists, boxes and t
 :mod:`cpgdesign.cli.values`, so the design layer gets values), loads the spec (its notes kept
 for :func:`cpgdesign.cli.main.main` to print), picks the ``--out`` default and stages the command's
 files (:func:`cpgdesign.cli.staging.staged_output`) around one ``run_*`` adapter of
-``cpgdesign.cli.commands``; :func:`cpgdesign.cli.parser.build_parser` attaches each to its command.
+``cpgdesign.cli.commands``; the command table (:data:`cpgdesign.cli.table.COMMANDS`) names each command's.
 """
 
 from __future__ import annotations
@@ -17,9 +17,39 @@ from cpgdesign.cli.values import (GRID_N_MAX, REGION_N_MAX, parse_assignments, p
                                   parse_h_range, parse_subjects)
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["cmd_region", "cmd_rio_conditions", "cmd_rio_design", "cmd_rio_sweep", "cmd_rio_grid", "cmd_rio_robust",
-           "cmd_rio_atlas", "cmd_aho_simulate", "cmd_aho_design", "cmd_aho_compare", "cmd_schema", "cmd_codegen",
-           "cmd_verify", "cmd_identify_human", "cmd_identify_plant", "cmd_example", "cmd_study"]
+__all__ = ["OUT_SPEC", "OUT_DESIGN", "OUT_CSV", "OUT_COMPARE", "OUT_VERIFY", "OUT_ROBUST", "OUT_ATLAS", "OUT_STUDY",
+           "out_dir", "cmd_region", "cmd_rio_conditions", "cmd_rio_design", "cmd_rio_sweep", "cmd_rio_grid",
+           "cmd_rio_robust", "cmd_rio_atlas", "cmd_aho_simulate", "cmd_aho_design", "cmd_aho_compare", "cmd_schema",
+           "cmd_codegen", "cmd_verify", "cmd_identify_human", "cmd_identify_plant", "cmd_example", "cmd_study"]
+
+#: The ``--out`` defaults, each written once: as the help states them (:mod:`cpgdesign.cli.table`) and as
+#: :func:`out_dir` makes them (a ``<...>`` or ``GENDIR`` part is the name the handler knows; ``codegen``'s is
+#: :func:`cpgdesign.cli.commands.codegen.default_out_dir`).
+OUT_SPEC, OUT_DESIGN, OUT_CSV, OUT_COMPARE, OUT_VERIFY = (
+    "out/<spec name>", "out/<design name>", "out/<csv stem>", "out/hebbian_comparison", "GENDIR/verify")
+OUT_ROBUST, OUT_ATLAS, OUT_STUDY = "out/<name>/robust", "out/<name>/atlas", "out/<name>"
+
+
+def out_dir(args, default: str, name="") -> Path:
+    """Where a command writes: ``--out``, or ``default`` with its placeholder part filled in.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments (``args.out``).
+    default : str
+        One of the ``OUT_*`` defaults, e.g. :data:`OUT_SPEC` (``out/<spec name>``).
+    name : str or Path
+        What stands for the default's ``<...>`` or ``GENDIR`` part (the spec's name, the CSV's stem, GENDIR).
+
+    Returns
+    -------
+    Path
+    """
+    if args.out:
+        return Path(args.out)
+    return Path(*(str(name) if part.startswith("<") or part == "GENDIR" else part for part in default.split("/")))
+
 
 #: Notes of the specs loaded by the running command (printed when it does not fail on bad input).
 _NOTES: list = []
@@ -51,7 +81,7 @@ def _write_staged(out: Path, fn) -> int:
 
 def _staged(args, spec, fn) -> int:
     """:func:`_write_staged` into ``--out`` or ``out/<spec name>``."""
-    return _write_staged(Path(args.out) if args.out else Path("out") / spec.name, fn)
+    return _write_staged(out_dir(args, OUT_SPEC, spec.name), fn)
 
 
 def cmd_region(args) -> int:
@@ -118,7 +148,7 @@ def cmd_rio_robust(args) -> int:
         box = {k: tuple(v) for k, v in held["box"].items()}
         if subjects is None and held.get("subjects"):
             subjects = [dict(s) for s in held["subjects"]]
-    out = Path(args.out) if args.out else Path("out") / doc.name / "robust"
+    out = out_dir(args, OUT_ROBUST, doc.name)
     return _write_staged(out, lambda d: run_robust(args.design, box, d, n=args.n, subjects=subjects))
 
 
@@ -135,7 +165,7 @@ def cmd_rio_atlas(args) -> int:
     from cpgdesign.cli.commands.atlas import run_atlas
     from cpgdesign.cli.staging import check_target
 
-    out = Path(args.out) if args.out else Path("out") / spec.name / "atlas"
+    out = out_dir(args, OUT_ATLAS, spec.name)
     check_target(out)  # the store is written in place, not staged
     text = Path(args.spec).read_text(encoding="utf-8")
     status = run_atlas(spec, text, axes, out, workers=args.workers, scheduler=args.scheduler)
@@ -162,7 +192,7 @@ def cmd_aho_compare(args) -> int:
     from cpgdesign.cli.staging import check_target
     from cpgdesign.design.aho.hebbian import compare, format_table
 
-    out = Path(args.out) if args.out else Path("out") / "hebbian_comparison"
+    out = out_dir(args, OUT_COMPARE)
     check_target(out)  # a bad --out is refused before the minute of simulation
     print("running the AHO (3.17) and the Hebbian oscillator (3.34) on z = cos(30 t), thesis sec. 3.6.1 "
           "(about a minute) ...", file=sys.stderr)
@@ -203,14 +233,14 @@ def cmd_verify(args) -> int:
         raise SpecError(f"{gendir}: no manifest.json (not a directory written by cpgdesign codegen)")
     from cpgdesign.cli.commands.verify import run_verify
 
-    return _write_staged(Path(args.out) if args.out else gendir / "verify",
+    return _write_staged(out_dir(args, OUT_VERIFY, gendir),
                          lambda d: run_verify(gendir, d, target=args.target, scenario=args.scenario,
                                               design=args.design, rig=args.rig))
 
 
 def _staged_csv(args, fn) -> int:
     """:func:`_write_staged` into ``--out`` or ``out/<csv stem>``."""
-    return _write_staged(Path(args.out) if args.out else Path("out") / Path(args.csv).stem, fn)
+    return _write_staged(out_dir(args, OUT_CSV, Path(args.csv).stem), fn)
 
 
 def cmd_identify_human(args) -> int:
@@ -241,5 +271,5 @@ def cmd_example(args) -> int:
 def cmd_study(args) -> int:
     from cpgdesign.cli.commands.study import run_study
 
-    return _write_staged(Path(args.out) if args.out else Path("out") / args.name,
+    return _write_staged(out_dir(args, OUT_STUDY, args.name),
                          lambda d: run_study(args.name, d, quick=args.quick))

@@ -15,26 +15,19 @@ import tempfile
 import traceback
 from pathlib import Path
 
-from cpgdesign.cli.handlers import (
-    _NOTES, cmd_aho_compare, cmd_aho_design, cmd_aho_simulate, cmd_codegen, cmd_example, cmd_identify_human,
-    cmd_identify_plant, cmd_region, cmd_rio_atlas, cmd_rio_conditions, cmd_rio_design, cmd_rio_grid, cmd_rio_robust,
-    cmd_rio_sweep, cmd_schema, cmd_study, cmd_verify)
-from cpgdesign.cli.parser import (
-    DESIGN_HELP, GENDIR_HELP, HUMAN_CSV_HELP, OUT_COMPARE, OUT_CSV, OUT_DESIGN, OUT_SPEC, OUT_VERIFY, PLANT_CSV_HELP,
-    SIGNED_VALUE_OPTIONS, SPEC_HELP, build_parser, join_signed_values)
+from cpgdesign.cli import handlers, parser, table, values
+from cpgdesign.cli.handlers import _NOTES
+from cpgdesign.cli.parser import build_parser
 from cpgdesign.cli.status import ExitCode
-from cpgdesign.cli.values import GRID_H_MAX, GRID_N_MAX, REGION_N_MAX, SWEEP_N_MAX, parse_h_list, parse_h_range
 from cpgdesign.design.errors import NoDesignError, NumericalError, SpecError
 
-#: The names of the handlers (cpgdesign.cli.handlers) and of the parser (cpgdesign.cli.parser) are
-#: re-exported here, where they were defined before the split.
-__all__ = ["main", "entry", "build_parser", "parse_h_range", "REGION_N_MAX", "GRID_N_MAX", "GRID_H_MAX",
-           "SWEEP_N_MAX", "StdoutError", "parse_h_list", "join_signed_values", "SIGNED_VALUE_OPTIONS", "SPEC_HELP",
-           "DESIGN_HELP", "GENDIR_HELP", "HUMAN_CSV_HELP", "PLANT_CSV_HELP", "OUT_SPEC", "OUT_DESIGN", "OUT_CSV",
-           "OUT_COMPARE", "OUT_VERIFY", "cmd_region", "cmd_rio_conditions", "cmd_rio_design", "cmd_rio_sweep",
-           "cmd_rio_grid", "cmd_rio_robust", "cmd_rio_atlas", "cmd_aho_simulate", "cmd_aho_design", "cmd_aho_compare",
-           "cmd_schema", "cmd_codegen", "cmd_verify", "cmd_identify_human", "cmd_identify_plant", "cmd_example",
-           "cmd_study"]
+#: The names of the handlers, the parser, the command table's help texts and the option values
+#: (cpgdesign.cli.handlers, .parser, .table, .values) are re-exported here, where they were defined
+#: before the split: each module's ``__all__``, not retyped.
+_REEXPORTED = {"handlers": handlers.__all__, "parser": parser.__all__,
+               "table": [n for n in table.__all__ if n.endswith("_HELP")], "values": values.__all__}
+globals().update({name: getattr(globals()[module], name) for module, names in _REEXPORTED.items() for name in names})
+__all__ = ["main", "entry", "StdoutError", *(name for names in _REEXPORTED.values() for name in names)]
 
 
 def _check_out(args) -> None:

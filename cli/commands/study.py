@@ -21,15 +21,12 @@ from pathlib import Path
 from cpgdesign.cli.status import ExitCode
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["run_study", "write_fig8_csv", "write_arm2dof_json", "STUDY_FILES", "DEFAULT_OUT"]
+__all__ = ["run_study", "write_fig8_csv", "write_arm2dof_json", "STUDY_FILES"]
 
 #: The studies (the choices of ``study NAME``) and the files each writes.
 STUDY_FILES = {"paper_fig8": ("fig8.csv", "fig8.png"),
                "thesis_arm2dof": ("arm2dof.json", "arm2dof_multipliers.png", "arm2dof_tip.png",
                                   "arm2dof_cosim.png")}
-
-#: ``--out`` default of ``study NAME``.
-DEFAULT_OUT = "out/<name>"
 
 
 def write_fig8_csv(study, path: Path) -> Path:
