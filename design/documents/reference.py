@@ -15,7 +15,7 @@ from cpgdesign.design.documents.manifest import ManifestDocument
 from cpgdesign.design.documents.robust import RobustDocument
 from cpgdesign.design.documents.verify import VerifyDocument
 
-__all__ = ["markdown", "DOCS_FILE"]
+__all__ = ["markdown", "DOCS_FILE", "update_or_check"]
 
 #: The generated reference, relative to the repository root.
 DOCS_FILE = Path("docs") / "documents.md"
@@ -98,15 +98,24 @@ def markdown() -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def main(argv=None) -> int:
-    """``python -m cpgdesign.design.documents.reference [--update] [--root DIR]``."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--update", action="store_true", help="rewrite docs/documents.md")
-    ap.add_argument("--root", default=".", help="repository root (default .)")
-    args = ap.parse_args(argv)
-    path = Path(args.root) / DOCS_FILE
-    text = markdown()
-    if args.update:
+def update_or_check(path: Path, text: str, update: bool) -> int:
+    """The ``--update`` of a maintainer tool that generates a doc: write ``text`` to ``path``, or check it is there.
+
+    Parameters
+    ----------
+    path : Path
+        The generated file.
+    text : str
+        What it should hold.
+    update : bool
+        Write it (and say so on stdout); else compare.
+
+    Returns
+    -------
+    int
+        0 written or up to date; 1 out of date (one line on stderr).
+    """
+    if update:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")
         print(f"wrote {path}")
@@ -116,6 +125,15 @@ def main(argv=None) -> int:
         print(f"{path} is out of date (run with --update)", file=sys.stderr)
         return 1
     return 0
+
+
+def main(argv=None) -> int:
+    """``python -m cpgdesign.design.documents.reference [--update] [--root DIR]``."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--update", action="store_true", help="rewrite docs/documents.md")
+    ap.add_argument("--root", default=".", help="repository root (default .)")
+    args = ap.parse_args(argv)
+    return update_or_check(Path(args.root) / DOCS_FILE, markdown(), args.update)
 
 
 if __name__ == "__main__":
