@@ -42,7 +42,8 @@ def option_table(cmd) -> str:
         ``<!-- options: NAME -->``, the header, a row per documented option, ``<!-- /options -->`` (the
         markers on lines of their own, a blank line between them and the table).
     """
-    rows = [f"| `{_cell(o.doc_option())}` | {_cell(o.doc_default)} | {_cell(o.doc_meaning)} |" for o in cmd.documented()]
+    rows = [f"| `{_cell(o.doc_option())}` | {_cell(o.doc_default)} | {_cell(o.doc_meaning)} |"
+            for o in cmd.documented()]
     return "\n".join([f"<!-- options: {cmd.name} -->", "", "| option | default | meaning |", "|---|---|---|", *rows, "",
                       "<!-- /options -->"])
 

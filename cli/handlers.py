@@ -4,7 +4,7 @@ Each checks what argparse does not (ranges; ``--h`` grids and lists, boxes and t
 :mod:`cpgdesign.cli.values`, so the design layer gets values), loads the spec (its notes kept
 for :func:`cpgdesign.cli.main.main` to print), picks the ``--out`` default and stages the command's
 files (:func:`cpgdesign.cli.staging.staged_output`) around one ``run_*`` adapter of
-``cpgdesign.cli.commands``; the command table (:data:`cpgdesign.cli.table.COMMANDS`) names each command's.
+``cpgdesign.cli.commands``; the command table (:data:`cpgdesign.cli.table.COMMANDS`) names each command's handler.
 """
 
 from __future__ import annotations

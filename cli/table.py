@@ -84,7 +84,9 @@ class Option:
         if self.action is not None:
             return self.flag
         choices = resolved(self.choices)
-        return f"{self.flag} {self.metavar or ('|'.join(choices) if choices else self.flag[2:].upper())}"
+        # argparse's own metavar when none is given: the dest in capitals
+        shown = self.metavar or "|".join(choices or ()) or (self.dest or self.flag[2:].replace("-", "_")).upper()
+        return f"{self.flag} {shown}"
 
 
 @dataclass(frozen=True)
