@@ -75,12 +75,12 @@ def join_signed_values(args: list) -> list:
 
 def _kwargs(spec, *names) -> dict:
     """The ``add_argument`` keywords ``names`` of an :class:`~cpgdesign.cli.table.Arg` or ``Option`` that are
-    given (a deferred help text or list of choices called now)."""
+    given (not None; ``required`` only when true), a deferred help text or list of choices called now."""
     from cpgdesign.cli.table import resolved
 
     out = {name: resolved(getattr(spec, name)) if name in ("help", "choices") else getattr(spec, name)
            for name in names}
-    return {name: value for name, value in out.items() if value is not None and value is not False}
+    return {name: value for name, value in out.items() if value is not None and not (name == "required" and not value)}
 
 
 def _add_command(sub, cmd) -> None:
