@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
         if len(cmd.path) == 2:
             group = cmd.path[0]
             if group not in groups:
-                groups[group] = sub.add_parser(group, help=GROUPS[group]).add_subparsers(
+                groups[group] = sub.add_parser(group, help=dict(GROUPS)[group]).add_subparsers(
                     dest=f"{group}_command", required=True, parser_class=_Parser)
             where = groups[group]
         _add_command(where, cmd)

@@ -139,9 +139,10 @@ PLANT_CSV_HELP = "recording (CSV) with columns t, u_total and zdot or z"
 
 _SPEC = Arg("spec", SPEC_HELP, metavar="SPEC")
 
-#: The help of the command groups (the first word of a two-word command).
-GROUPS = {"rio": "reciprocal-inhibition oscillator (RIO) design", "aho": "adaptive Andronov-Hopf oscillator (AHO)",
-          "identify": "identify the human motor control or the plant from recorded CSV data"}
+#: The command groups (the first word of a two-word command) and their help, in the order ``--help`` lists them.
+#: Pairs, not a table keyed by kind: a group is a family of commands (``rio`` holds the 1-DOF and the modal RIO).
+GROUPS = (("rio", "reciprocal-inhibition oscillator (RIO) design"), ("aho", "adaptive Andronov-Hopf oscillator (AHO)"),
+          ("identify", "identify the human motor control or the plant from recorded CSV data"))
 
 
 def _scenario_help() -> str:

@@ -32,6 +32,7 @@ closed loop (the design's controller in continuous time) with CVODES
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -43,6 +44,8 @@ from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.models.schedule import PlantPhase
 from cpgdesign.design.aho.simulate import integrate
 from cpgdesign.design.models.rio import plant_function
+
+from .loop import plant_forced, plant_step, python_loop
 
 __all__ = [
     "Phase",
@@ -186,6 +189,8 @@ class Scenario:
     t_switch: float | None = None
     rig: object | None = None
     engage_keeps_state: bool = False
+    #: The last few :meth:`reference` evaluations, by their times (a run asks for the same grid several times).
+    _references: dict = field(default_factory=dict, compare=False, repr=False, init=False)
 
     @property
     def autonomous(self) -> bool:
@@ -228,8 +233,13 @@ class Scenario:
         if self.feedforward is None:
             zero = np.zeros((t.size, self.n))
             return zero, zero.copy(), zero.copy()
-        out = self.feedforward.map(t.size)(t[None, :])
-        return tuple(np.asarray(o, dtype=float).T.reshape(t.size, self.n) for o in out)
+        key = (t.size, hashlib.blake2b(t.tobytes(), digest_size=16).digest())
+        if key not in self._references:
+            out = self.feedforward.map(t.size)(t[None, :])
+            if len(self._references) >= 4:
+                self._references.pop(next(iter(self._references)))
+            self._references[key] = tuple(np.asarray(o, dtype=float).T.reshape(t.size, self.n) for o in out)
+        return tuple(a.copy() for a in self._references[key])
 
     def human_force(self, t, z, zdot) -> np.ndarray:
         """``v = alpha z' + beta z + gamma(t)`` at the times ``t`` (zeros without a human)."""
@@ -367,8 +377,8 @@ class AffinePlant:
     r: np.ndarray  # (N, 2n)
 
     def step(self, k: int, xp: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``xp`` at sample ``k + 1``."""
-        return self.A[k] @ xp + self.B[k] @ u + self.r[k]
+        """``xp`` at sample ``k + 1`` (:func:`cpgdesign.verification.loop.plant_step`: the C loop's arithmetic)."""
+        return plant_step(self.A[k], self.B[k], self.r[k], xp, u)
 
 
 def affine_plant(sc: Scenario, t: np.ndarray, dt: float, substeps: int = PLANT_SUBSTEPS) -> AffinePlant:
@@ -388,26 +398,23 @@ def affine_plant(sc: Scenario, t: np.ndarray, dt: float, substeps: int = PLANT_S
     N = t.size
     batch = compiled(step, "cpgdesign_plant_step") if N * step.n_instructions() > COMPILE_WORK else step
     r = np.asarray(batch.map(N)(np.zeros((2 * n, N)), np.zeros((n, N)), t[None, :], pv.T), dtype=float).T
-    A = np.empty((N, 2 * n, 2 * n))
-    B = np.empty((N, 2 * n, n))
-    cache = {}
-    for k in range(N):
-        key = pv[k].tobytes()
-        if key not in cache:
-            Ak, Bk = (np.asarray(v, dtype=float) for v in jac(t[k], pv[k]))
-            cache[key] = (Ak, Bk)
-            # affine check at this phase: a random state and force, relative to the RK4 step itself
-            rng = np.random.default_rng(k)
-            x_probe, u_probe = rng.standard_normal(2 * n), rng.standard_normal(n)
-            exact = np.asarray(step(x_probe, u_probe, t[k], pv[k]), dtype=float).ravel()
-            approx = Ak @ x_probe + Bk @ u_probe + r[k]
-            if np.abs(exact - approx).max() > 1e-12 * max(1.0, np.abs(exact).max()):
-                raise RuntimeError("plant step is not affine in (xp, u): the plant or human model is nonlinear")
-        A[k], B[k] = cache[key]
-    return AffinePlant(A=A, B=B, r=r)
+    # one Jacobian per distinct phase vector, at the first sample it holds (its phase's A_k, B_k)
+    _, first, which = np.unique(pv, axis=0, return_index=True, return_inverse=True)
+    As, Bs = np.empty((first.size, 2 * n, 2 * n)), np.empty((first.size, 2 * n, n))
+    for j, k in enumerate(first):
+        As[j], Bs[j] = (np.asarray(v, dtype=float) for v in jac(t[k], pv[k]))
+        # affine check at this phase: a random state and force, relative to the RK4 step itself
+        rng = np.random.default_rng(k)
+        x_probe, u_probe = rng.standard_normal(2 * n), rng.standard_normal(n)
+        exact = np.asarray(step(x_probe, u_probe, t[k], pv[k]), dtype=float).ravel()
+        approx = As[j] @ x_probe + Bs[j] @ u_probe + r[k]
+        if np.abs(exact - approx).max() > 1e-12 * max(1.0, np.abs(exact).max()):
+            raise RuntimeError("plant step is not affine in (xp, u): the plant or human model is nonlinear")
+    which = np.ravel(which)
+    return AffinePlant(A=As[which], B=Bs[which], r=r)
 
 
-def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
+def simulate_sampled(sc: Scenario, step, dt: float, loop=None) -> LoopResult:
     """Close the loop with a sampled controller ``step(z) -> (u, status)`` (see the module notes).
 
     Parameters
@@ -418,6 +425,9 @@ def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
         (the controller must be at its initial state).
     dt : float
         Sample time.
+    loop : callable, optional
+        The whole loop at once instead of ``step``: ``loop(plant, gate, xp0) -> (X, U, status)``
+        (:func:`cpgdesign.verification.loop.closed_loop`, the same loop in C; not with a rig).
 
     Returns
     -------
@@ -431,16 +441,7 @@ def simulate_sampled(sc: Scenario, step, dt: float) -> LoopResult:
     plant = affine_plant(sc, t, dt)
     gate = _assist(sc, t, dt)
     xp = np.asarray(sc.xp0, dtype=float).copy()
-    X = np.full((N, 2 * n), np.nan)
-    U = np.full((N, n), np.nan)
-    st = np.zeros(N, dtype=int)
-    for k in range(N):
-        X[k] = xp
-        U[k], st[k] = step(xp[:n])
-        if k + 1 < N:
-            xp = plant.step(k, xp, gate[k] * U[k])
-            if not np.isfinite(xp).all():
-                break
+    X, U, st = loop(plant, gate, xp) if loop is not None else python_loop(plant, gate, xp, step)
     z, zdot = X[:, :n], X[:, n:]
     return LoopResult(t=t, z=z, zdot=zdot, u=gate[:, None] * U, v=sc.human_force(t, z, zdot), status=st, u_c=U)
 
@@ -465,10 +466,7 @@ def simulate_forced(sc: Scenario, u, dt: float) -> LoopResult:
     t = np.arange(N) * dt
     plant = affine_plant(sc, t, dt)
     gate = _assist(sc, t, dt)
-    X = np.empty((N, 2 * n))
-    X[0] = sc.xp0
-    for k in range(N - 1):
-        X[k + 1] = plant.step(k, X[k], gate[k] * u[k])
+    X = plant_forced(plant.A, plant.B, plant.r, gate, u, np.asarray(sc.xp0, dtype=float))
     z, zdot = X[:, :n], X[:, n:]
     return LoopResult(t=t, z=z, zdot=zdot, u=gate[:, None] * u, v=sc.human_force(t, z, zdot),
                       status=np.zeros(N, dtype=int), u_c=u)

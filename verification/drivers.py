@@ -278,6 +278,15 @@ class StateTrace:
         self._controller = controller
         self._snapshots: list[bytes] = []
 
+    @classmethod
+    def from_buffer(cls, controller: "HostController", buffer: bytes, count: int) -> "StateTrace":
+        """The trace of ``count`` structs recorded one after the other in ``buffer`` (the C loop's,
+        :func:`cpgdesign.verification.loop.closed_loop`)."""
+        trace = cls(controller)
+        size = len(buffer) // count if count else 0
+        trace._snapshots = [buffer[i * size:(i + 1) * size] for i in range(count)]
+        return trace
+
     def record(self) -> None:
         """Append the controller's struct as it is now."""
         self._snapshots.append(self._controller.snapshot())

@@ -299,18 +299,16 @@ def soft_start_gains(dc, status, reinit: int | None = None) -> tuple[np.ndarray,
     status = np.asarray(status, dtype=int).ravel()
     n, rate = dc.envelope.soft_start, dc.envelope.soft_start_rate
     skip = sum(STATUS_BITS[b] for b in _NOT_COUNTED)
-    soft = np.zeros(status.size, dtype=int)
-    c = 0
-    for k in range(status.size):
-        if k == reinit:
-            c = 0
-        soft[k] = c
-        if not status[k] & skip:
-            c = min(c + 1, max(n, int(getattr(dc.envelope, "offset_arm", 0))))
+    cap = max(n, int(getattr(dc.envelope, "offset_arm", 0)))
+    # the counted steps before each step (a running count capped at cap is the capped count), from 0 or reinit
+    before = np.concatenate([[0], np.cumsum((status & skip) == 0)])[:-1]
+    if reinit is not None and 0 <= reinit < status.size:
+        before[reinit:] -= before[reinit]
+    soft = np.minimum(before, cap).astype(int)
     if n == 0:
         return soft, None
-    gains = np.array([1.0 - math.exp(-float(c) * rate) if c < n else 1.0 for c in soft])
-    return soft, gains
+    table = np.array([1.0 - math.exp(-float(c) * rate) for c in range(n)] + [1.0])  # libm's exp, as the C's
+    return soft, table[np.minimum(soft, n)]
 
 
 def tracking_deviation(z: np.ndarray, zd: np.ndarray, steady: np.ndarray) -> np.ndarray:

@@ -258,20 +258,10 @@ def _prepare(gendir, settings: VerifySettings, design) -> _Setup:
 
 def _host_loop(setup: _Setup, sc: Scenario) -> _Loop:
     """The scenario ``sc`` closed with the host library (ctypes), the C's state recorded at every sample."""
-    m = setup.manifest
-    host = HostController(m, setup.build_dir)
-    reinit = sc.reset_sample(m.dt)
-    full = StateTrace(host)
-    full.record()
+    from .loop import host_loop
 
-    def recorded_step(z):
-        if len(full) - 1 == reinit:
-            host.engage()
-        out = host.step(z)
-        full.record()
-        return out
-
-    res = simulate_sampled(sc, recorded_step, m.dt)
+    host = HostController(setup.manifest, setup.build_dir)
+    res, full = host_loop(sc, host, setup.manifest.dt)
     return _Loop(res, full.member("x").reshape(len(full), -1), res.z_meas, host.warnings, full, host)
 
 

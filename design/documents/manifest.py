@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from cpgdesign.design.documents.base import Document, Record, key
-from cpgdesign.design.documents.precision import BOUND, C_NUMBERS, FIGURE
+from cpgdesign.design.documents.precision import BOUND, C_NUMBERS, EXACT, FIGURE
 from cpgdesign.design.documents.design import NAME_SCHEMA
 from cpgdesign.design.kinds import KINDS
 
@@ -147,8 +147,8 @@ class FloatRoundingRecord(Record):
                                         minimum=0)
     tail: float | None = key("the part of u_abs from the samples beyond the periods walked (through the monodromy)",
                              minimum=0)
-    unit_roundoff: float = key("u of the real type (2^-24)", exclusiveMinimum=0)
-    libm_ulps: float = key("largest error of a math.h call assumed (ulps)", minimum=0)
+    unit_roundoff: float = key("u of the real type (2^-24)", exclusiveMinimum=0, precision=EXACT)
+    libm_ulps: float = key("largest error of a math.h call assumed (ulps)", minimum=0, precision=EXACT)
     sites: int = key("rounding sites of the step with a non-zero error (operations, math.h calls, inexact "
                      "constants, the input z)", minimum=0)
     n_operations: int = key("operations of the emitted step", minimum=0)

@@ -95,8 +95,8 @@ C_NUMBERS = Precision(compare=FIGURE, name=f"exact (the C's own numbers; compare
 
 
 def by_key(**keys: Precision) -> Precision:
-    """A free-form object's precision: ``by_key(errors=BOUND)`` states ``errors`` to :data:`BOUND`, every other
-    sub-key to :data:`FIGURE`."""
+    """A free-form object's precision (or each object's of a list): ``by_key(errors=BOUND)`` states ``errors`` to
+    :data:`BOUND`, every other sub-key to :data:`FIGURE`."""
     names = ", ".join(f"{k}: {p.name}" for k, p in keys.items())
     return Precision(keys=tuple(keys.items()), name=f"{FIGURE.name}; {names}")
 
@@ -136,7 +136,9 @@ def _round(x: float, p: Precision, decimals: int | None) -> float:
 
 def state(value, p: Precision):
     """``value`` (plain JSON: numbers, lists, dicts) with every float at precision ``p``."""
-    if p.keys:
+    if p.keys:  # a free-form object, or a list of them
+        if isinstance(value, list):
+            return [state(v, p) for v in value]
         return {k: state(v, p.of(k)) for k, v in value.items()} if isinstance(value, dict) else state(value, FIGURE)
     if p.exact:
         return value
@@ -164,6 +166,8 @@ def close(a, b, p: Precision) -> bool:
     """Whether two written values agree to one quantum of ``p`` (floats) and exactly otherwise."""
     if p.compare is not None:
         return close(a, b, p.compare)
+    if p.keys and isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(close(x, y, p) for x, y in zip(a, b))
     if p.keys and isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(close(a[k], b[k], p.of(k)) for k in a)
     if p.keys:

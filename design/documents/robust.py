@@ -7,6 +7,7 @@ from typing import ClassVar
 
 from cpgdesign.design.documents.base import Document, Record, key
 from cpgdesign.design.documents.design import NAME_SCHEMA
+from cpgdesign.design.documents.precision import EXACT, by_key
 
 __all__ = ["RobustDocument", "WorstPoint"]
 
@@ -17,7 +18,7 @@ _RANGE = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems
 class WorstPoint(Record):
     """The evaluated point closest to losing stability."""
 
-    point: dict[str, float] = key("boxed parameter -> value")
+    point: dict[str, float] = key("boxed parameter -> value", precision=EXACT)
     floquet_max: float | None = key("largest |multiplier| there (null: not finite)", write_null=True, optional=True)
 
 
@@ -41,9 +42,9 @@ class RobustDocument(Document):
                                             "relative)", additionalProperties=_RANGE)
     open_ends: dict[str, list[str]] = key("interval ends that are the search limit, not a stability boundary "
                                           "(\"low\", \"high\")")
-    box: dict[str, list[float]] = key("the box: name -> [lo, hi]", additionalProperties=_RANGE)
-    design_point: dict[str, float] = key("the design's alpha, beta, m, d, k, omega")
-    floquet_tolerance: float = key("tolerance of the Floquet condition (the design's)", minimum=0)
+    box: dict[str, list[float]] = key("the box: name -> [lo, hi]", additionalProperties=_RANGE, precision=EXACT)
+    design_point: dict[str, float] = key("the design's alpha, beta, m, d, k, omega", precision=EXACT)
+    floquet_tolerance: float = key("tolerance of the Floquet condition (the design's)", minimum=0, precision=EXACT)
     grid_points: int = key("points of the regular grid", minimum=1)
     evaluated_points: int = key("points evaluated in all (grid, refinement, boundary bisection)", minimum=1)
     boundary_points: int = key("stability-boundary crossings located between grid neighbours", minimum=0)
@@ -51,4 +52,5 @@ class RobustDocument(Document):
                       "proof), undecided, grid_ok (omega boxed)")
     timings: dict[str, float] = key("seconds per stage")
     subjects: list[dict] | None = key("listed subjects (--subjects): name, point, floquet_max, stable, inside (the "
-                                      "box); reported, not part of certified", optional=True)
+                                      "box); reported, not part of certified", optional=True,
+                                      precision=by_key(point=EXACT))

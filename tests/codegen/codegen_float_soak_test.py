@@ -176,11 +176,13 @@ def test_manifest_records_the_bound(world, tmp_path):
     """``codegen --real float`` writes this bound into manifest.json; a double build has none."""
     from cpgdesign.codegen import generate
     from cpgdesign.design.documents import ManifestDocument
+    from cpgdesign.design.documents.precision import FIGURE, state
 
     for real in ("float", "double"):
         generate(GENERATED / EXAMPLE / "design.json", tmp_path / real, CodegenSettings(real=real, dt=DT))
     m = ManifestDocument.read(tmp_path / "float" / ManifestDocument.FILE)
     rec = m.float_rounding_bound
-    assert rec.u_abs == world["bound"].u_abs and rec.u_rel_peak == world["bound"].u_rel_peak
+    stated = world["bound"]  # written at the stated precision of the manifest's figures (docs/documents.md)
+    assert rec.u_abs == state(stated.u_abs, FIGURE) and rec.u_rel_peak == state(stated.u_rel_peak, FIGURE)
     assert rec.problem is None and rec.unit_roundoff == 2.0**-24
     assert ManifestDocument.read(tmp_path / "double" / ManifestDocument.FILE).float_rounding_bound is None

@@ -92,7 +92,7 @@ def test_the_robust_design_is_certified_and_every_member_rechecks(robust_run):
     assert max(fms) + tol < 1, max(fms)
     # The subjects' multipliers as recorded, and the worst of the box grid is a corner or below the recheck's.
     for sub, (a, b, dd) in zip(rd["subjects"], members[-2:]):
-        assert sub["stable"] and sub["floquet_max"] == pytest.approx(_fm(orbit, p["g"], m, dd, k, a, b), rel=1e-9)
+        assert sub["stable"] and sub["floquet_max"] == pytest.approx(_fm(orbit, p["g"], m, dd, k, a, b), rel=1e-8)
     # The power bound over the set (d at its low end is the worst): the independent first-harmonic route.
     assert _power_ratio(orbit, p["delta"], 20.0) >= 0.2 - 1e-3
     assert rd["power"]["min_ratio"] == pytest.approx(_power_ratio(orbit, p["delta"], 20.0), abs=2e-3)

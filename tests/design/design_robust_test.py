@@ -79,7 +79,7 @@ def test_a_box_that_holds_is_certified_and_one_that_does_not_is_refused(run_cli,
     rob = json.loads((ok / "robust.json").read_text())
     assert rob["certified"] is True and rob["routh"]["proved"] is True
     wp = rob["worst"]["point"]
-    assert rob["worst"]["floquet_max"] == pytest.approx(_fm(doc, orbit, **wp), rel=1e-10)
+    assert rob["worst"]["floquet_max"] == pytest.approx(_fm(doc, orbit, **wp), rel=1e-8)  # 9 significant digits
     for corner in ({"alpha": 0.0, "beta": -1.5}, {"alpha": 1.0, "beta": -0.5}, {"alpha": 1.0, "beta": -1.5}):
         assert _fm(doc, orbit, **corner) <= rob["worst"]["floquet_max"] + 1e-12  # the corners are evaluated
     assert (ok / "robust.png").stat().st_size > 0 and (ok / "robust.csv").read_text().startswith("alpha,beta,")
@@ -123,7 +123,7 @@ def test_boxed_omega_recomputes_the_orbit(doc):
         orb = rio_orbit(p.h, p.mu, p.varpi, doc.target.amplitude, float(wi), steps=doc.orbit.steps)
         ref = closed_loop_floquet(orb, doc.plant.m, doc.plant.d, doc.plant.k, doc.human.alpha, doc.human.beta,
                                   g=p.g).floquet_max
-        assert fm == pytest.approx(ref, rel=1e-10)
+        assert fm == pytest.approx(ref, rel=1e-10)  # in memory: every digit
     assert "grid only" in res.method
 
 
@@ -163,7 +163,7 @@ def test_listed_subjects_are_evaluated_and_marked(run_cli, tmp_path, doc, orbit)
     subs = {s["name"]: s for s in json.loads((out / "robust.json").read_text())["subjects"]}
     for name, a, b in (("A", 0.2, -1.2), ("B", 2.0, -1.0), ("C", 0.5, -3.0)):
         fm = _fm(doc, orbit, alpha=a, beta=b)
-        assert subs[name]["floquet_max"] == pytest.approx(fm, rel=1e-10)
+        assert subs[name]["floquet_max"] == pytest.approx(fm, rel=1e-8)  # robust.json: 9 significant digits
         assert subs[name]["stable"] is bool(fm + doc.floquet_tolerance < 1)
     assert subs["A"]["inside"] and not subs["B"]["inside"] and not subs["C"]["inside"]
     assert subs["B"]["stable"] is False  # alpha = 2 is beyond the alpha interval's upper end (about 1.21)

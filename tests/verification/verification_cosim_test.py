@@ -55,3 +55,79 @@ def test_the_phase_in_force_is_the_last_one_started(switch_on):
     vectors = sc.in_force(times, lambda ph: ph.vector())
     assert vectors.shape == (times.size, sc.phases[0].vector().size)
     assert np.array_equal(vectors, np.array([in_force(x).vector() for x in times]))
+
+
+def _python_loop(s, sc):
+    """The scenario closed one Python call per sample (the loop simulate_sampled runs for an FMU), its struct trace."""
+    from cpgdesign.verification.drivers import HostController
+    from cpgdesign.verification.loop import host_loop
+
+    return host_loop(sc, HostController(s.manifest, s.settings.build_dir), s.manifest.dt, in_c=False)
+
+
+@pytest.mark.parametrize("gendir, scenario", [("physical_load/float", "switch_on"),
+                                              ("two_dof_rayleigh/double", "nominal")])
+def test_the_loop_in_c_is_the_python_loop_bit_for_bit(tmp_path, gendir, scenario):
+    """verification/loop.py's closed loop against the Python one: the same plant states, forces, statuses and
+    controller structs at every sample, the switch-on (engage) included; and a recorded force sequence drives
+    the plant through the same states (simulate_forced, what the QEMU run uses)."""
+    s = run._prepare(GENERATED / gendir, VerifySettings(scenario=scenario, build_dir=tmp_path), None)
+    loop = run._host_loop(s, s.scenario)
+    assert len(loop.full_states) == loop.loop.t.size + 1  # the C loop's trace: the struct after init and after each step
+    py, full = _python_loop(s, s.scenario)
+    for key in ("z", "zdot", "u", "u_c", "status"):
+        assert np.array_equal(getattr(loop.loop, key), getattr(py, key)), key
+    assert loop.full_states._snapshots == full._snapshots
+    forced = cosim.simulate_forced(s.scenario, py.u_c, s.manifest.dt)
+    assert np.array_equal(forced.z, py.z) and np.array_equal(forced.zdot, py.zdot)
+    if scenario == "switch_on":
+        assert s.scenario.reset_sample(s.manifest.dt) is not None
+
+
+def test_without_a_c_compiler_the_python_loop_runs_with_numpys_arithmetic(tmp_path, monkeypatch):
+    """No gcc for the loop library: the same run in Python (plant steps A x + B u + r in numpy), which agrees with
+    the C loop to rounding."""
+    from cpgdesign.verification import loop as cloop
+
+    s = run._prepare(GENERATED / "physical_load" / "double", VerifySettings(scenario="nominal", build_dir=tmp_path),
+                     None)
+    in_c = run._host_loop(s, s.scenario).loop
+    monkeypatch.setattr(cloop, "library", lambda: None)
+    in_py = run._host_loop(s, s.scenario).loop
+    assert np.allclose(in_py.z, in_c.z, rtol=0, atol=1e-12) and np.array_equal(in_py.status, in_c.status)
+
+
+def _soft_by_the_step_rule(status, reinit, n, arm, rate, skip):
+    """The soft start's counter and factor sample by sample, as the C's step updates them (the reference)."""
+    import math
+
+    soft, c = [], 0
+    for k, s in enumerate(status):
+        if k == reinit:
+            c = 0
+        soft.append(c)
+        if not s & skip:
+            c = min(c + 1, max(n, arm))
+    return soft, [1.0 - math.exp(-float(c) * rate) if c < n else 1.0 for c in soft]
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(status=st.lists(st.one_of(st.just(0), st.integers(0, 255)), min_size=1, max_size=60),
+       reinit=st.one_of(st.none(), st.integers(0, 70)), n=st.integers(0, 12), arm=st.integers(0, 20),
+       rate=st.floats(1e-3, 2.0))
+def test_the_soft_start_counter_is_the_steps_rule(status, reinit, n, arm, rate):
+    from types import SimpleNamespace
+
+    from cpgdesign.codegen.discrete import STATUS_BITS
+    from cpgdesign.verification.metrics import _NOT_COUNTED, soft_start_gains
+
+    dc = SimpleNamespace(envelope=SimpleNamespace(soft_start=n, soft_start_rate=rate, offset_arm=arm))
+    soft, gains = soft_start_gains(dc, status, reinit)
+    ref_soft, ref_gains = _soft_by_the_step_rule(status, reinit, n, arm, rate,
+                                                 sum(STATUS_BITS[b] for b in _NOT_COUNTED))
+    assert soft.tolist() == ref_soft
+    assert (gains is None) == (n == 0) and (gains is None or gains.tolist() == ref_gains)

@@ -1,0 +1,209 @@
+"""The co-simulation's loop in C: ``templates/harness_closed_loop.c`` built once per machine and called with ctypes.
+
+:func:`closed_loop` runs a scenario's whole sampled closed loop (a :class:`~.drivers.HostController`
+and the scenario's :class:`~.cosim.AffinePlant`) in one call: what
+:func:`~.cosim.simulate_sampled` does one Python call per sample (about 12 us a sample; 0.2 us here).
+:func:`plant_step` and :func:`plant_forced` are the same plant arithmetic for the paths that keep a
+Python loop (an FMU stepped by FMPy) and for a recorded force (:func:`~.cosim.simulate_forced`), so
+every path gives the same plant states bit for bit.
+
+The library is compiled with ``gcc -O2 -ffp-contract=off`` (no fused multiply-add: the sums are the
+source's), kept in a directory of the user's own in the system's temporary directory under the
+hash of its source and the compiler's version, written to a unique name and renamed into place.
+Without a C compiler :func:`library` is None and the callers keep their Python loops (numpy's
+arithmetic then, the same on every path).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["library", "plant_step", "plant_forced", "closed_loop", "python_loop", "host_loop", "SOURCE", "FLAGS"]
+
+#: The loop's C source.
+SOURCE = Path(__file__).resolve().parent.parent / "templates" / "harness_closed_loop.c"
+#: Its compile flags (C99, optimised, no contraction of a * b + c into one rounding).
+FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared")
+
+_D = ctypes.POINTER(ctypes.c_double)
+
+
+def _compiler_version(cc: str) -> str:
+    try:
+        return subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+@functools.lru_cache(maxsize=None)
+def library() -> ctypes.CDLL | None:
+    """The loop library (built on first use), or None without a C compiler."""
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        return None
+    src = SOURCE.read_bytes()
+    digest = hashlib.sha256(src + " ".join(FLAGS).encode() + _compiler_version(cc).encode()).hexdigest()[:16]
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    cache = Path(tempfile.gettempdir()) / f"cpgdesign-loop-{uid}"
+    cache.mkdir(mode=0o700, exist_ok=True)
+    lib = cache / f"cpgdesign_loop_{digest}.so"
+    if not lib.is_file():
+        tmp = cache / f".{lib.name}.{os.getpid()}.tmp"
+        subprocess.run([cc, *FLAGS, "-o", str(tmp), str(SOURCE), "-lm"], check=True, capture_output=True,
+                       timeout=120)
+        os.replace(tmp, lib)
+    cdll = ctypes.CDLL(str(lib))
+    cdll.cpgdesign_plant_step.restype = None
+    cdll.cpgdesign_plant_step.argtypes = [ctypes.c_int, ctypes.c_int] + [_D] * 6
+    cdll.cpgdesign_plant_forced.restype = None
+    cdll.cpgdesign_plant_forced.argtypes = [ctypes.c_long, ctypes.c_int] + [_D] * 6
+    for real in ("double", "float"):
+        fn = getattr(cdll, f"cpgdesign_closed_loop_{real}")  # an attribute: cached with its argtypes
+        fn.restype = ctypes.c_long
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_long,
+                       ctypes.c_int, ctypes.c_long, _D, _D, _D, _D, _D, _D, _D, ctypes.POINTER(ctypes.c_int),
+                       ctypes.c_void_p]
+    return cdll
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(_D)
+
+
+def _c(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
+
+
+def plant_step(A: np.ndarray, B: np.ndarray, r: np.ndarray, xp: np.ndarray, ug: np.ndarray) -> np.ndarray:
+    """``A xp + B ug + r`` with the C loop's arithmetic (numpy's without a C compiler)."""
+    lib = library()
+    if lib is None:
+        return A @ xp + B @ ug + r
+    n2, n = B.shape
+    out = np.empty(n2)
+    A, B, r, xp, ug = (_c(v) for v in (A, B, r, xp, ug))
+    lib.cpgdesign_plant_step(n2, n, _ptr(A), _ptr(B), _ptr(r), _ptr(xp), _ptr(ug), _ptr(out))
+    return out
+
+
+def plant_forced(A: np.ndarray, B: np.ndarray, r: np.ndarray, gate: np.ndarray, u: np.ndarray,
+                 x0: np.ndarray) -> np.ndarray:
+    """The plant states ``X`` (``(N, 2n)``) driven by the held forces ``gate[k] u[k]`` from ``x0``."""
+    N, n = u.shape
+    X = np.empty((N, 2 * n))
+    X[0] = x0
+    lib = library()
+    if lib is None:
+        for k in range(N - 1):
+            X[k + 1] = A[k] @ X[k] + B[k] @ (gate[k] * u[k]) + r[k]
+        return X
+    A, B, r, gate, u = (_c(v) for v in (A, B, r, gate, u))
+    lib.cpgdesign_plant_forced(N, n, _ptr(A), _ptr(B), _ptr(r), _ptr(gate), _ptr(u), _ptr(X))
+    return X
+
+
+def closed_loop(host, A: np.ndarray, B: np.ndarray, r: np.ndarray, gate: np.ndarray, x0: np.ndarray,
+                engage_at: int | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, bytes, int]:
+    """The sampled closed loop of ``host`` (a :class:`~.drivers.HostController` at its initial state) in C.
+
+    Parameters
+    ----------
+    host : HostController
+    A, B, r : ndarray
+        The plant's steps (``(N, 2n, 2n)``, ``(N, 2n, n)``, ``(N, 2n)``).
+    gate : ndarray (N,)
+        The ``assist`` of each sample interval.
+    x0 : ndarray (2n,)
+        The plant's initial state.
+    engage_at : int or None
+        The sample before whose step ``<name>_engage`` is called (None: never).
+
+    Returns
+    -------
+    X : ndarray (N, 2n)
+        Plant states (NaN after the plant left the finite numbers).
+    U : ndarray (N, n)
+        Controller outputs (NaN likewise).
+    status : ndarray (N,) int
+    snapshots : bytes
+        The controller's struct after init and after each step done (``records`` of them).
+    records : int
+    """
+    lib = library()
+    N, n = len(gate), host.nz
+    X, U = np.full((N, 2 * n), np.nan), np.full((N, n), np.nan)
+    st = np.zeros(N, dtype=np.intc)
+    size = ctypes.sizeof(host._state)
+    snaps = ctypes.create_string_buffer((N + 1) * size)
+    xp = _c(x0).copy()
+    A, B, r, gate = (_c(v) for v in (A, B, r, gate))
+    engage = host._engage if host._engage is not None else host._init
+    fn = getattr(lib, f"cpgdesign_closed_loop_{host.manifest.real}")
+    done = fn(ctypes.cast(host._step, ctypes.c_void_p), ctypes.cast(engage, ctypes.c_void_p),
+              ctypes.byref(host._state), size, -1 if engage_at is None else int(engage_at), n, N, _ptr(A), _ptr(B),
+              _ptr(r), _ptr(gate), _ptr(xp), _ptr(X), _ptr(U), st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+              snaps)
+    return X, U, st.astype(int), snaps.raw[:(done + 1) * size], int(done) + 1
+
+
+def python_loop(plant, gate: np.ndarray, xp: np.ndarray, step) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sampled closed loop one Python call ``step(z) -> (u, status)`` per sample (an FMU stepped by FMPy):
+    :func:`closed_loop`'s loop, the plant steps :func:`plant_step`'s (``plant``: an
+    :class:`~.cosim.AffinePlant`)."""
+    N, n = len(gate), plant.B.shape[2]
+    X, U = np.full((N, 2 * n), np.nan), np.full((N, n), np.nan)
+    st = np.zeros(N, dtype=int)
+    for k in range(N):
+        X[k] = xp
+        U[k], st[k] = step(xp[:n])
+        if k + 1 < N:
+            xp = plant.step(k, xp, gate[k] * U[k])
+            if not np.isfinite(xp).all():
+                break
+    return X, U, st
+
+
+def host_loop(sc, host, dt: float, in_c: bool = True):
+    """The scenario ``sc`` closed with ``host`` (a :class:`~.drivers.HostController` at its initial state), the
+    C's whole struct recorded at every sample: in C (:func:`closed_loop`), or one ctypes call per sample
+    (``in_c`` False, without a C compiler for the loop library, or with a rig, whose plant is not affine).
+
+    Returns
+    -------
+    LoopResult
+    StateTrace
+        The struct after init and after each step.
+    """
+    from .cosim import simulate_sampled
+    from .drivers import StateTrace
+
+    reinit = sc.reset_sample(dt)
+    if in_c and sc.rig is None and library() is not None:
+        traces = []
+
+        def in_c(plant, gate, xp0):
+            X, U, st, snapshots, records = closed_loop(host, plant.A, plant.B, plant.r, gate, xp0, reinit)
+            traces.append(StateTrace.from_buffer(host, snapshots, records))
+            return X, U, st
+
+        return simulate_sampled(sc, None, dt, loop=in_c), traces[0]
+    full = StateTrace(host)
+    full.record()
+
+    def recorded_step(z):
+        if len(full) - 1 == reinit:
+            host.engage()
+        out = host.step(z)
+        full.record()
+        return out
+
+    return simulate_sampled(sc, recorded_step, dt), full
