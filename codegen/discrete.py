@@ -44,10 +44,8 @@ from cpgdesign.design.models.controller import discrete_output, discrete_step
 from cpgdesign.design.rio.switch_on import engage_keeps_state
 
 from .controllers import ContinuousController, continuous_controller, stated
-from .envelope import (CONFIRM, DZ_MARGIN, FAULT_RAMP_PERIODS, FLOOR, MARGINS_WHY, NOISE_SIGMAS, OFFSET_FRACTION,
-                       OFFSET_TIME_CONSTANT, REJECT_PHASE, SENSOR_NOISE_FRACTION, SOFT_START_PERIODS,
-                       SOFT_START_TIME_CONSTANTS, STUCK_FORCE_FRACTION, STUCK_PHASE, X_MARGIN, Z_MARGIN, Envelope,
-                       derive_envelope, soft_start_description, soft_start_samples)
+from . import envelope as _envelope
+from .envelope import *  # noqa: F401,F403 - the envelope's names (re-exported: codegen/envelope.py's __all__)
 from .settings import CodegenSettings
 
 __all__ = [
@@ -55,30 +53,11 @@ __all__ = [
     "discrete_controller",
     "rk4_step_function",
     "fastest_rate",
-    "derive_envelope",
-    "Envelope",
     "ControllerState",
     "STATUS_BITS",
     "STATE_FIELDS",
     "state_layout",
-    "Z_MARGIN",
-    "DZ_MARGIN",
-    "SENSOR_NOISE_FRACTION",
-    "NOISE_SIGMAS",
-    "X_MARGIN",
-    "FLOOR",
-    "REJECT_PHASE",
-    "CONFIRM",
-    "STUCK_PHASE",
-    "STUCK_FORCE_FRACTION",
-    "OFFSET_FRACTION",
-    "OFFSET_TIME_CONSTANT",
-    "FAULT_RAMP_PERIODS",
-    "SOFT_START_PERIODS",
-    "SOFT_START_TIME_CONSTANTS",
-    "soft_start_samples",
-    "soft_start_description",
-    "MARGINS_WHY",
+    *_envelope.__all__,
 ]
 
 

@@ -17,9 +17,8 @@ import numpy as np
 
 from cpgdesign.design.aho.choose import choose_aho
 from cpgdesign.design.aho.choose import spec_plant_entrainment as _spec_plant_entrainment
-from cpgdesign.design.aho.summary import (BAND, COLLAPSED, DRIFT_BAND, ENTRAINED, MIRROR, NO_ORBIT, NOT_SETTLED,
-                                          SETTLED_ELSEWHERE, Cycles, SimSummary, last_cycles, settling_time,
-                                          summarize)
+from cpgdesign.design.aho import summary as _summary
+from cpgdesign.design.aho.summary import *  # noqa: F401,F403 - the summary's names (its __all__), re-exported
 from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.models.schedule import as_phases
 from cpgdesign.design.models.aho import (
@@ -38,28 +37,16 @@ __all__ = [
     "Signal",
     "Segment",
     "SimResult",
-    "SimSummary",
     "integrate",
     "simulate_oscillator",
     "simulate_hebbian",
     "simulate_entrainment",
-    "settling_time",
-    "last_cycles",
-    "summarize",
     "controller_from_spec",
     "oscillator_from_spec",
     "initial_state",
     "simulate_spec",
     "trajectory_columns",
-    "BAND",
-    "Cycles",
-    "ENTRAINED",
-    "MIRROR",
-    "COLLAPSED",
-    "NOT_SETTLED",
-    "SETTLED_ELSEWHERE",
-    "NO_ORBIT",
-    "DRIFT_BAND",
+    *_summary.__all__,
 ]
 
 #: Default integrator tolerances (absolute and relative).
