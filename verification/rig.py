@@ -45,6 +45,7 @@ loop if the controller stayed on its orbit, and what the human feels is what the
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import tomllib
 from collections import deque
@@ -63,6 +64,10 @@ from .cosim import PLANT_SUBSTEPS, LoopResult, Scenario, sample_grid
 
 __all__ = ["RigSettings", "RigPlant", "RigModel", "IdentifiedPlantDocument", "RIG_KEYS", "RATE_STEP", "SIGNED_KEYS", "load_rig",
            "rig_settings"]
+
+#: The human's ``gamma`` at the RK4 stage times of the last few runs (:meth:`RigModel._stage_values`).
+_STAGE_CACHE: dict = {}
+_STAGE_CACHE_SIZE = 4
 
 #: Largest ``rate * h`` of an RK4 substep ``h`` (``rate`` the rig's stiffest: a plant pole, the
 #: actuator's ``2 pi f_a`` or the friction's ``F_c / (w m)``); RK4 is accurate to about 1e-4
@@ -472,7 +477,27 @@ class RigModel:
 
     @staticmethod
     def _stage_values(sc: Scenario, t: np.ndarray, j: np.ndarray, with_without: bool):
-        """``gamma`` with (and without) ``u_d`` at the times ``t_k + j``, each (N, len(j))."""
+        """``gamma`` with (and without) ``u_d`` at the times ``t_k + j``, each (N, len(j)), read-only.
+
+        Kept for the last few (feedforward, times) by content (:data:`_STAGE_CACHE`): the margin searches
+        build the same scenario again for every rig they try, and its human is the same.
+        """
+        def digest(f):
+            return None if f is None else hashlib.blake2b(f.serialize().encode(), digest_size=16).digest()
+
+        key = (digest(sc.feedforward), digest(sc.feedforward_without) if with_without else None,
+               hashlib.blake2b(t.tobytes() + j.tobytes(), digest_size=16).digest())
+        if key not in _STAGE_CACHE:
+            if len(_STAGE_CACHE) >= _STAGE_CACHE_SIZE:
+                _STAGE_CACHE.pop(next(iter(_STAGE_CACHE)))
+            values = RigModel._evaluate_stages(sc, t, j, with_without)
+            for v in values:
+                v.flags.writeable = False
+            _STAGE_CACHE[key] = values
+        return _STAGE_CACHE[key]
+
+    @staticmethod
+    def _evaluate_stages(sc: Scenario, t: np.ndarray, j: np.ndarray, with_without: bool):
         ts = (t[:, None] + j[None, :]).ravel()
         g = np.asarray(sc.feedforward.map(ts.size)(ts[None, :])[2], dtype=float).reshape(t.size, j.size)
         if not with_without or sc.feedforward_without is None:
