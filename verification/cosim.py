@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.analysis.batch import compiled
+from cpgdesign.design.analysis.batch import batched
 from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.models.schedule import PlantPhase
@@ -68,9 +68,6 @@ __all__ = [
 
 #: RK4 steps of the plant per controller sample.
 PLANT_SUBSTEPS = 4
-#: Above this many virtual-machine instructions (samples x step instructions, about 0.1 s) the plant step is
-#: compiled (:func:`cpgdesign.design.analysis.batch.compiled`: 0.3 s once per step function, the same numbers).
-COMPILE_WORK = 2e7
 
 #: Tolerance (absolute and relative) of the continuous-time reference.
 REFERENCE_TOL = 1e-11
@@ -235,7 +232,7 @@ class Scenario:
             return zero, zero.copy(), zero.copy()
         key = (t.size, hashlib.blake2b(t.tobytes(), digest_size=16).digest())
         if key not in self._references:
-            out = self.feedforward.map(t.size)(t[None, :])
+            out = batched(self.feedforward, t.size, "cpgdesign_feedforward").map(t.size)(t[None, :])
             if len(self._references) >= 4:
                 self._references.pop(next(iter(self._references)))
             self._references[key] = tuple(np.asarray(o, dtype=float).T.reshape(t.size, self.n) for o in out)
@@ -250,7 +247,7 @@ class Scenario:
         ab = self.in_force(t, lambda p: (p.alpha, p.beta))
         on = self.in_force(t, lambda p: p.assist)[:, None]
         if self.feedforward_without is not None and np.any(on != 1.0):
-            g0 = self.feedforward_without.map(t.size)(t[None, :])[2]
+            g0 = batched(self.feedforward_without, t.size, "cpgdesign_feedforward").map(t.size)(t[None, :])[2]
             gamma = on * gamma + (1.0 - on) * np.asarray(g0, dtype=float).T.reshape(t.size, self.n)
         return ab[:, :1] * zdot + ab[:, 1:] * z + gamma
 
@@ -396,7 +393,7 @@ def affine_plant(sc: Scenario, t: np.ndarray, dt: float, substeps: int = PLANT_S
     jac = ca.Function("plant_step_jac", [t0, p], [ca.jacobian(out, xp), ca.jacobian(out, u)])
     pv = _phase_vectors(sc, t, dt)
     N = t.size
-    batch = compiled(step, "cpgdesign_plant_step") if N * step.n_instructions() > COMPILE_WORK else step
+    batch = batched(step, N, "cpgdesign_plant_step")
     r = np.asarray(batch.map(N)(np.zeros((2 * n, N)), np.zeros((n, N)), t[None, :], pv.T), dtype=float).T
     # one Jacobian per distinct phase vector, at the first sample it holds (its phase's A_k, B_k)
     _, first, which = np.unique(pv, axis=0, return_index=True, return_inverse=True)

@@ -60,7 +60,7 @@ from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.documents.base import Document, key
 from cpgdesign.design.errors import SpecError
 
-from .cosim import PLANT_SUBSTEPS, LoopResult, Scenario, sample_grid
+from .cosim import PLANT_SUBSTEPS, LoopResult, Scenario, batched, sample_grid
 
 __all__ = ["RigSettings", "RigPlant", "RigModel", "IdentifiedPlantDocument", "RIG_KEYS", "RATE_STEP", "SIGNED_KEYS", "load_rig",
            "rig_settings"]
@@ -477,11 +477,8 @@ class RigModel:
 
     @staticmethod
     def _stage_values(sc: Scenario, t: np.ndarray, j: np.ndarray, with_without: bool):
-        """``gamma`` with (and without) ``u_d`` at the times ``t_k + j``, each (N, len(j)), read-only.
-
-        Kept for the last few (feedforward, times) by content (:data:`_STAGE_CACHE`): the margin searches
-        build the same scenario again for every rig they try, and its human is the same.
-        """
+        """``gamma`` with (and without) ``u_d`` at the times ``t_k + j``, each (N, len(j)), read-only; kept for the
+        last few (feedforward, times) by content: the margin searches build the scenario again for every rig."""
         def digest(f):
             return None if f is None else hashlib.blake2b(f.serialize().encode(), digest_size=16).digest()
 
@@ -499,10 +496,12 @@ class RigModel:
     @staticmethod
     def _evaluate_stages(sc: Scenario, t: np.ndarray, j: np.ndarray, with_without: bool):
         ts = (t[:, None] + j[None, :]).ravel()
-        g = np.asarray(sc.feedforward.map(ts.size)(ts[None, :])[2], dtype=float).reshape(t.size, j.size)
+        ff = batched(sc.feedforward, ts.size, "cpgdesign_feedforward")
+        g = np.asarray(ff.map(ts.size)(ts[None, :])[2], dtype=float).reshape(t.size, j.size)
         if not with_without or sc.feedforward_without is None:
             return g, g
-        g0 = np.asarray(sc.feedforward_without.map(ts.size)(ts[None, :])[2], dtype=float).reshape(t.size, j.size)
+        ff0 = batched(sc.feedforward_without, ts.size, "cpgdesign_feedforward")
+        g0 = np.asarray(ff0.map(ts.size)(ts[None, :])[2], dtype=float).reshape(t.size, j.size)
         return g, g0
 
     def measure(self, z: float, noise: float) -> float:

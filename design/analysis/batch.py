@@ -11,7 +11,7 @@ and the verification's plant steps (:mod:`cpgdesign.verification.cosim`).
 
 from __future__ import annotations
 
-__all__ = ["compiled"]
+__all__ = ["compiled", "batched", "COMPILE_WORK"]
 
 
 def compiled(F, name: str):
@@ -74,3 +74,14 @@ def compiled(F, name: str):
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return ca.external(name, lib)
+
+
+#: Above this many virtual-machine instructions (points x instructions, about 0.1 s) a mapped function is
+#: compiled (:func:`batched`: 0.3 s once per function and machine, the same numbers).
+COMPILE_WORK = 2e7
+
+
+def batched(f, points: int, name: str):
+    """``f`` to be mapped over ``points`` points: :func:`compiled` above :data:`COMPILE_WORK` instructions in all
+    (the co-simulated plant's steps, the human's feedforward over a run), else ``f`` itself."""
+    return compiled(f, name) if points * f.n_instructions() > COMPILE_WORK else f

@@ -1,7 +1,7 @@
 """The co-simulated plant's compiled step (:mod:`cpgdesign.design.analysis.batch`) is the virtual machine's, bit for bit.
 
 A verification run maps the plant-and-human RK4 step over every sample; above
-:data:`~cpgdesign.verification.cosim.COMPILE_WORK` instructions it is generated to C and compiled
+:data:`~cpgdesign.design.analysis.batch.COMPILE_WORK` instructions it is generated to C and compiled
 once per machine.  The affine plant of a scenario must not depend on which route ran it, and the
 phase lookup by comparison (:meth:`Scenario.phase_indices`, :meth:`Scenario.in_force`) must be the
 rule the per-sample loops applied.
@@ -28,10 +28,17 @@ def switch_on(tmp_path_factory):
 
 def test_the_compiled_plant_step_is_the_virtual_machines_bit_for_bit(switch_on, monkeypatch):
     sc, t, dt = switch_on
-    assert t.size * cosim.plant_step_function(sc, dt).n_instructions() > cosim.COMPILE_WORK  # the compiled route
+    from cpgdesign.design.analysis import batch
+
+    assert t.size * cosim.plant_step_function(sc, dt).n_instructions() > batch.COMPILE_WORK  # the compiled route
     fast = cosim.affine_plant(sc, t, dt)
-    monkeypatch.setattr(cosim, "COMPILE_WORK", float("inf"))  # the virtual machine
+    ff_fast = sc.reference(t)
+    monkeypatch.setattr(batch, "COMPILE_WORK", float("inf"))  # the virtual machine
     slow = cosim.affine_plant(sc, t, dt)
+    sc._references.clear()
+    ff_slow = sc.reference(t)
+    for a, b in zip(ff_fast, ff_slow):  # the human's feedforward over the run, compiled and not
+        assert np.array_equal(a, b)
     for a, b in ((fast.A, slow.A), (fast.B, slow.B), (fast.r, slow.r)):
         assert np.array_equal(a, b)
     assert np.abs(fast.r).max() > 0  # the human's feedforward moves the plant

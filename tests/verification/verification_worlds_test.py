@@ -132,9 +132,14 @@ def test_a_design_for_a_random_load_passes_every_scenario_the_toolkit_ships(tmp_
     assert ch.design.verified
     root = tmp_path_factory.mktemp("carried")
     generate(ch.design.document(), root / "double", CodegenSettings(real="double"))
+    # the rig's margin report (20-60 s) decides nothing (rig_margins.rig_report: the failed checks come before it);
+    # tests/verification/verification_rig_test.py runs it
+    no_margins = root / "rig.toml"
+    no_margins.write_text("[rig]\nmargins = false\n")
     failed = {}
     for name in scenario_names("rio"):
-        r = verify(root / "double", scenario=name, build_dir=root / "build", with_without=False).document.to_dict()
+        r = verify(root / "double", scenario=name, build_dir=root / "build", with_without=False,
+                   rig=no_margins if name == "rig" else None).document.to_dict()
         if not r["pass"]:
             failed[name] = r["failed"]
     assert not failed, failed
