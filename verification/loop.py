@@ -46,7 +46,7 @@ def _compiler_version(cc: str) -> str:
 
 @functools.lru_cache(maxsize=None)
 def library() -> ctypes.CDLL | None:
-    """The loop library (built on first use), or None without a C compiler."""
+    """The loop library (built on first use), or None without a C compiler (or one that cannot build it)."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         return None
@@ -55,11 +55,17 @@ def library() -> ctypes.CDLL | None:
     uid = os.getuid() if hasattr(os, "getuid") else 0
     cache = Path(tempfile.gettempdir()) / f"cpgdesign-loop-{uid}"
     cache.mkdir(mode=0o700, exist_ok=True)
+    st = cache.stat()
+    if hasattr(os, "getuid") and (st.st_uid != uid or st.st_mode & 0o022):
+        cache = Path(tempfile.mkdtemp(prefix="cpgdesign_loop_"))  # not ours alone: never load a library from it
     lib = cache / f"cpgdesign_loop_{digest}.so"
     if not lib.is_file():
         tmp = cache / f".{lib.name}.{os.getpid()}.tmp"
-        subprocess.run([cc, *FLAGS, "-o", str(tmp), str(SOURCE), "-lm"], check=True, capture_output=True,
-                       timeout=120)
+        try:
+            subprocess.run([cc, *FLAGS, "-o", str(tmp), str(SOURCE), "-lm"], check=True, capture_output=True,
+                           timeout=120)
+        except (OSError, subprocess.SubprocessError):  # a compiler that cannot build it: the Python loops
+            return None
         os.replace(tmp, lib)
     cdll = ctypes.CDLL(str(lib))
     cdll.cpgdesign_plant_step.restype = None
