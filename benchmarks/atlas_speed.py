@@ -93,7 +93,7 @@ def main() -> None:
 
     # the parts of a point's cost: the compiled monodromy batch alone, the eigenvalues, the rate guard
     from cpgdesign.design.analysis.averaging import fastest_rate
-    from cpgdesign.design.rio.atlas import monodromies_batch, orbits_batch
+    from cpgdesign.design.analysis.rio_batch import monodromies_batch, orbits_batch
 
     x0, kap = orbits_batch([0.1], [1.001], [10.0], p.a, p.omega, p.steps)
     n_k = 2048

@@ -19,7 +19,8 @@ from cpgdesign.design.analysis.floquet import (closed_loop_average_function, clo
                                                forced_variational_function)
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS, psi_prime_function, rio_gain
 from cpgdesign.design.analysis.shooting import unrolled_newton
-from cpgdesign.design.rio.sweep import NEWTON_ITERATIONS, SWEEP_PARAMS
+from cpgdesign.design.analysis.rio_batch import NEWTON_ITERATIONS
+from cpgdesign.design.rio.sweep import SWEEP_PARAMS
 
 __all__ = ["design_point_function", "batch_function"]
 

@@ -21,9 +21,9 @@ How it is fast
     The orbit ``x_d`` depends on ``(varpi, h, mu)`` and the target, not on ``r``: it is computed
     once per triple (:func:`~cpgdesign.design.analysis.orbit.rio_orbit`, Newton shooting with
     continuation) and shared along ``r``.  The closed-loop monodromies of all points of a block are
-    evaluated by :func:`floquet_max_batch`: the fixed-step RK4 variational function of (14)
+    evaluated by :func:`~cpgdesign.design.analysis.rio_batch.floquet_max_batch`: the fixed-step RK4 variational function of (14)
     (:func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function` without its
-    trajectory, a CasADi ``fold``) mapped over :data:`BATCH` points per call and compiled to C
+    trajectory, a CasADi ``fold``) mapped over :data:`~cpgdesign.design.analysis.rio_batch.BATCH` points per call and compiled to C
     with ``gcc -O3`` once per machine (:func:`~cpgdesign.design.analysis.batch.compiled`), the
     eigenvalues of all monodromies in one :func:`numpy.linalg.eigvals`.  The same
     evaluator is behind ``rio robust`` (:func:`cpgdesign.design.rio.robust.floquet_batch`).
@@ -39,17 +39,15 @@ Accuracy
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
-from cpgdesign.design.analysis.batch import compiled
 from cpgdesign.design.analysis.orbit import DEFAULT_STEPS
+from cpgdesign.design.analysis.rio_batch import floquet_max_batch, orbits_batch
 from cpgdesign.design.errors import NumericalError
 
-__all__ = ["ATLAS_VARIABLES", "ATLAS_DIMS", "STATUS", "BATCH", "AtlasProblem", "floquet_max_batch",
-           "orbits_batch", "orbit_newton_batch", "monodromies_batch", "evaluate_block", "AtlasChunk", "chunk_plan", "compute_chunk",
-           "CHUNK_POINTS"]
+__all__ = ["ATLAS_VARIABLES", "ATLAS_DIMS", "STATUS", "AtlasProblem", "evaluate_block", "AtlasChunk", "chunk_plan",
+           "compute_chunk", "CHUNK_POINTS"]
 
 #: The Dataset's variables (CONTRACT) and its dimensions, in this order.
 ATLAS_VARIABLES = ("floquet_max", "zeta", "averaged_stable", "region_stable")
@@ -58,24 +56,6 @@ ATLAS_DIMS = ("varpi", "r", "h", "mu")
 #: ``status`` codes: 0 is the store's fill value (a chunk not computed yet).
 STATUS = {0: "not computed", 1: "computed", 2: "no orbit x_d (or psi saturated below KAPPA_MIN)",
           3: "closed loop faster than the RK4 steps resolve"}
-
-#: Points per call of the compiled monodromy batch (a remainder goes to the smallest of :data:`BATCH_SIZES`
-#: that holds it, so little is computed on padding).
-BATCH = 256
-BATCH_SIZES = (16, 64, BATCH)
-
-
-def _pieces(N: int) -> list:
-    """``(start, stop, batch size)`` covering ``range(N)``."""
-    out, c0 = [], 0
-    while c0 < N:
-        rest = N - c0
-        size = next((b for b in BATCH_SIZES if b >= rest), BATCH)
-        c1 = min(N, c0 + size)
-        out.append((c0, c1, size))
-        c0 = c1
-    return out
-
 
 @dataclass(frozen=True)
 class AtlasProblem:
@@ -118,155 +98,6 @@ class AtlasProblem:
         """Arguments of the averaged polynomial (27) (without zeta)."""
         return dict(delta=delta, varpi=varpi, omega_d=self.omega, m=self.m, d=self.d, k=self.k, alpha=self.alpha,
                     beta=self.beta)
-
-
-@lru_cache(maxsize=None)
-def _monodromy_function(steps: int, n: int):
-    """The compiled (or, without a C compiler, virtual-machine) batch of closed-loop monodromies.
-
-    One point is :func:`~cpgdesign.design.analysis.floquet.closed_loop_variational_function`
-    without its trajectory (``Function.fold``: the 38 states of every step are not kept; that
-    trajectory, 78 kB a point at 256 steps, made a batch memory-bound), ``(xs0, T, q) -> (xsT, Phi)``.
-    """
-    from cpgdesign.design.analysis.floquet import closed_loop_variational_function
-
-    point = closed_loop_variational_function(steps, expand=False, trajectory=False)
-    return compiled(point.map(n, "serial"), f"cpgdesign_monodromy_{steps}_{n}")
-
-
-@lru_cache(maxsize=None)
-def _orbit_function(steps: int, n: int):
-    """Newton shooting of ``x_d`` of (10) for ``n`` points in one compiled call.
-
-    ``(guess, rp) -> (xs0, residual, kappa, Phi_forced)``: the unrolled Newton of
-    :func:`~cpgdesign.design.analysis.shooting.unrolled_newton` (CasADi's ``rootfinder``
-    cannot be code-generated) on
-    :func:`~cpgdesign.design.analysis.floquet.forced_variational_function`, ``Phi_forced`` the
-    2 x 2 monodromy of ``x_d`` in (10) alone; points it leaves unconverged are the caller's to retry (:func:`orbits_batch` with
-    :func:`~cpgdesign.design.analysis.orbit.rio_orbit`, the sweep with continuation).
-    """
-    import casadi as ca
-
-    from cpgdesign.design.analysis.orbit import psi_prime_function
-    from cpgdesign.design.analysis.shooting import unrolled_newton
-    from cpgdesign.design.analysis.floquet import forced_variational_function
-    from cpgdesign.design.rio.sweep import NEWTON_ITERATIONS
-
-    pm = forced_variational_function(steps, False)
-    guess = ca.MX.sym("guess", 2)
-    rp = ca.MX.sym("rp", 5)
-    T = 2 * ca.pi / rp[4]
-    xs0 = unrolled_newton(lambda x: pm(x, T, rp), guess, NEWTON_ITERATIONS)
-    xT, Phi_f, X = pm(xs0, T, rp)
-    kappa = ca.sum2(psi_prime_function().map(steps)(X[1, :])) / steps
-    F = ca.Function("atlas_orbit", [guess, rp], [xs0, ca.norm_inf(xT - xs0), kappa, Phi_f])
-    return compiled(F.map(n, "serial"), f"cpgdesign_orbit_{steps}_{n}")
-
-
-def orbit_newton_batch(guess: np.ndarray, rp: np.ndarray, steps: int) -> tuple:
-    """The compiled Newton of :func:`_orbit_function` on many points.
-
-    Parameters
-    ----------
-    guess : ndarray (2, N)
-        Newton starts (e.g. Lemma 2's linear solution).
-    rp : ndarray (5, N)
-        ``h, mu, varpi, a, omega`` per point.
-    steps : int
-
-    Returns
-    -------
-    xs0 : ndarray (2, N)
-    residual, kappa : ndarray (N,)
-    Phi_forced : ndarray (N, 2, 2)
-    """
-    N = rp.shape[1]
-    xs0, res, kap, Pf = np.zeros((2, N)), np.zeros(N), np.zeros(N), np.zeros((N, 2, 2))
-    for c0, c1, size in _pieces(N):
-        pad = size - (c1 - c0)
-        out = _orbit_function(int(steps), size)(np.pad(guess[:, c0:c1], ((0, 0), (0, pad)), mode="edge"),
-                                                np.pad(rp[:, c0:c1], ((0, 0), (0, pad)), mode="edge"))
-        x, r, k, P = (np.asarray(v, dtype=float) for v in out)
-        m = c1 - c0
-        xs0[:, c0:c1], res[c0:c1], kap[c0:c1] = x[:, :m], r.ravel()[:m], k.ravel()[:m]
-        Pf[c0:c1] = P.reshape(2, size, 2).transpose(1, 0, 2)[:m]
-    return xs0, res, kap, Pf
-
-
-def orbits_batch(h, mu, varpi, a, omega, steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """``x_d`` of (10) for many ``(h, mu, varpi)`` (and ``a, omega``, numbers or per point).
-
-    Returns
-    -------
-    x0 : ndarray (2, N)
-        Initial states (NaN where no orbit was found).
-    kappa : ndarray (N,)
-    """
-    from cpgdesign.design.analysis.orbit import rio_linear_guess, rio_orbit
-
-    h = np.atleast_1d(np.asarray(h, dtype=float))
-    rp = np.array([np.broadcast_to(np.asarray(v, dtype=float), h.shape) for v in (h, mu, varpi, a, omega)])
-    N = h.size
-    guess = np.array([rio_linear_guess(*rp[:, j]) for j in range(N)]).T.reshape(2, N)
-    xs, res, kap, _ = orbit_newton_batch(guess, rp, steps)
-    scale = np.maximum(1.0, np.max(np.abs(xs), axis=0))
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(res) & (res < 1e-8 * scale) & np.all(np.isfinite(xs), axis=0)
-    x0 = np.where(ok[None, :], xs, np.nan)
-    kappa = np.where(ok, kap, np.nan)
-    for j in np.flatnonzero(~ok):
-        try:
-            orb = rio_orbit(*(float(v) for v in rp[:, j]), steps=steps)
-        except NumericalError:
-            continue
-        x0[:, j] = orb.x0
-        kappa[j] = orb.kappa
-    return x0, kappa
-
-
-def monodromies_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
-    """The closed-loop monodromies of (14) at many points, :data:`BATCH` per compiled call.
-
-    Parameters
-    ----------
-    x0 : ndarray (2, N)
-        The orbit's initial ``(p, pdot)`` per point.
-    period : ndarray (N,)
-    q : ndarray (11, N)
-        :data:`~cpgdesign.design.analysis.floquet.CLOSED_LOOP_FLOQUET_PARAMS` per point.
-    steps : int
-
-    Returns
-    -------
-    ndarray (N, 6, 6)
-    """
-    N = q.shape[1]
-    out = np.zeros((N, 6, 6))
-    for c0, c1, size in _pieces(N):
-        F = _monodromy_function(int(steps), size)
-        pad = size - (c1 - c0)
-        xs = np.pad(x0[:, c0:c1], ((0, 0), (0, pad)), mode="edge")
-        T = np.pad(np.asarray(period[c0:c1], dtype=float)[None, :], ((0, 0), (0, pad)), mode="edge")
-        qq = np.pad(q[:, c0:c1], ((0, 0), (0, pad)), mode="edge")
-        _, Phi = F(xs, T, qq)
-        out[c0:c1] = np.asarray(Phi, dtype=float).reshape(6, size, 6).transpose(1, 0, 2)[: c1 - c0]
-    return out
-
-
-def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
-    """``floquet_max`` of (14) at many points (:func:`monodromies_batch`, the eigenvalues in one call).
-
-    Returns
-    -------
-    ndarray (N,)
-        ``inf`` where the monodromy is not finite.
-    """
-    M = monodromies_batch(x0, period, q, steps)
-    out = np.full(M.shape[0], np.inf)
-    ok = np.all(np.isfinite(M), axis=(1, 2))
-    if ok.any():
-        out[ok] = np.abs(np.linalg.eigvals(M[ok])).max(axis=1)
-    return out
 
 
 def evaluate_block(problem: AtlasProblem, varpi, r, h, mu) -> dict:

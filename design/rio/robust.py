@@ -13,7 +13,7 @@ Floquet multipliers on a refined grid (they decide, as the design does)
     different verdict the boundary is located by bisection.  The orbit ``x_d`` of (10) does
     not depend on the human or the plant, so it is computed once (once per grid value of
     ``omega`` when ``omega`` is boxed), and the monodromies of all points go through the compiled
-    batches of :func:`cpgdesign.design.rio.atlas.floquet_max_batch`.
+    batches of :func:`cpgdesign.design.analysis.rio_batch.floquet_max_batch`.
     Certified when every evaluated point has ``floquet_max + tol < 1``, ``tol`` the design's
     ``floquet_tolerance``.  A refined grid, not a proof: it can miss an instability between
     its points narrower than the grid spacing.
@@ -46,7 +46,7 @@ import numpy as np
 
 from cpgdesign.design.documents.design import RIODesignDocument
 from cpgdesign.design.errors import SpecError
-from cpgdesign.design.rio.atlas import floquet_max_batch
+from cpgdesign.design.analysis.rio_batch import floquet_max_batch
 from cpgdesign.design.rio.robust_routh import ROUTH_MAX_BOXES, _routh_grid_counterexample, routh_interval_proof
 from cpgdesign.design.spec.parse import UNCERTAIN_NAMES
 
@@ -90,7 +90,7 @@ def floquet_batch(doc, points: dict, orbits: dict | None = None) -> np.ndarray:
     """``floquet_max`` of (14) for the design's controller at many ``(alpha, beta, m, d, k, omega)``.
 
     The monodromies go through the atlas's compiled batch
-    (:func:`cpgdesign.design.rio.atlas.floquet_max_batch`), the one evaluator of ``rio grid``,
+    (:func:`cpgdesign.design.analysis.rio_batch.floquet_max_batch`), the one evaluator of ``rio grid``,
     ``rio robust`` and ``rio atlas``.
 
     Parameters

@@ -67,8 +67,6 @@ SWEEP_PARAMS = ("h", "mu", "varpi", "a", "omega", "m", "d", "k", "alpha", "beta"
 SWEEP_COLUMNS = ("h", "kappa", "zeta", "g", "floquet_max", "forced_floquet_max")
 
 
-#: Newton iterations unrolled in the atlas's compiled orbit batch (:mod:`cpgdesign.design.rio.atlas`).
-NEWTON_ITERATIONS = 6
 
 
 @dataclass
@@ -198,7 +196,7 @@ def _run_batch(h, fixed, guesses, steps, compile):
     kept for callers: the evaluator's batches are always compiled (or, without a C compiler,
     run in the CasADi virtual machine).
     """
-    from cpgdesign.design.rio.atlas import monodromies_batch, orbit_newton_batch
+    from cpgdesign.design.analysis.rio_batch import monodromies_batch, orbit_newton_batch
 
     n = h.size
     q = np.empty((len(SWEEP_PARAMS), n))
