@@ -261,8 +261,21 @@ def main(argv=None) -> int:
         return ExitCode.INTERNAL
 
 
+def _hold_closed_stdout() -> None:
+    """A process started with descriptor 1 closed: put /dev/null there (``sys.stdout`` stays None, so a write still
+    exits 2 naming the closed stdout), so no file, pipe or library the run opens is given descriptor 1 and then
+    written to as if it were stdout (a run of ``rio conditions`` so started hung once in six)."""
+    try:
+        os.fstat(1)
+    except OSError:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        if fd != 1:  # descriptor 1 was taken meanwhile: leave it
+            os.close(fd)
+
+
 def entry() -> None:
     """Console-script entry point."""
+    _hold_closed_stdout()
     sys.exit(main())
 
 
