@@ -22,7 +22,6 @@ import hashlib
 import os
 import shutil
 import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -37,27 +36,19 @@ FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared")
 _D = ctypes.POINTER(ctypes.c_double)
 
 
-def _compiler_version(cc: str) -> str:
-    try:
-        return subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=60).stdout
-    except (OSError, subprocess.SubprocessError):
-        return ""
-
-
 @functools.lru_cache(maxsize=None)
 def library() -> ctypes.CDLL | None:
     """The loop library (built on first use), or None without a C compiler (or one that cannot build it)."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         return None
+    from cpgdesign.design.analysis.batch import user_cache_dir
+
+    from .build import _compiler_version
+
     src = SOURCE.read_bytes()
     digest = hashlib.sha256(src + " ".join(FLAGS).encode() + _compiler_version(cc).encode()).hexdigest()[:16]
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    cache = Path(tempfile.gettempdir()) / f"cpgdesign-loop-{uid}"
-    cache.mkdir(mode=0o700, exist_ok=True)
-    st = cache.stat()
-    if hasattr(os, "getuid") and (st.st_uid != uid or st.st_mode & 0o022):
-        cache = Path(tempfile.mkdtemp(prefix="cpgdesign_loop_"))  # not ours alone: never load a library from it
+    cache = user_cache_dir("cpgdesign-loop")
     lib = cache / f"cpgdesign_loop_{digest}.so"
     if not lib.is_file():
         tmp = cache / f".{lib.name}.{os.getpid()}.tmp"

@@ -11,7 +11,23 @@ and the verification's plant steps (:mod:`cpgdesign.verification.cosim`).
 
 from __future__ import annotations
 
-__all__ = ["compiled", "batched", "COMPILE_WORK"]
+__all__ = ["compiled", "batched", "COMPILE_WORK", "user_cache_dir"]
+
+
+def user_cache_dir(prefix: str):
+    """``<tmp>/<prefix>-<uid>``, made mode 0700: where the compiled libraries are kept once per machine; a directory
+    of that name that is not the user's alone is never loaded from (a fresh private one instead)."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    cache = Path(tempfile.gettempdir()) / f"{prefix}-{uid}"
+    cache.mkdir(mode=0o700, exist_ok=True)
+    st = cache.stat()
+    if hasattr(os, "getuid") and (st.st_uid != uid or st.st_mode & 0o022):
+        cache = Path(tempfile.mkdtemp(prefix=f"{prefix}-"))
+    return cache
 
 
 def compiled(F, name: str):
@@ -58,13 +74,7 @@ def compiled(F, name: str):
         src = os.path.join(work, f"{name}.c")
         with open(src, "rb") as fh:
             digest = hashlib.sha256(fh.read() + cc.encode()).hexdigest()[:16]
-        uid = os.getuid() if hasattr(os, "getuid") else 0
-        cache = os.path.join(tempfile.gettempdir(), f"cpgdesign-casadi-{ca.__version__}-{uid}")
-        os.makedirs(cache, mode=0o700, exist_ok=True)
-        st = os.stat(cache)
-        if hasattr(os, "getuid") and (st.st_uid != uid or st.st_mode & 0o022):
-            cache = tempfile.mkdtemp(prefix="cpgdesign_lib_")  # not ours alone: never load a library from it
-        lib = os.path.join(cache, f"{name}-{digest}.so")
+        lib = os.path.join(user_cache_dir(f"cpgdesign-casadi-{ca.__version__}"), f"{name}-{digest}.so")
         if not os.path.exists(lib):
             part = os.path.join(work, f"{name}.so")
             subprocess.run([cc, "-O3", "-fPIC", "-shared", src, "-o", part, "-lm"], check=True, capture_output=True)

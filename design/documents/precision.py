@@ -202,16 +202,11 @@ def _record_class(tp):
     return None
 
 
-def _short(v) -> str:
-    import json
-
-    text = json.dumps(v)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
 def record_differences(cls, a, b, where: str = "") -> list[str]:
     """Where two written objects of the record class ``cls`` differ: each key's floats by more than one quantum
     of its stated precision (:func:`close`; a nested record by its own keys'), anything else at all."""
+    from cpgdesign.design.documents.base import _short  # base imports this module
+
     if not (isinstance(a, dict) and isinstance(b, dict)):
         return [] if a == b else [f"{where or '/'}: {_short(a)} != {_short(b)}"]
     if a.keys() != b.keys():
