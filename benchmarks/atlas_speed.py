@@ -97,10 +97,10 @@ def main() -> None:
 
     x0, kap = orbits_batch([0.1], [1.001], [10.0], p.a, p.omega, p.steps)
     n_k = 2048
-    q = np.array([np.full(n_k, v) for v in (0.1, 1.001, 10.0, p.a, p.omega, p.m, p.d, p.k, p.alpha, p.beta)]
-                 + [np.linspace(10.0, 100.0, n_k)])
+    loop = dict(h=0.1, mu=1.001, varpi=10.0, a=p.a, omega=p.omega, m=p.m, d=p.d, k=p.k, alpha=p.alpha, beta=p.beta,
+                g=np.linspace(10.0, 100.0, n_k))
     t0 = time.perf_counter()
-    M = monodromies_batch(np.repeat(x0, n_k, axis=1), np.full(n_k, 2 * np.pi / p.omega), q, p.steps)
+    M = monodromies_batch(np.repeat(x0, n_k, axis=1), np.full(n_k, 2 * np.pi / p.omega), loop, p.steps)
     t_kernel = (time.perf_counter() - t0) / n_k
     t0 = time.perf_counter()
     np.linalg.eigvals(M)

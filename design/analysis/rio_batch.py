@@ -17,8 +17,8 @@ import numpy as np
 
 from cpgdesign.design.analysis.batch import compiled
 
-__all__ = ["BATCH", "BATCH_SIZES", "NEWTON_ITERATIONS", "orbit_newton_batch", "orbits_batch", "monodromies_batch",
-           "floquet_max_batch"]
+__all__ = ["BATCH", "BATCH_SIZES", "NEWTON_ITERATIONS", "loop_parameters", "orbit_newton_batch", "orbits_batch",
+           "monodromies_batch", "floquet_max_batch"]
 
 #: Newton iterations of the batched orbit of (10) (from Lemma 2's linear guess; a point left unconverged is the
 #: caller's to retry).
@@ -28,6 +28,41 @@ NEWTON_ITERATIONS = 6
 #: that holds it, so little is computed on padding).
 BATCH = 256
 BATCH_SIZES = (16, 64, BATCH)
+
+
+def loop_parameters(n: int, params) -> np.ndarray:
+    """The closed loop's parameters of ``n`` points as the compiled batch takes them, from their names.
+
+    Parameters
+    ----------
+    n : int
+        Points.
+    params : mapping
+        Every name of :data:`~cpgdesign.design.analysis.floquet.CLOSED_LOOP_FLOQUET_PARAMS` (``h, mu, varpi,
+        a, omega, m, d, k, alpha, beta, g``) to a number (every point) or an array of ``n`` values.
+
+    Returns
+    -------
+    ndarray (11, n)
+        In the order of ``CLOSED_LOOP_FLOQUET_PARAMS``.
+
+    Raises
+    ------
+    ValueError
+        A name missing or unknown, or an array of another length.
+    """
+    from cpgdesign.design.analysis.floquet import CLOSED_LOOP_FLOQUET_PARAMS as names
+
+    missing, unknown = [k for k in names if k not in params], sorted(set(params) - set(names))
+    if missing or unknown:
+        raise ValueError(f"loop parameters: missing {missing}, unknown {unknown} (names: {', '.join(names)})")
+    out = np.empty((len(names), n))
+    for i, k in enumerate(names):
+        v = np.asarray(params[k], dtype=float)
+        if v.ndim and v.shape != (n,):
+            raise ValueError(f"loop parameters: {k} has shape {v.shape}, not ({n},)")
+        out[i] = v
+    return out
 
 
 def _pieces(N: int) -> list:
@@ -146,7 +181,7 @@ def orbits_batch(h, mu, varpi, a, omega, steps: int) -> tuple[np.ndarray, np.nda
     return x0, kappa
 
 
-def monodromies_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
+def monodromies_batch(x0: np.ndarray, period: np.ndarray, params, steps: int) -> np.ndarray:
     """The closed-loop monodromies of (14) at many points, :data:`BATCH` per compiled call.
 
     Parameters
@@ -154,15 +189,16 @@ def monodromies_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: 
     x0 : ndarray (2, N)
         The orbit's initial ``(p, pdot)`` per point.
     period : ndarray (N,)
-    q : ndarray (11, N)
-        :data:`~cpgdesign.design.analysis.floquet.CLOSED_LOOP_FLOQUET_PARAMS` per point.
+    params : mapping
+        The loop's parameters by name, numbers or ``(N,)`` arrays (:func:`loop_parameters`).
     steps : int
 
     Returns
     -------
     ndarray (N, 6, 6)
     """
-    N = q.shape[1]
+    N = np.shape(period)[0]
+    q = loop_parameters(N, params)
     out = np.zeros((N, 6, 6))
     for c0, c1, size in _pieces(N):
         F = _monodromy_function(int(steps), size)
@@ -175,7 +211,7 @@ def monodromies_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: 
     return out
 
 
-def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: int) -> np.ndarray:
+def floquet_max_batch(x0: np.ndarray, period: np.ndarray, params, steps: int) -> np.ndarray:
     """``floquet_max`` of (14) at many points (:func:`monodromies_batch`, the eigenvalues in one call).
 
     Returns
@@ -183,7 +219,7 @@ def floquet_max_batch(x0: np.ndarray, period: np.ndarray, q: np.ndarray, steps: 
     ndarray (N,)
         ``inf`` where the monodromy is not finite.
     """
-    M = monodromies_batch(x0, period, q, steps)
+    M = monodromies_batch(x0, period, params, steps)
     out = np.full(M.shape[0], np.inf)
     ok = np.all(np.isfinite(M), axis=(1, 2))
     if ok.any():

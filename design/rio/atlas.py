@@ -154,9 +154,9 @@ def evaluate_block(problem: AtlasProblem, varpi, r, h, mu) -> dict:
         n = int(run.sum())
         g = rio_gain(p.scale / Rr[run], H[run], V[run], p.omega, kap[run])
         X0 = np.broadcast_to(x0[:, :, None, :, :], (2,) + shape)[:, run]
-        Q = np.vstack([H[run], M[run], V[run]] + [np.full(n, v) for v in (p.a, p.omega, p.m, p.d, p.k, p.alpha,
-                                                                           p.beta)] + [g])
-        f = floquet_max_batch(X0, np.full(n, 2 * np.pi / p.omega), Q, p.steps)
+        loop = dict(h=H[run], mu=M[run], varpi=V[run], a=p.a, omega=p.omega, m=p.m, d=p.d, k=p.k, alpha=p.alpha,
+                    beta=p.beta, g=g)
+        f = floquet_max_batch(X0, np.full(n, 2 * np.pi / p.omega), loop, p.steps)
         fm[run] = np.where(np.isfinite(f), f, np.nan)
         status[run] = np.where(np.isfinite(f), 1, 2)
     return {"floquet_max": fm, "zeta": zeta, "averaged_stable": avg, "region_stable": region, "status": status}

@@ -121,13 +121,10 @@ def floquet_batch(doc, points: dict, orbits: dict | None = None) -> np.ndarray:
         orb = orbits[float(w)]
         if orb is None:
             continue  # no orbit x_d: nothing is certified there (floquet_max inf)
-        q = np.zeros((11, sel.size))
-        q[:5] = np.array([orb.h, orb.mu, orb.varpi, orb.a, orb.omega])[:, None]
-        for i, k in enumerate(("m", "d", "k", "alpha", "beta")):
-            q[5 + i] = cols[k][sel]
-        q[10] = p.g
+        loop = dict(h=orb.h, mu=orb.mu, varpi=orb.varpi, a=orb.a, omega=orb.omega, g=p.g,
+                    **{k: cols[k][sel] for k in ("m", "d", "k", "alpha", "beta")})
         out[sel] = floquet_max_batch(np.repeat(np.asarray(orb.x0, dtype=float)[:, None], sel.size, axis=1),
-                                     np.full(sel.size, orb.period), q, orb.steps)
+                                     np.full(sel.size, orb.period), loop, orb.steps)
     return out
 
 

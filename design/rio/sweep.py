@@ -209,7 +209,7 @@ def _run_batch(h, fixed, guesses, steps, compile):
     with np.errstate(divide="ignore", invalid="ignore"):
         g = rio_gain(q[10], h_, varpi, omega, kappa)
     qcl = np.vstack([q[:10], g[None, :]])
-    P = monodromies_batch(xs0, 2 * np.pi / omega, qcl, steps)
+    P = monodromies_batch(xs0, 2 * np.pi / omega, dict(zip(SWEEP_PARAMS[:10], q[:10]), g=g), steps)
     Ab = np.asarray(_averaged_matrix_function(n)(np.vstack([kappa, kappa]), *qcl[5:10], g, h_, mu, varpi),
                     dtype=float).reshape(6, n, 6).transpose(1, 0, 2)
     return xs0.T, res, kappa, g, Pf, P, Ab

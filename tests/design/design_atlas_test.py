@@ -302,3 +302,21 @@ def test_an_unreadable_chunk_or_a_missing_variable_is_exit_2_naming_it(atlas_cop
     line = _assert_refused(res, field)
     assert str(store) in line
     assert _tree(atlas_copy) == before  # nothing written
+
+
+def test_the_batch_takes_its_loop_parameters_by_name_and_refuses_a_missing_or_unknown_one():
+    """The compiled batch's parameters are named (CLOSED_LOOP_FLOQUET_PARAMS): the packed rows follow the names
+    whatever the mapping's order, and a missing, unknown or misshapen entry is a ValueError naming it."""
+    from cpgdesign.design.analysis.floquet import CLOSED_LOOP_FLOQUET_PARAMS
+    from cpgdesign.design.analysis.rio_batch import loop_parameters
+
+    values = {k: float(i) for i, k in enumerate(CLOSED_LOOP_FLOQUET_PARAMS)}
+    values["g"] = np.array([10.0, 20.0, 30.0])
+    q = loop_parameters(3, dict(reversed(list(values.items()))))
+    assert q.shape == (11, 3)
+    assert np.array_equal(q[:10], np.repeat(np.arange(10.0)[:, None], 3, axis=1))
+    assert np.array_equal(q[10], [10.0, 20.0, 30.0])
+    for bad, word in (({k: v for k, v in values.items() if k != "beta"}, "beta"), ({**values, "zeta": 0.0}, "zeta"),
+                      ({**values, "m": np.ones(2)}, "m has shape")):
+        with pytest.raises(ValueError, match=word):
+            loop_parameters(3, bad)
