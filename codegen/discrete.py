@@ -147,11 +147,12 @@ class ControllerState:
 
     def copy(self) -> "ControllerState":
         """A deep copy (every member of :data:`STATE_FIELDS`)."""
-        values = {}
-        for key, _, length, _ in STATE_FIELDS:
-            v = getattr(self, key)
-            values[key] = (None if v is None else v.copy()) if length is not None else int(v)
-        return ControllerState(**values)
+        def c(v):
+            return None if v is None else v.copy()
+
+        return ControllerState(x=c(self.x), z_good=c(self.z_good), u_last=c(self.u_last), held=c(self.held),
+                               valid=c(self.valid), fault=int(self.fault), ramp=int(self.ramp), soft=int(self.soft),
+                               z_prev=c(self.z_prev), stuck=c(self.stuck), z_lp=c(self.z_lp), z_mean=c(self.z_mean))
 
     def equals(self, other: "ControllerState") -> bool:
         """Every member equal (bit for bit in the reals; NaN never occurs in a state the step keeps)."""
@@ -257,12 +258,12 @@ class DiscreteController:
         trigger()
         return xn.copy(), u.copy()
 
-    @property
+    @cached_property
     def nx(self) -> int:
         """Number of states (``<NAME>_NX``)."""
         return self.step_function.size1_in(0)
 
-    @property
+    @cached_property
     def nz(self) -> int:
         """Number of measured positions and of forces (``<NAME>_NZ``)."""
         return self.step_function.size1_in(1)
@@ -364,7 +365,7 @@ class DiscreteController:
         z = np.asarray(z, dtype=float).reshape(self.nz)
         if s.fault:
             return s, self._ramp(s), bits["FAULT"]
-        force_on = s.u_last is not None and bool(np.any(np.abs(s.u_last) >= env.stuck_force))  # from the last output
+        force_on = s.u_last is not None and bool((np.abs(s.u_last) >= env.stuck_force).any())  # from the last output
         status, fault, stuck, z_in = self._screen(s, z, force_on)
         if stuck:
             return self._latch(s, status | bits["SENSOR_STUCK"])
@@ -374,16 +375,16 @@ class DiscreteController:
         if s.soft >= env.offset_arm and self._offset(s, z_in) and gate:
             return self._latch(s, status | bits["SENSOR_OFFSET"])
         xn, u = self.evaluate_step(s.x, z_in)
-        if not np.all(np.isfinite(xn)):
+        if not all(map(math.isfinite, xn)):
             status |= bits["NONFINITE_STATE"]
-        if not np.all(np.isfinite(u)):
+        if not all(map(math.isfinite, u)):
             status |= bits["NONFINITE_OUTPUT"]
         if status & (bits["NONFINITE_STATE"] | bits["NONFINITE_OUTPUT"]):
             zero = np.zeros(self.nz)
             if s.u_last is not None:
                 s.u_last = zero.copy()
             return s, zero, status
-        if not np.all(np.abs(xn) <= env.x_max):
+        if not (np.abs(xn) <= env.x_max).all():
             return self._latch(s, status)
         s.x = xn
         out, status = self._limit(s, u, status)

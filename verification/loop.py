@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["library", "plant_step", "plant_forced", "closed_loop", "python_loop", "host_loop", "SOURCE", "FLAGS"]
+__all__ = ["build_library", "library", "plant_step", "plant_forced", "closed_loop", "python_loop", "host_loop", "SOURCE", "FLAGS"]
 
 #: The loop's C source.
 SOURCE = Path(__file__).resolve().parent.parent / "templates" / "harness_closed_loop.c"
@@ -36,9 +36,10 @@ FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared")
 _D = ctypes.POINTER(ctypes.c_double)
 
 
-@functools.lru_cache(maxsize=None)
-def library() -> ctypes.CDLL | None:
-    """The loop library (built on first use), or None without a C compiler (or one that cannot build it)."""
+def build_library(prefix: str, sources: dict, flags=FLAGS) -> Path | None:
+    """A shared library of C ``sources`` (file name -> text), built once per machine: kept in the user's cache
+    directory as ``<prefix>_<hash>.so`` (the hash of the sources, the flags and the compiler's version), written to
+    a unique name and renamed into place.  None without a C compiler, or when it cannot build them."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         return None
@@ -46,18 +47,35 @@ def library() -> ctypes.CDLL | None:
 
     from .build import _compiler_version
 
-    src = SOURCE.read_bytes()
-    digest = hashlib.sha256(src + " ".join(FLAGS).encode() + _compiler_version(cc).encode()).hexdigest()[:16]
+    h = hashlib.sha256(" ".join(flags).encode() + _compiler_version(cc).encode())
+    for name in sorted(sources):
+        h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
+    digest = h.hexdigest()[:16]
     cache = user_cache_dir("cpgdesign-loop")
-    lib = cache / f"cpgdesign_loop_{digest}.so"
-    if not lib.is_file():
-        tmp = cache / f".{lib.name}.{os.getpid()}.tmp"
-        try:
-            subprocess.run([cc, *FLAGS, "-o", str(tmp), str(SOURCE), "-lm"], check=True, capture_output=True,
-                           timeout=120)
-        except (OSError, subprocess.SubprocessError):  # a compiler that cannot build it: the Python loops
-            return None
-        os.replace(tmp, lib)
+    lib = cache / f"{prefix}_{digest}.so"
+    if lib.is_file():
+        return lib
+    work = cache / f".{prefix}_{digest}.{os.getpid()}"
+    work.mkdir(exist_ok=True)
+    try:
+        for name, text in sources.items():
+            (work / name).write_text(text)
+        subprocess.run([cc, *flags, "-o", str(work / "lib.so"), *(str(work / n) for n in sorted(sources)), "-lm"],
+                       check=True, capture_output=True, timeout=300)
+        os.replace(work / "lib.so", lib)
+    except (OSError, subprocess.SubprocessError):  # a compiler that cannot build them: the callers' Python loops
+        return None
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return lib
+
+
+@functools.lru_cache(maxsize=None)
+def library() -> ctypes.CDLL | None:
+    """The loop library (built on first use), or None without a C compiler (or one that cannot build it)."""
+    lib = build_library("cpgdesign_loop", {SOURCE.name: SOURCE.read_text()})
+    if lib is None:
+        return None
     cdll = ctypes.CDLL(str(lib))
     cdll.cpgdesign_plant_step.restype = None
     cdll.cpgdesign_plant_step.argtypes = [ctypes.c_int, ctypes.c_int] + [_D] * 6
@@ -172,7 +190,8 @@ def python_loop(plant, gate: np.ndarray, xp: np.ndarray, step) -> tuple[np.ndarr
 def host_loop(sc, host, dt: float, in_c: bool = True):
     """The scenario ``sc`` closed with ``host`` (a :class:`~.drivers.HostController` at its initial state), the
     C's whole struct recorded at every sample: in C (:func:`closed_loop`), or one ctypes call per sample
-    (``in_c`` False, without a C compiler for the loop library, or with a rig, whose plant is not affine).
+    (``in_c`` False, or without a C compiler for the loop library); with a rig, :meth:`~.rig.RigModel.run` with
+    ``host`` (its loop in C, :mod:`.rig_loop`, unless ``in_c`` is False).
 
     Returns
     -------
@@ -184,7 +203,12 @@ def host_loop(sc, host, dt: float, in_c: bool = True):
     from .drivers import StateTrace
 
     reinit = sc.reset_sample(dt)
-    if in_c and sc.rig is None and library() is not None:
+    if sc.rig is not None:  # the rig's loop (in C unless in_c is False: rig_loop.py)
+        from .cosim import sample_grid
+
+        trace, _, _ = sc.rig.run(sc, dt, 0, sample_grid(sc.t_end, dt).size, host=host, engage_at=reinit, in_c=in_c)
+        return sc.rig.result(sc, trace), StateTrace.from_buffer(host, trace["snapshots"], trace["records"])
+    if in_c and library() is not None:
         traces = []
 
         def in_c(plant, gate, xp0):

@@ -47,20 +47,16 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import tomllib
 from collections import deque
 from dataclasses import dataclass
-from pathlib import Path
-from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
 from cpgdesign.design.analysis.integrate import rk4_step
-from cpgdesign.design.documents.base import Document, key
-from cpgdesign.design.errors import SpecError
 
 from .cosim import PLANT_SUBSTEPS, LoopResult, Scenario, batched, sample_grid
+from .rig_settings import RIG_KEYS, SIGNED_KEYS, IdentifiedPlantDocument, RigSettings, load_rig, rig_settings
 
 __all__ = ["RigSettings", "RigPlant", "RigModel", "IdentifiedPlantDocument", "RIG_KEYS", "RATE_STEP", "SIGNED_KEYS", "load_rig",
            "rig_settings"]
@@ -73,253 +69,6 @@ _STAGE_CACHE_SIZE = 4
 #: actuator's ``2 pi f_a`` or the friction's ``F_c / (w m)``); RK4 is accurate to about 1e-4
 #: per step there and stable up to 2.78.
 RATE_STEP = 0.25
-
-#: ``[rig]`` keys: ``key -> (default, unit, source)``; the defaults are :class:`RigSettings`'.
-RIG_KEYS = {
-    "actuator_bandwidth": (50.0, "Hz", "assumption: the paper takes E constant (E_m = 3.13) over its identification "
-                           "band, chirp up to 50 rad/s = 8 Hz (Appendix C, thesis sec. 6.4.1), so E's bandwidth is "
-                           "above 8 Hz; 50 Hz, a torque-mode servo amplifier seen through the motor, is ours; inf: "
-                           "no lag"),
-    "delay_samples": (1, "samples", "issue 9: one sample of computation on the real-time target (Speedgoat, paper "
-                      "Sec. III-A): the output computed from z(t_k) is applied at t_(k+1)"),
-    "encoder_counts": (10000, "counts per motor revolution", "Harmonic Drive FHA-17C (the paper's motor, Sec. III-A): "
-                       "incremental encoder of 2500 pulses per revolution (FHA-C manual, signal period 360/2500 deg), "
-                       "x 4 by quadrature; 0: no quantization"),
-    "gear_ratio": (100.0, "motor revolutions per arm revolution", "paper Sec. III-A: Harmonic Drive FHA-17C-100, "
-                   "gear ratio 1:100 (the encoder is on the motor)"),
-    "noise_std": (0.0, "rad", "an optical incremental encoder has no analog noise, its error is the quantization: 0 "
-                  "(set it for a potentiometer or an analog sensor)"),
-    "noise_seed": (0, "", "numpy default_rng seed of the noise (reproducible)"),
-    "sensor_offset": (0.0, "rad", "a sensor fault to exercise the controller's offset test (docs/c_api.md): a constant "
-                      "added to the reading from sensor_fault_start on; 0: none"),
-    "sensor_drift": (0.0, "rad/s", "a sensor fault: a reading error growing at this rate from sensor_fault_start on; "
-                     "0: none"),
-    "sensor_fault_start": (0.0, "s", "when sensor_offset and sensor_drift begin"),
-    "friction": (1.0, "N m", "assumption (ours): model (23) is linear and the paper identifies no Coulomb friction; "
-                 "1 N m at the arm, 6 % of the 15.9 N m damping torque of the experiment (Sec. III-C3)"),
-    "friction_width": (0.01, "rad/s", "ours: tanh smoothing band, 1.6 % of the target's peak speed a omega = 0.62 "
-                       "rad/s"),
-    "plant_num": (None, "", "numerator, force to z, descending powers (with plant_den); default: the scenario's "
-                  "model (1)"),
-    "plant_den": (None, "", "denominator of plant_num"),
-    "identified": (None, "", "an identified.json of cpgdesign identify plant (its full model, force to z or z'), "
-                   "path relative to the TOML file; instead of plant_num / plant_den"),
-    "margins": (True, "", "compute the margin report (about 20-60 s)"),
-}
-
-
-#: ``[rig]`` keys that take any finite number (a signed sensor error).
-SIGNED_KEYS = ("sensor_offset", "sensor_drift")
-
-
-def _number(label: str, key: str, value, *, integer: bool = False, positive: bool = False, allow_inf: bool = False,
-            signed: bool = False):
-    """``value`` checked as a number of ``[rig].key`` (a one-line :class:`SpecError` otherwise)."""
-    what = "an integer" if integer else "a number"
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if ok and integer:
-        ok = isinstance(value, int)
-    if ok:
-        ok = (math.isfinite(value) or (allow_inf and value == math.inf)) and (
-            signed or (value > 0 if positive else value >= 0))
-    if not ok:
-        if signed:
-            raise SpecError(f"{label}: [rig].{key}: must be a finite number (got {value!r})")
-        bound = "> 0" if positive else ">= 0"
-        raise SpecError(f"{label}: [rig].{key}: must be {what} {bound}{' (or inf)' if allow_inf else ''} "
-                        f"(got {value!r})")
-    return int(value) if integer else float(value)
-
-
-def _coefficients(label: str, key: str, value) -> tuple:
-    """A list of finite numbers, leading one nonzero."""
-    ok = isinstance(value, list) and len(value) > 0 and all(
-        isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in value)
-    if not ok or float(value[0]) == 0.0:
-        raise SpecError(f"{label}: [rig].{key}: must be a list of finite numbers, the leading one nonzero "
-                        f"(got {value!r})")
-    return tuple(float(c) for c in value)
-
-
-@dataclass(frozen=True)
-class RigSettings:
-    """The rig's effects (module notes); defaults and their sources in :data:`RIG_KEYS`.
-
-    Attributes
-    ----------
-    actuator_bandwidth : float
-        Hz (``inf``: no actuator lag).
-    delay_samples : int
-    encoder_counts : int
-        Counts per motor revolution (0: no quantization).
-    gear_ratio : float
-    noise_std : float
-        rad.
-    noise_seed : int
-    sensor_offset, sensor_drift, sensor_fault_start : float
-        The reading's error ``sensor_offset + sensor_drift (t - sensor_fault_start)`` from
-        ``sensor_fault_start`` (s) on (rad, rad/s; signed).
-    friction, friction_width : float
-        Coulomb friction ``F_c`` (N m) and its tanh band ``w`` (rad/s).
-    plant : tuple or None
-        ``(num, den)`` from force to ``z`` (descending powers), or None: model (1) of the scenario.
-    plant_source : str
-        Where ``plant`` came from.
-    margins : bool
-        Compute the margin report.
-    """
-
-    actuator_bandwidth: float = RIG_KEYS["actuator_bandwidth"][0]
-    delay_samples: int = RIG_KEYS["delay_samples"][0]
-    encoder_counts: int = RIG_KEYS["encoder_counts"][0]
-    gear_ratio: float = RIG_KEYS["gear_ratio"][0]
-    noise_std: float = RIG_KEYS["noise_std"][0]
-    noise_seed: int = RIG_KEYS["noise_seed"][0]
-    sensor_offset: float = RIG_KEYS["sensor_offset"][0]
-    sensor_drift: float = RIG_KEYS["sensor_drift"][0]
-    sensor_fault_start: float = RIG_KEYS["sensor_fault_start"][0]
-    friction: float = RIG_KEYS["friction"][0]
-    friction_width: float = RIG_KEYS["friction_width"][0]
-    plant: tuple | None = None
-    plant_source: str = "model (1) of the scenario"
-    margins: bool = True
-
-    @classmethod
-    def ideal(cls, **changes) -> "RigSettings":
-        """Every effect off (no lag, no delay, no quantization, no noise, no friction): model (1) alone."""
-        return dataclasses.replace(cls(actuator_bandwidth=math.inf, delay_samples=0, encoder_counts=0, noise_std=0.0,
-                                       friction=0.0), **changes)
-
-    @property
-    def quantum(self) -> float:
-        """Encoder step in ``z`` (rad): ``2 pi / (encoder_counts gear_ratio)``; 0 without quantization."""
-        return 0.0 if self.encoder_counts == 0 else 2 * math.pi / (self.encoder_counts * self.gear_ratio)
-
-    @property
-    def lag_rate(self) -> float:
-        """``2 pi f_a`` (1/s); inf without a lag."""
-        return 2 * math.pi * self.actuator_bandwidth
-
-    def to_dict(self) -> dict:
-        """The settings as ``verify.json`` ``rig.settings`` (inf written as null, with the quantum)."""
-        out = {k: getattr(self, k) for k in RIG_KEYS if k not in ("plant_num", "plant_den", "identified")}
-        out["actuator_bandwidth"] = None if math.isinf(self.actuator_bandwidth) else self.actuator_bandwidth
-        out["plant"] = None if self.plant is None else {"num": list(self.plant[0]), "den": list(self.plant[1])}
-        out["plant_source"] = self.plant_source
-        out["quantum"] = self.quantum
-        return out
-
-
-@dataclass(frozen=True, kw_only=True)
-class IdentifiedPlantDocument(Document):
-    """What the rig reads of an ``identified.json`` (``cpgdesign identify plant``): the output and the models."""
-
-    FILE: ClassVar[str] = "identified.json"
-    TITLE: ClassVar[str] = "identified.json (as the rig reads it)"
-    OPEN: ClassVar[bool] = True
-
-    output: str = key("the identified output", enum=["z", "zdot"])
-    transfer_functions: dict = key("the models; the rig takes full.num and full.den (force to the output)")
-
-    def check(self, fail) -> None:
-        full = self.transfer_functions.get("full")
-        if not isinstance(full, dict) or "num" not in full or "den" not in full:
-            fail("transfer_functions.full", "must have num and den")
-
-
-def _identified_plant(label: str, path: Path) -> tuple:
-    """``(num, den)`` force to ``z`` of an identified.json's ``transfer_functions.full``."""
-    try:
-        doc = IdentifiedPlantDocument.read(path)
-    except SpecError as exc:
-        raise SpecError(f"{label}: [rig].identified: {exc}") from None
-    full = doc.transfer_functions["full"]
-    num = _coefficients(label, "identified", full["num"])
-    den = _coefficients(label, "identified", full["den"])
-    return (num, den + (0.0,)) if doc.output == "zdot" else (num, den)
-
-
-def rig_settings(table, label: str = "[rig]", base: Path | None = None) -> RigSettings:
-    """:class:`RigSettings` from a ``[rig]`` table (missing keys take their defaults).
-
-    Parameters
-    ----------
-    table : dict
-    label : str
-        The file, for the messages.
-    base : Path, optional
-        Directory ``identified`` is relative to.
-
-    Raises
-    ------
-    SpecError
-        An unknown key or a bad value; one line naming ``[rig].<key>``.
-    """
-    if not isinstance(table, dict):
-        raise SpecError(f"{label}: [rig]: must be a table (got {type(table).__name__})")
-    unknown = sorted(set(table) - set(RIG_KEYS))
-    if unknown:
-        raise SpecError(f"{label}: [rig].{unknown[0]}: unknown key (known: {', '.join(RIG_KEYS)})")
-    kw = {}
-    for name, integer, positive, allow_inf in (("actuator_bandwidth", False, True, True),
-                                             ("delay_samples", True, False, False),
-                                             ("encoder_counts", True, False, False),
-                                             ("gear_ratio", False, True, False), ("noise_std", False, False, False),
-                                             ("noise_seed", True, False, False), ("friction", False, False, False),
-                                             ("friction_width", False, True, False),
-                                             ("sensor_offset", False, False, False),
-                                             ("sensor_drift", False, False, False),
-                                             ("sensor_fault_start", False, False, False)):
-        if name in table:
-            kw[name] = _number(label, name, table[name], integer=integer, positive=positive, allow_inf=allow_inf,
-                               signed=name in SIGNED_KEYS)
-    if "margins" in table:
-        if not isinstance(table["margins"], bool):
-            raise SpecError(f"{label}: [rig].margins: must be true or false (got {table['margins']!r})")
-        kw["margins"] = table["margins"]
-    has_tf = "plant_num" in table or "plant_den" in table
-    if has_tf and "identified" in table:
-        raise SpecError(f"{label}: [rig].identified: give either identified or plant_num / plant_den, not both")
-    if has_tf:
-        for name in ("plant_num", "plant_den"):
-            if name not in table:
-                raise SpecError(f"{label}: [rig].{name}: missing (plant_num and plant_den go together)")
-        kw["plant"] = (_coefficients(label, "plant_num", table["plant_num"]),
-                       _coefficients(label, "plant_den", table["plant_den"]))
-        kw["plant_source"] = "[rig].plant_num / plant_den"
-    elif "identified" in table:
-        if not isinstance(table["identified"], str) or not table["identified"]:
-            raise SpecError(f"{label}: [rig].identified: must be a file name (got {table['identified']!r})")
-        path = (base or Path(".")) / table["identified"]
-        kw["plant"] = _identified_plant(label, path)
-        kw["plant_source"] = f"identified.json {path} (transfer_functions.full)"
-    if "plant" in kw:
-        num, den = kw["plant"]
-        which = "identified" if "identified" in table else "plant_den"
-        if len(den) - len(num) < 2:
-            raise SpecError(f"{label}: [rig].{which}: the plant from force to z must have relative degree >= 2 "
-                            f"(z' a state output; got numerator degree {len(num) - 1}, denominator {len(den) - 1})")
-    return RigSettings(**kw)
-
-
-def load_rig(path) -> RigSettings:
-    """The ``[rig]`` table of a TOML file (``--rig``) as :class:`RigSettings`.
-
-    Raises
-    ------
-    SpecError
-        No file, not TOML, no ``[rig]`` table, or a bad table (:func:`rig_settings`).
-    """
-    p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text())
-    except OSError as exc:
-        raise SpecError(f"--rig: cannot read {p} ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{p}: not TOML ({exc})") from None
-    if "rig" not in doc:
-        raise SpecError(f"{p}: [rig]: no [rig] table in the file")
-    return rig_settings(doc["rig"], str(p), p.parent)
 
 
 # ----------------------------------------------------------------------------- the plant
@@ -445,7 +194,7 @@ class RigModel:
         x = xr
         for i in range(n_sub):
             x = rk4_step(rhs, i * h, x, h)  # the toolkit's one RK4 step
-        f = ca.Function("rig_step", [xr, u, g, p], [x], ["xr", "u", "g", "p"], ["xr_next"])
+        f = ca.Function("cpgdesign_rig_step", [xr, u, g, p], [x], ["xr", "u", "g", "p"], ["xr_next"])
         self._steps[dt] = f
         return f
 
@@ -528,8 +277,11 @@ class RigModel:
         return xr, deque([0.0] * self.settings.delay_samples)
 
     def run(self, sc: Scenario, dt: float, k0: int, N: int, step=None, u=None, xr=None, line=None,
-            noise=None) -> tuple[dict, np.ndarray, deque]:
-        """``N`` samples from sample ``k0``: the controller ``step(z) -> (u, status)`` or the outputs ``u``.
+            noise=None, host=None, engage_at: int | None = None, in_c: bool = True) -> tuple[dict, np.ndarray, deque]:
+        """``N`` samples from sample ``k0``: the controller ``step(z) -> (u, status)``, ``host``, or the outputs ``u``.
+
+        With ``host`` or ``u`` the samples run in C (:func:`~.rig_loop.rig_loop`, the same numbers bit for bit)
+        unless ``in_c`` is False or no C compiler builds the loop.
 
         Parameters
         ----------
@@ -546,11 +298,18 @@ class RigModel:
         noise : ndarray (N,), optional
             The reading's error per sample; default: :meth:`noise` (from the run's start) plus
             :meth:`sensor_error`.
+        host : HostController, optional
+            The generated controller (as it is: initialised by the caller), its struct recorded after each step.
+        engage_at : int, optional
+            With ``host``: the sample (from ``k0``) before whose step ``<name>_engage`` is called.
+        in_c : bool
 
         Returns
         -------
         trace : dict
-            ``t, xr, u_c, status, z_meas, tau`` per sample (``xr`` before the sample's step).
+            ``t, xr, u_c, status, z_meas, tau`` per sample (``xr`` before the sample's step); with ``host``
+            also ``snapshots`` (the struct at the start and after each step done) and ``records`` (their
+            number).
         xr : ndarray
             State after the last sample.
         line : deque
@@ -562,6 +321,42 @@ class RigModel:
         p = sc.in_force(t + dt / 2, lambda ph: (ph.alpha, ph.beta, ph.assist))
         gam = self.gammas(sc, t, dt, p[:, 2])
         noise = self.noise(N) + self.sensor_error(t) if noise is None else noise
+        from .rig_loop import rig_library, rig_loop
+
+        lib = rig_library(f) if in_c and (host is not None or u is not None) else None
+        if lib is not None:
+            trace, xr, rest, snaps, done = rig_loop(lib, self, N, xr, line, gam, p, noise, host=host, u=u,
+                                                    engage_at=engage_at)
+            line.clear()
+            line.extend(rest)
+            if host is not None:
+                trace.update(snapshots=snaps, records=done + 1)
+            return {"t": t, **trace}, xr, line
+        if host is not None:
+            step, snaps = self._recording(host, engage_at)
+            trace, xr, line = self._python_run(f, N, xr, line, gam, p, noise, step, u)
+            trace.update(snapshots=b"".join(snaps), records=len(snaps))
+            return {"t": t, **trace}, xr, line
+        trace, xr, line = self._python_run(f, N, xr, line, gam, p, noise, step, u)
+        return {"t": t, **trace}, xr, line
+
+    @staticmethod
+    def _recording(host, engage_at):
+        """``host``'s step as ``step(z) -> (u, status)``, engaging before step ``engage_at``, and the list it
+        appends the struct to (at the start and after each step)."""
+        snaps = [host.snapshot()]
+
+        def step(z):
+            if len(snaps) - 1 == engage_at:
+                host.engage()
+            out = host.step(z)
+            snaps.append(host.snapshot())
+            return out
+
+        return step, snaps
+
+    def _python_run(self, f, N, xr, line, gam, p, noise, step, u):
+        """:meth:`run`'s samples one Python call each (:func:`~.rig_loop.rig_loop`'s arithmetic)."""
         X = np.full((N, xr.size), np.nan)
         U, ZM, TAU = np.full(N, np.nan), np.full(N, np.nan), np.full(N, np.nan)
         st = np.zeros(N, dtype=int)
@@ -575,7 +370,10 @@ class RigModel:
         buf.set_res(0, memoryview(out))
         for k in range(N):
             X[k] = xr
-            ZM[k] = self.measure(float(cz @ xr[:self.plant.n]), noise[k])
+            z = 0.0
+            for c, x in zip(cz, xr[:self.plant.n]):  # left to right, as the C loop sums
+                z += c * x
+            ZM[k] = self.measure(float(z), noise[k])
             if u is None:
                 uk, st[k] = step(np.array([ZM[k]]))
                 U[k] = float(np.ravel(uk)[0])
@@ -589,7 +387,7 @@ class RigModel:
             xr = out.copy()
             if not np.all(np.isfinite(xr)):
                 break
-        return {"t": t, "xr": X, "u_c": U, "status": st, "z_meas": ZM, "tau": TAU}, xr, line
+        return {"xr": X, "u_c": U, "status": st, "z_meas": ZM, "tau": TAU}, xr, line
 
     def result(self, sc: Scenario, trace: dict) -> LoopResult:
         """The :class:`~.cosim.LoopResult` of a :meth:`run` (``u``: the torque on the plant at ``t_k``)."""

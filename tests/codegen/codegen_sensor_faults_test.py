@@ -16,6 +16,7 @@ Sources of the asserted numbers:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -158,3 +159,23 @@ def test_stuck_limit_option(tmp_path, run_cli):
         r = run_cli("codegen", design, "--stuck-limit", bad, "--out", tmp_path / "bad")
         assert r.status == 2 and "--stuck-limit" in r.err and len(r.err.strip().splitlines()) == 1, (bad, r.err)
         assert not (tmp_path / "bad").exists()
+
+
+def test_a_copied_state_has_every_member_and_shares_no_array():
+    """ControllerState.copy names its members: it must cover every member of STATE_FIELDS (the C struct's), each
+    equal and none shared with the original."""
+    from cpgdesign.codegen.discrete import STATE_FIELDS, ControllerState
+
+    rng = np.random.default_rng(3)
+    s = ControllerState(x=rng.standard_normal(4), z_good=rng.standard_normal(2), u_last=rng.standard_normal(2),
+                        held=np.array([1, 2]), valid=np.array([3, 1]), fault=1, ramp=7, soft=11,
+                        z_prev=rng.standard_normal(2), stuck=np.array([4, 0]), z_lp=rng.standard_normal(2),
+                        z_mean=rng.standard_normal(2))
+    c = s.copy()
+    assert {f.name for f in dataclasses.fields(ControllerState)} == {k for k, *_ in STATE_FIELDS}
+    assert c.equals(s)
+    for key, _, length, _ in STATE_FIELDS:
+        if length is not None:
+            assert getattr(c, key) is not getattr(s, key), key
+            getattr(c, key)[0] += 1
+    assert not c.equals(s) and s.x[0] != c.x[0]
