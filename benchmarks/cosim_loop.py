@@ -1,4 +1,5 @@
-"""The co-simulation's sampled loop in C (verification/loop.py) against the same loop one ctypes call per sample.
+"""The co-simulation's sampled loops in C (verification/loop.py; the rig's, verification/rig_loop.py) against the
+same loops one ctypes call per sample.
 
 Prints, for each bundled scenario run, the seconds of each loop and whether their results agree bit for bit
 (plant states, forces, statuses and every recorded controller struct).
@@ -24,7 +25,8 @@ from cpgdesign.verification.loop import host_loop
 from cpgdesign.verification.settings import VerifySettings
 
 CASES = (("physical_load/double", "nominal"), ("physical_load/float", "switch_on"),
-         ("two_dof_rayleigh/double", "nominal"), ("thesis_sec26/double", "thesis_table_2_1"))
+         ("two_dof_rayleigh/double", "nominal"), ("thesis_sec26/double", "thesis_table_2_1"),
+         ("physical_load/double", "rig"), ("physical_load/float", "rig"))
 
 
 def _timed(s, in_c: bool, repeat: int):
