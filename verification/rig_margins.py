@@ -3,9 +3,11 @@
 Whether the loop holds
 ----------------------
 The loop of the ``rig`` scenario (:mod:`.scenarios_rig`) with the controller on from
-``t = 0`` (:meth:`~.scenarios_rig.RigScenario.build` with ``assist_on``) is closed with the
-toolkit's discrete controller (:meth:`cpgdesign.codegen.discrete.DiscreteController.step_state`,
-what the C computes, guards included) on the rig (:class:`~.rig.RigModel`):
+``t = 0`` (:meth:`~.scenarios_rig.RigScenario.build` with ``assist_on``) is closed on the rig
+(:class:`~.rig.RigModel`) with the generated C itself (:class:`GeneratedController`: a host build, the
+loop in C, :mod:`.rig_loop`) when verify has one, else with the toolkit's discrete controller
+(:meth:`cpgdesign.codegen.discrete.DiscreteController.step_state`, what the C computes, guards
+included); either with the soft start skipped (:func:`steady_loop`):
 
 * **delay and actuator bandwidth** (their effect is linear in the loop): the largest Floquet
   multiplier is estimated from the decay of a small perturbation.  After :data:`SETTLE`
@@ -58,9 +60,11 @@ effect makes the difference.
 from __future__ import annotations
 
 import copy
+import ctypes
 import dataclasses
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -70,7 +74,7 @@ from .metrics import window_metrics
 from .rig import RigSettings
 from .scenario_base import ScenarioRun
 
-__all__ = ["rig_report", "run_failures", "breaking_effects", "multiplier_estimate", "quantization_holds", "search_margins", "force_amplitudes",
+__all__ = ["rig_report", "GeneratedController", "run_failures", "breaking_effects", "multiplier_estimate", "quantization_holds", "search_margins", "force_amplitudes",
            "PAPER", "SETTLE", "MEASURE", "PERTURBATION", "REL_TOL", "DELAY_MAX", "BANDWIDTH_MIN"]
 
 #: Paper Sec. III-C3 (Fig. 11): the human's remaining force amplitude with the RIO (N m), the fluid
@@ -119,6 +123,68 @@ class _Stepper:
         out.status = self.status
         return out
 
+    def run(self, rig, sc, dt: float, k0: int, N: int, **kw):
+        """``rig.run`` with this controller, one Python call a sample."""
+        return rig.run(sc, dt, k0, N, step=self, **kw)
+
+
+@dataclass(frozen=True)
+class GeneratedController:
+    """The generated C as the margin search closes the rig with it (:func:`rig_report` when the run has a host build).
+
+    Attributes
+    ----------
+    host : HostController
+        A host build of the C (its struct is never stepped: each stepper has its own copy).
+    dc : DiscreteController
+        The toolkit's controller of the same C (the envelope's numbers).
+    soft : int
+        ``soft`` set in the struct after ``<name>_init`` (:func:`steady_loop`: the soft start's clock at its
+        end, so the force is not ramped; 0: as ``<name>_init`` leaves it).
+    """
+
+    host: object
+    dc: object
+    soft: int = 0
+
+    @property
+    def envelope(self):
+        """The envelope of :attr:`dc`."""
+        return self.dc.envelope
+
+
+class _CStepper:
+    """:class:`GeneratedController`'s C with a struct of its own (copyable); the rig's loop runs in C
+    (:mod:`.rig_loop`)."""
+
+    def __init__(self, gc: GeneratedController, state=None):
+        self.gc, self.status = gc, 0
+        self.host = copy.copy(gc.host)
+        self.host._state = type(gc.host._state)()
+        if state is None:
+            self.host.init()
+            if gc.soft:
+                self.host._state.soft = gc.soft
+        else:
+            ctypes.memmove(ctypes.addressof(self.host._state), state, ctypes.sizeof(self.host._state))
+
+    def copy(self) -> "_CStepper":
+        out = _CStepper(self.gc, bytes(self.host._state))
+        out.status = self.status
+        return out
+
+    def run(self, rig, sc, dt: float, k0: int, N: int, **kw):
+        """``rig.run`` with this controller's C (the statuses of the samples done or'ed into :attr:`status`)."""
+        trace, xr, line = rig.run(sc, dt, k0, N, host=self.host, **kw)
+        self.status |= int(np.bitwise_or.reduce(trace["status"])) if N else 0
+        return trace, xr, line
+
+
+def _stepper(dc):
+    """A fresh controller of the search (:class:`_CStepper` of a :class:`GeneratedController`, else the toolkit's
+    :class:`_Stepper`) at its initial state."""
+    return _CStepper(dc) if isinstance(dc, GeneratedController) else _Stepper(dc)
+
 
 def _period_samples(sc, dt: float) -> int:
     return int(round(2 * math.pi / sc.windows[0].omega / dt))
@@ -140,8 +206,8 @@ def _start(defn, doc, dc, settings: RigSettings):
     if key not in _STARTS:
         sc = defn.build(doc, settings=rs, assist_on=True, reference=False)
         N = START_PERIODS * _period_samples(sc, defn.dt)
-        ctl = _Stepper(dc)
-        _, xr, line = sc.rig.run(sc, defn.dt, 0, N, step=ctl, noise=np.zeros(N))
+        ctl = _stepper(dc)
+        _, xr, line = ctl.run(sc.rig, sc, defn.dt, 0, N, noise=np.zeros(N))
         _STARTS.clear()
         _STARTS[key] = (ctl, xr, list(line), N, rs)
     ctl, xr, line, N, rs = _STARTS[key]
@@ -191,7 +257,7 @@ def multiplier_estimate(defn, doc, dc, settings: RigSettings, start: RigSettings
     zero = np.zeros(L)
     ctl, xr, line, k_start, start_rs = _start(defn, doc, dc, start or settings)
     xr, line = _adapted(rig, xr, line, start_rs)
-    _, xr, line = rig.run(sc, dt, k_start, SETTLE * L, step=ctl, xr=xr, line=line, noise=np.zeros(SETTLE * L))
+    _, xr, line = ctl.run(rig, sc, dt, k_start, SETTLE * L, xr=xr, line=line, noise=np.zeros(SETTLE * L))
     other, xr_b, line_b = ctl.copy(), xr.copy(), type(line)(line)
     shift = np.zeros_like(xr_b)
     shift[:rig.plant.n] = PERTURBATION * a * rig.plant.c_z / float(rig.plant.c_z @ rig.plant.c_z)
@@ -199,8 +265,8 @@ def multiplier_estimate(defn, doc, dc, settings: RigSettings, start: RigSettings
     diffs = []
     for j in range(MEASURE):
         k0 = k_start + (SETTLE + j) * L
-        ta, xr, line = rig.run(sc, dt, k0, L, step=ctl, xr=xr, line=line, noise=zero)
-        tb, xr_b, line_b = rig.run(sc, dt, k0, L, step=other, xr=xr_b, line=line_b, noise=zero)
+        ta, xr, line = ctl.run(rig, sc, dt, k0, L, xr=xr, line=line, noise=zero)
+        tb, xr_b, line_b = other.run(rig, sc, dt, k0, L, xr=xr_b, line=line_b, noise=zero)
         za = ta["xr"][:, :rig.plant.n] @ rig.plant.c_z
         zb = tb["xr"][:, :rig.plant.n] @ rig.plant.c_z
         d = np.abs(za - zb)
@@ -220,7 +286,7 @@ def quantization_holds(defn, doc, dc, settings: RigSettings, start: RigSettings 
     N = (SETTLE + MEASURE) * L
     ctl, xr, line, k_start, start_rs = _start(defn, doc, dc, start or settings)
     xr, line = _adapted(rig, xr, line, start_rs)
-    trace, _, _ = rig.run(sc, dt, k_start, N, step=ctl, xr=xr, line=line)
+    trace, _, _ = ctl.run(rig, sc, dt, k_start, N, xr=xr, line=line)
     res = rig.result(sc, trace)
     fault = bool(ctl.status & _FAULT)
     finite = bool(np.all(np.isfinite(res.z)))
@@ -271,17 +337,20 @@ def steady_loop(defn, dc):
     Parameters
     ----------
     defn : ScenarioDefinition
-    dc : DiscreteController
+    dc : DiscreteController or GeneratedController
 
     Returns
     -------
-    (ScenarioDefinition, DiscreteController)
-        Copies with no soft start (the same objects when there is none).
+    (ScenarioDefinition, DiscreteController or GeneratedController)
+        Copies with no soft start (the same objects when there is none); a :class:`GeneratedController`'s C
+        starts with its soft start's clock at the ramp's end.
     """
     if not getattr(dc.envelope, "soft_start", 0):
         return defn, dc
     defn = copy.copy(defn)
     defn.soft_start_periods = 0.0
+    if isinstance(dc, GeneratedController):  # the C's soft start skipped: its clock set to the ramp's end
+        return defn, dataclasses.replace(dc, dc=steady_loop(defn, dc.dc)[1], soft=int(dc.envelope.soft_start))
     env = dataclasses.replace(dc.envelope, soft_start=0, soft_start_rate=0.0, soft_start_periods=0.0)
     return defn, dataclasses.replace(dc, envelope=env)
 
@@ -484,6 +553,8 @@ def rig_report(defn, run: ScenarioRun, dc) -> tuple[dict, list[str]]:
                              "failed": run_failures(defn, res1, sc1)}
     anchor = _anchor(rs, pred, crude, attribution)
     loop_failed = run_failures(defn, run.loop, run.scenario)
+    if run.host is not None:  # the search closes the rig with the C itself (its loop in C)
+        dc = GeneratedController(run.host, dc)
     steady, steady_dc = steady_loop(defn, dc)  # the multiplier and the margins are the steady loop's, after any soft start
     mult = multiplier_estimate(steady, doc, steady_dc, rs)
     failed = breaking_effects(steady, doc, steady_dc, rs, loop_failed, mult, run_failures(defn, res0, sc0),

@@ -521,8 +521,9 @@ def _scenario_metrics(setup: _Setup, cl: _Loop, found: Findings) -> None:
     with_controller = getattr(setup.definition, "controller_metrics", None)  # needs the toolkit's controller
     if with_controller is not None and cl.finite:
         with found.timed("scenario_controller_metrics"):
-            values, failed = with_controller(ScenarioRun(setup.design, sc, res, lambda other: _rerun(setup, other)),
-                                             setup.dc)
+            host = HostController(setup.manifest, setup.build_dir)
+            values, failed = with_controller(ScenarioRun(setup.design, sc, res, lambda other: _rerun(setup, other),
+                                                         host), setup.dc)
         found.add(**values)
         found.fail(*failed)
 

@@ -40,12 +40,15 @@ class ScenarioRun:
     rerun : callable
         ``rerun(scenario) -> LoopResult``: another scenario closed with a fresh host build
         of the same C (same ``real``).
+    host : HostController or None
+        A host build of the same C (its struct is the caller's to copy, not to step), when one exists.
     """
 
     design: object
     scenario: Scenario
     loop: LoopResult
     rerun: Callable[[Scenario], LoopResult]
+    host: object = None
 
 
 class ScenarioDefinition:
