@@ -23,6 +23,9 @@ run.  ``|y1|`` admits the mirror orbit ``y1 = -omega`` (the same plant motion, s
 
 from __future__ import annotations
 
+import copy
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
@@ -119,13 +122,44 @@ class EntrainmentCheck:
                 "reason": self.reason}
 
 
+#: The last checks by their exact inputs (:func:`entrainment_check`), at most :data:`_CHECKS_KEPT`.
+_CHECKS: OrderedDict = OrderedDict()
+_CHECKS_KEPT = 8
+
+
+def _check_key(controller: ControllerModel, M, D, K, X0: np.ndarray, t_end: float) -> str:
+    """The exact inputs of one check, hashed: the loop's serialized Function (every constant of the controller to
+    the bit), the controller's gains, state names and modal maps, the plant, the initial state and the horizon."""
+    h = hashlib.sha256(entrainment_loop(controller).f.serialize().encode())
+    h.update(repr(sorted((k, None if v is None else float(v).hex()) for k, v in controller.gains.items())).encode())
+    h.update(repr(tuple(controller.state_names)).encode())
+    for a in (controller.t_in, controller.t_out, M, D, K, X0, t_end):
+        arr = np.ascontiguousarray(a, dtype=float)
+        h.update(repr(arr.shape).encode() + arr.tobytes())
+    return h.hexdigest()
+
+
 def entrainment_check(controller: ControllerModel, M, D, K, X0, t_end: float) -> EntrainmentCheck:
     """Simulate the loop from ``X0`` for ``t_end`` and judge it by :data:`CRITERION`.
 
     A failed integration (CVODES error, non-finite state) is a run that did not entrain,
-    never an exception.
+    never an exception.  The run is deterministic, so a check asked again with the same inputs
+    (bit for bit: codegen's recertification of a design in the process that designed it, or of
+    the same design.json again) is a copy of the one computed before (the last
+    :data:`_CHECKS_KEPT` are kept), not a second 300 000-step CVODES run.
     """
     X0 = np.asarray(X0, dtype=float)
+    key = _check_key(controller, M, D, K, X0, t_end)
+    if key not in _CHECKS:
+        _CHECKS[key] = _run_check(controller, M, D, K, X0, t_end)
+        while len(_CHECKS) > _CHECKS_KEPT:
+            _CHECKS.popitem(last=False)
+    _CHECKS.move_to_end(key)
+    return copy.deepcopy(_CHECKS[key])
+
+
+def _run_check(controller: ControllerModel, M, D, K, X0: np.ndarray, t_end: float) -> EntrainmentCheck:
+    """:func:`entrainment_check` computed."""
     try:
         res = simulate_entrainment(controller, [(0.0, M, D, K)], X0, t_end)
     except NumericalError as exc:
