@@ -311,7 +311,7 @@ def design_aho(spec, sweep: bool = True) -> AHODesign:
         params = {**g, "input": {"amplitude": sig.amplitude, "omega": sig.omega, "phase": sig.phase}}
         controller = target = sw = None
     else:
-        controller = controller_from_spec(spec)
+        controller = controller_from_spec(spec, choice)
         M, D, K = _spec_plant_entrainment(spec)
         split = entrainment_split(controller, M, D, K)
         fl, resid = loop_floquet(controller, M, D, K)

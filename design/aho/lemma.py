@@ -128,8 +128,11 @@ class PeriodicSplit:
 
 
 def _max_over_period(expr: ca.SX, t: ca.SX, period: float, samples: int = 97) -> float:
-    f = ca.Function("sampled", [t], [expr])
-    return float(max(np.abs(np.asarray(f(tk))).max(initial=0.0) for tk in np.linspace(0, period, samples)))
+    """The largest ``|expr|`` at ``samples`` times over one period (the times in one mapped call)."""
+    f = ca.Function("sampled", [t], [ca.vec(ca.densify(expr))])
+    vals = np.asarray(f.map(samples)(np.linspace(0, period, samples).reshape(1, -1)), dtype=float)
+    per_time = np.abs(vals).max(axis=0, initial=0.0)  # each time's largest, then Python's max in time order
+    return float(max(per_time.tolist()))
 
 
 def oscillator_split(mu: float, gamma: float, eta: float, kappa: float, amplitude: float, omega: float,

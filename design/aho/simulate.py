@@ -162,7 +162,7 @@ def integrate(ode: ca.Function, x0, grid, p=(), t_dependent: bool = False, tol: 
     opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000}
     integ = ca.integrator("aho_sim", "cvodes", dae, grid[0], grid[1:], opts)
     try:
-        xf = integ(x0=ca.DM(np.asarray(x0, dtype=float)))["xf"].full().T
+        xf = _evaluate(integ, np.asarray(x0, dtype=float), grid.size - 1)
     except RuntimeError as exc:  # pragma: no cover - depends on CVODES failure modes
         raise NumericalError(
             f"CVODES failed on t in [{grid[0]:g}, {grid[-1]:g}] ({str(exc).splitlines()[-1]}); "
@@ -172,6 +172,22 @@ def integrate(ode: ca.Function, x0, grid, p=(), t_dependent: bool = False, tol: 
     if not np.all(np.isfinite(out)):
         raise NumericalError("simulation diverged (non-finite state); try smaller gains or other initial states")
     return out
+
+
+def _evaluate(integ: ca.Function, x0: np.ndarray, samples: int) -> np.ndarray:
+    """``integ(x0=x0)["xf"]`` as a ``(samples, nx)`` array, written by CasADi straight into NumPy's memory.
+
+    The same evaluation as calling ``integ`` (the other inputs zero, a CVODES failure the same
+    ``RuntimeError``), without the ``DM`` and its conversion element by element (0.1 s of a
+    136 000-sample run).
+    """
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    xf = np.zeros((samples, x0.size))  # C order: CasADi's column-major nx x samples
+    buf, run = integ.buffer()
+    buf.set_arg(0, memoryview(x0))
+    buf.set_res(0, memoryview(xf))
+    run()
+    return xf
 
 
 def _grid(t_start: float, t_end: float, dt: float) -> np.ndarray:
@@ -274,16 +290,17 @@ def simulate_entrainment(controller: ControllerModel, schedule, X0, t_end: float
 
 
 # ----------------------------------------------------------------------------- spec
-def controller_from_spec(spec) -> ControllerModel:
+def controller_from_spec(spec, choice=None) -> ControllerModel:
     """The entrainment controller of a spec (``[aho]`` with ``mode = "entrainment"``).
 
     For ``n > 1`` the modal transform is computed from ``[plant]`` and its ``mode_shape``
-    (default: the lowest mode).
+    (default: the lowest mode).  ``choice``: the spec's :func:`~cpgdesign.design.aho.choose.choose_aho`,
+    when the caller has it already (the same gains, not chosen twice).
     """
     spec.require("aho")
     M, D, K = _spec_plant_entrainment(spec)
     n = spec.plant.n
-    g = choose_aho(spec).gains
+    g = (choose_aho(spec) if choice is None else choice).gains
     try:
         transform = modal_transform(M, D, K, spec.plant.mode_shape) if n > 1 else None
         return entrainment_controller(n, g["amplitude"], g["mu"], g["gamma"], g["eta"], g["kappa"], g["zeta"],

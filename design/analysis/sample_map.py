@@ -17,6 +17,7 @@ what the RIO choice checks before it commits); codegen's certificate takes it wi
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -51,6 +52,11 @@ class SampleMap:
     W: np.ndarray        # (nw, N) the forcing at the stage times of each sample of one period
     N: int
     dt: float
+
+    @functools.cached_property
+    def period(self) -> ca.Function:
+        """``F`` accumulated over the ``N`` samples of a period, built once per map (:func:`run_period`)."""
+        return self.F.mapaccum("period", self.N)
 
 
 def sample_map(world: SampledWorld, step: ca.Function, dt: float, N: int, substeps: int) -> SampleMap:
@@ -91,8 +97,7 @@ def sample_map(world: SampledWorld, step: ca.Function, dt: float, N: int, subste
 
 def run_period(mp: SampleMap, xs0: np.ndarray):
     """One period from ``xs0``: the states ``(nxs, N + 1)`` and forces ``(n, N)``."""
-    acc = mp.F.mapaccum("period", mp.N)
-    X, U = acc(xs0, mp.W)
+    X, U = mp.period(xs0, mp.W)
     X = np.column_stack([xs0, np.asarray(X, dtype=float)])
     return X, np.asarray(U, dtype=float)
 
