@@ -12,6 +12,9 @@ transform ``modal.t_in``, ``t_out`` (what the C multiplies by), ``omega``, ``d``
 
 from __future__ import annotations
 
+import json
+from collections import OrderedDict
+
 import numpy as np
 
 from cpgdesign.design.documents.precision import BOUND_RTOL
@@ -22,10 +25,8 @@ from .base import Certificate, Recorder, claim, tolerance_checks
 __all__ = ["certify"]
 
 
-def _aho_spec(doc, label: str):
-    """The spec ``aho design`` would have read: ``[aho]`` and ``[plant]`` or ``[input]``."""
-    from cpgdesign.design.spec.parse import parse_spec
-
+def _aho_data(doc, label: str) -> dict:
+    """The spec ``aho design`` would have read, as its TOML tables: ``[aho]`` and ``[plant]`` or ``[input]``."""
     par = doc.params
     aho = {"mode": doc.mode, "mu": par.mu, "gamma": par.gamma, "eta": par.eta, "kappa": par.kappa}
     if par.amplitude is not None:
@@ -44,20 +45,48 @@ def _aho_spec(doc, label: str):
     else:
         inp = par.input or {}
         data["input"] = {k: inp[k] for k in ("amplitude", "omega", "phase") if k in inp}
-    return parse_spec(data, source=label)
+    return data
+
+
+#: The last recomputed designs by the tables of their spec (:func:`_recomputed`), at most :data:`_KEPT`.
+_DESIGNS: OrderedDict = OrderedDict()
+_KEPT = 4
+
+
+def _recomputed(doc, label: str):
+    """``design_aho`` (without the gain sweep) of the spec the document states.
+
+    The computation is deterministic and reads nothing but the spec's tables (the file's name only
+    in the messages of a spec that is refused, which is never kept), so the same tables, to the
+    bit (every number written as its ``repr``), give the same design: the last :data:`_KEPT` are kept and
+    shared, read only (the same design.json, or edits of keys the spec does not take,
+    certified again in one process).
+    """
+    from cpgdesign.design.aho.design import design_aho
+    from cpgdesign.design.spec.parse import parse_spec
+
+    data = _aho_data(doc, label)
+    try:
+        key = json.dumps(data, sort_keys=True, allow_nan=False)  # every float to the bit (its repr)
+    except (TypeError, ValueError):  # not plain JSON numbers: computed, never kept
+        return design_aho(parse_spec(data, source=label), sweep=False)
+    if key not in _DESIGNS:
+        _DESIGNS[key] = design_aho(parse_spec(data, source=label), sweep=False)
+        while len(_DESIGNS) > _KEPT:
+            _DESIGNS.popitem(last=False)
+    _DESIGNS.move_to_end(key)
+    return _DESIGNS[key]
 
 
 def certify(doc, label: str) -> Certificate:
     """The certificate of an AHO design (module notes)."""
-    from cpgdesign.design.aho.design import design_aho
     from cpgdesign.design.aho.lemma import TRIVIAL_TOL
 
     rec = Recorder()
     conds = dict(doc.conditions)
     try:
-        spec = _aho_spec(doc, label)
         with rec.timed("lemma1_floquet"):
-            des = design_aho(spec, sweep=False)  # Lemma 1 and the multipliers, without the gain sweep
+            des = _recomputed(doc, label)  # Lemma 1 and the multipliers, without the gain sweep
     except (NumericalError, SpecError) as exc:
         why = str(exc).splitlines()[0]
         rec.condition("orbit", False, conds.get("orbit"), f"not recomputable: {why}")
