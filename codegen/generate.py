@@ -281,13 +281,15 @@ def _cmake_files(dc: DiscreteController, env, common: dict) -> dict:
 
 
 def sampled_for(doc, design_bytes: bytes, dc: DiscreteController):
-    """The sampled-data certificate of ``dc`` (cached per design bytes and the settings that change the step).
+    """The sampled-data certificate of ``dc`` (cached per design bytes, or per world and step (:func:`_world_key`),
+    and the settings that change the step).
 
     Parameters
     ----------
     doc : DesignDocument
     design_bytes : bytes
-        The design file's bytes (the cache key, with ``dc``'s sample time, substeps and envelope).
+        The design file's bytes (the cache key without a :func:`_world_key`, with ``dc``'s sample time, substeps and
+        envelope).
     dc : DiscreteController
 
     Returns
@@ -295,16 +297,39 @@ def sampled_for(doc, design_bytes: bytes, dc: DiscreteController):
     SampledCertificate or None
         With the default ``compensation_tol`` (the caller replaces it).
     """
-    from .sampled import sampled_certificate
+    from .sampled import sampled_certificate, sampled_world
 
     env = dc.envelope
-    key = (hashlib.sha256(design_bytes).hexdigest(), dc.dt, dc.substeps, dc.u_max, tuple(env.z_max),
+    world = sampled_world(doc)
+    inputs = _world_key(world, dc)
+    key = (inputs or hashlib.sha256(design_bytes).hexdigest(), dc.dt, dc.substeps, dc.u_max, tuple(env.z_max),
            tuple(env.dz_max), tuple(env.x_max), env.du_max)
     if key not in _SAMPLED_CACHE:
         if len(_SAMPLED_CACHE) >= 16:
             _SAMPLED_CACHE.pop(next(iter(_SAMPLED_CACHE)))
-        _SAMPLED_CACHE[key] = sampled_certificate(doc, dc)
+        _SAMPLED_CACHE[key] = sampled_certificate(doc, dc, world)
     return _SAMPLED_CACHE[key]
+
+
+def _world_key(world, dc) -> str | None:
+    """What the certificate of ``dc`` reads besides the envelope, hashed, when it is all numbers: every field
+    of the world (arrays to the bit) and the step at ``dt`` serialized (every constant to the bit).
+
+    None (the design file's bytes are the key): no world, or a world with a function in it (the RIO kinds'
+    forcing and target), or a sample time the certificate brackets (it takes other steps than ``dc``'s).
+    """
+    if world is None or not world.autonomous:
+        return None
+    h = hashlib.sha256(dc.step_at(dc.dt).serialize().encode())
+    for f in dataclasses.fields(world):
+        v = getattr(world, f.name)
+        if isinstance(v, np.ndarray):
+            h.update(f"{f.name}:{v.dtype.str}{v.shape}:".encode() + np.ascontiguousarray(v).tobytes())
+        elif v is None or isinstance(v, (bool, int, str)) or (isinstance(v, float) and not math.isnan(v)):
+            h.update(f"{f.name}:{type(v).__name__}:{v!r};".encode())
+        else:
+            return None
+    return h.hexdigest()
 
 
 def rounding_for(sampled, dc: DiscreteController):
@@ -337,7 +362,8 @@ _ROUNDING_CACHE: dict = {}
 
 
 #: Sampled-data certificates already computed in this process (a run of the tests generates the
-#: same design for double and float, which share the certificate).
+#: same design for double and float, which share the certificate), by the design file's bytes or, for an
+#: autonomous world of numbers only, by what the certificate reads (:func:`_world_key`).
 _SAMPLED_CACHE: dict = {}
 
 
