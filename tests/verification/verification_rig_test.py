@@ -345,7 +345,9 @@ def test_the_anchor_crude_model_rig_and_each_effect(rig_run):
 
 
 def test_margins_are_consistent(rig_run, setup):
-    """Just inside each margin the loop holds, just outside it does not (re-evaluated outside the search)."""
+    """Just inside each margin the loop holds, just outside it does not: re-evaluated outside the search, and by
+    another route (the search closed the rig with the generated C, rig_margins.GeneratedController; here the
+    toolkit's mirror of it)."""
     m, doc = rig_run.report["rig"]["margins"], setup.design
     defn, dc = steady_loop(setup.definition, setup.dc)  # the margins are the steady loop's
     rs = defn.settings
