@@ -9,6 +9,7 @@ command leaves ``--out`` as it was.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import sys
 import tempfile
@@ -213,6 +214,12 @@ def _one_line(exc: BaseException, last: int | None = None) -> str:
     return " | ".join(lines) if lines else type(exc).__name__
 
 
+@functools.lru_cache(maxsize=1)
+def _parser():
+    """:func:`build_parser`, built once per process (parsing does not change it; about 20 ms to build)."""
+    return build_parser()
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit status.
 
@@ -226,7 +233,7 @@ def main(argv=None) -> int:
     try:
         with _checked_stdout():
             try:
-                args = build_parser().parse_args(argv)
+                args = _parser().parse_args(argv)
             except SystemExit:  # --help, --version: their text is checked as any other output
                 sys.stdout.flush()
                 raise
