@@ -47,6 +47,7 @@ status of ``step(NULL, z, u)`` and of a step with a NaN input.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import shutil
 import subprocess
@@ -234,7 +235,9 @@ def run_tool(cmd: list[str], cwd: Path, timeout: float = TIMEOUT, what: str = "b
     return proc
 
 
+@functools.lru_cache(maxsize=None)
 def _compiler_version(cc: str) -> str:
+    """The first line of ``cc --version`` (once per process and compiler path), or ``cc`` when it cannot run."""
     try:
         return subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout.splitlines()[0]
     except (OSError, subprocess.TimeoutExpired, IndexError):
