@@ -299,6 +299,10 @@ def _matches(tp, value) -> bool:
     return True
 
 
+#: The JSON Schema validator of each document class (:meth:`Document.validate`).
+_VALIDATORS: dict = {}
+
+
 class Document(Record):
     """A top-level JSON document with one :meth:`read` and one :meth:`write`.
 
@@ -317,7 +321,9 @@ class Document(Record):
 
         if not isinstance(doc, dict):
             raise SpecError(f"{label}: must be a JSON object (got {type(doc).__name__})")
-        validator = jsonschema.Draft202012Validator(cls.schema())
+        validator = _VALIDATORS.get(cls)
+        if validator is None:  # the schema of a class does not change: its validator is built once
+            validator = _VALIDATORS[cls] = jsonschema.Draft202012Validator(cls.schema())
         errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
         if errors:
             raise SpecError(_message(errors[0], label))
