@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Set up a development/CI environment for cpgdesign from scratch:
 #  - Debian packages for building and running generated C (host gcc, Arm GCC + newlib, QEMU)
-#    and cmake, cppcheck, installed when missing and when we are root (apt-get update first;
+#    and cmake, cppcheck, Frama-C (frama-c-base, the proof of verification/proof.py), installed when missing and when we are root (apt-get update first;
 #    both wait up to 10 minutes for an apt/dpkg lock another process holds, see apt_get);
 #  - a virtual environment .venv with cpgdesign installed editable, plus the test extras.
 # Idempotent: a second run only checks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-DEBS=(gcc make cmake cppcheck clang-tidy gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
+DEBS=(gcc make cmake cppcheck clang-tidy gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm frama-c-base)
 
 # apt-get "$@", waiting up to APT_LOCK_WAIT seconds for the locks another apt or dpkg holds (on a fresh
 # machine unattended upgrades may), instead of aborting with exit 100 before the virtual environment
