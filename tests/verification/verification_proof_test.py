@@ -99,29 +99,36 @@ def test_without_frama_c_the_result_says_not_available(monkeypatch):
     assert not r.available and "frama-c" in r.reason and not r.proved
 
 
-def _independent_alarms(gendir: Path, tmp_path: Path, nonfinite: bool) -> tuple[int, str]:
-    """The issue's harness and command, written here: (the summary's alarm count, the assertion's status)."""
+def _independent_alarms(gendir: Path, tmp_path: Path, nonfinite: bool, tanh: str = "") -> tuple[int, str]:
+    """The issue's harness and command, written here: (the summary's alarm count, the assertion's status).
+
+    ``tanh``: the name of a tanh function the harness gives the contract |result| <= 1 (but for NaN).
+    """
     m = read_manifest(gendir)
     n, big = m.name, m.name.upper()
+    contract = (f"/*@ assigns \\result \\from x;\n    behavior a: assumes !\\is_NaN(x); "
+                f"ensures \\is_finite(\\result) && \\result <= 1. && \\result >= -1.;\n"
+                f"    behavior b: assumes \\is_NaN(x); ensures \\is_NaN(\\result);\n"
+                f"    complete behaviors; disjoint behaviors; */\nextern {m.real} {tanh}({m.real} x);\n") if tanh else ""
     choice = ("int c = Frama_C_interval(0, 3);\n    if (c == 1) return (R)NAN;\n"
               "    if (c == 2) return (R)INFINITY;\n    if (c == 3) return (R)-INFINITY;\n") if nonfinite else ""
     (tmp_path / "h.c").write_text(f"""#include <math.h>
 #include "__fc_builtin.h"
 #include "{n}.h"
-typedef {n}_real R;
+{contract}typedef {n}_real R;
 static R any(void)
 {{
     {choice}    return Frama_C_{m.real}_interval(-1e30, 1e30);
 }}
 int main(void)
 {{
-    {n}_state s; R z[{big}_NZ]; R u[{big}_NZ]; int k, i;
+    {n}_state s; R z[{big}_NZ]; R u[{big}_NZ]; int k, i; const R umax = {big}_U_MAX; /* ACSL: 61.6867 exact */
     {n}_init(&s);
     for (k = 0; k < 100; ++k) {{
         for (i = 0; i < {big}_NZ; ++i) z[i] = any();
         (void){n}_step(&s, z, u);
         for (i = 0; i < {big}_NZ; ++i) {{
-            /*@ assert bound: -{big}_U_MAX <= u[i] <= {big}_U_MAX; */
+            /*@ assert bound: -umax <= u[i] <= umax; */
         }}
     }}
     return 0;
@@ -157,3 +164,13 @@ def test_any_float_nan_and_infinities_included_agree_with_the_independent_harnes
     assert r.alarm_count == count and r.assertion == verdict
     assert "-warn-special-float" in r.command
     assert "tanhf" in r.libm and any(a.startswith("tanhf: no specification") for a in r.assumptions)
+
+
+def test_with_a_contract_for_tanhf_the_alarms_agree_and_fewer_remain(tmp_path):
+    g = GENERATED / "physical_load" / "float"
+    r = proof.prove(g, nonfinite=False, libm_contracts=True)
+    count, verdict = _independent_alarms(g, tmp_path, nonfinite=False, tanh="tanhf")
+    assert r.alarm_count == count and r.assertion == verdict
+    plain, _ = _independent_alarms(g, tmp_path, nonfinite=False)
+    assert 0 < count < plain  # measured: 63 of 91 (the rest: the state, the inputs and the filters unbounded)
+    assert any(a.startswith("tanhf: the harness's contract") for a in r.assumptions)
