@@ -20,7 +20,10 @@ from cpgdesign.verification.build import read_manifest
 
 pytestmark = pytest.mark.requires_tools("frama-c")
 
-GENDIRS = sorted(str(p.relative_to(GENERATED)) for p in GENERATED.glob("*/*") if (p / "manifest.json").is_file())
+#: In the suite, the AHO and the modal RIO (the 1-DOF RIO: physical_load/float in the tests below); each analysis
+#: takes 5-20 s, twice per case.  The whole of generated/ with CPGDESIGN_PROOF_ALL=1.
+_ALL = sorted(str(p.relative_to(GENERATED)) for p in GENERATED.glob("*/*") if (p / "manifest.json").is_file())
+GENDIRS = _ALL if os.environ.get("CPGDESIGN_PROOF_ALL") else ["thesis_fig33/float", "two_dof_rayleigh/float"]
 
 # a division by an input that may be 0, and a cast of any float to int: two sure kinds of runtime error
 UNSAFE = """
