@@ -165,6 +165,10 @@ def _path(parts) -> str:
     return out
 
 
+#: ``Record._fields`` of each record class.
+_FIELDS: dict = {}
+
+
 class Record:
     """Base of a typed JSON object (a frozen dataclass in a subclass).
 
@@ -184,8 +188,12 @@ class Record:
     # ------------------------------------------------------------------ schema
     @classmethod
     def _fields(cls):
-        hints = typing.get_type_hints(cls)
-        return [(f, hints[f.name]) for f in dataclasses.fields(cls)]
+        """``(field, type)`` of every field (the type hints resolved once per class: a class does not change)."""
+        out = _FIELDS.get(cls)
+        if out is None:
+            hints = typing.get_type_hints(cls)
+            out = _FIELDS[cls] = tuple((f, hints[f.name]) for f in dataclasses.fields(cls))
+        return out
 
     @classmethod
     def schema(cls, top: bool = True) -> dict:
