@@ -516,11 +516,36 @@ def _replay(dc, z: np.ndarray, status: np.ndarray, x0: np.ndarray) -> tuple[np.n
     if status.any():  # faults: the step with its guards, sample by sample
         x, u, _ = dc.simulate(z, x0)
         return u, x[-1]
-    acc = dc.step_function.mapaccum("replay", len(z))
-    xs, u = acc(x0, z.T)
-    u = np.asarray(u, dtype=float).T.reshape(len(z), -1)
+    u, last = _open_loop(dc.step_function, np.asarray(x0, dtype=float), np.asarray(z, dtype=float).reshape(len(z), -1))
     _, gains = soft_start_gains(dc, status)
     if gains is not None:  # the soft start, then the saturation (as the C)
         u = u * gains[:, None]
-    last = np.asarray(xs, dtype=float)[:, -1] if len(z) else np.asarray(x0, dtype=float)
     return np.clip(u, -dc.u_max, dc.u_max), last
+
+
+#: Samples per call of the replay's accumulated step (:func:`_open_loop`).
+REPLAY_CHUNK = 4096
+#: ``id(step) -> (step, its mapaccum over REPLAY_CHUNK samples)`` for the last few steps replayed.
+_ACCUMULATED: dict = {}
+
+
+def _open_loop(step, x0: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``step`` (``(x, z) -> (x_next, u)``) over the rows of ``z`` from ``x0``: the outputs ``(N, nz)`` and the last
+    state, :data:`REPLAY_CHUNK` samples a call of one accumulated step built once per step (a ``mapaccum`` over
+    the whole sequence cost more to build than to run); the last chunk padded with zeros, its padding dropped:
+    the same steps on the same values."""
+    hit = _ACCUMULATED.get(id(step))
+    if hit is None or hit[0] is not step:
+        if len(_ACCUMULATED) >= 8:
+            _ACCUMULATED.pop(next(iter(_ACCUMULATED)))
+        hit = _ACCUMULATED[id(step)] = (step, step.mapaccum("replay", REPLAY_CHUNK))
+    acc, (N, nz), x = hit[1], z.shape, x0
+    u = np.empty((N, nz))
+    for k0 in range(0, N, REPLAY_CHUNK):
+        m = min(REPLAY_CHUNK, N - k0)
+        block = np.zeros((REPLAY_CHUNK, nz))
+        block[:m] = z[k0:k0 + m]
+        xs, us = acc(x, block.T)
+        u[k0:k0 + m] = np.asarray(us, dtype=float).T[:m]
+        x = np.asarray(xs, dtype=float)[:, m - 1]
+    return u, x
