@@ -74,7 +74,9 @@ def full_floquet(design: "RIOMultiDesign", orbit: MultiOrbit | None = None) -> F
     orbit = orbit or multi_orbit(design)
     A, f = _full_jacobian(design)
     steps = design.steps
-    var = variational_function(f, A, steps, "closed_loop_multi_variational")
+    # not expanded: an MX loop over the SX step builds in 0.06 s what the expanded graph took 1.5 s to build
+    # (two_dof_rayleigh), and evaluates to the same monodromy bit for bit
+    var = variational_function(f, A, steps, "closed_loop_multi_variational", expand=False)
     avg = grid_average_function(A, steps, "closed_loop_multi_average")
     T = orbit.orbit.period
     _, Phi, X = var(orbit.orbit.x0, T, ca.DM(0, 1))
