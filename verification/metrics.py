@@ -525,7 +525,7 @@ def _replay(dc, z: np.ndarray, status: np.ndarray, x0: np.ndarray) -> tuple[np.n
 
 #: Samples per call of the replay's accumulated step (:func:`_open_loop`).
 REPLAY_CHUNK = 4096
-#: ``id(step) -> (step, its mapaccum over REPLAY_CHUNK samples)`` for the last few steps replayed.
+#: The accumulated steps of the last few steps replayed (:func:`~cpgdesign.design.analysis.batch.derived`).
 _ACCUMULATED: dict = {}
 
 
@@ -534,12 +534,10 @@ def _open_loop(step, x0: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndar
     state, :data:`REPLAY_CHUNK` samples a call of one accumulated step built once per step (a ``mapaccum`` over
     the whole sequence cost more to build than to run); the last chunk padded with zeros, its padding dropped:
     the same steps on the same values."""
-    hit = _ACCUMULATED.get(id(step))
-    if hit is None or hit[0] is not step:
-        if len(_ACCUMULATED) >= 8:
-            _ACCUMULATED.pop(next(iter(_ACCUMULATED)))
-        hit = _ACCUMULATED[id(step)] = (step, step.mapaccum("replay", REPLAY_CHUNK))
-    acc, (N, nz), x = hit[1], z.shape, x0
+    from cpgdesign.design.analysis.batch import derived
+
+    acc = derived(_ACCUMULATED, step, REPLAY_CHUNK, lambda f, n: f.mapaccum("replay", n), size=8)
+    (N, nz), x = z.shape, x0
     u = np.empty((N, nz))
     for k0 in range(0, N, REPLAY_CHUNK):
         m = min(REPLAY_CHUNK, N - k0)

@@ -157,7 +157,19 @@ class AveragedModel:
         if N == 1:
             return np.array(fun(*[float(a[0]) for a in arrays])).ravel()
         rows = [np.broadcast_to(a, (N,)).reshape(1, N) for a in arrays]
-        return np.array(fun.map(N, "serial")(*rows))
+        return np.array(_mapped(fun, N)(*rows))
+
+
+#: The batch maps of :meth:`AveragedModel.evaluate` (:func:`~cpgdesign.design.analysis.batch.derived`): the scans
+#: repeat their grid's sizes, and building a map cost more than evaluating it.
+_MAPS: dict = {}
+
+
+def _mapped(fun: ca.Function, N: int) -> ca.Function:
+    """``fun.map(N, "serial")``, kept for the last 32 ``(fun, N)``."""
+    from cpgdesign.design.analysis.batch import derived
+
+    return derived(_MAPS, fun, N, lambda f, n: f.map(n, "serial"))
 
 
 @lru_cache(maxsize=1)

@@ -11,7 +11,7 @@ and the verification's plant steps (:mod:`cpgdesign.verification.cosim`).
 
 from __future__ import annotations
 
-__all__ = ["compiled", "batched", "COMPILE_WORK", "user_cache_dir"]
+__all__ = ["compiled", "batched", "derived", "COMPILE_WORK", "user_cache_dir"]
 
 
 def user_cache_dir(prefix: str):
@@ -95,3 +95,18 @@ def batched(f, points: int, name: str):
     """``f`` to be mapped over ``points`` points: :func:`compiled` above :data:`COMPILE_WORK` instructions in all
     (the co-simulated plant's steps, the human's feedforward over a run), else ``f`` itself."""
     return compiled(f, name) if points * f.n_instructions() > COMPILE_WORK else f
+
+
+def derived(cache: dict, fun, n: int, build, size: int = 32):
+    """``build(fun, n)`` (a ``map`` or ``mapaccum`` of a CasADi Function, say), kept in ``cache`` for the last ``size``
+    pairs ``(fun, n)``: building such a Function can cost more than evaluating it.
+
+    ``cache`` holds ``fun`` itself beside the result, so the key's ``id(fun)`` cannot be another Function's.
+    """
+    key = (id(fun), n)
+    hit = cache.get(key)
+    if hit is None or hit[0] is not fun:
+        if len(cache) >= size:
+            cache.pop(next(iter(cache)))
+        hit = cache[key] = (fun, build(fun, n))
+    return hit[1]
