@@ -96,3 +96,36 @@ void cpgdesign_plant_forced(long N, int n, const double *A, const double *B, con
 
 CL_CLOSED_LOOP(cpgdesign_closed_loop_double, double, cl_step_double_fn)
 CL_CLOSED_LOOP(cpgdesign_closed_loop_float, float, cl_step_float_fn)
+
+/* An input sequence fed to the controller, open loop: <name>_init first; before step k, <name>_engage when
+ * k == engage_at and <name>_init when k == reinit; U and status per step, snapshots the struct after the first
+ * init and after each step (verification/drivers.py HostController.run, without a Python call per step). */
+#define CL_FEED(FN, REAL, STEP_FN)                                                                                \
+    void FN(STEP_FN step, cl_engage_fn engage, cl_engage_fn init, void *state, size_t state_size, long reinit,   \
+            long engage_at, int n, long N, const double *z, double *U, int *status, unsigned char *snapshots)    \
+    {                                                                                                           \
+        REAL zk[CL_NZ_MAX], u[CL_NZ_MAX];                                                                       \
+        long k;                                                                                                 \
+        int i;                                                                                                  \
+        init(state);                                                                                            \
+        memcpy(snapshots, state, state_size);                                                                   \
+        for (k = 0; k < N; ++k) {                                                                               \
+            if (k == engage_at) {                                                                               \
+                engage(state);                                                                                  \
+            }                                                                                                   \
+            if (k == reinit) {                                                                                  \
+                init(state);                                                                                    \
+            }                                                                                                   \
+            for (i = 0; i < n; ++i) {                                                                           \
+                zk[i] = (REAL)z[k * n + i];                                                                     \
+            }                                                                                                   \
+            status[k] = step(state, zk, u);                                                                     \
+            for (i = 0; i < n; ++i) {                                                                           \
+                U[k * n + i] = (double)u[i];                                                                    \
+            }                                                                                                   \
+            memcpy(snapshots + (size_t)(k + 1) * state_size, state, state_size);                               \
+        }                                                                                                       \
+    }
+
+CL_FEED(cpgdesign_feed_double, double, cl_step_double_fn)
+CL_FEED(cpgdesign_feed_float, float, cl_step_float_fn)

@@ -244,7 +244,14 @@ class HostController:
         (the whole struct after init and after each step, ``N + 1``
         :class:`~cpgdesign.codegen.discrete.ControllerState`).
         """
+        from .loop import feed, library
+
         z = np.asarray(z, dtype=float).reshape(-1, self.manifest.nz)
+        if library() is not None:  # the loop in C (verification/loop.py): the same calls, no Python call a step
+            u, st, raw = feed(self, z, reinit, engage)
+            self.full_states = StateTrace.from_buffer(self, raw, len(z) + 1)
+            self.states = self.full_states.member("x")
+            return u, st
         self.init()
         u = np.empty_like(z)
         st = np.empty(len(z), dtype=int)

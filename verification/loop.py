@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["build_library", "library", "plant_step", "plant_forced", "closed_loop", "python_loop", "host_loop", "SOURCE", "FLAGS"]
+__all__ = ["build_library", "library", "feed", "plant_step", "plant_forced", "closed_loop", "python_loop", "host_loop", "SOURCE", "FLAGS"]
 
 #: The loop's C source.
 SOURCE = Path(__file__).resolve().parent.parent / "templates" / "harness_closed_loop.c"
@@ -87,7 +87,32 @@ def library() -> ctypes.CDLL | None:
         fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_long,
                        ctypes.c_int, ctypes.c_long, _D, _D, _D, _D, _D, _D, _D, ctypes.POINTER(ctypes.c_int),
                        ctypes.c_void_p]
+        feed = getattr(cdll, f"cpgdesign_feed_{real}")
+        feed.restype = None
+        feed.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                         ctypes.c_long, ctypes.c_long, ctypes.c_int, ctypes.c_long, _D, _D,
+                         ctypes.POINTER(ctypes.c_int), ctypes.c_void_p]
     return cdll
+
+
+def feed(host, z: np.ndarray, reinit: int | None, engage: int | None) -> tuple[np.ndarray, np.ndarray, bytes]:
+    """``host`` (a :class:`~.drivers.HostController`) fed the rows of ``z`` open loop in C, from ``<name>_init``:
+    the outputs, the statuses and the structs after init and after each step (:meth:`~.drivers.HostController.run`).
+    """
+    lib = library()
+    N, n = z.shape
+    U = np.empty((N, n))
+    st = np.zeros(N, dtype=np.intc)
+    size = ctypes.sizeof(host._state)
+    snaps = ctypes.create_string_buffer((N + 1) * size)
+    engage_fn = host._engage if host._engage is not None else host._init
+    zz = _c(z)
+    getattr(lib, f"cpgdesign_feed_{host.manifest.real}")(
+        ctypes.cast(host._step, ctypes.c_void_p), ctypes.cast(engage_fn, ctypes.c_void_p),
+        ctypes.cast(host._init, ctypes.c_void_p), ctypes.byref(host._state), size,
+        -1 if reinit is None else int(reinit), -1 if engage is None else int(engage), n, N, _ptr(zz), _ptr(U),
+        st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), snaps)
+    return U, st.astype(int), snaps.raw
 
 
 def _ptr(a: np.ndarray):

@@ -138,3 +138,27 @@ def test_the_soft_start_counter_is_the_steps_rule(status, reinit, n, arm, rate):
                                                  sum(STATUS_BITS[b] for b in _NOT_COUNTED))
     assert soft.tolist() == ref_soft
     assert (gains is None) == (n == 0) and (gains is None or gains.tolist() == ref_gains)
+
+
+@pytest.mark.parametrize("gendir", ["physical_load/float", "two_dof_rayleigh/double", "thesis_fig33/float"])
+def test_a_fed_sequence_in_c_is_the_python_feed_bit_for_bit(tmp_path, monkeypatch, gendir):
+    """HostController.run in C (verification/loop.py feed) against its Python loop: the same outputs, statuses and
+    structs, through glitches, NaN and an infinity, an engage and a re-init."""
+    from cpgdesign.verification import loop as cloop
+    from cpgdesign.verification.build import read_manifest
+    from cpgdesign.verification.drivers import HostController
+
+    m = read_manifest(GENERATED / gendir)
+    rng = np.random.default_rng(7)
+    z = 0.2 * np.sin(np.arange(3000) * 0.01)[:, None] + 1e-3 * rng.standard_normal((3000, m.nz))
+    z[500], z[900, 0], z[1400, -1] = 5.0, np.nan, np.inf
+    runs = []
+    for lib in (cloop.library, lambda: None):
+        monkeypatch.setattr(cloop, "library", lib)
+        host = HostController(m, tmp_path)
+        u, st = host.run(z, reinit=2000, engage=1200)
+        runs.append((u, st, host.states, [host.full_states[k] for k in range(len(z) + 1)]))
+    (u1, s1, x1, f1), (u2, s2, x2, f2) = runs
+    assert np.array_equal(u1, u2) and np.array_equal(s1, s2) and np.array_equal(x1, x2)
+    assert all(a.equals(b) for a, b in zip(f1, f2)) and len(f1) == len(f2) == len(z) + 1
+    assert np.any(s1 != 0)  # the glitches were seen
