@@ -78,7 +78,7 @@ def library() -> ctypes.CDLL | None:
         return None
     cdll = ctypes.CDLL(str(lib))
     cdll.cpgdesign_plant_step.restype = None
-    cdll.cpgdesign_plant_step.argtypes = [ctypes.c_int, ctypes.c_int] + [_D] * 6
+    cdll.cpgdesign_plant_step.argtypes = [ctypes.c_int, ctypes.c_int] + [ctypes.c_void_p] * 6  # addresses
     cdll.cpgdesign_plant_forced.restype = None
     cdll.cpgdesign_plant_forced.argtypes = [ctypes.c_long, ctypes.c_int] + [_D] * 6
     for real in ("double", "float"):
@@ -131,7 +131,7 @@ def plant_step(A: np.ndarray, B: np.ndarray, r: np.ndarray, xp: np.ndarray, ug: 
     n2, n = B.shape
     out = np.empty(n2)
     A, B, r, xp, ug = (_c(v) for v in (A, B, r, xp, ug))
-    lib.cpgdesign_plant_step(n2, n, _ptr(A), _ptr(B), _ptr(r), _ptr(xp), _ptr(ug), _ptr(out))
+    lib.cpgdesign_plant_step(n2, n, *(a.ctypes.data for a in (A, B, r, xp, ug, out)))
     return out
 
 
@@ -202,11 +202,24 @@ def python_loop(plant, gate: np.ndarray, xp: np.ndarray, step) -> tuple[np.ndarr
     N, n = len(gate), plant.B.shape[2]
     X, U = np.full((N, 2 * n), np.nan), np.full((N, n), np.nan)
     st = np.zeros(N, dtype=int)
+    lib = library()
+    if lib is not None:  # plant_step's C with the addresses computed once (no conversions per sample)
+        A, B, r = (_c(v) for v in (plant.A, plant.B, plant.r))
+        x, ug, out = np.empty(2 * n), np.empty(n), np.empty(2 * n)
+        fn, ptrs = lib.cpgdesign_plant_step, (x.ctypes.data, ug.ctypes.data, out.ctypes.data)
+        (a0, sa), (b0, sb), (r0, sr) = ((v.ctypes.data, v.strides[0]) for v in (A, B, r))
+
+        def advance(k, xp, force):
+            x[:], ug[:] = xp, force
+            fn(2 * n, n, a0 + k * sa, b0 + k * sb, r0 + k * sr, *ptrs)
+            return out.copy()
+    else:
+        advance = plant.step
     for k in range(N):
         X[k] = xp
         U[k], st[k] = step(xp[:n])
         if k + 1 < N:
-            xp = plant.step(k, xp, gate[k] * U[k])
+            xp = advance(k, xp, gate[k] * U[k])
             if not np.isfinite(xp).all():
                 break
     return X, U, st
