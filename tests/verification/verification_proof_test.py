@@ -20,10 +20,12 @@ from cpgdesign.verification.build import read_manifest
 
 pytestmark = pytest.mark.requires_tools("frama-c")
 
-#: In the suite, the AHO and the modal RIO (the 1-DOF RIO: physical_load/float in the tests below); each analysis
-#: takes 5-20 s, twice per case.  The whole of generated/ with CPGDESIGN_PROOF_ALL=1.
+#: In the suite, a 1-DOF RIO and an AHO (each analysis takes 5-40 s, twice per case; the independent harness's
+#: results are kept for the tests below); the whole of generated/ with CPGDESIGN_PROOF_ALL=1.
 _ALL = sorted(str(p.relative_to(GENERATED)) for p in GENERATED.glob("*/*") if (p / "manifest.json").is_file())
-GENDIRS = _ALL if os.environ.get("CPGDESIGN_PROOF_ALL") else ["thesis_fig33/float", "two_dof_rayleigh/float"]
+GENDIRS = _ALL if os.environ.get("CPGDESIGN_PROOF_ALL") else ["physical_load/float", "thesis_fig33/float"]
+#: The independent harness's results by (GENDIR, nonfinite, tanh): one analysis per case in a run.
+_INDEPENDENT: dict = {}
 
 # a division by an input that may be 0, and a cast of any float to int: two sure kinds of runtime error
 UNSAFE = """
@@ -107,6 +109,14 @@ def _independent_alarms(gendir: Path, tmp_path: Path, nonfinite: bool, tanh: str
 
     ``tanh``: the name of a tanh function the harness gives the contract |result| <= 1 (but for NaN).
     """
+    key = (str(gendir), nonfinite, tanh)
+    if key not in _INDEPENDENT:
+        _INDEPENDENT[key] = _independent_run(gendir, tmp_path, nonfinite, tanh)
+    return _INDEPENDENT[key]
+
+
+def _independent_run(gendir: Path, tmp_path: Path, nonfinite: bool, tanh: str) -> tuple[int, str]:
+    """:func:`_independent_alarms` computed."""
     m = read_manifest(gendir)
     n, big = m.name, m.name.upper()
     contract = (f"/*@ assigns \\result \\from x;\n    behavior a: assumes !\\is_NaN(x); "
