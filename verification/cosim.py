@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cpgdesign.design.analysis.batch import batched
+from cpgdesign.design.analysis.batch import batched, mapped
 from cpgdesign.design.analysis.integrate import rk4_step
 from cpgdesign.design.analysis.response import TimeResponse
 from cpgdesign.design.models.schedule import PlantPhase
@@ -232,10 +232,10 @@ class Scenario:
             return zero, zero.copy(), zero.copy()
         key = (t.size, hashlib.blake2b(t.tobytes(), digest_size=16).digest())
         if key not in self._references:
-            out = batched(self.feedforward, t.size, "cpgdesign_feedforward").map(t.size)(t[None, :])
+            out = mapped(batched(self.feedforward, t.size, "cpgdesign_feedforward"), t.size, t[None, :])
             if len(self._references) >= 4:
                 self._references.pop(next(iter(self._references)))
-            self._references[key] = tuple(np.asarray(o, dtype=float).T.reshape(t.size, self.n) for o in out)
+            self._references[key] = tuple(o.reshape(t.size, self.n) for o in out)
         return tuple(a.copy() for a in self._references[key])
 
     def human_force(self, t, z, zdot) -> np.ndarray:
@@ -247,8 +247,8 @@ class Scenario:
         ab = self.in_force(t, lambda p: (p.alpha, p.beta))
         on = self.in_force(t, lambda p: p.assist)[:, None]
         if self.feedforward_without is not None and np.any(on != 1.0):
-            g0 = batched(self.feedforward_without, t.size, "cpgdesign_feedforward").map(t.size)(t[None, :])[2]
-            gamma = on * gamma + (1.0 - on) * np.asarray(g0, dtype=float).T.reshape(t.size, self.n)
+            g0 = mapped(batched(self.feedforward_without, t.size, "cpgdesign_feedforward"), t.size, t[None, :])[2]
+            gamma = on * gamma + (1.0 - on) * g0.reshape(t.size, self.n)
         return ab[:, :1] * zdot + ab[:, 1:] * z + gamma
 
 
@@ -394,7 +394,7 @@ def affine_plant(sc: Scenario, t: np.ndarray, dt: float, substeps: int = PLANT_S
     pv = _phase_vectors(sc, t, dt)
     N = t.size
     batch = batched(step, N, "cpgdesign_plant_step")
-    r = np.asarray(batch.map(N)(np.zeros((2 * n, N)), np.zeros((n, N)), t[None, :], pv.T), dtype=float).T
+    r = mapped(batch, N, np.zeros((2 * n, N)), np.zeros((n, N)), t[None, :], pv.T)[0]
     # one Jacobian per distinct phase vector, at the first sample it holds (its phase's A_k, B_k)
     _, first, which = np.unique(pv, axis=0, return_index=True, return_inverse=True)
     As, Bs = np.empty((first.size, 2 * n, 2 * n)), np.empty((first.size, 2 * n, n))

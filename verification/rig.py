@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from cpgdesign.design.analysis.batch import mapped
 from cpgdesign.design.analysis.integrate import rk4_step
 
 from .cosim import PLANT_SUBSTEPS, LoopResult, Scenario, batched, sample_grid
@@ -246,11 +247,11 @@ class RigModel:
     def _evaluate_stages(sc: Scenario, t: np.ndarray, j: np.ndarray, with_without: bool):
         ts = (t[:, None] + j[None, :]).ravel()
         ff = batched(sc.feedforward, ts.size, "cpgdesign_feedforward")
-        g = np.asarray(ff.map(ts.size)(ts[None, :])[2], dtype=float).reshape(t.size, j.size)
+        g = mapped(ff, ts.size, ts[None, :])[2].reshape(t.size, j.size)
         if not with_without or sc.feedforward_without is None:
             return g, g
         ff0 = batched(sc.feedforward_without, ts.size, "cpgdesign_feedforward")
-        g0 = np.asarray(ff0.map(ts.size)(ts[None, :])[2], dtype=float).reshape(t.size, j.size)
+        g0 = mapped(ff0, ts.size, ts[None, :])[2].reshape(t.size, j.size)
         return g, g0
 
     def measure(self, z: float, noise: float) -> float:

@@ -11,7 +11,9 @@ and the verification's plant steps (:mod:`cpgdesign.verification.cosim`).
 
 from __future__ import annotations
 
-__all__ = ["compiled", "batched", "derived", "COMPILE_WORK", "user_cache_dir"]
+import numpy as np
+
+__all__ = ["compiled", "batched", "derived", "mapped", "COMPILE_WORK", "user_cache_dir"]
 
 
 def user_cache_dir(prefix: str):
@@ -110,3 +112,28 @@ def derived(cache: dict, fun, n: int, build, size: int = 32):
             cache.pop(next(iter(cache)))
         hit = cache[key] = (fun, build(fun, n))
     return hit[1]
+
+
+def mapped(f, N: int, *args) -> list:
+    """``f.map(N)(*args)`` as NumPy arrays ``(N, rows)`` (the transposes of CasADi's ``(rows, N)`` results).
+
+    The inputs are CasADi-shaped ``(rows, N)`` arrays (or ``(rows, 1)``: the same value at every point); the
+    map is evaluated through ``Function.buffer`` straight into NumPy's memory (the same evaluation, without a
+    ``DM`` converted element by element: 1 s of a 660 000-point feedforward), or called as usual when an
+    input or output is sparse.
+    """
+    M = f.map(N)
+    dense = all(M.sparsity_in(i).is_dense() for i in range(M.n_in())) and all(
+        M.sparsity_out(i).is_dense() for i in range(M.n_out()))
+    if not dense:
+        return [np.asarray(o, dtype=float).T for o in M.call([np.asarray(a, dtype=float) for a in args])]
+    ins = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float).reshape(M.size1_in(i), -1),
+                                                (M.size1_in(i), N)).T) for i, a in enumerate(args)]
+    outs = [np.zeros((N, M.size1_out(i))) for i in range(M.n_out())]
+    buf, run = M.buffer()
+    for i, a in enumerate(ins):
+        buf.set_arg(i, memoryview(a))
+    for i, a in enumerate(outs):
+        buf.set_res(i, memoryview(a))
+    run()
+    return outs

@@ -320,3 +320,22 @@ def test_the_batch_takes_its_loop_parameters_by_name_and_refuses_a_missing_or_un
                       ({**values, "m": np.ones(2)}, "m has shape")):
         with pytest.raises(ValueError, match=word):
             loop_parameters(3, bad)
+
+
+def test_a_map_evaluated_into_numpy_memory_is_the_map_called():
+    """design/analysis/batch.py mapped: Function.buffer straight into NumPy arrays against the map called as usual
+    (a dense and a sparse output, an input given once for every point)."""
+    import casadi as ca
+
+    from cpgdesign.design.analysis.batch import mapped
+
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", 2)
+    dense = ca.Function("f", [t, p], [ca.vertcat(ca.sin(t) * p[0], ca.exp(-t) + p[1]), t * t])
+    sparse = ca.Function("g", [t, p], [ca.vertcat(ca.sin(t), 0)])  # a structural zero
+    ts = np.linspace(0.0, 3.0, 1001)[None, :]
+    for f in (dense, sparse):
+        got = mapped(f, ts.size, ts, np.array([[2.0], [-1.0]]))
+        want = [np.asarray(o, dtype=float).T
+                for o in f.map(ts.size).call([ts, np.repeat([[2.0], [-1.0]], ts.size, axis=1)])]
+        assert len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want))
+        assert got[0].shape == (ts.size, 2)
