@@ -40,9 +40,16 @@ below 5 samples).  Every run starts on the orbit of the loop with the configured
 ``holds`` (the extreme found, which holds) and ``fails`` (the next setting tried, which does
 not); ``None`` when the search reached its end (:data:`DELAY_MAX`, :data:`BANDWIDTH_MIN`,
 one count) still holding.  A search assumes one boundary: the first failure it brackets is the
-margin, even where the loop holds again farther out (measured on the bundled design: the delay
-fails at 215 samples, with a FAULT, and an estimate of 0.9 is found again at 256; every tried
-setting is listed in ``multipliers`` / ``runs``).
+margin, even where the loop holds again farther out (measured on the bundled physical_load design
+with the C: the delay holds at 724 samples and fails at 861, where the offset test latches FAULT, and
+1024 samples has an estimate of 0.69 again; every tried setting is listed in ``multipliers`` /
+``runs``).
+
+With the soft start skipped, the C's offset test is armed from the first sample of a run (its clock,
+the soft start's, starts at the ramp's end), as it is on the device once the soft start is over; the
+mirror's (``soft_start = 0``) arms ``offset_arm`` samples after init.  The multipliers of the two agree
+(physical_load, delays 1 to 1024 samples: the same estimates to every printed digit); the delay margins
+differ where the offset test decides (the mirror's 1218 samples: its test armed late).
 
 The anchor
 ----------

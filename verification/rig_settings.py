@@ -46,7 +46,7 @@ RIG_KEYS = {
     "plant_den": (None, "", "denominator of plant_num"),
     "identified": (None, "", "an identified.json of cpgdesign identify plant (its full model, force to z or z'), "
                    "path relative to the TOML file; instead of plant_num / plant_den"),
-    "margins": (True, "", "compute the margin report (about 20-60 s)"),
+    "margins": (True, "", "compute the margin report (about 2-10 s)"),
 }
 
 
