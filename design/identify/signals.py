@@ -130,7 +130,20 @@ def _csv_columns(path: Path, first: list[str], required: Sequence[str], optional
 
 
 def _csv_values(path: Path, data: list[list[str]], header: list[str], idx: dict[str, int]) -> dict[str, np.ndarray]:
-    """The columns ``idx`` of the data rows as float arrays, each cell a finite number within :data:`VALUE_MAX`."""
+    """The columns ``idx`` of the data rows as float arrays, each cell a finite number within :data:`VALUE_MAX`.
+
+    Every row as long as the header: the columns at once (``float`` of each cell, as below: it ignores the
+    whitespace ``strip`` removes), the checks on whole arrays; anything else, or a check that fails, row by
+    row, for the message that names the row and the column.
+    """
+    width = len(header)
+    if all(len(row) == width for row in data):
+        try:
+            out = {c: np.fromiter((float(row[j]) for row in data), float, len(data)) for c, j in idx.items()}
+        except ValueError:
+            out = None
+        if out is not None and all(bool(np.all(np.abs(v) <= VALUE_MAX)) for v in out.values()):
+            return out  # finite too: NaN fails the comparison, an infinity exceeds VALUE_MAX
     out = {c: np.empty(len(data)) for c in idx}
     for i, row in enumerate(data, start=1):
         if len(row) > len(header):
