@@ -56,31 +56,6 @@ def pytest_configure(config):
                                        "(skipped without them; an error under CPGDESIGN_REQUIRE_CROSS=1)")
 
 
-#: The test files that take longest (30-100 s each on the 2-core machine, ``pytest --durations``), run first:
-#: ``--dist loadfile`` hands whole files to the workers in collection order, so a long file collected last keeps
-#: one worker busy while the other has nothing left.  The order of every other file is pytest's.
-LONGEST_FIRST = ("verification/verification_proof_test.py", "design/design_rio_choose_test.py",
-                 "cli/cli_example_kinds_test.py", "verification/verification_worlds_test.py",
-                 "cli/bad_input_test.py", "design/design_arm2dof_test.py", "cli/cli_example_test.py",
-                 "cli/fuzz_documents_test.py", "verification/verification_rig_test.py",
-                 "design/design_identify_oe_test.py", "design/design_identify_scale_test.py",
-                 "codegen/codegen_golden_test.py")
-
-
-def pytest_collection_modifyitems(session, config, items):
-    """Run :data:`LONGEST_FIRST` first (a stable sort by file: each file's tests stay together and in order)."""
-    here = Path(__file__).resolve().parent
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-
-    def key(item):
-        try:
-            return rank.get(Path(str(item.fspath)).resolve().relative_to(here).as_posix(), len(rank))
-        except ValueError:
-            return len(rank)
-
-    items.sort(key=key)
-
-
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
     """Apply ``requires_tools`` before the test's fixtures are set up (so a missing tool builds nothing)."""
