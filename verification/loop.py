@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["build_library", "library", "feed", "plant_step", "plant_forced", "closed_loop", "python_loop", "host_loop", "SOURCE", "FLAGS"]
+__all__ = ["build_library", "library", "controller_pointers", "feed", "plant_step", "plant_forced", "closed_loop", "python_loop", "host_loop", "SOURCE", "FLAGS"]
 
 #: The loop's C source.
 SOURCE = Path(__file__).resolve().parent.parent / "templates" / "harness_closed_loop.c"
@@ -95,6 +95,15 @@ def library() -> ctypes.CDLL | None:
     return cdll
 
 
+def controller_pointers(host) -> tuple:
+    """What the loops in C take of ``host`` (a :class:`~.drivers.HostController`): its ``<name>_step``,
+    ``<name>_engage`` (``<name>_init`` for C generated before it existed) and ``<name>_init`` as addresses, its
+    struct by reference, and the struct's size."""
+    engage = host._engage if host._engage is not None else host._init
+    return (ctypes.cast(host._step, ctypes.c_void_p), ctypes.cast(engage, ctypes.c_void_p),
+            ctypes.cast(host._init, ctypes.c_void_p), ctypes.byref(host._state), ctypes.sizeof(host._state))
+
+
 def feed(host, z: np.ndarray, reinit: int | None, engage: int | None) -> tuple[np.ndarray, np.ndarray, bytes]:
     """``host`` (a :class:`~.drivers.HostController`) fed the rows of ``z`` open loop in C, from ``<name>_init``:
     the outputs, the statuses and the structs after init and after each step (:meth:`~.drivers.HostController.run`).
@@ -103,15 +112,13 @@ def feed(host, z: np.ndarray, reinit: int | None, engage: int | None) -> tuple[n
     N, n = z.shape
     U = np.empty((N, n))
     st = np.zeros(N, dtype=np.intc)
-    size = ctypes.sizeof(host._state)
+    step, engage_fn, init, state, size = controller_pointers(host)
     snaps = ctypes.create_string_buffer((N + 1) * size)
-    engage_fn = host._engage if host._engage is not None else host._init
     zz = _c(z)
     getattr(lib, f"cpgdesign_feed_{host.manifest.real}")(
-        ctypes.cast(host._step, ctypes.c_void_p), ctypes.cast(engage_fn, ctypes.c_void_p),
-        ctypes.cast(host._init, ctypes.c_void_p), ctypes.byref(host._state), size,
-        -1 if reinit is None else int(reinit), -1 if engage is None else int(engage), n, N, _ptr(zz), _ptr(U),
-        st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), snaps)
+        step, engage_fn, init, state, size, -1 if reinit is None else int(reinit),
+        -1 if engage is None else int(engage), n, N, _ptr(zz), _ptr(U), st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+        snaps)
     return U, st.astype(int), snaps.raw
 
 
@@ -182,14 +189,12 @@ def closed_loop(host, A: np.ndarray, B: np.ndarray, r: np.ndarray, gate: np.ndar
     N, n = len(gate), host.nz
     X, U = np.full((N, 2 * n), np.nan), np.full((N, n), np.nan)
     st = np.zeros(N, dtype=np.intc)
-    size = ctypes.sizeof(host._state)
+    step, engage, _, state, size = controller_pointers(host)
     snaps = ctypes.create_string_buffer((N + 1) * size)
     xp = _c(x0).copy()
     A, B, r, gate = (_c(v) for v in (A, B, r, gate))
-    engage = host._engage if host._engage is not None else host._init
     fn = getattr(lib, f"cpgdesign_closed_loop_{host.manifest.real}")
-    done = fn(ctypes.cast(host._step, ctypes.c_void_p), ctypes.cast(engage, ctypes.c_void_p),
-              ctypes.byref(host._state), size, -1 if engage_at is None else int(engage_at), n, N, _ptr(A), _ptr(B),
+    done = fn(step, engage, state, size, -1 if engage_at is None else int(engage_at), n, N, _ptr(A), _ptr(B),
               _ptr(r), _ptr(gate), _ptr(xp), _ptr(X), _ptr(U), st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
               snaps)
     return X, U, st.astype(int), snaps.raw[:(done + 1) * size], int(done) + 1

@@ -22,13 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .loop import _D, _c, _ptr, build_library, controller_pointers
+
 __all__ = ["rig_library", "rig_loop", "HARNESS"]
 
 #: The loop's hand-written C (the step is generated).
 HARNESS = Path(__file__).resolve().parent.parent / "templates" / "harness_rig_loop.c"
-
-_D = ctypes.POINTER(ctypes.c_double)
-
 
 def _generated(step) -> str:
     """The C of the rig's step Function, named ``cpgdesign_rig_step`` (``casadi_int`` a ``long long int``)."""
@@ -44,8 +43,6 @@ def _generated(step) -> str:
 @functools.lru_cache(maxsize=16)
 def _build(source: str) -> ctypes.CDLL | None:
     """The library of one generated step (built on first use per machine)."""
-    from .loop import build_library
-
     lib = build_library("cpgdesign_rig", {HARNESS.name: HARNESS.read_text(), "cpgdesign_rig_step.c": source})
     if lib is None:
         return None
@@ -66,10 +63,6 @@ def rig_library(step) -> ctypes.CDLL | None:
     if shutil.which("gcc") is None and shutil.which("cc") is None:
         return None
     return _build(_generated(step))
-
-
-def _c(a) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=float)
 
 
 def rig_loop(lib: ctypes.CDLL, rig, N: int, xr: np.ndarray, line: list, gam: np.ndarray, p: np.ndarray,
@@ -121,22 +114,19 @@ def rig_loop(lib: ctypes.CDLL, rig, N: int, xr: np.ndarray, line: list, gam: np.
     gam, p, noise = _c(gam), _c(p), _c(noise)
     cz = _c(rig.plant.c_z)
     lag = 1 if rig.lag else 0
-    ptr = lambda a: a.ctypes.data_as(_D)  # noqa: E731
     if host is not None:
-        size = ctypes.sizeof(host._state)
+        step, engage, _, state, size = controller_pointers(host)
         snaps = ctypes.create_string_buffer((N + 1) * size)
-        engage = host._engage if host._engage is not None else host._init
         fn = getattr(lib, f"cpgdesign_rig_loop_{host.manifest.real}")
-        head = (ctypes.cast(host._step, ctypes.c_void_p), ctypes.cast(engage, ctypes.c_void_p),
-                ctypes.byref(host._state), size, -1 if engage_at is None else int(engage_at))
+        head = (step, engage, state, size, -1 if engage_at is None else int(engage_at))
         u_ptr = None
     else:
         size, snaps, fn = 0, None, lib.cpgdesign_rig_loop_double
         head = (None, None, None, 0, -1)
         u = _c(np.asarray(u, dtype=float).reshape(-1))
-        u_ptr = ptr(u)
-    done = fn(*head, N, nx, rig.plant.n, ptr(cz), lag, float(rig.settings.quantum), u_ptr, ptr(gam), gam.shape[1],
-              ptr(p), ptr(noise), ln.size, ptr(ln), ptr(x), ptr(X), ptr(U), ptr(ZM), ptr(TAU),
+        u_ptr = _ptr(u)
+    done = fn(*head, N, nx, rig.plant.n, _ptr(cz), lag, float(rig.settings.quantum), u_ptr, _ptr(gam), gam.shape[1],
+              _ptr(p), _ptr(noise), ln.size, _ptr(ln), _ptr(x), _ptr(X), _ptr(U), _ptr(ZM), _ptr(TAU),
               st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), snaps)
     trace = {"xr": X, "u_c": U, "status": st.astype(int), "z_meas": ZM, "tau": TAU}
     raw = None if snaps is None else snaps.raw[:(done + 1) * size]

@@ -176,7 +176,7 @@ class _CStepper:
             ctypes.memmove(ctypes.addressof(self.host._state), state, ctypes.sizeof(self.host._state))
 
     def copy(self) -> "_CStepper":
-        out = _CStepper(self.gc, bytes(self.host._state))
+        out = _CStepper(self.gc, self.host.snapshot())
         out.status = self.status
         return out
 

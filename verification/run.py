@@ -521,7 +521,7 @@ def _scenario_metrics(setup: _Setup, cl: _Loop, found: Findings) -> None:
     with_controller = getattr(setup.definition, "controller_metrics", None)  # needs the toolkit's controller
     if with_controller is not None and cl.finite:
         with found.timed("scenario_controller_metrics"):
-            host = HostController(setup.manifest, setup.build_dir)
+            host = cl.host or HostController(setup.manifest, setup.build_dir)  # never stepped: copied per run
             values, failed = with_controller(ScenarioRun(setup.design, sc, res, lambda other: _rerun(setup, other),
                                                          host), setup.dc)
         found.add(**values)
