@@ -10,6 +10,7 @@ is what SymPy finds in the derived polynomial.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -54,9 +55,36 @@ class SymbolicConditions:
     routh_zeta0: list
 
 
+#: The seed of SymPy's generator while it factors (:func:`_seeded_sympy`).
+FACTOR_SEED = 2026
+
+
+@contextlib.contextmanager
+def _seeded_sympy(seed: int = FACTOR_SEED):
+    """SymPy's random generator seeded with ``seed`` for the duration, its state restored afterwards.
+
+    Multivariate factorisation (Wang's EEZ algorithm in ``sympy.polys.factortools``) draws its evaluation
+    points from that generator: an unlucky draw made one run in about thirty of ``rio conditions`` take
+    minutes instead of 0.1 s.  Seeded, the factorisation does the same work, with the same result, every run.
+    """
+    from sympy.core import random as sympy_random
+
+    state = sympy_random.rng.getstate()
+    sympy_random.rng.seed(seed)
+    try:
+        yield
+    finally:
+        sympy_random.rng.setstate(state)
+
+
 @lru_cache(maxsize=1)
 def symbolic_conditions() -> SymbolicConditions:
-    """Translate, rewrite and factor the CasADi-derived polynomial (cached)."""
+    """Translate, rewrite and factor the CasADi-derived polynomial (cached; SymPy seeded: :func:`_seeded_sympy`)."""
+    with _seeded_sympy():
+        return _symbolic_conditions()
+
+
+def _symbolic_conditions() -> SymbolicConditions:
     model = averaged_model()
     raw = {n: sp.Symbol(n, real=True) for n in AVERAGED_ARGS}
     coeffs = to_sympy(ca.vertcat(*model.coeffs), model.args, raw)
@@ -163,7 +191,8 @@ def evaluate_conditions(spec: Spec) -> Evaluation:
 
 
 def _poly_text(p: sp.Poly, latex: bool) -> str:
-    expr = sum(sp.factor(c) * p.gen ** (p.degree() - i) for i, c in enumerate(p.all_coeffs()))
+    with _seeded_sympy():
+        expr = sum(sp.factor(c) * p.gen ** (p.degree() - i) for i, c in enumerate(p.all_coeffs()))
     return sp.latex(expr) if latex else sp.sstr(sp.collect(expr, p.gen))
 
 

@@ -60,3 +60,20 @@ def test_conditions_cli_failing_17_exit3(run_cli, write_spec):
     res = run_cli("rio", "conditions", write_spec(text))
     assert res.status == 3
     assert "FAILS" in res.out and "NOT Hurwitz" in res.out
+
+
+def test_the_factorisation_does_not_depend_on_sympys_random_state():
+    """Wang's factorisation draws random evaluation points: unseeded, one run of ``rio conditions`` in about thirty
+    took minutes (a CI hang).  Whatever state SymPy's generator is in, the derivation gives the same factors, and
+    the caller's generator state is left as it was."""
+    from sympy.core import random as sympy_random
+
+    results, states = [], []
+    for seed in (0, 1, 12345):
+        sympy_random.rng.seed(seed)
+        before = sympy_random.rng.getstate()
+        results.append(symbolic_conditions.__wrapped__())
+        states.append(sympy_random.rng.getstate() == before)
+    assert states == [True] * 3
+    assert all([f.as_expr() for f in r.factors] == [f.as_expr() for f in results[0].factors] for r in results)
+    assert all(r.routh == results[0].routh for r in results)
