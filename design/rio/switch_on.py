@@ -109,17 +109,24 @@ def switch_on_deviation(m, d, k, alpha, beta, a, omega, g, h, mu, varpi, periods
     dt = T / STEPS
     step = _step_function(u_d, m, d, k, alpha, beta, g, h, mu, varpi, a, omega, dt)
     x = np.array([0.0, a * omega, 0.0, 0.0, 0.0, 0.0])
+    period = step.mapaccum(STEPS)  # a period of steps in one call (the states after each step)
     if keeps_state:  # the force off: the plant stays on z_d (v_d = v_o), the RIO driven by it
-        for j in range(BEFORE_PERIODS * STEPS):
-            x = np.asarray(step(x, j * dt, 0.0), dtype=float).ravel()
+        x = _run(period, x, 0, BEFORE_PERIODS, dt, 0.0)[:, -1]
         x[:2] = (0.0, a * omega)  # whole periods: the plant on z_d(0), the RIO where z_d drove it
-    peak = 0.0
-    for j in range(n_per * STEPS):
-        x = np.asarray(step(x, j * dt, 1.0), dtype=float).ravel()
-        tj = (j + 1) * dt
-        dev = abs(x[0] - a * math.sin(omega * tj)) / a
-        if not math.isfinite(dev):
-            peak = math.inf
-            break
-        peak = max(peak, dev)
-    return {"peak_tracking_deviation": float(peak), "passes": bool(peak <= DEVIATION_MAX), "periods": n_per}
+    z = _run(period, x, 0, n_per, dt, 1.0)[0]
+    t = np.arange(1, n_per * STEPS + 1) * dt
+    with np.errstate(invalid="ignore", over="ignore"):
+        dev = np.abs(z - a * np.sin(omega * t)) / a
+    peak = float(dev.max()) if np.all(np.isfinite(dev)) else math.inf
+    return {"peak_tracking_deviation": peak, "passes": bool(peak <= DEVIATION_MAX), "periods": n_per}
+
+
+def _run(period: ca.Function, x: np.ndarray, start: int, periods: int, dt: float, on: float) -> np.ndarray:
+    """``periods`` periods of :func:`_step_function`'s steps from ``x`` at step ``start``: the states after every
+    step, ``(6, periods * STEPS)`` (step ``j`` at time ``j * dt``, as a loop of single steps would give)."""
+    out = np.empty((x.size, periods * STEPS))
+    for p in range(periods):
+        j = (start + p) * STEPS + np.arange(STEPS)
+        out[:, p * STEPS:(p + 1) * STEPS] = np.asarray(period(x, (j * dt)[None, :], on), dtype=float)
+        x = out[:, (p + 1) * STEPS - 1]
+    return out
