@@ -228,3 +228,31 @@ def test_a_modal_choice_passes_switch_on_per_dof_in_c(tmp_path):
     assert res["pass"] is True, res["failed"]
     assert res["status_counts"]["nonzero_steps"] == 0
     assert res["switch_on"]["peak_tracking_deviation"] <= bound.max() * 1.05  # the bound holds on the C (5 %: dt)
+
+
+@pytest.mark.parametrize("keeps_state", [False, True])
+def test_the_switch_on_run_is_the_loop_of_single_rk4_steps(keeps_state):
+    """``switch_on_deviation`` runs a period of steps per call: the peak is that of the plain loop of single steps of
+    the same step function, computed here, bit for bit (physical_load's plant, a gain past the limit so the peak is
+    large, two periods)."""
+    from cpgdesign.design.models.feedforward import fourier_series
+    from cpgdesign.design.analysis.orbit import rio_orbit
+    from cpgdesign.design.rio import switch_on as so
+
+    m, d, k, alpha, beta, a, w, g, h, mu, varpi = 1.18, 25.8, 0.0, 0.0, -1.0, 0.3, 1.5708, 40.0, 2.0, 1.001, 10.0
+    T = 2 * math.pi / w
+    orb = rio_orbit(h, mu, varpi, a, w, steps=so.STEPS)
+    u_d = fourier_series(np.asarray(orb.u_d(g), dtype=float)[:-1], w)
+    dt = T / so.STEPS
+    step = so._step_function(u_d, m, d, k, alpha, beta, g, h, mu, varpi, a, w, dt)
+    x = np.array([0.0, a * w, 0.0, 0.0, 0.0, 0.0])
+    if keeps_state:
+        for j in range(so.BEFORE_PERIODS * so.STEPS):
+            x = np.asarray(step(x, j * dt, 0.0), dtype=float).ravel()
+        x[:2] = (0.0, a * w)
+    peak = 0.0
+    for j in range(2 * so.STEPS):
+        x = np.asarray(step(x, j * dt, 1.0), dtype=float).ravel()
+        peak = max(peak, abs(x[0] - a * math.sin(w * ((j + 1) * dt))) / a)
+    res = so.switch_on_deviation(m, d, k, alpha, beta, a, w, g, h, mu, varpi, periods=2, keeps_state=keeps_state)
+    assert res["peak_tracking_deviation"] == peak and res["periods"] == 2
