@@ -154,9 +154,9 @@ def _scenario_help() -> str:
 
 
 def _targets() -> tuple:
-    from cpgdesign.codegen.targets import TARGETS
+    from cpgdesign.codegen.targets import VERIFY_TARGETS
 
-    return tuple(TARGETS)
+    return tuple(VERIFY_TARGETS)
 
 
 def _schema_kinds() -> tuple:
@@ -356,8 +356,9 @@ _CODEGEN_OPTIONS = (
 )
 
 _VERIFY_OPTIONS = (
-    Option("--target", "host (ctypes + sanitizers), an emulated Cortex-M4F (QEMU mps2-an386) or fmu (GENDIR's "
-                       "<name>.fmu of codegen --fmu, with FMPy); default: %(default)s", choices=_targets,
+    Option("--target", "host (ctypes + sanitizers), an emulated Cortex-M4F (QEMU mps2-an386), fmu (GENDIR's "
+                       "<name>.fmu of codegen --fmu, with FMPy) or frama-c (the proof: Frama-C EVA on every input); "
+                       "default: %(default)s", choices=_targets,
            default="host", doc_default="`host`",
            doc_meaning="`host`: gcc with the strict flags; the library is driven through ctypes, and a second build "
                        "runs under AddressSanitizer and UBSan (`-fsanitize=address,undefined`). `qemu-cortex-m4`: "
@@ -365,7 +366,10 @@ _VERIFY_OPTIONS = (
                        "emulator runs the whole input sequence of the host closed loop, and the plant is then driven "
                        "by the target's forces. `fmu`: GENDIR's `<name>.fmu` (written by `codegen --fmu`) is validated "
                        "with FMPy and closes the scenario's loop itself, stepped by FMPy one `doStep` of `dt` per "
-                       "sample (`verification/fmu.py`)."),
+                       "sample (`verification/fmu.py`). `frama-c`: no loop; Frama-C's EVA analyses the C with every "
+                       "input (any finite value, then NaN and both infinities too) for 100 steps and must find no "
+                       "alarm and prove `-U_MAX <= u <= U_MAX` after every step; `verify.json` `proof` holds both "
+                       "analyses ([c_api.md](c_api.md#proof))."),
     # verification.scenarios imports casadi: its names only for verify --help
     Option("--scenario", "scenario (default nominal)", metavar="NAME", late_help=_scenario_help,
            doc_default="`nominal`", doc_meaning="see the table below"),

@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["Target", "HostTarget", "CrossTarget", "HarnessFile", "MemoryRegion", "HOST", "CORTEX_M4F", "FMU",
-           "TARGETS",
+           "TARGETS", "PROOF_TARGET", "VERIFY_TARGETS",
            "WARNING_FLAGS", "HOST_FLAGS", "M4_FLAGS", "SANITIZE_FLAGS", "QEMU_MACHINE"]
 
 #: Warning flags the generated C compiles cleanly with (tests add ``-Werror``).
@@ -348,3 +348,8 @@ FMU = HostTarget(
 
 #: Every target by its ``--target`` name.
 TARGETS: dict[str, Target] = {t.name: t for t in (HOST, CORTEX_M4F, FMU)}
+#: ``cpgdesign verify --target`` of the proof: nothing is built or run, Frama-C's EVA analyses the C on every input
+#: (``verification/proof_verify.py``).
+PROOF_TARGET = "frama-c"
+#: Every ``cpgdesign verify --target``: the :data:`TARGETS` and :data:`PROOF_TARGET`.
+VERIFY_TARGETS = (*TARGETS, PROOF_TARGET)

@@ -17,6 +17,8 @@ under ``CPGDESIGN_REQUIRE_CROSS=1`` treats that as an error.
 from __future__ import annotations
 
 import csv
+import functools
+import hashlib
 import io
 import os
 import re
@@ -168,8 +170,9 @@ def frama_c() -> str | None:
     return shutil.which("frama-c")
 
 
+@functools.lru_cache(maxsize=8)
 def frama_c_version(exe: str) -> str:
-    """``frama-c -version`` (e.g. ``25.0-beta (Manganese)``); empty when it does not answer."""
+    """``frama-c -version`` (e.g. ``25.0-beta (Manganese)``); empty when it does not answer (once per process)."""
     try:
         out = subprocess.run([exe, "-version"], capture_output=True, text=True, timeout=60, check=False).stdout
     except (OSError, subprocess.SubprocessError):
@@ -274,6 +277,36 @@ def analyse(files: dict[str, str], sources, options=(), timeout: float = TIMEOUT
                                                    "tools/setup.sh installs it)")
     version = frama_c_version(exe)
     command = (exe, *EVA_OPTIONS, *options, "-report-csv", "report.csv", *sources)
+    key = _analysis_key(files, command, version, inputs, contracts)
+    if key in _ANALYSES:
+        return _ANALYSES[key]
+    result = _analyse(files, sources, command, version, timeout, inputs, contracts)
+    if result.available and not result.reason:  # a finished analysis: the same files give the same result
+        if len(_ANALYSES) >= _ANALYSES_KEPT:
+            _ANALYSES.pop(next(iter(_ANALYSES)))
+        _ANALYSES[key] = result
+    return result
+
+
+#: Finished analyses of this process by :func:`_analysis_key` (the last :data:`_ANALYSES_KEPT`): ``verify --target
+#: frama-c`` and :func:`prove` on a GENDIR analysed before return the result at once.
+_ANALYSES: dict = {}
+_ANALYSES_KEPT = 16
+
+
+def _analysis_key(files: dict, command: tuple, version: str, inputs: str, contracts) -> tuple:
+    """What an analysis's result depends on: every file's name and text, the command line, Frama-C's version, the
+    input model and the contracts recorded."""
+    h = hashlib.sha256()
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + files[name].encode() + b"\0")
+    return h.hexdigest(), command, version, inputs, tuple(sorted((contracts or {}).items()))
+
+
+def _analyse(files: dict, sources, command: tuple, version: str, timeout: float, inputs: str,
+             contracts) -> ProofResult:
+    """:func:`analyse`'s run of Frama-C in a temporary directory (not cached)."""
+    exe = command[0]
     with tempfile.TemporaryDirectory(prefix="cpgdesign-frama-c-") as tmp:
         for name, text in files.items():
             (Path(tmp) / name).write_text(text, encoding="utf-8")
@@ -386,8 +419,10 @@ def libm_calls(source: str) -> set[str]:
     return {f for f in re.findall(r"\b([a-z][a-z0-9]*)\s*\(", text) if f in _MATH}
 
 
+@functools.lru_cache(maxsize=8)
 def eva_builtins(exe: str) -> frozenset[str]:
-    """The C functions Eva replaces by its builtins by default (``-eva-builtins-list``; empty when it does not answer)."""
+    """The C functions Eva replaces by its builtins by default (``-eva-builtins-list``; empty when it does not answer;
+    once per process)."""
     try:
         out = subprocess.run([exe, "-eva-builtins-list"], capture_output=True, text=True, timeout=60,
                              check=False).stdout

@@ -93,7 +93,7 @@ from .references import continuous_reference, without_controller
 from .report import Findings, build_failure_document, report_header, status_phrase, verify_document
 from .scenario_base import ScenarioDefinition, ScenarioRun
 from .scenarios import scenario_definition
-from .settings import VerifySettings
+from .settings import PROOF_TARGET, VerifySettings
 from .envelope_drive import drive_envelope, offset_margin
 from .trust import check_generated, find_design_copy, object_failures
 from .trust_envelope import certificate_failures, check_envelope_derivation, check_records
@@ -556,6 +556,10 @@ def verify(gendir, settings: VerifySettings | None = None, *, design=None, **opt
         missing toolchain, no design.
     """
     settings = VerifySettings.of(settings, **options)
+    if settings.target == PROOF_TARGET:  # no loop: Frama-C on every input
+        from .proof_verify import verify_proof
+
+        return verify_proof(gendir, settings)
     setup = _prepare(gendir, settings, design)
     header = report_header(setup.manifest, setup.scenario, settings.target, setup.design_path)
     found = Findings()

@@ -16,17 +16,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
-from cpgdesign.codegen.targets import TARGETS as _CODEGEN_TARGETS
+from cpgdesign.codegen.targets import PROOF_TARGET, VERIFY_TARGETS
 from cpgdesign.design.errors import SpecError
 
-__all__ = ["VerifySettings", "DEFAULT_SCENARIO", "TARGETS", "CONSISTENCY_MAX", "DISCRETIZATION_MAX",
+__all__ = ["VerifySettings", "DEFAULT_SCENARIO", "TARGETS", "PROOF_TARGET", "CONSISTENCY_MAX", "DISCRETIZATION_MAX",
            "DOUBLE_ONE_STEP_MAX", "one_step_threshold"]
 
 #: The scenario of a run that names none (every controller kind has it).
 DEFAULT_SCENARIO = "nominal"
-#: Where the generated C can run: gcc on this machine (ctypes and sanitizers), or QEMU's Cortex-M4F
-#: (the names of :data:`cpgdesign.codegen.targets.TARGETS`).
-TARGETS = tuple(_CODEGEN_TARGETS)
+#: Where the generated C can run: gcc on this machine (ctypes and sanitizers), or QEMU's Cortex-M4F, or the FMU
+#: (the names of :data:`cpgdesign.codegen.targets.TARGETS`); and :data:`PROOF_TARGET`, the proof (Frama-C's EVA on
+#: every input: :mod:`cpgdesign.verification.proof_verify`).
+TARGETS = VERIFY_TARGETS
 #: Tolerance of a whole closed-loop run reproduced by another build of the same C (QEMU's loop
 #: consistency, the sanitizer harness against ctypes), per ``real``.
 CONSISTENCY_MAX = types.MappingProxyType({"double": 1e-9, "float": 1e-4})
@@ -72,7 +73,7 @@ class VerifySettings:
 
     Attributes
     ----------
-    target : {"host", "qemu-cortex-m4", "fmu"}
+    target : {"host", "qemu-cortex-m4", "fmu", "frama-c"}
         Where the C runs (:data:`TARGETS`).
     scenario : str
         Scenario name (``None`` given: :data:`DEFAULT_SCENARIO`); whether the design's controller kind

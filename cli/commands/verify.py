@@ -31,6 +31,10 @@ def summary_line(doc) -> str:
     """
     from cpgdesign.verification.report import status_phrase
 
+    if doc.proof is not None:
+        from cpgdesign.verification.proof_verify import proof_line
+
+        return proof_line(doc)
     line = (f"verify {doc.name} [{doc.target}, {doc.scenario}]: {'pass' if doc.passed else 'FAIL'}; "
             f"status: {status_phrase(doc.status_counts)}; max_rel_error {_number(doc.max_rel_error)}, "
             f"discretization_error {_number(doc.discretization_error)}, "
@@ -93,7 +97,7 @@ def run_verify(gendir, out_dir, target: str = "host", scenario: str | None = Non
     out_dir : path
         Directory to write into (created if missing; the CLI passes its stage directory).
         The build cache is ``out_dir/build``.
-    target : {"host", "qemu-cortex-m4", "fmu"}
+    target : {"host", "qemu-cortex-m4", "fmu", "frama-c"}
     scenario : str, optional
         Default :data:`cpgdesign.verification.settings.DEFAULT_SCENARIO`.
     design : path, optional

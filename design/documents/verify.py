@@ -23,7 +23,8 @@ class VerifyDocument(Document):
 
     # --- contract keys
     pass_: bool = key("every check passed")
-    target: str = key("where the C ran", enum=["host", "qemu-cortex-m4", "fmu"])
+    target: str = key("where the C ran (frama-c: the proof on every input, no loop run)",
+                      enum=["host", "qemu-cortex-m4", "fmu", "frama-c"])
     scenario: str = key("scenario name")
     max_rel_error: float | None = key("generated C vs the toolkit's discrete-time controller, one step from the "
                                       "C's own state, same inputs; " + _METRIC)
@@ -75,6 +76,10 @@ class VerifyDocument(Document):
     sanitizer: dict | None = key("ASan/UBSan harness run", optional=True)
     qemu: dict | None = key("QEMU Cortex-M4F run", optional=True)
     fmu: dict | None = key("FMI 3.0 FMU run with FMPy (verify --target fmu)", optional=True)
+    proof: dict | None = key("Frama-C EVA on the generated C (verify --target frama-c): steps, and per input model "
+                             "(finite; nonfinite: NaN and both infinities too) the alarms, the output assertion's "
+                             "status, the properties by status, the assumptions, Frama-C's version and command",
+                             optional=True)
     thresholds: dict | None = key("the limits the checks used", optional=True)
     timings_s: dict | None = key("wall time of each part (s)", optional=True)
     failed: list[str] = key("the checks that failed", default=())

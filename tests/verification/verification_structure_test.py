@@ -41,7 +41,7 @@ def test_settings_defaults_are_the_module_constants():
     assert s.discretization_max == DISCRETIZATION_MAX == commands.DISCRETIZATION_MAX == 0.05
     assert dict(s.consistency_max) == dict(CONSISTENCY_MAX) == {"double": 1e-9, "float": 1e-4}
     assert s.double_one_step_max == DOUBLE_ONE_STEP_MAX == 1e-12
-    assert commands.TARGETS == TARGETS == ("host", "qemu-cortex-m4", "fmu")
+    assert commands.TARGETS == TARGETS == ("host", "qemu-cortex-m4", "fmu", "frama-c")
     assert s.one_step_limit("float", 140) == one_step_threshold("float", 140) == 140 * 2.0**-24
     assert s.one_step_limit("double", 140) == 1e-12
     assert VerifySettings(double_one_step_max=1e-10).one_step_limit("double", 140) == 1e-10
@@ -58,7 +58,7 @@ def test_settings_are_frozen_and_replaced_by_options():
 
 
 @pytest.mark.parametrize("options, said", [
-    ({"target": "arduino"}, "--target: must be one of host, qemu-cortex-m4, fmu (got 'arduino')"),
+    ({"target": "arduino"}, "--target: must be one of host, qemu-cortex-m4, fmu, frama-c (got 'arduino')"),
     ({"scenario": ""}, "--scenario: must be a scenario name"),
     ({"scenario": 3}, "--scenario: must be a scenario name"),
     ({"discretization_max": 0.0}, "discretization_max: must be a positive finite number"),
