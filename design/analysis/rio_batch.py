@@ -25,9 +25,9 @@ __all__ = ["BATCH", "BATCH_SIZES", "NEWTON_ITERATIONS", "loop_parameters", "orbi
 NEWTON_ITERATIONS = 6
 
 #: Points per call of the compiled monodromy batch (a remainder goes to the smallest of :data:`BATCH_SIZES`
-#: that holds it, so little is computed on padding).
+#: that holds it, so little is computed on padding: a bisection's single points, 0.2 ms each, were 16 for 1.9 ms).
 BATCH = 256
-BATCH_SIZES = (16, 64, BATCH)
+BATCH_SIZES = (1, 4, 16, 64, BATCH)
 
 
 def loop_parameters(n: int, params) -> np.ndarray:

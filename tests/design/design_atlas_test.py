@@ -339,3 +339,24 @@ def test_a_map_evaluated_into_numpy_memory_is_the_map_called():
                 for o in f.map(ts.size).call([ts, np.repeat([[2.0], [-1.0]], ts.size, axis=1)])]
         assert len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want))
         assert got[0].shape == (ts.size, 2)
+
+
+def test_a_point_has_the_same_monodromy_in_every_batch_size():
+    """The compiled batches come in sizes (rio_batch.BATCH_SIZES, the remainder padded): a point's monodromy is the
+    same bit for bit whether it is computed alone, among 3 (size 4), 17 (size 64) or 300 (256 and 64) points."""
+    from cpgdesign.design.analysis.rio_batch import BATCH_SIZES, monodromies_batch
+
+    orb = rio_orbit(2.0, 1.001, 10.0, 0.3, 1.5708, steps=256)
+    x0 = np.asarray(orb.x0, dtype=float)[:, None]
+    rng = np.random.default_rng(3)
+    params = dict(h=orb.h, mu=orb.mu, varpi=orb.varpi, a=orb.a, omega=orb.omega, g=rio_gain(25.0, orb.h, orb.varpi, orb.omega, orb.kappa),
+                  m=1.18, d=25.8, k=0.0, alpha=rng.uniform(-2, 2, 300), beta=rng.uniform(-3, 0, 300))
+
+    def batch(idx):
+        sub = {k: (v[idx] if isinstance(v, np.ndarray) else v) for k, v in params.items()}
+        return monodromies_batch(np.repeat(x0, len(idx), axis=1), np.full(len(idx), orb.period), sub, 256)
+
+    every = batch(np.arange(300))
+    assert BATCH_SIZES[0] == 1 and np.all(np.isfinite(every))
+    for idx in ([5], [0, 150, 299], list(range(17))):
+        assert np.array_equal(batch(np.array(idx)), every[idx])
