@@ -230,9 +230,12 @@ def _verify_target_choices() -> tuple:
 
 def test_target_names_are_verifications_target_names():
     from cpgdesign.design.documents.verify import VerifyDocument
+    from cpgdesign.codegen.targets import PROOF_TARGET
     from cpgdesign.verification.commands import TARGETS as VERIFY_TARGETS
 
-    assert tuple(TARGETS) == VERIFY_TARGETS == _verify_target_choices()
+    # every build target, and the proof (no build: Frama-C on the C), which verify.json's schema names too
+    assert (*TARGETS, PROOF_TARGET) == VERIFY_TARGETS == _verify_target_choices()
+    assert str(VerifyDocument.schema()).count(PROOF_TARGET) >= 1
     assert all(name == target.name for name, target in TARGETS.items())
     assert isinstance(TARGETS["host"], HostTarget) and isinstance(TARGETS["qemu-cortex-m4"], CrossTarget)
     assert str(VerifyDocument.schema()).count("qemu-cortex-m4") >= 1
