@@ -216,6 +216,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
     env = template_environment()
     real = dc.real
     body = emit_function(dc.step_function, real, ("x", "z"), ("x_next", "u"))
+    tanh = "tanh" if real == "double" else "tanhf"  # given an ACSL contract for Frama-C when called (controller.c.j2)
     NAME = dc.name.upper()
     common = dict(
         ctx,
@@ -236,7 +237,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
     return {
         f"{dc.name}.h": env.get_template("controller.h.j2").render(common),
         f"{dc.name}.c": env.get_template("controller.c.j2").render(
-            common, x0=x0, body=list(body.lines), n_work=body.n_work, n_instructions=body.n_instructions,
+            common, x0=x0, body=list(body.lines), tanh=tanh if any(f"= {tanh}(" in ln for ln in body.lines) else "", n_work=body.n_work, n_instructions=body.n_instructions,
             n_operations=body.n_operations, function_name=dc.step_function.name()),
         "Makefile": env.get_template("Makefile.j2").render(
             common, host_flags=HOST.flags, shared_flags=HOST.shared_flags, libraries=HOST.libraries,

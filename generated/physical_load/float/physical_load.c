@@ -5,6 +5,32 @@
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
+#ifdef __FRAMAC__
+/* For Frama-C only (its libc, version 25, has no tanhf contract; compilers never see this): the C99 libm's
+   fact the proof of the step assumes, |tanh(a)| <= 1 and finite for every finite a (docs/c_api.md, Proof). */
+/*@ requires finite_argument: \is_finite(a);
+    assigns \result \from a;
+    ensures bounded_result: \is_finite(\result) && -1. <= \result <= 1.; */
+extern float tanhf(float a);
+#endif
+
+/* v limited to [-lim, lim] by comparisons, a non-finite v made 0.  Used where v is within the limit by construction (the
+   state, the screened input, the offset test's filters, the last output): the limit is never active, and it makes
+   the bound explicit for a static analysis, which cannot follow the construction (docs/c_api.md, Proof). */
+static physical_load_real physical_load_limit(physical_load_real v, physical_load_real lim)
+{
+    physical_load_real r = v;
+    if (isfinite(v) == 0) {
+        r = 0.0f;
+    } else if (v > lim) {
+        r = lim;
+    } else if (v < -lim) {
+        r = -lim;
+    } else {
+        /* within the limit */
+    }
+    return r;
+}
 
 /* (x_next, u) = step(x, z): the CasADi SX Function physical_load_step, 140 instructions
    (122 operations), one statement each, in CasADi's order. */
@@ -163,7 +189,8 @@ static void physical_load_ramp(physical_load_state *s, physical_load_real *u)
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
         if (s->ramp > 0) {
-            u[i] = s->u_last[i] * ((physical_load_real)s->ramp / (physical_load_real)PHYSICAL_LOAD_FAULT_RAMP);
+            /* the last output, within U_MAX (limited for a static analysis, never active), times ramp / FAULT_RAMP */
+            u[i] = physical_load_limit(s->u_last[i], PHYSICAL_LOAD_U_MAX) * ((physical_load_real)s->ramp / (physical_load_real)PHYSICAL_LOAD_FAULT_RAMP);
         } else {
             u[i] = 0.0f;
         }
@@ -301,7 +328,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
                 fault = true;
             }
         }
-        z_in[i] = s->z_good[i];
+        z_in[i] = physical_load_limit(s->z_good[i], z_max[i]);  /* accepted: |z_good[i]| <= z_max[i] already */
     }
     if (stuck) {
         return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_STUCK);
@@ -312,8 +339,11 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if (s->soft >= PHYSICAL_LOAD_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
             if (offset_max[i] > 0.0f) {  /* two first-order stages: the running mean of z[i] */
-                s->z_lp[i] = s->z_lp[i] + (PHYSICAL_LOAD_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
-                s->z_mean[i] = s->z_mean[i] + (PHYSICAL_LOAD_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                /* each stage a mean of values within +-z_max[i], so the limit 2 z_max[i] is never reached */
+                s->z_lp[i] = physical_load_limit(s->z_lp[i] + (PHYSICAL_LOAD_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
+                    z_max[i] + z_max[i]);
+                s->z_mean[i] = physical_load_limit(s->z_mean[i] + (PHYSICAL_LOAD_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
+                    z_max[i] + z_max[i]);
                 if ((fabsf(s->z_mean[i]) > offset_max[i]) && force_on) {  /* an offset with no force is harmless */
                     offset = true;
                 }
@@ -322,6 +352,9 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     }
     if (offset) {
         return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_OFFSET);
+    }
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+        s->x[i] = physical_load_limit(s->x[i], x_max[i]);
     }
     physical_load_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
@@ -383,6 +416,13 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             status |= PHYSICAL_LOAD_STATUS_SATURATED;
         } else {
             /* within the slew limit */
+        }
+        if (v > PHYSICAL_LOAD_U_MAX) {  /* never: the slew limit only moves v towards u_last, within U_MAX */
+            v = PHYSICAL_LOAD_U_MAX;
+        } else if (v < -PHYSICAL_LOAD_U_MAX) {
+            v = -PHYSICAL_LOAD_U_MAX;
+        } else {
+            /* within the output limit */
         }
         u[i] = v;
         s->u_last[i] = v;

@@ -6,6 +6,24 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+/* v limited to [-lim, lim] by comparisons, a non-finite v made 0.  Used where v is within the limit by construction (the
+   state, the screened input, the offset test's filters, the last output): the limit is never active, and it makes
+   the bound explicit for a static analysis, which cannot follow the construction (docs/c_api.md, Proof). */
+static thesis_fig33_real thesis_fig33_limit(thesis_fig33_real v, thesis_fig33_real lim)
+{
+    thesis_fig33_real r = v;
+    if (isfinite(v) == 0) {
+        r = 0.0;
+    } else if (v > lim) {
+        r = lim;
+    } else if (v < -lim) {
+        r = -lim;
+    } else {
+        /* within the limit */
+    }
+    return r;
+}
+
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_fig33_step, 139 instructions
    (124 operations), one statement each, in CasADi's order. */
 static void thesis_fig33_eval(const thesis_fig33_real *x, const thesis_fig33_real *z,
@@ -162,7 +180,8 @@ static void thesis_fig33_ramp(thesis_fig33_state *s, thesis_fig33_real *u)
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
         if (s->ramp > 0) {
-            u[i] = s->u_last[i] * ((thesis_fig33_real)s->ramp / (thesis_fig33_real)THESIS_FIG33_FAULT_RAMP);
+            /* the last output, within U_MAX (limited for a static analysis, never active), times ramp / FAULT_RAMP */
+            u[i] = thesis_fig33_limit(s->u_last[i], THESIS_FIG33_U_MAX) * ((thesis_fig33_real)s->ramp / (thesis_fig33_real)THESIS_FIG33_FAULT_RAMP);
         } else {
             u[i] = 0.0;
         }
@@ -299,7 +318,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
                 fault = true;
             }
         }
-        z_in[i] = s->z_good[i];
+        z_in[i] = thesis_fig33_limit(s->z_good[i], z_max[i]);  /* accepted: |z_good[i]| <= z_max[i] already */
     }
     if (stuck) {
         return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_STUCK);
@@ -310,8 +329,11 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if (s->soft >= THESIS_FIG33_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < THESIS_FIG33_NZ; ++i) {
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
-                s->z_lp[i] = s->z_lp[i] + (THESIS_FIG33_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
-                s->z_mean[i] = s->z_mean[i] + (THESIS_FIG33_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                /* each stage a mean of values within +-z_max[i], so the limit 2 z_max[i] is never reached */
+                s->z_lp[i] = thesis_fig33_limit(s->z_lp[i] + (THESIS_FIG33_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
+                    z_max[i] + z_max[i]);
+                s->z_mean[i] = thesis_fig33_limit(s->z_mean[i] + (THESIS_FIG33_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
+                    z_max[i] + z_max[i]);
                 if (fabs(s->z_mean[i]) > offset_max[i]) {
                     offset = true;
                 }
@@ -320,6 +342,9 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     }
     if (offset) {
         return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_OFFSET);
+    }
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+        s->x[i] = thesis_fig33_limit(s->x[i], x_max[i]);
     }
     thesis_fig33_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_FIG33_NX; ++i) {
@@ -377,6 +402,13 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
             status |= THESIS_FIG33_STATUS_SATURATED;
         } else {
             /* within the slew limit */
+        }
+        if (v > THESIS_FIG33_U_MAX) {  /* never: the slew limit only moves v towards u_last, within U_MAX */
+            v = THESIS_FIG33_U_MAX;
+        } else if (v < -THESIS_FIG33_U_MAX) {
+            v = -THESIS_FIG33_U_MAX;
+        } else {
+            /* within the output limit */
         }
         u[i] = v;
         s->u_last[i] = v;

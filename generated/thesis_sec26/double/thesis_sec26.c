@@ -5,6 +5,32 @@
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
+#ifdef __FRAMAC__
+/* For Frama-C only (its libc, version 25, has no tanh contract; compilers never see this): the C99 libm's
+   fact the proof of the step assumes, |tanh(a)| <= 1 and finite for every finite a (docs/c_api.md, Proof). */
+/*@ requires finite_argument: \is_finite(a);
+    assigns \result \from a;
+    ensures bounded_result: \is_finite(\result) && -1. <= \result <= 1.; */
+extern double tanh(double a);
+#endif
+
+/* v limited to [-lim, lim] by comparisons, a non-finite v made 0.  Used where v is within the limit by construction (the
+   state, the screened input, the offset test's filters, the last output): the limit is never active, and it makes
+   the bound explicit for a static analysis, which cannot follow the construction (docs/c_api.md, Proof). */
+static thesis_sec26_real thesis_sec26_limit(thesis_sec26_real v, thesis_sec26_real lim)
+{
+    thesis_sec26_real r = v;
+    if (isfinite(v) == 0) {
+        r = 0.0;
+    } else if (v > lim) {
+        r = lim;
+    } else if (v < -lim) {
+        r = -lim;
+    } else {
+        /* within the limit */
+    }
+    return r;
+}
 
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_sec26_step, 140 instructions
    (122 operations), one statement each, in CasADi's order. */
@@ -163,7 +189,8 @@ static void thesis_sec26_ramp(thesis_sec26_state *s, thesis_sec26_real *u)
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {
         if (s->ramp > 0) {
-            u[i] = s->u_last[i] * ((thesis_sec26_real)s->ramp / (thesis_sec26_real)THESIS_SEC26_FAULT_RAMP);
+            /* the last output, within U_MAX (limited for a static analysis, never active), times ramp / FAULT_RAMP */
+            u[i] = thesis_sec26_limit(s->u_last[i], THESIS_SEC26_U_MAX) * ((thesis_sec26_real)s->ramp / (thesis_sec26_real)THESIS_SEC26_FAULT_RAMP);
         } else {
             u[i] = 0.0;
         }
@@ -308,7 +335,7 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
                 fault = true;
             }
         }
-        z_in[i] = s->z_good[i];
+        z_in[i] = thesis_sec26_limit(s->z_good[i], z_max[i]);  /* accepted: |z_good[i]| <= z_max[i] already */
     }
     if (stuck) {
         return thesis_sec26_latch(s, u, status | THESIS_SEC26_STATUS_SENSOR_STUCK);
@@ -319,8 +346,11 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     if (s->soft >= THESIS_SEC26_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < THESIS_SEC26_NZ; ++i) {
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
-                s->z_lp[i] = s->z_lp[i] + (THESIS_SEC26_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
-                s->z_mean[i] = s->z_mean[i] + (THESIS_SEC26_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                /* each stage a mean of values within +-z_max[i], so the limit 2 z_max[i] is never reached */
+                s->z_lp[i] = thesis_sec26_limit(s->z_lp[i] + (THESIS_SEC26_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
+                    z_max[i] + z_max[i]);
+                s->z_mean[i] = thesis_sec26_limit(s->z_mean[i] + (THESIS_SEC26_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
+                    z_max[i] + z_max[i]);
                 if ((fabs(s->z_mean[i]) > offset_max[i]) && force_on) {  /* an offset with no force is harmless */
                     offset = true;
                 }
@@ -329,6 +359,9 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     }
     if (offset) {
         return thesis_sec26_latch(s, u, status | THESIS_SEC26_STATUS_SENSOR_OFFSET);
+    }
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+        s->x[i] = thesis_sec26_limit(s->x[i], x_max[i]);
     }
     thesis_sec26_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
@@ -390,6 +423,13 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
             status |= THESIS_SEC26_STATUS_SATURATED;
         } else {
             /* within the slew limit */
+        }
+        if (v > THESIS_SEC26_U_MAX) {  /* never: the slew limit only moves v towards u_last, within U_MAX */
+            v = THESIS_SEC26_U_MAX;
+        } else if (v < -THESIS_SEC26_U_MAX) {
+            v = -THESIS_SEC26_U_MAX;
+        } else {
+            /* within the output limit */
         }
         u[i] = v;
         s->u_last[i] = v;

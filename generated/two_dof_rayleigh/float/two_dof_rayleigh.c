@@ -5,6 +5,32 @@
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
+#ifdef __FRAMAC__
+/* For Frama-C only (its libc, version 25, has no tanhf contract; compilers never see this): the C99 libm's
+   fact the proof of the step assumes, |tanh(a)| <= 1 and finite for every finite a (docs/c_api.md, Proof). */
+/*@ requires finite_argument: \is_finite(a);
+    assigns \result \from a;
+    ensures bounded_result: \is_finite(\result) && -1. <= \result <= 1.; */
+extern float tanhf(float a);
+#endif
+
+/* v limited to [-lim, lim] by comparisons, a non-finite v made 0.  Used where v is within the limit by construction (the
+   state, the screened input, the offset test's filters, the last output): the limit is never active, and it makes
+   the bound explicit for a static analysis, which cannot follow the construction (docs/c_api.md, Proof). */
+static two_dof_rayleigh_real two_dof_rayleigh_limit(two_dof_rayleigh_real v, two_dof_rayleigh_real lim)
+{
+    two_dof_rayleigh_real r = v;
+    if (isfinite(v) == 0) {
+        r = 0.0f;
+    } else if (v > lim) {
+        r = lim;
+    } else if (v < -lim) {
+        r = -lim;
+    } else {
+        /* within the limit */
+    }
+    return r;
+}
 
 /* (x_next, u) = step(x, z): the CasADi SX Function two_dof_rayleigh_step, 309 instructions
    (272 operations), one statement each, in CasADi's order. */
@@ -332,7 +358,8 @@ static void two_dof_rayleigh_ramp(two_dof_rayleigh_state *s, two_dof_rayleigh_re
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
         if (s->ramp > 0) {
-            u[i] = s->u_last[i] * ((two_dof_rayleigh_real)s->ramp / (two_dof_rayleigh_real)TWO_DOF_RAYLEIGH_FAULT_RAMP);
+            /* the last output, within U_MAX (limited for a static analysis, never active), times ramp / FAULT_RAMP */
+            u[i] = two_dof_rayleigh_limit(s->u_last[i], TWO_DOF_RAYLEIGH_U_MAX) * ((two_dof_rayleigh_real)s->ramp / (two_dof_rayleigh_real)TWO_DOF_RAYLEIGH_FAULT_RAMP);
         } else {
             u[i] = 0.0f;
         }
@@ -485,7 +512,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
                 fault = true;
             }
         }
-        z_in[i] = s->z_good[i];
+        z_in[i] = two_dof_rayleigh_limit(s->z_good[i], z_max[i]);  /* accepted: |z_good[i]| <= z_max[i] already */
     }
     if (stuck) {
         return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_STUCK);
@@ -496,8 +523,11 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if (s->soft >= TWO_DOF_RAYLEIGH_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
             if (offset_max[i] > 0.0f) {  /* two first-order stages: the running mean of z[i] */
-                s->z_lp[i] = s->z_lp[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
-                s->z_mean[i] = s->z_mean[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                /* each stage a mean of values within +-z_max[i], so the limit 2 z_max[i] is never reached */
+                s->z_lp[i] = two_dof_rayleigh_limit(s->z_lp[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
+                    z_max[i] + z_max[i]);
+                s->z_mean[i] = two_dof_rayleigh_limit(s->z_mean[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
+                    z_max[i] + z_max[i]);
                 if ((fabsf(s->z_mean[i]) > offset_max[i]) && force_on) {  /* an offset with no force is harmless */
                     offset = true;
                 }
@@ -506,6 +536,9 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     }
     if (offset) {
         return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_OFFSET);
+    }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+        s->x[i] = two_dof_rayleigh_limit(s->x[i], x_max[i]);
     }
     two_dof_rayleigh_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
@@ -567,6 +600,13 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
         } else {
             /* within the slew limit */
+        }
+        if (v > TWO_DOF_RAYLEIGH_U_MAX) {  /* never: the slew limit only moves v towards u_last, within U_MAX */
+            v = TWO_DOF_RAYLEIGH_U_MAX;
+        } else if (v < -TWO_DOF_RAYLEIGH_U_MAX) {
+            v = -TWO_DOF_RAYLEIGH_U_MAX;
+        } else {
+            /* within the output limit */
         }
         u[i] = v;
         s->u_last[i] = v;
