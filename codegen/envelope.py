@@ -485,7 +485,8 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     Raises
     ------
     SpecError
-        An override of the wrong length, or a design orbit without motion (no default).
+        An override of the wrong length, a design orbit without motion (no default), or state bounds that do not
+        contain the initial state (the step limits the state it evaluates to them, ``controller.c.j2``).
     """
     d = _Derivation(cont, settings, u_max, rho, label, substeps)
     d.need_orbit()
@@ -496,6 +497,9 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     sf = d.stuck_force()
     fr = float(d.pick("fault_ramp", d.fault_ramp))
     d.check_positive((("z_max", zm), ("dz_max", dzm), ("x_max", xm), ("du_max", np.array([dum]))))
+    if np.any(np.abs(np.asarray(cont.x0, dtype=float)) > xm):
+        raise SpecError(f"{label}: {ENVELOPE_OPTIONS['x_max']} {list(map(float, xm))} does not contain the initial "
+                        f"state {list(map(float, cont.x0))}")
     ss, n_ramp, n_soft, n_arm = d.clocks(fr)
     return Envelope(z_max=zm, dz_max=dzm, x_max=xm, u_max=float(u_max), du_max=dum, reject_limit=rl,
                     fault_ramp_s=fr, fault_ramp=n_ramp, soft_start_periods=ss, soft_start=n_soft,

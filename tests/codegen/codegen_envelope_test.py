@@ -304,6 +304,15 @@ def test_an_override_of_the_wrong_length_names_the_option(settings, message):
         discrete_controller(_doc("thesis_sec26"), CodegenSettings(**settings))
 
 
+def test_state_bounds_below_the_initial_state_are_refused():
+    # thesis_fig33's initial state is (0, 1, 2, 0) (the x0 table of generated/thesis_fig33/float/thesis_fig33.c):
+    # x_max 1.5 does not contain x[2] = 2
+    with pytest.raises(SpecError, match=r"--x-max \[1\.5, 1\.5, 1\.5, 1\.5\] does not contain the initial state "
+                                        r"\[0\.0, 1\.0, 2\.0, 0\.0\]"):
+        discrete_controller(_doc("thesis_fig33"), CodegenSettings(x_max=1.5))
+    assert discrete_controller(_doc("thesis_fig33"), CodegenSettings(x_max=2.0)).envelope.x_max.tolist() == [2.0] * 4
+
+
 @pytest.mark.parametrize("settings,message", [
     ({"z_max": -1.0}, r"^--z-max: must be > 0"),
     ({"dz_max": math.nan}, r"^--dz-max: must be finite"),

@@ -353,7 +353,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if (offset) {
         return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
         s->x[i] = physical_load_limit(s->x[i], x_max[i]);
     }
     physical_load_eval(s->x, z_in, x_next, u_raw);

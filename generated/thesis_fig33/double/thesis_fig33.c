@@ -343,7 +343,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if (offset) {
         return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
         s->x[i] = thesis_fig33_limit(s->x[i], x_max[i]);
     }
     thesis_fig33_eval(s->x, z_in, x_next, u_raw);

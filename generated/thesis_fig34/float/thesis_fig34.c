@@ -380,7 +380,7 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     if (offset) {
         return thesis_fig34_latch(s, u, status | THESIS_FIG34_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < THESIS_FIG34_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+    for (i = 0; i < THESIS_FIG34_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
         s->x[i] = thesis_fig34_limit(s->x[i], x_max[i]);
     }
     thesis_fig34_eval(s->x, z_in, x_next, u_raw);

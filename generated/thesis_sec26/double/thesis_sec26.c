@@ -360,7 +360,7 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     if (offset) {
         return thesis_sec26_latch(s, u, status | THESIS_SEC26_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < THESIS_SEC26_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
         s->x[i] = thesis_sec26_limit(s->x[i], x_max[i]);
     }
     thesis_sec26_eval(s->x, z_in, x_next, u_raw);

@@ -537,7 +537,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if (offset) {
         return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* stored only within x_max (below): the limit is never active */
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
         s->x[i] = two_dof_rayleigh_limit(s->x[i], x_max[i]);
     }
     two_dof_rayleigh_eval(s->x, z_in, x_next, u_raw);
