@@ -374,6 +374,8 @@ class DiscreteController:
         gate = force_on or not self.offset_needs_force
         if s.soft >= env.offset_arm and self._offset(s, z_in) and gate:
             return self._latch(s, status | bits["SENSOR_OFFSET"])
+        if not (np.abs(s.x) <= env.x_max).all():  # a state the step never stores (not finite, out of its bounds)
+            return self._latch(s, status)
         xn, u = self.evaluate_step(s.x, z_in)
         if not all(map(math.isfinite, xn)):
             status |= bits["NONFINITE_STATE"]

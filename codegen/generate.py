@@ -217,6 +217,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
     real = dc.real
     body = emit_function(dc.step_function, real, ("x", "z"), ("x_next", "u"))
     tanh = "tanh" if real == "double" else "tanhf"  # given an ACSL contract for Frama-C when called (controller.c.j2)
+    tanh = tanh if any(f"= {tanh}(" in ln for ln in body.lines) else ""
     NAME = dc.name.upper()
     common = dict(
         ctx,
@@ -227,7 +228,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         param_lines=_param_lines(dc.continuous.description, real),
         state_fields=_state_fields(dc.name, NAME, dc), fabs="fabs" if real == "double" else "fabsf",
         **_envelope_context(dc, NAME), engage_keeps_state=dc.engage_keeps_state,
-        offset_needs_force=dc.offset_needs_force,
+        offset_needs_force=dc.offset_needs_force, tanh=tanh,
         engage_lines=textwrap.wrap(_engage_text(dc), width=92, break_long_words=False, break_on_hyphens=False),
         output_text=("the state at the start of the sample, before the state advances"
                      if discrete_output(dc.controller) == "start" else
@@ -237,7 +238,7 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
     return {
         f"{dc.name}.h": env.get_template("controller.h.j2").render(common),
         f"{dc.name}.c": env.get_template("controller.c.j2").render(
-            common, x0=x0, body=list(body.lines), tanh=tanh if any(f"= {tanh}(" in ln for ln in body.lines) else "", n_work=body.n_work, n_instructions=body.n_instructions,
+            common, x0=x0, body=list(body.lines), n_work=body.n_work, n_instructions=body.n_instructions,
             n_operations=body.n_operations, function_name=dc.step_function.name()),
         "Makefile": env.get_template("Makefile.j2").render(
             common, host_flags=HOST.flags, shared_flags=HOST.shared_flags, libraries=HOST.libraries,

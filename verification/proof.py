@@ -235,14 +235,26 @@ def prove(gendir, steps: int = STEPS, nonfinite: bool = True, libm_contracts: bo
 
     m = read_manifest(gendir)
     source = m.source.read_text(encoding="utf-8")
-    contracts = sorted(libm_calls(source) & set(CONTRACTS)) if libm_contracts else []
+    own = source_contracts(source)
+    contracts = sorted((libm_calls(source) & set(CONTRACTS)) - set(own)) if libm_contracts else []
     files = {m.source.name: source, m.header.name: m.header.read_text(encoding="utf-8"),
              f"{m.name}_frama_c.c": render_harness(m, steps=steps, nonfinite=nonfinite, contracts=contracts)}
     options = ("-warn-special-float", "none") if nonfinite else ()
     inputs = (f"every z[i] any {m.real} in [-1e30, 1e30]" + (" or NaN or +-inf" if nonfinite else "")
               + f", {int(steps)} steps after {m.name}_init")
     return analyse(files, (m.source.name, f"{m.name}_frama_c.c"), options=options, timeout=timeout,
-                   inputs=inputs, contracts={f: CONTRACTS[f] for f in contracts})
+                   inputs=inputs, contracts={**own, **{f: CONTRACTS[f] for f in contracts}})
+
+
+#: A libm function the generated C declares with an ACSL contract for Frama-C only (``controller.c.j2``).
+_OWN_CONTRACT = re.compile(r"#ifdef __FRAMAC__\n(?:.*\n)*?extern \w+ (\w+)\(\w+ \w+\);\n#endif")
+
+
+def source_contracts(source: str) -> dict[str, str]:
+    """The libm functions a generated C gives a contract itself (in ``#ifdef __FRAMAC__``, which compilers never
+    see: ``tanh``/``tanhf``), each with the sentence of the assumption."""
+    return {f: ("the generated C's contract (under __FRAMAC__, never compiled): for a finite argument, which it "
+                "requires, a finite result in [-1, 1], the C99 libm's tanh") for f in _OWN_CONTRACT.findall(source)}
 
 
 def analyse(files: dict[str, str], sources, options=(), timeout: float = TIMEOUT, inputs: str = "",

@@ -324,17 +324,19 @@ def test_nonfinite_input_is_rejected_and_held(built, example, real, bad):
 
 
 @pytest.mark.parametrize("example,real", [("thesis_sec26", "double"), ("thesis_fig33", "float")])
-def test_overflowing_state_gives_zero_force_and_keeps_state(built, example, real):
+@pytest.mark.parametrize("bad", [1e30, math.nan, math.inf])
+def test_a_state_the_step_never_stores_latches_fault_before_it_is_evaluated(built, example, real, bad):
+    """A state not finite or out of its bounds at the start of a step (written by the caller: the step stores none)
+    is a FAULT, the state kept and nothing evaluated (issue 22: the evaluation sees only states within x_max; until
+    then 1e30 overflowed the update, NONFINITE_STATE with zero force)."""
     c, dc, _ = _load(built, example, real)
-    big = 1e308 if real == "double" else 3e38
     x = np.array(dc.x0, dtype=float)
-    x[0] = big  # RIO: varpi^2 p1 overflows; AHO: x1^2 overflows
+    x[0] = bad
     c.set_state(x)
     before = c.state()
     u, status = c.step(np.zeros(dc.nz))
-    assert status & (STATUS_BITS["NONFINITE_STATE"] | STATUS_BITS["NONFINITE_OUTPUT"])
-    assert not status & STATUS_BITS["SATURATED"]
-    assert np.all(u == 0.0)
+    assert status == STATUS_BITS["FAULT"]
+    assert np.all(u == 0.0)  # the ramp from the last output, 0 after init
     np.testing.assert_array_equal(c.state(), before)
     if real == "double":
         assert dc.step(before, np.zeros(dc.nz))[2] == status

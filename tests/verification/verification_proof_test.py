@@ -1,5 +1,6 @@
 """The Frama-C EVA proof of ``verification/proof.py``: it finds a real runtime error, proves a safe function, and
-counts on the bundled C the alarms of an independent harness and command line written here.
+proves the bundled C (0 alarms, the output bound valid: issue 22) with an independent harness and command line
+written here as well as with the project's own.
 
 Needs ``frama-c`` (Debian ``frama-c-base``, installed by ``tools/setup.sh``): skipped without it, a failure under
 ``CPGDESIGN_REQUIRE_CROSS=1`` (``tests/conftest.py``).
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -20,8 +22,8 @@ from cpgdesign.verification.build import read_manifest
 
 pytestmark = pytest.mark.requires_tools("frama-c")
 
-#: In the suite, a 1-DOF RIO and an AHO (each analysis takes 5-40 s, twice per case; the independent harness's
-#: results are kept for the tests below); the whole of generated/ with CPGDESIGN_PROOF_ALL=1.
+#: In the suite, a 1-DOF RIO and an AHO (each analysis takes 3-10 s, twice per case); the whole of generated/
+#: with CPGDESIGN_PROOF_ALL=1.
 _ALL = sorted(str(p.relative_to(GENERATED)) for p in GENERATED.glob("*/*") if (p / "manifest.json").is_file())
 GENDIRS = _ALL if os.environ.get("CPGDESIGN_PROOF_ALL") else ["physical_load/float", "thesis_fig33/float"]
 #: The independent harness's results by (GENDIR, nonfinite, tanh): one analysis per case in a run.
@@ -159,31 +161,48 @@ int main(void)
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("nonfinite", [False, True], ids=["finite", "nonfinite"])
 @pytest.mark.parametrize("gendir", GENDIRS)
-def test_the_bundled_c_has_the_alarms_of_an_independent_harness(gendir, tmp_path):
+def test_the_bundled_c_is_proved_by_an_independent_harness(gendir, nonfinite, tmp_path):
+    # issue 22's "done when": 0 alarms and the output bound valid, any float (and NaN, +-inf) for 100 steps
     g = GENERATED / gendir
-    r = proof.prove(g, nonfinite=False)
+    count, verdict = _independent_alarms(g, tmp_path, nonfinite=nonfinite)
+    assert (count, verdict) == (0, "valid")
+    r = proof.prove(g, nonfinite=nonfinite)
     assert r.available and not r.reason, r.reason
-    count, verdict = _independent_alarms(g, tmp_path, nonfinite=False)
-    assert r.alarm_count == r.summary_alarms == count
-    assert r.assertion == verdict
-    assert all(a.kind == "is_nan_or_infinite" for a in r.alarms)  # measured: only non-finite values (issue 22)
+    assert r.alarm_count == r.summary_alarms == 0 and r.assertion == "valid" and r.proved
+    assert ("-warn-special-float" in r.command) == nonfinite
+    if "tanh" in r.libm or "tanhf" in r.libm:  # the RIOs: tanh's bound is the C's own contract, an assumption
+        assert any(a.startswith(f"tanh{'f' if read_manifest(g).real == 'float' else ''}: the generated C's "
+                                "contract") for a in r.assumptions)
 
 
-def test_any_float_nan_and_infinities_included_agree_with_the_independent_harness(tmp_path):
-    g = GENERATED / "physical_load" / "float"
-    r = proof.prove(g)
-    count, verdict = _independent_alarms(g, tmp_path, nonfinite=True)
-    assert r.alarm_count == count and r.assertion == verdict
-    assert "-warn-special-float" in r.command
-    assert "tanhf" in r.libm and any(a.startswith("tanhf: no specification") for a in r.assumptions)
-
-
-def test_with_a_contract_for_tanhf_the_alarms_agree_and_fewer_remain(tmp_path):
-    g = GENERATED / "physical_load" / "float"
+def test_without_its_tanhf_contract_the_c_is_not_proved_and_the_harness_contract_restores_it(tmp_path):
+    # the contract of controller.c.j2 (#ifdef __FRAMAC__) removed: Frama-C 25's libc has none, tanhf's result is any
+    # float; the harness's contract (proof.CONTRACTS) in its place proves it again
+    src = GENERATED / "physical_load" / "float"
+    g = tmp_path / "physical_load"
+    shutil.copytree(src, g)
+    c = g / "physical_load.c"
+    text = c.read_text()
+    stripped = re.sub(r"#ifdef __FRAMAC__\n(?:.*\n)*?#endif\n", "", text)
+    assert stripped != text and "__FRAMAC__" not in stripped
+    c.write_text(stripped)
+    plain, _ = _independent_alarms(g, tmp_path, nonfinite=False)  # (the bound itself: valid under those alarms)
+    assert plain > 0  # measured: 48, tanhf's result and what is computed from it possibly not finite
+    r = proof.prove(g, nonfinite=False)
+    assert r.alarm_count == plain and not r.proved
+    assert any(a.startswith("tanhf: no specification") for a in r.assumptions)
+    given, verdict = _independent_alarms(g, tmp_path, nonfinite=False, tanh="tanhf")
+    assert (given, verdict) == (0, "valid")
     r = proof.prove(g, nonfinite=False, libm_contracts=True)
-    count, verdict = _independent_alarms(g, tmp_path, nonfinite=False, tanh="tanhf")
-    assert r.alarm_count == count and r.assertion == verdict
-    plain, _ = _independent_alarms(g, tmp_path, nonfinite=False)
-    assert 0 < count < plain  # measured: 63 of 91 (the rest: the state, the inputs and the filters unbounded)
+    assert r.alarm_count == 0 and r.proved
     assert any(a.startswith("tanhf: the harness's contract") for a in r.assumptions)
+
+
+def test_the_c_s_own_contract_is_not_given_twice_by_the_harness():
+    source = (GENERATED / "physical_load" / "float" / "physical_load.c").read_text()
+    assert set(proof.source_contracts(source)) == {"tanhf"}
+    assert proof.source_contracts((GENERATED / "thesis_fig33" / "float" / "thesis_fig33.c").read_text()) == {}
+    r = proof.prove(GENERATED / "physical_load" / "float", nonfinite=False, libm_contracts=True)
+    assert r.proved and not any("the harness's contract" in a for a in r.assumptions)

@@ -14,20 +14,28 @@
 extern double tanh(double a);
 #endif
 
-/* v limited to [-lim, lim] by comparisons, a non-finite v made 0.  Used where v is within the limit by construction (the
-   state, the screened input, the offset test's filters, the last output): the limit is never active, and it makes
-   the bound explicit for a static analysis, which cannot follow the construction (docs/c_api.md, Proof). */
+/* v limited to [-lim, lim] by comparisons (NaN passes).  Where the step uses it, v is within the limit but for
+   inputs out of range: the limit makes the bound explicit for a static analysis (Frama-C's EVA is not relational
+   and widens the state between steps, docs/c_api.md, Proof) and changes no value the step computes. */
 static physical_load_real physical_load_limit(physical_load_real v, physical_load_real lim)
 {
     physical_load_real r = v;
-    if (isfinite(v) == 0) {
-        r = 0.0;
-    } else if (v > lim) {
+    if (v > lim) {
         r = lim;
     } else if (v < -lim) {
         r = -lim;
     } else {
         /* within the limit */
+    }
+    return r;
+}
+
+/* v if finite, else 0 (a function: Frama-C's EVA follows its isfinite test on each call separately). */
+static physical_load_real physical_load_finite(physical_load_real v)
+{
+    physical_load_real r = 0.0;
+    if (isfinite(v) != 0) {
+        r = v;
     }
     return r;
 }
@@ -189,8 +197,7 @@ static void physical_load_ramp(physical_load_state *s, physical_load_real *u)
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
         if (s->ramp > 0) {
-            /* the last output, within U_MAX (limited for a static analysis, never active), times ramp / FAULT_RAMP */
-            u[i] = physical_load_limit(s->u_last[i], PHYSICAL_LOAD_U_MAX) * ((physical_load_real)s->ramp / (physical_load_real)PHYSICAL_LOAD_FAULT_RAMP);
+            u[i] = s->u_last[i] * ((physical_load_real)s->ramp / (physical_load_real)PHYSICAL_LOAD_FAULT_RAMP);
         } else {
             u[i] = 0.0;
         }
@@ -278,6 +285,9 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return PHYSICAL_LOAD_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
+        s->u_last[i] = physical_load_limit(s->u_last[i], PHYSICAL_LOAD_U_MAX);
+    }
     if (s->fault != 0) {
         physical_load_ramp(s, u);
         return PHYSICAL_LOAD_STATUS_FAULT;
@@ -289,10 +299,12 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
-        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        /* zi: z[i] made finite and limited to its range, by comparisons a static analysis follows */
+        physical_load_real zi = physical_load_limit(physical_load_finite(z[i]), z_max[i]);
+        bool ok = (fabs(zi - z[i]) <= 0.0);  /* z[i] finite and within its range: zi is z[i] */
         bool reseed = false;
         if (ok && (PHYSICAL_LOAD_STUCK_LIMIT > 0)) {  /* stuck: the same sample again, counted from a force */
-            if ((s->valid[i] != 0) && (fabs(z[i] - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
+            if ((s->valid[i] != 0) && (fabs(zi - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
                 if (s->stuck[i] < PHYSICAL_LOAD_STUCK_LIMIT) {
                     ++s->stuck[i];
                 } else {
@@ -303,14 +315,14 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             }
         }
         if (ok) {
-            s->z_prev[i] = z[i];
+            s->z_prev[i] = zi;
         }
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((physical_load_real)s->held[i] + 1.0)) + dz_noise[i]));
+            ok = (fabs(zi - s->z_good[i]) <= ((dz_max[i] * ((physical_load_real)s->held[i] + 1.0)) + dz_noise[i]));
             reseed = (!ok) && (s->valid[i] < PHYSICAL_LOAD_CONFIRM);
         }
         if (ok) {
-            s->z_good[i] = z[i];
+            s->z_good[i] = zi;
             s->held[i] = 0;
             if (s->valid[i] < PHYSICAL_LOAD_CONFIRM) {
                 ++s->valid[i];
@@ -319,7 +331,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             /* rejected; while the reference is not confirmed (valid < CONFIRM) the sample re-seeds it */
             status |= PHYSICAL_LOAD_STATUS_INPUT_REJECTED;
             if (reseed) {
-                s->z_good[i] = z[i];
+                s->z_good[i] = zi;
                 s->valid[i] = 1;
             }
             if (s->held[i] < PHYSICAL_LOAD_REJECT_LIMIT) {
@@ -328,7 +340,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
                 fault = true;
             }
         }
-        z_in[i] = physical_load_limit(s->z_good[i], z_max[i]);  /* accepted: |z_good[i]| <= z_max[i] already */
+        z_in[i] = s->z_good[i];
     }
     if (stuck) {
         return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_STUCK);
@@ -339,7 +351,7 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if (s->soft >= PHYSICAL_LOAD_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
-                /* each stage a mean of values within +-z_max[i], so the limit 2 z_max[i] is never reached */
+                /* each stage a mean of values within +-z_max[i]: never at the limit 2 z_max[i] */
                 s->z_lp[i] = physical_load_limit(s->z_lp[i] + (PHYSICAL_LOAD_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
                     z_max[i] + z_max[i]);
                 s->z_mean[i] = physical_load_limit(s->z_mean[i] + (PHYSICAL_LOAD_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
@@ -353,13 +365,19 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if (offset) {
         return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
-        s->x[i] = physical_load_limit(s->x[i], x_max[i]);
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
+        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
+            return physical_load_latch(s, u, status);
+        }
     }
     physical_load_eval(s->x, z_in, x_next, u_raw);
-    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-        if (isfinite(x_next[i]) == 0) {
-            status |= PHYSICAL_LOAD_STATUS_NONFINITE_STATE;
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            if (isfinite(x_next[i]) == 0) {
+                status |= PHYSICAL_LOAD_STATUS_NONFINITE_STATE;
+            } else {
+                fault = true;
+            }
         }
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {
@@ -374,11 +392,6 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             s->u_last[i] = 0.0;
         }
         return status;
-    }
-    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-        if (!(fabs(x_next[i]) <= x_max[i])) {
-            fault = true;
-        }
     }
     if (fault) {
         return physical_load_latch(s, u, status);
@@ -416,13 +429,6 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
             status |= PHYSICAL_LOAD_STATUS_SATURATED;
         } else {
             /* within the slew limit */
-        }
-        if (v > PHYSICAL_LOAD_U_MAX) {  /* never: the slew limit only moves v towards u_last, within U_MAX */
-            v = PHYSICAL_LOAD_U_MAX;
-        } else if (v < -PHYSICAL_LOAD_U_MAX) {
-            v = -PHYSICAL_LOAD_U_MAX;
-        } else {
-            /* within the output limit */
         }
         u[i] = v;
         s->u_last[i] = v;

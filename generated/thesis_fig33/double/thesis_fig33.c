@@ -6,20 +6,28 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-/* v limited to [-lim, lim] by comparisons, a non-finite v made 0.  Used where v is within the limit by construction (the
-   state, the screened input, the offset test's filters, the last output): the limit is never active, and it makes
-   the bound explicit for a static analysis, which cannot follow the construction (docs/c_api.md, Proof). */
+/* v limited to [-lim, lim] by comparisons (NaN passes).  Where the step uses it, v is within the limit but for
+   inputs out of range: the limit makes the bound explicit for a static analysis (Frama-C's EVA is not relational
+   and widens the state between steps, docs/c_api.md, Proof) and changes no value the step computes. */
 static thesis_fig33_real thesis_fig33_limit(thesis_fig33_real v, thesis_fig33_real lim)
 {
     thesis_fig33_real r = v;
-    if (isfinite(v) == 0) {
-        r = 0.0;
-    } else if (v > lim) {
+    if (v > lim) {
         r = lim;
     } else if (v < -lim) {
         r = -lim;
     } else {
         /* within the limit */
+    }
+    return r;
+}
+
+/* v if finite, else 0 (a function: Frama-C's EVA follows its isfinite test on each call separately). */
+static thesis_fig33_real thesis_fig33_finite(thesis_fig33_real v)
+{
+    thesis_fig33_real r = 0.0;
+    if (isfinite(v) != 0) {
+        r = v;
     }
     return r;
 }
@@ -180,8 +188,7 @@ static void thesis_fig33_ramp(thesis_fig33_state *s, thesis_fig33_real *u)
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
         if (s->ramp > 0) {
-            /* the last output, within U_MAX (limited for a static analysis, never active), times ramp / FAULT_RAMP */
-            u[i] = thesis_fig33_limit(s->u_last[i], THESIS_FIG33_U_MAX) * ((thesis_fig33_real)s->ramp / (thesis_fig33_real)THESIS_FIG33_FAULT_RAMP);
+            u[i] = s->u_last[i] * ((thesis_fig33_real)s->ramp / (thesis_fig33_real)THESIS_FIG33_FAULT_RAMP);
         } else {
             u[i] = 0.0;
         }
@@ -268,6 +275,9 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return THESIS_FIG33_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < THESIS_FIG33_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
+        s->u_last[i] = thesis_fig33_limit(s->u_last[i], THESIS_FIG33_U_MAX);
+    }
     if (s->fault != 0) {
         thesis_fig33_ramp(s, u);
         return THESIS_FIG33_STATUS_FAULT;
@@ -279,10 +289,12 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
-        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        /* zi: z[i] made finite and limited to its range, by comparisons a static analysis follows */
+        thesis_fig33_real zi = thesis_fig33_limit(thesis_fig33_finite(z[i]), z_max[i]);
+        bool ok = (fabs(zi - z[i]) <= 0.0);  /* z[i] finite and within its range: zi is z[i] */
         bool reseed = false;
         if (ok && (THESIS_FIG33_STUCK_LIMIT > 0)) {  /* stuck: the same sample again, counted from a force */
-            if ((s->valid[i] != 0) && (fabs(z[i] - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
+            if ((s->valid[i] != 0) && (fabs(zi - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
                 if (s->stuck[i] < THESIS_FIG33_STUCK_LIMIT) {
                     ++s->stuck[i];
                 } else {
@@ -293,14 +305,14 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
             }
         }
         if (ok) {
-            s->z_prev[i] = z[i];
+            s->z_prev[i] = zi;
         }
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((thesis_fig33_real)s->held[i] + 1.0)) + dz_noise[i]));
+            ok = (fabs(zi - s->z_good[i]) <= ((dz_max[i] * ((thesis_fig33_real)s->held[i] + 1.0)) + dz_noise[i]));
             reseed = (!ok) && (s->valid[i] < THESIS_FIG33_CONFIRM);
         }
         if (ok) {
-            s->z_good[i] = z[i];
+            s->z_good[i] = zi;
             s->held[i] = 0;
             if (s->valid[i] < THESIS_FIG33_CONFIRM) {
                 ++s->valid[i];
@@ -309,7 +321,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
             /* rejected; while the reference is not confirmed (valid < CONFIRM) the sample re-seeds it */
             status |= THESIS_FIG33_STATUS_INPUT_REJECTED;
             if (reseed) {
-                s->z_good[i] = z[i];
+                s->z_good[i] = zi;
                 s->valid[i] = 1;
             }
             if (s->held[i] < THESIS_FIG33_REJECT_LIMIT) {
@@ -318,7 +330,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
                 fault = true;
             }
         }
-        z_in[i] = thesis_fig33_limit(s->z_good[i], z_max[i]);  /* accepted: |z_good[i]| <= z_max[i] already */
+        z_in[i] = s->z_good[i];
     }
     if (stuck) {
         return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_STUCK);
@@ -329,7 +341,7 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if (s->soft >= THESIS_FIG33_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < THESIS_FIG33_NZ; ++i) {
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
-                /* each stage a mean of values within +-z_max[i], so the limit 2 z_max[i] is never reached */
+                /* each stage a mean of values within +-z_max[i]: never at the limit 2 z_max[i] */
                 s->z_lp[i] = thesis_fig33_limit(s->z_lp[i] + (THESIS_FIG33_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
                     z_max[i] + z_max[i]);
                 s->z_mean[i] = thesis_fig33_limit(s->z_mean[i] + (THESIS_FIG33_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
@@ -343,13 +355,19 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if (offset) {
         return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
-        s->x[i] = thesis_fig33_limit(s->x[i], x_max[i]);
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
+        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
+            return thesis_fig33_latch(s, u, status);
+        }
     }
     thesis_fig33_eval(s->x, z_in, x_next, u_raw);
-    for (i = 0; i < THESIS_FIG33_NX; ++i) {
-        if (isfinite(x_next[i]) == 0) {
-            status |= THESIS_FIG33_STATUS_NONFINITE_STATE;
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            if (isfinite(x_next[i]) == 0) {
+                status |= THESIS_FIG33_STATUS_NONFINITE_STATE;
+            } else {
+                fault = true;
+            }
         }
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {
@@ -364,11 +382,6 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
             s->u_last[i] = 0.0;
         }
         return status;
-    }
-    for (i = 0; i < THESIS_FIG33_NX; ++i) {
-        if (!(fabs(x_next[i]) <= x_max[i])) {
-            fault = true;
-        }
     }
     if (fault) {
         return thesis_fig33_latch(s, u, status);
@@ -402,13 +415,6 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
             status |= THESIS_FIG33_STATUS_SATURATED;
         } else {
             /* within the slew limit */
-        }
-        if (v > THESIS_FIG33_U_MAX) {  /* never: the slew limit only moves v towards u_last, within U_MAX */
-            v = THESIS_FIG33_U_MAX;
-        } else if (v < -THESIS_FIG33_U_MAX) {
-            v = -THESIS_FIG33_U_MAX;
-        } else {
-            /* within the output limit */
         }
         u[i] = v;
         s->u_last[i] = v;

@@ -14,20 +14,28 @@
 extern double tanh(double a);
 #endif
 
-/* v limited to [-lim, lim] by comparisons, a non-finite v made 0.  Used where v is within the limit by construction (the
-   state, the screened input, the offset test's filters, the last output): the limit is never active, and it makes
-   the bound explicit for a static analysis, which cannot follow the construction (docs/c_api.md, Proof). */
+/* v limited to [-lim, lim] by comparisons (NaN passes).  Where the step uses it, v is within the limit but for
+   inputs out of range: the limit makes the bound explicit for a static analysis (Frama-C's EVA is not relational
+   and widens the state between steps, docs/c_api.md, Proof) and changes no value the step computes. */
 static two_dof_rayleigh_real two_dof_rayleigh_limit(two_dof_rayleigh_real v, two_dof_rayleigh_real lim)
 {
     two_dof_rayleigh_real r = v;
-    if (isfinite(v) == 0) {
-        r = 0.0;
-    } else if (v > lim) {
+    if (v > lim) {
         r = lim;
     } else if (v < -lim) {
         r = -lim;
     } else {
         /* within the limit */
+    }
+    return r;
+}
+
+/* v if finite, else 0 (a function: Frama-C's EVA follows its isfinite test on each call separately). */
+static two_dof_rayleigh_real two_dof_rayleigh_finite(two_dof_rayleigh_real v)
+{
+    two_dof_rayleigh_real r = 0.0;
+    if (isfinite(v) != 0) {
+        r = v;
     }
     return r;
 }
@@ -358,8 +366,7 @@ static void two_dof_rayleigh_ramp(two_dof_rayleigh_state *s, two_dof_rayleigh_re
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
         if (s->ramp > 0) {
-            /* the last output, within U_MAX (limited for a static analysis, never active), times ramp / FAULT_RAMP */
-            u[i] = two_dof_rayleigh_limit(s->u_last[i], TWO_DOF_RAYLEIGH_U_MAX) * ((two_dof_rayleigh_real)s->ramp / (two_dof_rayleigh_real)TWO_DOF_RAYLEIGH_FAULT_RAMP);
+            u[i] = s->u_last[i] * ((two_dof_rayleigh_real)s->ramp / (two_dof_rayleigh_real)TWO_DOF_RAYLEIGH_FAULT_RAMP);
         } else {
             u[i] = 0.0;
         }
@@ -462,6 +469,9 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
+        s->u_last[i] = two_dof_rayleigh_limit(s->u_last[i], TWO_DOF_RAYLEIGH_U_MAX);
+    }
     if (s->fault != 0) {
         two_dof_rayleigh_ramp(s, u);
         return TWO_DOF_RAYLEIGH_STATUS_FAULT;
@@ -473,10 +483,12 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
-        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        /* zi: z[i] made finite and limited to its range, by comparisons a static analysis follows */
+        two_dof_rayleigh_real zi = two_dof_rayleigh_limit(two_dof_rayleigh_finite(z[i]), z_max[i]);
+        bool ok = (fabs(zi - z[i]) <= 0.0);  /* z[i] finite and within its range: zi is z[i] */
         bool reseed = false;
         if (ok && (TWO_DOF_RAYLEIGH_STUCK_LIMIT > 0)) {  /* stuck: the same sample again, counted from a force */
-            if ((s->valid[i] != 0) && (fabs(z[i] - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
+            if ((s->valid[i] != 0) && (fabs(zi - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
                 if (s->stuck[i] < TWO_DOF_RAYLEIGH_STUCK_LIMIT) {
                     ++s->stuck[i];
                 } else {
@@ -487,14 +499,14 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             }
         }
         if (ok) {
-            s->z_prev[i] = z[i];
+            s->z_prev[i] = zi;
         }
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((two_dof_rayleigh_real)s->held[i] + 1.0)) + dz_noise[i]));
+            ok = (fabs(zi - s->z_good[i]) <= ((dz_max[i] * ((two_dof_rayleigh_real)s->held[i] + 1.0)) + dz_noise[i]));
             reseed = (!ok) && (s->valid[i] < TWO_DOF_RAYLEIGH_CONFIRM);
         }
         if (ok) {
-            s->z_good[i] = z[i];
+            s->z_good[i] = zi;
             s->held[i] = 0;
             if (s->valid[i] < TWO_DOF_RAYLEIGH_CONFIRM) {
                 ++s->valid[i];
@@ -503,7 +515,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             /* rejected; while the reference is not confirmed (valid < CONFIRM) the sample re-seeds it */
             status |= TWO_DOF_RAYLEIGH_STATUS_INPUT_REJECTED;
             if (reseed) {
-                s->z_good[i] = z[i];
+                s->z_good[i] = zi;
                 s->valid[i] = 1;
             }
             if (s->held[i] < TWO_DOF_RAYLEIGH_REJECT_LIMIT) {
@@ -512,7 +524,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
                 fault = true;
             }
         }
-        z_in[i] = two_dof_rayleigh_limit(s->z_good[i], z_max[i]);  /* accepted: |z_good[i]| <= z_max[i] already */
+        z_in[i] = s->z_good[i];
     }
     if (stuck) {
         return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_STUCK);
@@ -523,7 +535,7 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if (s->soft >= TWO_DOF_RAYLEIGH_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
-                /* each stage a mean of values within +-z_max[i], so the limit 2 z_max[i] is never reached */
+                /* each stage a mean of values within +-z_max[i]: never at the limit 2 z_max[i] */
                 s->z_lp[i] = two_dof_rayleigh_limit(s->z_lp[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
                     z_max[i] + z_max[i]);
                 s->z_mean[i] = two_dof_rayleigh_limit(s->z_mean[i] + (TWO_DOF_RAYLEIGH_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
@@ -537,13 +549,19 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if (offset) {
         return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* never active: x0 and every state stored (below) are within x_max */
-        s->x[i] = two_dof_rayleigh_limit(s->x[i], x_max[i]);
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
+        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
+            return two_dof_rayleigh_latch(s, u, status);
+        }
     }
     two_dof_rayleigh_eval(s->x, z_in, x_next, u_raw);
-    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-        if (isfinite(x_next[i]) == 0) {
-            status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE;
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            if (isfinite(x_next[i]) == 0) {
+                status |= TWO_DOF_RAYLEIGH_STATUS_NONFINITE_STATE;
+            } else {
+                fault = true;
+            }
         }
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {
@@ -558,11 +576,6 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             s->u_last[i] = 0.0;
         }
         return status;
-    }
-    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-        if (!(fabs(x_next[i]) <= x_max[i])) {
-            fault = true;
-        }
     }
     if (fault) {
         return two_dof_rayleigh_latch(s, u, status);
@@ -600,13 +613,6 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
             status |= TWO_DOF_RAYLEIGH_STATUS_SATURATED;
         } else {
             /* within the slew limit */
-        }
-        if (v > TWO_DOF_RAYLEIGH_U_MAX) {  /* never: the slew limit only moves v towards u_last, within U_MAX */
-            v = TWO_DOF_RAYLEIGH_U_MAX;
-        } else if (v < -TWO_DOF_RAYLEIGH_U_MAX) {
-            v = -TWO_DOF_RAYLEIGH_U_MAX;
-        } else {
-            /* within the output limit */
         }
         u[i] = v;
         s->u_last[i] = v;
