@@ -76,7 +76,8 @@
  *   constant 4 s each, from 0 at init and engage); a running mean with
  *   |mean| > TWO_DOF_RAYLEIGH_OFFSET_MAX_<i> (> 0) while some |last u| >= TWO_DOF_RAYLEIGH_STUCK_FORCE raises
  *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
- * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT.
+ * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT, and so does a state that is not
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted).
  * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= TWO_DOF_RAYLEIGH_U_MAX and |u[i] - last u[i]| <= TWO_DOF_RAYLEIGH_DU_MAX per sample (SATURATED).
