@@ -343,9 +343,9 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
         z_in[i] = s->z_good[i];
     }
     if (stuck) {
-        return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_STUCK);
+        status |= PHYSICAL_LOAD_STATUS_SENSOR_STUCK;
     }
-    if (fault) {
+    if (stuck || fault) {  /* one latch for both (a smaller step) */
         return physical_load_latch(s, u, status);
     }
     if (s->soft >= PHYSICAL_LOAD_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */

@@ -333,9 +333,9 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
         z_in[i] = s->z_good[i];
     }
     if (stuck) {
-        return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_STUCK);
+        status |= THESIS_FIG33_STATUS_SENSOR_STUCK;
     }
-    if (fault) {
+    if (stuck || fault) {  /* one latch for both (a smaller step) */
         return thesis_fig33_latch(s, u, status);
     }
     if (s->soft >= THESIS_FIG33_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */

@@ -370,9 +370,9 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
         z_in[i] = s->z_good[i];
     }
     if (stuck) {
-        return thesis_fig34_latch(s, u, status | THESIS_FIG34_STATUS_SENSOR_STUCK);
+        status |= THESIS_FIG34_STATUS_SENSOR_STUCK;
     }
-    if (fault) {
+    if (stuck || fault) {  /* one latch for both (a smaller step) */
         return thesis_fig34_latch(s, u, status);
     }
     if (s->soft >= THESIS_FIG34_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */

@@ -350,9 +350,9 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
         z_in[i] = s->z_good[i];
     }
     if (stuck) {
-        return thesis_sec26_latch(s, u, status | THESIS_SEC26_STATUS_SENSOR_STUCK);
+        status |= THESIS_SEC26_STATUS_SENSOR_STUCK;
     }
-    if (fault) {
+    if (stuck || fault) {  /* one latch for both (a smaller step) */
         return thesis_sec26_latch(s, u, status);
     }
     if (s->soft >= THESIS_SEC26_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */

@@ -527,9 +527,9 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
         z_in[i] = s->z_good[i];
     }
     if (stuck) {
-        return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_STUCK);
+        status |= TWO_DOF_RAYLEIGH_STATUS_SENSOR_STUCK;
     }
-    if (fault) {
+    if (stuck || fault) {  /* one latch for both (a smaller step) */
         return two_dof_rayleigh_latch(s, u, status);
     }
     if (s->soft >= TWO_DOF_RAYLEIGH_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
