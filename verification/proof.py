@@ -5,9 +5,10 @@
 ``<name>_step`` with every input any value of the real type in [-1e30, 1e30] (and, with ``nonfinite``,
 NaN or either infinity, analysed with ``-warn-special-float none`` so that those values flow through the
 step instead of stopping the analysis), and after every step the assertion ``output_bounded``
-(``-U_MAX <= u[i] <= U_MAX``); with ``libm_contracts`` the harness also gives ``tanh``/``tanhf``, which
-Frama-C 25's libc leaves without a specification, the contract of :data:`CONTRACTS` (an assumption the result
-lists).  :func:`analyse` runs ``frama-c -eva`` on any C files in a temporary
+(``-U_MAX <= u[i] <= U_MAX``).  ``tanh``/``tanhf``, which Frama-C 25's libc leaves without a specification,
+gets its contract from the generated C itself (``#ifdef __FRAMAC__``, :func:`source_contracts`); with
+``libm_contracts`` the harness gives one the C does not give itself the contract of :data:`CONTRACTS` (either
+is an assumption the result lists).  :func:`analyse` runs ``frama-c -eva`` on any C files in a temporary
 directory, with a timeout, and reads the analysis back from Frama-C's own reports (``-report-csv`` for the
 properties and the alarms, the log for the libc specifications used and the summary): a
 :class:`ProofResult`.  Without ``frama-c`` on ``PATH`` the result says so (``available`` False); a caller
