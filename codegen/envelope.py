@@ -486,7 +486,8 @@ def derive_envelope(cont: ContinuousController, settings: CodegenSettings, u_max
     ------
     SpecError
         An override of the wrong length, a design orbit without motion (no default), or state bounds that do not
-        contain the initial state (the step limits the state it evaluates to them, ``controller.c.j2``).
+        contain the initial state (the step latches FAULT on a state outside them before it evaluates it,
+        ``controller.c.j2``).
     """
     d = _Derivation(cont, settings, u_max, rho, label, substeps)
     d.need_orbit()
