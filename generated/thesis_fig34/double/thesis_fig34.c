@@ -6,6 +6,32 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+/* v limited to [-lim, lim] by comparisons (NaN passes).  Where the step uses it, v is within the limit but for
+   inputs out of range: the limit makes the bound explicit for a static analysis (Frama-C's EVA is not relational
+   and widens the state between steps, docs/c_api.md, Proof) and changes no value the step computes. */
+static thesis_fig34_real thesis_fig34_limit(thesis_fig34_real v, thesis_fig34_real lim)
+{
+    thesis_fig34_real r = v;
+    if (v > lim) {
+        r = lim;
+    } else if (v < -lim) {
+        r = -lim;
+    } else {
+        /* within the limit */
+    }
+    return r;
+}
+
+/* v if finite, else 0 (a function: Frama-C's EVA follows its isfinite test on each call separately). */
+static thesis_fig34_real thesis_fig34_finite(thesis_fig34_real v)
+{
+    thesis_fig34_real r = 0.0;
+    if (isfinite(v) != 0) {
+        r = v;
+    }
+    return r;
+}
+
 /* (x_next, u) = step(x, z): the CasADi SX Function thesis_fig34_step, 172 instructions
    (150 operations), one statement each, in CasADi's order. */
 static void thesis_fig34_eval(const thesis_fig34_real *x, const thesis_fig34_real *z,
@@ -286,6 +312,9 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return THESIS_FIG34_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < THESIS_FIG34_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
+        s->u_last[i] = thesis_fig34_limit(s->u_last[i], THESIS_FIG34_U_MAX);
+    }
     if (s->fault != 0) {
         thesis_fig34_ramp(s, u);
         return THESIS_FIG34_STATUS_FAULT;
@@ -297,10 +326,12 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     }
     /* input screening: not finite, out of range or jumped -> the last accepted value is held */
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
-        bool ok = (isfinite(z[i]) != 0) && (fabs(z[i]) <= z_max[i]);
+        /* zi: z[i] made finite and limited to its range, by comparisons a static analysis follows */
+        thesis_fig34_real zi = thesis_fig34_limit(thesis_fig34_finite(z[i]), z_max[i]);
+        bool ok = (fabs(zi - z[i]) <= 0.0);  /* z[i] finite and within its range: zi is z[i] */
         bool reseed = false;
         if (ok && (THESIS_FIG34_STUCK_LIMIT > 0)) {  /* stuck: the same sample again, counted from a force */
-            if ((s->valid[i] != 0) && (fabs(z[i] - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
+            if ((s->valid[i] != 0) && (fabs(zi - s->z_prev[i]) <= 0.0) && (force_on || (s->stuck[i] > 0))) {
                 if (s->stuck[i] < THESIS_FIG34_STUCK_LIMIT) {
                     ++s->stuck[i];
                 } else {
@@ -311,14 +342,14 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
             }
         }
         if (ok) {
-            s->z_prev[i] = z[i];
+            s->z_prev[i] = zi;
         }
         if (ok && (s->valid[i] != 0)) {
-            ok = (fabs(z[i] - s->z_good[i]) <= ((dz_max[i] * ((thesis_fig34_real)s->held[i] + 1.0)) + dz_noise[i]));
+            ok = (fabs(zi - s->z_good[i]) <= ((dz_max[i] * ((thesis_fig34_real)s->held[i] + 1.0)) + dz_noise[i]));
             reseed = (!ok) && (s->valid[i] < THESIS_FIG34_CONFIRM);
         }
         if (ok) {
-            s->z_good[i] = z[i];
+            s->z_good[i] = zi;
             s->held[i] = 0;
             if (s->valid[i] < THESIS_FIG34_CONFIRM) {
                 ++s->valid[i];
@@ -327,7 +358,7 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
             /* rejected; while the reference is not confirmed (valid < CONFIRM) the sample re-seeds it */
             status |= THESIS_FIG34_STATUS_INPUT_REJECTED;
             if (reseed) {
-                s->z_good[i] = z[i];
+                s->z_good[i] = zi;
                 s->valid[i] = 1;
             }
             if (s->held[i] < THESIS_FIG34_REJECT_LIMIT) {
@@ -339,16 +370,19 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
         z_in[i] = s->z_good[i];
     }
     if (stuck) {
-        return thesis_fig34_latch(s, u, status | THESIS_FIG34_STATUS_SENSOR_STUCK);
+        status |= THESIS_FIG34_STATUS_SENSOR_STUCK;
     }
-    if (fault) {
+    if (stuck || fault) {  /* one latch for both (a smaller step) */
         return thesis_fig34_latch(s, u, status);
     }
     if (s->soft >= THESIS_FIG34_OFFSET_ARM) {  /* the offset test, OFFSET_ARM samples after init or engage */
         for (i = 0; i < THESIS_FIG34_NZ; ++i) {
             if (offset_max[i] > 0.0) {  /* two first-order stages: the running mean of z[i] */
-                s->z_lp[i] = s->z_lp[i] + (THESIS_FIG34_OFFSET_RATE * (z_in[i] - s->z_lp[i]));
-                s->z_mean[i] = s->z_mean[i] + (THESIS_FIG34_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i]));
+                /* each stage a mean of values within +-z_max[i]: never at the limit 2 z_max[i] */
+                s->z_lp[i] = thesis_fig34_limit(s->z_lp[i] + (THESIS_FIG34_OFFSET_RATE * (z_in[i] - s->z_lp[i])),
+                    z_max[i] + z_max[i]);
+                s->z_mean[i] = thesis_fig34_limit(s->z_mean[i] + (THESIS_FIG34_OFFSET_RATE * (s->z_lp[i] - s->z_mean[i])),
+                    z_max[i] + z_max[i]);
                 if (fabs(s->z_mean[i]) > offset_max[i]) {
                     offset = true;
                 }
@@ -358,10 +392,19 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
     if (offset) {
         return thesis_fig34_latch(s, u, status | THESIS_FIG34_STATUS_SENSOR_OFFSET);
     }
+    for (i = 0; i < THESIS_FIG34_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
+        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
+            return thesis_fig34_latch(s, u, status);
+        }
+    }
     thesis_fig34_eval(s->x, z_in, x_next, u_raw);
-    for (i = 0; i < THESIS_FIG34_NX; ++i) {
-        if (isfinite(x_next[i]) == 0) {
-            status |= THESIS_FIG34_STATUS_NONFINITE_STATE;
+    for (i = 0; i < THESIS_FIG34_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
+        if (!(fabs(x_next[i]) <= x_max[i])) {
+            if (isfinite(x_next[i]) == 0) {
+                status |= THESIS_FIG34_STATUS_NONFINITE_STATE;
+            } else {
+                fault = true;
+            }
         }
     }
     for (i = 0; i < THESIS_FIG34_NZ; ++i) {
@@ -376,11 +419,6 @@ int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_
             s->u_last[i] = 0.0;
         }
         return status;
-    }
-    for (i = 0; i < THESIS_FIG34_NX; ++i) {
-        if (!(fabs(x_next[i]) <= x_max[i])) {
-            fault = true;
-        }
     }
     if (fault) {
         return thesis_fig34_latch(s, u, status);
