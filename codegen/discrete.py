@@ -363,8 +363,13 @@ class DiscreteController:
         bits, env = STATUS_BITS, self.envelope
         s = state.copy()
         z = np.asarray(z, dtype=float).reshape(self.nz)
+        x = np.clip(np.where(np.isfinite(s.x), s.x, 0.0), -env.x_max, env.x_max)  # the C's limit(finite(x))
+        corrupt = not np.array_equal(x, s.x)  # a state the step never stores: brought within its bounds, FAULT
+        s.x = x
         if s.fault:
             return s, self._ramp(s), bits["FAULT"]
+        if corrupt:
+            return self._latch(s, 0)
         force_on = s.u_last is not None and bool((np.abs(s.u_last) >= env.stuck_force).any())  # from the last output
         status, fault, stuck, z_in = self._screen(s, z, force_on)
         if stuck:
@@ -374,8 +379,6 @@ class DiscreteController:
         gate = force_on or not self.offset_needs_force
         if s.soft >= env.offset_arm and self._offset(s, z_in) and gate:
             return self._latch(s, status | bits["SENSOR_OFFSET"])
-        if not (np.abs(s.x) <= env.x_max).all():  # a state the step never stores (not finite, out of its bounds)
-            return self._latch(s, status)
         xn, u = self.evaluate_step(s.x, z_in)
         if not all(map(math.isfinite, xn)):
             status |= bits["NONFINITE_STATE"]

@@ -189,13 +189,22 @@ def _envelope_context(dc: DiscreteController, NAME: str) -> dict:
     for line in lines:  # the header's comment: lines of at most ~100 characters, continuations indented
         wrapped += textwrap.wrap(line, width=92, subsequent_indent="  ", break_long_words=False,
                                  break_on_hyphens=False)
-    return dict(envelope_macros=macros, z_max_refs=refs["Z_MAX"], dz_max_refs=refs["DZ_MAX"],
+    return dict(envelope_macros=macros, acsl_x_max=[acsl_exact(v, real) for v in env.x_max],
+                z_max_refs=refs["Z_MAX"], dz_max_refs=refs["DZ_MAX"],
                 dz_noise_refs=refs["DZ_NOISE"], offset_max_refs=refs["OFFSET_MAX"],
                 offset_rate=c_literal(env.offset_rate, real, "offset_rate"), offset_arm=env.offset_arm,
                 x_max_refs=refs["X_MAX"], envelope_lines=wrapped,
                 du_max=c_literal(env.du_max, real, "du_max"), reject_limit=env.reject_limit,
                 confirm=CONFIRM, stuck_limit=env.stuck_limit, stuck_force=c_literal(env.stuck_force, real, "stuck_force"),
                 fault_ramp=env.fault_ramp, fault_ramp_s=repr(env.fault_ramp_s), offset_time=f"{env.offset_time:.6g}")
+
+
+def acsl_exact(value: float, real: str) -> str:
+    """The exact value of the C constant :func:`~cpgdesign.codegen.emit.c_literal` emits for ``value``, as a hexadecimal
+    literal (``0x1.ff9592p-3``): in the header's ACSL contracts a bound is a real number, and a decimal is not the
+    constant the C compares with (nor is a cast of it, which Frama-C's EVA evaluates as an interval)."""
+    exact = float(np.float32(value)) if real == "float" else float(value)
+    return exact.hex()
 
 
 def _engage_text(dc: DiscreteController) -> str:
@@ -223,7 +232,8 @@ def _render(dc: DiscreteController, ctx: dict) -> dict[str, str]:
         ctx,
         name=dc.name, NAME=NAME, real=real, controller=dc.controller, description=dc.continuous.description,
         dt=c_literal(dc.dt, real, "--dt"), dt_text=repr(dc.dt), nx=dc.nx, nz=dc.nz, substeps=dc.substeps,
-        u_max=c_literal(dc.u_max, real, "u_max"), zero=c_literal(0.0, real), one=c_literal(1.0, real),
+        u_max=c_literal(dc.u_max, real, "u_max"), acsl_u_max=acsl_exact(dc.u_max, real), zero=c_literal(0.0, real),
+        one=c_literal(1.0, real),
         status_bits=list(STATUS_BITS.items()), state_names=list(dc.state_names),
         param_lines=_param_lines(dc.continuous.description, real),
         state_fields=_state_fields(dc.name, NAME, dc), fabs="fabs" if real == "double" else "fabsf",

@@ -358,11 +358,13 @@ def test_state_outside_its_bounds_latches_fault_and_ramps_the_force_to_zero(host
     N = env.fault_ramp_samples
     assert N * c.manifest.dt == pytest.approx(env.fault_ramp_s, abs=c.manifest.dt / 2)  # the configured time
     us, sts = [], []
+    held = x.copy()
+    held[0] = env.x_max[0]  # brought within its bound by the first step (the header's contract), then frozen
     for _ in range(N + 10):
         u, st = c.step(z)
         us.append(u)
         sts.append(st)
-        assert np.array_equal(c.state(), c.as_real(x))  # frozen
+        assert np.array_equal(c.state(), c.as_real(held))  # frozen
     us = np.array(us)
     assert all(s == FAULT for s in sts)
     # the ramp: linear from the last output to 0 over N samples, u_j = u_last (N - 1 - j) / N

@@ -75,7 +75,8 @@
  *   |mean| > PHYSICAL_LOAD_OFFSET_MAX_<i> (> 0) while some |last u| >= PHYSICAL_LOAD_STUCK_FORCE raises
  *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > PHYSICAL_LOAD_X_MAX_<j> raises FAULT, and so does a state that is not
- *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted).
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); that
+ *   state is first brought within them (a value not finite set to 0, another limited to +-X_MAX_<j>).
  * FAULT is latched until physical_load_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over PHYSICAL_LOAD_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= PHYSICAL_LOAD_U_MAX and |u[i] - last u[i]| <= PHYSICAL_LOAD_DU_MAX per sample (SATURATED).
@@ -164,13 +165,65 @@ typedef struct {
     physical_load_real z_mean[PHYSICAL_LOAD_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } physical_load_state;
 
+/* The ACSL contracts (Frama-C's specification language) of the three functions: checked on every input by
+   cpgdesign verify GENDIR --target frama-c (docs/c_api.md, section Proof); comments to a C compiler.  A bound
+   is the exact value of the C constant (<NAME>_U_MAX, <NAME>_X_MAX_<j>) in hexadecimal: ACSL's numbers are real. */
+
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
+/*@ requires s == \null || \valid(s);
+  @ assigns *s;
+  @ behavior given:
+  @   assumes s != \null;
+  @   ensures s->fault == 0;
+  @   ensures -0x1.ff9591cd1c7dep-3 <= s->x[0] <= 0x1.ff9591cd1c7dep-3;
+  @   ensures -0x1.ff9591cd1c7dep-3 <= s->x[1] <= 0x1.ff9591cd1c7dep-3;
+  @   ensures -0x1.d82b40f66a551p+0 <= s->x[2] <= 0x1.d82b40f66a551p+0;
+  @   ensures -0x1.d82b40f66a551p+0 <= s->x[3] <= 0x1.d82b40f66a551p+0;
+  @ behavior null:
+  @   assumes s == \null;
+  @   assigns \nothing;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 void physical_load_init(physical_load_state *s);
 
 /* Switch-on: the force is enabled from the next step (see above; no effect while FAULT is latched). */
+/*@ requires s == \null || \valid(s);
+  @ assigns *s;
+  @ behavior running:
+  @   assumes s != \null && s->fault == 0;
+  @ behavior latched:
+  @   assumes s != \null && s->fault != 0;
+  @   assigns \nothing;
+  @ behavior null:
+  @   assumes s == \null;
+  @   assigns \nothing;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 void physical_load_engage(physical_load_state *s);
 
 /* One sample: read z[PHYSICAL_LOAD_NZ], write u[PHYSICAL_LOAD_NZ], advance s; returns the status bits. */
+/*@ requires s == \null || \valid(s);
+  @ requires z == \null || \valid_read(z + (0 .. PHYSICAL_LOAD_NZ - 1));
+  @ requires u == \null || \valid(u + (0 .. PHYSICAL_LOAD_NZ - 1));
+  @ assigns *s, u[0 .. PHYSICAL_LOAD_NZ - 1];
+  @ behavior given:
+  @   assumes s != \null && z != \null && u != \null;
+  @   requires \separated(s, z + (0 .. PHYSICAL_LOAD_NZ - 1), u + (0 .. PHYSICAL_LOAD_NZ - 1));
+  @   ensures \forall integer i; 0 <= i < PHYSICAL_LOAD_NZ ==> \is_finite(u[i]) && -0x1.ed7e5c91d14e4p+5 <= u[i] <= 0x1.ed7e5c91d14e4p+5;
+  @   ensures -0x1.ff9591cd1c7dep-3 <= s->x[0] <= 0x1.ff9591cd1c7dep-3;
+  @   ensures -0x1.ff9591cd1c7dep-3 <= s->x[1] <= 0x1.ff9591cd1c7dep-3;
+  @   ensures -0x1.d82b40f66a551p+0 <= s->x[2] <= 0x1.d82b40f66a551p+0;
+  @   ensures -0x1.d82b40f66a551p+0 <= s->x[3] <= 0x1.d82b40f66a551p+0;
+  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @ behavior null:
+  @   assumes s == \null || z == \null || u == \null;
+  @   assigns \nothing;
+  @   ensures \result == PHYSICAL_LOAD_STATUS_BAD_ARGUMENT;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 int physical_load_step(physical_load_state *s, const physical_load_real *z, physical_load_real *u);
 
 #ifdef __cplusplus

@@ -285,12 +285,24 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return PHYSICAL_LOAD_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
+        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is brought within
+           its bounds and latches FAULT below; the state is then within them on every path (the contract) */
+        physical_load_real xi = physical_load_limit(physical_load_finite(s->x[i]), x_max[i]);
+        if (!(fabsf(xi - s->x[i]) <= 0.0f)) {
+            fault = true;
+        }
+        s->x[i] = xi;
+    }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
         s->u_last[i] = physical_load_limit(s->u_last[i], PHYSICAL_LOAD_U_MAX);
     }
     if (s->fault != 0) {
         physical_load_ramp(s, u);
         return PHYSICAL_LOAD_STATUS_FAULT;
+    }
+    if (fault) {
+        return physical_load_latch(s, u, status);
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {  /* the stuck test's "force on": from the last output */
         if (fabsf(s->u_last[i]) >= PHYSICAL_LOAD_STUCK_FORCE) {
@@ -365,11 +377,6 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if (offset) {
         return physical_load_latch(s, u, status | PHYSICAL_LOAD_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
-        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
-            return physical_load_latch(s, u, status);
-        }
-    }
     physical_load_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
         if (!(fabsf(x_next[i]) <= x_max[i])) {
@@ -396,8 +403,8 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
     if (fault) {
         return physical_load_latch(s, u, status);
     }
-    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-        s->x[i] = x_next[i];
+    for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {  /* within its bounds (checked above): the limit states it for the analysis */
+        s->x[i] = physical_load_limit(x_next[i], x_max[i]);
     }
     /* soft start: the force times 1 - exp(-soft x SOFT_START_RATE) for the first SOFT_START samples after init */
     if (s->soft < PHYSICAL_LOAD_SOFT_START) {

@@ -275,12 +275,24 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return THESIS_FIG33_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {
+        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is brought within
+           its bounds and latches FAULT below; the state is then within them on every path (the contract) */
+        thesis_fig33_real xi = thesis_fig33_limit(thesis_fig33_finite(s->x[i]), x_max[i]);
+        if (!(fabsf(xi - s->x[i]) <= 0.0f)) {
+            fault = true;
+        }
+        s->x[i] = xi;
+    }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
         s->u_last[i] = thesis_fig33_limit(s->u_last[i], THESIS_FIG33_U_MAX);
     }
     if (s->fault != 0) {
         thesis_fig33_ramp(s, u);
         return THESIS_FIG33_STATUS_FAULT;
+    }
+    if (fault) {
+        return thesis_fig33_latch(s, u, status);
     }
     for (i = 0; i < THESIS_FIG33_NZ; ++i) {  /* the stuck test's "force on": from the last output */
         if (fabsf(s->u_last[i]) >= THESIS_FIG33_STUCK_FORCE) {
@@ -355,11 +367,6 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if (offset) {
         return thesis_fig33_latch(s, u, status | THESIS_FIG33_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
-        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
-            return thesis_fig33_latch(s, u, status);
-        }
-    }
     thesis_fig33_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
         if (!(fabsf(x_next[i]) <= x_max[i])) {
@@ -386,8 +393,8 @@ int thesis_fig33_step(thesis_fig33_state *s, const thesis_fig33_real *z, thesis_
     if (fault) {
         return thesis_fig33_latch(s, u, status);
     }
-    for (i = 0; i < THESIS_FIG33_NX; ++i) {
-        s->x[i] = x_next[i];
+    for (i = 0; i < THESIS_FIG33_NX; ++i) {  /* within its bounds (checked above): the limit states it for the analysis */
+        s->x[i] = thesis_fig33_limit(x_next[i], x_max[i]);
     }
     if (s->soft < THESIS_FIG33_OFFSET_ARM) {  /* the clock of the soft start and of the offset test's arming */
         ++s->soft;

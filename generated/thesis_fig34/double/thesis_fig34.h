@@ -73,7 +73,8 @@
  *   constant 3.33333 s each, from 0 at init and engage); a running mean with
  *   |mean| > THESIS_FIG34_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
  * State bounds: a new state with |x[j]| > THESIS_FIG34_X_MAX_<j> raises FAULT, and so does a state that is not
- *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted).
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); that
+ *   state is first brought within them (a value not finite set to 0, another limited to +-X_MAX_<j>).
  * FAULT is latched until thesis_fig34_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_FIG34_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= THESIS_FIG34_U_MAX and |u[i] - last u[i]| <= THESIS_FIG34_DU_MAX per sample (SATURATED).
@@ -166,13 +167,69 @@ typedef struct {
     thesis_fig34_real z_mean[THESIS_FIG34_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } thesis_fig34_state;
 
+/* The ACSL contracts (Frama-C's specification language) of the three functions: checked on every input by
+   cpgdesign verify GENDIR --target frama-c (docs/c_api.md, section Proof); comments to a C compiler.  A bound
+   is the exact value of the C constant (<NAME>_U_MAX, <NAME>_X_MAX_<j>) in hexadecimal: ACSL's numbers are real. */
+
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
+/*@ requires s == \null || \valid(s);
+  @ assigns *s;
+  @ behavior given:
+  @   assumes s != \null;
+  @   ensures s->fault == 0;
+  @   ensures -0x1.8000000000000p+2 <= s->x[0] <= 0x1.8000000000000p+2;
+  @   ensures -0x1.8000000000000p+2 <= s->x[1] <= 0x1.8000000000000p+2;
+  @   ensures -0x1.2000000000000p+4 <= s->x[2] <= 0x1.2000000000000p+4;
+  @   ensures -0x1.8000000000000p+3 <= s->x[3] <= 0x1.8000000000000p+3;
+  @   ensures -0x1.8000000000000p+2 <= s->x[4] <= 0x1.8000000000000p+2;
+  @   ensures -0x1.8000000000000p+2 <= s->x[5] <= 0x1.8000000000000p+2;
+  @ behavior null:
+  @   assumes s == \null;
+  @   assigns \nothing;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 void thesis_fig34_init(thesis_fig34_state *s);
 
 /* Switch-on: the force is enabled from the next step (see above; no effect while FAULT is latched). */
+/*@ requires s == \null || \valid(s);
+  @ assigns *s;
+  @ behavior running:
+  @   assumes s != \null && s->fault == 0;
+  @ behavior latched:
+  @   assumes s != \null && s->fault != 0;
+  @   assigns \nothing;
+  @ behavior null:
+  @   assumes s == \null;
+  @   assigns \nothing;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 void thesis_fig34_engage(thesis_fig34_state *s);
 
 /* One sample: read z[THESIS_FIG34_NZ], write u[THESIS_FIG34_NZ], advance s; returns the status bits. */
+/*@ requires s == \null || \valid(s);
+  @ requires z == \null || \valid_read(z + (0 .. THESIS_FIG34_NZ - 1));
+  @ requires u == \null || \valid(u + (0 .. THESIS_FIG34_NZ - 1));
+  @ assigns *s, u[0 .. THESIS_FIG34_NZ - 1];
+  @ behavior given:
+  @   assumes s != \null && z != \null && u != \null;
+  @   requires \separated(s, z + (0 .. THESIS_FIG34_NZ - 1), u + (0 .. THESIS_FIG34_NZ - 1));
+  @   ensures \forall integer i; 0 <= i < THESIS_FIG34_NZ ==> \is_finite(u[i]) && -0x1.8000000000000p+3 <= u[i] <= 0x1.8000000000000p+3;
+  @   ensures -0x1.8000000000000p+2 <= s->x[0] <= 0x1.8000000000000p+2;
+  @   ensures -0x1.8000000000000p+2 <= s->x[1] <= 0x1.8000000000000p+2;
+  @   ensures -0x1.2000000000000p+4 <= s->x[2] <= 0x1.2000000000000p+4;
+  @   ensures -0x1.8000000000000p+3 <= s->x[3] <= 0x1.8000000000000p+3;
+  @   ensures -0x1.8000000000000p+2 <= s->x[4] <= 0x1.8000000000000p+2;
+  @   ensures -0x1.8000000000000p+2 <= s->x[5] <= 0x1.8000000000000p+2;
+  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @ behavior null:
+  @   assumes s == \null || z == \null || u == \null;
+  @   assigns \nothing;
+  @   ensures \result == THESIS_FIG34_STATUS_BAD_ARGUMENT;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 int thesis_fig34_step(thesis_fig34_state *s, const thesis_fig34_real *z, thesis_fig34_real *u);
 
 #ifdef __cplusplus

@@ -292,12 +292,24 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return THESIS_SEC26_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {
+        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is brought within
+           its bounds and latches FAULT below; the state is then within them on every path (the contract) */
+        thesis_sec26_real xi = thesis_sec26_limit(thesis_sec26_finite(s->x[i]), x_max[i]);
+        if (!(fabsf(xi - s->x[i]) <= 0.0f)) {
+            fault = true;
+        }
+        s->x[i] = xi;
+    }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
         s->u_last[i] = thesis_sec26_limit(s->u_last[i], THESIS_SEC26_U_MAX);
     }
     if (s->fault != 0) {
         thesis_sec26_ramp(s, u);
         return THESIS_SEC26_STATUS_FAULT;
+    }
+    if (fault) {
+        return thesis_sec26_latch(s, u, status);
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {  /* the stuck test's "force on": from the last output */
         if (fabsf(s->u_last[i]) >= THESIS_SEC26_STUCK_FORCE) {
@@ -372,11 +384,6 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     if (offset) {
         return thesis_sec26_latch(s, u, status | THESIS_SEC26_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < THESIS_SEC26_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
-        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
-            return thesis_sec26_latch(s, u, status);
-        }
-    }
     thesis_sec26_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < THESIS_SEC26_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
         if (!(fabsf(x_next[i]) <= x_max[i])) {
@@ -403,8 +410,8 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
     if (fault) {
         return thesis_sec26_latch(s, u, status);
     }
-    for (i = 0; i < THESIS_SEC26_NX; ++i) {
-        s->x[i] = x_next[i];
+    for (i = 0; i < THESIS_SEC26_NX; ++i) {  /* within its bounds (checked above): the limit states it for the analysis */
+        s->x[i] = thesis_sec26_limit(x_next[i], x_max[i]);
     }
     /* soft start: the force times 1 - exp(-soft x SOFT_START_RATE) for the first SOFT_START samples after init */
     if (s->soft < THESIS_SEC26_SOFT_START) {

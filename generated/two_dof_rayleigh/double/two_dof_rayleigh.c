@@ -469,12 +469,24 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if ((s == NULL) || (z == NULL) || (u == NULL)) {
         return TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT;
     }
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
+        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is brought within
+           its bounds and latches FAULT below; the state is then within them on every path (the contract) */
+        two_dof_rayleigh_real xi = two_dof_rayleigh_limit(two_dof_rayleigh_finite(s->x[i]), x_max[i]);
+        if (!(fabs(xi - s->x[i]) <= 0.0)) {
+            fault = true;
+        }
+        s->x[i] = xi;
+    }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
         s->u_last[i] = two_dof_rayleigh_limit(s->u_last[i], TWO_DOF_RAYLEIGH_U_MAX);
     }
     if (s->fault != 0) {
         two_dof_rayleigh_ramp(s, u);
         return TWO_DOF_RAYLEIGH_STATUS_FAULT;
+    }
+    if (fault) {
+        return two_dof_rayleigh_latch(s, u, status);
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {  /* the stuck test's "force on": from the last output */
         if (fabs(s->u_last[i]) >= TWO_DOF_RAYLEIGH_STUCK_FORCE) {
@@ -549,11 +561,6 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if (offset) {
         return two_dof_rayleigh_latch(s, u, status | TWO_DOF_RAYLEIGH_STATUS_SENSOR_OFFSET);
     }
-    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* a state the step never stores (non-finite, out of its bounds): FAULT */
-        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
-            return two_dof_rayleigh_latch(s, u, status);
-        }
-    }
     two_dof_rayleigh_eval(s->x, z_in, x_next, u_raw);
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* a new state out of its bounds: FAULT, unless some value is not finite */
         if (!(fabs(x_next[i]) <= x_max[i])) {
@@ -580,8 +587,8 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
     if (fault) {
         return two_dof_rayleigh_latch(s, u, status);
     }
-    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-        s->x[i] = x_next[i];
+    for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {  /* within its bounds (checked above): the limit states it for the analysis */
+        s->x[i] = two_dof_rayleigh_limit(x_next[i], x_max[i]);
     }
     /* soft start: the force times 1 - exp(-soft x SOFT_START_RATE) for the first SOFT_START samples after init */
     if (s->soft < TWO_DOF_RAYLEIGH_SOFT_START) {

@@ -77,7 +77,8 @@
  *   |mean| > TWO_DOF_RAYLEIGH_OFFSET_MAX_<i> (> 0) while some |last u| >= TWO_DOF_RAYLEIGH_STUCK_FORCE raises
  *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT, and so does a state that is not
- *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted).
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); that
+ *   state is first brought within them (a value not finite set to 0, another limited to +-X_MAX_<j>).
  * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= TWO_DOF_RAYLEIGH_U_MAX and |u[i] - last u[i]| <= TWO_DOF_RAYLEIGH_DU_MAX per sample (SATURATED).
@@ -174,13 +175,73 @@ typedef struct {
     two_dof_rayleigh_real z_mean[TWO_DOF_RAYLEIGH_NZ];  /* second stage: the running mean of z[i] the offset test bounds */
 } two_dof_rayleigh_state;
 
+/* The ACSL contracts (Frama-C's specification language) of the three functions: checked on every input by
+   cpgdesign verify GENDIR --target frama-c (docs/c_api.md, section Proof); comments to a C compiler.  A bound
+   is the exact value of the C constant (<NAME>_U_MAX, <NAME>_X_MAX_<j>) in hexadecimal: ACSL's numbers are real. */
+
 /* Set the design's initial state and clear the envelope's memory and FAULT (see above). */
+/*@ requires s == \null || \valid(s);
+  @ assigns *s;
+  @ behavior given:
+  @   assumes s != \null;
+  @   ensures s->fault == 0;
+  @   ensures -0x1.9a77600000000p-1 <= s->x[0] <= 0x1.9a77600000000p-1;
+  @   ensures -0x1.9a77600000000p-1 <= s->x[1] <= 0x1.9a77600000000p-1;
+  @   ensures -0x1.0895c00000000p+1 <= s->x[2] <= 0x1.0895c00000000p+1;
+  @   ensures -0x1.0895c00000000p+1 <= s->x[3] <= 0x1.0895c00000000p+1;
+  @   ensures -0x1.f7d3700000000p-1 <= s->x[4] <= 0x1.f7d3700000000p-1;
+  @   ensures -0x1.f7d3700000000p-1 <= s->x[5] <= 0x1.f7d3700000000p-1;
+  @   ensures -0x1.44c3a00000000p+1 <= s->x[6] <= 0x1.44c3a00000000p+1;
+  @   ensures -0x1.44c3a00000000p+1 <= s->x[7] <= 0x1.44c3a00000000p+1;
+  @ behavior null:
+  @   assumes s == \null;
+  @   assigns \nothing;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 void two_dof_rayleigh_init(two_dof_rayleigh_state *s);
 
 /* Switch-on: the force is enabled from the next step (see above; no effect while FAULT is latched). */
+/*@ requires s == \null || \valid(s);
+  @ assigns *s;
+  @ behavior running:
+  @   assumes s != \null && s->fault == 0;
+  @ behavior latched:
+  @   assumes s != \null && s->fault != 0;
+  @   assigns \nothing;
+  @ behavior null:
+  @   assumes s == \null;
+  @   assigns \nothing;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 void two_dof_rayleigh_engage(two_dof_rayleigh_state *s);
 
 /* One sample: read z[TWO_DOF_RAYLEIGH_NZ], write u[TWO_DOF_RAYLEIGH_NZ], advance s; returns the status bits. */
+/*@ requires s == \null || \valid(s);
+  @ requires z == \null || \valid_read(z + (0 .. TWO_DOF_RAYLEIGH_NZ - 1));
+  @ requires u == \null || \valid(u + (0 .. TWO_DOF_RAYLEIGH_NZ - 1));
+  @ assigns *s, u[0 .. TWO_DOF_RAYLEIGH_NZ - 1];
+  @ behavior given:
+  @   assumes s != \null && z != \null && u != \null;
+  @   requires \separated(s, z + (0 .. TWO_DOF_RAYLEIGH_NZ - 1), u + (0 .. TWO_DOF_RAYLEIGH_NZ - 1));
+  @   ensures \forall integer i; 0 <= i < TWO_DOF_RAYLEIGH_NZ ==> \is_finite(u[i]) && -0x1.bb36500000000p+2 <= u[i] <= 0x1.bb36500000000p+2;
+  @   ensures -0x1.9a77600000000p-1 <= s->x[0] <= 0x1.9a77600000000p-1;
+  @   ensures -0x1.9a77600000000p-1 <= s->x[1] <= 0x1.9a77600000000p-1;
+  @   ensures -0x1.0895c00000000p+1 <= s->x[2] <= 0x1.0895c00000000p+1;
+  @   ensures -0x1.0895c00000000p+1 <= s->x[3] <= 0x1.0895c00000000p+1;
+  @   ensures -0x1.f7d3700000000p-1 <= s->x[4] <= 0x1.f7d3700000000p-1;
+  @   ensures -0x1.f7d3700000000p-1 <= s->x[5] <= 0x1.f7d3700000000p-1;
+  @   ensures -0x1.44c3a00000000p+1 <= s->x[6] <= 0x1.44c3a00000000p+1;
+  @   ensures -0x1.44c3a00000000p+1 <= s->x[7] <= 0x1.44c3a00000000p+1;
+  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @ behavior null:
+  @   assumes s == \null || z == \null || u == \null;
+  @   assigns \nothing;
+  @   ensures \result == TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT;
+  @ complete behaviors;
+  @ disjoint behaviors;
+  @*/
 int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real *z, two_dof_rayleigh_real *u);
 
 #ifdef __cplusplus
