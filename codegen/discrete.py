@@ -363,9 +363,9 @@ class DiscreteController:
         bits, env = STATUS_BITS, self.envelope
         s = state.copy()
         z = np.asarray(z, dtype=float).reshape(self.nz)
-        x = np.clip(np.where(np.isfinite(s.x), s.x, 0.0), -env.x_max, env.x_max)  # the C's limit(finite(x))
-        corrupt = not np.array_equal(x, s.x)  # a state the step never stores: brought within its bounds, FAULT
-        s.x = x
+        bad = ~(np.abs(np.asarray(s.x, dtype=float)) <= env.x_max)  # a state the step never stores: set to 0, FAULT
+        corrupt = bool(bad.any())
+        s.x = np.where(bad, 0.0, s.x)
         if s.fault:
             return s, self._ramp(s), bits["FAULT"]
         if corrupt:

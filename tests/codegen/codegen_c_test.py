@@ -327,8 +327,8 @@ def test_nonfinite_input_is_rejected_and_held(built, example, real, bad):
 @pytest.mark.parametrize("bad", [1e30, math.nan, math.inf])
 def test_a_state_the_step_never_stores_latches_fault_before_it_is_evaluated(built, example, real, bad):
     """A state not finite or out of its bounds at the start of a step (written by the caller: the step stores none)
-    is a FAULT, nothing evaluated, the state brought within its bounds (NaN and inf to 0, 1e30 to +X_MAX_0: the
-    header's contract holds on every path); issue 22: the evaluation sees only states within x_max; until then 1e30
+    is a FAULT, nothing evaluated, that x[j] set to 0 (the header's contract: the state within its bounds on every
+    path); issue 22: the evaluation sees only states within x_max; until then 1e30
     overflowed the update, NONFINITE_STATE with zero force."""
     c, dc, _ = _load(built, example, real)
     x = np.array(dc.x0, dtype=float)
@@ -339,7 +339,7 @@ def test_a_state_the_step_never_stores_latches_fault_before_it_is_evaluated(buil
     assert status == STATUS_BITS["FAULT"]
     assert np.all(u == 0.0)  # the ramp from the last output, 0 after init
     expected = before.copy()
-    expected[0] = c.as_real([dc.envelope.x_max[0]])[0] if math.isfinite(bad) else 0.0
+    expected[0] = 0.0
     np.testing.assert_array_equal(c.state(), expected)
     u, status = c.step(np.zeros(dc.nz))  # latched: the state frozen from then on
     assert status == STATUS_BITS["FAULT"] and np.array_equal(c.state(), expected)

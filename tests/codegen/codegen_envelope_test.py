@@ -359,7 +359,7 @@ def test_state_outside_its_bounds_latches_fault_and_ramps_the_force_to_zero(host
     assert N * c.manifest.dt == pytest.approx(env.fault_ramp_s, abs=c.manifest.dt / 2)  # the configured time
     us, sts = [], []
     held = x.copy()
-    held[0] = env.x_max[0]  # brought within its bound by the first step (the header's contract), then frozen
+    held[0] = 0.0  # set to 0 by the first step (the header's contract: the state within its bounds), then frozen
     for _ in range(N + 10):
         u, st = c.step(z)
         us.append(u)

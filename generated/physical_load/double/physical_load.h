@@ -75,8 +75,8 @@
  *   |mean| > PHYSICAL_LOAD_OFFSET_MAX_<i> (> 0) while some |last u| >= PHYSICAL_LOAD_STUCK_FORCE raises
  *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > PHYSICAL_LOAD_X_MAX_<j> raises FAULT, and so does a state that is not
- *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); that
- *   state is first brought within them (a value not finite set to 0, another limited to +-X_MAX_<j>).
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); each
+ *   such x[j] is first set to 0.
  * FAULT is latched until physical_load_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over PHYSICAL_LOAD_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= PHYSICAL_LOAD_U_MAX and |u[i] - last u[i]| <= PHYSICAL_LOAD_DU_MAX per sample (SATURATED).

@@ -286,13 +286,12 @@ int physical_load_step(physical_load_state *s, const physical_load_real *z, phys
         return PHYSICAL_LOAD_STATUS_BAD_ARGUMENT;
     }
     for (i = 0; i < PHYSICAL_LOAD_NX; ++i) {
-        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is brought within
-           its bounds and latches FAULT below; the state is then within them on every path (the contract) */
-        physical_load_real xi = physical_load_limit(physical_load_finite(s->x[i]), x_max[i]);
-        if (!(fabsf(xi - s->x[i]) <= 0.0f)) {
+        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is set to 0 and
+           latches FAULT below; the state is then within its bounds on every path (the contract) */
+        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
+            s->x[i] = 0.0f;
             fault = true;
         }
-        s->x[i] = xi;
     }
     for (i = 0; i < PHYSICAL_LOAD_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
         s->u_last[i] = physical_load_limit(s->u_last[i], PHYSICAL_LOAD_U_MAX);

@@ -73,8 +73,8 @@
  *   constant 3.33333 s each, from 0 at init and engage); a running mean with
  *   |mean| > THESIS_FIG34_OFFSET_MAX_<i> (> 0) raises FAULT with SENSOR_OFFSET.
  * State bounds: a new state with |x[j]| > THESIS_FIG34_X_MAX_<j> raises FAULT, and so does a state that is not
- *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); that
- *   state is first brought within them (a value not finite set to 0, another limited to +-X_MAX_<j>).
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); each
+ *   such x[j] is first set to 0.
  * FAULT is latched until thesis_fig34_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_FIG34_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= THESIS_FIG34_U_MAX and |u[i] - last u[i]| <= THESIS_FIG34_DU_MAX per sample (SATURATED).

@@ -293,13 +293,12 @@ int thesis_sec26_step(thesis_sec26_state *s, const thesis_sec26_real *z, thesis_
         return THESIS_SEC26_STATUS_BAD_ARGUMENT;
     }
     for (i = 0; i < THESIS_SEC26_NX; ++i) {
-        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is brought within
-           its bounds and latches FAULT below; the state is then within them on every path (the contract) */
-        thesis_sec26_real xi = thesis_sec26_limit(thesis_sec26_finite(s->x[i]), x_max[i]);
-        if (!(fabs(xi - s->x[i]) <= 0.0)) {
+        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is set to 0 and
+           latches FAULT below; the state is then within its bounds on every path (the contract) */
+        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
+            s->x[i] = 0.0;
             fault = true;
         }
-        s->x[i] = xi;
     }
     for (i = 0; i < THESIS_SEC26_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
         s->u_last[i] = thesis_sec26_limit(s->u_last[i], THESIS_SEC26_U_MAX);

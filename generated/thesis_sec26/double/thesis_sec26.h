@@ -76,8 +76,8 @@
  *   |mean| > THESIS_SEC26_OFFSET_MAX_<i> (> 0) while some |last u| >= THESIS_SEC26_STUCK_FORCE raises
  *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > THESIS_SEC26_X_MAX_<j> raises FAULT, and so does a state that is not
- *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); that
- *   state is first brought within them (a value not finite set to 0, another limited to +-X_MAX_<j>).
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); each
+ *   such x[j] is first set to 0.
  * FAULT is latched until thesis_sec26_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over THESIS_SEC26_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= THESIS_SEC26_U_MAX and |u[i] - last u[i]| <= THESIS_SEC26_DU_MAX per sample (SATURATED).

@@ -470,13 +470,12 @@ int two_dof_rayleigh_step(two_dof_rayleigh_state *s, const two_dof_rayleigh_real
         return TWO_DOF_RAYLEIGH_STATUS_BAD_ARGUMENT;
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NX; ++i) {
-        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is brought within
-           its bounds and latches FAULT below; the state is then within them on every path (the contract) */
-        two_dof_rayleigh_real xi = two_dof_rayleigh_limit(two_dof_rayleigh_finite(s->x[i]), x_max[i]);
-        if (!(fabs(xi - s->x[i]) <= 0.0)) {
+        /* a state the step never stores (not finite, out of its bounds: a caller's or corrupted) is set to 0 and
+           latches FAULT below; the state is then within its bounds on every path (the contract) */
+        if ((!(s->x[i] <= x_max[i])) || (s->x[i] < -x_max[i])) {
+            s->x[i] = 0.0;
             fault = true;
         }
-        s->x[i] = xi;
     }
     for (i = 0; i < TWO_DOF_RAYLEIGH_NZ; ++i) {  /* the fault ramp's bound; never active: u_last is within U_MAX */
         s->u_last[i] = two_dof_rayleigh_limit(s->u_last[i], TWO_DOF_RAYLEIGH_U_MAX);

@@ -77,8 +77,8 @@
  *   |mean| > TWO_DOF_RAYLEIGH_OFFSET_MAX_<i> (> 0) while some |last u| >= TWO_DOF_RAYLEIGH_STUCK_FORCE raises
  *   FAULT with SENSOR_OFFSET (an offset with no force moves nothing: a handle left off centre).
  * State bounds: a new state with |x[j]| > TWO_DOF_RAYLEIGH_X_MAX_<j> raises FAULT, and so does a state that is not
- *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); that
- *   state is first brought within them (a value not finite set to 0, another limited to +-X_MAX_<j>).
+ *   finite or outside them at the start of a step (the step never stores one: a caller's or corrupted); each
+ *   such x[j] is first set to 0.
  * FAULT is latched until two_dof_rayleigh_init: the state is frozen, nothing is evaluated, and the force
  *   ramps linearly from its last value to 0 over TWO_DOF_RAYLEIGH_FAULT_RAMP samples (not stepped).
  * Output: |u[i]| <= TWO_DOF_RAYLEIGH_U_MAX and |u[i] - last u[i]| <= TWO_DOF_RAYLEIGH_DU_MAX per sample (SATURATED).
