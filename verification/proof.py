@@ -149,6 +149,11 @@ class ProofResult:
         return len(self.alarms)
 
     @property
+    def unproved(self) -> list[ProofProperty]:
+        """The properties left unknown or invalid that are not alarms (the assertion among them when not valid)."""
+        return [p for p in self.properties if p.status in ("unknown", "invalid") and not is_alarm_kind(p.kind)]
+
+    @property
     def proved(self) -> bool:
         """True: it ran and finished, no alarm, the assertion valid and no other property left unknown or invalid."""
         return (self.available and not self.reason and not self.alarms and self.assertion == "valid"
@@ -161,8 +166,7 @@ class ProofResult:
                 "alarms": [vars(a) for a in self.alarms], "assertion": self.assertion, "proved": self.proved,
                 "properties": {s: sum(p.status == s for p in self.properties)
                                for s in ("valid", "unknown", "invalid", "unreachable")},
-                "unproved": [vars(p) for p in self.properties
-                             if p.status in ("unknown", "invalid") and not is_alarm_kind(p.kind)],
+                "unproved": [vars(p) for p in self.unproved],
                 "assumptions": list(self.assumptions), "libm": list(self.libm), "wall_time": self.wall_time}
 
 

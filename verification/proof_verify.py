@@ -2,8 +2,9 @@
 
 The generated C, its sha256 and header checked against the manifest as in every run, is analysed
 twice by Frama-C's EVA with the harness of :func:`~cpgdesign.verification.proof.render_harness`
-(``<name>_init``, then :data:`~cpgdesign.verification.proof.STEPS` steps, after each the assertion
-``output_bounded``: ``-U_MAX <= u[i] <= U_MAX``):
+(the three functions with null pointers, ``<name>_init``, then :data:`~cpgdesign.verification.proof.STEPS`
+steps, each after nothing, ``<name>_engage`` or ``<name>_init``, and after each the assertion
+``output_bounded``: ``-U_MAX <= u[i] <= U_MAX``; EVA also checks the header's ACSL contracts at every call):
 
 - ``finite``: every input any value of the real type in [-1e30, 1e30]. An alarm is an operation that
   could overflow to infinity, give NaN, divide by zero or any other runtime error EVA checks.
@@ -50,8 +51,7 @@ def proof_failures(results: dict) -> list[str]:
             failed.append(f"{where}: {len(r.alarms)} alarm{'s' if len(r.alarms) != 1 else ''} ({', '.join(kinds)})")
         if r.assertion != "valid":
             failed.append(f"{where}: {proof.ASSERTION} {r.assertion}")
-        rest = [p for p in r.properties if p.status in ("unknown", "invalid") and not proof.is_alarm_kind(p.kind)
-                and p.kind != "user assertion"]
+        rest = [p for p in r.unproved if p.kind != "user assertion"]  # the assertion is named above
         if rest:
             failed.append(f"{where}: {len(rest)} other propert{'ies' if len(rest) != 1 else 'y'} not proved")
     return failed

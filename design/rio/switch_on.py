@@ -111,9 +111,9 @@ def switch_on_deviation(m, d, k, alpha, beta, a, omega, g, h, mu, varpi, periods
     x = np.array([0.0, a * omega, 0.0, 0.0, 0.0, 0.0])
     period = step.mapaccum(STEPS)  # a period of steps in one call (the states after each step)
     if keeps_state:  # the force off: the plant stays on z_d (v_d = v_o), the RIO driven by it
-        x = _run(period, x, 0, BEFORE_PERIODS, dt, 0.0)[:, -1]
+        x = _run(period, x, BEFORE_PERIODS, dt, 0.0)[:, -1]
         x[:2] = (0.0, a * omega)  # whole periods: the plant on z_d(0), the RIO where z_d drove it
-    z = _run(period, x, 0, n_per, dt, 1.0)[0]
+    z = _run(period, x, n_per, dt, 1.0)[0]
     t = np.arange(1, n_per * STEPS + 1) * dt
     with np.errstate(invalid="ignore", over="ignore"):
         dev = np.abs(z - a * np.sin(omega * t)) / a
@@ -121,12 +121,12 @@ def switch_on_deviation(m, d, k, alpha, beta, a, omega, g, h, mu, varpi, periods
     return {"peak_tracking_deviation": peak, "passes": bool(peak <= DEVIATION_MAX), "periods": n_per}
 
 
-def _run(period: ca.Function, x: np.ndarray, start: int, periods: int, dt: float, on: float) -> np.ndarray:
-    """``periods`` periods of :func:`_step_function`'s steps from ``x`` at step ``start``: the states after every
-    step, ``(6, periods * STEPS)`` (step ``j`` at time ``j * dt``, as a loop of single steps would give)."""
+def _run(period: ca.Function, x: np.ndarray, periods: int, dt: float, on: float) -> np.ndarray:
+    """``periods`` periods of :func:`_step_function`'s steps from ``x`` at time 0: the states after every step,
+    ``(6, periods * STEPS)`` (step ``j`` at time ``j * dt``, as a loop of single steps would give)."""
     out = np.empty((x.size, periods * STEPS))
     for p in range(periods):
-        j = (start + p) * STEPS + np.arange(STEPS)
+        j = p * STEPS + np.arange(STEPS)
         out[:, p * STEPS:(p + 1) * STEPS] = np.asarray(period(x, (j * dt)[None, :], on), dtype=float)
         x = out[:, (p + 1) * STEPS - 1]
     return out

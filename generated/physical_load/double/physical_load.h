@@ -216,7 +216,7 @@ void physical_load_engage(physical_load_state *s);
   @   ensures -0x1.ff9591cd1c7dep-3 <= s->x[1] <= 0x1.ff9591cd1c7dep-3;
   @   ensures -0x1.d82b40f66a551p+0 <= s->x[2] <= 0x1.d82b40f66a551p+0;
   @   ensures -0x1.d82b40f66a551p+0 <= s->x[3] <= 0x1.d82b40f66a551p+0;
-  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @   ensures 0 <= \result && (\result & ~255) == 0;
   @ behavior null:
   @   assumes s == \null || z == \null || u == \null;
   @   assigns \nothing;

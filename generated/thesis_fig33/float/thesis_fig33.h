@@ -205,7 +205,7 @@ void thesis_fig33_engage(thesis_fig33_state *s);
   @   ensures -0x1.8000000000000p+2 <= s->x[1] <= 0x1.8000000000000p+2;
   @   ensures -0x1.8000000000000p+4 <= s->x[2] <= 0x1.8000000000000p+4;
   @   ensures -0x1.e000000000000p+4 <= s->x[3] <= 0x1.e000000000000p+4;
-  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @   ensures 0 <= \result && (\result & ~255) == 0;
   @ behavior null:
   @   assumes s == \null || z == \null || u == \null;
   @   assigns \nothing;

@@ -222,7 +222,7 @@ void thesis_fig34_engage(thesis_fig34_state *s);
   @   ensures -0x1.8000000000000p+3 <= s->x[3] <= 0x1.8000000000000p+3;
   @   ensures -0x1.8000000000000p+2 <= s->x[4] <= 0x1.8000000000000p+2;
   @   ensures -0x1.8000000000000p+2 <= s->x[5] <= 0x1.8000000000000p+2;
-  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @   ensures 0 <= \result && (\result & ~255) == 0;
   @ behavior null:
   @   assumes s == \null || z == \null || u == \null;
   @   assigns \nothing;

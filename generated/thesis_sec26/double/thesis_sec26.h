@@ -217,7 +217,7 @@ void thesis_sec26_engage(thesis_sec26_state *s);
   @   ensures -0x1.15859c8c9320ep+0 <= s->x[1] <= 0x1.15859c8c9320ep+0;
   @   ensures -0x1.329c779a6b50bp+1 <= s->x[2] <= 0x1.329c779a6b50bp+1;
   @   ensures -0x1.329c779a6b50bp+1 <= s->x[3] <= 0x1.329c779a6b50bp+1;
-  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @   ensures 0 <= \result && (\result & ~255) == 0;
   @ behavior null:
   @   assumes s == \null || z == \null || u == \null;
   @   assigns \nothing;

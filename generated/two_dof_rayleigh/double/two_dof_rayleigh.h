@@ -234,7 +234,7 @@ void two_dof_rayleigh_engage(two_dof_rayleigh_state *s);
   @   ensures -0x1.f7d36f7e3d1ccp-1 <= s->x[5] <= 0x1.f7d36f7e3d1ccp-1;
   @   ensures -0x1.44c39ffd60e95p+1 <= s->x[6] <= 0x1.44c39ffd60e95p+1;
   @   ensures -0x1.44c39ffd60e95p+1 <= s->x[7] <= 0x1.44c39ffd60e95p+1;
-  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @   ensures 0 <= \result && (\result & ~255) == 0;
   @ behavior null:
   @   assumes s == \null || z == \null || u == \null;
   @   assigns \nothing;

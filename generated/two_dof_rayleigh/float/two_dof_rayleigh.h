@@ -234,7 +234,7 @@ void two_dof_rayleigh_engage(two_dof_rayleigh_state *s);
   @   ensures -0x1.f7d3700000000p-1 <= s->x[5] <= 0x1.f7d3700000000p-1;
   @   ensures -0x1.44c3a00000000p+1 <= s->x[6] <= 0x1.44c3a00000000p+1;
   @   ensures -0x1.44c3a00000000p+1 <= s->x[7] <= 0x1.44c3a00000000p+1;
-  @   ensures 0 <= \result <= 255 && (\result & ~255) == 0;
+  @   ensures 0 <= \result && (\result & ~255) == 0;
   @ behavior null:
   @   assumes s == \null || z == \null || u == \null;
   @   assigns \nothing;
