@@ -233,7 +233,10 @@ def _burst_and_ramp(d: _Drive, nxt, injected, env) -> tuple[dict, dict, list[str
     ramp = np.array(ramp)
     jj = np.arange(len(ramp))[:, None]
     expected = u_last[None, :] * np.clip(N - 1 - jj, 0, None) / N
-    err = float(np.max(np.abs(ramp - expected))) / max(float(np.max(np.abs(u_last))), 1e-300)
+    # relative to the last force; the real type's smallest subnormal added: a force that has decayed to a subnormal
+    # (a free response) is rounded to that spacing, not to 1e-5 of itself
+    floor = float(np.finfo(np.float32 if d.host.manifest.real == "float" else np.float64).smallest_subnormal)
+    err = float(np.max(np.maximum(np.abs(ramp - expected) - floor, 0.0))) / max(float(np.max(np.abs(u_last))), 1e-300)
     ramp_rec = {"samples": N, "u_last": u_last.tolist(), "max_rel_error": err,
                 "fault_held": all(s & _FAULT for s in ramp_st), "zero_after": bool(np.all(ramp[N - 1:] == 0.0))}
     if err > 1e-5 or not ramp_rec["zero_after"]:
